@@ -380,6 +380,8 @@ pub struct Locator {
     adj: Vec<[usize; 3]>,
     /// Cube-map cells → a face near that direction.
     cells: Vec<usize>,
+    /// Faces through a wall station's own point (no cone).
+    station_face: Vec<bool>,
 }
 
 const CELLS: usize = 12;
@@ -415,7 +417,12 @@ impl Locator {
             .iter()
             .map(|v| [0, 1, 2].map(|k| *edge.get(&(v[(k + 1) % 3], v[k])).unwrap_or(&usize::MAX)))
             .collect();
+        let station_face = faces
+            .iter()
+            .map(|v| v.iter().any(|&i| dirs[i] == DVec3::ZERO))
+            .collect();
         let mut loc = Locator {
+            station_face,
             dirs,
             faces,
             rel,
@@ -468,11 +475,17 @@ impl Locator {
             return None;
         }
         let mut f = start.min(self.faces.len() - 1);
-        for _ in 0..256 {
+        for _ in 0..self.faces.len().max(256) {
+            let from_station_face = self.station_face[f];
             match self.in_cone(f, d) {
                 None => return Some(f),
                 Some(k) => match self.adj[f][k] {
                     usize::MAX => break,
+                    // Leaving the station's tangent cone: a wall station's
+                    // faces with a cone make one convex cone bounded by the
+                    // planes of the faces through the station, so a
+                    // direction beyond one of them is held by no face.
+                    n if self.station_face[n] && !from_station_face => return None,
                     n => f = n,
                 },
             }
