@@ -1,13 +1,17 @@
 //! Geometry of hedgehogs and turtles: no I/O, no store, no UI.
 //!
-//! - [`checks`]: the field checks (isolated turtle, survey split, sparse).
+//! - [`checks`]: the field checks (isolated turtle, survey split, reach,
+//!   holes, outliers, sparse).
 //! - [`hedgehog`]: stations with their splays as vectors, and neighbours.
 //! - [`hull`]: our incremental convex hull of unit directions, in f64 with
 //!   robust predicates.
+//! - [`outliers`]: spikes among a station's splays, and splay ends inside
+//!   another turtle (PMLS Condition 4).
 //! - [`turtle`]: a station's turtle: the hull of its unit splay directions
 //!   and the station, put back at the measured lengths.
 
 pub mod checks;
 pub mod hedgehog;
 pub mod hull;
+pub mod outliers;
 pub mod turtle;

@@ -1,0 +1,465 @@
+//! Outlier candidates among a station's splays.
+//!
+//! - **Spikes**: a reading much longer (the laser went through a water
+//!   drop) or much shorter (it hit the surveyor, a rope) than the wall its
+//!   neighbours on the sphere describe. The neighbours are the splay's
+//!   neighbours in the turtle's triangulation (the hull of the unit
+//!   directions, a spherical Delaunay triangulation, so it does not depend
+//!   on the lengths being judged). The wall they describe is the fan of
+//!   triangles from the centre of that ring of neighbour points; where the
+//!   splay's ray meets the fan is the expected length. A splay is a spike
+//!   when its length and the expected one differ both by a ratio and by an
+//!   absolute margin (so centimetre noise on a near wall is not a spike).
+//!   Judging against the local wall rather than against the neighbours'
+//!   lengths keeps grazing shots along a passage wall, whose lengths change
+//!   fast with the angle, from being flagged.
+//! - **Inside another turtle** (PMLS Condition 4): a splay's end lying well
+//!   inside another station's turtle is not on the cave's boundary, so it is
+//!   an erroneous reading, or the other turtle cuts a corner it did not see.
+//!   Both are worth a look; neither is deleted.
+//!
+//! Candidates only: nothing here removes a shot. No I/O.
+
+use glam::DVec3;
+
+use super::hedgehog::Hedgehog;
+use super::turtle::{Locator, Turtle};
+use crate::store::ShotRowId;
+
+/// When a splay counts as a spike.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpikeRules {
+    /// Longer than `ratio` × expected, or shorter than expected / `ratio`.
+    pub ratio: f64,
+    /// And differing from the expected length by at least this, metres.
+    pub min_diff_m: f64,
+    /// A long reading ending within this of another turtle is explained.
+    pub explained_m: f64,
+}
+
+impl Default for SpikeRules {
+    fn default() -> Self {
+        SpikeRules {
+            ratio: 1.4,
+            min_diff_m: 0.3,
+            explained_m: 0.3,
+        }
+    }
+}
+
+/// A splay that stands out from its neighbours on the sphere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spike {
+    /// The shot.
+    pub shot: ShotRowId,
+    /// Its distance reading, metres.
+    pub distance_m: f64,
+    /// What its neighbours say the wall's distance is that way, metres.
+    pub expected_m: f64,
+}
+
+impl Spike {
+    /// Longer than its neighbours (a water drop), else shorter (an
+    /// obstacle).
+    pub fn is_long(&self) -> bool {
+        self.distance_m > self.expected_m
+    }
+}
+
+/// The ray from the origin along unit `d` against triangle `a b c`: the
+/// distance to the hit, if it hits.
+fn ray_triangle(d: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<f64> {
+    let (e1, e2) = (b - a, c - a);
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-15 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = -a;
+    let u = s.dot(p) * inv;
+    if !(-1e-9..=1.0 + 1e-9).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let v = d.dot(q) * inv;
+    if v < -1e-9 || u + v > 1.0 + 1e-9 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    (t > 0.0).then_some(t)
+}
+
+/// The turtle's triangulation seen from each vertex: its neighbours, with
+/// the lengths and directions of every hull point.
+struct Rings {
+    dirs: Vec<DVec3>,
+    rel: Vec<DVec3>,
+    adj: Vec<Vec<usize>>,
+}
+
+impl Rings {
+    fn new(t: &Turtle) -> Rings {
+        let hull = t.hull();
+        let n = hull.vertices().len();
+        let rel: Vec<DVec3> = (0..n).map(|i| t.world_vertex(i) - t.position).collect();
+        let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for [x, y, z] in hull.faces() {
+            for (a, b) in [(x, y), (y, z), (z, x)] {
+                if !adj[a].contains(&b) {
+                    adj[a].push(b);
+                }
+                if !adj[b].contains(&a) {
+                    adj[b].push(a);
+                }
+            }
+        }
+        Rings {
+            dirs: hull.vertices().to_vec(),
+            rel,
+            adj,
+        }
+    }
+
+    /// The station's own point (radius 0): not a wall sample.
+    fn is_station(&self, i: usize) -> bool {
+        self.rel[i] == DVec3::ZERO
+    }
+
+    /// The length the turtle would have along vertex `i`'s direction
+    /// without `i` and without the `excluded` vertices: the hole they leave
+    /// is closed again the way the hull would close it (the cap faces of
+    /// the hull of the points around it), and the face the direction
+    /// crosses gives the length. `None` where there are too few points.
+    fn expected(&self, i: usize, excluded: &[bool]) -> Option<f64> {
+        // The points around the hole: walk from i through excluded points.
+        let mut hole = vec![i];
+        let mut around: Vec<usize> = Vec::new();
+        let mut k = 0;
+        while k < hole.len() && hole.len() < 64 {
+            for &n in &self.adj[hole[k]] {
+                if hole.contains(&n) || around.contains(&n) {
+                    continue;
+                }
+                if excluded[n] {
+                    hole.push(n);
+                } else if !self.is_station(n) {
+                    around.push(n);
+                }
+            }
+            k += 1;
+        }
+        if around.len() < 3 || around.len() > 40 {
+            return None;
+        }
+        let d = self.dirs[i];
+        let mut best: Option<f64> = None;
+        for a in 0..around.len() {
+            for b in a + 1..around.len() {
+                for c in b + 1..around.len() {
+                    let (pa, pb, pc) = (
+                        self.dirs[around[a]],
+                        self.dirs[around[b]],
+                        self.dirs[around[c]],
+                    );
+                    let mut n = (pb - pa).cross(pc - pa);
+                    let len = n.length();
+                    if len < 1e-18 {
+                        continue;
+                    }
+                    n /= len;
+                    if n.dot(pa) < 0.0 {
+                        n = -n;
+                    }
+                    // The direction must cross this face...
+                    if n.dot(d) <= 0.0 {
+                        continue;
+                    }
+                    let s = [pa.cross(pb), pb.cross(pc), pc.cross(pa)];
+                    let sign = pa.dot(s[1]);
+                    if s.iter().any(|e| e.dot(d) * sign < -1e-15) {
+                        continue;
+                    }
+                    // ...and be a face of the hull of the points around.
+                    let off = n.dot(pa);
+                    let outside = around.iter().any(|&q| n.dot(self.dirs[q]) > off + 1e-12);
+                    if outside {
+                        continue;
+                    }
+                    let (ra, rb, rc) = (
+                        self.rel[around[a]],
+                        self.rel[around[b]],
+                        self.rel[around[c]],
+                    );
+                    let m = (rb - ra).cross(rc - ra);
+                    let den = m.dot(d);
+                    if den.abs() < 1e-18 {
+                        continue;
+                    }
+                    let t = m.dot(ra) / den;
+                    if t > 0.0 {
+                        best = Some(best.map_or(t, |b: f64| b.min(t)));
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
+/// The spikes among a hedgehog's splays, given its turtle.
+///
+/// Worst first: the splay that differs most from what its neighbours
+/// expect is judged first, and once it is a spike it no longer speaks for
+/// its neighbours (a rope shot does not make the wall beside it look far).
+///
+/// A long reading whose end another station's turtle explains (the end
+/// lies inside it or within `rules.explained_m` beyond its surface: a view
+/// down the passage to a wall the next station saw close up) is not a
+/// spike: only one that ends behind every wall the survey knows of is.
+/// `others` are the turtles near this one (this station's own is skipped).
+pub fn spikes(
+    h: &Hedgehog,
+    t: &Turtle,
+    others: &[(&Turtle, &Locator)],
+    rules: &SpikeRules,
+) -> Vec<Spike> {
+    let explained = |l: f64, shot: ShotRowId| {
+        let Some(s) = h.splays.iter().find(|s| s.shot == shot) else {
+            return false;
+        };
+        let end = h.position + s.vector * (l / s.vector.length());
+        others.iter().any(|(o, lo)| {
+            if o.station == h.station {
+                return false;
+            }
+            let rel = end - o.position;
+            let dist = rel.length();
+            dist == 0.0 || dist <= lo.radius(rel / dist) + rules.explained_m.max(0.1 * dist)
+        })
+    };
+    let rings = Rings::new(t);
+    let n = rings.dirs.len();
+    let mut excluded = vec![false; n];
+    // Every splay at each hull point (duplicates share one).
+    let mut at: Vec<Vec<(ShotRowId, f64)>> = vec![Vec::new(); n];
+    let length: std::collections::HashMap<ShotRowId, f64> = h
+        .splays
+        .iter()
+        .map(|s| (s.shot, s.vector.length()))
+        .collect();
+    for &(shot, p) in t.splay_vertices() {
+        if let Some(&l) = length.get(&shot) {
+            at[p].push((shot, l));
+        }
+    }
+    let deviation = |l: f64, e: f64| {
+        let far = l > rules.ratio * e && l - e >= rules.min_diff_m;
+        let near = l * rules.ratio < e && e - l >= rules.min_diff_m;
+        (far || near).then(|| (l / e).max(e / l))
+    };
+    // Candidates: hull vertices with a splay that deviates, worst first.
+    let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
+    for p in 0..n {
+        if at[p].is_empty() || rings.is_station(p) || !t.hull().is_vertex(p) {
+            continue;
+        }
+        let Some(e) = rings.expected(p, &excluded) else {
+            continue;
+        };
+        let worst = at[p]
+            .iter()
+            .filter_map(|&(_, l)| deviation(l, e))
+            .fold(0.0, f64::max);
+        if worst > 0.0 {
+            candidates.push((worst, p, e));
+        }
+    }
+    candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut out = Vec::new();
+    for (_, p, first) in candidates {
+        // Judged again without the spikes already found beside it.
+        let near_spike = rings.adj[p].iter().any(|&q| excluded[q]);
+        let e = if near_spike {
+            match rings.expected(p, &excluded) {
+                Some(e) => e,
+                None => continue,
+            }
+        } else {
+            first
+        };
+        let mut spike_here = false;
+        for &(shot, l) in &at[p] {
+            if deviation(l, e).is_some() && !(l > e && explained(l, shot)) {
+                out.push(Spike {
+                    shot,
+                    distance_m: l,
+                    expected_m: e,
+                });
+                spike_here = true;
+            }
+        }
+        // The point no longer speaks for its neighbours when the reading
+        // that shapes it (the longest) is a spike.
+        if spike_here && at[p].iter().all(|&(_, l)| deviation(l, e).is_some()) {
+            excluded[p] = true;
+        }
+    }
+    out.sort_by_key(|s| s.shot);
+    out
+}
+
+/// A splay whose end lies inside another station's turtle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Inside {
+    /// The shot.
+    pub shot: ShotRowId,
+    /// Its distance reading, metres.
+    pub distance_m: f64,
+    /// The station whose turtle holds it.
+    pub within: String,
+    /// How deep inside, metres (along the ray from that station).
+    pub depth_m: f64,
+}
+
+/// The splays of `h` whose ends lie deeper than `margin_m` (and deeper than
+/// `margin_ratio` of the way from the other station) inside one of
+/// `others`' turtles.
+pub fn inside_other_turtles(
+    h: &Hedgehog,
+    others: &[(&Turtle, &Locator)],
+    margin_m: f64,
+    margin_ratio: f64,
+) -> Vec<Inside> {
+    let mut out = Vec::new();
+    for s in &h.splays {
+        let end = h.position + s.vector;
+        let mut best: Option<(f64, &str)> = None;
+        for (t, l) in others {
+            if t.station == h.station {
+                continue;
+            }
+            let rel = end - t.position;
+            let dist = rel.length();
+            if dist == 0.0 {
+                continue;
+            }
+            let depth = l.radius(rel / dist) - dist;
+            if depth > margin_m && depth > margin_ratio * dist && best.is_none_or(|b| depth > b.0) {
+                best = Some((depth, t.station.as_str()));
+            }
+        }
+        if let Some((depth_m, within)) = best {
+            out.push(Inside {
+                shot: s.shot,
+                distance_m: s.vector.length(),
+                within: within.to_string(),
+                depth_m,
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::hedgehog::SplayVector;
+    use crate::geometry::turtle::sphere_directions;
+
+    fn ball(r: f64, n: usize) -> Hedgehog {
+        Hedgehog {
+            station: "1".into(),
+            position: DVec3::new(5.0, 5.0, 0.0),
+            zero_shot: None,
+            splays: sphere_directions(n)
+                .into_iter()
+                .enumerate()
+                .map(|(i, d)| SplayVector {
+                    shot: ShotRowId(i as i64),
+                    vector: d * r,
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn a_round_chamber_has_no_spikes_until_a_water_drop_and_a_rope() {
+        let mut h = ball(4.0, 300);
+        let t = Turtle::new(&h).unwrap();
+        assert!(spikes(&h, &t, &[], &SpikeRules::default()).is_empty());
+        h.splays[10].vector *= 2.5; // through a water drop
+        h.splays[200].vector = h.splays[200].vector.normalize() * 0.4; // a rope
+        let t = Turtle::new(&h).unwrap();
+        let found = spikes(&h, &t, &[], &SpikeRules::default());
+        let ids: Vec<i64> = found.iter().map(|s| s.shot.0).collect();
+        assert_eq!(ids.len(), 2, "{found:?}");
+        assert!(ids.contains(&10) && ids.contains(&200), "{found:?}");
+        let long = found.iter().find(|s| s.shot.0 == 10).unwrap();
+        assert!(
+            long.is_long() && (long.expected_m - 4.0).abs() < 0.2,
+            "{long:?}"
+        );
+        let short = found.iter().find(|s| s.shot.0 == 200).unwrap();
+        assert!(!short.is_long() && (short.distance_m - 0.4).abs() < 1e-9);
+    }
+
+    #[test]
+    fn grazing_shots_along_a_box_passage_are_not_spikes() {
+        // A station in a box passage 6 m wide and 3 m high, 1 m above the
+        // floor, closed 25 m ahead and behind: lengths change fast where
+        // shots graze the walls.
+        let mut h = ball(1.0, 600);
+        for s in &mut h.splays {
+            let d = s.vector.normalize();
+            let hit = |lo: f64, hi: f64, c: f64| {
+                if c > 1e-12 {
+                    hi / c
+                } else if c < -1e-12 {
+                    lo / c
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let r = hit(-3.0, 3.0, d.x)
+                .min(hit(-25.0, 25.0, d.y))
+                .min(hit(-1.0, 2.0, d.z));
+            s.vector = d * r;
+        }
+        let t = Turtle::new(&h).unwrap();
+        let found = spikes(&h, &t, &[], &SpikeRules::default());
+        assert!(
+            found.len() * 100 <= h.splays.len() * 2,
+            "{} of {} flagged: {found:?}",
+            found.len(),
+            h.splays.len()
+        );
+    }
+
+    #[test]
+    fn a_splay_deep_inside_a_neighbouring_turtle_is_a_candidate() {
+        // Two stations in one round chamber of radius 3 m around `1`.
+        let a = ball(3.0, 200);
+        let mut b = ball(1.0, 200);
+        b.station = "2".into();
+        let off = DVec3::new(2.0, 0.0, 0.0);
+        b.position += off;
+        for s in &mut b.splays {
+            // Where the ray from b meets the chamber's wall.
+            let d = s.vector.normalize();
+            let (p, q) = (off.dot(d), off.length_squared() - 9.0);
+            s.vector = d * (-p + (p * p - q).sqrt());
+        }
+        let ta = Turtle::new(&a).unwrap();
+        let la = Locator::new(&ta);
+        assert!(inside_other_turtles(&b, &[(&ta, &la)], 0.3, 0.1).is_empty());
+        // One of b's shots stopped at 0.3 m (a rope), well inside a's turtle.
+        b.splays[5].vector = b.splays[5].vector.normalize() * 0.3;
+        let ta = Turtle::new(&a).unwrap();
+        let la = Locator::new(&ta);
+        let found = inside_other_turtles(&b, &[(&ta, &la)], 0.3, 0.1);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert_eq!(found[0].shot, ShotRowId(5));
+        assert_eq!(found[0].within, "1");
+    }
+}

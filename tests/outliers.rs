@@ -1,0 +1,103 @@
+//! Outlier candidates scored against the simulator's ground truth: the
+//! synthetic caves inject long shots (through a water drop, 1.5–3× the
+//! wall's distance) and short ones (on the surveyor or a rope, 0.2–0.6 m)
+//! and say which they are. At least 90 % of them must be flagged as spikes
+//! and no more than 2 % of all splays flagged in total.
+
+use std::collections::BTreeSet;
+
+use distox_sim::synthetic::{CaveSpec, Quality, SyntheticCave};
+use glam::DVec3;
+use hedgehog::geometry::hedgehog::{Hedgehog, Hedgehogs, SplayVector};
+use hedgehog::geometry::outliers::{SpikeRules, spikes};
+use hedgehog::geometry::turtle::{Locator, Turtle};
+use hedgehog::store::ShotRowId;
+use hedgehog::survey::coords::reading_vector;
+
+/// The hedgehogs of a synthetic cave at its true station positions; each
+/// splay's shot id is its index in `cave.shots`.
+fn hedgehogs(cave: &SyntheticCave) -> Hedgehogs {
+    let mut hh = Hedgehogs::default();
+    for st in &cave.stations {
+        hh.stations.insert(
+            st.name.clone(),
+            Hedgehog {
+                station: st.name.clone(),
+                position: DVec3::from_array(st.position),
+                splays: Vec::new(),
+                zero_shot: None,
+            },
+        );
+    }
+    for (i, s) in cave.shots.iter().enumerate() {
+        if s.to.is_none() && s.distance_m >= 0.1 {
+            hh.stations
+                .get_mut(&s.from)
+                .unwrap()
+                .splays
+                .push(SplayVector {
+                    shot: ShotRowId(i as i64),
+                    vector: DVec3::from_array(reading_vector(
+                        s.distance_m,
+                        s.azimuth_deg,
+                        s.inclination_deg,
+                        0.0,
+                    )),
+                });
+        }
+    }
+    hh
+}
+
+/// (outliers injected, of them flagged, splays, flagged in all).
+fn score(spec: &CaveSpec) -> (usize, usize, usize, usize) {
+    let cave = spec.generate().unwrap();
+    let hh = hedgehogs(&cave);
+    let truth: BTreeSet<i64> = cave.outliers.iter().map(|&i| i as i64).collect();
+    let mut flagged = BTreeSet::new();
+    let mut splays = 0;
+    let turtles: Vec<(Turtle, Locator)> = hh
+        .stations
+        .values()
+        .filter_map(|h| Turtle::new(h).ok())
+        .map(|t| {
+            let l = Locator::new(&t);
+            (t, l)
+        })
+        .collect();
+    let others: Vec<(&Turtle, &Locator)> = turtles.iter().map(|(t, l)| (t, l)).collect();
+    for h in hh.stations.values() {
+        splays += h.splays.len();
+        let Ok(t) = Turtle::new(h) else { continue };
+        for s in spikes(h, &t, &others, &SpikeRules::default()) {
+            flagged.insert(s.shot.0);
+        }
+    }
+    let hit = truth.intersection(&flagged).count();
+    (truth.len(), hit, splays, flagged.len())
+}
+
+#[test]
+fn spikes_find_nine_in_ten_injected_outliers_and_flag_under_two_percent() {
+    let (mut injected, mut hit, mut splays, mut flagged) = (0, 0, 0, 0);
+    for seed in 1..=12 {
+        for quality in [Quality::Good, Quality::Bad] {
+            let spec = CaveSpec {
+                seed,
+                quality,
+                outlier_rate: 0.01,
+                ..Default::default()
+            };
+            let s = score(&spec);
+            eprintln!("seed {seed} {quality:?}: {s:?}");
+            injected += s.0;
+            hit += s.1;
+            splays += s.2;
+            flagged += s.3;
+        }
+    }
+    eprintln!("injected {injected}, flagged {hit} of them; {flagged} of {splays} splays flagged");
+    assert!(injected >= 100, "enough outliers to score: {injected}");
+    assert!(hit * 10 >= injected * 9, "recall {hit}/{injected}");
+    assert!(flagged * 50 <= splays, "flagged {flagged} of {splays}");
+}
