@@ -8,9 +8,8 @@ use std::collections::BTreeSet;
 
 use distox_sim::synthetic::{CaveSpec, Quality, SyntheticCave};
 use glam::DVec3;
+use hedgehog::geometry::checks::{CheckOptions, check};
 use hedgehog::geometry::hedgehog::{Hedgehog, Hedgehogs, SplayVector};
-use hedgehog::geometry::outliers::{SpikeRules, spikes};
-use hedgehog::geometry::turtle::{Locator, Turtle};
 use hedgehog::store::ShotRowId;
 use hedgehog::survey::coords::reading_vector;
 
@@ -49,30 +48,20 @@ fn hedgehogs(cave: &SyntheticCave) -> Hedgehogs {
     hh
 }
 
-/// (outliers injected, of them flagged, splays, flagged in all).
+/// (outliers injected, of them flagged, splays, flagged in all): every
+/// `outlier` finding of the checks counts.
 fn score(spec: &CaveSpec) -> (usize, usize, usize, usize) {
     let cave = spec.generate().unwrap();
     let hh = hedgehogs(&cave);
     let truth: BTreeSet<i64> = cave.outliers.iter().map(|&i| i as i64).collect();
-    let mut flagged = BTreeSet::new();
-    let mut splays = 0;
-    let turtles: Vec<(Turtle, Locator)> = hh
-        .stations
-        .values()
-        .filter_map(|h| Turtle::new(h).ok())
-        .map(|t| {
-            let l = Locator::new(&t);
-            (t, l)
-        })
+    let splays = hh.stations.values().map(|h| h.splays.len()).sum();
+    let report = check(&hh, &CheckOptions::default());
+    let flagged: BTreeSet<i64> = report
+        .findings
+        .iter()
+        .filter(|f| f.kind == "outlier")
+        .map(|f| f.shot.expect("an outlier names its shot"))
         .collect();
-    let others: Vec<(&Turtle, &Locator)> = turtles.iter().map(|(t, l)| (t, l)).collect();
-    for h in hh.stations.values() {
-        splays += h.splays.len();
-        let Ok(t) = Turtle::new(h) else { continue };
-        for s in spikes(h, &t, &others, &SpikeRules::default()) {
-            flagged.insert(s.shot.0);
-        }
-    }
     let hit = truth.intersection(&flagged).count();
     (truth.len(), hit, splays, flagged.len())
 }

@@ -2,6 +2,8 @@
 //!
 //! - [`checks`]: the field checks (isolated turtle, survey split, reach,
 //!   holes, outliers, sparse).
+//! - [`field`]: a trip's turtles kept up to date shot by shot, with the
+//!   overlap graph, visibility (extended hedgehogs) and the findings.
 //! - [`hedgehog`]: stations with their splays as vectors, and neighbours.
 //! - [`hull`]: our incremental convex hull of unit directions, in f64 with
 //!   robust predicates.
@@ -11,6 +13,7 @@
 //!   and the station, put back at the measured lengths.
 
 pub mod checks;
+pub mod field;
 pub mod hedgehog;
 pub mod hull;
 pub mod outliers;

@@ -40,8 +40,8 @@ pub struct SpikeRules {
 impl Default for SpikeRules {
     fn default() -> Self {
         SpikeRules {
-            ratio: 1.4,
-            min_diff_m: 0.3,
+            ratio: 1.5,
+            min_diff_m: 0.5,
             explained_m: 0.3,
         }
     }
@@ -64,30 +64,6 @@ impl Spike {
     pub fn is_long(&self) -> bool {
         self.distance_m > self.expected_m
     }
-}
-
-/// The ray from the origin along unit `d` against triangle `a b c`: the
-/// distance to the hit, if it hits.
-fn ray_triangle(d: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<f64> {
-    let (e1, e2) = (b - a, c - a);
-    let p = d.cross(e2);
-    let det = e1.dot(p);
-    if det.abs() < 1e-15 {
-        return None;
-    }
-    let inv = 1.0 / det;
-    let s = -a;
-    let u = s.dot(p) * inv;
-    if !(-1e-9..=1.0 + 1e-9).contains(&u) {
-        return None;
-    }
-    let q = s.cross(e1);
-    let v = d.dot(q) * inv;
-    if v < -1e-9 || u + v > 1.0 + 1e-9 {
-        return None;
-    }
-    let t = e2.dot(q) * inv;
-    (t > 0.0).then_some(t)
 }
 
 /// The turtle's triangulation seen from each vertex: its neighbours, with
@@ -324,12 +300,14 @@ pub struct Inside {
 
 /// The splays of `h` whose ends lie deeper than `margin_m` (and deeper than
 /// `margin_ratio` of the way from the other station) inside one of
-/// `others`' turtles.
+/// `others`' turtles, where that turtle's face is no larger than
+/// `max_face_sr` steradians seen from its station.
 pub fn inside_other_turtles(
     h: &Hedgehog,
     others: &[(&Turtle, &Locator)],
     margin_m: f64,
     margin_ratio: f64,
+    max_face_sr: f64,
 ) -> Vec<Inside> {
     let mut out = Vec::new();
     for s in &h.splays {
@@ -344,8 +322,15 @@ pub fn inside_other_turtles(
             if dist == 0.0 {
                 continue;
             }
-            let depth = l.radius(rel / dist) - dist;
-            if depth > margin_m && depth > margin_ratio * dist && best.is_none_or(|b| depth > b.0) {
+            let u = rel / dist;
+            let depth = l.radius(u) - dist;
+            // Only where the other turtle was itself sampled finely: a big
+            // face is its guess across a gap, not a wall it saw.
+            if depth > margin_m
+                && depth > margin_ratio * dist
+                && l.face_solid_angle(u) <= max_face_sr
+                && best.is_none_or(|b| depth > b.0)
+            {
                 best = Some((depth, t.station.as_str()));
             }
         }
@@ -452,12 +437,12 @@ mod tests {
         }
         let ta = Turtle::new(&a).unwrap();
         let la = Locator::new(&ta);
-        assert!(inside_other_turtles(&b, &[(&ta, &la)], 0.3, 0.1).is_empty());
+        assert!(inside_other_turtles(&b, &[(&ta, &la)], 0.3, 0.1, 0.1).is_empty());
         // One of b's shots stopped at 0.3 m (a rope), well inside a's turtle.
         b.splays[5].vector = b.splays[5].vector.normalize() * 0.3;
         let ta = Turtle::new(&a).unwrap();
         let la = Locator::new(&ta);
-        let found = inside_other_turtles(&b, &[(&ta, &la)], 0.3, 0.1);
+        let found = inside_other_turtles(&b, &[(&ta, &la)], 0.3, 0.1, 0.1);
         assert_eq!(found.len(), 1, "{found:?}");
         assert_eq!(found[0].shot, ShotRowId(5));
         assert_eq!(found[0].within, "1");

@@ -509,6 +509,26 @@ impl Locator {
         (n.dot(a) / den).max(0.0)
     }
 
+    /// The solid angle (steradians, seen from the station) of the face
+    /// whose cone holds unit direction `d`: how finely the turtle is
+    /// sampled that way (0 where no face holds it).
+    pub fn face_solid_angle(&self, d: DVec3) -> f64 {
+        let Some(f) = self.face_of(d, self.cells[cell_of(d)]) else {
+            return 0.0;
+        };
+        let v = self.faces[f];
+        solid_angle(self.dirs[v[0]], self.dirs[v[1]], self.dirs[v[2]])
+    }
+
+    /// The solid angle of every face, steradians (they sum to 4π for a
+    /// turtle whose station is inside it).
+    pub fn face_solid_angles(&self) -> Vec<f64> {
+        self.faces
+            .iter()
+            .map(|v| solid_angle(self.dirs[v[0]], self.dirs[v[1]], self.dirs[v[2]]))
+            .collect()
+    }
+
     /// Whether a point relative to the station is inside the turtle.
     pub fn contains_rel(&self, p: DVec3) -> bool {
         let len = p.length();
@@ -584,11 +604,28 @@ pub fn sphere_directions(n: usize) -> Vec<DVec3> {
         .collect()
 }
 
+/// Whether turtle `a` has a sample point inside `b`: the same samples as
+/// [`overlap_volume`], stopping at the first shared one.
+pub fn overlaps(a: &Turtle, la: &Locator, b: &Turtle, lb: &Locator, samples: usize) -> bool {
+    overlap_samples(a, la, b, lb, samples, true) > 0.0
+}
+
 /// Estimates the volume two turtles share, m³. Only the part of `a` that
 /// can meet `b` is sampled: directions from `a`'s station in the cone that
 /// holds `b`'s bounding ball (equal solid angles), at equal-volume shells out
 /// to `a`'s surface, each point tested against `b`. `samples` directions.
 pub fn overlap_volume(a: &Turtle, la: &Locator, b: &Turtle, lb: &Locator, samples: usize) -> f64 {
+    overlap_samples(a, la, b, lb, samples, false)
+}
+
+fn overlap_samples(
+    a: &Turtle,
+    la: &Locator,
+    b: &Turtle,
+    lb: &Locator,
+    samples: usize,
+    first: bool,
+) -> f64 {
     const SHELLS: usize = 8;
     let ra = la.rel.iter().map(|v| v.length()).fold(0.0, f64::max);
     let rb = lb.rel.iter().map(|v| v.length()).fold(0.0, f64::max);
@@ -624,6 +661,9 @@ pub fn overlap_volume(a: &Turtle, la: &Locator, b: &Turtle, lb: &Locator, sample
             let t = r * ((j as f64 + 0.5) / SHELLS as f64).cbrt();
             if lb.contains_rel(a.position + u * t - b.position) {
                 shared += w;
+                if first {
+                    return shared;
+                }
             }
         }
     }
