@@ -445,15 +445,19 @@ impl Field {
         })
     }
 
-    /// The stations other than `owner` (with turtles that can reach it)
-    /// from which world point `end` is visible.
+    /// The stations other than `owner` from which world point `end` is
+    /// visible: among the stations whose turtles can touch `owner`'s, those
+    /// whose own shots reach that far (`end` within their turtle's ball),
+    /// where the segment to `end` stays in the union of the turtles.
     pub fn visible_from(&self, owner: &str, end: DVec3) -> Vec<String> {
         let reach_owner = self.solids.get(owner).map_or(0.0, |s| s.reach);
         let origin = position_of(&self.hh, owner);
         self.solids
             .iter()
             .filter(|(n, s)| {
-                n.as_str() != owner && s.position().distance(origin) <= s.reach + reach_owner
+                n.as_str() != owner
+                    && s.position().distance(origin) <= s.reach + reach_owner
+                    && s.position().distance(end) <= s.reach
             })
             .filter(|(_, s)| self.inside_union(s.position(), end))
             .map(|(n, _)| n.clone())
