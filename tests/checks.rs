@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use hedgehog::geometry::checks::{CheckOptions, check};
+use hedgehog::geometry::checks::{CheckOptions, Finding, check};
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::store::Store;
 use hedgehog::survey::snapshot::Snapshot;
@@ -276,10 +276,70 @@ fn synthetic_caves_good_is_one_piece_and_bad_shows_its_unsampled_hemisphere() {
         .find(|f| f.kind == "hole" && f.stations[0] == up)
         .unwrap_or_else(|| panic!("no hole at {up}: {:?}", bad.findings));
     assert!(hole.aim.unwrap().inclination_deg > 30.0, "aim up: {hole:?}");
+    // The crawl station only shot the near floor: its turtle gets less than
+    // half way to either neighbour, which the reach guidance says. (It is
+    // not isolated: its neighbours aimed past it, so their turtles hold its
+    // small one, and the union stays one piece, as PMLS needs.)
+    let short = cave.short_station.clone().unwrap();
+    let severe = |r: &hedgehog::geometry::checks::CheckReport, hh: &Hedgehogs| -> Vec<String> {
+        r.findings
+            .iter()
+            .filter(|f| f.kind == "reach" && f.stations[0] == short)
+            .filter(|f| {
+                let d = hh.stations[&f.stations[0]]
+                    .position
+                    .distance(hh.stations[&f.stations[1]].position);
+                f.shortfall_m.unwrap() > 0.5 * d
+            })
+            .map(|f| f.stations[1].clone())
+            .collect()
+    };
+    let mut far = severe(&bad, &hh);
+    far.sort();
+    assert_eq!(
+        far,
+        hh.neighbours(&short, 20),
+        "{short} falls short of every neighbour"
+    );
+    let (good_hh, _) = synthetic(Quality::Good);
+    assert!(
+        severe(&good, &good_hh).is_empty(),
+        "the good survey's {short} reaches its neighbours"
+    );
     assert!(
         !good.findings.iter().any(|f| f.kind == "hole"
             && f.stations[0] == up
             && f.aim.unwrap().inclination_deg > 30.0),
         "the good survey sampled that hemisphere"
     );
+}
+
+#[test]
+fn ferenc_with_one_station_not_shooting_toward_its_neighbour_reports_it_isolated() {
+    let Some(mut hh) = ferenc() else { return };
+    let opts = CheckOptions::default();
+    // 1.101 hangs off 1.2 alone. Drop its splays into the half of the
+    // sphere facing 1.2, as if the surveyor had never turned that way.
+    assert_eq!(
+        hh.neighbours("1.101", opts.min_splays),
+        vec!["1.2".to_string()]
+    );
+    let toward = (hh.stations["1.2"].position - hh.stations["1.101"].position).normalize();
+    let h = hh.stations.get_mut("1.101").unwrap();
+    let before = h.splays.len();
+    h.splays.retain(|s| s.vector.normalize().dot(toward) < 0.0);
+    assert!(h.splays.len() >= opts.min_splays && h.splays.len() < before);
+    let report = check(&hh, &opts);
+    let isolated: Vec<&Finding> = report
+        .findings
+        .iter()
+        .filter(|f| f.kind == "isolated")
+        .collect();
+    assert_eq!(isolated.len(), 1, "{isolated:?}");
+    assert_eq!(isolated[0].stations, vec!["1.101", "1.2"]);
+    // The aim points back at 1.2.
+    let aim = isolated[0].aim.unwrap();
+    let want = hedgehog::geometry::checks::Aim::along(toward);
+    assert!((aim.azimuth_deg - want.azimuth_deg).abs() < 1e-6);
+    assert_eq!(report.turtles, 38, "its turtle is still there");
 }
