@@ -254,23 +254,29 @@ fn run() -> anyhow::Result<ExitCode> {
             min_splays,
             samples,
         } => {
-            use hedgehog::geometry::checks::{CheckOptions, check};
+            use hedgehog::geometry::checks::CheckOptions;
+            use hedgehog::geometry::field::Field;
             let mut store = hedgehog::store::Store::open_read_only(&db)
                 .with_context(|| format!("opening the station log {}", db.display()))?;
             let t = pick_trip(&store, &db, trip.as_deref())?;
             let snap = hedgehog::survey::snapshot::Snapshot::load(&mut store, t.id)?;
             let hh = hedgehog::geometry::hedgehog::Hedgehogs::from_snapshot(&snap);
-            let report = check(
-                &hh,
-                &CheckOptions {
+            let field = Field::new(
+                hh,
+                CheckOptions {
                     min_splays,
                     samples,
                     ..Default::default()
                 },
             );
+            let report = field.report();
+            let extended = field.extended();
             let mut out = io::stdout().lock();
             let mut counts: std::collections::BTreeMap<&str, usize> =
-                std::collections::BTreeMap::new();
+                ["isolated", "split", "reach", "hole", "outlier", "sparse"]
+                    .into_iter()
+                    .map(|k| (k, 0))
+                    .collect();
             for f in &report.findings {
                 *counts.entry(f.kind).or_default() += 1;
                 if json {
@@ -286,16 +292,18 @@ fn run() -> anyhow::Result<ExitCode> {
                     "turtles": report.turtles,
                     "overlap_components": report.overlap_components,
                     "counts": counts,
+                    "extended_points": extended.added(),
                 });
                 writeln!(out, "{summary}")?;
             } else {
                 writeln!(
                     out,
-                    "trip {:?}: {} turtles, {} overlap component(s), {} finding(s)",
+                    "trip {:?}: {} turtles, {} overlap component(s), {} finding(s), {} splay ends seen from other stations (extended hedgehogs)",
                     t.details.name,
                     report.turtles,
                     report.overlap_components,
-                    report.findings.len()
+                    report.findings.len(),
+                    extended.added()
                 )?;
             }
             let alarm = report

@@ -187,10 +187,20 @@ fn check_command_prints_json_findings_and_a_summary() {
     assert_eq!(last["kind"], "summary");
     assert_eq!(last["turtles"], 38);
     assert_eq!(last["overlap_components"], 1);
+    assert_eq!(last["counts"]["isolated"], 0);
+    assert_eq!(last["counts"]["split"], 0);
+    assert!(last["extended_points"].as_u64().unwrap() > 1000);
+    let mut outliers = 0;
     for l in text.lines() {
         let v: serde_json::Value = serde_json::from_str(l).unwrap();
         assert!(v["kind"].is_string());
+        if v["kind"] == "outlier" {
+            outliers += 1;
+            assert!(v["shot"].as_i64().is_some() && v["distance_m"].as_f64().is_some(), "{v}");
+            assert!(v["stations"][0].is_string());
+        }
     }
+    assert_eq!(last["counts"]["outlier"], outliers);
 }
 
 /// The hedgehogs of a synthetic cave, at the simulator's true station
