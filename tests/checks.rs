@@ -196,7 +196,10 @@ fn check_command_prints_json_findings_and_a_summary() {
         assert!(v["kind"].is_string());
         if v["kind"] == "outlier" {
             outliers += 1;
-            assert!(v["shot"].as_i64().is_some() && v["distance_m"].as_f64().is_some(), "{v}");
+            assert!(
+                v["shot"].as_i64().is_some() && v["distance_m"].as_f64().is_some(),
+                "{v}"
+            );
             assert!(v["stations"][0].is_string());
         }
     }
@@ -208,10 +211,6 @@ fn check_command_prints_json_findings_and_a_summary() {
 fn synthetic(
     quality: distox_sim::synthetic::Quality,
 ) -> (Hedgehogs, distox_sim::synthetic::SyntheticCave) {
-    use glam::DVec3;
-    use hedgehog::geometry::hedgehog::{Hedgehog, SplayVector};
-    use hedgehog::store::ShotRowId;
-    use hedgehog::survey::coords::reading_vector;
     let cave = distox_sim::synthetic::CaveSpec {
         seed: 5,
         quality,
@@ -219,47 +218,7 @@ fn synthetic(
     }
     .generate()
     .unwrap();
-    let mut hh = Hedgehogs::default();
-    for st in &cave.stations {
-        hh.stations.insert(
-            st.name.clone(),
-            Hedgehog {
-                station: st.name.clone(),
-                position: DVec3::from_array(st.position),
-                splays: Vec::new(),
-                zero_shot: None,
-            },
-        );
-    }
-    for (i, s) in cave.shots.iter().enumerate() {
-        match &s.to {
-            None => hh
-                .stations
-                .get_mut(&s.from)
-                .unwrap()
-                .splays
-                .push(SplayVector {
-                    shot: ShotRowId(i as i64),
-                    vector: DVec3::from_array(reading_vector(
-                        s.distance_m,
-                        s.azimuth_deg,
-                        s.inclination_deg,
-                        0.0,
-                    )),
-                }),
-            Some(to) => {
-                hh.legs
-                    .entry(s.from.clone())
-                    .or_default()
-                    .insert(to.clone());
-                hh.legs
-                    .entry(to.clone())
-                    .or_default()
-                    .insert(s.from.clone());
-            }
-        }
-    }
-    (hh, cave)
+    (Hedgehogs::from_synthetic(&cave), cave)
 }
 
 #[test]

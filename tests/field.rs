@@ -7,52 +7,9 @@ use hedgehog::geometry::checks::{CheckOptions, check};
 use hedgehog::geometry::field::Field;
 use hedgehog::geometry::hedgehog::{Hedgehog, Hedgehogs, SplayVector};
 use hedgehog::store::ShotRowId;
-use hedgehog::survey::coords::reading_vector;
 
 fn hedgehogs(cave: &SyntheticCave) -> Hedgehogs {
-    let mut hh = Hedgehogs::default();
-    for st in &cave.stations {
-        hh.stations.insert(
-            st.name.clone(),
-            Hedgehog {
-                station: st.name.clone(),
-                position: DVec3::from_array(st.position),
-                splays: Vec::new(),
-                zero_shot: None,
-            },
-        );
-    }
-    for (i, s) in cave.shots.iter().enumerate() {
-        match &s.to {
-            None if s.distance_m >= 0.1 => {
-                hh.stations
-                    .get_mut(&s.from)
-                    .unwrap()
-                    .splays
-                    .push(SplayVector {
-                        shot: ShotRowId(i as i64),
-                        vector: DVec3::from_array(reading_vector(
-                            s.distance_m,
-                            s.azimuth_deg,
-                            s.inclination_deg,
-                            0.0,
-                        )),
-                    })
-            }
-            None => {}
-            Some(to) => {
-                hh.legs
-                    .entry(s.from.clone())
-                    .or_default()
-                    .insert(to.clone());
-                hh.legs
-                    .entry(to.clone())
-                    .or_default()
-                    .insert(s.from.clone());
-            }
-        }
-    }
-    hh
+    Hedgehogs::from_synthetic(cave)
 }
 
 fn kinds(findings: &[hedgehog::geometry::checks::Finding]) -> Vec<(String, Vec<String>)> {

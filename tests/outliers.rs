@@ -7,45 +7,13 @@
 use std::collections::BTreeSet;
 
 use distox_sim::synthetic::{CaveSpec, Quality, SyntheticCave};
-use glam::DVec3;
 use hedgehog::geometry::checks::{CheckOptions, check};
-use hedgehog::geometry::hedgehog::{Hedgehog, Hedgehogs, SplayVector};
-use hedgehog::store::ShotRowId;
-use hedgehog::survey::coords::reading_vector;
+use hedgehog::geometry::hedgehog::Hedgehogs;
 
 /// The hedgehogs of a synthetic cave at its true station positions; each
 /// splay's shot id is its index in `cave.shots`.
 fn hedgehogs(cave: &SyntheticCave) -> Hedgehogs {
-    let mut hh = Hedgehogs::default();
-    for st in &cave.stations {
-        hh.stations.insert(
-            st.name.clone(),
-            Hedgehog {
-                station: st.name.clone(),
-                position: DVec3::from_array(st.position),
-                splays: Vec::new(),
-                zero_shot: None,
-            },
-        );
-    }
-    for (i, s) in cave.shots.iter().enumerate() {
-        if s.to.is_none() && s.distance_m >= 0.1 {
-            hh.stations
-                .get_mut(&s.from)
-                .unwrap()
-                .splays
-                .push(SplayVector {
-                    shot: ShotRowId(i as i64),
-                    vector: DVec3::from_array(reading_vector(
-                        s.distance_m,
-                        s.azimuth_deg,
-                        s.inclination_deg,
-                        0.0,
-                    )),
-                });
-        }
-    }
-    hh
+    Hedgehogs::from_synthetic(cave)
 }
 
 /// (outliers injected, of them flagged, splays, flagged in all): every

@@ -123,6 +123,54 @@ impl Hedgehogs {
         out
     }
 
+    /// The hedgehogs of a simulated cave at its true station positions
+    /// (no declination; splays under [`MIN_SPLAY_M`] left out). Each splay's
+    /// shot id is its index in `cave.shots`, so findings can be scored
+    /// against the simulator's ground truth.
+    pub fn from_synthetic(cave: &distox_sim::synthetic::SyntheticCave) -> Hedgehogs {
+        let mut out = Hedgehogs::default();
+        for st in &cave.stations {
+            out.stations.insert(
+                st.name.clone(),
+                Hedgehog {
+                    station: st.name.clone(),
+                    position: DVec3::from_array(st.position),
+                    splays: Vec::new(),
+                    zero_shot: None,
+                },
+            );
+        }
+        for (i, s) in cave.shots.iter().enumerate() {
+            match &s.to {
+                None => {
+                    if s.distance_m < MIN_SPLAY_M {
+                        continue;
+                    }
+                    let Some(h) = out.stations.get_mut(&s.from) else {
+                        continue;
+                    };
+                    let v = reading_vector(s.distance_m, s.azimuth_deg, s.inclination_deg, 0.0);
+                    h.splays.push(SplayVector {
+                        shot: ShotRowId(i as i64),
+                        vector: DVec3::from_array(v),
+                    });
+                }
+                Some(to) if *to != s.from => {
+                    out.legs
+                        .entry(s.from.clone())
+                        .or_default()
+                        .insert(to.clone());
+                    out.legs
+                        .entry(to.clone())
+                        .or_default()
+                        .insert(s.from.clone());
+                }
+                Some(_) => {}
+            }
+        }
+        out
+    }
+
     /// The neighbours of `station` that have at least `min_splays` splays:
     /// stations reached by legs, walking through stations with fewer.
     pub fn neighbours(&self, station: &str, min_splays: usize) -> Vec<String> {
