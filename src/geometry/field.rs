@@ -27,7 +27,7 @@ use glam::DVec3;
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
-use obvhs::ray::Ray;
+use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 
 use super::checks::{Aim, CheckOptions, CheckReport, Finding};
@@ -134,6 +134,40 @@ impl Solid {
         });
     }
 
+    /// The first place after parameter `t0` where segment `a`→`b` (world)
+    /// crosses this turtle's surface, as a parameter in `(t0, 1]`; `None`
+    /// if it does not before `b`.
+    pub fn exit_after(&self, a: DVec3, b: DVec3, t0: f64) -> Option<f64> {
+        let (la, lb) = (a - self.turtle.position, b - self.turtle.position);
+        let d = lb - la;
+        let len = d.length();
+        if len == 0.0 {
+            return None;
+        }
+        let q = la + d * t0;
+        let ray = Ray::new(
+            q.as_vec3a(),
+            (d / len).as_vec3a(),
+            0.0,
+            ((1.0 - t0) * len * 1.001 + 1e-3) as f32,
+        );
+        let mut best: Option<f64> = None;
+        let mut hit = RayHit::none();
+        self.bvh.ray_traverse(ray, &mut hit, |_, id| {
+            let f = self.faces[self.bvh.primitive_indices[id] as usize];
+            match segment_triangle(la, d, f) {
+                Some(t) if t > t0 + 1e-9 => {
+                    if best.is_none_or(|b| t < b) {
+                        best = Some(t);
+                    }
+                    ((t - t0) * len) as f32
+                }
+                _ => f32::INFINITY,
+            }
+        });
+        best
+    }
+
     /// Whether the segment between two world points stays inside this
     /// turtle (turtles are star-shaped, not convex: both ends inside is not
     /// enough).
@@ -141,6 +175,84 @@ impl Solid {
         let mut ts = vec![0.0, 1.0];
         self.crossings(a, b, &mut ts);
         pieces(&mut ts).all(|t| self.contains(a + (b - a) * t))
+    }
+}
+
+/// Whether segment `a`→`b` stays inside the union of `solids` from
+/// parameter `t` on (the part before `t` is known to be inside). Greedy:
+/// from the current point, the turtle holding it that carries the segment
+/// farthest before leaving it; the union covers the segment when that
+/// reaches `b`.
+fn walk_union(solids: &[&Solid], a: DVec3, b: DVec3, mut t: f64) -> bool {
+    const STEP: f64 = 1e-7;
+    for _ in 0..solids.len() * 4 + 8 {
+        if t >= 1.0 - STEP {
+            return true;
+        }
+        let probe = a + (b - a) * (t + STEP);
+        let mut farthest = t;
+        for s in solids {
+            if s.contains(probe) {
+                let exit = s.exit_after(a, b, t + STEP).unwrap_or(1.0);
+                farthest = farthest.max(exit);
+                if farthest >= 1.0 {
+                    return true;
+                }
+            }
+        }
+        if farthest <= t + STEP {
+            return false;
+        }
+        t = farthest;
+    }
+    false
+}
+
+/// Union-find over turtles, joined by the pairs known to share volume.
+struct UnionFind {
+    parent: Vec<usize>,
+    pieces: usize,
+}
+
+impl UnionFind {
+    fn new(names: &[String], touching: &BTreeMap<(String, String), bool>) -> UnionFind {
+        let index: BTreeMap<&str, usize> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.as_str(), i))
+            .collect();
+        let mut uf = UnionFind {
+            parent: (0..names.len()).collect(),
+            pieces: names.len(),
+        };
+        for ((a, b), shared) in touching {
+            if let (true, Some(&i), Some(&j)) =
+                (*shared, index.get(a.as_str()), index.get(b.as_str()))
+            {
+                uf.join(i, j);
+            }
+        }
+        uf
+    }
+
+    fn root(&mut self, mut i: usize) -> usize {
+        while self.parent[i] != i {
+            self.parent[i] = self.parent[self.parent[i]];
+            i = self.parent[i];
+        }
+        i
+    }
+
+    fn same(&mut self, i: usize, j: usize) -> bool {
+        self.root(i) == self.root(j)
+    }
+
+    fn join(&mut self, i: usize, j: usize) {
+        let (ri, rj) = (self.root(i), self.root(j));
+        if ri != rj {
+            self.parent[ri] = rj;
+            self.pieces -= 1;
+        }
     }
 }
 
@@ -272,16 +384,68 @@ impl Field {
             opts,
             touching: BTreeMap::new(),
         };
-        let names: Vec<String> = field.solids.keys().cloned().collect();
-        let pairs: Vec<(String, String)> = names
-            .iter()
-            .enumerate()
-            .flat_map(|(i, a)| names[i + 1..].iter().map(move |b| (a.clone(), b.clone())))
-            .filter(|(a, b)| field.balls_meet(a, b))
-            .collect();
+        // The pairs of neighbouring turtles, on all cores; then whatever
+        // else the overlap graph needs.
+        let pairs: Vec<(String, String)> = field.neighbour_pairs();
         let shared = parallel_map(&pairs, |(a, b)| field.share_volume(a, b));
         field.touching = pairs.into_iter().zip(shared).collect();
+        field.complete_graph();
         field
+    }
+
+    /// Neighbouring turtle pairs (joined by legs, through stations without
+    /// a turtle), in name order.
+    fn neighbour_pairs(&self) -> Vec<(String, String)> {
+        let mut out = Vec::new();
+        for a in self.solids.keys() {
+            for b in self.turtle_neighbours(a) {
+                if *a < b {
+                    out.push((a.clone(), b));
+                }
+            }
+        }
+        out
+    }
+
+    /// Tests the pairs the overlap graph needs and has not tested yet: every
+    /// neighbouring pair, and, while the graph is in several pieces, every
+    /// pair of turtles in different pieces whose balls meet. Pairs within
+    /// one piece need no test: they change nothing.
+    fn complete_graph(&mut self) {
+        for (a, b) in self.neighbour_pairs() {
+            if !self.touching.contains_key(&(a.clone(), b.clone())) {
+                let shared = self.share_volume(&a, &b);
+                self.touching.insert((a, b), shared);
+            }
+        }
+        let names: Vec<String> = self.solids.keys().cloned().collect();
+        let mut uf = UnionFind::new(&names, &self.touching);
+        if uf.pieces == 1 {
+            return;
+        }
+        for i in 0..names.len() {
+            for j in i + 1..names.len() {
+                if uf.pieces == 1 {
+                    return;
+                }
+                let (a, b) = (&names[i], &names[j]);
+                if uf.same(i, j) || !self.balls_meet(a, b) {
+                    continue;
+                }
+                let key = (a.clone(), b.clone());
+                let shared = match self.touching.get(&key) {
+                    Some(v) => *v,
+                    None => {
+                        let v = self.share_volume(a, b);
+                        self.touching.insert(key, v);
+                        v
+                    }
+                };
+                if shared {
+                    uf.join(i, j);
+                }
+            }
+        }
     }
 
     /// The settings.
@@ -405,23 +569,12 @@ impl Field {
         }
     }
 
-    /// Recomputes whether `station`'s turtle shares volume with each turtle
-    /// it can touch.
+    /// Forgets what was known of `station`'s turtle's overlaps, and tests
+    /// again what the overlap graph needs.
     fn refresh_pairs(&mut self, station: &str) {
         self.touching
             .retain(|(a, b), _| a.as_str() != station && b.as_str() != station);
-        let others: Vec<String> = self
-            .solids
-            .keys()
-            .filter(|n| n.as_str() != station)
-            .cloned()
-            .collect();
-        for o in others {
-            if self.balls_meet(station, &o) {
-                let shared = self.share_volume(station, &o);
-                self.touching.insert(Self::key(station, &o), shared);
-            }
-        }
+        self.complete_graph();
     }
 
     /// Whether the segment between two world points stays inside the union
@@ -432,17 +585,7 @@ impl Field {
             .values()
             .filter(|s| segment_meets_ball(a - s.position(), b - s.position(), s.reach))
             .collect();
-        if near.is_empty() {
-            return false;
-        }
-        let mut ts = vec![0.0, 1.0];
-        for s in &near {
-            s.crossings(a, b, &mut ts);
-        }
-        pieces(&mut ts).all(|t| {
-            let m = a + (b - a) * t;
-            near.iter().any(|s| s.contains(m))
-        })
+        walk_union(&near, a, b, 0.0)
     }
 
     /// The stations other than `owner` from which world point `end` is
@@ -452,16 +595,39 @@ impl Field {
     pub fn visible_from(&self, owner: &str, end: DVec3) -> Vec<String> {
         let reach_owner = self.solids.get(owner).map_or(0.0, |s| s.reach);
         let origin = position_of(&self.hh, owner);
-        self.solids
-            .iter()
-            .filter(|(n, s)| {
-                n.as_str() != owner
-                    && s.position().distance(origin) <= s.reach + reach_owner
-                    && s.position().distance(end) <= s.reach
-            })
-            .filter(|(_, s)| self.inside_union(s.position(), end))
-            .map(|(n, _)| n.clone())
-            .collect()
+        let mut out = Vec::new();
+        for (n, s) in &self.solids {
+            if n.as_str() == owner
+                || s.position().distance(origin) > s.reach + reach_owner
+                || s.position().distance(end) > s.reach
+            {
+                continue;
+            }
+            // From its own station a turtle is star-shaped: the sight line
+            // is inside it up to its surface that way.
+            let rel = end - s.position();
+            let len = rel.length();
+            if len == 0.0 {
+                continue;
+            }
+            let own = s.locator.radius(rel / len) / len;
+            if own >= 1.0 {
+                out.push(n.clone());
+                continue;
+            }
+            // Beyond it, other turtles must carry the sight line: those
+            // whose balls meet this station's ball (which holds the line).
+            let near: Vec<&Solid> = self
+                .solids
+                .values()
+                .filter(|o| o.position().distance(s.position()) <= o.reach + s.reach)
+                .filter(|o| segment_meets_ball(s.position() - o.position(), end - o.position(), o.reach))
+                .collect();
+            if walk_union(&near, s.position(), end, own) {
+                out.push(n.clone());
+            }
+        }
+        out
     }
 
     /// The extended hedgehogs: every splay of every station with a turtle,
@@ -494,34 +660,12 @@ impl Field {
     /// The components of the overlap graph (turtles joined when they share
     /// volume), each sorted, in name order.
     pub fn components(&self) -> Vec<Vec<String>> {
-        let names: Vec<&String> = self.solids.keys().collect();
-        let index: BTreeMap<&str, usize> = names
-            .iter()
-            .enumerate()
-            .map(|(i, n)| (n.as_str(), i))
-            .collect();
-        let mut parent: Vec<usize> = (0..names.len()).collect();
-        fn root(p: &mut [usize], mut i: usize) -> usize {
-            while p[i] != i {
-                p[i] = p[p[i]];
-                i = p[i];
-            }
-            i
-        }
-        for ((a, b), shared) in &self.touching {
-            if !shared {
-                continue;
-            }
-            let (Some(&i), Some(&j)) = (index.get(a.as_str()), index.get(b.as_str())) else {
-                continue;
-            };
-            let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
-            parent[ri] = rj;
-        }
+        let names: Vec<String> = self.solids.keys().cloned().collect();
+        let mut uf = UnionFind::new(&names, &self.touching);
         let mut parts: BTreeMap<usize, Vec<String>> = BTreeMap::new();
         for (i, n) in names.iter().enumerate() {
-            let r = root(&mut parent, i);
-            parts.entry(r).or_default().push(n.to_string());
+            let r = uf.root(i);
+            parts.entry(r).or_default().push(n.clone());
         }
         parts.into_values().collect()
     }
