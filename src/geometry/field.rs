@@ -593,6 +593,32 @@ impl Field {
     /// whose own shots reach that far (`end` within their turtle's ball),
     /// where the segment to `end` stays in the union of the turtles.
     pub fn visible_from(&self, owner: &str, end: DVec3) -> Vec<String> {
+        let near: BTreeMap<&str, Vec<&Solid>> = self
+            .solids
+            .keys()
+            .map(|n| (n.as_str(), self.ball_neighbours(n)))
+            .collect();
+        self.visible_with(owner, end, &near)
+    }
+
+    /// The solids whose balls meet station `name`'s turtle's ball (itself
+    /// included).
+    fn ball_neighbours(&self, name: &str) -> Vec<&Solid> {
+        let Some(me) = self.solids.get(name) else {
+            return Vec::new();
+        };
+        self.solids
+            .values()
+            .filter(|o| o.position().distance(me.position()) <= o.reach + me.reach)
+            .collect()
+    }
+
+    fn visible_with(
+        &self,
+        owner: &str,
+        end: DVec3,
+        near_of: &BTreeMap<&str, Vec<&Solid>>,
+    ) -> Vec<String> {
         let reach_owner = self.solids.get(owner).map_or(0.0, |s| s.reach);
         let origin = position_of(&self.hh, owner);
         let mut out = Vec::new();
@@ -617,13 +643,8 @@ impl Field {
             }
             // Beyond it, other turtles must carry the sight line: those
             // whose balls meet this station's ball (which holds the line).
-            let near: Vec<&Solid> = self
-                .solids
-                .values()
-                .filter(|o| o.position().distance(s.position()) <= o.reach + s.reach)
-                .filter(|o| segment_meets_ball(s.position() - o.position(), end - o.position(), o.reach))
-                .collect();
-            if walk_union(&near, s.position(), end, own) {
+            let near = near_of.get(n.as_str()).map_or(&[][..], |v| v.as_slice());
+            if walk_union(near, s.position(), end, own) {
                 out.push(n.clone());
             }
         }
@@ -643,8 +664,13 @@ impl Field {
                     .map(move |s| (h.station.as_str(), s.shot, h.position + s.vector))
             })
             .collect();
+        let near: BTreeMap<&str, Vec<&Solid>> = self
+            .solids
+            .keys()
+            .map(|n| (n.as_str(), self.ball_neighbours(n)))
+            .collect();
         let seen = parallel_map(&splays, |(station, shot, end)| {
-            let v = self.visible_from(station, *end);
+            let v = self.visible_with(station, *end, &near);
             (!v.is_empty()).then(|| Extension {
                 shot: *shot,
                 station: station.to_string(),

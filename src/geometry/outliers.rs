@@ -319,7 +319,7 @@ pub fn inside_other_turtles(
             }
             let rel = end - t.position;
             let dist = rel.length();
-            if dist == 0.0 {
+            if dist == 0.0 || dist + margin_m >= l.reach() {
                 continue;
             }
             let u = rel / dist;

@@ -382,6 +382,8 @@ pub struct Locator {
     cells: Vec<usize>,
     /// Faces through a wall station's own point (no cone).
     station_face: Vec<bool>,
+    /// The farthest vertex from the station.
+    reach: f64,
 }
 
 const CELLS: usize = 12;
@@ -421,7 +423,9 @@ impl Locator {
             .iter()
             .map(|v| v.iter().any(|&i| dirs[i] == DVec3::ZERO))
             .collect();
+        let reach = rel.iter().map(|v| v.length()).fold(0.0, f64::max);
         let mut loc = Locator {
+            reach,
             station_face,
             dirs,
             faces,
@@ -529,11 +533,19 @@ impl Locator {
             .collect()
     }
 
+    /// The radius of the ball around the station that holds the turtle.
+    pub fn reach(&self) -> f64 {
+        self.reach
+    }
+
     /// Whether a point relative to the station is inside the turtle.
     pub fn contains_rel(&self, p: DVec3) -> bool {
         let len = p.length();
         if len == 0.0 {
             return true;
+        }
+        if len > self.reach {
+            return false;
         }
         len <= self.radius(p / len)
     }
@@ -627,8 +639,8 @@ fn overlap_samples(
     first: bool,
 ) -> f64 {
     const SHELLS: usize = 8;
-    let ra = la.rel.iter().map(|v| v.length()).fold(0.0, f64::max);
-    let rb = lb.rel.iter().map(|v| v.length()).fold(0.0, f64::max);
+    let ra = la.reach;
+    let rb = lb.reach;
     let axis = b.position - a.position;
     let d = axis.length();
     if d > ra + rb || samples == 0 {
