@@ -7,6 +7,7 @@
 
 pub mod daemon;
 pub mod decode;
+pub mod export;
 pub mod geometry;
 pub mod import;
 pub mod store;

@@ -111,6 +111,31 @@ enum Commands {
         #[arg(long)]
         trip: Option<String>,
     },
+    /// Export trips: PMLS input, hedgehogs, turtles, point clouds, or a Survex, Therion,
+    /// Compass, TopoDroid or PocketTopo survey file.
+    #[command(group(clap::ArgGroup::new("which").args(["trip", "day", "all"])))]
+    Export {
+        /// The station log.
+        #[arg(long, value_name = "FILE")]
+        db: std::path::PathBuf,
+        /// The trip (default: the newest).
+        #[arg(long)]
+        trip: Option<String>,
+        /// Every trip of that day.
+        #[arg(long, value_name = "YYYY-MM-DD")]
+        day: Option<String>,
+        /// Every trip.
+        #[arg(long)]
+        all: bool,
+        /// pmls, hedgehogs-json, hedgehogs-off, turtles-ply, turtles-obj, turtles-stl,
+        /// points-ply, points-xyz, points-las, survex, therion, compass, topodroid-csv,
+        /// pockettopo-txt.
+        #[arg(long, value_name = "FMT")]
+        format: String,
+        /// The file to write (a folder for pmls and turtles-*).
+        #[arg(long, value_name = "PATH")]
+        out: std::path::PathBuf,
+    },
 }
 
 #[derive(clap::Args)]
@@ -366,6 +391,36 @@ fn run() -> anyhow::Result<ExitCode> {
                     None => println!("no scan run was open in trip {:?}", t.details.name),
                 }
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Commands::Export {
+            db,
+            trip,
+            day,
+            all,
+            format,
+            out,
+        } => {
+            use hedgehog::export::{Format, Selection, export};
+            let format: Format = format.parse()?;
+            let selection = match (trip, day, all) {
+                (Some(t), _, _) => Selection::Trip(t),
+                (_, Some(d), _) => Selection::Day(d),
+                (_, _, true) => Selection::All,
+                _ => {
+                    let store = hedgehog::store::Store::open_read_only(&db)
+                        .with_context(|| format!("opening the station log {}", db.display()))?;
+                    Selection::Trip(pick_trip(&store, &db, None)?.details.name)
+                }
+            };
+            let s = export(&db, &selection, format, &out)?;
+            for f in &s.files {
+                println!("wrote {}", f.display());
+            }
+            println!(
+                "{format}: {} trip(s), {} station(s), {} shot(s) of which {} splay(s)",
+                s.trips, s.stations, s.shots, s.splays
+            );
             Ok(ExitCode::SUCCESS)
         }
         Commands::Import {

@@ -1,0 +1,1070 @@
+//! Export of trips from the station log: the PMLS input for surface
+//! reconstruction, hedgehogs, turtles and point clouds for 3D tools, and
+//! the survey files of Survex, Therion, Compass, TopoDroid and PocketTopo.
+//!
+//! What it does:
+//!
+//! - [`export`] opens the station log read-only, picks the trips
+//!   ([`Selection`]), reads every shot that is not deleted and the survey
+//!   model Hedgehog draws ([`Snapshot`], [`Hedgehogs`], [`Turtle`]), renders
+//!   the whole export in memory, then writes it: each file to a temporary
+//!   file beside its destination, synced, then renamed over it. If anything
+//!   fails before the renames, every temporary file is removed and no
+//!   destination is touched; nothing half-written is ever left under a
+//!   destination name.
+//! - Readings are written as read (azimuth without declination; the trip's
+//!   declination is stated so the tool applies it), with every digit the
+//!   station log holds: numbers are printed in the shortest form that reads
+//!   back to the same `f64`. Where a format has no metres (Compass stores
+//!   feet) or only single precision (STL), the conversion is the only loss.
+//! - Survey coordinates (hedgehogs, turtles, points) are east, north, up in
+//!   metres, declination applied, each trip's origin station at (0, 0, 0):
+//!   the coordinates `hedgehog stations` prints.
+//! - Legs are written as their individual shots, in the order taken. A
+//!   backsight shot (the reverse bit of an X310) is written from the station
+//!   it was read at, so every format sees the reading as a foresight.
+//!   Zero-shots (a shot from a station to itself: the wall normal) go into
+//!   the formats that know them (PMLS, TopoDroid, PocketTopo, JSON) and are
+//!   comments elsewhere. Shots not yet placed at any station are left out,
+//!   as the survey model leaves them out.
+//! - Station names are case-sensitive everywhere (`A1` and `a1` are two
+//!   stations). Each survey tool's name rules are in its module: [`survex`]
+//!   and [`therion`] keep names such as `1.10` as they are and escape other
+//!   characters reversibly as `+XX`; [`compass`] refuses names over 12
+//!   characters with an error naming the station.
+//!
+//! What it does not do: no reconstruction (the PMLS pipeline does that from
+//! the `pmls` export), no extended hedgehogs as points (PMLS finds which
+//! stations see which splays by ray casting; the JSON lists each station's
+//! neighbours instead), no LRUD (the formats' passage columns are left
+//! empty or marked missing), and no merging of trips into one survey
+//! network: each trip keeps its own stations and origin.
+
+mod compass;
+mod hedgehogs;
+mod mesh;
+mod pmls;
+mod pockettopo;
+mod points;
+mod survex;
+mod therion;
+mod topodroid;
+
+use std::collections::{BTreeSet, HashMap};
+use std::fmt;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::geometry::hedgehog::Hedgehogs;
+use crate::store::{ShotRowId, StationId, Store, StoreError, Trip};
+use crate::survey::snapshot::Snapshot;
+
+#[cfg(doc)]
+use crate::geometry::turtle::Turtle;
+
+/// What to write.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Format {
+    /// PMLS input: `main.csv` and one `<id>.csv` per trip (a folder).
+    Pmls,
+    /// Hedgehogs as JSON: stations, splay ends, neighbours.
+    HedgehogsJson,
+    /// Hedgehogs as an OFF point set: each station, then its splay ends.
+    HedgehogsOff,
+    /// Turtles as binary PLY meshes, one file per station (a folder).
+    TurtlesPly,
+    /// Turtles as OBJ meshes, one file per station (a folder).
+    TurtlesObj,
+    /// Turtles as binary STL meshes, one file per station (a folder).
+    TurtlesStl,
+    /// Splay ends as a binary PLY point cloud.
+    PointsPly,
+    /// Splay ends as an XYZ text point cloud.
+    PointsXyz,
+    /// Splay ends as a LAS 1.2 point cloud.
+    PointsLas,
+    /// Survex `.svx`.
+    Survex,
+    /// Therion `.th` centreline.
+    Therion,
+    /// Compass `.dat`.
+    Compass,
+    /// TopoDroid CSV export.
+    TopodroidCsv,
+    /// PocketTopo text export.
+    PockettopoTxt,
+}
+
+impl Format {
+    /// Every format, in the order the menu lists them.
+    pub const ALL: [Format; 14] = [
+        Format::Pmls,
+        Format::HedgehogsJson,
+        Format::HedgehogsOff,
+        Format::TurtlesPly,
+        Format::TurtlesObj,
+        Format::TurtlesStl,
+        Format::PointsPly,
+        Format::PointsXyz,
+        Format::PointsLas,
+        Format::Survex,
+        Format::Therion,
+        Format::Compass,
+        Format::TopodroidCsv,
+        Format::PockettopoTxt,
+    ];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Pmls => "pmls",
+            Format::HedgehogsJson => "hedgehogs-json",
+            Format::HedgehogsOff => "hedgehogs-off",
+            Format::TurtlesPly => "turtles-ply",
+            Format::TurtlesObj => "turtles-obj",
+            Format::TurtlesStl => "turtles-stl",
+            Format::PointsPly => "points-ply",
+            Format::PointsXyz => "points-xyz",
+            Format::PointsLas => "points-las",
+            Format::Survex => "survex",
+            Format::Therion => "therion",
+            Format::Compass => "compass",
+            Format::TopodroidCsv => "topodroid-csv",
+            Format::PockettopoTxt => "pockettopo-txt",
+        }
+    }
+
+    /// Whether the output path is a folder (several files).
+    pub fn writes_folder(self) -> bool {
+        matches!(
+            self,
+            Format::Pmls | Format::TurtlesPly | Format::TurtlesObj | Format::TurtlesStl
+        )
+    }
+
+    /// The usual file extension (of the files inside, for folder formats:
+    /// "" for PMLS, whose folder holds `.csv` files named by the format).
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Pmls => "",
+            Format::HedgehogsJson => "json",
+            Format::HedgehogsOff => "off",
+            Format::TurtlesPly | Format::PointsPly => "ply",
+            Format::TurtlesObj => "obj",
+            Format::TurtlesStl => "stl",
+            Format::PointsXyz => "xyz",
+            Format::PointsLas => "las",
+            Format::Survex => "svx",
+            Format::Therion => "th",
+            Format::Compass => "dat",
+            Format::TopodroidCsv => "csv",
+            Format::PockettopoTxt => "txt",
+        }
+    }
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Format {
+    type Err = ExportError;
+    fn from_str(s: &str) -> Result<Format, ExportError> {
+        Format::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| ExportError::UnknownFormat {
+                given: s.to_string(),
+                valid: Format::ALL
+                    .iter()
+                    .map(|f| f.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+}
+
+/// Which trips to export.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Selection {
+    /// The trip of that name.
+    Trip(String),
+    /// Every trip dated that day (`YYYY-MM-DD`; trip dates written
+    /// `YYYY.MM.DD` or `YYYY/MM/DD` match too).
+    Day(String),
+    /// Every trip.
+    All,
+}
+
+/// What an export wrote.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ExportSummary {
+    /// The files written (final paths).
+    pub files: Vec<PathBuf>,
+    /// Trips exported.
+    pub trips: usize,
+    /// Stations written (with a position, for the geometric formats).
+    pub stations: usize,
+    /// Shots written (legs' shots, splays and zero-shots).
+    pub shots: usize,
+    /// Of them, splays.
+    pub splays: usize,
+}
+
+/// Why an export failed. Nothing is written then.
+#[non_exhaustive]
+#[derive(thiserror::Error, Debug)]
+pub enum ExportError {
+    /// The format name is not one of ours.
+    #[error("unknown export format {given:?}; the formats are: {valid}")]
+    UnknownFormat {
+        /// What was asked for.
+        given: String,
+        /// The valid names.
+        valid: String,
+    },
+    /// The station log could not be read.
+    #[error("{path}: {source}")]
+    Store {
+        /// The station log.
+        path: PathBuf,
+        /// What the store said.
+        source: StoreError,
+    },
+    /// No trip of that name.
+    #[error("{db}: no trip named {name:?} (trips: {known})")]
+    NoSuchTrip {
+        /// The station log.
+        db: PathBuf,
+        /// The name asked for.
+        name: String,
+        /// The trips there are.
+        known: String,
+    },
+    /// `--day` is not a date.
+    #[error("day {0:?} is not a date: write it YYYY-MM-DD")]
+    BadDay(String),
+    /// No trip on that day.
+    #[error("{db}: no trip on {day} (trip dates: {known})")]
+    NoTripOnDay {
+        /// The station log.
+        db: PathBuf,
+        /// The day.
+        day: String,
+        /// The dates there are.
+        known: String,
+    },
+    /// The station log holds no trip.
+    #[error("{0}: no trips yet")]
+    NoTrips(PathBuf),
+    /// The trip has no shot to export.
+    #[error("trip {0:?} has no shots to export (none stored, or all deleted)")]
+    EmptyTrip(String),
+    /// Every selected trip is empty.
+    #[error("the selected trips have no shots to export: {0}")]
+    EmptySelection(String),
+    /// The format holds one trip only.
+    #[error("{format} holds one trip, but {n} trips have shots ({trips}); pick one with --trip")]
+    ManyTrips {
+        /// The format.
+        format: Format,
+        /// How many.
+        n: usize,
+        /// Their names.
+        trips: String,
+    },
+    /// A station name the format cannot hold.
+    #[error("{format}: trip {trip:?}, station {station:?}: {why}")]
+    StationName {
+        /// The format.
+        format: Format,
+        /// The trip.
+        trip: String,
+        /// The station.
+        station: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// The format would be empty (no turtle closes, no splay).
+    #[error("{format}: nothing to write: {why}")]
+    NothingToWrite {
+        /// The format.
+        format: Format,
+        /// Why.
+        why: String,
+    },
+    /// The output path is of the wrong kind.
+    #[error("{path}: {why}")]
+    BadOutput {
+        /// The path.
+        path: PathBuf,
+        /// What is wrong.
+        why: String,
+    },
+    /// Writing failed; nothing was left behind.
+    #[error("writing {path}: {source}; nothing was written")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A turtle mesh failed its closedness check (a bug; nothing written).
+    #[error("turtle of station {station:?} (trip {trip:?}) is not watertight: {why}")]
+    OpenMesh {
+        /// The trip.
+        trip: String,
+        /// The station.
+        station: String,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+/// Opens the station log read-only and writes the export (temp file + rename: nothing half-done).
+pub fn export(
+    db: &Path,
+    selection: &Selection,
+    format: Format,
+    out: &Path,
+) -> Result<ExportSummary, ExportError> {
+    let store_err = |source| ExportError::Store {
+        path: db.to_path_buf(),
+        source,
+    };
+    let mut store = Store::open_read_only(db).map_err(store_err)?;
+    let trips = select(&store, db, selection)?;
+    let mut data = Vec::new();
+    let mut empty = Vec::new();
+    for t in trips {
+        let d = TripData::load(&mut store, t).map_err(store_err)?;
+        if d.shots.is_empty() {
+            empty.push(d.trip.details.name.clone());
+        } else {
+            data.push(d);
+        }
+    }
+    if data.is_empty() {
+        return Err(match selection {
+            Selection::Trip(name) => ExportError::EmptyTrip(name.clone()),
+            _ => ExportError::EmptySelection(quoted(&empty)),
+        });
+    }
+    check_output(out, format)?;
+    let rendered = render(&data, format, db)?;
+    let files = commit(out, format.writes_folder(), &rendered.files)?;
+    Ok(ExportSummary {
+        files,
+        trips: data.len(),
+        stations: rendered.stations,
+        shots: rendered.shots,
+        splays: rendered.splays,
+    })
+}
+
+/// An export rendered in memory.
+pub(crate) struct Rendered {
+    /// File names (relative to the output folder; "" for a single file) and
+    /// their bytes.
+    pub files: Vec<(String, Vec<u8>)>,
+    pub stations: usize,
+    pub shots: usize,
+    pub splays: usize,
+}
+
+impl Rendered {
+    /// One file, counting the shots and stations of the survey formats.
+    fn survey_file(bytes: Vec<u8>, trips: &[TripData]) -> Rendered {
+        Rendered {
+            files: vec![(String::new(), bytes)],
+            stations: trips.iter().map(|t| t.station_count()).sum(),
+            shots: trips.iter().map(|t| t.shots.len()).sum(),
+            splays: trips.iter().map(|t| t.splay_count()).sum(),
+        }
+    }
+}
+
+fn render(trips: &[TripData], format: Format, db: &Path) -> Result<Rendered, ExportError> {
+    let header = Header::new(db);
+    let one = |format| -> Result<&TripData, ExportError> {
+        match trips {
+            [t] => Ok(t),
+            _ => Err(ExportError::ManyTrips {
+                format,
+                n: trips.len(),
+                trips: quoted(
+                    &trips
+                        .iter()
+                        .map(|t| t.trip.details.name.clone())
+                        .collect::<Vec<_>>(),
+                ),
+            }),
+        }
+    };
+    Ok(match format {
+        Format::Pmls => pmls::render(trips)?,
+        Format::HedgehogsJson => hedgehogs::json(trips, &header),
+        Format::HedgehogsOff => hedgehogs::off(trips, &header),
+        Format::TurtlesPly | Format::TurtlesObj | Format::TurtlesStl => {
+            mesh::render(trips, format, &header)?
+        }
+        Format::PointsPly | Format::PointsXyz | Format::PointsLas => {
+            points::render(trips, format, &header)?
+        }
+        Format::Survex => Rendered::survey_file(survex::render(trips, &header)?, trips),
+        Format::Therion => Rendered::survey_file(therion::render(trips, &header)?, trips),
+        Format::Compass => {
+            let t = one(format)?;
+            Rendered::survey_file(compass::render(t, &header)?, trips)
+        }
+        Format::TopodroidCsv => {
+            let t = one(format)?;
+            Rendered::survey_file(topodroid::render(t, &header)?, trips)
+        }
+        Format::PockettopoTxt => {
+            let t = one(format)?;
+            Rendered::survey_file(pockettopo::render(t, &header)?, trips)
+        }
+    })
+}
+
+/// What every file says about where it came from.
+pub(crate) struct Header {
+    /// "Hedgehog 0.1.0".
+    pub program: String,
+    /// The station log's file name.
+    pub source: String,
+    /// When (UTC, ISO 8601).
+    pub at: String,
+}
+
+impl Header {
+    fn new(db: &Path) -> Header {
+        Header {
+            program: format!("Hedgehog {}", env!("CARGO_PKG_VERSION")),
+            source: db
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            at: crate::store::now_utc(),
+        }
+    }
+
+    /// "Hedgehog 0.1.0 export of log.sqlite, 2026-12-13T…".
+    pub fn line(&self) -> String {
+        format!(
+            "{} export of {}, {}",
+            self.program,
+            one_line(&self.source),
+            self.at
+        )
+    }
+}
+
+// ---- what is exported ---------------------------------------------------
+
+/// What a shot is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Kind {
+    /// A leg shot (between two stations).
+    Leg,
+    /// A splay.
+    Splay,
+    /// A shot from a station to itself.
+    ZeroShot,
+}
+
+/// One shot to export.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Shot {
+    /// Row id in the station log.
+    pub id: ShotRowId,
+    /// The station the reading was taken at.
+    pub from: String,
+    /// The station it reaches (a leg or zero-shot).
+    pub to: Option<String>,
+    pub kind: Kind,
+    pub distance_m: f64,
+    /// Azimuth as read (no declination).
+    pub azimuth_deg: f64,
+    pub inclination_deg: f64,
+}
+
+/// A trip ready to write.
+pub(crate) struct TripData {
+    pub trip: Trip,
+    /// Every shot not deleted and placed at a station, in the order stored.
+    pub shots: Vec<Shot>,
+    /// The survey model.
+    pub snapshot: Snapshot,
+    /// Hedgehogs of the survey model.
+    pub hedgehogs: Hedgehogs,
+    /// The station at (0, 0, 0).
+    pub origin: String,
+    /// Stations the tools must fix at (0, 0, 0) to see what Hedgehog sees:
+    /// the origin and the first station of every piece of the leg network
+    /// not joined to it (Hedgehog places each there), then stations with
+    /// shots but no leg (Hedgehog cannot place them; fixed so the tools
+    /// accept the file). Only stations the shots name.
+    pub fixed: Vec<String>,
+}
+
+impl TripData {
+    fn load(store: &mut Store, trip: Trip) -> Result<TripData, StoreError> {
+        let snapshot = Snapshot::load(store, trip.id)?;
+        let rows = store.shots_after(Some(trip.id), ShotRowId(0))?;
+        let name = |id: Option<StationId>| id.and_then(|i| snapshot.stations.get(&i).cloned());
+        let mut shots = Vec::new();
+        for r in &rows {
+            if r.deleted {
+                continue;
+            }
+            let Some(from) = name(r.from_station) else {
+                continue;
+            };
+            let to = name(r.to_station);
+            let (from, to, kind) = match to {
+                Some(to) if to == from => (from, Some(to), Kind::ZeroShot),
+                // A backsight was read at the to-station toward the from-station.
+                Some(to) if r.backsight => (to, Some(from), Kind::Leg),
+                Some(to) => (from, Some(to), Kind::Leg),
+                None => (from, None, Kind::Splay),
+            };
+            shots.push(Shot {
+                id: r.id,
+                from,
+                to,
+                kind,
+                distance_m: r.distance_m,
+                azimuth_deg: r.azimuth_deg,
+                inclination_deg: r.inclination_deg,
+            });
+        }
+        let hedgehogs = Hedgehogs::from_snapshot(&snapshot);
+        let (origin, fixed) = fixed_stations(&snapshot, &shots);
+        Ok(TripData {
+            trip,
+            shots,
+            snapshot,
+            hedgehogs,
+            origin,
+            fixed,
+        })
+    }
+
+    /// Names of the stations the shots name, in order of first mention.
+    pub fn station_names(&self) -> Vec<&str> {
+        let mut seen = BTreeSet::new();
+        let mut out = Vec::new();
+        for s in &self.shots {
+            for n in std::iter::once(s.from.as_str()).chain(s.to.as_deref()) {
+                if seen.insert(n) {
+                    out.push(n);
+                }
+            }
+        }
+        out
+    }
+
+    fn station_count(&self) -> usize {
+        self.station_names().len()
+    }
+
+    fn splay_count(&self) -> usize {
+        self.shots.iter().filter(|s| s.kind == Kind::Splay).count()
+    }
+
+    /// The trip's date as (year, month, day), if it reads as one.
+    pub fn date(&self) -> Option<(i32, u32, u32)> {
+        parse_date(&self.trip.details.date)
+    }
+}
+
+/// The origin as the survey model picks it, and the stations to fix (see
+/// [`TripData::fixed`]): the survey model's network placement, repeated.
+fn fixed_stations(snap: &Snapshot, shots: &[Shot]) -> (String, Vec<String>) {
+    let origin = if snap.stations.values().any(|n| n == "0") {
+        "0".to_string()
+    } else {
+        snap.stations
+            .values()
+            .next()
+            .cloned()
+            .unwrap_or_else(|| "0".into())
+    };
+    // Stations in order of first appearance in the legs, as the adjustment
+    // numbers them; pieces by union-find.
+    let mut index: HashMap<&str, usize> = HashMap::new();
+    let mut names: Vec<&str> = Vec::new();
+    for l in &snap.legs {
+        for n in [l.from.as_str(), l.to.as_str()] {
+            if !index.contains_key(n) {
+                index.insert(n, names.len());
+                names.push(n);
+            }
+        }
+    }
+    let mut parent: Vec<usize> = (0..names.len()).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for l in &snap.legs {
+        let (a, b) = (
+            find(&mut parent, index[l.from.as_str()]),
+            find(&mut parent, index[l.to.as_str()]),
+        );
+        parent[a] = b;
+    }
+    let named: BTreeSet<&str> = shots
+        .iter()
+        .flat_map(|s| std::iter::once(s.from.as_str()).chain(s.to.as_deref()))
+        .collect();
+    let mut fixed = Vec::new();
+    let mut rooted = BTreeSet::new();
+    let first = index.get(origin.as_str()).copied().unwrap_or(0);
+    for i in std::iter::once(first).chain(0..names.len()) {
+        if i >= names.len() {
+            break;
+        }
+        if rooted.insert(find(&mut parent, i)) {
+            fixed.push(names[i].to_string());
+        }
+    }
+    if names.is_empty() && named.contains(origin.as_str()) {
+        fixed.push(origin.clone());
+    }
+    for n in &named {
+        if !snap.coordinates.positions.contains_key(*n) && !fixed.iter().any(|f| f == n) {
+            fixed.push(n.to_string());
+        }
+    }
+    (origin, fixed)
+}
+
+fn select(store: &Store, db: &Path, selection: &Selection) -> Result<Vec<Trip>, ExportError> {
+    let store_err = |source| ExportError::Store {
+        path: db.to_path_buf(),
+        source,
+    };
+    let all = store.trips().map_err(store_err)?;
+    if all.is_empty() {
+        return Err(ExportError::NoTrips(db.to_path_buf()));
+    }
+    match selection {
+        Selection::All => Ok(all),
+        Selection::Trip(name) => match all.iter().find(|t| &t.details.name == name) {
+            Some(t) => Ok(vec![t.clone()]),
+            None => Err(ExportError::NoSuchTrip {
+                db: db.to_path_buf(),
+                name: name.clone(),
+                known: quoted(
+                    &all.iter()
+                        .map(|t| t.details.name.clone())
+                        .collect::<Vec<_>>(),
+                ),
+            }),
+        },
+        Selection::Day(day) => {
+            let want = match parse_date(day) {
+                Some(d)
+                    if day.len() == 10
+                        && day.as_bytes()[4] == b'-'
+                        && day.as_bytes()[7] == b'-' =>
+                {
+                    d
+                }
+                _ => return Err(ExportError::BadDay(day.clone())),
+            };
+            let on: Vec<Trip> = all
+                .iter()
+                .filter(|t| parse_date(&t.details.date) == Some(want))
+                .cloned()
+                .collect();
+            if on.is_empty() {
+                let dates: BTreeSet<String> = all.iter().map(|t| t.details.date.clone()).collect();
+                return Err(ExportError::NoTripOnDay {
+                    db: db.to_path_buf(),
+                    day: day.clone(),
+                    known: quoted(&dates.into_iter().collect::<Vec<_>>()),
+                });
+            }
+            Ok(on)
+        }
+    }
+}
+
+// ---- small helpers shared by the formats --------------------------------
+
+/// A number in the shortest form that reads back to the same `f64`, never
+/// in exponent notation, `-0` written `0`.
+pub(crate) fn num(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_string()
+    } else {
+        format!("{x}")
+    }
+}
+
+/// A date as surveyors write it (`2022.01.29`, `2022-01-29`, `2022/1/29`,
+/// a leading ISO timestamp), as (year, month, day).
+pub(crate) fn parse_date(s: &str) -> Option<(i32, u32, u32)> {
+    let s = s.trim();
+    let s = s.split(['T', ' ']).next().unwrap_or(s);
+    let parts: Vec<&str> = s.split(['.', '-', '/']).collect();
+    if parts.len() != 3
+        || parts
+            .iter()
+            .any(|p| p.is_empty() || !p.bytes().all(|b| b.is_ascii_digit()))
+    {
+        return None;
+    }
+    if parts[0].len() != 4 {
+        return None;
+    }
+    let y: i32 = parts[0].parse().ok()?;
+    let m: u32 = parts[1].parse().ok()?;
+    let d: u32 = parts[2].parse().ok()?;
+    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    let days = match m {
+        1 | 3 | 5 | 7 | 8 | 10 | 12 => 31,
+        4 | 6 | 9 | 11 => 30,
+        2 if leap => 29,
+        2 => 28,
+        _ => return None,
+    };
+    ((1..=days).contains(&d)).then_some((y, m, d))
+}
+
+/// Names as a quoted list.
+fn quoted(names: &[String]) -> String {
+    if names.is_empty() {
+        return "none".into();
+    }
+    names
+        .iter()
+        .map(|n| format!("{n:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Text on one line (newlines and tabs become spaces).
+pub(crate) fn one_line(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .collect()
+}
+
+/// Escapes a name for the survey tools: ASCII letters, digits, `_`, `-` and
+/// `.` stay; every other byte of its UTF-8 (`+` too) becomes `+XX` (two
+/// lowercase hex digits); a name that is a lone `-` (the splay marker)
+/// becomes `+2d`. Reversible: see [`unescape_name`].
+pub(crate) fn escape_name(name: &str) -> String {
+    if name == "-" {
+        return "+2d".into();
+    }
+    let mut out = String::with_capacity(name.len());
+    for b in name.bytes() {
+        if b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.') {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("+{b:02x}"));
+        }
+    }
+    out
+}
+
+/// Reverses [`escape_name`].
+pub fn unescape_name(escaped: &str) -> Option<String> {
+    let b = escaped.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'+' {
+            let hex = escaped.get(i + 1..i + 3)?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+/// A survey identifier (`*begin`, `survey`): letters, digits and `_` only,
+/// unique among `taken`.
+pub(crate) fn survey_id(name: &str, taken: &mut BTreeSet<String>) -> String {
+    let mut base: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if base.is_empty() || !base.as_bytes()[0].is_ascii_alphabetic() {
+        base.insert(0, 't');
+    }
+    let mut id = base.clone();
+    let mut k = 2;
+    while !taken.insert(id.clone()) {
+        id = format!("{base}_{k}");
+        k += 1;
+    }
+    id
+}
+
+/// A file name for a station (or trip) inside an export folder.
+pub(crate) fn file_stem(name: &str) -> String {
+    let e = escape_name(name);
+    match e.strip_prefix('.') {
+        Some(rest) => format!("+2e{rest}"),
+        None => e,
+    }
+}
+
+/// The order survey tools should read a trip's shots in so that each leg
+/// shot stays an observation of its own. Survex (and Therion, which uses
+/// its engine) averages a leg repeated on consecutive lines into one leg
+/// with the variance of a single shot, while Hedgehog's adjustment weighs
+/// every shot; a repeated shot is therefore moved after the next shot that
+/// is not the same leg (usually a splay), keeping the order taken
+/// otherwise. Zero-shots do not count (they are comments there).
+pub(crate) fn tool_order(shots: &[Shot]) -> Vec<&Shot> {
+    let mut pending: std::collections::VecDeque<&Shot> = shots.iter().collect();
+    let mut out: Vec<&Shot> = Vec::with_capacity(shots.len());
+    let mut last: Option<(&str, &str)> = None;
+    fn pair(s: &Shot) -> Option<(&str, &str)> {
+        match (s.kind, s.to.as_deref()) {
+            (Kind::Leg, Some(t)) => Some((s.from.as_str(), t)),
+            _ => None,
+        }
+    }
+    while let Some(s) = pending.pop_front() {
+        if s.kind == Kind::ZeroShot {
+            out.push(s);
+            continue;
+        }
+        let p = pair(s);
+        if p.is_some() && p == last {
+            // Find the next shot that breaks the run.
+            if let Some(k) = pending
+                .iter()
+                .position(|o| o.kind != Kind::ZeroShot && pair(o) != p)
+            {
+                let Some(breaker) = pending.remove(k) else {
+                    continue;
+                };
+                pending.push_front(s);
+                last = pair(breaker);
+                out.push(breaker);
+                continue;
+            }
+        }
+        last = p;
+        out.push(s);
+    }
+    out
+}
+
+// ---- writing ------------------------------------------------------------
+
+fn check_output(out: &Path, format: Format) -> Result<(), ExportError> {
+    let bad = |why: String| ExportError::BadOutput {
+        path: out.to_path_buf(),
+        why,
+    };
+    match std::fs::metadata(out) {
+        Ok(m) if format.writes_folder() && !m.is_dir() => Err(bad(format!(
+            "{format} writes a folder of files, and this is a file"
+        ))),
+        Ok(m) if !format.writes_folder() && m.is_dir() => Err(bad(format!(
+            "is a folder; {format} writes one file: give its name"
+        ))),
+        _ => {
+            let parent = parent_dir(out);
+            match std::fs::metadata(&parent) {
+                Ok(m) if m.is_dir() => Ok(()),
+                Ok(_) => Err(bad(format!("{} is not a folder", parent.display()))),
+                Err(e) => Err(bad(format!(
+                    "folder {} cannot be used: {e}",
+                    parent.display()
+                ))),
+            }
+        }
+    }
+}
+
+fn parent_dir(p: &Path) -> PathBuf {
+    match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Writes the files: all to temporary files first, then renamed into place.
+fn commit(
+    out: &Path,
+    folder: bool,
+    files: &[(String, Vec<u8>)],
+) -> Result<Vec<PathBuf>, ExportError> {
+    let mut created_dir = false;
+    if folder && !out.exists() {
+        std::fs::create_dir(out).map_err(|source| ExportError::Io {
+            path: out.to_path_buf(),
+            source,
+        })?;
+        created_dir = true;
+    }
+    let targets: Vec<PathBuf> = files
+        .iter()
+        .map(|(name, _)| {
+            if folder {
+                out.join(name)
+            } else {
+                out.to_path_buf()
+            }
+        })
+        .collect();
+    let mut temps: Vec<PathBuf> = Vec::new();
+    let cleanup = |temps: &[PathBuf]| {
+        for t in temps {
+            let _ = std::fs::remove_file(t);
+        }
+        if created_dir {
+            let _ = std::fs::remove_dir(out);
+        }
+    };
+    for (k, ((_, bytes), target)) in files.iter().zip(&targets).enumerate() {
+        let name = target
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "export".into());
+        let temp =
+            parent_dir(target).join(format!(".{name}.hedgehog-{}-{k}.tmp", std::process::id()));
+        let r = (|| -> std::io::Result<()> {
+            let mut f = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&temp)?;
+            temps.push(temp.clone());
+            f.write_all(bytes)?;
+            f.sync_all()
+        })();
+        if let Err(source) = r {
+            cleanup(&temps);
+            return Err(ExportError::Io {
+                path: target.clone(),
+                source,
+            });
+        }
+    }
+    // Only files are replaced: a folder in the way is refused before any
+    // rename, so that the renames (within one folder, over files) all go.
+    for target in &targets {
+        if target.is_dir() {
+            cleanup(&temps);
+            return Err(ExportError::BadOutput {
+                path: target.clone(),
+                why: "is a folder: it cannot be replaced by the exported file".into(),
+            });
+        }
+    }
+    for (k, (temp, target)) in temps.iter().zip(&targets).enumerate() {
+        if let Err(source) = std::fs::rename(temp, target) {
+            cleanup(&temps[k..]);
+            return Err(ExportError::Io {
+                path: target.clone(),
+                source,
+            });
+        }
+    }
+    Ok(targets)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_escape_reversibly_and_keep_dots_and_case() {
+        for n in [
+            "1.10", "A1", "a1", "-1", "-", "Plöm 1", "a+b", "x_y", "%", "é@,",
+        ] {
+            let e = escape_name(n);
+            assert!(
+                e.bytes()
+                    .all(|b| b.is_ascii_alphanumeric() || b"_-.+".contains(&b)),
+                "{e}"
+            );
+            assert_eq!(unescape_name(&e).as_deref(), Some(n), "{n} -> {e}");
+        }
+        assert_eq!(escape_name("1.10"), "1.10");
+        assert_eq!(escape_name("-"), "+2d");
+        assert_ne!(escape_name("A1"), escape_name("a1"));
+    }
+
+    #[test]
+    fn numbers_keep_every_digit() {
+        for x in [
+            3.246,
+            90.0,
+            0.1 + 0.2,
+            1e-7,
+            123456.789,
+            -12.34,
+            71.19873046875,
+        ] {
+            assert_eq!(num(x).parse::<f64>().unwrap(), x);
+            assert!(!num(x).contains('e'), "{}", num(x));
+        }
+        assert_eq!(num(-0.0), "0");
+    }
+
+    #[test]
+    fn dates_as_surveyors_write_them() {
+        assert_eq!(parse_date("2022.01.29"), Some((2022, 1, 29)));
+        assert_eq!(parse_date("2008-01-01 "), Some((2008, 1, 1)));
+        assert_eq!(parse_date("2026-12-13T04:12:00.000Z"), Some((2026, 12, 13)));
+        assert_eq!(parse_date("2023-02-29"), None);
+        assert_eq!(parse_date("yesterday"), None);
+        assert_eq!(parse_date("29.01.2022"), None);
+    }
+
+    fn shot(id: i64, from: &str, to: Option<&str>) -> Shot {
+        Shot {
+            id: ShotRowId(id),
+            from: from.into(),
+            to: to.map(Into::into),
+            kind: match to {
+                None => Kind::Splay,
+                Some(t) if t == from => Kind::ZeroShot,
+                Some(_) => Kind::Leg,
+            },
+            distance_m: 1.0,
+            azimuth_deg: 0.0,
+            inclination_deg: 0.0,
+        }
+    }
+
+    #[test]
+    fn tool_order_never_puts_a_leg_shot_after_the_same_leg() {
+        let shots = vec![
+            shot(1, "A", Some("B")),
+            shot(2, "A", Some("B")),
+            shot(3, "A", Some("B")),
+            shot(4, "B", None),
+            shot(5, "B", None),
+            shot(6, "B", Some("C")),
+            shot(7, "B", Some("C")),
+            shot(8, "C", None),
+        ];
+        let order: Vec<i64> = tool_order(&shots).iter().map(|s| s.id.0).collect();
+        assert_eq!(order, vec![1, 4, 2, 5, 3, 6, 8, 7]);
+        let mut sorted = order.clone();
+        sorted.sort();
+        assert_eq!(sorted, (1..=8).collect::<Vec<_>>(), "every shot once");
+    }
+}

@@ -1,0 +1,149 @@
+//! Survex `.svx`: one `*begin`/`*end` block per trip, with its title,
+//! date, team, instruments, units and declination, its legs as their
+//! individual shots and its splays, read by `cavern` (Survex 1.4).
+//!
+//! Station names. Survex lowercases names and reads `.` as its survey
+//! separator, while Hedgehog's names are case-sensitive and often dotted
+//! (`1.10`, `2.601`). Each block therefore says `*case preserve`, moves the
+//! separator to `!` (`*set separator !`) and lets names hold `_ - . +`
+//! (`*set names _-.+`), so `1.10`, `A1` and `a1` are written as they are.
+//! Any other character (`!`, spaces, non-ASCII, `+` itself) is written
+//! `+XX`, the hex of each UTF-8 byte, and a station named `-` is `+2d`:
+//! reversible, see [`super::unescape_name`]. The `.3d` file cavern writes
+//! names stations `<block>.<name>` (its output separator is `.`).
+//!
+//! Splays go to anonymous wall stations: a bare `-` is one after
+//! `*alias station - ..` (without it, `-` would be one named station and
+//! every splay would end there), inside `*flags splay` … `*flags not splay`.
+//! Comments are `; ` on a line of their own. Zero-shots are comments (cavern
+//! refuses a leg from a station to itself).
+//!
+//! Positions. Hedgehog's coordinates are the least-squares fit of every leg
+//! shot, each with the same weight in every direction. So that cavern
+//! computes the same positions, the block sets the tape, compass and clino
+//! standard deviations to 1 µm and 1 µ° (each shot's error is then Survex's
+//! default position error alone, the same for every shot), and no two
+//! shots of one leg are on consecutive lines (cavern would average them
+//! into a single leg with one shot's weight): a repeated shot comes after
+//! the next splay or other leg. Delete the `*sd` lines to have cavern weigh
+//! the shots by its own instrument errors instead. The origin, and the
+//! first station of each piece of the network not joined to it, are fixed
+//! at (0, 0, 0) as Hedgehog places them (stations with shots but no leg
+//! too, so that cavern accepts the file).
+
+use std::collections::BTreeSet;
+
+use super::{
+    ExportError, Header, Kind, TripData, escape_name, num, one_line, survey_id, tool_order,
+};
+
+pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, ExportError> {
+    let mut out = String::new();
+    out.push_str(&format!("; {}\n", header.line()));
+    out.push_str(
+        "; Station names as in the station log (case kept, dots kept); other characters as +XX.\n",
+    );
+    let mut taken = BTreeSet::new();
+    for t in trips {
+        let d = &t.trip.details;
+        let id = survey_id(&d.name, &mut taken);
+        out.push('\n');
+        out.push_str(&format!("*begin {id}\n"));
+        out.push_str(&format!("*title \"{}\"\n", text(&d.name)));
+        out.push_str("*set separator !\n*set names _-.+\n*case preserve\n*alias station - ..\n");
+        match t.date() {
+            Some((y, m, day)) => out.push_str(&format!("*date {y:04}.{m:02}.{day:02}\n")),
+            None if !d.date.trim().is_empty() => {
+                out.push_str(&format!("; date as written: {}\n", one_line(&d.date)))
+            }
+            None => {}
+        }
+        for member in team(&d.team) {
+            out.push_str(&format!("*team \"{}\"\n", text(&member)));
+        }
+        if !d.instruments.trim().is_empty() {
+            out.push_str(&format!("*instrument insts \"{}\"\n", text(&d.instruments)));
+        }
+        if !d.comment.trim().is_empty() {
+            out.push_str(&format!("; {}\n", one_line(&d.comment)));
+        }
+        out.push_str("*units tape metres\n*units compass clino degrees\n");
+        out.push_str(&format!(
+            "*declination {} degrees\n",
+            num(d.declination_deg)
+        ));
+        out.push_str(
+            "; Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n",
+        );
+        out.push_str("*sd tape 0.000001 metres\n*sd compass clino 0.000001 degrees\n");
+        out.push_str("*data normal from to tape compass clino\n");
+        for f in &t.fixed {
+            let why = if *f == t.origin {
+                "the origin"
+            } else if t.snapshot.coordinates.positions.contains_key(f) {
+                "not joined to the origin by legs: Hedgehog places it at the origin"
+            } else {
+                "no leg: Hedgehog cannot place it; fixed at the origin"
+            };
+            out.push_str(&format!(
+                "*fix {} 0 0 0\n; {} is {why}\n",
+                escape_name(f),
+                one_line(f)
+            ));
+        }
+        let mut in_splays = false;
+        for s in tool_order(&t.shots) {
+            let line = |to: &str| {
+                format!(
+                    "{} {to} {} {} {}\n",
+                    escape_name(&s.from),
+                    num(s.distance_m),
+                    num(s.azimuth_deg),
+                    num(s.inclination_deg)
+                )
+            };
+            match s.kind {
+                Kind::Splay => {
+                    if !in_splays {
+                        out.push_str("*flags splay\n");
+                        in_splays = true;
+                    }
+                    out.push_str(&line("-"));
+                }
+                Kind::Leg => {
+                    if in_splays {
+                        out.push_str("*flags not splay\n");
+                        in_splays = false;
+                    }
+                    out.push_str(&line(&escape_name(s.to.as_deref().unwrap_or_default())));
+                }
+                Kind::ZeroShot => out.push_str(&format!(
+                    "; zero-shot (wall normal) at {}: {} {} {}\n",
+                    escape_name(&s.from),
+                    num(s.distance_m),
+                    num(s.azimuth_deg),
+                    num(s.inclination_deg)
+                )),
+            }
+        }
+        if in_splays {
+            out.push_str("*flags not splay\n");
+        }
+        out.push_str(&format!("*end {id}\n"));
+    }
+    Ok(out.into_bytes())
+}
+
+/// Text for a quoted Survex or Therion string.
+pub(crate) fn text(s: &str) -> String {
+    one_line(s).replace(['"', '\\'], "'")
+}
+
+/// Team members: the team text split at commas and semicolons.
+pub(crate) fn team(s: &str) -> Vec<String> {
+    s.split([',', ';'])
+        .map(str::trim)
+        .filter(|m| !m.is_empty())
+        .map(str::to_string)
+        .collect()
+}

@@ -1,0 +1,104 @@
+//! Therion `.th`: one `survey` per trip holding a `centreline` with its
+//! date, team, instruments, units, declination, legs as their individual
+//! shots and splays (`-`, the anonymous station, inside `flags splay`).
+//! Compiled by `therion` with a `thconfig` that sources the file.
+//!
+//! Station names are written as for Survex (see [`super::survex`]):
+//! Therion is case-sensitive and takes `1.10` as a name, and characters
+//! outside letters, digits, `_ - .` are written `+XX`. Survey identifiers
+//! are the trip name with other characters as `_` (the title keeps the
+//! name). Comments are `#`; zero-shots are comments.
+//!
+//! Positions: Therion computes them with Survex's engine, so the file
+//! takes the same care as the `.svx` (equal weight for every leg shot: tiny
+//! `sd` for length, compass and clino, and no shot of a leg right after
+//! another of the same leg; the origin and each unjoined piece fixed at
+//! (0, 0, 0)): its `.3d` matches cavern's and Hedgehog's coordinates.
+
+use std::collections::BTreeSet;
+
+use super::survex::{team, text};
+use super::{
+    ExportError, Header, Kind, TripData, escape_name, num, one_line, survey_id, tool_order,
+};
+
+pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, ExportError> {
+    let mut out = String::from("encoding utf-8\n");
+    out.push_str(&format!("# {}\n", header.line()));
+    let mut taken = BTreeSet::new();
+    for t in trips {
+        let d = &t.trip.details;
+        let id = survey_id(&d.name, &mut taken);
+        out.push('\n');
+        out.push_str(&format!("survey {id} -title \"{}\"\n", text(&d.name)));
+        if !d.comment.trim().is_empty() {
+            out.push_str(&format!("  # {}\n", one_line(&d.comment)));
+        }
+        out.push_str("  centreline\n");
+        match t.date() {
+            Some((y, m, day)) => out.push_str(&format!("    date {y:04}.{m:02}.{day:02}\n")),
+            None if !d.date.trim().is_empty() => {
+                out.push_str(&format!("    # date as written: {}\n", one_line(&d.date)))
+            }
+            None => {}
+        }
+        for member in team(&d.team) {
+            out.push_str(&format!("    team \"{}\"\n", text(&member)));
+        }
+        if !d.instruments.trim().is_empty() {
+            out.push_str(&format!(
+                "    instrument length compass clino \"{}\"\n",
+                text(&d.instruments)
+            ));
+        }
+        out.push_str("    units length meters\n    units compass clino degrees\n");
+        out.push_str(&format!(
+            "    declination {} degrees\n",
+            num(d.declination_deg)
+        ));
+        out.push_str("    # Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n");
+        out.push_str("    sd length 0.000001 meters\n    sd compass clino 0.000001 degrees\n");
+        out.push_str("    data normal from to length compass clino\n");
+        for f in &t.fixed {
+            out.push_str(&format!("    fix {} 0 0 0\n", escape_name(f)));
+        }
+        let mut in_splays = false;
+        for s in tool_order(&t.shots) {
+            let reading = format!(
+                "{} {} {}",
+                num(s.distance_m),
+                num(s.azimuth_deg),
+                num(s.inclination_deg)
+            );
+            match s.kind {
+                Kind::Splay => {
+                    if !in_splays {
+                        out.push_str("    flags splay\n");
+                        in_splays = true;
+                    }
+                    out.push_str(&format!("    {} - {reading}\n", escape_name(&s.from)));
+                }
+                Kind::Leg => {
+                    if in_splays {
+                        out.push_str("    flags not splay\n");
+                        in_splays = false;
+                    }
+                    out.push_str(&format!(
+                        "    {} {} {reading}\n",
+                        escape_name(&s.from),
+                        escape_name(s.to.as_deref().unwrap_or_default())
+                    ));
+                }
+                Kind::ZeroShot => out.push_str(&format!(
+                    "    # zero-shot (wall normal) at {}: {reading}\n",
+                    escape_name(&s.from)
+                )),
+            }
+        }
+        if in_splays {
+            out.push_str("    flags not splay\n");
+        }
+        out.push_str("  endcentreline\nendsurvey\n");
+    }
+    Ok(out.into_bytes())
+}

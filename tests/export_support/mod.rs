@@ -1,0 +1,176 @@
+//! Shared by the export tests: station logs to export (the ferenc survey
+//! from `../shared` when present, a synthetic cave, a small survey with
+//! every awkward name), and reading a trip's shots back.
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use distox_sim::synthetic::{CaveSpec, SyntheticCave};
+use hedgehog::store::{ImportedShot, NewTrip, ShotRowId, Store};
+use hedgehog::survey::snapshot::Snapshot;
+
+pub fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hedgehog-export-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+pub fn shared(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared")
+        .join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("{} not present: this part is skipped", p.display());
+        None
+    }
+}
+
+/// The ferenc survey imported into a new station log in `dir`.
+pub fn ferenc_db(dir: &Path) -> Option<PathBuf> {
+    let main = shared("data/pmls-ferenc/main.csv")?;
+    let db = dir.join("ferenc.sqlite");
+    let mut store = Store::open(&db).unwrap();
+    hedgehog::import::import(&mut store, hedgehog::import::Format::Pmls, &main, None).unwrap();
+    Some(db)
+}
+
+fn imported(from: &str, to: Option<&str>, d: f64, az: f64, inc: f64) -> ImportedShot {
+    ImportedShot {
+        from: from.into(),
+        to: to.map(Into::into),
+        distance_m: d,
+        azimuth_deg: az,
+        inclination_deg: inc,
+        raw: format!("{from} {to:?} {d} {az} {inc}").into_bytes(),
+        comment: String::new(),
+    }
+}
+
+/// A synthetic cave (10 stations, 150 splays each, triple-shot legs, a
+/// side passage) stored as trip "synthetic", with a declination of 4.5°.
+pub fn synthetic_db(dir: &Path) -> (PathBuf, SyntheticCave) {
+    let cave = CaveSpec {
+        seed: 7,
+        ..Default::default()
+    }
+    .generate()
+    .unwrap();
+    let db = dir.join("synthetic.sqlite");
+    let mut store = Store::open(&db).unwrap();
+    let trip = store
+        .create_trip(&NewTrip {
+            name: "synthetic".into(),
+            date: "2024-05-03".into(),
+            team: "A. Caver, B. Caver".into(),
+            declination_deg: 4.5,
+            instruments: "DistoX2 (simulated)".into(),
+            comment: "distox_sim synthetic cave, seed 7".into(),
+        })
+        .unwrap();
+    let shots: Vec<ImportedShot> = cave
+        .shots
+        .iter()
+        .map(|s| {
+            imported(
+                &s.from,
+                s.to.as_deref(),
+                s.distance_m,
+                s.azimuth_deg,
+                s.inclination_deg,
+            )
+        })
+        .collect();
+    store.import_shots(trip, "synthetic", &shots).unwrap();
+    (db, cave)
+}
+
+/// A small survey with the names that trip survey tools up: `1.10` and
+/// `2.601` (a dot), `A1` and `a1` (case), `-1`, `Plöm 2` (a space and a
+/// non-ASCII letter), a loop closed with a misclosure, a leg shot three
+/// times, three splays that must stay three points, a zero-shot, and a
+/// declination.
+pub fn awkward_db(dir: &Path) -> PathBuf {
+    let db = dir.join("awkward.sqlite");
+    let mut store = Store::open(&db).unwrap();
+    let trip = store
+        .create_trip(&NewTrip {
+            name: "Awkward names".into(),
+            date: "2025.07.14".into(),
+            team: "Kata; Zsolt".into(),
+            declination_deg: -3.25,
+            instruments: String::new(),
+            comment: String::new(),
+        })
+        .unwrap();
+    let shots = vec![
+        imported("0", Some("1.10"), 5.0, 10.0, 2.0),
+        imported("1.10", Some("A1"), 4.123, 95.5, -10.25),
+        imported("1.10", Some("A1"), 4.131, 95.1, -10.0),
+        imported("1.10", Some("A1"), 4.118, 95.9, -10.5),
+        imported("A1", None, 1.5, 0.0, 0.0),
+        imported("A1", None, 1.6, 120.0, 10.0),
+        imported("A1", None, 1.7, 240.0, -10.0),
+        imported("A1", Some("a1"), 3.0, 180.0, 0.0),
+        imported("a1", Some("a1"), 0.0, 270.0, 0.0),
+        imported("a1", Some("-1"), 2.5, 300.0, 30.0),
+        imported("-1", Some("Plöm 2"), 6.0, 280.0, 1.0),
+        imported("Plöm 2", Some("2.601"), 3.3, 190.0, -5.0),
+        // Back to 0: a loop that misses by some decimetres.
+        imported("2.601", Some("0"), 7.9, 190.0, -2.0),
+        imported("Plöm 2", None, 2.0, 45.0, 60.0),
+        imported("Plöm 2", None, 2.2, 90.0, -60.0),
+    ];
+    store.import_shots(trip, "test", &shots).unwrap();
+    db
+}
+
+/// A trip's shots that are not deleted, as (from, to, distance, azimuth,
+/// inclination), in the order stored.
+pub type ShotTuple = (String, Option<String>, f64, f64, f64);
+
+pub fn trip_shots(db: &Path, trip: &str) -> Vec<ShotTuple> {
+    let mut s = Store::open_read_only(db).unwrap();
+    let t = s.trip_by_name(trip).unwrap().unwrap();
+    let names: BTreeMap<_, _> = s.station_names(t.id).unwrap().into_iter().collect();
+    s.shots_after(Some(t.id), ShotRowId(0))
+        .unwrap()
+        .into_iter()
+        .filter(|r| !r.deleted)
+        .map(|r| {
+            (
+                names[&r.from_station.unwrap()].clone(),
+                r.to_station.map(|t| names[&t].clone()),
+                r.distance_m,
+                r.azimuth_deg,
+                r.inclination_deg,
+            )
+        })
+        .collect()
+}
+
+/// Hedgehog's own station coordinates of a trip.
+pub fn coordinates(db: &Path, trip: &str) -> BTreeMap<String, [f64; 3]> {
+    let mut s = Store::open_read_only(db).unwrap();
+    let t = s.trip_by_name(trip).unwrap().unwrap();
+    Snapshot::load(&mut s, t.id).unwrap().coordinates.positions
+}
+
+/// Runs `hedgehog export`; returns (exit code, stdout + stderr).
+pub fn cli_export(db: &Path, args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .arg("export")
+        .arg("--db")
+        .arg(db)
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
+    )
+}
