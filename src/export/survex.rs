@@ -4,7 +4,8 @@
 //!
 //! Station names. Survex lowercases names and reads `.` as its survey
 //! separator, while Hedgehog's names are case-sensitive and often dotted
-//! (`1.10`, `2.601`). Each block therefore says `*case preserve`, moves the
+//! (`1.10`, `2.601`). Each block therefore says `*case preserve` (the file says it before the first
+//! block, for the block names too), moves the
 //! separator to `!` (`*set separator !`) and lets names hold `_ - . +`
 //! (`*set names _-.+`), so `1.10`, `A1` and `a1` are written as they are.
 //! Any other character (`!`, spaces, non-ASCII, `+` itself) is written
@@ -43,6 +44,8 @@ pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, Exp
     out.push_str(
         "; Station names as in the station log (case kept, dots kept); other characters as +XX.\n",
     );
+    // Before the first *begin, so that the survey names keep their case too.
+    out.push_str("*case preserve\n");
     let mut taken = BTreeSet::new();
     for t in trips {
         let d = &t.trip.details;
@@ -50,7 +53,7 @@ pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, Exp
         out.push('\n');
         out.push_str(&format!("*begin {id}\n"));
         out.push_str(&format!("*title \"{}\"\n", text(&d.name)));
-        out.push_str("*set separator !\n*set names _-.+\n*case preserve\n*alias station - ..\n");
+        out.push_str("*set separator !\n*set names _-.+\n*alias station - ..\n");
         match t.date() {
             Some((y, m, day)) => out.push_str(&format!("*date {y:04}.{m:02}.{day:02}\n")),
             None if !d.date.trim().is_empty() => {
