@@ -255,7 +255,11 @@ fn unknown_format_lists_the_formats_and_writes_nothing() {
     for f in Format::ALL {
         assert!(msg.contains(f.name()), "{msg}");
         assert_eq!(f.name().parse::<Format>().unwrap(), f);
+        assert_eq!(f.extension().is_empty(), f.writes_folder(), "{f}");
     }
+    assert_eq!(Format::Survex.extension(), "svx");
+    assert_eq!(Format::PointsLas.extension(), "las");
+    assert!(Format::Pmls.writes_folder() && Format::TurtlesStl.writes_folder());
     let dir = temp("unknown");
     let db = awkward_db(&dir);
     let out = dir.join("x.svx");
@@ -481,8 +485,7 @@ fn las_header_and_points_read_back() {
 /// `float_roundtrip` feature) may miss the written number by an ulp; the
 /// file itself holds the shortest exact form (see the XYZ check below).
 fn same(a: &[f64], b: &[f64; 3]) -> bool {
-    a.len() == 3
-        && (0..3).all(|k| (a[k] - b[k]).abs() <= 2.0 * f64::EPSILON * b[k].abs().max(1.0))
+    a.len() == 3 && (0..3).all(|k| (a[k] - b[k]).abs() <= 2.0 * f64::EPSILON * b[k].abs().max(1.0))
 }
 
 #[test]
@@ -518,7 +521,10 @@ fn hedgehogs_json_and_point_files_hold_every_splay_end() {
             .iter()
             .map(|x| x.as_f64().unwrap())
             .collect();
-        assert!(same(&e0, &(h.position + h.splays[0].vector).to_array()), "{e0:?}");
+        assert!(
+            same(&e0, &(h.position + h.splays[0].vector).to_array()),
+            "{e0:?}"
+        );
         let nb: Vec<String> = st["neighbours"]
             .as_array()
             .unwrap()
@@ -601,6 +607,42 @@ fn survex_text_keeps_names_case_and_splays_apart() {
             !(w[0].starts_with("1.10 A1 ") && w[1].starts_with("1.10 A1 ")),
             "{w:?}"
         );
+    }
+}
+
+#[test]
+fn pmls_ties_every_piece_hedgehog_places_at_the_origin() {
+    let dir = temp("pmls-pieces");
+    let db = pieces_db(&dir);
+    let out = dir.join("pmls");
+    export(&db, &Selection::All, Format::Pmls, &out).unwrap();
+    let csv = std::fs::read_to_string(out.join("1.csv")).unwrap();
+    let ties: Vec<&str> = csv
+        .lines()
+        .filter(|l| l.split('|').nth(2) == Some("0"))
+        .collect();
+    assert_eq!(ties.len(), 3, "{csv}");
+    for (t, station) in ties.iter().zip(["A", "C", "E"]) {
+        assert!(t.ends_with(&format!("|0|{station}|0|0|0")), "{t}");
+    }
+    assert!(csv.contains("|B|B|0|90|0\n"), "the zero-shot: {csv}");
+    // PMLS reads one connected network with 0 at the origin: so does our importer.
+    let back = dir.join("back.sqlite");
+    import(&back, hedgehog::import::Format::Pmls, &out.join("main.csv"));
+    let c = coordinates(&back, "pieces");
+    assert_eq!(c.len(), 6, "A, B, C, D, E and 0: {c:?}");
+    let mut s = Store::open_read_only(&back).unwrap();
+    let t = s.trip_by_name("pieces").unwrap().unwrap();
+    assert!(
+        Snapshot::load(&mut s, t.id)
+            .unwrap()
+            .coordinates
+            .disconnected
+            .is_empty()
+    );
+    for (name, p) in coordinates(&db, "pieces") {
+        let q = c[&name];
+        assert!((0..3).all(|k| (q[k] - p[k]).abs() < 1e-9), "{name}: {q:?} {p:?}");
     }
 }
 

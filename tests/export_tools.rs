@@ -188,10 +188,18 @@ fn survex_and_therion(dir: &Path, db: &Path, trip: &str, survey: &str) {
     let cave = dump3d(dir, &file, Some(survey));
     let want = coordinates(db, trip);
     assert_close(&format!("cavern {trip}"), &want, &cave.stations, 0.01);
+    // Every station the shots name, no other (stations with no leg too).
+    let named: std::collections::BTreeSet<String> = trip_shots(db, trip)
+        .into_iter()
+        .flat_map(|s| std::iter::once(s.0).chain(s.1))
+        .collect();
     assert_eq!(
-        cave.stations.len(),
-        want.len(),
-        "no extra named stations: {log}"
+        cave.stations
+            .keys()
+            .cloned()
+            .collect::<std::collections::BTreeSet<_>>(),
+        named,
+        "{log}"
     );
     let splays = splays_in(db, trip);
     assert_eq!(cave.splays, splays, "every splay a splay leg");
@@ -425,5 +433,46 @@ fn laspy_reads_the_las_point_cloud() {
         for k in 0..3 {
             assert!((p[k] - e[k]).abs() <= 0.00005 + 1e-9, "{p:?} vs {e:?}");
         }
+    }
+}
+
+#[test]
+fn pieces_not_joined_by_legs_sit_where_hedgehog_puts_them_in_every_tool() {
+    let dir = temp("tools-pieces");
+    let db = pieces_db(&dir);
+    let want = coordinates(&db, "pieces");
+    assert_eq!(want["A"], [0.0; 3]);
+    assert_eq!(
+        want["C"], [0.0; 3],
+        "Hedgehog starts each piece at the origin"
+    );
+    assert!(
+        !want.contains_key("E"),
+        "E has no leg: Hedgehog cannot place it"
+    );
+    survex_and_therion(&dir, &db, "pieces", "pieces");
+    let cave = dump3d(&dir, &dir.join("pieces.3d"), Some("pieces"));
+    assert_eq!(
+        cave.stations["E"], [0.0; 3],
+        "fixed at the origin so cavern accepts it"
+    );
+    let svx = std::fs::read_to_string(dir.join("pieces.svx")).unwrap();
+    assert!(
+        svx.contains("; zero-shot (wall normal) at B: 0 90 0"),
+        "{svx}"
+    );
+
+    let dat = dir.join("pieces.dat");
+    export(&db, &Selection::All, Format::Compass, &dat).unwrap();
+    let (_, file) = cavern(&dir, &dat);
+    let got = dump3d(&dir, &file, None).stations;
+    let o = got["A"];
+    for (name, p) in want.iter().chain([(&"E".to_string(), &[0.0; 3])]) {
+        let q = got[name];
+        let d = (0..3)
+            .map(|k| (p[k] - (q[k] - o[k])).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(d <= 0.01, "compass: {name} at {q:?}, Hedgehog {p:?}");
     }
 }

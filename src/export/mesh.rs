@@ -69,7 +69,7 @@ pub(crate) fn render(
                 Format::TurtlesStl => stl(&mesh, &what),
                 _ => ply(&mesh, &what),
             };
-            files.push((format!("{stem}.{}", format.extension()), bytes));
+            files.push((format!("{stem}.{}", format.file_extension()), bytes));
             stations += 1;
             splays += h.splays.len();
         }

@@ -142,11 +142,20 @@ impl Format {
         )
     }
 
-    /// The usual file extension (of the files inside, for folder formats:
-    /// "" for PMLS, whose folder holds `.csv` files named by the format).
+    /// The usual file extension: "svx", "th", "dat", "csv", "ply", …; ""
+    /// for the formats that write a folder.
     pub fn extension(self) -> &'static str {
+        if self.writes_folder() {
+            return "";
+        }
+        self.file_extension()
+    }
+
+    /// The extension of the files written (inside the folder, for folder
+    /// formats; PMLS names its own `.csv` files).
+    pub(crate) fn file_extension(self) -> &'static str {
         match self {
-            Format::Pmls => "",
+            Format::Pmls => "csv",
             Format::HedgehogsJson => "json",
             Format::HedgehogsOff => "off",
             Format::TurtlesPly | Format::PointsPly => "ply",

@@ -174,3 +174,29 @@ pub fn cli_export(db: &Path, args: &[&str]) -> (i32, String) {
         String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
     )
 }
+
+/// A trip in three pieces: legs A–B and C–D that no leg joins, and a
+/// station E with splays but no leg; a zero-shot at B.
+pub fn pieces_db(dir: &Path) -> PathBuf {
+    let db = dir.join("pieces.sqlite");
+    let mut store = Store::open(&db).unwrap();
+    let trip = store
+        .create_trip(&NewTrip {
+            name: "pieces".into(),
+            date: "2025-01-02".into(),
+            ..Default::default()
+        })
+        .unwrap();
+    let shots = vec![
+        imported("A", Some("B"), 4.0, 30.0, 5.0),
+        imported("A", Some("B"), 4.02, 30.5, 5.1),
+        imported("B", None, 1.0, 0.0, 0.0),
+        imported("B", Some("B"), 0.0, 90.0, 0.0),
+        imported("C", Some("D"), 6.0, 200.0, -20.0),
+        imported("D", None, 2.0, 10.0, 10.0),
+        imported("E", None, 1.5, 100.0, 0.0),
+        imported("E", None, 1.25, 200.0, 3.0),
+    ];
+    store.import_shots(trip, "test", &shots).unwrap();
+    db
+}
