@@ -522,8 +522,13 @@ pub(crate) struct TripData {
 
 impl TripData {
     fn load(store: &mut Store, trip: Trip) -> Result<TripData, StoreError> {
-        let snapshot = Snapshot::load(store, trip.id)?;
+        // One read of the stations and shots for both the shots written and
+        // the survey model, so that they agree while the daemon logs.
+        let stations: std::collections::BTreeMap<StationId, String> =
+            store.station_names(trip.id)?.into_iter().collect();
         let rows = store.shots_after(Some(trip.id), ShotRowId(0))?;
+        let snapshot =
+            Snapshot::from_rows(Some(trip.id), trip.details.declination_deg, stations, &rows);
         let name = |id: Option<StationId>| id.and_then(|i| snapshot.stations.get(&i).cloned());
         let mut shots = Vec::new();
         for r in &rows {
@@ -840,41 +845,53 @@ pub(crate) fn file_stem(name: &str) -> String {
 /// with the variance of a single shot, while Hedgehog's adjustment weighs
 /// every shot; a repeated shot is therefore moved after the next shot that
 /// is not the same leg (usually a splay), keeping the order taken
-/// otherwise. Zero-shots do not count (they are comments there).
+/// otherwise, or, with none left after it, between two earlier lines that
+/// are not that leg. Only a trip holding nothing but one leg's shots keeps
+/// them together (and then their average is Hedgehog's too). Zero-shots,
+/// comments there, come last.
 pub(crate) fn tool_order(shots: &[Shot]) -> Vec<&Shot> {
-    let mut pending: std::collections::VecDeque<&Shot> = shots.iter().collect();
-    let mut out: Vec<&Shot> = Vec::with_capacity(shots.len());
-    let mut last: Option<(&str, &str)> = None;
     fn pair(s: &Shot) -> Option<(&str, &str)> {
         match (s.kind, s.to.as_deref()) {
             (Kind::Leg, Some(t)) => Some((s.from.as_str(), t)),
             _ => None,
         }
     }
+    let mut pending: std::collections::VecDeque<&Shot> =
+        shots.iter().filter(|s| s.kind != Kind::ZeroShot).collect();
+    let mut out: Vec<&Shot> = Vec::with_capacity(shots.len());
     while let Some(s) = pending.pop_front() {
-        if s.kind == Kind::ZeroShot {
-            out.push(s);
+        let p = pair(s);
+        if p.is_some()
+            && out.last().and_then(|l| pair(l)) == p
+            && let Some(k) = pending.iter().position(|o| pair(o) != p)
+            && let Some(breaker) = pending.remove(k)
+        {
+            pending.push_front(s);
+            out.push(breaker);
             continue;
         }
-        let p = pair(s);
-        if p.is_some() && p == last {
-            // Find the next shot that breaks the run.
-            if let Some(k) = pending
-                .iter()
-                .position(|o| o.kind != Kind::ZeroShot && pair(o) != p)
-            {
-                let Some(breaker) = pending.remove(k) else {
-                    continue;
-                };
-                pending.push_front(s);
-                last = pair(breaker);
-                out.push(breaker);
-                continue;
-            }
-        }
-        last = p;
         out.push(s);
     }
+    // Runs left at the end: move each repeat between two other lines.
+    let mut i = 1;
+    while i < out.len() {
+        let p = pair(out[i]);
+        if p.is_none() || pair(out[i - 1]) != p {
+            i += 1;
+            continue;
+        }
+        let s = out.remove(i);
+        let slot = (0..=out.len())
+            .find(|&j| (j == 0 || pair(out[j - 1]) != p) && (j == out.len() || pair(out[j]) != p));
+        match slot {
+            Some(j) => out.insert(j, s),
+            None => {
+                out.insert(i, s);
+                i += 1;
+            }
+        }
+    }
+    out.extend(shots.iter().filter(|s| s.kind == Kind::ZeroShot));
     out
 }
 
@@ -1075,5 +1092,28 @@ mod tests {
         let mut sorted = order.clone();
         sorted.sort();
         assert_eq!(sorted, (1..=8).collect::<Vec<_>>(), "every shot once");
+        // A leg repeated at the very end goes between earlier lines.
+        let shots = vec![
+            shot(1, "A", None),
+            shot(2, "A", Some("B")),
+            shot(3, "B", None),
+            shot(4, "B", Some("C")),
+            shot(5, "B", Some("C")),
+            shot(6, "B", Some("C")),
+            shot(7, "C", Some("C")),
+        ];
+        let order: Vec<i64> = tool_order(&shots).iter().map(|s| s.id.0).collect();
+        assert_eq!(order.len(), 7);
+        assert_eq!(order.last(), Some(&7), "the zero-shot last");
+        let legs: Vec<Option<(&str, &str)>> = order
+            .iter()
+            .map(|id| {
+                let s = &shots[*id as usize - 1];
+                (s.kind == Kind::Leg).then(|| (s.from.as_str(), s.to.as_deref().unwrap()))
+            })
+            .collect();
+        for w in legs.windows(2) {
+            assert!(w[0].is_none() || w[0] != w[1], "{order:?}");
+        }
     }
 }

@@ -23,10 +23,12 @@
 //! shot, each with the same weight in every direction. So that cavern
 //! computes the same positions, the block sets the tape, compass and clino
 //! standard deviations to 1 µm and 1 µ° (each shot's error is then Survex's
-//! default position error alone, the same for every shot), and no two
-//! shots of one leg are on consecutive lines (cavern would average them
-//! into a single leg with one shot's weight): a repeated shot comes after
-//! the next splay or other leg. Delete the `*sd` lines to have cavern weigh
+//! default position error alone, the same for every shot), and shots of
+//! one leg are not on consecutive lines (cavern would average them into a
+//! single leg with one shot's weight): a repeated shot comes after the next
+//! splay or other leg, or between two earlier lines (only a trip holding
+//! nothing but one leg's shots keeps them together, and then their average
+//! is what Hedgehog computes too). Zero-shots, comments, come last. Delete the `*sd` lines to have cavern weigh
 //! the shots by its own instrument errors instead. The origin, and the
 //! first station of each piece of the network not joined to it, are fixed
 //! at (0, 0, 0) as Hedgehog places them (stations with shots but no leg
