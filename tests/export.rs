@@ -316,6 +316,28 @@ fn an_unwritable_path_is_a_clear_error_and_leaves_no_temporary_file() {
 }
 
 #[test]
+fn a_missing_or_foreign_station_log_is_named_once() {
+    let dir = temp("no-db");
+    let db = dir.join("nope.sqlite");
+    let e = export(&db, &Selection::All, Format::Survex, &dir.join("x.svx")).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        format!("{}: no such station log", db.display())
+    );
+    assert!(!db.exists(), "not created");
+    let junk = dir.join("junk.sqlite");
+    std::fs::write(
+        &junk,
+        "not sqlite at all, just text that is long enough to be a page",
+    )
+    .unwrap();
+    let e = export(&junk, &Selection::All, Format::Survex, &dir.join("x.svx")).unwrap_err();
+    let msg = e.to_string();
+    assert_eq!(msg.matches("junk.sqlite").count(), 1, "{msg}");
+    assert!(msg.contains("not a readable SQLite database"), "{msg}");
+}
+
+#[test]
 fn selection_by_trip_day_and_all() {
     let dir = temp("select");
     let db = awkward_db(&dir);
@@ -642,7 +664,10 @@ fn pmls_ties_every_piece_hedgehog_places_at_the_origin() {
     );
     for (name, p) in coordinates(&db, "pieces") {
         let q = c[&name];
-        assert!((0..3).all(|k| (q[k] - p[k]).abs() < 1e-9), "{name}: {q:?} {p:?}");
+        assert!(
+            (0..3).all(|k| (q[k] - p[k]).abs() < 1e-9),
+            "{name}: {q:?} {p:?}"
+        );
     }
 }
 

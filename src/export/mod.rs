@@ -235,7 +235,7 @@ pub enum ExportError {
         valid: String,
     },
     /// The station log could not be read.
-    #[error("{path}: {source}")]
+    #[error("{}", store_text(path, source))]
     Store {
         /// The station log.
         path: PathBuf,
@@ -265,6 +265,9 @@ pub enum ExportError {
         /// The dates there are.
         known: String,
     },
+    /// No file at the station log's path.
+    #[error("{0}: no such station log")]
+    NoStationLog(PathBuf),
     /// The station log holds no trip.
     #[error("{0}: no trips yet")]
     NoTrips(PathBuf),
@@ -332,6 +335,17 @@ pub enum ExportError {
     },
 }
 
+/// The store's words, with the station log's path in front unless they
+/// name it already.
+fn store_text(path: &Path, e: &StoreError) -> String {
+    let text = e.to_string();
+    if text.starts_with(&path.display().to_string()) {
+        text
+    } else {
+        format!("{}: {text}", path.display())
+    }
+}
+
 /// Opens the station log read-only and writes the export (temp file + rename: nothing half-done).
 pub fn export(
     db: &Path,
@@ -343,6 +357,9 @@ pub fn export(
         path: db.to_path_buf(),
         source,
     };
+    if !db.exists() {
+        return Err(ExportError::NoStationLog(db.to_path_buf()));
+    }
     let mut store = Store::open_read_only(db).map_err(store_err)?;
     let trips = select(&store, db, selection)?;
     let mut data = Vec::new();
