@@ -556,6 +556,27 @@ fn hedgehogs_json_and_point_files_hold_every_splay_end() {
         assert_eq!(nb, hh.neighbours(name, 1));
     }
     assert_eq!(v["trips"][0]["origin"], "A0");
+    // The extended hedgehogs are the field model's.
+    let field = hedgehog::geometry::field::Field::new(hh.clone(), Default::default());
+    let by_station = field.extended().by_station();
+    assert!(!by_station.is_empty());
+    for st in stations {
+        let name = st["station"].as_str().unwrap();
+        let got: Vec<i64> = st["extended"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["shot"].as_i64().unwrap())
+            .collect();
+        let want: Vec<i64> = by_station
+            .get(name)
+            .map(|v| v.iter().map(|(s, _)| s.0).collect())
+            .unwrap_or_default();
+        assert_eq!(got, want, "{name}");
+        for e in st["extended"].as_array().unwrap() {
+            assert_ne!(e["from"], name, "another station's splay");
+        }
+    }
 
     let out = dir.join("h.off");
     export(&db, &Selection::All, Format::HedgehogsOff, &out).unwrap();

@@ -5,14 +5,22 @@
 //!
 //! - JSON: `{"trips": [{"trip", "date", "declination_deg", "origin",
 //!   "stations": [{"station", "position", "zero_shot", "neighbours",
-//!   "splays": [{"shot", "end"}]}]}]}`. `neighbours` are the stations
-//!   joined by legs that have splays of their own (walking through those
-//!   without): with them a reader builds PMLS's extended hedgehogs.
+//!   "splays": [{"shot", "end"}], "extended": [{"shot", "from", "end"}]}]}]}`.
+//!   `neighbours` are the stations joined by legs that have splays of
+//!   their own (walking through those without). `extended` is the
+//!   station's extended hedgehog (PMLS's first step): the splay ends of
+//!   other stations visible from it, as [`Field::extended`] finds them
+//!   (stations with a turtle only).
 //! - OFF: a point set (no faces): for each station its position, then its
 //!   splay ends; `#` comments before the counts name each station and
 //!   its vertex range. Stations without splays are points on their own.
 
+use std::collections::BTreeMap;
+
 use serde_json::json;
+
+use crate::geometry::checks::CheckOptions;
+use crate::geometry::field::Field;
 
 use super::{Header, Rendered, TripData};
 
@@ -21,6 +29,20 @@ pub(crate) fn json(trips: &[TripData], header: &Header) -> Rendered {
     let trips_json: Vec<serde_json::Value> = trips
         .iter()
         .map(|t| {
+            // The extended hedgehogs: splay ends of other stations each
+            // station sees (PMLS's first step), from the field model.
+            let field = Field::new(t.hedgehogs.clone(), CheckOptions::default());
+            let extended = field.extended();
+            let mut seen: BTreeMap<&str, Vec<serde_json::Value>> = BTreeMap::new();
+            for e in &extended.extensions {
+                for v in &e.visible_from {
+                    seen.entry(v.as_str()).or_default().push(json!({
+                        "shot": e.shot.0,
+                        "from": e.station,
+                        "end": e.end.to_array(),
+                    }));
+                }
+            }
             let st: Vec<serde_json::Value> = t
                 .hedgehogs
                 .stations
@@ -37,6 +59,7 @@ pub(crate) fn json(trips: &[TripData], header: &Header) -> Rendered {
                             "shot": s.shot.0,
                             "end": (h.position + s.vector).to_array(),
                         })).collect::<Vec<_>>(),
+                        "extended": seen.remove(h.station.as_str()).unwrap_or_default(),
                     })
                 })
                 .collect();
