@@ -486,14 +486,16 @@ fn stations(db: &std::path::Path, trip: Option<&str>) -> anyhow::Result<ExitCode
     Ok(ExitCode::SUCCESS)
 }
 
-fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
-    use hedgehog::daemon::{DeviceSpec, Status, run_device};
+/// The devices named by `--device`, `--tcp`, `--ble` (the simulator is added by the session).
+fn addresses(
+    device: &[String],
+    tcp: &[String],
+    ble: &[String],
+) -> anyhow::Result<Vec<hedgehog::transport::Address>> {
     use hedgehog::transport::Address;
-    use std::sync::Arc;
-    use std::sync::atomic::{AtomicBool, Ordering};
-    let mut addresses: Vec<Address> = args.device.iter().cloned().map(Address::Serial).collect();
-    addresses.extend(args.tcp.iter().cloned().map(Address::Tcp));
-    for name in &args.ble {
+    let mut addresses: Vec<Address> = device.iter().cloned().map(Address::Serial).collect();
+    addresses.extend(tcp.iter().cloned().map(Address::Tcp));
+    for name in ble {
         match distox_protocol::ble::model_from_name(name) {
             Some(_) => addresses.push(Address::Ble(name.clone())),
             None => anyhow::bail!(
@@ -501,40 +503,55 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
             ),
         }
     }
-    let mut sim_thread = None;
-    if let Some(name) = &args.sim {
-        use distox_sim::setup::{Listen, Scenario, SimOptions, build};
-        let opts = SimOptions {
-            model: args.model,
-            firmware: None,
-            scenario: Scenario::from_name(name, 1),
-            interval: std::time::Duration::from_millis(1500),
-            speed: args.speed,
-            faults: None,
-            listen: Listen::Pty,
-        };
-        let mut runner =
-            build(&opts).with_context(|| format!("starting the simulated device ({name})"))?;
-        let path = runner.describe();
-        eprintln!("simulated {} playing {name} on {path}", args.model);
-        addresses.push(Address::Serial(path));
-        let flag = runner.stop_flag();
-        let h = std::thread::spawn(move || runner.run());
-        sim_thread = Some((flag, h));
-    }
-    anyhow::ensure!(
-        !addresses.is_empty(),
-        "say which device to log: --device PATH, --tcp ADDR or --sim"
-    );
+    Ok(addresses)
+}
+
+fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
+    use hedgehog::daemon::Status;
+    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    use std::sync::atomic::Ordering;
+    let addresses = addresses(&args.device, &args.tcp, &args.ble)?;
     let trip = args
         .trip
         .clone()
         .unwrap_or_else(|| format!("trip {}", &hedgehog::store::now_utc()[..10]));
-    let (writer, thread) = hedgehog::store::writer::StoreWriter::spawn(&args.db)
-        .with_context(|| format!("opening the station log {}", args.db.display()))?;
-    let stop = Arc::new(AtomicBool::new(false));
+    let many = addresses.len() + usize::from(args.sim.is_some()) > 1;
+    let opts = SessionOptions {
+        addresses,
+        sim: args.sim.as_ref().map(|scenario| SimDevice {
+            scenario: scenario.clone(),
+            speed: args.speed,
+        }),
+        db: args.db.clone(),
+        trip: trip.clone(),
+        model: args.model,
+        legs: hedgehog::survey::legs::LegRules {
+            shots: args.leg_shots as usize,
+            splays: if args.splays_at == "to" {
+                hedgehog::survey::legs::SplayPolicy::AtTo
+            } else {
+                hedgehog::survey::legs::SplayPolicy::AtFrom
+            },
+            ..Default::default()
+        },
+        station_prefix: args.station_prefix.clone(),
+    };
+    let quiet = args.quiet;
+    let session = LogSession::start(&opts, move |name, s| {
+        if quiet && matches!(s, Status::Shot { .. }) {
+            return;
+        }
+        if many {
+            let _ = writeln!(io::stdout(), "[{name}] {s}");
+        } else {
+            let _ = writeln!(io::stdout(), "{s}");
+        }
+    })?;
+    if let (Some(name), Some(path)) = (&args.sim, session.sim_path()) {
+        eprintln!("simulated {} playing {name} on {path}", args.model);
+    }
     {
-        let stop = stop.clone();
+        let stop = session.stop_flag();
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
             .context("installing the Ctrl-C handler")?;
     }
@@ -542,74 +559,19 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
         "logging into {} (trip {trip:?}); Ctrl-C to stop",
         args.db.display()
     );
-    let quiet = args.quiet;
-    let many = addresses.len() > 1;
-    let handles: Vec<_> = addresses
-        .into_iter()
-        .map(|address| {
-            let model = match &address {
-                Address::Ble(name) => {
-                    distox_protocol::ble::model_from_name(name).unwrap_or(args.model)
-                }
-                _ => args.model,
-            };
-            let spec = DeviceSpec {
-                address: address.clone(),
-                model,
-                trip: trip.clone(),
-                legs: hedgehog::survey::legs::LegRules {
-                    shots: args.leg_shots as usize,
-                    splays: if args.splays_at == "to" {
-                        hedgehog::survey::legs::SplayPolicy::AtTo
-                    } else {
-                        hedgehog::survey::legs::SplayPolicy::AtFrom
-                    },
-                    ..Default::default()
-                },
-                station_prefix: args.station_prefix.clone(),
-            };
-            let writer = writer.clone();
-            let stop = stop.clone();
-            std::thread::spawn(move || {
-                let name = address.describe();
-                run_device(&spec, writer, stop, |s| {
-                    if quiet && matches!(s, Status::Shot { .. }) {
-                        return;
-                    }
-                    if many {
-                        let _ = writeln!(io::stdout(), "[{name}] {s}");
-                    } else {
-                        let _ = writeln!(io::stdout(), "{s}");
-                    }
-                })
-                .map_err(|e| (name, e))
-            })
-        })
-        .collect();
-    drop(writer);
-    let mut failed = false;
-    let mut total = 0;
-    for h in handles {
-        match h.join() {
-            Ok(Ok(summary)) => total += summary.shots,
-            Ok(Err((name, e))) => {
-                eprintln!("hedgehog log: {name}: {:#}", anyhow::Error::from(e));
-                failed = true;
-                stop.store(true, Ordering::Relaxed);
-            }
-            Err(_) => failed = true,
-        }
+    let outcome = session.join();
+    let failed = !outcome.failures.is_empty() || outcome.panicked;
+    for (name, e) in outcome.failures {
+        eprintln!("hedgehog log: {name}: {:#}", anyhow::Error::from(e));
     }
-    thread.join();
-    if let Some((flag, h)) = sim_thread {
-        flag.store(true, Ordering::Relaxed);
-        let _ = h.join();
-    }
-    eprintln!("hedgehog log: {total} shots stored; station log closed");
-    Ok(if failed {
-        ExitCode::from(2)
-    } else {
+    eprintln!(
+        "hedgehog log: {} shots stored; station log closed",
+        outcome.shots
+    );
+    Ok(if !failed {
         ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
     })
 }
 

@@ -6,7 +6,10 @@
 //! link's duplicate memory from the station log at start (so a packet the
 //! device resends after a crash is re-acked, not stored twice), journals
 //! every chunk in and out, and on stop finishes the packet in hand.
-//! It does not decide legs or stations, and never touches the UI.
+//! It does not decide legs or stations, and never touches the UI; the live
+//! view reaches it through [`DeviceCommand`]s and reads its [`Status`].
+
+pub mod session;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -167,6 +170,29 @@ impl std::fmt::Display for Status {
     }
 }
 
+/// What the surveyor asks of a connected device (the live view's device
+/// panel). The link refuses what the model or firmware cannot do (X310
+/// before 2.3, A3), and the daemon says so as a [`Status::Warning`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeviceCommand {
+    /// Switch the laser on.
+    LaserOn,
+    /// Switch the laser off.
+    LaserOff,
+    /// Take a measurement now.
+    TakeShot,
+}
+
+impl std::fmt::Display for DeviceCommand {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            DeviceCommand::LaserOn => "laser on",
+            DeviceCommand::LaserOff => "laser off",
+            DeviceCommand::TakeShot => "take a shot",
+        })
+    }
+}
+
 /// Why the daemon stopped for good.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -209,6 +235,7 @@ struct Run<'a> {
     scan: Option<(i64, Option<u32>)>,
     scan_checked: Instant,
     driver: Option<distox_protocol::scan::ScanDriver>,
+    commands: Option<std::sync::mpsc::Receiver<DeviceCommand>>,
 }
 
 impl Run<'_> {
@@ -331,6 +358,19 @@ pub fn run_device(
     spec: &DeviceSpec,
     writer: StoreWriter,
     stop: Arc<AtomicBool>,
+    status: impl FnMut(Status),
+) -> Result<RunSummary, DaemonError> {
+    run_device_with_commands(spec, writer, stop, None, status)
+}
+
+/// [`run_device`], also carrying out the surveyor's [`DeviceCommand`]s
+/// (laser, take a shot) while connected. Commands sent while the link is
+/// down are dropped with a warning, not kept for later.
+pub fn run_device_with_commands(
+    spec: &DeviceSpec,
+    writer: StoreWriter,
+    stop: Arc<AtomicBool>,
+    commands: Option<std::sync::mpsc::Receiver<DeviceCommand>>,
     mut status: impl FnMut(Status),
 ) -> Result<RunSummary, DaemonError> {
     let model = spec.model;
@@ -393,6 +433,7 @@ pub fn run_device(
         scan: None,
         scan_checked: Instant::now() - Duration::from_secs(10),
         driver: None,
+        commands,
     };
     let framing = if matches!(model, DeviceModel::XBle | DeviceModel::Bric) {
         Framing::LengthPrefixed
@@ -442,6 +483,7 @@ pub fn run_device(
             Ok(()) => break,
             Err(Dropped::Link(reason)) => {
                 run.flush_journal()?;
+                drop_commands(&run, &mut status);
                 status(Status::Reconnecting {
                     reason,
                     retry_in: backoff,
@@ -457,6 +499,37 @@ pub fn run_device(
     run.flush_journal()?;
     run.summary.duplicates = link.stats().duplicates;
     Ok(run.summary)
+}
+
+/// Commands that came while the link was down: said, not kept (a shot
+/// taken minutes later would surprise the surveyor).
+fn drop_commands(run: &Run<'_>, status: &mut impl FnMut(Status)) {
+    if let Some(rx) = &run.commands {
+        while let Ok(c) = rx.try_recv() {
+            status(Status::Warning(format!("{c}: not connected")));
+        }
+    }
+}
+
+/// Sends the surveyor's commands to the device.
+fn send_commands(
+    run: &Run<'_>,
+    link: &mut Link,
+    now: Instant,
+    status: &mut impl FnMut(Status),
+) {
+    use distox_protocol::command::Command;
+    let Some(rx) = &run.commands else { return };
+    while let Ok(c) = rx.try_recv() {
+        let cmd = match c {
+            DeviceCommand::LaserOn => Command::LaserOn,
+            DeviceCommand::LaserOff => Command::LaserOff,
+            DeviceCommand::TakeShot => Command::TriggerMeasurement,
+        };
+        if let Err(e) = link.send_command(now, cmd) {
+            status(Status::Warning(format!("{c}: {e}")));
+        }
+    }
 }
 
 fn sleep_unless(stop: &AtomicBool, d: Duration) {
@@ -525,6 +598,7 @@ fn connected(
             }
         }
         link.handle_timeout(now);
+        send_commands(run, link, now, status);
         while let Some(e) = link.poll_event() {
             handle_event(run, link, e, &mut firmware, status)?;
         }
@@ -599,6 +673,13 @@ fn connected_bric(
         } else if last_rx.elapsed() > Duration::from_secs(2) {
             // A record set cut short: keep what came.
             decoder.flush();
+        }
+        if let Some(rx) = &run.commands {
+            while let Ok(c) = rx.try_recv() {
+                status(Status::Warning(format!(
+                    "{c}: the BRIC takes no commands from the host"
+                )));
+            }
         }
         while let Some(e) = decoder.poll_event() {
             match e {

@@ -1,0 +1,266 @@
+//! A logging session: the store thread, one daemon thread per device and,
+//! when asked, a simulated device on a pseudo-terminal, all started and
+//! stopped together. `hedgehog log` and `hedgehog live` both run one, so a
+//! shot takes the same way into the log from either.
+//!
+//! It prints nothing: every device's [`Status`] goes to the caller's
+//! callback, named by the device's address.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+
+use distox_protocol::DeviceModel;
+
+use super::{DaemonError, DeviceCommand, DeviceSpec, RunSummary, Status, run_device_with_commands};
+use crate::store::StoreError;
+use crate::store::writer::{StoreThread, StoreWriter};
+use crate::survey::legs::LegRules;
+use crate::transport::Address;
+
+/// A simulated device to start in this process.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimDevice {
+    /// A bundled recording's name, a `.dxlog` file, a survey `.csv`, or
+    /// `synthetic-good` / `synthetic-bad`.
+    pub scenario: String,
+    /// Speed-up factor.
+    pub speed: f64,
+}
+
+/// What to log, and where.
+#[derive(Debug, Clone)]
+pub struct SessionOptions {
+    /// Devices to connect to.
+    pub addresses: Vec<Address>,
+    /// A simulated device to add.
+    pub sim: Option<SimDevice>,
+    /// The station log.
+    pub db: PathBuf,
+    /// The trip shots go into.
+    pub trip: String,
+    /// Model of serial and TCP devices (BLE devices say theirs by name).
+    pub model: DeviceModel,
+    /// Leg detection.
+    pub legs: LegRules,
+    /// Prefix of automatic station names.
+    pub station_prefix: String,
+}
+
+/// Why a session could not start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SessionError {
+    /// The simulated device could not be set up.
+    #[error("starting the simulated device ({scenario}): {source}")]
+    Sim {
+        /// The scenario asked for.
+        scenario: String,
+        /// Why.
+        source: distox_sim::setup::SetupError,
+    },
+    /// No device named.
+    #[error("say which device to log: --device PATH, --tcp ADDR, --ble NAME or --sim")]
+    NoDevice,
+    /// The station log could not be opened.
+    #[error("opening the station log {path}: {source}")]
+    Store {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: StoreError,
+    },
+}
+
+/// A device as the session runs it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionDevice {
+    /// Its address as the status lines name it.
+    pub name: String,
+    /// Its model.
+    pub model: DeviceModel,
+}
+
+/// A running session.
+pub struct LogSession {
+    stop: Arc<AtomicBool>,
+    devices: Vec<(SessionDevice, mpsc::Sender<DeviceCommand>)>,
+    handles: Vec<JoinHandle<Result<RunSummary, (String, DaemonError)>>>,
+    store_thread: Option<StoreThread>,
+    sim: Option<(Arc<AtomicBool>, JoinHandle<std::io::Result<(usize, usize)>>)>,
+    sim_path: Option<String>,
+}
+
+/// How a session ended.
+#[derive(Debug, Default)]
+pub struct SessionOutcome {
+    /// Shots stored by all devices.
+    pub shots: u64,
+    /// Devices that stopped with an error.
+    pub failures: Vec<(String, DaemonError)>,
+    /// A device thread panicked.
+    pub panicked: bool,
+}
+
+impl LogSession {
+    /// Starts the store thread, the simulator (if any) and one daemon thread
+    /// per device. `status` gets every device's status lines with its name.
+    pub fn start(
+        opts: &SessionOptions,
+        status: impl Fn(&str, Status) + Send + Sync + 'static,
+    ) -> Result<LogSession, SessionError> {
+        let mut addresses = opts.addresses.clone();
+        let mut sim = None;
+        let mut sim_path = None;
+        if let Some(s) = &opts.sim {
+            use distox_sim::setup::{Listen, Scenario, SimOptions, build};
+            let sim_opts = SimOptions {
+                model: opts.model,
+                firmware: None,
+                scenario: Scenario::from_name(&s.scenario, 1),
+                interval: std::time::Duration::from_millis(1500),
+                speed: s.speed,
+                faults: None,
+                listen: Listen::Pty,
+            };
+            let mut runner = build(&sim_opts).map_err(|source| SessionError::Sim {
+                scenario: s.scenario.clone(),
+                source,
+            })?;
+            let path = runner.describe();
+            addresses.push(Address::Serial(path.clone()));
+            sim_path = Some(path);
+            let flag = runner.stop_flag();
+            let h = std::thread::spawn(move || runner.run());
+            sim = Some((flag, h));
+        }
+        let stop_sim = |sim: Option<(Arc<AtomicBool>, JoinHandle<_>)>| {
+            if let Some((flag, h)) = sim {
+                flag.store(true, Ordering::Relaxed);
+                let _ = h.join();
+            }
+        };
+        if addresses.is_empty() {
+            return Err(SessionError::NoDevice);
+        }
+        let (writer, store_thread) = match StoreWriter::spawn(&opts.db) {
+            Ok(w) => w,
+            Err(source) => {
+                stop_sim(sim);
+                return Err(SessionError::Store {
+                    path: opts.db.clone(),
+                    source,
+                });
+            }
+        };
+        let stop = Arc::new(AtomicBool::new(false));
+        let status = Arc::new(status);
+        let mut devices = Vec::new();
+        let mut handles = Vec::new();
+        for address in addresses {
+            let model = match &address {
+                Address::Ble(name) => {
+                    distox_protocol::ble::model_from_name(name).unwrap_or(opts.model)
+                }
+                _ => opts.model,
+            };
+            let spec = DeviceSpec {
+                address: address.clone(),
+                model,
+                trip: opts.trip.clone(),
+                legs: opts.legs.clone(),
+                station_prefix: opts.station_prefix.clone(),
+            };
+            let (tx, rx) = mpsc::channel();
+            let name = address.describe();
+            devices.push((
+                SessionDevice {
+                    name: name.clone(),
+                    model,
+                },
+                tx,
+            ));
+            let writer = writer.clone();
+            let stop = stop.clone();
+            let status = status.clone();
+            handles.push(std::thread::spawn(move || {
+                run_device_with_commands(&spec, writer, stop, Some(rx), |s| status(&name, s))
+                    .map_err(|e| (name.clone(), e))
+            }));
+        }
+        Ok(LogSession {
+            stop,
+            devices,
+            handles,
+            store_thread: Some(store_thread),
+            sim,
+            sim_path,
+        })
+    }
+
+    /// The flag that stops every device (each finishes the packet in hand).
+    pub fn stop_flag(&self) -> Arc<AtomicBool> {
+        self.stop.clone()
+    }
+
+    /// Where the simulated device listens, when there is one.
+    pub fn sim_path(&self) -> Option<&str> {
+        self.sim_path.as_deref()
+    }
+
+    /// The devices, in the order they were started.
+    pub fn devices(&self) -> impl Iterator<Item = &SessionDevice> {
+        self.devices.iter().map(|(d, _)| d)
+    }
+
+    /// A sender of commands to device `name`.
+    pub fn commands(&self, name: &str) -> Option<mpsc::Sender<DeviceCommand>> {
+        self.devices
+            .iter()
+            .find(|(d, _)| d.name == name)
+            .map(|(_, tx)| tx.clone())
+    }
+
+    /// Waits for every device to stop (set [`stop_flag`](Self::stop_flag)
+    /// first, or wait for the first failure: a failing device stops the
+    /// others), then closes the store and the simulator.
+    pub fn join(mut self) -> SessionOutcome {
+        let mut out = SessionOutcome::default();
+        for h in std::mem::take(&mut self.handles) {
+            match h.join() {
+                Ok(Ok(summary)) => out.shots += summary.shots,
+                Ok(Err((name, e))) => {
+                    out.failures.push((name, e));
+                    self.stop.store(true, Ordering::Relaxed);
+                }
+                Err(_) => out.panicked = true,
+            }
+        }
+        self.finish();
+        out
+    }
+
+    fn finish(&mut self) {
+        self.devices.clear();
+        if let Some(t) = self.store_thread.take() {
+            t.join();
+        }
+        if let Some((flag, h)) = self.sim.take() {
+            flag.store(true, Ordering::Relaxed);
+            let _ = h.join();
+        }
+    }
+}
+
+impl Drop for LogSession {
+    /// Stops and joins everything still running.
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        for h in std::mem::take(&mut self.handles) {
+            let _ = h.join();
+        }
+        self.finish();
+    }
+}
