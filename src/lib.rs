@@ -9,6 +9,7 @@ pub mod daemon;
 pub mod decode;
 pub mod geometry;
 pub mod import;
+pub mod live;
 pub mod store;
 pub mod survey;
 pub mod transport;

@@ -102,6 +102,9 @@ enum Commands {
         #[arg(long, default_value_t = 4.0)]
         scan: f64,
     },
+    /// The live view: a window that logs a device (or a simulator) and shows the
+    /// turtles growing, the check findings, the shots; or watches a log (--watch).
+    Live(LiveArgs),
     /// Print station coordinates (east, north, up in metres) as CSV.
     Stations {
         /// The station log.
@@ -154,6 +157,38 @@ struct LogArgs {
     /// Print nothing per shot.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct LiveArgs {
+    /// A serial device: /dev/rfcommN, a simulator's /dev/pts/N, COMn.
+    #[arg(long, value_name = "PATH")]
+    device: Vec<String>,
+    /// A simulator's TCP listener, e.g. 127.0.0.1:7777.
+    #[arg(long, value_name = "ADDR")]
+    tcp: Vec<String>,
+    /// A BLE device by name (DistoXBLE-…, SAP6_…, BRIC4_…).
+    #[arg(long, value_name = "NAME")]
+    ble: Vec<String>,
+    /// A simulated device in this process: a bundled recording (ferenc, the
+    /// default), a .dxlog file, a survey main.csv, or synthetic-good / synthetic-bad.
+    #[arg(long, value_name = "SCENARIO", num_args = 0..=1, default_missing_value = "ferenc")]
+    sim: Option<String>,
+    /// Speed-up factor for --sim.
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// The station log (default: live.sqlite in the user's data directory).
+    #[arg(long, value_name = "FILE", conflicts_with = "watch")]
+    db: Option<std::path::PathBuf>,
+    /// Watch a station log another `hedgehog log` writes, read-only (no device, no edits).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["device", "tcp", "ble", "sim"])]
+    watch: Option<std::path::PathBuf>,
+    /// The trip (default: today's date when logging, the newest when watching).
+    #[arg(long)]
+    trip: Option<String>,
+    /// Device model: a3, x310, xble.
+    #[arg(long, default_value = "x310")]
+    model: DeviceModel,
 }
 
 #[derive(clap::Args)]
@@ -245,6 +280,7 @@ fn run() -> anyhow::Result<ExitCode> {
         }
         Commands::Sim(args) => sim(args),
         Commands::Log(args) => log(args),
+        Commands::Live(args) => live(args),
         Commands::Stations { db, trip } => stations(&db, trip.as_deref()),
         Commands::Devices { scan } => devices(scan),
         Commands::Check {
@@ -573,6 +609,81 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::from(2)
     })
+}
+
+fn live(args: LiveArgs) -> anyhow::Result<ExitCode> {
+    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    use hedgehog::live::{DeviceLink, LiveConfig};
+    hedgehog::live::check_display()?;
+    if let Some(watch) = args.watch {
+        anyhow::ensure!(
+            watch.exists(),
+            "--watch {}: no such station log (start `hedgehog log --db {}` first, or use --db to log here)",
+            watch.display(),
+            watch.display()
+        );
+        let mut config = LiveConfig::new(watch);
+        config.trip = args.trip;
+        config.read_only = true;
+        config.db_note = "--watch".into();
+        hedgehog::live::run(config)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    let (db, note) = match args.db {
+        Some(db) => (db, "--db"),
+        None => (hedgehog::live::default_db(), "default; --db FILE to change"),
+    };
+    let addresses = addresses(&args.device, &args.tcp, &args.ble)?;
+    let has_device = !addresses.is_empty() || args.sim.is_some();
+    let mut config = LiveConfig::new(db.clone());
+    config.db_note = note.into();
+    if has_device {
+        let trip = args
+            .trip
+            .clone()
+            .unwrap_or_else(|| format!("trip {}", &hedgehog::store::now_utc()[..10]));
+        config.trip = Some(trip.clone());
+        let opts = SessionOptions {
+            addresses,
+            sim: args.sim.as_ref().map(|scenario| SimDevice {
+                scenario: scenario.clone(),
+                speed: args.speed,
+            }),
+            db: db.clone(),
+            trip,
+            model: args.model,
+            legs: Default::default(),
+            station_prefix: String::new(),
+        };
+        let (tx, rx) = std::sync::mpsc::channel();
+        let wake = config.wake.clone();
+        let session = LogSession::start(&opts, move |name, s| {
+            let _ = tx.send((name.to_string(), s));
+            if let Some(c) = wake.get() {
+                c.request_repaint();
+            }
+        })?;
+        if let (Some(name), Some(path)) = (&args.sim, session.sim_path()) {
+            eprintln!("simulated {} playing {name} on {path}", args.model);
+        }
+        config.devices = session
+            .devices()
+            .filter_map(|d| {
+                Some(DeviceLink {
+                    name: d.name.clone(),
+                    model: d.model,
+                    commands: session.commands(&d.name)?,
+                })
+            })
+            .collect();
+        config.status = Some(rx);
+        config.session = Some(session);
+    } else {
+        config.trip = args.trip;
+    }
+    eprintln!("hedgehog live: station log {}", db.display());
+    hedgehog::live::run(config)?;
+    Ok(ExitCode::SUCCESS)
 }
 
 fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {

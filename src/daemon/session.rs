@@ -83,13 +83,16 @@ pub struct SessionDevice {
     pub model: DeviceModel,
 }
 
+/// The simulator's thread and its stop flag.
+type SimThread = (Arc<AtomicBool>, JoinHandle<std::io::Result<(usize, usize)>>);
+
 /// A running session.
 pub struct LogSession {
     stop: Arc<AtomicBool>,
     devices: Vec<(SessionDevice, mpsc::Sender<DeviceCommand>)>,
     handles: Vec<JoinHandle<Result<RunSummary, (String, DaemonError)>>>,
     store_thread: Option<StoreThread>,
-    sim: Option<(Arc<AtomicBool>, JoinHandle<std::io::Result<(usize, usize)>>)>,
+    sim: Option<SimThread>,
     sim_path: Option<String>,
 }
 
@@ -136,7 +139,7 @@ impl LogSession {
             let h = std::thread::spawn(move || runner.run());
             sim = Some((flag, h));
         }
-        let stop_sim = |sim: Option<(Arc<AtomicBool>, JoinHandle<_>)>| {
+        let stop_sim = |sim: Option<SimThread>| {
             if let Some((flag, h)) = sim {
                 flag.store(true, Ordering::Relaxed);
                 let _ = h.join();

@@ -1,0 +1,431 @@
+//! The live view's app: holds the newest [`Scene`], the persisted
+//! [`LiveState`], the device's status, and lays out the panels around the
+//! 3D view. It draws and sends commands; everything slow happens in the
+//! model worker or the daemon threads.
+//!
+//! [`LiveApp::ui`] runs without eframe (egui_kittest drives it in tests);
+//! [`LiveApp::from_eframe`] adds the GL renderer and persistence.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::mpsc::{Receiver, Sender};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+use distox_protocol::DeviceModel;
+use egui::Ui;
+
+use super::model::{self, Command, ModelHandle, ModelOptions, Scene, Update};
+use super::panels;
+use super::state::LiveState;
+use super::view3d::{self, Renderer};
+use crate::daemon::session::LogSession;
+use crate::daemon::{DeviceCommand, Status};
+
+/// The device the window's own daemon logs, and how to reach it.
+pub struct DeviceLink {
+    /// Its address, as the status lines name it.
+    pub name: String,
+    /// Model.
+    pub model: DeviceModel,
+    /// Commands to it.
+    pub commands: Sender<DeviceCommand>,
+}
+
+/// How to start the live view.
+pub struct LiveConfig {
+    /// The station log.
+    pub db: PathBuf,
+    /// The trip (default: the newest).
+    pub trip: Option<String>,
+    /// Watching a log another process writes: no edits, no device.
+    pub read_only: bool,
+    /// The devices of the session running in this process.
+    pub devices: Vec<DeviceLink>,
+    /// Status lines from the session: (device, status).
+    pub status: Option<Receiver<(String, Status)>>,
+    /// The session itself, stopped when the window closes.
+    pub session: Option<LogSession>,
+    /// The context to wake when something arrives (set by the app when it
+    /// first runs; the status callback may hold a clone).
+    pub wake: Arc<OnceLock<egui::Context>>,
+    /// Where `--db` came from, said in the window ("default" or "--db").
+    pub db_note: String,
+}
+
+impl LiveConfig {
+    /// A view of a log with no device (tests, `--watch`).
+    pub fn new(db: PathBuf) -> Self {
+        LiveConfig {
+            db,
+            trip: None,
+            read_only: false,
+            devices: Vec::new(),
+            status: None,
+            session: None,
+            wake: Arc::new(OnceLock::new()),
+            db_note: String::new(),
+        }
+    }
+}
+
+/// What the device panel knows about one device.
+#[derive(Debug, Clone)]
+pub struct DeviceState {
+    /// Address.
+    pub name: String,
+    /// Model.
+    pub model: DeviceModel,
+    /// Connected now.
+    pub connected: bool,
+    /// Firmware, once read.
+    pub firmware: Option<String>,
+    /// Its status word.
+    pub status_word: Option<String>,
+    /// Why it is reconnecting.
+    pub reconnecting: Option<String>,
+    /// Arrival times of the recent shots.
+    pub arrivals: VecDeque<Instant>,
+    /// Shots this run.
+    pub shots: u64,
+    /// Laser, as last asked.
+    pub laser: Option<bool>,
+    /// Recent warnings and notes, newest last.
+    pub messages: VecDeque<String>,
+}
+
+impl DeviceState {
+    /// Shots in the last minute.
+    pub fn shots_per_minute(&self, now: Instant) -> usize {
+        self.arrivals
+            .iter()
+            .filter(|t| now.duration_since(**t) <= Duration::from_secs(60))
+            .count()
+    }
+}
+
+/// The live view.
+pub struct LiveApp {
+    /// What is remembered between runs.
+    pub state: LiveState,
+    /// The newest scene.
+    pub scene: Arc<Scene>,
+    /// The devices.
+    pub devices: Vec<(DeviceState, Sender<DeviceCommand>)>,
+    /// The newest message from the model (done or failed).
+    pub message: Option<(bool, String)>,
+    /// Text fields of the panels.
+    pub fields: panels::Fields,
+    /// An export running or finished.
+    pub export: panels::ExportJob,
+    model: ModelHandle,
+    status: Option<Receiver<(String, Status)>>,
+    session: Option<LogSession>,
+    wake: Arc<OnceLock<egui::Context>>,
+    renderer: Option<Arc<Mutex<Renderer>>>,
+    styled: bool,
+    title: String,
+    flash: Option<(i64, Instant)>,
+    read_only: bool,
+    db_note: String,
+    fitted: Option<([f64; 3], [f64; 3])>,
+}
+
+impl LiveApp {
+    /// Starts the model worker on the log; no renderer, no persistence.
+    pub fn new(config: LiveConfig) -> LiveApp {
+        let wake_cell = config.wake.clone();
+        let wake: model::Wake = Arc::new(move || {
+            if let Some(c) = wake_cell.get() {
+                c.request_repaint();
+            }
+        });
+        let mut opts = ModelOptions::new(config.db.clone());
+        opts.trip = config.trip.clone();
+        opts.read_only = config.read_only;
+        let model = model::spawn(opts, wake);
+        LiveApp {
+            state: LiveState::default(),
+            scene: Arc::new(Scene {
+                db: config.db.clone(),
+                error: Some("reading the station log…".into()),
+                read_only: config.read_only,
+                ..Default::default()
+            }),
+            devices: config
+                .devices
+                .into_iter()
+                .map(|d| {
+                    (
+                        DeviceState {
+                            name: d.name,
+                            model: d.model,
+                            connected: false,
+                            firmware: None,
+                            status_word: None,
+                            reconnecting: None,
+                            arrivals: VecDeque::new(),
+                            shots: 0,
+                            laser: None,
+                            messages: VecDeque::new(),
+                        },
+                        d.commands,
+                    )
+                })
+                .collect(),
+            message: None,
+            fields: panels::Fields::default(),
+            export: panels::ExportJob::default(),
+            model,
+            status: config.status,
+            session: config.session,
+            wake: config.wake,
+            renderer: None,
+            styled: false,
+            title: String::new(),
+            flash: None,
+            read_only: config.read_only,
+            db_note: config.db_note,
+            fitted: None,
+        }
+    }
+
+    /// Inside eframe: restores the state, sets up the GL renderer.
+    pub fn from_eframe(cc: &eframe::CreationContext<'_>, config: LiveConfig) -> LiveApp {
+        let _ = config.wake.set(cc.egui_ctx.clone());
+        let mut app = LiveApp::new(config);
+        if let Some(storage) = cc.storage
+            && let Some(state) = eframe::get_value::<LiveState>(storage, eframe::APP_KEY)
+        {
+            app.state = state;
+        }
+        if let Some(gl) = &cc.gl {
+            match Renderer::new(gl) {
+                Ok(r) => app.renderer = Some(Arc::new(Mutex::new(r))),
+                Err(e) => app.message = Some((false, e.to_string())),
+            }
+        }
+        app
+    }
+
+    /// Whether the log is only watched.
+    pub fn read_only(&self) -> bool {
+        self.read_only
+    }
+
+    /// Sends a command to the model.
+    pub fn send(&self, c: Command) {
+        self.model.send(c);
+    }
+
+    /// The station the panels are about: the selected one, else the
+    /// current one.
+    pub fn focus(&self) -> Option<String> {
+        self.state
+            .selected
+            .clone()
+            .filter(|s| self.scene.station(s).is_some())
+            .or_else(|| self.scene.current_station.clone())
+    }
+
+    /// The window title: trip and station count.
+    pub fn window_title(&self) -> String {
+        match &self.scene.trip {
+            Some(t) => format!(
+                "Hedgehog — trip {} — {} stations",
+                t.details.name,
+                self.scene.stations.len()
+            ),
+            None => "Hedgehog — no trip yet".into(),
+        }
+    }
+
+    /// Where the log is, as the window says it.
+    pub fn db_line(&self) -> String {
+        let mut s = format!("Station log: {}", self.scene.db.display());
+        if !self.db_note.is_empty() {
+            s.push_str(&format!(" ({})", self.db_note));
+        }
+        if self.read_only {
+            s.push_str(" — watching read-only");
+        }
+        s
+    }
+
+    /// Takes in what the worker and the daemon sent.
+    fn receive(&mut self, ctx: &egui::Context) {
+        for u in self.model.poll() {
+            match u {
+                Update::Scene(s) => self.scene = s,
+                Update::Done(m) => self.message = Some((true, m)),
+                Update::Failed(m) => self.message = Some((false, m)),
+            }
+        }
+        if let Some(rx) = &self.status {
+            let now = Instant::now();
+            for (name, s) in rx.try_iter() {
+                let Some((d, _)) = self.devices.iter_mut().find(|(d, _)| d.name == name) else {
+                    continue;
+                };
+                match s {
+                    Status::Connected { .. } => {
+                        d.connected = true;
+                        d.reconnecting = None;
+                    }
+                    Status::Device { firmware, status } => {
+                        d.firmware = Some(firmware);
+                        d.status_word = status;
+                    }
+                    Status::Shot { count, .. } => {
+                        d.shots = count;
+                        d.arrivals.push_back(now);
+                        while d.arrivals.len() > 600 {
+                            d.arrivals.pop_front();
+                        }
+                    }
+                    Status::Reconnecting { .. } => {
+                        d.connected = false;
+                        d.reconnecting = Some(s.to_string());
+                    }
+                    Status::Leg { .. } | Status::Discarded { .. } => {}
+                    other => {
+                        d.messages.push_back(other.to_string());
+                        while d.messages.len() > 4 {
+                            d.messages.pop_front();
+                        }
+                    }
+                }
+            }
+        }
+        if let Some((id, _, _)) = self.scene.latest_shot
+            && self.flash.map(|f| f.0) != Some(id.0)
+        {
+            self.flash = Some((id.0, Instant::now()));
+        }
+        // Frame the trip as it grows, until the surveyor takes the camera.
+        if !self.state.framed
+            && let Some((lo, hi)) = self.scene.geometry.bounds
+            && self.fitted != Some((lo, hi))
+        {
+            self.state.camera.fit(lo, hi);
+            self.fitted = Some((lo, hi));
+        }
+        let title = self.window_title();
+        if title != self.title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.title = title;
+        }
+    }
+
+    /// How bright the newest shot's flash is now.
+    fn flash(&self, ctx: &egui::Context) -> f32 {
+        let Some((_, t)) = self.flash else { return 0.0 };
+        let f = 1.0 - t.elapsed().as_secs_f32() / 1.5;
+        if f > 0.0 {
+            ctx.request_repaint_after(Duration::from_millis(30));
+        }
+        f.max(0.0)
+    }
+
+    /// One frame of the whole window.
+    pub fn ui(&mut self, ui: &mut Ui) {
+        let ctx = ui.ctx().clone();
+        let _ = self.wake.set(ctx.clone());
+        if !self.styled {
+            panels::apply_theme(&ctx);
+            self.styled = true;
+        }
+        if (ctx.zoom_factor() - self.state.zoom).abs() > 1e-3 {
+            ctx.set_zoom_factor(self.state.zoom);
+        }
+        self.receive(&ctx);
+        self.export.poll();
+        // The worker wakes us for scenes; device status needs a look now
+        // and then, and the "seconds ago" counters tick.
+        ctx.request_repaint_after(Duration::from_millis(250));
+
+        egui::Panel::top("menu").show(ui, |ui| panels::menu_bar_ui(self, ui));
+        egui::Panel::top("station_bar").show(ui, |ui| panels::station_bar_ui(self, ui));
+        egui::Panel::bottom("status_line").show(ui, |ui| panels::status_line_ui(self, ui));
+        egui::Panel::right("side")
+            .resizable(true)
+            .default_size(420.0)
+            .size_range(280.0..=560.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical()
+                    .id_salt("side_scroll")
+                    .auto_shrink([false, false])
+                    .show(ui, |ui| {
+                        egui::CollapsingHeader::new("Device")
+                            .default_open(true)
+                            .show(ui, |ui| panels::device_panel_ui(self, ui));
+                        egui::CollapsingHeader::new("Warnings")
+                            .default_open(true)
+                            .show(ui, |ui| panels::warnings_ui(self, ui));
+                        egui::CollapsingHeader::new("Shots")
+                            .default_open(true)
+                            .show(ui, |ui| panels::shot_table_ui(self, ui));
+                    });
+            });
+        egui::CentralPanel::default().show(ui, |ui| {
+            panels::view_buttons_ui(self, ui);
+            let flash = self.flash(&ctx);
+            let arrows = panels::arrows(self);
+            let focus = self.focus();
+            let current = self.scene.current_station.clone();
+            let scene = self.scene.clone();
+            let out = view3d::view3d_ui(
+                ui,
+                &mut self.state.camera,
+                &scene,
+                &view3d::ViewInput {
+                    current: current.as_deref(),
+                    selected: focus.as_deref(),
+                    flash,
+                    arrows: &arrows,
+                },
+                self.renderer.as_ref(),
+            );
+            if out.moved {
+                self.state.framed = true;
+            }
+            if let Some(s) = out.clicked_station {
+                self.state.selected = Some(s);
+            }
+        });
+    }
+
+    /// Stops the session (the daemon finishes the packet in hand).
+    pub fn shutdown(&mut self) {
+        if let Some(s) = self.session.take() {
+            s.stop_flag()
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+            let _ = s.join();
+        }
+    }
+}
+
+impl eframe::App for LiveApp {
+    fn ui(&mut self, ui: &mut Ui, _frame: &mut eframe::Frame) {
+        LiveApp::ui(self, ui);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, eframe::APP_KEY, &self.state);
+    }
+
+    fn on_exit(&mut self, gl: Option<&eframe::glow::Context>) {
+        if let (Some(gl), Some(r)) = (gl, &self.renderer)
+            && let Ok(r) = r.lock()
+        {
+            r.destroy(gl);
+        }
+        self.shutdown();
+    }
+}
+
+impl Drop for LiveApp {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}

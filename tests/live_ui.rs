@@ -1,0 +1,439 @@
+//! The live view driven through egui_kittest, with the real model worker on
+//! a real station log (and, for the scan, the real daemon and simulator):
+//! the check findings appear for the right station, a deleted shot is
+//! marked and its turtle rebuilt, a scan started and stopped from the
+//! device panel flags the shots that came in between.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use distox_sim::synthetic::{CaveSpec, Quality, SyntheticCave};
+use egui_kittest::Harness;
+use egui_kittest::kittest::{NodeT, Queryable};
+use hedgehog::geometry::checks::{CheckOptions, Finding, check};
+use hedgehog::geometry::hedgehog::Hedgehogs;
+use hedgehog::live::{LiveApp, LiveConfig};
+use hedgehog::store::{ImportedShot, NewTrip, Store};
+use hedgehog::survey::snapshot::Snapshot;
+
+fn temp_db(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hedgehog-live-ui-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join("log.sqlite")
+}
+
+/// A small synthetic cave (6 stations, 60 splays each: a fraction of a
+/// second to check in a debug build).
+fn cave(quality: Quality) -> SyntheticCave {
+    CaveSpec {
+        seed: 1,
+        quality,
+        stations: 6,
+        side_stations: 0,
+        splays_per_station: 60,
+        ..Default::default()
+    }
+    .generate()
+    .unwrap()
+}
+
+/// Imports shots into a new trip "syn"; returns what the checks say on it.
+fn log_of(db: &std::path::Path, shots: &[ImportedShot]) -> Vec<Finding> {
+    let mut store = Store::open(db).unwrap();
+    let trip = store
+        .create_trip(&NewTrip {
+            name: "syn".into(),
+            ..Default::default()
+        })
+        .unwrap();
+    store.import_shots(trip, "x310", shots).unwrap();
+    let snap = Snapshot::load(&mut store, trip).unwrap();
+    check(&Hedgehogs::from_snapshot(&snap), &CheckOptions::default()).findings
+}
+
+fn imported(cave: &SyntheticCave) -> Vec<ImportedShot> {
+    cave.shots
+        .iter()
+        .map(|s| ImportedShot {
+            from: s.from.clone(),
+            to: s.to.clone(),
+            distance_m: s.distance_m,
+            azimuth_deg: s.azimuth_deg,
+            inclination_deg: s.inclination_deg,
+            raw: Vec::new(),
+            comment: String::new(),
+        })
+        .collect()
+}
+
+/// What a node says (buttons carry it as their label, text as its value).
+fn text_of(node: &egui_kittest::Node<'_>) -> String {
+    let n = node.accesskit_node();
+    n.label().or_else(|| n.value()).unwrap_or_default()
+}
+
+/// Scrolls the shot table (its rows are virtualised) until a row whose
+/// text contains `text` is drawn once the scrolling has settled.
+fn scroll_to(h: &mut Harness<'_, LiveApp>, text: &str) {
+    for _ in 0..60 {
+        if h.query_by_label_contains(text).is_some() {
+            return;
+        }
+        h.get_all_by_label_contains("Delete shot")
+            .last()
+            .expect("a shot table")
+            .scroll_down();
+        for _ in 0..15 {
+            h.step();
+        }
+    }
+    panic!("no row with {text:?} in the shot table");
+}
+
+fn harness(app: LiveApp) -> Harness<'static, LiveApp> {
+    Harness::builder()
+        .with_size(egui::vec2(1400.0, 900.0))
+        .build_ui_state(|ui, app: &mut LiveApp| app.ui(ui), app)
+}
+
+/// Steps the UI until `done` holds (the model works on its own threads).
+fn step_until(h: &mut Harness<'_, LiveApp>, what: &str, done: impl Fn(&LiveApp) -> bool) {
+    let end = Instant::now() + Duration::from_secs(60);
+    while !done(h.state()) {
+        assert!(
+            Instant::now() < end,
+            "timed out waiting for {what}; last message {:?}",
+            h.state().message
+        );
+        std::thread::sleep(Duration::from_millis(20));
+        h.step();
+    }
+    h.step();
+}
+
+fn checked(app: &LiveApp) -> bool {
+    app.scene
+        .check
+        .as_ref()
+        .is_some_and(|c| c.last_shot.0 as usize >= app.scene.shot_count)
+}
+
+#[test]
+fn bad_survey_shows_the_short_stations_findings_and_the_good_one_no_alarm() {
+    let bad = cave(Quality::Bad);
+    let short = bad.short_station.clone().unwrap();
+    let db = temp_db("bad");
+    let expected = log_of(&db, &imported(&bad));
+    let at_short: Vec<&Finding> = expected.iter().filter(|f| f.stations[0] == short).collect();
+    assert!(
+        !at_short.is_empty(),
+        "the checks say something about {short}: {expected:?}"
+    );
+    let mut h = harness(LiveApp::new(LiveConfig::new(db)));
+    step_until(&mut h, "the check", checked);
+    h.state_mut().state.selected = Some(short.clone());
+    h.step();
+    h.step();
+    for f in &at_short {
+        let node = h.get_by_label_contains(&f.message);
+        let label = node.accesskit_node().label().unwrap_or_default();
+        let word = if matches!(f.kind, "isolated" | "split") {
+            "ALARM"
+        } else {
+            "guidance"
+        };
+        assert!(label.starts_with(word), "{label}");
+        if let Some(aim) = f.aim {
+            // The direction in words and as the device reads it.
+            assert!(
+                label.contains(&format!(
+                    "(device {:03.0}°",
+                    aim.azimuth_deg.rem_euclid(360.0)
+                )),
+                "{label}"
+            );
+        }
+    }
+    // The hint for the short station: its largest shortfall.
+    let reach = at_short
+        .iter()
+        .filter(|f| f.kind == "reach")
+        .max_by(|a, b| a.shortfall_m.unwrap().total_cmp(&b.shortfall_m.unwrap()));
+    if let Some(r) = reach {
+        let want = format!("Aim here next from {short}");
+        let hint = text_of(&h.get_by_label_contains(&want));
+        let aim = r.aim.unwrap();
+        assert!(
+            hint.contains(&format!("{:03.0}°", aim.azimuth_deg)),
+            "{hint}"
+        );
+    }
+    // The station whose hemisphere was left unsampled shows its hole.
+    let up = bad.unsampled_up_station.clone().unwrap();
+    h.state_mut().state.selected = Some(up.clone());
+    h.step();
+    h.step();
+    let hole = expected
+        .iter()
+        .find(|f| f.kind == "hole" && f.stations[0] == up)
+        .expect("a hole at the unsampled station");
+    let text = text_of(&h.get_by_label_contains(&hole.message));
+    assert!(
+        text.contains("° up (device") || text.contains("straight up"),
+        "the hole is above: {text}"
+    );
+
+    // The good survey of the same cave: no alarm anywhere.
+    let good = cave(Quality::Good);
+    let db = temp_db("good");
+    let findings = log_of(&db, &imported(&good));
+    assert!(
+        !findings
+            .iter()
+            .any(|f| matches!(f.kind, "isolated" | "split"))
+    );
+    let mut h = harness(LiveApp::new(LiveConfig::new(db)));
+    step_until(&mut h, "the check", checked);
+    h.state_mut().state.all_findings = true;
+    h.step();
+    h.step();
+    h.get_by_label("No alarms");
+    assert!(h.query_by_label_contains("ALARM").is_none());
+}
+
+/// Four stations 4 m apart eastward, each with a 3 m hedgehog but `B`,
+/// whose splays are under a metre: B's turtle meets no neighbour's.
+fn passage_with_short_b() -> Vec<ImportedShot> {
+    let mut shots = Vec::new();
+    let names = ["A", "B", "C", "D"];
+    for w in names.windows(2) {
+        for _ in 0..3 {
+            shots.push(ImportedShot {
+                from: w[0].into(),
+                to: Some(w[1].into()),
+                distance_m: 4.0,
+                azimuth_deg: 90.0,
+                inclination_deg: 0.0,
+                raw: Vec::new(),
+                comment: String::new(),
+            });
+        }
+    }
+    for n in names {
+        let r = if n == "B" { 0.8 } else { 3.0 };
+        for d in hedgehog::geometry::turtle::sphere_directions(60) {
+            let h = (d.x * d.x + d.y * d.y).sqrt();
+            shots.push(ImportedShot {
+                from: n.into(),
+                to: None,
+                distance_m: r,
+                azimuth_deg: d.x.atan2(d.y).to_degrees().rem_euclid(360.0),
+                inclination_deg: d.z.atan2(h).to_degrees(),
+                raw: Vec::new(),
+                comment: String::new(),
+            });
+        }
+    }
+    shots
+}
+
+#[test]
+fn isolated_turtle_is_an_alarm_at_its_station() {
+    let db = temp_db("isolated");
+    let expected = log_of(&db, &passage_with_short_b());
+    let alarm = expected
+        .iter()
+        .find(|f| f.kind == "isolated" && f.stations[0] == "B")
+        .unwrap_or_else(|| panic!("the checks call B isolated: {expected:?}"));
+    let mut h = harness(LiveApp::new(LiveConfig::new(db)));
+    step_until(&mut h, "the check", checked);
+    h.state_mut().state.selected = Some("B".into());
+    h.step();
+    h.step();
+    let node = h.get_by_label_contains(&alarm.message);
+    assert!(
+        node.accesskit_node()
+            .label()
+            .unwrap_or_default()
+            .starts_with("ALARM · isolated")
+    );
+    assert!(h.query_by_label("No alarms").is_none());
+    // D is far from B: none of B's alarms are shown there (A and C are
+    // B's neighbours, D is not).
+    h.state_mut().state.selected = Some("D".into());
+    h.step();
+    h.step();
+    assert!(h.query_by_label_contains(&alarm.message).is_none());
+    // Clicking the alarm at C (B's neighbour) frames it and selects B.
+    h.state_mut().state.selected = Some("C".into());
+    h.step();
+    h.step();
+    let before = h.state().state.camera;
+    h.get_by_label_contains(&alarm.message).click_accesskit();
+    h.step();
+    h.step();
+    assert_eq!(h.state().state.selected.as_deref(), Some("B"));
+    assert_ne!(
+        h.state().state.camera,
+        before,
+        "the view moved to the alarm"
+    );
+}
+
+#[test]
+fn deleting_a_shot_marks_it_and_rebuilds_the_turtle() {
+    let good = cave(Quality::Good);
+    let db = temp_db("delete");
+    log_of(&db, &imported(&good));
+    let mut h = harness(LiveApp::new(LiveConfig::new(db.clone())));
+    step_until(&mut h, "the scene", |a| {
+        a.scene.station("A1").is_some_and(|s| s.turtle)
+    });
+    h.state_mut().state.selected = Some("A1".into());
+    h.step();
+    let (shot, before) = {
+        let app = h.state();
+        // The longest splay is a vertex of the turtle: deleting it changes it.
+        let shot = app.scene.shots["A1"]
+            .iter()
+            .filter(|s| matches!(s.kind, hedgehog::live::model::ShotKind::Splay))
+            .max_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
+            .unwrap()
+            .id;
+        (shot, app.scene.station("A1").unwrap().clone())
+    };
+    let generation = h.state().scene.geometry.generation;
+    let label = format!("Delete shot {}", shot.0);
+    scroll_to(&mut h, &label);
+    h.get_by_label(&label).click_accesskit();
+    step_until(&mut h, "the deletion", |a| {
+        a.scene.shots["A1"]
+            .iter()
+            .any(|s| s.id == shot && s.deleted)
+    });
+    let after = h.state().scene.station("A1").unwrap().clone();
+    assert_eq!(after.splays, before.splays - 1);
+    assert!(h.state().scene.geometry.generation > generation);
+    assert!(
+        (after.volume_m3 - before.volume_m3).abs() > 1e-9,
+        "turtle rebuilt: {} m³ → {} m³",
+        before.volume_m3,
+        after.volume_m3
+    );
+    h.get_by_label(&format!("Undelete shot {}", shot.0));
+    // The row says so.
+    assert!(h.query_by_label_contains("· deleted").is_some());
+    // It is the store's reversible edit: the log has the shot, marked.
+    let store = Store::open_read_only(&db).unwrap();
+    let row = store
+        .all_shots()
+        .unwrap()
+        .into_iter()
+        .find(|r| r.id == shot)
+        .unwrap();
+    assert!(row.deleted);
+    drop(store);
+    // Undelete brings the turtle back as it was.
+    h.get_by_label(&format!("Undelete shot {}", shot.0))
+        .click_accesskit();
+    step_until(&mut h, "the undelete", |a| {
+        a.scene.shots["A1"]
+            .iter()
+            .any(|s| s.id == shot && !s.deleted)
+    });
+    let restored = h.state().scene.station("A1").unwrap().clone();
+    assert_eq!(restored.splays, before.splays);
+    assert!((restored.volume_m3 - before.volume_m3).abs() < 1e-9);
+}
+
+#[test]
+fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
+    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    let db = temp_db("scan");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let session = LogSession::start(
+        &SessionOptions {
+            addresses: Vec::new(),
+            sim: Some(SimDevice {
+                scenario: "synthetic-good".into(),
+                speed: 30.0,
+            }),
+            db: db.clone(),
+            trip: "scan trip".into(),
+            model: distox_protocol::DeviceModel::X310,
+            legs: Default::default(),
+            station_prefix: String::new(),
+        },
+        move |name, s| {
+            let _ = tx.send((name.to_string(), s));
+        },
+    )
+    .unwrap();
+    let mut config = LiveConfig::new(db.clone());
+    config.trip = Some("scan trip".into());
+    config.devices = session
+        .devices()
+        .map(|d| hedgehog::live::DeviceLink {
+            name: d.name.clone(),
+            model: d.model,
+            commands: session.commands(&d.name).unwrap(),
+        })
+        .collect();
+    config.status = Some(rx);
+    config.session = Some(session);
+    let mut h = harness(LiveApp::new(config));
+    step_until(&mut h, "a connected device with shots", |a| {
+        a.devices.iter().any(|(d, _)| d.connected) && a.scene.shot_count > 5
+    });
+    h.get_by_label_contains(": connected");
+    h.get_by_label("Start scan").click_accesskit();
+    step_until(&mut h, "the scan run", |a| a.scene.scan.is_some());
+    let run = h.state().scene.scan.unwrap().0;
+    h.get_by_label_contains(&format!("Scan run {run} open"));
+    let first = h.state().scene.shot_count;
+    step_until(&mut h, "shots in the scan", |a| {
+        a.scene.shot_count >= first + 8
+    });
+    h.get_by_label("Stop scan").click_accesskit();
+    step_until(&mut h, "the scan to close", |a| a.scene.scan.is_none());
+    // The shots in between carry the run, the ones before do not; none
+    // of the scan's shots is a leg.
+    let flagged_shown = {
+        let app = h.state();
+        app.scene
+            .shots
+            .values()
+            .flatten()
+            .any(|s| s.scan_run == Some(run))
+    };
+    assert!(flagged_shown, "the table knows the scan's shots");
+    let store = Store::open_read_only(&db).unwrap();
+    let rows = store.all_shots().unwrap();
+    let flagged: Vec<_> = rows.iter().filter(|r| r.scan_run == Some(run)).collect();
+    assert!(flagged.len() >= 8, "{} shots flagged", flagged.len());
+    assert!(rows[..5].iter().all(|r| r.scan_run.is_none()));
+    assert!(
+        flagged.iter().all(|r| r.to_station.is_none()),
+        "no legs in a scan"
+    );
+    let last_flagged = flagged.last().unwrap().id;
+    drop(store);
+    // Later shots are not in the run.
+    step_until(&mut h, "shots after the scan", |a| {
+        a.scene
+            .shots
+            .values()
+            .flatten()
+            .any(|s| s.id > last_flagged && s.scan_run.is_none())
+    });
+    // The flagged rows say "scan N" in the focus station's table.
+    h.state_mut().state.selected = h.state().scene.shots.iter().find_map(|(st, rows)| {
+        rows.iter()
+            .any(|s| s.scan_run == Some(run))
+            .then(|| st.clone())
+    });
+    h.step();
+    h.step();
+    scroll_to(&mut h, &format!("· scan {run}"));
+}
