@@ -682,6 +682,19 @@ fn live(args: LiveArgs) -> anyhow::Result<ExitCode> {
         config.trip = args.trip;
     }
     eprintln!("hedgehog live: station log {}", db.display());
+    {
+        // Ctrl-C or SIGTERM closes the window as its close button does: the
+        // daemon finishes the packet in hand and the log is closed.
+        let wake = config.wake.clone();
+        ctrlc::set_handler(move || match wake.get() {
+            Some(c) => {
+                c.send_viewport_cmd(egui::ViewportCommand::Close);
+                c.request_repaint();
+            }
+            None => std::process::exit(130),
+        })
+        .context("installing the Ctrl-C handler")?;
+    }
     hedgehog::live::run(config)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1,0 +1,235 @@
+//! A real `hedgehog live` window on a virtual X server (Xvfb, Mesa's
+//! software GL): started with a simulated device, it logs shots into the
+//! station log, its title names the trip and the station count, a
+//! screenshot of it is not blank, and SIGTERM closes the window and stops
+//! the daemon cleanly. The screenshot is kept under `target/ci-artifacts/`.
+//!
+//! Needs `Xvfb`, ImageMagick (`import`, `convert`) and `xdotool` (`.ci/run`
+//! installs them). Without them the test says it was skipped, unless
+//! `HEDGEHOG_REQUIRE_XVFB=1` (set by `.ci/run`) makes their absence a failure.
+
+#![cfg(target_os = "linux")]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use hedgehog::store::{Store, Table};
+
+fn have(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .stdout(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+struct Kill(Child);
+impl Drop for Kill {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts Xvfb on a free display; returns it and the display name.
+fn xvfb() -> (Kill, String) {
+    let mut child = Command::new("Xvfb")
+        .args([
+            "-displayfd",
+            "1",
+            "-screen",
+            "0",
+            "1280x800x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("starting Xvfb");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .expect("Xvfb says its display");
+    let n = line.trim().to_string();
+    assert!(!n.is_empty(), "Xvfb gave no display number");
+    (Kill(child), format!(":{n}"))
+}
+
+fn counts(db: &Path) -> Option<(i64, usize)> {
+    let mut s = Store::open_read_only(db).ok()?;
+    let shots = s.count(Table::Shots).ok()?;
+    let trip = s.trip_by_name("window test").ok()??;
+    Some((shots, s.station_names(trip.id).ok()?.len()))
+}
+
+fn window_name(display: &str) -> Option<String> {
+    let out = Command::new("xdotool")
+        .args(["search", "--name", "^Hedgehog", "getwindowname"])
+        .env("DISPLAY", display)
+        .output()
+        .ok()?;
+    let s = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    (!s.is_empty()).then_some(s)
+}
+
+fn stations_in(title: &str) -> Option<usize> {
+    let rest = title.strip_suffix(" stations")?;
+    rest.rsplit(" — ").next()?.parse().ok()
+}
+
+#[test]
+fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
+    let tools = ["Xvfb", "import", "convert", "xdotool"];
+    if let Some(missing) = tools.iter().find(|t| !have(t)) {
+        assert!(
+            std::env::var_os("HEDGEHOG_REQUIRE_XVFB").is_none(),
+            "{missing} is missing: install xvfb imagemagick xdotool"
+        );
+        println!(
+            "skipped: {missing} is not installed (apt-get install xvfb xauth imagemagick xdotool)"
+        );
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("hedgehog-live-window-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("log.sqlite");
+    let (_x, display) = xvfb();
+    let app = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args([
+            "live",
+            "--sim",
+            "synthetic-good",
+            "--speed",
+            "50",
+            "--trip",
+            "window test",
+            "--db",
+        ])
+        .arg(&db)
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        // Mesa's software renderer; eframe's own storage kept out of $HOME.
+        .env("LIBGL_ALWAYS_SOFTWARE", "1")
+        .env("XDG_DATA_HOME", &dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut app = Kill(app);
+
+    // Shots arrive, the window shows them.
+    let end = Instant::now() + Duration::from_secs(90);
+    let (title, before, after) = loop {
+        assert!(Instant::now() < end, "no window with shots within 90 s");
+        if let Ok(Some(status)) = app.0.try_wait() {
+            let mut err = String::new();
+            let _ = std::io::Read::read_to_string(app.0.stderr.as_mut().unwrap(), &mut err);
+            panic!("hedgehog live exited early ({status}): {err}");
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        let Some(before) = counts(&db) else { continue };
+        if before.0 < 50 || before.1 < 3 {
+            continue;
+        }
+        let Some(title) = window_name(&display) else {
+            continue;
+        };
+        let after = counts(&db).unwrap_or(before);
+        // The title can lag a frame behind the log: wait until it has a count.
+        if stations_in(&title).is_some_and(|n| n >= 3) {
+            break (title, before, after);
+        }
+    };
+    assert!(
+        title.starts_with("Hedgehog — trip window test — "),
+        "title {title:?}"
+    );
+    let n = stations_in(&title).unwrap();
+    // The view lags the log by at most a scene: between the counts read
+    // just before the title was, and the count a moment after.
+    assert!(
+        n <= after.1 && n + 2 >= before.1,
+        "title says {n} stations; the log had {} then {}",
+        before.1,
+        after.1
+    );
+
+    // A screenshot, kept for CI.
+    std::thread::sleep(Duration::from_secs(1));
+    let artifacts = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .parent()
+        .unwrap()
+        .join("ci-artifacts");
+    std::fs::create_dir_all(&artifacts).unwrap();
+    let png = artifacts.join("live-window.png");
+    let ok = Command::new("import")
+        .args(["-window", "root"])
+        .arg(&png)
+        .env("DISPLAY", &display)
+        .status()
+        .unwrap();
+    assert!(ok.success(), "import failed");
+    println!("screenshot: {}", png.display());
+    let stats = Command::new("convert")
+        .arg(&png)
+        .args(["-format", "%[fx:standard_deviation] %k", "info:"])
+        .output()
+        .unwrap();
+    let stats = String::from_utf8_lossy(&stats.stdout).to_string();
+    let mut it = stats.split_whitespace();
+    let sd: f64 = it.next().and_then(|s| s.parse().ok()).unwrap_or(0.0);
+    let colours: usize = it.next().and_then(|s| s.parse().ok()).unwrap_or(0);
+    assert!(
+        sd > 0.05 && colours > 100,
+        "the screenshot looks blank: standard deviation {sd}, {colours} colours ({})",
+        png.display()
+    );
+    // The 3D view drew the turtles: the left half of the window (the view)
+    // holds more than its dark background.
+    let view = Command::new("convert")
+        .arg(&png)
+        .args([
+            "-crop",
+            "400x400+40+260",
+            "-format",
+            "%[fx:standard_deviation] %k",
+            "info:",
+        ])
+        .output()
+        .unwrap();
+    let view = String::from_utf8_lossy(&view.stdout).to_string();
+    let vc: usize = view
+        .split_whitespace()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    assert!(vc > 20, "the 3D view is empty: {view} ({})", png.display());
+
+    // SIGTERM closes the window as its close button does (there is no
+    // window manager here to ask), stopping the daemon and closing the log.
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(app.0.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    )
+    .unwrap();
+    let end = Instant::now() + Duration::from_secs(20);
+    let status = loop {
+        if let Ok(Some(s)) = app.0.try_wait() {
+            break Some(s);
+        }
+        if Instant::now() > end {
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let status = status.expect("hedgehog live did not exit within 20 s of closing its window");
+    let mut err = String::new();
+    let _ = std::io::Read::read_to_string(app.0.stderr.as_mut().unwrap(), &mut err);
+    assert!(status.success(), "exit status {status}: {err}");
+    let (shots, _) = counts(&db).unwrap();
+    assert!(shots >= before.0);
+}
