@@ -174,9 +174,10 @@ struct LiveArgs {
     /// default), a .dxlog file, a survey main.csv, or synthetic-good / synthetic-bad.
     #[arg(long, value_name = "SCENARIO", num_args = 0..=1, default_missing_value = "ferenc")]
     sim: Option<String>,
-    /// Speed-up factor for --sim.
-    #[arg(long, default_value_t = 1.0)]
-    speed: f64,
+    /// Speed-up factor for --sim (default: 240 for the bundled ferenc recording, which
+    /// then plays its four hours in a minute; 30 for other scenarios).
+    #[arg(long)]
+    speed: Option<f64>,
     /// The station log (default: live.sqlite in the user's data directory).
     #[arg(long, value_name = "FILE", conflicts_with = "watch")]
     db: Option<std::path::PathBuf>,
@@ -647,7 +648,9 @@ fn live(args: LiveArgs) -> anyhow::Result<ExitCode> {
             addresses,
             sim: args.sim.as_ref().map(|scenario| SimDevice {
                 scenario: scenario.clone(),
-                speed: args.speed,
+                speed: args
+                    .speed
+                    .unwrap_or(if scenario == "ferenc" { 240.0 } else { 30.0 }),
             }),
             db: db.clone(),
             trip,

@@ -77,7 +77,7 @@ fn text_of(node: &egui_kittest::Node<'_>) -> String {
 /// text contains `text` is drawn once the scrolling has settled.
 fn scroll_to(h: &mut Harness<'_, LiveApp>, text: &str) {
     for _ in 0..60 {
-        if h.query_by_label_contains(text).is_some() {
+        if h.query_all_by_label_contains(text).next().is_some() {
             return;
         }
         h.get_all_by_label_contains("Delete shot")
@@ -390,7 +390,11 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
     h.get_by_label("Start scan").click_accesskit();
     step_until(&mut h, "the scan run", |a| a.scene.scan.is_some());
     let run = h.state().scene.scan.unwrap().0;
-    h.get_by_label_contains(&format!("Scan run {run} open"));
+    assert!(
+        h.query_all_by_label_contains(&format!("Scan run {run} open"))
+            .next()
+            .is_some()
+    );
     let first = h.state().scene.shot_count;
     step_until(&mut h, "shots in the scan", |a| {
         a.scene.shot_count >= first + 8

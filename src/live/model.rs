@@ -255,11 +255,15 @@ impl Scene {
         c.report
             .findings
             .iter()
-            .filter(|f| f.kind != "split" || f.stations.iter().any(|s| s == station))
             .filter(|f| {
-                f.stations
-                    .first()
-                    .is_some_and(|s| near.contains(s.as_str()))
+                if f.kind == "split" {
+                    // It lists every station of the trip: shown where it matters.
+                    f.stations.iter().any(|s| s == station)
+                } else {
+                    f.stations
+                        .first()
+                        .is_some_and(|s| near.contains(s.as_str()))
+                }
             })
             .collect()
     }
