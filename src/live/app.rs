@@ -279,7 +279,11 @@ impl LiveApp {
                     Status::Shot { count, .. } => {
                         d.shots = count;
                         d.arrivals.push_back(now);
-                        while d.arrivals.len() > 600 {
+                        while d
+                            .arrivals
+                            .front()
+                            .is_some_and(|t| now.duration_since(*t) > Duration::from_secs(60))
+                        {
                             d.arrivals.pop_front();
                         }
                     }
