@@ -60,6 +60,24 @@ fn field_benches(c: &mut Criterion) {
     g.bench_function("field (turtles, locators, BVHs, overlap graph), all cores", |b| {
         b.iter(|| black_box(Field::new(hh.clone(), opts.clone())))
     });
+    g.bench_function("all turtles, all cores", |b| {
+        let stations: Vec<&hedgehog::geometry::hedgehog::Hedgehog> = hh.stations.values().collect();
+        b.iter(|| {
+            std::thread::scope(|scope| {
+                let (left, right) = stations.split_at(stations.len() / 2);
+                let l = scope.spawn(|| left.iter().map(|h| Turtle::new(h).ok()).count());
+                let r = right.iter().map(|h| Turtle::new(h).ok()).count();
+                black_box(l.join().unwrap() + r)
+            })
+        })
+    });
+    let built = Field::new(hh.clone(), opts.clone());
+    g.bench_function("report (all findings) of a built field", |b| {
+        b.iter(|| black_box(built.report()))
+    });
+    g.bench_function("extended hedgehogs of a built field", |b| {
+        b.iter(|| black_box(built.extended()))
+    });
     g.measurement_time(Duration::from_secs(30));
     g.bench_function("all checks plus extended hedgehogs", |b| {
         b.iter(|| {

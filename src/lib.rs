@@ -10,6 +10,7 @@ pub mod decode;
 pub mod export;
 pub mod geometry;
 pub mod import;
+pub mod live;
 pub mod store;
 pub mod survey;
 pub mod transport;

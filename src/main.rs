@@ -102,6 +102,9 @@ enum Commands {
         #[arg(long, default_value_t = 4.0)]
         scan: f64,
     },
+    /// The live view: a window that logs a device (or a simulator) and shows the
+    /// turtles growing, the check findings, the shots; or watches a log (--watch).
+    Live(LiveArgs),
     /// Print station coordinates (east, north, up in metres) as CSV.
     Stations {
         /// The station log.
@@ -179,6 +182,39 @@ struct LogArgs {
     /// Print nothing per shot.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct LiveArgs {
+    /// A serial device: /dev/rfcommN, a simulator's /dev/pts/N, COMn.
+    #[arg(long, value_name = "PATH")]
+    device: Vec<String>,
+    /// A simulator's TCP listener, e.g. 127.0.0.1:7777.
+    #[arg(long, value_name = "ADDR")]
+    tcp: Vec<String>,
+    /// A BLE device by name (DistoXBLE-…, SAP6_…, BRIC4_…).
+    #[arg(long, value_name = "NAME")]
+    ble: Vec<String>,
+    /// A simulated device in this process: a bundled recording (ferenc, the
+    /// default), a .dxlog file, a survey main.csv, or synthetic-good / synthetic-bad.
+    #[arg(long, value_name = "SCENARIO", num_args = 0..=1, default_missing_value = "ferenc")]
+    sim: Option<String>,
+    /// Speed-up factor for --sim (default: 240 for the bundled ferenc recording, which
+    /// then plays its four hours in a minute; 30 for other scenarios).
+    #[arg(long)]
+    speed: Option<f64>,
+    /// The station log (default: live.sqlite in the user's data directory).
+    #[arg(long, value_name = "FILE", conflicts_with = "watch")]
+    db: Option<std::path::PathBuf>,
+    /// Watch a station log another `hedgehog log` writes, read-only (no device, no edits).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["device", "tcp", "ble", "sim"])]
+    watch: Option<std::path::PathBuf>,
+    /// The trip (default: today's date when logging, the newest when watching).
+    #[arg(long)]
+    trip: Option<String>,
+    /// Device model: a3, x310, xble.
+    #[arg(long, default_value = "x310")]
+    model: DeviceModel,
 }
 
 #[derive(clap::Args)]
@@ -270,6 +306,7 @@ fn run() -> anyhow::Result<ExitCode> {
         }
         Commands::Sim(args) => sim(args),
         Commands::Log(args) => log(args),
+        Commands::Live(args) => live(args),
         Commands::Stations { db, trip } => stations(&db, trip.as_deref()),
         Commands::Devices { scan } => devices(scan),
         Commands::Check {
@@ -549,14 +586,16 @@ fn stations(db: &std::path::Path, trip: Option<&str>) -> anyhow::Result<ExitCode
     Ok(ExitCode::SUCCESS)
 }
 
-fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
-    use hedgehog::daemon::{DeviceSpec, Status, run_device};
+/// The devices named by `--device`, `--tcp`, `--ble` (the simulator is added by the session).
+fn addresses(
+    device: &[String],
+    tcp: &[String],
+    ble: &[String],
+) -> anyhow::Result<Vec<hedgehog::transport::Address>> {
     use hedgehog::transport::Address;
-    use std::sync::Arc;
-    use std::sync::atomic::{AtomicBool, Ordering};
-    let mut addresses: Vec<Address> = args.device.iter().cloned().map(Address::Serial).collect();
-    addresses.extend(args.tcp.iter().cloned().map(Address::Tcp));
-    for name in &args.ble {
+    let mut addresses: Vec<Address> = device.iter().cloned().map(Address::Serial).collect();
+    addresses.extend(tcp.iter().cloned().map(Address::Tcp));
+    for name in ble {
         match distox_protocol::ble::model_from_name(name) {
             Some(_) => addresses.push(Address::Ble(name.clone())),
             None => anyhow::bail!(
@@ -564,40 +603,55 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
             ),
         }
     }
-    let mut sim_thread = None;
-    if let Some(name) = &args.sim {
-        use distox_sim::setup::{Listen, Scenario, SimOptions, build};
-        let opts = SimOptions {
-            model: args.model,
-            firmware: None,
-            scenario: Scenario::from_name(name, 1),
-            interval: std::time::Duration::from_millis(1500),
-            speed: args.speed,
-            faults: None,
-            listen: Listen::Pty,
-        };
-        let mut runner =
-            build(&opts).with_context(|| format!("starting the simulated device ({name})"))?;
-        let path = runner.describe();
-        eprintln!("simulated {} playing {name} on {path}", args.model);
-        addresses.push(Address::Serial(path));
-        let flag = runner.stop_flag();
-        let h = std::thread::spawn(move || runner.run());
-        sim_thread = Some((flag, h));
-    }
-    anyhow::ensure!(
-        !addresses.is_empty(),
-        "say which device to log: --device PATH, --tcp ADDR or --sim"
-    );
+    Ok(addresses)
+}
+
+fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
+    use hedgehog::daemon::Status;
+    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    use std::sync::atomic::Ordering;
+    let addresses = addresses(&args.device, &args.tcp, &args.ble)?;
     let trip = args
         .trip
         .clone()
         .unwrap_or_else(|| format!("trip {}", &hedgehog::store::now_utc()[..10]));
-    let (writer, thread) = hedgehog::store::writer::StoreWriter::spawn(&args.db)
-        .with_context(|| format!("opening the station log {}", args.db.display()))?;
-    let stop = Arc::new(AtomicBool::new(false));
+    let many = addresses.len() + usize::from(args.sim.is_some()) > 1;
+    let opts = SessionOptions {
+        addresses,
+        sim: args.sim.as_ref().map(|scenario| SimDevice {
+            scenario: scenario.clone(),
+            speed: args.speed,
+        }),
+        db: args.db.clone(),
+        trip: trip.clone(),
+        model: args.model,
+        legs: hedgehog::survey::legs::LegRules {
+            shots: args.leg_shots as usize,
+            splays: if args.splays_at == "to" {
+                hedgehog::survey::legs::SplayPolicy::AtTo
+            } else {
+                hedgehog::survey::legs::SplayPolicy::AtFrom
+            },
+            ..Default::default()
+        },
+        station_prefix: args.station_prefix.clone(),
+    };
+    let quiet = args.quiet;
+    let session = LogSession::start(&opts, move |name, s| {
+        if quiet && matches!(s, Status::Shot { .. }) {
+            return;
+        }
+        if many {
+            let _ = writeln!(io::stdout(), "[{name}] {s}");
+        } else {
+            let _ = writeln!(io::stdout(), "{s}");
+        }
+    })?;
+    if let (Some(name), Some(path)) = (&args.sim, session.sim_path()) {
+        eprintln!("simulated {} playing {name} on {path}", args.model);
+    }
     {
-        let stop = stop.clone();
+        let stop = session.stop_flag();
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
             .context("installing the Ctrl-C handler")?;
     }
@@ -605,75 +659,110 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
         "logging into {} (trip {trip:?}); Ctrl-C to stop",
         args.db.display()
     );
-    let quiet = args.quiet;
-    let many = addresses.len() > 1;
-    let handles: Vec<_> = addresses
-        .into_iter()
-        .map(|address| {
-            let model = match &address {
-                Address::Ble(name) => {
-                    distox_protocol::ble::model_from_name(name).unwrap_or(args.model)
-                }
-                _ => args.model,
-            };
-            let spec = DeviceSpec {
-                address: address.clone(),
-                model,
-                trip: trip.clone(),
-                legs: hedgehog::survey::legs::LegRules {
-                    shots: args.leg_shots as usize,
-                    splays: if args.splays_at == "to" {
-                        hedgehog::survey::legs::SplayPolicy::AtTo
-                    } else {
-                        hedgehog::survey::legs::SplayPolicy::AtFrom
-                    },
-                    ..Default::default()
-                },
-                station_prefix: args.station_prefix.clone(),
-            };
-            let writer = writer.clone();
-            let stop = stop.clone();
-            std::thread::spawn(move || {
-                let name = address.describe();
-                run_device(&spec, writer, stop, |s| {
-                    if quiet && matches!(s, Status::Shot { .. }) {
-                        return;
-                    }
-                    if many {
-                        let _ = writeln!(io::stdout(), "[{name}] {s}");
-                    } else {
-                        let _ = writeln!(io::stdout(), "{s}");
-                    }
-                })
-                .map_err(|e| (name, e))
-            })
-        })
-        .collect();
-    drop(writer);
-    let mut failed = false;
-    let mut total = 0;
-    for h in handles {
-        match h.join() {
-            Ok(Ok(summary)) => total += summary.shots,
-            Ok(Err((name, e))) => {
-                eprintln!("hedgehog log: {name}: {:#}", anyhow::Error::from(e));
-                failed = true;
-                stop.store(true, Ordering::Relaxed);
-            }
-            Err(_) => failed = true,
-        }
+    let outcome = session.join();
+    let failed = !outcome.failures.is_empty() || outcome.panicked;
+    for (name, e) in outcome.failures {
+        eprintln!("hedgehog log: {name}: {:#}", anyhow::Error::from(e));
     }
-    thread.join();
-    if let Some((flag, h)) = sim_thread {
-        flag.store(true, Ordering::Relaxed);
-        let _ = h.join();
-    }
-    eprintln!("hedgehog log: {total} shots stored; station log closed");
-    Ok(if failed {
-        ExitCode::from(2)
-    } else {
+    eprintln!(
+        "hedgehog log: {} shots stored; station log closed",
+        outcome.shots
+    );
+    Ok(if !failed {
         ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
     })
+}
+
+fn live(args: LiveArgs) -> anyhow::Result<ExitCode> {
+    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    use hedgehog::live::{DeviceLink, LiveConfig};
+    hedgehog::live::check_display()?;
+    if let Some(watch) = args.watch {
+        anyhow::ensure!(
+            watch.exists(),
+            "--watch {}: no such station log (start `hedgehog log --db {}` first, or use --db to log here)",
+            watch.display(),
+            watch.display()
+        );
+        let mut config = LiveConfig::new(watch);
+        config.trip = args.trip;
+        config.read_only = true;
+        config.db_note = "--watch".into();
+        hedgehog::live::run(config)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    let (db, note) = match args.db {
+        Some(db) => (db, "--db"),
+        None => (hedgehog::live::default_db(), "default; --db FILE to change"),
+    };
+    let addresses = addresses(&args.device, &args.tcp, &args.ble)?;
+    let has_device = !addresses.is_empty() || args.sim.is_some();
+    let mut config = LiveConfig::new(db.clone());
+    config.db_note = note.into();
+    if has_device {
+        let trip = args
+            .trip
+            .clone()
+            .unwrap_or_else(|| format!("trip {}", &hedgehog::store::now_utc()[..10]));
+        config.trip = Some(trip.clone());
+        let opts = SessionOptions {
+            addresses,
+            sim: args.sim.as_ref().map(|scenario| SimDevice {
+                scenario: scenario.clone(),
+                speed: args
+                    .speed
+                    .unwrap_or(if scenario == "ferenc" { 240.0 } else { 30.0 }),
+            }),
+            db: db.clone(),
+            trip,
+            model: args.model,
+            legs: Default::default(),
+            station_prefix: String::new(),
+        };
+        let (tx, rx) = std::sync::mpsc::channel();
+        let wake = config.wake.clone();
+        let session = LogSession::start(&opts, move |name, s| {
+            let _ = tx.send((name.to_string(), s));
+            if let Some(c) = wake.get() {
+                c.request_repaint();
+            }
+        })?;
+        if let (Some(name), Some(path)) = (&args.sim, session.sim_path()) {
+            eprintln!("simulated {} playing {name} on {path}", args.model);
+        }
+        config.devices = session
+            .devices()
+            .filter_map(|d| {
+                Some(DeviceLink {
+                    name: d.name.clone(),
+                    model: d.model,
+                    commands: session.commands(&d.name)?,
+                })
+            })
+            .collect();
+        config.status = Some(rx);
+        config.session = Some(session);
+    } else {
+        config.trip = args.trip;
+    }
+    eprintln!("hedgehog live: station log {}", db.display());
+    {
+        // Ctrl-C or SIGTERM closes the window as its close button does: the
+        // daemon finishes the packet in hand and the log is closed.
+        let wake = config.wake.clone();
+        ctrlc::set_handler(move || match wake.get() {
+            Some(c) => {
+                c.send_viewport_cmd(egui::ViewportCommand::Close);
+                c.request_repaint();
+            }
+            None => std::process::exit(130),
+        })
+        .context("installing the Ctrl-C handler")?;
+    }
+    hedgehog::live::run(config)?;
+    Ok(ExitCode::SUCCESS)
 }
 
 fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
