@@ -245,11 +245,19 @@ fn synthetic_caves_good_is_one_piece_and_bad_shows_its_unsampled_hemisphere() {
         .find(|f| f.kind == "hole" && f.stations[0] == up)
         .unwrap_or_else(|| panic!("no hole at {up}: {:?}", bad.findings));
     assert!(hole.aim.unwrap().inclination_deg > 30.0, "aim up: {hole:?}");
-    // The crawl station only shot the near floor: its turtle gets less than
-    // half way to either neighbour, which the reach guidance says. (It is
-    // not isolated: its neighbours aimed past it, so their turtles hold its
-    // small one, and the union stays one piece, as PMLS needs.)
+    // The crawl station only shot the near floor and nobody shot into the
+    // crawl from either side: its turtle shares no volume with its
+    // neighbours' (Condition 3 fails), and it falls short of both.
     let short = cave.short_station.clone().unwrap();
+    let isolated: Vec<&Finding> = bad
+        .findings
+        .iter()
+        .filter(|f| f.kind == "isolated")
+        .collect();
+    assert_eq!(isolated.len(), 1, "{isolated:?}");
+    let mut want = vec![short.clone()];
+    want.extend(cave.turned_away_stations.iter().cloned());
+    assert_eq!(isolated[0].stations, want);
     let severe = |r: &hedgehog::geometry::checks::CheckReport, hh: &Hedgehogs| -> Vec<String> {
         r.findings
             .iter()

@@ -120,15 +120,15 @@ fn checked(app: &LiveApp) -> bool {
 }
 
 #[test]
-fn bad_survey_shows_the_short_stations_findings_and_the_good_one_no_alarm() {
+fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_alarm() {
     let bad = cave(Quality::Bad);
     let short = bad.short_station.clone().unwrap();
     let db = temp_db("bad");
     let expected = log_of(&db, &imported(&bad));
     let at_short: Vec<&Finding> = expected.iter().filter(|f| f.stations[0] == short).collect();
     assert!(
-        !at_short.is_empty(),
-        "the checks say something about {short}: {expected:?}"
+        at_short.iter().any(|f| f.kind == "isolated"),
+        "the checks find {short} isolated: {expected:?}"
     );
     let mut h = harness(LiveApp::new(LiveConfig::new(db)));
     step_until(&mut h, "the check", checked);
@@ -138,10 +138,10 @@ fn bad_survey_shows_the_short_stations_findings_and_the_good_one_no_alarm() {
     for f in &at_short {
         let node = h.get_by_label_contains(&f.message);
         let label = node.accesskit_node().label().unwrap_or_default();
-        let word = if matches!(f.kind, "isolated" | "split") {
-            "ALARM"
-        } else {
-            "guidance"
+        let word = match f.kind {
+            "isolated" | "split" => "ALARM",
+            "reach" | "hole" => "guidance",
+            _ => "note",
         };
         assert!(label.starts_with(word), "{label}");
         if let Some(aim) = f.aim {
@@ -155,11 +155,9 @@ fn bad_survey_shows_the_short_stations_findings_and_the_good_one_no_alarm() {
             );
         }
     }
-    // The hint for the short station: its largest shortfall.
-    let reach = at_short
-        .iter()
-        .filter(|f| f.kind == "reach")
-        .max_by(|a, b| a.shortfall_m.unwrap().total_cmp(&b.shortfall_m.unwrap()));
+    // The hint for the short station: back toward a neighbour it is cut
+    // off from (the isolated alarm's aim).
+    let reach = at_short.iter().find(|f| f.kind == "isolated");
     if let Some(r) = reach {
         let want = format!("Aim here next from {short}");
         let hint = text_of(&h.get_by_label_contains(&want));

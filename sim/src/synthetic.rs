@@ -24,9 +24,12 @@
 //!   station's turtle reaches its neighbours (PMLS Condition 3).
 //! - [`Quality::Bad`] breaks the on-site guidelines twice: at the crawl
 //!   station the surveyor only shoots the near floor, so its splays are all
-//!   shorter than its legs and its turtle cannot reach its neighbours; at
-//!   the next station the upper hemisphere is left unsampled. The cave and
-//!   the stations are the same as for Good with the same seed.
+//!   shorter than its legs, and from the stations on either side nobody
+//!   shot into the crawl (their splays all point away from it, none aimed
+//!   past it), so its turtle and theirs share no volume (PMLS Condition 3
+//!   fails there); two stations on, the upper hemisphere is left
+//!   unsampled. The cave and the stations are the same as for Good
+//!   with the same seed.
 //! - Adds Gaussian reading noise (truncated at 3σ) and outliers (long shots
 //!   through a water drop, 1.5–3× the true distance; short shots on the
 //!   surveyor or a rope, 0.2–0.6 m). The shots do not mark outliers, as a
@@ -310,6 +313,9 @@ pub struct SyntheticCave {
     pub outliers: Vec<usize>,
     /// Bad quality: the station whose splays are all short.
     pub short_station: Option<String>,
+    /// Bad quality: the stations joined to the short one by legs, whose
+    /// splays all point away from it.
+    pub turned_away_stations: Vec<String>,
     /// Bad quality: the station with no splay of positive inclination.
     pub unsampled_up_station: Option<String>,
     /// Centreline length of the main line and the side passage, in metres.
@@ -332,6 +338,7 @@ impl SyntheticCave {
             stations: layout.stations,
             legs: layout.legs,
             outliers: Vec::new(),
+            turned_away_stations: Vec::new(),
             short_station: None,
             unsampled_up_station: None,
             passage_length_m: layout.passage_length_m,
@@ -392,10 +399,36 @@ impl SyntheticCave {
         let quality = self.spec.quality;
         let mid = self.spec.stations / 2;
         let short_idx = (quality == Quality::Bad).then_some(mid);
-        let up_idx = (quality == Quality::Bad).then_some(mid + 1);
+        let up_idx = (quality == Quality::Bad).then_some(mid + 2);
         let name = |i: usize| self.stations.get(i).map(|s| s.name.clone());
         self.short_station = short_idx.and_then(name);
         self.unsampled_up_station = up_idx.and_then(name);
+        let short_name = self.short_station.clone();
+        self.turned_away_stations = match &short_name {
+            Some(short) => {
+                let mut v: Vec<String> = self
+                    .legs
+                    .iter()
+                    .filter_map(|(f, t)| {
+                        if f == short {
+                            Some(t.clone())
+                        } else if t == short {
+                            Some(f.clone())
+                        } else {
+                            None
+                        }
+                    })
+                    .collect();
+                v.sort();
+                v.dedup();
+                v
+            }
+            None => Vec::new(),
+        };
+        let short_position = short_name
+            .as_deref()
+            .and_then(|n| self.station(n))
+            .map(|s| DVec3::from(s.position));
 
         let mut shots = Vec::with_capacity(
             self.stations.len() * (self.spec.splays_per_station + 6) + self.legs.len() * 3,
@@ -405,6 +438,9 @@ impl SyntheticCave {
             let mut rng = Rng::new(self.spec.seed, 1_000 + idx as u64);
             let origin = DVec3::from(station.position);
             let mut neighbours = Vec::new();
+            // Where to aim past: the neighbouring stations, except the crawl
+            // station of a bad survey (nobody shot into the crawl).
+            let mut aim_at = Vec::new();
             for (from, to) in &self.legs {
                 let other = if *from == station.name {
                     Some(to)
@@ -415,8 +451,17 @@ impl SyntheticCave {
                 };
                 if let Some(pos) = other.and_then(|n| self.station(n)) {
                     neighbours.push(DVec3::from(pos.position));
+                    if short_name.as_deref() != Some(pos.name.as_str()) {
+                        aim_at.push(DVec3::from(pos.position));
+                    }
                 }
             }
+            // A station beside the crawl turns its back on it.
+            let away = if self.turned_away_stations.contains(&station.name) {
+                short_position.and_then(|p| (p - origin).try_normalize())
+            } else {
+                None
+            };
             for (from, to) in &self.legs {
                 if *from != station.name {
                     continue;
@@ -459,7 +504,7 @@ impl SyntheticCave {
             } else {
                 StationKind::Full
             };
-            let splays = self.splays_at(&mut rng, origin, &neighbours, kind);
+            let splays = self.splays_at(&mut rng, origin, &aim_at, kind, away);
             for (true_d, dir, aimed) in splays {
                 let mut d = true_d;
                 let mut outlier = false;
@@ -498,7 +543,10 @@ impl SyntheticCave {
         origin: DVec3,
         neighbours: &[DVec3],
         kind: StationKind,
+        away: Option<DVec3>,
     ) -> Vec<(f64, DVec3, bool)> {
+        // No splay into the half of the sphere facing `away`'s direction.
+        let allowed = |dir: DVec3| kind.allows(dir) && away.is_none_or(|a| dir.dot(a) < 0.0);
         let n = self.spec.splays_per_station;
         let g = &self.geometry;
         let mut out = Vec::with_capacity(n);
@@ -509,7 +557,7 @@ impl SyntheticCave {
                     continue;
                 };
                 let reach = nb.distance(origin);
-                if !kind.allows(aim) {
+                if !allowed(aim) {
                     continue;
                 }
                 for _ in 0..AIMED_PER_NEIGHBOUR {
@@ -519,7 +567,7 @@ impl SyntheticCave {
                     let jittered = jitter(rng, aim, AIM_JITTER_DEG.to_radians());
                     let candidates = [jittered, aim];
                     for dir in candidates {
-                        if !kind.allows(dir) {
+                        if !allowed(dir) {
                             continue;
                         }
                         if let Some(d) = g.ray_hit(origin, dir).filter(|d| *d > reach + 0.2) {
@@ -538,6 +586,18 @@ impl SyntheticCave {
         };
         let dirs = spread_directions(rng, remaining, z_lo, z_hi, kind == StationKind::Full);
         for first in dirs {
+            // Turned away: a direction in the half facing the crawl is
+            // drawn again in the other half.
+            let redraw = |rng: &mut Rng, d: DVec3| {
+                if allowed(d) {
+                    return d;
+                }
+                (0..256)
+                    .map(|_| random_direction(rng, z_lo, z_hi))
+                    .find(|d| allowed(*d))
+                    .unwrap_or(d)
+            };
+            let first = redraw(rng, first);
             let mut dir = first;
             for attempt in 1..=SPLAY_TRIES {
                 let hit = g.ray_hit(origin, dir).filter(|d| *d < MAX_RANGE_M - 0.5);
@@ -558,7 +618,10 @@ impl SyntheticCave {
                         .lerp(DVec3::NEG_Z, attempt as f64 / SPLAY_TRIES as f64)
                         .try_normalize()
                         .unwrap_or(DVec3::NEG_Z),
-                    _ => random_direction(rng, z_lo, z_hi),
+                    _ => {
+                        let d = random_direction(rng, z_lo, z_hi);
+                        redraw(rng, d)
+                    }
                 };
             }
         }

@@ -32,6 +32,11 @@ fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
     dot.clamp(-1.0, 1.0).acos().to_degrees()
 }
 
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let l = dist(v, [0.0; 3]);
+    [v[0] / l, v[1] / l, v[2] / l]
+}
+
 fn dir_of(shot: &ScenarioShot) -> [f64; 3] {
     shot_direction(shot.azimuth_deg, shot.inclination_deg)
 }
@@ -576,6 +581,47 @@ fn bad_short_station_never_reaches_its_neighbours() {
 }
 
 #[test]
+fn bad_neighbours_of_the_crawl_turn_their_backs_on_it() {
+    for seed in seeds() {
+        let c = cave(CaveSpec {
+            seed,
+            quality: Quality::Bad,
+            ..CaveSpec::default()
+        });
+        let short = c.short_station.clone().unwrap();
+        assert_eq!(
+            c.turned_away_stations,
+            vec!["A3".to_string(), "A5".to_string()]
+        );
+        for st in &c.turned_away_stations {
+            let p = pos(&c, st);
+            let q = pos(&c, &short);
+            let toward = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+            let n = splays(&c, st).count();
+            assert_eq!(n, c.spec.splays_per_station, "{st}");
+            let toward = unit(toward);
+            for (i, s) in splays(&c, st) {
+                // Noise (1.5° azimuth) may tip a shot a hair over the line.
+                assert!(
+                    angle_deg(dir_of(s), toward) > 85.0,
+                    "seed {seed}: {st} shot {i} points into the crawl"
+                );
+            }
+        }
+        // The good survey of the same cave does shoot into the crawl.
+        let g = cave(CaveSpec {
+            seed,
+            ..CaveSpec::default()
+        });
+        let p = pos(&g, "A3");
+        let q = pos(&g, "A4");
+        let toward = unit([q[0] - p[0], q[1] - p[1], q[2] - p[2]]);
+        assert!(splays(&g, "A3").any(|(_, s)| angle_deg(dir_of(s), toward) < 30.0));
+        assert!(g.turned_away_stations.is_empty());
+    }
+}
+
+#[test]
 fn bad_station_leaves_the_upper_hemisphere_unsampled() {
     for seed in seeds() {
         let c = cave(CaveSpec {
@@ -586,7 +632,7 @@ fn bad_station_leaves_the_upper_hemisphere_unsampled() {
         let Some(st) = c.unsampled_up_station.clone() else {
             panic!("no unsampled station");
         };
-        assert_eq!(st, "A5");
+        assert_eq!(st, "A6");
         assert_ne!(Some(&st), c.short_station.as_ref());
         let incs: Vec<f64> = splays(&c, &st).map(|(_, s)| s.inclination_deg).collect();
         assert_eq!(incs.len(), c.spec.splays_per_station);

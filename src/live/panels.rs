@@ -665,6 +665,14 @@ pub fn device_panel_ui(app: &mut LiveApp, ui: &mut Ui) {
         }
     }
     ui.separator();
+    // Its own id scope: the device lines above come and go as shots
+    // arrive, and the scan buttons must keep their ids (a click aimed at a
+    // button whose id moved is lost).
+    ui.push_id("scan", |ui| scan_ui(app, ui));
+}
+
+/// Start/stop a scan run, optionally driven.
+fn scan_ui(app: &mut LiveApp, ui: &mut Ui) {
     let editable = !app.read_only() && app.scene.trip.is_some();
     match app.scene.scan {
         Some((run, drive)) => {
