@@ -439,3 +439,43 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
     h.step();
     scroll_to(&mut h, &format!("· scan {run}"));
 }
+
+#[test]
+fn export_menu_writes_the_trip_in_the_chosen_format() {
+    let good = cave(Quality::Good);
+    let db = temp_db("export");
+    log_of(&db, &imported(&good));
+    let mut h = harness(LiveApp::new(LiveConfig::new(db.clone())));
+    step_until(&mut h, "the trip", |a| a.scene.trip.is_some());
+    h.get_by_label("Export").click();
+    for _ in 0..3 {
+        h.step();
+    }
+    h.get_by_label("This trip").hover();
+    for _ in 0..3 {
+        h.step();
+    }
+    h.get_by_label("survex").click();
+    step_until(&mut h, "the export's answer", |a| {
+        a.message
+            .as_ref()
+            .is_some_and(|(_, m)| m.starts_with("exported") || m.starts_with("export failed"))
+    });
+    let (ok, msg) = h.state().message.clone().unwrap();
+    assert!(ok, "{msg}");
+    let out = hedgehog::live::export_target(
+        &hedgehog::live::export_dir(&db),
+        "syn",
+        hedgehog::export::Format::Survex,
+    );
+    assert!(msg.contains(&out.display().to_string()), "{msg}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains("*begin") && text.contains("*flags splay"),
+        "{text}"
+    );
+    assert!(
+        msg.contains(&format!("{} shots", good.shots.len())),
+        "{msg}"
+    );
+}

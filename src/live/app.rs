@@ -116,8 +116,6 @@ pub struct LiveApp {
     pub message: Option<(bool, String)>,
     /// Text fields of the panels.
     pub fields: panels::Fields,
-    /// An export running or finished.
-    pub export: panels::ExportJob,
     model: ModelHandle,
     status: Option<Receiver<(String, Status)>>,
     session: Option<LogSession>,
@@ -175,7 +173,6 @@ impl LiveApp {
                 .collect(),
             message: None,
             fields: panels::Fields::default(),
-            export: panels::ExportJob::default(),
             model,
             status: config.status,
             session: config.session,
@@ -343,7 +340,6 @@ impl LiveApp {
             ctx.set_zoom_factor(self.state.zoom);
         }
         self.receive(&ctx);
-        self.export.poll();
         // The worker wakes us for scenes; device status needs a look now
         // and then, and the "seconds ago" counters tick.
         ctx.request_repaint_after(Duration::from_millis(250));

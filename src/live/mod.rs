@@ -20,6 +20,7 @@ pub mod state;
 pub mod view3d;
 
 pub use app::{DeviceLink, LiveApp, LiveConfig};
+pub use model::{export_dir, export_target};
 
 /// Why the window could not open.
 #[derive(Debug, thiserror::Error)]

@@ -73,6 +73,43 @@ pub enum Command {
     StopScan,
     /// Undo the newest edit made from this window.
     Undo,
+    /// Export the trip in view (or every trip of its day) in a format,
+    /// into the export folder beside the log (`<log>-exports/`).
+    Export {
+        /// The format.
+        format: crate::export::Format,
+        /// Every trip of the trip's day, not only the trip.
+        day: bool,
+    },
+}
+
+/// Where the live view's exports go: a folder beside the station log.
+pub fn export_dir(db: &std::path::Path) -> PathBuf {
+    let stem = db
+        .file_stem()
+        .map_or("hedgehog".into(), |s| s.to_string_lossy().into_owned());
+    db.with_file_name(format!("{stem}-exports"))
+}
+
+/// A file or folder name for an export: the trip's (or day's) name with
+/// anything that is not a letter, digit, `-`, `_` or `.` made `_`.
+pub fn export_target(dir: &std::path::Path, what: &str, format: crate::export::Format) -> PathBuf {
+    let safe: String = what
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let name = if format.writes_folder() {
+        format!("{safe}-{}", format.name())
+    } else {
+        format!("{safe}-{}.{}", format.name(), format.extension())
+    };
+    dir.join(name)
 }
 
 /// What the worker tells the UI.
@@ -541,11 +578,62 @@ impl Worker {
             .ok_or_else(|| "no trip yet".to_string())
     }
 
+    /// Starts an export on its own thread (a big one takes seconds; the
+    /// scene keeps coming); its result arrives as a message.
+    fn export(&mut self, format: crate::export::Format, day: bool) -> Result<String, String> {
+        use crate::export::Selection;
+        let trip = self
+            .last
+            .as_ref()
+            .and_then(|s| s.trip.as_ref())
+            .map(|t| t.details.clone())
+            .ok_or_else(|| "no trip yet".to_string())?;
+        let (selection, what) = if day {
+            (Selection::Day(trip.date.clone()), trip.date.clone())
+        } else {
+            (Selection::Trip(trip.name.clone()), trip.name.clone())
+        };
+        let dir = export_dir(&self.opts.db);
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| format!("cannot make the export folder {}: {e}", dir.display()))?;
+        let out = export_target(&dir, &what, format);
+        let db = self.opts.db.clone();
+        let tx = self.out.clone();
+        let wake = self.wake.clone();
+        let started = format!(
+            "exporting {what} as {} to {}…",
+            format.name(),
+            out.display()
+        );
+        std::thread::Builder::new()
+            .name("export".into())
+            .spawn(move || {
+                let msg = match crate::export::export(&db, &selection, format, &out) {
+                    Ok(sum) => Update::Done(format!(
+                        "exported {what} as {}: {} shots, {} stations, {} file(s) in {}",
+                        format.name(),
+                        sum.shots,
+                        sum.stations,
+                        sum.files.len(),
+                        out.display()
+                    )),
+                    Err(e) => Update::Failed(format!("export failed: {e}")),
+                };
+                let _ = tx.send(msg);
+                wake();
+            })
+            .map_err(|e| format!("cannot start the export: {e}"))?;
+        Ok(started)
+    }
+
     fn apply(&mut self, c: Command) -> Result<String, String> {
         let e = |e: StoreError| e.to_string();
         if let Command::SelectTrip(name) = c {
             self.trip = Some(name.clone());
             return Ok(format!("showing trip {name:?}"));
+        }
+        if let Command::Export { format, day } = c {
+            return self.export(format, day);
         }
         let trip = self.trip_id()?;
         let edit = |w: &mut Worker, edit: Edit| -> Result<(), String> {
@@ -555,7 +643,7 @@ impl Worker {
             Ok(())
         };
         match c {
-            Command::SelectTrip(_) => unreachable!("handled above"),
+            Command::SelectTrip(_) | Command::Export { .. } => unreachable!("handled above"),
             Command::DeleteShot(id) => {
                 edit(self, Edit::DeleteShot(id))?;
                 Ok(format!("shot {} deleted", id.0))

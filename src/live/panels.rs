@@ -4,8 +4,6 @@
 //! large touch targets. Panels read the app's scene and send commands; none
 //! of them touches the station log itself.
 
-use std::sync::mpsc::{Receiver, TryRecvError};
-
 use egui::{Color32, RichText, Ui};
 
 use super::app::LiveApp;
@@ -13,24 +11,6 @@ use super::model::{Command, Scene, ShotKind, ShotView};
 use super::view3d::Arrow;
 use crate::daemon::DeviceCommand;
 use crate::geometry::checks::{Aim, Finding};
-
-/// The export formats as the export issue names them.
-pub const EXPORT_FORMATS: [&str; 14] = [
-    "pmls",
-    "hedgehogs-json",
-    "hedgehogs-off",
-    "turtles-ply",
-    "turtles-obj",
-    "turtles-stl",
-    "points-ply",
-    "points-xyz",
-    "points-las",
-    "survex",
-    "therion",
-    "compass",
-    "topodroid-csv",
-    "pockettopo-txt",
-];
 
 /// Text typed into the panels.
 #[derive(Debug, Default, Clone)]
@@ -43,34 +23,6 @@ pub struct Fields {
     pub rename: String,
     /// Station that "move" and "leg" in the shot table go to.
     pub target: String,
-}
-
-/// An export on its worker thread, and what it said.
-#[derive(Debug, Default)]
-pub struct ExportJob {
-    /// Running: the answer comes here.
-    pub running: Option<Receiver<Result<String, String>>>,
-    /// The last answer.
-    pub last: Option<Result<String, String>>,
-}
-
-impl ExportJob {
-    /// Takes the answer when it is there.
-    pub fn poll(&mut self) {
-        if let Some(rx) = &self.running {
-            match rx.try_recv() {
-                Ok(r) => {
-                    self.last = Some(r);
-                    self.running = None;
-                }
-                Err(TryRecvError::Empty) => {}
-                Err(TryRecvError::Disconnected) => {
-                    self.last = Some(Err("the export stopped without an answer".into()));
-                    self.running = None;
-                }
-            }
-        }
-    }
 }
 
 /// High-contrast dark theme, large touch targets.
@@ -724,11 +676,19 @@ fn scan_ui(app: &mut LiveApp, ui: &mut Ui) {
 pub fn menu_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
     egui::MenuBar::new().ui(ui, |ui| {
         ui.menu_button("Export", |ui| {
-            for scope in ["trip", "day"] {
+            let folder = super::model::export_dir(&app.scene.db);
+            ui.label(RichText::new(format!("into {}", folder.display())).small());
+            let enabled = app.scene.trip.is_some();
+            for (scope, day) in [("trip", false), ("day", true)] {
                 ui.menu_button(format!("This {scope}"), |ui| {
-                    for f in EXPORT_FORMATS {
-                        ui.add_enabled(false, egui::Button::new(f))
-                            .on_disabled_hover_text("export not built yet");
+                    for f in crate::export::Format::ALL {
+                        let b = ui
+                            .add_enabled(enabled, egui::Button::new(f.name()))
+                            .on_disabled_hover_text("no trip yet");
+                        if b.clicked() {
+                            app.send(Command::Export { format: f, day });
+                            ui.close();
+                        }
                     }
                 });
             }
@@ -795,15 +755,6 @@ pub fn status_line_ui(app: &mut LiveApp, ui: &mut Ui) {
             } else {
                 Color32::from_rgb(255, 110, 100)
             }));
-        }
-        match &app.export.last {
-            Some(Ok(m)) => {
-                ui.label(m);
-            }
-            Some(Err(m)) => {
-                ui.label(RichText::new(m).color(Color32::from_rgb(255, 110, 100)));
-            }
-            None => {}
         }
     });
 }
