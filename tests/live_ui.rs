@@ -479,3 +479,34 @@ fn export_menu_writes_the_trip_in_the_chosen_format() {
         "{msg}"
     );
 }
+
+#[test]
+fn trip_details_are_edited_from_the_station_bar() {
+    let good = cave(Quality::Good);
+    let db = temp_db("trip-details");
+    log_of(&db, &imported(&good));
+    let mut h = harness(LiveApp::new(LiveConfig::new(db.clone())));
+    step_until(&mut h, "the trip", |a| a.scene.trip.is_some());
+    h.get_by_label("Trip details…").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().fields.trip_name, "syn");
+    {
+        let app = h.state_mut();
+        app.fields.trip_name = "Syn day".into();
+        app.fields.trip_team = "Ann, Bob".into();
+        app.fields.trip_declination_deg = 4.5;
+    }
+    h.step();
+    h.get_by_label("Apply trip details").click();
+    step_until(&mut h, "the new details", |a| {
+        a.scene
+            .trip
+            .as_ref()
+            .is_some_and(|t| t.details.name == "Syn day" && t.details.declination_deg == 4.5)
+    });
+    let store = Store::open_read_only(&db).unwrap();
+    let t = store.trip_by_name("Syn day").unwrap().unwrap();
+    assert_eq!(t.details.team, "Ann, Bob");
+    assert!(store.trip_by_name("syn").unwrap().is_none());
+}

@@ -340,3 +340,73 @@ fn marking_a_scan_afterwards_undoes_its_legs_and_is_itself_undoable() {
     assert_eq!(s.all_shots().unwrap(), before);
     assert_eq!(s.current_station(trip).unwrap(), Some(b));
 }
+
+#[test]
+fn trip_details_edit_turns_the_splays_and_is_undone() {
+    use hedgehog::geometry::hedgehog::Hedgehogs;
+    use hedgehog::survey::snapshot::Snapshot;
+    let path = temp("trip-details");
+    let mut s = Store::open(&path).unwrap();
+    let trip = s
+        .create_trip(&NewTrip {
+            name: "day 1".into(),
+            team: "Ann".into(),
+            ..Default::default()
+        })
+        .unwrap();
+    let other = s
+        .create_trip(&NewTrip {
+            name: "day 2".into(),
+            ..Default::default()
+        })
+        .unwrap();
+    let id = add(&mut s, trip, 2000, 1);
+    let st = s.station(trip, "1").unwrap();
+    s.place_shot(id, st).unwrap();
+    let raw_before = s.all_shots().unwrap()[0].raw.clone();
+    let end = |s: &mut Store| {
+        let snap = Snapshot::load(s, trip).unwrap();
+        let hh = Hedgehogs::from_snapshot(&snap);
+        let h = hh.stations.values().find(|h| !h.splays.is_empty()).unwrap();
+        h.splays.iter().find(|x| x.shot == id).unwrap().vector
+    };
+    let v0 = end(&mut s);
+    let e = s
+        .edit(&Edit::SetTripDetails {
+            trip,
+            name: "Day one".into(),
+            team: "Ann, Bob".into(),
+            declination_deg: 90.0,
+        })
+        .unwrap();
+    let t = s.trip_by_name("Day one").unwrap().unwrap();
+    assert_eq!(t.details.team, "Ann, Bob");
+    assert_eq!(t.details.declination_deg, 90.0);
+    // The splay turned a quarter east; its reading did not change.
+    let v1 = end(&mut s);
+    let turned = glam::DVec3::new(v0.y, -v0.x, v0.z);
+    assert!((v1 - turned).length() < 1e-9, "{v0} → {v1}");
+    assert_eq!(s.all_shots().unwrap()[0].raw, raw_before);
+    // Another trip's name is taken; a silly declination is refused.
+    let taken = s.edit(&Edit::SetTripDetails {
+        trip: other,
+        name: "Day one".into(),
+        team: String::new(),
+        declination_deg: 0.0,
+    });
+    assert!(matches!(taken, Err(StoreError::TripExists(_))), "{taken:?}");
+    let silly = s.edit(&Edit::SetTripDetails {
+        trip,
+        name: "Day one".into(),
+        team: String::new(),
+        declination_deg: f64::NAN,
+    });
+    assert!(matches!(silly, Err(StoreError::Invalid(_))), "{silly:?}");
+    s.undo(e).unwrap();
+    let t = s.trip_by_name("day 1").unwrap().unwrap();
+    assert_eq!(
+        (t.details.team.as_str(), t.details.declination_deg),
+        ("Ann", 0.0)
+    );
+    assert!((end(&mut s) - v0).length() < 1e-12);
+}

@@ -412,7 +412,14 @@ impl Field {
     /// pair of turtles in different pieces whose balls meet. Pairs within
     /// one piece need no test: they change nothing.
     fn complete_graph(&mut self) {
-        for (a, b) in self.neighbour_pairs() {
+        let pairs = self.neighbour_pairs();
+        self.complete_graph_with(pairs);
+    }
+
+    /// [`Self::complete_graph`], given the neighbouring pairs that may be
+    /// untested (the others are known).
+    fn complete_graph_with(&mut self, pairs: Vec<(String, String)>) {
+        for (a, b) in pairs {
             if !self.touching.contains_key(&(a.clone(), b.clone())) {
                 let shared = self.share_volume(&a, &b);
                 self.touching.insert((a, b), shared);
@@ -574,7 +581,14 @@ impl Field {
     fn refresh_pairs(&mut self, station: &str) {
         self.touching
             .retain(|(a, b), _| a.as_str() != station && b.as_str() != station);
-        self.complete_graph();
+        // Only this station's pairs were forgotten; the neighbour relation
+        // is symmetric, so they are its own neighbours.
+        let pairs = self
+            .turtle_neighbours(station)
+            .into_iter()
+            .map(|n| Self::key(station, &n))
+            .collect();
+        self.complete_graph_with(pairs);
     }
 
     /// Whether the segment between two world points stays inside the union
@@ -593,10 +607,17 @@ impl Field {
     /// whose own shots reach that far (`end` within their turtle's ball),
     /// where the segment to `end` stays in the union of the turtles.
     pub fn visible_from(&self, owner: &str, end: DVec3) -> Vec<String> {
+        // The sight lines' turtles, for the stations that may see `end`.
+        let reach_owner = self.solids.get(owner).map_or(0.0, |s| s.reach);
+        let origin = position_of(&self.hh, owner);
         let near: BTreeMap<&str, Vec<&Solid>> = self
             .solids
-            .keys()
-            .map(|n| (n.as_str(), self.ball_neighbours(n)))
+            .iter()
+            .filter(|(_, s)| {
+                s.position().distance(origin) <= s.reach + reach_owner
+                    && s.position().distance(end) <= s.reach
+            })
+            .map(|(n, _)| (n.as_str(), self.ball_neighbours(n)))
             .collect();
         self.visible_with(owner, end, &near)
     }

@@ -345,7 +345,10 @@ impl LiveApp {
         ctx.request_repaint_after(Duration::from_millis(250));
 
         egui::Panel::top("menu").show(ui, |ui| panels::menu_bar_ui(self, ui));
-        egui::Panel::top("station_bar").show(ui, |ui| panels::station_bar_ui(self, ui));
+        egui::Panel::top("station_bar").show(ui, |ui| {
+            panels::station_bar_ui(self, ui);
+            panels::trip_details_ui(self, ui);
+        });
         egui::Panel::bottom("status_line").show(ui, |ui| panels::status_line_ui(self, ui));
         egui::Panel::right("side")
             .resizable(true)

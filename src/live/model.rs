@@ -73,6 +73,15 @@ pub enum Command {
     StopScan,
     /// Undo the newest edit made from this window.
     Undo,
+    /// Change the trip's name, team and declination.
+    SetTripDetails {
+        /// Its name.
+        name: String,
+        /// Its team.
+        team: String,
+        /// Declination, degrees east.
+        declination_deg: f64,
+    },
     /// Export the trip in view (or every trip of its day) in a format,
     /// into the export folder beside the log (`<log>-exports/`).
     Export {
@@ -705,6 +714,23 @@ impl Worker {
                     ),
                     None => format!("scan run {run} open: every shot is a splay"),
                 })
+            }
+            Command::SetTripDetails {
+                name,
+                team,
+                declination_deg,
+            } => {
+                edit(
+                    self,
+                    Edit::SetTripDetails {
+                        trip,
+                        name: name.clone(),
+                        team,
+                        declination_deg,
+                    },
+                )?;
+                self.trip = Some(name.clone());
+                Ok(format!("trip {name:?}: declination {declination_deg:+.2}°"))
             }
             Command::StopScan => match self.writable()?.stop_scan(trip).map_err(e)? {
                 Some(run) => Ok(format!("scan run {run} closed")),

@@ -23,6 +23,14 @@ pub struct Fields {
     pub rename: String,
     /// Station that "move" and "leg" in the shot table go to.
     pub target: String,
+    /// The trip details editor is open, with these values.
+    pub trip_editing: bool,
+    /// The trip's name being typed.
+    pub trip_name: String,
+    /// Its team.
+    pub trip_team: String,
+    /// Its declination, degrees east.
+    pub trip_declination_deg: f64,
 }
 
 /// High-contrast dark theme, large touch targets.
@@ -468,6 +476,18 @@ pub fn station_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
                     },
                     d.declination_deg
                 ));
+                if editable
+                    && !app.fields.trip_editing
+                    && ui
+                        .button("Trip details…")
+                        .on_hover_text("Name, team and declination (a reversible edit)")
+                        .clicked()
+                {
+                    app.fields.trip_editing = true;
+                    app.fields.trip_name = d.name.clone();
+                    app.fields.trip_team = d.team.clone();
+                    app.fields.trip_declination_deg = d.declination_deg;
+                }
             }
             None => {
                 ui.label("No trip yet");
@@ -530,6 +550,44 @@ pub fn station_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
                 }
                 app.fields.rename.clear();
             }
+        }
+    });
+}
+
+/// The trip details editor (under the station bar while open).
+pub fn trip_details_ui(app: &mut LiveApp, ui: &mut Ui) {
+    if !app.fields.trip_editing || app.read_only() || app.scene.trip.is_none() {
+        return;
+    }
+    ui.horizontal_wrapped(|ui| {
+        let l = ui.label("Trip name");
+        ui.add(egui::TextEdit::singleline(&mut app.fields.trip_name).desired_width(140.0))
+            .labelled_by(l.id);
+        let l = ui.label("Team");
+        ui.add(egui::TextEdit::singleline(&mut app.fields.trip_team).desired_width(200.0))
+            .labelled_by(l.id);
+        let l = ui.label("Declination");
+        ui.add(
+            egui::DragValue::new(&mut app.fields.trip_declination_deg)
+                .range(-180.0..=180.0)
+                .speed(0.05)
+                .suffix("° E"),
+        )
+        .labelled_by(l.id);
+        let name = app.fields.trip_name.trim().to_string();
+        if ui
+            .add_enabled(!name.is_empty(), egui::Button::new("Apply trip details"))
+            .clicked()
+        {
+            app.send(Command::SetTripDetails {
+                name,
+                team: app.fields.trip_team.trim().to_string(),
+                declination_deg: app.fields.trip_declination_deg,
+            });
+            app.fields.trip_editing = false;
+        }
+        if ui.button("Cancel").clicked() {
+            app.fields.trip_editing = false;
         }
     });
 }

@@ -1,6 +1,6 @@
 //! Reversible edits of the station log: delete and undelete a shot, move
 //! shots to another station, rename a station, mark or unmark a leg, set
-//! the current station.
+//! the current station, change a trip's name, team and declination.
 //!
 //! Every edit writes a row to `edits` with the values before and after, in
 //! the same transaction as the change, and can be undone. No edit touches a
@@ -63,6 +63,18 @@ pub enum Edit {
         trip: TripId,
         /// The station, or none.
         station: Option<StationId>,
+    },
+    /// Change a trip's name, team and declination (the declination turns
+    /// every shot's azimuth; the readings themselves are not touched).
+    SetTripDetails {
+        /// The trip.
+        trip: TripId,
+        /// Its new name (unique among trips).
+        name: String,
+        /// The team.
+        team: String,
+        /// Magnetic declination, degrees east.
+        declination_deg: f64,
     },
 }
 
@@ -367,6 +379,50 @@ impl Store {
                     json!(station.map(|s| s.0)),
                 )
             }
+            Edit::SetTripDetails {
+                trip,
+                name,
+                team,
+                declination_deg,
+            } => {
+                if !declination_deg.is_finite() || declination_deg.abs() > 180.0 {
+                    return Err(StoreError::Invalid(format!(
+                        "declination {declination_deg}° is not within ±180°"
+                    )));
+                }
+                if name.trim().is_empty() {
+                    return Err(StoreError::Invalid("a trip needs a name".into()));
+                }
+                let (was_name, was_team, was_decl): (String, String, f64) = tx
+                    .query_row(
+                        "SELECT name, team, declination_deg FROM trips WHERE id = ?1",
+                        [trip.0],
+                        |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+                    )
+                    .optional()?
+                    .ok_or(StoreError::NotFound {
+                        what: "trip",
+                        id: trip.0,
+                    })?;
+                let taken: i64 = tx.query_row(
+                    "SELECT count(*) FROM trips WHERE name = ?1 AND id != ?2",
+                    params![name, trip.0],
+                    |r| r.get(0),
+                )?;
+                if taken > 0 {
+                    return Err(StoreError::TripExists(name.clone()));
+                }
+                tx.execute(
+                    "UPDATE trips SET name = ?2, team = ?3, declination_deg = ?4 WHERE id = ?1",
+                    params![trip.0, name, team, declination_deg],
+                )?;
+                (
+                    "trip_details",
+                    trip.0,
+                    json!({"name": was_name, "team": was_team, "declination_deg": was_decl}),
+                    json!({"name": name, "team": team, "declination_deg": declination_deg}),
+                )
+            }
         };
         tx.execute(
             "INSERT INTO edits (at, kind, target, before, after) VALUES (?1, ?2, ?3, ?4, ?5)",
@@ -458,6 +514,26 @@ impl Store {
                 tx.execute(
                     "UPDATE trip_state SET current_station = ?2 WHERE trip_id = ?1",
                     params![target, before.as_i64()],
+                )?;
+            }
+            "trip_details" => {
+                let name = before["name"].as_str().unwrap_or_default();
+                let taken: i64 = tx.query_row(
+                    "SELECT count(*) FROM trips WHERE name = ?1 AND id != ?2",
+                    params![name, target],
+                    |r| r.get(0),
+                )?;
+                if taken > 0 {
+                    return Err(StoreError::TripExists(name.to_string()));
+                }
+                tx.execute(
+                    "UPDATE trips SET name = ?2, team = ?3, declination_deg = ?4 WHERE id = ?1",
+                    params![
+                        target,
+                        name,
+                        before["team"].as_str().unwrap_or_default(),
+                        before["declination_deg"].as_f64().unwrap_or(0.0)
+                    ],
                 )?;
             }
             _ => {}

@@ -100,6 +100,9 @@ pub enum StoreError {
     /// A station of that name exists already in the trip.
     #[error("station {0:?} already exists in this trip")]
     StationExists(String),
+    /// An edit with a value the log cannot take.
+    #[error("{0}")]
+    Invalid(String),
     /// SQLite failed.
     #[error("station log: {0}")]
     Sql(#[from] rusqlite::Error),
