@@ -385,6 +385,14 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
         a.devices.iter().any(|(d, _)| d.connected) && a.scene.shot_count > 5
     });
     h.get_by_label_contains(": connected");
+    // The device says who it is: firmware and serial number (the
+    // simulator's is 2017).
+    step_until(&mut h, "the serial number", |a| {
+        a.devices
+            .iter()
+            .any(|(d, _)| d.serial.is_some() && d.firmware.is_some())
+    });
+    h.get_by_label_contains("serial 2017");
     h.get_by_label("Start scan").click_accesskit();
     step_until(&mut h, "the scan run", |a| a.scene.scan.is_some());
     let run = h.state().scene.scan.unwrap().0;

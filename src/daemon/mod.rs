@@ -104,6 +104,8 @@ pub enum Status {
     },
     /// The current station was set from outside (live view, CLI).
     CurrentStation(String),
+    /// The device's serial number, read at connect.
+    Serial(u16),
     /// Something failed that the surveyor should know.
     Warning(String),
 }
@@ -112,6 +114,7 @@ impl std::fmt::Display for Status {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Status::Connected { address } => write!(f, "connected to {address}"),
+            Status::Serial(n) => write!(f, "device serial number {n}"),
             Status::Device { firmware, status } => {
                 write!(f, "device firmware {firmware}")?;
                 if let Some(s) = status {
@@ -512,12 +515,7 @@ fn drop_commands(run: &Run<'_>, status: &mut impl FnMut(Status)) {
 }
 
 /// Sends the surveyor's commands to the device.
-fn send_commands(
-    run: &Run<'_>,
-    link: &mut Link,
-    now: Instant,
-    status: &mut impl FnMut(Status),
-) {
+fn send_commands(run: &Run<'_>, link: &mut Link, now: Instant, status: &mut impl FnMut(Status)) {
     use distox_protocol::command::Command;
     let Some(rx) = &run.commands else { return };
     while let Ok(c) = rx.try_recv() {
@@ -571,6 +569,7 @@ fn connected(
     link.reconnected(now);
     let _ = link.start_operation(now, Operation::FirmwareVersion);
     let _ = link.start_operation(now, Operation::Status);
+    let _ = link.start_operation(now, Operation::SerialNumber);
     let messages = t.framing() == Framing::LengthPrefixed;
     let mut buf = [0u8; 4096];
     let mut pending = Vec::new();
@@ -922,6 +921,11 @@ fn handle_event(
                         run.spec.model
                     )));
                 }
+            }
+            OperationOutput::SerialNumber(n) => {
+                run.writer
+                    .call(move |s| s.set_device_info(device, None, None, Some(n)))??;
+                status(Status::Serial(n));
             }
             OperationOutput::Status {
                 status: st,

@@ -80,6 +80,8 @@ pub struct DeviceState {
     pub connected: bool,
     /// Firmware, once read.
     pub firmware: Option<String>,
+    /// Serial number, once read.
+    pub serial: Option<u16>,
     /// Its status word.
     pub status_word: Option<String>,
     /// Why it is reconnecting.
@@ -156,6 +158,7 @@ impl LiveApp {
                 .map(|d| {
                     (
                         DeviceState {
+                            serial: None,
                             name: d.name,
                             model: d.model,
                             connected: false,
@@ -273,6 +276,7 @@ impl LiveApp {
                         d.firmware = Some(firmware);
                         d.status_word = status;
                     }
+                    Status::Serial(n) => d.serial = Some(n),
                     Status::Shot { count, .. } => {
                         d.shots = count;
                         d.arrivals.push_back(now);

@@ -150,7 +150,8 @@ pub fn shown_findings(app: &LiveApp) -> Vec<&Finding> {
             .max()
             .unwrap_or(0)
     };
-    f.sort_by_key(|x| (rank(x.kind), std::cmp::Reverse(newest(x))));
+    // Keys computed once per finding: a big trip has thousands.
+    f.sort_by_cached_key(|x| (rank(x.kind), std::cmp::Reverse(newest(x))));
     f
 }
 
@@ -629,7 +630,8 @@ pub fn device_panel_ui(app: &mut LiveApp, ui: &mut Ui) {
         }
         if let Some(f) = &d.firmware {
             ui.label(format!(
-                "firmware {f}{}",
+                "firmware {f}{}{}",
+                d.serial.map_or(String::new(), |n| format!(", serial {n}")),
                 d.status_word
                     .as_ref()
                     .map_or(String::new(), |s| format!(", {s}"))
