@@ -834,6 +834,12 @@ impl Field {
         let near = self.near(name);
         let mut out = Vec::new();
         let mut named = BTreeSet::new();
+        let aim_of = |shot: ShotRowId| {
+            h.splays
+                .iter()
+                .find(|x| x.shot == shot)
+                .map(|x| Aim::along(x.vector))
+        };
         for s in spikes(h, &me.turtle, &near, &self.opts.spikes) {
             named.insert(s.shot);
             let what = if s.is_long() {
@@ -848,11 +854,7 @@ impl Field {
                     "station {name}: shot {} reads {:.2} m, {what}; the wall there is about {:.2} m",
                     s.shot.0, s.distance_m, s.expected_m
                 ),
-                aim: h
-                    .splays
-                    .iter()
-                    .find(|x| x.shot == s.shot)
-                    .map(|x| Aim::along(x.vector)),
+                aim: aim_of(s.shot),
                 shot: Some(s.shot.0),
                 distance_m: Some(s.distance_m),
                 ..Finding::default()
@@ -875,11 +877,7 @@ impl Field {
                     "station {name}: shot {} ({:.2} m) ends {:.2} m inside the turtle of {}, not on the cave wall; check it",
                     s.shot.0, s.distance_m, s.depth_m, s.within
                 ),
-                aim: h
-                    .splays
-                    .iter()
-                    .find(|x| x.shot == s.shot)
-                    .map(|x| Aim::along(x.vector)),
+                aim: aim_of(s.shot),
                 shot: Some(s.shot.0),
                 distance_m: Some(s.distance_m),
                 ..Finding::default()
