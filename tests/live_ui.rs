@@ -518,3 +518,42 @@ fn trip_details_are_edited_from_the_station_bar() {
     assert_eq!(t.details.team, "Ann, Bob");
     assert!(store.trip_by_name("syn").unwrap().is_none());
 }
+
+#[test]
+fn a_new_shot_shows_within_two_frames_of_reaching_the_view() {
+    let good = cave(Quality::Good);
+    let db = temp_db("two-frames");
+    log_of(&db, &imported(&good));
+    let mut h = harness(LiveApp::new(LiveConfig::new(db.clone())));
+    step_until(&mut h, "the scene", |a| {
+        a.scene.shot_count == good.shots.len()
+    });
+    // A splay arrives while the window sits idle (no input, no frames):
+    // the worker notices it on its own and hands the view a new scene.
+    let mut store = Store::open(&db).unwrap();
+    let trip = store.trip_by_name("syn").unwrap().unwrap().id;
+    let shot = ImportedShot {
+        from: "A2".into(),
+        to: None,
+        distance_m: 3.21,
+        azimuth_deg: 123.0,
+        inclination_deg: 4.0,
+        raw: Vec::new(),
+        comment: String::new(),
+    };
+    let t0 = Instant::now();
+    store.import_shots(trip, "x310", &[shot]).unwrap();
+    drop(store);
+    std::thread::sleep(Duration::from_millis(500));
+    let mut frames = 0;
+    while h.state().scene.shot_count <= good.shots.len() {
+        frames += 1;
+        assert!(frames <= 2, "the new shot was not shown within two frames");
+        h.step();
+    }
+    eprintln!(
+        "new shot shown after {frames} frame(s), {:?} after it was stored",
+        t0.elapsed()
+    );
+    assert_eq!(h.state().scene.shot_count, good.shots.len() + 1);
+}
