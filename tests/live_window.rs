@@ -173,7 +173,16 @@ fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
         .status()
         .unwrap();
     assert!(ok.success(), "import failed");
-    println!("screenshot: {}", png.display());
+    // Straight to the process's stderr, past the test harness's capture,
+    // so the CI log names the artifact even when the test passes.
+    {
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr().lock(),
+            "live window screenshot (CI artifact): {}",
+            png.display()
+        );
+    }
     let stats = Command::new("convert")
         .arg(&png)
         .args(["-format", "%[fx:standard_deviation] %k", "info:"])
