@@ -476,3 +476,55 @@ fn pieces_not_joined_by_legs_sit_where_hedgehog_puts_them_in_every_tool() {
         assert!(d <= 0.01, "compass: {name} at {q:?}, Hedgehog {p:?}");
     }
 }
+
+const POINTS: &str = r#"
+for path in sys.argv[1:]:
+    m = trimesh.load(path)
+    v = m.vertices
+    print(type(m).__name__, len(v), *[repr(float(x)) for x in v[0]], *[repr(float(x)) for x in v[-1]])
+"#;
+
+#[test]
+fn trimesh_reads_the_hedgehog_and_point_sets() {
+    let dir = temp("tools-points");
+    let (db, _) = synthetic_db(&dir);
+    let off = dir.join("hedgehogs.off");
+    let ply = dir.join("points.ply");
+    export(&db, &Selection::All, Format::HedgehogsOff, &off).unwrap();
+    let s = export(&db, &Selection::All, Format::PointsPly, &ply).unwrap();
+    let text = python(
+        &dir,
+        POINTS,
+        &[off.to_str().unwrap(), ply.to_str().unwrap()],
+    );
+    let mut store = Store::open_read_only(&db).unwrap();
+    let t = store.trip_by_name("synthetic").unwrap().unwrap();
+    let hh = Hedgehogs::from_snapshot(&Snapshot::load(&mut store, t.id).unwrap());
+    // OFF: each station, then its splay ends, in station order.
+    let mut off_points: Vec<[f64; 3]> = Vec::new();
+    for h in hh.stations.values() {
+        off_points.push(h.position.to_array());
+        off_points.extend(h.endpoints().map(|e| e.to_array()));
+    }
+    let ends: Vec<[f64; 3]> = hh
+        .stations
+        .values()
+        .flat_map(|h| h.endpoints().map(|e| e.to_array()).collect::<Vec<_>>())
+        .collect();
+    let lines: Vec<Vec<&str>> = text.lines().map(|l| l.split(' ').collect()).collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    for (line, points) in lines.iter().zip([&off_points, &ends]) {
+        assert_eq!(line[1].parse::<usize>().unwrap(), points.len(), "{text}");
+        let first: Vec<f64> = line[2..5].iter().map(|x| x.parse().unwrap()).collect();
+        let last: Vec<f64> = line[5..8].iter().map(|x| x.parse().unwrap()).collect();
+        for k in 0..3 {
+            assert!((first[k] - points[0][k]).abs() < 1e-9, "{text}");
+            assert!(
+                (last[k] - points[points.len() - 1][k]).abs() < 1e-9,
+                "{text}"
+            );
+        }
+    }
+    assert_eq!(lines[1][0], "PointCloud");
+    assert_eq!(ends.len(), s.splays);
+}
