@@ -239,8 +239,8 @@ struct SimArgs {
     /// Play a .dxlog recording.
     #[arg(long, value_name = "FILE")]
     recording: Option<std::path::PathBuf>,
-    /// Play a synthetic cave: good (neighbouring turtles overlap) or bad (a station that
-    /// never reaches the next one, a hemisphere left unsampled).
+    /// Play a synthetic cave: good (neighbouring turtles overlap) or bad (a crawl station
+    /// cut off from its neighbours, a hemisphere left unsampled).
     #[arg(long, value_name = "good|bad")]
     synthetic: Option<SyntheticQuality>,
     /// Main-line stations of the synthetic cave.
