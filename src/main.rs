@@ -195,9 +195,10 @@ struct LiveArgs {
     /// A BLE device by name (DistoXBLE-…, SAP6_…, BRIC4_…).
     #[arg(long, value_name = "NAME")]
     ble: Vec<String>,
-    /// A simulated device in this process: a bundled recording (ferenc, the
-    /// default), a .dxlog file, a survey main.csv, or synthetic-good / synthetic-bad.
-    #[arg(long, value_name = "SCENARIO", num_args = 0..=1, default_missing_value = "ferenc")]
+    /// A simulated device in this process: a bundled recording (synthetic-scan, the
+    /// default: a scan survey of three stations; ferenc; calibration), a .dxlog file, a
+    /// survey main.csv, or synthetic-good / synthetic-bad.
+    #[arg(long, value_name = "SCENARIO", num_args = 0..=1, default_missing_value = "synthetic-scan")]
     sim: Option<String>,
     /// Speed-up factor for --sim (default: 240 for the bundled ferenc recording, which
     /// then plays its four hours in a minute; 30 for other scenarios).
