@@ -373,7 +373,9 @@ pub fn shot_table_ui(app: &mut LiveApp, ui: &mut Ui) {
     let target = app.fields.target.trim().to_string();
     let row_h = ui.spacing().interact_size.y + 4.0;
     let mut commands = Vec::new();
-    egui::ScrollArea::vertical()
+    // Both ways: a row with its buttons can be wider than the side panel,
+    // and must scroll inside it rather than push the panel over the view.
+    egui::ScrollArea::both()
         .id_salt("shots")
         .max_height(420.0)
         .auto_shrink([false, true])
@@ -394,7 +396,8 @@ pub fn shot_table_ui(app: &mut LiveApp, ui: &mut Ui) {
                     } else if s.suspect {
                         text = text.color(Color32::from_rgb(250, 170, 80));
                     }
-                    ui.label(text);
+                    // The buttons first, so they stay in reach on a narrow
+                    // screen; the reading after them scrolls if it must.
                     let id = s.id;
                     if s.deleted {
                         let r = ui.add_enabled(editable, egui::Button::new("Undelete"));
@@ -434,6 +437,7 @@ pub fn shot_table_ui(app: &mut LiveApp, ui: &mut Ui) {
                         }
                         ShotKind::Zero => {}
                     }
+                    ui.label(text);
                 });
             }
         });
