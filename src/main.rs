@@ -141,17 +141,24 @@ enum Commands {
     },
 }
 
+/// The devices to log from, by how they are reached.
 #[derive(clap::Args)]
-struct LogArgs {
+struct DeviceArgs {
     /// A serial device: /dev/rfcommN, a simulator's /dev/pts/N, COMn. Repeat for two devices.
     #[arg(long, value_name = "PATH")]
     device: Vec<String>,
     /// A simulator's TCP listener, e.g. 127.0.0.1:7777. Repeatable.
     #[arg(long, value_name = "ADDR")]
     tcp: Vec<String>,
-    /// A BLE device by name (DistoXBLE-…, SAP6_…, BRIC4_…).
+    /// A BLE device by name (DistoXBLE-…, SAP6_…, BRIC4_…). Repeatable.
     #[arg(long, value_name = "NAME")]
     ble: Vec<String>,
+}
+
+#[derive(clap::Args)]
+struct LogArgs {
+    #[command(flatten)]
+    devices: DeviceArgs,
     /// The station log (a SQLite file; created if new).
     #[arg(long, value_name = "FILE")]
     db: std::path::PathBuf,
@@ -186,15 +193,8 @@ struct LogArgs {
 
 #[derive(clap::Args)]
 struct LiveArgs {
-    /// A serial device: /dev/rfcommN, a simulator's /dev/pts/N, COMn.
-    #[arg(long, value_name = "PATH")]
-    device: Vec<String>,
-    /// A simulator's TCP listener, e.g. 127.0.0.1:7777.
-    #[arg(long, value_name = "ADDR")]
-    tcp: Vec<String>,
-    /// A BLE device by name (DistoXBLE-…, SAP6_…, BRIC4_…).
-    #[arg(long, value_name = "NAME")]
-    ble: Vec<String>,
+    #[command(flatten)]
+    devices: DeviceArgs,
     /// A simulated device in this process: a bundled recording (synthetic-scan, the
     /// default: a scan survey of three stations; ferenc; calibration), a .dxlog file, a
     /// survey main.csv, or synthetic-good / synthetic-bad.
@@ -611,7 +611,7 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
     use hedgehog::daemon::Status;
     use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
     use std::sync::atomic::Ordering;
-    let addresses = addresses(&args.device, &args.tcp, &args.ble)?;
+    let addresses = addresses(&args.devices.device, &args.devices.tcp, &args.devices.ble)?;
     let trip = args
         .trip
         .clone()
@@ -698,7 +698,7 @@ fn live(args: LiveArgs) -> anyhow::Result<ExitCode> {
         Some(db) => (db, "--db"),
         None => (hedgehog::live::default_db(), "default; --db FILE to change"),
     };
-    let addresses = addresses(&args.device, &args.tcp, &args.ble)?;
+    let addresses = addresses(&args.devices.device, &args.devices.tcp, &args.devices.ble)?;
     let has_device = !addresses.is_empty() || args.sim.is_some();
     let mut config = LiveConfig::new(db.clone());
     config.db_note = note.into();
