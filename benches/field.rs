@@ -65,9 +65,18 @@ fn field_benches(c: &mut Criterion) {
         b.iter(|| {
             std::thread::scope(|scope| {
                 let (left, right) = stations.split_at(stations.len() / 2);
-                let l = scope.spawn(|| left.iter().map(|h| Turtle::new(h).ok()).count());
-                let r = right.iter().map(|h| Turtle::new(h).ok()).count();
-                black_box(l.join().unwrap() + r)
+                let build = |part: &[&hedgehog::geometry::hedgehog::Hedgehog]| {
+                    let mut faces = 0;
+                    for h in part {
+                        if let Ok(t) = Turtle::new(h) {
+                            faces += black_box(t.hull().face_count());
+                        }
+                    }
+                    faces
+                };
+                let l = scope.spawn(move || build(left));
+                let r = build(right);
+                black_box(l.join().expect("the other half") + r)
             })
         })
     });
