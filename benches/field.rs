@@ -26,10 +26,15 @@ use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::geometry::turtle::Turtle;
 
 fn banyasz() -> Hedgehogs {
-    let cave = CaveSpec::banyasz().generate().expect("the Bányász-scale cave");
+    let cave = CaveSpec::banyasz()
+        .generate()
+        .expect("the Bányász-scale cave");
     let hh = Hedgehogs::from_synthetic(&cave);
     let splays: usize = hh.stations.values().map(|h| h.splays.len()).sum();
-    eprintln!("Bányász-scale cave: {} stations, {splays} splays", hh.stations.len());
+    eprintln!(
+        "Bányász-scale cave: {} stations, {splays} splays",
+        hh.stations.len()
+    );
     hh
 }
 
@@ -57,9 +62,10 @@ fn field_benches(c: &mut Criterion) {
             }
         })
     });
-    g.bench_function("field (turtles, locators, BVHs, overlap graph), all cores", |b| {
-        b.iter(|| black_box(Field::new(hh.clone(), opts.clone())))
-    });
+    g.bench_function(
+        "field (turtles, locators, BVHs, overlap graph), all cores",
+        |b| b.iter(|| black_box(Field::new(hh.clone(), opts.clone()))),
+    );
     g.bench_function("all turtles, all cores", |b| {
         let stations: Vec<&hedgehog::geometry::hedgehog::Hedgehog> = hh.stations.values().collect();
         b.iter(|| {
