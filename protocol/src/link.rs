@@ -686,7 +686,8 @@ impl Link {
                     raw: raw.to_vec(),
                 })
             }
-            Ok(Packet::MemoryReply(_)) => unreachable!("replies are handled above"),
+            // Taken above (with its own decode error); the same if it came here.
+            Ok(Packet::MemoryReply(r)) => self.reply(now, r.address, r.data.to_vec(), &raw),
             Err(error) => self.data(raw.to_vec(), ack, |token, _| Event::UnknownData {
                 token,
                 raw: raw.to_vec(),

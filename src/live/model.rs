@@ -652,7 +652,10 @@ impl Worker {
             Ok(())
         };
         match c {
-            Command::SelectTrip(_) | Command::Export { .. } => unreachable!("handled above"),
+            // Answered above, before a trip is needed.
+            Command::SelectTrip(_) | Command::Export { .. } => {
+                Err("not an edit of the trip in view".into())
+            }
             Command::DeleteShot(id) => {
                 edit(self, Edit::DeleteShot(id))?;
                 Ok(format!("shot {} deleted", id.0))
