@@ -22,19 +22,7 @@ fn banyasz_log() -> std::path::PathBuf {
     let cave = distox_sim::synthetic::CaveSpec::banyasz()
         .generate()
         .unwrap();
-    let shots: Vec<ImportedShot> = cave
-        .shots
-        .iter()
-        .map(|s| ImportedShot {
-            from: s.from.clone(),
-            to: s.to.clone(),
-            distance_m: s.distance_m,
-            azimuth_deg: s.azimuth_deg,
-            inclination_deg: s.inclination_deg,
-            raw: Vec::new(),
-            comment: String::new(),
-        })
-        .collect();
+    let shots: Vec<ImportedShot> = cave.shots.iter().map(ImportedShot::from).collect();
     let mut store = Store::open(&db).unwrap();
     let trip = store
         .create_trip(&NewTrip {

@@ -53,18 +53,7 @@ fn log_of(db: &std::path::Path, shots: &[ImportedShot]) -> Vec<Finding> {
 }
 
 fn imported(cave: &SyntheticCave) -> Vec<ImportedShot> {
-    cave.shots
-        .iter()
-        .map(|s| ImportedShot {
-            from: s.from.clone(),
-            to: s.to.clone(),
-            distance_m: s.distance_m,
-            azimuth_deg: s.azimuth_deg,
-            inclination_deg: s.inclination_deg,
-            raw: Vec::new(),
-            comment: String::new(),
-        })
-        .collect()
+    cave.shots.iter().map(ImportedShot::from).collect()
 }
 
 /// What a node says (buttons carry it as their label, text as its value).

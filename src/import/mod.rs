@@ -110,11 +110,6 @@ pub fn import(
             .zip(&survey.sources)
             .filter(|((trip, _), _)| *trip == k)
             .map(|((_, s), (file, line, text))| ImportedShot {
-                from: s.from.clone(),
-                to: s.to.clone(),
-                distance_m: s.distance_m,
-                azimuth_deg: s.azimuth_deg,
-                inclination_deg: s.inclination_deg,
                 raw: text.as_bytes().to_vec(),
                 comment: format!(
                     "{}:{line}",
@@ -122,6 +117,7 @@ pub fn import(
                         .map(|f| f.to_string_lossy().into_owned())
                         .unwrap_or_default()
                 ),
+                ..ImportedShot::from(s)
             })
             .collect();
         let n = store.import_shots(id, format.name(), &shots)?;
