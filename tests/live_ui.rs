@@ -546,3 +546,108 @@ fn a_new_shot_shows_within_two_frames_of_reaching_the_view() {
     );
     assert_eq!(h.state().scene.shot_count, good.shots.len() + 1);
 }
+
+/// Guards the click lost "one run in three" on *Stop scan*: egui numbers a
+/// widget by how many widgets were drawn before it, so a device line that
+/// arrives between the frame a click (or a tap's press) is aimed from and
+/// the frame it lands in moved every button below it. Here the lines are
+/// made to arrive in exactly that frame; the click must still reach the
+/// button it was aimed at, and only that one.
+#[test]
+fn clicks_land_on_their_button_while_device_lines_come_and_go() {
+    use hedgehog::daemon::Status;
+    let db = temp_db("ids");
+    {
+        let mut store = Store::open(&db).unwrap();
+        let trip = store
+            .create_trip(&NewTrip {
+                name: "ids".into(),
+                ..Default::default()
+            })
+            .unwrap();
+        store
+            .import_shots(trip, "x310", &passage_with_short_b())
+            .unwrap();
+        store.start_scan(trip, None).unwrap();
+    }
+    let (commands, _device) = std::sync::mpsc::channel();
+    let (status, status_rx) = std::sync::mpsc::channel();
+    let mut config = LiveConfig::new(db.clone());
+    config.devices = vec![hedgehog::live::DeviceLink {
+        name: "sim0".into(),
+        model: distox_protocol::DeviceModel::X310,
+        commands,
+    }];
+    config.status = Some(status_rx);
+    let mut h = harness(LiveApp::new(config));
+    status
+        .send((
+            "sim0".to_string(),
+            Status::Connected {
+                address: "sim0".into(),
+            },
+        ))
+        .unwrap();
+    step_until(&mut h, "the open scan run", |a| {
+        a.scene.scan.is_some() && a.devices[0].0.connected
+    });
+    // More lines for the device panel, all landing in the click's frame.
+    let more_lines = |first_shot: i64| {
+        status
+            .send((
+                "sim0".to_string(),
+                Status::Device {
+                    firmware: "2.5".into(),
+                    status: None,
+                },
+            ))
+            .unwrap();
+        for i in 0..2 {
+            status
+                .send((
+                    "sim0".to_string(),
+                    Status::ScanProposed {
+                        first_shot: first_shot + i,
+                    },
+                ))
+                .unwrap();
+        }
+    };
+    h.get_by_label("Stop scan").click_accesskit();
+    more_lines(1);
+    h.step();
+    assert!(
+        h.state().devices[0].0.messages.len() >= 2,
+        "the lines arrived in the click's frame"
+    );
+    step_until(&mut h, "the scan to close", |a| a.scene.scan.is_none());
+    let (ok, msg) = h.state().message.clone().unwrap();
+    assert!(ok && msg.contains("closed"), "{msg}");
+
+    // A shot row below the panel: the click deletes the shot it was aimed
+    // at, not the one whose row took its place in the count.
+    h.state_mut().state.selected = Some("C".into());
+    h.step();
+    h.step();
+    let rows: Vec<_> = h.state().scene.shots["C"].iter().map(|s| s.id).collect();
+    let target = rows[rows.len() / 2];
+    let label = format!("Delete shot {}", target.0);
+    scroll_to(&mut h, &label);
+    h.get_by_label(&label).click_accesskit();
+    more_lines(10);
+    h.step();
+    step_until(&mut h, "the deletion", |a| {
+        a.scene.shots["C"]
+            .iter()
+            .any(|s| s.id == target && s.deleted)
+    });
+    let deleted: Vec<_> = Store::open_read_only(&db)
+        .unwrap()
+        .all_shots()
+        .unwrap()
+        .into_iter()
+        .filter(|r| r.deleted)
+        .map(|r| r.id)
+        .collect();
+    assert_eq!(deleted, vec![target], "only the shot clicked is deleted");
+}

@@ -294,17 +294,27 @@ pub fn warnings_ui(app: &mut LiveApp, ui: &mut Ui) {
     if shown.is_empty() {
         ui.label("No findings here");
     }
+    let mut seen: std::collections::HashMap<(&str, &[String], &str), usize> = Default::default();
     for f in shown.iter().take(60) {
+        // Keyed by what the finding says (and how many alike came before),
+        // not by its place in a list that changes with every check.
+        let alike = seen
+            .entry((f.kind, f.stations.as_slice(), f.message.as_str()))
+            .or_default();
+        *alike += 1;
+        let key = ("finding", f.kind, &f.stations, &f.message, *alike);
         let (word, color) = severity(f.kind);
         let mut text = format!("{word} · {}: {}", f.kind, f.message);
         if let Some(aim) = &f.aim {
             text.push_str(&format!(" — {}", aim_words(aim, decl)));
         }
-        let r = ui.add(
-            egui::Button::new(RichText::new(text).color(color))
-                .wrap()
-                .frame(true),
-        );
+        let r = keyed(ui, key, |ui| {
+            ui.add(
+                egui::Button::new(RichText::new(text).color(color))
+                    .wrap()
+                    .frame(true),
+            )
+        });
         if r.clicked() {
             frame_finding(app, f);
         }
@@ -336,6 +346,29 @@ fn shot_marks(s: &ShotView) -> String {
     m
 }
 
+/// Draws `add` in a child `Ui` whose widget ids come from `key` alone.
+///
+/// egui numbers a widget by how many widgets its parent drew before it,
+/// and `push_id` still mixes that count into the child's ids. In the side
+/// panel that count moves whenever a device line, a finding or a shot row
+/// comes or goes, and a click aimed at a widget whose id moved between two
+/// frames is dropped (a tap is a press in one frame and a release in a
+/// later one; a test's accessibility click lands one frame after the tree
+/// it was aimed from) or, worse, lands on the widget that took the old id.
+/// Every control a caver may tap while shots stream in is drawn in one of
+/// these, keyed by what it acts on.
+pub(crate) fn keyed<R>(
+    ui: &mut Ui,
+    key: impl std::hash::Hash + std::fmt::Debug,
+    add: impl FnOnce(&mut Ui) -> R,
+) -> R {
+    ui.scope_builder(
+        egui::UiBuilder::new().scope_id(egui::Id::new(("hedgehog-keyed", key))),
+        add,
+    )
+    .inner
+}
+
 /// Gives a widget a label screen readers (and egui_kittest) can find.
 fn labelled(r: egui::Response, label: String) -> egui::Response {
     r.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Button, r.enabled(), &label));
@@ -358,8 +391,12 @@ pub fn shot_table_ui(app: &mut LiveApp, ui: &mut Ui) {
     });
     ui.horizontal(|ui| {
         let l = ui.label("Move or leg to");
-        ui.add(egui::TextEdit::singleline(&mut app.fields.target).desired_width(90.0))
-            .labelled_by(l.id);
+        ui.add(
+            egui::TextEdit::singleline(&mut app.fields.target)
+                .id(egui::Id::new("hedgehog-field-target"))
+                .desired_width(90.0),
+        )
+        .labelled_by(l.id);
         if ui
             .add_enabled(
                 editable && app.scene.undoable > 0,
@@ -381,63 +418,66 @@ pub fn shot_table_ui(app: &mut LiveApp, ui: &mut Ui) {
         .auto_shrink([false, true])
         .show_rows(ui, row_h, rows.len(), |ui, range| {
             for s in &rows[range] {
-                ui.horizontal(|ui| {
-                    let mut text = RichText::new(format!(
-                        "{:>5} {:>7.2} m {:>6.1}° {:>+6.1}°  {}",
-                        s.id.0,
-                        s.distance_m,
-                        s.azimuth_deg,
-                        s.inclination_deg,
-                        shot_marks(s)
-                    ))
-                    .monospace();
-                    if s.deleted {
-                        text = text.strikethrough().color(Color32::from_gray(120));
-                    } else if s.suspect {
-                        text = text.color(Color32::from_rgb(250, 170, 80));
-                    }
-                    // The buttons first, so they stay in reach on a narrow
-                    // screen; the reading after them scrolls if it must.
-                    let id = s.id;
-                    if s.deleted {
-                        let r = ui.add_enabled(editable, egui::Button::new("Undelete"));
-                        if labelled(r, format!("Undelete shot {}", id.0)).clicked() {
-                            commands.push(Command::UndeleteShot(id));
+                // Rows move down as shots arrive; each keeps its ids.
+                keyed(ui, ("shot row", s.id.0), |ui| {
+                    ui.horizontal(|ui| {
+                        let mut text = RichText::new(format!(
+                            "{:>5} {:>7.2} m {:>6.1}° {:>+6.1}°  {}",
+                            s.id.0,
+                            s.distance_m,
+                            s.azimuth_deg,
+                            s.inclination_deg,
+                            shot_marks(s)
+                        ))
+                        .monospace();
+                        if s.deleted {
+                            text = text.strikethrough().color(Color32::from_gray(120));
+                        } else if s.suspect {
+                            text = text.color(Color32::from_rgb(250, 170, 80));
                         }
-                    } else {
-                        let r = ui.add_enabled(editable, egui::Button::new("Delete"));
-                        if labelled(r, format!("Delete shot {}", id.0)).clicked() {
-                            commands.push(Command::DeleteShot(id));
-                        }
-                    }
-                    let has_target = !target.is_empty();
-                    let r = ui.add_enabled(editable && has_target, egui::Button::new("Move"));
-                    if labelled(r, format!("Move shot {}", id.0)).clicked() {
-                        commands.push(Command::MoveShots {
-                            shots: vec![id],
-                            station: target.clone(),
-                        });
-                    }
-                    match s.kind {
-                        ShotKind::Splay => {
-                            let r =
-                                ui.add_enabled(editable && has_target, egui::Button::new("Leg"));
-                            if labelled(r, format!("Mark shot {} as a leg", id.0)).clicked() {
-                                commands.push(Command::MarkLeg {
-                                    shot: id,
-                                    to: target.clone(),
-                                });
+                        // The buttons first, so they stay in reach on a narrow
+                        // screen; the reading after them scrolls if it must.
+                        let id = s.id;
+                        if s.deleted {
+                            let r = ui.add_enabled(editable, egui::Button::new("Undelete"));
+                            if labelled(r, format!("Undelete shot {}", id.0)).clicked() {
+                                commands.push(Command::UndeleteShot(id));
+                            }
+                        } else {
+                            let r = ui.add_enabled(editable, egui::Button::new("Delete"));
+                            if labelled(r, format!("Delete shot {}", id.0)).clicked() {
+                                commands.push(Command::DeleteShot(id));
                             }
                         }
-                        ShotKind::Leg(_) | ShotKind::LegFrom(_) => {
-                            let r = ui.add_enabled(editable, egui::Button::new("Splay"));
-                            if labelled(r, format!("Mark shot {} as a splay", id.0)).clicked() {
-                                commands.push(Command::MarkSplay(id));
-                            }
+                        let has_target = !target.is_empty();
+                        let r = ui.add_enabled(editable && has_target, egui::Button::new("Move"));
+                        if labelled(r, format!("Move shot {}", id.0)).clicked() {
+                            commands.push(Command::MoveShots {
+                                shots: vec![id],
+                                station: target.clone(),
+                            });
                         }
-                        ShotKind::Zero => {}
-                    }
-                    ui.label(text);
+                        match s.kind {
+                            ShotKind::Splay => {
+                                let r = ui
+                                    .add_enabled(editable && has_target, egui::Button::new("Leg"));
+                                if labelled(r, format!("Mark shot {} as a leg", id.0)).clicked() {
+                                    commands.push(Command::MarkLeg {
+                                        shot: id,
+                                        to: target.clone(),
+                                    });
+                                }
+                            }
+                            ShotKind::Leg(_) | ShotKind::LegFrom(_) => {
+                                let r = ui.add_enabled(editable, egui::Button::new("Splay"));
+                                if labelled(r, format!("Mark shot {} as a splay", id.0)).clicked() {
+                                    commands.push(Command::MarkSplay(id));
+                                }
+                            }
+                            ShotKind::Zero => {}
+                        }
+                        ui.label(text);
+                    })
                 });
             }
         });
@@ -483,10 +523,11 @@ pub fn station_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
                 ));
                 if editable
                     && !app.fields.trip_editing
-                    && ui
-                        .button("Trip details…")
-                        .on_hover_text("Name, team and declination (a reversible edit)")
-                        .clicked()
+                    && keyed(ui, "trip details", |ui| {
+                        ui.button("Trip details…")
+                            .on_hover_text("Name, team and declination (a reversible edit)")
+                    })
+                    .clicked()
                 {
                     app.fields.trip_editing = true;
                     app.fields.trip_name = d.name.clone();
@@ -511,19 +552,25 @@ pub fn station_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
         }
         let l = ui.label("Next station");
         let r = ui
-            .add(egui::TextEdit::singleline(&mut app.fields.next_station).desired_width(70.0))
+            .add(
+                egui::TextEdit::singleline(&mut app.fields.next_station)
+                    .id(egui::Id::new("hedgehog-field-next station"))
+                    .desired_width(70.0),
+            )
             .labelled_by(l.id);
         if r.changed() {
             app.fields.next_edited = !app.fields.next_station.trim().is_empty();
         }
         let next = app.fields.next_station.trim().to_string();
-        if ui
-            .add_enabled(
+        // The buttons before this one come and go; each keeps its id.
+        if keyed(ui, "new station", |ui| {
+            ui.add_enabled(
                 editable && !next.is_empty(),
                 egui::Button::new("New station"),
             )
             .on_hover_text("Make the next station current: new shots start there")
-            .clicked()
+        })
+        .clicked()
         {
             app.send(Command::SetCurrentStation(next));
             app.fields.next_edited = false;
@@ -531,20 +578,26 @@ pub fn station_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
         }
         if let Some(focus) = app.focus() {
             if Some(&focus) != current.as_ref()
-                && ui
-                    .add_enabled(editable, egui::Button::new(format!("Stand at {focus}")))
-                    .clicked()
+                && keyed(ui, ("stand at", &focus), |ui| {
+                    ui.add_enabled(editable, egui::Button::new(format!("Stand at {focus}")))
+                })
+                .clicked()
             {
                 app.send(Command::SetCurrentStation(focus.clone()));
                 app.state.selected = None;
             }
             let l = ui.label(format!("Rename {focus} to"));
-            ui.add(egui::TextEdit::singleline(&mut app.fields.rename).desired_width(70.0))
-                .labelled_by(l.id);
+            ui.add(
+                egui::TextEdit::singleline(&mut app.fields.rename)
+                    .id(egui::Id::new("hedgehog-field-rename"))
+                    .desired_width(70.0),
+            )
+            .labelled_by(l.id);
             let name = app.fields.rename.trim().to_string();
-            if ui
-                .add_enabled(editable && !name.is_empty(), egui::Button::new("Rename"))
-                .clicked()
+            if keyed(ui, ("rename", &focus), |ui| {
+                ui.add_enabled(editable && !name.is_empty(), egui::Button::new("Rename"))
+            })
+            .clicked()
             {
                 app.send(Command::RenameStation {
                     station: focus.clone(),
@@ -566,11 +619,19 @@ pub fn trip_details_ui(app: &mut LiveApp, ui: &mut Ui) {
     }
     ui.horizontal_wrapped(|ui| {
         let l = ui.label("Trip name");
-        ui.add(egui::TextEdit::singleline(&mut app.fields.trip_name).desired_width(140.0))
-            .labelled_by(l.id);
+        ui.add(
+            egui::TextEdit::singleline(&mut app.fields.trip_name)
+                .id(egui::Id::new("hedgehog-field-trip name"))
+                .desired_width(140.0),
+        )
+        .labelled_by(l.id);
         let l = ui.label("Team");
-        ui.add(egui::TextEdit::singleline(&mut app.fields.trip_team).desired_width(200.0))
-            .labelled_by(l.id);
+        ui.add(
+            egui::TextEdit::singleline(&mut app.fields.trip_team)
+                .id(egui::Id::new("hedgehog-field-trip team"))
+                .desired_width(200.0),
+        )
+        .labelled_by(l.id);
         let l = ui.label("Declination");
         ui.add(
             egui::DragValue::new(&mut app.fields.trip_declination_deg)
@@ -609,66 +670,71 @@ pub fn device_panel_ui(app: &mut LiveApp, ui: &mut Ui) {
     }
     let mut commands = Vec::new();
     for (k, (d, _)) in app.devices.iter().enumerate() {
-        ui.label(
-            RichText::new(format!(
-                "{} on {}: {}",
-                d.model,
-                d.name,
-                if d.connected {
-                    "connected"
-                } else if d.reconnecting.is_some() {
-                    "reconnecting"
+        keyed(ui, ("device", &d.name), |ui| {
+            ui.label(
+                RichText::new(format!(
+                    "{} on {}: {}",
+                    d.model,
+                    d.name,
+                    if d.connected {
+                        "connected"
+                    } else if d.reconnecting.is_some() {
+                        "reconnecting"
+                    } else {
+                        "connecting"
+                    }
+                ))
+                .strong()
+                .color(if d.connected {
+                    Color32::from_rgb(110, 220, 140)
                 } else {
-                    "connecting"
-                }
-            ))
-            .strong()
-            .color(if d.connected {
-                Color32::from_rgb(110, 220, 140)
-            } else {
-                Color32::from_rgb(250, 200, 80)
-            }),
-        );
-        if let Some(r) = &d.reconnecting {
-            ui.label(r);
-        }
-        if let Some(f) = &d.firmware {
+                    Color32::from_rgb(250, 200, 80)
+                }),
+            );
+            if let Some(r) = &d.reconnecting {
+                ui.label(r);
+            }
+            if let Some(f) = &d.firmware {
+                ui.label(format!(
+                    "firmware {f}{}{}",
+                    d.serial.map_or(String::new(), |n| format!(", serial {n}")),
+                    d.status_word
+                        .as_ref()
+                        .map_or(String::new(), |s| format!(", {s}"))
+                ));
+            }
+            let last = d.arrivals.back().map_or("no shot yet".to_string(), |t| {
+                format!(
+                    "last shot {:.0} s ago",
+                    now.duration_since(*t).as_secs_f64()
+                )
+            });
             ui.label(format!(
-                "firmware {f}{}{}",
-                d.serial.map_or(String::new(), |n| format!(", serial {n}")),
-                d.status_word
-                    .as_ref()
-                    .map_or(String::new(), |s| format!(", {s}"))
+                "{} shots · {last} · {} shots/min",
+                d.shots,
+                d.shots_per_minute(now)
             ));
-        }
-        let last = d.arrivals.back().map_or("no shot yet".to_string(), |t| {
-            format!(
-                "last shot {:.0} s ago",
-                now.duration_since(*t).as_secs_f64()
-            )
-        });
-        ui.label(format!(
-            "{} shots · {last} · {} shots/min",
-            d.shots,
-            d.shots_per_minute(now)
-        ));
-        ui.horizontal_wrapped(|ui| {
-            for (label, c) in [
-                ("Laser on", DeviceCommand::LaserOn),
-                ("Laser off", DeviceCommand::LaserOff),
-                ("Take a shot", DeviceCommand::TakeShot),
-            ] {
-                if ui
-                    .add_enabled(d.connected, egui::Button::new(label))
-                    .clicked()
-                {
-                    commands.push((k, c));
-                }
+            // The lines above come and go (reconnecting, firmware).
+            keyed(ui, ("device commands", &d.name), |ui| {
+                ui.horizontal_wrapped(|ui| {
+                    for (label, c) in [
+                        ("Laser on", DeviceCommand::LaserOn),
+                        ("Laser off", DeviceCommand::LaserOff),
+                        ("Take a shot", DeviceCommand::TakeShot),
+                    ] {
+                        if ui
+                            .add_enabled(d.connected, egui::Button::new(label))
+                            .clicked()
+                        {
+                            commands.push((k, c));
+                        }
+                    }
+                })
+            });
+            for m in &d.messages {
+                ui.label(RichText::new(m).small());
             }
         });
-        for m in &d.messages {
-            ui.label(RichText::new(m).small());
-        }
     }
     for (k, c) in commands {
         if let Some((d, tx)) = app.devices.get_mut(k) {
@@ -681,10 +747,9 @@ pub fn device_panel_ui(app: &mut LiveApp, ui: &mut Ui) {
         }
     }
     ui.separator();
-    // Its own id scope: the device lines above come and go as shots
-    // arrive, and the scan buttons must keep their ids (a click aimed at a
-    // button whose id moved is lost).
-    ui.push_id("scan", |ui| scan_ui(app, ui));
+    // The device lines above come and go as shots arrive; the scan
+    // buttons keep their ids all the same (see `keyed`).
+    keyed(ui, "scan", |ui| scan_ui(app, ui));
 }
 
 /// Start/stop a scan run, optionally driven.
