@@ -8,7 +8,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use distox_protocol::DeviceModel;
@@ -175,19 +174,33 @@ fn scenario(n: usize) -> Vec<ScenarioShot> {
         .collect()
 }
 
-/// Runs the simulator in this process so the test can see what it saw
-/// acknowledged; returns (where, stop flag, join handle giving the acked
-/// measurement packets).
+/// The simulator running in this process, so the test can see what it saw
+/// acknowledged.
+struct InProcessSim {
+    at: String,
+    finish: std::sync::Arc<std::sync::Mutex<Option<Instant>>>,
+    handle: std::thread::JoinHandle<(Vec<Vec<u8>>, usize)>,
+}
+
+impl InProcessSim {
+    /// Lets the device run until every packet it sent was acknowledged
+    /// and no shot is left to take, or until `within` has passed, then
+    /// stops it. Returns the acknowledged measurement packets and how
+    /// many shots the device still holds. (An ack leaves the host after
+    /// the shot is stored, so "stored" alone does not mean the device has
+    /// it yet; waiting for the device's own queue has a reason to end.)
+    fn finish(self, within: Duration) -> (Vec<Vec<u8>>, usize) {
+        *self.finish.lock().unwrap() = Some(Instant::now() + within);
+        self.handle.join().unwrap()
+    }
+}
+
 fn sim_in_process(
     endpoint: Box<dyn Endpoint>,
     shots: usize,
     interval: Duration,
     faults: Option<Faults>,
-) -> (
-    String,
-    std::sync::Arc<std::sync::atomic::AtomicBool>,
-    std::thread::JoinHandle<(Vec<Vec<u8>>, usize)>,
-) {
+) -> InProcessSim {
     let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
     device.load_shots(scenario(shots));
     let mut runner = Runner::new(
@@ -199,10 +212,16 @@ fn sim_in_process(
         },
         faults,
     );
-    let stop = runner.stop_flag();
     let at = runner.describe();
-    let h = std::thread::spawn(move || {
-        runner.run(|_| false).unwrap();
+    let finish = std::sync::Arc::new(std::sync::Mutex::new(None::<Instant>));
+    let until = finish.clone();
+    let handle = std::thread::spawn(move || {
+        runner
+            .run(|d| match *until.lock().unwrap() {
+                Some(deadline) => d.unsent() + d.remaining() == 0 || Instant::now() > deadline,
+                None => false,
+            })
+            .unwrap();
         let d = runner.device();
         let acked = d
             .acknowledged()
@@ -212,7 +231,7 @@ fn sim_in_process(
             .collect();
         (acked, d.unsent() + d.remaining())
     });
-    (at, stop, h)
+    InProcessSim { at, finish, handle }
 }
 
 struct Rng(u64);
@@ -228,12 +247,13 @@ impl Rng {
 #[test]
 fn sigkill_at_random_moments_loses_and_doubles_nothing() {
     const SHOTS: usize = 2000;
-    let (path, stop, sim) = sim_in_process(
+    let sim = sim_in_process(
         Box::new(PtyEndpoint::open().unwrap()),
         SHOTS,
         Duration::from_millis(4),
         None,
     );
+    let path = sim.at.clone();
     let db = temp_db("kill");
     let dbs = db.to_str().unwrap().to_string();
     let mut rng = Rng(0x5eed_1234_abcd);
@@ -260,10 +280,9 @@ fn sigkill_at_random_moments_loses_and_doubles_nothing() {
             break;
         }
     }
-    // Let the device see the last acks, then stop it.
-    std::thread::sleep(Duration::from_millis(300));
-    stop.store(true, Ordering::Relaxed);
-    let (acked, left) = sim.join().unwrap();
+    // The daemon was stopped cleanly after the last shot: its acks are
+    // out, and the device empties its queue.
+    let (acked, left) = sim.finish(Duration::from_secs(30));
     let got = shot_raws(&db);
     assert!(kills >= 20, "only {kills} kills");
     assert_eq!(left, 0, "the device still holds unacknowledged shots");
@@ -286,15 +305,14 @@ fn link_dropped_at_random_bytes_loses_and_doubles_nothing() {
     let ep = TcpEndpoint::bind("127.0.0.1:0").unwrap();
     let mut faults = Faults::none(42);
     faults.link_drop = 0.01;
-    let (addr, stop, sim) =
-        sim_in_process(Box::new(ep), SHOTS, Duration::from_millis(4), Some(faults));
+    let sim = sim_in_process(Box::new(ep), SHOTS, Duration::from_millis(4), Some(faults));
     let db = temp_db("drop");
-    let d = daemon(&["--tcp", &addr, "--db", db.to_str().unwrap()]);
+    let d = daemon(&["--tcp", &sim.at, "--db", db.to_str().unwrap()]);
     let got = wait_for(&db, SHOTS, Duration::from_secs(240));
-    std::thread::sleep(Duration::from_millis(500));
+    // The last acks may need the link back (it drops at random): the
+    // daemon keeps running until the device holds nothing.
+    let (acked, left) = sim.finish(Duration::from_secs(60));
     let stderr = terminate(d);
-    stop.store(true, Ordering::Relaxed);
-    let (acked, left) = sim.join().unwrap();
     assert_eq!(got.len(), SHOTS, "{stderr}");
     assert_eq!(left, 0);
     assert_eq!(shot_raws(&db), acked);
@@ -421,25 +439,22 @@ fn garbage_on_the_wire_is_logged_and_nothing_stored_is_lost() {
     faults.corrupt = 0.03;
     faults.split = 0.3;
     faults.byte_drop = 0.02;
-    let (path, stop, sim) =
-        sim_in_process(Box::new(ep), SHOTS, Duration::from_millis(5), Some(faults));
+    let sim = sim_in_process(Box::new(ep), SHOTS, Duration::from_millis(5), Some(faults));
     let db = temp_db("garbage");
     let child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args(["log", "--device", &path, "--db", db.to_str().unwrap()])
+        .args(["log", "--device", &sim.at, "--db", db.to_str().unwrap()])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let got = wait_for(&db, SHOTS, Duration::from_secs(240));
-    std::thread::sleep(Duration::from_millis(500));
+    let (acked, left) = sim.finish(Duration::from_secs(60));
     nix::sys::signal::kill(
         nix::unistd::Pid::from_raw(child.id() as i32),
         nix::sys::signal::Signal::SIGTERM,
     )
     .unwrap();
     let out = child.wait_with_output().unwrap();
-    stop.store(true, Ordering::Relaxed);
-    let (acked, left) = sim.join().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("discarded bytes"),
@@ -464,27 +479,25 @@ fn garbage_on_the_wire_is_logged_and_nothing_stored_is_lost() {
 fn two_devices_log_into_one_trip_at_once() {
     let a = PtyEndpoint::open().unwrap();
     let b = TcpEndpoint::bind("127.0.0.1:0").unwrap();
-    let (pa, sa, ha) = sim_in_process(Box::new(a), 150, Duration::from_millis(5), None);
-    let (pb, sb, hb) = sim_in_process(Box::new(b), 120, Duration::from_millis(7), None);
+    let sim_a = sim_in_process(Box::new(a), 150, Duration::from_millis(5), None);
+    let sim_b = sim_in_process(Box::new(b), 120, Duration::from_millis(7), None);
     let db = temp_db("two");
     let d = daemon(&[
         "--device",
-        &pa,
+        &sim_a.at,
         "--tcp",
-        &pb,
+        &sim_b.at,
         "--db",
         db.to_str().unwrap(),
         "--trip",
         "together",
     ]);
     let got = wait_for(&db, 270, Duration::from_secs(120));
-    std::thread::sleep(Duration::from_millis(300));
+    let (acked_a, left_a) = sim_a.finish(Duration::from_secs(30));
+    let (acked_b, left_b) = sim_b.finish(Duration::from_secs(30));
     terminate(d);
-    sa.store(true, Ordering::Relaxed);
-    sb.store(true, Ordering::Relaxed);
-    let (acked_a, _) = ha.join().unwrap();
-    let (acked_b, _) = hb.join().unwrap();
     assert_eq!(got.len(), 270);
+    assert_eq!((left_a, left_b), (0, 0), "both devices emptied");
     let s = Store::open_read_only(&db).unwrap();
     let rows = s.all_shots().unwrap();
     let trips: std::collections::BTreeSet<_> = rows.iter().map(|r| r.trip).collect();
@@ -538,7 +551,18 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
     .generate()
     .unwrap();
     let got = wait_for(&db, cave.shots.len(), Duration::from_secs(60));
-    std::thread::sleep(Duration::from_millis(300));
+    // Leg decisions are stored just after the shot that completes them.
+    let legs = cave.shots.iter().filter(|s| s.to.is_some()).count();
+    let end = Instant::now() + Duration::from_secs(30);
+    let leg_rows = || {
+        Store::open_read_only(&db)
+            .and_then(|s| s.all_shots())
+            .map(|rows| rows.iter().filter(|r| r.to_station.is_some()).count())
+            .unwrap_or(0)
+    };
+    while leg_rows() < legs && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(50));
+    }
     terminate(d);
     let _ = sim.kill();
     let _ = sim.wait();
@@ -564,12 +588,13 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
 
 #[test]
 fn a_device_another_logger_has_open_is_busy() {
-    let (path, stop, sim) = sim_in_process(
+    let sim = sim_in_process(
         Box::new(PtyEndpoint::open().unwrap()),
         50,
         Duration::from_millis(20),
         None,
     );
+    let path = sim.at.clone();
     let db = temp_db("busy");
     let first = daemon(&["--device", &path, "--db", db.to_str().unwrap()]);
     wait_for(&db, 3, Duration::from_secs(20));
@@ -587,6 +612,5 @@ fn a_device_another_logger_has_open_is_busy() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("device is busy"), "{err}");
     terminate(first);
-    stop.store(true, Ordering::Relaxed);
-    sim.join().unwrap();
+    sim.finish(Duration::ZERO);
 }

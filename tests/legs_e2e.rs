@@ -63,7 +63,21 @@ fn log_cave(cave: &SyntheticCave, name: &str) -> (Snapshot, PathBuf) {
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-    std::thread::sleep(Duration::from_millis(300)); // the last decisions land after the ack
+    // The last leg decisions are stored just after the ack of the shot
+    // that completes them: wait for every leg shot to be one (a detector
+    // that misses some is caught by `check` below after the wait ends).
+    let legs = cave.shots.iter().filter(|s| s.to.is_some()).count();
+    let end = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < end {
+        let n = Store::open_read_only(&db)
+            .and_then(|s| s.all_shots())
+            .map(|v| v.iter().filter(|r| r.to_station.is_some()).count())
+            .unwrap_or(0);
+        if n >= legs {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
     nix::sys::signal::kill(
         nix::unistd::Pid::from_raw(child.id() as i32),
         nix::sys::signal::Signal::SIGTERM,

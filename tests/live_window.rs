@@ -158,21 +158,24 @@ fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
         after.1
     );
 
-    // A screenshot, kept for CI.
-    std::thread::sleep(Duration::from_secs(1));
+    // A screenshot, kept for CI. The window draws its turtles a few
+    // frames after the title changes (slower on a loaded machine): take
+    // screenshots until one shows the view drawn, or 30 s pass.
     let artifacts = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .parent()
         .unwrap()
         .join("ci-artifacts");
     std::fs::create_dir_all(&artifacts).unwrap();
     let png = artifacts.join("live-window.png");
-    let ok = Command::new("import")
-        .args(["-window", "root"])
-        .arg(&png)
-        .env("DISPLAY", &display)
-        .status()
-        .unwrap();
-    assert!(ok.success(), "import failed");
+    let end = Instant::now() + Duration::from_secs(30);
+    let (sd, colours, view, vc) = loop {
+        let shot = screenshot(&display, &png);
+        let drawn = shot.0 > 0.05 && shot.1 > 100 && shot.3 > 20;
+        if drawn || Instant::now() > end {
+            break shot;
+        }
+        std::thread::sleep(Duration::from_millis(250));
+    };
     // Straight to the process's stderr, past the test harness's capture,
     // so the CI log names the artifact even when the test passes.
     {
@@ -183,40 +186,18 @@ fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
             png.display()
         );
     }
-    let stats = Command::new("convert")
-        .arg(&png)
-        .args(["-format", "%[fx:standard_deviation] %k", "info:"])
-        .output()
-        .unwrap();
-    let stats = String::from_utf8_lossy(&stats.stdout).to_string();
-    let mut it = stats.split_whitespace();
-    let sd: f64 = it.next().and_then(|s| s.parse().ok()).unwrap_or(0.0);
-    let colours: usize = it.next().and_then(|s| s.parse().ok()).unwrap_or(0);
     assert!(
         sd > 0.05 && colours > 100,
-        "the screenshot looks blank: standard deviation {sd}, {colours} colours ({})",
+        "the screenshot looks blank after 30 s: standard deviation {sd}, {colours} colours ({})",
         png.display()
     );
     // The 3D view drew the turtles: the left half of the window (the view)
     // holds more than its dark background.
-    let view = Command::new("convert")
-        .arg(&png)
-        .args([
-            "-crop",
-            "400x400+40+260",
-            "-format",
-            "%[fx:standard_deviation] %k",
-            "info:",
-        ])
-        .output()
-        .unwrap();
-    let view = String::from_utf8_lossy(&view.stdout).to_string();
-    let vc: usize = view
-        .split_whitespace()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0);
-    assert!(vc > 20, "the 3D view is empty: {view} ({})", png.display());
+    assert!(
+        vc > 20,
+        "the 3D view is empty after 30 s: {view} ({})",
+        png.display()
+    );
 
     // SIGTERM closes the window as its close button does (there is no
     // window manager here to ask), stopping the daemon and closing the log.
@@ -241,4 +222,37 @@ fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
     assert!(status.success(), "exit status {status}: {err}");
     let (shots, _) = counts(&db).unwrap();
     assert!(shots >= before.0);
+}
+
+/// Takes a screenshot of the whole display into `png`; returns its
+/// standard deviation and colour count, and those of the 3D view's part
+/// (as `convert` printed them, and the count).
+fn screenshot(display: &str, png: &Path) -> (f64, usize, String, usize) {
+    let ok = Command::new("import")
+        .args(["-window", "root"])
+        .arg(png)
+        .env("DISPLAY", display)
+        .status()
+        .unwrap();
+    assert!(ok.success(), "import failed");
+    let stats = |crop: &[&str]| {
+        let out = Command::new("convert")
+            .arg(png)
+            .args(crop)
+            .args(["-format", "%[fx:standard_deviation] %k", "info:"])
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).to_string()
+    };
+    let whole = stats(&[]);
+    let mut it = whole.split_whitespace();
+    let sd: f64 = it.next().and_then(|s| s.parse().ok()).unwrap_or(0.0);
+    let colours: usize = it.next().and_then(|s| s.parse().ok()).unwrap_or(0);
+    let view = stats(&["-crop", "400x400+40+260"]);
+    let vc: usize = view
+        .split_whitespace()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    (sd, colours, view, vc)
 }

@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::Ordering;
+use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use distox_protocol::DeviceModel;
@@ -44,12 +45,80 @@ fn wall(n: usize) -> Vec<ScenarioShot> {
         .collect()
 }
 
+/// The logging daemon as a child process, its output read as it comes.
+struct Daemon {
+    child: Child,
+    lines: Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl Daemon {
+    /// Waits for an output line containing `text` (at most `limit`);
+    /// panics with what it printed so far.
+    fn wait_for_line(&mut self, text: &str, limit: Duration) -> String {
+        let end = Instant::now() + limit;
+        if let Some(l) = self.seen.iter().find(|l| l.contains(text)) {
+            return l.clone();
+        }
+        loop {
+            let left = end.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) => {
+                    self.seen.push(l.clone());
+                    if l.contains(text) {
+                        return l;
+                    }
+                }
+                Err(_) => panic!(
+                    "no line with {text:?} from the daemon within {limit:?}; it printed {:?}",
+                    self.seen
+                ),
+            }
+        }
+    }
+
+    /// Stops it (SIGTERM) and returns everything it printed.
+    fn stop(mut self) -> String {
+        nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(self.child.id() as i32),
+            nix::sys::signal::Signal::SIGTERM,
+        )
+        .unwrap();
+        self.child.wait().unwrap();
+        // The reader ends at end of file.
+        self.seen.extend(self.lines.iter());
+        self.seen.join("\n")
+    }
+}
+
+/// Waits until `done` holds of what `look` sees (at most `limit`), or
+/// panics saying `what` it waited for and what it last saw.
+fn wait_until<T: std::fmt::Debug>(
+    what: &str,
+    limit: Duration,
+    mut look: impl FnMut() -> T,
+    done: impl Fn(&T) -> bool,
+) -> T {
+    let end = Instant::now() + limit;
+    loop {
+        let seen = look();
+        if done(&seen) {
+            return seen;
+        }
+        assert!(
+            Instant::now() < end,
+            "timed out after {limit:?} waiting for {what}; last seen {seen:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 fn start(
     shots: Vec<ScenarioShot>,
     pacing: Pacing,
     db: &Path,
 ) -> (
-    Child,
+    Daemon,
     std::sync::Arc<std::sync::atomic::AtomicBool>,
     std::thread::JoinHandle<()>,
 ) {
@@ -61,7 +130,7 @@ fn start(
     let sim = std::thread::spawn(move || {
         runner.run(|_| false).unwrap();
     });
-    let child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
         .args([
             "log",
             "--device",
@@ -75,7 +144,23 @@ fn start(
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    (child, stop, sim)
+    let out = child.stdout.take().unwrap();
+    let (tx, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    (
+        Daemon {
+            child,
+            lines,
+            seen: Vec::new(),
+        },
+        stop,
+        sim,
+    )
 }
 
 fn rows(db: &Path) -> Vec<hedgehog::store::ShotRow> {
@@ -84,21 +169,14 @@ fn rows(db: &Path) -> Vec<hedgehog::store::ShotRow> {
         .unwrap_or_default()
 }
 
+/// Waits for `n` shots in the log.
 fn wait(db: &Path, n: usize) {
-    let end = Instant::now() + Duration::from_secs(60);
-    while rows(db).len() < n && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
-fn stop_daemon(child: Child) -> String {
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(child.id() as i32),
-        nix::sys::signal::Signal::SIGTERM,
-    )
-    .unwrap();
-    let out = child.wait_with_output().unwrap();
-    String::from_utf8_lossy(&out.stdout).into_owned()
+    wait_until(
+        &format!("{n} shots in the log"),
+        Duration::from_secs(60),
+        || rows(db).len(),
+        |&got| got >= n,
+    );
 }
 
 #[test]
@@ -109,7 +187,7 @@ fn driven_scan_is_marked_and_makes_no_legs() {
         interval: Duration::from_secs(1_000_000),
         speed: 1.0,
     };
-    let (child, stop, sim) = start(wall(40), never, &db);
+    let (mut child, stop, sim) = start(wall(40), never, &db);
     // Wait for the daemon to create the trip, then open a driven scan run.
     let end = Instant::now() + Duration::from_secs(20);
     while Store::open_read_only(&db)
@@ -138,8 +216,18 @@ fn driven_scan_is_marked_and_makes_no_legs() {
     wait(&db, 13);
     let out = hedgehog(&["scan", "stop", "--db", db.to_str().unwrap()]);
     assert!(out.status.success());
-    std::thread::sleep(Duration::from_millis(1200));
-    let stdout = stop_daemon(child);
+    child.wait_for_line("scan run closed", Duration::from_secs(30));
+    // With the run closed, the daemon stops triggering: three drive
+    // intervals pass with at most the one shot triggered before it saw
+    // the close.
+    let n = rows(&db).len();
+    std::thread::sleep(Duration::from_millis(900));
+    let later = rows(&db).len();
+    assert!(
+        later <= n + 1,
+        "no more triggers after the run closed: {n} shots, then {later}"
+    );
+    let stdout = child.stop();
     stop.store(true, Ordering::Relaxed);
     sim.join().unwrap();
     let r = rows(&db);
@@ -156,9 +244,6 @@ fn driven_scan_is_marked_and_makes_no_legs() {
     );
     assert!(stdout.contains("host-driven"), "{stdout}");
     assert!(stdout.contains("scan run closed"), "{stdout}");
-    let n = r.len();
-    std::thread::sleep(Duration::from_millis(300));
-    assert_eq!(rows(&db).len(), n, "no more triggers after the run closed");
 }
 
 #[test]
@@ -168,10 +253,17 @@ fn the_same_shots_outside_a_scan_make_a_leg() {
         interval: Duration::from_millis(30),
         speed: 1.0,
     };
-    let (child, stop, sim) = start(wall(3), fast, &db);
+    let (mut child, stop, sim) = start(wall(3), fast, &db);
     wait(&db, 3);
-    std::thread::sleep(Duration::from_millis(400));
-    let stdout = stop_daemon(child);
+    // The leg is decided (and stored) after the third shot's ack.
+    child.wait_for_line("leg 0 → 1", Duration::from_secs(30));
+    wait_until(
+        "the leg in the log",
+        Duration::from_secs(30),
+        || rows(&db).iter().filter(|s| s.to_station.is_some()).count(),
+        |&legs| legs == 3,
+    );
+    let stdout = child.stop();
     stop.store(true, Ordering::Relaxed);
     sim.join().unwrap();
     let r = rows(&db);
@@ -200,7 +292,7 @@ fn the_surveyor_moves_the_current_station_while_logging() {
         interval: Duration::from_millis(100),
         speed: 1.0,
     };
-    let (child, stop, sim) = start(splays, pacing, &db);
+    let (mut child, stop, sim) = start(splays, pacing, &db);
     wait(&db, 5);
     let out = hedgehog(&["station", "--current", "K9", "--db", db.to_str().unwrap()]);
     assert!(
@@ -208,9 +300,16 @@ fn the_surveyor_moves_the_current_station_while_logging() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The daemon follows the station log (every half second); the shots
+    // stored before it said so may still be 0's, none after.
+    child.wait_for_line("current station set to K9", Duration::from_secs(30));
+    let seen_at_switch = rows(&db).len();
+    assert!(
+        seen_at_switch < 30,
+        "the switch came before the last shot ({seen_at_switch} stored)"
+    );
     wait(&db, 30);
-    std::thread::sleep(Duration::from_millis(700));
-    let stdout = stop_daemon(child);
+    let stdout = child.stop();
     stop.store(true, Ordering::Relaxed);
     sim.join().unwrap();
     assert!(stdout.contains("current station set to K9"), "{stdout}");
@@ -221,8 +320,8 @@ fn the_surveyor_moves_the_current_station_while_logging() {
     let at_0 = snap.splays.get("0").map_or(0, |v| v.len());
     assert_eq!(at_k9 + at_0, 30);
     assert!(
-        at_0 >= 5 && at_k9 >= 15,
-        "before: {at_0} at 0, after: {at_k9} at K9"
+        at_0 >= 5 && at_0 <= seen_at_switch,
+        "before: {at_0} at 0 (5 before the command, {seen_at_switch} when the daemon said so), after: {at_k9} at K9"
     );
     // The last shots are K9's.
     let rows = s.all_shots().unwrap();
@@ -237,31 +336,22 @@ fn the_surveyor_moves_the_current_station_while_logging() {
 #[test]
 fn a_proposed_scan_confirmed_afterwards_undoes_its_false_legs() {
     let db = temp_db("propose");
-    // A flat wall scanned one shot every 1.1 s, nobody pressed "scan".
+    // A flat wall scanned one shot every 1.6 s, nobody pressed "scan".
+    // The daemon calls a stream steady when its gaps are 1–2.5 s as they
+    // arrive; 1.6 s stays inside that however late a loaded machine
+    // delivers one shot (1.1 s did not: one late shot made a 0.9 s gap).
     let pacing = Pacing::Every {
-        interval: Duration::from_millis(1100),
+        interval: Duration::from_millis(1600),
         speed: 1.0,
     };
     let (mut child, stop, sim) = start(wall(7), pacing, &db);
-    // Read the daemon's lines as they come.
-    let out = child.stdout.take().unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        use std::io::BufRead;
-        for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
-            let _ = tx.send(l);
-        }
-    });
     wait(&db, 7);
-    std::thread::sleep(Duration::from_millis(500));
-    let lines: Vec<String> = rx.try_iter().collect();
-    let proposal = lines
-        .iter()
-        .find(|l| l.contains("hedgehog scan mark --from"))
-        .unwrap_or_else(|| panic!("no scan proposal in {lines:?}"));
-    assert!(
-        rows(&db).iter().any(|r| r.to_station.is_some()),
-        "the wall made false legs"
+    let proposal = child.wait_for_line("hedgehog scan mark --from", Duration::from_secs(30));
+    wait_until(
+        "the wall's false legs in the log",
+        Duration::from_secs(30),
+        || rows(&db).iter().filter(|r| r.to_station.is_some()).count(),
+        |&legs| legs > 0,
     );
     let from: i64 = proposal
         .split("--from ")
@@ -291,7 +381,7 @@ fn a_proposed_scan_confirmed_afterwards_undoes_its_false_legs() {
         );
     }
     assert!(r.iter().filter(|s| s.id.0 >= from).count() >= 6);
-    stop_daemon(child);
+    child.stop();
     stop.store(true, Ordering::Relaxed);
     sim.join().unwrap();
 }

@@ -4,7 +4,7 @@
 //! device on and idle, answering commands, once the scenario is played.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use distox_protocol::DeviceModel;
@@ -67,6 +67,28 @@ pub struct Runner {
     pacing: Pacing,
     faults: Option<Duplex>,
     stop: Arc<AtomicBool>,
+    presence: Arc<PresenceWatch>,
+}
+
+/// What the device has seen of its host so far, updated while it runs: a
+/// test that closes its end waits on this until the device has noticed,
+/// instead of sleeping "long enough".
+#[derive(Debug, Default)]
+pub struct PresenceWatch {
+    connected: AtomicBool,
+    connections: AtomicUsize,
+}
+
+impl PresenceWatch {
+    /// Whether the device sees a host now.
+    pub fn connected(&self) -> bool {
+        self.connected.load(Ordering::Acquire)
+    }
+
+    /// Host connections seen so far.
+    pub fn connections(&self) -> usize {
+        self.connections.load(Ordering::Acquire)
+    }
 }
 
 impl Runner {
@@ -83,12 +105,18 @@ impl Runner {
             pacing,
             faults: faults.map(Duplex::new),
             stop: Arc::new(AtomicBool::new(false)),
+            presence: Arc::default(),
         }
     }
 
     /// A flag that stops [`run`](Runner::run) when set.
     pub fn stop_flag(&self) -> Arc<AtomicBool> {
         self.stop.clone()
+    }
+
+    /// What the device sees of its host, as the run goes.
+    pub fn presence_watch(&self) -> Arc<PresenceWatch> {
+        self.presence.clone()
     }
 
     /// The device.
@@ -139,6 +167,10 @@ impl Runner {
                 self.device.disconnect();
             }
             was_connected = present;
+            self.presence
+                .connections
+                .store(summary.connections, Ordering::Release);
+            self.presence.connected.store(present, Ordering::Release);
             let n = self.endpoint.read(&mut buf, Duration::from_millis(10))?;
             let now = Instant::now();
             if n > 0 && present {

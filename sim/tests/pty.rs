@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use distox_protocol::DeviceModel;
 use distox_protocol::link::{Event, Link, LinkConfig};
 use distox_sim::device::{Device, DeviceConfig};
-use distox_sim::run::{Pacing, Runner};
+use distox_sim::run::{Pacing, PresenceWatch, Runner};
 use distox_sim::scenario::ScenarioShot;
 use distox_sim::transport::{Endpoint, PtyEndpoint, TcpEndpoint};
 use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
@@ -23,14 +23,14 @@ fn shots(n: usize) -> Vec<ScenarioShot> {
         .collect()
 }
 
-fn start(
-    endpoint: Box<dyn Endpoint>,
-    n: usize,
-) -> (
+type Started = (
     String,
     std::sync::Arc<std::sync::atomic::AtomicBool>,
+    std::sync::Arc<PresenceWatch>,
     std::thread::JoinHandle<distox_sim::run::RunSummary>,
-) {
+);
+
+fn start(endpoint: Box<dyn Endpoint>, n: usize) -> Started {
     let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
     device.load_shots(shots(n));
     let pacing = Pacing::Every {
@@ -39,9 +39,43 @@ fn start(
     };
     let mut runner = Runner::new(device, endpoint, pacing, None);
     let stop = runner.stop_flag();
+    let watch = runner.presence_watch();
     let at = runner.describe();
-    let h = std::thread::spawn(move || runner.run(|_| false).expect("runner"));
-    (at, stop, h)
+    // It stops by itself once every shot is taken and acknowledged.
+    let h = std::thread::spawn(move || {
+        runner
+            .run(|d| d.remaining() == 0 && d.unsent() == 0)
+            .expect("runner")
+    });
+    (at, stop, watch, h)
+}
+
+/// Waits (at most 20 s) for the device to finish by itself, every ack
+/// taken in, then stops it whatever it holds.
+fn finish(
+    stop: &std::sync::atomic::AtomicBool,
+    handle: std::thread::JoinHandle<distox_sim::run::RunSummary>,
+) -> distox_sim::run::RunSummary {
+    let end = Instant::now() + Duration::from_secs(20);
+    while !handle.is_finished() && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    handle.join().unwrap()
+}
+
+/// Waits until the device has seen the host leave (its end closed), so the
+/// reopening is a new connection to it, however slow the machine.
+fn until_the_device_sees_the_host_gone(watch: &PresenceWatch) {
+    let end = Instant::now() + Duration::from_secs(20);
+    while watch.connected() {
+        assert!(
+            Instant::now() < end,
+            "the device still sees the host 20 s after it closed its end ({} connections)",
+            watch.connections()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
 }
 
 /// Reads from the host side until `want` data packets were handed on, or
@@ -100,7 +134,7 @@ fn open_pty(path: &str) -> File {
 
 #[test]
 fn pty_reopen_resends_the_unacknowledged_packet_once() {
-    let (path, stop, handle) = start(Box::new(PtyEndpoint::open().unwrap()), 10);
+    let (path, stop, watch, handle) = start(Box::new(PtyEndpoint::open().unwrap()), 10);
     assert!(path.starts_with("/dev/pts/"), "{path}");
     let mut link = Link::new(DeviceModel::X310, LinkConfig::default());
     let mut got = Vec::new();
@@ -110,12 +144,11 @@ fn pty_reopen_resends_the_unacknowledged_packet_once() {
         host_read(&mut port, &mut link, 6, |i| i != 5, &mut got);
         assert_eq!(got.len(), 6);
     } // the host program closes the port
-    std::thread::sleep(Duration::from_millis(300));
+    until_the_device_sees_the_host_gone(&watch);
     let mut port = open_pty(&path);
     link.reconnected(Instant::now());
     host_read(&mut port, &mut link, 14, |_| true, &mut got);
-    stop.store(true, std::sync::atomic::Ordering::Relaxed);
-    let summary = handle.join().unwrap();
+    let summary = finish(&stop, handle);
     assert_eq!(
         got.len(),
         20,
@@ -132,19 +165,18 @@ fn pty_reopen_resends_the_unacknowledged_packet_once() {
 #[test]
 fn tcp_listener_takes_the_next_connection() {
     let ep = TcpEndpoint::bind("127.0.0.1:0").unwrap();
-    let (addr, stop, handle) = start(Box::new(ep), 6);
+    let (addr, stop, watch, handle) = start(Box::new(ep), 6);
     let mut link = Link::new(DeviceModel::X310, LinkConfig::default());
     let mut got = Vec::new();
     {
         let mut s = std::net::TcpStream::connect(&addr).unwrap();
         host_read(&mut s, &mut link, 4, |i| i != 3, &mut got);
     }
-    std::thread::sleep(Duration::from_millis(200));
+    until_the_device_sees_the_host_gone(&watch);
     let mut s = std::net::TcpStream::connect(&addr).unwrap();
     link.reconnected(Instant::now());
     host_read(&mut s, &mut link, 8, |_| true, &mut got);
-    stop.store(true, std::sync::atomic::Ordering::Relaxed);
-    let summary = handle.join().unwrap();
+    let summary = finish(&stop, handle);
     assert_eq!(got.len(), 12);
     assert_eq!(summary.unsent, 0);
     assert!(link.stats().duplicates >= 1);

@@ -363,7 +363,7 @@ pub(crate) fn keyed<R>(
     add: impl FnOnce(&mut Ui) -> R,
 ) -> R {
     ui.scope_builder(
-        egui::UiBuilder::new().scope_id(egui::Id::new(("hedgehog-keyed", key))),
+        egui::UiBuilder::new().scope_id(egui::Id::unique(("hedgehog-keyed", key))),
         add,
     )
     .inner
@@ -393,7 +393,7 @@ pub fn shot_table_ui(app: &mut LiveApp, ui: &mut Ui) {
         let l = ui.label("Move or leg to");
         ui.add(
             egui::TextEdit::singleline(&mut app.fields.target)
-                .id(egui::Id::new("hedgehog-field-target"))
+                .id(egui::Id::unique("hedgehog-field-target"))
                 .desired_width(90.0),
         )
         .labelled_by(l.id);
@@ -554,7 +554,7 @@ pub fn station_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
         let r = ui
             .add(
                 egui::TextEdit::singleline(&mut app.fields.next_station)
-                    .id(egui::Id::new("hedgehog-field-next station"))
+                    .id(egui::Id::unique("hedgehog-field-next station"))
                     .desired_width(70.0),
             )
             .labelled_by(l.id);
@@ -589,7 +589,7 @@ pub fn station_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
             let l = ui.label(format!("Rename {focus} to"));
             ui.add(
                 egui::TextEdit::singleline(&mut app.fields.rename)
-                    .id(egui::Id::new("hedgehog-field-rename"))
+                    .id(egui::Id::unique("hedgehog-field-rename"))
                     .desired_width(70.0),
             )
             .labelled_by(l.id);
@@ -621,14 +621,14 @@ pub fn trip_details_ui(app: &mut LiveApp, ui: &mut Ui) {
         let l = ui.label("Trip name");
         ui.add(
             egui::TextEdit::singleline(&mut app.fields.trip_name)
-                .id(egui::Id::new("hedgehog-field-trip name"))
+                .id(egui::Id::unique("hedgehog-field-trip name"))
                 .desired_width(140.0),
         )
         .labelled_by(l.id);
         let l = ui.label("Team");
         ui.add(
             egui::TextEdit::singleline(&mut app.fields.trip_team)
-                .id(egui::Id::new("hedgehog-field-trip team"))
+                .id(egui::Id::unique("hedgehog-field-trip team"))
                 .desired_width(200.0),
         )
         .labelled_by(l.id);
