@@ -48,11 +48,19 @@ fn shot_raws(db: &Path) -> Vec<Vec<u8>> {
     }
 }
 
-fn wait_for(db: &Path, n: usize, limit: Duration) -> Vec<Vec<u8>> {
-    let end = Instant::now() + limit;
+/// Waits until the log holds `n` shots, or until it has gained none for
+/// `stalled` (a stopped daemon, a lost device): a loaded machine logs
+/// slower but keeps going, so the wait ends on progress, not on a total.
+fn wait_for(db: &Path, n: usize, stalled: Duration) -> Vec<Vec<u8>> {
+    let mut seen = 0;
+    let mut last_progress = Instant::now();
     loop {
         let raws = shot_raws(db);
-        if raws.len() >= n || Instant::now() > end {
+        if raws.len() > seen {
+            seen = raws.len();
+            last_progress = Instant::now();
+        }
+        if raws.len() >= n || last_progress.elapsed() > stalled {
             return raws;
         }
         std::thread::sleep(Duration::from_millis(100));
@@ -121,7 +129,7 @@ fn ferenc_over_the_pty_lands_in_the_log_exactly_once() {
         "--trip",
         "ferenc",
     ]);
-    let got = wait_for(&db, want.len(), Duration::from_secs(120));
+    let got = wait_for(&db, want.len(), Duration::from_secs(30));
     let stderr = terminate(d);
     let _ = sim.kill();
     let _ = sim.wait();
@@ -154,7 +162,7 @@ fn ferenc_over_tcp_lands_in_the_log_exactly_once() {
     ]);
     let db = temp_db("tcp");
     let d = daemon(&["--tcp", &addr, "--db", db.to_str().unwrap()]);
-    let got = wait_for(&db, want.len(), Duration::from_secs(120));
+    let got = wait_for(&db, want.len(), Duration::from_secs(30));
     terminate(d);
     let _ = sim.kill();
     let _ = sim.wait();
@@ -274,7 +282,7 @@ fn sigkill_at_random_moments_loses_and_doubles_nothing() {
             kills += 1;
         } else {
             // Enough kills: let it finish the stream.
-            let got = wait_for(&db, SHOTS, Duration::from_secs(120));
+            let got = wait_for(&db, SHOTS, Duration::from_secs(60));
             assert_eq!(got.len(), SHOTS);
             terminate(d);
             break;
@@ -308,7 +316,7 @@ fn link_dropped_at_random_bytes_loses_and_doubles_nothing() {
     let sim = sim_in_process(Box::new(ep), SHOTS, Duration::from_millis(4), Some(faults));
     let db = temp_db("drop");
     let d = daemon(&["--tcp", &sim.at, "--db", db.to_str().unwrap()]);
-    let got = wait_for(&db, SHOTS, Duration::from_secs(240));
+    let got = wait_for(&db, SHOTS, Duration::from_secs(60));
     // The last acks may need the link back (it drops at random): the
     // daemon keeps running until the device holds nothing.
     let (acked, left) = sim.finish(Duration::from_secs(60));
@@ -415,7 +423,7 @@ fn distox_ble_stream_over_tcp_lands_in_the_log() {
     }
     .generate()
     .unwrap();
-    let got = wait_for(&db, cave.shots.len(), Duration::from_secs(60));
+    let got = wait_for(&db, cave.shots.len(), Duration::from_secs(30));
     terminate(d);
     let _ = sim.kill();
     let _ = sim.wait();
@@ -447,7 +455,7 @@ fn garbage_on_the_wire_is_logged_and_nothing_stored_is_lost() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let got = wait_for(&db, SHOTS, Duration::from_secs(240));
+    let got = wait_for(&db, SHOTS, Duration::from_secs(60));
     let (acked, left) = sim.finish(Duration::from_secs(60));
     nix::sys::signal::kill(
         nix::unistd::Pid::from_raw(child.id() as i32),
@@ -492,7 +500,7 @@ fn two_devices_log_into_one_trip_at_once() {
         "--trip",
         "together",
     ]);
-    let got = wait_for(&db, 270, Duration::from_secs(120));
+    let got = wait_for(&db, 270, Duration::from_secs(30));
     let (acked_a, left_a) = sim_a.finish(Duration::from_secs(30));
     let (acked_b, left_b) = sim_b.finish(Duration::from_secs(30));
     terminate(d);
@@ -550,7 +558,7 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
     }
     .generate()
     .unwrap();
-    let got = wait_for(&db, cave.shots.len(), Duration::from_secs(60));
+    let got = wait_for(&db, cave.shots.len(), Duration::from_secs(30));
     // Leg decisions are stored just after the shot that completes them.
     let legs = cave.shots.iter().filter(|s| s.to.is_some()).count();
     let end = Instant::now() + Duration::from_secs(30);
