@@ -31,6 +31,9 @@ pub mod code {
     pub const READ_MEMORY: u8 = 0x38;
     /// Write four bytes.
     pub const WRITE_MEMORY: u8 = 0x39;
+    /// SAP6 / DiscoX: take a reading (one byte on the command
+    /// characteristic; CaveBLE's `caveble.py`).
+    pub const SAP6_TAKE_READING: u8 = 0x38;
     /// DistoX-BLE: read N bytes.
     pub const XBLE_READ_BLOCK: u8 = 0x3D;
     /// DistoX-BLE: write N bytes.
@@ -154,6 +157,25 @@ impl Command {
         }
     }
 
+    /// The bytes written for this command on `model`'s link: the classic
+    /// stream bytes (A3, X310), a framed DistoX-BLE write, or the one byte
+    /// SAP6 takes on its command characteristic (take a reading is `0x38`
+    /// there). `None` when the model has no such command (see
+    /// [`Command::supported_by`]); nothing is ever sent for it.
+    pub fn encode_for(&self, model: DeviceModel) -> Option<Vec<u8>> {
+        if !self.supported_by(model, None) {
+            return None;
+        }
+        Some(match model {
+            DeviceModel::XBle => crate::ble::xble::frame(&self.encode_xble()),
+            DeviceModel::Sap6 => vec![match self {
+                Command::TriggerMeasurement => code::SAP6_TAKE_READING,
+                other => other.single_byte_code(model)?,
+            }],
+            _ => self.encode(),
+        })
+    }
+
     fn single_byte_code(&self, model: DeviceModel) -> Option<u8> {
         Some(match self {
             Command::CalibrationOn => code::CALIBRATION_ON,
@@ -203,18 +225,36 @@ impl Command {
     }
 
     /// Whether `model` with `firmware` (when known) understands the command,
-    /// as the manufacturers' documents list them. The A3 has only
-    /// calibration, silent mode and memory access.
+    /// as the manufacturers' documents list them (the tables in
+    /// `firmware-notes/`). The A3 has only calibration, silent mode and
+    /// memory access. DistoX-BLE reads and writes memory only with the
+    /// block commands: its one-byte `0x38` is the laser trigger, so the
+    /// classic `38 lo hi` read is never sent to it. SAP6 takes one-byte
+    /// commands only (calibration, power off, laser, take a reading);
+    /// SAP5 and BRIC take none of these.
     pub fn supported_by(&self, model: DeviceModel, firmware: Option<Firmware>) -> bool {
         let needs_2_3 = matches!(
             self,
             Command::TriggerMeasurement | Command::LaserOn | Command::LaserOff
         );
+        let four_byte_memory = matches!(
+            self,
+            Command::ReadMemory { .. } | Command::WriteMemory { .. }
+        );
         match model {
             _ if self.is_block() => model == DeviceModel::XBle,
             DeviceModel::A3 => !needs_2_3 && *self != Command::PowerOff,
             DeviceModel::X310 => !needs_2_3 || firmware.is_none_or(|f| f >= Firmware::new(2, 3)),
-            DeviceModel::XBle | DeviceModel::Sap6 => true,
+            DeviceModel::XBle => !four_byte_memory,
+            DeviceModel::Sap6 => matches!(
+                self,
+                Command::CalibrationOn
+                    | Command::CalibrationOff
+                    | Command::PowerOff
+                    | Command::LaserOn
+                    | Command::LaserOff
+                    | Command::TriggerMeasurement
+            ),
             DeviceModel::Sap5 | DeviceModel::Bric => false,
         }
     }

@@ -12,6 +12,7 @@
 //! - [`link`]: the state machine: ack only after storage, dedupe of
 //!   resends, X310 measurement + vector joining, reply matching, retries.
 //! - [`ble`]: DistoX-BLE, SAP5, SAP6/DiscoX and BRIC4/5 framings, GATT UUIDs.
+//! - [`connect`]: the steps from an open link to flowing shots, per family.
 //! - [`scan`]: scan runs marked by the host, and trigger-driven scans.
 //! - [`model`], [`firmware`], [`coefficients`], [`shot`]: the shared types.
 //!
@@ -21,6 +22,7 @@
 pub mod ble;
 pub mod coefficients;
 pub mod command;
+pub mod connect;
 pub mod firmware;
 pub mod link;
 pub mod model;

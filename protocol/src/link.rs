@@ -24,25 +24,68 @@ use crate::ops::{OpStep, Operation, OperationError, OperationOutput, OperationSt
 use crate::packet::{self, Calibration, Measurement, MemoryReply, Packet, Vector};
 use crate::shot::{Reading, Shot};
 
-/// Timing and retry settings.
+/// Timing and retry settings. Use [`LinkConfig::for_model`]: the devices
+/// differ (the table per family is in `firmware-notes/`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LinkConfig {
-    /// How long to wait for a command's reply before sending it again.
+    /// How long to wait for a read's reply before sending it again.
     pub reply_timeout: Duration,
+    /// How long to wait for a write's reply (its echo) before sending it
+    /// again.
+    pub write_timeout: Duration,
     /// How many times a command is sent before it fails.
     pub attempts: u32,
     /// A partial packet older than this is dropped: the device resends a
     /// whole packet every 5 s, so a stream that lost a byte realigns on the
     /// resend.
     pub resync_gap: Duration,
+    /// SAP5 only: undo the firmware's spurious distance bit 16
+    /// ([`sap5::correct_bit16`]). On by default; a per-device setting,
+    /// since a later firmware may fix the bug (`firmware-notes/sap5.md`).
+    pub sap5_bit16_fix: bool,
 }
 
 impl Default for LinkConfig {
     fn default() -> Self {
         LinkConfig {
             reply_timeout: Duration::from_millis(1000),
+            write_timeout: Duration::from_millis(1000),
             attempts: 3,
             resync_gap: Duration::from_millis(1000),
+            sap5_bit16_fix: true,
+        }
+    }
+}
+
+impl LinkConfig {
+    /// The settings for a device family:
+    ///
+    /// | family | read reply | write reply | source |
+    /// |---|---|---|---|
+    /// | A3 | 3 s | 3 s | `firmware-notes/distox-a3.md` (TopoDroid polls 16 × 200 ms) |
+    /// | X310 | 1 s | 1 s | Hedgehog's choice; the reply comes within one SPP round trip |
+    /// | DistoX-BLE | 2 s | 5 s | TopoDroid, `dev/distox_ble/DistoXBLEComm.java` |
+    /// | SAP5, SAP6, BRIC | – | – | no command has a reply |
+    ///
+    /// Each command is sent at most three times.
+    pub fn for_model(model: DeviceModel) -> Self {
+        let (read, write) = match model {
+            DeviceModel::A3 => (3000, 3000),
+            DeviceModel::XBle => (2000, 5000),
+            _ => (1000, 1000),
+        };
+        LinkConfig {
+            reply_timeout: Duration::from_millis(read),
+            write_timeout: Duration::from_millis(write),
+            ..LinkConfig::default()
+        }
+    }
+
+    /// How long to wait for the reply to `command`.
+    pub fn timeout_for(&self, command: &Command) -> Duration {
+        match command {
+            Command::WriteMemory { .. } | Command::WriteBlock { .. } => self.write_timeout,
+            _ => self.reply_timeout,
         }
     }
 }
@@ -159,6 +202,14 @@ pub enum Event {
         id: RequestId,
         /// Its result.
         output: OperationOutput,
+    },
+    /// SAP5: two packets in a row came with the same sequence bit, so an
+    /// odd number of packets was missed on the link (the SAP5 neither
+    /// reads acks nor resends; `firmware-notes/sap5.md`). Nothing can
+    /// bring them back; the surveyor should know.
+    PossibleGap {
+        /// The shot that came after the gap.
+        after: ShotId,
     },
     /// Bytes were dropped: they are not a packet, or a reply came that no
     /// command asked for. Nothing acknowledged is ever dropped.
@@ -327,6 +378,8 @@ pub struct Link {
     events: VecDeque<Event>,
     transmits: VecDeque<Transmit>,
     stats: LinkStats,
+    mtu: u16,
+    sap5_last_seq: Option<bool>,
 }
 
 impl Link {
@@ -354,7 +407,16 @@ impl Link {
             events: VecDeque::new(),
             transmits: VecDeque::new(),
             stats: LinkStats::default(),
+            mtu: crate::ops::DEFAULT_ATT_MTU,
+            sap5_last_seq: None,
         }
+    }
+
+    /// The ATT MTU the BLE stack granted (DistoX-BLE): block reads and
+    /// writes are cut so that each fits one notification or one write.
+    /// Until it is set, the BLE minimum of 23 is assumed.
+    pub fn set_mtu(&mut self, mtu: u16) {
+        self.mtu = mtu.max(crate::ops::DEFAULT_ATT_MTU);
     }
 
     /// The device family.
@@ -496,13 +558,26 @@ impl Link {
         if raw[0] == packet::kind::MEMORY_REPLY || !packet::is_data_type(raw[0]) {
             return self.handle_classic_packet(now, raw, Vec::new());
         }
-        let (fixed, _changed) = sap5::correct_bit16(raw);
+        let fixed = if self.config.sap5_bit16_fix {
+            sap5::correct_bit16(raw).0
+        } else {
+            raw
+        };
         match Measurement::decode(&fixed) {
             Ok(measurement) => {
                 let model = self.model;
+                let seq = raw[0] & 0x80 != 0;
+                let is_repeat = self.last_data.as_ref().is_some_and(|(l, _)| *l == raw);
+                let gap = !is_repeat && self.sap5_last_seq == Some(seq);
+                if !is_repeat {
+                    self.sap5_last_seq = Some(seq);
+                }
                 self.data(raw.to_vec(), Vec::new(), |token, link| {
                     let id = ShotId(link.next_shot);
                     link.next_shot += 1;
+                    if gap {
+                        link.events.push_back(Event::PossibleGap { after: id });
+                    }
                     Event::Shot {
                         token,
                         id,
@@ -588,7 +663,7 @@ impl Link {
         let overdue = self
             .in_flight
             .as_ref()
-            .is_some_and(|(f, _)| now >= f.sent_at + self.config.reply_timeout);
+            .is_some_and(|(f, _)| now >= f.sent_at + self.config.timeout_for(&f.command));
         if !overdue {
             return;
         }
@@ -901,7 +976,7 @@ impl Link {
     /// Starts a higher-level operation (a sequence of memory commands).
     pub fn start_operation(&mut self, now: Instant, op: Operation) -> Result<RequestId, LinkError> {
         let (state, command) =
-            OperationState::start(op, self.model, self.firmware).map_err(|command| {
+            OperationState::start(op, self.model, self.firmware, self.mtu).map_err(|command| {
                 LinkError::Unsupported {
                     model: self.model,
                     firmware: self.firmware,
@@ -963,9 +1038,10 @@ impl Link {
     }
 
     fn transmit_command(&mut self, command: &Command) {
-        let bytes = match self.model {
-            DeviceModel::XBle => xble::frame(&command.encode_xble()),
-            _ => command.encode(),
+        // Every command was checked against the model when queued; one that
+        // has no bytes on this model is never sent.
+        let Some(bytes) = command.encode_for(self.model) else {
+            return;
         };
         self.transmits.push_back(Transmit {
             bytes,
@@ -990,7 +1066,7 @@ impl Link {
         let reply = self
             .in_flight
             .as_ref()
-            .map(|(f, _)| f.sent_at + self.config.reply_timeout);
+            .map(|(f, _)| f.sent_at + self.config.timeout_for(&f.command));
         let partial = (!self.rx.is_empty() || self.out_of_step)
             .then(|| self.last_rx.map(|t| t + self.config.resync_gap))
             .flatten();

@@ -3,9 +3,13 @@
 //!
 //! An operation is a small state machine that names the next command and
 //! digests each reply; the [`crate::link::Link`] sends the commands, retries
-//! them and matches their replies. On DistoX-BLE the coefficient block moves
-//! in one block command, as its author recommends; elsewhere four bytes at a
-//! time.
+//! them and matches their replies. On DistoX-BLE every read and write is a
+//! block command (`3D`/`3E`, never the classic `38`/`39`, which the
+//! DistoX-BLE sheet does not define as memory access): the coefficient block
+//! moves in one command, as its author recommends, when the link's MTU lets
+//! the frame through in one write, otherwise in the largest pieces that fit.
+//! Elsewhere four bytes at a time. SAP5, SAP6 and BRIC have no memory
+//! commands, so every operation is refused for them.
 
 use crate::coefficients::{self, CoefficientBlock};
 use crate::command::Command;
@@ -106,6 +110,26 @@ pub(crate) enum OpStep {
     Failed(OperationError),
 }
 
+/// The smallest ATT MTU (BLE 4.0 default): 20 bytes per write or
+/// notification.
+pub const DEFAULT_ATT_MTU: u16 = 23;
+
+/// The largest DistoX-BLE block read (`3D lo hi N`) whose reply
+/// (`3D lo hi N data[N]`) fits one notification at `mtu`; a multiple of 4,
+/// at most 124.
+pub fn xble_read_chunk(mtu: u16) -> usize {
+    let payload = (mtu.max(DEFAULT_ATT_MTU) as usize) - 3;
+    ((payload - 4) / 4 * 4).min(124)
+}
+
+/// The largest DistoX-BLE block write whose frame
+/// (`"data:" LEN 3E lo hi N data[N] CR LF`, 12 + N bytes) fits one write at
+/// `mtu`; a multiple of 4, at most 124.
+pub fn xble_write_chunk(mtu: u16) -> usize {
+    let payload = (mtu.max(DEFAULT_ATT_MTU) as usize) - 3;
+    ((payload - 12) / 4 * 4).min(124)
+}
+
 #[derive(Debug)]
 enum Goal {
     Firmware,
@@ -120,7 +144,10 @@ enum Goal {
         words: Vec<(u16, [u8; 4])>,
         next: usize,
     },
-    WriteBlock,
+    WriteBlocks {
+        blocks: Vec<(u16, Vec<u8>)>,
+        next: usize,
+    },
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -133,6 +160,7 @@ enum RangeOutput {
 #[derive(Debug)]
 pub(crate) struct OperationState {
     model: DeviceModel,
+    mtu: u16,
     goal: Goal,
     start: u16,
     len: usize,
@@ -146,15 +174,43 @@ impl OperationState {
         op: Operation,
         model: DeviceModel,
         firmware: Option<Firmware>,
+        mtu: u16,
+    ) -> Result<(OperationState, Command), Command> {
+        let (st, first) = Self::start_unchecked(op, model, firmware, mtu)?;
+        if first.supported_by(model, firmware) {
+            Ok((st, first))
+        } else {
+            Err(first)
+        }
+    }
+
+    /// The command that reads `len` bytes at `address` on `model`.
+    fn read_command(model: DeviceModel, mtu: u16, address: u16, len: usize) -> Command {
+        if model == DeviceModel::XBle {
+            Command::ReadBlock {
+                address,
+                len: len.clamp(4, xble_read_chunk(mtu)).div_ceil(4) as u8 * 4,
+            }
+        } else {
+            Command::ReadMemory { address }
+        }
+    }
+
+    fn start_unchecked(
+        op: Operation,
+        model: DeviceModel,
+        firmware: Option<Firmware>,
+        mtu: u16,
     ) -> Result<(OperationState, Command), Command> {
         let mut st = OperationState {
             model,
+            mtu,
             goal: Goal::Firmware,
             start: 0,
             len: 0,
             data: Vec::new(),
         };
-        let read = |a| Command::ReadMemory { address: a };
+        let read = |a| Self::read_command(model, mtu, a, 4);
         let first = match op {
             Operation::FirmwareVersion => read(address::FIRMWARE),
             Operation::HardwareVersion => {
@@ -185,14 +241,7 @@ impl OperationState {
                 };
                 st.start = address::COEFFICIENTS;
                 st.len = len;
-                if model == DeviceModel::XBle {
-                    Command::ReadBlock {
-                        address: address::COEFFICIENTS,
-                        len: len as u8,
-                    }
-                } else {
-                    read(address::COEFFICIENTS)
-                }
+                Self::read_command(model, mtu, address::COEFFICIENTS, len)
             }
             Operation::WriteCoefficients(block) => {
                 // A linear block on a device that holds the non-linear part
@@ -208,11 +257,16 @@ impl OperationState {
                     block
                 };
                 if model == DeviceModel::XBle {
-                    st.goal = Goal::WriteBlock;
-                    Command::WriteBlock {
-                        address: address::COEFFICIENTS,
-                        data: block.as_bytes().to_vec(),
-                    }
+                    let chunk = xble_write_chunk(mtu);
+                    let blocks: Vec<(u16, Vec<u8>)> = block
+                        .as_bytes()
+                        .chunks(chunk)
+                        .enumerate()
+                        .map(|(i, c)| (address::COEFFICIENTS + (i * chunk) as u16, c.to_vec()))
+                        .collect();
+                    let (address, data) = blocks[0].clone();
+                    st.goal = Goal::WriteBlocks { blocks, next: 1 };
+                    Command::WriteBlock { address, data }
                 } else {
                     let words: Vec<_> = block.writes().collect();
                     let (a, d) = words[0];
@@ -232,7 +286,7 @@ impl OperationState {
                 if st.len == 0 {
                     st.len = 4;
                 }
-                read(address)
+                Self::read_command(model, mtu, address, st.len)
             }
         };
         Ok((st, first))
@@ -263,7 +317,7 @@ impl OperationState {
                 match f.status_address(self.model) {
                     Some(a) => {
                         self.goal = Goal::Status(f);
-                        OpStep::Next(Command::ReadMemory { address: a })
+                        OpStep::Next(Self::read_command(self.model, self.mtu, a, 4))
                     }
                     None => OpStep::Failed(OperationError::Invalid(format!(
                         "no status word on a {}",
@@ -280,7 +334,8 @@ impl OperationState {
                 self.data.extend_from_slice(data);
                 if self.data.len() < self.len {
                     let next = addr.wrapping_add(data.len() as u16);
-                    return OpStep::Next(Command::ReadMemory { address: next });
+                    let left = self.len - self.data.len();
+                    return OpStep::Next(Self::read_command(self.model, self.mtu, next, left));
                 }
                 self.data.truncate(self.len);
                 let bytes = std::mem::take(&mut self.data);
@@ -306,7 +361,17 @@ impl OperationState {
                     OpStep::Done(OperationOutput::CoefficientsWritten)
                 }
             }
-            Goal::WriteBlock => OpStep::Done(OperationOutput::CoefficientsWritten),
+            Goal::WriteBlocks { blocks, next } => {
+                if let Some((a, d)) = blocks.get(*next).cloned() {
+                    *next += 1;
+                    OpStep::Next(Command::WriteBlock {
+                        address: a,
+                        data: d,
+                    })
+                } else {
+                    OpStep::Done(OperationOutput::CoefficientsWritten)
+                }
+            }
         }
     }
 }

@@ -97,9 +97,11 @@ impl Shot {
 
     /// Roll in degrees, when the device sends one. On a classic X310 this is
     /// the coarse roll until the vector arrives: use
-    /// [`Shot::roll_deg_with`] then.
+    /// [`Shot::roll_deg_with`] then. A SAP5 sends none (its byte 7 is
+    /// always 0, `firmware-notes/sap5.md`), so its roll is `None`, not 0°.
     pub fn roll_deg(&self) -> Option<f64> {
         match &self.reading {
+            Reading::Distox { .. } if self.model == DeviceModel::Sap5 => None,
             Reading::Distox {
                 measurement,
                 vector,

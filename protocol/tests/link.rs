@@ -563,6 +563,8 @@ mod ble {
             link.poll_event(),
             Some(Event::CommandDone { reply: None, .. })
         ));
+        // One block read when the MTU lets the 56-byte reply through.
+        link.set_mtu(247);
         link.start_operation(t, Operation::ReadCoefficients)
             .unwrap();
         assert_eq!(sent(&mut link), vec![xble::frame(&[0x3D, 0x10, 0x80, 52])]);

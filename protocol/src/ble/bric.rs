@@ -6,8 +6,14 @@
 //! Indications are confirmed by the BLE stack, which is the only ack; the
 //! device resends the three after 2 s when one fails. [`BricDecoder`]
 //! joins the three records into one [`Shot`], drops a resent measurement
-//! (same index), and reports gaps in the index as lost shots. Commands are
-//! ASCII strings written to the control characteristic.
+//! (an index already stored, with a time no later than the newest stored
+//! one), reports gaps in the index of regular shots as lost shots and asks
+//! for them back: [`BricEvent::Rewind`] names the time to write to the
+//! Last Time characteristic ([`encode_last_time`]), which moves the BRIC's
+//! sync point back so it sends everything after it again [BR]. Shots that
+//! fill a gap are handed on once. Commands are ASCII strings written to the
+//! control characteristic. The decoder does no I/O: writing Last Time is the
+//! caller's.
 
 use std::collections::VecDeque;
 
@@ -33,8 +39,9 @@ pub const CONTROL: &str = "000058e1-0000-1000-8000-00805f9b34fb";
 /// reading of the BRIC; rev F does not define the types).
 pub const TYPE_SCAN: u8 = 1;
 
-/// The time stamp of a BRIC measurement.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The time stamp of a BRIC measurement. Ordered by time (the fields are
+/// in order of significance).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct BricTime {
     /// Year.
     pub year: u16,
@@ -102,6 +109,8 @@ pub enum BricRecord {
     Metadata,
     /// 0x58D3.
     Errors,
+    /// 0x58D4 (written by the host, not indicated).
+    LastTime,
 }
 
 /// Why a BRIC record does not decode.
@@ -197,6 +206,25 @@ pub fn encode_primary(
     v
 }
 
+/// The 20 bytes to write to [`LAST_TIME`]: the time stamp as in the
+/// primary record, the rest unused (zero) [BR].
+pub fn encode_last_time(t: BricTime) -> Vec<u8> {
+    let mut v = encode_primary(t, 0.0, 0.0, 0.0);
+    v[8..].fill(0);
+    v
+}
+
+/// Reads a Last Time value (at least its first 8 bytes).
+pub fn decode_last_time(b: &[u8]) -> Result<BricTime, BricError> {
+    let mut p = b.get(..8).map(<[u8]>::to_vec).ok_or(BricError::Length {
+        record: BricRecord::LastTime,
+        got: b.len(),
+        expected: 8,
+    })?;
+    p.resize(20, 0);
+    Ok(decode_primary(&p)?.0)
+}
+
 /// Writes a metadata record.
 pub fn encode_metadata(m: &BricMetadata) -> Vec<u8> {
     let mut v = m.index.to_le_bytes().to_vec();
@@ -261,6 +289,10 @@ pub enum BricEvent {
         /// Last missing index.
         last: u32,
     },
+    /// Write this time to the Last Time characteristic: the BRIC then sends
+    /// again every measurement after it, which brings back the lost shots
+    /// just reported (the ones already stored are dropped as resends).
+    Rewind(BricTime),
     /// The index went back (after "clear memory" it restarts at 1).
     IndexReset {
         /// The index before.
@@ -281,6 +313,9 @@ struct Open {
 pub struct BricDecoder {
     open: Option<Open>,
     last_index: Option<u32>,
+    last_time: Option<BricTime>,
+    /// Index ranges reported lost and asked back, not yet filled.
+    missing: Vec<(u32, u32)>,
     events: VecDeque<BricEvent>,
     duplicates: u64,
 }
@@ -292,6 +327,35 @@ impl BricDecoder {
             last_index,
             ..Default::default()
         }
+    }
+
+    /// A decoder that knows the newest stored shot's index and time (from
+    /// its raw records): resends of it and of older shots are dropped.
+    pub fn with_last(last_index: Option<u32>, last_time: Option<BricTime>) -> Self {
+        BricDecoder {
+            last_index,
+            last_time,
+            ..Default::default()
+        }
+    }
+
+    /// Index ranges reported lost that have not come back yet.
+    pub fn missing(&self) -> &[(u32, u32)] {
+        &self.missing
+    }
+
+    fn take_missing(&mut self, index: u32) -> bool {
+        let Some(i) = self.missing.iter().position(|&(a, b)| (a..=b).contains(&index)) else {
+            return false;
+        };
+        let (a, b) = self.missing.remove(i);
+        if a < index {
+            self.missing.push((a, index - 1));
+        }
+        if index < b {
+            self.missing.push((index + 1, b));
+        }
+        true
     }
 
     /// Resent measurements recognised and dropped.
@@ -330,6 +394,9 @@ impl BricDecoder {
                 open.shot.errors = Some(e);
                 self.flush();
             }
+            // Last Time is the host's to write; a value seen (read or
+            // notified) carries no measurement.
+            BricRecord::LastTime => {}
         }
         Ok(())
     }
@@ -338,25 +405,49 @@ impl BricDecoder {
     /// device whose metadata or errors are not subscribed).
     pub fn flush(&mut self) {
         let Some(open) = self.open.take() else { return };
+        let time = open.shot.time;
         if let Some(m) = open.shot.metadata {
+            // Not later than the newest stored shot: the BRIC is sending old
+            // measurements again (its 2 s resend, or after a Last Time
+            // write). Keep only those that fill a reported gap.
+            let resend = self.last_time.is_some_and(|t| time <= t);
+            let fills_gap = resend && self.take_missing(m.index);
             match self.last_index {
-                Some(last) if m.index == last => {
+                _ if fills_gap => {}
+                Some(last) if m.index == last || (resend && m.index < last) => {
                     self.duplicates += 1;
                     return;
                 }
-                Some(last) if last.checked_add(1).is_some_and(|next| m.index > next) => {
-                    self.events.push_back(BricEvent::LostShots {
-                        first: last + 1,
-                        last: m.index - 1,
-                    })
+                // TopoDroid checks gaps only for regular shots: a scan's
+                // readings are not known to take part in the index sequence
+                // (firmware-notes/bric4-bric5.md).
+                Some(last)
+                    if m.kind != TYPE_SCAN
+                        && last.checked_add(1).is_some_and(|next| m.index > next) =>
+                {
+                    let (first, lost) = (last + 1, m.index - 1);
+                    self.events.push_back(BricEvent::LostShots { first, last: lost });
+                    self.missing.push((first, lost));
+                    if let Some(t) = self.last_time {
+                        self.events.push_back(BricEvent::Rewind(t));
+                    }
+                    self.last_index = Some(m.index);
+                    self.last_time = Some(time);
                 }
-                Some(last) if m.index < last => self.events.push_back(BricEvent::IndexReset {
-                    previous: last,
-                    now: m.index,
-                }),
-                _ => {}
+                Some(last) if m.index < last => {
+                    self.events.push_back(BricEvent::IndexReset {
+                        previous: last,
+                        now: m.index,
+                    });
+                    self.missing.clear();
+                    self.last_index = Some(m.index);
+                    self.last_time = Some(time);
+                }
+                _ => {
+                    self.last_index = Some(m.index);
+                    self.last_time = Some(self.last_time.map_or(time, |t| t.max(time)));
+                }
             }
-            self.last_index = Some(m.index);
         }
         self.events.push_back(BricEvent::Shot(Shot {
             model: DeviceModel::Bric,
@@ -375,16 +466,23 @@ impl BricDecoder {
 mod tests {
     use super::*;
 
-    fn send(d: &mut BricDecoder, index: u32, dist: f32) {
-        let t = BricTime {
+    fn at(second: u8) -> BricTime {
+        BricTime {
             year: 2026,
             month: 12,
             day: 13,
             hour: 1,
             minute: 2,
-            second: 3,
+            second,
             centisecond: 4,
-        };
+        }
+    }
+
+    fn send(d: &mut BricDecoder, index: u32, dist: f32) {
+        send_at(d, index, dist, at(index.min(59) as u8));
+    }
+
+    fn send_at(d: &mut BricDecoder, index: u32, dist: f32, t: BricTime) {
         d.handle(BricRecord::Primary, &encode_primary(t, dist, 10.0, -5.0))
             .unwrap();
         let m = BricMetadata {
@@ -420,8 +518,10 @@ mod tests {
             d.poll_event(),
             Some(BricEvent::LostShots { first: 2, last: 3 })
         );
+        assert_eq!(d.poll_event(), Some(BricEvent::Rewind(at(1))));
         assert!(matches!(d.poll_event(), Some(BricEvent::Shot(_))));
-        send(&mut d, 1, 1.0);
+        // After "clear memory" the index restarts, at a later time.
+        send_at(&mut d, 1, 1.0, at(50));
         assert_eq!(
             d.poll_event(),
             Some(BricEvent::IndexReset {
@@ -445,8 +545,8 @@ mod tests {
             })
         );
         let mut d = BricDecoder::new(None);
-        send(&mut d, u32::MAX, 1.0);
-        send(&mut d, 5, 1.0);
+        send_at(&mut d, u32::MAX, 1.0, at(1));
+        send_at(&mut d, 5, 1.0, at(2));
         assert!(matches!(d.poll_event(), Some(BricEvent::Shot(_))));
         assert_eq!(
             d.poll_event(),
@@ -455,6 +555,57 @@ mod tests {
                 now: 5
             })
         );
+    }
+
+    #[test]
+    fn a_rewind_brings_the_lost_shots_back_once() {
+        let mut d = BricDecoder::with_last(Some(3), Some(at(3)));
+        send(&mut d, 3, 1.0);
+        assert_eq!(d.poll_event(), None, "the stored shot, resent, is dropped");
+        send(&mut d, 7, 1.0);
+        assert_eq!(
+            d.poll_event(),
+            Some(BricEvent::LostShots { first: 4, last: 6 })
+        );
+        assert_eq!(d.poll_event(), Some(BricEvent::Rewind(at(3))));
+        assert!(matches!(d.poll_event(), Some(BricEvent::Shot(_))));
+        // The BRIC resends everything after 01:02:03: 4..=7.
+        for i in 4..=7 {
+            send(&mut d, i, 1.0);
+        }
+        let got: Vec<_> = std::iter::from_fn(|| d.poll_event()).collect();
+        assert_eq!(got.len(), 3, "4, 5 and 6 once each, 7 dropped: {got:?}");
+        assert!(d.missing().is_empty());
+        send(&mut d, 8, 1.0);
+        assert!(matches!(d.poll_event(), Some(BricEvent::Shot(_))));
+    }
+
+    #[test]
+    fn scan_readings_raise_no_gap() {
+        let mut d = BricDecoder::new(Some(1));
+        let t = at(9);
+        d.handle(BricRecord::Primary, &encode_primary(t, 1.0, 1.0, 1.0))
+            .unwrap();
+        let m = BricMetadata {
+            index: 9,
+            dip_deg: 0.0,
+            roll_deg: 0.0,
+            temperature_c: 0.0,
+            samples: 1,
+            kind: TYPE_SCAN,
+        };
+        d.handle(BricRecord::Metadata, &encode_metadata(&m)).unwrap();
+        d.flush();
+        assert!(matches!(d.poll_event(), Some(BricEvent::Shot(_))));
+        assert_eq!(d.poll_event(), None);
+    }
+
+    #[test]
+    fn last_time_reads_back() {
+        let b = encode_last_time(at(7));
+        assert_eq!(b.len(), 20);
+        assert_eq!(decode_last_time(&b), Ok(at(7)));
+        assert!(decode_last_time(&b[..5]).is_err());
     }
 
     #[test]

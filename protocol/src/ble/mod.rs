@@ -9,10 +9,15 @@
 //!   [`bric::BricDecoder`].
 //!
 //! GATT service and characteristic UUIDs and advertised-name patterns live
-//! here so the app's BLE transport needs no protocol knowledge of its own.
-//! Nothing here talks to a Bluetooth stack.
+//! here so the app's BLE transport needs no protocol knowledge of its own;
+//! [`gatt`] spells the GATT operations (subscribe, write a named
+//! characteristic, MTU) as messages so that a message transport (the
+//! simulator over TCP) carries them the way the BLE stack does. The order of
+//! the steps at connect is [`crate::connect`]'s. Nothing here talks to a
+//! Bluetooth stack.
 
 pub mod bric;
+pub mod gatt;
 pub mod sap5;
 pub mod sap6;
 pub mod xble;
@@ -26,7 +31,8 @@ pub struct GattProfile {
     pub model: DeviceModel,
     /// The primary service.
     pub service: &'static str,
-    /// Characteristics to subscribe to (notify or indicate), in order.
+    /// Characteristics to subscribe to (notify or indicate), in the order
+    /// [`crate::connect::connect_steps`] subscribes them.
     pub subscribe: &'static [&'static str],
     /// The characteristic commands and acks are written to.
     pub write: &'static str,
@@ -63,7 +69,9 @@ pub const PROFILES: [GattProfile; 4] = [
     GattProfile {
         model: DeviceModel::Bric,
         service: bric::MEASUREMENT_SERVICE,
-        subscribe: &[bric::PRIMARY, bric::METADATA, bric::ERRORS],
+        // Primary last: the BRIC starts sending once Primary is subscribed
+        // and skips records of characteristics not subscribed yet [BR].
+        subscribe: &[bric::METADATA, bric::ERRORS, bric::PRIMARY],
         write: bric::CONTROL,
         name_prefixes: &["BRIC4_", "BRIC5_", "BRIC5-"],
     },
