@@ -336,6 +336,10 @@ struct Request {
     id: RequestId,
     command: Command,
     op: Option<OperationState>,
+    /// The operation as asked, planned again when it starts: an operation
+    /// queued before the firmware was read (the status word at connect)
+    /// then uses the firmware read meanwhile instead of reading it again.
+    asked: Option<Operation>,
 }
 
 /// The DistoX link state machine.
@@ -876,6 +880,7 @@ impl Link {
                             id: flight.id,
                             command,
                             op: Some(state),
+                            asked: None,
                         },
                     );
                     return;
@@ -968,6 +973,7 @@ impl Link {
                 id,
                 command,
                 op: None,
+                asked: None,
             },
         );
         Ok(id)
@@ -975,13 +981,12 @@ impl Link {
 
     /// Starts a higher-level operation (a sequence of memory commands).
     pub fn start_operation(&mut self, now: Instant, op: Operation) -> Result<RequestId, LinkError> {
-        let (state, command) =
-            OperationState::start(op, self.model, self.firmware, self.mtu).map_err(|command| {
-                LinkError::Unsupported {
-                    model: self.model,
-                    firmware: self.firmware,
-                    command,
-                }
+        let asked = Some(op.clone());
+        let (state, command) = OperationState::start(op, self.model, self.firmware, self.mtu)
+            .map_err(|command| LinkError::Unsupported {
+                model: self.model,
+                firmware: self.firmware,
+                command,
             })?;
         let id = self.request_id();
         self.enqueue(
@@ -990,6 +995,7 @@ impl Link {
                 id,
                 command,
                 op: Some(state),
+                asked,
             },
         );
         Ok(id)
@@ -1009,9 +1015,16 @@ impl Link {
 
     fn start_next(&mut self, now: Instant) {
         while self.in_flight.is_none() {
-            let Some(request) = self.queue.pop_front() else {
+            let Some(mut request) = self.queue.pop_front() else {
                 return;
             };
+            if let Some(op) = request.asked.take()
+                && let Ok((state, command)) =
+                    OperationState::start(op, self.model, self.firmware, self.mtu)
+            {
+                request.command = command;
+                request.op = Some(state);
+            }
             self.launch(now, request);
         }
     }

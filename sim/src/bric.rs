@@ -1,18 +1,32 @@
-//! A simulated BRIC4/BRIC5: each shot is indicated as its three records
-//! (primary, metadata, errors), numbered by the BRIC's reference index.
-//! Indications are confirmed by the BLE stack, so there is no ack to wait
-//! for; a failed indication is resent as a whole after 2 s (not simulated).
+//! A simulated BRIC4/BRIC5, modelled from the BRIC4 Bluetooth protocol
+//! rev F [BR] and `firmware-notes/bric4-bric5.md`, not from the logger.
 //!
-//! Over a byte stream (the TCP listener) each record travels as one
-//! length-prefixed message whose first byte names the characteristic:
-//! [`TAG_PRIMARY`], [`TAG_METADATA`], [`TAG_ERRORS`] — the same tags the
-//! app's BLE transport puts on real indications.
+//! [`BricDevice`] (sans-I/O) keeps every measurement it took, as the BRIC
+//! keeps them on its SD card, and a sync tracker: the next measurement to
+//! send. It sends only while Primary is subscribed; for each measurement it
+//! indicates Primary, then Metadata and Errors if those are subscribed (a
+//! record for a characteristic not subscribed yet is skipped, and the
+//! transfer still counts as done). Indications are confirmed by the host's
+//! BLE stack, so a sent measurement moves the tracker on at once. Writing
+//! the Last Time characteristic moves the tracker to the first measurement
+//! later than that time. ASCII commands go by substring, as the BRIC's
+//! `strstr` does: `shot` (laser on, or a shot), `laser`, `scan`, `clear
+//! memory` (the index restarts at 1), `power off`. The 2 s resend after a
+//! failed indication is not simulated: over TCP nothing fails.
+//!
+//! [`BricRunner`] runs a device on an [`Endpoint`]. Over a byte stream each
+//! record travels as one length-prefixed message whose first byte names the
+//! characteristic: [`TAG_PRIMARY`], [`TAG_METADATA`], [`TAG_ERRORS`], the
+//! same tags the app's BLE transport puts on real indications; the host's
+//! GATT operations arrive as [`distox_protocol::ble::gatt`] messages.
 
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use distox_protocol::ble::bric::{self, BricErrors, BricMetadata, BricTime};
+use distox_protocol::ble::gatt::{GattOp, HostMessage};
 
 use crate::scenario::ScenarioShot;
 use crate::transport::{Endpoint, Presence, frame_message, take_messages};
@@ -24,17 +38,28 @@ pub const TAG_METADATA: u8 = 2;
 /// Tag of an errors-record message.
 pub const TAG_ERRORS: u8 = 3;
 
-/// The messages (tag + record) a BRIC sends for a shot with `index`.
-pub fn shot_messages(s: &ScenarioShot, index: u32, scan: bool) -> Vec<Vec<u8>> {
-    let t = BricTime {
+/// The device clock for the `n`-th measurement taken: one a second from
+/// 2026-12-13 00:00:00.
+pub fn time_of(n: u32) -> BricTime {
+    BricTime {
         year: 2026,
         month: 12,
         day: 13,
-        hour: (index / 3600 % 24) as u8,
-        minute: (index / 60 % 60) as u8,
-        second: (index % 60) as u8,
+        hour: (n / 3600 % 24) as u8,
+        minute: (n / 60 % 60) as u8,
+        second: (n % 60) as u8,
         centisecond: 0,
-    };
+    }
+}
+
+/// The messages (tag + record) a BRIC sends for a shot with `index`, taken
+/// at [`time_of`]`(index)`.
+pub fn shot_messages(s: &ScenarioShot, index: u32, scan: bool) -> Vec<Vec<u8>> {
+    shot_messages_at(s, index, scan, time_of(index))
+}
+
+/// The messages (tag + record) for a shot with `index` taken at `t`.
+pub fn shot_messages_at(s: &ScenarioShot, index: u32, scan: bool, t: BricTime) -> Vec<Vec<u8>> {
     let m = BricMetadata {
         index,
         dip_deg: 62.0,
@@ -62,27 +87,278 @@ pub fn shot_messages(s: &ScenarioShot, index: u32, scan: bool) -> Vec<Vec<u8>> {
     ]
 }
 
+#[derive(Debug, Clone)]
+struct Stored {
+    time: BricTime,
+    messages: Vec<Vec<u8>>,
+}
+
+/// Something the simulated BRIC did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BricDeviceEvent {
+    /// A measurement was taken and stored.
+    ShotTaken {
+        /// Its reference index.
+        index: u32,
+    },
+    /// A measurement was sent (and, the BLE stack having confirmed it,
+    /// counted as synced).
+    Sent {
+        /// Its reference index.
+        index: u32,
+    },
+    /// The host wrote Last Time; the tracker moved to this position.
+    SyncPointMoved {
+        /// How many stored measurements lie before the tracker now.
+        position: usize,
+    },
+    /// A command string was written.
+    Command(String),
+}
+
+/// The simulated BRIC, sans-I/O.
+#[derive(Debug)]
+pub struct BricDevice {
+    shots: VecDeque<ScenarioShot>,
+    stored: Vec<Stored>,
+    /// Index of the next stored measurement to send.
+    sync: usize,
+    next_index: u32,
+    clock: u32,
+    subscribed: [bool; 3],
+    laser: bool,
+    scan: bool,
+    powered: bool,
+    lose: usize,
+    drop_link: bool,
+    last_time: Option<BricTime>,
+    out: VecDeque<Vec<u8>>,
+    events: VecDeque<BricDeviceEvent>,
+    writes: Vec<Vec<u8>>,
+}
+
+impl BricDevice {
+    /// A BRIC that will take `shots` (index from 1).
+    pub fn new(shots: impl IntoIterator<Item = ScenarioShot>) -> Self {
+        BricDevice {
+            shots: shots.into_iter().collect(),
+            stored: Vec::new(),
+            sync: 0,
+            next_index: 1,
+            clock: 1,
+            subscribed: [false; 3],
+            laser: false,
+            scan: false,
+            powered: true,
+            lose: 0,
+            drop_link: false,
+            last_time: None,
+            out: VecDeque::new(),
+            events: VecDeque::new(),
+            writes: Vec::new(),
+        }
+    }
+
+    /// Takes the next measurement of the scenario and stores it; it is sent
+    /// when the host is subscribed. False when none is left.
+    pub fn take_shot(&mut self) -> bool {
+        if !self.powered {
+            return false;
+        }
+        let Some(s) = self.shots.pop_front() else {
+            return false;
+        };
+        let index = self.next_index;
+        let time = time_of(self.clock);
+        self.next_index += 1;
+        self.clock += 1;
+        self.stored.push(Stored {
+            time,
+            messages: shot_messages_at(&s, index, self.scan, time),
+        });
+        self.events.push_back(BricDeviceEvent::ShotTaken { index });
+        self.pump();
+        true
+    }
+
+    /// Shots of the scenario not taken yet.
+    pub fn remaining(&self) -> usize {
+        self.shots.len()
+    }
+
+    /// Stored measurements the tracker has not passed yet.
+    pub fn unsynced(&self) -> usize {
+        self.stored.len() - self.sync
+    }
+
+    /// The next `n` measurements are sent, and confirmed by the BLE stack,
+    /// but never reach the host's application; then the link drops (see
+    /// [`BricDevice::take_link_drop`]). How a host crash or a drop in the
+    /// middle of a delivery looks from the BRIC's side.
+    pub fn lose_next(&mut self, n: usize) {
+        self.lose = n;
+    }
+
+    /// Whether the link should drop now (after [`BricDevice::lose_next`]).
+    pub fn take_link_drop(&mut self) -> bool {
+        std::mem::take(&mut self.drop_link)
+    }
+
+    /// The link dropped: subscriptions are gone, the tracker stays.
+    pub fn disconnect(&mut self) {
+        self.subscribed = [false; 3];
+        self.out.clear();
+    }
+
+    /// One host message: a GATT operation or a command string written to
+    /// the control characteristic.
+    pub fn handle_write(&mut self, msg: &[u8]) {
+        self.writes.push(msg.to_vec());
+        if !self.powered {
+            return;
+        }
+        match HostMessage::decode(msg) {
+            Ok(HostMessage::Gatt(GattOp::Subscribe { characteristic })) => {
+                let slot = [bric::PRIMARY, bric::METADATA, bric::ERRORS]
+                    .iter()
+                    .position(|c| *c == characteristic);
+                if let Some(i) = slot {
+                    self.subscribed[i] = true;
+                }
+            }
+            Ok(HostMessage::Gatt(GattOp::Write {
+                characteristic,
+                value,
+            })) if characteristic == bric::LAST_TIME => {
+                if let Ok(t) = bric::decode_last_time(&value) {
+                    self.sync = self
+                        .stored
+                        .iter()
+                        .position(|s| s.time > t)
+                        .unwrap_or(self.stored.len());
+                    self.events.push_back(BricDeviceEvent::SyncPointMoved {
+                        position: self.sync,
+                    });
+                }
+            }
+            Ok(HostMessage::Gatt(_)) | Err(_) => {}
+            Ok(HostMessage::Command(c)) => self.command(&String::from_utf8_lossy(&c)),
+        }
+        self.pump();
+    }
+
+    fn command(&mut self, text: &str) {
+        self.events
+            .push_back(BricDeviceEvent::Command(text.to_string()));
+        // "While in scan mode, any other command reverts back to normal
+        // operation" [BR].
+        self.scan = false;
+        if text.contains("scan") {
+            self.scan = true;
+        } else if text.contains("shot") {
+            if self.laser {
+                self.take_shot();
+            } else {
+                self.laser = true;
+            }
+        } else if text.contains("laser") {
+            self.laser = !self.laser;
+        } else if text.contains("clear memory") {
+            self.next_index = 1;
+        } else if text.contains("power off") {
+            self.powered = false;
+            self.laser = false;
+        }
+    }
+
+    /// Whether the laser is on.
+    pub fn laser_on(&self) -> bool {
+        self.laser
+    }
+
+    /// Whether scan mode is on.
+    pub fn scanning(&self) -> bool {
+        self.scan
+    }
+
+    /// The Last Time value: the time of the last measurement synced.
+    pub fn last_time(&self) -> Option<BricTime> {
+        self.last_time
+    }
+
+    /// Every host message, in order.
+    pub fn writes(&self) -> &[Vec<u8>] {
+        &self.writes
+    }
+
+    fn pump(&mut self) {
+        // "Measurements are only sent to the client if the Measurement
+        // Primary characteristic is subscribed" [BR].
+        while self.powered && self.subscribed[0] && !self.drop_link && self.sync < self.stored.len()
+        {
+            let s = &self.stored[self.sync];
+            let index = u32::from_le_bytes(s.messages[1][1..5].try_into().unwrap_or([0; 4]));
+            let time = s.time;
+            let messages: Vec<Vec<u8>> = s
+                .messages
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| self.subscribed[*i])
+                .map(|(_, m)| m.clone())
+                .collect();
+            self.sync += 1;
+            self.last_time = Some(time);
+            self.events.push_back(BricDeviceEvent::Sent { index });
+            if self.lose > 0 {
+                self.lose -= 1;
+                if self.lose == 0 {
+                    self.drop_link = true;
+                }
+                continue;
+            }
+            self.out.extend(messages);
+        }
+    }
+
+    /// The next message (tag + record).
+    pub fn poll_transmit(&mut self) -> Option<Vec<u8>> {
+        self.out.pop_front()
+    }
+
+    /// The next event.
+    pub fn poll_event(&mut self) -> Option<BricDeviceEvent> {
+        self.events.pop_front()
+    }
+}
+
 /// A simulated BRIC on an endpoint, taking its shots at an interval.
 pub struct BricRunner {
-    shots: Vec<ScenarioShot>,
+    device: BricDevice,
+    total: usize,
     endpoint: Box<dyn Endpoint>,
     interval: Duration,
     stop: Arc<AtomicBool>,
-    /// Shots sent and not yet taken by a host are kept and sent on the next
-    /// connection, like the BRIC's sync tracker.
-    next_index: u32,
+    lose: Option<(usize, usize)>,
 }
 
 impl BricRunner {
-    /// A BRIC that takes `shots`, one every `interval`.
+    /// A BRIC that takes `shots`, one every `interval` while a host is
+    /// connected.
     pub fn new(shots: Vec<ScenarioShot>, endpoint: Box<dyn Endpoint>, interval: Duration) -> Self {
         BricRunner {
-            shots,
+            total: shots.len(),
+            device: BricDevice::new(shots),
             endpoint,
             interval,
             stop: Arc::new(AtomicBool::new(false)),
-            next_index: 1,
+            lose: None,
         }
+    }
+
+    /// Once `after` shots have been taken, the next `count` are sent into
+    /// the void and the link drops ([`BricDevice::lose_next`]).
+    pub fn lose_over_a_drop(&mut self, after: usize, count: usize) {
+        self.lose = Some((after, count));
     }
 
     /// A flag that stops [`run`](BricRunner::run).
@@ -95,30 +371,51 @@ impl BricRunner {
         self.endpoint.describe()
     }
 
-    /// Runs until stopped; returns how many shots were delivered. A shot is
-    /// taken only while a host is connected (the sync tracker holds the
-    /// rest until one is).
+    /// The device.
+    pub fn device(&self) -> &BricDevice {
+        &self.device
+    }
+
+    /// Runs until stopped; returns how many shots were taken.
     pub fn run(&mut self) -> std::io::Result<usize> {
-        let mut delivered = 0;
         let mut next_at = Instant::now();
         let mut buf = [0u8; 512];
         let mut rx = Vec::new();
+        let mut was_present = false;
         while !self.stop.load(Ordering::Relaxed) {
             let present = self.endpoint.presence()? == Presence::Connected;
+            if was_present && !present {
+                self.device.disconnect();
+                rx.clear();
+            }
+            was_present = present;
             let n = self.endpoint.read(&mut buf, Duration::from_millis(5))?;
             rx.extend_from_slice(&buf[..n]);
-            // ASCII commands ("scan", "shot", ...) are accepted and ignored.
-            let _ = take_messages(&mut rx);
-            if present && Instant::now() >= next_at && delivered < self.shots.len() {
-                let s = &self.shots[delivered];
-                for m in shot_messages(s, self.next_index, false) {
-                    self.endpoint.write_all(&frame_message(&m))?;
+            for m in take_messages(&mut rx) {
+                self.device.handle_write(&m);
+            }
+            let taken = self.total - self.device.remaining();
+            if present && Instant::now() >= next_at && self.device.remaining() > 0 {
+                if let Some((after, count)) = self.lose
+                    && taken == after
+                {
+                    self.device.lose_next(count);
+                    self.lose = None;
                 }
-                self.next_index += 1;
-                delivered += 1;
+                self.device.take_shot();
                 next_at = Instant::now() + self.interval;
             }
+            while let Some(m) = self.device.poll_transmit() {
+                self.endpoint.write_all(&frame_message(&m))?;
+            }
+            while self.device.poll_event().is_some() {}
+            if self.device.take_link_drop() {
+                self.endpoint.hang_up();
+                self.device.disconnect();
+                was_present = false;
+                rx.clear();
+            }
         }
-        Ok(delivered)
+        Ok(self.total - self.device.remaining())
     }
 }

@@ -407,9 +407,21 @@ impl Device {
         self.pump(now);
     }
 
-    /// One write from the host (DistoX-BLE: a `data:` frame).
+    /// One write from the host (DistoX-BLE: a `data:` frame), read as the
+    /// DistoX-BLE sheet [XB] defines it (the table in
+    /// `firmware-notes/distox-ble.md`), not as the logger writes it: the
+    /// command is the payload's first byte; `0x38` is the laser trigger
+    /// whatever follows it (so a classic `38 lo hi` read fires the laser),
+    /// memory is read and written only with `0x3D`/`0x3E` (both answered
+    /// `3D lo hi data`, as [XB]'s reply tables draw them), and a one-byte
+    /// `0x55`/`0xD5` is the ack. A GATT operation message (subscribe, MTU;
+    /// [`distox_protocol::ble::gatt`]) changes nothing here. Anything else
+    /// is ignored and reported as garbage.
     pub fn handle_write(&mut self, now: Instant, write: &[u8]) {
         if !self.powered || !self.connected {
+            return;
+        }
+        if write.first() == Some(&distox_protocol::ble::gatt::CONTROL) {
             return;
         }
         let Ok(payload) = xble::unframe(write) else {
@@ -419,10 +431,21 @@ impl Device {
             return;
         };
         let payload = payload.to_vec();
-        match payload.as_slice() {
-            [b @ (0x55 | 0xD5)] => self.handle_frame(now, HostFrame::Ack { seq: b & 0x80 != 0 }),
-            [0x38] => self.handle_frame(now, HostFrame::Command(Command::TriggerMeasurement)),
-            [0x3D, lo, hi, n] => {
+        let one = Some;
+        let command = match payload.as_slice() {
+            [b @ (0x55 | 0xD5)] => {
+                self.handle_frame(now, HostFrame::Ack { seq: b & 0x80 != 0 });
+                None
+            }
+            [0x38, ..] => one(Command::TriggerMeasurement),
+            [0x30] => one(Command::CalibrationOff),
+            [0x31] => one(Command::CalibrationOn),
+            [0x32] => one(Command::SilentOff),
+            [0x33] => one(Command::SilentOn),
+            [0x34] => one(Command::PowerOff),
+            [0x36] => one(Command::LaserOn),
+            [0x37] => one(Command::LaserOff),
+            [0x3D, lo, hi, n] if n % 4 == 0 => {
                 let address = u16::from_le_bytes([*lo, *hi]);
                 self.events
                     .push_back(DeviceEvent::Command(Command::ReadBlock {
@@ -432,8 +455,9 @@ impl Device {
                 let data = self.read_bytes(address, *n as usize);
                 self.replies
                     .push_back([vec![0x3D, *lo, *hi], data].concat());
+                None
             }
-            [0x3E, lo, hi, n, data @ ..] if data.len() == *n as usize => {
+            [0x3E, lo, hi, n, data @ ..] if data.len() == *n as usize && n % 4 == 0 => {
                 let address = u16::from_le_bytes([*lo, *hi]);
                 self.events
                     .push_back(DeviceEvent::Command(Command::WriteBlock {
@@ -446,15 +470,18 @@ impl Device {
                 let back = self.read_bytes(address, data.len());
                 self.replies
                     .push_back([vec![0x3D, *lo, *hi], back].concat());
+                None
             }
-            other => match HostFrame::decode_prefix(other) {
-                Ok(Some((frame, _))) => self.handle_frame(now, frame),
-                _ => {
-                    for b in other {
-                        self.events.push_back(DeviceEvent::Garbage(*b));
-                    }
+            other => {
+                for b in other {
+                    self.events.push_back(DeviceEvent::Garbage(*b));
                 }
-            },
+                None
+            }
+        };
+        if let Some(c) = command {
+            self.events.push_back(DeviceEvent::Command(c.clone()));
+            self.command(now, c);
         }
         self.pump(now);
     }

@@ -6,6 +6,8 @@
 //!
 //! - [`device`]: the device model (queue, sequence bit, resends, memory map,
 //!   commands), sans-I/O.
+//! - [`bric`], [`sap`]: the BRIC4/5, SAP5 and SAP6 devices, each modelled
+//!   from its command table in `firmware-notes/`.
 //! - [`scenario`]: what the device measures; [`survey`] reads PMLS and
 //!   TopoDroid shot tables; [`synthetic`] builds a cave with known walls.
 
@@ -15,6 +17,7 @@ pub mod duplex;
 pub mod dxlog;
 pub mod record;
 pub mod run;
+pub mod sap;
 pub mod scenario;
 pub mod setup;
 pub mod survey;

@@ -16,8 +16,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use distox_protocol::DeviceModel;
+use distox_protocol::connect::{ConnectContext, ConnectStep, connect_steps};
 use distox_protocol::link::{Event, Link, LinkConfig};
-use distox_protocol::ops::{Operation, OperationOutput};
+use distox_protocol::ops::OperationOutput;
 
 use crate::store::edit::Edit;
 use crate::store::writer::{StoreWriter, WriterGone};
@@ -416,7 +417,7 @@ pub fn run_device_with_commands(
         inclination_deg: r.inclination_deg,
         scan: r.scan_run.is_some(),
     }));
-    let mut link = Link::new(model, LinkConfig::default());
+    let mut link = Link::new(model, LinkConfig::for_model(model));
     if let Some(d) = dedupe {
         link.restore_dedupe(d);
     }
@@ -438,7 +439,10 @@ pub fn run_device_with_commands(
         driver: None,
         commands,
     };
-    let framing = if matches!(model, DeviceModel::XBle | DeviceModel::Bric) {
+    let framing = if matches!(
+        model,
+        DeviceModel::XBle | DeviceModel::Sap5 | DeviceModel::Sap6 | DeviceModel::Bric
+    ) {
         Framing::LengthPrefixed
     } else {
         Framing::Stream
@@ -567,10 +571,26 @@ fn connected(
 ) -> Result<(), Dropped> {
     let now = Instant::now();
     link.reconnected(now);
-    let _ = link.start_operation(now, Operation::FirmwareVersion);
-    let _ = link.start_operation(now, Operation::Status);
-    let _ = link.start_operation(now, Operation::SerialNumber);
     let messages = t.framing() == Framing::LengthPrefixed;
+    // The family's connect steps (distox_protocol::connect): GATT steps
+    // through the transport first, then the reads through the link.
+    for step in connect_steps(link.model(), ConnectContext::default()) {
+        match step {
+            ConnectStep::Operation(op) => {
+                let _ = link.start_operation(now, op);
+            }
+            other => {
+                if let (true, Some(op)) = (messages, other.gatt()) {
+                    let bytes = distox_sim::transport::frame_message(&op.encode());
+                    t.write(&bytes).map_err(|e| Dropped::Link(e.to_string()))?;
+                    run.journal(false, &bytes, None);
+                }
+            }
+        }
+    }
+    if let Some(mtu) = t.mtu() {
+        link.set_mtu(mtu);
+    }
     let mut buf = [0u8; 4096];
     let mut pending = Vec::new();
     let mut firmware: Option<String> = None;
@@ -624,8 +644,11 @@ fn connected(
 
 /// The BRIC4/BRIC5 loop: its records are joined by `BricDecoder`; the BLE
 /// stack has confirmed each indication already, so there is no ack to hold
-/// back (see `firmware-notes/bric4-bric5.md`). Gaps in the BRIC's index are
-/// reported as lost shots.
+/// back (see `firmware-notes/bric4-bric5.md`). Instead, at connect the
+/// BRIC's Last Time is set to the newest stored shot's time before Primary
+/// is subscribed, so whatever the BRIC counted as sent but the log never
+/// stored comes again; a gap in the index within a connection is reported
+/// and rewound the same way. Resends of stored shots are dropped.
 fn connected_bric(
     run: &mut Run<'_>,
     mut t: Box<dyn Transport>,
@@ -635,10 +658,30 @@ fn connected_bric(
     use distox_protocol::ble::bric::{BricDecoder, BricEvent, BricRecord};
     let device = run.device;
     let last = run.writer.call(move |s| s.last_raw(device))??;
+    use distox_protocol::ble::bric;
+    use distox_protocol::ble::gatt::GattOp;
     let last_index = last
+        .as_ref()
         .filter(|r| r.len() >= 24)
         .map(|r| u32::from_le_bytes([r[20], r[21], r[22], r[23]]));
-    let mut decoder = BricDecoder::new(last_index);
+    let last_time = last
+        .as_ref()
+        .and_then(|r| bric::decode_primary(r.get(..20)?).ok())
+        .map(|p| p.0);
+    let mut decoder = BricDecoder::with_last(last_index, last_time);
+    let context = ConnectContext {
+        bric_last_stored: last_time,
+    };
+    let gatt = |run: &mut Run<'_>, t: &mut Box<dyn Transport>, op: GattOp| {
+        let bytes = distox_sim::transport::frame_message(&op.encode());
+        run.journal(false, &bytes, None);
+        t.write(&bytes).map_err(|e| Dropped::Link(e.to_string()))
+    };
+    for step in connect_steps(DeviceModel::Bric, context) {
+        if let Some(op) = step.gatt() {
+            gatt(run, &mut t, op)?;
+        }
+    }
     let mut buf = [0u8; 1024];
     let mut pending = Vec::new();
     let mut last_rx = Instant::now();
@@ -713,10 +756,21 @@ fn connected_bric(
                     run.detect_legs(row, scan_run.is_some(), &shot, status);
                 }
                 BricEvent::LostShots { first, last } => {
-                    let msg =
-                        format!("BRIC shots {first} to {last} never arrived (a gap in its index)");
+                    let msg = format!(
+                        "BRIC shots {first} to {last} never arrived (a gap in its index); asking for them again"
+                    );
                     run.journal(true, &[], Some(msg.clone()));
                     status(Status::Warning(msg));
+                }
+                BricEvent::Rewind(at) => {
+                    gatt(
+                        run,
+                        &mut t,
+                        GattOp::Write {
+                            characteristic: bric::LAST_TIME.to_string(),
+                            value: bric::encode_last_time(at),
+                        },
+                    )?;
                 }
                 BricEvent::IndexReset { previous, now } => {
                     status(Status::Warning(format!(
@@ -943,6 +997,11 @@ fn handle_event(
             _ => {}
         },
         Event::RequestFailed { error, .. } => status(Status::Warning(error.to_string())),
+        Event::PossibleGap { .. } => {
+            let msg = "SAP5: two packets came with the same sequence bit; shots may have been missed on the link".to_string();
+            run.journal(true, &[], Some(msg.clone()));
+            status(Status::Warning(msg));
+        }
         Event::Discarded { bytes, reason } => {
             run.journal(
                 true,

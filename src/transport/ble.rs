@@ -1,8 +1,15 @@
 //! BLE devices through `btleplug` (BlueZ over D-Bus on Linux): found by
-//! their advertised name patterns, connected, subscribed; notifications come
-//! out of [`Transport::read`] as length-prefixed messages (one per
-//! notification) and length-prefixed writes go to the write characteristic.
-//! The GATT layout of each family is `distox_protocol::ble`'s.
+//! their advertised name patterns and connected; notifications come out of
+//! [`Transport::read`] as length-prefixed messages (one per notification).
+//! Length-prefixed writes are either commands for the family's write
+//! characteristic or GATT operations (`distox_protocol::ble::gatt`: the
+//! subscriptions and the BRIC's Last Time write, in the order
+//! `distox_protocol::connect` gives), carried out here on the device. A
+//! characteristic that offers write-with-response is written with response
+//! (as TopoDroid's `BleUtils` chooses); otherwise without. The ATT MTU is
+//! exchanged by BlueZ itself when it connects (btleplug has no request);
+//! [`Transport::mtu`] reports what was granted so the link sizes its block
+//! transfers. The GATT layout of each family is `distox_protocol::ble`'s.
 //!
 //! Where there is no D-Bus, no BlueZ or no adapter, the error says so; it
 //! never panics. A tokio runtime lives inside the transport, so the daemon's
@@ -11,10 +18,13 @@
 use std::sync::mpsc;
 use std::time::Duration;
 
-use btleplug::api::{Central, Manager as _, Peripheral as _, ScanFilter, WriteType};
+use btleplug::api::{
+    Central, CharPropFlags, Characteristic, Manager as _, Peripheral as _, ScanFilter, WriteType,
+};
 use btleplug::platform::{Adapter, Manager, Peripheral};
 use distox_protocol::DeviceModel;
-use distox_protocol::ble::{self, GattProfile};
+use distox_protocol::ble::gatt::{GattOp, HostMessage};
+use distox_protocol::ble::{self, GattProfile, bric};
 use futures::StreamExt;
 use uuid::Uuid;
 
@@ -107,11 +117,21 @@ pub fn scan(time: Duration) -> Result<Vec<Found>, TransportError> {
     })
 }
 
+/// How to write a characteristic: with response where it offers that.
+pub fn write_type(properties: CharPropFlags) -> WriteType {
+    if properties.contains(CharPropFlags::WRITE) {
+        WriteType::WithResponse
+    } else {
+        WriteType::WithoutResponse
+    }
+}
+
 /// An open BLE link.
 pub struct BleTransport {
     rt: tokio::runtime::Runtime,
     peripheral: Peripheral,
     write: btleplug::api::Characteristic,
+    chars: Vec<Characteristic>,
     rx: mpsc::Receiver<(Uuid, Vec<u8>)>,
     /// For a BRIC: the characteristics in tag order (tag = index + 1).
     tags: Vec<Uuid>,
@@ -121,8 +141,9 @@ pub struct BleTransport {
 }
 
 impl BleTransport {
-    /// Finds the device named `name` (scanning for up to 10 s), connects and
-    /// subscribes. Returns the transport and the family.
+    /// Finds the device named `name` (scanning for up to 10 s) and connects.
+    /// The host subscribes by writing GATT operation messages. Returns the
+    /// transport and the family.
     pub fn connect(name: &str) -> Result<(Self, DeviceModel), TransportError> {
         let model = ble::model_from_name(name).ok_or_else(|| {
             bt_error(
@@ -134,7 +155,7 @@ impl BleTransport {
             ble::profile(model).ok_or_else(|| bt_error("not a BLE family", format!("{model}")))?;
         let rt = runtime()?;
         let (tx, rx) = mpsc::channel();
-        let (peripheral, write) = rt.block_on(async {
+        let (peripheral, write, chars) = rt.block_on(async {
             let central = adapter().await?;
             let found = scan_on(&central, Duration::from_secs(10)).await?;
             let (_, p) = found
@@ -154,10 +175,7 @@ impl BleTransport {
                 bt_error("the device lacks its write characteristic", profile.write)
             })?;
             for s in profile.subscribe {
-                let c = find(s).ok_or_else(|| bt_error("the device lacks a characteristic", *s))?;
-                p.subscribe(&c)
-                    .await
-                    .map_err(|e| bt_error("subscribing", e))?;
+                find(s).ok_or_else(|| bt_error("the device lacks a characteristic", *s))?;
             }
             let mut stream = p
                 .notifications()
@@ -170,11 +188,13 @@ impl BleTransport {
                     }
                 }
             });
-            Ok::<_, TransportError>((p, write))
+            let chars = chars.into_iter().collect();
+            Ok::<_, TransportError>((p, write, chars))
         })?;
+        // Tags by characteristic, not by subscription order (which puts
+        // Primary last).
         let tags = if model == DeviceModel::Bric {
-            profile
-                .subscribe
+            [bric::PRIMARY, bric::METADATA, bric::ERRORS]
                 .iter()
                 .filter_map(|u| Uuid::parse_str(u).ok())
                 .collect()
@@ -186,6 +206,7 @@ impl BleTransport {
                 rt,
                 peripheral,
                 write,
+                chars,
                 rx,
                 tags,
                 pending: Vec::new(),
@@ -239,15 +260,67 @@ impl Transport for BleTransport {
         // (A BRIC takes ASCII commands on its control characteristic the same way.)
         self.outgoing.extend_from_slice(bytes);
         for msg in distox_sim::transport::take_messages(&mut self.outgoing) {
-            let (p, c) = (&self.peripheral, &self.write);
-            self.rt
-                .block_on(p.write(c, &msg, WriteType::WithoutResponse))
-                .map_err(|_| TransportError::Disconnected(format!("ble:{}", self.name)))?;
+            let lost = |_| TransportError::Disconnected(format!("ble:{}", self.name));
+            let find = |u: &str| {
+                let want = Uuid::parse_str(u).ok();
+                self.chars
+                    .iter()
+                    .find(|c| Some(c.uuid) == want)
+                    .cloned()
+                    .ok_or_else(|| bt_error("the device lacks a characteristic", u))
+            };
+            let p = &self.peripheral;
+            match HostMessage::decode(&msg).map_err(|e| bt_error("bad GATT operation", e))? {
+                HostMessage::Command(b) => {
+                    let c = &self.write;
+                    self.rt
+                        .block_on(p.write(c, &b, write_type(c.properties)))
+                        .map_err(lost)?;
+                }
+                HostMessage::Gatt(GattOp::Subscribe { characteristic }) => {
+                    let c = find(&characteristic)?;
+                    self.rt
+                        .block_on(p.subscribe(&c))
+                        .map_err(|e| bt_error("subscribing", e))?;
+                }
+                HostMessage::Gatt(GattOp::Write {
+                    characteristic,
+                    value,
+                }) => {
+                    let c = find(&characteristic)?;
+                    self.rt
+                        .block_on(p.write(&c, &value, write_type(c.properties)))
+                        .map_err(lost)?;
+                }
+                // BlueZ exchanges the MTU when it connects; see `mtu`.
+                HostMessage::Gatt(GattOp::RequestMtu(_)) => {}
+            }
         }
         Ok(())
     }
 
+    fn mtu(&self) -> Option<u16> {
+        Some(self.peripheral.mtu())
+    }
+
     fn framing(&self) -> Framing {
         Framing::LengthPrefixed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn writes_with_response_where_the_characteristic_offers_it() {
+        assert_eq!(
+            write_type(CharPropFlags::WRITE | CharPropFlags::WRITE_WITHOUT_RESPONSE),
+            WriteType::WithResponse
+        );
+        assert_eq!(
+            write_type(CharPropFlags::WRITE_WITHOUT_RESPONSE),
+            WriteType::WithoutResponse
+        );
     }
 }

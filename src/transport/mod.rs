@@ -86,6 +86,10 @@ pub trait Transport: Send {
     fn framing(&self) -> Framing {
         Framing::Stream
     }
+    /// The ATT MTU the BLE stack granted, when there is one.
+    fn mtu(&self) -> Option<u16> {
+        None
+    }
 }
 
 /// Opens the transport for an address.

@@ -345,7 +345,11 @@ impl BricDecoder {
     }
 
     fn take_missing(&mut self, index: u32) -> bool {
-        let Some(i) = self.missing.iter().position(|&(a, b)| (a..=b).contains(&index)) else {
+        let Some(i) = self
+            .missing
+            .iter()
+            .position(|&(a, b)| (a..=b).contains(&index))
+        else {
             return false;
         };
         let (a, b) = self.missing.remove(i);
@@ -426,7 +430,8 @@ impl BricDecoder {
                         && last.checked_add(1).is_some_and(|next| m.index > next) =>
                 {
                     let (first, lost) = (last + 1, m.index - 1);
-                    self.events.push_back(BricEvent::LostShots { first, last: lost });
+                    self.events
+                        .push_back(BricEvent::LostShots { first, last: lost });
                     self.missing.push((first, lost));
                     if let Some(t) = self.last_time {
                         self.events.push_back(BricEvent::Rewind(t));
@@ -594,7 +599,8 @@ mod tests {
             samples: 1,
             kind: TYPE_SCAN,
         };
-        d.handle(BricRecord::Metadata, &encode_metadata(&m)).unwrap();
+        d.handle(BricRecord::Metadata, &encode_metadata(&m))
+            .unwrap();
         d.flush();
         assert!(matches!(d.poll_event(), Some(BricEvent::Shot(_))));
         assert_eq!(d.poll_event(), None);
