@@ -8,7 +8,10 @@
 //! ([`Link::confirm`]), recognises the device's resends, joins an X310
 //! measurement with the vector that follows it, matches memory replies to
 //! their request by address while data keeps arriving, retries commands that
-//! got no reply, and reports timeouts.
+//! got no reply, and reports timeouts. Its bytes and timeouts follow the
+//! device family ([`Command::encode_for`], [`LinkConfig::for_model`]);
+//! DistoX-BLE block transfers are cut to the MTU ([`Link::set_mtu`]). The
+//! steps at connect are [`crate::connect`]'s.
 //!
 //! It does not know leg from splay, does not store anything, and does not
 //! speak the SAP5, SAP6 or BRIC framings (see [`crate::ble`]).

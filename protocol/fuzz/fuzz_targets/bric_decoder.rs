@@ -99,13 +99,19 @@ fuzz_target!(|data: &[u8]| {
 /// call closed, if any: it must come out as a Shot unless it was a resend.
 fn check_events(d: &mut BricDecoder, last_index: &mut Option<u32>, finished: Option<Vec<u8>>) {
     let mut shots = Vec::new();
+    let mut reset = false;
     while let Some(ev) = d.poll_event() {
         match ev {
             BricEvent::Shot(s) => {
                 assert_eq!(s.model, DeviceModel::Bric);
                 let Reading::Bric(b) = s.reading else { panic!("BRIC shot with {:?}", s.reading) };
                 if let Some(m) = b.metadata {
-                    *last_index = Some(m.index);
+                    // A shot below the last index with no reset before it
+                    // fills a reported gap: the last index stays.
+                    let recovered = !reset && last_index.is_some_and(|p| m.index < p);
+                    if !recovered {
+                        *last_index = Some(m.index);
+                    }
                 }
                 let _ = (s.distance_m(), s.azimuth_deg(), s.inclination_deg(), s.roll_deg(), s.suspect());
                 shots.push(s.raw);
@@ -117,6 +123,7 @@ fn check_events(d: &mut BricDecoder, last_index: &mut Option<u32>, finished: Opt
                 }
             }
             BricEvent::IndexReset { previous, now } => {
+                reset = true;
                 assert!(now < previous, "index reset forward {previous} -> {now}");
                 if let Some(prev) = *last_index {
                     assert_eq!(previous, prev);

@@ -109,8 +109,6 @@ pub enum BricRecord {
     Metadata,
     /// 0x58D3.
     Errors,
-    /// 0x58D4 (written by the host, not indicated).
-    LastTime,
 }
 
 /// Why a BRIC record does not decode.
@@ -126,6 +124,12 @@ pub enum BricError {
         got: usize,
         /// The minimum.
         expected: usize,
+    },
+    /// A Last Time value shorter than its 8-byte time stamp.
+    #[error("BRIC Last Time value has {got} bytes, expected at least 8")]
+    LastTimeLength {
+        /// Its length.
+        got: usize,
     },
     /// Metadata or errors arrived with no primary record before them.
     #[error("BRIC {0:?} record with no primary record before it")]
@@ -216,11 +220,10 @@ pub fn encode_last_time(t: BricTime) -> Vec<u8> {
 
 /// Reads a Last Time value (at least its first 8 bytes).
 pub fn decode_last_time(b: &[u8]) -> Result<BricTime, BricError> {
-    let mut p = b.get(..8).map(<[u8]>::to_vec).ok_or(BricError::Length {
-        record: BricRecord::LastTime,
-        got: b.len(),
-        expected: 8,
-    })?;
+    let mut p = b
+        .get(..8)
+        .map(<[u8]>::to_vec)
+        .ok_or(BricError::LastTimeLength { got: b.len() })?;
     p.resize(20, 0);
     Ok(decode_primary(&p)?.0)
 }
@@ -398,9 +401,6 @@ impl BricDecoder {
                 open.shot.errors = Some(e);
                 self.flush();
             }
-            // Last Time is the host's to write; a value seen (read or
-            // notified) carries no measurement.
-            BricRecord::LastTime => {}
         }
         Ok(())
     }
