@@ -111,3 +111,78 @@ fn bric_gets_three_shots_lost_over_a_link_drop_back_through_last_time() {
         );
     }
 }
+
+#[test]
+fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
+    const SHOTS: usize = 8;
+    let shots: Vec<ScenarioShot> = (0..SHOTS)
+        .map(|i| ScenarioShot::splay("1", 2.0 + i as f64 * 0.5, 20.0 * i as f64, 4.0))
+        .collect();
+    let mut runner = BricRunner::new(
+        shots,
+        Box::new(TcpEndpoint::bind("127.0.0.1:0").unwrap()),
+        Duration::from_millis(40),
+    );
+    // Shots 4 and 5 never reach the daemon; the link stays up, so the
+    // daemon sees 6 after 3 and asks for 4 and 5 through Last Time. They
+    // are stored after 6.
+    runner.lose_within_connection(3, 2);
+    let addr = runner.describe();
+    let stop = runner.stop_flag();
+    let sync_points = runner.sync_points();
+    let sim = std::thread::spawn(move || {
+        runner.run().unwrap();
+        runner.device().unsynced()
+    });
+    let db = temp_db("bric-gap");
+    let log = |db: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+            .args(["log", "--tcp", &addr, "--model", "bric", "--db"])
+            .arg(db)
+            .arg("--quiet")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let wait = |what: &str, done: &dyn Fn() -> bool, seen: &dyn Fn() -> String| {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while !done() {
+            assert!(
+                Instant::now() < deadline,
+                "timed out waiting for {what}; last seen: {}",
+                seen()
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    };
+    let first = log(&db);
+    wait(
+        "all shots stored",
+        &|| shot_raws(&db).len() >= SHOTS,
+        &|| format!("{:?}", indices(&shot_raws(&db))),
+    );
+    terminate(first);
+    let got = indices(&shot_raws(&db));
+    assert_eq!(
+        got,
+        vec![1, 2, 3, 6, 4, 5, 7, 8],
+        "4 and 5 came back after 6"
+    );
+    let before = sync_points.lock().unwrap().len();
+    assert!(before >= 1, "the gap was rewound through Last Time");
+    // A new daemon sets Last Time to the newest stored shot (8), not the
+    // last row stored (5): the BRIC has nothing to send again.
+    let second = log(&db);
+    wait(
+        "the second connection's Last Time write",
+        &|| sync_points.lock().unwrap().len() > before,
+        &|| format!("sync points {:?}", sync_points.lock().unwrap()),
+    );
+    let moved_to = *sync_points.lock().unwrap().last().unwrap();
+    terminate(second);
+    stop.store(true, Ordering::Relaxed);
+    assert_eq!(sim.join().unwrap(), 0, "the BRIC holds nothing unsent");
+    assert_eq!(moved_to, SHOTS, "the sync point is after the newest shot");
+    assert_eq!(indices(&shot_raws(&db)), got, "nothing stored twice");
+}

@@ -339,6 +339,8 @@ pub struct BricRunner {
     interval: Duration,
     stop: Arc<AtomicBool>,
     lose: Option<(usize, usize)>,
+    keep_link: bool,
+    sync_points: Arc<std::sync::Mutex<Vec<usize>>>,
 }
 
 impl BricRunner {
@@ -352,13 +354,29 @@ impl BricRunner {
             interval,
             stop: Arc::new(AtomicBool::new(false)),
             lose: None,
+            keep_link: false,
+            sync_points: Arc::default(),
         }
+    }
+
+    /// Once `after` shots have been taken, the next `count` are sent into
+    /// the void but the link stays up: the host sees a gap in the index.
+    pub fn lose_within_connection(&mut self, after: usize, count: usize) {
+        self.lose = Some((after, count));
+        self.keep_link = true;
+    }
+
+    /// Where each Last Time write moved the sync tracker (how many stored
+    /// measurements lay before it), in order, as the run goes.
+    pub fn sync_points(&self) -> Arc<std::sync::Mutex<Vec<usize>>> {
+        self.sync_points.clone()
     }
 
     /// Once `after` shots have been taken, the next `count` are sent into
     /// the void and the link drops ([`BricDevice::lose_next`]).
     pub fn lose_over_a_drop(&mut self, after: usize, count: usize) {
         self.lose = Some((after, count));
+        self.keep_link = false;
     }
 
     /// A flag that stops [`run`](BricRunner::run).
@@ -408,8 +426,14 @@ impl BricRunner {
             while let Some(m) = self.device.poll_transmit() {
                 self.endpoint.write_all(&frame_message(&m))?;
             }
-            while self.device.poll_event().is_some() {}
-            if self.device.take_link_drop() {
+            while let Some(e) = self.device.poll_event() {
+                if let BricDeviceEvent::SyncPointMoved { position } = e
+                    && let Ok(mut v) = self.sync_points.lock()
+                {
+                    v.push(position);
+                }
+            }
+            if self.device.take_link_drop() && !self.keep_link {
                 self.endpoint.hang_up();
                 self.device.disconnect();
                 was_present = false;

@@ -655,19 +655,22 @@ fn connected_bric(
     stop: &AtomicBool,
     status: &mut impl FnMut(Status),
 ) -> Result<(), Dropped> {
-    use distox_protocol::ble::bric::{BricDecoder, BricEvent, BricRecord};
-    let device = run.device;
-    let last = run.writer.call(move |s| s.last_raw(device))??;
     use distox_protocol::ble::bric;
+    use distox_protocol::ble::bric::{BricDecoder, BricEvent, BricRecord};
     use distox_protocol::ble::gatt::GattOp;
-    let last_index = last
-        .as_ref()
-        .filter(|r| r.len() >= 24)
-        .map(|r| u32::from_le_bytes([r[20], r[21], r[22], r[23]]));
-    let last_time = last
-        .as_ref()
-        .and_then(|r| bric::decode_primary(r.get(..20)?).ok())
-        .map(|p| p.0);
+    let device = run.device;
+    // The newest stored shot by the BRIC's clock: shots that filled a gap
+    // are stored after newer ones, so the last row is not always it.
+    let recent = run.writer.call(move |s| s.recent_raws(device, 64))??;
+    let newest = recent
+        .iter()
+        .filter_map(|r| {
+            let time = bric::decode_primary(r.get(..20)?).ok()?.0;
+            let index = bric::decode_metadata(r.get(20..)?).ok()?.index;
+            Some((time, index))
+        })
+        .max();
+    let (last_time, last_index) = (newest.map(|n| n.0), newest.map(|n| n.1));
     let mut decoder = BricDecoder::with_last(last_index, last_time);
     let context = ConnectContext {
         bric_last_stored: last_time,

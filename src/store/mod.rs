@@ -852,6 +852,16 @@ impl Store {
             .optional()?)
     }
 
+    /// The raw bytes of a device's last `n` shots, newest first (by the
+    /// order they were stored).
+    pub fn recent_raws(&self, device: DeviceId, n: usize) -> Result<Vec<Vec<u8>>, StoreError> {
+        let mut st = self
+            .conn
+            .prepare("SELECT raw FROM shots WHERE device_id = ?1 ORDER BY id DESC LIMIT ?2")?;
+        let rows = st.query_map(params![device.0, n as i64], |r| r.get(0))?;
+        Ok(rows.collect::<Result<_, _>>()?)
+    }
+
     /// A device's last `n` shots in a trip that came after its last leg and
     /// outside scan runs, oldest first: what leg detection had in its window
     /// when the daemon stopped.
