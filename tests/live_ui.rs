@@ -426,7 +426,10 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
             .flatten()
             .any(|s| s.id > last_flagged && s.scan_run.is_none())
     });
-    // The flagged rows say "scan N" in the focus station's table.
+    // The flagged rows say "scan N" in the focus station's table. The
+    // device stops first: while it logs, new rows push the scan's rows
+    // down the table faster than a loaded machine scrolls it.
+    h.state_mut().shutdown();
     h.state_mut().state.selected = h.state().scene.shots.iter().find_map(|(st, rows)| {
         rows.iter()
             .any(|s| s.scan_run == Some(run))
