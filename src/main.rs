@@ -75,17 +75,33 @@ enum Commands {
         #[arg(long)]
         trip: Option<String>,
         /// The station (created if new).
-        #[arg(long, value_name = "NAME")]
-        current: String,
+        #[arg(long, value_name = "NAME", required_unless_present = "join")]
+        current: Option<String>,
+        /// Join this station into the one named by --into: two names for one
+        /// point (a reversible edit; the shots keep their readings).
+        #[arg(
+            long,
+            value_name = "NAME",
+            requires = "into",
+            conflicts_with = "current"
+        )]
+        join: Option<String>,
+        /// The station --join joins into.
+        #[arg(long, value_name = "NAME", requires = "join")]
+        into: Option<String>,
     },
     /// Check whether a trip's turtles make one cave: isolated turtles, splits, sparse stations.
     Check {
         /// The station log.
         #[arg(long, value_name = "FILE")]
         db: std::path::PathBuf,
-        /// The trip (default: the newest).
-        #[arg(long)]
+        /// The trip, checked with every station of the cave whose turtle can
+        /// meet its turtles (default: the newest trip).
+        #[arg(long, conflicts_with = "all")]
         trip: Option<String>,
+        /// The whole cave, every trip.
+        #[arg(long)]
+        all: bool,
         /// One JSON object per finding, then a summary object.
         #[arg(long)]
         json: bool,
@@ -165,6 +181,11 @@ struct LogArgs {
     /// The trip shots go into (created if new; default: today's date).
     #[arg(long)]
     trip: Option<String>,
+    /// The station the trip starts at: a station of an earlier trip (the
+    /// survey goes on from there) or a new one. Without it, a new trip of a
+    /// cave that has stations starts at a new station of its own.
+    #[arg(long, value_name = "STATION")]
+    start: Option<String>,
     /// Device model: a3, x310, xble.
     #[arg(long, default_value = "x310")]
     model: DeviceModel,
@@ -313,6 +334,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Commands::Check {
             db,
             trip,
+            all,
             json,
             min_splays,
             samples,
@@ -321,9 +343,30 @@ fn run() -> anyhow::Result<ExitCode> {
             use hedgehog::geometry::field::Field;
             let mut store = hedgehog::store::Store::open_read_only(&db)
                 .with_context(|| format!("opening the station log {}", db.display()))?;
-            let t = pick_trip(&store, &db, trip.as_deref())?;
-            let snap = hedgehog::survey::snapshot::Snapshot::load(&mut store, t.id)?;
-            let hh = hedgehog::geometry::hedgehog::Hedgehogs::from_snapshot(&snap);
+            // The whole cave is placed and built; the check looks at the
+            // trip's stations and the cave's turtles around them.
+            let (t, snap) = if all {
+                (
+                    None,
+                    hedgehog::survey::snapshot::Snapshot::load_cave(&mut store)?,
+                )
+            } else {
+                let t = pick_trip(&store, &db, trip.as_deref())?;
+                let snap = hedgehog::survey::snapshot::Snapshot::load(&mut store, t.id)?;
+                (Some(t), snap)
+            };
+            let cave = hedgehog::geometry::hedgehog::Hedgehogs::from_snapshot(&snap);
+            let scope =
+                hedgehog::geometry::scope::trip_scope(&cave, &snap.trip_stations, min_splays);
+            let hh = cave.scoped(&scope);
+            // Stations of other trips in scope: in it but not the trip's own.
+            let around: Vec<&String> = scope
+                .iter()
+                .filter(|s| !snap.trip_stations.contains(*s))
+                .collect();
+            let trip_label = t.as_ref().map_or("the whole cave".to_string(), |t| {
+                format!("trip {:?}", t.details.name)
+            });
             let field = Field::new(
                 hh,
                 CheckOptions {
@@ -351,7 +394,9 @@ fn run() -> anyhow::Result<ExitCode> {
             if json {
                 let summary = serde_json::json!({
                     "kind": "summary",
-                    "trip": t.details.name,
+                    "trip": t.as_ref().map(|t| t.details.name.clone()),
+                    "stations": scope,
+                    "stations_of_other_trips": around,
                     "turtles": report.turtles,
                     "overlap_components": report.overlap_components,
                     "counts": counts,
@@ -359,10 +404,21 @@ fn run() -> anyhow::Result<ExitCode> {
                 });
                 writeln!(out, "{summary}")?;
             } else {
+                if !around.is_empty() {
+                    writeln!(
+                        out,
+                        "with {} station(s) of other trips whose turtles can meet {trip_label}'s: {}",
+                        around.len(),
+                        around
+                            .iter()
+                            .map(|s| s.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )?;
+                }
                 writeln!(
                     out,
-                    "trip {:?}: {} turtles, {} overlap component(s), {} finding(s), {} splay ends seen from other stations (extended hedgehogs)",
-                    t.details.name,
+                    "{trip_label}: {} turtles, {} overlap component(s), {} finding(s), {} splay ends seen from other stations (extended hedgehogs)",
                     report.turtles,
                     report.overlap_components,
                     report.findings.len(),
@@ -379,9 +435,32 @@ fn run() -> anyhow::Result<ExitCode> {
                 ExitCode::SUCCESS
             })
         }
-        Commands::Station { db, trip, current } => {
-            let mut store = hedgehog::store::Store::open(&db)
-                .with_context(|| format!("opening the station log {}", db.display()))?;
+        Commands::Station {
+            db,
+            trip,
+            current,
+            join,
+            into,
+        } => {
+            let mut store = open_log(&db)?;
+            if let (Some(join), Some(into)) = (join, into) {
+                let find = |name: &str| -> anyhow::Result<hedgehog::store::StationId> {
+                    store.find_station(name)?.ok_or_else(|| {
+                        anyhow::anyhow!("{}: no station named {name:?} in the cave", db.display())
+                    })
+                };
+                let (station, into_id) = (find(&join)?, find(&into)?);
+                let edit = store.edit(&hedgehog::store::edit::Edit::JoinStations {
+                    station,
+                    into: into_id,
+                })?;
+                println!(
+                    "station {join} joined into {into} (edit {}; undo separates them)",
+                    edit.0
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
+            let current = current.unwrap_or_default();
             let t = pick_trip(&store, &db, trip.as_deref())?;
             let st = store.station(t.id, &current)?;
             let edit = store.edit(&hedgehog::store::edit::Edit::SetCurrentStation {
@@ -402,8 +481,7 @@ fn run() -> anyhow::Result<ExitCode> {
             trip,
             drive,
         } => {
-            let mut store = hedgehog::store::Store::open(&db)
-                .with_context(|| format!("opening the station log {}", db.display()))?;
+            let mut store = open_log(&db)?;
             let t = pick_trip(&store, &db, trip.as_deref())?;
             if action == "mark" {
                 let from = from.ok_or_else(|| {
@@ -481,8 +559,7 @@ fn run() -> anyhow::Result<ExitCode> {
                 "topodroid-csv" => Format::TopodroidCsv,
                 _ => Format::PockettopoTxt,
             };
-            let mut store = hedgehog::store::Store::open(&db)
-                .with_context(|| format!("opening the station log {}", db.display()))?;
+            let mut store = open_log(&db)?;
             let summary = import(&mut store, format, &path, trip.as_deref())?;
             for (name, _, n) in summary.trips {
                 println!("imported trip {name:?}: {n} shots");
@@ -546,6 +623,22 @@ fn devices(scan: f64) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Opens the station log for writing, saying on stderr what a migration
+/// of an older file did.
+fn open_log(db: &std::path::Path) -> anyhow::Result<hedgehog::store::Store> {
+    let store = hedgehog::store::Store::open(db)
+        .with_context(|| format!("opening the station log {}", db.display()))?;
+    for n in store.migration_notes() {
+        eprintln!(
+            "hedgehog: {}: upgraded to schema version {}: {}",
+            db.display(),
+            n.version,
+            n.text
+        );
+    }
+    Ok(store)
+}
+
 fn stations(db: &std::path::Path, trip: Option<&str>) -> anyhow::Result<ExitCode> {
     let mut store = hedgehog::store::Store::open_read_only(db)
         .with_context(|| format!("opening the station log {}", db.display()))?;
@@ -557,32 +650,39 @@ fn stations(db: &std::path::Path, trip: Option<&str>) -> anyhow::Result<ExitCode
         ],
         None => store.trips()?,
     };
+    // One network over every trip: a station is placed once, listed under
+    // the first trip (of those asked for) that uses it.
+    let snap = hedgehog::survey::snapshot::Snapshot::load_cave(&mut store)?;
     let mut out = io::stdout().lock();
     writeln!(out, "trip,station,east_m,north_m,up_m")?;
-    for t in trips {
-        let snap = hedgehog::survey::snapshot::Snapshot::load(&mut store, t.id)?;
-        for (name, p) in &snap.coordinates.positions {
-            writeln!(
-                out,
-                "{},{},{:.4},{:.4},{:.4}",
-                t.details.name, name, p[0], p[1], p[2]
-            )?;
+    let mut listed = std::collections::BTreeSet::new();
+    for t in &trips {
+        for (_, name) in store.station_names(t.id)? {
+            let Some(p) = snap.coordinates.positions.get(&name) else {
+                continue;
+            };
+            if listed.insert(name.clone()) {
+                writeln!(
+                    out,
+                    "{},{},{:.4},{:.4},{:.4}",
+                    t.details.name, name, p[0], p[1], p[2]
+                )?;
+            }
         }
-        if snap.coordinates.loops > 0 {
-            eprintln!(
-                "trip {:?}: {} loop(s), worst leg misclosure {:.3} m",
-                t.details.name,
-                snap.coordinates.loops,
-                snap.coordinates.worst_misclosure_m()
-            );
-        }
-        if !snap.coordinates.disconnected.is_empty() {
-            eprintln!(
-                "trip {:?}: not connected to the origin: {}",
-                t.details.name,
-                snap.coordinates.disconnected.join(", ")
-            );
-        }
+    }
+    if snap.coordinates.loops > 0 {
+        eprintln!(
+            "{} loop(s), worst leg misclosure {:.3} m",
+            snap.coordinates.loops,
+            snap.coordinates.worst_misclosure_m()
+        );
+    }
+    if !snap.coordinates.disconnected.is_empty() {
+        eprintln!(
+            "not connected to the origin {} (placed as if their first station were there): {}",
+            snap.origin,
+            snap.coordinates.disconnected.join(", ")
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -605,6 +705,29 @@ fn addresses(
         }
     }
     Ok(addresses)
+}
+
+/// Before logging: opens the log once (an older one is upgraded here, and
+/// what that did is said), and starts the trip at `start` when asked.
+fn prepare_log(db: &std::path::Path, trip: &str, start: Option<&str>) -> anyhow::Result<()> {
+    if !db.exists() && start.is_none() {
+        return Ok(());
+    }
+    let mut store = open_log(db)?;
+    if let Some(start) = start {
+        let known = store.find_station(start)?.is_some();
+        let t = store.trip_for_logging(trip)?;
+        let st = store.station(t, start)?;
+        store.edit(&hedgehog::store::edit::Edit::SetCurrentStation {
+            trip: t,
+            station: Some(st),
+        })?;
+        eprintln!(
+            "trip {trip:?} starts at {}station {start}",
+            if known { "the cave's " } else { "new " }
+        );
+    }
+    Ok(())
 }
 
 fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
@@ -637,6 +760,7 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
         },
         station_prefix: args.station_prefix.clone(),
     };
+    prepare_log(&args.db, &trip, args.start.as_deref())?;
     let quiet = args.quiet;
     let session = LogSession::start(&opts, move |name, s| {
         if quiet && matches!(s, Status::Shot { .. }) {
@@ -722,6 +846,7 @@ fn live(args: LiveArgs) -> anyhow::Result<ExitCode> {
             legs: Default::default(),
             station_prefix: String::new(),
         };
+        prepare_log(&db, &opts.trip, None)?;
         let (tx, rx) = std::sync::mpsc::channel();
         let wake = config.wake.clone();
         let session = LogSession::start(&opts, move |name, s| {

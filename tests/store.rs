@@ -234,7 +234,7 @@ fn version_1_file_is_migrated_forward_keeping_its_shots() {
     let path = temp("migrate");
     {
         let c = rusqlite::Connection::open(&path).unwrap();
-        c.execute_batch(schema::MIGRATIONS[0]).unwrap();
+        c.execute_batch(schema::V1).unwrap();
         c.pragma_update(None, "application_id", schema::APPLICATION_ID)
             .unwrap();
         c.pragma_update(None, "user_version", 1).unwrap();

@@ -385,19 +385,31 @@ pub fn run_device_with_commands(
         writer.call(move |s| -> Result<_, StoreError> {
             let d = s.device(model, &addr2)?;
             let t = s.trip_for_logging(&trip_name)?;
-            let current = match s.current_station(t)? {
-                Some(c) => s.station_name(c)?,
-                None => format!("{prefix}0"),
-            };
-            let next = s
-                .station_names(t)?
+            // New stations get names free in the whole cave: day 2's
+            // logger must not call its first new station day 1's `1`.
+            let cave = s.cave_station_names()?;
+            let mut next = cave
                 .iter()
                 .filter_map(|(_, n)| {
                     n.strip_prefix(prefix.as_str())
                         .and_then(|n| n.parse::<u64>().ok())
                 })
                 .max()
-                .map_or(1, |m| m + 1);
+                .map_or(1, |m| m.saturating_add(1));
+            let current = match s.current_station(t)? {
+                Some(c) => s.station_name(c)?,
+                // The first trip of a cave starts at its 0.
+                None if !cave.iter().any(|(_, n)| *n == format!("{prefix}0")) => {
+                    format!("{prefix}0")
+                }
+                // A later trip that was not told where it starts: at a new
+                // station, not silently at the cave's 0.
+                None => {
+                    let n = format!("{prefix}{next}");
+                    next = next.saturating_add(1);
+                    n
+                }
+            };
             let window = s.open_window(t, d, 4)?;
             Ok((d, t, s.dedupe_state(d)?, current, next, window))
         })??;

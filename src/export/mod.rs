@@ -541,11 +541,13 @@ impl TripData {
     fn load(store: &mut Store, trip: Trip) -> Result<TripData, StoreError> {
         // One read of the stations and shots for both the shots written and
         // the survey model, so that they agree while the daemon logs.
+        // This trip's shots and stations alone (placed from its own
+        // origin), as each trip is written on its own.
         let stations: std::collections::BTreeMap<StationId, String> =
             store.station_names(trip.id)?.into_iter().collect();
         let rows = store.shots_after(Some(trip.id), ShotRowId(0))?;
-        let snapshot =
-            Snapshot::from_rows(Some(trip.id), trip.details.declination_deg, stations, &rows);
+        let declinations = [(trip.id, trip.details.declination_deg)].into();
+        let snapshot = Snapshot::from_rows(Some(trip.id), &declinations, stations, None, &rows);
         let name = |id: Option<StationId>| id.and_then(|i| snapshot.stations.get(&i).cloned());
         let mut shots = Vec::new();
         for r in &rows {

@@ -93,7 +93,7 @@ impl Hedgehogs {
                     s.distance_m,
                     s.azimuth_deg,
                     s.inclination_deg,
-                    snap.declination_deg,
+                    s.declination_deg,
                 );
                 h.splays.push(SplayVector {
                     shot: s.shot,
@@ -103,7 +103,7 @@ impl Hedgehogs {
         }
         for (name, zs) in &snap.zero_shots {
             if let (Some(h), Some(z)) = (out.stations.get_mut(name), zs.first()) {
-                let v = reading_vector(1.0, z.azimuth_deg, z.inclination_deg, snap.declination_deg);
+                let v = reading_vector(1.0, z.azimuth_deg, z.inclination_deg, z.declination_deg);
                 h.zero_shot = DVec3::from_array(v).try_normalize();
             }
         }
@@ -224,18 +224,21 @@ mod tests {
                 inclination_deg: 0.0,
             },
             backsight: false,
+            declination_deg: 0.0,
         };
         let splay = |id, d, az| Splay {
             shot: ShotRowId(id),
+            trip: crate::store::TripId(1),
             distance_m: d,
             azimuth_deg: az,
             inclination_deg: 0.0,
+            declination_deg: 0.0,
             scan_run: None,
         };
         let legs = vec![leg("A", "B", 90.0), leg("B", "C", 90.0)];
         let mut s = Snapshot {
             legs: legs.clone(),
-            coordinates: crate::survey::coords::adjust(&legs, "A", 0.0),
+            coordinates: crate::survey::coords::adjust(&legs, "A"),
             ..Default::default()
         };
         s.splays

@@ -9,6 +9,8 @@
 //!   robust predicates.
 //! - [`outliers`]: spikes among a station's splays, and splay ends inside
 //!   another turtle (PMLS Condition 4).
+//! - [`scope`]: the stations a check of one trip looks at (its own, and
+//!   the cave's turtles that can meet them).
 //! - [`turtle`]: a station's turtle: the hull of its unit splay directions
 //!   and the station, put back at the measured lengths.
 
@@ -17,4 +19,5 @@ pub mod field;
 pub mod hedgehog;
 pub mod hull;
 pub mod outliers;
+pub mod scope;
 pub mod turtle;

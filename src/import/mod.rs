@@ -11,7 +11,7 @@ use std::path::Path;
 
 use distox_sim::survey::{Survey, SurveyError, read_pmls, read_pockettopo_txt, read_topodroid_csv};
 
-use crate::store::{ImportedShot, NewTrip, Store, StoreError, TripId};
+use crate::store::{ImportTrip, ImportedShot, NewTrip, Store, StoreError, TripId};
 
 /// The formats `hedgehog import` reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -94,41 +94,46 @@ pub fn import(
             return Err(StoreError::TripExists(n.to_string()).into());
         }
     }
-    let mut summary = ImportSummary { trips: Vec::new() };
-    for (k, t) in survey.trips.iter().enumerate() {
-        let id = store.create_trip(&NewTrip {
-            name: names[k].clone(),
-            date: t.day.clone(),
-            team: t.team.clone(),
-            declination_deg: t.declination_deg,
-            instruments: String::new(),
-            comment: t.comment.clone(),
-        })?;
-        let shots: Vec<ImportedShot> = survey
-            .shots
-            .iter()
-            .zip(&survey.sources)
-            .filter(|((trip, _), _)| *trip == k)
-            .map(|((_, s), (file, line, text))| ImportedShot {
-                raw: text.as_bytes().to_vec(),
-                comment: format!(
-                    "{}:{line}",
-                    file.file_name()
-                        .map(|f| f.to_string_lossy().into_owned())
-                        .unwrap_or_default()
-                ),
-                ..ImportedShot::from(s)
-            })
-            .collect();
-        let n = store.import_shots(id, format.name(), &shots)?;
-        if !t.init_station.is_empty() {
-            let st = store.station(id, &t.init_station)?;
-            store.edit(&crate::store::edit::Edit::SetCurrentStation {
-                trip: id,
-                station: Some(st),
-            })?;
-        }
-        summary.trips.push((names[k].clone(), id, n));
-    }
+    let trips: Vec<ImportTrip> = survey
+        .trips
+        .iter()
+        .enumerate()
+        .map(|(k, t)| ImportTrip {
+            trip: NewTrip {
+                name: names[k].clone(),
+                date: t.day.clone(),
+                team: t.team.clone(),
+                declination_deg: t.declination_deg,
+                instruments: String::new(),
+                comment: t.comment.clone(),
+            },
+            shots: survey
+                .shots
+                .iter()
+                .zip(&survey.sources)
+                .filter(|((trip, _), _)| *trip == k)
+                .map(|((_, s), (file, line, text))| ImportedShot {
+                    raw: text.as_bytes().to_vec(),
+                    comment: format!(
+                        "{}:{line}",
+                        file.file_name()
+                            .map(|f| f.to_string_lossy().into_owned())
+                            .unwrap_or_default()
+                    ),
+                    ..ImportedShot::from(s)
+                })
+                .collect(),
+            start: Some(t.init_station.clone()).filter(|s| !s.is_empty()),
+        })
+        .collect();
+    // All the file's trips in one transaction, or none.
+    let stored = store.import_trips(format.name(), &trips)?;
+    let summary = ImportSummary {
+        trips: stored
+            .into_iter()
+            .zip(names)
+            .map(|((id, n), name)| (name, id, n))
+            .collect(),
+    };
     Ok(summary)
 }

@@ -824,11 +824,19 @@ impl Worker {
             None => None,
         };
         let scan = store.scan_state(trip.id)?;
+        // A new station's name must be free in the whole cave.
+        let cave_names: Vec<String> = store
+            .cave_station_names()?
+            .into_iter()
+            .map(|(_, n)| n)
+            .collect();
         let rows = store.shots_after(Some(trip.id), ShotRowId(0))?;
+        let declinations = [(trip.id, trip.details.declination_deg)].into();
         let snap = Snapshot::from_rows(
             Some(trip.id),
-            trip.details.declination_deg,
+            &declinations,
             station_names.clone(),
+            None,
             &rows,
         );
         let hh = Arc::new(Hedgehogs::from_snapshot(&snap));
@@ -857,7 +865,7 @@ impl Worker {
         stations.sort_by(|a, b| a.name.cmp(&b.name));
         let geometry = self.geometry(&hh, &mut stations);
         let stations = with_status(&stations, self.check.as_deref());
-        let next_station = next_name(station_names.values(), current.as_deref());
+        let next_station = next_name(cave_names.iter(), current.as_deref());
         // Hand the check its job (replacing one not started yet).
         {
             let (lock, cv) = &*self.job;

@@ -36,6 +36,16 @@ pub enum Edit {
         /// Its new name (unique in its trip).
         name: String,
     },
+    /// Join `station` into `into`: every shot from or to it, and every
+    /// trip standing at it, now uses `into` (two names for one point, as a
+    /// v2 log's trips or two teams' names leave them). The emptied station
+    /// keeps its row and name, so undoing puts everything back.
+    JoinStations {
+        /// The station that goes.
+        station: StationId,
+        /// The station that stays.
+        into: StationId,
+    },
     /// Make a shot a leg to `to`, or a splay with `None`.
     SetLeg {
         /// The shot.
@@ -196,29 +206,92 @@ impl Store {
         Ok(())
     }
 
-    /// Names of a trip's stations.
-    pub fn station_names(&mut self, trip: TripId) -> Result<Vec<(StationId, String)>, StoreError> {
+    /// Every station of the cave, by id.
+    pub fn cave_station_names(&self) -> Result<Vec<(StationId, String)>, StoreError> {
         let mut st = self
-            .conn()
-            .prepare("SELECT id, name FROM stations WHERE trip_id = ?1 ORDER BY id")?;
+            .conn_ref()
+            .prepare("SELECT id, name FROM stations ORDER BY id")?;
+        let v = st
+            .query_map([], |r| Ok((StationId(r.get(0)?), r.get(1)?)))?
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(v)
+    }
+
+    /// The stations a trip uses: those its shots start from or reach, the
+    /// ones it named first, and its current station.
+    pub fn station_names(&mut self, trip: TripId) -> Result<Vec<(StationId, String)>, StoreError> {
+        let mut st = self.conn().prepare(
+            "SELECT id, name FROM stations WHERE first_trip_id = ?1
+                OR id IN (SELECT from_station FROM shots WHERE trip_id = ?1)
+                OR id IN (SELECT to_station FROM shots WHERE trip_id = ?1)
+                OR id IN (SELECT current_station FROM trip_state WHERE trip_id = ?1)
+             ORDER BY id",
+        )?;
         let v = st
             .query_map([trip.0], |r| Ok((StationId(r.get(0)?), r.get(1)?)))?
             .collect::<Result<Vec<_>, _>>()?;
         Ok(v)
     }
 
-    /// The station of that name in a trip, created if new.
+    /// The cave's station of that name, created if new (then `trip` is
+    /// the trip that named it first).
     pub fn station(&mut self, trip: TripId, name: &str) -> Result<StationId, StoreError> {
         let c = self.conn();
         c.execute(
-            "INSERT OR IGNORE INTO stations (trip_id, name) VALUES (?1, ?2)",
-            params![trip.0, name],
+            "INSERT OR IGNORE INTO stations (name, first_trip_id) VALUES (?1, ?2)",
+            params![name, trip.0],
         )?;
         Ok(StationId(c.query_row(
-            "SELECT id FROM stations WHERE trip_id = ?1 AND name = ?2",
-            params![trip.0, name],
+            "SELECT id FROM stations WHERE name = ?1",
+            params![name],
             |r| r.get(0),
         )?))
+    }
+
+    /// The cave's origin: the station chosen as origin, else the station
+    /// named `0`, else the first station named; `None` in an empty cave.
+    pub fn cave_origin(&self) -> Result<Option<String>, StoreError> {
+        let chosen: Option<String> = self
+            .conn_ref()
+            .query_row(
+                "SELECT s.name FROM cave_state c JOIN stations s ON s.id = c.origin_station",
+                [],
+                |r| r.get(0),
+            )
+            .optional()?;
+        if chosen.is_some() {
+            return Ok(chosen);
+        }
+        Ok(self
+            .conn_ref()
+            .query_row(
+                "SELECT name FROM stations ORDER BY name != '0', id LIMIT 1",
+                [],
+                |r| r.get(0),
+            )
+            .optional()?)
+    }
+
+    /// Chooses the cave's origin station (the import of a survey that
+    /// names one when the cave has none yet).
+    pub fn set_cave_origin(&mut self, station: StationId) -> Result<(), StoreError> {
+        self.conn().execute(
+            "INSERT INTO cave_state (id, origin_station) VALUES (1, ?1)
+             ON CONFLICT(id) DO UPDATE SET origin_station = ?1",
+            [station.0],
+        )?;
+        Ok(())
+    }
+
+    /// The cave's station of that name, if there is one.
+    pub fn find_station(&self, name: &str) -> Result<Option<StationId>, StoreError> {
+        Ok(self
+            .conn_ref()
+            .query_row("SELECT id FROM stations WHERE name = ?1", [name], |r| {
+                r.get(0)
+            })
+            .optional()?
+            .map(StationId))
     }
 
     /// A station's name.
@@ -301,20 +374,23 @@ impl Store {
                 ("from_station", 0, Value::Array(before), Value::Array(after))
             }
             Edit::RenameStation { station, name } => {
-                let (trip, was): (i64, String) = tx
+                let was: String = tx
                     .query_row(
-                        "SELECT trip_id, name FROM stations WHERE id = ?1",
+                        "SELECT name FROM stations WHERE id = ?1",
                         [station.0],
-                        |r| Ok((r.get(0)?, r.get(1)?)),
+                        |r| r.get(0),
                     )
                     .optional()?
                     .ok_or(StoreError::NotFound {
                         what: "station",
                         id: station.0,
                     })?;
+                if name.trim().is_empty() {
+                    return Err(StoreError::Invalid("a station needs a name".into()));
+                }
                 let taken: i64 = tx.query_row(
-                    "SELECT count(*) FROM stations WHERE trip_id = ?1 AND name = ?2 AND id != ?3",
-                    params![trip, name, station.0],
+                    "SELECT count(*) FROM stations WHERE name = ?1 AND id != ?2",
+                    params![name, station.0],
                     |r| r.get(0),
                 )?;
                 if taken > 0 {
@@ -325,6 +401,53 @@ impl Store {
                     params![station.0, name],
                 )?;
                 ("station_name", station.0, json!(was), json!(name))
+            }
+            Edit::JoinStations { station, into } => {
+                for id in [station, into] {
+                    let n: i64 =
+                        tx.query_row("SELECT count(*) FROM stations WHERE id = ?1", [id.0], |r| {
+                            r.get(0)
+                        })?;
+                    if n == 0 {
+                        return Err(StoreError::NotFound {
+                            what: "station",
+                            id: id.0,
+                        });
+                    }
+                }
+                if station == into {
+                    return Err(StoreError::Invalid(
+                        "a station cannot be joined into itself".into(),
+                    ));
+                }
+                let ids = |sql: &str| -> Result<Vec<i64>, StoreError> {
+                    let mut st = tx.prepare(sql)?;
+                    let v = st
+                        .query_map([station.0], |r| r.get(0))?
+                        .collect::<Result<Vec<i64>, _>>()?;
+                    Ok(v)
+                };
+                let from = ids("SELECT id FROM shots WHERE from_station = ?1")?;
+                let to = ids("SELECT id FROM shots WHERE to_station = ?1")?;
+                let standing = ids("SELECT trip_id FROM trip_state WHERE current_station = ?1")?;
+                tx.execute(
+                    "UPDATE shots SET from_station = ?2 WHERE from_station = ?1",
+                    params![station.0, into.0],
+                )?;
+                tx.execute(
+                    "UPDATE shots SET to_station = ?2 WHERE to_station = ?1",
+                    params![station.0, into.0],
+                )?;
+                tx.execute(
+                    "UPDATE trip_state SET current_station = ?2 WHERE current_station = ?1",
+                    params![station.0, into.0],
+                )?;
+                (
+                    "join_stations",
+                    station.0,
+                    json!({"from": from, "to": to, "standing": standing}),
+                    json!({"into": into.0}),
+                )
             }
             Edit::SetLeg { shot, to } => {
                 shot_exists(*shot)?;
@@ -485,6 +608,20 @@ impl Store {
                     "UPDATE shots SET to_station = ?2 WHERE id = ?1",
                     params![target, before.as_i64()],
                 )?;
+            }
+            "join_stations" => {
+                for (key, sql) in [
+                    ("from", "UPDATE shots SET from_station = ?2 WHERE id = ?1"),
+                    ("to", "UPDATE shots SET to_station = ?2 WHERE id = ?1"),
+                    (
+                        "standing",
+                        "UPDATE trip_state SET current_station = ?2 WHERE trip_id = ?1",
+                    ),
+                ] {
+                    for id in before[key].as_array().into_iter().flatten() {
+                        tx.execute(sql, params![id.as_i64(), target])?;
+                    }
+                }
             }
             "mark_scan" => {
                 for t in before["shots"].as_array().into_iter().flatten() {

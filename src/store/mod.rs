@@ -97,8 +97,8 @@ pub enum StoreError {
         /// Its id.
         id: i64,
     },
-    /// A station of that name exists already in the trip.
-    #[error("station {0:?} already exists in this trip")]
+    /// A station of that name exists already in the cave.
+    #[error("station {0:?} already exists in this cave (to make them one station, join them)")]
     StationExists(String),
     /// An edit with a value the log cannot take.
     #[error("{0}")]
@@ -181,6 +181,7 @@ pub struct ShotRow {
 pub struct Store {
     conn: Connection,
     path: PathBuf,
+    migration_notes: Vec<schema::MigrationNote>,
 }
 
 /// The current UTC time as ISO 8601 with milliseconds.
@@ -219,13 +220,18 @@ impl Store {
         let mut store = Store {
             conn,
             path: path.to_path_buf(),
+            migration_notes: Vec::new(),
         };
         store.check()?;
-        store.conn.execute_batch(
-            "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL; PRAGMA foreign_keys=ON;",
-        )?;
+        store
+            .conn
+            .execute_batch("PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;")?;
+        // Off while a migration rebuilds a table (the bundled SQLite turns
+        // them on by default); checked before each migration commits.
+        store.conn.execute_batch("PRAGMA foreign_keys=OFF;")?;
         store.conn.busy_timeout(std::time::Duration::from_secs(5))?;
         store.migrate()?;
+        store.conn.execute_batch("PRAGMA foreign_keys=ON;")?;
         Ok(store)
     }
 
@@ -243,6 +249,7 @@ impl Store {
         let store = Store {
             conn,
             path: path.to_path_buf(),
+            migration_notes: Vec::new(),
         };
         store.check()?;
         let v = store.user_version()?;
@@ -299,18 +306,41 @@ impl Store {
         Ok(())
     }
 
+    /// Runs the migrations the file lacks, each in one transaction, with
+    /// foreign keys off (a table is rebuilt) and checked before commit.
     fn migrate(&mut self) -> Result<(), StoreError> {
         let v = self.user_version()?;
-        for (i, sql) in schema::MIGRATIONS.iter().enumerate().skip(v as usize) {
+        for (i, step) in schema::MIGRATIONS.iter().enumerate().skip(v as usize) {
             let tx = self
                 .conn
                 .transaction_with_behavior(TransactionBehavior::Exclusive)?;
-            tx.execute_batch(sql)?;
+            match step {
+                schema::Migration::Sql(sql) => tx.execute_batch(sql)?,
+                schema::Migration::Code(f) => self.migration_notes.extend(f(&tx)?),
+            }
+            let broken: i64 =
+                tx.query_row("SELECT count(*) FROM pragma_foreign_key_check", [], |r| {
+                    r.get(0)
+                })?;
+            if broken > 0 {
+                // Rolled back when `tx` drops: the file stays as it was.
+                return Err(StoreError::Invalid(format!(
+                    "{}: migrating to schema version {} left {broken} broken references; the file is left as it was",
+                    self.path.display(),
+                    i + 1
+                )));
+            }
             tx.pragma_update(None, "application_id", schema::APPLICATION_ID)?;
             tx.pragma_update(None, "user_version", (i + 1) as i32)?;
             tx.commit()?;
         }
         Ok(())
+    }
+
+    /// What the migrations run by this opening did that the surveyor
+    /// should hear about (also kept in the file's `migration_notes`).
+    pub fn migration_notes(&self) -> &[schema::MigrationNote] {
+        &self.migration_notes
     }
 
     /// The file.
@@ -742,7 +772,8 @@ impl Store {
     }
 
     /// Stores imported shots into a trip in one transaction: stations by
-    /// name (created as needed), the source line kept as the raw record.
+    /// name (the cave's, created as needed), the source line kept as the
+    /// raw record.
     pub fn import_shots(
         &mut self,
         trip: TripId,
@@ -752,44 +783,77 @@ impl Store {
         let tx = self
             .conn
             .transaction_with_behavior(TransactionBehavior::Immediate)?;
-        let at = now_utc();
-        {
-            let mut station = tx
-                .prepare_cached("INSERT OR IGNORE INTO stations (trip_id, name) VALUES (?1, ?2)")?;
-            let mut find =
-                tx.prepare_cached("SELECT id FROM stations WHERE trip_id = ?1 AND name = ?2")?;
-            let mut insert = tx.prepare_cached(
-                "INSERT INTO shots (trip_id, received_at, model, raw, distance_m, azimuth_deg, inclination_deg,
-                    suspect, from_station, to_station, comment)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+        let n = insert_imported(&tx, trip, model, shots)?;
+        tx.commit()?;
+        Ok(n)
+    }
+
+    /// Imports whole trips in one transaction: all of them or, on any
+    /// error, none. Each trip's name must be new. Its stations are the
+    /// cave's (a trip that shoots from `4` continues any earlier `4`); its
+    /// `start` becomes its current station and, when the cave had no
+    /// station before, the cave's origin.
+    pub fn import_trips(
+        &mut self,
+        model: &str,
+        trips: &[ImportTrip],
+    ) -> Result<Vec<(TripId, usize)>, StoreError> {
+        let tx = self
+            .conn
+            .transaction_with_behavior(TransactionBehavior::Immediate)?;
+        let empty_cave: bool =
+            tx.query_row("SELECT count(*) = 0 FROM stations", [], |r| r.get(0))?;
+        let mut out = Vec::new();
+        for (k, t) in trips.iter().enumerate() {
+            let taken: i64 = tx.query_row(
+                "SELECT count(*) FROM trips WHERE name = ?1",
+                [&t.trip.name],
+                |r| r.get(0),
             )?;
-            let mut id = |name: &str| -> Result<i64, StoreError> {
-                station.execute(params![trip.0, name])?;
-                Ok(find.query_row(params![trip.0, name], |r| r.get(0))?)
-            };
-            for s in shots {
-                let from = id(&s.from)?;
-                let to = match &s.to {
-                    Some(t) => Some(id(t)?),
-                    None => None,
-                };
-                insert.execute(params![
-                    trip.0,
-                    at,
-                    model,
-                    s.raw,
-                    s.distance_m,
-                    s.azimuth_deg,
-                    s.inclination_deg,
-                    !(-90.0..=90.0).contains(&s.inclination_deg),
-                    from,
-                    to,
-                    s.comment
-                ])?;
+            if taken > 0 {
+                return Err(StoreError::TripExists(t.trip.name.clone()));
             }
+            tx.execute(
+                "INSERT INTO trips (name, date, team, declination_deg, instruments, comment, created_at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                params![
+                    t.trip.name,
+                    t.trip.date,
+                    t.trip.team,
+                    t.trip.declination_deg,
+                    t.trip.instruments,
+                    t.trip.comment,
+                    now_utc()
+                ],
+            )?;
+            let id = TripId(tx.last_insert_rowid());
+            let n = insert_imported(&tx, id, model, &t.shots)?;
+            if let Some(start) = t.start.as_deref().filter(|s| !s.is_empty()) {
+                tx.execute(
+                    "INSERT OR IGNORE INTO stations (name, first_trip_id) VALUES (?1, ?2)",
+                    params![start, id.0],
+                )?;
+                let st: i64 =
+                    tx.query_row("SELECT id FROM stations WHERE name = ?1", [start], |r| {
+                        r.get(0)
+                    })?;
+                tx.execute(
+                    "INSERT INTO trip_state (trip_id, current_station) VALUES (?1, ?2)
+                     ON CONFLICT(trip_id) DO UPDATE SET current_station = ?2",
+                    params![id.0, st],
+                )?;
+                if k == 0 && empty_cave {
+                    tx.execute(
+                        "INSERT INTO cave_state (id, origin_station) VALUES (1, ?1)
+                         ON CONFLICT(id) DO UPDATE SET origin_station = ?1",
+                        [st],
+                    )?;
+                }
+            }
+            out.push((id, n));
         }
         tx.commit()?;
-        Ok(shots.len())
+        Ok(out)
     }
 
     /// Writes journal entries on their own (when the link is quiet).
@@ -894,6 +958,64 @@ impl Store {
     pub(crate) fn conn(&mut self) -> &mut Connection {
         &mut self.conn
     }
+
+    pub(crate) fn conn_ref(&self) -> &Connection {
+        &self.conn
+    }
+}
+
+/// Inserts imported shots of `trip` (stations by name, the cave's).
+fn insert_imported(
+    tx: &rusqlite::Transaction<'_>,
+    trip: TripId,
+    model: &str,
+    shots: &[ImportedShot],
+) -> Result<usize, StoreError> {
+    let at = now_utc();
+    let mut station =
+        tx.prepare_cached("INSERT OR IGNORE INTO stations (name, first_trip_id) VALUES (?1, ?2)")?;
+    let mut find = tx.prepare_cached("SELECT id FROM stations WHERE name = ?1")?;
+    let mut insert = tx.prepare_cached(
+        "INSERT INTO shots (trip_id, received_at, model, raw, distance_m, azimuth_deg, inclination_deg,
+            suspect, from_station, to_station, comment)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+    )?;
+    let mut id = |name: &str| -> Result<i64, StoreError> {
+        station.execute(params![name, trip.0])?;
+        Ok(find.query_row(params![name], |r| r.get(0))?)
+    };
+    for s in shots {
+        let from = id(&s.from)?;
+        let to = match &s.to {
+            Some(t) => Some(id(t)?),
+            None => None,
+        };
+        insert.execute(params![
+            trip.0,
+            at,
+            model,
+            s.raw,
+            s.distance_m,
+            s.azimuth_deg,
+            s.inclination_deg,
+            !(-90.0..=90.0).contains(&s.inclination_deg),
+            from,
+            to,
+            s.comment
+        ])?;
+    }
+    Ok(shots.len())
+}
+
+/// A trip to import whole (see [`Store::import_trips`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportTrip {
+    /// The trip.
+    pub trip: NewTrip,
+    /// Its shots, in order.
+    pub shots: Vec<ImportedShot>,
+    /// The station it starts at (PMLS `init_station`), if named.
+    pub start: Option<String>,
 }
 
 /// Tables that can be counted.

@@ -4,18 +4,44 @@
 //! its `user_version` is the schema version. Opening a file whose version is
 //! newer than this build knows, or that is not ours, is an error and the
 //! file is left untouched. Migrations run forward only, each in one
-//! transaction.
+//! transaction; what a migration did that the surveyor should know (a
+//! station renamed) is said in [`MigrationNote`]s, kept in the file's
+//! `migration_notes` table and handed to the program that opened it.
 
 /// `PRAGMA application_id` of a Hedgehog station log ("HHOG").
 pub const APPLICATION_ID: i32 = 0x4848_4F47;
 
 /// The schema version this build writes.
-pub const VERSION: i32 = 2;
+pub const VERSION: i32 = 3;
+
+/// One step of the schema.
+#[derive(Clone, Copy)]
+pub enum Migration {
+    /// SQL run as it is.
+    Sql(&'static str),
+    /// A step that needs code: it reads the rows to decide, and says what
+    /// it did.
+    Code(fn(&rusqlite::Transaction<'_>) -> Result<Vec<MigrationNote>, rusqlite::Error>),
+}
 
 /// Migration `i` takes the schema from version `i` to `i + 1`.
-pub const MIGRATIONS: &[&str] = &[V1, V2];
+pub const MIGRATIONS: &[Migration] = &[
+    Migration::Sql(V1),
+    Migration::Sql(V2),
+    Migration::Code(v3_one_cave),
+];
 
-const V1: &str = r#"
+/// Something a migration did to the surveyor's data, said in words.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MigrationNote {
+    /// The version the migration led to.
+    pub version: i32,
+    /// What it did.
+    pub text: String,
+}
+
+/// Version 1: trips, devices, shots, edits.
+pub const V1: &str = r#"
 CREATE TABLE trips (
     id INTEGER PRIMARY KEY,
     name TEXT NOT NULL UNIQUE,
@@ -148,3 +174,100 @@ CREATE TABLE scan_runs (
 );
 ALTER TABLE trip_state ADD COLUMN scan_run INTEGER REFERENCES scan_runs(id);
 "#;
+
+/// Version 3: one cave per station log. Station names belong to the cave,
+/// not to a trip: a trip that shoots from or to `4` continues the `4` of
+/// any earlier trip. Each station remembers the trip that named it first.
+const V3_SQL: &str = r#"
+CREATE TABLE stations_v3 (
+    id INTEGER PRIMARY KEY,
+    name TEXT NOT NULL UNIQUE,
+    first_trip_id INTEGER REFERENCES trips(id)
+);
+-- The cave's origin station when chosen (PMLS's init_station, a fixed
+-- point); without one, the station named 0, else the first named.
+CREATE TABLE cave_state (
+    id INTEGER PRIMARY KEY CHECK (id = 1),
+    origin_station INTEGER REFERENCES stations(id)
+);
+CREATE TABLE migration_notes (
+    id INTEGER PRIMARY KEY,
+    version INTEGER NOT NULL,
+    at TEXT NOT NULL,
+    text TEXT NOT NULL
+);
+"#;
+
+/// The name a later trip's station gets when an earlier trip has its name
+/// already: `name@trip`, as Therion writes a station of another survey.
+pub fn name_in_trip(name: &str, trip: &str) -> String {
+    format!("{name}@{trip}")
+}
+
+/// v2 → v3. In a v2 log each trip had its own stations, and the logger
+/// numbered each new trip's stations from `0` again, so equal names in two
+/// trips are no evidence of one point. The rule: the oldest trip that used
+/// a name keeps it; the same name in a later trip becomes `name@trip`
+/// (with `#2`, `#3`, … if that is taken too), and a note says so and how
+/// to join the two when they are one station. Station ids are kept, so
+/// every shot, edit and current station still points where it did.
+fn v3_one_cave(tx: &rusqlite::Transaction<'_>) -> Result<Vec<MigrationNote>, rusqlite::Error> {
+    tx.execute_batch(V3_SQL)?;
+    let rows: Vec<(i64, i64, String, String)> = {
+        let mut st = tx.prepare(
+            "SELECT s.id, s.trip_id, s.name, t.name FROM stations s JOIN trips t ON t.id = s.trip_id
+             ORDER BY s.trip_id, s.id",
+        )?;
+        st.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)))?
+            .collect::<Result<_, _>>()?
+    };
+    let mut taken: std::collections::HashMap<String, String> = std::collections::HashMap::new();
+    let mut notes = Vec::new();
+    // Every name kept as it is first, so a renamed one never takes a name
+    // that a later trip's own station has.
+    let mut keeps = std::collections::HashSet::new();
+    for (id, _, name, trip) in &rows {
+        if !taken.contains_key(name) {
+            taken.insert(name.clone(), trip.clone());
+            keeps.insert(*id);
+        }
+    }
+    for (id, trip_id, name, trip) in &rows {
+        let new = if keeps.contains(id) {
+            name.clone()
+        } else {
+            let base = name_in_trip(name, trip);
+            let mut n = base.clone();
+            let mut k = 2;
+            while taken.contains_key(&n) {
+                n = format!("{base}#{k}");
+                k += 1;
+            }
+            taken.insert(n.clone(), trip.clone());
+            let first = &taken[name];
+            notes.push(MigrationNote {
+                version: 3,
+                text: format!(
+                    "station {name:?} of trip {trip:?} is now {n:?}: trip {first:?} has a station {name:?}                      too, and a v2 log kept each trip's stations apart. If they are one point, join them:                      hedgehog station --join {n:?} --into {name:?}"
+                ),
+            });
+            n
+        };
+        tx.execute(
+            "INSERT INTO stations_v3 (id, name, first_trip_id) VALUES (?1, ?2, ?3)",
+            rusqlite::params![id, new, trip_id],
+        )?;
+    }
+    tx.execute_batch(
+        "DROP TABLE stations;
+         ALTER TABLE stations_v3 RENAME TO stations;",
+    )?;
+    let at = super::now_utc();
+    for n in &notes {
+        tx.execute(
+            "INSERT INTO migration_notes (version, at, text) VALUES (?1, ?2, ?3)",
+            rusqlite::params![n.version, at, n.text],
+        )?;
+    }
+    Ok(notes)
+}

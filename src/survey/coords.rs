@@ -21,6 +21,8 @@ pub struct LegObservation {
     pub reading: LegReading,
     /// The reading was taken from `to` toward `from`.
     pub backsight: bool,
+    /// The declination of the trip it was shot in (degrees east).
+    pub declination_deg: f64,
 }
 
 /// The vector a reading describes, east/north/up, with declination applied.
@@ -62,7 +64,7 @@ impl Coordinates {
 
 /// Computes station coordinates. `origin` is placed at (0, 0, 0); when it
 /// is not in the network the first leg's from-station is.
-pub fn adjust(legs: &[LegObservation], origin: &str, declination_deg: f64) -> Coordinates {
+pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
     let mut index: HashMap<&str, usize> = HashMap::new();
     let mut names: Vec<&str> = Vec::new();
     for l in legs {
@@ -86,7 +88,7 @@ pub fn adjust(legs: &[LegObservation], origin: &str, declination_deg: f64) -> Co
                 l.reading.distance_m,
                 l.reading.azimuth_deg,
                 l.reading.inclination_deg,
-                declination_deg,
+                l.declination_deg,
             );
             if l.backsight {
                 [-v[0], -v[1], -v[2]]
@@ -244,18 +246,22 @@ mod tests {
                 inclination_deg: inc,
             },
             backsight: false,
+            declination_deg: 0.0,
         }
     }
 
     #[test]
     fn a_traverse_with_declination() {
+        let turned = |mut l: LegObservation| {
+            l.declination_deg = 90.0;
+            l
+        };
         let c = adjust(
             &[
-                leg("0", "1", 10.0, 0.0, 0.0),
-                leg("1", "2", 5.0, 90.0, 90.0),
+                turned(leg("0", "1", 10.0, 0.0, 0.0)),
+                turned(leg("1", "2", 5.0, 90.0, 90.0)),
             ],
             "0",
-            90.0,
         );
         let p1 = c.positions["1"];
         assert!(
@@ -277,7 +283,7 @@ mod tests {
             leg("2", "3", 10.0, 180.0, 0.0),
             leg("3", "0", 9.6, 270.0, 0.0),
         ];
-        let c = adjust(&legs, "0", 0.0);
+        let c = adjust(&legs, "0");
         assert_eq!(c.loops, 1);
         // The 0.4 m misclosure is spread evenly: 0.1 m on each leg.
         for r in &c.residuals {
@@ -285,6 +291,20 @@ mod tests {
             assert!((len - 0.1).abs() < 1e-9, "{r:?}");
         }
         assert_eq!(c.positions["0"], [0.0; 3]);
+    }
+
+    #[test]
+    fn each_leg_is_turned_by_its_own_trips_declination() {
+        // Day 1 (declination 0) goes 10 m north from 0 to 1; day 2
+        // (declination 90°) reads 0° from 1 to 2, which is east.
+        let mut day2 = leg("1", "2", 10.0, 0.0, 0.0);
+        day2.declination_deg = 90.0;
+        let c = adjust(&[leg("0", "1", 10.0, 0.0, 0.0), day2], "0");
+        let p2 = c.positions["2"];
+        assert!(
+            (p2[0] - 10.0).abs() < 1e-9 && (p2[1] - 10.0).abs() < 1e-9,
+            "{p2:?}"
+        );
     }
 
     #[test]
@@ -300,7 +320,6 @@ mod tests {
                 b,
             ],
             "0",
-            0.0,
         );
         assert_eq!(c.disconnected, vec!["5".to_string(), "6".to_string()]);
         assert_eq!(c.loops, 0, "a repeated leg is no loop");

@@ -1,9 +1,15 @@
-//! A trip as the survey model sees it, read from the station log: stations
-//! with coordinates, legs, and the splays of each station. This is what the
-//! geometry, the live view and the exports read; it is rebuilt from the log
-//! and never written back.
+//! The cave as the survey model sees it, read from the station log:
+//! stations with coordinates, legs, and the splays of each station, over
+//! every trip (station names belong to the cave, so day 2's shots from `4`
+//! are more splays of day 1's `4`), each shot turned by its own trip's
+//! declination. A snapshot also names the trip in view and the stations it
+//! uses. This is what the geometry, the live view and the exports read; it
+//! is rebuilt from the log and never written back.
+//!
+//! It does not decide which stations a check looks at (see
+//! `crate::geometry::scope`) nor store anything.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use super::coords::{Coordinates, LegObservation, adjust};
 use super::legs::LegReading;
@@ -14,67 +20,105 @@ use crate::store::{ShotRow, ShotRowId, StationId, Store, StoreError, TripId};
 pub struct Splay {
     /// The shot's row id.
     pub shot: ShotRowId,
+    /// The trip it was shot in.
+    pub trip: TripId,
     /// Distance.
     pub distance_m: f64,
     /// Azimuth as read.
     pub azimuth_deg: f64,
     /// Inclination.
     pub inclination_deg: f64,
+    /// Its trip's declination (degrees east), applied to directions.
+    pub declination_deg: f64,
     /// Scan run, if any.
     pub scan_run: Option<i64>,
 }
 
-/// A trip's survey, ready to draw and check.
+/// The cave's survey, ready to draw and check.
 #[derive(Debug, Clone, Default)]
 pub struct Snapshot {
-    /// The trip.
+    /// The trip in view, if any.
     pub trip: Option<TripId>,
-    /// Declination applied to positions.
+    /// The declination of the trip in view (0 without one).
     pub declination_deg: f64,
-    /// Station names by id.
+    /// Every trip's declination.
+    pub declinations: BTreeMap<TripId, f64>,
+    /// Station names by id: every station of the cave.
     pub stations: BTreeMap<StationId, String>,
-    /// Splays by station name (deleted shots left out).
+    /// The stations the trip in view uses (its shots' ends and its current
+    /// station); every station when no trip is in view.
+    pub trip_stations: BTreeSet<String>,
+    /// Splays by station name, from every trip (deleted shots left out).
     pub splays: BTreeMap<String, Vec<Splay>>,
     /// Zero-shots (from == to: the wall normal at a wall station) by station.
     pub zero_shots: BTreeMap<String, Vec<Splay>>,
-    /// One observation per leg shot (deleted ones left out).
+    /// One observation per leg shot, from every trip (deleted ones left out).
     pub legs: Vec<LegObservation>,
-    /// The adjusted coordinates.
+    /// The trip of each leg in `legs`.
+    pub leg_trips: Vec<TripId>,
+    /// The adjusted coordinates over the whole connected network.
     pub coordinates: Coordinates,
+    /// The station at the origin.
+    pub origin: String,
     /// The highest shot id read.
     pub last_shot: ShotRowId,
 }
 
 impl Snapshot {
-    /// Reads trip `trip` from the log.
+    /// Reads the whole cave from the log, with `trip` in view.
     pub fn load(store: &mut Store, trip: TripId) -> Result<Snapshot, StoreError> {
-        let declination_deg = store
+        let mut snap = Self::load_cave(store)?;
+        let used: BTreeSet<String> = store
+            .station_names(trip)?
+            .into_iter()
+            .map(|(_, n)| n)
+            .collect();
+        snap.view_trip(trip, used);
+        Ok(snap)
+    }
+
+    /// Reads the whole cave from the log, no trip in view.
+    pub fn load_cave(store: &mut Store) -> Result<Snapshot, StoreError> {
+        let declinations = store
             .trips()?
             .into_iter()
-            .find(|t| t.id == trip)
-            .map(|t| t.details.declination_deg)
-            .unwrap_or(0.0);
+            .map(|t| (t.id, t.details.declination_deg))
+            .collect();
         let stations: BTreeMap<StationId, String> =
-            store.station_names(trip)?.into_iter().collect();
-        let shots = store.shots_after(Some(trip), ShotRowId(0))?;
+            store.cave_station_names()?.into_iter().collect();
+        let origin = store.cave_origin()?;
+        let shots = store.shots_after(None, ShotRowId(0))?;
         Ok(Self::from_rows(
-            Some(trip),
-            declination_deg,
+            None,
+            &declinations,
             stations,
+            origin.as_deref(),
             &shots,
         ))
     }
 
-    /// Builds a snapshot from rows already read.
+    /// Puts `trip` in view: `used` are the stations it uses.
+    pub fn view_trip(&mut self, trip: TripId, used: BTreeSet<String>) {
+        self.trip = Some(trip);
+        self.declination_deg = self.declinations.get(&trip).copied().unwrap_or(0.0);
+        self.trip_stations = used;
+    }
+
+    /// Builds a snapshot from rows already read: `shots` of any trips,
+    /// `declinations` of those trips, `stations` of the cave, and the
+    /// cave's origin (`None`: the station named `0`, else the first).
     pub fn from_rows(
         trip: Option<TripId>,
-        declination_deg: f64,
+        declinations: &BTreeMap<TripId, f64>,
         stations: BTreeMap<StationId, String>,
+        origin: Option<&str>,
         shots: &[ShotRow],
     ) -> Snapshot {
         let mut splays: BTreeMap<String, Vec<Splay>> = BTreeMap::new();
         let mut zero_shots: BTreeMap<String, Vec<Splay>> = BTreeMap::new();
         let mut legs = Vec::new();
+        let mut leg_trips = Vec::new();
+        let mut trip_stations = BTreeSet::new();
         let name = |id: Option<StationId>| id.and_then(|i| stations.get(&i).cloned());
         let mut last_shot = ShotRowId(0);
         for s in shots {
@@ -82,52 +126,63 @@ impl Snapshot {
             if s.deleted {
                 continue;
             }
-            match (name(s.from_station), name(s.to_station)) {
-                (Some(from), Some(to)) if from != to => legs.push(LegObservation {
-                    from,
-                    to,
-                    reading: LegReading {
-                        distance_m: s.distance_m,
-                        azimuth_deg: s.azimuth_deg,
-                        inclination_deg: s.inclination_deg,
-                    },
-                    backsight: s.backsight,
-                }),
-                (Some(from), Some(_)) => zero_shots.entry(from).or_default().push(Splay {
-                    shot: s.id,
-                    distance_m: s.distance_m,
-                    azimuth_deg: s.azimuth_deg,
-                    inclination_deg: s.inclination_deg,
-                    scan_run: s.scan_run,
-                }),
-                (Some(from), None) => splays.entry(from).or_default().push(Splay {
-                    shot: s.id,
-                    distance_m: s.distance_m,
-                    azimuth_deg: s.azimuth_deg,
-                    inclination_deg: s.inclination_deg,
-                    scan_run: s.scan_run,
-                }),
+            let declination_deg = declinations.get(&s.trip).copied().unwrap_or(0.0);
+            let (from, to) = (name(s.from_station), name(s.to_station));
+            if trip.is_none_or(|t| t == s.trip) {
+                trip_stations.extend(from.iter().chain(to.iter()).cloned());
+            }
+            let splay = || Splay {
+                shot: s.id,
+                trip: s.trip,
+                distance_m: s.distance_m,
+                azimuth_deg: s.azimuth_deg,
+                inclination_deg: s.inclination_deg,
+                declination_deg,
+                scan_run: s.scan_run,
+            };
+            match (from, to) {
+                (Some(from), Some(to)) if from != to => {
+                    legs.push(LegObservation {
+                        from,
+                        to,
+                        reading: LegReading {
+                            distance_m: s.distance_m,
+                            azimuth_deg: s.azimuth_deg,
+                            inclination_deg: s.inclination_deg,
+                        },
+                        backsight: s.backsight,
+                        declination_deg,
+                    });
+                    leg_trips.push(s.trip);
+                }
+                (Some(from), Some(_)) => zero_shots.entry(from).or_default().push(splay()),
+                (Some(from), None) => splays.entry(from).or_default().push(splay()),
                 _ => {}
             }
         }
-        let origin = if stations.values().any(|n| n == "0") {
-            "0".to_string()
-        } else {
-            stations
-                .values()
-                .next()
-                .cloned()
-                .unwrap_or_else(|| "0".into())
-        };
-        let coordinates = adjust(&legs, &origin, declination_deg);
+        if trip.is_none() {
+            trip_stations.extend(stations.values().cloned());
+        }
+        let origin = origin
+            .map(str::to_string)
+            .or_else(|| stations.values().find(|n| *n == "0").cloned())
+            .or_else(|| stations.values().next().cloned())
+            .unwrap_or_else(|| "0".into());
+        let coordinates = adjust(&legs, &origin);
         Snapshot {
             trip,
-            declination_deg,
+            declination_deg: trip
+                .and_then(|t| declinations.get(&t).copied())
+                .unwrap_or(0.0),
+            declinations: declinations.clone(),
             stations,
+            trip_stations,
             splays,
             zero_shots,
             legs,
+            leg_trips,
             coordinates,
+            origin,
             last_shot,
         }
     }

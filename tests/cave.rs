@@ -1,0 +1,493 @@
+//! One cave, many trips, as a user meets it: station names belong to the
+//! cave, so a second trip continues the stations of the first; an older
+//! (v2) station log, whose trips kept their stations apart, is upgraded
+//! without joining names silently; checks of a trip look at the earlier
+//! turtles around it; a new logged trip starts where the caver says and
+//! names its new stations free in the cave.
+
+#![cfg(target_os = "linux")]
+
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use hedgehog::store::Store;
+use hedgehog::store::edit::Edit;
+use hedgehog::survey::snapshot::Snapshot;
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hedgehog-cave-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn hedgehog(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn text(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr)
+}
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(rel)
+}
+
+/// `hedgehog stations` as a map station → (east, north, up), and stderr.
+fn stations(db: &Path) -> (BTreeMap<String, [f64; 3]>, String) {
+    let out = hedgehog(&["stations", "--db", db.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out));
+    let mut m = BTreeMap::new();
+    for line in String::from_utf8_lossy(&out.stdout).lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let p = [f[2], f[3], f[4]].map(|v| v.parse::<f64>().unwrap());
+        assert!(
+            m.insert(f[1].to_string(), p).is_none(),
+            "station {} listed twice",
+            f[1]
+        );
+    }
+    (m, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn v2_log_is_upgraded_keeping_every_shot_and_names_are_not_joined_silently() {
+    let dir = temp("migrate");
+    let db = dir.join("v2.sqlite");
+    std::fs::copy(data("v2-three-trips.sqlite"), &db).unwrap();
+    // The v2 names of every shot's ends, by trip, before.
+    let before: Vec<(i64, Option<String>, Option<String>, Vec<u8>)> = {
+        let c = rusqlite::Connection::open(&db).unwrap();
+        let v: i32 = c
+            .query_row("PRAGMA user_version", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(v, 2, "the fixture is a v2 log");
+        let mut st = c
+            .prepare(
+                "SELECT s.trip_id, f.name, t.name, s.raw FROM shots s
+                 LEFT JOIN stations f ON f.id = s.from_station
+                 LEFT JOIN stations t ON t.id = s.to_station ORDER BY s.id",
+            )
+            .unwrap();
+        st.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)))
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap()
+    };
+    assert_eq!(before.len(), 708);
+    // Read-only opening refuses and says how to upgrade.
+    let e = Store::open_read_only(&db).err().unwrap();
+    assert!(e.to_string().contains("older"), "{e}");
+
+    // The first writer upgrades it and says what it renamed.
+    let out = hedgehog(&[
+        "station",
+        "--db",
+        db.to_str().unwrap(),
+        "--join",
+        "3@day 2",
+        "--into",
+        "3",
+    ]);
+    let said = text(&out);
+    assert!(out.status.success(), "{said}");
+    for (name, trip) in [
+        ("3", "day 2"),
+        ("0", "logged"),
+        ("1", "logged"),
+        ("2", "logged"),
+    ] {
+        assert!(
+            said.contains(&format!(
+                "station \"{name}\" of trip \"{trip}\" is now \"{name}@{trip}\""
+            )),
+            "{said}"
+        );
+    }
+    assert!(said.contains("joined into 3"), "{said}");
+
+    // Every shot is still there, raw bytes and all, each end under its
+    // v2 name (renamed in the later trips that reused it).
+    let c = rusqlite::Connection::open(&db).unwrap();
+    let v: i32 = c
+        .query_row("PRAGMA user_version", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(v, hedgehog::store::schema::VERSION);
+    let notes: i64 = c
+        .query_row("SELECT count(*) FROM migration_notes", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(notes, 4, "the notes are kept in the file");
+    drop(c);
+    let mut store = Store::open(&db).unwrap();
+    assert!(
+        store.migration_notes().is_empty(),
+        "a v3 file is not migrated again"
+    );
+    let trips: BTreeMap<i64, String> = store
+        .trips()
+        .unwrap()
+        .into_iter()
+        .map(|t| (t.id.0, t.details.name))
+        .collect();
+    let names: BTreeMap<_, _> = store.cave_station_names().unwrap().into_iter().collect();
+    let rows = store.all_shots().unwrap();
+    assert_eq!(rows.len(), before.len());
+    // Day 1 keeps its names; day 2's 3 became "3@day 2" and was joined
+    // back into 3 above; the logged trip's 0, 1, 2 are "…@logged".
+    let v3_name = |trip: i64, v2: &Option<String>| -> Option<String> {
+        v2.as_ref()
+            .map(|n| match (trips[&trip].as_str(), n.as_str()) {
+                ("logged", "0" | "1" | "2") => format!("{n}@logged"),
+                _ => n.clone(),
+            })
+    };
+    for (r, (trip, from, to, raw)) in rows.iter().zip(&before) {
+        assert_eq!(&r.raw, raw);
+        assert_eq!(r.trip.0, *trip);
+        let name = |id: Option<hedgehog::store::StationId>| id.map(|i| names[&i].clone());
+        assert_eq!(
+            name(r.from_station),
+            v3_name(*trip, from),
+            "shot {}",
+            r.id.0
+        );
+        assert_eq!(name(r.to_station), v3_name(*trip, to), "shot {}", r.id.0);
+    }
+    // The logged trip still stands where it stood, under its new name.
+    let logged = store.trip_by_name("logged").unwrap().unwrap();
+    let cur = store.current_station(logged.id).unwrap().unwrap();
+    assert_eq!(store.station_name(cur).unwrap(), "2@logged");
+
+    // Day 2 joined at 3 continues day 1: 3 legs of 4 m east, then 3 m
+    // north. Before the join (undone here) it was a piece of its own.
+    let (pos, err) = stations(&db);
+    assert!(!err.contains("4, 5") && !err.contains("3@day 2"), "{err}");
+    let p5 = pos["5"];
+    // Day 1 has 2° declination, day 2 2.5°: turn the ideal vectors.
+    let rot = |v: [f64; 2], d: f64| {
+        let (s, c) = d.to_radians().sin_cos();
+        [v[0] * c + v[1] * s, -v[0] * s + v[1] * c]
+    };
+    let a = rot([12.0, 0.0], 2.0);
+    let b = rot([0.0, 6.0 * 5.0_f64.to_radians().cos()], 2.5);
+    assert!(
+        (p5[0] - (a[0] + b[0])).abs() < 1e-3 && (p5[1] - (a[1] + b[1])).abs() < 1e-3,
+        "5 at {p5:?}, want {:?}",
+        [a[0] + b[0], a[1] + b[1]]
+    );
+    let join = {
+        let c = rusqlite::Connection::open(&db).unwrap();
+        c.query_row(
+            "SELECT max(id) FROM edits WHERE kind = 'join_stations'",
+            [],
+            |r| r.get::<_, i64>(0),
+        )
+        .unwrap()
+    };
+    store.undo(hedgehog::store::edit::EditId(join)).unwrap();
+    let (_, err) = stations(&db);
+    assert!(
+        err.contains("not connected to the origin") && err.contains("3@day 2"),
+        "undone, day 2 is apart again: {err}"
+    );
+}
+
+/// ferenc's PMLS table split into two trips at a station of its
+/// centreline: trip 2 has its own `main.csv` row, a declination 3° more
+/// (its azimuths read 3° less, so the cave is the same), and continues
+/// from stations of trip 1. Returns the two-trip main.csv and ferenc's.
+fn ferenc_in_two_trips(dir: &Path) -> Option<(PathBuf, PathBuf)> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pmls-ferenc");
+    if !src.exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI has ../shared/data/pmls-ferenc"
+        );
+        eprintln!("../shared/data/pmls-ferenc not beside the clone: skipped");
+        return None;
+    }
+    let table = std::fs::read_to_string(src.join("1.csv")).unwrap();
+    let rows: Vec<Vec<String>> = table
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split('|').map(str::to_string).collect())
+        .collect();
+    // The centreline, walked from 0: the first half of the stations
+    // reached is trip 1's.
+    let mut graph: BTreeMap<&str, BTreeSet<&str>> = BTreeMap::new();
+    for r in &rows {
+        if !r[3].is_empty() && r[3] != r[2] {
+            graph.entry(&r[2]).or_default().insert(&r[3]);
+            graph.entry(&r[3]).or_default().insert(&r[2]);
+        }
+    }
+    let mut order = Vec::new();
+    let mut seen = BTreeSet::from(["0"]);
+    let mut queue = VecDeque::from(["0"]);
+    while let Some(s) = queue.pop_front() {
+        order.push(s);
+        for n in graph.get(s).into_iter().flatten() {
+            if seen.insert(*n) {
+                queue.push_back(*n);
+            }
+        }
+    }
+    let first: BTreeSet<&str> = order[..order.len() / 2].iter().copied().collect();
+    let (mut one, mut two) = (String::new(), String::new());
+    for r in &rows {
+        let in_first =
+            first.contains(r[2].as_str()) && (r[3].is_empty() || first.contains(r[3].as_str()));
+        if in_first {
+            one.push_str(&format!("1|{}\n", r[1..].join("|")));
+        } else {
+            let az: f64 = r[5].parse().unwrap();
+            let mut f = r.clone();
+            f[0] = "2".into();
+            f[5] = format!("{:.9}", (az - 3.0).rem_euclid(360.0));
+            two.push_str(&format!("{}\n", f.join("|")));
+        }
+    }
+    assert!(!one.is_empty() && !two.is_empty());
+    std::fs::write(dir.join("1.csv"), one).unwrap();
+    std::fs::write(dir.join("2.csv"), two).unwrap();
+    std::fs::write(
+        dir.join("main.csv"),
+        "id|name|day|team|comment|declination|init_station\n\
+         1|ferenc day 1|1900.01.01|||0.0|0\n\
+         2|ferenc day 2|1900.01.02|||3.0|\n",
+    )
+    .unwrap();
+    Some((dir.join("main.csv"), src.join("main.csv")))
+}
+
+#[test]
+fn a_survey_of_two_trips_is_one_cave_placed_and_checked_as_one() {
+    let dir = temp("ferenc2");
+    let Some((two, one)) = ferenc_in_two_trips(&dir) else {
+        return;
+    };
+    let db1 = dir.join("one.sqlite");
+    let db2 = dir.join("two.sqlite");
+    for (db, main) in [(&db1, &one), (&db2, &two)] {
+        let out = hedgehog(&[
+            "import",
+            "--db",
+            db.to_str().unwrap(),
+            "--format",
+            "pmls",
+            main.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{}", text(&out));
+    }
+    // Placed as one connected network, where ferenc as one trip places
+    // every station (to 1 mm, the declinations accounted for).
+    let (p1, _) = stations(&db1);
+    let (p2, err) = stations(&db2);
+    assert!(!err.contains("not connected"), "{err}");
+    assert_eq!(p1.keys().collect::<Vec<_>>(), p2.keys().collect::<Vec<_>>());
+    for (name, a) in &p1 {
+        let b = p2[name];
+        let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+        assert!(d < 1e-3, "station {name}: {a:?} as one trip, {b:?} as two");
+    }
+    // Day 2's check takes in day 1's turtles beside it.
+    let db = db2.to_str().unwrap();
+    let out = hedgehog(&["check", "--db", db, "--trip", "ferenc day 2", "--json"]);
+    let json = String::from_utf8_lossy(&out.stdout).into_owned();
+    let summary: serde_json::Value =
+        serde_json::from_str(json.lines().last().expect("a summary")).unwrap();
+    let others = summary["stations_of_other_trips"].as_array().unwrap();
+    assert!(
+        !others.is_empty(),
+        "day 1's turtles around day 2 are in scope: {summary}"
+    );
+    let store = Store::open_read_only(&db2).unwrap();
+    let day1 = store.trip_by_name("ferenc day 1").unwrap().unwrap();
+    let mut store = store;
+    let day1_stations: BTreeSet<String> = store
+        .station_names(day1.id)
+        .unwrap()
+        .into_iter()
+        .map(|(_, n)| n)
+        .collect();
+    assert!(
+        others
+            .iter()
+            .all(|s| day1_stations.contains(s.as_str().unwrap())),
+        "{others:?}"
+    );
+    // The whole cave: ferenc's 38 turtles, one piece, no alarm.
+    let out = hedgehog(&["check", "--db", db, "--all", "--json"]);
+    let json = String::from_utf8_lossy(&out.stdout).into_owned();
+    let summary: serde_json::Value =
+        serde_json::from_str(json.lines().last().expect("a summary")).unwrap();
+    assert_eq!(summary["turtles"], 38, "{summary}");
+    assert_eq!(summary["overlap_components"], 1, "{summary}");
+    assert_eq!(summary["counts"]["isolated"], 0, "{summary}");
+    assert_eq!(summary["counts"]["split"], 0, "{summary}");
+    assert!(out.status.success(), "no alarm: exit {:?}", out.status);
+    // A station shot from on both days has one turtle: its splays from
+    // both trips.
+    let snap = Snapshot::load_cave(&mut store).unwrap();
+    let both: Vec<_> = snap
+        .splays
+        .iter()
+        .filter(|(_, v)| {
+            v.iter().map(|s| s.trip).collect::<BTreeSet<_>>().len() > 1
+                || v.iter().any(|s| s.trip != day1.id)
+        })
+        .collect();
+    assert!(!both.is_empty());
+}
+
+#[test]
+fn importing_a_main_csv_is_all_its_trips_or_none() {
+    let dir = temp("atomic");
+    let db = dir.join("log.sqlite");
+    let survey = data("v2-two-trip-survey/main.csv");
+    let out = hedgehog(&[
+        "import",
+        "--db",
+        db.to_str().unwrap(),
+        "--format",
+        "pmls",
+        survey.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    // A second survey whose first trip is new but whose second trip's name
+    // is taken: refused whole.
+    let other = dir.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(
+        other.join("main.csv"),
+        "id|name|day|team|comment|declination|init_station\n1|day 3|2026.01.12|||0|5\n2|day 2|2026.01.13|||0|5\n",
+    )
+    .unwrap();
+    std::fs::write(other.join("1.csv"), "1|1|5|6|2.000|10.00|0.00\n").unwrap();
+    std::fs::write(other.join("2.csv"), "2|1|6|7|2.000|10.00|0.00\n").unwrap();
+    let out = hedgehog(&[
+        "import",
+        "--db",
+        db.to_str().unwrap(),
+        "--format",
+        "pmls",
+        other.join("main.csv").to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(text(&out).contains("day 2"), "{}", text(&out));
+    let store = Store::open_read_only(&db).unwrap();
+    assert!(
+        store.trip_by_name("day 3").unwrap().is_none(),
+        "nothing stored"
+    );
+    assert_eq!(store.all_shots().unwrap().len(), 99);
+    // The cave's origin is the first trip's init_station; day 2 starts at 3.
+    assert_eq!(store.cave_origin().unwrap().as_deref(), Some("0"));
+    let mut store = store;
+    let day2 = store.trip_by_name("day 2").unwrap().unwrap();
+    let cur = store.current_station(day2.id).unwrap().unwrap();
+    assert_eq!(store.station_name(cur).unwrap(), "3");
+}
+
+#[test]
+fn a_new_trip_logged_from_an_earlier_station_names_its_stations_free_in_the_cave() {
+    let dir = temp("log");
+    let db = dir.join("log.sqlite");
+    let survey = data("v2-two-trip-survey/main.csv");
+    let out = hedgehog(&[
+        "import",
+        "--db",
+        db.to_str().unwrap(),
+        "--format",
+        "pmls",
+        survey.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    // Day 3 plays the same survey from a simulated DistoX2, starting at
+    // day 1's station 3: its legs go on from 3, its new stations are not
+    // called 1, 2, … again.
+    let child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args([
+            "log",
+            "--sim",
+            survey.to_str().unwrap(),
+            "--speed",
+            "400",
+            "--quiet",
+            "--db",
+            db.to_str().unwrap(),
+            "--trip",
+            "day 3",
+            "--start",
+            "3",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The simulated device stays on once it has played the survey: stop
+    // the logger when every shot is in and the legs are decided (or when
+    // the log stops growing).
+    let day3_done = || -> (usize, usize) {
+        let Ok(s) = Store::open_read_only(&db) else {
+            return (0, 0);
+        };
+        let Ok(Some(t)) = s.trip_by_name("day 3") else {
+            return (0, 0);
+        };
+        let rows: Vec<_> = s
+            .all_shots()
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|r| r.trip == t.id)
+            .collect();
+        (
+            rows.len(),
+            rows.iter().filter(|r| r.to_station.is_some()).count(),
+        )
+    };
+    let mut last = (0, 0);
+    let mut moved = std::time::Instant::now();
+    while last != (99, 15) && moved.elapsed() < std::time::Duration::from_secs(30) {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        let now = day3_done();
+        if now != last {
+            last = now;
+            moved = std::time::Instant::now();
+        }
+    }
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    )
+    .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    assert_eq!(last, (99, 15), "every shot in, 5 legs of 3 shots");
+    let mut store = Store::open_read_only(&db).unwrap();
+    let day3 = store.trip_by_name("day 3").unwrap().unwrap();
+    let names: BTreeSet<String> = store
+        .station_names(day3.id)
+        .unwrap()
+        .into_iter()
+        .map(|(_, n)| n)
+        .collect();
+    assert!(names.contains("3"), "{names:?}");
+    for old in ["0", "1", "2", "4", "5"] {
+        assert!(!names.contains(old), "day 3 reused {old}: {names:?}");
+    }
+    let new: Vec<&String> = names.iter().filter(|n| *n != "3").collect();
+    assert!(new.len() >= 3, "day 3 made its own stations: {names:?}");
+    // And it hangs off the cave: placed, not at the origin apart.
+    let (pos, err) = stations(&db);
+    assert!(!err.contains("not connected"), "{err}");
+    for n in new {
+        assert!(pos.contains_key(n.as_str()), "{n} placed");
+    }
+}
