@@ -1,8 +1,12 @@
 //! Import of existing surveys into the station log: PMLS CSV (`main.csv`
 //! and its survey files, one trip per survey, declination from `main.csv`),
 //! TopoDroid CSV exports and PocketTopo text exports. Station names are kept
-//! as they are (case-sensitive); each shot keeps its source line as its raw
-//! record, so nothing of the original is lost.
+//! as they are (case-sensitive) and are the cave's: a trip that names `4`
+//! continues the `4` of any trip already in the log, as PMLS reads every
+//! trip of a `main.csv` into one namespace. A file's trips are stored in
+//! one transaction (all or none); its first trip's `init_station` becomes
+//! the origin of a cave that was empty. Each shot keeps its source line as
+//! its raw record, so nothing of the original is lost.
 //!
 //! The file readers live in `distox_sim::survey`, because the simulator
 //! plays the same files as packet streams and must not depend on the app.
