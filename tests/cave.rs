@@ -12,7 +12,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use hedgehog::store::Store;
-use hedgehog::store::edit::Edit;
 use hedgehog::survey::snapshot::Snapshot;
 
 fn temp(name: &str) -> PathBuf {
