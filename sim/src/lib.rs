@@ -6,13 +6,15 @@
 //!
 //! - [`device`]: the device model (queue, sequence bit, resends, memory map,
 //!   commands), sans-I/O.
-//! - [`scenario`]: what the device measures; [`survey`] reads PMLS and
-//!   TopoDroid shot tables; [`synthetic`] builds a cave with known walls.
+//! - [`scenario`]: what the device measures; [`survey`] reads PMLS,
+//!   TopoDroid and PocketTopo shot tables, [`polygon`] Polygon `.cave`
+//!   centrelines; [`synthetic`] builds a cave with known walls.
 
 pub mod bric;
 pub mod device;
 pub mod duplex;
 pub mod dxlog;
+pub mod polygon;
 pub mod record;
 pub mod run;
 pub mod scenario;

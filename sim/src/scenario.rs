@@ -25,6 +25,12 @@ pub struct ScenarioShot {
 }
 
 impl ScenarioShot {
+    /// A leg (aimed at a station, possibly its own `from` for a zero-shot),
+    /// not a splay.
+    pub fn is_leg(&self) -> bool {
+        self.to.is_some()
+    }
+
     /// A splay from `from`.
     pub fn splay(from: &str, distance_m: f64, azimuth_deg: f64, inclination_deg: f64) -> Self {
         ScenarioShot {

@@ -1,52 +1,262 @@
-//! Survey files turned into the shots a device would have sent: PMLS input
-//! (`main.csv` plus one `<id>.csv` per trip, `|`-separated, the TopoDroid
-//! shots-table layout) and TopoDroid's CSV export.
+//! Survey files turned into the shots a device would have sent, with what
+//! each file says about its trips and shots beyond the reading: PMLS input
+//! (`main.csv` plus one `<id>.csv` per trip), TopoDroid's CSV export,
+//! PocketTopo's text export and, in [`crate::polygon`], Polygon `.cave`
+//! centrelines.
 //!
 //! One scenario shot per row, in file order: legs appear as the shots the
 //! surveyor took, exactly as the table holds them. Values are the readings
-//! as taken; the declination in `main.csv` is kept on the trip and applied
-//! only when positions are computed, never here. Errors name the file, the
-//! line and what is wrong.
+//! as taken; a trip's declination is kept on the trip and applied only when
+//! positions are computed, never here. Errors name the file, the line and
+//! what is wrong.
+//!
+//! What this module does not do: it stores nothing, joins nothing across
+//! trips (station names are returned as written; a later trip that shoots
+//! from `4` means station `4` of the survey, which is the importer's to
+//! resolve) and computes no coordinates.
+//!
+//! # What a reader returns
+//!
+//! A [`Survey`]: its [`Trip`]s, and three lists in step, one entry per shot:
+//! [`Survey::shots`] (the reading, with the index of its trip),
+//! [`Survey::details`] (what the file says besides the reading:
+//! [`ShotDetails`]) and [`Survey::sources`] (file, line, the line's text).
+//! [`Survey::records`] walks the three together. A shot is a leg when its
+//! `to` is set, a splay when it is not ([`ScenarioShot::is_leg`]).
+//!
+//! # PMLS input
+//!
+//! `main.csv`: a header line (its first field `id`), then one trip a line,
+//! `|`-separated: `id|name|day|team|comment|declination|init_station`. The
+//! trip's shots are in `<id>.csv` beside it. PMLS itself needs only the id
+//! and reads the declination when there are 6 fields or more, so rows with
+//! fewer fields read with the rest empty (declination 0), and fields after
+//! the seventh (a `SELECT * FROM surveys` of TopoDroid's database has up to
+//! twelve) are ignored. `init_station`, when set, is the station at the
+//! origin.
+//!
+//! `<id>.csv` has no header. Each line has 7 or more `|`-separated fields;
+//! as in PMLS (pmls4matlab's `getrays.m`), fields 3–7 are from, to
+//! (empty for a splay), distance in metres, azimuth and inclination in
+//! degrees, and nothing else is needed. Field 1 is the survey id (PMLS
+//! does not compare it with the file's name, and neither does this
+//! reader) and field 2 the shot id, kept as [`ShotDetails::shot_id`]. The files PMLS
+//! gets are mostly `SELECT * FROM shots` of TopoDroid's SQLite database,
+//! whose columns after those seven changed as TopoDroid grew. The layouts
+//! accepted, by field count (sources: TopoDroid's `DataHelper.java`, the
+//! `create table shots` statement and the `ALTER TABLE shots` upgrades, in
+//! the TopoDroid repository and the old branches kept in the TopoLinux
+//! repository; the 15- and 16-field files in pmls4matlab's `testdata/legeny`,
+//! the 17-field ones in `testdata/speizi`):
+//!
+//! | fields | columns after `surveyId|id|from|to|distance|bearing|clino` | where it comes from |
+//! |---|---|---|
+//! | 7 | none | PMLS's documented minimum |
+//! | 12 | `roll|extend|flag|status|comment` | TopoDroid database versions up to 10 |
+//! | 13 | `roll|extend|flag|leg|status|comment` | versions 11 and 12 |
+//! | 15 | `roll|acceleration|magnetic|dip|extend|flag|leg|status` | the 16-field layout with its last (comment) column missing, as in pmls4matlab's test data |
+//! | 16 | `roll|acceleration|magnetic|dip|extend|flag|leg|status|comment` | versions 13 to 21 |
+//! | 17 | `roll|acceleration|magnetic|dip|extend|flag|leg|status|comment|type` | version 22 on |
+//! | 18 or more | the 17 above, then newer columns (`millis`, `color`, `stretch`, `address`, raw G and M, …) | newer TopoDroid; the extra fields stay in the raw line only |
+//! | 8–11, 14 | field 8 is `roll` in every TopoDroid layout; the others cannot be told apart and stay in the raw line | |
+//!
+//! The TopoDroid columns are read leniently, as PMLS ignores them: an
+//! empty or non-numeric value is `None` (the raw line still holds it). A
+//! comment holding a `|` shifts the fields after it; nothing can tell that
+//! apart from another layout. TopoDroid's `status` 1 means deleted: such a
+//! shot is read with [`ShotDetails::deleted`] set, and stays in the list
+//! (the importer stores it deleted, reversibly). The simulated device plays
+//! deleted shots too: the device took them; TopoDroid deleted them
+//! afterwards.
+//!
+//! # TopoDroid CSV and PocketTopo text
+//!
+//! See [`read_topodroid_csv`] and [`read_pockettopo_txt`].
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::scenario::ScenarioShot;
 
-/// A trip as `main.csv` describes it.
+/// A station whose coordinates the file gives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixedPoint {
+    /// The station.
+    pub station: String,
+    /// Easting in metres, as written.
+    pub east_m: f64,
+    /// Northing in metres, as written.
+    pub north_m: f64,
+    /// Altitude in metres, as written.
+    pub up_m: f64,
+    /// The 1-based line of the coordinates, in the trip's file.
+    pub line: usize,
+}
+
+/// A trip as its file describes it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trip {
-    /// The trip id (the `<id>.csv` file).
+    /// The trip id: PMLS's `<id>` (the `<id>.csv` file), the 1-based
+    /// position of the trip in a Polygon, PocketTopo or TopoDroid file.
     pub id: String,
     /// Its name.
     pub name: String,
-    /// Date as written.
+    /// Date as written (PMLS, TopoDroid, PocketTopo) or as `YYYY.MM.DD`
+    /// (Polygon, whose files hold a day count).
     pub day: String,
-    /// Team as written.
+    /// Team as written (Polygon: the club, then the members with their
+    /// roles in parentheses).
     pub team: String,
     /// Comment.
     pub comment: String,
     /// Magnetic declination in degrees (not applied to the shots).
     pub declination_deg: f64,
-    /// The station at the origin.
+    /// PMLS: the station at the origin, when set. Polygon: the fixed
+    /// point's station, when there is one. TopoDroid CSV and PocketTopo:
+    /// the first station shot from.
     pub init_station: String,
+    /// A station of the trip with known coordinates (Polygon's `Fix
+    /// point:`), when the file gives one.
+    pub fixed: Option<FixedPoint>,
+    /// Instruments as the file lists them (Polygon), else empty.
+    pub instruments: String,
 }
+
+impl Trip {
+    pub(crate) fn new(id: impl Into<String>, name: impl Into<String>) -> Trip {
+        Trip {
+            id: id.into(),
+            name: name.into(),
+            day: String::new(),
+            team: String::new(),
+            comment: String::new(),
+            declination_deg: 0.0,
+            init_station: String::new(),
+            fixed: None,
+            instruments: String::new(),
+        }
+    }
+}
+
+/// What a file says about a shot besides its reading.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ShotDetails {
+    /// How many `|`-separated fields the PMLS line had (0 for other
+    /// formats): tells which layout the fields below were read in.
+    pub fields: usize,
+    /// The file's own id for the shot (PMLS field 2), as written.
+    pub shot_id: Option<String>,
+    /// Roll in degrees, when the file gives it (it is also the scenario
+    /// shot's `roll_deg`, which is 0 when unknown).
+    pub roll_deg: Option<f64>,
+    /// TopoDroid's `acceleration` (the G magnitude, device units).
+    pub acceleration: Option<f64>,
+    /// TopoDroid's `magnetic` (the M magnitude, device units).
+    pub magnetic: Option<f64>,
+    /// Magnetic dip in degrees.
+    pub dip_deg: Option<f64>,
+    /// TopoDroid's `extend` (-1 left, 0 vertical, 1 right, 2 ignore, …).
+    pub extend: Option<i64>,
+    /// TopoDroid's `flag` (0 none, 1 surface, 2 duplicate, …).
+    pub flag: Option<i64>,
+    /// TopoDroid's `leg` (the block type: 0 normal, 1 extra leg shot, …).
+    pub leg: Option<i64>,
+    /// TopoDroid's `status` (0 normal, 1 deleted, 2 overshoot, 3 check,
+    /// 4 blunder).
+    pub status: Option<i64>,
+    /// TopoDroid's `type` (0 DistoX, 1 manual, -1 DistoX backshot).
+    pub shot_type: Option<i64>,
+    /// The shot's comment (TopoDroid's `comment`, Polygon's `Note`), else
+    /// empty.
+    pub comment: String,
+    /// Polygon's `Label` column, else empty.
+    pub label: String,
+    /// Polygon's `Left Right Up Down` at the leg's end, in metres.
+    pub lrud_m: Option<[f64; 4]>,
+    /// Deleted in the source (TopoDroid status 1). The shot is still in
+    /// the survey: the importer stores it deleted.
+    pub deleted: bool,
+}
+
+/// Where a shot came from.
+pub type Source = (PathBuf, usize, String);
 
 /// A survey read from a file.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Survey {
     /// Trips (one for a TopoDroid CSV).
     pub trips: Vec<Trip>,
-    /// Every shot, in file order, with the trip index it belongs to.
+    /// Every shot, in file order, with the trip index it belongs to. Shots
+    /// deleted in the source are here too ([`ShotDetails::deleted`]).
     pub shots: Vec<(usize, ScenarioShot)>,
-    /// For each shot, where it came from: file, 1-based line, the line's text.
-    pub sources: Vec<(PathBuf, usize, String)>,
+    /// For each shot, what the file says besides the reading.
+    pub details: Vec<ShotDetails>,
+    /// For each shot, where it came from: file, 1-based line, the line's
+    /// text (decoded to UTF-8, without its line end).
+    pub sources: Vec<Source>,
+}
+
+/// One shot of a survey with everything known about it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShotRecord<'a> {
+    /// Index of its trip in [`Survey::trips`].
+    pub trip_index: usize,
+    /// Its trip.
+    pub trip: &'a Trip,
+    /// The reading.
+    pub shot: &'a ScenarioShot,
+    /// The rest.
+    pub details: &'a ShotDetails,
+    /// File, 1-based line, text.
+    pub source: &'a Source,
 }
 
 impl Survey {
-    /// The shots alone, in order.
+    /// The shots alone, in order, deleted ones included (a device took
+    /// them).
     pub fn scenario(&self) -> Vec<ScenarioShot> {
         self.shots.iter().map(|(_, s)| s.clone()).collect()
+    }
+
+    /// Every shot with its trip, details and source, in order.
+    pub fn records(&self) -> impl Iterator<Item = ShotRecord<'_>> + '_ {
+        self.shots
+            .iter()
+            .zip(&self.details)
+            .zip(&self.sources)
+            .filter_map(|(((t, shot), details), source)| {
+                Some(ShotRecord {
+                    trip_index: *t,
+                    trip: self.trips.get(*t)?,
+                    shot,
+                    details,
+                    source,
+                })
+            })
+    }
+
+    /// Appends another survey's trips and shots after these (for example
+    /// PMLS hedgehogs after the Polygon centreline they hang off), so the
+    /// result reads as one survey; trip indices of `other` are shifted.
+    pub fn extend(&mut self, other: Survey) {
+        let base = self.trips.len();
+        self.trips.extend(other.trips);
+        self.shots
+            .extend(other.shots.into_iter().map(|(t, s)| (t + base, s)));
+        self.details.extend(other.details);
+        self.sources.extend(other.sources);
+    }
+
+    pub(crate) fn push(
+        &mut self,
+        trip: usize,
+        shot: ScenarioShot,
+        details: ShotDetails,
+        source: Source,
+    ) {
+        self.shots.push((trip, shot));
+        self.details.push(details);
+        self.sources.push(source);
     }
 }
 
@@ -71,7 +281,7 @@ impl fmt::Display for SurveyError {
     }
 }
 
-fn err(path: &Path, line: usize, message: impl Into<String>) -> SurveyError {
+pub(crate) fn err(path: &Path, line: usize, message: impl Into<String>) -> SurveyError {
     SurveyError {
         path: path.to_path_buf(),
         line,
@@ -79,8 +289,11 @@ fn err(path: &Path, line: usize, message: impl Into<String>) -> SurveyError {
     }
 }
 
-fn read(path: &Path) -> Result<String, SurveyError> {
-    let bytes = std::fs::read(path).map_err(|e| err(path, 0, format!("cannot read: {e}")))?;
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, SurveyError> {
+    std::fs::read(path).map_err(|e| err(path, 0, format!("cannot read: {e}")))
+}
+
+fn utf8(path: &Path, bytes: Vec<u8>) -> Result<String, SurveyError> {
     String::from_utf8(bytes).map_err(|e| {
         let text = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = text.iter().filter(|b| **b == b'\n').count() + 1;
@@ -88,7 +301,16 @@ fn read(path: &Path) -> Result<String, SurveyError> {
     })
 }
 
-fn number(path: &Path, line: usize, field: &str, text: &str) -> Result<f64, SurveyError> {
+fn read(path: &Path) -> Result<String, SurveyError> {
+    utf8(path, read_bytes(path)?)
+}
+
+pub(crate) fn number(
+    path: &Path,
+    line: usize,
+    field: &str,
+    text: &str,
+) -> Result<f64, SurveyError> {
     let v: f64 = text
         .trim()
         .parse()
@@ -99,7 +321,22 @@ fn number(path: &Path, line: usize, field: &str, text: &str) -> Result<f64, Surv
     Ok(v)
 }
 
-fn check_shot(path: &Path, line: usize, s: &ScenarioShot) -> Result<(), SurveyError> {
+/// A PMLS field that must be a number: the message names the field's
+/// position too.
+fn pmls_number(
+    path: &Path,
+    line: usize,
+    name: &str,
+    k: usize,
+    text: &str,
+) -> Result<f64, SurveyError> {
+    number(path, line, name, text).map_err(|e| SurveyError {
+        message: format!("{} (field {k})", e.message),
+        ..e
+    })
+}
+
+pub(crate) fn check_shot(path: &Path, line: usize, s: &ScenarioShot) -> Result<(), SurveyError> {
     if s.distance_m < 0.0 {
         return Err(err(
             path,
@@ -130,10 +367,16 @@ fn check_shot(path: &Path, line: usize, s: &ScenarioShot) -> Result<(), SurveyEr
     Ok(())
 }
 
-/// Reads any supported survey file: a PMLS `main.csv` (or a `|`-separated
-/// shots table beside one), or a TopoDroid CSV export.
+/// Reads any supported survey file: a Polygon `.cave` (by its extension or
+/// its first line), a PMLS `main.csv` (or a `|`-separated table whose
+/// header starts `id|`), a PocketTopo text export, or a TopoDroid CSV
+/// export. `hedgehog sim --survey` plays what this reads.
 pub fn read_survey(path: &Path) -> Result<Survey, SurveyError> {
-    let text = read(path)?;
+    let bytes = read_bytes(path)?;
+    if crate::polygon::looks_like_polygon(path, &bytes) {
+        return crate::polygon::parse_polygon(path, &bytes);
+    }
+    let text = utf8(path, bytes)?;
     let first = text
         .lines()
         .find(|l| !l.trim().is_empty() && !l.starts_with('#'))
@@ -183,19 +426,12 @@ pub fn read_pockettopo_txt(path: &Path) -> Result<Survey, SurveyError> {
             "TRIP" => {
                 section = "trip";
                 let k = survey.trips.len() + 1;
-                survey.trips.push(Trip {
-                    id: k.to_string(),
-                    name: if k == 1 {
-                        stem.clone()
-                    } else {
-                        format!("{stem} {k}")
-                    },
-                    day: String::new(),
-                    team: String::new(),
-                    comment: String::new(),
-                    declination_deg: 0.0,
-                    init_station: String::new(),
-                });
+                let name = if k == 1 {
+                    stem.clone()
+                } else {
+                    format!("{stem} {k}")
+                };
+                survey.trips.push(Trip::new(k.to_string(), name));
                 continue;
             }
             _ => {}
@@ -241,10 +477,12 @@ pub fn read_pockettopo_txt(path: &Path) -> Result<Survey, SurveyError> {
                 if survey.trips[k].init_station.is_empty() {
                     survey.trips[k].init_station = shot.from.clone();
                 }
-                survey.shots.push((k, shot));
-                survey
-                    .sources
-                    .push((path.to_path_buf(), n, line.to_string()));
+                survey.push(
+                    k,
+                    shot,
+                    ShotDetails::default(),
+                    (path.to_path_buf(), n, line.to_string()),
+                );
             }
             _ => {}
         }
@@ -259,12 +497,40 @@ pub fn read_pockettopo_txt(path: &Path) -> Result<Survey, SurveyError> {
     Ok(survey)
 }
 
-/// Reads PMLS input: `main.csv` (`id|name|day|team|comment|declination|init_station`)
-/// and, beside it, one `<id>.csv` per trip (`surveyId|shotId|from|to|dist|azimuth|clino`).
+/// Reads PMLS input: `main.csv` and, beside it, the `<id>.csv` of each of
+/// its trips, in the layouts the module docs list.
 pub fn read_pmls(main_csv: &Path) -> Result<Survey, SurveyError> {
     let text = read(main_csv)?;
     let dir = main_csv.parent().unwrap_or(Path::new("."));
+    let trips = parse_main_csv(main_csv, &text)?;
     let mut survey = Survey::default();
+    for (trip, n) in trips {
+        let path = dir.join(format!("{}.csv", trip.id));
+        let text = match std::fs::read(&path) {
+            Ok(b) => utf8(&path, b)?,
+            Err(e) => {
+                return Err(err(
+                    main_csv,
+                    n,
+                    format!(
+                        "trip {:?}: cannot read its shots file {}: {e}",
+                        trip.id,
+                        path.display()
+                    ),
+                ));
+            }
+        };
+        let t = survey.trips.len();
+        survey.trips.push(trip);
+        parse_trip_lines(&path, &text, t, &mut survey)?;
+    }
+    Ok(survey)
+}
+
+/// Reads the text of a PMLS `main.csv`: its trips, each with the 1-based
+/// line it is on. `path` is only for error messages.
+pub fn parse_main_csv(path: &Path, text: &str) -> Result<Vec<(Trip, usize)>, SurveyError> {
+    let mut trips = Vec::new();
     let mut header_seen = false;
     for (i, line) in text.lines().enumerate() {
         let n = i + 1;
@@ -274,9 +540,9 @@ pub fn read_pmls(main_csv: &Path) -> Result<Survey, SurveyError> {
         }
         let f: Vec<&str> = line.split('|').collect();
         if !header_seen {
-            if f.first() != Some(&"id") || f.len() < 7 {
+            if f.first().map(|s| s.trim()) != Some("id") {
                 return Err(err(
-                    main_csv,
+                    path,
                     n,
                     "expected the header id|name|day|team|comment|declination|init_station",
                 ));
@@ -284,66 +550,142 @@ pub fn read_pmls(main_csv: &Path) -> Result<Survey, SurveyError> {
             header_seen = true;
             continue;
         }
-        if f.len() != 7 {
+        let field = |k: usize| f.get(k).map(|s| s.to_string()).unwrap_or_default();
+        let id = field(0);
+        if id.trim().is_empty() {
+            return Err(err(path, n, "empty trip id (field 1)"));
+        }
+        if id.contains(['/', '\\']) || id == "." || id == ".." {
             return Err(err(
-                main_csv,
+                path,
                 n,
-                format!("expected 7 |-separated fields, found {}", f.len()),
+                format!("trip id {id:?} is not a file name (field 1)"),
             ));
         }
-        survey.trips.push(Trip {
-            id: f[0].to_string(),
-            name: f[1].to_string(),
-            day: f[2].to_string(),
-            team: f[3].to_string(),
-            comment: f[4].to_string(),
-            declination_deg: number(main_csv, n, "declination", f[5])?,
-            init_station: f[6].to_string(),
-        });
+        let declination_deg = match f.get(5).map(|s| s.trim()) {
+            None | Some("") => 0.0,
+            Some(d) => pmls_number(path, n, "declination", 6, d)?,
+        };
+        let mut trip = Trip::new(id, field(1));
+        trip.day = field(2);
+        trip.team = field(3);
+        trip.comment = field(4);
+        trip.declination_deg = declination_deg;
+        trip.init_station = field(6).trim().to_string();
+        trips.push((trip, n));
     }
     if !header_seen {
-        return Err(err(main_csv, 0, "empty file: no header"));
+        return Err(err(path, 0, "empty file: no header"));
     }
-    for (t, trip) in survey.trips.iter().enumerate() {
-        let path = dir.join(format!("{}.csv", trip.id));
-        let text = read(&path)?;
-        for (i, line) in text.lines().enumerate() {
-            let n = i + 1;
-            let line = line.trim_end_matches('\r');
-            if line.trim().is_empty() {
-                continue;
-            }
-            let f: Vec<&str> = line.split('|').collect();
-            if f.len() != 7 {
-                return Err(err(
-                    &path,
-                    n,
-                    format!("expected 7 |-separated fields, found {}", f.len()),
-                ));
-            }
-            if f[0] != trip.id {
-                return Err(err(
-                    &path,
-                    n,
-                    format!("survey id {:?} does not match trip {:?}", f[0], trip.id),
-                ));
-            }
-            let to = (!f[3].is_empty()).then(|| f[3].to_string());
-            let shot = ScenarioShot {
-                from: f[2].to_string(),
-                to,
-                distance_m: number(&path, n, "distance", f[4])?,
-                azimuth_deg: number(&path, n, "azimuth", f[5])?,
-                inclination_deg: number(&path, n, "inclination", f[6])?,
-                roll_deg: 0.0,
-                backsight: false,
-            };
-            check_shot(&path, n, &shot)?;
-            survey.shots.push((t, shot));
-            survey.sources.push((path.clone(), n, line.to_string()));
-        }
-    }
+    Ok(trips)
+}
+
+/// Reads the text of one PMLS trip file (`<id>.csv`) as a one-trip survey
+/// whose trip id and name are the file's stem. `path` names the file in
+/// errors and sources; nothing is read from it.
+pub fn parse_pmls_trip(path: &Path, text: &str) -> Result<Survey, SurveyError> {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut survey = Survey::default();
+    survey.trips.push(Trip::new(stem.clone(), stem));
+    parse_trip_lines(path, text, 0, &mut survey)?;
     Ok(survey)
+}
+
+/// A TopoDroid column read leniently: `None` when empty or not a number.
+fn loose_f64(f: &[&str], k: usize) -> Option<f64> {
+    f.get(k)
+        .and_then(|s| s.trim().parse::<f64>().ok())
+        .filter(|v| v.is_finite())
+}
+
+fn loose_i64(f: &[&str], k: usize) -> Option<i64> {
+    let s = f.get(k)?.trim();
+    s.parse::<i64>().ok().or_else(|| {
+        let v = s.parse::<f64>().ok()?;
+        (v.is_finite() && v.fract() == 0.0 && v.abs() < 1e15).then_some(v as i64)
+    })
+}
+
+/// The TopoDroid columns of a line of `f.len()` fields (see the module
+/// docs for the layouts).
+fn topodroid_columns(f: &[&str]) -> ShotDetails {
+    let mut d = ShotDetails {
+        fields: f.len(),
+        shot_id: f.get(1).map(|s| s.to_string()),
+        roll_deg: loose_f64(f, 7),
+        ..ShotDetails::default()
+    };
+    // Positions (0-based) of extend, flag, leg, status, comment, type.
+    let (extend, flag, leg, status, comment, shot_type) = match f.len() {
+        12 => (Some(8), Some(9), None, Some(10), Some(11), None),
+        13 => (Some(8), Some(9), Some(10), Some(11), Some(12), None),
+        15.. => (Some(11), Some(12), Some(13), Some(14), Some(15), Some(16)),
+        _ => (None, None, None, None, None, None),
+    };
+    if f.len() >= 15 {
+        d.acceleration = loose_f64(f, 8);
+        d.magnetic = loose_f64(f, 9);
+        d.dip_deg = loose_f64(f, 10);
+    }
+    d.extend = extend.and_then(|k| loose_i64(f, k));
+    d.flag = flag.and_then(|k| loose_i64(f, k));
+    d.leg = leg.and_then(|k| loose_i64(f, k));
+    d.status = status.and_then(|k| loose_i64(f, k));
+    d.comment = comment
+        .and_then(|k| f.get(k))
+        .map(|s| s.to_string())
+        .unwrap_or_default();
+    d.shot_type = shot_type.and_then(|k| loose_i64(f, k));
+    d.deleted = d.status == Some(1);
+    d
+}
+
+fn parse_trip_lines(
+    path: &Path,
+    text: &str,
+    trip: usize,
+    survey: &mut Survey,
+) -> Result<(), SurveyError> {
+    for (i, line) in text.lines().enumerate() {
+        let n = i + 1;
+        let line = line.trim_end_matches('\r');
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split('|').collect();
+        if f.len() < 7 {
+            return Err(err(
+                path,
+                n,
+                format!(
+                    "expected at least 7 |-separated fields (surveyId|shotId|from|to|distance|azimuth|inclination), found {}",
+                    f.len()
+                ),
+            ));
+        }
+        let details = topodroid_columns(&f);
+        let to = (!f[3].is_empty()).then(|| f[3].to_string());
+        let shot = ScenarioShot {
+            from: f[2].to_string(),
+            to,
+            distance_m: pmls_number(path, n, "distance", 5, f[4])?,
+            azimuth_deg: pmls_number(path, n, "azimuth", 6, f[5])?,
+            inclination_deg: pmls_number(path, n, "inclination", 7, f[6])?,
+            roll_deg: details.roll_deg.unwrap_or(0.0),
+            backsight: false,
+        };
+        check_shot(path, n, &shot)?;
+        survey.push(
+            trip,
+            shot,
+            details,
+            (path.to_path_buf(), n, line.to_string()),
+        );
+    }
+    Ok(())
 }
 
 fn station(name: &str) -> String {
@@ -357,18 +699,12 @@ fn station(name: &str) -> String {
 /// `-` as `to` marks a splay; `#` lines are headers).
 pub fn read_topodroid_csv(path: &Path) -> Result<Survey, SurveyError> {
     let text = read(path)?;
-    let mut trip = Trip {
-        id: "1".into(),
-        name: path
-            .file_stem()
+    let mut trip = Trip::new(
+        "1",
+        path.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default(),
-        day: String::new(),
-        team: String::new(),
-        comment: String::new(),
-        declination_deg: 0.0,
-        init_station: String::new(),
-    };
+    );
     let mut survey = Survey::default();
     for (i, line) in text.lines().enumerate() {
         let n = i + 1;
@@ -416,10 +752,12 @@ pub fn read_topodroid_csv(path: &Path) -> Result<Survey, SurveyError> {
         if trip.init_station.is_empty() {
             trip.init_station = shot.from.clone();
         }
-        survey.shots.push((0, shot));
-        survey
-            .sources
-            .push((path.to_path_buf(), n, line.to_string()));
+        survey.push(
+            0,
+            shot,
+            ShotDetails::default(),
+            (path.to_path_buf(), n, line.to_string()),
+        );
     }
     survey.trips.push(trip);
     Ok(survey)
