@@ -234,7 +234,7 @@ struct SimArgs {
     /// Firmware version, e.g. 2.5 (default: the newest for the model).
     #[arg(long)]
     firmware: Option<distox_protocol::Firmware>,
-    /// Play a survey: a PMLS main.csv or a TopoDroid CSV export.
+    /// Play a survey: a PMLS main.csv (7-field or TopoDroid shots layout), a TopoDroid CSV or PocketTopo text export, or a Polygon .cave.
     #[arg(long, value_name = "FILE")]
     survey: Option<std::path::PathBuf>,
     /// Play a .dxlog recording.

@@ -29,7 +29,10 @@ pub enum Listen {
 pub enum Scenario {
     /// Nothing: the device is idle and answers commands.
     Idle,
-    /// A PMLS `main.csv` or TopoDroid CSV.
+    /// A survey file, in any layout [`read_survey`] reads: PMLS (7 fields
+    /// or TopoDroid's `shots` layouts), TopoDroid CSV, PocketTopo text, a
+    /// Polygon `.cave`. Shots the source marks deleted are played too: the
+    /// device took them.
     Survey(PathBuf),
     /// A `.dxlog` recording.
     Recording(PathBuf),
@@ -56,8 +59,9 @@ pub const BUNDLED: &[(&str, &str)] = &[
 
 impl Scenario {
     /// Reads a scenario name as the command line gives it: a bundled
-    /// recording's name, a `.dxlog` file, a survey `.csv` (PMLS `main.csv`
-    /// or TopoDroid), or `synthetic-good` / `synthetic-bad`.
+    /// recording's name, a `.dxlog` file, a survey file (PMLS `main.csv`,
+    /// TopoDroid or PocketTopo export, Polygon `.cave`), or
+    /// `synthetic-good` / `synthetic-bad`.
     pub fn from_name(name: &str, seed: u64) -> Scenario {
         if let Some((n, _)) = BUNDLED.iter().find(|(n, _)| *n == name) {
             return Scenario::Bundled(n);
