@@ -293,7 +293,12 @@ pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, SurveyError> {
     std::fs::read(path).map_err(|e| err(path, 0, format!("cannot read: {e}")))
 }
 
-fn utf8(path: &Path, bytes: Vec<u8>) -> Result<String, SurveyError> {
+/// UTF-8 text, without a leading byte order mark (as Windows editors
+/// write one).
+fn utf8(path: &Path, mut bytes: Vec<u8>) -> Result<String, SurveyError> {
+    if bytes.starts_with(b"\xEF\xBB\xBF") {
+        bytes.drain(..3);
+    }
     String::from_utf8(bytes).map_err(|e| {
         let text = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = text.iter().filter(|b| **b == b'\n').count() + 1;

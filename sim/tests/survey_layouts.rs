@@ -287,6 +287,14 @@ fn main_csv_init_station_and_short_rows_read_as_pmls_reads_them() {
         s.shots.iter().map(|(t, _)| *t).collect::<Vec<_>>(),
         [0, 1, 2, 3]
     );
+    // The same main.csv saved with a UTF-8 byte order mark.
+    let text = std::fs::read(dir.join("main.csv")).unwrap();
+    std::fs::write(
+        dir.join("main.csv"),
+        [b"\xEF\xBB\xBF".as_slice(), &text].concat(),
+    )
+    .unwrap();
+    assert_eq!(read_survey(&dir.join("main.csv")).unwrap(), s);
 }
 
 fn read_err(main: &Path) -> SurveyError {
@@ -672,6 +680,17 @@ fn the_simulator_plays_a_17_field_file_deleted_shots_included() {
         faults: None,
         listen: Listen::Pty,
     };
+    // A Polygon centreline plays too, its legs as shots.
+    if let Some(cave) = shared("data/polygon/example.cave") {
+        let cave = SimOptions {
+            scenario: Scenario::from_name(cave.to_str().unwrap(), 1),
+            ..opts.clone()
+        };
+        let Sim::Distox(runner) = build(&cave).unwrap() else {
+            panic!("an X310 is a DistoX");
+        };
+        assert_eq!(runner.device().remaining(), 7);
+    }
     let mut sim = build(&opts).unwrap();
     let Sim::Distox(runner) = &sim else {
         panic!("an X310 is a DistoX");
