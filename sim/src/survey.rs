@@ -42,22 +42,25 @@
 //! does not compare it with the file's name, and neither does this
 //! reader) and field 2 the shot id, kept as [`ShotDetails::shot_id`]. The files PMLS
 //! gets are mostly `SELECT * FROM shots` of TopoDroid's SQLite database,
-//! whose columns after those seven changed as TopoDroid grew. The layouts
+//! whose columns after those seven changed as TopoDroid grew. Lines end
+//! in LF or CRLF, empty lines are skipped, and a line whose from station
+//! is empty is an error, as in PMLS (TopoDroid's shots not yet named have
+//! one). A UTF-8 byte order mark at the start of a file is skipped. The layouts
 //! accepted, by field count (sources: TopoDroid's `DataHelper.java`, the
 //! `create table shots` statement and the `ALTER TABLE shots` upgrades, in
 //! the TopoDroid repository and the old branches kept in the TopoLinux
 //! repository; the 15- and 16-field files in pmls4matlab's `testdata/legeny`,
 //! the 17-field ones in `testdata/speizi`):
 //!
-//! | fields | columns after `surveyId|id|from|to|distance|bearing|clino` | where it comes from |
+//! | fields | columns after `surveyId\|id\|from\|to\|distance\|bearing\|clino` | where it comes from |
 //! |---|---|---|
 //! | 7 | none | PMLS's documented minimum |
-//! | 12 | `roll|extend|flag|status|comment` | TopoDroid database versions up to 10 |
-//! | 13 | `roll|extend|flag|leg|status|comment` | versions 11 and 12 |
-//! | 15 | `roll|acceleration|magnetic|dip|extend|flag|leg|status` | the 16-field layout with its last (comment) column missing, as in pmls4matlab's test data |
-//! | 16 | `roll|acceleration|magnetic|dip|extend|flag|leg|status|comment` | versions 13 to 21 |
-//! | 17 | `roll|acceleration|magnetic|dip|extend|flag|leg|status|comment|type` | version 22 on |
-//! | 18 or more | the 17 above, then newer columns (`millis`, `color`, `stretch`, `address`, raw G and M, …) | newer TopoDroid; the extra fields stay in the raw line only |
+//! | 12 | `roll\|extend\|flag\|status\|comment` | TopoDroid 0.7 and 1.0 (database versions 1 to 7) |
+//! | 13 | `roll\|extend\|flag\|leg\|status\|comment` | TopoDroid 1.1 and 1.2 (versions 9 to 11) |
+//! | 15 | `roll\|acceleration\|magnetic\|dip\|extend\|flag\|leg\|status` | the 16-field layout with its last (comment) column missing, as in pmls4matlab's test data |
+//! | 16 | `roll\|acceleration\|magnetic\|dip\|extend\|flag\|leg\|status\|comment` | TopoDroid 2.1 to 2.3 (versions 13 to 21) |
+//! | 17 | `roll\|acceleration\|magnetic\|dip\|extend\|flag\|leg\|status\|comment\|type` | TopoDroid 2.4 on (version 22 on: `type` was added by the upgrade from 21) |
+//! | 18 or more | the 17 above, then newer columns (`millis`, `color`, `stretch`, `address`, raw G and M, …; 30 fields today) | newer TopoDroid, which adds columns at the end; the extra fields stay in the raw line only |
 //! | 8–11, 14 | field 8 is `roll` in every TopoDroid layout; the others cannot be told apart and stay in the raw line | |
 //!
 //! The TopoDroid columns are read leniently, as PMLS ignores them: an
