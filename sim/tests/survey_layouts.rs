@@ -124,7 +124,10 @@ fn widen(line: &str, i: usize, fields: usize, deleted: bool) -> String {
 /// directory, the lines in `deleted` with status 1; returns its main.csv.
 fn ferenc_as(fields: usize, deleted: &[usize]) -> Option<PathBuf> {
     let src = shared("data/pmls-ferenc")?;
-    let dir = temp(&format!("ferenc-{fields}"));
+    // Tests run in parallel: each layout and set of deleted lines has its
+    // own directory.
+    let tag: Vec<String> = deleted.iter().map(|d| d.to_string()).collect();
+    let dir = temp(&format!("ferenc-{fields}-deleted-{}", tag.join("-")));
     std::fs::copy(src.join("main.csv"), dir.join("main.csv")).unwrap();
     let text = std::fs::read_to_string(src.join("1.csv")).unwrap();
     let mut out = String::new();
