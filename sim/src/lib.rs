@@ -6,9 +6,10 @@
 //!
 //! - [`device`]: the device model (queue, sequence bit, resends, memory map,
 //!   commands), sans-I/O.
-//! - [`scenario`]: what the device measures; [`survey`] reads PMLS,
-//!   TopoDroid and PocketTopo shot tables, [`polygon`] Polygon `.cave`
-//!   centrelines; [`synthetic`] builds a cave with known walls.
+//! - [`scenario`]: what the device measures; [`survey`] reads PMLS and
+//!   TopoDroid shot tables; [`synthetic`] builds a cave with known walls.
+//! - [`polygon`]: Polygon `.cave` centrelines; [`survey`] also reads
+//!   PocketTopo text exports, and [`survey::read_survey`] any of them.
 
 pub mod bric;
 pub mod device;
