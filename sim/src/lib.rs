@@ -10,11 +10,14 @@
 //!   from its command table in `firmware-notes/`.
 //! - [`scenario`]: what the device measures; [`survey`] reads PMLS and
 //!   TopoDroid shot tables; [`synthetic`] builds a cave with known walls.
+//! - [`polygon`]: Polygon `.cave` centrelines; [`survey`] also reads
+//!   PocketTopo text exports, and [`survey::read_survey`] any of them.
 
 pub mod bric;
 pub mod device;
 pub mod duplex;
 pub mod dxlog;
+pub mod polygon;
 pub mod record;
 pub mod run;
 pub mod sap;
