@@ -35,8 +35,9 @@ enum Commands {
         /// The station log (created if new).
         #[arg(long, value_name = "FILE")]
         db: std::path::PathBuf,
-        /// pmls (main.csv), topodroid-csv, pockettopo-txt.
-        #[arg(long, value_parser = ["pmls", "topodroid-csv", "pockettopo-txt"])]
+        /// pmls (main.csv, 7 to 17 and more fields a line), topodroid-csv,
+        /// pockettopo-txt, polygon (a .cave centreline).
+        #[arg(long, value_parser = ["pmls", "topodroid-csv", "pockettopo-txt", "polygon"])]
         format: String,
         /// Name for the trip (single-trip files; default: the file's own name).
         #[arg(long)]
@@ -557,6 +558,7 @@ fn run() -> anyhow::Result<ExitCode> {
             let format = match format.as_str() {
                 "pmls" => Format::Pmls,
                 "topodroid-csv" => Format::TopodroidCsv,
+                "polygon" => Format::Polygon,
                 _ => Format::PockettopoTxt,
             };
             let mut store = open_log(&db)?;

@@ -490,3 +490,142 @@ fn a_new_trip_logged_from_an_earlier_station_names_its_stations_free_in_the_cave
         assert!(pos.contains_key(n.as_str()), "{n} placed");
     }
 }
+
+fn shared(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel);
+    if !p.exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI has ../shared/data/{rel}"
+        );
+        eprintln!("../shared/data/{rel} not beside the clone: skipped");
+        return None;
+    }
+    Some(p)
+}
+
+fn import(db: &Path, format: &str, path: &Path) {
+    let out = hedgehog(&[
+        "import",
+        "--db",
+        db.to_str().unwrap(),
+        "--format",
+        format,
+        path.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+}
+
+#[test]
+fn pmls_in_seven_and_in_seventeen_fields_imports_the_same_shots_and_status_1_comes_in_deleted() {
+    let Some(ferenc) = shared("pmls-ferenc") else {
+        return;
+    };
+    let dir = temp("layouts");
+    // ferenc's table with TopoDroid's columns after the seven PMLS reads
+    // (roll|acc|mag|dip|extend|flag|leg|status|comment|type); shot 5 has
+    // status 1, deleted in TopoDroid.
+    let table = std::fs::read_to_string(ferenc.join("1.csv")).unwrap();
+    let wide: String = table
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, l)| {
+            let status = if i == 4 { 1 } else { 0 };
+            format!(
+                "{l}|{}.5|1.002|0.998|61.{}|1|0|0|{status}||0\n",
+                i % 360,
+                i % 10
+            )
+        })
+        .collect();
+    let d17 = dir.join("wide");
+    std::fs::create_dir_all(&d17).unwrap();
+    std::fs::write(d17.join("1.csv"), wide).unwrap();
+    std::fs::copy(ferenc.join("main.csv"), d17.join("main.csv")).unwrap();
+    let (db7, db17) = (dir.join("7.sqlite"), dir.join("17.sqlite"));
+    import(&db7, "pmls", &ferenc.join("main.csv"));
+    import(&db17, "pmls", &d17.join("main.csv"));
+    let rows = |db: &Path| {
+        let s = Store::open_read_only(db).unwrap();
+        let names: BTreeMap<_, _> = s.cave_station_names().unwrap().into_iter().collect();
+        s.all_shots()
+            .unwrap()
+            .into_iter()
+            .map(|r| {
+                let n = |id: Option<hedgehog::store::StationId>| id.map(|i| names[&i].clone());
+                (
+                    r.clone(),
+                    (
+                        n(r.from_station),
+                        n(r.to_station),
+                        r.distance_m,
+                        r.azimuth_deg,
+                        r.inclination_deg,
+                    ),
+                )
+            })
+            .collect::<Vec<_>>()
+    };
+    let (a, b) = (rows(&db7), rows(&db17));
+    assert_eq!(a.len(), b.len());
+    for ((_, ra), (rb, sb)) in a.iter().zip(&b) {
+        assert_eq!(ra, sb, "the same reading and stations");
+        assert!(rb.roll_deg.is_some(), "roll kept");
+    }
+    let deleted: Vec<_> = b
+        .iter()
+        .filter(|(r, _)| r.deleted)
+        .map(|(r, _)| r.id)
+        .collect();
+    assert_eq!(deleted.len(), 1, "the status-1 shot comes in deleted");
+    assert!(a.iter().all(|(r, _)| !r.deleted && r.roll_deg.is_none()));
+    // Its raw record is the whole 17-field line; undeleting restores it.
+    let raw = String::from_utf8(b[4].0.raw.clone()).unwrap();
+    assert_eq!(raw.split('|').count(), 17, "{raw}");
+    let mut s = Store::open(&db17).unwrap();
+    s.edit(&hedgehog::store::edit::Edit::UndeleteShot(deleted[0]))
+        .unwrap();
+    assert!(s.all_shots().unwrap().iter().all(|r| !r.deleted));
+}
+
+#[test]
+fn a_polygon_centreline_and_the_pmls_hedgehogs_on_it_are_one_cave() {
+    let (Some(cave), Some(hedgehogs)) = (
+        shared("polygon/example.cave"),
+        shared("polygon/pmls/main.csv"),
+    ) else {
+        return;
+    };
+    let dir = temp("polygon");
+    let db = dir.join("log.sqlite");
+    import(&db, "polygon", &cave);
+    import(&db, "pmls", &hedgehogs);
+    let mut store = Store::open_read_only(&db).unwrap();
+    assert_eq!(
+        store.trips().unwrap().len(),
+        3,
+        "two surveys and the hedgehogs"
+    );
+    // The fixed point of the first survey is the origin.
+    assert_eq!(store.cave_origin().unwrap().as_deref(), Some("0"));
+    let snap = Snapshot::load_cave(&mut store).unwrap();
+    // The hedgehogs hang off the centreline's stations 2 and 3 (40 splays
+    // each; TopoDroid's two deleted ones left out of the survey model).
+    let splays = |s: &str| snap.splays.get(s).map_or(0, |v| v.len());
+    assert_eq!(splays("2") + splays("3"), 78, "{:?}", snap.splays.keys());
+    assert!(splays("2") >= 39 && splays("3") >= 39);
+    // The second survey's loop 3–4–5–3 is closed, all in one network.
+    assert_eq!(snap.coordinates.loops, 1);
+    assert!(snap.coordinates.disconnected.is_empty());
+    let out = hedgehog(&["check", "--db", db.to_str().unwrap(), "--all", "--json"]);
+    let json = String::from_utf8_lossy(&out.stdout).into_owned();
+    let summary: serde_json::Value =
+        serde_json::from_str(json.lines().last().expect("a summary")).unwrap();
+    assert_eq!(
+        summary["turtles"], 2,
+        "stations 2 and 3 get turtles: {summary}"
+    );
+}

@@ -357,6 +357,7 @@ fn selection_by_trip_day_and_all() {
         inclination_deg: 0.0,
         raw: vec![],
         comment: String::new(),
+        ..Default::default()
     };
     s.import_shots(t, "test", &[shot("X", Some("Y")), shot("Y", None)])
         .unwrap();
@@ -435,6 +436,7 @@ fn compass_refuses_names_it_cannot_hold() {
         inclination_deg: 0.0,
         raw: vec![],
         comment: String::new(),
+        ..Default::default()
     };
     s.import_shots(t, "test", &[shot]).unwrap();
     drop(s);

@@ -204,6 +204,7 @@ fn passage_with_short_b() -> Vec<ImportedShot> {
                 inclination_deg: 0.0,
                 raw: Vec::new(),
                 comment: String::new(),
+                ..Default::default()
             });
         }
     }
@@ -219,6 +220,7 @@ fn passage_with_short_b() -> Vec<ImportedShot> {
                 inclination_deg: d.z.atan2(h).to_degrees(),
                 raw: Vec::new(),
                 comment: String::new(),
+                ..Default::default()
             });
         }
     }
@@ -532,6 +534,7 @@ fn a_new_shot_shows_within_two_frames_of_reaching_the_view() {
         inclination_deg: 4.0,
         raw: Vec::new(),
         comment: String::new(),
+        ..Default::default()
     };
     let t0 = Instant::now();
     store.import_shots(trip, "x310", &[shot]).unwrap();

@@ -1,6 +1,8 @@
 //! Import of existing surveys into the station log: PMLS CSV (`main.csv`
 //! and its survey files, one trip per survey, declination from `main.csv`),
-//! TopoDroid CSV exports and PocketTopo text exports. Station names are kept
+//! TopoDroid CSV exports, PocketTopo text exports and Polygon `.cave`
+//! centrelines (each survey a trip; its fixed station is the origin of a
+//! new cave). Station names are kept
 //! as they are (case-sensitive) and are the cave's: a trip that names `4`
 //! continues the `4` of any trip already in the log, as PMLS reads every
 //! trip of a `main.csv` into one namespace. A file's trips are stored in
@@ -26,6 +28,8 @@ pub enum Format {
     TopodroidCsv,
     /// PocketTopo text export.
     PockettopoTxt,
+    /// A Polygon `.cave` centreline: its surveys become trips.
+    Polygon,
 }
 
 impl Format {
@@ -35,6 +39,7 @@ impl Format {
             Format::Pmls => "pmls",
             Format::TopodroidCsv => "topodroid-csv",
             Format::PockettopoTxt => "pockettopo-txt",
+            Format::Polygon => "polygon",
         }
     }
 }
@@ -80,6 +85,7 @@ pub fn import(
         Format::Pmls => read_pmls(path)?,
         Format::TopodroidCsv => read_topodroid_csv(path)?,
         Format::PockettopoTxt => read_pockettopo_txt(path)?,
+        Format::Polygon => distox_sim::polygon::read_polygon(path)?,
     };
     if trip.is_some() && survey.trips.len() > 1 {
         return Err(ImportError::ManyTrips {
@@ -108,23 +114,31 @@ pub fn import(
                 date: t.day.clone(),
                 team: t.team.clone(),
                 declination_deg: t.declination_deg,
-                instruments: String::new(),
+                instruments: t.instruments.clone(),
                 comment: t.comment.clone(),
             },
             shots: survey
-                .shots
-                .iter()
-                .zip(&survey.sources)
-                .filter(|((trip, _), _)| *trip == k)
-                .map(|((_, s), (file, line, text))| ImportedShot {
-                    raw: text.as_bytes().to_vec(),
-                    comment: format!(
-                        "{}:{line}",
-                        file.file_name()
-                            .map(|f| f.to_string_lossy().into_owned())
-                            .unwrap_or_default()
-                    ),
-                    ..ImportedShot::from(s)
+                .records()
+                .filter(|r| r.trip_index == k)
+                .map(|r| {
+                    let (file, line, text) = r.source;
+                    let d = r.details;
+                    ImportedShot {
+                        raw: text.as_bytes().to_vec(),
+                        comment: format!(
+                            "{}:{line}",
+                            file.file_name()
+                                .map(|f| f.to_string_lossy().into_owned())
+                                .unwrap_or_default()
+                        ),
+                        // TopoDroid's status 1: in the log, deleted.
+                        deleted: d.deleted,
+                        roll_deg: d.roll_deg,
+                        abs_g: d.acceleration,
+                        abs_m: d.magnetic,
+                        dip_deg: d.dip_deg,
+                        ..ImportedShot::from(r.shot)
+                    }
                 })
                 .collect(),
             start: Some(t.init_station.clone()).filter(|s| !s.is_empty()),

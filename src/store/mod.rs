@@ -987,8 +987,8 @@ fn insert_imported(
     let mut find = tx.prepare_cached("SELECT id FROM stations WHERE name = ?1")?;
     let mut insert = tx.prepare_cached(
         "INSERT INTO shots (trip_id, received_at, model, raw, distance_m, azimuth_deg, inclination_deg,
-            suspect, from_station, to_station, comment)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+            suspect, from_station, to_station, comment, deleted, roll_deg, abs_g, abs_m, dip_deg)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
     )?;
     let mut id = |name: &str| -> Result<i64, StoreError> {
         station.execute(params![name, trip.0])?;
@@ -1011,7 +1011,12 @@ fn insert_imported(
             !(-90.0..=90.0).contains(&s.inclination_deg),
             from,
             to,
-            s.comment
+            s.comment,
+            s.deleted,
+            s.roll_deg,
+            s.abs_g,
+            s.abs_m,
+            s.dip_deg
         ])?;
     }
     Ok(shots.len())
@@ -1074,7 +1079,7 @@ pub struct JournalEntry {
 }
 
 /// A shot read from another program's file.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ImportedShot {
     /// From station.
     pub from: String,
@@ -1090,6 +1095,17 @@ pub struct ImportedShot {
     pub raw: Vec<u8>,
     /// Where it came from, e.g. `1.csv:17`.
     pub comment: String,
+    /// Deleted in the source (TopoDroid status 1): stored deleted, so an
+    /// undelete brings it back.
+    pub deleted: bool,
+    /// Roll, when the file gives it.
+    pub roll_deg: Option<f64>,
+    /// The G magnitude as the file gives it (TopoDroid's `acc`).
+    pub abs_g: Option<f64>,
+    /// The M magnitude (TopoDroid's `mag`).
+    pub abs_m: Option<f64>,
+    /// Magnetic dip in degrees.
+    pub dip_deg: Option<f64>,
 }
 
 impl From<&distox_sim::scenario::ScenarioShot> for ImportedShot {
@@ -1104,6 +1120,7 @@ impl From<&distox_sim::scenario::ScenarioShot> for ImportedShot {
             inclination_deg: s.inclination_deg,
             raw: Vec::new(),
             comment: String::new(),
+            ..Default::default()
         }
     }
 }

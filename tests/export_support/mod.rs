@@ -48,6 +48,7 @@ fn imported(from: &str, to: Option<&str>, d: f64, az: f64, inc: f64) -> Imported
         inclination_deg: inc,
         raw: format!("{from} {to:?} {d} {az} {inc}").into_bytes(),
         comment: String::new(),
+        ..Default::default()
     }
 }
 
