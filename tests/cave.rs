@@ -274,15 +274,7 @@ fn a_survey_of_two_trips_is_one_cave_placed_and_checked_as_one() {
     let db1 = dir.join("one.sqlite");
     let db2 = dir.join("two.sqlite");
     for (db, main) in [(&db1, &one), (&db2, &two)] {
-        let out = hedgehog(&[
-            "import",
-            "--db",
-            db.to_str().unwrap(),
-            "--format",
-            "pmls",
-            main.to_str().unwrap(),
-        ]);
-        assert!(out.status.success(), "{}", text(&out));
+        import(db, "pmls", main);
     }
     // Placed as one connected network, where ferenc as one trip places
     // every station (to 1 mm, the declinations accounted for).
@@ -350,15 +342,7 @@ fn importing_a_main_csv_is_all_its_trips_or_none() {
     let dir = temp("atomic");
     let db = dir.join("log.sqlite");
     let survey = data("v2-two-trip-survey/main.csv");
-    let out = hedgehog(&[
-        "import",
-        "--db",
-        db.to_str().unwrap(),
-        "--format",
-        "pmls",
-        survey.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", text(&out));
+    import(&db, "pmls", &survey);
     // A second survey whose first trip is new but whose second trip's name
     // is taken: refused whole.
     let other = dir.join("other");
@@ -399,15 +383,7 @@ fn a_new_trip_logged_from_an_earlier_station_names_its_stations_free_in_the_cave
     let dir = temp("log");
     let db = dir.join("log.sqlite");
     let survey = data("v2-two-trip-survey/main.csv");
-    let out = hedgehog(&[
-        "import",
-        "--db",
-        db.to_str().unwrap(),
-        "--format",
-        "pmls",
-        survey.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", text(&out));
+    import(&db, "pmls", &survey);
     // Day 3 plays the same survey from a simulated DistoX2, starting at
     // day 1's station 3: its legs go on from 3, its new stations are not
     // called 1, 2, … again.

@@ -618,15 +618,8 @@ impl TripData {
 /// The origin as the survey model picks it, and the stations to fix (see
 /// [`TripData::fixed`]): the survey model's network placement, repeated.
 fn fixed_stations(snap: &Snapshot, shots: &[Shot]) -> (String, Vec<String>) {
-    let origin = if snap.stations.values().any(|n| n == "0") {
-        "0".to_string()
-    } else {
-        snap.stations
-            .values()
-            .next()
-            .cloned()
-            .unwrap_or_else(|| "0".into())
-    };
+    // The survey model's own choice (the station named 0, else the first).
+    let origin = snap.origin.clone();
     // Stations in order of first appearance in the legs, as the adjustment
     // numbers them; pieces by union-find.
     let mut index: HashMap<&str, usize> = HashMap::new();
