@@ -463,13 +463,39 @@ fn run() -> anyhow::Result<ExitCode> {
             }
             let current = current.unwrap_or_default();
             let t = pick_trip(&store, &db, trip.as_deref())?;
+            // Say whether it continues a station of the cave or starts a
+            // new one, so a typo does not go unseen.
+            let existing = store.find_station(&current)?;
+            let known = store.cave_station_names()?.len();
+            let what = match existing {
+                Some(id) => {
+                    let trips = store.trips()?;
+                    let names: Vec<String> = store
+                        .station_trips(id)?
+                        .into_iter()
+                        .filter(|tid| *tid != t.id)
+                        .filter_map(|tid| trips.iter().find(|x| x.id == tid))
+                        .map(|x| format!("{:?}", x.details.name))
+                        .collect();
+                    if names.is_empty() {
+                        "a station of this trip".to_string()
+                    } else {
+                        format!("the station surveyed in trip {}", names.join(", "))
+                    }
+                }
+                None if known > 0 => format!(
+                    "a new station; the cave has {known} others (hedgehog stations --db {} lists them)",
+                    db.display()
+                ),
+                None => "a new station".to_string(),
+            };
             let st = store.station(t.id, &current)?;
             let edit = store.edit(&hedgehog::store::edit::Edit::SetCurrentStation {
                 trip: t.id,
                 station: Some(st),
             })?;
             println!(
-                "current station of trip {:?} is now {current} (edit {})",
+                "current station of trip {:?} is now {current}: {what} (edit {})",
                 t.details.name, edit.0
             );
             Ok(ExitCode::SUCCESS)
@@ -554,15 +580,18 @@ fn run() -> anyhow::Result<ExitCode> {
             trip,
             path,
         } => {
-            use hedgehog::import::{Format, import};
+            use hedgehog::import::{Format, read, store_survey};
             let format = match format.as_str() {
                 "pmls" => Format::Pmls,
                 "topodroid-csv" => Format::TopodroidCsv,
                 "polygon" => Format::Polygon,
-                _ => Format::PockettopoTxt,
+                "pockettopo-txt" => Format::PockettopoTxt,
+                other => anyhow::bail!("unknown import format {other:?}"),
             };
+            // The file first: a bad one neither makes nor touches the log.
+            let survey = read(format, &path)?;
             let mut store = open_log(&db)?;
-            let summary = import(&mut store, format, &path, trip.as_deref())?;
+            let summary = store_survey(&mut store, format, &path, &survey, trip.as_deref())?;
             for (name, _, n) in summary.trips {
                 println!("imported trip {name:?}: {n} shots");
             }

@@ -465,6 +465,30 @@ fn a_new_trip_logged_from_an_earlier_station_names_its_stations_free_in_the_cave
     for n in new {
         assert!(pos.contains_key(n.as_str()), "{n} placed");
     }
+    // Standing at a station of an earlier trip says so; a name the cave
+    // does not have is said to be new (a typo shows at once).
+    let db_s = db.to_str().unwrap();
+    let out = hedgehog(&["station", "--db", db_s, "--trip", "day 3", "--current", "4"]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(
+        text(&out).contains("the station surveyed in trip \"day 2\""),
+        "{}",
+        text(&out)
+    );
+    let out = hedgehog(&[
+        "station",
+        "--db",
+        db_s,
+        "--trip",
+        "day 3",
+        "--current",
+        "4x",
+    ]);
+    assert!(
+        text(&out).contains("4x: a new station; the cave has"),
+        "{}",
+        text(&out)
+    );
 }
 
 fn shared(rel: &str) -> Option<PathBuf> {
@@ -604,4 +628,121 @@ fn a_polygon_centreline_and_the_pmls_hedgehogs_on_it_are_one_cave() {
         summary["turtles"], 2,
         "stations 2 and 3 get turtles: {summary}"
     );
+}
+
+/// A bad file is an error naming the file and line, and the station log is
+/// left as it was: byte for byte when it exists, not made when it does not.
+#[test]
+fn bad_survey_files_are_errors_naming_file_and_line_and_store_nothing() {
+    let dir = temp("bad-input");
+    let db = dir.join("log.sqlite");
+    import(&db, "pmls", &data("v2-two-trip-survey/main.csv"));
+    let before = std::fs::read(&db).unwrap();
+    // A PMLS survey of two trips (names new to the log) with one fault.
+    let pmls = |name: &str, main: &str, one: &str, two: &str| -> PathBuf {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("main.csv"), main).unwrap();
+        std::fs::write(d.join("1.csv"), one).unwrap();
+        std::fs::write(d.join("2.csv"), two).unwrap();
+        d.join("main.csv")
+    };
+    let main = "id|name|day|team|comment|declination|init_station\n\
+                1|day 5|2026.02.01|||1.0|\n\
+                2|day 6|2026.02.02|||1.0|\n";
+    let good1 = "1|1|5|6|3.000|10.00|1.00\n1|2|5|6|3.000|10.00|1.00\n1|3|5|6|3.000|10.00|1.00\n";
+    let good2 = "2|1|6||2.000|0.00|-40.00\n2|2|6||2.000|90.00|-40.00\n";
+    let mut cases: Vec<(PathBuf, &str, String)> = vec![
+        (
+            pmls(
+                "short",
+                main,
+                good1,
+                "2|1|6||2.000|0.00|-40.00\n2|2|6||2.000|90.00\n",
+            ),
+            "pmls",
+            "2.csv:2: expected at least 7".into(),
+        ),
+        (
+            pmls(
+                "nan",
+                main,
+                good1,
+                "2|1|6||2.000|0.00|-40.00\n2|2|6||two|90.00|-40.00\n",
+            ),
+            "pmls",
+            "2.csv:2: distance \"two\" is not a number".into(),
+        ),
+        (
+            pmls(
+                "missing",
+                &format!("{main}3|day 7|2026.02.03|||1.0|\n"),
+                good1,
+                good2,
+            ),
+            "pmls",
+            "3.csv".into(),
+        ),
+    ];
+    // TopoDroid's header with a declination that is no number.
+    let td = dir.join("td.csv");
+    std::fs::write(
+        &td,
+        "# name: day 8\n# declination: nan\n# from, to, tape, compass, clino\n7, 8, 3.0, 10.0, 1.0\n",
+    )
+    .unwrap();
+    cases.push((td, "topodroid-csv", "td.csv:2: declination".into()));
+    // The Polygon example with a table row cut short.
+    if let Some(polygon) = shared("polygon/example.cave") {
+        let bytes = std::fs::read(polygon).unwrap();
+        let row = b"1\t2\t6.85\t88.0\t-4.5\t";
+        let at = bytes
+            .windows(row.len())
+            .position(|w| w == row)
+            .expect("the example's second leg");
+        let line = bytes[..at].iter().filter(|b| **b == b'\n').count() + 1;
+        let end = at + bytes[at..].iter().position(|b| *b == b'\r').unwrap();
+        let mut cut = bytes[..at].to_vec();
+        cut.extend_from_slice(b"1\t2\t6.85\t88.0");
+        cut.extend_from_slice(&bytes[end..]);
+        let p = dir.join("cut.cave");
+        std::fs::write(&p, cut).unwrap();
+        cases.push((p, "polygon", format!("cut.cave:{line}")));
+    }
+    for (path, format, want) in &cases {
+        for target in [db.clone(), dir.join("new.sqlite")] {
+            let out = hedgehog(&[
+                "import",
+                "--db",
+                target.to_str().unwrap(),
+                "--format",
+                format,
+                path.to_str().unwrap(),
+            ]);
+            let t = text(&out);
+            assert!(!out.status.success(), "{}: {t}", path.display());
+            assert!(
+                t.contains(want.as_str()),
+                "{}: wanted {want:?} in {t}",
+                path.display()
+            );
+        }
+        assert_eq!(
+            std::fs::read(&db).unwrap(),
+            before,
+            "{}: the log untouched",
+            path.display()
+        );
+        assert!(
+            !dir.join("new.sqlite").exists(),
+            "{}: no log made",
+            path.display()
+        );
+    }
+    // The same survey mended imports both trips.
+    let fixed = pmls("fixed", main, good1, good2);
+    import(&db, "pmls", &fixed);
+    let store = Store::open_read_only(&db).unwrap();
+    assert!(store.trip_by_name("day 5").unwrap().is_some());
+    assert!(store.trip_by_name("day 6").unwrap().is_some());
 }

@@ -657,3 +657,106 @@ fn clicks_land_on_their_button_while_device_lines_come_and_go() {
         .collect();
     assert_eq!(deleted, vec![target], "only the shot clicked is deleted");
 }
+
+/// The good synthetic cave in two trips: day 1 shoots A0–A2, day 2 goes on
+/// from A2 (legs A2→A3 on, and the splays of A3 on).
+fn two_days(db: &std::path::Path) -> (hedgehog::store::TripId, hedgehog::store::TripId) {
+    let good = cave(Quality::Good);
+    let day1_stations = ["A0", "A1", "A2"];
+    let (day1, day2): (Vec<ImportedShot>, Vec<ImportedShot>) =
+        imported(&good).into_iter().partition(|s| {
+            day1_stations.contains(&s.from.as_str())
+                && s.to.as_deref().is_none_or(|t| day1_stations.contains(&t))
+        });
+    assert!(!day1.is_empty() && !day2.is_empty());
+    let mut store = Store::open(db).unwrap();
+    let mut trip = |name: &str, declination_deg: f64, shots: &[ImportedShot]| {
+        let t = store
+            .create_trip(&NewTrip {
+                name: name.into(),
+                declination_deg,
+                ..Default::default()
+            })
+            .unwrap();
+        store.import_shots(t, "x310", shots).unwrap();
+        t
+    };
+    (trip("day 1", 0.0, &day1), trip("day 2", 0.0, &day2))
+}
+
+#[test]
+fn a_later_trip_is_shown_in_the_whole_cave_checked_with_its_neighbours_and_stands_at_an_earlier_station()
+ {
+    let db = temp_db("two-days");
+    let (_day1, day2) = two_days(&db);
+    let mut h = harness(LiveApp::new(LiveConfig::new(db.clone())));
+    step_until(&mut h, "the check of day 2", |a| {
+        checked(a)
+            && a.scene
+                .trip
+                .as_ref()
+                .is_some_and(|t| t.details.name == "day 2")
+    });
+    let expected = {
+        let mut store = Store::open_read_only(&db).unwrap();
+        Snapshot::load_cave(&mut store)
+            .unwrap()
+            .coordinates
+            .positions
+    };
+    {
+        let scene = &h.state().scene;
+        // Every station of the cave, placed as the whole network places it;
+        // the trip's own ones marked.
+        for name in ["A0", "A1", "A2", "A3", "A4", "A5"] {
+            let s = scene
+                .station(name)
+                .unwrap_or_else(|| panic!("{name} in the scene"));
+            let want = expected[name];
+            let got = s.position.expect("placed");
+            for k in 0..3 {
+                assert!(
+                    (got[k] - want[k]).abs() < 1e-9,
+                    "{name}: {got:?} vs {want:?}"
+                );
+            }
+            assert_eq!(s.in_trip, !matches!(name, "A0" | "A1"), "{name}");
+        }
+        // Day 2's check takes in day 1's turtle at A1 beside A2, and finds
+        // nothing wrong where the two days meet.
+        let check = scene.check.as_ref().unwrap();
+        assert!(check.scope.contains("A1"), "scope {:?}", check.scope);
+        assert!(check.scope.contains("A2") && check.scope.contains("A5"));
+        assert!(
+            !check
+                .report
+                .findings
+                .iter()
+                .any(|f| matches!(f.kind, "isolated" | "split")),
+            "{:?}",
+            check.report.findings
+        );
+        // The cave is bigger than the trip: the trip is what gets framed.
+        let (tb, b) = (
+            scene.geometry.trip_bounds.unwrap(),
+            scene.geometry.bounds.unwrap(),
+        );
+        assert!(tb.0[0] > b.0[0] || tb.0[1] > b.0[1] || tb.1[0] < b.1[0] || tb.1[1] < b.1[1]);
+    }
+    // Stand at a station of day 1: the menu offers it, and it is the same
+    // station (no new one made).
+    h.get_by_label("Stand at…").click();
+    h.step();
+    h.step();
+    h.get_by_label("Stand at A0").click();
+    step_until(&mut h, "A0 current", |a| {
+        a.scene.current_station.as_deref() == Some("A0")
+    });
+    let store = Store::open_read_only(&db).unwrap();
+    let names = store.cave_station_names().unwrap();
+    assert_eq!(names.len(), 6, "{names:?}");
+    let a0 = names.iter().find(|(_, n)| n == "A0").unwrap().0;
+    drop(store);
+    let mut store = Store::open(&db).unwrap();
+    assert_eq!(store.current_station(day2).unwrap(), Some(a0));
+}

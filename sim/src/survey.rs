@@ -725,10 +725,9 @@ pub fn read_topodroid_csv(path: &Path) -> Result<Survey, SurveyError> {
                 trip.day = v.trim().to_string();
             } else if let Some(v) = h.strip_prefix("team:") {
                 trip.team = v.trim().to_string();
-            } else if let Some(v) = h.strip_prefix("declination:")
-                && let Ok(d) = v.trim().parse::<f64>()
-            {
-                trip.declination_deg = d;
+            } else if let Some(v) = h.strip_prefix("declination:") {
+                // A header that is not a finite number is an error, not 0.
+                trip.declination_deg = number(path, n, "declination", v)?;
             }
             continue;
         }

@@ -73,20 +73,39 @@ pub struct ImportSummary {
     pub trips: Vec<(String, TripId, usize)>,
 }
 
-/// Imports `path` into `store`. Trip names must be new; `trip` renames a
-/// single-trip file's trip.
+/// Imports `path` into `store`: [`read`], then [`store_survey`]. Trip
+/// names must be new; `trip` renames a single-trip file's trip.
 pub fn import(
     store: &mut Store,
     format: Format,
     path: &Path,
     trip: Option<&str>,
 ) -> Result<ImportSummary, ImportError> {
-    let survey: Survey = match format {
+    let survey = read(format, path)?;
+    store_survey(store, format, path, &survey, trip)
+}
+
+/// Reads and checks a survey file (every file a `main.csv` names) without
+/// touching any station log: a malformed file is an error naming the file
+/// and line before a log is opened or made.
+pub fn read(format: Format, path: &Path) -> Result<Survey, ImportError> {
+    Ok(match format {
         Format::Pmls => read_pmls(path)?,
         Format::TopodroidCsv => read_topodroid_csv(path)?,
         Format::PockettopoTxt => read_pockettopo_txt(path)?,
         Format::Polygon => distox_sim::polygon::read_polygon(path)?,
-    };
+    })
+}
+
+/// Stores a survey [`read`] from `path`: all its trips in one transaction,
+/// or none.
+pub fn store_survey(
+    store: &mut Store,
+    format: Format,
+    path: &Path,
+    survey: &Survey,
+    trip: Option<&str>,
+) -> Result<ImportSummary, ImportError> {
     if trip.is_some() && survey.trips.len() > 1 {
         return Err(ImportError::ManyTrips {
             path: path.display().to_string(),

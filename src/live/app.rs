@@ -309,7 +309,11 @@ impl LiveApp {
         }
         // Frame the trip as it grows, until the surveyor takes the camera.
         if !self.state.framed
-            && let Some((lo, hi)) = self.scene.geometry.bounds
+            && let Some((lo, hi)) = self
+                .scene
+                .geometry
+                .trip_bounds
+                .or(self.scene.geometry.bounds)
             && self.fitted != Some((lo, hi))
         {
             self.state.camera.fit(lo, hi);

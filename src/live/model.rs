@@ -20,6 +20,7 @@ use glam::DVec3;
 
 use crate::geometry::checks::{CheckOptions, CheckReport, Finding, check};
 use crate::geometry::hedgehog::{Hedgehog, Hedgehogs};
+use crate::geometry::scope::trip_scope;
 use crate::geometry::turtle::Turtle;
 use crate::store::edit::{Edit, EditId};
 use crate::store::{ShotRow, ShotRowId, StationId, Store, StoreError, Trip, TripId};
@@ -145,6 +146,9 @@ pub enum TurtleStatus {
     Bare,
     /// Not checked yet (the check is still running).
     Unchecked,
+    /// A station of other trips that no turtle of the trip in view can
+    /// meet: left out of the trip's check.
+    OutOfScope,
 }
 
 /// A station as the view shows it.
@@ -168,6 +172,9 @@ pub struct StationView {
     pub status: TurtleStatus,
     /// The newest shot from it.
     pub last_shot: i64,
+    /// The trip in view uses it (its shots' ends, its current station);
+    /// the other stations of the cave are drawn behind the trip's.
+    pub in_trip: bool,
 }
 
 /// The kind of a shot in the table.
@@ -225,6 +232,9 @@ pub struct Geometry {
     pub leg_lines: Vec<f32>,
     /// Bounding box of everything (min, max).
     pub bounds: Option<([f64; 3], [f64; 3])>,
+    /// Bounding box of the trip in view's stations and their splay ends
+    /// (what *Fit trip* frames).
+    pub trip_bounds: Option<([f64; 3], [f64; 3])>,
 }
 
 /// The field checks as of one scene.
@@ -236,6 +246,9 @@ pub struct CheckView {
     pub last_shot: ShotRowId,
     /// How long it took.
     pub took: Duration,
+    /// The stations it looked at: the trip's own and every station of the
+    /// cave whose turtle can meet one of them (`geometry::scope`).
+    pub scope: BTreeSet<String>,
 }
 
 /// Everything the UI draws in one frame: immutable, swapped whole.
@@ -417,7 +430,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
 }
 
 enum CheckJob {
-    Run(u64, Arc<Hedgehogs>, ShotRowId),
+    Run(u64, Arc<Hedgehogs>, ShotRowId, BTreeSet<String>),
     Quit,
 }
 type CheckSlot = (Mutex<Option<CheckJob>>, Condvar);
@@ -437,7 +450,7 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Inbox>, opts: &CheckOptions) {
                 };
             }
         };
-        let CheckJob::Run(generation, hh, last_shot) = job else {
+        let CheckJob::Run(generation, hh, last_shot, scope) = job else {
             return;
         };
         let t0 = Instant::now();
@@ -446,6 +459,7 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Inbox>, opts: &CheckOptions) {
             report,
             last_shot,
             took: t0.elapsed(),
+            scope,
         };
         if tx.send(Inbox::Checked(generation, view)).is_err() {
             return;
@@ -693,12 +707,9 @@ impl Worker {
             Command::RenameStation { station, name } => {
                 let s = self.writable()?;
                 let id = s
-                    .station_names(trip)
+                    .find_station(&station)
                     .map_err(e)?
-                    .into_iter()
-                    .find(|(_, n)| *n == station)
-                    .map(|(id, _)| id)
-                    .ok_or_else(|| format!("no station {station:?} in this trip"))?;
+                    .ok_or_else(|| format!("no station {station:?} in the cave"))?;
                 edit(
                     self,
                     Edit::RenameStation {
@@ -817,31 +828,41 @@ impl Worker {
                 ..Default::default()
             }));
         };
+        // The whole cave, with the trip in view: its stations are the ones
+        // it uses; the others are drawn behind them and checked where
+        // their turtles can meet the trip's.
+        let trip_used: BTreeSet<String> = store
+            .station_names(trip.id)?
+            .into_iter()
+            .map(|(_, n)| n)
+            .collect();
         let station_names: BTreeMap<StationId, String> =
-            store.station_names(trip.id)?.into_iter().collect();
+            store.cave_station_names()?.into_iter().collect();
         let current = match store.current_station(trip.id)? {
             Some(c) => station_names.get(&c).cloned(),
             None => None,
         };
         let scan = store.scan_state(trip.id)?;
-        // A new station's name must be free in the whole cave.
-        let cave_names: Vec<String> = store
-            .cave_station_names()?
-            .into_iter()
-            .map(|(_, n)| n)
+        let declinations: BTreeMap<TripId, f64> = trips
+            .iter()
+            .map(|t| (t.id, t.details.declination_deg))
             .collect();
-        let rows = store.shots_after(Some(trip.id), ShotRowId(0))?;
-        let declinations = [(trip.id, trip.details.declination_deg)].into();
-        let snap = Snapshot::from_rows(
-            Some(trip.id),
+        let origin = store.cave_origin()?;
+        let rows = store.shots_after(None, ShotRowId(0))?;
+        let mut snap = Snapshot::from_rows(
+            None,
             &declinations,
             station_names.clone(),
-            None,
+            origin.as_deref(),
             &rows,
         );
+        snap.view_trip(trip.id, trip_used);
         let hh = Arc::new(Hedgehogs::from_snapshot(&snap));
+        let scope = trip_scope(&hh, &snap.trip_stations, self.opts.check.min_splays);
+        let checked = Arc::new(hh.scoped(&scope));
         let (shots, unplaced) = shot_table(&rows, &station_names);
-        let latest_shot = latest(&rows, &station_names, &snap);
+        let trip_rows: Vec<&ShotRow> = rows.iter().filter(|r| r.trip == trip.id).collect();
+        let latest_shot = latest(&trip_rows, &station_names, &snap);
         let mut stations: Vec<StationView> = station_names
             .iter()
             .map(|(id, name)| {
@@ -859,18 +880,24 @@ impl Worker {
                         .get(name)
                         .and_then(|s| s.first())
                         .map_or(0, |s| s.id.0),
+                    in_trip: snap.trip_stations.contains(name),
                 }
             })
             .collect();
         stations.sort_by(|a, b| a.name.cmp(&b.name));
         let geometry = self.geometry(&hh, &mut stations);
         let stations = with_status(&stations, self.check.as_deref());
-        let next_station = next_name(cave_names.iter(), current.as_deref());
+        let next_station = next_name(station_names.values(), current.as_deref());
         // Hand the check its job (replacing one not started yet).
         {
             let (lock, cv) = &*self.job;
             if let Ok(mut g) = lock.lock() {
-                *g = Some(CheckJob::Run(self.generation, hh.clone(), snap.last_shot));
+                *g = Some(CheckJob::Run(
+                    self.generation,
+                    checked,
+                    snap.last_shot,
+                    scope,
+                ));
             }
             cv.notify_all();
         }
@@ -883,7 +910,7 @@ impl Worker {
             current_station: current,
             next_station,
             scan,
-            shot_count: rows.len(),
+            shot_count: trip_rows.len(),
             shots,
             unplaced,
             latest_shot,
@@ -905,6 +932,7 @@ impl Worker {
         };
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        let (mut trip_lo, mut trip_hi) = (lo, hi);
         let min_splays = self.opts.check.min_splays;
         let mut seen = BTreeSet::new();
         for (i, st) in stations.iter_mut().enumerate() {
@@ -914,10 +942,18 @@ impl Worker {
             seen.insert(st.name.clone());
             lo = lo.min(h.position);
             hi = hi.max(h.position);
+            if st.in_trip {
+                trip_lo = trip_lo.min(h.position);
+                trip_hi = trip_hi.max(h.position);
+            }
             let first = (g.splay_points.len() / 3) as u32;
             for e in h.endpoints() {
                 lo = lo.min(e);
                 hi = hi.max(e);
+                if st.in_trip {
+                    trip_lo = trip_lo.min(e);
+                    trip_hi = trip_hi.max(e);
+                }
                 g.splay_points
                     .extend_from_slice(&[e.x as f32, e.y as f32, e.z as f32]);
             }
@@ -971,6 +1007,9 @@ impl Worker {
         }
         if lo.x.is_finite() {
             g.bounds = Some((lo.to_array(), hi.to_array()));
+        }
+        if trip_lo.x.is_finite() {
+            g.trip_bounds = Some((trip_lo.to_array(), trip_hi.to_array()));
         }
         g
     }
@@ -1039,6 +1078,8 @@ fn with_status(stations: &[StationView], check: Option<&CheckView>) -> Vec<Stati
             let mut s = s.clone();
             s.status = if s.splays == 0 {
                 TurtleStatus::Bare
+            } else if check.is_some_and(|c| !s.in_trip && !c.scope.contains(&s.name)) {
+                TurtleStatus::OutOfScope
             } else if check.is_none() || check.is_some_and(|c| c.last_shot.0 < s.last_shot) {
                 TurtleStatus::Unchecked
             } else if isolated.contains(&s.name) {
@@ -1090,7 +1131,7 @@ fn shot_table(
 
 /// The newest shot that is not deleted, from its station to its end.
 fn latest(
-    rows: &[ShotRow],
+    rows: &[&ShotRow],
     names: &BTreeMap<StationId, String>,
     snap: &Snapshot,
 ) -> Option<(ShotRowId, [f64; 3], [f64; 3])> {
@@ -1116,8 +1157,10 @@ pub fn next_name<'a>(names: impl Iterator<Item = &'a String>, current: Option<&s
             return None;
         }
         let (stem, num) = s.split_at(s.len() - digits);
+        // A number too long for u64, or u64::MAX itself, has no successor
+        // here: the caller appends a digit instead.
         let n: u64 = num.parse().ok()?;
-        Some(format!("{stem}{}", n + 1))
+        Some(format!("{stem}{}", n.checked_add(1)?))
     };
     let mut candidate = current
         .and_then(bump)
@@ -1126,7 +1169,8 @@ pub fn next_name<'a>(names: impl Iterator<Item = &'a String>, current: Option<&s
                 .iter()
                 .filter_map(|n| n.parse::<u64>().ok())
                 .max()
-                .map(|m| (m + 1).to_string())
+                .and_then(|m| m.checked_add(1))
+                .map(|m| m.to_string())
         })
         .unwrap_or_else(|| "1".to_string());
     while names.contains(candidate.as_str()) {
@@ -1146,5 +1190,17 @@ mod tests {
         assert_eq!(next_name(names.iter(), Some("A3")), "A5");
         assert_eq!(next_name(names.iter(), None), "3");
         assert_eq!(next_name(std::iter::empty(), Some("entrance")), "1");
+    }
+
+    #[test]
+    fn next_station_name_does_not_overflow_on_the_largest_number() {
+        let max = u64::MAX.to_string();
+        let names = [max.clone()].to_vec();
+        let next = next_name(names.iter(), Some(&max));
+        assert!(!names.contains(&next), "{next} is new");
+        let next = next_name(names.iter(), None);
+        assert!(!names.contains(&next), "{next} is new");
+        let long = "9".repeat(40);
+        assert_ne!(next_name([long.clone()].iter(), Some(&long)), long);
     }
 }

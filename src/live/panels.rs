@@ -7,7 +7,7 @@
 use egui::{Color32, RichText, Ui};
 
 use super::app::LiveApp;
-use super::model::{Command, Scene, ShotKind, ShotView};
+use super::model::{Command, Scene, ShotKind, ShotView, StationView};
 use super::view3d::Arrow;
 use crate::daemon::DeviceCommand;
 use crate::geometry::checks::{Aim, Finding};
@@ -576,6 +576,15 @@ pub fn station_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
             app.fields.next_edited = false;
             app.state.selected = None;
         }
+        // Any station of the cave: the trip's own first, then those of
+        // earlier trips (day 2 starts where day 1 stopped).
+        if editable {
+            keyed(ui, "stand at menu", |ui| {
+                ui.menu_button("Stand at…", |ui| {
+                    stand_at_menu_ui(app, ui, current.as_deref())
+                })
+            });
+        }
         if let Some(focus) = app.focus() {
             if Some(&focus) != current.as_ref()
                 && keyed(ui, ("stand at", &focus), |ui| {
@@ -610,6 +619,43 @@ pub fn station_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
             }
         }
     });
+}
+
+/// The *Stand at…* menu: every station of the cave, the trip's own first.
+fn stand_at_menu_ui(app: &mut LiveApp, ui: &mut Ui, current: Option<&str>) {
+    let (own, earlier): (Vec<&StationView>, Vec<&StationView>) =
+        app.scene.stations.iter().partition(|s| s.in_trip);
+    let mut chosen = None;
+    egui::ScrollArea::vertical()
+        .max_height(360.0)
+        .show(ui, |ui| {
+            for (title, list) in [("This trip", &own), ("Earlier trips", &earlier)] {
+                if list.is_empty() {
+                    continue;
+                }
+                ui.label(RichText::new(title).small().strong());
+                for s in list.iter() {
+                    let here = Some(s.name.as_str()) == current;
+                    let text = format!(
+                        "{}{} · {} splays",
+                        s.name,
+                        if here { " (here)" } else { "" },
+                        s.splays
+                    );
+                    let r = keyed(ui, ("stand at item", &s.name), |ui| {
+                        ui.add_enabled(!here, egui::Button::new(text))
+                    });
+                    if labelled(r, format!("Stand at {}", s.name)).clicked() {
+                        chosen = Some(s.name.clone());
+                    }
+                }
+            }
+        });
+    if let Some(name) = chosen {
+        app.send(Command::SetCurrentStation(name));
+        app.state.selected = None;
+        ui.close();
+    }
 }
 
 /// The trip details editor (under the station bar while open).
@@ -834,36 +880,56 @@ pub fn menu_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
     });
 }
 
-/// Buttons over the 3D view: fit, plan, profile, from the station.
+/// Buttons over the 3D view: fit the trip or the cave, plan, profile,
+/// from the station. *Fit cave* shows only when the cave is more than the
+/// trip, so every button is keyed (its id does not move with it).
 pub fn view_buttons_ui(app: &mut LiveApp, ui: &mut Ui) {
     ui.horizontal_wrapped(|ui| {
         let bounds = app.scene.geometry.bounds;
-        if ui.button("Fit trip").clicked()
-            && let Some((lo, hi)) = bounds
+        let trip_bounds = app.scene.geometry.trip_bounds.or(bounds);
+        if keyed(ui, "fit trip", |ui| {
+            ui.button("Fit trip")
+                .on_hover_text("Frame the trip in view")
+        })
+        .clicked()
+            && let Some((lo, hi)) = trip_bounds
         {
             app.state.camera.fit(lo, hi);
             app.state.framed = false;
         }
-        if ui.button("Plan").clicked() {
+        if app.scene.stations.iter().any(|s| !s.in_trip)
+            && keyed(ui, "fit cave", |ui| {
+                ui.button("Fit cave")
+                    .on_hover_text("Frame every trip of the cave")
+            })
+            .clicked()
+            && let Some((lo, hi)) = bounds
+        {
+            app.state.camera.fit(lo, hi);
+            app.state.framed = true;
+        }
+        if keyed(ui, "plan", |ui| ui.button("Plan")).clicked() {
             app.state.camera.top();
         }
-        if ui.button("Profile").clicked() {
+        if keyed(ui, "profile", |ui| ui.button("Profile")).clicked() {
             app.state.camera.side(bounds);
         }
         let at = app
             .focus()
             .and_then(|f| app.scene.station(&f))
             .and_then(|s| s.position);
-        if ui
-            .add_enabled(at.is_some(), egui::Button::new("Look from the station"))
-            .clicked()
+        if keyed(ui, "look from", |ui| {
+            ui.add_enabled(at.is_some(), egui::Button::new("Look from the station"))
+        })
+        .clicked()
             && let Some(p) = at
         {
             app.state.camera.look_from(p);
         }
         ui.label(
             RichText::new(format!(
-                "{} stations · {} shots",
+                "{} stations ({} in the cave) · {} shots",
+                app.scene.stations.iter().filter(|s| s.in_trip).count(),
                 app.scene.stations.len(),
                 app.scene.shot_count
             ))

@@ -176,6 +176,7 @@ pub fn status_color(s: TurtleStatus) -> Color32 {
         TurtleStatus::Sparse => Color32::from_rgb(240, 180, 50),
         TurtleStatus::Bare => Color32::from_rgb(150, 150, 160),
         TurtleStatus::Unchecked => Color32::from_rgb(120, 160, 230),
+        TurtleStatus::OutOfScope => Color32::from_rgb(105, 110, 125),
     }
 }
 
@@ -330,7 +331,7 @@ pub fn view3d_ui(
                 egui::Align2::LEFT_BOTTOM,
                 &s.name,
                 font.clone(),
-                Color32::from_gray(235),
+                Color32::from_gray(if s.in_trip { 235 } else { 150 }),
             );
         }
     }
@@ -371,7 +372,14 @@ impl FrameDraw {
             .iter()
             .filter_map(|&(i, first, count)| {
                 let s = scene.stations.get(i)?;
-                let a = if Some(i) == current_index { 0.55 } else { 0.28 };
+                // The trip in view in front; the rest of the cave behind it.
+                let a = if Some(i) == current_index {
+                    0.55
+                } else if s.in_trip {
+                    0.28
+                } else {
+                    0.12
+                };
                 let c = if Some(i) == current_index && s.status == TurtleStatus::Overlaps {
                     Color32::from_rgb(120, 230, 160)
                 } else {
@@ -423,8 +431,10 @@ impl FrameDraw {
             let Some(p) = s.position else { continue };
             let c = if Some(i) == current_index {
                 rgba(Color32::from_rgb(255, 230, 80), 1.0)
-            } else {
+            } else if s.in_trip {
                 rgba(status_color(s.status), 1.0)
+            } else {
+                rgba(status_color(s.status), 0.45)
             };
             markers.extend_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32]);
             markers.extend_from_slice(&c);

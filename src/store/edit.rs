@@ -294,6 +294,18 @@ impl Store {
             .map(StationId))
     }
 
+    /// The trips whose shots start from or reach a station, oldest first.
+    pub fn station_trips(&self, station: StationId) -> Result<Vec<TripId>, StoreError> {
+        let mut st = self.conn_ref().prepare(
+            "SELECT DISTINCT trip_id FROM shots WHERE from_station = ?1 OR to_station = ?1
+             ORDER BY trip_id",
+        )?;
+        let v = st
+            .query_map([station.0], |r| Ok(TripId(r.get(0)?)))?
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(v)
+    }
+
     /// A station's name.
     pub fn station_name(&mut self, station: StationId) -> Result<String, StoreError> {
         self.conn()
