@@ -112,8 +112,8 @@ fn malformed_file_names_file_and_line_and_stores_nothing() {
         out.contains("1.csv:2: azimuth \"abc\" is not a number"),
         "{out}"
     );
-    let s = Store::open_read_only(&db).unwrap();
-    assert!(s.trips().unwrap().is_empty());
+    // Read before the log is opened: none is made.
+    assert!(!db.exists(), "no station log made for a bad file");
 }
 
 #[test]

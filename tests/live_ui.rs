@@ -760,3 +760,71 @@ fn a_later_trip_is_shown_in_the_whole_cave_checked_with_its_neighbours_and_stand
     let mut store = Store::open(&db).unwrap();
     assert_eq!(store.current_station(day2).unwrap(), Some(a0));
 }
+
+/// Another program makes every new shot fail to store, for good (a
+/// trigger that aborts: a failure no retry mends, as a full disk or a
+/// removed stick): the live view says so in a red banner over the 3D view,
+/// and the shots stored before are kept.
+#[test]
+fn a_station_log_that_fails_for_good_shows_the_not_logging_banner() {
+    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    let db = temp_db("fails");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let session = LogSession::start(
+        &SessionOptions {
+            addresses: Vec::new(),
+            sim: Some(SimDevice {
+                scenario: "synthetic-good".into(),
+                speed: 30.0,
+            }),
+            db: db.clone(),
+            trip: "doomed".into(),
+            model: distox_protocol::DeviceModel::X310,
+            legs: Default::default(),
+            station_prefix: String::new(),
+        },
+        move |name, s| {
+            let _ = tx.send((name.to_string(), s));
+        },
+    )
+    .unwrap();
+    let mut config = LiveConfig::new(db.clone());
+    config.trip = Some("doomed".into());
+    config.devices = session
+        .devices()
+        .map(|d| hedgehog::live::DeviceLink {
+            name: d.name.clone(),
+            model: d.model,
+            commands: session.commands(&d.name).unwrap(),
+        })
+        .collect();
+    config.status = Some(rx);
+    config.session = Some(session);
+    let mut h = harness(LiveApp::new(config));
+    step_until(&mut h, "shots coming in", |a| a.scene.shot_count >= 5);
+    assert!(h.query_by_label_contains("not logging").is_none());
+    let other = rusqlite::Connection::open(&db).unwrap();
+    other
+        .execute_batch(
+            "CREATE TRIGGER refuse BEFORE INSERT ON shots
+             BEGIN SELECT RAISE(ABORT, 'refused by another program'); END;",
+        )
+        .unwrap();
+    step_until(&mut h, "the device to stop", |a| {
+        a.devices.iter().any(|(d, _)| d.stopped.is_some())
+    });
+    let banner = text_of(&h.get_by_label_contains("not logging:"));
+    assert!(banner.contains("refused by another program"), "{banner}");
+    assert!(
+        banner.contains("the device keeps its last shots"),
+        "{banner}"
+    );
+    assert!(
+        !h.state().devices.iter().any(|(d, _)| d.connected),
+        "not shown as connected"
+    );
+    let kept = other
+        .query_row("SELECT count(*) FROM shots", [], |r| r.get::<_, i64>(0))
+        .unwrap();
+    assert!(kept >= 5, "the shots stored before are kept: {kept}");
+}

@@ -726,8 +726,12 @@ pub fn read_topodroid_csv(path: &Path) -> Result<Survey, SurveyError> {
             } else if let Some(v) = h.strip_prefix("team:") {
                 trip.team = v.trim().to_string();
             } else if let Some(v) = h.strip_prefix("declination:") {
-                // A header that is not a finite number is an error, not 0.
-                trip.declination_deg = number(path, n, "declination", v)?;
+                // TopoDroid writes `undefined` when none was set (read as
+                // 0); anything else must be a finite number, not nan/inf.
+                let v = v.trim();
+                if !v.is_empty() && v != "undefined" {
+                    trip.declination_deg = number(path, n, "declination", v)?;
+                }
             }
             continue;
         }

@@ -109,6 +109,14 @@ pub enum Status {
     Serial(u16),
     /// Something failed that the surveyor should know.
     Warning(String),
+    /// The station log is busy (another program holds it): the shot was
+    /// not stored and not acknowledged; the device keeps it and sends it
+    /// again, and the daemon tries again.
+    StoreBusy(String),
+    /// This device is no longer logging, for good (the station log failed
+    /// in a way that retrying does not mend): the device keeps its last
+    /// unacknowledged shots.
+    Stopped(String),
 }
 
 impl std::fmt::Display for Status {
@@ -170,6 +178,13 @@ impl std::fmt::Display for Status {
             Status::Discarded { reason } => write!(f, "discarded bytes: {reason}"),
             Status::CurrentStation(c) => write!(f, "current station set to {c}"),
             Status::Warning(w) => write!(f, "warning: {w}"),
+            Status::StoreBusy(why) => write!(
+                f,
+                "station log busy ({why}): shot not stored yet; the device keeps it and sends it again"
+            ),
+            Status::Stopped(why) => {
+                write!(f, "not logging: {why}; the device keeps its last shots")
+            }
         }
     }
 }
@@ -298,35 +313,18 @@ impl Run<'_> {
         let trip = self.trip;
         let _ = self.writer.send(move |s| {
             for d in decisions {
-                let r: Result<(), StoreError> = (|| {
-                    match d {
-                        Decision::Splay { shot, station } => {
-                            let st = s.station(trip, &station)?;
-                            s.place_shot(crate::store::ShotRowId(shot), st)?;
+                // A busy log is waited out (the shots are stored already;
+                // this is where they go): up to two minutes, then said.
+                let give_up = Instant::now() + Duration::from_secs(120);
+                let r = loop {
+                    let r = store_decision(s, trip, d.clone());
+                    match &r {
+                        Err(e) if e.is_transient() && Instant::now() < give_up => {
+                            std::thread::sleep(Duration::from_millis(200));
                         }
-                        Decision::Leg {
-                            shots,
-                            from,
-                            to,
-                            current,
-                            ..
-                        } => {
-                            let (from, to, current) = (
-                                s.station(trip, &from)?,
-                                s.station(trip, &to)?,
-                                s.station(trip, &current)?,
-                            );
-                            s.edit(&Edit::MakeLeg {
-                                trip,
-                                shots: shots.into_iter().map(crate::store::ShotRowId).collect(),
-                                from,
-                                to,
-                                current,
-                            })?;
-                        }
+                        _ => break r,
                     }
-                    Ok(())
-                })();
+                };
                 if let Err(e) = r {
                     eprintln!("hedgehog: storing a leg decision failed: {e}");
                 }
@@ -346,13 +344,45 @@ impl Run<'_> {
         }
     }
 
+    /// Runs a store call that commits the journal with what it stores:
+    /// the journal is given to `f` and cleared only when `f` succeeded, so
+    /// a busy log loses none of the raw bytes.
+    fn stored<T: Send + 'static>(
+        &mut self,
+        f: impl FnOnce(&mut crate::store::Store, &[JournalEntry]) -> Result<T, StoreError>
+        + Send
+        + 'static,
+    ) -> Result<Result<T, StoreError>, WriterGone> {
+        let journal = self.journal.clone();
+        let r = self.writer.call(move |s| f(s, &journal))?;
+        if r.is_ok() {
+            self.journal.clear();
+            self.last_flush = Instant::now();
+        }
+        Ok(r)
+    }
+
+    /// Stores the raw bytes seen since the last flush. When the log is
+    /// busy they are kept in memory for the next flush (nothing is lost);
+    /// other store errors end the run.
     fn flush_journal(&mut self) -> Result<(), DaemonError> {
         let j = std::mem::take(&mut self.journal);
         self.last_flush = Instant::now();
-        if !j.is_empty() {
-            self.writer.call(move |s| s.store_journal(&j))??;
+        if j.is_empty() {
+            return Ok(());
         }
-        Ok(())
+        match self.writer.call(move |s| match s.store_journal(&j) {
+            Ok(()) => Ok(()),
+            Err(e) => Err((e, j)),
+        })? {
+            Ok(()) => Ok(()),
+            Err((e, mut j)) if e.is_transient() => {
+                j.append(&mut self.journal);
+                self.journal = j;
+                Ok(())
+            }
+            Err((e, _)) => Err(e.into()),
+        }
     }
 }
 
@@ -509,6 +539,14 @@ pub fn run_device_with_commands(
                 });
                 sleep_unless(&stop, backoff);
             }
+            Err(Dropped::Busy(why)) => {
+                // Only the BRIC loop gets here: its shots come again once
+                // it is connected anew (Last Time).
+                status(Status::StoreBusy(why));
+                run.flush_journal()?;
+                drop_commands(&run, &mut status);
+                sleep_unless(&stop, backoff);
+            }
             Err(Dropped::Fatal(e)) => {
                 let _ = run.flush_journal();
                 return Err(e);
@@ -555,6 +593,9 @@ fn sleep_unless(stop: &AtomicBool, d: Duration) {
 
 enum Dropped {
     Link(String),
+    /// The station log was busy: nothing was acked, the link goes on and
+    /// the device sends the shot again.
+    Busy(String),
     Fatal(DaemonError),
 }
 
@@ -565,7 +606,11 @@ impl From<DaemonError> for Dropped {
 }
 impl From<StoreError> for Dropped {
     fn from(e: StoreError) -> Self {
-        Dropped::Fatal(e.into())
+        if e.is_transient() {
+            Dropped::Busy(e.to_string())
+        } else {
+            Dropped::Fatal(e.into())
+        }
     }
 }
 impl From<WriterGone> for Dropped {
@@ -631,7 +676,7 @@ fn connected(
         link.handle_timeout(now);
         send_commands(run, link, now, status);
         while let Some(e) = link.poll_event() {
-            handle_event(run, link, e, &mut firmware, status)?;
+            busy_is_said(handle_event(run, link, e, &mut firmware, status), status)?;
         }
         while let Some(tx) = link.poll_transmit() {
             let bytes = if messages {
@@ -642,7 +687,7 @@ fn connected(
             t.write(&bytes).map_err(|e| Dropped::Link(e.to_string()))?;
             run.journal(false, &bytes, None);
         }
-        poll_scan(run, link, now, status)?;
+        busy_is_said(poll_scan(run, link, now, status), status)?;
         if run.journal.len() > 256
             || (!run.journal.is_empty() && run.last_flush.elapsed() > Duration::from_secs(1))
         {
@@ -741,11 +786,12 @@ fn connected_bric(
         while let Some(e) = decoder.poll_event() {
             match e {
                 BricEvent::Shot(shot) => {
-                    let journal = std::mem::take(&mut run.journal);
                     let (trip, received_at) = (run.trip, now_utc());
                     let suspect = !shot.suspect().is_empty();
                     let s2 = shot.clone();
-                    let (row, scan_run) = run.writer.call(move |s| {
+                    // Busy: the link is dropped and made again, and the
+                    // BRIC's Last Time brings the shot back.
+                    let (row, scan_run) = run.stored(move |s, journal| {
                         let row = s.store_shot(&NewShot {
                             trip,
                             device: Some(device),
@@ -755,11 +801,10 @@ fn connected_bric(
                             suspect,
                             scan_run: None,
                             dedupe: None,
-                            journal: &journal,
+                            journal,
                         })?;
                         Ok::<_, StoreError>((row, s.shot_scan_run(row)?))
                     })??;
-                    run.last_flush = Instant::now();
                     run.summary.shots += 1;
                     status(Status::Shot {
                         count: run.summary.shots,
@@ -869,6 +914,54 @@ fn poll_scan(
     Ok(())
 }
 
+/// Stores one leg-detection decision: a splay's station, or a leg (a
+/// reversible edit).
+fn store_decision(
+    s: &mut crate::store::Store,
+    trip: TripId,
+    d: Decision,
+) -> Result<(), StoreError> {
+    match d {
+        Decision::Splay { shot, station } => {
+            let st = s.station(trip, &station)?;
+            s.place_shot(crate::store::ShotRowId(shot), st)?;
+        }
+        Decision::Leg {
+            shots,
+            from,
+            to,
+            current,
+            ..
+        } => {
+            let (from, to, current) = (
+                s.station(trip, &from)?,
+                s.station(trip, &to)?,
+                s.station(trip, &current)?,
+            );
+            s.edit(&Edit::MakeLeg {
+                trip,
+                shots: shots.into_iter().map(crate::store::ShotRowId).collect(),
+                from,
+                to,
+                current,
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// A busy station log is said, and the loop goes on: what was not stored
+/// was not acked, and the device sends it again.
+fn busy_is_said(r: Result<(), Dropped>, status: &mut impl FnMut(Status)) -> Result<(), Dropped> {
+    match r {
+        Err(Dropped::Busy(why)) => {
+            status(Status::StoreBusy(why));
+            Ok(())
+        }
+        other => other,
+    }
+}
+
 /// Releases the ack of a stored packet, or, when storing failed, holds it
 /// back (the device will resend) and stops: nothing unstored is acked.
 fn settle<T>(
@@ -883,7 +976,11 @@ fn settle<T>(
         }
         Err(e) => {
             let _ = link.abandon(token);
-            Err(Dropped::Fatal(e.into()))
+            if e.is_transient() {
+                Err(Dropped::Busy(e.to_string()))
+            } else {
+                Err(Dropped::Fatal(e.into()))
+            }
         }
     }
 }
@@ -904,10 +1001,9 @@ fn handle_event(
             shot,
             suspect,
         } => {
-            let journal = std::mem::take(&mut run.journal);
             let dedupe = token.dedupe_state().clone();
             let s2 = shot.clone();
-            let res = run.writer.call(move |s| {
+            let res = run.stored(move |s, journal| {
                 let row = s.store_shot(&NewShot {
                     trip,
                     device: Some(device),
@@ -917,11 +1013,10 @@ fn handle_event(
                     suspect,
                     scan_run: None,
                     dedupe: Some(&dedupe),
-                    journal: &journal,
+                    journal,
                 })?;
                 Ok::<_, StoreError>((row, s.shot_scan_run(row)?))
             })?;
-            run.last_flush = Instant::now();
             let (row, scan_run) = settle(link, token, res)?;
             run.summary.shots += 1;
             if let Some(d) = &mut run.driver {
@@ -942,12 +1037,10 @@ fn handle_event(
             vector,
             raw,
         } => {
-            let journal = std::mem::take(&mut run.journal);
             let dedupe = token.dedupe_state().clone();
-            let res = run.writer.call(move |s| {
-                s.store_vector(device, shot, &vector, &raw, &received_at, &dedupe, &journal)
+            let res = run.stored(move |s, journal| {
+                s.store_vector(device, shot, &vector, &raw, &received_at, &dedupe, journal)
             })?;
-            run.last_flush = Instant::now();
             settle(link, token, res)?;
         }
         Event::Calibration {
@@ -956,20 +1049,18 @@ fn handle_event(
             m,
             raw,
         } => {
-            let journal = std::mem::take(&mut run.journal);
             let dedupe = token.dedupe_state().clone();
             let readings: Vec<_> = std::iter::once(reading).chain(m).collect();
-            let res = run.writer.call(move |s| {
-                s.store_calibration(device, &readings, &raw, &received_at, &dedupe, &journal)
+            let res = run.stored(move |s, journal| {
+                s.store_calibration(device, &readings, &raw, &received_at, &dedupe, journal)
             })?;
             settle(link, token, res)?;
         }
         Event::UnknownData { token, raw, error } => {
-            let journal = std::mem::take(&mut run.journal);
             let dedupe = token.dedupe_state().clone();
             let msg = error.to_string();
-            let res = run.writer.call(move |s| {
-                s.store_unknown(device, &raw, &msg, &received_at, &dedupe, &journal)
+            let res = run.stored(move |s, journal| {
+                s.store_unknown(device, &raw, &msg, &received_at, &dedupe, journal)
             })?;
             settle(link, token, res)?;
         }

@@ -83,6 +83,10 @@ pub struct SessionDevice {
     pub model: DeviceModel,
 }
 
+/// A device that stopped with an error: its name, the shots it stored
+/// before, and why.
+type DeviceFailure = (String, u64, DaemonError);
+
 /// The simulator's thread and its stop flag.
 type SimThread = (Arc<AtomicBool>, JoinHandle<std::io::Result<(usize, usize)>>);
 
@@ -90,7 +94,7 @@ type SimThread = (Arc<AtomicBool>, JoinHandle<std::io::Result<(usize, usize)>>);
 pub struct LogSession {
     stop: Arc<AtomicBool>,
     devices: Vec<(SessionDevice, mpsc::Sender<DeviceCommand>)>,
-    handles: Vec<JoinHandle<Result<RunSummary, (String, DaemonError)>>>,
+    handles: Vec<JoinHandle<Result<RunSummary, DeviceFailure>>>,
     store_thread: Option<StoreThread>,
     sim: Option<SimThread>,
     sim_path: Option<String>,
@@ -189,8 +193,21 @@ impl LogSession {
             let stop = stop.clone();
             let status = status.clone();
             handles.push(std::thread::spawn(move || {
-                run_device_with_commands(&spec, writer, stop, Some(rx), |s| status(&name, s))
-                    .map_err(|e| (name.clone(), e))
+                // Shots stored before a failure still count in the summary.
+                let mut shots = 0;
+                let r = run_device_with_commands(&spec, writer, stop, Some(rx), |s| {
+                    if let Status::Shot { count, .. } = &s {
+                        shots = *count;
+                    }
+                    status(&name, s)
+                });
+                r.map_err(|e| {
+                    // Said at once, where the surveyor looks (the live
+                    // view's banner, `hedgehog log`'s output), not only
+                    // when the session ends.
+                    status(&name, Status::Stopped(e.to_string()));
+                    (name.clone(), shots, e)
+                })
             }));
         }
         Ok(LogSession {
@@ -226,17 +243,23 @@ impl LogSession {
             .map(|(_, tx)| tx.clone())
     }
 
+    /// Whether every device has stopped (each on its own: a device that
+    /// fails says so with [`Status::Stopped`] and the others go on).
+    pub fn all_stopped(&self) -> bool {
+        self.handles.iter().all(|h| h.is_finished())
+    }
+
     /// Waits for every device to stop (set [`stop_flag`](Self::stop_flag)
-    /// first, or wait for the first failure: a failing device stops the
-    /// others), then closes the store and the simulator.
+    /// first, or wait until each has failed on its own), then closes the
+    /// store and the simulator.
     pub fn join(mut self) -> SessionOutcome {
         let mut out = SessionOutcome::default();
         for h in std::mem::take(&mut self.handles) {
             match h.join() {
                 Ok(Ok(summary)) => out.shots += summary.shots,
-                Ok(Err((name, e))) => {
+                Ok(Err((name, shots, e))) => {
+                    out.shots += shots;
                     out.failures.push((name, e));
-                    self.stop.store(true, Ordering::Relaxed);
                 }
                 Err(_) => out.panicked = true,
             }

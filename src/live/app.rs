@@ -86,6 +86,8 @@ pub struct DeviceState {
     pub status_word: Option<String>,
     /// Why it is reconnecting.
     pub reconnecting: Option<String>,
+    /// Why it stopped logging for good (the banner over the 3D view).
+    pub stopped: Option<String>,
     /// Arrival times of the recent shots.
     pub arrivals: VecDeque<Instant>,
     /// Shots this run.
@@ -165,6 +167,7 @@ impl LiveApp {
                             firmware: None,
                             status_word: None,
                             reconnecting: None,
+                            stopped: None,
                             arrivals: VecDeque::new(),
                             shots: 0,
                             laser: None,
@@ -292,6 +295,11 @@ impl LiveApp {
                         d.connected = false;
                         d.reconnecting = Some(s.to_string());
                     }
+                    Status::Stopped(_) => {
+                        d.connected = false;
+                        d.reconnecting = None;
+                        d.stopped = Some(s.to_string());
+                    }
                     Status::Leg { .. } | Status::Discarded { .. } => {}
                     other => {
                         d.messages.push_back(other.to_string());
@@ -379,6 +387,7 @@ impl LiveApp {
                     });
             });
         egui::CentralPanel::default().show(ui, |ui| {
+            panels::not_logging_ui(self, ui);
             panels::view_buttons_ui(self, ui);
             let flash = self.flash(&ctx);
             let arrows = panels::arrows(self);

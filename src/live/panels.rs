@@ -880,6 +880,26 @@ pub fn menu_bar_ui(app: &mut LiveApp, ui: &mut Ui) {
     });
 }
 
+/// The red banner over the 3D view while a device is not logging for good
+/// (the station log failed): the caver must not believe the shots go in.
+pub fn not_logging_ui(app: &mut LiveApp, ui: &mut Ui) {
+    for (d, _) in &app.devices {
+        let Some(why) = &d.stopped else { continue };
+        egui::Frame::new()
+            .fill(Color32::from_rgb(150, 20, 20))
+            .inner_margin(8.0)
+            .show(ui, |ui| {
+                ui.set_width(ui.available_width());
+                ui.label(
+                    RichText::new(format!("{}: {why}", d.name))
+                        .strong()
+                        .size(18.0)
+                        .color(Color32::WHITE),
+                );
+            });
+    }
+}
+
 /// Buttons over the 3D view: fit the trip or the cave, plan, profile,
 /// from the station. *Fit cave* shows only when the cave is more than the
 /// trip, so every button is keyed (its id does not move with it).

@@ -108,6 +108,21 @@ pub enum StoreError {
     Sql(#[from] rusqlite::Error),
 }
 
+impl StoreError {
+    /// Whether trying again later may succeed: another program holds the
+    /// file (`SQLITE_BUSY`, `SQLITE_LOCKED`). A full disk, an I/O error or
+    /// a damaged file are not transient.
+    pub fn is_transient(&self) -> bool {
+        match self {
+            StoreError::Sql(rusqlite::Error::SqliteFailure(e, _)) => matches!(
+                e.code,
+                rusqlite::ErrorCode::DatabaseBusy | rusqlite::ErrorCode::DatabaseLocked
+            ),
+            _ => false,
+        }
+    }
+}
+
 /// A trip to create.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct NewTrip {
