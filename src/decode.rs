@@ -212,9 +212,12 @@ pub fn run(
     mut output: impl Write,
 ) -> std::io::Result<Summary> {
     let mut summary = Summary::default();
-    for (i, line) in input.lines().enumerate() {
+    // Lines as bytes: text that is not UTF-8 is one bad line; a read error
+    // (a directory, a device that failed) ends the run with that error
+    // instead of repeating it as a bad line forever.
+    for (i, line) in input.split(b'\n').enumerate() {
         let line_no = i + 1;
-        let line = match line {
+        let line = match String::from_utf8(line?) {
             Ok(l) => l,
             Err(e) => {
                 let obj = json!({"line": line_no, "error": format!("unreadable line: {e}")});

@@ -634,11 +634,11 @@ fn devices(scan: f64) -> anyhow::Result<ExitCode> {
         Err(e) => writeln!(out, "serial: cannot list ports: {e}")?,
     }
     out.flush()?;
-    let secs = if scan.is_finite() && scan > 0.0 {
-        scan
-    } else {
-        4.0
-    };
+    anyhow::ensure!(
+        scan.is_finite() && (0.1..=600.0).contains(&scan),
+        "--scan {scan}: give how long to look for BLE devices, from 0.1 to 600 seconds"
+    );
+    let secs = scan;
     match hedgehog::transport::ble::scan(std::time::Duration::from_secs_f64(secs)) {
         Ok(found) if found.is_empty() => writeln!(out, "ble: no devices seen in {secs} s")?,
         Ok(found) => {
@@ -926,8 +926,8 @@ fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
     use distox_sim::setup::{Listen, Scenario, SimOptions, build};
     use std::io::Write;
     anyhow::ensure!(
-        args.interval.is_finite() && args.interval > 0.0,
-        "--interval must be a positive number of seconds, not {}",
+        args.interval.is_finite() && (0.001..=3600.0).contains(&args.interval),
+        "--interval {}: give the time between shots, from 0.001 to 3600 seconds",
         args.interval
     );
     let faults = args

@@ -28,6 +28,8 @@ use std::time::Duration;
 
 use distox_protocol::{DeviceModel, Firmware};
 
+/// The latest time a record may have, in seconds from the start.
+pub const MAX_TIME_S: f64 = 366.0 * 24.0 * 3600.0;
 /// Which way a chunk went.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Direction {
@@ -167,6 +169,14 @@ impl Recording {
                 .ok()
                 .filter(|s: &f64| s.is_finite() && *s >= 0.0)
                 .ok_or_else(|| bad(n, format!("time {time:?} is not a number of seconds")))?;
+            // A year is longer than any recording; more would overflow a
+            // replay's clock.
+            if secs > MAX_TIME_S {
+                return Err(bad(
+                    n,
+                    format!("time {time:?} is more than a year ({MAX_TIME_S} s) after the start"),
+                ));
+            }
             let at = Duration::from_secs_f64(secs);
             if at < last_at {
                 return Err(bad(

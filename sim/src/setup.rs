@@ -141,9 +141,12 @@ pub enum SetupError {
     /// The synthetic cave's options are out of range.
     #[error("synthetic cave")]
     Synthetic(#[from] crate::synthetic::SpecError),
-    /// The speed is not a positive number.
-    #[error("speed must be a positive number, not {0}")]
+    /// The speed is out of range.
+    #[error("speed must be a number from {min} to {max} (times real time), not {0}", min = MIN_SPEED, max = MAX_SPEED)]
     Speed(f64),
+    /// The time between shots is out of range.
+    #[error("the interval between shots must be from 0.001 to 3600 seconds, not {0} s")]
+    Interval(f64),
 }
 
 /// A simulated device ready to run: a DistoX family member or a BRIC.
@@ -183,9 +186,7 @@ impl Sim {
 
 /// Sets the device up; returns it, not yet running.
 pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
-    if !(opts.speed.is_finite() && opts.speed > 0.0) {
-        return Err(SetupError::Speed(opts.speed));
-    }
+    check_pace(opts)?;
     if opts.model == DeviceModel::Bric {
         let shots = match &opts.scenario {
             Scenario::Idle => Vec::new(),
@@ -204,6 +205,23 @@ pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
         )));
     }
     build_distox(opts).map(Sim::Distox)
+}
+
+/// The slowest and fastest replay: beyond them a recording's times would
+/// overflow a `Duration` or a run would never end.
+pub const MIN_SPEED: f64 = 0.001;
+/// See [`MIN_SPEED`].
+pub const MAX_SPEED: f64 = 1_000_000.0;
+
+fn check_pace(opts: &SimOptions) -> Result<(), SetupError> {
+    if !(MIN_SPEED..=MAX_SPEED).contains(&opts.speed) {
+        return Err(SetupError::Speed(opts.speed));
+    }
+    let secs = opts.interval.as_secs_f64();
+    if !(0.001..=3600.0).contains(&secs) {
+        return Err(SetupError::Interval(secs));
+    }
+    Ok(())
 }
 
 fn open_endpoint(listen: &Listen) -> Result<Box<dyn Endpoint>, SetupError> {
@@ -243,9 +261,7 @@ fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
     ) {
         return Err(SetupError::Model(opts.model));
     }
-    if !(opts.speed.is_finite() && opts.speed > 0.0) {
-        return Err(SetupError::Speed(opts.speed));
-    }
+    check_pace(opts)?;
     let mut config = DeviceConfig::new(opts.model);
     if let Some(f) = opts.firmware {
         config.firmware = f;

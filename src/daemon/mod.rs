@@ -386,6 +386,10 @@ impl Run<'_> {
     }
 }
 
+/// Station numbers the logger counts on from: anything at or above is a
+/// name, not a count (no survey reaches it, and `+ 1` cannot overflow).
+const NAMING_LIMIT: u64 = 1_000_000_000_000_000_000;
+
 /// Logs one device until `stop` is set. Transient link failures are retried
 /// with backoff; `status` gets a line for each thing worth saying.
 pub fn run_device(
@@ -425,8 +429,11 @@ pub fn run_device_with_commands(
                     n.strip_prefix(prefix.as_str())
                         .and_then(|n| n.parse::<u64>().ok())
                 })
+                // A station named with a number near u64::MAX is not part
+                // of the count (counting on from it would overflow).
+                .filter(|n| *n < NAMING_LIMIT)
                 .max()
-                .map_or(1, |m| m.saturating_add(1));
+                .map_or(1, |m| m + 1);
             let current = match s.current_station(t)? {
                 Some(c) => s.station_name(c)?,
                 // The first trip of a cave starts at its 0.

@@ -594,7 +594,12 @@ impl Store {
                 vector.map(|v| v.dip_deg()),
                 vector.is_some_and(|v| v.reverse),
                 new.scan_run,
-                new.suspect,
+                // A reading that is not a finite number is kept (NaN is
+                // stored as NULL) and always suspect.
+                new.suspect
+                    || ![s.distance_m(), s.azimuth_deg(), s.inclination_deg()]
+                        .iter()
+                        .all(|v| v.is_finite()),
             ],
         )?;
         Ok(ShotRowId(tx.last_insert_rowid()))
@@ -903,9 +908,10 @@ impl Store {
                 model: r.get(5)?,
                 raw: r.get(6)?,
                 vector_raw: r.get(7)?,
-                distance_m: r.get(8)?,
-                azimuth_deg: r.get(9)?,
-                inclination_deg: r.get(10)?,
+                // NULL: the device sent something that is not a number.
+                distance_m: r.get::<_, Option<f64>>(8)?.unwrap_or(f64::NAN),
+                azimuth_deg: r.get::<_, Option<f64>>(9)?.unwrap_or(f64::NAN),
+                inclination_deg: r.get::<_, Option<f64>>(10)?.unwrap_or(f64::NAN),
                 roll_deg: r.get(11)?,
                 backsight: r.get(12)?,
                 scan_run: r.get(13)?,

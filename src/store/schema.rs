@@ -12,7 +12,7 @@
 pub const APPLICATION_ID: i32 = 0x4848_4F47;
 
 /// The schema version this build writes.
-pub const VERSION: i32 = 3;
+pub const VERSION: i32 = 4;
 
 /// One step of the schema.
 #[derive(Clone, Copy)]
@@ -29,6 +29,7 @@ pub const MIGRATIONS: &[Migration] = &[
     Migration::Sql(V1),
     Migration::Sql(V2),
     Migration::Code(v3_one_cave),
+    Migration::Sql(V4),
 ];
 
 /// Something a migration did to the surveyor's data, said in words.
@@ -196,6 +197,46 @@ CREATE TABLE migration_notes (
     at TEXT NOT NULL,
     text TEXT NOT NULL
 );
+"#;
+
+/// Version 4: a reading that is not a number is kept. The float framings
+/// (SAP6, BRIC) can send NaN, which SQLite stores as NULL; the distance,
+/// azimuth and inclination columns take NULL for "not a number" (read back
+/// as NaN), so such a shot is stored with its raw record, flagged suspect
+/// and acked, instead of stopping the device. The table is rebuilt with
+/// the same rows and ids (SQLite cannot drop a NOT NULL).
+const V4: &str = r#"
+CREATE TABLE shots_v4 (
+    id INTEGER PRIMARY KEY,
+    trip_id INTEGER NOT NULL REFERENCES trips(id),
+    device_id INTEGER REFERENCES devices(id),
+    link_shot INTEGER,
+    received_at TEXT NOT NULL,
+    model TEXT NOT NULL,
+    raw BLOB NOT NULL,
+    vector_raw BLOB,
+    distance_m REAL,
+    azimuth_deg REAL,
+    inclination_deg REAL,
+    roll_deg REAL,
+    abs_g REAL,
+    abs_m REAL,
+    dip_deg REAL,
+    backsight INTEGER NOT NULL DEFAULT 0,
+    scan_run INTEGER,
+    suspect INTEGER NOT NULL DEFAULT 0,
+    from_station INTEGER REFERENCES stations(id),
+    to_station INTEGER REFERENCES stations(id),
+    deleted INTEGER NOT NULL DEFAULT 0,
+    comment TEXT NOT NULL DEFAULT '',
+    UNIQUE (device_id, link_shot)
+);
+INSERT INTO shots_v4 SELECT id, trip_id, device_id, link_shot, received_at, model, raw,
+    vector_raw, distance_m, azimuth_deg, inclination_deg, roll_deg, abs_g, abs_m, dip_deg,
+    backsight, scan_run, suspect, from_station, to_station, deleted, comment FROM shots;
+DROP TABLE shots;
+ALTER TABLE shots_v4 RENAME TO shots;
+CREATE INDEX shots_trip ON shots(trip_id, id);
 "#;
 
 /// The name a later trip's station gets when an earlier trip has its name

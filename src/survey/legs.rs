@@ -120,7 +120,9 @@ pub struct Naming {
 impl Naming {
     fn fresh(&mut self) -> String {
         let n = format!("{}{}", self.prefix, self.next);
-        self.next += 1;
+        // Saturates: a count that reached u64::MAX names no more stations
+        // with numbers it has already used.
+        self.next = self.next.saturating_add(1);
         n
     }
 }

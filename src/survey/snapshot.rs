@@ -123,7 +123,12 @@ impl Snapshot {
         let mut last_shot = ShotRowId(0);
         for s in shots {
             last_shot = last_shot.max(s.id);
-            if s.deleted {
+            // A reading that is not a finite number (kept in the log,
+            // flagged suspect) places nothing and shapes no turtle.
+            let finite = [s.distance_m, s.azimuth_deg, s.inclination_deg]
+                .iter()
+                .all(|v| v.is_finite());
+            if s.deleted || !finite {
                 continue;
             }
             let declination_deg = declinations.get(&s.trip).copied().unwrap_or(0.0);
