@@ -186,3 +186,90 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
     assert_eq!(moved_to, SHOTS, "the sync point is after the newest shot");
     assert_eq!(indices(&shot_raws(&db)), got, "nothing stored twice");
 }
+
+/// A SAP6 whose second record carries a NaN distance (its float framing
+/// can): the record is stored with its raw bytes, flagged suspect and
+/// acked, so the device goes on to the next; the shot shapes no turtle.
+#[test]
+fn a_nan_sap6_record_is_stored_acked_and_flagged_and_places_nothing() {
+    use distox_sim::sap::Sap6Device;
+    use distox_sim::transport::{Endpoint, Presence, frame_message, take_messages};
+    let shots = vec![
+        ScenarioShot::splay("1", 2.5, 10.0, 1.0),
+        ScenarioShot::splay("1", f64::NAN, 20.0, 2.0),
+        ScenarioShot::splay("1", 3.5, 30.0, 3.0),
+    ];
+    let mut ep = TcpEndpoint::bind("127.0.0.1:0").unwrap();
+    let addr = ep.describe();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    // The device's loop: host messages in, a shot every 100 ms while a
+    // host is there, notifications out.
+    let sim = std::thread::spawn(move || {
+        let mut dev = Sap6Device::new(shots);
+        let (mut rx, mut buf) = (Vec::new(), [0u8; 512]);
+        let mut next = Instant::now();
+        while !stop2.load(Ordering::Relaxed) {
+            let present = ep.presence().unwrap() == Presence::Connected;
+            if !present {
+                dev.disconnect();
+                rx.clear();
+            }
+            let n = ep.read(&mut buf, Duration::from_millis(5)).unwrap();
+            rx.extend_from_slice(&buf[..n]);
+            let now = Instant::now();
+            for m in take_messages(&mut rx) {
+                dev.handle_write(now, &m);
+            }
+            dev.handle_timeout(now);
+            if present && now >= next {
+                dev.take_shot(now);
+                next = now + Duration::from_millis(100);
+            }
+            while let Some(m) = dev.poll_transmit() {
+                ep.write_all(&frame_message(&m)).unwrap();
+            }
+        }
+        dev.acknowledged().to_vec()
+    });
+    let db = temp_db("sap6-nan");
+    let daemon = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["log", "--tcp", &addr, "--model", "sap6", "--quiet", "--db"])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while shot_raws(&db).len() < 3 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // The third ack may still be on its way: give the device a moment to
+    // see it before it stops.
+    std::thread::sleep(Duration::from_millis(300));
+    let stderr = terminate(daemon);
+    stop.store(true, Ordering::Relaxed);
+    let acked = sim.join().unwrap();
+    let mut store = Store::open_read_only(&db).unwrap();
+    let rows = store.all_shots().unwrap();
+    assert_eq!(rows.len(), 3, "all three stored: {stderr}");
+    assert_eq!(acked.len(), 3, "the device saw all three acked: {stderr}");
+    assert_eq!(
+        rows.iter().map(|r| r.raw.clone()).collect::<Vec<_>>(),
+        acked,
+        "the raw records, as sent"
+    );
+    assert!(rows[1].distance_m.is_nan(), "kept as not a number");
+    assert!(rows[1].suspect, "flagged");
+    assert!(!rows[0].suspect && !rows[2].suspect);
+    let trip = store.trips().unwrap()[0].id;
+    let snap = hedgehog::survey::snapshot::Snapshot::load(&mut store, trip).unwrap();
+    let splays: Vec<f64> = snap
+        .splays
+        .values()
+        .flatten()
+        .map(|s| s.distance_m)
+        .collect();
+    assert_eq!(splays.len(), 2, "the NaN places nothing: {splays:?}");
+    assert!(splays.iter().all(|d| d.is_finite()));
+}

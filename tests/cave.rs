@@ -110,6 +110,10 @@ fn v2_log_is_upgraded_keeping_every_shot_and_names_are_not_joined_silently() {
         );
     }
     assert!(said.contains("joined into 3"), "{said}");
+    assert!(
+        said.lines().all(|l| !l.trim().contains("  ")),
+        "notes read as sentences: {said}"
+    );
 
     // Every shot is still there, raw bytes and all, each end under its
     // v2 name (renamed in the later trips that reused it).

@@ -828,3 +828,51 @@ fn a_station_log_that_fails_for_good_shows_the_not_logging_banner() {
         .unwrap();
     assert!(kept >= 5, "the shots stored before are kept: {kept}");
 }
+
+/// A window that does not draw (minimised, or busy) is handed one scene,
+/// the newest, however many times the log changed meanwhile; and the model
+/// catches up with everything once the window takes it.
+#[test]
+fn a_window_that_does_not_draw_gets_the_newest_scene_not_a_queue_of_them() {
+    use hedgehog::live::model::{ModelOptions, Update, spawn};
+    let db = temp_db("coalesce");
+    let shots = imported(&cave(Quality::Good));
+    let mut store = Store::open(&db).unwrap();
+    let trip = store
+        .create_trip(&NewTrip {
+            name: "t".into(),
+            ..Default::default()
+        })
+        .unwrap();
+    store.import_shots(trip, "x310", &shots[..10]).unwrap();
+    let model = spawn(ModelOptions::new(db.clone()), std::sync::Arc::new(|| {}));
+    let scenes = |updates: Vec<Update>| -> Vec<std::sync::Arc<hedgehog::live::model::Scene>> {
+        updates
+            .into_iter()
+            .filter_map(|u| match u {
+                Update::Scene(s) => Some(s),
+                _ => None,
+            })
+            .collect()
+    };
+    let end = Instant::now() + Duration::from_secs(60);
+    while !scenes(model.poll()).iter().any(|s| s.shot_count == 10) {
+        assert!(Instant::now() < end, "the first scene");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Twenty changes to the log, one by one, while the window looks away.
+    for k in 0..20 {
+        store
+            .import_shots(trip, "x310", &shots[10 + k..11 + k])
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(40));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let got = scenes(model.poll());
+    assert_eq!(got.len(), 1, "one scene, not a queue");
+    // Taken: the model now builds the log as it is.
+    while !scenes(model.poll()).iter().any(|s| s.shot_count == 30) {
+        assert!(Instant::now() < end, "the model caught up");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

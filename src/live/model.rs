@@ -361,10 +361,15 @@ enum Inbox {
     Checked(u64, CheckView),
 }
 
+/// The newest scene, waiting for the window: one slot, not a queue, so a
+/// window that does not draw (minimised, busy) never has scenes pile up.
+type SceneSlot = Arc<Mutex<Option<Arc<Scene>>>>;
+
 /// The UI's end of the model.
 pub struct ModelHandle {
     tx: Sender<Inbox>,
     rx: Receiver<Update>,
+    scene: SceneSlot,
 }
 
 impl ModelHandle {
@@ -373,14 +378,32 @@ impl ModelHandle {
         let _ = self.tx.send(Inbox::Command(c));
     }
 
-    /// The updates that arrived since the last call.
+    /// The updates that arrived since the last call: the newest scene
+    /// (older ones the window never took are skipped), then the messages.
     pub fn poll(&self) -> Vec<Update> {
-        self.rx.try_iter().collect()
+        let scene = self.scene.lock().ok().and_then(|mut g| g.take());
+        scene
+            .map(Update::Scene)
+            .into_iter()
+            .chain(self.rx.try_iter())
+            .collect()
     }
 
     /// Waits up to `timeout` for an update (tests and benchmarks).
     pub fn wait(&self, timeout: Duration) -> Option<Update> {
-        self.rx.recv_timeout(timeout).ok()
+        let end = Instant::now() + timeout;
+        loop {
+            if let Some(s) = self.scene.lock().ok().and_then(|mut g| g.take()) {
+                return Some(Update::Scene(s));
+            }
+            if let Ok(u) = self.rx.try_recv() {
+                return Some(u);
+            }
+            if Instant::now() >= end {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
     }
 }
 
@@ -388,6 +411,7 @@ impl ModelHandle {
 pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
     let (tx, inbox) = mpsc::channel();
     let (out, rx) = mpsc::channel();
+    let scene: SceneSlot = Arc::default();
     let job: Arc<CheckSlot> = Arc::new((Mutex::new(None), Condvar::new()));
     {
         let job = job.clone();
@@ -398,6 +422,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
             .spawn(move || check_loop(&job, &tx, &opts))
             .ok();
     }
+    let slot = scene.clone();
     std::thread::Builder::new()
         .name("live-model".into())
         .spawn(move || {
@@ -405,6 +430,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
                 opts,
                 wake,
                 out,
+                scene: slot,
                 job,
                 read: None,
                 write: None,
@@ -426,7 +452,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
             cv.notify_all();
         })
         .ok();
-    ModelHandle { tx, rx }
+    ModelHandle { tx, rx, scene }
 }
 
 enum CheckJob {
@@ -481,6 +507,7 @@ struct Worker {
     opts: ModelOptions,
     wake: Wake,
     out: Sender<Update>,
+    scene: SceneSlot,
     job: Arc<CheckSlot>,
     read: Option<Store>,
     write: Option<Store>,
@@ -513,8 +540,14 @@ impl Worker {
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => return,
             }
+            // While the window has not taken the last scene, the log's
+            // changes wait (coalesced into one rebuild when it has).
             if self.changed() {
-                self.rebuild();
+                if self.window_behind() {
+                    self.dirty = true;
+                } else {
+                    self.rebuild();
+                }
             }
         }
     }
@@ -560,6 +593,11 @@ impl Worker {
         }
     }
 
+    /// Whether the window has not yet taken the newest scene.
+    fn window_behind(&self) -> bool {
+        self.scene.lock().map(|g| g.is_some()).unwrap_or(false)
+    }
+
     fn publish_error(&mut self, msg: String) {
         self.generation += 1;
         let scene = Scene {
@@ -575,7 +613,9 @@ impl Worker {
     fn publish(&mut self, scene: Scene) {
         let scene = Arc::new(scene);
         self.last = Some(scene.clone());
-        let _ = self.out.send(Update::Scene(scene));
+        if let Ok(mut g) = self.scene.lock() {
+            *g = Some(scene);
+        }
         (self.wake)();
     }
 

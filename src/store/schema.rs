@@ -289,7 +289,7 @@ fn v3_one_cave(tx: &rusqlite::Transaction<'_>) -> Result<Vec<MigrationNote>, rus
             notes.push(MigrationNote {
                 version: 3,
                 text: format!(
-                    "station {name:?} of trip {trip:?} is now {n:?}: trip {first:?} has a station {name:?}                      too, and a v2 log kept each trip's stations apart. If they are one point, join them:                      hedgehog station --join {n:?} --into {name:?}"
+                    "station {name:?} of trip {trip:?} is now {n:?}: trip {first:?} has a station {name:?} too, and a v2 log kept each trip's stations apart. If they are one point, join them: hedgehog station --join {n:?} --into {name:?}"
                 ),
             });
             n
