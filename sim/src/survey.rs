@@ -405,6 +405,12 @@ pub fn read_survey(path: &Path) -> Result<Survey, SurveyError> {
 /// (`PLAN`, `ELEVATION` and what they hold) are skipped.
 pub fn read_pockettopo_txt(path: &Path) -> Result<Survey, SurveyError> {
     let text = read(path)?;
+    parse_pockettopo_txt(path, &text)
+}
+
+/// [`read_pockettopo_txt`] on text already read (`path` names it in errors
+/// and gives the trip's default name).
+pub fn parse_pockettopo_txt(path: &Path, text: &str) -> Result<Survey, SurveyError> {
     let mut survey = Survey::default();
     let mut section = "";
     let stem = path
@@ -707,6 +713,12 @@ fn station(name: &str) -> String {
 /// `-` as `to` marks a splay; `#` lines are headers).
 pub fn read_topodroid_csv(path: &Path) -> Result<Survey, SurveyError> {
     let text = read(path)?;
+    parse_topodroid_csv(path, &text)
+}
+
+/// [`read_topodroid_csv`] on text already read (`path` names it in errors
+/// and gives the trip's name when the header has none).
+pub fn parse_topodroid_csv(path: &Path, text: &str) -> Result<Survey, SurveyError> {
     let mut trip = Trip::new(
         "1",
         path.file_stem()
