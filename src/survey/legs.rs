@@ -295,6 +295,17 @@ impl LegDetector {
 mod tests {
     use super::*;
 
+    #[test]
+    fn station_counter_at_u64_max_does_not_overflow() {
+        let mut n = Naming {
+            prefix: "A".into(),
+            next: u64::MAX,
+        };
+        assert_eq!(n.fresh(), format!("A{}", u64::MAX));
+        n.fresh();
+        assert_eq!(n.next, u64::MAX);
+    }
+
     fn r(id: i64, d: f64, az: f64, inc: f64) -> Reading {
         Reading {
             id,
