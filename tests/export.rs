@@ -60,8 +60,10 @@ fn pmls_ties_a_trip_without_station_0_to_the_origin() {
     let out = dir.join("pmls");
     export(&db, &Selection::All, Format::Pmls, &out).unwrap();
     let csv = std::fs::read_to_string(out.join("1.csv")).unwrap();
-    let last = csv.lines().last().unwrap();
-    assert!(last.ends_with("|0|A0|0|0|0"), "{last}");
+    // First, so that PMLS (which places each station from one already
+    // placed, in file order) meets A0 before the shots from it.
+    let first = csv.lines().next().unwrap();
+    assert!(first.ends_with("|0|A0|0|0|0"), "{first}");
     let main = std::fs::read_to_string(out.join("main.csv")).unwrap();
     assert!(
         main.contains("|4.5|0\n"),
@@ -525,7 +527,7 @@ fn hedgehogs_json_and_point_files_hold_every_splay_end() {
     let out = dir.join("h.json");
     export(&db, &Selection::All, Format::HedgehogsJson, &out).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
-    let stations = v["trips"][0]["stations"].as_array().unwrap();
+    let stations = v["stations"].as_array().unwrap();
     assert_eq!(stations.len(), hh.stations.len());
     for st in stations {
         let name = st["station"].as_str().unwrap();
@@ -557,7 +559,9 @@ fn hedgehogs_json_and_point_files_hold_every_splay_end() {
             .collect();
         assert_eq!(nb, hh.neighbours(name, 1));
     }
-    assert_eq!(v["trips"][0]["origin"], "A0");
+    assert_eq!(v["origin"], "A0");
+    assert_eq!(v["trips"][0]["trip"], "synthetic");
+    assert_eq!(stations[0]["trips"][0], "synthetic");
     // The extended hedgehogs are the field model's.
     let field = hedgehog::geometry::field::Field::new(hh.clone(), Default::default());
     let by_station = field.extended().by_station();

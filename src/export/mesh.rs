@@ -1,8 +1,11 @@
-//! Turtles as meshes: one file per station whose turtle closes (at least
-//! three splays spanning a volume), named after the station
-//! (`<station>.ply`; `<trip>-<station>.ply` when several trips are
-//! exported; characters outside letters, digits, `_ - .` written `+XX`).
-//! In survey coordinates (east, north, up in metres). Each mesh holds only
+//! Turtles as meshes: one file per station of the cave whose turtle closes
+//! (at least three splays spanning a volume), named after the station
+//! (`<station>.ply`; characters outside letters, digits, `_ - .` written
+//! `+XX`, a leading `.` as `+2e`). A station's turtle is built from its
+//! splays of every trip: a station shot on two days is one turtle, one
+//! file. `--trip`/`--day` write the turtles of the stations those trips'
+//! shots name, each whole. In the cave's coordinates (east, north, up in
+//! metres, the cave's origin at 0, 0, 0). Each mesh holds only
 //! the vertices its faces use, faces counter-clockwise seen from outside,
 //! and is checked to be watertight (every edge in exactly two faces, once
 //! each way) before anything is written.
@@ -16,7 +19,7 @@ use std::collections::BTreeMap;
 
 use glam::DVec3;
 
-use super::{ExportError, Format, Header, Rendered, TripData, file_stem, one_line};
+use super::{Cave, ExportError, Format, Header, Rendered, file_stem, one_line};
 use crate::geometry::turtle::Turtle;
 
 /// A turtle ready to write.
@@ -25,54 +28,40 @@ struct Mesh {
     faces: Vec<[u32; 3]>,
 }
 
-pub(crate) fn render(
-    trips: &[TripData],
-    format: Format,
-    header: &Header,
-) -> Result<Rendered, ExportError> {
+pub(crate) fn render(cave: &Cave, format: Format, header: &Header) -> Result<Rendered, ExportError> {
     let mut files = Vec::new();
     let (mut stations, mut splays) = (0, 0);
     let mut skipped = 0;
-    for t in trips {
-        for h in t.hedgehogs.stations.values() {
-            let Ok(turtle) = Turtle::new(h) else {
-                skipped += 1;
-                continue;
-            };
-            if !turtle.is_closed() {
-                skipped += 1;
-                continue;
-            }
-            let mesh = closed_mesh(&turtle).map_err(|why| ExportError::OpenMesh {
-                trip: t.trip.details.name.clone(),
-                station: h.station.clone(),
-                why,
-            })?;
-            let stem = if trips.len() > 1 {
-                format!(
-                    "{}-{}",
-                    file_stem(&t.trip.details.name),
-                    file_stem(&h.station)
-                )
-            } else {
-                file_stem(&h.station)
-            };
-            let what = format!(
-                "turtle of station {} (trip {}), {} splays; {}",
-                one_line(&h.station),
-                one_line(&t.trip.details.name),
-                h.splays.len(),
-                header.line()
-            );
-            let bytes = match format {
-                Format::TurtlesObj => obj(&mesh, &h.station, &what),
-                Format::TurtlesStl => stl(&mesh, &what),
-                _ => ply(&mesh, &what),
-            };
-            files.push((format!("{stem}.{}", format.file_extension()), bytes));
-            stations += 1;
-            splays += h.splays.len();
+    for h in cave.exported_hedgehogs() {
+        let Ok(turtle) = Turtle::new(h) else {
+            skipped += 1;
+            continue;
+        };
+        if !turtle.is_closed() {
+            skipped += 1;
+            continue;
         }
+        let mesh = closed_mesh(&turtle).map_err(|why| ExportError::OpenMesh {
+            station: h.station.clone(),
+            why,
+        })?;
+        let what = format!(
+            "turtle of station {}, {} splays; {}",
+            one_line(&h.station),
+            h.splays.len(),
+            header.line()
+        );
+        let bytes = match format {
+            Format::TurtlesObj => obj(&mesh, &h.station, &what),
+            Format::TurtlesStl => stl(&mesh, &what),
+            _ => ply(&mesh, &what),
+        };
+        files.push((
+            format!("{}.{}", file_stem(&h.station), format.file_extension()),
+            bytes,
+        ));
+        stations += 1;
+        splays += h.splays.len();
     }
     if files.is_empty() {
         return Err(ExportError::NothingToWrite {
@@ -132,7 +121,7 @@ fn closed_mesh(t: &Turtle) -> Result<Mesh, String> {
 
 fn ply(m: &Mesh, what: &str) -> Vec<u8> {
     let mut b = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment {what}\ncomment survey coordinates: east, north, up in metres\n\
+        "ply\nformat binary_little_endian 1.0\ncomment {what}\ncomment cave coordinates: east, north, up in metres\n\
          element vertex {}\nproperty double x\nproperty double y\nproperty double z\n\
          element face {}\nproperty list uchar int vertex_indices\nend_header\n",
         m.vertices.len(),
@@ -155,7 +144,7 @@ fn ply(m: &Mesh, what: &str) -> Vec<u8> {
 
 fn obj(m: &Mesh, station: &str, what: &str) -> Vec<u8> {
     let mut s = format!(
-        "# {what}\n# survey coordinates: east, north, up in metres\no {}\n",
+        "# {what}\n# cave coordinates: east, north, up in metres\no {}\n",
         one_line(station)
     );
     for v in &m.vertices {

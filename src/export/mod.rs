@@ -1,25 +1,45 @@
-//! Export of trips from the station log: the PMLS input for surface
+//! Export of the cave from the station log: the PMLS input for surface
 //! reconstruction, hedgehogs, turtles and point clouds for 3D tools, and
 //! the survey files of Survex, Therion, Compass, TopoDroid and PocketTopo.
 //!
 //! What it does:
 //!
 //! - [`export`] opens the station log read-only, picks the trips
-//!   ([`Selection`]), reads every shot that is not deleted and the survey
-//!   model Hedgehog draws ([`Snapshot`], [`Hedgehogs`], [`Turtle`]), renders
-//!   the whole export in memory, then writes it: each file to a temporary
-//!   file beside its destination, synced, then renamed over it. If anything
-//!   fails before the renames, every temporary file is removed and no
-//!   destination is touched; nothing half-written is ever left under a
-//!   destination name.
+//!   ([`Selection`]), reads the whole cave once (every trip's shots that
+//!   are not deleted, the stations, the origin) and builds its survey
+//!   model ([`Snapshot`], [`Hedgehogs`], [`Turtle`]): one network over
+//!   every trip, each trip's shots turned by its own declination, the
+//!   cave's origin at (0, 0, 0). It renders the whole export in memory,
+//!   then writes it: each file to a temporary file beside its destination,
+//!   synced, then renamed over it. If anything fails before the renames,
+//!   every temporary file is removed and no destination is touched;
+//!   nothing half-written is ever left under a destination name.
+//! - Station names belong to the cave: a station two trips name is one
+//!   station in every format. `--all` is one network: the Survex and
+//!   Therion files hold one block per trip (its date, team, declination)
+//!   with the shared stations equated, which cavern and therion read as one
+//!   connected cave; Compass gets one survey per trip in one `.dat` under
+//!   the same names; PMLS every trip in `main.csv`, names as they are.
+//! - `--trip`/`--day` write those trips' shots plus what places them where
+//!   the whole cave does: the stations they share with trips not exported
+//!   are fixed at their cave coordinates (Survex `*fix`, Therion `fix`,
+//!   PocketTopo `FIX`; PMLS ties them to station `0` with a leg of their
+//!   cave coordinates; Compass, which fixes nothing, ties them to the first
+//!   with legs of their coordinate differences). With every shared station
+//!   where the whole network puts it, the tools' least squares over the
+//!   exported legs alone gives the other stations their cave positions.
 //! - Readings are written as read (azimuth without declination; the trip's
 //!   declination is stated so the tool applies it), with every digit the
 //!   station log holds: numbers are printed in the shortest form that reads
 //!   back to the same `f64`. Where a format has no metres (Compass stores
 //!   feet) or only single precision (STL), the conversion is the only loss.
-//! - Survey coordinates (hedgehogs, turtles, points) are east, north, up in
-//!   metres, declination applied, each trip's origin station at (0, 0, 0):
-//!   the coordinates `hedgehog stations` prints.
+//! - Coordinates (hedgehogs, turtles, points, fixed stations) are the
+//!   cave's: east, north, up in metres, declination applied, the cave's
+//!   origin at (0, 0, 0): the coordinates `hedgehog stations` prints.
+//! - Hedgehogs, turtles and points are per station of the cave: a station
+//!   is one hedgehog, one turtle, one file (named by the station), its
+//!   splays from every trip that shot them. `--trip`/`--day` write the
+//!   stations those trips' shots name, each with its whole-cave turtle.
 //! - Legs are written as their individual shots, in the order taken. A
 //!   backsight shot (the reverse bit of an X310) is written from the station
 //!   it was read at, so every format sees the reading as a foresight.
@@ -27,6 +47,11 @@
 //!   the formats that know them (PMLS, TopoDroid, PocketTopo, JSON) and are
 //!   comments elsewhere. Shots not yet placed at any station are left out,
 //!   as the survey model leaves them out.
+//! - Pieces of the cave's network not joined to the origin are placed as
+//!   Hedgehog places them: their first station fixed at the origin (the
+//!   survey model's choice, [`crate::survey::coords::Coordinates::roots`]);
+//!   a station with shots but no leg is fixed at the origin so the tools
+//!   accept the file.
 //! - Station names are case-sensitive everywhere (`A1` and `a1` are two
 //!   stations). Each survey tool's name rules are in its module: [`survex`]
 //!   and [`therion`] keep names such as `1.10` as they are and escape other
@@ -37,8 +62,11 @@
 //! the `pmls` export), no extended hedgehogs as points (PMLS finds which
 //! stations see which splays by ray casting; the JSON lists each station's
 //! neighbours instead), no LRUD (the formats' passage columns are left
-//! empty or marked missing), and no merging of trips into one survey
-//! network: each trip keeps its own stations and origin.
+//! empty or marked missing). TopoDroid CSV holds one trip per file. A
+//! `--trip` export does not carry the other trips' shots: where a trip
+//! closes a loop through stations of other trips, the tools keep those
+//! stations where the whole cave's adjustment put them, they do not
+//! re-adjust the loop.
 
 mod compass;
 mod hedgehogs;
@@ -50,13 +78,13 @@ mod survex;
 mod therion;
 mod topodroid;
 
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::geometry::hedgehog::Hedgehogs;
-use crate::store::{ShotRowId, StationId, Store, StoreError, Trip};
+use crate::geometry::hedgehog::{Hedgehog, Hedgehogs};
+use crate::store::{ShotRowId, StationId, Store, StoreError, Trip, TripId};
 use crate::survey::snapshot::Snapshot;
 
 #[cfg(doc)]
@@ -292,7 +320,7 @@ pub enum ExportError {
     StationName {
         /// The format.
         format: Format,
-        /// The trip.
+        /// The (first) trip whose shots name it.
         trip: String,
         /// The station.
         station: String,
@@ -324,10 +352,8 @@ pub enum ExportError {
         source: std::io::Error,
     },
     /// A turtle mesh failed its closedness check (a bug; nothing written).
-    #[error("turtle of station {station:?} (trip {trip:?}) is not watertight: {why}")]
+    #[error("turtle of station {station:?} is not watertight: {why}")]
     OpenMesh {
-        /// The trip.
-        trip: String,
         /// The station.
         station: String,
         /// What is wrong.
@@ -362,28 +388,19 @@ pub fn export(
     }
     let mut store = Store::open_read_only(db).map_err(store_err)?;
     let trips = select(&store, db, selection)?;
-    let mut data = Vec::new();
-    let mut empty = Vec::new();
-    for t in trips {
-        let d = TripData::load(&mut store, t).map_err(store_err)?;
-        if d.shots.is_empty() {
-            empty.push(d.trip.details.name.clone());
-        } else {
-            data.push(d);
-        }
-    }
-    if data.is_empty() {
+    let cave = Cave::load(&mut store, &trips).map_err(store_err)?;
+    if cave.trips.is_empty() {
         return Err(match selection {
             Selection::Trip(name) => ExportError::EmptyTrip(name.clone()),
-            _ => ExportError::EmptySelection(quoted(&empty)),
+            _ => ExportError::EmptySelection(quoted(&cave.empty)),
         });
     }
     check_output(out, format)?;
-    let rendered = render(&data, format, db)?;
+    let rendered = render(&cave, format, db)?;
     let files = commit(out, format.writes_folder(), &rendered.files)?;
     Ok(ExportSummary {
         files,
-        trips: data.len(),
+        trips: cave.trips.len(),
         stations: rendered.stations,
         shots: rendered.shots,
         splays: rendered.splays,
@@ -401,58 +418,49 @@ pub(crate) struct Rendered {
 }
 
 impl Rendered {
-    /// One file, counting the shots and stations of the survey formats.
-    fn survey_file(bytes: Vec<u8>, trips: &[TripData]) -> Rendered {
+    /// One file, counting the shots and stations of the survey formats
+    /// (a station shared by two trips once).
+    fn survey_file(bytes: Vec<u8>, cave: &Cave) -> Rendered {
         Rendered {
             files: vec![(String::new(), bytes)],
-            stations: trips.iter().map(|t| t.station_count()).sum(),
-            shots: trips.iter().map(|t| t.shots.len()).sum(),
-            splays: trips.iter().map(|t| t.splay_count()).sum(),
+            stations: cave.stations.len(),
+            shots: cave.trips.iter().map(|t| t.shots.len()).sum(),
+            splays: cave.trips.iter().map(|t| t.splay_count()).sum(),
         }
     }
 }
 
-fn render(trips: &[TripData], format: Format, db: &Path) -> Result<Rendered, ExportError> {
+fn render(cave: &Cave, format: Format, db: &Path) -> Result<Rendered, ExportError> {
     let header = Header::new(db);
+    let trips = &cave.trips;
     let one = |format| -> Result<&TripData, ExportError> {
-        match trips {
+        match trips.as_slice() {
             [t] => Ok(t),
             _ => Err(ExportError::ManyTrips {
                 format,
                 n: trips.len(),
-                trips: quoted(
-                    &trips
-                        .iter()
-                        .map(|t| t.trip.details.name.clone())
-                        .collect::<Vec<_>>(),
-                ),
+                trips: cave.what(),
             }),
         }
     };
     Ok(match format {
-        Format::Pmls => pmls::render(trips)?,
-        Format::HedgehogsJson => hedgehogs::json(trips, &header),
-        Format::HedgehogsOff => hedgehogs::off(trips, &header),
+        Format::Pmls => pmls::render(cave)?,
+        Format::HedgehogsJson => hedgehogs::json(cave, &header),
+        Format::HedgehogsOff => hedgehogs::off(cave, &header),
         Format::TurtlesPly | Format::TurtlesObj | Format::TurtlesStl => {
-            mesh::render(trips, format, &header)?
+            mesh::render(cave, format, &header)?
         }
         Format::PointsPly | Format::PointsXyz | Format::PointsLas => {
-            points::render(trips, format, &header)?
+            points::render(cave, format, &header)?
         }
-        Format::Survex => Rendered::survey_file(survex::render(trips, &header)?, trips),
-        Format::Therion => Rendered::survey_file(therion::render(trips, &header)?, trips),
-        Format::Compass => {
-            let t = one(format)?;
-            Rendered::survey_file(compass::render(t, &header)?, trips)
-        }
+        Format::Survex => Rendered::survey_file(survex::render(cave, &header)?, cave),
+        Format::Therion => Rendered::survey_file(therion::render(cave, &header)?, cave),
+        Format::Compass => Rendered::survey_file(compass::render(cave, &header)?, cave),
         Format::TopodroidCsv => {
             let t = one(format)?;
-            Rendered::survey_file(topodroid::render(t, &header)?, trips)
+            Rendered::survey_file(topodroid::render(t, &header)?, cave)
         }
-        Format::PockettopoTxt => {
-            let t = one(format)?;
-            Rendered::survey_file(pockettopo::render(t, &header)?, trips)
-        }
+        Format::PockettopoTxt => Rendered::survey_file(pockettopo::render(cave, &header)?, cave),
     })
 }
 
@@ -518,75 +526,15 @@ pub(crate) struct Shot {
     pub inclination_deg: f64,
 }
 
-/// A trip ready to write.
+/// A selected trip ready to write: its own shots, under the cave's
+/// station names.
 pub(crate) struct TripData {
     pub trip: Trip,
     /// Every shot not deleted and placed at a station, in the order stored.
     pub shots: Vec<Shot>,
-    /// The survey model.
-    pub snapshot: Snapshot,
-    /// Hedgehogs of the survey model.
-    pub hedgehogs: Hedgehogs,
-    /// The station at (0, 0, 0).
-    pub origin: String,
-    /// Stations the tools must fix at (0, 0, 0) to see what Hedgehog sees:
-    /// the origin and the first station of every piece of the leg network
-    /// not joined to it (Hedgehog places each there), then stations with
-    /// shots but no leg (Hedgehog cannot place them; fixed so the tools
-    /// accept the file). Only stations the shots name.
-    pub fixed: Vec<String>,
 }
 
 impl TripData {
-    fn load(store: &mut Store, trip: Trip) -> Result<TripData, StoreError> {
-        // One read of the stations and shots for both the shots written and
-        // the survey model, so that they agree while the daemon logs.
-        // This trip's shots and stations alone (placed from its own
-        // origin), as each trip is written on its own.
-        let stations: std::collections::BTreeMap<StationId, String> =
-            store.station_names(trip.id)?.into_iter().collect();
-        let rows = store.shots_after(Some(trip.id), ShotRowId(0))?;
-        let declinations = [(trip.id, trip.details.declination_deg)].into();
-        let snapshot = Snapshot::from_rows(Some(trip.id), &declinations, stations, None, &rows);
-        let name = |id: Option<StationId>| id.and_then(|i| snapshot.stations.get(&i).cloned());
-        let mut shots = Vec::new();
-        for r in &rows {
-            if r.deleted {
-                continue;
-            }
-            let Some(from) = name(r.from_station) else {
-                continue;
-            };
-            let to = name(r.to_station);
-            let (from, to, kind) = match to {
-                Some(to) if to == from => (from, Some(to), Kind::ZeroShot),
-                // A backsight was read at the to-station toward the from-station.
-                Some(to) if r.backsight => (to, Some(from), Kind::Leg),
-                Some(to) => (from, Some(to), Kind::Leg),
-                None => (from, None, Kind::Splay),
-            };
-            shots.push(Shot {
-                id: r.id,
-                from,
-                to,
-                kind,
-                distance_m: r.distance_m,
-                azimuth_deg: r.azimuth_deg,
-                inclination_deg: r.inclination_deg,
-            });
-        }
-        let hedgehogs = Hedgehogs::from_snapshot(&snapshot);
-        let (origin, fixed) = fixed_stations(&snapshot, &shots);
-        Ok(TripData {
-            trip,
-            shots,
-            snapshot,
-            hedgehogs,
-            origin,
-            fixed,
-        })
-    }
-
     /// Names of the stations the shots name, in order of first mention.
     pub fn station_names(&self) -> Vec<&str> {
         let mut seen = BTreeSet::new();
@@ -601,10 +549,6 @@ impl TripData {
         out
     }
 
-    fn station_count(&self) -> usize {
-        self.station_names().len()
-    }
-
     fn splay_count(&self) -> usize {
         self.shots.iter().filter(|s| s.kind == Kind::Splay).count()
     }
@@ -615,62 +559,293 @@ impl TripData {
     }
 }
 
-/// The origin as the survey model picks it, and the stations to fix (see
-/// [`TripData::fixed`]): the survey model's network placement, repeated.
-fn fixed_stations(snap: &Snapshot, shots: &[Shot]) -> (String, Vec<String>) {
-    // The survey model's own choice (the station named 0, else the first).
-    let origin = snap.origin.clone();
-    // Stations in order of first appearance in the legs, as the adjustment
-    // numbers them; pieces by union-find.
-    let mut index: HashMap<&str, usize> = HashMap::new();
-    let mut names: Vec<&str> = Vec::new();
-    for l in &snap.legs {
-        for n in [l.from.as_str(), l.to.as_str()] {
-            if !index.contains_key(n) {
-                index.insert(n, names.len());
-                names.push(n);
+/// Why a station is fixed in a survey tool's file.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum FixReason {
+    /// The cave's origin.
+    Origin,
+    /// The first station of a piece of the cave's leg network not joined to
+    /// the origin: Hedgehog places it at the origin.
+    Piece,
+    /// A station the selected trips share with these trips that are not
+    /// exported: fixed where the whole cave places it.
+    Joins(Vec<String>),
+    /// A station with shots but no leg anywhere in the cave: Hedgehog
+    /// cannot place it; fixed at the origin so the tools accept the file.
+    Unplaced,
+}
+
+/// A station the tools must fix to place the exported shots where
+/// Hedgehog places them.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Fix {
+    pub station: String,
+    /// Cave coordinates: east, north, up in metres.
+    pub position: [f64; 3],
+    pub why: FixReason,
+}
+
+impl Fix {
+    /// Why, in words, for a comment.
+    pub fn why_text(&self) -> String {
+        match &self.why {
+            FixReason::Origin => "the cave's origin".into(),
+            FixReason::Piece => {
+                "not joined to the origin by legs: Hedgehog places it at the origin".into()
+            }
+            FixReason::Joins(trips) => format!(
+                "shared with {} (not exported): where the whole cave places it",
+                quoted(trips)
+            ),
+            FixReason::Unplaced => "no leg: Hedgehog cannot place it; fixed at the origin".into(),
+        }
+    }
+}
+
+/// The cave as exported: the survey model of the whole cave (every trip,
+/// one network, one origin) and the selected trips' shots.
+pub(crate) struct Cave {
+    /// The whole cave's survey model (no trip in view).
+    pub snapshot: Snapshot,
+    /// The whole cave's hedgehogs.
+    pub hedgehogs: Hedgehogs,
+    /// The selected trips that have shots, in the station log's order.
+    pub trips: Vec<TripData>,
+    /// The stations the selected trips' shots name: the stations the
+    /// per-station formats write.
+    pub stations: BTreeSet<String>,
+    /// What the survey tools must fix (see [`Cave::fixes`]).
+    pub fixed: Vec<Fix>,
+    /// Selected trips without shots (named in errors).
+    pub empty: Vec<String>,
+    /// Every trip's name, by id.
+    pub all_trips: BTreeMap<TripId, String>,
+}
+
+impl Cave {
+    /// One read of the cave: its trips, shots and stations, the survey
+    /// model over all of them, and the selected trips' shots.
+    fn load(store: &mut Store, selected: &[Trip]) -> Result<Cave, StoreError> {
+        let all = store.trips()?;
+        // Shots first, then the stations, so every station a shot read
+        // names is known even while the daemon logs.
+        let rows = store.shots_after(None, ShotRowId(0))?;
+        let stations: BTreeMap<StationId, String> =
+            store.cave_station_names()?.into_iter().collect();
+        let origin = store.cave_origin()?;
+        let declinations: BTreeMap<TripId, f64> = all
+            .iter()
+            .map(|t| (t.id, t.details.declination_deg))
+            .collect();
+        let snapshot = Snapshot::from_rows(None, &declinations, stations, origin.as_deref(), &rows);
+        let hedgehogs = Hedgehogs::from_snapshot(&snapshot);
+        let name = |id: Option<StationId>| id.and_then(|i| snapshot.stations.get(&i).cloned());
+        let chosen: BTreeSet<TripId> = selected.iter().map(|t| t.id).collect();
+        let mut by_trip: BTreeMap<TripId, Vec<Shot>> = BTreeMap::new();
+        // Which unselected trips name each station.
+        let mut others: BTreeMap<String, BTreeSet<TripId>> = BTreeMap::new();
+        for r in &rows {
+            if r.deleted {
+                continue;
+            }
+            let Some(from) = name(r.from_station) else {
+                continue;
+            };
+            let to = name(r.to_station);
+            if !chosen.contains(&r.trip) {
+                for n in std::iter::once(&from).chain(to.as_ref()) {
+                    others.entry(n.clone()).or_default().insert(r.trip);
+                }
+                continue;
+            }
+            let (from, to, kind) = match to {
+                Some(to) if to == from => (from, Some(to), Kind::ZeroShot),
+                // A backsight was read at the to-station toward the from-station.
+                Some(to) if r.backsight => (to, Some(from), Kind::Leg),
+                Some(to) => (from, Some(to), Kind::Leg),
+                None => (from, None, Kind::Splay),
+            };
+            by_trip.entry(r.trip).or_default().push(Shot {
+                id: r.id,
+                from,
+                to,
+                kind,
+                distance_m: r.distance_m,
+                azimuth_deg: r.azimuth_deg,
+                inclination_deg: r.inclination_deg,
+            });
+        }
+        let mut trips = Vec::new();
+        let mut empty = Vec::new();
+        for t in selected {
+            match by_trip.remove(&t.id) {
+                Some(shots) if !shots.is_empty() => trips.push(TripData {
+                    trip: t.clone(),
+                    shots,
+                }),
+                _ => empty.push(t.details.name.clone()),
             }
         }
+        let trip_names: BTreeMap<TripId, String> = all
+            .iter()
+            .map(|t| (t.id, t.details.name.clone()))
+            .collect();
+        let fixed = Self::fixes(&snapshot, &trips, &others, &trip_names);
+        let all_trips = trip_names;
+        let stations = trips
+            .iter()
+            .flat_map(|t| t.station_names())
+            .map(str::to_string)
+            .collect();
+        Ok(Cave {
+            snapshot,
+            hedgehogs,
+            trips,
+            stations,
+            fixed,
+            empty,
+            all_trips,
+        })
     }
-    let mut parent: Vec<usize> = (0..names.len()).collect();
-    fn find(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
+
+    /// The stations to fix so that a survey tool reading only the selected
+    /// trips' shots places them where the whole cave's adjustment does:
+    /// the station each piece of the cave's network is placed from (the
+    /// origin, and the first station of each piece not joined to it, as the
+    /// survey model picks them), then every station the selected trips share
+    /// with trips not exported, at its cave coordinates, then the stations
+    /// with shots but no leg (at the origin). Only stations the selected
+    /// shots name, each once, in that order (joins in order of first
+    /// mention). With every station shared with another trip fixed where
+    /// the whole network puts it, the least squares over the selected legs
+    /// alone gives the other stations their whole-cave positions too.
+    fn fixes(
+        snap: &Snapshot,
+        trips: &[TripData],
+        others: &BTreeMap<String, BTreeSet<TripId>>,
+        trip_names: &BTreeMap<TripId, String>,
+    ) -> Vec<Fix> {
+        let mut named: Vec<&str> = Vec::new();
+        let mut seen = BTreeSet::new();
+        for t in trips {
+            for n in t.station_names() {
+                if seen.insert(n) {
+                    named.push(n);
+                }
+            }
         }
-        i
+        let positions = &snap.coordinates.positions;
+        let mut out: Vec<Fix> = Vec::new();
+        let mut done: BTreeSet<&str> = BTreeSet::new();
+        for (k, root) in snap.coordinates.roots.iter().enumerate() {
+            if seen.contains(root.as_str()) && done.insert(root.as_str()) {
+                out.push(Fix {
+                    station: root.clone(),
+                    position: positions.get(root).copied().unwrap_or([0.0; 3]),
+                    why: if k == 0 {
+                        FixReason::Origin
+                    } else {
+                        FixReason::Piece
+                    },
+                });
+            }
+        }
+        for n in &named {
+            let (Some(trips), Some(p)) = (others.get(*n), positions.get(*n)) else {
+                continue;
+            };
+            if done.insert(n) {
+                out.push(Fix {
+                    station: n.to_string(),
+                    position: *p,
+                    why: FixReason::Joins(
+                        trips
+                            .iter()
+                            .filter_map(|t| trip_names.get(t).cloned())
+                            .collect(),
+                    ),
+                });
+            }
+        }
+        for n in &named {
+            if !positions.contains_key(*n) && done.insert(n) {
+                out.push(Fix {
+                    station: n.to_string(),
+                    position: [0.0; 3],
+                    why: FixReason::Unplaced,
+                });
+            }
+        }
+        out
     }
-    for l in &snap.legs {
-        let (a, b) = (
-            find(&mut parent, index[l.from.as_str()]),
-            find(&mut parent, index[l.to.as_str()]),
-        );
-        parent[a] = b;
+
+    /// The hedgehogs of the stations exported, in station order.
+    pub fn exported_hedgehogs(&self) -> impl Iterator<Item = &Hedgehog> {
+        self.hedgehogs
+            .stations
+            .values()
+            .filter(|h| self.stations.contains(&h.station))
     }
-    let named: BTreeSet<&str> = shots
+
+    /// The trip name of each selected trip, for error messages.
+    fn trip_names(&self) -> Vec<String> {
+        self.trips
+            .iter()
+            .map(|t| t.trip.details.name.clone())
+            .collect()
+    }
+
+    /// The selected trips' names, for the files' comments.
+    pub fn what(&self) -> String {
+        quoted(&self.trip_names())
+    }
+}
+
+/// The stations several selected trips name, each with the trips (by
+/// index into `trips`) that name it, in order of first mention: the
+/// stations a per-trip survey block must share.
+pub(crate) fn shared_stations(trips: &[TripData]) -> Vec<(String, Vec<usize>)> {
+    let mut by: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    let mut order = Vec::new();
+    for (k, t) in trips.iter().enumerate() {
+        for n in t.station_names() {
+            let v = by.entry(n).or_default();
+            if v.is_empty() {
+                order.push(n);
+            }
+            v.push(k);
+        }
+    }
+    order
+        .into_iter()
+        .filter(|n| by[n].len() > 1)
+        .map(|n| (n.to_string(), by[n].clone()))
+        .collect()
+}
+
+/// The index of the first trip whose shots name the station.
+pub(crate) fn first_trip_naming(trips: &[TripData], station: &str) -> usize {
+    trips
         .iter()
-        .flat_map(|s| std::iter::once(s.from.as_str()).chain(s.to.as_deref()))
-        .collect();
-    let mut fixed = Vec::new();
-    let mut rooted = BTreeSet::new();
-    let first = index.get(origin.as_str()).copied().unwrap_or(0);
-    for i in std::iter::once(first).chain(0..names.len()) {
-        if i >= names.len() {
-            break;
-        }
-        if rooted.insert(find(&mut parent, i)) {
-            fixed.push(names[i].to_string());
-        }
+        .position(|t| {
+            t.shots
+                .iter()
+                .any(|s| s.from == station || s.to.as_deref() == Some(station))
+        })
+        .unwrap_or(0)
+}
+
+/// A vector (east, north, up) as a reading: distance, azimuth as read by a
+/// trip of `declination_deg`, inclination (for the tie legs of the formats
+/// that cannot fix a station).
+pub(crate) fn vector_reading(v: [f64; 3], declination_deg: f64) -> (f64, f64, f64) {
+    let h = v[0].hypot(v[1]);
+    let d = h.hypot(v[2]);
+    if d == 0.0 {
+        return (0.0, 0.0, 0.0);
     }
-    if names.is_empty() && named.contains(origin.as_str()) {
-        fixed.push(origin.clone());
-    }
-    for n in &named {
-        if !snap.coordinates.positions.contains_key(*n) && !fixed.iter().any(|f| f == n) {
-            fixed.push(n.to_string());
-        }
-    }
-    (origin, fixed)
+    let az = (v[0].atan2(v[1]).to_degrees() - declination_deg).rem_euclid(360.0);
+    (d, az, v[2].atan2(h).to_degrees())
 }
 
 fn select(store: &Store, db: &Path, selection: &Selection) -> Result<Vec<Trip>, ExportError> {

@@ -1,38 +1,48 @@
 //! The PMLS input, as pmls4matlab's README describes it and
 //! `../shared/data/pmls-ferenc/` shows: a folder holding `main.csv`
 //! (`id|name|day|team|comment|declination|init_station`, a header line,
-//! one row per trip) and one `<id>.csv` per trip in the TopoDroid
+//! one row per exported trip) and one `<id>.csv` per trip in the TopoDroid
 //! shots-table layout (`surveyId|shotId|from|to|dist|azimuth|clino`, no
 //! header), `|`-separated.
 //!
 //! Every shot is written: legs as their individual shots, an empty `to`
 //! for a splay, `from == to` for a zero-shot; azimuths as read, with the
 //! trip's declination in `main.csv`. The shot id is the station log's row
-//! id. PMLS assumes station `0` at the origin (`init_station` is always
-//! `0`) and one connected network: when a trip has no station `0`, or its
-//! legs make several pieces, or a station has shots but no leg, a
-//! zero-length leg from `0` ties each such station to the origin, as
-//! Hedgehog places them (the tie legs get ids after the trip's last shot).
+//! id. Station names are the cave's, as they are: PMLS reads every trip of
+//! a `main.csv` into one set of stations, so a station two trips name is
+//! one station there too. PMLS places station `0` at the origin (it
+//! ignores `init_station`, written `0` on the first row and empty on the
+//! others, which our importer reads as "its first shot's station") and
+//! places each other station from one already placed, in file order, with
+//! no loop adjustment. So every station the survey tools would fix (the
+//! cave's origin when it is not `0`, each piece of the network not joined
+//! to it, stations with shots but no leg, and for `--trip`/`--day` the
+//! stations shared with trips not exported) is tied to `0` by a leg of its
+//! cave coordinates (zero-length at the origin), written at the top of the
+//! first exported trip naming it, before the shots from it (the tie legs
+//! get ids after that trip's last shot). A cave with a station named `0`
+//! that is not its origin is shifted by PMLS so that `0` is at the origin.
 //! Text fields lose `|` and line breaks (written `/` and space); a station
 //! name holding either is an error.
 
-use super::{ExportError, Format, Kind, Rendered, TripData, num, one_line};
+use super::{Cave, ExportError, Format, Kind, Rendered, first_trip_naming, num, one_line, vector_reading};
 
-pub(crate) fn render(trips: &[TripData]) -> Result<Rendered, ExportError> {
+pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
     let mut main = String::from("id|name|day|team|comment|declination|init_station\n");
     let mut files = Vec::new();
-    let (mut shots, mut splays, mut stations) = (0, 0, 0);
-    for (k, t) in trips.iter().enumerate() {
+    let (mut shots, mut splays) = (0, 0);
+    for (k, t) in cave.trips.iter().enumerate() {
         let id = k + 1;
         let d = &t.trip.details;
         let field = |s: &str| one_line(s).replace('|', "/");
         main.push_str(&format!(
-            "{id}|{}|{}|{}|{}|{}|0\n",
+            "{id}|{}|{}|{}|{}|{}|{}\n",
             field(&d.name),
             field(&d.date),
             field(&d.team),
             field(&d.comment),
-            num(d.declination_deg)
+            num(d.declination_deg),
+            if k == 0 { "0" } else { "" }
         ));
         for n in t.station_names() {
             if n.contains('|') || n.chars().any(char::is_control) {
@@ -45,7 +55,25 @@ pub(crate) fn render(trips: &[TripData]) -> Result<Rendered, ExportError> {
             }
         }
         let mut csv = String::new();
-        let mut last_id = 0;
+        // Ties from station 0 first, so that PMLS, which places each
+        // station from one already placed, meets them before the shots
+        // from them; their ids come after the trip's last shot.
+        let mut tie_id = t.shots.iter().map(|s| s.id.0).max().unwrap_or(0);
+        for f in cave
+            .fixed
+            .iter()
+            .filter(|f| f.station != "0" && first_trip_naming(&cave.trips, &f.station) == k)
+        {
+            tie_id += 1;
+            let (dist, az, inc) = vector_reading(f.position, d.declination_deg);
+            csv.push_str(&format!(
+                "{id}|{tie_id}|0|{}|{}|{}|{}\n",
+                f.station,
+                num(dist),
+                num(az),
+                num(inc)
+            ));
+        }
         for s in &t.shots {
             let to = match s.kind {
                 Kind::Splay => "",
@@ -59,24 +87,15 @@ pub(crate) fn render(trips: &[TripData]) -> Result<Rendered, ExportError> {
                 num(s.azimuth_deg),
                 num(s.inclination_deg)
             ));
-            last_id = last_id.max(s.id.0);
             shots += 1;
             splays += (s.kind == Kind::Splay) as usize;
         }
-        // Ties to station 0 for what Hedgehog places at the origin.
-        for f in &t.fixed {
-            if f != "0" {
-                last_id += 1;
-                csv.push_str(&format!("{id}|{last_id}|0|{f}|0|0|0\n"));
-            }
-        }
-        stations += t.station_names().len();
         files.push((format!("{id}.csv"), csv.into_bytes()));
     }
     files.insert(0, ("main.csv".to_string(), main.into_bytes()));
     Ok(Rendered {
         files,
-        stations,
+        stations: cave.stations.len(),
         shots,
         splays,
     })

@@ -1,49 +1,58 @@
-//! PocketTopo's text export: a `FIX` section (the origin at 0 0 0), one
-//! `TRIP` section (date, declination) and the `DATA` lines, tab-separated
-//! `from to azimuth inclination distance extend`, an empty `to` for a
-//! splay, `from == to` for a zero-shot, as `../shared/data/pockettopo/`
-//! shows. Every digit is kept (PocketTopo writes 2 or 3). Extend is `>`
-//! (Hedgehog records none). Station names are kept as they are (PocketTopo
-//! itself names stations `series.number`); a name holding a tab or line
-//! break, or starting or ending with a space, is an error. One trip per file (PocketTopo's trips share one set
-//! of stations; Hedgehog's do not).
+//! PocketTopo's text export: a `FIX` section (the stations to fix at
+//! their cave coordinates: the origin at 0 0 0, and for one trip of
+//! several, the stations it shares with the others), then one `TRIP`
+//! section (date, declination) and its `DATA` lines per trip,
+//! tab-separated `from to azimuth inclination distance extend`, an empty
+//! `to` for a splay, `from == to` for a zero-shot, as
+//! `../shared/data/pockettopo/` shows. Every digit is kept (PocketTopo
+//! writes 2 or 3). Extend is `>` (Hedgehog records none). Station names are
+//! the cave's, kept as they are (PocketTopo's trips share one set of
+//! stations, as Hedgehog's do; PocketTopo itself names stations
+//! `series.number`); a name holding a tab or line break, or starting or
+//! ending with a space, is an error.
 
-use super::{ExportError, Format, Header, Kind, TripData, num, one_line};
+use super::{Cave, ExportError, Format, Header, Kind, num, one_line};
 
-pub(crate) fn render(t: &TripData, header: &Header) -> Result<Vec<u8>, ExportError> {
-    let d = &t.trip.details;
-    for n in t.station_names() {
-        if n.trim() != n || n.chars().any(char::is_control) {
-            return Err(ExportError::StationName {
-                format: Format::PockettopoTxt,
-                trip: d.name.clone(),
-                station: n.to_string(),
-                why: "PocketTopo text separates fields with tabs and shots with line breaks".into(),
-            });
-        }
-    }
+pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let _ = header;
     let mut out = String::from("FIX\n");
-    out.push_str(&format!("{}\t0\t0\t0\n", t.origin));
-    out.push_str("TRIP\n");
-    match t.date() {
-        Some((y, m, day)) => out.push_str(&format!("DATE {y:04}-{m:02}-{day:02}\n")),
-        None => out.push_str(&format!("DATE {}\n", one_line(&d.date))),
+    for f in &cave.fixed {
+        let [x, y, z] = f.position.map(num);
+        out.push_str(&format!("{}\t{x}\t{y}\t{z}\n", f.station));
     }
-    out.push_str(&format!("DECLINATION\t{}\n", num(d.declination_deg)));
-    out.push_str("DATA\n");
-    for s in &t.shots {
-        let to = match s.kind {
-            Kind::Splay => "",
-            _ => s.to.as_deref().unwrap_or_default(),
-        };
-        out.push_str(&format!(
-            "{}\t{to}\t{}\t{}\t{}\t>\n",
-            s.from,
-            num(s.azimuth_deg),
-            num(s.inclination_deg),
-            num(s.distance_m)
-        ));
+    for t in &cave.trips {
+        let d = &t.trip.details;
+        for n in t.station_names() {
+            if n.trim() != n || n.chars().any(char::is_control) {
+                return Err(ExportError::StationName {
+                    format: Format::PockettopoTxt,
+                    trip: d.name.clone(),
+                    station: n.to_string(),
+                    why: "PocketTopo text separates fields with tabs and shots with line breaks"
+                        .into(),
+                });
+            }
+        }
+        out.push_str("TRIP\n");
+        match t.date() {
+            Some((y, m, day)) => out.push_str(&format!("DATE {y:04}-{m:02}-{day:02}\n")),
+            None => out.push_str(&format!("DATE {}\n", one_line(&d.date))),
+        }
+        out.push_str(&format!("DECLINATION\t{}\n", num(d.declination_deg)));
+        out.push_str("DATA\n");
+        for s in &t.shots {
+            let to = match s.kind {
+                Kind::Splay => "",
+                _ => s.to.as_deref().unwrap_or_default(),
+            };
+            out.push_str(&format!(
+                "{}\t{to}\t{}\t{}\t{}\t>\n",
+                s.from,
+                num(s.azimuth_deg),
+                num(s.inclination_deg),
+                num(s.distance_m)
+            ));
+        }
     }
     Ok(out.into_bytes())
 }

@@ -1,7 +1,10 @@
-//! Splay ends as a point cloud (for CloudCompare and the like), in survey
-//! coordinates (east, north, up in metres), splays under 0.1 m left out as
-//! for the turtles. Points are in station order; each carries its station
-//! (an index, listed in the header where the format has one) and its shot.
+//! Splay ends as a point cloud (for CloudCompare and the like), in the
+//! cave's coordinates (east, north, up in metres, the cave's origin at
+//! 0, 0, 0), splays under 0.1 m left out as for the turtles. Points are in
+//! station order, each station of the cave once with its splays of every
+//! trip (`--trip`/`--day`: the stations those trips' shots name); each
+//! point carries its station (an index, listed by name in the header where
+//! the format has one) and its shot.
 //!
 //! - PLY: binary little-endian, `double x y z`, `int station`, `int shot`
 //!   (the station log's row id); comments list the station indices.
@@ -15,7 +18,7 @@
 
 use glam::DVec3;
 
-use super::{ExportError, Format, Header, Rendered, TripData, one_line};
+use super::{Cave, ExportError, Format, Header, Rendered, one_line};
 
 struct Point {
     p: DVec3,
@@ -23,35 +26,21 @@ struct Point {
     shot: i64,
 }
 
-pub(crate) fn render(
-    trips: &[TripData],
-    format: Format,
-    header: &Header,
-) -> Result<Rendered, ExportError> {
+pub(crate) fn render(cave: &Cave, format: Format, header: &Header) -> Result<Rendered, ExportError> {
     let mut pts = Vec::new();
     let mut names = Vec::new();
-    for t in trips {
-        for h in t.hedgehogs.stations.values() {
-            if h.splays.is_empty() {
-                continue;
-            }
-            let k = names.len() as u32;
-            names.push(if trips.len() > 1 {
-                format!(
-                    "{} / {}",
-                    one_line(&t.trip.details.name),
-                    one_line(&h.station)
-                )
-            } else {
-                one_line(&h.station)
+    for h in cave.exported_hedgehogs() {
+        if h.splays.is_empty() {
+            continue;
+        }
+        let k = names.len() as u32;
+        names.push(one_line(&h.station));
+        for s in &h.splays {
+            pts.push(Point {
+                p: h.position + s.vector,
+                station: k,
+                shot: s.shot.0,
             });
-            for s in &h.splays {
-                pts.push(Point {
-                    p: h.position + s.vector,
-                    station: k,
-                    shot: s.shot.0,
-                });
-            }
         }
     }
     if pts.is_empty() {
@@ -83,7 +72,7 @@ fn xyz(pts: &[Point]) -> Vec<u8> {
 
 fn ply(pts: &[Point], names: &[String], header: &Header) -> Vec<u8> {
     let mut h = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment splay ends; {}\ncomment survey coordinates: east, north, up in metres\n",
+        "ply\nformat binary_little_endian 1.0\ncomment splay ends; {}\ncomment cave coordinates: east, north, up in metres\n",
         header.line()
     );
     for (k, n) in names.iter().enumerate() {

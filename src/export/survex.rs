@@ -1,6 +1,9 @@
 //! Survex `.svx`: one `*begin`/`*end` block per trip, with its title,
 //! date, team, instruments, units and declination, its legs as their
-//! individual shots and its splays, read by `cavern` (Survex 1.4).
+//! individual shots and its splays, read by `cavern` (Survex 1.4). The
+//! trips are one cave: a station several exported trips name is
+//! `*export`ed from each of their blocks and `*equate`d after the blocks
+//! (`*equate day_1!4 day_2!4`), so cavern reads one connected network.
 //!
 //! Station names. Survex lowercases names and reads `.` as its survey
 //! separator, while Hedgehog's names are case-sensitive and often dotted
@@ -11,7 +14,8 @@
 //! Any other character (`!`, spaces, non-ASCII, `+` itself) is written
 //! `+XX`, the hex of each UTF-8 byte, and a station named `-` is `+2d`:
 //! reversible, see [`super::unescape_name`]. The `.3d` file cavern writes
-//! names stations `<block>.<name>` (its output separator is `.`).
+//! names stations `<block>.<name>` (its output separator is `.`); a shared
+//! station has one position under each of its blocks' names.
 //!
 //! Splays go to anonymous wall stations: a bare `-` is one after
 //! `*alias station - ..` (without it, `-` would be one named station and
@@ -30,32 +34,53 @@
 //! nothing but one leg's shots keeps them together, and then their average
 //! is what Hedgehog computes too). Zero-shots, comments, come last. Delete the `*sd` lines to have cavern weigh
 //! the shots by its own instrument errors instead. The origin, and the
-//! first station of each piece of the network not joined to it, are fixed
-//! at (0, 0, 0) as Hedgehog places them (stations with shots but no leg
-//! too, so that cavern accepts the file).
+//! first station of each piece of the cave's network not joined to it, are
+//! fixed at (0, 0, 0) as Hedgehog places them (stations with shots but no
+//! leg too, so that cavern accepts the file). A `--trip`/`--day` export
+//! also fixes each station its trips share with trips not exported at its
+//! cave coordinates (`*fix 12 3.2 -4.75 1.5`), in the block of the first
+//! trip naming it, with a comment saying why: cavern then places the
+//! trip's stations where the whole cave's adjustment does.
 
 use std::collections::BTreeSet;
 
 use super::{
-    ExportError, Header, Kind, TripData, escape_name, num, one_line, survey_id, tool_order,
+    Cave, ExportError, Header, Kind, escape_name, first_trip_naming, num, one_line,
+    shared_stations, survey_id, tool_order,
 };
 
-pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, ExportError> {
+pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
+    let trips = &cave.trips;
     let mut out = String::new();
     out.push_str(&format!("; {}\n", header.line()));
+    out.push_str(&format!("; Trips: {}\n", cave.what()));
     out.push_str(
         "; Station names as in the station log (case kept, dots kept); other characters as +XX.\n",
     );
-    // Before the first *begin, so that the survey names keep their case too.
-    out.push_str("*case preserve\n");
+    // Before the first *begin, so that the survey names keep their case
+    // too, and the *equate lines below read names as the blocks do.
+    out.push_str("*case preserve\n*set separator !\n*set names _-.+\n");
     let mut taken = BTreeSet::new();
-    for t in trips {
+    let ids: Vec<String> = trips
+        .iter()
+        .map(|t| survey_id(&t.trip.details.name, &mut taken))
+        .collect();
+    let shared = shared_stations(trips);
+    for (k, t) in trips.iter().enumerate() {
         let d = &t.trip.details;
-        let id = survey_id(&d.name, &mut taken);
+        let id = &ids[k];
         out.push('\n');
         out.push_str(&format!("*begin {id}\n"));
         out.push_str(&format!("*title \"{}\"\n", text(&d.name)));
         out.push_str("*set separator !\n*set names _-.+\n*alias station - ..\n");
+        let exported: Vec<String> = shared
+            .iter()
+            .filter(|(_, by)| by.contains(&k))
+            .map(|(n, _)| escape_name(n))
+            .collect();
+        for chunk in exported.chunks(8) {
+            out.push_str(&format!("*export {}\n", chunk.join(" ")));
+        }
         match t.date() {
             Some((y, m, day)) => out.push_str(&format!("*date {y:04}.{m:02}.{day:02}\n")),
             None if !d.date.trim().is_empty() => {
@@ -82,18 +107,17 @@ pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, Exp
         );
         out.push_str("*sd tape 0.000001 metres\n*sd compass clino 0.000001 degrees\n");
         out.push_str("*data normal from to tape compass clino\n");
-        for f in &t.fixed {
-            let why = if *f == t.origin {
-                "the origin"
-            } else if t.snapshot.coordinates.positions.contains_key(f) {
-                "not joined to the origin by legs: Hedgehog places it at the origin"
-            } else {
-                "no leg: Hedgehog cannot place it; fixed at the origin"
-            };
+        for f in cave
+            .fixed
+            .iter()
+            .filter(|f| first_trip_naming(trips, &f.station) == k)
+        {
+            let [x, y, z] = f.position.map(num);
             out.push_str(&format!(
-                "*fix {} 0 0 0\n; {} is {why}\n",
-                escape_name(f),
-                one_line(f)
+                "*fix {} {x} {y} {z}\n; {} is {}\n",
+                escape_name(&f.station),
+                one_line(&f.station),
+                f.why_text()
             ));
         }
         let mut in_splays = false;
@@ -135,6 +159,14 @@ pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, Exp
             out.push_str("*flags not splay\n");
         }
         out.push_str(&format!("*end {id}\n"));
+    }
+    if !shared.is_empty() {
+        out.push_str("\n; Stations of the cave that several trips name: one station each.\n");
+        for (n, by) in &shared {
+            let e = escape_name(n);
+            let names: Vec<String> = by.iter().map(|&k| format!("{}!{e}", ids[k])).collect();
+            out.push_str(&format!("*equate {}\n", names.join(" ")));
+        }
     }
     Ok(out.into_bytes())
 }

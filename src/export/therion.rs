@@ -1,7 +1,9 @@
 //! Therion `.th`: one `survey` per trip holding a `centreline` with its
 //! date, team, instruments, units, declination, legs as their individual
 //! shots and splays (`-`, the anonymous station, inside `flags splay`).
-//! Compiled by `therion` with a `thconfig` that sources the file.
+//! Compiled by `therion` with a `thconfig` that sources the file. The
+//! trips are one cave: a station several exported trips name is equated
+//! after the surveys (`equate 4@day_1 4@day_2`).
 //!
 //! Station names are written as for Survex (see [`super::survex`]):
 //! Therion is case-sensitive and takes `1.10` as a name, and characters
@@ -13,22 +15,31 @@
 //! takes the same care as the `.svx` (equal weight for every leg shot: tiny
 //! `sd` for length, compass and clino, and no shot of a leg right after
 //! another of the same leg; the origin and each unjoined piece fixed at
-//! (0, 0, 0)): its `.3d` matches cavern's and Hedgehog's coordinates.
+//! (0, 0, 0), and for `--trip`/`--day` the stations shared with trips not
+//! exported fixed at their cave coordinates): its `.3d` matches cavern's
+//! and Hedgehog's coordinates.
 
 use std::collections::BTreeSet;
 
 use super::survex::{team, text};
 use super::{
-    ExportError, Header, Kind, TripData, escape_name, num, one_line, survey_id, tool_order,
+    Cave, ExportError, Header, Kind, escape_name, first_trip_naming, num, one_line,
+    shared_stations, survey_id, tool_order,
 };
 
-pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, ExportError> {
+pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
+    let trips = &cave.trips;
     let mut out = String::from("encoding utf-8\n");
     out.push_str(&format!("# {}\n", header.line()));
+    out.push_str(&format!("# Trips: {}\n", cave.what()));
     let mut taken = BTreeSet::new();
-    for t in trips {
+    let ids: Vec<String> = trips
+        .iter()
+        .map(|t| survey_id(&t.trip.details.name, &mut taken))
+        .collect();
+    for (k, t) in trips.iter().enumerate() {
         let d = &t.trip.details;
-        let id = survey_id(&d.name, &mut taken);
+        let id = &ids[k];
         out.push('\n');
         out.push_str(&format!("survey {id} -title \"{}\"\n", text(&d.name)));
         if !d.comment.trim().is_empty() {
@@ -59,8 +70,18 @@ pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, Exp
         out.push_str("    # Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n");
         out.push_str("    sd length 0.000001 meters\n    sd compass clino 0.000001 degrees\n");
         out.push_str("    data normal from to length compass clino\n");
-        for f in &t.fixed {
-            out.push_str(&format!("    fix {} 0 0 0\n", escape_name(f)));
+        for f in cave
+            .fixed
+            .iter()
+            .filter(|f| first_trip_naming(trips, &f.station) == k)
+        {
+            let [x, y, z] = f.position.map(num);
+            out.push_str(&format!(
+                "    # {} is {}\n    fix {} {x} {y} {z}\n",
+                one_line(&f.station),
+                f.why_text(),
+                escape_name(&f.station)
+            ));
         }
         let mut in_splays = false;
         for s in tool_order(&t.shots) {
@@ -99,6 +120,15 @@ pub(crate) fn render(trips: &[TripData], header: &Header) -> Result<Vec<u8>, Exp
             out.push_str("    flags not splay\n");
         }
         out.push_str("  endcentreline\nendsurvey\n");
+    }
+    let shared = shared_stations(trips);
+    if !shared.is_empty() {
+        out.push_str("\n# Stations of the cave that several trips name: one station each.\n");
+        for (n, by) in &shared {
+            let e = escape_name(n);
+            let names: Vec<String> = by.iter().map(|&k| format!("{e}@{}", ids[k])).collect();
+            out.push_str(&format!("equate {}\n", names.join(" ")));
+        }
     }
     Ok(out.into_bytes())
 }

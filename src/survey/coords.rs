@@ -50,6 +50,10 @@ pub struct Coordinates {
     /// Stations in other pieces of the network than the origin's; each
     /// piece is placed with its first station at the origin.
     pub disconnected: Vec<String>,
+    /// The station each piece of the network is placed from, at (0, 0, 0):
+    /// the origin's piece first, then the first station of every other
+    /// piece (what a survey tool must fix to place the stations as here).
+    pub roots: Vec<String>,
 }
 
 impl Coordinates {
@@ -79,6 +83,7 @@ pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
     let mut out = Coordinates::default();
     if n == 0 {
         out.positions.insert(origin.to_string(), [0.0; 3]);
+        out.roots.push(origin.to_string());
         return out;
     }
     let vectors: Vec<[f64; 3]> = legs
@@ -223,6 +228,7 @@ pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
         out.residuals
             .push([0, 1, 2].map(|k| v[k] - (pos[b][k] - pos[a][k])));
     }
+    out.roots = roots.iter().map(|&r| names[r].to_string()).collect();
     for i in 0..n {
         out.positions.insert(names[i].to_string(), pos[i]);
         if piece[i] != 0 {
@@ -322,6 +328,7 @@ mod tests {
             "0",
         );
         assert_eq!(c.disconnected, vec!["5".to_string(), "6".to_string()]);
+        assert_eq!(c.roots, vec!["0".to_string(), "5".to_string()]);
         assert_eq!(c.loops, 0, "a repeated leg is no loop");
         assert!(
             c.worst_misclosure_m() > 9.0,
