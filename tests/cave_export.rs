@@ -72,7 +72,12 @@ fn import(db: &Path, format: &str, path: &Path) {
         format,
         path.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "import {}: {}", path.display(), text(&out));
+    assert!(
+        out.status.success(),
+        "import {}: {}",
+        path.display(),
+        text(&out)
+    );
 }
 
 /// `hedgehog export --db db <selection…> --format f --out out`; its output.
@@ -278,7 +283,7 @@ fn ferenc_in_two_trips(dir: &Path) -> Option<(PathBuf, BTreeSet<String>)> {
         if r[3].is_empty() && joins.contains(r[2].as_str()) {
             let k = alternate.entry(&r[2]).or_default();
             *k += 1;
-            if *k % 2 == 0 {
+            if (*k).is_multiple_of(2) {
                 in_first = false;
                 both.insert(r[2].clone());
             }
@@ -369,21 +374,24 @@ fn one_trip_of_the_cave_is_placed_where_the_cave_places_it() {
     };
     let (day2, _) = stations(&db, Some("ferenc day 2"));
     // Day 2's stations, those it shares with day 1 among them.
-    let want: Positions = day2
-        .keys()
-        .map(|n| (n.clone(), cave[n]))
-        .collect();
+    let want: Positions = day2.keys().map(|n| (n.clone(), cave[n])).collect();
     let svx = dir.join("day2.svx");
     export(&db, &["--trip", "ferenc day 2"], "survex", &svx);
     let file = std::fs::read_to_string(&svx).unwrap();
     let fixes: Vec<&str> = file.lines().filter(|l| l.starts_with("*fix ")).collect();
-    assert!(!fixes.is_empty(), "the stations shared with day 1 are fixed");
+    assert!(
+        !fixes.is_empty(),
+        "the stations shared with day 1 are fixed"
+    );
     for f in &fixes {
         let name = unescape_name(f.split(' ').nth(1).unwrap()).unwrap();
         assert!(want.contains_key(&name), "{f}: not a station of day 2");
         assert_ne!(cave[&name], [0.0; 3], "{f}: at its cave coordinates");
     }
-    assert!(!file.contains("*begin ferenc_day_1"), "day 1's shots stay out");
+    assert!(
+        !file.contains("*begin ferenc_day_1"),
+        "day 1's shots stay out"
+    );
     // Day 2's legs make pieces of their own, each fixed where it joins
     // day 1: several networks, every station attached to a fixed one.
     let (_, model) = cavern(&dir, &svx, false);
@@ -545,7 +553,11 @@ fn the_polygon_example_and_its_hedgehogs_agree_with_cavern() {
         .filter_map(|l| l.strip_prefix("*begin "))
         .map(str::to_string)
         .collect();
-    assert_eq!(surveys.len(), 3, "two surveys and the hedgehogs: {surveys:?}");
+    assert_eq!(
+        surveys.len(),
+        3,
+        "two surveys and the hedgehogs: {surveys:?}"
+    );
     let (log, model) = cavern(&dir, &svx, true);
     assert!(log.contains("There is 1 loop."), "{log}");
     let prefixes: Vec<&str> = surveys.iter().map(String::as_str).collect();

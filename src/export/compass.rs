@@ -76,7 +76,11 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
             .filter(|c| c.is_ascii_alphanumeric())
             .take(MAX_NAME)
             .collect();
-        let base = if base.is_empty() { "HH".to_string() } else { base };
+        let base = if base.is_empty() {
+            "HH".to_string()
+        } else {
+            base
+        };
         let mut survey = base.clone();
         let mut n = 2;
         while !surveys.insert(survey.clone()) {

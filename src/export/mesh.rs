@@ -28,7 +28,11 @@ struct Mesh {
     faces: Vec<[u32; 3]>,
 }
 
-pub(crate) fn render(cave: &Cave, format: Format, header: &Header) -> Result<Rendered, ExportError> {
+pub(crate) fn render(
+    cave: &Cave,
+    format: Format,
+    header: &Header,
+) -> Result<Rendered, ExportError> {
     let mut files = Vec::new();
     let (mut stations, mut splays) = (0, 0);
     let mut skipped = 0;

@@ -686,10 +686,8 @@ impl Cave {
                 _ => empty.push(t.details.name.clone()),
             }
         }
-        let trip_names: BTreeMap<TripId, String> = all
-            .iter()
-            .map(|t| (t.id, t.details.name.clone()))
-            .collect();
+        let trip_names: BTreeMap<TripId, String> =
+            all.iter().map(|t| (t.id, t.details.name.clone())).collect();
         let fixed = Self::fixes(&snapshot, &trips, &others, &trip_names);
         let all_trips = trip_names;
         let stations = trips
@@ -1244,6 +1242,131 @@ mod tests {
         assert_eq!(parse_date("2023-02-29"), None);
         assert_eq!(parse_date("yesterday"), None);
         assert_eq!(parse_date("29.01.2022"), None);
+    }
+
+    #[test]
+    fn a_vector_as_a_reading_reads_back_to_the_vector() {
+        for v in [
+            [3.0, 4.0, 12.0],
+            [-2.5, 0.5, -1.0],
+            [0.0, -7.0, 0.0],
+            [1e-3, 0.0, 0.0],
+        ] {
+            for decl in [0.0, 3.0, -4.25, 359.0] {
+                let (d, az, inc) = vector_reading(v, decl);
+                assert!((0.0..360.0).contains(&az), "{az}");
+                let back = crate::survey::coords::reading_vector(d, az, inc, decl);
+                for k in 0..3 {
+                    assert!((back[k] - v[k]).abs() < 1e-12, "{v:?} {decl}: {back:?}");
+                }
+            }
+        }
+        assert_eq!(vector_reading([0.0; 3], 3.0), (0.0, 0.0, 0.0));
+    }
+
+    /// A cave of three trips: A goes 0-1-2, B goes on 2-3-4 with a splay
+    /// at 1, C is a piece of its own (9-10) and E a station with splays
+    /// only.
+    fn three_trips() -> (std::path::PathBuf, Store, Vec<Trip>) {
+        let dir = std::env::temp_dir().join(format!("hedgehog-export-unit-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let db = dir.join("log.sqlite");
+        let mut store = Store::open(&db).unwrap();
+        let leg = |f: &str, t: Option<&str>, az: f64| crate::store::ImportedShot {
+            from: f.into(),
+            to: t.map(Into::into),
+            distance_m: 5.0,
+            azimuth_deg: az,
+            inclination_deg: 1.0,
+            ..Default::default()
+        };
+        for (name, decl, shots) in [
+            (
+                "A",
+                0.0,
+                vec![leg("0", Some("1"), 10.0), leg("1", Some("2"), 80.0)],
+            ),
+            (
+                "B",
+                3.0,
+                vec![
+                    leg("2", Some("3"), 170.0),
+                    leg("3", Some("4"), 200.0),
+                    leg("1", None, 0.0),
+                ],
+            ),
+            (
+                "C",
+                0.0,
+                vec![leg("9", Some("10"), 45.0), leg("E", None, 0.0)],
+            ),
+        ] {
+            let t = store
+                .create_trip(&crate::store::NewTrip {
+                    name: name.into(),
+                    declination_deg: decl,
+                    ..Default::default()
+                })
+                .unwrap();
+            store.import_shots(t, "test", &shots).unwrap();
+        }
+        let trips = store.trips().unwrap();
+        (db, store, trips)
+    }
+
+    #[test]
+    fn the_stations_to_fix_come_from_the_survey_model_and_the_trips_left_out() {
+        let (_db, mut store, trips) = three_trips();
+        let by = |names: &[&str]| -> Vec<Trip> {
+            trips
+                .iter()
+                .filter(|t| names.contains(&t.details.name.as_str()))
+                .cloned()
+                .collect()
+        };
+        let fixes = |names: &[&str], store: &mut Store| -> Vec<(String, FixReason)> {
+            Cave::load(store, &by(names))
+                .unwrap()
+                .fixed
+                .into_iter()
+                .map(|f| (f.station, f.why))
+                .collect()
+        };
+        // The whole cave: the origin, the piece C, and E with no leg.
+        assert_eq!(
+            fixes(&["A", "B", "C"], &mut store),
+            vec![
+                ("0".to_string(), FixReason::Origin),
+                ("9".to_string(), FixReason::Piece),
+                ("E".to_string(), FixReason::Unplaced),
+            ]
+        );
+        // B alone: where it joins A (2, and 1 where it shot a splay), at
+        // the cave's coordinates.
+        let cave = Cave::load(&mut store, &by(&["B"])).unwrap();
+        let joins: Vec<&str> = cave.fixed.iter().map(|f| f.station.as_str()).collect();
+        assert_eq!(joins, vec!["2", "1"]);
+        for f in &cave.fixed {
+            assert_eq!(f.why, FixReason::Joins(vec!["A".to_string()]));
+            assert_eq!(f.position, cave.snapshot.coordinates.positions[&f.station]);
+            assert_ne!(f.position, [0.0; 3]);
+        }
+        // The stations B names, each once, B's shots only.
+        assert_eq!(cave.stations, ["1", "2", "3", "4"].map(String::from).into());
+        assert_eq!(cave.trips.len(), 1);
+        assert_eq!(cave.trips[0].shots.len(), 3);
+        // A and B: the origin only.
+        assert_eq!(
+            fixes(&["A", "B"], &mut store),
+            vec![("0".to_string(), FixReason::Origin)]
+        );
+        // Shared stations of A and B, by trip index.
+        let cave = Cave::load(&mut store, &by(&["A", "B"])).unwrap();
+        assert_eq!(
+            shared_stations(&cave.trips),
+            vec![("1".to_string(), vec![0, 1]), ("2".to_string(), vec![0, 1])]
+        );
     }
 
     fn shot(id: i64, from: &str, to: Option<&str>) -> Shot {

@@ -25,7 +25,9 @@
 //! Text fields lose `|` and line breaks (written `/` and space); a station
 //! name holding either is an error.
 
-use super::{Cave, ExportError, Format, Kind, Rendered, first_trip_naming, num, one_line, vector_reading};
+use super::{
+    Cave, ExportError, Format, Kind, Rendered, first_trip_naming, num, one_line, vector_reading,
+};
 
 pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
     let mut main = String::from("id|name|day|team|comment|declination|init_station\n");

@@ -26,7 +26,11 @@ struct Point {
     shot: i64,
 }
 
-pub(crate) fn render(cave: &Cave, format: Format, header: &Header) -> Result<Rendered, ExportError> {
+pub(crate) fn render(
+    cave: &Cave,
+    format: Format,
+    header: &Header,
+) -> Result<Rendered, ExportError> {
     let mut pts = Vec::new();
     let mut names = Vec::new();
     for h in cave.exported_hedgehogs() {
