@@ -433,6 +433,80 @@ fn compass_holds_both_trips_under_the_same_station_names() {
         .collect();
     assert_eq!(got.len(), want.len(), "{:?}", got.keys());
     assert_close("compass, --all", &want, &got, 0.05);
+
+    // One trip: Compass fixes nothing, so the stations day 2 shares with
+    // day 1 are tied to the first of them by their cave-coordinate
+    // difference: day 2 keeps its shape and place relative to them.
+    let dat = dir.join("day2.dat");
+    export(&db, &["--trip", "ferenc day 2"], "compass", &dat);
+    let file = std::fs::read_to_string(&dat).unwrap();
+    let ties: Vec<&str> = file.lines().filter(|l| l.contains("#|L# tie")).collect();
+    assert!(!ties.is_empty(), "day 2 joins day 1 at several stations");
+    let first = ties[0].split(' ').next().unwrap();
+    let (_, model) = cavern(&dir, &dat, false);
+    let (got, _) = dump3d(&dir, &model, &[]);
+    let (day2, _) = stations(&db, Some("ferenc day 2"));
+    let o = got[first];
+    let got: Positions = got
+        .into_iter()
+        .filter(|(n, _)| !n.contains('~'))
+        .map(|(n, p)| (n, [0, 1, 2].map(|k| p[k] - o[k] + want[first][k])))
+        .collect();
+    let want2: Positions = day2.keys().map(|n| (n.clone(), want[n])).collect();
+    assert_eq!(got.len(), want2.len(), "{:?}", got.keys());
+    assert_close("compass, --trip day 2", &want2, &got, 0.05);
+}
+
+#[test]
+fn pockettopo_holds_both_trips_and_reads_back_to_the_same_cave() {
+    let dir = temp("pockettopo");
+    let Some((db, want, _)) = two_trip_ferenc(&dir) else {
+        return;
+    };
+    let txt = dir.join("cave.txt");
+    export(&db, &["--all"], "pockettopo-txt", &txt);
+    let file = std::fs::read_to_string(&txt).unwrap();
+    assert_eq!(file.matches("\nTRIP\n").count(), 2, "a TRIP per trip");
+    assert!(file.starts_with("FIX\n0\t0\t0\t0\nTRIP\n"), "{file:.80}");
+    assert!(file.contains("DECLINATION\t3\n"), "day 2's own");
+    let back = dir.join("back.sqlite");
+    import(&back, "pockettopo-txt", &txt);
+    let (got, err) = stations(&back, None);
+    assert!(!err.contains("not connected"), "{err}");
+    // Our reader takes the first shot's station as the origin: compare
+    // relative to 0.
+    let o = got["0"];
+    let got: Positions = got
+        .into_iter()
+        .map(|(n, p)| (n, [0, 1, 2].map(|k| p[k] - o[k])))
+        .collect();
+    assert_close("pockettopo, read back", &want, &got, 0.0002);
+}
+
+#[test]
+fn pmls_of_one_trip_ties_its_shared_stations_where_the_cave_has_them() {
+    let dir = temp("pmls-trip");
+    let Some((db, want, _)) = two_trip_ferenc(&dir) else {
+        return;
+    };
+    let out = dir.join("pmls");
+    export(&db, &["--trip", "ferenc day 2"], "pmls", &out);
+    let csv = std::fs::read_to_string(out.join("1.csv")).unwrap();
+    // Ties from 0 first (PMLS places stations in file order, from 0).
+    let ties: Vec<&str> = csv
+        .lines()
+        .take_while(|l| l.split('|').nth(2) == Some("0"))
+        .collect();
+    assert!(!ties.is_empty(), "{csv:.200}");
+    let back = dir.join("back.sqlite");
+    import(&back, "pmls", &out.join("main.csv"));
+    let (got, _) = stations(&back, None);
+    let (day2, _) = stations(&db, Some("ferenc day 2"));
+    let want2: Positions = day2.keys().map(|n| (n.clone(), want[n])).collect();
+    // Read back, the ties (legs of the shared stations' cave coordinates)
+    // put day 2 where the cave has it, to the 0.1 mm `hedgehog stations`
+    // prints (twice).
+    assert_close("pmls --trip, read back", &want2, &got, 0.0002);
 }
 
 #[test]

@@ -9,7 +9,9 @@
 //! neither). A station name holding `,` `@` `"` or a line break, starting or
 //! ending with a space, or named
 //! `-`, cannot be written and is an error; the survey name loses `,` and
-//! `@`. One trip per file.
+//! `@`. One trip per file, under the cave's station names; the CSV
+//! fixes no station, so a trip that goes on from another trip's stations
+//! is placed by TopoDroid from its own first station.
 
 use super::{ExportError, Format, Header, Kind, TripData, num, one_line};
 
