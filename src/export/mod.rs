@@ -45,8 +45,9 @@
 //!   it was read at, so every format sees the reading as a foresight.
 //!   Zero-shots (a shot from a station to itself: the wall normal) go into
 //!   the formats that know them (PMLS, TopoDroid, PocketTopo, JSON) and are
-//!   comments elsewhere. Shots not yet placed at any station are left out,
-//!   as the survey model leaves them out.
+//!   comments elsewhere. Shots not yet placed at any station, and readings
+//!   that are not finite numbers, are left out, as the survey model leaves
+//!   them out.
 //! - Pieces of the cave's network not joined to the origin are placed as
 //!   Hedgehog places them: their first station fixed at the origin (the
 //!   survey model's choice, [`crate::survey::coords::Coordinates::roots`]);
@@ -645,7 +646,12 @@ impl Cave {
         // Which unselected trips name each station.
         let mut others: BTreeMap<String, BTreeSet<TripId>> = BTreeMap::new();
         for r in &rows {
-            if r.deleted {
+            // As the survey model: deleted shots, and readings that are not
+            // finite numbers, place nothing and are not written.
+            let finite = [r.distance_m, r.azimuth_deg, r.inclination_deg]
+                .iter()
+                .all(|v| v.is_finite());
+            if r.deleted || !finite {
                 continue;
             }
             let Some(from) = name(r.from_station) else {
