@@ -660,3 +660,71 @@ fn the_polygon_example_and_its_hedgehogs_agree_with_cavern() {
         BTreeSet::from(["2.obj".to_string(), "3.obj".to_string()])
     );
 }
+
+#[test]
+fn hedgehogs_and_points_are_per_station_of_the_cave() {
+    let dir = temp("hedgehogs");
+    let Some((db, cave, both)) = two_trip_ferenc(&dir) else {
+        return;
+    };
+    let json = dir.join("h.json");
+    export(&db, &["--all"], "hedgehogs-json", &json);
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["origin"], "0");
+    assert_eq!(v["trips"].as_array().unwrap().len(), 2);
+    let stations = v["stations"].as_array().unwrap();
+    let names: Vec<&str> = stations
+        .iter()
+        .map(|s| s["station"].as_str().unwrap())
+        .collect();
+    let unique: BTreeSet<&str> = names.iter().copied().collect();
+    assert_eq!(names.len(), unique.len(), "each station once");
+    assert_eq!(
+        unique,
+        cave.keys().map(String::as_str).collect::<BTreeSet<_>>()
+    );
+    for s in stations {
+        let name = s["station"].as_str().unwrap();
+        let p: Vec<f64> = s["position"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        for k in 0..3 {
+            assert!((p[k] - cave[name][k]).abs() <= 0.00005 + 1e-9, "{name}");
+        }
+        let trips: BTreeSet<&str> = s["trips"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t.as_str().unwrap())
+            .collect();
+        if both.contains(name) {
+            assert_eq!(
+                trips,
+                BTreeSet::from(["ferenc day 1", "ferenc day 2"]),
+                "{name}: one hedgehog of both trips' splays"
+            );
+        }
+    }
+    // The point cloud: every splay end of the cave once, named by station.
+    let ply = dir.join("p.ply");
+    let said = export(&db, &["--all"], "points-ply", &ply);
+    let b = std::fs::read(&ply).unwrap();
+    let end = b.windows(11).position(|w| w == b"end_header\n").unwrap();
+    let head = String::from_utf8_lossy(&b[..end]).into_owned();
+    let ends: usize = stations
+        .iter()
+        .map(|s| s["splays"].as_array().unwrap().len())
+        .sum();
+    assert!(
+        head.contains(&format!("element vertex {ends}\n")),
+        "{head:.400}"
+    );
+    assert!(
+        !head.contains("ferenc day"),
+        "stations named alone: {head:.400}"
+    );
+    assert!(said.contains(&format!("{ends} splay(s)")), "{said}");
+}
