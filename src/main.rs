@@ -152,9 +152,12 @@ enum Commands {
         /// pockettopo-txt.
         #[arg(long, value_name = "FMT")]
         format: String,
-        /// The file to write (a folder for pmls and turtles-*).
+        /// The file to write (a folder for pmls and turtles-*). Never the station log.
         #[arg(long, value_name = "PATH")]
         out: std::path::PathBuf,
+        /// Replace a file (or a folder's files) that is there already.
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -551,6 +554,7 @@ fn run() -> anyhow::Result<ExitCode> {
             all,
             format,
             out,
+            force,
         } => {
             use hedgehog::export::{Format, Selection, export};
             let format: Format = format.parse()?;
@@ -564,9 +568,12 @@ fn run() -> anyhow::Result<ExitCode> {
                     Selection::Trip(pick_trip(&store, &db, None)?.details.name)
                 }
             };
-            let s = export(&db, &selection, format, &out)?;
+            let s = export(&db, &selection, format, &out, force)?;
             for f in &s.files {
                 println!("wrote {}", f.display());
+            }
+            for f in &s.replaced {
+                println!("replaced {} (--force)", f.display());
             }
             println!(
                 "{format}: {} trip(s), {} station(s), {} shot(s) of which {} splay(s)",

@@ -32,7 +32,14 @@ fn pmls_round_trip_gives_back_every_ferenc_shot_to_full_precision() {
     let dir = temp("pmls-rt");
     let Some(db) = ferenc_db(&dir) else { return };
     let out = dir.join("pmls");
-    let s = export(&db, &Selection::Trip("ferenc".into()), Format::Pmls, &out).unwrap();
+    let s = export(
+        &db,
+        &Selection::Trip("ferenc".into()),
+        Format::Pmls,
+        &out,
+        false,
+    )
+    .unwrap();
     assert_eq!(s.shots, 9494);
     assert_eq!(s.splays, 9381);
     assert_eq!(s.stations, 53);
@@ -58,7 +65,7 @@ fn pmls_ties_a_trip_without_station_0_to_the_origin() {
     let dir = temp("pmls-tie");
     let (db, _) = synthetic_db(&dir);
     let out = dir.join("pmls");
-    export(&db, &Selection::All, Format::Pmls, &out).unwrap();
+    export(&db, &Selection::All, Format::Pmls, &out, false).unwrap();
     let csv = std::fs::read_to_string(out.join("1.csv")).unwrap();
     // First, so that PMLS (which places each station from one already
     // placed, in file order) meets A0 before the shots from it.
@@ -116,6 +123,7 @@ fn topodroid_csv_round_trip_keeps_what_the_device_measured() {
             &Selection::Trip(trip.clone()),
             Format::TopodroidCsv,
             &out,
+            false,
         )
         .unwrap();
         let back = dir.join(format!("{k}-back.sqlite"));
@@ -149,7 +157,7 @@ fn pockettopo_text_reads_back_through_our_importer() {
     let dir = temp("pt-rt");
     let db = awkward_db(&dir);
     let out = dir.join("awkward.txt");
-    export(&db, &Selection::All, Format::PockettopoTxt, &out).unwrap();
+    export(&db, &Selection::All, Format::PockettopoTxt, &out, false).unwrap();
     let back = dir.join("back.sqlite");
     import(&back, hedgehog::import::Format::PockettopoTxt, &out);
     let a = trip_shots(&db, "Awkward names");
@@ -184,11 +192,11 @@ fn a_deleted_shot_is_left_out_of_every_format() {
         let out = dir.join(format!("out-{}", f.name()));
         if f == Format::Compass {
             // "Plöm 2" is written Pl+c3+b6m+202: over Compass's 12 characters.
-            let e = export(&db, &Selection::All, f, &out).unwrap_err();
+            let e = export(&db, &Selection::All, f, &out, false).unwrap_err();
             assert!(e.to_string().contains("\"Plöm 2\""), "{e}");
             continue;
         }
-        let summary = export(&db, &Selection::All, f, &out).unwrap();
+        let summary = export(&db, &Selection::All, f, &out, false).unwrap();
         assert!(summary.shots > 0, "{f}");
         let mut text = String::new();
         for file in &summary.files {
@@ -233,6 +241,7 @@ fn an_empty_trip_says_so_and_writes_nothing() {
         &Selection::Trip("nothing yet".into()),
         Format::Survex,
         &out,
+        false,
     )
     .unwrap_err();
     assert!(matches!(e, ExportError::EmptyTrip(_)), "{e}");
@@ -241,7 +250,7 @@ fn an_empty_trip_says_so_and_writes_nothing() {
         "{e}"
     );
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "old contents");
-    let e = export(&db, &Selection::All, Format::Pmls, &dir.join("p")).unwrap_err();
+    let e = export(&db, &Selection::All, Format::Pmls, &dir.join("p"), false).unwrap_err();
     assert!(e.to_string().contains("no shots"), "{e}");
     assert!(!dir.join("p").exists());
     let (code, text) = cli_export(&db, &["--format", "survex", "--out", out.to_str().unwrap()]);
@@ -282,22 +291,22 @@ fn an_unwritable_path_is_a_clear_error_and_leaves_no_temporary_file() {
     let file = dir.join("plain-file");
     std::fs::write(&file, "x").unwrap();
     for out in [file.join("x.svx"), dir.join("no-such-folder/x.svx")] {
-        let e = export(&db, &Selection::All, Format::Survex, &out).unwrap_err();
+        let e = export(&db, &Selection::All, Format::Survex, &out, false).unwrap_err();
         assert!(
             e.to_string().contains("cannot be used") || e.to_string().contains("not a folder"),
             "{e}"
         );
     }
     // A folder where a file is wanted, and a file where a folder is.
-    let e = export(&db, &Selection::All, Format::Survex, &dir).unwrap_err();
+    let e = export(&db, &Selection::All, Format::Survex, &dir, false).unwrap_err();
     assert!(e.to_string().contains("is a folder"), "{e}");
-    let e = export(&db, &Selection::All, Format::Pmls, &file).unwrap_err();
+    let e = export(&db, &Selection::All, Format::Pmls, &file, false).unwrap_err();
     assert!(e.to_string().contains("writes a folder"), "{e}");
-    // A destination that cannot be replaced: a non-empty folder in the
+    // A destination that cannot be replaced even when asked: a non-empty folder in the
     // way of the file rename.
     let blocked = dir.join("blocked");
     std::fs::create_dir_all(blocked.join("main.csv/inside")).unwrap();
-    let e = export(&db, &Selection::All, Format::Pmls, &blocked).unwrap_err();
+    let e = export(&db, &Selection::All, Format::Pmls, &blocked, true).unwrap_err();
     assert!(matches!(e, ExportError::BadOutput { .. }), "{e}");
     assert!(e.to_string().contains("main.csv: is a folder"), "{e}");
     let left: Vec<_> = std::fs::read_dir(&blocked)
@@ -321,7 +330,14 @@ fn an_unwritable_path_is_a_clear_error_and_leaves_no_temporary_file() {
 fn a_missing_or_foreign_station_log_is_named_once() {
     let dir = temp("no-db");
     let db = dir.join("nope.sqlite");
-    let e = export(&db, &Selection::All, Format::Survex, &dir.join("x.svx")).unwrap_err();
+    let e = export(
+        &db,
+        &Selection::All,
+        Format::Survex,
+        &dir.join("x.svx"),
+        false,
+    )
+    .unwrap_err();
     assert_eq!(
         e.to_string(),
         format!("{}: no such station log", db.display())
@@ -333,7 +349,14 @@ fn a_missing_or_foreign_station_log_is_named_once() {
         "not sqlite at all, just text that is long enough to be a page",
     )
     .unwrap();
-    let e = export(&junk, &Selection::All, Format::Survex, &dir.join("x.svx")).unwrap_err();
+    let e = export(
+        &junk,
+        &Selection::All,
+        Format::Survex,
+        &dir.join("x.svx"),
+        false,
+    )
+    .unwrap_err();
     let msg = e.to_string();
     assert_eq!(msg.matches("junk.sqlite").count(), 1, "{msg}");
     assert!(msg.contains("not a readable SQLite database"), "{msg}");
@@ -370,6 +393,7 @@ fn selection_by_trip_day_and_all() {
         &Selection::Day("2025-07-14".into()),
         Format::Survex,
         &out,
+        false,
     )
     .unwrap();
     assert_eq!(sum.trips, 2, "2025.07.14 and 2025-07-14 are the same day");
@@ -383,6 +407,7 @@ fn selection_by_trip_day_and_all() {
         &Selection::Day("2025-07-15".into()),
         Format::Survex,
         &out,
+        false,
     )
     .unwrap_err();
     assert!(e.to_string().contains("no trip on 2025-07-15"), "{e}");
@@ -391,10 +416,18 @@ fn selection_by_trip_day_and_all() {
         &Selection::Day("14.07.2025".into()),
         Format::Survex,
         &out,
+        false,
     )
     .unwrap_err();
     assert!(matches!(e, ExportError::BadDay(_)), "{e}");
-    let e = export(&db, &Selection::Trip("third".into()), Format::Survex, &out).unwrap_err();
+    let e = export(
+        &db,
+        &Selection::Trip("third".into()),
+        Format::Survex,
+        &out,
+        false,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("no trip named \"third\""), "{e}");
     // One-trip formats say so when given two.
     let e = export(
@@ -402,11 +435,22 @@ fn selection_by_trip_day_and_all() {
         &Selection::All,
         Format::TopodroidCsv,
         &dir.join("x.csv"),
+        false,
     )
     .unwrap_err();
     assert!(matches!(e, ExportError::ManyTrips { n: 2, .. }), "{e}");
     // The command line exports the newest trip by default.
-    let (code, text) = cli_export(&db, &["--format", "survex", "--out", out.to_str().unwrap()]);
+    // (Over the day's export: replacing it is asked for.)
+    let (code, text) = cli_export(
+        &db,
+        &[
+            "--format",
+            "survex",
+            "--out",
+            out.to_str().unwrap(),
+            "--force",
+        ],
+    );
     assert_eq!(code, 0, "{text}");
     assert!(
         text.contains("survex: 1 trip(s), 2 station(s), 2 shot(s) of which 1 splay(s)"),
@@ -442,7 +486,14 @@ fn compass_refuses_names_it_cannot_hold() {
     };
     s.import_shots(t, "test", &[shot]).unwrap();
     drop(s);
-    let e = export(&db, &Selection::All, Format::Compass, &dir.join("x.dat")).unwrap_err();
+    let e = export(
+        &db,
+        &Selection::All,
+        Format::Compass,
+        &dir.join("x.dat"),
+        false,
+    )
+    .unwrap_err();
     let msg = e.to_string();
     assert!(
         msg.contains("\"far-away-station\"") && msg.contains("12 characters"),
@@ -456,7 +507,7 @@ fn las_header_and_points_read_back() {
     let dir = temp("las");
     let (db, _) = synthetic_db(&dir);
     let out = dir.join("p.las");
-    let sum = export(&db, &Selection::All, Format::PointsLas, &out).unwrap();
+    let sum = export(&db, &Selection::All, Format::PointsLas, &out, false).unwrap();
     let b = std::fs::read(&out).unwrap();
     let u16_at = |o: usize| u16::from_le_bytes([b[o], b[o + 1]]);
     let u32_at = |o: usize| u32::from_le_bytes(b[o..o + 4].try_into().unwrap());
@@ -525,7 +576,7 @@ fn hedgehogs_json_and_point_files_hold_every_splay_end() {
     let n_splays: usize = hh.stations.values().map(|h| h.splays.len()).sum();
 
     let out = dir.join("h.json");
-    export(&db, &Selection::All, Format::HedgehogsJson, &out).unwrap();
+    export(&db, &Selection::All, Format::HedgehogsJson, &out, false).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let stations = v["stations"].as_array().unwrap();
     assert_eq!(stations.len(), hh.stations.len());
@@ -585,7 +636,7 @@ fn hedgehogs_json_and_point_files_hold_every_splay_end() {
     }
 
     let out = dir.join("h.off");
-    export(&db, &Selection::All, Format::HedgehogsOff, &out).unwrap();
+    export(&db, &Selection::All, Format::HedgehogsOff, &out, false).unwrap();
     let text = std::fs::read_to_string(&out).unwrap();
     let body: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
     assert_eq!(body[0], "OFF");
@@ -593,7 +644,7 @@ fn hedgehogs_json_and_point_files_hold_every_splay_end() {
     assert_eq!(body.len(), 2 + hh.stations.len() + n_splays);
 
     let out = dir.join("p.xyz");
-    export(&db, &Selection::All, Format::PointsXyz, &out).unwrap();
+    export(&db, &Selection::All, Format::PointsXyz, &out, false).unwrap();
     let text = std::fs::read_to_string(&out).unwrap();
     assert_eq!(text.lines().count(), n_splays);
     let first: Vec<f64> = text
@@ -611,7 +662,7 @@ fn hedgehogs_json_and_point_files_hold_every_splay_end() {
     );
 
     let out = dir.join("p.ply");
-    export(&db, &Selection::All, Format::PointsPly, &out).unwrap();
+    export(&db, &Selection::All, Format::PointsPly, &out, false).unwrap();
     let b = std::fs::read(&out).unwrap();
     let end = b.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
     let head = String::from_utf8_lossy(&b[..end]);
@@ -627,7 +678,7 @@ fn survex_text_keeps_names_case_and_splays_apart() {
     let dir = temp("svx-text");
     let db = awkward_db(&dir);
     let out = dir.join("a.svx");
-    export(&db, &Selection::All, Format::Survex, &out).unwrap();
+    export(&db, &Selection::All, Format::Survex, &out, false).unwrap();
     let t = std::fs::read_to_string(&out).unwrap();
     for line in [
         "*case preserve",
@@ -664,7 +715,7 @@ fn pmls_ties_every_piece_hedgehog_places_at_the_origin() {
     let dir = temp("pmls-pieces");
     let db = pieces_db(&dir);
     let out = dir.join("pmls");
-    export(&db, &Selection::All, Format::Pmls, &out).unwrap();
+    export(&db, &Selection::All, Format::Pmls, &out, false).unwrap();
     let csv = std::fs::read_to_string(out.join("1.csv")).unwrap();
     let ties: Vec<&str> = csv
         .lines()

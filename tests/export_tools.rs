@@ -183,7 +183,14 @@ fn splays_in(db: &Path, trip: &str) -> usize {
 /// each other.
 fn survex_and_therion(dir: &Path, db: &Path, trip: &str, survey: &str) {
     let svx = dir.join(format!("{survey}.svx"));
-    export(db, &Selection::Trip(trip.into()), Format::Survex, &svx).unwrap();
+    export(
+        db,
+        &Selection::Trip(trip.into()),
+        Format::Survex,
+        &svx,
+        false,
+    )
+    .unwrap();
     let (log, file) = cavern(dir, &svx);
     let cave = dump3d(dir, &file, Some(survey));
     let want = coordinates(db, trip);
@@ -206,7 +213,14 @@ fn survex_and_therion(dir: &Path, db: &Path, trip: &str, survey: &str) {
     assert_eq!(cave.anonymous, splays, "every splay its own wall point");
 
     let th = dir.join(format!("{survey}.th"));
-    export(db, &Selection::Trip(trip.into()), Format::Therion, &th).unwrap();
+    export(
+        db,
+        &Selection::Trip(trip.into()),
+        Format::Therion,
+        &th,
+        false,
+    )
+    .unwrap();
     let model = dump3d(dir, &therion(dir, &th), Some(survey));
     assert_eq!(model.splays, splays);
     assert_eq!(model.stations.len(), cave.stations.len());
@@ -274,7 +288,7 @@ fn a_backsight_shot_is_written_from_the_station_it_was_read_at() {
     assert_eq!(n, 1);
     drop(conn);
     let svx = dir.join("b.svx");
-    export(&db, &Selection::All, Format::Survex, &svx).unwrap();
+    export(&db, &Selection::All, Format::Survex, &svx, false).unwrap();
     let text = std::fs::read_to_string(&svx).unwrap();
     assert!(text.lines().any(|l| l == "-1 a1 2.5 300 30"), "{text}");
     let (_, file) = cavern(&dir, &svx);
@@ -299,7 +313,14 @@ fn cavern_reads_the_compass_export() {
     }
     for (db, trip, tolerance) in cases {
         let dat = dir.join(format!("{trip}.dat"));
-        export(&db, &Selection::Trip(trip.into()), Format::Compass, &dat).unwrap();
+        export(
+            &db,
+            &Selection::Trip(trip.into()),
+            Format::Compass,
+            &dat,
+            false,
+        )
+        .unwrap();
         let (_, file) = cavern(&dir, &dat);
         let cave = dump3d(&dir, &file, None);
         // Survex 1.4.4 reads no splay flag (S) in a .dat, so the splays are
@@ -364,7 +385,7 @@ fn every_turtle_mesh_is_watertight_in_trimesh_with_our_volume() {
         assert!(v.len() >= 8, "{trip}: {} turtles", v.len());
         for f in [Format::TurtlesPly, Format::TurtlesObj, Format::TurtlesStl] {
             let out = dir.join(format!("{trip}-{}", f.name()));
-            let s = export(db, &Selection::Trip(trip.to_string()), f, &out).unwrap();
+            let s = export(db, &Selection::Trip(trip.to_string()), f, &out, false).unwrap();
             assert_eq!(s.files.len(), v.len(), "one file per closed turtle");
             folders.push(out);
         }
@@ -414,7 +435,7 @@ fn laspy_reads_the_las_point_cloud() {
     let dir = temp("tools-las");
     let (db, _) = synthetic_db(&dir);
     let out = dir.join("points.las");
-    let s = export(&db, &Selection::All, Format::PointsLas, &out).unwrap();
+    let s = export(&db, &Selection::All, Format::PointsLas, &out, false).unwrap();
     let text = python(&dir, LASPY, &[out.to_str().unwrap()]);
     let mut lines = text.lines();
     let head: Vec<&str> = lines.next().unwrap().split(' ').collect();
@@ -463,7 +484,7 @@ fn pieces_not_joined_by_legs_sit_where_hedgehog_puts_them_in_every_tool() {
     );
 
     let dat = dir.join("pieces.dat");
-    export(&db, &Selection::All, Format::Compass, &dat).unwrap();
+    export(&db, &Selection::All, Format::Compass, &dat, false).unwrap();
     let (_, file) = cavern(&dir, &dat);
     let got = dump3d(&dir, &file, None).stations;
     let o = got["A"];
@@ -490,8 +511,8 @@ fn trimesh_reads_the_hedgehog_and_point_sets() {
     let (db, _) = synthetic_db(&dir);
     let off = dir.join("hedgehogs.off");
     let ply = dir.join("points.ply");
-    export(&db, &Selection::All, Format::HedgehogsOff, &off).unwrap();
-    let s = export(&db, &Selection::All, Format::PointsPly, &ply).unwrap();
+    export(&db, &Selection::All, Format::HedgehogsOff, &off, false).unwrap();
+    let s = export(&db, &Selection::All, Format::PointsPly, &ply, false).unwrap();
     let text = python(
         &dir,
         POINTS,

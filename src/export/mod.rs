@@ -249,6 +249,9 @@ pub struct ExportSummary {
     pub shots: usize,
     /// Of them, splays.
     pub splays: usize,
+    /// Files that were there before and were replaced (only with
+    /// `replace`).
+    pub replaced: Vec<PathBuf>,
 }
 
 /// Why an export failed. Nothing is written then.
@@ -344,6 +347,49 @@ pub enum ExportError {
         /// What is wrong.
         why: String,
     },
+    /// The output is there already and replacing was not asked for.
+    #[error("{path}: {what} is there already; nothing was written (--force replaces it)")]
+    Exists {
+        /// The path.
+        path: PathBuf,
+        /// "a file", "a folder holding 12 files".
+        what: String,
+    },
+    /// The output is the station log, or another SQLite database: never
+    /// replaced, whatever is asked.
+    #[error("{path}: {why}; an export never replaces it, so nothing was written")]
+    Database {
+        /// The path.
+        path: PathBuf,
+        /// What it is.
+        why: String,
+    },
+    /// Two stations would be one file (on the case-insensitive file
+    /// systems of USB sticks, Windows and macOS).
+    #[error(
+        "stations {stations} would be the one file {file} where letter case does not count (USB sticks, Windows, macOS); rename one of them; nothing was written"
+    )]
+    NameClash {
+        /// The stations, quoted.
+        stations: String,
+        /// The file name.
+        file: String,
+    },
+    /// Renaming the staged files into a folder that held files failed
+    /// part way: the files before it are the new ones, the rest as before.
+    #[error(
+        "writing {path}: {source}; {done} of {total} files were replaced before it, the others are as they were"
+    )]
+    PartlyWritten {
+        /// The file that failed.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+        /// Files in place before it.
+        done: usize,
+        /// Files in all.
+        total: usize,
+    },
     /// Writing failed; nothing was left behind.
     #[error("writing {path}: {source}; nothing was written")]
     Io {
@@ -374,11 +420,16 @@ fn store_text(path: &Path, e: &StoreError) -> String {
 }
 
 /// Opens the station log read-only and writes the export (temp file + rename: nothing half-done).
+///
+/// `out` is never the station log nor any SQLite database; an existing
+/// file, or a folder that holds files, is replaced only with `replace`
+/// (`--force`): then the summary lists what was replaced.
 pub fn export(
     db: &Path,
     selection: &Selection,
     format: Format,
     out: &Path,
+    replace: bool,
 ) -> Result<ExportSummary, ExportError> {
     let store_err = |source| ExportError::Store {
         path: db.to_path_buf(),
@@ -388,19 +439,25 @@ pub fn export(
         return Err(ExportError::NoStationLog(db.to_path_buf()));
     }
     let mut store = Store::open_read_only(db).map_err(store_err)?;
+    // One read transaction: the trips, shots and stations as of one moment,
+    // so a leg the daemon makes meanwhile is wholly in or wholly out.
+    store.begin_read().map_err(store_err)?;
     let trips = select(&store, db, selection)?;
     let cave = Cave::load(&mut store, &trips).map_err(store_err)?;
+    store.end_read().map_err(store_err)?;
     if cave.trips.is_empty() {
         return Err(match selection {
             Selection::Trip(name) => ExportError::EmptyTrip(name.clone()),
             _ => ExportError::EmptySelection(quoted(&cave.empty)),
         });
     }
-    check_output(out, format)?;
+    check_output(out, format, db, replace)?;
     let rendered = render(&cave, format, db)?;
-    let files = commit(out, format.writes_folder(), &rendered.files)?;
+    check_names(&rendered.files)?;
+    let (files, replaced) = commit(out, format.writes_folder(), &rendered.files, db)?;
     Ok(ExportSummary {
         files,
+        replaced,
         trips: cave.trips.len(),
         stations: rendered.stations,
         shots: rendered.shots,
@@ -1088,11 +1145,66 @@ pub(crate) fn tool_order(shots: &[Shot]) -> Vec<&Shot> {
 
 // ---- writing ------------------------------------------------------------
 
-fn check_output(out: &Path, format: Format) -> Result<(), ExportError> {
+/// Whether `path` is `db` or one of its WAL files (the same file by
+/// canonical path, whatever way it is spelt).
+fn is_station_log(path: &Path, db: &Path) -> bool {
+    let Ok(p) = std::fs::canonicalize(path) else {
+        return false;
+    };
+    let Ok(d) = std::fs::canonicalize(db) else {
+        return false;
+    };
+    let mut wal = d.clone().into_os_string();
+    wal.push("-wal");
+    let mut shm = d.clone().into_os_string();
+    shm.push("-shm");
+    p == d || p.as_os_str() == wal || p.as_os_str() == shm
+}
+
+/// Whether the file at `path` starts as a SQLite database does.
+fn is_sqlite(path: &Path) -> bool {
+    let mut head = [0u8; 16];
+    std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+        .is_ok_and(|()| &head == b"SQLite format 3\0")
+}
+
+/// Refuses an output that is the station log or a database, and a file
+/// that is there already unless `replace`.
+fn guard_target(path: &Path, db: &Path, replace: bool) -> Result<(), ExportError> {
+    guard_database(path, db)?;
+    if path.exists() && !path.is_dir() && !replace {
+        return Err(ExportError::Exists {
+            path: path.to_path_buf(),
+            what: "a file".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Refuses an output that is the station log or any SQLite database.
+fn guard_database(path: &Path, db: &Path) -> Result<(), ExportError> {
+    if is_station_log(path, db) {
+        return Err(ExportError::Database {
+            path: path.to_path_buf(),
+            why: format!("is the station log {} being exported", db.display()),
+        });
+    }
+    if path.is_file() && is_sqlite(path) {
+        return Err(ExportError::Database {
+            path: path.to_path_buf(),
+            why: "is a SQLite database (a station log?)".into(),
+        });
+    }
+    Ok(())
+}
+
+fn check_output(out: &Path, format: Format, db: &Path, replace: bool) -> Result<(), ExportError> {
     let bad = |why: String| ExportError::BadOutput {
         path: out.to_path_buf(),
         why,
     };
+    guard_database(out, db)?;
     match std::fs::metadata(out) {
         Ok(m) if format.writes_folder() && !m.is_dir() => Err(bad(format!(
             "{format} writes a folder of files, and this is a file"
@@ -1100,6 +1212,17 @@ fn check_output(out: &Path, format: Format) -> Result<(), ExportError> {
         Ok(m) if !format.writes_folder() && m.is_dir() => Err(bad(format!(
             "is a folder; {format} writes one file: give its name"
         ))),
+        Ok(_) if !format.writes_folder() => guard_target(out, db, replace),
+        Ok(_) => {
+            let n = std::fs::read_dir(out).map_or(0, |d| d.count());
+            if n > 0 && !replace {
+                return Err(ExportError::Exists {
+                    path: out.to_path_buf(),
+                    what: format!("a folder holding {n} file(s)"),
+                });
+            }
+            Ok(())
+        }
         _ => {
             let parent = parent_dir(out);
             match std::fs::metadata(&parent) {
@@ -1114,6 +1237,31 @@ fn check_output(out: &Path, format: Format) -> Result<(), ExportError> {
     }
 }
 
+/// Refuses file names that are one file where letter case does not count
+/// (`A1.ply`, `a1.ply`), naming the stations.
+fn check_names(files: &[(String, Vec<u8>)]) -> Result<(), ExportError> {
+    let mut seen: std::collections::HashMap<String, &str> = Default::default();
+    for (name, _) in files {
+        let folded = name.to_lowercase();
+        if let Some(first) = seen.insert(folded, name) {
+            let station = |f: &str| {
+                let stem = f.rsplit_once('.').map_or(f, |(s, _)| s);
+                unescape_name(stem).unwrap_or_else(|| stem.to_string())
+            };
+            return Err(ExportError::NameClash {
+                stations: quoted(&[station(first), station(name)]),
+                file: name.clone(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Makes a folder's entries durable (Linux: fsync on the directory).
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    std::fs::File::open(dir)?.sync_all()
+}
+
 fn parent_dir(p: &Path) -> PathBuf {
     match p.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -1121,84 +1269,118 @@ fn parent_dir(p: &Path) -> PathBuf {
     }
 }
 
-/// Writes the files: all to temporary files first, then renamed into place.
+/// Writes the files, durable before any is in place. One file: a temporary
+/// file beside it, synced, renamed over it. A folder that is not there (or
+/// is empty): every file in a staging folder beside it, synced, and the
+/// staging folder renamed into place, so it appears whole or not at all. A
+/// folder that holds files (only with `replace`): staged the same way, then
+/// each file renamed in; the files replaced are returned. The folders are
+/// synced after the renames.
 fn commit(
     out: &Path,
     folder: bool,
     files: &[(String, Vec<u8>)],
-) -> Result<Vec<PathBuf>, ExportError> {
-    let mut created_dir = false;
-    if folder && !out.exists() {
-        std::fs::create_dir(out).map_err(|source| ExportError::Io {
-            path: out.to_path_buf(),
-            source,
-        })?;
-        created_dir = true;
-    }
-    let targets: Vec<PathBuf> = files
-        .iter()
-        .map(|(name, _)| {
-            if folder {
-                out.join(name)
-            } else {
-                out.to_path_buf()
-            }
-        })
-        .collect();
-    let mut temps: Vec<PathBuf> = Vec::new();
-    let cleanup = |temps: &[PathBuf]| {
-        for t in temps {
-            let _ = std::fs::remove_file(t);
+    db: &Path,
+) -> Result<(Vec<PathBuf>, Vec<PathBuf>), ExportError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| ExportError::Io { path, source }
+    };
+    let write = |path: &Path, bytes: &[u8]| -> std::io::Result<()> {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(path)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    };
+    let parent = parent_dir(out);
+    let name = out
+        .file_name()
+        .map_or("export".into(), |n| n.to_string_lossy().into_owned());
+    if !folder {
+        let (_, bytes) = &files[0];
+        let replaced = out.exists();
+        let temp = parent.join(format!(".{name}.hedgehog-{}.tmp", std::process::id()));
+        if let Err(e) = write(&temp, bytes) {
+            let _ = std::fs::remove_file(&temp);
+            return Err(io(out)(e));
         }
-        if created_dir {
+        if let Err(e) = std::fs::rename(&temp, out) {
+            let _ = std::fs::remove_file(&temp);
+            return Err(io(out)(e));
+        }
+        sync_dir(&parent).map_err(io(&parent))?;
+        let replaced = if replaced {
+            vec![out.to_path_buf()]
+        } else {
+            Vec::new()
+        };
+        return Ok((vec![out.to_path_buf()], replaced));
+    }
+    let stage = parent.join(format!(".{name}.hedgehog-{}.tmp", std::process::id()));
+    let _ = std::fs::remove_dir_all(&stage);
+    std::fs::create_dir(&stage).map_err(io(&stage))?;
+    let staged = (|| -> std::io::Result<()> {
+        for (f, bytes) in files {
+            write(&stage.join(f), bytes)?;
+        }
+        sync_dir(&stage)
+    })();
+    if let Err(e) = staged {
+        let _ = std::fs::remove_dir_all(&stage);
+        return Err(io(out)(e));
+    }
+    let targets: Vec<PathBuf> = files.iter().map(|(f, _)| out.join(f)).collect();
+    let empty = std::fs::read_dir(out).map_or(true, |mut d| d.next().is_none());
+    if empty {
+        // Whole or not at all.
+        if out.exists() {
             let _ = std::fs::remove_dir(out);
         }
-    };
-    for (k, ((_, bytes), target)) in files.iter().zip(&targets).enumerate() {
-        let name = target
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "export".into());
-        let temp =
-            parent_dir(target).join(format!(".{name}.hedgehog-{}-{k}.tmp", std::process::id()));
-        let r = (|| -> std::io::Result<()> {
-            let mut f = std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(&temp)?;
-            temps.push(temp.clone());
-            f.write_all(bytes)?;
-            f.sync_all()
-        })();
-        if let Err(source) = r {
-            cleanup(&temps);
-            return Err(ExportError::Io {
-                path: target.clone(),
-                source,
-            });
+        if let Err(e) = std::fs::rename(&stage, out) {
+            let _ = std::fs::remove_dir_all(&stage);
+            return Err(io(out)(e));
         }
+        sync_dir(&parent).map_err(io(&parent))?;
+        return Ok((targets, Vec::new()));
     }
-    // Only files are replaced: a folder in the way is refused before any
-    // rename, so that the renames (within one folder, over files) all go.
-    for target in &targets {
-        if target.is_dir() {
-            cleanup(&temps);
-            return Err(ExportError::BadOutput {
-                path: target.clone(),
+    // Into a folder that holds files (asked to replace): nothing is in
+    // the way that is a folder, the station log or a database.
+    for t in &targets {
+        let refused = if t.is_dir() {
+            Some(ExportError::BadOutput {
+                path: t.clone(),
                 why: "is a folder: it cannot be replaced by the exported file".into(),
-            });
+            })
+        } else {
+            guard_target(t, db, true).err()
+        };
+        if let Some(e) = refused {
+            let _ = std::fs::remove_dir_all(&stage);
+            return Err(e);
         }
     }
-    for (k, (temp, target)) in temps.iter().zip(&targets).enumerate() {
-        if let Err(source) = std::fs::rename(temp, target) {
-            cleanup(&temps[k..]);
-            return Err(ExportError::Io {
-                path: target.clone(),
+    let mut replaced = Vec::new();
+    for ((f, _), t) in files.iter().zip(&targets) {
+        let existed = t.exists();
+        if let Err(source) = std::fs::rename(stage.join(f), t) {
+            let _ = std::fs::remove_dir_all(&stage);
+            let _ = sync_dir(out);
+            return Err(ExportError::PartlyWritten {
+                path: t.clone(),
                 source,
+                done: replaced.len(),
+                total: targets.len(),
             });
         }
+        if existed {
+            replaced.push(t.clone());
+        }
     }
-    Ok(targets)
+    let _ = std::fs::remove_dir(&stage);
+    sync_dir(out).map_err(io(out))?;
+    Ok((targets, replaced))
 }
 
 #[cfg(test)]

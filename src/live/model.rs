@@ -671,7 +671,7 @@ impl Worker {
         std::thread::Builder::new()
             .name("export".into())
             .spawn(move || {
-                let msg = match crate::export::export(&db, &selection, format, &out) {
+                let msg = match crate::export::export(&db, &selection, format, &out, true) {
                     Ok(sum) => Update::Done(format!(
                         "exported {what} as {}: {} shots, {} stations, {} file(s) in {}",
                         format.name(),

@@ -563,6 +563,20 @@ impl Store {
         Ok(out)
     }
 
+    /// Starts a read transaction: every read until [`end_read`](Self::end_read)
+    /// sees the log as of one moment (WAL), whatever the daemon writes
+    /// meanwhile.
+    pub fn begin_read(&self) -> Result<(), StoreError> {
+        self.conn.execute_batch("BEGIN DEFERRED")?;
+        Ok(())
+    }
+
+    /// Ends the read transaction of [`begin_read`](Self::begin_read).
+    pub fn end_read(&self) -> Result<(), StoreError> {
+        self.conn.execute_batch("COMMIT")?;
+        Ok(())
+    }
+
     /// Stores a new shot, the journal entries before it, and the link's
     /// duplicate memory, in one durable transaction.
     pub fn store_shot(&mut self, new: &NewShot<'_>) -> Result<ShotRowId, StoreError> {
