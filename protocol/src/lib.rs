@@ -14,16 +14,47 @@
 //! - [`ble`]: DistoX-BLE, SAP5, SAP6/DiscoX and BRIC4/5 framings, GATT UUIDs.
 //! - [`connect`]: the steps from an open link to flowing shots, per family.
 //! - [`scan`]: scan runs marked by the host, and trigger-driven scans.
+//! - [`framing`]: whole BLE messages over a byte stream (TCP to a simulator).
 //! - [`model`], [`firmware`], [`coefficients`], [`shot`]: the shared types.
 //!
 //! Where the manufacturers' documents and other software disagree, the
 //! documents win; `firmware-notes/` records each disagreement.
+//!
+//! The loop a host runs around a [`Link`] (the daemon's, without its I/O):
+//! bytes in, the shot stored, and only then the ack out.
+//!
+//! ```
+//! use std::time::Instant;
+//! use distox_protocol::{DeviceModel, Event, Link, LinkConfig};
+//!
+//! let model = DeviceModel::A3;
+//! let mut link = Link::new(model, LinkConfig::for_model(model));
+//! // What the serial port gave: one measurement packet.
+//! link.handle_bytes(Instant::now(), &[0x01, 0xe1, 0x07, 0xa2, 0x32, 0x3a, 0x03, 0xfb]);
+//! let mut stored = Vec::new();
+//! while let Some(event) = link.poll_event() {
+//!     if let Event::Shot { token, shot, .. } = event {
+//!         // Commit the shot to storage first (here: a Vec) ...
+//!         stored.push(shot.raw.clone());
+//!         // ... then release its ack.
+//!         link.confirm(token).unwrap();
+//!     }
+//! }
+//! // Bytes to write to the device: the ack of the stored packet.
+//! let out: Vec<u8> = std::iter::from_fn(|| link.poll_transmit())
+//!     .flat_map(|t| t.bytes)
+//!     .collect();
+//! assert_eq!(stored.len(), 1);
+//! assert_eq!(out, [0x55]);
+//! // Then wait until `link.poll_timeout()` and call `link.handle_timeout(now)`.
+//! ```
 
 pub mod ble;
 pub mod coefficients;
 pub mod command;
 pub mod connect;
 pub mod firmware;
+pub mod framing;
 pub mod link;
 pub mod model;
 pub mod ops;

@@ -39,27 +39,14 @@ pub trait Endpoint: Send {
     fn describe(&self) -> String;
 }
 
-/// One message as it travels over a stream for DistoX-BLE.
+/// One message as it travels over a stream for the BLE families (the
+/// protocol crate's framing; a message is at most 255 bytes).
 pub fn frame_message(msg: &[u8]) -> Vec<u8> {
-    let mut v = Vec::with_capacity(msg.len() + 1);
-    v.push(msg.len() as u8);
-    v.extend_from_slice(msg);
-    v
+    distox_protocol::framing::frame_message(msg)
+        .expect("the simulated devices' GATT values are under 256 bytes")
 }
 
-/// Splits complete length-prefixed messages off the front of `buf`.
-pub fn take_messages(buf: &mut Vec<u8>) -> Vec<Vec<u8>> {
-    let mut out = Vec::new();
-    while let Some(&n) = buf.first() {
-        let n = n as usize;
-        if buf.len() < 1 + n {
-            break;
-        }
-        out.push(buf[1..1 + n].to_vec());
-        buf.drain(..1 + n);
-    }
-    out
-}
+pub use distox_protocol::framing::take_messages;
 
 /// A TCP listener that serves one host at a time.
 pub struct TcpEndpoint {

@@ -519,12 +519,19 @@ void main() {
 #[error("3D view: {0}")]
 pub struct RendererError(String);
 
+/// Compiles and links a shader program.
+///
+/// # Safety
+/// `gl` must be the current context of the thread (egui's paint callback
+/// runs with it current).
 unsafe fn program(
     gl: &glow::Context,
     header: &str,
     vs: &str,
     fs: &str,
 ) -> Result<glow::Program, RendererError> {
+    // SAFETY: the caller guarantees `gl` is current; every object used is
+    // created here from it.
     unsafe {
         let p = gl.create_program().map_err(RendererError)?;
         let mut shaders = Vec::new();
@@ -568,6 +575,8 @@ impl Renderer {
                 ""
             }
         );
+        // SAFETY: called from egui's paint callback, where `gl` is the
+        // current context; the objects are created from it and kept with it.
         unsafe {
             let mesh_program = program(gl, &header, MESH_VS, MESH_FS)?;
             let line_program = program(gl, &header, LINE_VS, LINE_FS)?;
@@ -610,6 +619,8 @@ impl Renderer {
     }
 
     fn upload(&mut self, gl: &glow::Context, g: &Geometry) {
+        // SAFETY: `gl` is current (paint callback); the buffers are ours,
+        // made from this context, and the data slices live through the call.
         unsafe {
             for (vbo, data) in [
                 (self.mesh_vbo, &g.turtle_vertices),
@@ -636,6 +647,9 @@ impl Renderer {
         }
         let _ = info;
         let m = f.clip_from_world.to_cols_array();
+        // SAFETY: `gl` is current (paint callback); every program, VAO and
+        // buffer bound was made from it, and the draw ranges are within the
+        // uploaded buffers (they come from the same Geometry).
         unsafe {
             gl.enable(glow::PROGRAM_POINT_SIZE);
             gl.enable(glow::DEPTH_TEST);
@@ -707,6 +721,8 @@ impl Renderer {
 
     /// Frees the GL objects.
     pub fn destroy(&self, gl: &glow::Context) {
+        // SAFETY: `gl` is the context the objects were made from (eframe's
+        // on_exit passes it); they are not used after this.
         unsafe {
             gl.delete_program(self.mesh_program);
             gl.delete_program(self.line_program);
@@ -724,10 +740,7 @@ impl Renderer {
 }
 
 fn bytes(v: &[f32]) -> &[u8] {
-    // SAFETY-free: f32 to bytes through a copy-free reinterpretation is
-    // what bytemuck does; spelled out to avoid the crate.
-    let len = std::mem::size_of_val(v);
-    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), len) }
+    bytemuck::cast_slice(v)
 }
 
 #[cfg(test)]

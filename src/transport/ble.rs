@@ -244,7 +244,16 @@ impl Transport for BleTransport {
                         Some(i) => [&[i as u8 + 1][..], &v].concat(),
                         None => v,
                     };
-                    self.pending = distox_sim::transport::frame_message(&msg);
+                    // A value too long to frame is not one these devices
+                    // send: said as a lost link, not cut short.
+                    self.pending =
+                        distox_protocol::framing::frame_message(&msg).ok_or_else(|| {
+                            TransportError::Disconnected(format!(
+                                "ble:{}: a notification of {} bytes (at most 255 are framed)",
+                                self.name,
+                                msg.len()
+                            ))
+                        })?;
                 }
                 Ok(None) => return Ok(0),
                 Err(()) => return Err(TransportError::Disconnected(format!("ble:{}", self.name))),
@@ -259,7 +268,7 @@ impl Transport for BleTransport {
     fn write(&mut self, bytes: &[u8]) -> Result<(), TransportError> {
         // (A BRIC takes ASCII commands on its control characteristic the same way.)
         self.outgoing.extend_from_slice(bytes);
-        for msg in distox_sim::transport::take_messages(&mut self.outgoing) {
+        for msg in distox_protocol::framing::take_messages(&mut self.outgoing) {
             let lost = |_| TransportError::Disconnected(format!("ble:{}", self.name));
             let find = |u: &str| {
                 let want = Uuid::parse_str(u).ok();
