@@ -336,10 +336,10 @@ fn deleting_a_shot_marks_it_and_rebuilds_the_turtle() {
     assert!((restored.volume_m3 - before.volume_m3).abs() < 1e-9);
 }
 
-#[test]
-fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
+/// The live view logging the synthetic good cave from a simulated X310 in
+/// this process, as `hedgehog live --sim` runs it, into trip `trip`.
+fn logging_app(db: &std::path::Path, trip: &str) -> LiveApp {
     use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
-    let db = temp_db("scan");
     let (tx, rx) = std::sync::mpsc::channel();
     let session = LogSession::start(
         &SessionOptions {
@@ -348,8 +348,8 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
                 scenario: "synthetic-good".into(),
                 speed: 30.0,
             }),
-            db: db.clone(),
-            trip: "scan trip".into(),
+            db: db.to_path_buf(),
+            trip: trip.into(),
             model: distox_protocol::DeviceModel::X310,
             legs: Default::default(),
             station_prefix: String::new(),
@@ -359,8 +359,8 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
         },
     )
     .unwrap();
-    let mut config = LiveConfig::new(db.clone());
-    config.trip = Some("scan trip".into());
+    let mut config = LiveConfig::new(db.to_path_buf());
+    config.trip = Some(trip.into());
     config.devices = session
         .devices()
         .map(|d| hedgehog::live::DeviceLink {
@@ -371,7 +371,13 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
         .collect();
     config.status = Some(rx);
     config.session = Some(session);
-    let mut h = harness(LiveApp::new(config));
+    LiveApp::new(config)
+}
+
+#[test]
+fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
+    let db = temp_db("scan");
+    let mut h = harness(logging_app(&db, "scan trip"));
     step_until(&mut h, "a connected device with shots", |a| {
         a.devices.iter().any(|(d, _)| d.connected) && a.scene.shot_count > 5
     });
@@ -767,40 +773,8 @@ fn a_later_trip_is_shown_in_the_whole_cave_checked_with_its_neighbours_and_stand
 /// and the shots stored before are kept.
 #[test]
 fn a_station_log_that_fails_for_good_shows_the_not_logging_banner() {
-    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
     let db = temp_db("fails");
-    let (tx, rx) = std::sync::mpsc::channel();
-    let session = LogSession::start(
-        &SessionOptions {
-            addresses: Vec::new(),
-            sim: Some(SimDevice {
-                scenario: "synthetic-good".into(),
-                speed: 30.0,
-            }),
-            db: db.clone(),
-            trip: "doomed".into(),
-            model: distox_protocol::DeviceModel::X310,
-            legs: Default::default(),
-            station_prefix: String::new(),
-        },
-        move |name, s| {
-            let _ = tx.send((name.to_string(), s));
-        },
-    )
-    .unwrap();
-    let mut config = LiveConfig::new(db.clone());
-    config.trip = Some("doomed".into());
-    config.devices = session
-        .devices()
-        .map(|d| hedgehog::live::DeviceLink {
-            name: d.name.clone(),
-            model: d.model,
-            commands: session.commands(&d.name).unwrap(),
-        })
-        .collect();
-    config.status = Some(rx);
-    config.session = Some(session);
-    let mut h = harness(LiveApp::new(config));
+    let mut h = harness(logging_app(&db, "doomed"));
     step_until(&mut h, "shots coming in", |a| a.scene.shot_count >= 5);
     assert!(h.query_by_label_contains("not logging").is_none());
     let other = rusqlite::Connection::open(&db).unwrap();
