@@ -98,6 +98,21 @@ pub enum Status {
         /// The first shot of the stream.
         first_shot: i64,
     },
+    /// Leg detection recognised a scan no one opened (`Some`: from that
+    /// shot on, a sweep; its resting spots make no legs), or the stream left
+    /// it (`None`).
+    ScanRecognised {
+        /// The first shot of the sweep.
+        first_shot: Option<i64>,
+    },
+    /// A leg made earlier was a resting sweep after all: its shots are
+    /// splays again.
+    Unleg {
+        /// Its shots.
+        shots: Vec<i64>,
+        /// Whose splays they are.
+        station: String,
+    },
     /// Bytes dropped by the link (logged; nothing stored is lost).
     Discarded {
         /// Why.
@@ -167,6 +182,22 @@ impl std::fmt::Display for Status {
                 f,
                 "shots arrive every 1-2.5 s since shot {first_shot}: if this is a scan, confirm it with `hedgehog scan mark --from {first_shot}` (no legs are made of it)"
             ),
+            Status::ScanRecognised {
+                first_shot: Some(s),
+            } => write!(
+                f,
+                "scan recognised from shot {s}: a sweep, whose resting spots make no legs"
+            ),
+            Status::ScanRecognised { first_shot: None } => write!(f, "recognised scan ended"),
+            Status::Unleg { shots, station } => write!(
+                f,
+                "not a leg after all: shots {} are splays of {station} (a resting sweep)",
+                shots
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
             Status::Discarded { reason } => write!(f, "discarded bytes: {reason}"),
             Status::CurrentStation(c) => write!(f, "current station set to {c}"),
             Status::Warning(w) => write!(f, "warning: {w}"),
@@ -235,6 +266,10 @@ struct Run<'a> {
     summary: RunSummary,
     detector: LegDetector,
     arrivals: std::collections::VecDeque<(Instant, crate::store::ShotRowId)>,
+    /// Arrival times are seconds since this.
+    clock: Instant,
+    /// The scan leg detection recognises the stream to be in.
+    recognised: Option<i64>,
     proposed_scan: bool,
     scan: Option<(i64, Option<u32>)>,
     scan_checked: Instant,
@@ -279,7 +314,13 @@ impl Run<'_> {
             azimuth_deg: shot.azimuth_deg(),
             inclination_deg: shot.inclination_deg(),
             scan,
+            at_s: Some(now.duration_since(self.clock).as_secs_f64()),
         });
+        let recognised = self.detector.recognised_scan();
+        if recognised != self.recognised {
+            self.recognised = recognised;
+            status(Status::ScanRecognised { first_shot: recognised });
+        }
         for d in &decisions {
             if let Decision::Leg {
                 from,
@@ -292,6 +333,12 @@ impl Run<'_> {
                     from: from.clone(),
                     to: to.clone(),
                     backsight: *backsight,
+                });
+            }
+            if let Decision::Unleg { shots, station, .. } = d {
+                status(Status::Unleg {
+                    shots: shots.clone(),
+                    station: station.clone(),
                 });
             }
         }
@@ -321,6 +368,20 @@ impl Run<'_> {
                                 shots: shots.into_iter().map(crate::store::ShotRowId).collect(),
                                 from,
                                 to,
+                                current,
+                            })?;
+                        }
+                        Decision::Unleg {
+                            shots,
+                            station,
+                            current,
+                        } => {
+                            let (station, current) =
+                                (s.station(trip, &station)?, s.station(trip, &current)?);
+                            s.edit(&Edit::UnmakeLeg {
+                                trip,
+                                shots: shots.into_iter().map(crate::store::ShotRowId).collect(),
+                                station,
                                 current,
                             })?;
                         }
@@ -428,6 +489,7 @@ pub fn run_device_with_commands(
         azimuth_deg: r.azimuth_deg,
         inclination_deg: r.inclination_deg,
         scan: r.scan_run.is_some(),
+        at_s: None,
     }));
     let mut link = Link::new(model, LinkConfig::for_model(model));
     if let Some(d) = dedupe {
@@ -445,6 +507,8 @@ pub fn run_device_with_commands(
         summary: RunSummary::default(),
         detector,
         arrivals: std::collections::VecDeque::new(),
+        clock: Instant::now(),
+        recognised: None,
         proposed_scan: false,
         scan: None,
         scan_checked: Instant::now() - Duration::from_secs(10),

@@ -67,6 +67,19 @@ pub enum Edit {
         /// The current station afterwards.
         current: StationId,
     },
+    /// Undo a leg that leg detection made (the shots were a resting sweep
+    /// of a scan after all): the shots become splays of `station`, and the
+    /// current station is `current`. Undone like a `MakeLeg`.
+    UnmakeLeg {
+        /// The trip.
+        trip: TripId,
+        /// The leg's shots.
+        shots: Vec<ShotRowId>,
+        /// Where they are splays now.
+        station: StationId,
+        /// The current station afterwards.
+        current: StationId,
+    },
     /// Set the trip's current station (new shots start there).
     SetCurrentStation {
         /// The trip.
@@ -486,6 +499,39 @@ impl Store {
                 let was = swap_current(&tx, *trip, Some(current.0))?;
                 let after: Vec<Value> =
                     shots.iter().map(|id| json!([id.0, from.0, to.0])).collect();
+                (
+                    "make_leg",
+                    trip.0,
+                    json!({"shots": before, "current": was}),
+                    json!({"shots": after, "current": current.0}),
+                )
+            }
+            Edit::UnmakeLeg {
+                trip,
+                shots,
+                station,
+                current,
+            } => {
+                let mut before = Vec::new();
+                for id in shots {
+                    shot_exists(*id)?;
+                    let (f, t): (Option<i64>, Option<i64>) = tx.query_row(
+                        "SELECT from_station, to_station FROM shots WHERE id = ?1",
+                        [id.0],
+                        |r| Ok((r.get(0)?, r.get(1)?)),
+                    )?;
+                    before.push(json!([id.0, f, t]));
+                    tx.execute(
+                        "UPDATE shots SET from_station = ?2, to_station = NULL WHERE id = ?1",
+                        params![id.0, station.0],
+                    )?;
+                }
+                let was = swap_current(&tx, *trip, Some(current.0))?;
+                let after: Vec<Value> = shots
+                    .iter()
+                    .map(|id| json!([id.0, station.0, Value::Null]))
+                    .collect();
+                // Recorded as a leg edit: undoing it puts the leg back.
                 (
                     "make_leg",
                     trip.0,

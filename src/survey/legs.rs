@@ -10,6 +10,33 @@
 //! consecutive shots that agree. Everything else is a splay of the station
 //! the surveyor stands at.
 //!
+//! # Scans nobody opened
+//!
+//! A scan run opened by the caver or the host is known (`Reading::scan`).
+//! When no one opened one, the detector recognises a sweep from the stream
+//! itself, and a run of agreeing shots inside a sweep (the device resting on
+//! one spot of the wall) is weighed before it becomes a leg. Five signs speak
+//! for a leg, each measured against the stream's own recent past so that
+//! nothing depends on how fast the stream is played:
+//!
+//! - the direction jumps into the run (further than the sweep's recent steps
+//!   make likely: more than `max(40°, 3 × their median)`),
+//! - the direction jumps out of it, to the next shot,
+//! - a pause before the run (at least 3 × the median of the recent
+//!   intervals between shots),
+//! - a pause after it (the team walks to the new station),
+//! - the run's own shots come at the pace of button presses (each interval
+//!   at least 1.6 × the median), not at the scan's cadence.
+//!
+//! Inside a sweep (the median of the last 8 steps between consecutive
+//! directions at most 20°), three of the five make a leg. The decision is
+//! made at the run's last shot from the first, third and fifth signs, and
+//! revised at the next shot, when the other two are known: a leg becomes a
+//! [`Decision::Unleg`], a rest becomes a [`Decision::Leg`]. Outside a sweep
+//! (a survey shot by hand) the run is a leg at once, as it always was,
+//! unless the next four shots carry on a sweep from it at the stream's
+//! cadence: then it was the start of a scan, and the leg is undone.
+//!
 //! The detector is sans-I/O: readings go in, decisions come out; the caller
 //! stores them (as reversible edits) and can overrule any of them.
 
@@ -68,6 +95,10 @@ pub struct Reading {
     pub inclination_deg: f64,
     /// Taken in a scan run: never part of a leg.
     pub scan: bool,
+    /// When it arrived, in seconds on any steady clock (`None`: unknown).
+    /// Only differences between shots are used, each measured against the
+    /// stream's recent median, so a replay at any speed reads the same.
+    pub at_s: Option<f64>,
 }
 
 /// An averaged leg reading.
@@ -106,6 +137,17 @@ pub enum Decision {
         /// The station the surveyor now stands at.
         current: String,
     },
+    /// A leg decided earlier was a resting sweep of a scan after all (what
+    /// followed showed it): its shots are splays of `station` again, and the
+    /// surveyor stands at `current`. Undoes that `Leg` decision.
+    Unleg {
+        /// The shots of the leg.
+        shots: Vec<i64>,
+        /// Where they are splays now.
+        station: String,
+        /// The station the surveyor stands at.
+        current: String,
+    },
 }
 
 /// Names new stations: `prefix` followed by a number counting up.
@@ -125,6 +167,90 @@ impl Naming {
     }
 }
 
+/// A sweep: the median of this many recent steps...
+const SWEEP_STEPS: usize = 8;
+/// ... is at most this (degrees).
+const SWEEP_MEDIAN_DEG: f64 = 20.0;
+/// Steps of a sweep carried on after a run, outside a sweep: at most this.
+const CARRY_ON_DEG: f64 = 30.0;
+/// Shots after a run outside a sweep that tell whether a sweep carries on.
+const CARRY_ON_SHOTS: usize = 4;
+/// Intervals whose median is the stream's cadence.
+const CADENCE_INTERVALS: usize = 8;
+/// A pause: at least this many times the cadence.
+const PAUSE_RATIO: f64 = 3.0;
+/// Button presses: each interval at least this many times the cadence.
+const PRESS_RATIO: f64 = 1.6;
+/// Signs a leg inside a sweep needs.
+const SIGNS_FOR_A_LEG: u32 = 3;
+
+/// A shot as the recogniser remembers it.
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    id: i64,
+    dir: [f64; 3],
+    at_s: Option<f64>,
+}
+
+fn direction(r: &Reading) -> [f64; 3] {
+    let (a, i) = (r.azimuth_deg.to_radians(), r.inclination_deg.to_radians());
+    [i.cos() * a.sin(), i.cos() * a.cos(), i.sin()]
+}
+
+/// The angle between two unit directions, in degrees.
+fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    d.clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    })
+}
+
+/// What the stream looked like just before a run of agreeing shots.
+#[derive(Debug, Clone, Copy)]
+struct Context {
+    /// The shots before were a sweep.
+    sweep: bool,
+    /// A step further than this is a jump.
+    jump_deg: f64,
+    /// The recent median interval, seconds.
+    cadence_s: Option<f64>,
+}
+
+/// The detector's station state, kept to revise a decision.
+#[derive(Debug, Clone)]
+struct Standing {
+    standing: String,
+    next_from: String,
+    last_leg: Option<(String, String, LegReading)>,
+    naming_next: u64,
+}
+
+/// A run of agreeing shots whose fate waits on the shots after it.
+#[derive(Debug, Clone)]
+struct Pending {
+    run: Vec<Reading>,
+    context: Context,
+    /// Signs known at the run's last shot.
+    signs: u32,
+    /// Whether it is a leg now.
+    leg: bool,
+    /// The station state before it.
+    before: Standing,
+    /// Shots after it so far.
+    after: Vec<Reading>,
+}
+
 /// The incremental detector.
 #[derive(Debug, Clone)]
 pub struct LegDetector {
@@ -136,6 +262,11 @@ pub struct LegDetector {
     next_from: String,
     window: VecDeque<Reading>,
     last_leg: Option<(String, String, LegReading)>,
+    /// Recent shots (not those of known scan runs), newest last.
+    recent: VecDeque<Seen>,
+    pending: Option<Pending>,
+    /// The first shot of the sweep the stream is in now, if it is in one.
+    sweep_from: Option<i64>,
 }
 
 /// Circular mean of angles in degrees, in [0, 360).
@@ -186,6 +317,10 @@ pub fn is_backsight(rules: &LegRules, a: &LegReading, b: &LegReading) -> bool {
             <= rules.backsight_angle_deg
 }
 
+fn interval(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    Some(b? - a?)
+}
+
 impl LegDetector {
     /// A detector standing at `start` (e.g. "0"), naming new stations with
     /// `naming`.
@@ -197,6 +332,9 @@ impl LegDetector {
             next_from: start.to_string(),
             window: VecDeque::new(),
             last_leg: None,
+            recent: VecDeque::new(),
+            pending: None,
+            sweep_from: None,
         }
     }
 
@@ -205,11 +343,19 @@ impl LegDetector {
         &self.standing
     }
 
+    /// The first shot of the scan the detector recognises the stream to be
+    /// in now (a sweep no one opened as a scan run), if it is in one.
+    pub fn recognised_scan(&self) -> Option<i64> {
+        self.sweep_from
+    }
+
     /// The surveyor says where they stand (and where the next leg starts).
+    /// A decision still waiting on the shots to come stands as it is.
     pub fn set_current_station(&mut self, station: &str) {
         self.standing = station.to_string();
         self.next_from = station.to_string();
         self.window.clear();
+        self.pending = None;
     }
 
     /// Refills the window with shots already placed (after a restart), so a
@@ -227,16 +373,183 @@ impl LegDetector {
         }
     }
 
+    fn save(&self) -> Standing {
+        Standing {
+            standing: self.standing.clone(),
+            next_from: self.next_from.clone(),
+            last_leg: self.last_leg.clone(),
+            naming_next: self.naming.next,
+        }
+    }
+
+    fn restore(&mut self, s: &Standing) {
+        self.standing = s.standing.clone();
+        self.next_from = s.next_from.clone();
+        self.last_leg = s.last_leg.clone();
+        self.naming.next = s.naming_next;
+    }
+
+    /// The steps between consecutive directions of the last `n + 1`
+    /// remembered shots before `skip_last` of them.
+    fn steps(&self, skip_last: usize, n: usize) -> Vec<f64> {
+        let end = self.recent.len().saturating_sub(skip_last);
+        let start = end.saturating_sub(n + 1);
+        let v: Vec<&Seen> = self.recent.range(start..end).collect();
+        v.windows(2).map(|w| angle_deg(w[0].dir, w[1].dir)).collect()
+    }
+
+    fn intervals(&self, skip_last: usize, n: usize) -> Vec<f64> {
+        let end = self.recent.len().saturating_sub(skip_last);
+        let start = end.saturating_sub(n + 1);
+        let v: Vec<&Seen> = self.recent.range(start..end).collect();
+        v.windows(2)
+            .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+            .collect()
+    }
+
+    /// The stream before the last `skip_last` remembered shots.
+    fn context(&self, skip_last: usize) -> Context {
+        let mut steps = self.steps(skip_last, SWEEP_STEPS);
+        let m = if steps.len() >= SWEEP_STEPS - 2 {
+            median(&mut steps)
+        } else {
+            None
+        };
+        let mut iv = self.intervals(skip_last, CADENCE_INTERVALS);
+        let cadence = median(&mut iv).filter(|c| *c > 0.0);
+        Context {
+            sweep: m.is_some_and(|m| m <= SWEEP_MEDIAN_DEG),
+            jump_deg: m.map_or(40.0, |m| (3.0 * m).max(40.0)),
+            cadence_s: cadence,
+        }
+    }
+
+    fn make_leg(&mut self, run: &[Reading]) -> Decision {
+        let reading = average(run);
+        let shots: Vec<i64> = run.iter().map(|s| s.id).collect();
+        if let Some((from, to, prev)) = &self.last_leg
+            && is_backsight(&self.rules, prev, &reading)
+        {
+            // Shot back along the last leg, from its far end: the surveyor
+            // stands there now, and the next leg starts there.
+            let (from, to) = (to.clone(), from.clone());
+            self.standing = from.clone();
+            self.next_from = from.clone();
+            return Decision::Leg {
+                shots,
+                from,
+                to,
+                backsight: true,
+                reading,
+                current: self.standing.clone(),
+            };
+        }
+        let from = self.next_from.clone();
+        let to = self.naming.fresh();
+        match self.rules.splays {
+            SplayPolicy::AtFrom => self.standing = from.clone(),
+            SplayPolicy::AtTo => self.standing = to.clone(),
+        }
+        self.next_from = to.clone();
+        self.last_leg = Some((from.clone(), to.clone(), reading));
+        Decision::Leg {
+            shots,
+            from,
+            to,
+            backsight: false,
+            reading,
+            current: self.standing.clone(),
+        }
+    }
+
+    /// Weighs the pending run against the shot that just came (`r`, not
+    /// yet remembered); returns the revisions.
+    fn follow_up(&mut self, r: &Reading) -> Vec<Decision> {
+        let Some(mut p) = self.pending.take() else {
+            return Vec::new();
+        };
+        let last = *p.run.last().expect("a run has shots");
+        let prev = p.after.last().copied().unwrap_or(last);
+        p.after.push(*r);
+        let step = angle_deg(direction(&prev), direction(r));
+        let gap = interval(prev.at_s, r.at_s);
+        let paused = matches!((gap, p.context.cadence_s), (Some(g), Some(c)) if g >= PAUSE_RATIO * c);
+        let should_be_leg = if p.context.sweep {
+            // One shot tells: the jump and the pause after the run.
+            let signs = p.signs + u32::from(step > p.context.jump_deg) + u32::from(paused);
+            Some(signs >= SIGNS_FOR_A_LEG)
+        } else if step > CARRY_ON_DEG || paused {
+            // Outside a sweep: no sweep carries on from it, a leg it stays.
+            Some(true)
+        } else if p.after.len() >= CARRY_ON_SHOTS {
+            Some(false)
+        } else {
+            None
+        };
+        let Some(leg) = should_be_leg else {
+            self.pending = Some(p);
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        if leg == p.leg {
+            return out;
+        }
+        let after: Vec<i64> = p.after[..p.after.len() - 1].iter().map(|s| s.id).collect();
+        if leg {
+            self.restore(&p.before);
+            out.push(self.make_leg(&p.run));
+        } else {
+            self.restore(&p.before);
+            out.push(Decision::Unleg {
+                shots: p.run.iter().map(|s| s.id).collect(),
+                station: self.standing.clone(),
+                current: self.standing.clone(),
+            });
+        }
+        // Shots placed since go where the surveyor stands now.
+        for id in after {
+            out.push(Decision::Splay {
+                shot: id,
+                station: self.standing.clone(),
+            });
+        }
+        out
+    }
+
+    fn remember(&mut self, r: &Reading) {
+        self.recent.push_back(Seen {
+            id: r.id,
+            dir: direction(r),
+            at_s: r.at_s,
+        });
+        while self.recent.len() > SWEEP_STEPS.max(CADENCE_INTERVALS) + 8 {
+            self.recent.pop_front();
+        }
+        if self.context(0).sweep {
+            if self.sweep_from.is_none() {
+                let back = self.recent.len().saturating_sub(SWEEP_STEPS + 1);
+                self.sweep_from = self.recent.get(back).map(|s| s.id);
+            }
+        } else {
+            self.sweep_from = None;
+        }
+    }
+
     /// A new shot.
     pub fn push(&mut self, r: Reading) -> Vec<Decision> {
+        // Revisions first (they move the station), then the new shot's
+        // own placement, listed first.
+        let revisions = self.follow_up(&r);
         let mut out = vec![Decision::Splay {
             shot: r.id,
             station: self.standing.clone(),
         }];
+        out.extend(revisions);
         if r.scan {
             self.window.clear();
             return out;
         }
+        self.remember(&r);
         self.window.push_back(r);
         while self.window.len() > self.rules.shots {
             self.window.pop_front();
@@ -249,41 +562,34 @@ impl LegDetector {
             return out;
         }
         self.window.clear();
-        let reading = average(&run);
-        let shots: Vec<i64> = run.iter().map(|s| s.id).collect();
-        if let Some((from, to, prev)) = &self.last_leg
-            && is_backsight(&self.rules, prev, &reading)
-        {
-            // Shot back along the last leg, from its far end: the surveyor
-            // stands there now, and the next leg starts there.
-            let (from, to) = (to.clone(), from.clone());
-            self.standing = from.clone();
-            self.next_from = from.clone();
-            out.push(Decision::Leg {
-                shots,
-                from,
-                to,
-                backsight: true,
-                reading,
-                current: self.standing.clone(),
-            });
-            return out;
+        // The stream before the run, and the signs known now.
+        let n = run.len();
+        let context = self.context(n);
+        let before_run = self.recent.len().checked_sub(n + 1).and_then(|i| self.recent.get(i)).copied();
+        let mut signs = 0;
+        if let Some(b) = before_run {
+            signs += u32::from(angle_deg(b.dir, direction(&run[0])) > context.jump_deg);
+            if let (Some(g), Some(c)) = (interval(b.at_s, run[0].at_s), context.cadence_s) {
+                signs += u32::from(g >= PAUSE_RATIO * c);
+            }
         }
-        let from = self.next_from.clone();
-        let to = self.naming.fresh();
-        match self.rules.splays {
-            SplayPolicy::AtFrom => self.standing = from.clone(),
-            SplayPolicy::AtTo => self.standing = to.clone(),
+        if let Some(c) = context.cadence_s {
+            let presses: Vec<f64> = run.windows(2).filter_map(|w| interval(w[0].at_s, w[1].at_s)).collect();
+            signs += u32::from(presses.len() == n - 1 && presses.iter().all(|g| *g >= PRESS_RATIO * c));
         }
-        self.next_from = to.clone();
-        self.last_leg = Some((from.clone(), to.clone(), reading));
-        out.push(Decision::Leg {
-            shots,
-            from,
-            to,
-            backsight: false,
-            reading,
-            current: self.standing.clone(),
+        let leg = !context.sweep || signs >= SIGNS_FOR_A_LEG;
+        let before = self.save();
+        if leg {
+            let d = self.make_leg(&run);
+            out.push(d);
+        }
+        self.pending = Some(Pending {
+            run,
+            context,
+            signs,
+            leg,
+            before,
+            after: Vec::new(),
         });
         out
     }
@@ -300,6 +606,7 @@ mod tests {
             azimuth_deg: az,
             inclination_deg: inc,
             scan: false,
+            at_s: None,
         }
     }
 
