@@ -198,6 +198,11 @@ struct LogArgs {
     /// Speed-up factor for --sim.
     #[arg(long, default_value_t = 1.0)]
     speed: f64,
+    /// For a --sim survey: table (its rows as they are), walk (as a team walks it: each
+    /// leg as three presses, then the scan of the station it reaches, at scan cadence),
+    /// or splays (its splays alone, as one scan station).
+    #[arg(long, default_value = "table")]
+    order: distox_sim::setup::Order,
     /// Shots that make a leg (2 to 4).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(2..=4))]
     leg_shots: u8,
@@ -259,6 +264,11 @@ struct SimArgs {
     /// Play a survey: a PMLS main.csv (7-field or TopoDroid shots layout), a TopoDroid CSV or PocketTopo text export, or a Polygon .cave.
     #[arg(long, value_name = "FILE")]
     survey: Option<std::path::PathBuf>,
+    /// With --survey: table (its rows as they are, one every --interval), walk (as a team
+    /// walks it: each leg as three presses, then the scan of the station it reaches, at
+    /// scan cadence), or splays (its splays alone, as one scan station).
+    #[arg(long, default_value = "table")]
+    order: distox_sim::setup::Order,
     /// Play a .dxlog recording.
     #[arg(long, value_name = "FILE")]
     recording: Option<std::path::PathBuf>,
@@ -747,6 +757,7 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
         sim: args.sim.as_ref().map(|scenario| SimDevice {
             scenario: scenario.clone(),
             speed: args.speed,
+            order: args.order,
         }),
         db: args.db.clone(),
         trip: trip.clone(),
@@ -841,6 +852,7 @@ fn live(args: LiveArgs) -> anyhow::Result<ExitCode> {
                 speed: args
                     .speed
                     .unwrap_or(if scenario == "ferenc" { 240.0 } else { 30.0 }),
+                order: distox_sim::setup::Order::Table,
             }),
             db: db.clone(),
             trip,
@@ -908,7 +920,7 @@ fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
         .transpose()
         .map_err(|e| anyhow::anyhow!("--faults: {e}"))?;
     let scenario = match (args.survey, args.recording, args.synthetic) {
-        (Some(p), _, _) => Scenario::Survey(p),
+        (Some(p), _, _) => Scenario::Survey(p).in_order(args.order),
         (_, Some(p), _) => Scenario::Recording(p),
         (_, _, Some(q)) => Scenario::Synthetic(distox_sim::synthetic::CaveSpec {
             seed: args.seed,

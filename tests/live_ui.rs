@@ -347,6 +347,7 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
             sim: Some(SimDevice {
                 scenario: "synthetic-good".into(),
                 speed: 30.0,
+                order: distox_sim::setup::Order::Table,
             }),
             db: db.clone(),
             trip: "scan trip".into(),

@@ -24,6 +24,7 @@ pub mod sap;
 pub mod scenario;
 pub mod setup;
 pub mod survey;
+pub mod surveyor;
 pub mod synthetic;
 pub mod transport;
 

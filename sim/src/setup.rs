@@ -34,6 +34,15 @@ pub enum Scenario {
     /// Polygon `.cave`. Shots the source marks deleted are played too: the
     /// device took them.
     Survey(PathBuf),
+    /// A survey file played as surveyed, in an order other than the
+    /// table's ([`Order`]), with the surveyor's timing
+    /// ([`crate::surveyor::timing`]).
+    Played {
+        /// The survey file.
+        path: PathBuf,
+        /// The order.
+        order: Order,
+    },
     /// A `.dxlog` recording.
     Recording(PathBuf),
     /// Shots given directly.
@@ -42,6 +51,70 @@ pub enum Scenario {
     Synthetic(crate::synthetic::CaveSpec),
     /// A bundled recording, by name (see [`BUNDLED`]).
     Bundled(&'static str),
+}
+
+/// The order a survey file is played in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Order {
+    /// The table's order, one shot every `interval`.
+    Table,
+    /// As a team walks it ([`crate::surveyor::walk_order`]): each leg as
+    /// three presses, then the splays of the station it reaches, scanned.
+    Walk,
+    /// Its splays alone, as one scan station `0`
+    /// ([`crate::surveyor::splays_alone`]).
+    Splays,
+}
+
+impl std::str::FromStr for Order {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "table" => Ok(Order::Table),
+            "walk" => Ok(Order::Walk),
+            "splays" => Ok(Order::Splays),
+            other => Err(format!(
+                "order {other:?}: choose table, walk or splays"
+            )),
+        }
+    }
+}
+
+impl Scenario {
+    /// The same scenario played in `order` (only survey files have one).
+    pub fn in_order(self, order: Order) -> Scenario {
+        match (self, order) {
+            (Scenario::Survey(path), Order::Walk | Order::Splays) => {
+                Scenario::Played { path, order }
+            }
+            (s, _) => s,
+        }
+    }
+}
+
+/// A survey's shots in `order` with when each is taken (at speed 1).
+pub fn played_survey(
+    path: &std::path::Path,
+    order: Order,
+) -> Result<(Vec<crate::scenario::ScenarioShot>, Vec<Duration>), SurveyError> {
+    let survey = read_survey(path)?;
+    let table = survey.scenario();
+    let shots = match order {
+        Order::Table => table,
+        Order::Splays => crate::surveyor::splays_alone(&table, "0"),
+        Order::Walk => {
+            let start = survey
+                .trips
+                .first()
+                .map(|t| t.init_station.clone())
+                .filter(|s| !s.is_empty())
+                .or_else(|| table.first().map(|s| s.from.clone()))
+                .unwrap_or_default();
+            crate::surveyor::walk_order(&table, &start, crate::surveyor::Presses(3), 1).0
+        }
+    };
+    let at = crate::surveyor::timing(&shots, 1);
+    Ok((shots, at))
 }
 
 /// The recordings built into the program: name, model, text.
@@ -191,6 +264,7 @@ pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
             Scenario::Idle => Vec::new(),
             Scenario::Shots(s) => s.clone(),
             Scenario::Survey(path) => read_survey(path)?.scenario(),
+            Scenario::Played { path, order } => played_survey(path, *order)?.0,
             Scenario::Synthetic(spec) => spec.generate()?.shots,
             Scenario::Recording(_) | Scenario::Bundled(_) => {
                 return Err(SetupError::Model(DeviceModel::Bric));
@@ -270,6 +344,15 @@ fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
             let survey = read_survey(path)?;
             device = Device::new(config);
             device.load_shots(survey.scenario());
+        }
+        Scenario::Played { path, order } => {
+            let (shots, at) = played_survey(path, *order)?;
+            pacing = Pacing::At {
+                offsets: at,
+                speed: opts.speed,
+            };
+            device = Device::new(config);
+            device.load_shots(shots);
         }
         Scenario::Recording(_) | Scenario::Bundled(_) => {
             let (rec, path) = match &opts.scenario {

@@ -28,6 +28,8 @@ pub struct SimDevice {
     pub scenario: String,
     /// Speed-up factor.
     pub speed: f64,
+    /// The order a survey file is played in.
+    pub order: distox_sim::setup::Order,
 }
 
 /// What to log, and where.
@@ -122,7 +124,7 @@ impl LogSession {
             let sim_opts = SimOptions {
                 model: opts.model,
                 firmware: None,
-                scenario: Scenario::from_name(&s.scenario, 1),
+                scenario: Scenario::from_name(&s.scenario, 1).in_order(s.order),
                 interval: std::time::Duration::from_millis(1500),
                 speed: s.speed,
                 faults: None,

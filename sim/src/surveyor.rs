@@ -1,0 +1,391 @@
+//! The surveyor's hands: when each shot of a scenario is taken, and in what
+//! order a survey table is played.
+//!
+//! This is the caver's practice, not the logger's rules (see
+//! `firmware-notes/scan-capture.md` and the PMLS paper in `../shared`):
+//!
+//! - **Scan splays** come at scan cadence: the modified firmware's scan mode
+//!   samples as fast as the rangefinder allows, one shot every 1–2 s, longer
+//!   on far (and so darker) walls, with jitter. The caver sweeps the device
+//!   slowly over the walls, so consecutive directions are close: a table's
+//!   splays are kept in its order where that order is the order they were
+//!   taken (TopoDroid and PMLS tables list shots by id, which is the order
+//!   the device sent them), and put along a sweep (a nearest-neighbour path
+//!   over their directions) where it is not (a synthetic cave's splays).
+//! - **Legs** are the button pressed two to four times with human pauses
+//!   (press, wait for the beep, check the target, press again: 3–6 s), after
+//!   a pause to aim at the next station (6–12 s).
+//! - **Walking** to the next station after its leg takes 30–90 s.
+//! - A few **hand splays** (fewer than [`SCAN_MIN_SPLAYS`] at a station) are
+//!   shot one press each, 4–8 s apart.
+//!
+//! [`walk_order`] replays a survey table that is not chronological (PMLS's
+//! ferenc: the centreline first, then each station's splays) in the order a
+//! team walks it: from the first station, each leg, then the splays of the
+//! station it reaches, depth first, each leg shot once from the station the
+//! team stands at. The timing is seeded and does not depend on the speed a
+//! run is played at: [`Pacing::At`](crate::run::Pacing::At) divides it.
+
+use std::collections::{BTreeSet, HashMap};
+use std::time::Duration;
+
+use crate::duplex::Rng;
+use crate::scenario::ScenarioShot;
+
+/// A station with at least this many splays is scanned; fewer are shot by
+/// hand.
+pub const SCAN_MIN_SPLAYS: usize = 20;
+
+/// How a leg is shot: presses per leg.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Presses(pub usize);
+
+impl Default for Presses {
+    fn default() -> Self {
+        Presses(3)
+    }
+}
+
+fn uniform(rng: &mut Rng, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * rng.unit()
+}
+
+/// The time the scan mode takes for a shot at this distance: 1.1 s on a
+/// near wall, up to 2 s on a far one, ±0.15 s jitter, within 1–2 s.
+fn scan_interval(rng: &mut Rng, distance_m: f64) -> f64 {
+    let base = 1.1 + 0.8 * (distance_m / 15.0).clamp(0.0, 1.0);
+    (base + uniform(rng, -0.15, 0.15)).clamp(1.0, 2.0)
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Scan,
+    Hand,
+    Press,
+}
+
+/// When each shot is taken, from the start: the surveyor's timing for
+/// shots in the order given (legs as consecutive shots with `to` set).
+pub fn timing(shots: &[ScenarioShot], seed: u64) -> Vec<Duration> {
+    let mut rng = Rng::new(seed ^ 0x5c0f_fee5);
+    // Consecutive splays of one station: a scan when there are many.
+    let mut kinds = vec![Kind::Hand; shots.len()];
+    let mut i = 0;
+    while i < shots.len() {
+        if shots[i].is_leg() {
+            kinds[i] = Kind::Press;
+            i += 1;
+            continue;
+        }
+        let mut j = i;
+        while j < shots.len() && !shots[j].is_leg() && shots[j].from == shots[i].from {
+            j += 1;
+        }
+        let k = if j - i >= SCAN_MIN_SPLAYS {
+            Kind::Scan
+        } else {
+            Kind::Hand
+        };
+        kinds[i..j].iter_mut().for_each(|x| *x = k);
+        i = j;
+    }
+    let mut t = 0.0f64;
+    let mut out = Vec::with_capacity(shots.len());
+    for (k, s) in shots.iter().enumerate() {
+        if k > 0 {
+            let prev = &shots[k - 1];
+            let same_leg = prev.is_leg()
+                && s.is_leg()
+                && prev.from == s.from
+                && prev.to == s.to;
+            let moved = if prev.is_leg() && !s.is_leg() {
+                // After a leg the team walks to where the next shots are
+                // taken, unless it shoots more from where it stands.
+                s.from != prev.from
+            } else {
+                !s.is_leg() && s.from != prev.from
+            };
+            t += if same_leg {
+                uniform(&mut rng, 3.0, 6.0)
+            } else if s.is_leg() && s.from != prev.from {
+                // Walked from the last station's splays to shoot on.
+                uniform(&mut rng, 30.0, 90.0)
+            } else if s.is_leg() {
+                uniform(&mut rng, 6.0, 12.0)
+            } else if moved {
+                uniform(&mut rng, 30.0, 90.0)
+            } else if kinds[k] == Kind::Scan && kinds[k - 1] == Kind::Scan {
+                scan_interval(&mut rng, s.distance_m)
+            } else {
+                uniform(&mut rng, 4.0, 8.0)
+            };
+        }
+        out.push(Duration::from_secs_f64(t));
+    }
+    out
+}
+
+fn direction(s: &ScenarioShot) -> [f64; 3] {
+    let (a, i) = (s.azimuth_deg.to_radians(), s.inclination_deg.to_radians());
+    [i.cos() * a.sin(), i.cos() * a.cos(), i.sin()]
+}
+
+/// Puts splays along a sweep: a nearest-neighbour path over their
+/// directions, from the first.
+pub fn sweep_order(splays: Vec<ScenarioShot>) -> Vec<ScenarioShot> {
+    if splays.len() < 3 {
+        return splays;
+    }
+    let dirs: Vec<[f64; 3]> = splays.iter().map(direction).collect();
+    let mut left: Vec<usize> = (1..splays.len()).collect();
+    let mut path = vec![0usize];
+    while !left.is_empty() {
+        let here = dirs[*path.last().expect("path starts with one")];
+        let (k, _) = left
+            .iter()
+            .enumerate()
+            .map(|(k, &j)| {
+                let d = dirs[j];
+                (k, here[0] * d[0] + here[1] * d[1] + here[2] * d[2])
+            })
+            .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
+        path.push(left.swap_remove(k));
+    }
+    let mut slots: Vec<Option<ScenarioShot>> = splays.into_iter().map(Some).collect();
+    path.into_iter()
+        .filter_map(|i| slots[i].take())
+        .collect()
+}
+
+/// A synthetic cave's shots as scan sessions: each station's splays (when
+/// there are at least [`SCAN_MIN_SPLAYS`]) along a sweep, its legs as they
+/// are. The order of legs and stations is kept.
+pub fn scan_sessions(shots: &[ScenarioShot]) -> Vec<ScenarioShot> {
+    let mut out = Vec::with_capacity(shots.len());
+    let mut i = 0;
+    while i < shots.len() {
+        if shots[i].is_leg() {
+            out.push(shots[i].clone());
+            i += 1;
+            continue;
+        }
+        let mut j = i;
+        while j < shots.len() && !shots[j].is_leg() && shots[j].from == shots[i].from {
+            j += 1;
+        }
+        let group = shots[i..j].to_vec();
+        if group.len() >= SCAN_MIN_SPLAYS {
+            out.extend(sweep_order(group));
+        } else {
+            out.extend(group);
+        }
+        i = j;
+    }
+    out
+}
+
+/// The splays alone, in table order, as one scan station named `station`
+/// (legs dropped): what a scan of many walls from one place would send.
+pub fn splays_alone(shots: &[ScenarioShot], station: &str) -> Vec<ScenarioShot> {
+    shots
+        .iter()
+        .filter(|s| !s.is_leg())
+        .map(|s| ScenarioShot {
+            from: station.to_string(),
+            ..s.clone()
+        })
+        .collect()
+}
+
+/// A leg of a table, as the walk shoots it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WalkedLeg {
+    /// The station the team stands at.
+    pub from: String,
+    /// The station it reaches.
+    pub to: String,
+    /// Whether `to` was already visited (a loop closes).
+    pub closes_loop: bool,
+}
+
+/// A survey table played in the order a team walks it, starting at
+/// `start`: the start's splays, then depth first each leg not yet shot from
+/// the station the team stands at, and after it the splays of the station
+/// it reaches (if they were not shot yet). Each leg is shot once, forward
+/// from where the team stands (a leg the table holds the other way round is
+/// reversed), as `presses` shots of the table's mean reading with the
+/// device's noise (within 5 mm and 0.3°). Splays keep the table's order at
+/// each station. Returns the shots and the legs in the order shot.
+pub fn walk_order(
+    shots: &[ScenarioShot],
+    start: &str,
+    presses: Presses,
+    seed: u64,
+) -> (Vec<ScenarioShot>, Vec<WalkedLeg>) {
+    let mut rng = Rng::new(seed ^ 0x0a1c_0de5);
+    // Legs by station pair, in the table's order; splays by station.
+    let mut pairs: Vec<(String, String, Vec<&ScenarioShot>)> = Vec::new();
+    let mut splays: HashMap<&str, Vec<&ScenarioShot>> = HashMap::new();
+    for s in shots {
+        match &s.to {
+            Some(to) if to != &s.from => {
+                if let Some(p) = pairs
+                    .iter_mut()
+                    .find(|p| (&p.0 == &s.from && &p.1 == to) || (&p.1 == &s.from && &p.0 == to))
+                {
+                    p.2.push(s);
+                } else {
+                    pairs.push((s.from.clone(), to.clone(), vec![s]));
+                }
+            }
+            Some(_) => {}
+            None => splays.entry(s.from.as_str()).or_default().push(s),
+        }
+    }
+    let mut out = Vec::new();
+    let mut legs = Vec::new();
+    let mut visited: BTreeSet<String> = BTreeSet::new();
+    let mut shot = vec![false; pairs.len()];
+    let mut emit_splays = |station: &str, out: &mut Vec<ScenarioShot>| {
+        if let Some(v) = splays.remove(station) {
+            out.extend(v.into_iter().cloned());
+        }
+    };
+    // Depth first, with an explicit stack of stations the team stands at.
+    visited.insert(start.to_string());
+    emit_splays(start, &mut out);
+    let mut stack = vec![start.to_string()];
+    while let Some(here) = stack.last().cloned() {
+        let next = (0..pairs.len()).find(|&k| !shot[k] && (pairs[k].0 == here || pairs[k].1 == here));
+        let Some(k) = next else {
+            stack.pop();
+            continue;
+        };
+        shot[k] = true;
+        let (a, b, table) = &pairs[k];
+        let forward = *a == here;
+        let to = if forward { b.clone() } else { a.clone() };
+        // The table's mean reading, turned to point from `here`.
+        let n = table.len() as f64;
+        let (mut d, mut inc, mut sx, mut sy) = (0.0, 0.0, 0.0, 0.0);
+        for s in table {
+            let (az, i) = if s.from == here {
+                (s.azimuth_deg, s.inclination_deg)
+            } else {
+                (s.azimuth_deg + 180.0, -s.inclination_deg)
+            };
+            d += s.distance_m / n;
+            inc += i / n;
+            sx += az.to_radians().sin();
+            sy += az.to_radians().cos();
+        }
+        let az = sx.atan2(sy).to_degrees().rem_euclid(360.0);
+        for _ in 0..presses.0.clamp(2, 4) {
+            out.push(ScenarioShot {
+                from: here.clone(),
+                to: Some(to.clone()),
+                distance_m: d + uniform(&mut rng, -0.005, 0.005),
+                azimuth_deg: (az + uniform(&mut rng, -0.3, 0.3)).rem_euclid(360.0),
+                inclination_deg: (inc + uniform(&mut rng, -0.3, 0.3)).clamp(-90.0, 90.0),
+                roll_deg: 0.0,
+                backsight: false,
+            });
+        }
+        let closes_loop = visited.contains(&to);
+        legs.push(WalkedLeg {
+            from: here.clone(),
+            to: to.clone(),
+            closes_loop,
+        });
+        if !closes_loop {
+            visited.insert(to.clone());
+            emit_splays(&to, &mut out);
+            stack.push(to);
+        }
+    }
+    // Splays of stations no leg reaches, at the end (none in a connected
+    // survey).
+    let mut rest: Vec<_> = splays.into_iter().collect();
+    rest.sort_by(|a, b| a.0.cmp(b.0));
+    for (_, v) in rest {
+        out.extend(v.into_iter().cloned());
+    }
+    (out, legs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn leg(from: &str, to: &str, d: f64, az: f64, inc: f64) -> ScenarioShot {
+        ScenarioShot {
+            to: Some(to.into()),
+            ..ScenarioShot::splay(from, d, az, inc)
+        }
+    }
+
+    #[test]
+    fn scans_come_at_scan_cadence_and_legs_at_button_presses() {
+        let mut shots: Vec<ScenarioShot> = (0..30)
+            .map(|i| ScenarioShot::splay("0", 2.0 + i as f64 * 0.3, i as f64 * 5.0, 0.0))
+            .collect();
+        shots.extend((0..3).map(|_| leg("0", "1", 5.0, 90.0, 0.0)));
+        shots.extend((0..25).map(|i| ScenarioShot::splay("1", 3.0, i as f64 * 5.0, 10.0)));
+        let t = timing(&shots, 1);
+        let gaps: Vec<f64> = t.windows(2).map(|w| (w[1] - w[0]).as_secs_f64()).collect();
+        assert!(gaps[..29].iter().all(|g| (1.0..=2.0).contains(g)), "{gaps:?}");
+        assert!((6.0..=12.0).contains(&gaps[29]), "aiming: {}", gaps[29]);
+        assert!(gaps[30..32].iter().all(|g| (3.0..=6.0).contains(g)), "presses");
+        assert!((30.0..=90.0).contains(&gaps[32]), "walking: {}", gaps[32]);
+        assert!(gaps[33..].iter().all(|g| (1.0..=2.0).contains(g)));
+        // Far walls take longer.
+        let near: f64 = gaps[..5].iter().sum();
+        let far: f64 = gaps[24..29].iter().sum();
+        assert!(far > near, "far {far} near {near}");
+    }
+
+    #[test]
+    fn the_walk_shoots_each_leg_once_then_the_splays_of_the_station_it_reaches() {
+        let shots = vec![
+            leg("1", "0", 5.0, 270.0, -10.0),
+            leg("1", "2", 4.0, 0.0, 0.0),
+            leg("2", "0", 6.0, 200.0, 0.0),
+            ScenarioShot::splay("0", 1.0, 0.0, 0.0),
+            ScenarioShot::splay("2", 1.0, 10.0, 0.0),
+            ScenarioShot::splay("1", 1.0, 20.0, 0.0),
+        ];
+        let (out, legs) = walk_order(&shots, "0", Presses(3), 1);
+        let order: Vec<String> = out
+            .iter()
+            .map(|s| match &s.to {
+                Some(t) => format!("{}>{t}", s.from),
+                None => s.from.clone(),
+            })
+            .collect();
+        assert_eq!(
+            order,
+            ["0", "0>1", "0>1", "0>1", "1", "1>2", "1>2", "1>2", "2", "2>0", "2>0", "2>0"]
+        );
+        // 1→0 at 270°, -10° shot from 0 points back.
+        assert!((out[1].azimuth_deg - 90.0).abs() < 0.5 && (out[1].inclination_deg - 10.0).abs() < 0.5);
+        assert_eq!(legs.iter().filter(|l| l.closes_loop).count(), 1);
+    }
+
+    #[test]
+    fn a_sweep_steps_between_close_directions() {
+        let splays: Vec<ScenarioShot> = (0..60)
+            .map(|i| ScenarioShot::splay("0", 2.0, (i * 97 % 360) as f64, ((i * 37 % 120) as f64) - 60.0))
+            .collect();
+        let swept = sweep_order(splays.clone());
+        assert_eq!(swept.len(), 60);
+        let step = |v: &[ScenarioShot]| -> f64 {
+            v.windows(2)
+                .map(|w| {
+                    let (a, b) = (direction(&w[0]), direction(&w[1]));
+                    (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).clamp(-1.0, 1.0).acos()
+                })
+                .sum::<f64>()
+        };
+        assert!(step(&swept) < step(&splays) / 3.0);
+    }
+}

@@ -1,0 +1,295 @@
+//! Leg detection on scan streams no one opened as a scan run, in process:
+//! the simulator's surveyor (`distox_sim::surveyor`) plays surveys as they
+//! are shot, and the detector gets each shot with its time, as the daemon
+//! gives it. No leg is made of a scan; every leg shot by hand is found.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use distox_sim::scenario::ScenarioShot;
+use distox_sim::surveyor;
+use hedgehog::survey::legs::{Decision, LegDetector, LegRules, Naming, Reading, SplayPolicy};
+use proptest::prelude::*;
+
+fn shared(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel);
+    if !p.exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI has ../shared/data/{rel}"
+        );
+        return None;
+    }
+    Some(p)
+}
+
+/// What detection ends with: the legs (their shot indices) after every
+/// revision, and every decision in order.
+struct Outcome {
+    legs: BTreeSet<Vec<i64>>,
+    decisions: Vec<Decision>,
+}
+
+fn detect(shots: &[ScenarioShot], at: &[Duration], scale: f64, rules: LegRules) -> Outcome {
+    let mut d = LegDetector::new(
+        rules,
+        "0",
+        Naming {
+            prefix: String::new(),
+            next: 1,
+        },
+    );
+    let mut legs = BTreeSet::new();
+    let mut decisions = Vec::new();
+    for (i, (s, t)) in shots.iter().zip(at).enumerate() {
+        for dec in d.push(Reading {
+            id: i as i64,
+            distance_m: s.distance_m,
+            azimuth_deg: s.azimuth_deg,
+            inclination_deg: s.inclination_deg,
+            scan: false,
+            at_s: Some(t.as_secs_f64() / scale),
+        }) {
+            match &dec {
+                Decision::Leg { shots, .. } => {
+                    legs.insert(shots.clone());
+                }
+                Decision::Unleg { shots, .. } => {
+                    assert!(legs.remove(shots), "undid a leg never made: {shots:?}");
+                }
+                Decision::Splay { .. } => {}
+            }
+            decisions.push(dec);
+        }
+    }
+    Outcome { legs, decisions }
+}
+
+/// Runs of agreeing consecutive shots, as a detector blind to scans sees
+/// them: how hard a stream is.
+fn agreeing_triples(shots: &[ScenarioShot]) -> usize {
+    let r = LegRules::default();
+    shots
+        .windows(3)
+        .filter(|w| {
+            w.iter().all(|a| {
+                w.iter().all(|b| {
+                    (a.distance_m - b.distance_m).abs() <= r.distance_m
+                        && hedgehog::survey::legs::azimuth_diff_deg(a.azimuth_deg, b.azimuth_deg)
+                            <= r.angle_deg
+                        && (a.inclination_deg - b.inclination_deg).abs() <= r.angle_deg
+                })
+            })
+        })
+        .count()
+}
+
+/// The legs of a played stream as the surveyor shot them: each run of
+/// consecutive leg shots of one pair.
+fn true_legs(shots: &[ScenarioShot]) -> BTreeSet<Vec<i64>> {
+    let mut out = BTreeSet::new();
+    let mut i = 0;
+    while i < shots.len() {
+        if shots[i].is_leg() {
+            let mut j = i;
+            while j < shots.len() && shots[j].to == shots[i].to && shots[j].from == shots[i].from {
+                j += 1;
+            }
+            out.insert((i as i64..j as i64).collect());
+            i = j;
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+#[test]
+fn ferenc_splays_alone_make_no_leg_at_any_speed() {
+    let Some(main) = shared("pmls-ferenc/main.csv") else {
+        return;
+    };
+    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let shots = surveyor::splays_alone(&table, "0");
+    assert_eq!(shots.len(), 9381);
+    let at = surveyor::timing(&shots, 1);
+    // The stream is hard: a detector blind to scans finds legs in it.
+    assert!(agreeing_triples(&shots) >= 50, "{}", agreeing_triples(&shots));
+    let slow = detect(&shots, &at, 1.0, LegRules::default());
+    let fast = detect(&shots, &at, 500.0, LegRules::default());
+    assert!(slow.legs.is_empty(), "legs made of a scan: {:?}", slow.legs);
+    assert_eq!(slow.decisions, fast.decisions, "the same decisions at speed 1 and 500");
+    // Every shot placed once, at the one station, and nothing to undo.
+    let placed: Vec<i64> = slow
+        .decisions
+        .iter()
+        .filter_map(|d| match d {
+            Decision::Splay { shot, station } => {
+                assert_eq!(station, "0");
+                Some(*shot)
+            }
+            _ => None,
+        })
+        .collect();
+    assert_eq!(placed, (0..9381).collect::<Vec<_>>());
+}
+
+#[test]
+fn ferenc_walked_finds_each_of_its_54_legs_and_no_other() {
+    let Some(main) = shared("pmls-ferenc/main.csv") else {
+        return;
+    };
+    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let (shots, walked) = surveyor::walk_order(&table, "0", surveyor::Presses(3), 1);
+    assert_eq!(walked.len(), 54);
+    assert_eq!(walked.iter().filter(|l| l.closes_loop).count(), 2);
+    assert_eq!(shots.len(), 9381 + 54 * 3);
+    let at = surveyor::timing(&shots, 1);
+    let rules = LegRules {
+        splays: SplayPolicy::AtTo,
+        ..Default::default()
+    };
+    let out = detect(&shots, &at, 1.0, rules.clone());
+    let want = true_legs(&shots);
+    assert_eq!(want.len(), 54);
+    let missed: Vec<_> = want.difference(&out.legs).collect();
+    let false_legs: Vec<_> = out.legs.difference(&want).collect();
+    assert!(
+        missed.is_empty() && false_legs.is_empty(),
+        "missed {missed:?}, false {false_legs:?}"
+    );
+    assert_eq!(detect(&shots, &at, 500.0, rules).legs, out.legs);
+}
+
+#[test]
+fn synthetic_caves_as_scan_sessions_give_their_legs_exactly() {
+    for quality in [
+        distox_sim::synthetic::Quality::Good,
+        distox_sim::synthetic::Quality::Bad,
+    ] {
+        let cave = distox_sim::synthetic::CaveSpec {
+            quality,
+            ..Default::default()
+        }
+        .generate()
+        .unwrap();
+        let shots = surveyor::scan_sessions(&cave.shots);
+        let at = surveyor::timing(&shots, 3);
+        let out = detect(&shots, &at, 1.0, LegRules::default());
+        assert_eq!(out.legs, true_legs(&shots), "{quality:?}");
+    }
+}
+
+#[test]
+fn manual_surveys_replayed_give_their_legs_exactly() {
+    let mut played = 0;
+    for rel in [
+        "topodroid-csv/Laci-zsomboly.csv",
+        "topodroid-csv/Laci_Fogadalom.csv",
+        "topodroid-csv/plomplom.csv",
+        "pockettopo/Demo.txt",
+    ] {
+        let Some(p) = shared(rel) else { continue };
+        let shots = distox_sim::survey::read_survey(&p).unwrap().scenario();
+        let at = surveyor::timing(&shots, 5);
+        // What the detector made of them before it knew of scans: each
+        // run of three agreeing shots (no time, no sweep to weigh).
+        let mut want = BTreeSet::new();
+        let mut since = 0;
+        for i in 0..shots.len() {
+            since += 1;
+            if since >= 3 && agreeing_triples(&shots[i - 2..=i]) == 1 {
+                want.insert(vec![i as i64 - 2, i as i64 - 1, i as i64]);
+                since = 0;
+            }
+        }
+        let out = detect(&shots, &at, 1.0, LegRules::default());
+        assert!(!want.is_empty(), "{rel} has legs");
+        assert_eq!(out.legs, want, "{rel}");
+        played += 1;
+    }
+    if std::env::var_os("CI").is_some() {
+        assert_eq!(played, 4);
+    }
+}
+
+/// A random scan stream: sweeps (a random walk over the walls, at scan
+/// cadence with jitter), rests (the device held on one spot for 3 to 6
+/// shots, at cadence), and leg triples between them, shot with the pauses
+/// of a button press.
+#[derive(Debug, Clone)]
+struct Stream {
+    shots: Vec<(f64, f64, f64)>,
+    at: Vec<f64>,
+    legs: BTreeSet<Vec<i64>>,
+}
+
+fn stream(seed: u64, parts: usize) -> Stream {
+    let mut rng = distox_sim::duplex::Rng::new(seed);
+    let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.unit();
+    let mut s = Stream {
+        shots: Vec::new(),
+        at: Vec::new(),
+        legs: BTreeSet::new(),
+    };
+    let mut t = 0.0;
+    let (mut az, mut inc, mut dist) = (u(0.0, 360.0), u(-60.0, 60.0), u(1.0, 8.0));
+    let cadence = u(1.0, 2.0);
+    let mut heading = u(0.0, 360.0f64).to_radians();
+    for part in 0..parts {
+        // A sweep of 12 to 40 shots, with rests.
+        let n = 12 + (u(0.0, 28.0) as usize);
+        for k in 0..n {
+            let rest = k > 8 && u(0.0, 1.0) < 0.08;
+            let reps = if rest { 3 + u(0.0, 3.0) as usize } else { 1 };
+            if !rest {
+                heading += u(-0.5, 0.5);
+                let step = u(2.0, 12.0);
+                az = (az + step * heading.sin() / inc.to_radians().cos().max(0.2)).rem_euclid(360.0);
+                inc = (inc + step * heading.cos()).clamp(-80.0, 80.0);
+                if inc.abs() >= 80.0 {
+                    heading += std::f64::consts::PI;
+                }
+                dist = (dist + u(-0.4, 0.4)).clamp(0.5, 20.0);
+            }
+            for _ in 0..reps {
+                t += cadence * u(0.8, 1.2);
+                s.at.push(t);
+                s.shots.push((dist + u(-0.01, 0.01), (az + u(-0.4, 0.4)).rem_euclid(360.0), inc + u(-0.4, 0.4)));
+            }
+        }
+        if part + 1 < parts {
+            // A leg: aim, press three times, walk on.
+            let (ld, la, li) = (u(1.0, 15.0), u(0.0, 360.0), u(-40.0, 40.0));
+            t += u(6.0, 12.0);
+            let first = s.shots.len() as i64;
+            for p in 0..3 {
+                if p > 0 {
+                    t += u(3.0, 6.0);
+                }
+                s.at.push(t);
+                s.shots.push((ld + u(-0.005, 0.005), (la + u(-0.3, 0.3)).rem_euclid(360.0), li + u(-0.3, 0.3)));
+            }
+            s.legs.insert(vec![first, first + 1, first + 2]);
+            t += u(30.0, 90.0);
+            az = u(0.0, 360.0);
+            inc = u(-60.0, 60.0);
+        }
+    }
+    s
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    #[test]
+    fn no_leg_inside_a_scan_and_every_pressed_leg_found(seed in any::<u64>(), parts in 1usize..5, speed in prop_oneof![Just(1.0), Just(30.0), Just(500.0)]) {
+        let s = stream(seed, parts);
+        let shots: Vec<ScenarioShot> = s.shots.iter().map(|&(d, a, i)| ScenarioShot::splay("0", d, a, i)).collect();
+        let at: Vec<Duration> = s.at.iter().map(|&t| Duration::from_secs_f64(t)).collect();
+        let out = detect(&shots, &at, speed, LegRules::default());
+        prop_assert_eq!(&out.legs, &s.legs);
+    }
+}
