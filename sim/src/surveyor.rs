@@ -197,6 +197,31 @@ pub fn splays_alone(shots: &[ScenarioShot], station: &str) -> Vec<ScenarioShot> 
         .collect()
 }
 
+/// A table whose legs are one row each (TopoDroid and PocketTopo exports
+/// average a leg's shots into one line) with each leg row shot as
+/// `presses` presses of its reading, with the device's noise (within 5 mm
+/// and 0.3°). Splays and their order stay as they are.
+pub fn legs_as_presses(shots: &[ScenarioShot], presses: Presses, seed: u64) -> Vec<ScenarioShot> {
+    let mut rng = Rng::new(seed ^ 0x9e55_e5);
+    let mut out = Vec::with_capacity(shots.len());
+    for s in shots {
+        if !s.is_leg() {
+            out.push(s.clone());
+            continue;
+        }
+        for _ in 0..presses.0.clamp(2, 4) {
+            out.push(ScenarioShot {
+                distance_m: s.distance_m + uniform(&mut rng, -0.005, 0.005),
+                azimuth_deg: (s.azimuth_deg + uniform(&mut rng, -0.3, 0.3)).rem_euclid(360.0),
+                inclination_deg: (s.inclination_deg + uniform(&mut rng, -0.3, 0.3))
+                    .clamp(-90.0, 90.0),
+                ..s.clone()
+            });
+        }
+    }
+    out
+}
+
 /// A leg of a table, as the walk shoots it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WalkedLeg {

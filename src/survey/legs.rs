@@ -425,6 +425,9 @@ impl LegDetector {
     }
 
     fn make_leg(&mut self, run: &[Reading]) -> Decision {
+        // A leg's shots are no part of a sweep: forget them, so that legs
+        // shot one after another do not look like a resting sweep.
+        self.recent.retain(|s| !run.iter().any(|r| r.id == s.id));
         let reading = average(run);
         let shots: Vec<i64> = run.iter().map(|s| s.id).collect();
         if let Some((from, to, prev)) = &self.last_leg
@@ -482,7 +485,20 @@ impl LegDetector {
             // Outside a sweep: no sweep carries on from it, a leg it stays.
             Some(true)
         } else if p.after.len() >= CARRY_ON_SHOTS {
-            Some(false)
+            // A sweep carries on from it: the start of a scan, unless the
+            // run came at the pace of button presses against what follows.
+            let mut iv: Vec<f64> = std::iter::once(last)
+                .chain(p.after.iter().copied())
+                .collect::<Vec<_>>()
+                .windows(2)
+                .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+                .collect();
+            let presses = median(&mut iv).is_some_and(|c| {
+                p.run
+                    .windows(2)
+                    .all(|w| interval(w[0].at_s, w[1].at_s).is_some_and(|g| g >= PRESS_RATIO * c))
+            });
+            Some(presses)
         } else {
             None
         };
