@@ -211,10 +211,11 @@ fn manual_surveys_replayed_give_their_legs_exactly() {
         played += 1;
     }
     // LEFT (issue 15): the TopoDroid samples' hand splays step between
-    // close directions like a sweep, and 9 of their 143 pressed legs are
-    // missed, one triple of splays made a leg; until that is solved only
-    // these are held exactly.
-    let known = ["topodroid-csv/Laci-zsomboly.csv", "topodroid-csv/Laci_Fogadalom.csv", "topodroid-csv/plomplom.csv"];
+    // close directions like a sweep, at a pace the presses do not stand
+    // out from: Laci-zsomboly misses 2 of its 86 legs and plomplom makes
+    // a leg of three agreeing splays (the blind detector made it too);
+    // until that is solved these two are not held exactly.
+    let known = ["topodroid-csv/Laci-zsomboly.csv", "topodroid-csv/plomplom.csv"];
     failed.retain(|f| !known.contains(f));
     assert!(failed.is_empty(), "legs not given exactly in {failed:?}");
     if std::env::var_os("CI").is_some() {
@@ -299,4 +300,3 @@ proptest! {
         prop_assert_eq!(&out.legs, &s.legs);
     }
 }
-

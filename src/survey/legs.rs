@@ -23,13 +23,14 @@
 //!   make likely: more than `max(40°, 3 × their median)`),
 //! - the direction jumps out of it, to the next shot,
 //! - a pause before the run (at least 3 × the median of the recent
-//!   intervals between shots),
-//! - a pause after it (the team walks to the new station),
+//!   intervals between shots; a long one, 6 ×, counts twice),
+//! - a pause after it (the team walks to the new station; counted the
+//!   same way),
 //! - the run's own shots come at the pace of button presses (each interval
 //!   at least 1.6 × the median), not at the scan's cadence.
 //!
 //! Inside a sweep (the median of the last 8 steps between consecutive
-//! directions at most 20°), three of the five make a leg. The decision is
+//! directions at most 20°), three signs make a leg. The decision is
 //! made at the run's last shot from the first, third and fifth signs, and
 //! revised at the next shot, when the other two are known: a leg becomes a
 //! [`Decision::Unleg`], a rest becomes a [`Decision::Leg`]. Outside a sweep
@@ -179,6 +180,9 @@ const CARRY_ON_SHOTS: usize = 4;
 const CADENCE_INTERVALS: usize = 8;
 /// A pause: at least this many times the cadence.
 const PAUSE_RATIO: f64 = 3.0;
+/// A long pause (the team walked): at least this many times the cadence,
+/// and it counts as two signs.
+const LONG_PAUSE_RATIO: f64 = 6.0;
 /// Button presses: each interval at least this many times the cadence.
 const PRESS_RATIO: f64 = 1.6;
 /// Signs a leg inside a sweep needs.
@@ -319,6 +323,15 @@ pub fn is_backsight(rules: &LegRules, a: &LegReading, b: &LegReading) -> bool {
 
 fn interval(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     Some(b? - a?)
+}
+
+/// The signs a gap between shots gives: a pause one, a long pause two.
+fn pause_signs(gap: Option<f64>, cadence: Option<f64>) -> u32 {
+    match (gap, cadence) {
+        (Some(g), Some(c)) if g >= LONG_PAUSE_RATIO * c => 2,
+        (Some(g), Some(c)) if g >= PAUSE_RATIO * c => 1,
+        _ => 0,
+    }
 }
 
 impl LegDetector {
@@ -476,11 +489,34 @@ impl LegDetector {
         p.after.push(*r);
         let step = angle_deg(direction(&prev), direction(r));
         let gap = interval(prev.at_s, r.at_s);
-        let paused = matches!((gap, p.context.cadence_s), (Some(g), Some(c)) if g >= PAUSE_RATIO * c);
-        let should_be_leg = if p.context.sweep {
-            // One shot tells: the jump and the pause after the run.
-            let signs = p.signs + u32::from(step > p.context.jump_deg) + u32::from(paused);
-            Some(signs >= SIGNS_FOR_A_LEG)
+        let pause = pause_signs(gap, p.context.cadence_s);
+        let paused = pause > 0;
+        let n = p.run.len();
+        let should_be_leg = if p.context.sweep && p.after.len() > 1 {
+            // Deferred (below): the shots after the pause are a run at the
+            // pace of button presses, where this one came at the sweep's
+            // pace: the sweep rested, then the caver aimed and shot a leg.
+            if p.after.len() < 1 + n {
+                None
+            } else {
+                let next = &p.after[..n];
+                let pressed = p.context.cadence_s.is_some_and(|c| {
+                    next.windows(2).all(|w| {
+                        interval(w[0].at_s, w[1].at_s).is_some_and(|g| g >= PRESS_RATIO * c)
+                    })
+                });
+                Some(!(agree(&self.rules, next) && pressed))
+            }
+        } else if p.context.sweep {
+            // One shot tells: the jump and the pause after the run...
+            let signs = p.signs + u32::from(step > p.context.jump_deg) + pause;
+            if signs >= SIGNS_FOR_A_LEG && p.signs == 0 {
+                // ... unless the run itself looked like the sweep in every
+                // way: then what comes after the pause tells.
+                None
+            } else {
+                Some(signs >= SIGNS_FOR_A_LEG)
+            }
         } else if step > CARRY_ON_DEG || paused {
             // Outside a sweep: no sweep carries on from it, a leg it stays.
             Some(true)
@@ -585,9 +621,7 @@ impl LegDetector {
         let mut signs = 0;
         if let Some(b) = before_run {
             signs += u32::from(angle_deg(b.dir, direction(&run[0])) > context.jump_deg);
-            if let (Some(g), Some(c)) = (interval(b.at_s, run[0].at_s), context.cadence_s) {
-                signs += u32::from(g >= PAUSE_RATIO * c);
-            }
+            signs += pause_signs(interval(b.at_s, run[0].at_s), context.cadence_s);
         }
         if let Some(c) = context.cadence_s {
             let presses: Vec<f64> = run.windows(2).filter_map(|w| interval(w[0].at_s, w[1].at_s)).collect();
