@@ -23,11 +23,18 @@
 //!   make likely: more than `max(40°, 3 × their median)`),
 //! - the direction jumps out of it, to the next shot,
 //! - a pause before the run (at least 3 × the median of the recent
-//!   intervals between shots; a long one, 6 ×, counts twice),
+//!   intervals between shots, and 1.5 × the longest of them; a long one,
+//!   6 × the median and 3 × the longest, counts twice),
 //! - a pause after it (the team walks to the new station; counted the
 //!   same way),
 //! - the run's own shots come at the pace of button presses (each interval
-//!   at least 1.6 × the median), not at the scan's cadence.
+//!   at least 1.6 × the median and the longest), not at the
+//!   scan's cadence.
+//!
+//! Measured against the longest recent interval as well, a stream whose
+//! timing is noise (a replay faster than the link carries it: every shot
+//! waits for the ack of the one before) gives no signs of time, and the
+//! directions decide.
 //!
 //! Inside a sweep (the median of the last 8 steps between consecutive
 //! directions at most 20°), three signs make a leg. The decision is
@@ -194,6 +201,9 @@ struct Seen {
     id: i64,
     dir: [f64; 3],
     at_s: Option<f64>,
+    /// Shots were forgotten just before it (a leg): no step or interval
+    /// to the one before.
+    gap_before: bool,
 }
 
 fn direction(r: &Reading) -> [f64; 3] {
@@ -229,6 +239,23 @@ struct Context {
     jump_deg: f64,
     /// The recent median interval, seconds.
     cadence_s: Option<f64>,
+    /// The longest recent interval, seconds: a pause must stand out from
+    /// it too, so that a stream whose timing is noise (a replay faster than
+    /// the link carries it) gives no signs of time.
+    longest_s: Option<f64>,
+}
+
+impl Context {
+    /// The shortest pause, long pause and press interval that count.
+    fn pause_s(&self) -> Option<f64> {
+        Some((PAUSE_RATIO * self.cadence_s?).max(1.5 * self.longest_s?))
+    }
+    fn long_pause_s(&self) -> Option<f64> {
+        Some((LONG_PAUSE_RATIO * self.cadence_s?).max(3.0 * self.longest_s?))
+    }
+    fn press_s(&self) -> Option<f64> {
+        Some((PRESS_RATIO * self.cadence_s?).max(self.longest_s?))
+    }
 }
 
 /// The detector's station state, kept to revise a decision.
@@ -271,6 +298,8 @@ pub struct LegDetector {
     pending: Option<Pending>,
     /// The first shot of the sweep the stream is in now, if it is in one.
     sweep_from: Option<i64>,
+    /// The next shot remembered follows forgotten ones.
+    gap_next: bool,
 }
 
 /// Circular mean of angles in degrees, in [0, 360).
@@ -326,10 +355,10 @@ fn interval(a: Option<f64>, b: Option<f64>) -> Option<f64> {
 }
 
 /// The signs a gap between shots gives: a pause one, a long pause two.
-fn pause_signs(gap: Option<f64>, cadence: Option<f64>) -> u32 {
-    match (gap, cadence) {
-        (Some(g), Some(c)) if g >= LONG_PAUSE_RATIO * c => 2,
-        (Some(g), Some(c)) if g >= PAUSE_RATIO * c => 1,
+fn pause_signs(gap: Option<f64>, c: &Context) -> u32 {
+    match (gap, c.pause_s(), c.long_pause_s()) {
+        (Some(g), _, Some(l)) if g >= l => 2,
+        (Some(g), Some(p), _) if g >= p => 1,
         _ => 0,
     }
 }
@@ -348,6 +377,7 @@ impl LegDetector {
             recent: VecDeque::new(),
             pending: None,
             sweep_from: None,
+            gap_next: false,
         }
     }
 
@@ -408,7 +438,10 @@ impl LegDetector {
         let end = self.recent.len().saturating_sub(skip_last);
         let start = end.saturating_sub(n + 1);
         let v: Vec<&Seen> = self.recent.range(start..end).collect();
-        v.windows(2).map(|w| angle_deg(w[0].dir, w[1].dir)).collect()
+        v.windows(2)
+            .filter(|w| !w[1].gap_before)
+            .map(|w| angle_deg(w[0].dir, w[1].dir))
+            .collect()
     }
 
     fn intervals(&self, skip_last: usize, n: usize) -> Vec<f64> {
@@ -416,6 +449,7 @@ impl LegDetector {
         let start = end.saturating_sub(n + 1);
         let v: Vec<&Seen> = self.recent.range(start..end).collect();
         v.windows(2)
+            .filter(|w| !w[1].gap_before)
             .filter_map(|w| interval(w[0].at_s, w[1].at_s))
             .collect()
     }
@@ -429,18 +463,28 @@ impl LegDetector {
             None
         };
         let mut iv = self.intervals(skip_last, CADENCE_INTERVALS);
+        let longest = iv.iter().copied().reduce(f64::max);
         let cadence = median(&mut iv).filter(|c| *c > 0.0);
         Context {
             sweep: m.is_some_and(|m| m <= SWEEP_MEDIAN_DEG),
             jump_deg: m.map_or(40.0, |m| (3.0 * m).max(40.0)),
             cadence_s: cadence,
+            longest_s: longest,
         }
     }
 
     fn make_leg(&mut self, run: &[Reading]) -> Decision {
         // A leg's shots are no part of a sweep: forget them, so that legs
         // shot one after another do not look like a resting sweep.
+        let before = self.recent.len();
         self.recent.retain(|s| !run.iter().any(|r| r.id == s.id));
+        if let Some(i) = run.iter().map(|r| r.id).max() {
+            // The first shot remembered after the leg, if any, else the next.
+            match self.recent.iter_mut().find(|s| s.id > i) {
+                Some(s) => s.gap_before = true,
+                None => self.gap_next = before != self.recent.len(),
+            }
+        }
         let reading = average(run);
         let shots: Vec<i64> = run.iter().map(|s| s.id).collect();
         if let Some((from, to, prev)) = &self.last_leg
@@ -489,7 +533,7 @@ impl LegDetector {
         p.after.push(*r);
         let step = angle_deg(direction(&prev), direction(r));
         let gap = interval(prev.at_s, r.at_s);
-        let pause = pause_signs(gap, p.context.cadence_s);
+        let pause = pause_signs(gap, &p.context);
         let paused = pause > 0;
         let n = p.run.len();
         let should_be_leg = if p.context.sweep && p.after.len() > 1 {
@@ -500,10 +544,9 @@ impl LegDetector {
                 None
             } else {
                 let next = &p.after[..n];
-                let pressed = p.context.cadence_s.is_some_and(|c| {
-                    next.windows(2).all(|w| {
-                        interval(w[0].at_s, w[1].at_s).is_some_and(|g| g >= PRESS_RATIO * c)
-                    })
+                let pressed = p.context.press_s().is_some_and(|c| {
+                    next.windows(2)
+                        .all(|w| interval(w[0].at_s, w[1].at_s).is_some_and(|g| g >= c))
                 });
                 Some(!(agree(&self.rules, next) && pressed))
             }
@@ -573,17 +616,28 @@ impl LegDetector {
             id: r.id,
             dir: direction(r),
             at_s: r.at_s,
+            gap_before: std::mem::take(&mut self.gap_next),
         });
         while self.recent.len() > SWEEP_STEPS.max(CADENCE_INTERVALS) + 8 {
             self.recent.pop_front();
         }
-        if self.context(0).sweep {
-            if self.sweep_from.is_none() {
+        // Shown as a scan from when the stream becomes a sweep until its
+        // steps are plainly not one (twice the sweep's median), so that one
+        // wide step does not end it.
+        let mut steps = self.steps(0, SWEEP_STEPS);
+        let m = if steps.len() >= SWEEP_STEPS - 2 {
+            median(&mut steps)
+        } else {
+            None
+        };
+        match (self.sweep_from, m) {
+            (None, Some(m)) if m <= SWEEP_MEDIAN_DEG => {
                 let back = self.recent.len().saturating_sub(SWEEP_STEPS + 1);
                 self.sweep_from = self.recent.get(back).map(|s| s.id);
             }
-        } else {
-            self.sweep_from = None;
+            (Some(_), Some(m)) if m > 2.0 * SWEEP_MEDIAN_DEG => self.sweep_from = None,
+            (Some(_), None) => self.sweep_from = None,
+            _ => {}
         }
     }
 
@@ -621,11 +675,14 @@ impl LegDetector {
         let mut signs = 0;
         if let Some(b) = before_run {
             signs += u32::from(angle_deg(b.dir, direction(&run[0])) > context.jump_deg);
-            signs += pause_signs(interval(b.at_s, run[0].at_s), context.cadence_s);
+            signs += pause_signs(interval(b.at_s, run[0].at_s), &context);
         }
-        if let Some(c) = context.cadence_s {
-            let presses: Vec<f64> = run.windows(2).filter_map(|w| interval(w[0].at_s, w[1].at_s)).collect();
-            signs += u32::from(presses.len() == n - 1 && presses.iter().all(|g| *g >= PRESS_RATIO * c));
+        if let Some(c) = context.press_s() {
+            let presses: Vec<f64> = run
+                .windows(2)
+                .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+                .collect();
+            signs += u32::from(presses.len() == n - 1 && presses.iter().all(|g| *g >= c));
         }
         let leg = !context.sweep || signs >= SIGNS_FOR_A_LEG;
         let before = self.save();
