@@ -4,6 +4,7 @@
 //! Without a scan run the same shots make a leg.
 #![cfg(target_os = "linux")]
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::Ordering;
@@ -384,4 +385,136 @@ fn a_proposed_scan_confirmed_afterwards_undoes_its_false_legs() {
     child.stop();
     stop.store(true, Ordering::Relaxed);
     sim.join().unwrap();
+}
+
+fn shared(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel);
+    if !p.exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI has ../shared/data/{rel}"
+        );
+        return None;
+    }
+    Some(p)
+}
+
+/// `hedgehog log --sim FILE ARGS…` as a child process, until `n` shots are
+/// stored; then stopped. Returns what it printed.
+fn log_sim(db: &Path, sim: &Path, args: &[&str], n: usize) -> String {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["log", "--quiet", "--sim", sim.to_str().unwrap(), "--db", db.to_str().unwrap(), "--trip", "scan"])
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = child.stdout.take().unwrap();
+    let (tx, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    wait_until(
+        &format!("{n} shots in the log"),
+        Duration::from_secs(240),
+        || rows(db).len(),
+        |&got| got >= n,
+    );
+    let daemon = Daemon {
+        child,
+        lines,
+        seen: Vec::new(),
+    };
+    daemon.stop()
+}
+
+/// The ferenc survey's splays alone (9,381 of them, no leg among them),
+/// played as one scan station at scan cadence by `hedgehog log --sim`
+/// at speed 500, with no caver action: one station, no leg, every shot
+/// stored once. The splays hold resting sweeps that agree like a triple
+/// shot (see tests/scan_recognition.rs).
+#[test]
+fn ferenc_splays_alone_logged_live_make_one_station_and_no_leg() {
+    let Some(main) = shared("pmls-ferenc/main.csv") else {
+        return;
+    };
+    let db = temp_db("ferenc-splays");
+    let out = log_sim(&db, &main, &["--order", "splays", "--speed", "500"], 9381);
+    let r = rows(&db);
+    assert_eq!(r.len(), 9381, "every shot stored once");
+    let legs: Vec<i64> = r.iter().filter(|s| s.to_station.is_some()).map(|s| s.id.0).collect();
+    assert!(legs.is_empty(), "legs made of a scan: shots {legs:?}; the daemon said {out}");
+    let stations: BTreeSet<_> = r.iter().map(|s| s.from_station).collect();
+    assert_eq!(stations.len(), 1, "one scan station: {stations:?}");
+    assert!(out.contains("scan recognised from shot"), "{out}");
+}
+
+/// The same splays around the hardest resting spot (a rest of three shots
+/// between two wide steps of the sweep), at speed 1: the same decisions as
+/// in the whole replay at speed 500 (all splays of the one station).
+#[test]
+fn ferenc_splays_at_speed_1_are_decided_as_at_speed_500() {
+    let Some(main) = shared("pmls-ferenc/main.csv") else {
+        return;
+    };
+    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let all = distox_sim::surveyor::splays_alone(&table, "0");
+    let at = distox_sim::surveyor::timing(&all, 1);
+    // Splays 1890..1916: the sweep, the rest at 1906-1908, the flick up.
+    let (a, b) = (1890, 1916);
+    let slice = all[a..b].to_vec();
+    let offsets: Vec<Duration> = at[a..b].iter().map(|t| *t - at[a]).collect();
+    let db = temp_db("ferenc-speed-1");
+    let (child, stop, sim) = start(slice, Pacing::At { offsets, speed: 1.0 }, &db);
+    wait(&db, b - a);
+    let out = child.stop();
+    stop.store(true, Ordering::Relaxed);
+    sim.join().unwrap();
+    let r = rows(&db);
+    assert_eq!(r.len(), b - a);
+    assert!(
+        r.iter().all(|s| s.to_station.is_none()),
+        "no leg of the rest; the daemon said {out}"
+    );
+    let stations: BTreeSet<_> = r.iter().map(|s| s.from_station).collect();
+    assert_eq!(stations.len(), 1, "{stations:?}");
+}
+
+/// ferenc as a team walks it (`--order walk`): each of its 54 legs shot as
+/// three presses between the scans of its stations, at speed 500. Every leg
+/// is found, and no other.
+#[test]
+fn ferenc_walked_logged_live_finds_its_54_legs_and_no_other() {
+    let Some(main) = shared("pmls-ferenc/main.csv") else {
+        return;
+    };
+    let db = temp_db("ferenc-walk");
+    let n = 9381 + 54 * 3;
+    let out = log_sim(&db, &main, &["--order", "walk", "--speed", "500", "--splays-at", "to"], n);
+    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let (played, _) = distox_sim::surveyor::walk_order(&table, "0", distox_sim::surveyor::Presses(3), 1);
+    // The last leg's edit lands just after the last shot's ack.
+    let want: Vec<bool> = played.iter().map(|s| s.is_leg()).collect();
+    // (Waits for as many leg shots as there are; the assertion below says
+    // which are missing if they never come.)
+    let end = Instant::now() + Duration::from_secs(30);
+    let mut r = rows(&db);
+    while r.iter().filter(|s| s.to_station.is_some()).count() < 162 && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(50));
+        r = rows(&db);
+    }
+    assert_eq!(r.len(), n);
+    let got: Vec<bool> = r.iter().map(|s| s.to_station.is_some()).collect();
+    let missed: Vec<usize> = (0..n).filter(|&i| want[i] && !got[i]).collect();
+    let false_legs: Vec<usize> = (0..n).filter(|&i| !want[i] && got[i]).collect();
+    assert!(
+        missed.is_empty() && false_legs.is_empty(),
+        "leg shots missed {missed:?}, splays made legs {false_legs:?}; the daemon said {out}"
+    );
+    assert_eq!(out.matches("\nleg ").count() + usize::from(out.starts_with("leg ")), 54, "{out}");
 }
