@@ -33,6 +33,8 @@ struct Outcome {
     decisions: Vec<Decision>,
 }
 
+/// `scale`: how many times faster than shot the times arrive; infinite for
+/// a stream whose times say nothing (every shot at once).
 fn detect(shots: &[ScenarioShot], at: &[Duration], scale: f64, rules: LegRules) -> Outcome {
     let mut d = LegDetector::new(
         rules,
@@ -51,7 +53,7 @@ fn detect(shots: &[ScenarioShot], at: &[Duration], scale: f64, rules: LegRules) 
             azimuth_deg: s.azimuth_deg,
             inclination_deg: s.inclination_deg,
             scan: false,
-            at_s: Some(t.as_secs_f64() / scale),
+            at_s: Some(if scale.is_finite() { t.as_secs_f64() / scale } else { 0.0 }),
         }) {
             match &dec {
                 Decision::Leg { shots, .. } => {
@@ -122,6 +124,10 @@ fn ferenc_splays_alone_make_no_leg_at_any_speed() {
     let fast = detect(&shots, &at, 500.0, LegRules::default());
     assert!(slow.legs.is_empty(), "legs made of a scan: {:?}", slow.legs);
     assert_eq!(slow.decisions, fast.decisions, "the same decisions at speed 1 and 500");
+    // With no time to go by (a replay faster than the link carries), the
+    // directions and the walls alone decide the same.
+    let untimed = detect(&shots, &at, f64::INFINITY, LegRules::default());
+    assert!(untimed.legs.is_empty(), "untimed: legs {:?}", untimed.legs);
     // Every shot placed once, at the one station, and nothing to undo.
     let placed: Vec<i64> = slow
         .decisions
@@ -161,7 +167,14 @@ fn ferenc_walked_finds_each_of_its_54_legs_and_no_other() {
         missed.is_empty() && false_legs.is_empty(),
         "missed {missed:?}, false {false_legs:?}"
     );
-    assert_eq!(detect(&shots, &at, 500.0, rules).legs, out.legs);
+    assert_eq!(detect(&shots, &at, 500.0, rules.clone()).legs, out.legs);
+    // With no time to go by (a replay faster than the link carries), still
+    // no leg is made of a scan. (LEFT: the jumps and where the shots after
+    // a leg were taken from find only some of the legs then.)
+    let untimed = detect(&shots, &at, f64::INFINITY, rules);
+    let false_legs: Vec<_> = untimed.legs.difference(&want).collect();
+    assert!(false_legs.is_empty(), "untimed: false legs {false_legs:?}");
+    assert!(!untimed.legs.is_empty());
 }
 
 #[test]

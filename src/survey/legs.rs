@@ -192,6 +192,10 @@ const PAUSE_RATIO: f64 = 3.0;
 const LONG_PAUSE_RATIO: f64 = 6.0;
 /// Button presses: each interval at least this many times the cadence.
 const PRESS_RATIO: f64 = 1.6;
+/// Shots after a run that tell where they were taken from.
+const WHERE_SHOTS: usize = 8;
+/// Splay ends before a run kept to compare with.
+const ENDS_KEPT: usize = 400;
 /// Signs a leg inside a sweep needs.
 const SIGNS_FOR_A_LEG: u32 = 3;
 
@@ -265,6 +269,8 @@ struct Standing {
     next_from: String,
     last_leg: Option<(String, String, LegReading)>,
     naming_next: u64,
+    /// Shots after this one were taken where the surveyor stands.
+    since_id: i64,
 }
 
 /// A run of agreeing shots whose fate waits on the shots after it.
@@ -280,6 +286,15 @@ struct Pending {
     before: Standing,
     /// Shots after it so far.
     after: Vec<Reading>,
+    /// Signs once the next shot came.
+    base: u32,
+    /// Waiting for the shots after a pause to tell (see `follow_up`).
+    waits_for_presses: bool,
+    /// Where the shots before it ended, from where they were taken.
+    ends: Vec<[f64; 3]>,
+    /// Where the surveyor stands after the leg, if it is one, from where
+    /// the shots before it were taken.
+    shift: Option<[f64; 3]>,
 }
 
 /// The incremental detector.
@@ -300,6 +315,10 @@ pub struct LegDetector {
     sweep_from: Option<i64>,
     /// The next shot remembered follows forgotten ones.
     gap_next: bool,
+    /// Ends of recent shots (not of known scan runs), by shot id.
+    ends: VecDeque<(i64, [f64; 3])>,
+    /// Shots after this one were taken where the surveyor stands.
+    since_id: i64,
 }
 
 /// Circular mean of angles in degrees, in [0, 360).
@@ -350,6 +369,51 @@ pub fn is_backsight(rules: &LegRules, a: &LegReading, b: &LegReading) -> bool {
             <= rules.backsight_angle_deg
 }
 
+fn leg_vector(l: &LegReading) -> [f64; 3] {
+    end_point(&Reading {
+        id: 0,
+        distance_m: l.distance_m,
+        azimuth_deg: l.azimuth_deg,
+        inclination_deg: l.inclination_deg,
+        scan: false,
+        at_s: None,
+    })
+}
+
+fn end_point(r: &Reading) -> [f64; 3] {
+    let d = direction(r);
+    [d[0] * r.distance_m, d[1] * r.distance_m, d[2] * r.distance_m]
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Whether the shots after a run were taken from where the surveyor would
+/// stand after it as a leg (`shift` from the station of the shots before),
+/// by how close their ends come to the walls the shots before reached: two
+/// signs for "moved" when they come clearly closer from there, none
+/// otherwise or when it is not known. A resting sweep goes on over the walls it was sweeping;
+/// after a leg the walls are seen from the new station.
+fn where_taken(before: &[[f64; 3]], after: &[[f64; 3]], shift: Option<[f64; 3]>) -> i64 {
+    let Some(shift) = shift else { return 0 };
+    if before.len() < 10 || after.len() < 4 {
+        return 0;
+    }
+    let near = |p: [f64; 3]| before.iter().map(|b| dist(p, *b)).fold(f64::MAX, f64::min);
+    let mut same: Vec<f64> = after.iter().map(|a| near(*a)).collect();
+    let mut moved: Vec<f64> = after
+        .iter()
+        .map(|a| near([a[0] + shift[0], a[1] + shift[1], a[2] + shift[2]]))
+        .collect();
+    let (Some(same), Some(moved)) = (median(&mut same), median(&mut moved)) else {
+        return 0;
+    };
+    // Only ever for a leg: with the splays given to the wrong station
+    // (`--splays-at`), "where they were taken" would speak against legs.
+    if moved < 0.6 * same { 2 } else { 0 }
+}
+
 fn interval(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     Some(b? - a?)
 }
@@ -378,6 +442,8 @@ impl LegDetector {
             pending: None,
             sweep_from: None,
             gap_next: false,
+            ends: VecDeque::new(),
+            since_id: i64::MIN,
         }
     }
 
@@ -422,6 +488,7 @@ impl LegDetector {
             next_from: self.next_from.clone(),
             last_leg: self.last_leg.clone(),
             naming_next: self.naming.next,
+            since_id: self.since_id,
         }
     }
 
@@ -430,6 +497,7 @@ impl LegDetector {
         self.next_from = s.next_from.clone();
         self.last_leg = s.last_leg.clone();
         self.naming.next = s.naming_next;
+        self.since_id = s.since_id;
     }
 
     /// The steps between consecutive directions of the last `n + 1`
@@ -478,6 +546,8 @@ impl LegDetector {
         // shot one after another do not look like a resting sweep.
         let before = self.recent.len();
         self.recent.retain(|s| !run.iter().any(|r| r.id == s.id));
+        self.ends.retain(|(id, _)| !run.iter().any(|r| r.id == *id));
+        self.since_id = run.iter().map(|r| r.id).max().unwrap_or(self.since_id);
         if let Some(i) = run.iter().map(|r| r.id).max() {
             // The first shot remembered after the leg, if any, else the next.
             match self.recent.iter_mut().find(|s| s.id > i) {
@@ -522,6 +592,34 @@ impl LegDetector {
         }
     }
 
+    /// Makes the pending run a leg or not, and places the shots taken
+    /// since it where the surveyor stands then (all but the newest, which
+    /// `push` places).
+    fn revise(&mut self, p: &mut Pending, leg: bool) -> Vec<Decision> {
+        let mut out = Vec::new();
+        if leg == p.leg {
+            return out;
+        }
+        p.leg = leg;
+        self.restore(&p.before);
+        if leg {
+            out.push(self.make_leg(&p.run));
+        } else {
+            out.push(Decision::Unleg {
+                shots: p.run.iter().map(|s| s.id).collect(),
+                station: self.standing.clone(),
+                current: self.standing.clone(),
+            });
+        }
+        for s in &p.after[..p.after.len().saturating_sub(1)] {
+            out.push(Decision::Splay {
+                shot: s.id,
+                station: self.standing.clone(),
+            });
+        }
+        out
+    }
+
     /// Weighs the pending run against the shot that just came (`r`, not
     /// yet remembered); returns the revisions.
     fn follow_up(&mut self, r: &Reading) -> Vec<Decision> {
@@ -531,39 +629,56 @@ impl LegDetector {
         let last = *p.run.last().expect("a run has shots");
         let prev = p.after.last().copied().unwrap_or(last);
         p.after.push(*r);
-        let step = angle_deg(direction(&prev), direction(r));
-        let gap = interval(prev.at_s, r.at_s);
-        let pause = pause_signs(gap, &p.context);
-        let paused = pause > 0;
+        let k = p.after.len();
         let n = p.run.len();
-        let should_be_leg = if p.context.sweep && p.after.len() > 1 {
-            // Deferred (below): the shots after the pause are a run at the
-            // pace of button presses, where this one came at the sweep's
-            // pace: the sweep rested, then the caver aimed and shot a leg.
-            if p.after.len() < 1 + n {
-                None
-            } else {
+        if p.context.sweep {
+            let mut out = Vec::new();
+            if k == 1 {
+                // The next shot tells the jump and the pause after the run.
+                let step = angle_deg(direction(&prev), direction(r));
+                let pause = pause_signs(interval(prev.at_s, r.at_s), &p.context);
+                let signs = p.signs + u32::from(step > p.context.jump_deg) + pause;
+                p.waits_for_presses = signs >= SIGNS_FOR_A_LEG && p.signs == 0;
+                p.base = signs;
+                if !p.waits_for_presses {
+                    out = self.revise(&mut p, signs >= SIGNS_FOR_A_LEG);
+                }
+            }
+            if p.waits_for_presses && k == 1 + n {
+                // The run looked like the sweep in every way: if the shots
+                // after the pause are a run at the pace of button presses,
+                // the sweep rested, then the caver aimed and shot a leg.
+                p.waits_for_presses = false;
                 let next = &p.after[..n];
                 let pressed = p.context.press_s().is_some_and(|c| {
                     next.windows(2)
                         .all(|w| interval(w[0].at_s, w[1].at_s).is_some_and(|g| g >= c))
                 });
-                Some(!(agree(&self.rules, next) && pressed))
+                if agree(&self.rules, next) && pressed {
+                    p.base = 0;
+                }
+                let leg = p.base >= SIGNS_FOR_A_LEG;
+                out = self.revise(&mut p, leg);
             }
-        } else if p.context.sweep {
-            // One shot tells: the jump and the pause after the run...
-            let signs = p.signs + u32::from(step > p.context.jump_deg) + pause;
-            if signs >= SIGNS_FOR_A_LEG && p.signs == 0 {
-                // ... unless the run itself looked like the sweep in every
-                // way: then what comes after the pause tells.
-                None
-            } else {
-                Some(signs >= SIGNS_FOR_A_LEG)
+            if k == WHERE_SHOTS {
+                // Where the shots after it were taken from.
+                let after: Vec<[f64; 3]> = p.after.iter().map(end_point).collect();
+                let geo = where_taken(&p.ends, &after, p.shift);
+                let signs = p.base as i64 + geo;
+                let leg = signs >= SIGNS_FOR_A_LEG as i64;
+                let mut rev = self.revise(&mut p, leg);
+                out.append(&mut rev);
+                return out;
             }
-        } else if step > CARRY_ON_DEG || paused {
+            self.pending = Some(p);
+            return out;
+        }
+        let step = angle_deg(direction(&prev), direction(r));
+        let paused = pause_signs(interval(prev.at_s, r.at_s), &p.context) > 0;
+        let should_be_leg = if step > CARRY_ON_DEG || paused {
             // Outside a sweep: no sweep carries on from it, a leg it stays.
             Some(true)
-        } else if p.after.len() >= CARRY_ON_SHOTS {
+        } else if k >= CARRY_ON_SHOTS {
             // A sweep carries on from it: the start of a scan, unless the
             // run came at the pace of button presses against what follows.
             let mut iv: Vec<f64> = std::iter::once(last)
@@ -585,30 +700,7 @@ impl LegDetector {
             self.pending = Some(p);
             return Vec::new();
         };
-        let mut out = Vec::new();
-        if leg == p.leg {
-            return out;
-        }
-        let after: Vec<i64> = p.after[..p.after.len() - 1].iter().map(|s| s.id).collect();
-        if leg {
-            self.restore(&p.before);
-            out.push(self.make_leg(&p.run));
-        } else {
-            self.restore(&p.before);
-            out.push(Decision::Unleg {
-                shots: p.run.iter().map(|s| s.id).collect(),
-                station: self.standing.clone(),
-                current: self.standing.clone(),
-            });
-        }
-        // Shots placed since go where the surveyor stands now.
-        for id in after {
-            out.push(Decision::Splay {
-                shot: id,
-                station: self.standing.clone(),
-            });
-        }
-        out
+        self.revise(&mut p, leg)
     }
 
     fn remember(&mut self, r: &Reading) {
@@ -618,6 +710,10 @@ impl LegDetector {
             at_s: r.at_s,
             gap_before: std::mem::take(&mut self.gap_next),
         });
+        self.ends.push_back((r.id, end_point(r)));
+        while self.ends.len() > ENDS_KEPT {
+            self.ends.pop_front();
+        }
         while self.recent.len() > SWEEP_STEPS.max(CADENCE_INTERVALS) + 8 {
             self.recent.pop_front();
         }
@@ -690,6 +786,28 @@ impl LegDetector {
             let d = self.make_leg(&run);
             out.push(d);
         }
+        // The walls the shots before it reached, from where they were
+        // taken, and where the surveyor stands after it as a leg.
+        let since = before.since_id;
+        let ends: Vec<[f64; 3]> = self
+            .ends
+            .iter()
+            .filter(|(id, _)| *id > since && !run.iter().any(|r| r.id == *id))
+            .map(|(_, e)| *e)
+            .collect();
+        let reading = average(&run);
+        let backsight = before
+            .last_leg
+            .as_ref()
+            .is_some_and(|(_, _, prev)| is_backsight(&self.rules, prev, &reading));
+        let shift = match (backsight, self.rules.splays, &before.last_leg) {
+            (true, _, _) => None,
+            (false, SplayPolicy::AtTo, _) => Some(leg_vector(&reading)),
+            // Splays after a leg are its from-station's: those before it
+            // were taken where the last leg started.
+            (false, SplayPolicy::AtFrom, Some((_, _, prev))) => Some(leg_vector(prev)),
+            (false, SplayPolicy::AtFrom, None) => None,
+        };
         self.pending = Some(Pending {
             run,
             context,
@@ -697,6 +815,10 @@ impl LegDetector {
             leg,
             before,
             after: Vec::new(),
+            base: signs,
+            waits_for_presses: false,
+            ends,
+            shift,
         });
         out
     }
