@@ -123,6 +123,20 @@ fn start(
     std::sync::Arc<std::sync::atomic::AtomicBool>,
     std::thread::JoinHandle<()>,
 ) {
+    start_with(shots, pacing, db, &[])
+}
+
+/// [`start`], with more arguments for `hedgehog log`.
+fn start_with(
+    shots: Vec<ScenarioShot>,
+    pacing: Pacing,
+    db: &Path,
+    args: &[&str],
+) -> (
+    Daemon,
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+    std::thread::JoinHandle<()>,
+) {
     let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
     device.load_shots(shots);
     let mut runner = Runner::new(device, Box::new(PtyEndpoint::open().unwrap()), pacing, None);
@@ -141,6 +155,7 @@ fn start(
             "--trip",
             "wall",
         ])
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -485,29 +500,46 @@ fn ferenc_splays_at_speed_1_are_decided_as_at_speed_500() {
     assert_eq!(stations.len(), 1, "{stations:?}");
 }
 
-/// ferenc as a team walks it (`--order walk`): each of its 54 legs shot as
-/// three presses between the scans of its stations, at speed 500. Every leg
-/// is found, and no other.
+/// ferenc as a team walks it (`--order walk`: each leg shot as three
+/// presses between the scans of its stations), logged live: its first
+/// 1,200 s as surveyed, played 40 times faster (the whole walk, and at
+/// speed 500, is in tests/scan_recognition.rs: over the link at that speed
+/// every shot waits for the ack of the one before and the timing is lost).
+/// Every leg is found, and no other.
 #[test]
-fn ferenc_walked_logged_live_finds_its_54_legs_and_no_other() {
+fn ferenc_walked_logged_live_finds_its_legs_and_no_other() {
     let Some(main) = shared("pmls-ferenc/main.csv") else {
         return;
     };
-    let db = temp_db("ferenc-walk");
-    let n = 9381 + 54 * 3;
-    let out = log_sim(&db, &main, &["--order", "walk", "--speed", "500", "--splays-at", "to"], n);
     let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
-    let (played, _) = distox_sim::surveyor::walk_order(&table, "0", distox_sim::surveyor::Presses(3), 1);
-    // The last leg's edit lands just after the last shot's ack.
-    let want: Vec<bool> = played.iter().map(|s| s.is_leg()).collect();
-    // (Waits for as many leg shots as there are; the assertion below says
-    // which are missing if they never come.)
+    let (played, _) =
+        distox_sim::surveyor::walk_order(&table, "0", distox_sim::surveyor::Presses(3), 1);
+    let at = distox_sim::surveyor::timing(&played, 1);
+    let n = at.iter().take_while(|t| t.as_secs_f64() <= 1200.0).count();
+    let shots = played[..n].to_vec();
+    let want: Vec<bool> = shots.iter().map(|s| s.is_leg()).collect();
+    let leg_shots = want.iter().filter(|l| **l).count();
+    assert!(leg_shots >= 30, "{leg_shots} leg shots in the first {n}");
+    let db = temp_db("ferenc-walk");
+    let pacing = Pacing::At {
+        offsets: at[..n].to_vec(),
+        speed: 40.0,
+    };
+    let (child, stop, sim) = start_with(shots, pacing, &db, &["--splays-at", "to"]);
+    wait(&db, n);
+    // The last leg's edits land just after the shots' acks: wait for as
+    // many leg shots as there are (the assertion says which are missing
+    // if they never come).
     let end = Instant::now() + Duration::from_secs(30);
     let mut r = rows(&db);
-    while r.iter().filter(|s| s.to_station.is_some()).count() < 162 && Instant::now() < end {
+    while r.iter().filter(|s| s.to_station.is_some()).count() < leg_shots && Instant::now() < end {
         std::thread::sleep(Duration::from_millis(50));
         r = rows(&db);
     }
+    let out = child.stop();
+    stop.store(true, Ordering::Relaxed);
+    sim.join().unwrap();
+    let r = rows(&db);
     assert_eq!(r.len(), n);
     let got: Vec<bool> = r.iter().map(|s| s.to_station.is_some()).collect();
     let missed: Vec<usize> = (0..n).filter(|&i| want[i] && !got[i]).collect();
@@ -516,5 +548,4 @@ fn ferenc_walked_logged_live_finds_its_54_legs_and_no_other() {
         missed.is_empty() && false_legs.is_empty(),
         "leg shots missed {missed:?}, splays made legs {false_legs:?}; the daemon said {out}"
     );
-    assert_eq!(out.matches("\nleg ").count() + usize::from(out.starts_with("leg ")), 54, "{out}");
 }
