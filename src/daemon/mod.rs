@@ -216,6 +216,9 @@ pub enum DeviceCommand {
     LaserOff,
     /// Take a measurement now.
     TakeShot,
+    /// The scan leg detection recognised is none: its last resting run is
+    /// a leg after all (for leg detection, not the device).
+    NotAScan,
 }
 
 impl std::fmt::Display for DeviceCommand {
@@ -224,6 +227,7 @@ impl std::fmt::Display for DeviceCommand {
             DeviceCommand::LaserOn => "laser on",
             DeviceCommand::LaserOff => "laser off",
             DeviceCommand::TakeShot => "take a shot",
+            DeviceCommand::NotAScan => "not a scan",
         })
     }
 }
@@ -321,6 +325,25 @@ impl Run<'_> {
             self.recognised = recognised;
             status(Status::ScanRecognised { first_shot: recognised });
         }
+        self.store_decisions(decisions, status);
+    }
+
+    /// The surveyor says the recognised scan is none (the live view's
+    /// "not a scan: the last rest is a leg"): leg detection revises, and
+    /// the revisions are stored.
+    fn not_a_scan(&mut self, status: &mut impl FnMut(Status)) {
+        let decisions = self.detector.not_a_scan();
+        if decisions.is_empty() {
+            status(Status::Warning(
+                "not a scan: no resting run to make a leg of; agreeing shots make legs again until this sweep ends".into(),
+            ));
+        }
+        self.store_decisions(decisions, status);
+    }
+
+    /// Says and stores leg detection's decisions (after the ack: they are
+    /// edits, not the shot).
+    fn store_decisions(&mut self, decisions: Vec<Decision>, status: &mut impl FnMut(Status)) {
         for d in &decisions {
             if let Decision::Leg {
                 from,
@@ -594,15 +617,26 @@ fn drop_commands(run: &Run<'_>, status: &mut impl FnMut(Status)) {
     }
 }
 
-/// Sends the surveyor's commands to the device.
-fn send_commands(run: &Run<'_>, link: &mut Link, now: Instant, status: &mut impl FnMut(Status)) {
+/// Sends the surveyor's commands to the device (and carries out those for
+/// leg detection).
+fn send_commands(
+    run: &mut Run<'_>,
+    link: &mut Link,
+    now: Instant,
+    status: &mut impl FnMut(Status),
+) {
     use distox_protocol::command::Command;
     let Some(rx) = &run.commands else { return };
-    while let Ok(c) = rx.try_recv() {
+    let cmds: Vec<DeviceCommand> = rx.try_iter().collect();
+    for c in cmds {
         let cmd = match c {
             DeviceCommand::LaserOn => Command::LaserOn,
             DeviceCommand::LaserOff => Command::LaserOff,
             DeviceCommand::TakeShot => Command::TriggerMeasurement,
+            DeviceCommand::NotAScan => {
+                run.not_a_scan(status);
+                continue;
+            }
         };
         if let Err(e) = link.send_command(now, cmd) {
             status(Status::Warning(format!("{c}: {e}")));
@@ -796,10 +830,15 @@ fn connected_bric(
             decoder.flush();
         }
         if let Some(rx) = &run.commands {
-            while let Ok(c) = rx.try_recv() {
-                status(Status::Warning(format!(
-                    "{c}: the BRIC takes no commands from the host"
-                )));
+            let cmds: Vec<DeviceCommand> = rx.try_iter().collect();
+            for c in cmds {
+                if c == DeviceCommand::NotAScan {
+                    run.not_a_scan(status);
+                } else {
+                    status(Status::Warning(format!(
+                        "{c}: the BRIC takes no commands from the host"
+                    )));
+                }
             }
         }
         while let Some(e) = decoder.poll_event() {

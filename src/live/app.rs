@@ -94,6 +94,9 @@ pub struct DeviceState {
     pub laser: Option<bool>,
     /// Recent warnings and notes, newest last.
     pub messages: VecDeque<String>,
+    /// The first shot of the scan leg detection recognises the stream to
+    /// be in now (no one opened it), while it lasts.
+    pub recognised_scan: Option<i64>,
 }
 
 impl DeviceState {
@@ -169,6 +172,7 @@ impl LiveApp {
                             shots: 0,
                             laser: None,
                             messages: VecDeque::new(),
+                            recognised_scan: None,
                         },
                         d.commands,
                     )
@@ -292,6 +296,7 @@ impl LiveApp {
                         d.connected = false;
                         d.reconnecting = Some(s.to_string());
                     }
+                    Status::ScanRecognised { first_shot } => d.recognised_scan = first_shot,
                     Status::Leg { .. } | Status::Discarded { .. } => {}
                     other => {
                         d.messages.push_back(other.to_string());

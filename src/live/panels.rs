@@ -669,6 +669,7 @@ pub fn device_panel_ui(app: &mut LiveApp, ui: &mut Ui) {
         });
     }
     let mut commands = Vec::new();
+    let read_only = app.read_only();
     for (k, (d, _)) in app.devices.iter().enumerate() {
         keyed(ui, ("device", &d.name), |ui| {
             ui.label(
@@ -731,6 +732,31 @@ pub fn device_panel_ui(app: &mut LiveApp, ui: &mut Ui) {
                     }
                 })
             });
+            // A scan no one opened, recognised from the stream, while it
+            // lasts: its resting spots make no legs, unless the surveyor
+            // says otherwise.
+            keyed(ui, ("recognised scan", &d.name), |ui| {
+                if let Some(first) = d.recognised_scan {
+                    ui.label(
+                        RichText::new(format!(
+                            "Scan recognised since shot {first}: where the device rests, no leg is made"
+                        ))
+                        .color(Color32::from_rgb(140, 190, 250)),
+                    );
+                    if ui
+                        .add_enabled(
+                            !read_only,
+                            egui::Button::new("Not a scan: its last rest is a leg"),
+                        )
+                        .on_hover_text(
+                            "This is a leg after all / this run was not a scan: the last resting run becomes a leg, and agreeing shots make legs until this sweep ends",
+                        )
+                        .clicked()
+                    {
+                        commands.push((k, DeviceCommand::NotAScan));
+                    }
+                }
+            });
             for m in &d.messages {
                 ui.label(RichText::new(m).small());
             }
@@ -743,6 +769,7 @@ pub fn device_panel_ui(app: &mut LiveApp, ui: &mut Ui) {
                 DeviceCommand::LaserOn => d.laser = Some(true),
                 DeviceCommand::LaserOff => d.laser = Some(false),
                 DeviceCommand::TakeShot => {}
+                DeviceCommand::NotAScan => d.recognised_scan = None,
             }
         }
     }

@@ -319,7 +319,14 @@ pub struct LegDetector {
     ends: VecDeque<(i64, [f64; 3])>,
     /// Shots after this one were taken where the surveyor stands.
     since_id: i64,
+    /// The last run decided a resting sweep, with the shots since.
+    last_rest: Option<Pending>,
+    /// The surveyor said the sweep the stream is in is no scan.
+    not_a_scan: bool,
 }
+
+/// Shots after the last rest kept for the surveyor's "a leg after all".
+const REST_KEPT_AFTER: usize = 2000;
 
 /// Circular mean of angles in degrees, in [0, 360).
 pub fn mean_azimuth_deg(angles: &[f64]) -> f64 {
@@ -444,6 +451,8 @@ impl LegDetector {
             gap_next: false,
             ends: VecDeque::new(),
             since_id: i64::MIN,
+            last_rest: None,
+            not_a_scan: false,
         }
     }
 
@@ -458,6 +467,27 @@ impl LegDetector {
         self.sweep_from
     }
 
+    /// The surveyor says the scan the detector recognises is none: its last
+    /// resting run is a leg after all (the shots since are placed again),
+    /// and until the stream leaves this sweep, runs of agreeing shots are
+    /// legs as in a survey shot by hand.
+    pub fn not_a_scan(&mut self) -> Vec<Decision> {
+        self.not_a_scan = self.sweep_from.is_some();
+        let rest = match self.pending.take() {
+            Some(p) if !p.leg => Some(p),
+            other => {
+                self.pending = other;
+                self.last_rest.take()
+            }
+        };
+        let Some(mut p) = rest else {
+            return Vec::new();
+        };
+        self.pending = None;
+        self.last_rest = None;
+        self.revise_placing(&mut p, true, 0)
+    }
+
     /// The surveyor says where they stand (and where the next leg starts).
     /// A decision still waiting on the shots to come stands as it is.
     pub fn set_current_station(&mut self, station: &str) {
@@ -465,6 +495,7 @@ impl LegDetector {
         self.next_from = station.to_string();
         self.window.clear();
         self.pending = None;
+        self.last_rest = None;
     }
 
     /// Refills the window with shots already placed (after a restart), so a
@@ -548,6 +579,13 @@ impl LegDetector {
         self.recent.retain(|s| !run.iter().any(|r| r.id == s.id));
         self.ends.retain(|(id, _)| !run.iter().any(|r| r.id == *id));
         self.since_id = run.iter().map(|r| r.id).max().unwrap_or(self.since_id);
+        if self
+            .last_rest
+            .as_ref()
+            .is_some_and(|p| p.run.iter().all(|s| run.iter().all(|r| r.id != s.id)))
+        {
+            self.last_rest = None;
+        }
         if let Some(i) = run.iter().map(|r| r.id).max() {
             // The first shot remembered after the leg, if any, else the next.
             match self.recent.iter_mut().find(|s| s.id > i) {
@@ -596,6 +634,12 @@ impl LegDetector {
     /// since it where the surveyor stands then (all but the newest, which
     /// `push` places).
     fn revise(&mut self, p: &mut Pending, leg: bool) -> Vec<Decision> {
+        self.revise_placing(p, leg, 1)
+    }
+
+    /// [`revise`](Self::revise), leaving the last `unplaced` shots after
+    /// the run for the caller to place.
+    fn revise_placing(&mut self, p: &mut Pending, leg: bool, unplaced: usize) -> Vec<Decision> {
         let mut out = Vec::new();
         if leg == p.leg {
             return out;
@@ -611,7 +655,7 @@ impl LegDetector {
                 current: self.standing.clone(),
             });
         }
-        for s in &p.after[..p.after.len().saturating_sub(1)] {
+        for s in &p.after[..p.after.len().saturating_sub(unplaced)] {
             out.push(Decision::Splay {
                 shot: s.id,
                 station: self.standing.clone(),
@@ -668,6 +712,10 @@ impl LegDetector {
                 let leg = signs >= SIGNS_FOR_A_LEG as i64;
                 let mut rev = self.revise(&mut p, leg);
                 out.append(&mut rev);
+                if !leg {
+                    // Kept, for the surveyor to say it was a leg after all.
+                    self.last_rest = Some(p);
+                }
                 return out;
             }
             self.pending = Some(p);
@@ -731,8 +779,14 @@ impl LegDetector {
                 let back = self.recent.len().saturating_sub(SWEEP_STEPS + 1);
                 self.sweep_from = self.recent.get(back).map(|s| s.id);
             }
-            (Some(_), Some(m)) if m > 2.0 * SWEEP_MEDIAN_DEG => self.sweep_from = None,
-            (Some(_), None) => self.sweep_from = None,
+            (Some(_), Some(m)) if m > 2.0 * SWEEP_MEDIAN_DEG => {
+                self.sweep_from = None;
+                self.not_a_scan = false;
+            }
+            (Some(_), None) => {
+                self.sweep_from = None;
+                self.not_a_scan = false;
+            }
             _ => {}
         }
     }
@@ -742,6 +796,14 @@ impl LegDetector {
         // Revisions first (they move the station), then the new shot's
         // own placement, listed first.
         let revisions = self.follow_up(&r);
+        if let Some(p) = &mut self.last_rest
+            && p.after.last().is_none_or(|s| s.id != r.id)
+        {
+            p.after.push(r);
+            if p.after.len() > REST_KEPT_AFTER {
+                self.last_rest = None;
+            }
+        }
         let mut out = vec![Decision::Splay {
             shot: r.id,
             station: self.standing.clone(),
@@ -766,7 +828,10 @@ impl LegDetector {
         self.window.clear();
         // The stream before the run, and the signs known now.
         let n = run.len();
-        let context = self.context(n);
+        let mut context = self.context(n);
+        if self.not_a_scan {
+            context.sweep = false;
+        }
         let before_run = self.recent.len().checked_sub(n + 1).and_then(|i| self.recent.get(i)).copied();
         let mut signs = 0;
         if let Some(b) = before_run {
@@ -979,5 +1044,113 @@ mod tests {
             }
             assert_eq!(found, 1, "{n}-shot legs");
         }
+    }
+
+    fn timed(id: i64, d: f64, az: f64, inc: f64, at: f64) -> Reading {
+        Reading {
+            at_s: Some(at),
+            ..r(id, d, az, inc)
+        }
+    }
+
+    /// A sweep at 1.5 s a shot, 3° a step over a wall 2 to 3 m away, with a
+    /// rest of three shots at shot 20 (20 to 22 agree); then (if `leg`) a leg shot with button presses and a walk.
+    fn sweep_with_rest(leg: bool) -> Vec<Reading> {
+        let mut v = Vec::new();
+        let mut t = 0.0;
+        let mut az = 10.0;
+        for i in 0..40 {
+            t += 1.5;
+            if !(21..=22).contains(&i) {
+                az += 3.0;
+            }
+            v.push(timed(i, 2.0 + (i / 4) as f64 * 0.1, az, 5.0, t));
+        }
+        if leg {
+            t += 9.0;
+            for k in 0..3 {
+                t += if k == 0 { 0.0 } else { 4.0 };
+                v.push(timed(40 + k, 6.0, 250.0, -10.0, t));
+            }
+            t += 60.0;
+            for i in 43..60 {
+                t += 1.5;
+                v.push(timed(i, 3.0, 100.0 + i as f64 * 3.0, 20.0, t));
+            }
+        }
+        v
+    }
+
+    fn legs_after_all(d: &mut LegDetector, shots: Vec<Reading>) -> Vec<Vec<i64>> {
+        let mut made: Vec<Vec<i64>> = Vec::new();
+        for s in shots {
+            for dec in d.push(s) {
+                match dec {
+                    Decision::Leg { shots, .. } => made.push(shots),
+                    Decision::Unleg { shots, .. } => made.retain(|m| *m != shots),
+                    Decision::Splay { .. } => {}
+                }
+            }
+        }
+        made
+    }
+
+    #[test]
+    fn a_rest_in_a_sweep_makes_no_leg_and_a_leg_between_scans_does() {
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        assert!(legs_after_all(&mut d, sweep_with_rest(false)).is_empty());
+        assert_eq!(d.recognised_scan(), Some(0), "the sweep is recognised");
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        assert_eq!(
+            legs_after_all(&mut d, sweep_with_rest(true)),
+            vec![vec![40, 41, 42]]
+        );
+        // Without the scan recognition (no sweep before it), the rest is
+        // a leg: the test above can fail.
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        let rest: Vec<Reading> = sweep_with_rest(false)[20..23].iter().map(|s| Reading { at_s: None, ..*s }).collect();
+        assert_eq!(legs_after_all(&mut d, rest), vec![vec![20, 21, 22]]);
+    }
+
+    #[test]
+    fn the_surveyor_says_the_last_rest_was_a_leg_after_all() {
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        assert!(legs_after_all(&mut d, sweep_with_rest(false)).is_empty());
+        let out = d.not_a_scan();
+        let Decision::Leg { shots, from, to, .. } = &out[0] else {
+            panic!("{out:?}")
+        };
+        assert_eq!((shots.clone(), from.as_str(), to.as_str()), (vec![20, 21, 22], "0", "1"));
+        // The 17 shots since are placed again, where the surveyor stands.
+        assert_eq!(out.len(), 1 + 17);
+        // Until the sweep ends, agreeing shots are legs again.
+        let mut more = Vec::new();
+        for i in 40..43 {
+            more.push(timed(i, 2.5, 130.0, 5.0, 61.5 + (i - 40) as f64 * 1.5));
+        }
+        assert_eq!(legs_after_all(&mut d, more), vec![vec![40, 41, 42]]);
+    }
+
+    #[test]
+    fn a_leg_that_turns_out_to_start_a_sweep_is_undone() {
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        let mut all = Vec::new();
+        for i in 0..8 {
+            let az = if i < 3 { 40.0 + i as f64 * 0.3 } else { 40.0 + i as f64 * 4.0 };
+            all.extend(d.push(timed(i, 2.0, az, 0.0, i as f64 * 1.5)));
+        }
+        let made = all.iter().filter(|d| matches!(d, Decision::Leg { .. })).count();
+        let unmade: Vec<&Decision> = all.iter().filter(|d| matches!(d, Decision::Unleg { .. })).collect();
+        assert_eq!(made, 1, "decided a leg at its third shot");
+        assert_eq!(
+            unmade,
+            vec![&Decision::Unleg {
+                shots: vec![0, 1, 2],
+                station: "0".into(),
+                current: "0".into()
+            }],
+            "undone when a sweep carried on from it at the same pace"
+        );
+        assert_eq!(d.current_station(), "0");
     }
 }
