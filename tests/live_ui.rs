@@ -658,3 +658,76 @@ fn clicks_land_on_their_button_while_device_lines_come_and_go() {
         .collect();
     assert_eq!(deleted, vec![target], "only the shot clicked is deleted");
 }
+
+/// A scan no one opened (ferenc's splays alone, at scan cadence) is shown
+/// as recognised in the device panel while it lasts, and its one control
+/// makes the last resting run a leg after all.
+#[test]
+fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
+    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    let main = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pmls-ferenc/main.csv");
+    if !main.exists() {
+        assert!(std::env::var_os("CI").is_none(), "CI has ../shared/data/pmls-ferenc");
+        return;
+    }
+    let db = temp_db("recognised");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let session = LogSession::start(
+        &SessionOptions {
+            addresses: Vec::new(),
+            sim: Some(SimDevice {
+                scenario: main.to_str().unwrap().into(),
+                speed: 300.0,
+                order: distox_sim::setup::Order::Splays,
+            }),
+            db: db.clone(),
+            trip: "scan trip".into(),
+            model: distox_protocol::DeviceModel::X310,
+            legs: Default::default(),
+            station_prefix: String::new(),
+        },
+        move |name, s| {
+            let _ = tx.send((name.to_string(), s));
+        },
+    )
+    .unwrap();
+    let mut config = LiveConfig::new(db.clone());
+    config.trip = Some("scan trip".into());
+    config.devices = session
+        .devices()
+        .map(|d| hedgehog::live::DeviceLink {
+            name: d.name.clone(),
+            model: d.model,
+            commands: session.commands(&d.name).unwrap(),
+        })
+        .collect();
+    config.status = Some(rx);
+    config.session = Some(session);
+    let mut h = harness(LiveApp::new(config));
+    step_until(&mut h, "the scan recognised", |a| {
+        a.devices.iter().any(|(d, _)| d.recognised_scan.is_some())
+    });
+    h.get_by_label_contains("Scan recognised since shot");
+    // Past the first resting spot (splays 1906 to 1908 agree like a
+    // triple shot) and the shots that decide it: no leg so far.
+    step_until(&mut h, "shots past the first rest, in a recognised scan", |a| {
+        a.scene.shot_count > 1960 && a.devices.iter().any(|(d, _)| d.recognised_scan.is_some())
+    });
+    let legs = |db: &std::path::Path| {
+        Store::open_read_only(db)
+            .and_then(|s| s.all_shots())
+            .map(|r| r.into_iter().filter(|s| s.to_station.is_some()).collect::<Vec<_>>())
+            .unwrap_or_default()
+    };
+    assert!(legs(&db).is_empty(), "no leg made of the scan");
+    h.get_by_label("Not a scan: its last rest is a leg").click_accesskit();
+    step_until(&mut h, "the rest made a leg", |_| legs(&db).len() >= 3);
+    let made = legs(&db);
+    let r = hedgehog::survey::legs::LegRules::default();
+    let (a, b) = (&made[0], &made[2]);
+    assert!(
+        (a.distance_m - b.distance_m).abs() <= r.distance_m && b.id.0 - a.id.0 == 2,
+        "three consecutive agreeing shots: {made:?}"
+    );
+    h.state_mut().shutdown();
+}
