@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use distox_protocol::DeviceModel;
 use distox_sim::device::{Device, DeviceConfig};
 use distox_sim::run::{Pacing, Runner};
-use distox_sim::synthetic::{CaveSpec, Noise, SyntheticCave};
+use distox_sim::synthetic::{CaveSpec, Noise, Quality, SyntheticCave};
 use distox_sim::transport::PtyEndpoint;
 use hedgehog::store::Store;
 use hedgehog::survey::snapshot::Snapshot;
@@ -25,12 +25,22 @@ fn temp_db(name: &str) -> PathBuf {
 }
 
 fn log_cave(cave: &SyntheticCave, name: &str) -> (Snapshot, PathBuf) {
-    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
-    device.load_shots(cave.shots.iter().cloned());
     let pacing = Pacing::Every {
         interval: Duration::from_millis(3),
         speed: 1.0,
     };
+    log_shots(cave, &cave.shots, pacing, name)
+}
+
+/// Logs `shots` (the cave's, in some order) played at `pacing`.
+fn log_shots(
+    cave: &SyntheticCave,
+    shots: &[distox_sim::scenario::ScenarioShot],
+    pacing: Pacing,
+    name: &str,
+) -> (Snapshot, PathBuf) {
+    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
+    device.load_shots(shots.iter().cloned());
     let mut runner = Runner::new(device, Box::new(PtyEndpoint::open().unwrap()), pacing, None);
     let path = runner.describe();
     let stop = runner.stop_flag();
@@ -175,4 +185,63 @@ fn stations_command_prints_the_coordinates() {
     assert!(text.starts_with("trip,station,east_m,north_m,up_m\n"));
     assert!(text.contains("synthetic,0,0.0000,0.0000,0.0000"), "{text}");
     assert_eq!(text.lines().count(), 1 + cave.stations.len());
+}
+
+// The synthetic caves played as scan sessions (each station's splays swept
+// at scan cadence, its legs as button presses, walks between stations, as
+// `distox_sim::surveyor` plays them), logged with no caver action: every
+// leg found, no false leg, the stations where they are; `hedgehog check`
+// reports the bad cave's isolated crawl station as the classic replay
+// does, and the good cave has no alarm.
+#[test]
+fn the_good_synthetic_cave_as_scan_sessions_gives_its_legs_and_no_alarm() {
+    scan_sessions_give_legs_and_checks(Quality::Good);
+}
+
+#[test]
+fn the_bad_synthetic_cave_as_scan_sessions_gives_its_legs_and_its_isolated_crawl() {
+    scan_sessions_give_legs_and_checks(Quality::Bad);
+}
+
+fn scan_sessions_give_legs_and_checks(quality: Quality) {
+    {
+        // The side passage starts at an earlier station: a caver would say
+        // so (`hedgehog station --current`); these shots do not.
+        let cave = CaveSpec {
+            quality,
+            side_stations: 0,
+            ..Default::default()
+        }
+        .generate()
+        .unwrap();
+        let shots = distox_sim::surveyor::scan_sessions(&cave.shots);
+        let pacing = Pacing::At {
+            offsets: distox_sim::surveyor::timing(&shots, 7),
+            speed: 150.0,
+        };
+        let (snap, db) = log_shots(&cave, &shots, pacing, &format!("scan-{quality:?}"));
+        check(&cave, &snap, |reach| 0.05 + 0.04 * reach);
+        let out = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+            .args(["check", "--json", "--db", db.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        let alarms: Vec<serde_json::Value> = text
+            .lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .filter(|v| matches!(v["kind"].as_str(), Some("isolated" | "split")))
+            .collect();
+        eprintln!("{quality:?}: {alarms:?}");
+        match quality {
+            Quality::Good => assert!(alarms.is_empty(), "{text}"),
+            _ => {
+                let short = cave.short_station.clone().unwrap();
+                let i = cave.stations.iter().position(|s| s.name == short).unwrap();
+                let isolated: Vec<&serde_json::Value> =
+                    alarms.iter().filter(|a| a["kind"] == "isolated").collect();
+                assert_eq!(isolated.len(), 1, "{text}");
+                assert_eq!(isolated[0]["stations"][0], i.to_string(), "{text}");
+            }
+        }
+    }
 }

@@ -42,8 +42,8 @@
 //! revised at the next shot, when the other two are known: a leg becomes a
 //! [`Decision::Unleg`], a rest becomes a [`Decision::Leg`]. Outside a sweep
 //! (a survey shot by hand) the run is a leg at once, as it always was,
-//! unless the next four shots carry on a sweep from it at the stream's
-//! cadence: then it was the start of a scan, and the leg is undone.
+//! unless the next four shots carry on a sweep from it, and the run came at
+//! their pace: then it was the start of a scan, and the leg is undone.
 //!
 //! The detector is sans-I/O: readings go in, decisions come out; the caller
 //! stores them (as reversible edits) and can overrule any of them.
@@ -727,20 +727,21 @@ impl LegDetector {
             // Outside a sweep: no sweep carries on from it, a leg it stays.
             Some(true)
         } else if k >= CARRY_ON_SHOTS {
-            // A sweep carries on from it: the start of a scan, unless the
-            // run came at the pace of button presses against what follows.
+            // A sweep carries on from it: the start of a scan, if the run
+            // came at the pace of what follows (not slower, as presses
+            // come, nor in a burst, as shots queued in the device do).
             let mut iv: Vec<f64> = std::iter::once(last)
                 .chain(p.after.iter().copied())
                 .collect::<Vec<_>>()
                 .windows(2)
                 .filter_map(|w| interval(w[0].at_s, w[1].at_s))
                 .collect();
-            let presses = median(&mut iv).is_some_and(|c| {
-                p.run
-                    .windows(2)
-                    .all(|w| interval(w[0].at_s, w[1].at_s).is_some_and(|g| g >= PRESS_RATIO * c))
+            let at_pace = median(&mut iv).filter(|c| *c > 0.0).is_some_and(|c| {
+                p.run.windows(2).all(|w| {
+                    interval(w[0].at_s, w[1].at_s).is_some_and(|g| (0.5 * c..=1.5 * c).contains(&g))
+                })
             });
-            Some(presses)
+            Some(!at_pace)
         } else {
             None
         };
