@@ -665,9 +665,13 @@ fn clicks_land_on_their_button_while_device_lines_come_and_go() {
 #[test]
 fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
     use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
-    let main = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pmls-ferenc/main.csv");
+    let main = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/pmls-ferenc/main.csv");
     if !main.exists() {
-        assert!(std::env::var_os("CI").is_none(), "CI has ../shared/data/pmls-ferenc");
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI has ../shared/data/pmls-ferenc"
+        );
         return;
     }
     let db = temp_db("recognised");
@@ -710,17 +714,24 @@ fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
     h.get_by_label_contains("Scan recognised since shot");
     // Past the first resting spot (splays 1906 to 1908 agree like a
     // triple shot) and the shots that decide it: no leg so far.
-    step_until(&mut h, "shots past the first rest, in a recognised scan", |a| {
-        a.scene.shot_count > 1960 && a.devices.iter().any(|(d, _)| d.recognised_scan.is_some())
-    });
+    step_until(
+        &mut h,
+        "shots past the first rest, in a recognised scan",
+        |a| a.scene.shot_count > 1960 && a.devices.iter().any(|(d, _)| d.recognised_scan.is_some()),
+    );
     let legs = |db: &std::path::Path| {
         Store::open_read_only(db)
             .and_then(|s| s.all_shots())
-            .map(|r| r.into_iter().filter(|s| s.to_station.is_some()).collect::<Vec<_>>())
+            .map(|r| {
+                r.into_iter()
+                    .filter(|s| s.to_station.is_some())
+                    .collect::<Vec<_>>()
+            })
             .unwrap_or_default()
     };
     assert!(legs(&db).is_empty(), "no leg made of the scan");
-    h.get_by_label("Not a scan: its last rest is a leg").click_accesskit();
+    h.get_by_label("Not a scan: its last rest is a leg")
+        .click_accesskit();
     step_until(&mut h, "the rest made a leg", |_| legs(&db).len() >= 3);
     let made = legs(&db);
     let r = hedgehog::survey::legs::LegRules::default();

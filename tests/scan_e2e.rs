@@ -420,7 +420,16 @@ fn shared(rel: &str) -> Option<PathBuf> {
 /// stored; then stopped. Returns what it printed.
 fn log_sim(db: &Path, sim: &Path, args: &[&str], n: usize) -> String {
     let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args(["log", "--quiet", "--sim", sim.to_str().unwrap(), "--db", db.to_str().unwrap(), "--trip", "scan"])
+        .args([
+            "log",
+            "--quiet",
+            "--sim",
+            sim.to_str().unwrap(),
+            "--db",
+            db.to_str().unwrap(),
+            "--trip",
+            "scan",
+        ])
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -462,8 +471,15 @@ fn ferenc_splays_alone_logged_live_make_one_station_and_no_leg() {
     let out = log_sim(&db, &main, &["--order", "splays", "--speed", "500"], 9381);
     let r = rows(&db);
     assert_eq!(r.len(), 9381, "every shot stored once");
-    let legs: Vec<i64> = r.iter().filter(|s| s.to_station.is_some()).map(|s| s.id.0).collect();
-    assert!(legs.is_empty(), "legs made of a scan: shots {legs:?}; the daemon said {out}");
+    let legs: Vec<i64> = r
+        .iter()
+        .filter(|s| s.to_station.is_some())
+        .map(|s| s.id.0)
+        .collect();
+    assert!(
+        legs.is_empty(),
+        "legs made of a scan: shots {legs:?}; the daemon said {out}"
+    );
     let stations: BTreeSet<_> = r.iter().map(|s| s.from_station).collect();
     assert_eq!(stations.len(), 1, "one scan station: {stations:?}");
     assert!(out.contains("scan recognised from shot"), "{out}");
@@ -485,7 +501,14 @@ fn ferenc_splays_at_speed_1_are_decided_as_at_speed_500() {
     let slice = all[a..b].to_vec();
     let offsets: Vec<Duration> = at[a..b].iter().map(|t| *t - at[a]).collect();
     let db = temp_db("ferenc-speed-1");
-    let (child, stop, sim) = start(slice, Pacing::At { offsets, speed: 1.0 }, &db);
+    let (child, stop, sim) = start(
+        slice,
+        Pacing::At {
+            offsets,
+            speed: 1.0,
+        },
+        &db,
+    );
     wait(&db, b - a);
     let out = child.stop();
     stop.store(true, Ordering::Relaxed);

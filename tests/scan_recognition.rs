@@ -53,7 +53,11 @@ fn detect(shots: &[ScenarioShot], at: &[Duration], scale: f64, rules: LegRules) 
             azimuth_deg: s.azimuth_deg,
             inclination_deg: s.inclination_deg,
             scan: false,
-            at_s: Some(if scale.is_finite() { t.as_secs_f64() / scale } else { 0.0 }),
+            at_s: Some(if scale.is_finite() {
+                t.as_secs_f64() / scale
+            } else {
+                0.0
+            }),
         }) {
             match &dec {
                 Decision::Leg { shots, .. } => {
@@ -119,11 +123,18 @@ fn ferenc_splays_alone_make_no_leg_at_any_speed() {
     assert_eq!(shots.len(), 9381);
     let at = surveyor::timing(&shots, 1);
     // The stream is hard: a detector blind to scans finds legs in it.
-    assert!(agreeing_triples(&shots) >= 50, "{}", agreeing_triples(&shots));
+    assert!(
+        agreeing_triples(&shots) >= 50,
+        "{}",
+        agreeing_triples(&shots)
+    );
     let slow = detect(&shots, &at, 1.0, LegRules::default());
     let fast = detect(&shots, &at, 500.0, LegRules::default());
     assert!(slow.legs.is_empty(), "legs made of a scan: {:?}", slow.legs);
-    assert_eq!(slow.decisions, fast.decisions, "the same decisions at speed 1 and 500");
+    assert_eq!(
+        slow.decisions, fast.decisions,
+        "the same decisions at speed 1 and 500"
+    );
     // With no time to go by (a replay faster than the link carries), the
     // directions and the walls alone decide the same.
     let untimed = detect(&shots, &at, f64::INFINITY, LegRules::default());
@@ -217,7 +228,10 @@ fn manual_surveys_replayed_give_their_legs_exactly() {
         assert!(!want.is_empty(), "{rel} has legs");
         let missed: Vec<_> = want.difference(&out.legs).collect();
         let false_legs: Vec<_> = out.legs.difference(&want).collect();
-        eprintln!("{rel}: {} legs, missed {missed:?}, false {false_legs:?}", want.len());
+        eprintln!(
+            "{rel}: {} legs, missed {missed:?}, false {false_legs:?}",
+            want.len()
+        );
         if !(missed.is_empty() && false_legs.is_empty()) {
             failed.push(rel);
         }
@@ -228,7 +242,10 @@ fn manual_surveys_replayed_give_their_legs_exactly() {
     // out from: Laci-zsomboly misses 2 of its 86 legs and plomplom makes
     // a leg of three agreeing splays (the blind detector made it too);
     // until that is solved these two are not held exactly.
-    let known = ["topodroid-csv/Laci-zsomboly.csv", "topodroid-csv/plomplom.csv"];
+    let known = [
+        "topodroid-csv/Laci-zsomboly.csv",
+        "topodroid-csv/plomplom.csv",
+    ];
     failed.retain(|f| !known.contains(f));
     assert!(failed.is_empty(), "legs not given exactly in {failed:?}");
     if std::env::var_os("CI").is_some() {
@@ -268,7 +285,8 @@ fn stream(seed: u64, parts: usize) -> Stream {
             if !rest {
                 heading += u(-0.5, 0.5);
                 let step = u(2.0, 12.0);
-                az = (az + step * heading.sin() / inc.to_radians().cos().max(0.2)).rem_euclid(360.0);
+                az =
+                    (az + step * heading.sin() / inc.to_radians().cos().max(0.2)).rem_euclid(360.0);
                 inc = (inc + step * heading.cos()).clamp(-80.0, 80.0);
                 if inc.abs() >= 80.0 {
                     heading += std::f64::consts::PI;
@@ -278,7 +296,11 @@ fn stream(seed: u64, parts: usize) -> Stream {
             for _ in 0..reps {
                 t += cadence * u(0.8, 1.2);
                 s.at.push(t);
-                s.shots.push((dist + u(-0.01, 0.01), (az + u(-0.4, 0.4)).rem_euclid(360.0), inc + u(-0.4, 0.4)));
+                s.shots.push((
+                    dist + u(-0.01, 0.01),
+                    (az + u(-0.4, 0.4)).rem_euclid(360.0),
+                    inc + u(-0.4, 0.4),
+                ));
             }
         }
         if part + 1 < parts {
@@ -291,7 +313,11 @@ fn stream(seed: u64, parts: usize) -> Stream {
                     t += u(3.0, 6.0);
                 }
                 s.at.push(t);
-                s.shots.push((ld + u(-0.005, 0.005), (la + u(-0.3, 0.3)).rem_euclid(360.0), li + u(-0.3, 0.3)));
+                s.shots.push((
+                    ld + u(-0.005, 0.005),
+                    (la + u(-0.3, 0.3)).rem_euclid(360.0),
+                    li + u(-0.3, 0.3),
+                ));
             }
             s.legs.insert(vec![first, first + 1, first + 2]);
             t += u(30.0, 90.0);

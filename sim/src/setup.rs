@@ -73,9 +73,7 @@ impl std::str::FromStr for Order {
             "table" => Ok(Order::Table),
             "walk" => Ok(Order::Walk),
             "splays" => Ok(Order::Splays),
-            other => Err(format!(
-                "order {other:?}: choose table, walk or splays"
-            )),
+            other => Err(format!("order {other:?}: choose table, walk or splays")),
         }
     }
 }

@@ -94,10 +94,7 @@ pub fn timing(shots: &[ScenarioShot], seed: u64) -> Vec<Duration> {
     for (k, s) in shots.iter().enumerate() {
         if k > 0 {
             let prev = &shots[k - 1];
-            let same_leg = prev.is_leg()
-                && s.is_leg()
-                && prev.from == s.from
-                && prev.to == s.to;
+            let same_leg = prev.is_leg() && s.is_leg() && prev.from == s.from && prev.to == s.to;
             let moved = if prev.is_leg() && !s.is_leg() {
                 // After a leg the team walks to where the next shots are
                 // taken, unless it shoots more from where it stands.
@@ -152,9 +149,7 @@ pub fn sweep_order(splays: Vec<ScenarioShot>) -> Vec<ScenarioShot> {
         path.push(left.swap_remove(k));
     }
     let mut slots: Vec<Option<ScenarioShot>> = splays.into_iter().map(Some).collect();
-    path.into_iter()
-        .filter_map(|i| slots[i].take())
-        .collect()
+    path.into_iter().filter_map(|i| slots[i].take()).collect()
 }
 
 /// A synthetic cave's shots as scan sessions: each station's splays (when
@@ -281,7 +276,8 @@ pub fn walk_order(
     emit_splays(start, &mut out);
     let mut stack = vec![start.to_string()];
     while let Some(here) = stack.last().cloned() {
-        let next = (0..pairs.len()).find(|&k| !shot[k] && (pairs[k].0 == here || pairs[k].1 == here));
+        let next =
+            (0..pairs.len()).find(|&k| !shot[k] && (pairs[k].0 == here || pairs[k].1 == here));
         let Some(k) = next else {
             stack.pop();
             continue;
@@ -358,9 +354,15 @@ mod tests {
         shots.extend((0..25).map(|i| ScenarioShot::splay("1", 3.0, i as f64 * 5.0, 10.0)));
         let t = timing(&shots, 1);
         let gaps: Vec<f64> = t.windows(2).map(|w| (w[1] - w[0]).as_secs_f64()).collect();
-        assert!(gaps[..29].iter().all(|g| (1.0..=2.0).contains(g)), "{gaps:?}");
+        assert!(
+            gaps[..29].iter().all(|g| (1.0..=2.0).contains(g)),
+            "{gaps:?}"
+        );
         assert!((6.0..=12.0).contains(&gaps[29]), "aiming: {}", gaps[29]);
-        assert!(gaps[30..32].iter().all(|g| (3.0..=6.0).contains(g)), "presses");
+        assert!(
+            gaps[30..32].iter().all(|g| (3.0..=6.0).contains(g)),
+            "presses"
+        );
         assert!((30.0..=90.0).contains(&gaps[32]), "walking: {}", gaps[32]);
         assert!(gaps[33..].iter().all(|g| (1.0..=2.0).contains(g)));
         // Far walls take longer.
@@ -389,17 +391,28 @@ mod tests {
             .collect();
         assert_eq!(
             order,
-            ["0", "0>1", "0>1", "0>1", "1", "1>2", "1>2", "1>2", "2", "2>0", "2>0", "2>0"]
+            [
+                "0", "0>1", "0>1", "0>1", "1", "1>2", "1>2", "1>2", "2", "2>0", "2>0", "2>0"
+            ]
         );
         // 1→0 at 270°, -10° shot from 0 points back.
-        assert!((out[1].azimuth_deg - 90.0).abs() < 0.5 && (out[1].inclination_deg - 10.0).abs() < 0.5);
+        assert!(
+            (out[1].azimuth_deg - 90.0).abs() < 0.5 && (out[1].inclination_deg - 10.0).abs() < 0.5
+        );
         assert_eq!(legs.iter().filter(|l| l.closes_loop).count(), 1);
     }
 
     #[test]
     fn a_sweep_steps_between_close_directions() {
         let splays: Vec<ScenarioShot> = (0..60)
-            .map(|i| ScenarioShot::splay("0", 2.0, (i * 97 % 360) as f64, ((i * 37 % 120) as f64) - 60.0))
+            .map(|i| {
+                ScenarioShot::splay(
+                    "0",
+                    2.0,
+                    (i * 97 % 360) as f64,
+                    ((i * 37 % 120) as f64) - 60.0,
+                )
+            })
             .collect();
         let swept = sweep_order(splays.clone());
         assert_eq!(swept.len(), 60);
@@ -407,7 +420,9 @@ mod tests {
             v.windows(2)
                 .map(|w| {
                     let (a, b) = (direction(&w[0]), direction(&w[1]));
-                    (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).clamp(-1.0, 1.0).acos()
+                    (a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+                        .clamp(-1.0, 1.0)
+                        .acos()
                 })
                 .sum::<f64>()
         };

@@ -323,7 +323,9 @@ impl Run<'_> {
         let recognised = self.detector.recognised_scan();
         if recognised != self.recognised {
             self.recognised = recognised;
-            status(Status::ScanRecognised { first_shot: recognised });
+            status(Status::ScanRecognised {
+                first_shot: recognised,
+            });
         }
         self.store_decisions(decisions, status);
     }

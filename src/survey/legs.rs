@@ -389,7 +389,11 @@ fn leg_vector(l: &LegReading) -> [f64; 3] {
 
 fn end_point(r: &Reading) -> [f64; 3] {
     let d = direction(r);
-    [d[0] * r.distance_m, d[1] * r.distance_m, d[2] * r.distance_m]
+    [
+        d[0] * r.distance_m,
+        d[1] * r.distance_m,
+        d[2] * r.distance_m,
+    ]
 }
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -833,7 +837,12 @@ impl LegDetector {
         if self.not_a_scan {
             context.sweep = false;
         }
-        let before_run = self.recent.len().checked_sub(n + 1).and_then(|i| self.recent.get(i)).copied();
+        let before_run = self
+            .recent
+            .len()
+            .checked_sub(n + 1)
+            .and_then(|i| self.recent.get(i))
+            .copied();
         let mut signs = 0;
         if let Some(b) = before_run {
             signs += u32::from(angle_deg(b.dir, direction(&run[0])) > context.jump_deg);
@@ -1109,7 +1118,10 @@ mod tests {
         // Without the scan recognition (no sweep before it), the rest is
         // a leg: the test above can fail.
         let mut d = LegDetector::new(LegRules::default(), "0", naming());
-        let rest: Vec<Reading> = sweep_with_rest(false)[20..23].iter().map(|s| Reading { at_s: None, ..*s }).collect();
+        let rest: Vec<Reading> = sweep_with_rest(false)[20..23]
+            .iter()
+            .map(|s| Reading { at_s: None, ..*s })
+            .collect();
         assert_eq!(legs_after_all(&mut d, rest), vec![vec![20, 21, 22]]);
     }
 
@@ -1118,10 +1130,16 @@ mod tests {
         let mut d = LegDetector::new(LegRules::default(), "0", naming());
         assert!(legs_after_all(&mut d, sweep_with_rest(false)).is_empty());
         let out = d.not_a_scan();
-        let Decision::Leg { shots, from, to, .. } = &out[0] else {
+        let Decision::Leg {
+            shots, from, to, ..
+        } = &out[0]
+        else {
             panic!("{out:?}")
         };
-        assert_eq!((shots.clone(), from.as_str(), to.as_str()), (vec![20, 21, 22], "0", "1"));
+        assert_eq!(
+            (shots.clone(), from.as_str(), to.as_str()),
+            (vec![20, 21, 22], "0", "1")
+        );
         // The 17 shots since are placed again, where the surveyor stands.
         assert_eq!(out.len(), 1 + 17);
         // Until the sweep ends, agreeing shots are legs again.
@@ -1137,11 +1155,21 @@ mod tests {
         let mut d = LegDetector::new(LegRules::default(), "0", naming());
         let mut all = Vec::new();
         for i in 0..8 {
-            let az = if i < 3 { 40.0 + i as f64 * 0.3 } else { 40.0 + i as f64 * 4.0 };
+            let az = if i < 3 {
+                40.0 + i as f64 * 0.3
+            } else {
+                40.0 + i as f64 * 4.0
+            };
             all.extend(d.push(timed(i, 2.0, az, 0.0, i as f64 * 1.5)));
         }
-        let made = all.iter().filter(|d| matches!(d, Decision::Leg { .. })).count();
-        let unmade: Vec<&Decision> = all.iter().filter(|d| matches!(d, Decision::Unleg { .. })).collect();
+        let made = all
+            .iter()
+            .filter(|d| matches!(d, Decision::Leg { .. }))
+            .count();
+        let unmade: Vec<&Decision> = all
+            .iter()
+            .filter(|d| matches!(d, Decision::Unleg { .. }))
+            .collect();
         assert_eq!(made, 1, "decided a leg at its third shot");
         assert_eq!(
             unmade,
