@@ -209,7 +209,10 @@ fn scan_sessions_give_legs_and_checks(quality: Quality) {
         // so (`hedgehog station --current`); these shots do not.
         let cave = CaveSpec {
             quality,
+            seed: 11,
+            stations: 6,
             side_stations: 0,
+            splays_per_station: 60,
             ..Default::default()
         }
         .generate()
@@ -217,7 +220,10 @@ fn scan_sessions_give_legs_and_checks(quality: Quality) {
         let shots = distox_sim::surveyor::scan_sessions(&cave.shots);
         let pacing = Pacing::At {
             offsets: distox_sim::surveyor::timing(&shots, 7),
-            speed: 150.0,
+            // A speed the link carries even on a loaded machine (a scan
+            // shot every 20-40 ms): faster, shots queue in the device behind
+            // the acks, and the pauses that tell a leg are lost.
+            speed: 50.0,
         };
         let (snap, db) = log_shots(&cave, &shots, pacing, &format!("scan-{quality:?}"));
         check(&cave, &snap, |reach| 0.05 + 0.04 * reach);

@@ -15,7 +15,7 @@
 //! A scan run opened by the caver or the host is known (`Reading::scan`).
 //! When no one opened one, the detector recognises a sweep from the stream
 //! itself, and a run of agreeing shots inside a sweep (the device resting on
-//! one spot of the wall) is weighed before it becomes a leg. Five signs speak
+//! one spot of the wall) is weighed before it becomes a leg. Six signs speak
 //! for a leg, each measured against the stream's own recent past so that
 //! nothing depends on how fast the stream is played:
 //!
@@ -29,7 +29,11 @@
 //!   same way),
 //! - the run's own shots come at the pace of button presses (each interval
 //!   at least 1.6 × the median and the longest), not at the
-//!   scan's cadence.
+//!   scan's cadence,
+//! - the next 8 shots were taken from where the leg leads (their ends come
+//!   clearly closer to the walls the shots before the run reached when put
+//!   at the new station: under `SplayPolicy::AtTo` the run's own vector,
+//!   under `AtFrom` the last leg's), counted twice.
 //!
 //! Measured against the longest recent interval as well, a stream whose
 //! timing is noise (a replay faster than the link carries it: every shot
@@ -38,9 +42,15 @@
 //!
 //! Inside a sweep (the median of the last 8 steps between consecutive
 //! directions at most 20°), three signs make a leg. The decision is
-//! made at the run's last shot from the first, third and fifth signs, and
-//! revised at the next shot, when the other two are known: a leg becomes a
-//! [`Decision::Unleg`], a rest becomes a [`Decision::Leg`]. Outside a sweep
+//! made at the run's last shot from the signs known then, and revised when
+//! the next shot and the eighth after it have come: a leg becomes a
+//! [`Decision::Unleg`], a rest becomes a [`Decision::Leg`]. A run that
+//! looked like the sweep in every way and is followed by a pause waits for
+//! the shots after the pause: when they are a run at the pace of button
+//! presses, the sweep rested before the caver aimed and shot a leg, and
+//! the first run is no leg. Legs are forgotten from the sweep's memory, so
+//! that legs shot one after another do not look like a sweep. The caver can
+//! say the recognised scan is none ([`LegDetector::not_a_scan`]). Outside a sweep
 //! (a survey shot by hand) the run is a leg at once, as it always was,
 //! unless the next four shots carry on a sweep from it, and the run came at
 //! their pace: then it was the start of a scan, and the leg is undone.
