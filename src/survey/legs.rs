@@ -755,7 +755,18 @@ impl LegDetector {
                     interval(w[0].at_s, w[1].at_s).is_some_and(|g| (0.5 * c..=1.5 * c).contains(&g))
                 })
             });
-            Some(!at_pace)
+            // ... and the sweep steps off the run as it steps on: the first
+            // step no wider than twice its next ones (a leg is followed by
+            // a sweep that starts elsewhere; when the times say nothing,
+            // as for shots queued before the logger connected, this tells).
+            let mut steps: Vec<f64> = p
+                .after
+                .windows(2)
+                .map(|w| angle_deg(direction(&w[0]), direction(&w[1])))
+                .collect();
+            let first = angle_deg(direction(&last), direction(&p.after[0]));
+            let carries_on = median(&mut steps).is_some_and(|m| first <= (2.0 * m).max(5.0));
+            Some(!(at_pace && carries_on))
         } else {
             None
         };
@@ -1168,7 +1179,7 @@ mod tests {
             let az = if i < 3 {
                 40.0 + i as f64 * 0.3
             } else {
-                40.0 + i as f64 * 4.0
+                40.6 + (i - 2) as f64 * 4.0
             };
             all.extend(d.push(timed(i, 2.0, az, 0.0, i as f64 * 1.5)));
         }
