@@ -218,8 +218,15 @@ fn scan_sessions_give_legs_and_checks(quality: Quality) {
         .generate()
         .unwrap();
         let shots = distox_sim::surveyor::scan_sessions(&cave.shots);
+        // The surveyor starts 3 s (at this speed) after the logger: shots
+        // taken before it connects come in a burst, with no time to tell
+        // a leg by.
+        let lead = Duration::from_secs(150);
         let pacing = Pacing::At {
-            offsets: distox_sim::surveyor::timing(&shots, 7),
+            offsets: distox_sim::surveyor::timing(&shots, 7)
+                .into_iter()
+                .map(|t| t + lead)
+                .collect(),
             // A speed the link carries even on a loaded machine (a scan
             // shot every 20-40 ms): faster, shots queue in the device behind
             // the acks, and the pauses that tell a leg are lost.

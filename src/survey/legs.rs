@@ -22,8 +22,8 @@
 //! - the direction jumps into the run (further than the sweep's recent steps
 //!   make likely: more than `max(40°, 3 × their median)`),
 //! - the direction jumps out of it, to the next shot,
-//! - a pause before the run (at least 3 × the median of the recent
-//!   intervals between shots, and 1.5 × the longest of them; a long one,
+//! - a pause before the run (at least 3 × the median of the last 8
+//!   intervals between shots, and 1.5 × the longest of the last 32; a long one,
 //!   6 × the median and 3 × the longest, counts twice),
 //! - a pause after it (the team walks to the new station; counted the
 //!   same way),
@@ -195,6 +195,8 @@ const CARRY_ON_DEG: f64 = 30.0;
 const CARRY_ON_SHOTS: usize = 4;
 /// Intervals whose median is the stream's cadence.
 const CADENCE_INTERVALS: usize = 8;
+/// Intervals whose longest a pause must stand out from.
+const LONGEST_INTERVALS: usize = 32;
 /// A pause: at least this many times the cadence.
 const PAUSE_RATIO: f64 = 3.0;
 /// A long pause (the team walked): at least this many times the cadence,
@@ -576,7 +578,10 @@ impl LegDetector {
             None
         };
         let mut iv = self.intervals(skip_last, CADENCE_INTERVALS);
-        let longest = iv.iter().copied().reduce(f64::max);
+        let longest = self
+            .intervals(skip_last, LONGEST_INTERVALS)
+            .into_iter()
+            .reduce(f64::max);
         let cadence = median(&mut iv).filter(|c| *c > 0.0);
         Context {
             sweep: m.is_some_and(|m| m <= SWEEP_MEDIAN_DEG),
@@ -788,7 +793,7 @@ impl LegDetector {
         while self.ends.len() > ENDS_KEPT {
             self.ends.pop_front();
         }
-        while self.recent.len() > SWEEP_STEPS.max(CADENCE_INTERVALS) + 8 {
+        while self.recent.len() > LONGEST_INTERVALS + 8 {
             self.recent.pop_front();
         }
         // Shown as a scan from when the stream becomes a sweep until its
