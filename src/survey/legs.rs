@@ -35,10 +35,11 @@
 //!   at the new station: under `SplayPolicy::AtTo` the run's own vector,
 //!   under `AtFrom` the last leg's), counted twice.
 //!
-//! Measured against the longest recent interval as well, a stream whose
-//! timing is noise (a replay faster than the link carries it: every shot
-//! waits for the ack of the one before) gives no signs of time, and the
-//! directions decide.
+//! A stream whose median interval is under 15 ms (a replay faster than the
+//! link carries it: every shot waits for the ack of the one before, and
+//! arrives at the logger's pace) gives no signs of time, and the directions
+//! and the walls decide; measured against the longest recent interval as
+//! well, the stalls of a loaded machine give none either.
 //!
 //! Inside a sweep (the median of the last 8 steps between consecutive
 //! directions at most 20°), three signs make a leg. The decision is
@@ -195,6 +196,11 @@ const CARRY_ON_DEG: f64 = 30.0;
 const CARRY_ON_SHOTS: usize = 4;
 /// Intervals whose median is the stream's cadence.
 const CADENCE_INTERVALS: usize = 8;
+/// The shortest cadence whose intervals tell anything: the link carries one
+/// packet per ack, each committed before it is acked, a few milliseconds
+/// each, so a stream faster than this (a replay at hundreds of times the
+/// surveyor's speed) arrives at the logger's pace, not the surveyor's.
+const RESOLVED_CADENCE_S: f64 = 0.015;
 /// Intervals whose longest a pause must stand out from.
 const LONGEST_INTERVALS: usize = 32;
 /// A pause: at least this many times the cadence.
@@ -582,7 +588,7 @@ impl LegDetector {
             .intervals(skip_last, LONGEST_INTERVALS)
             .into_iter()
             .reduce(f64::max);
-        let cadence = median(&mut iv).filter(|c| *c > 0.0);
+        let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
         Context {
             sweep: m.is_some_and(|m| m <= SWEEP_MEDIAN_DEG),
             jump_deg: m.map_or(40.0, |m| (3.0 * m).max(40.0)),
@@ -755,11 +761,13 @@ impl LegDetector {
                 .windows(2)
                 .filter_map(|w| interval(w[0].at_s, w[1].at_s))
                 .collect();
-            let at_pace = median(&mut iv).filter(|c| *c > 0.0).is_some_and(|c| {
-                p.run.windows(2).all(|w| {
+            // (When the times say nothing, the directions decide.)
+            let at_pace = match median(&mut iv) {
+                Some(c) if c >= RESOLVED_CADENCE_S => p.run.windows(2).all(|w| {
                     interval(w[0].at_s, w[1].at_s).is_some_and(|g| (0.5 * c..=1.5 * c).contains(&g))
-                })
-            });
+                }),
+                _ => true,
+            };
             // ... and the sweep steps off the run as it steps on: the first
             // step no wider than twice its next ones (a leg is followed by
             // a sweep that starts elsewhere; when the times say nothing,
