@@ -98,6 +98,21 @@ pub enum Status {
         /// The first shot of the stream.
         first_shot: i64,
     },
+    /// Leg detection recognised a scan no one opened (`Some`: from that
+    /// shot on, a sweep; its resting spots make no legs), or the stream left
+    /// it (`None`).
+    ScanRecognised {
+        /// The first shot of the sweep.
+        first_shot: Option<i64>,
+    },
+    /// A leg made earlier was a resting sweep after all: its shots are
+    /// splays again.
+    Unleg {
+        /// Its shots.
+        shots: Vec<i64>,
+        /// Whose splays they are.
+        station: String,
+    },
     /// Bytes dropped by the link (logged; nothing stored is lost).
     Discarded {
         /// Why.
@@ -175,6 +190,22 @@ impl std::fmt::Display for Status {
                 f,
                 "shots arrive every 1-2.5 s since shot {first_shot}: if this is a scan, confirm it with `hedgehog scan mark --from {first_shot}` (no legs are made of it)"
             ),
+            Status::ScanRecognised {
+                first_shot: Some(s),
+            } => write!(
+                f,
+                "scan recognised from shot {s}: a sweep, whose resting spots make no legs"
+            ),
+            Status::ScanRecognised { first_shot: None } => write!(f, "recognised scan ended"),
+            Status::Unleg { shots, station } => write!(
+                f,
+                "not a leg after all: shots {} are splays of {station} (a resting sweep)",
+                shots
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
             Status::Discarded { reason } => write!(f, "discarded bytes: {reason}"),
             Status::CurrentStation(c) => write!(f, "current station set to {c}"),
             Status::Warning(w) => write!(f, "warning: {w}"),
@@ -200,6 +231,9 @@ pub enum DeviceCommand {
     LaserOff,
     /// Take a measurement now.
     TakeShot,
+    /// The scan leg detection recognised is none: its last resting run is
+    /// a leg after all (for leg detection, not the device).
+    NotAScan,
 }
 
 impl std::fmt::Display for DeviceCommand {
@@ -208,6 +242,7 @@ impl std::fmt::Display for DeviceCommand {
             DeviceCommand::LaserOn => "laser on",
             DeviceCommand::LaserOff => "laser off",
             DeviceCommand::TakeShot => "take a shot",
+            DeviceCommand::NotAScan => "not a scan",
         })
     }
 }
@@ -250,6 +285,10 @@ struct Run<'a> {
     summary: RunSummary,
     detector: LegDetector,
     arrivals: std::collections::VecDeque<(Instant, crate::store::ShotRowId)>,
+    /// Arrival times are seconds since this.
+    clock: Instant,
+    /// The scan leg detection recognises the stream to be in.
+    recognised: Option<i64>,
     proposed_scan: bool,
     scan: Option<(i64, Option<u32>)>,
     scan_checked: Instant,
@@ -294,7 +333,34 @@ impl Run<'_> {
             azimuth_deg: shot.azimuth_deg(),
             inclination_deg: shot.inclination_deg(),
             scan,
+            at_s: Some(now.duration_since(self.clock).as_secs_f64()),
         });
+        let recognised = self.detector.recognised_scan();
+        if recognised != self.recognised {
+            self.recognised = recognised;
+            status(Status::ScanRecognised {
+                first_shot: recognised,
+            });
+        }
+        self.store_decisions(decisions, status);
+    }
+
+    /// The surveyor says the recognised scan is none (the live view's
+    /// "not a scan: the last rest is a leg"): leg detection revises, and
+    /// the revisions are stored.
+    fn not_a_scan(&mut self, status: &mut impl FnMut(Status)) {
+        let decisions = self.detector.not_a_scan();
+        if decisions.is_empty() {
+            status(Status::Warning(
+                "not a scan: no resting run to make a leg of; agreeing shots make legs again until this sweep ends".into(),
+            ));
+        }
+        self.store_decisions(decisions, status);
+    }
+
+    /// Says and stores leg detection's decisions (after the ack: they are
+    /// edits, not the shot).
+    fn store_decisions(&mut self, decisions: Vec<Decision>, status: &mut impl FnMut(Status)) {
         for d in &decisions {
             if let Decision::Leg {
                 from,
@@ -307,6 +373,12 @@ impl Run<'_> {
                     from: from.clone(),
                     to: to.clone(),
                     backsight: *backsight,
+                });
+            }
+            if let Decision::Unleg { shots, station, .. } = d {
+                status(Status::Unleg {
+                    shots: shots.clone(),
+                    station: station.clone(),
                 });
             }
         }
@@ -465,6 +537,7 @@ pub fn run_device_with_commands(
         azimuth_deg: r.azimuth_deg,
         inclination_deg: r.inclination_deg,
         scan: r.scan_run.is_some(),
+        at_s: None,
     }));
     let mut link = Link::new(model, LinkConfig::for_model(model));
     if let Some(d) = dedupe {
@@ -482,6 +555,8 @@ pub fn run_device_with_commands(
         summary: RunSummary::default(),
         detector,
         arrivals: std::collections::VecDeque::new(),
+        clock: Instant::now(),
+        recognised: None,
         proposed_scan: false,
         scan: None,
         scan_checked: Instant::now() - Duration::from_secs(10),
@@ -575,15 +650,26 @@ fn drop_commands(run: &Run<'_>, status: &mut impl FnMut(Status)) {
     }
 }
 
-/// Sends the surveyor's commands to the device.
-fn send_commands(run: &Run<'_>, link: &mut Link, now: Instant, status: &mut impl FnMut(Status)) {
+/// Sends the surveyor's commands to the device (and carries out those for
+/// leg detection).
+fn send_commands(
+    run: &mut Run<'_>,
+    link: &mut Link,
+    now: Instant,
+    status: &mut impl FnMut(Status),
+) {
     use distox_protocol::command::Command;
     let Some(rx) = &run.commands else { return };
-    while let Ok(c) = rx.try_recv() {
+    let cmds: Vec<DeviceCommand> = rx.try_iter().collect();
+    for c in cmds {
         let cmd = match c {
             DeviceCommand::LaserOn => Command::LaserOn,
             DeviceCommand::LaserOff => Command::LaserOff,
             DeviceCommand::TakeShot => Command::TriggerMeasurement,
+            DeviceCommand::NotAScan => {
+                run.not_a_scan(status);
+                continue;
+            }
         };
         if let Err(e) = link.send_command(now, cmd) {
             status(Status::Warning(format!("{c}: {e}")));
@@ -645,7 +731,7 @@ fn connected(
             }
             other => {
                 if let (true, Some(op)) = (messages, other.gatt()) {
-                    let bytes = distox_sim::transport::frame_message(&op.encode());
+                    let bytes = framed(&op.encode())?;
                     t.write(&bytes).map_err(|e| Dropped::Link(e.to_string()))?;
                     run.journal(false, &bytes, None);
                 }
@@ -673,7 +759,7 @@ fn connected(
             run.journal(true, &buf[..n], None);
             if messages {
                 pending.extend_from_slice(&buf[..n]);
-                for m in distox_sim::transport::take_messages(&mut pending) {
+                for m in distox_protocol::framing::take_messages(&mut pending) {
                     link.handle_notification(now, &m);
                 }
             } else {
@@ -687,7 +773,7 @@ fn connected(
         }
         while let Some(tx) = link.poll_transmit() {
             let bytes = if messages {
-                distox_sim::transport::frame_message(&tx.bytes)
+                framed(&tx.bytes)?
             } else {
                 tx.bytes
             };
@@ -740,7 +826,7 @@ fn connected_bric(
         bric_last_stored: last_time,
     };
     let gatt = |run: &mut Run<'_>, t: &mut Box<dyn Transport>, op: GattOp| {
-        let bytes = distox_sim::transport::frame_message(&op.encode());
+        let bytes = framed(&op.encode())?;
         run.journal(false, &bytes, None);
         t.write(&bytes).map_err(|e| Dropped::Link(e.to_string()))
     };
@@ -760,7 +846,7 @@ fn connected_bric(
             last_rx = Instant::now();
             run.journal(true, &buf[..n], None);
             pending.extend_from_slice(&buf[..n]);
-            for m in distox_sim::transport::take_messages(&mut pending) {
+            for m in distox_protocol::framing::take_messages(&mut pending) {
                 let record = match m.first() {
                     Some(1) => BricRecord::Primary,
                     Some(2) => BricRecord::Metadata,
@@ -784,10 +870,15 @@ fn connected_bric(
             decoder.flush();
         }
         if let Some(rx) = &run.commands {
-            while let Ok(c) = rx.try_recv() {
-                status(Status::Warning(format!(
-                    "{c}: the BRIC takes no commands from the host"
-                )));
+            let cmds: Vec<DeviceCommand> = rx.try_iter().collect();
+            for c in cmds {
+                if c == DeviceCommand::NotAScan {
+                    run.not_a_scan(status);
+                } else {
+                    status(Status::Warning(format!(
+                        "{c}: the BRIC takes no commands from the host"
+                    )));
+                }
             }
         }
         while let Some(e) = decoder.poll_event() {
@@ -953,8 +1044,32 @@ fn store_decision(
                 current,
             })?;
         }
+        Decision::Unleg {
+            shots,
+            station,
+            current,
+        } => {
+            let (station, current) = (s.station(trip, &station)?, s.station(trip, &current)?);
+            s.edit(&Edit::UnmakeLeg {
+                trip,
+                shots: shots.into_iter().map(crate::store::ShotRowId).collect(),
+                station,
+                current,
+            })?;
+        }
     }
     Ok(())
+}
+
+/// A message framed for a message stream (BLE over TCP); one too long to
+/// frame drops the link rather than go out cut short.
+fn framed(msg: &[u8]) -> Result<Vec<u8>, Dropped> {
+    distox_protocol::framing::frame_message(msg).ok_or_else(|| {
+        Dropped::Link(format!(
+            "a message of {} bytes is too long to frame (at most 255)",
+            msg.len()
+        ))
+    })
 }
 
 /// A busy station log is said, and the loop goes on: what was not stored

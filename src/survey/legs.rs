@@ -10,6 +10,52 @@
 //! consecutive shots that agree. Everything else is a splay of the station
 //! the surveyor stands at.
 //!
+//! # Scans nobody opened
+//!
+//! A scan run opened by the caver or the host is known (`Reading::scan`).
+//! When no one opened one, the detector recognises a sweep from the stream
+//! itself, and a run of agreeing shots inside a sweep (the device resting on
+//! one spot of the wall) is weighed before it becomes a leg. Six signs speak
+//! for a leg, each measured against the stream's own recent past so that
+//! nothing depends on how fast the stream is played:
+//!
+//! - the direction jumps into the run (further than the sweep's recent steps
+//!   make likely: more than `max(40°, 3 × their median)`),
+//! - the direction jumps out of it, to the next shot,
+//! - a pause before the run (at least 3 × the median of the last 8
+//!   intervals between shots, and 1.5 × the longest of the last 32; a long one,
+//!   6 × the median and 3 × the longest, counts twice),
+//! - a pause after it (the team walks to the new station; counted the
+//!   same way),
+//! - the run's own shots come at the pace of button presses (each interval
+//!   at least 1.6 × the median and the longest), not at the
+//!   scan's cadence,
+//! - the next 8 shots were taken from where the leg leads (their ends come
+//!   clearly closer to the walls the shots before the run reached when put
+//!   at the new station: under `SplayPolicy::AtTo` the run's own vector,
+//!   under `AtFrom` the last leg's), counted twice.
+//!
+//! A stream whose median interval is under 15 ms (a replay faster than the
+//! link carries it: every shot waits for the ack of the one before, and
+//! arrives at the logger's pace) gives no signs of time, and the directions
+//! and the walls decide; measured against the longest recent interval as
+//! well, the stalls of a loaded machine give none either.
+//!
+//! Inside a sweep (the median of the last 8 steps between consecutive
+//! directions at most 20°), three signs make a leg. The decision is
+//! made at the run's last shot from the signs known then, and revised when
+//! the next shot and the eighth after it have come: a leg becomes a
+//! [`Decision::Unleg`], a rest becomes a [`Decision::Leg`]. A run that
+//! looked like the sweep in every way and is followed by a pause waits for
+//! the shots after the pause: when they are a run at the pace of button
+//! presses, the sweep rested before the caver aimed and shot a leg, and
+//! the first run is no leg. Legs are forgotten from the sweep's memory, so
+//! that legs shot one after another do not look like a sweep. The caver can
+//! say the recognised scan is none ([`LegDetector::not_a_scan`]). Outside a sweep
+//! (a survey shot by hand) the run is a leg at once, as it always was,
+//! unless the next four shots carry on a sweep from it, and the run came at
+//! their pace: then it was the start of a scan, and the leg is undone.
+//!
 //! The detector is sans-I/O: readings go in, decisions come out; the caller
 //! stores them (as reversible edits) and can overrule any of them.
 
@@ -68,6 +114,10 @@ pub struct Reading {
     pub inclination_deg: f64,
     /// Taken in a scan run: never part of a leg.
     pub scan: bool,
+    /// When it arrived, in seconds on any steady clock (`None`: unknown).
+    /// Only differences between shots are used, each measured against the
+    /// stream's recent median, so a replay at any speed reads the same.
+    pub at_s: Option<f64>,
 }
 
 /// An averaged leg reading.
@@ -106,6 +156,17 @@ pub enum Decision {
         /// The station the surveyor now stands at.
         current: String,
     },
+    /// A leg decided earlier was a resting sweep of a scan after all (what
+    /// followed showed it): its shots are splays of `station` again, and the
+    /// surveyor stands at `current`. Undoes that `Leg` decision.
+    Unleg {
+        /// The shots of the leg.
+        shots: Vec<i64>,
+        /// Where they are splays now.
+        station: String,
+        /// The station the surveyor stands at.
+        current: String,
+    },
 }
 
 /// Names new stations: `prefix` followed by a number counting up.
@@ -127,6 +188,135 @@ impl Naming {
     }
 }
 
+/// A sweep: the median of this many recent steps...
+const SWEEP_STEPS: usize = 8;
+/// ... is at most this (degrees).
+const SWEEP_MEDIAN_DEG: f64 = 20.0;
+/// Steps of a sweep carried on after a run, outside a sweep: at most this.
+const CARRY_ON_DEG: f64 = 30.0;
+/// Shots after a run outside a sweep that tell whether a sweep carries on.
+const CARRY_ON_SHOTS: usize = 4;
+/// Intervals whose median is the stream's cadence.
+const CADENCE_INTERVALS: usize = 8;
+/// The shortest cadence whose intervals tell anything: the link carries one
+/// packet per ack, each committed before it is acked, a few milliseconds
+/// each, so a stream faster than this (a replay at hundreds of times the
+/// surveyor's speed) arrives at the logger's pace, not the surveyor's.
+const RESOLVED_CADENCE_S: f64 = 0.015;
+/// Intervals whose longest a pause must stand out from.
+const LONGEST_INTERVALS: usize = 32;
+/// A pause: at least this many times the cadence.
+const PAUSE_RATIO: f64 = 3.0;
+/// A long pause (the team walked): at least this many times the cadence,
+/// and it counts as two signs.
+const LONG_PAUSE_RATIO: f64 = 6.0;
+/// Button presses: each interval at least this many times the cadence.
+const PRESS_RATIO: f64 = 1.6;
+/// Shots after a run that tell where they were taken from.
+const WHERE_SHOTS: usize = 8;
+/// Splay ends before a run kept to compare with.
+const ENDS_KEPT: usize = 400;
+/// Signs a leg inside a sweep needs.
+const SIGNS_FOR_A_LEG: u32 = 3;
+
+/// A shot as the recogniser remembers it.
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    id: i64,
+    dir: [f64; 3],
+    at_s: Option<f64>,
+    /// Shots were forgotten just before it (a leg): no step or interval
+    /// to the one before.
+    gap_before: bool,
+}
+
+fn direction(r: &Reading) -> [f64; 3] {
+    let (a, i) = (r.azimuth_deg.to_radians(), r.inclination_deg.to_radians());
+    [i.cos() * a.sin(), i.cos() * a.cos(), i.sin()]
+}
+
+/// The angle between two unit directions, in degrees.
+fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    d.clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    })
+}
+
+/// What the stream looked like just before a run of agreeing shots.
+#[derive(Debug, Clone, Copy)]
+struct Context {
+    /// The shots before were a sweep.
+    sweep: bool,
+    /// A step further than this is a jump.
+    jump_deg: f64,
+    /// The recent median interval, seconds.
+    cadence_s: Option<f64>,
+    /// The longest recent interval, seconds: a pause must stand out from
+    /// it too, so that a stream whose timing is noise (a replay faster than
+    /// the link carries it) gives no signs of time.
+    longest_s: Option<f64>,
+}
+
+impl Context {
+    /// The shortest pause, long pause and press interval that count.
+    fn pause_s(&self) -> Option<f64> {
+        Some((PAUSE_RATIO * self.cadence_s?).max(1.5 * self.longest_s?))
+    }
+    fn long_pause_s(&self) -> Option<f64> {
+        Some((LONG_PAUSE_RATIO * self.cadence_s?).max(3.0 * self.longest_s?))
+    }
+    fn press_s(&self) -> Option<f64> {
+        Some((PRESS_RATIO * self.cadence_s?).max(self.longest_s?))
+    }
+}
+
+/// The detector's station state, kept to revise a decision.
+#[derive(Debug, Clone)]
+struct Standing {
+    standing: String,
+    next_from: String,
+    last_leg: Option<(String, String, LegReading)>,
+    naming_next: u64,
+    /// Shots after this one were taken where the surveyor stands.
+    since_id: i64,
+}
+
+/// A run of agreeing shots whose fate waits on the shots after it.
+#[derive(Debug, Clone)]
+struct Pending {
+    run: Vec<Reading>,
+    context: Context,
+    /// Signs known at the run's last shot.
+    signs: u32,
+    /// Whether it is a leg now.
+    leg: bool,
+    /// The station state before it.
+    before: Standing,
+    /// Shots after it so far.
+    after: Vec<Reading>,
+    /// Signs once the next shot came.
+    base: u32,
+    /// Waiting for the shots after a pause to tell (see `follow_up`).
+    waits_for_presses: bool,
+    /// Where the shots before it ended, from where they were taken.
+    ends: Vec<[f64; 3]>,
+    /// Where the surveyor stands after the leg, if it is one, from where
+    /// the shots before it were taken.
+    shift: Option<[f64; 3]>,
+}
+
 /// The incremental detector.
 #[derive(Debug, Clone)]
 pub struct LegDetector {
@@ -138,7 +328,25 @@ pub struct LegDetector {
     next_from: String,
     window: VecDeque<Reading>,
     last_leg: Option<(String, String, LegReading)>,
+    /// Recent shots (not those of known scan runs), newest last.
+    recent: VecDeque<Seen>,
+    pending: Option<Pending>,
+    /// The first shot of the sweep the stream is in now, if it is in one.
+    sweep_from: Option<i64>,
+    /// The next shot remembered follows forgotten ones.
+    gap_next: bool,
+    /// Ends of recent shots (not of known scan runs), by shot id.
+    ends: VecDeque<(i64, [f64; 3])>,
+    /// Shots after this one were taken where the surveyor stands.
+    since_id: i64,
+    /// The last run decided a resting sweep, with the shots since.
+    last_rest: Option<Pending>,
+    /// The surveyor said the sweep the stream is in is no scan.
+    not_a_scan: bool,
 }
+
+/// Shots after the last rest kept for the surveyor's "a leg after all".
+const REST_KEPT_AFTER: usize = 2000;
 
 /// Circular mean of angles in degrees, in [0, 360).
 pub fn mean_azimuth_deg(angles: &[f64]) -> f64 {
@@ -188,6 +396,68 @@ pub fn is_backsight(rules: &LegRules, a: &LegReading, b: &LegReading) -> bool {
             <= rules.backsight_angle_deg
 }
 
+fn leg_vector(l: &LegReading) -> [f64; 3] {
+    end_point(&Reading {
+        id: 0,
+        distance_m: l.distance_m,
+        azimuth_deg: l.azimuth_deg,
+        inclination_deg: l.inclination_deg,
+        scan: false,
+        at_s: None,
+    })
+}
+
+fn end_point(r: &Reading) -> [f64; 3] {
+    let d = direction(r);
+    [
+        d[0] * r.distance_m,
+        d[1] * r.distance_m,
+        d[2] * r.distance_m,
+    ]
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Whether the shots after a run were taken from where the surveyor would
+/// stand after it as a leg (`shift` from the station of the shots before),
+/// by how close their ends come to the walls the shots before reached: two
+/// signs for "moved" when they come clearly closer from there, none
+/// otherwise or when it is not known. A resting sweep goes on over the walls it was sweeping;
+/// after a leg the walls are seen from the new station.
+fn where_taken(before: &[[f64; 3]], after: &[[f64; 3]], shift: Option<[f64; 3]>) -> i64 {
+    let Some(shift) = shift else { return 0 };
+    if before.len() < 10 || after.len() < 4 {
+        return 0;
+    }
+    let near = |p: [f64; 3]| before.iter().map(|b| dist(p, *b)).fold(f64::MAX, f64::min);
+    let mut same: Vec<f64> = after.iter().map(|a| near(*a)).collect();
+    let mut moved: Vec<f64> = after
+        .iter()
+        .map(|a| near([a[0] + shift[0], a[1] + shift[1], a[2] + shift[2]]))
+        .collect();
+    let (Some(same), Some(moved)) = (median(&mut same), median(&mut moved)) else {
+        return 0;
+    };
+    // Only ever for a leg: with the splays given to the wrong station
+    // (`--splays-at`), "where they were taken" would speak against legs.
+    if moved < 0.6 * same { 2 } else { 0 }
+}
+
+fn interval(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    Some(b? - a?)
+}
+
+/// The signs a gap between shots gives: a pause one, a long pause two.
+fn pause_signs(gap: Option<f64>, c: &Context) -> u32 {
+    match (gap, c.pause_s(), c.long_pause_s()) {
+        (Some(g), _, Some(l)) if g >= l => 2,
+        (Some(g), Some(p), _) if g >= p => 1,
+        _ => 0,
+    }
+}
+
 impl LegDetector {
     /// A detector standing at `start` (e.g. "0"), naming new stations with
     /// `naming`.
@@ -199,6 +469,14 @@ impl LegDetector {
             next_from: start.to_string(),
             window: VecDeque::new(),
             last_leg: None,
+            recent: VecDeque::new(),
+            pending: None,
+            sweep_from: None,
+            gap_next: false,
+            ends: VecDeque::new(),
+            since_id: i64::MIN,
+            last_rest: None,
+            not_a_scan: false,
         }
     }
 
@@ -207,11 +485,41 @@ impl LegDetector {
         &self.standing
     }
 
+    /// The first shot of the scan the detector recognises the stream to be
+    /// in now (a sweep no one opened as a scan run), if it is in one.
+    pub fn recognised_scan(&self) -> Option<i64> {
+        self.sweep_from
+    }
+
+    /// The surveyor says the scan the detector recognises is none: its last
+    /// resting run is a leg after all (the shots since are placed again),
+    /// and until the stream leaves this sweep, runs of agreeing shots are
+    /// legs as in a survey shot by hand.
+    pub fn not_a_scan(&mut self) -> Vec<Decision> {
+        self.not_a_scan = self.sweep_from.is_some();
+        let rest = match self.pending.take() {
+            Some(p) if !p.leg => Some(p),
+            other => {
+                self.pending = other;
+                self.last_rest.take()
+            }
+        };
+        let Some(mut p) = rest else {
+            return Vec::new();
+        };
+        self.pending = None;
+        self.last_rest = None;
+        self.revise_placing(&mut p, true, 0)
+    }
+
     /// The surveyor says where they stand (and where the next leg starts).
+    /// A decision still waiting on the shots to come stands as it is.
     pub fn set_current_station(&mut self, station: &str) {
         self.standing = station.to_string();
         self.next_from = station.to_string();
         self.window.clear();
+        self.pending = None;
+        self.last_rest = None;
     }
 
     /// Refills the window with shots already placed (after a restart), so a
@@ -229,16 +537,324 @@ impl LegDetector {
         }
     }
 
+    fn save(&self) -> Standing {
+        Standing {
+            standing: self.standing.clone(),
+            next_from: self.next_from.clone(),
+            last_leg: self.last_leg.clone(),
+            naming_next: self.naming.next,
+            since_id: self.since_id,
+        }
+    }
+
+    fn restore(&mut self, s: &Standing) {
+        self.standing = s.standing.clone();
+        self.next_from = s.next_from.clone();
+        self.last_leg = s.last_leg.clone();
+        self.naming.next = s.naming_next;
+        self.since_id = s.since_id;
+    }
+
+    /// The steps between consecutive directions of the last `n + 1`
+    /// remembered shots before `skip_last` of them.
+    fn steps(&self, skip_last: usize, n: usize) -> Vec<f64> {
+        let end = self.recent.len().saturating_sub(skip_last);
+        let start = end.saturating_sub(n + 1);
+        let v: Vec<&Seen> = self.recent.range(start..end).collect();
+        v.windows(2)
+            .filter(|w| !w[1].gap_before)
+            .map(|w| angle_deg(w[0].dir, w[1].dir))
+            .collect()
+    }
+
+    fn intervals(&self, skip_last: usize, n: usize) -> Vec<f64> {
+        let end = self.recent.len().saturating_sub(skip_last);
+        let start = end.saturating_sub(n + 1);
+        let v: Vec<&Seen> = self.recent.range(start..end).collect();
+        v.windows(2)
+            .filter(|w| !w[1].gap_before)
+            .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+            .collect()
+    }
+
+    /// The stream before the last `skip_last` remembered shots.
+    fn context(&self, skip_last: usize) -> Context {
+        let mut steps = self.steps(skip_last, SWEEP_STEPS);
+        let m = if steps.len() >= SWEEP_STEPS - 2 {
+            median(&mut steps)
+        } else {
+            None
+        };
+        let mut iv = self.intervals(skip_last, CADENCE_INTERVALS);
+        let longest = self
+            .intervals(skip_last, LONGEST_INTERVALS)
+            .into_iter()
+            .reduce(f64::max);
+        let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
+        Context {
+            sweep: m.is_some_and(|m| m <= SWEEP_MEDIAN_DEG),
+            jump_deg: m.map_or(40.0, |m| (3.0 * m).max(40.0)),
+            cadence_s: cadence,
+            longest_s: longest,
+        }
+    }
+
+    fn make_leg(&mut self, run: &[Reading]) -> Decision {
+        // A leg's shots are no part of a sweep: forget them, so that legs
+        // shot one after another do not look like a resting sweep.
+        let before = self.recent.len();
+        self.recent.retain(|s| !run.iter().any(|r| r.id == s.id));
+        self.ends.retain(|(id, _)| !run.iter().any(|r| r.id == *id));
+        self.since_id = run.iter().map(|r| r.id).max().unwrap_or(self.since_id);
+        if self
+            .last_rest
+            .as_ref()
+            .is_some_and(|p| p.run.iter().all(|s| run.iter().all(|r| r.id != s.id)))
+        {
+            self.last_rest = None;
+        }
+        if let Some(i) = run.iter().map(|r| r.id).max() {
+            // The first shot remembered after the leg, if any, else the next.
+            match self.recent.iter_mut().find(|s| s.id > i) {
+                Some(s) => s.gap_before = true,
+                None => self.gap_next = before != self.recent.len(),
+            }
+        }
+        let reading = average(run);
+        let shots: Vec<i64> = run.iter().map(|s| s.id).collect();
+        if let Some((from, to, prev)) = &self.last_leg
+            && is_backsight(&self.rules, prev, &reading)
+        {
+            // Shot back along the last leg, from its far end: the surveyor
+            // stands there now, and the next leg starts there.
+            let (from, to) = (to.clone(), from.clone());
+            self.standing = from.clone();
+            self.next_from = from.clone();
+            return Decision::Leg {
+                shots,
+                from,
+                to,
+                backsight: true,
+                reading,
+                current: self.standing.clone(),
+            };
+        }
+        let from = self.next_from.clone();
+        let to = self.naming.fresh();
+        match self.rules.splays {
+            SplayPolicy::AtFrom => self.standing = from.clone(),
+            SplayPolicy::AtTo => self.standing = to.clone(),
+        }
+        self.next_from = to.clone();
+        self.last_leg = Some((from.clone(), to.clone(), reading));
+        Decision::Leg {
+            shots,
+            from,
+            to,
+            backsight: false,
+            reading,
+            current: self.standing.clone(),
+        }
+    }
+
+    /// Makes the pending run a leg or not, and places the shots taken
+    /// since it where the surveyor stands then (all but the newest, which
+    /// `push` places).
+    fn revise(&mut self, p: &mut Pending, leg: bool) -> Vec<Decision> {
+        self.revise_placing(p, leg, 1)
+    }
+
+    /// [`revise`](Self::revise), leaving the last `unplaced` shots after
+    /// the run for the caller to place.
+    fn revise_placing(&mut self, p: &mut Pending, leg: bool, unplaced: usize) -> Vec<Decision> {
+        let mut out = Vec::new();
+        if leg == p.leg {
+            return out;
+        }
+        p.leg = leg;
+        self.restore(&p.before);
+        if leg {
+            out.push(self.make_leg(&p.run));
+        } else {
+            out.push(Decision::Unleg {
+                shots: p.run.iter().map(|s| s.id).collect(),
+                station: self.standing.clone(),
+                current: self.standing.clone(),
+            });
+        }
+        for s in &p.after[..p.after.len().saturating_sub(unplaced)] {
+            out.push(Decision::Splay {
+                shot: s.id,
+                station: self.standing.clone(),
+            });
+        }
+        out
+    }
+
+    /// Weighs the pending run against the shot that just came (`r`, not
+    /// yet remembered); returns the revisions.
+    fn follow_up(&mut self, r: &Reading) -> Vec<Decision> {
+        let Some(mut p) = self.pending.take() else {
+            return Vec::new();
+        };
+        let last = *p.run.last().expect("a run has shots");
+        let prev = p.after.last().copied().unwrap_or(last);
+        p.after.push(*r);
+        let k = p.after.len();
+        let n = p.run.len();
+        if p.context.sweep {
+            let mut out = Vec::new();
+            if k == 1 {
+                // The next shot tells the jump and the pause after the run.
+                let step = angle_deg(direction(&prev), direction(r));
+                let pause = pause_signs(interval(prev.at_s, r.at_s), &p.context);
+                let signs = p.signs + u32::from(step > p.context.jump_deg) + pause;
+                p.waits_for_presses = signs >= SIGNS_FOR_A_LEG && p.signs == 0;
+                p.base = signs;
+                if !p.waits_for_presses {
+                    out = self.revise(&mut p, signs >= SIGNS_FOR_A_LEG);
+                }
+            }
+            if p.waits_for_presses && k == 1 + n {
+                // The run looked like the sweep in every way: if the shots
+                // after the pause are a run at the pace of button presses,
+                // the sweep rested, then the caver aimed and shot a leg.
+                p.waits_for_presses = false;
+                let next = &p.after[..n];
+                let pressed = p.context.press_s().is_some_and(|c| {
+                    next.windows(2)
+                        .all(|w| interval(w[0].at_s, w[1].at_s).is_some_and(|g| g >= c))
+                });
+                if agree(&self.rules, next) && pressed {
+                    p.base = 0;
+                }
+                let leg = p.base >= SIGNS_FOR_A_LEG;
+                out = self.revise(&mut p, leg);
+            }
+            if k == WHERE_SHOTS {
+                // Where the shots after it were taken from.
+                let after: Vec<[f64; 3]> = p.after.iter().map(end_point).collect();
+                let geo = where_taken(&p.ends, &after, p.shift);
+                let signs = p.base as i64 + geo;
+                let leg = signs >= SIGNS_FOR_A_LEG as i64;
+                let mut rev = self.revise(&mut p, leg);
+                out.append(&mut rev);
+                if !leg {
+                    // Kept, for the surveyor to say it was a leg after all.
+                    self.last_rest = Some(p);
+                }
+                return out;
+            }
+            self.pending = Some(p);
+            return out;
+        }
+        let step = angle_deg(direction(&prev), direction(r));
+        let paused = pause_signs(interval(prev.at_s, r.at_s), &p.context) > 0;
+        let should_be_leg = if step > CARRY_ON_DEG || paused {
+            // Outside a sweep: no sweep carries on from it, a leg it stays.
+            Some(true)
+        } else if k >= CARRY_ON_SHOTS {
+            // A sweep carries on from it: the start of a scan, if the run
+            // came at the pace of what follows (not slower, as presses
+            // come, nor in a burst, as shots queued in the device do).
+            let mut iv: Vec<f64> = std::iter::once(last)
+                .chain(p.after.iter().copied())
+                .collect::<Vec<_>>()
+                .windows(2)
+                .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+                .collect();
+            // (When the times say nothing, the directions decide.)
+            let at_pace = match median(&mut iv) {
+                Some(c) if c >= RESOLVED_CADENCE_S => p.run.windows(2).all(|w| {
+                    interval(w[0].at_s, w[1].at_s).is_some_and(|g| (0.5 * c..=1.5 * c).contains(&g))
+                }),
+                _ => true,
+            };
+            // ... and the sweep steps off the run as it steps on: the first
+            // step no wider than twice its next ones (a leg is followed by
+            // a sweep that starts elsewhere; when the times say nothing,
+            // as for shots queued before the logger connected, this tells).
+            let mut steps: Vec<f64> = p
+                .after
+                .windows(2)
+                .map(|w| angle_deg(direction(&w[0]), direction(&w[1])))
+                .collect();
+            let first = angle_deg(direction(&last), direction(&p.after[0]));
+            let carries_on = median(&mut steps).is_some_and(|m| first <= (2.0 * m).max(5.0));
+            Some(!(at_pace && carries_on))
+        } else {
+            None
+        };
+        let Some(leg) = should_be_leg else {
+            self.pending = Some(p);
+            return Vec::new();
+        };
+        self.revise(&mut p, leg)
+    }
+
+    fn remember(&mut self, r: &Reading) {
+        self.recent.push_back(Seen {
+            id: r.id,
+            dir: direction(r),
+            at_s: r.at_s,
+            gap_before: std::mem::take(&mut self.gap_next),
+        });
+        self.ends.push_back((r.id, end_point(r)));
+        while self.ends.len() > ENDS_KEPT {
+            self.ends.pop_front();
+        }
+        while self.recent.len() > LONGEST_INTERVALS + 8 {
+            self.recent.pop_front();
+        }
+        // Shown as a scan from when the stream becomes a sweep until its
+        // steps are plainly not one (twice the sweep's median), so that one
+        // wide step does not end it.
+        let mut steps = self.steps(0, SWEEP_STEPS);
+        let m = if steps.len() >= SWEEP_STEPS - 2 {
+            median(&mut steps)
+        } else {
+            None
+        };
+        match (self.sweep_from, m) {
+            (None, Some(m)) if m <= SWEEP_MEDIAN_DEG => {
+                let back = self.recent.len().saturating_sub(SWEEP_STEPS + 1);
+                self.sweep_from = self.recent.get(back).map(|s| s.id);
+            }
+            (Some(_), Some(m)) if m > 2.0 * SWEEP_MEDIAN_DEG => {
+                self.sweep_from = None;
+                self.not_a_scan = false;
+            }
+            (Some(_), None) => {
+                self.sweep_from = None;
+                self.not_a_scan = false;
+            }
+            _ => {}
+        }
+    }
+
     /// A new shot.
     pub fn push(&mut self, r: Reading) -> Vec<Decision> {
+        // Revisions first (they move the station), then the new shot's
+        // own placement, listed first.
+        let revisions = self.follow_up(&r);
+        if let Some(p) = &mut self.last_rest
+            && p.after.last().is_none_or(|s| s.id != r.id)
+        {
+            p.after.push(r);
+            if p.after.len() > REST_KEPT_AFTER {
+                self.last_rest = None;
+            }
+        }
         let mut out = vec![Decision::Splay {
             shot: r.id,
             station: self.standing.clone(),
         }];
+        out.extend(revisions);
         if r.scan {
             self.window.clear();
             return out;
         }
+        self.remember(&r);
         self.window.push_back(r);
         while self.window.len() > self.rules.shots {
             self.window.pop_front();
@@ -251,41 +867,69 @@ impl LegDetector {
             return out;
         }
         self.window.clear();
+        // The stream before the run, and the signs known now.
+        let n = run.len();
+        let mut context = self.context(n);
+        if self.not_a_scan {
+            context.sweep = false;
+        }
+        let before_run = self
+            .recent
+            .len()
+            .checked_sub(n + 1)
+            .and_then(|i| self.recent.get(i))
+            .copied();
+        let mut signs = 0;
+        if let Some(b) = before_run {
+            signs += u32::from(angle_deg(b.dir, direction(&run[0])) > context.jump_deg);
+            signs += pause_signs(interval(b.at_s, run[0].at_s), &context);
+        }
+        if let Some(c) = context.press_s() {
+            let presses: Vec<f64> = run
+                .windows(2)
+                .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+                .collect();
+            signs += u32::from(presses.len() == n - 1 && presses.iter().all(|g| *g >= c));
+        }
+        let leg = !context.sweep || signs >= SIGNS_FOR_A_LEG;
+        let before = self.save();
+        if leg {
+            let d = self.make_leg(&run);
+            out.push(d);
+        }
+        // The walls the shots before it reached, from where they were
+        // taken, and where the surveyor stands after it as a leg.
+        let since = before.since_id;
+        let ends: Vec<[f64; 3]> = self
+            .ends
+            .iter()
+            .filter(|(id, _)| *id > since && !run.iter().any(|r| r.id == *id))
+            .map(|(_, e)| *e)
+            .collect();
         let reading = average(&run);
-        let shots: Vec<i64> = run.iter().map(|s| s.id).collect();
-        if let Some((from, to, prev)) = &self.last_leg
-            && is_backsight(&self.rules, prev, &reading)
-        {
-            // Shot back along the last leg, from its far end: the surveyor
-            // stands there now, and the next leg starts there.
-            let (from, to) = (to.clone(), from.clone());
-            self.standing = from.clone();
-            self.next_from = from.clone();
-            out.push(Decision::Leg {
-                shots,
-                from,
-                to,
-                backsight: true,
-                reading,
-                current: self.standing.clone(),
-            });
-            return out;
-        }
-        let from = self.next_from.clone();
-        let to = self.naming.fresh();
-        match self.rules.splays {
-            SplayPolicy::AtFrom => self.standing = from.clone(),
-            SplayPolicy::AtTo => self.standing = to.clone(),
-        }
-        self.next_from = to.clone();
-        self.last_leg = Some((from.clone(), to.clone(), reading));
-        out.push(Decision::Leg {
-            shots,
-            from,
-            to,
-            backsight: false,
-            reading,
-            current: self.standing.clone(),
+        let backsight = before
+            .last_leg
+            .as_ref()
+            .is_some_and(|(_, _, prev)| is_backsight(&self.rules, prev, &reading));
+        let shift = match (backsight, self.rules.splays, &before.last_leg) {
+            (true, _, _) => None,
+            (false, SplayPolicy::AtTo, _) => Some(leg_vector(&reading)),
+            // Splays after a leg are its from-station's: those before it
+            // were taken where the last leg started.
+            (false, SplayPolicy::AtFrom, Some((_, _, prev))) => Some(leg_vector(prev)),
+            (false, SplayPolicy::AtFrom, None) => None,
+        };
+        self.pending = Some(Pending {
+            run,
+            context,
+            signs,
+            leg,
+            before,
+            after: Vec::new(),
+            base: signs,
+            waits_for_presses: false,
+            ends,
+            shift,
         });
         out
     }
@@ -313,6 +957,7 @@ mod tests {
             azimuth_deg: az,
             inclination_deg: inc,
             scan: false,
+            at_s: None,
         }
     }
 
@@ -456,5 +1101,132 @@ mod tests {
             }
             assert_eq!(found, 1, "{n}-shot legs");
         }
+    }
+
+    fn timed(id: i64, d: f64, az: f64, inc: f64, at: f64) -> Reading {
+        Reading {
+            at_s: Some(at),
+            ..r(id, d, az, inc)
+        }
+    }
+
+    /// A sweep at 1.5 s a shot, 3° a step over a wall 2 to 3 m away, with a
+    /// rest of three shots at shot 20 (20 to 22 agree); then (if `leg`) a leg shot with button presses and a walk.
+    fn sweep_with_rest(leg: bool) -> Vec<Reading> {
+        let mut v = Vec::new();
+        let mut t = 0.0;
+        let mut az = 10.0;
+        for i in 0..40 {
+            t += 1.5;
+            if !(21..=22).contains(&i) {
+                az += 3.0;
+            }
+            v.push(timed(i, 2.0 + (i / 4) as f64 * 0.1, az, 5.0, t));
+        }
+        if leg {
+            t += 9.0;
+            for k in 0..3 {
+                t += if k == 0 { 0.0 } else { 4.0 };
+                v.push(timed(40 + k, 6.0, 250.0, -10.0, t));
+            }
+            t += 60.0;
+            for i in 43..60 {
+                t += 1.5;
+                v.push(timed(i, 3.0, 100.0 + i as f64 * 3.0, 20.0, t));
+            }
+        }
+        v
+    }
+
+    fn legs_after_all(d: &mut LegDetector, shots: Vec<Reading>) -> Vec<Vec<i64>> {
+        let mut made: Vec<Vec<i64>> = Vec::new();
+        for s in shots {
+            for dec in d.push(s) {
+                match dec {
+                    Decision::Leg { shots, .. } => made.push(shots),
+                    Decision::Unleg { shots, .. } => made.retain(|m| *m != shots),
+                    Decision::Splay { .. } => {}
+                }
+            }
+        }
+        made
+    }
+
+    #[test]
+    fn a_rest_in_a_sweep_makes_no_leg_and_a_leg_between_scans_does() {
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        assert!(legs_after_all(&mut d, sweep_with_rest(false)).is_empty());
+        assert_eq!(d.recognised_scan(), Some(0), "the sweep is recognised");
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        assert_eq!(
+            legs_after_all(&mut d, sweep_with_rest(true)),
+            vec![vec![40, 41, 42]]
+        );
+        // Without the scan recognition (no sweep before it), the rest is
+        // a leg: the test above can fail.
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        let rest: Vec<Reading> = sweep_with_rest(false)[20..23]
+            .iter()
+            .map(|s| Reading { at_s: None, ..*s })
+            .collect();
+        assert_eq!(legs_after_all(&mut d, rest), vec![vec![20, 21, 22]]);
+    }
+
+    #[test]
+    fn the_surveyor_says_the_last_rest_was_a_leg_after_all() {
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        assert!(legs_after_all(&mut d, sweep_with_rest(false)).is_empty());
+        let out = d.not_a_scan();
+        let Decision::Leg {
+            shots, from, to, ..
+        } = &out[0]
+        else {
+            panic!("{out:?}")
+        };
+        assert_eq!(
+            (shots.clone(), from.as_str(), to.as_str()),
+            (vec![20, 21, 22], "0", "1")
+        );
+        // The 17 shots since are placed again, where the surveyor stands.
+        assert_eq!(out.len(), 1 + 17);
+        // Until the sweep ends, agreeing shots are legs again.
+        let mut more = Vec::new();
+        for i in 40..43 {
+            more.push(timed(i, 2.5, 130.0, 5.0, 61.5 + (i - 40) as f64 * 1.5));
+        }
+        assert_eq!(legs_after_all(&mut d, more), vec![vec![40, 41, 42]]);
+    }
+
+    #[test]
+    fn a_leg_that_turns_out_to_start_a_sweep_is_undone() {
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        let mut all = Vec::new();
+        for i in 0..8 {
+            let az = if i < 3 {
+                40.0 + i as f64 * 0.3
+            } else {
+                40.6 + (i - 2) as f64 * 4.0
+            };
+            all.extend(d.push(timed(i, 2.0, az, 0.0, i as f64 * 1.5)));
+        }
+        let made = all
+            .iter()
+            .filter(|d| matches!(d, Decision::Leg { .. }))
+            .count();
+        let unmade: Vec<&Decision> = all
+            .iter()
+            .filter(|d| matches!(d, Decision::Unleg { .. }))
+            .collect();
+        assert_eq!(made, 1, "decided a leg at its third shot");
+        assert_eq!(
+            unmade,
+            vec![&Decision::Unleg {
+                shots: vec![0, 1, 2],
+                station: "0".into(),
+                current: "0".into()
+            }],
+            "undone when a sweep carried on from it at the same pace"
+        );
+        assert_eq!(d.current_station(), "0");
     }
 }
