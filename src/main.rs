@@ -37,8 +37,8 @@ enum Commands {
         db: std::path::PathBuf,
         /// pmls (main.csv, 7 to 17 and more fields a line), topodroid-csv,
         /// pockettopo-txt, polygon (a .cave centreline).
-        #[arg(long, value_parser = ["pmls", "topodroid-csv", "pockettopo-txt", "polygon"])]
-        format: String,
+        #[arg(long)]
+        format: ImportFormat,
         /// Name for the trip (single-trip files; default: the file's own name).
         #[arg(long)]
         trip: Option<String>,
@@ -49,8 +49,7 @@ enum Commands {
     /// mark shots already taken as one (`mark --from ID [--to ID]`).
     Scan {
         /// start, stop or mark.
-        #[arg(value_parser = ["start", "stop", "mark"])]
-        action: String,
+        action: ScanAction,
         /// mark: the first shot of the scan (its id, as the daemon names it).
         #[arg(long, value_name = "ID")]
         from: Option<i64>,
@@ -211,8 +210,8 @@ struct LogArgs {
     leg_shots: u8,
     /// Where splays after a leg A→B belong: `from` (A: the surveyor shoots the leg
     /// first, then the hedgehog) or `to` (B: hedgehog first, then the leg onward).
-    #[arg(long, default_value = "from", value_parser = ["from", "to"])]
-    splays_at: String,
+    #[arg(long, default_value = "from")]
+    splays_at: SplaysAt,
     /// Prefix of automatic station names: `--station-prefix A` names new stations A1, A2, ….
     #[arg(long, default_value = "")]
     station_prefix: String,
@@ -297,6 +296,39 @@ struct SimArgs {
     /// Seed for the faults and the synthetic cave.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+}
+
+/// What `hedgehog import` reads.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ImportFormat {
+    /// A PMLS main.csv and its trip files.
+    Pmls,
+    /// A TopoDroid CSV export.
+    TopodroidCsv,
+    /// A PocketTopo text export.
+    PockettopoTxt,
+    /// A Polygon .cave centreline.
+    Polygon,
+}
+
+/// What `hedgehog scan` does.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ScanAction {
+    /// Open a scan run.
+    Start,
+    /// Close it.
+    Stop,
+    /// Mark shots already taken as one.
+    Mark,
+}
+
+/// Whose splays the shots after a leg are.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum SplaysAt {
+    /// The station the leg starts from.
+    From,
+    /// The station it reaches.
+    To,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -523,7 +555,7 @@ fn run() -> anyhow::Result<ExitCode> {
         } => {
             let mut store = open_log(&db)?;
             let t = pick_trip(&store, &db, trip.as_deref())?;
-            if action == "mark" {
+            if action == ScanAction::Mark {
                 let from = from.ok_or_else(|| {
                     anyhow::anyhow!("scan mark: say where the scan began: --from ID")
                 })?;
@@ -537,7 +569,7 @@ fn run() -> anyhow::Result<ExitCode> {
                     to.map_or(" on".to_string(), |t| format!(" to {t}")),
                     edit.0
                 );
-            } else if action == "start" {
+            } else if action == ScanAction::Start {
                 let ms = match drive {
                     Some(secs) if secs.is_finite() && (0.3..=60.0).contains(&secs) => {
                         Some((secs * 1000.0) as u32)
@@ -598,12 +630,11 @@ fn run() -> anyhow::Result<ExitCode> {
             path,
         } => {
             use hedgehog::import::{Format, read, store_survey};
-            let format = match format.as_str() {
-                "pmls" => Format::Pmls,
-                "topodroid-csv" => Format::TopodroidCsv,
-                "polygon" => Format::Polygon,
-                "pockettopo-txt" => Format::PockettopoTxt,
-                other => anyhow::bail!("unknown import format {other:?}"),
+            let format = match format {
+                ImportFormat::Pmls => Format::Pmls,
+                ImportFormat::TopodroidCsv => Format::TopodroidCsv,
+                ImportFormat::Polygon => Format::Polygon,
+                ImportFormat::PockettopoTxt => Format::PockettopoTxt,
             };
             // The file first: a bad one neither makes nor touches the log.
             let survey = read(format, &path)?;
@@ -800,10 +831,9 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
         model: args.model,
         legs: hedgehog::survey::legs::LegRules {
             shots: args.leg_shots as usize,
-            splays: if args.splays_at == "to" {
-                hedgehog::survey::legs::SplayPolicy::AtTo
-            } else {
-                hedgehog::survey::legs::SplayPolicy::AtFrom
+            splays: match args.splays_at {
+                SplaysAt::To => hedgehog::survey::legs::SplayPolicy::AtTo,
+                SplaysAt::From => hedgehog::survey::legs::SplayPolicy::AtFrom,
             },
             ..Default::default()
         },
