@@ -1,0 +1,220 @@
+//! What the field checks report, in words a caver understands: the
+//! [`Finding`] values, the [`CheckReport`] of a trip, the [`CheckOptions`]
+//! the checks run with, and the one place each finding's message is
+//! written.
+//!
+//! The constructors here only word a finding from what the field measured
+//! (which stations, how far, where to aim); deciding whether there is a
+//! finding at all is [`super::field::Field`]'s. No geometry, no I/O.
+
+use serde::Serialize;
+
+use super::outliers::{Inside, Spike, SpikeRules};
+
+/// Settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckOptions {
+    /// Stations with at least this many splays get a turtle.
+    pub min_splays: usize,
+    /// Directions sampled per turtle for overlap estimates.
+    pub samples: usize,
+    /// An empty cap of directions larger than this many steradians is a
+    /// hole (0.5 sr: a cone of about 23° half-angle).
+    pub hole_sr: f64,
+    /// When a splay is a spike.
+    pub spikes: SpikeRules,
+    /// A splay end counts as inside another turtle (Condition 4) when it is
+    /// deeper than this, metres...
+    pub inside_margin_m: f64,
+    /// ...and deeper than this share of its distance from that station...
+    pub inside_ratio: f64,
+    /// ...where that turtle's face is at most this many steradians (a finely
+    /// sampled wall, not a guess across a gap).
+    pub inside_face_sr: f64,
+}
+
+impl Default for CheckOptions {
+    fn default() -> Self {
+        CheckOptions {
+            min_splays: 20,
+            samples: 256,
+            hole_sr: 0.5,
+            spikes: SpikeRules::default(),
+            inside_margin_m: 0.5,
+            inside_ratio: 0.25,
+            inside_face_sr: 0.01,
+        }
+    }
+}
+
+/// Where to aim from the first station of a finding.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Aim {
+    /// Azimuth in degrees from grid north (declination already applied to
+    /// positions: subtract it to read it on the device).
+    pub azimuth_deg: f64,
+    /// Inclination in degrees.
+    pub inclination_deg: f64,
+}
+
+impl Aim {
+    /// The aim along a world direction.
+    pub fn along(d: glam::DVec3) -> Aim {
+        let h = (d.x * d.x + d.y * d.y).sqrt();
+        Aim {
+            azimuth_deg: d.x.atan2(d.y).to_degrees().rem_euclid(360.0),
+            inclination_deg: d.z.atan2(h).to_degrees(),
+        }
+    }
+}
+
+/// One finding.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Finding {
+    /// `isolated`, `split`, `reach`, `hole`, `outlier` or `sparse`.
+    pub kind: &'static str,
+    /// The stations it concerns.
+    pub stations: Vec<String>,
+    /// What to tell the surveyor.
+    pub message: String,
+    /// Where to shoot, from the first station.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub aim: Option<Aim>,
+    /// How far the turtle falls short, metres (reach).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shortfall_m: Option<f64>,
+    /// The shot concerned (outlier): its id in the trip.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shot: Option<i64>,
+    /// That shot's distance reading, metres (outlier).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distance_m: Option<f64>,
+}
+
+/// The result for a trip.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CheckReport {
+    /// The findings, alarms first.
+    pub findings: Vec<Finding>,
+    /// Stations with a turtle.
+    pub turtles: usize,
+    /// Components of the overlap graph.
+    pub overlap_components: usize,
+    /// Neighbouring turtle pairs and their shared volume, m³.
+    pub overlaps: Vec<(String, String, f64)>,
+}
+
+
+/// Station `name`'s turtle meets none of its `neighbours`' turtles.
+pub(super) fn isolated(name: &str, neighbours: &[String], aim: Option<Aim>) -> Finding {
+    Finding {
+        aim,
+        kind: "isolated",
+        stations: std::iter::once(name.to_string())
+            .chain(neighbours.iter().cloned())
+            .collect(),
+        message: format!(
+            "station {name}: its turtle does not reach the turtle of {} — shoot splays toward {}",
+            neighbours.join(", "),
+            if neighbours.len() == 1 { "it" } else { "them" }
+        ),
+        ..Finding::default()
+    }
+}
+
+/// The overlap graph falls into `parts` (two or more).
+pub(super) fn split(parts: &[Vec<String>]) -> Finding {
+    let text: Vec<String> = parts.iter().map(|p| format!("[{}]", p.join(" "))).collect();
+    Finding {
+        kind: "split",
+        stations: parts.iter().flatten().cloned().collect(),
+        message: format!(
+            "the turtles fall into {} separate pieces: {} — the model will not be one cave",
+            parts.len(),
+            text.join(" ")
+        ),
+        ..Finding::default()
+    }
+}
+
+/// Station `name`'s turtle reaches `reach` metres of the `dist` metres
+/// toward neighbour `nb`, along `aim`.
+pub(super) fn reach(name: &str, nb: &str, reach: f64, dist: f64, aim: Aim) -> Finding {
+    Finding {
+        kind: "reach",
+        stations: vec![name.to_string(), nb.to_string()],
+        message: format!(
+            "station {name}: the turtle reaches {reach:.1} m of the {dist:.1} m toward {nb}; aim at {:.0}° {:+.0}° to reach it",
+            aim.azimuth_deg, aim.inclination_deg
+        ),
+        aim: Some(aim),
+        shortfall_m: Some(dist - reach),
+        ..Finding::default()
+    }
+}
+
+/// Station `name` has no shot over `sr` steradians around `aim`.
+pub(super) fn hole(name: &str, sr: f64, aim: Aim) -> Finding {
+    Finding {
+        kind: "hole",
+        stations: vec![name.to_string()],
+        message: format!(
+            "station {name}: no shot over {sr:.2} sr ({:.0}% of the sphere) around {:.0}° {:+.0}°; aim there",
+            100.0 * sr / (4.0 * std::f64::consts::PI),
+            aim.azimuth_deg,
+            aim.inclination_deg
+        ),
+        aim: Some(aim),
+        ..Finding::default()
+    }
+}
+
+/// A spike among station `name`'s splays.
+pub(super) fn spike(name: &str, s: &Spike, aim: Option<Aim>) -> Finding {
+    let what = if s.is_long() {
+        "longer than the wall around it (a water drop?)"
+    } else {
+        "shorter than the wall around it (a rope, a person?)"
+    };
+    Finding {
+        kind: "outlier",
+        stations: vec![name.to_string()],
+        message: format!(
+            "station {name}: shot {} reads {:.2} m, {what}; the wall there is about {:.2} m",
+            s.shot.0, s.distance_m, s.expected_m
+        ),
+        aim,
+        shot: Some(s.shot.0),
+        distance_m: Some(s.distance_m),
+        ..Finding::default()
+    }
+}
+
+/// A splay of station `name` ends deep inside another station's turtle.
+pub(super) fn inside(name: &str, s: &Inside, aim: Option<Aim>) -> Finding {
+    Finding {
+        kind: "outlier",
+        stations: vec![name.to_string(), s.within.clone()],
+        message: format!(
+            "station {name}: shot {} ({:.2} m) ends {:.2} m inside the turtle of {}, not on the cave wall; check it",
+            s.shot.0, s.distance_m, s.depth_m, s.within
+        ),
+        aim,
+        shot: Some(s.shot.0),
+        distance_m: Some(s.distance_m),
+        ..Finding::default()
+    }
+}
+
+/// Station `name` has `n` splays, fewer than the `min_splays` a turtle
+/// needs.
+pub(super) fn sparse(name: &str, n: usize, min_splays: usize) -> Finding {
+    Finding {
+        kind: "sparse",
+        stations: vec![name.to_string()],
+        message: format!(
+            "station {name}: only {n} splays, fewer than the {min_splays} a turtle needs; shoot more or it is left out"
+        ),
+        ..Finding::default()
+    }
+}
