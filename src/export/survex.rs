@@ -44,9 +44,10 @@
 
 use std::collections::BTreeSet;
 
+use super::centreline::{SURVEX, shots, text, trip_details};
 use super::{
-    Cave, ExportError, Header, Kind, escape_name, first_trip_naming, num, one_line,
-    shared_stations, survey_id, tool_order,
+    Cave, ExportError, Header, escape_name, first_trip_naming, num, one_line, shared_stations,
+    survey_id,
 };
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
@@ -81,19 +82,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         for chunk in exported.chunks(8) {
             out.push_str(&format!("*export {}\n", chunk.join(" ")));
         }
-        match t.date() {
-            Some((y, m, day)) => out.push_str(&format!("*date {y:04}.{m:02}.{day:02}\n")),
-            None if !d.date.trim().is_empty() => {
-                out.push_str(&format!("; date as written: {}\n", one_line(&d.date)))
-            }
-            None => {}
-        }
-        for member in team(&d.team) {
-            out.push_str(&format!("*team \"{}\"\n", text(&member)));
-        }
-        if !d.instruments.trim().is_empty() {
-            out.push_str(&format!("*instrument insts \"{}\"\n", text(&d.instruments)));
-        }
+        trip_details(&mut out, t, &SURVEX);
         if !d.comment.trim().is_empty() {
             out.push_str(&format!("; {}\n", one_line(&d.comment)));
         }
@@ -120,44 +109,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
                 f.why_text()
             ));
         }
-        let mut in_splays = false;
-        for s in tool_order(&t.shots) {
-            let line = |to: &str| {
-                format!(
-                    "{} {to} {} {} {}\n",
-                    escape_name(&s.from),
-                    num(s.distance_m),
-                    num(s.azimuth_deg),
-                    num(s.inclination_deg)
-                )
-            };
-            match s.kind {
-                Kind::Splay => {
-                    if !in_splays {
-                        out.push_str("*flags splay\n");
-                        in_splays = true;
-                    }
-                    out.push_str(&line("-"));
-                }
-                Kind::Leg => {
-                    if in_splays {
-                        out.push_str("*flags not splay\n");
-                        in_splays = false;
-                    }
-                    out.push_str(&line(&escape_name(s.to.as_deref().unwrap_or_default())));
-                }
-                Kind::ZeroShot => out.push_str(&format!(
-                    "; zero-shot (wall normal) at {}: {} {} {}\n",
-                    escape_name(&s.from),
-                    num(s.distance_m),
-                    num(s.azimuth_deg),
-                    num(s.inclination_deg)
-                )),
-            }
-        }
-        if in_splays {
-            out.push_str("*flags not splay\n");
-        }
+        shots(&mut out, t, &SURVEX);
         out.push_str(&format!("*end {id}\n"));
     }
     if !shared.is_empty() {
@@ -169,18 +121,4 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         }
     }
     Ok(out.into_bytes())
-}
-
-/// Text for a quoted Survex or Therion string.
-pub(crate) fn text(s: &str) -> String {
-    one_line(s).replace(['"', '\\'], "'")
-}
-
-/// Team members: the team text split at commas and semicolons.
-pub(crate) fn team(s: &str) -> Vec<String> {
-    s.split([',', ';'])
-        .map(str::trim)
-        .filter(|m| !m.is_empty())
-        .map(str::to_string)
-        .collect()
 }

@@ -21,10 +21,10 @@
 
 use std::collections::BTreeSet;
 
-use super::survex::{team, text};
+use super::centreline::{THERION, shots, text, trip_details};
 use super::{
-    Cave, ExportError, Header, Kind, escape_name, first_trip_naming, num, one_line,
-    shared_stations, survey_id, tool_order,
+    Cave, ExportError, Header, escape_name, first_trip_naming, num, one_line, shared_stations,
+    survey_id,
 };
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
@@ -46,22 +46,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
             out.push_str(&format!("  # {}\n", one_line(&d.comment)));
         }
         out.push_str("  centreline\n");
-        match t.date() {
-            Some((y, m, day)) => out.push_str(&format!("    date {y:04}.{m:02}.{day:02}\n")),
-            None if !d.date.trim().is_empty() => {
-                out.push_str(&format!("    # date as written: {}\n", one_line(&d.date)))
-            }
-            None => {}
-        }
-        for member in team(&d.team) {
-            out.push_str(&format!("    team \"{}\"\n", text(&member)));
-        }
-        if !d.instruments.trim().is_empty() {
-            out.push_str(&format!(
-                "    instrument length compass clino \"{}\"\n",
-                text(&d.instruments)
-            ));
-        }
+        trip_details(&mut out, t, &THERION);
         out.push_str("    units length meters\n    units compass clino degrees\n");
         out.push_str(&format!(
             "    declination {} degrees\n",
@@ -83,42 +68,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
                 escape_name(&f.station)
             ));
         }
-        let mut in_splays = false;
-        for s in tool_order(&t.shots) {
-            let reading = format!(
-                "{} {} {}",
-                num(s.distance_m),
-                num(s.azimuth_deg),
-                num(s.inclination_deg)
-            );
-            match s.kind {
-                Kind::Splay => {
-                    if !in_splays {
-                        out.push_str("    flags splay\n");
-                        in_splays = true;
-                    }
-                    out.push_str(&format!("    {} - {reading}\n", escape_name(&s.from)));
-                }
-                Kind::Leg => {
-                    if in_splays {
-                        out.push_str("    flags not splay\n");
-                        in_splays = false;
-                    }
-                    out.push_str(&format!(
-                        "    {} {} {reading}\n",
-                        escape_name(&s.from),
-                        escape_name(s.to.as_deref().unwrap_or_default())
-                    ));
-                }
-                Kind::ZeroShot => out.push_str(&format!(
-                    "    # zero-shot (wall normal) at {}: {reading}\n",
-                    escape_name(&s.from)
-                )),
-            }
-        }
-        if in_splays {
-            out.push_str("    flags not splay\n");
-        }
+        shots(&mut out, t, &THERION);
         out.push_str("  endcentreline\nendsurvey\n");
     }
     let shared = shared_stations(trips);
