@@ -45,9 +45,10 @@ pub(crate) fn trip_details(out: &mut String, t: &TripData, dialect: &Dialect) {
     let d = &t.trip.details;
     match t.date() {
         Some((y, m, day)) => out.push_str(&format!("{command}date {y:04}.{m:02}.{day:02}\n")),
-        None if !d.date.trim().is_empty() => {
-            out.push_str(&format!("{comment}date as written: {}\n", one_line(&d.date)))
-        }
+        None if !d.date.trim().is_empty() => out.push_str(&format!(
+            "{comment}date as written: {}\n",
+            one_line(&d.date)
+        )),
         None => {}
     }
     for member in team(&d.team) {

@@ -66,7 +66,12 @@ fn guard_database(path: &Path, db: &Path) -> Result<(), ExportError> {
     Ok(())
 }
 
-pub(super) fn check_output(out: &Path, format: Format, db: &Path, replace: bool) -> Result<(), ExportError> {
+pub(super) fn check_output(
+    out: &Path,
+    format: Format,
+    db: &Path,
+    replace: bool,
+) -> Result<(), ExportError> {
     let bad = |why: String| ExportError::BadOutput {
         path: out.to_path_buf(),
         why,

@@ -16,7 +16,6 @@ use crate::geometry::hedgehog::{Hedgehog, Hedgehogs};
 use crate::store::{ShotRowId, StationId, Store, StoreError, Trip, TripId};
 use crate::survey::snapshot::Snapshot;
 
-
 /// What a shot is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Kind {
@@ -369,7 +368,11 @@ pub(crate) fn vector_reading(v: [f64; 3], declination_deg: f64) -> (f64, f64, f6
     (d, az, v[2].atan2(h).to_degrees())
 }
 
-pub(super) fn select(store: &Store, db: &Path, selection: &Selection) -> Result<Vec<Trip>, ExportError> {
+pub(super) fn select(
+    store: &Store,
+    db: &Path,
+    selection: &Selection,
+) -> Result<Vec<Trip>, ExportError> {
     let store_err = |source| ExportError::Store {
         path: db.to_path_buf(),
         source,
@@ -420,7 +423,6 @@ pub(super) fn select(store: &Store, db: &Path, selection: &Selection) -> Result<
         }
     }
 }
-
 
 /// The order survey tools should read a trip's shots in so that each leg
 /// shot stays an observation of its own. Survex (and Therion, which uses

@@ -102,11 +102,12 @@ pub(crate) use load::{
     Cave, Kind, TripData, first_trip_naming, shared_stations, tool_order, vector_reading,
 };
 pub use text::unescape_name;
-pub(crate) use text::{Header, escape_name, file_stem, num, one_line, parse_date, quoted, survey_id};
+pub(crate) use text::{
+    Header, escape_name, file_stem, num, one_line, parse_date, quoted, survey_id,
+};
 
 #[cfg(doc)]
 use crate::geometry::turtle::Turtle;
-
 
 /// Opens the station log read-only and writes the export (temp file + rename: nothing half-done).
 ///
@@ -445,4 +446,3 @@ mod tests {
         }
     }
 }
-

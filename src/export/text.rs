@@ -8,7 +8,6 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 
-
 /// What every file says about where it came from.
 pub(crate) struct Header {
     /// "Hedgehog 0.1.0".

@@ -104,8 +104,7 @@ impl Field {
     /// Tests what the overlap graph needs, given the neighbouring pairs
     /// that may be untested (the others are known).
     fn complete_graph_with(&mut self, pairs: Vec<(String, String)>) {
-        self.graph
-            .complete(&self.solids, self.opts.samples, pairs);
+        self.graph.complete(&self.solids, self.opts.samples, pairs);
     }
 
     /// The settings.
@@ -251,7 +250,6 @@ impl Field {
             .filter(|n| self.solids.contains_key(n))
             .collect()
     }
-
 
     fn isolated_finding(&self, name: &str) -> Option<Finding> {
         let me = self.solids.get(name)?;

@@ -104,7 +104,6 @@ pub struct CheckReport {
     pub overlaps: Vec<(String, String, f64)>,
 }
 
-
 /// Station `name`'s turtle meets none of its `neighbours`' turtles.
 pub(super) fn isolated(name: &str, neighbours: &[String], aim: Option<Aim>) -> Finding {
     Finding {

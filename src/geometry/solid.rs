@@ -210,4 +210,3 @@ fn segment_triangle(a: DVec3, d: DVec3, f: [DVec3; 3]) -> Option<f64> {
         .contains(&t)
         .then_some(t.clamp(0.0, 1.0))
 }
-

@@ -12,7 +12,6 @@ use super::rng::Rng;
 use super::shape::*;
 use super::*;
 
-
 pub(super) struct Layout {
     pub(super) stations: Vec<TrueStation>,
     pub(super) legs: Vec<(String, String)>,

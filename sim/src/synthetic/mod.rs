@@ -63,9 +63,9 @@ mod shot_plan;
 use layout::Layout;
 #[cfg(test)]
 use rng::Rng;
+use shape::Geometry;
 #[cfg(test)]
 use shot_plan::random_direction;
-use shape::Geometry;
 pub use shot_plan::shot_direction;
 
 /// Shots report distances strictly below this, in metres.
@@ -482,4 +482,3 @@ mod tests {
         assert!(mean.abs() < 0.05);
     }
 }
-

@@ -5,7 +5,6 @@
 //! Uniform and Gaussian draws only; not for cryptography, and not shared
 //! with anything outside the synthetic cave.
 
-
 #[derive(Debug, Clone)]
 pub(super) struct Rng {
     pub(super) s: [u64; 4],

@@ -11,7 +11,6 @@ use glam::DVec3;
 use super::rng::Rng;
 use super::*;
 
-
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Wave {
     /// (amplitude, angular frequency, phase)

@@ -645,7 +645,12 @@ impl Hull {
 
     /// Moves the conflict list starting at `head` (a face that was split
     /// into `parts`, all in its plane) to those parts, skipping `skip`.
-    pub(super) fn redistribute(&mut self, head: u32, skip: u32, parts: &[u32]) -> Result<(), HullError> {
+    pub(super) fn redistribute(
+        &mut self,
+        head: u32,
+        skip: u32,
+        parts: &[u32],
+    ) -> Result<(), HullError> {
         let mut x = head;
         while x != NONE {
             let next = self.conf_next[x as usize];

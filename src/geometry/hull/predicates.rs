@@ -243,7 +243,13 @@ pub(super) fn det3_value(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
 
 /// The exact expansion of `det[a-d; b-d; c-d]` into `all`; returns its
 /// length.
-pub(super) fn det3_expansion(a: DVec3, b: DVec3, c: DVec3, d: DVec3, all: &mut [f64; 192]) -> usize {
+pub(super) fn det3_expansion(
+    a: DVec3,
+    b: DVec3,
+    c: DVec3,
+    d: DVec3,
+    all: &mut [f64; 192],
+) -> usize {
     use expansion::{diff, mul, negate, sum};
     let (adx, adxn) = diff(a.x, d.x);
     let (ady, adyn) = diff(a.y, d.y);
@@ -459,4 +465,3 @@ impl Plane {
         }
     }
 }
-
