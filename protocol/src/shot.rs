@@ -4,7 +4,9 @@
 //! [`Shot`], keeping the bytes it came from and the values as sent
 //! (integers for the DistoX family, floats for SAP6 and BRIC). Conversions
 //! to metres and degrees are methods. Whether a shot is a leg or a splay is
-//! not known here: that is the survey model's decision.
+//! not known here: that is the survey model's decision. [`reading_vector`]
+//! is the one place a distance, azimuth and inclination become a vector
+//! (the app's survey model and the simulator both use it).
 
 use crate::model::DeviceModel;
 use crate::packet::{Measurement, Vector};
@@ -178,4 +180,15 @@ impl Shot {
         }
         out
     }
+}
+
+/// The vector a reading describes, metres east, north, up: `distance_m`
+/// along azimuth `azimuth_deg` (degrees clockwise from north, as given: add
+/// any declination first) and inclination `inclination_deg` (degrees, up
+/// positive). With `distance_m` 1 it is the unit direction.
+pub fn reading_vector(distance_m: f64, azimuth_deg: f64, inclination_deg: f64) -> [f64; 3] {
+    let az = azimuth_deg.to_radians();
+    let inc = inclination_deg.to_radians();
+    let h = distance_m * inc.cos();
+    [h * az.sin(), h * az.cos(), distance_m * inc.sin()]
 }

@@ -25,17 +25,19 @@ pub struct LegObservation {
     pub declination_deg: f64,
 }
 
-/// The vector a reading describes, east/north/up, with declination applied.
+/// The vector a reading describes, east/north/up, with declination applied
+/// ([`distox_protocol::shot::reading_vector`] of the turned azimuth).
 pub fn reading_vector(
     distance_m: f64,
     azimuth_deg: f64,
     inclination_deg: f64,
     declination_deg: f64,
 ) -> [f64; 3] {
-    let az = (azimuth_deg + declination_deg).to_radians();
-    let inc = inclination_deg.to_radians();
-    let h = distance_m * inc.cos();
-    [h * az.sin(), h * az.cos(), distance_m * inc.sin()]
+    distox_protocol::shot::reading_vector(
+        distance_m,
+        azimuth_deg + declination_deg,
+        inclination_deg,
+    )
 }
 
 /// The result.

@@ -336,10 +336,9 @@ pub(super) fn wrap_azimuth(az: f64) -> f64 {
 
 /// Unit vector (east, north, up) for an azimuth (degrees clockwise from
 /// north) and an inclination (degrees, up positive).
+/// [`distox_protocol::shot::reading_vector`] at 1 m.
 pub fn shot_direction(azimuth_deg: f64, inclination_deg: f64) -> [f64; 3] {
-    let (sa, ca) = azimuth_deg.to_radians().sin_cos();
-    let (si, ci) = inclination_deg.to_radians().sin_cos();
-    [ci * sa, ci * ca, si]
+    distox_protocol::shot::reading_vector(1.0, azimuth_deg, inclination_deg)
 }
 
 /// `n` directions spread evenly (a jittered Fibonacci lattice) over the
