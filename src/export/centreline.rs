@@ -3,10 +3,13 @@
 //! splays inside splay flags, zero-shots as comments), in each tool's
 //! spelling ([`SURVEX`], [`THERION`]).
 //!
+//! Also the stations the block of trip `k` fixes ([`fixes_in`]).
+//!
 //! Only the lines both tools share: each format module writes its own
 //! file frame (blocks, units, declination, fixes, equates).
 
-use super::{Kind, TripData, escape_name, num, one_line, tool_order};
+use super::load::Fix;
+use super::{Cave, Kind, TripData, escape_name, first_trip_naming, num, one_line, tool_order};
 
 /// How one tool spells the lines both write.
 pub(crate) struct Dialect {
@@ -123,4 +126,13 @@ pub(crate) fn team(s: &str) -> Vec<String> {
         .filter(|m| !m.is_empty())
         .map(str::to_string)
         .collect()
+}
+
+/// The stations the block of trip `k` fixes (those whose first naming
+/// trip is `k`), each with its coordinates as written.
+pub(crate) fn fixes_in(cave: &Cave, k: usize) -> impl Iterator<Item = (&Fix, [String; 3])> {
+    cave.fixed
+        .iter()
+        .filter(move |f| first_trip_naming(&cave.trips, &f.station) == k)
+        .map(|f| (f, f.position.map(num)))
 }

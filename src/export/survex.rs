@@ -44,11 +44,8 @@
 
 use std::collections::BTreeSet;
 
-use super::centreline::{SURVEX, shots, text, trip_details};
-use super::{
-    Cave, ExportError, Header, escape_name, first_trip_naming, num, one_line, shared_stations,
-    survey_id,
-};
+use super::centreline::{SURVEX, fixes_in, shots, text, trip_details};
+use super::{Cave, ExportError, Header, escape_name, num, one_line, shared_stations, survey_id};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let trips = &cave.trips;
@@ -96,12 +93,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         );
         out.push_str("*sd tape 0.000001 metres\n*sd compass clino 0.000001 degrees\n");
         out.push_str("*data normal from to tape compass clino\n");
-        for f in cave
-            .fixed
-            .iter()
-            .filter(|f| first_trip_naming(trips, &f.station) == k)
-        {
-            let [x, y, z] = f.position.map(num);
+        for (f, [x, y, z]) in fixes_in(cave, k) {
             out.push_str(&format!(
                 "*fix {} {x} {y} {z}\n; {} is {}\n",
                 escape_name(&f.station),

@@ -21,11 +21,8 @@
 
 use std::collections::BTreeSet;
 
-use super::centreline::{THERION, shots, text, trip_details};
-use super::{
-    Cave, ExportError, Header, escape_name, first_trip_naming, num, one_line, shared_stations,
-    survey_id,
-};
+use super::centreline::{THERION, fixes_in, shots, text, trip_details};
+use super::{Cave, ExportError, Header, escape_name, num, one_line, shared_stations, survey_id};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let trips = &cave.trips;
@@ -55,12 +52,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         out.push_str("    # Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n");
         out.push_str("    sd length 0.000001 meters\n    sd compass clino 0.000001 degrees\n");
         out.push_str("    data normal from to length compass clino\n");
-        for f in cave
-            .fixed
-            .iter()
-            .filter(|f| first_trip_naming(trips, &f.station) == k)
-        {
-            let [x, y, z] = f.position.map(num);
+        for (f, [x, y, z]) in fixes_in(cave, k) {
             out.push_str(&format!(
                 "    # {} is {}\n    fix {} {x} {y} {z}\n",
                 one_line(&f.station),

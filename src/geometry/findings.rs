@@ -175,32 +175,38 @@ pub(super) fn spike(name: &str, s: &Spike, aim: Option<Aim>) -> Finding {
     } else {
         "shorter than the wall around it (a rope, a person?)"
     };
-    Finding {
-        kind: "outlier",
-        stations: vec![name.to_string()],
-        message: format!(
-            "station {name}: shot {} reads {:.2} m, {what}; the wall there is about {:.2} m",
-            s.shot.0, s.distance_m, s.expected_m
-        ),
-        aim,
-        shot: Some(s.shot.0),
-        distance_m: Some(s.distance_m),
-        ..Finding::default()
-    }
+    let message = format!(
+        "station {name}: shot {} reads {:.2} m, {what}; the wall there is about {:.2} m",
+        s.shot.0, s.distance_m, s.expected_m
+    );
+    outlier(vec![name.to_string()], message, aim, s.shot.0, s.distance_m)
 }
 
 /// A splay of station `name` ends deep inside another station's turtle.
 pub(super) fn inside(name: &str, s: &Inside, aim: Option<Aim>) -> Finding {
+    let message = format!(
+        "station {name}: shot {} ({:.2} m) ends {:.2} m inside the turtle of {}, not on the cave wall; check it",
+        s.shot.0, s.distance_m, s.depth_m, s.within
+    );
+    let stations = vec![name.to_string(), s.within.clone()];
+    outlier(stations, message, aim, s.shot.0, s.distance_m)
+}
+
+/// An outlier finding about shot `shot` of `distance_m` metres.
+fn outlier(
+    stations: Vec<String>,
+    message: String,
+    aim: Option<Aim>,
+    shot: i64,
+    distance_m: f64,
+) -> Finding {
     Finding {
         kind: "outlier",
-        stations: vec![name.to_string(), s.within.clone()],
-        message: format!(
-            "station {name}: shot {} ({:.2} m) ends {:.2} m inside the turtle of {}, not on the cave wall; check it",
-            s.shot.0, s.distance_m, s.depth_m, s.within
-        ),
+        stations,
+        message,
         aim,
-        shot: Some(s.shot.0),
-        distance_m: Some(s.distance_m),
+        shot: Some(shot),
+        distance_m: Some(distance_m),
         ..Finding::default()
     }
 }

@@ -58,8 +58,6 @@ impl Extended {
     }
 }
 
-/// The field model of one trip. See the module docs.
-
 /// Whether segment `a`→`b` stays inside the union of `solids` from
 /// parameter `t` on (the part before `t` is known to be inside). Greedy:
 /// from the current point, the turtle holding it that carries the segment
