@@ -3,7 +3,8 @@
 //! splays inside splay flags, zero-shots as comments), in each tool's
 //! spelling ([`SURVEX`], [`THERION`]).
 //!
-//! Also the stations the block of trip `k` fixes ([`fixes_in`]).
+//! Also the stations the block of trip `k` fixes ([`fixes_in`]) and the
+//! equates after the blocks ([`equates`]).
 //!
 //! Only the lines both tools share: each format module writes its own
 //! file frame (blocks, units, declination, fixes, equates).
@@ -21,6 +22,16 @@ pub(crate) struct Dialect {
     comment: &'static str,
     /// The instrument command with its words, before the quoted text.
     instrument: &'static str,
+    /// The tape's name (`tape`, `length`).
+    tape: &'static str,
+    /// How metres are spelt.
+    metres: &'static str,
+    /// Before a comment or a command outside the trips' blocks.
+    outer_comment: &'static str,
+    /// The equate command.
+    equate: &'static str,
+    /// Station `station` of the block of survey `id`.
+    in_survey: fn(id: &str, station: &str) -> String,
 }
 
 /// Survex `.svx`.
@@ -29,6 +40,11 @@ pub(crate) const SURVEX: Dialect = Dialect {
     data: "",
     comment: "; ",
     instrument: "instrument insts",
+    tape: "tape",
+    metres: "metres",
+    outer_comment: "; ",
+    equate: "*equate",
+    in_survey: |id, station| format!("{id}!{station}"),
 };
 
 /// Therion `.th`, inside a `centreline`.
@@ -37,6 +53,11 @@ pub(crate) const THERION: Dialect = Dialect {
     data: "    ",
     comment: "    # ",
     instrument: "instrument length compass clino",
+    tape: "length",
+    metres: "meters",
+    outer_comment: "# ",
+    equate: "equate",
+    in_survey: |id, station| format!("{station}@{id}"),
 };
 
 /// The trip's date (or, if it is not one, a comment quoting it), one team
@@ -64,6 +85,35 @@ pub(crate) fn trip_details(out: &mut String, t: &TripData, dialect: &Dialect) {
             text(&d.instruments)
         ));
     }
+}
+
+/// The units, the trip's declination, the equal weight of every leg shot
+/// (tiny standard deviations, as in Hedgehog's adjustment) and the data
+/// order `from to length compass clino`.
+pub(crate) fn readings_setup(out: &mut String, t: &TripData, dialect: &Dialect) {
+    let Dialect {
+        command,
+        comment,
+        tape,
+        metres,
+        ..
+    } = dialect;
+    out.push_str(&format!(
+        "{command}units {tape} {metres}\n{command}units compass clino degrees\n"
+    ));
+    out.push_str(&format!(
+        "{command}declination {} degrees\n",
+        num(t.trip.details.declination_deg)
+    ));
+    out.push_str(&format!(
+        "{comment}Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n"
+    ));
+    out.push_str(&format!(
+        "{command}sd {tape} 0.000001 {metres}\n{command}sd compass clino 0.000001 degrees\n"
+    ));
+    out.push_str(&format!(
+        "{command}data normal from to {tape} compass clino\n"
+    ));
 }
 
 /// The trip's shots in the order the tools should read them
@@ -135,4 +185,30 @@ pub(crate) fn fixes_in(cave: &Cave, k: usize) -> impl Iterator<Item = (&Fix, [St
         .iter()
         .filter(move |f| first_trip_naming(&cave.trips, &f.station) == k)
         .map(|f| (f, f.position.map(num)))
+}
+
+/// After the blocks: each station several trips name (`shared`, with the
+/// trips by index into `ids`, the blocks' survey ids) equated across their
+/// blocks, so the tool reads it as one station.
+pub(crate) fn equates(
+    out: &mut String,
+    shared: &[(String, Vec<usize>)],
+    ids: &[String],
+    dialect: &Dialect,
+) {
+    if shared.is_empty() {
+        return;
+    }
+    out.push_str(&format!(
+        "\n{}Stations of the cave that several trips name: one station each.\n",
+        dialect.outer_comment
+    ));
+    for (n, by) in shared {
+        let e = escape_name(n);
+        let names: Vec<String> = by
+            .iter()
+            .map(|&k| (dialect.in_survey)(&ids[k], &e))
+            .collect();
+        out.push_str(&format!("{} {}\n", dialect.equate, names.join(" ")));
+    }
 }

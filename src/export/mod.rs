@@ -69,11 +69,11 @@
 //! stations where the whole cave's adjustment put them, they do not
 //! re-adjust the loop.
 //!
-//! The parts: [`format`] (the format registry, the selection, the summary
-//! and the error), [`load`] (the cave read from the station log, the trips
-//! a selection picks), [`text`] (numbers, dates, names, the provenance
-//! header), [`centreline`] (the lines Survex and Therion write alike),
-//! [`commit`] (the guards on the output path and the write itself), and
+//! The parts: `format` (the format registry, the selection, the summary
+//! and the error), `load` (the cave read from the station log, the trips
+//! a selection picks), `text` (numbers, dates, names, the provenance
+//! header), `centreline` (the lines Survex and Therion write alike),
+//! `commit` (the guards on the output path and the write itself), and
 //! one module per format. This module renders and ties them together.
 
 mod centreline;

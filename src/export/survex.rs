@@ -44,8 +44,8 @@
 
 use std::collections::BTreeSet;
 
-use super::centreline::{SURVEX, fixes_in, shots, text, trip_details};
-use super::{Cave, ExportError, Header, escape_name, num, one_line, shared_stations, survey_id};
+use super::centreline::{SURVEX, equates, fixes_in, readings_setup, shots, text, trip_details};
+use super::{Cave, ExportError, Header, escape_name, one_line, shared_stations, survey_id};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let trips = &cave.trips;
@@ -83,16 +83,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         if !d.comment.trim().is_empty() {
             out.push_str(&format!("; {}\n", one_line(&d.comment)));
         }
-        out.push_str("*units tape metres\n*units compass clino degrees\n");
-        out.push_str(&format!(
-            "*declination {} degrees\n",
-            num(d.declination_deg)
-        ));
-        out.push_str(
-            "; Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n",
-        );
-        out.push_str("*sd tape 0.000001 metres\n*sd compass clino 0.000001 degrees\n");
-        out.push_str("*data normal from to tape compass clino\n");
+        readings_setup(&mut out, t, &SURVEX);
         for (f, [x, y, z]) in fixes_in(cave, k) {
             out.push_str(&format!(
                 "*fix {} {x} {y} {z}\n; {} is {}\n",
@@ -104,13 +95,6 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         shots(&mut out, t, &SURVEX);
         out.push_str(&format!("*end {id}\n"));
     }
-    if !shared.is_empty() {
-        out.push_str("\n; Stations of the cave that several trips name: one station each.\n");
-        for (n, by) in &shared {
-            let e = escape_name(n);
-            let names: Vec<String> = by.iter().map(|&k| format!("{}!{e}", ids[k])).collect();
-            out.push_str(&format!("*equate {}\n", names.join(" ")));
-        }
-    }
+    equates(&mut out, &shared, &ids, &SURVEX);
     Ok(out.into_bytes())
 }

@@ -21,8 +21,8 @@
 
 use std::collections::BTreeSet;
 
-use super::centreline::{THERION, fixes_in, shots, text, trip_details};
-use super::{Cave, ExportError, Header, escape_name, num, one_line, shared_stations, survey_id};
+use super::centreline::{THERION, equates, fixes_in, readings_setup, shots, text, trip_details};
+use super::{Cave, ExportError, Header, escape_name, one_line, shared_stations, survey_id};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let trips = &cave.trips;
@@ -44,14 +44,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         }
         out.push_str("  centreline\n");
         trip_details(&mut out, t, &THERION);
-        out.push_str("    units length meters\n    units compass clino degrees\n");
-        out.push_str(&format!(
-            "    declination {} degrees\n",
-            num(d.declination_deg)
-        ));
-        out.push_str("    # Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n");
-        out.push_str("    sd length 0.000001 meters\n    sd compass clino 0.000001 degrees\n");
-        out.push_str("    data normal from to length compass clino\n");
+        readings_setup(&mut out, t, &THERION);
         for (f, [x, y, z]) in fixes_in(cave, k) {
             out.push_str(&format!(
                 "    # {} is {}\n    fix {} {x} {y} {z}\n",
@@ -64,13 +57,6 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         out.push_str("  endcentreline\nendsurvey\n");
     }
     let shared = shared_stations(trips);
-    if !shared.is_empty() {
-        out.push_str("\n# Stations of the cave that several trips name: one station each.\n");
-        for (n, by) in &shared {
-            let e = escape_name(n);
-            let names: Vec<String> = by.iter().map(|&k| format!("{e}@{}", ids[k])).collect();
-            out.push_str(&format!("equate {}\n", names.join(" ")));
-        }
-    }
+    equates(&mut out, &shared, &ids, &THERION);
     Ok(out.into_bytes())
 }

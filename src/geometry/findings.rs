@@ -154,17 +154,15 @@ pub(super) fn reach(name: &str, nb: &str, reach: f64, dist: f64, aim: Aim) -> Fi
 
 /// Station `name` has no shot over `sr` steradians around `aim`.
 pub(super) fn hole(name: &str, sr: f64, aim: Aim) -> Finding {
+    let message = format!(
+        "station {name}: no shot over {sr:.2} sr ({:.0}% of the sphere) around {:.0}° {:+.0}°; aim there",
+        100.0 * sr / (4.0 * std::f64::consts::PI),
+        aim.azimuth_deg,
+        aim.inclination_deg
+    );
     Finding {
-        kind: "hole",
-        stations: vec![name.to_string()],
-        message: format!(
-            "station {name}: no shot over {sr:.2} sr ({:.0}% of the sphere) around {:.0}° {:+.0}°; aim there",
-            100.0 * sr / (4.0 * std::f64::consts::PI),
-            aim.azimuth_deg,
-            aim.inclination_deg
-        ),
         aim: Some(aim),
-        ..Finding::default()
+        ..at_station("hole", name, message)
     }
 }
 
@@ -214,12 +212,18 @@ fn outlier(
 /// Station `name` has `n` splays, fewer than the `min_splays` a turtle
 /// needs.
 pub(super) fn sparse(name: &str, n: usize, min_splays: usize) -> Finding {
+    let message = format!(
+        "station {name}: only {n} splays, fewer than the {min_splays} a turtle needs; shoot more or it is left out"
+    );
+    at_station("sparse", name, message)
+}
+
+/// A finding of `kind` about station `name` alone.
+fn at_station(kind: &'static str, name: &str, message: String) -> Finding {
     Finding {
-        kind: "sparse",
+        kind,
         stations: vec![name.to_string()],
-        message: format!(
-            "station {name}: only {n} splays, fewer than the {min_splays} a turtle needs; shoot more or it is left out"
-        ),
+        message,
         ..Finding::default()
     }
 }

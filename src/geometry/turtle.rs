@@ -248,14 +248,19 @@ mod tests {
         t.hull().check_invariants().unwrap();
     }
 
-    #[test]
-    fn wall_station_is_on_its_turtle() {
-        let upper: Vec<DVec3> = vec![
+    /// Four splays into the upper half only: a wall station.
+    fn upper_half() -> Vec<DVec3> {
+        vec![
             DVec3::new(1.0, 0.0, 1.0),
             DVec3::new(-1.0, 0.0, 1.0),
             DVec3::new(0.0, 1.0, 1.0),
             DVec3::new(0.0, -1.0, 1.0),
-        ];
+        ]
+    }
+
+    #[test]
+    fn wall_station_is_on_its_turtle() {
+        let upper = upper_half();
         let t = Turtle::new(&hedgehog(&upper)).unwrap();
         assert!(t.is_closed() && t.is_wall_station());
         assert!(t.volume() > 0.0);
@@ -264,12 +269,7 @@ mod tests {
     #[test]
     fn zero_shot_direction_stands_for_the_station() {
         // A wall station: splays into the upper half, zero-shot straight down.
-        let upper: Vec<DVec3> = vec![
-            DVec3::new(1.0, 0.0, 1.0),
-            DVec3::new(-1.0, 0.0, 1.0),
-            DVec3::new(0.0, 1.0, 1.0),
-            DVec3::new(0.0, -1.0, 1.0),
-        ];
+        let upper = upper_half();
         let mut h = hedgehog(&upper);
         h.zero_shot = Some(-DVec3::Z);
         let t = Turtle::new(&h).unwrap();
