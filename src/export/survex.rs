@@ -44,10 +44,8 @@
 
 use std::collections::BTreeSet;
 
-use super::{
-    Cave, ExportError, Header, Kind, escape_name, first_trip_naming, num, one_line,
-    shared_stations, survey_id, tool_order,
-};
+use super::centreline::{SURVEX, equates, fixes_in, readings_setup, shots, text, trip_details};
+use super::{Cave, ExportError, Header, escape_name, one_line, shared_stations, survey_id};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let trips = &cave.trips;
@@ -81,38 +79,12 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         for chunk in exported.chunks(8) {
             out.push_str(&format!("*export {}\n", chunk.join(" ")));
         }
-        match t.date() {
-            Some((y, m, day)) => out.push_str(&format!("*date {y:04}.{m:02}.{day:02}\n")),
-            None if !d.date.trim().is_empty() => {
-                out.push_str(&format!("; date as written: {}\n", one_line(&d.date)))
-            }
-            None => {}
-        }
-        for member in team(&d.team) {
-            out.push_str(&format!("*team \"{}\"\n", text(&member)));
-        }
-        if !d.instruments.trim().is_empty() {
-            out.push_str(&format!("*instrument insts \"{}\"\n", text(&d.instruments)));
-        }
+        trip_details(&mut out, t, &SURVEX);
         if !d.comment.trim().is_empty() {
             out.push_str(&format!("; {}\n", one_line(&d.comment)));
         }
-        out.push_str("*units tape metres\n*units compass clino degrees\n");
-        out.push_str(&format!(
-            "*declination {} degrees\n",
-            num(d.declination_deg)
-        ));
-        out.push_str(
-            "; Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n",
-        );
-        out.push_str("*sd tape 0.000001 metres\n*sd compass clino 0.000001 degrees\n");
-        out.push_str("*data normal from to tape compass clino\n");
-        for f in cave
-            .fixed
-            .iter()
-            .filter(|f| first_trip_naming(trips, &f.station) == k)
-        {
-            let [x, y, z] = f.position.map(num);
+        readings_setup(&mut out, t, &SURVEX);
+        for (f, [x, y, z]) in fixes_in(cave, k) {
             out.push_str(&format!(
                 "*fix {} {x} {y} {z}\n; {} is {}\n",
                 escape_name(&f.station),
@@ -120,67 +92,9 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
                 f.why_text()
             ));
         }
-        let mut in_splays = false;
-        for s in tool_order(&t.shots) {
-            let line = |to: &str| {
-                format!(
-                    "{} {to} {} {} {}\n",
-                    escape_name(&s.from),
-                    num(s.distance_m),
-                    num(s.azimuth_deg),
-                    num(s.inclination_deg)
-                )
-            };
-            match s.kind {
-                Kind::Splay => {
-                    if !in_splays {
-                        out.push_str("*flags splay\n");
-                        in_splays = true;
-                    }
-                    out.push_str(&line("-"));
-                }
-                Kind::Leg => {
-                    if in_splays {
-                        out.push_str("*flags not splay\n");
-                        in_splays = false;
-                    }
-                    out.push_str(&line(&escape_name(s.to.as_deref().unwrap_or_default())));
-                }
-                Kind::ZeroShot => out.push_str(&format!(
-                    "; zero-shot (wall normal) at {}: {} {} {}\n",
-                    escape_name(&s.from),
-                    num(s.distance_m),
-                    num(s.azimuth_deg),
-                    num(s.inclination_deg)
-                )),
-            }
-        }
-        if in_splays {
-            out.push_str("*flags not splay\n");
-        }
+        shots(&mut out, t, &SURVEX);
         out.push_str(&format!("*end {id}\n"));
     }
-    if !shared.is_empty() {
-        out.push_str("\n; Stations of the cave that several trips name: one station each.\n");
-        for (n, by) in &shared {
-            let e = escape_name(n);
-            let names: Vec<String> = by.iter().map(|&k| format!("{}!{e}", ids[k])).collect();
-            out.push_str(&format!("*equate {}\n", names.join(" ")));
-        }
-    }
+    equates(&mut out, &shared, &ids, &SURVEX);
     Ok(out.into_bytes())
-}
-
-/// Text for a quoted Survex or Therion string.
-pub(crate) fn text(s: &str) -> String {
-    one_line(s).replace(['"', '\\'], "'")
-}
-
-/// Team members: the team text split at commas and semicolons.
-pub(crate) fn team(s: &str) -> Vec<String> {
-    s.split([',', ';'])
-        .map(str::trim)
-        .filter(|m| !m.is_empty())
-        .map(str::to_string)
-        .collect()
 }

@@ -21,11 +21,8 @@
 
 use std::collections::BTreeSet;
 
-use super::survex::{team, text};
-use super::{
-    Cave, ExportError, Header, Kind, escape_name, first_trip_naming, num, one_line,
-    shared_stations, survey_id, tool_order,
-};
+use super::centreline::{THERION, equates, fixes_in, readings_setup, shots, text, trip_details};
+use super::{Cave, ExportError, Header, escape_name, one_line, shared_stations, survey_id};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let trips = &cave.trips;
@@ -46,36 +43,9 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
             out.push_str(&format!("  # {}\n", one_line(&d.comment)));
         }
         out.push_str("  centreline\n");
-        match t.date() {
-            Some((y, m, day)) => out.push_str(&format!("    date {y:04}.{m:02}.{day:02}\n")),
-            None if !d.date.trim().is_empty() => {
-                out.push_str(&format!("    # date as written: {}\n", one_line(&d.date)))
-            }
-            None => {}
-        }
-        for member in team(&d.team) {
-            out.push_str(&format!("    team \"{}\"\n", text(&member)));
-        }
-        if !d.instruments.trim().is_empty() {
-            out.push_str(&format!(
-                "    instrument length compass clino \"{}\"\n",
-                text(&d.instruments)
-            ));
-        }
-        out.push_str("    units length meters\n    units compass clino degrees\n");
-        out.push_str(&format!(
-            "    declination {} degrees\n",
-            num(d.declination_deg)
-        ));
-        out.push_str("    # Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n");
-        out.push_str("    sd length 0.000001 meters\n    sd compass clino 0.000001 degrees\n");
-        out.push_str("    data normal from to length compass clino\n");
-        for f in cave
-            .fixed
-            .iter()
-            .filter(|f| first_trip_naming(trips, &f.station) == k)
-        {
-            let [x, y, z] = f.position.map(num);
+        trip_details(&mut out, t, &THERION);
+        readings_setup(&mut out, t, &THERION);
+        for (f, [x, y, z]) in fixes_in(cave, k) {
             out.push_str(&format!(
                 "    # {} is {}\n    fix {} {x} {y} {z}\n",
                 one_line(&f.station),
@@ -83,52 +53,10 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
                 escape_name(&f.station)
             ));
         }
-        let mut in_splays = false;
-        for s in tool_order(&t.shots) {
-            let reading = format!(
-                "{} {} {}",
-                num(s.distance_m),
-                num(s.azimuth_deg),
-                num(s.inclination_deg)
-            );
-            match s.kind {
-                Kind::Splay => {
-                    if !in_splays {
-                        out.push_str("    flags splay\n");
-                        in_splays = true;
-                    }
-                    out.push_str(&format!("    {} - {reading}\n", escape_name(&s.from)));
-                }
-                Kind::Leg => {
-                    if in_splays {
-                        out.push_str("    flags not splay\n");
-                        in_splays = false;
-                    }
-                    out.push_str(&format!(
-                        "    {} {} {reading}\n",
-                        escape_name(&s.from),
-                        escape_name(s.to.as_deref().unwrap_or_default())
-                    ));
-                }
-                Kind::ZeroShot => out.push_str(&format!(
-                    "    # zero-shot (wall normal) at {}: {reading}\n",
-                    escape_name(&s.from)
-                )),
-            }
-        }
-        if in_splays {
-            out.push_str("    flags not splay\n");
-        }
+        shots(&mut out, t, &THERION);
         out.push_str("  endcentreline\nendsurvey\n");
     }
     let shared = shared_stations(trips);
-    if !shared.is_empty() {
-        out.push_str("\n# Stations of the cave that several trips name: one station each.\n");
-        for (n, by) in &shared {
-            let e = escape_name(n);
-            let names: Vec<String> = by.iter().map(|&k| format!("{e}@{}", ids[k])).collect();
-            out.push_str(&format!("equate {}\n", names.join(" ")));
-        }
-    }
+    equates(&mut out, &shared, &ids, &THERION);
     Ok(out.into_bytes())
 }
