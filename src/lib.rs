@@ -5,6 +5,8 @@
 //! The wire protocol lives in the `distox-protocol` crate; the simulated
 //! device in `distox-sim`.
 
+#![warn(missing_docs)]
+
 pub mod daemon;
 pub mod decode;
 pub mod export;

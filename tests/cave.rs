@@ -61,7 +61,9 @@ fn v2_log_is_upgraded_keeping_every_shot_and_names_are_not_joined_silently() {
     let db = dir.join("v2.sqlite");
     std::fs::copy(data("v2-three-trips.sqlite"), &db).unwrap();
     // The v2 names of every shot's ends, by trip, before.
-    let before: Vec<(i64, Option<String>, Option<String>, Vec<u8>)> = {
+    // (shot id, from, to, raw)
+    type Ends = Vec<(i64, Option<String>, Option<String>, Vec<u8>)>;
+    let before: Ends = {
         let c = rusqlite::Connection::open(&db).unwrap();
         let v: i32 = c
             .query_row("PRAGMA user_version", [], |r| r.get(0))

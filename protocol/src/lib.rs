@@ -49,6 +49,8 @@
 //! // Then wait until `link.poll_timeout()` and call `link.handle_timeout(now)`.
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod ble;
 pub mod coefficients;
 pub mod command;

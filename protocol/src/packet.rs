@@ -37,21 +37,34 @@ pub mod kind {
 pub enum DecodeError {
     /// Fewer (or more) bytes than a packet holds.
     #[error("packet has {got} bytes, expected {expected}")]
-    Length { got: usize, expected: usize },
+    Length {
+        /// Bytes given.
+        got: usize,
+        /// Bytes a packet has.
+        expected: usize,
+    },
     /// Byte 0 names no packet type this decoder knows.
     #[error("unknown packet type 0x{type_byte:02x} in byte 0")]
-    UnknownType { type_byte: u8 },
+    UnknownType {
+        /// Byte 0 as found.
+        type_byte: u8,
+    },
     /// The packet type is known but not the one this decoder reads.
     #[error("byte 0 is 0x{type_byte:02x}, not a {expected} packet")]
     WrongType {
+        /// Byte 0 as found.
         type_byte: u8,
+        /// The packet type this decoder reads.
         expected: &'static str,
     },
     /// A byte that the documents say is always zero is not.
     #[error("byte {index} of a {packet} packet must be 0, found 0x{value:02x}")]
     NonZeroPadding {
+        /// The packet type.
         packet: &'static str,
+        /// Which byte (0 to 7).
         index: usize,
+        /// What it holds.
         value: u8,
     },
 }

@@ -13,6 +13,8 @@
 //! - [`polygon`]: Polygon `.cave` centrelines; [`survey`] also reads
 //!   PocketTopo text exports, and [`survey::read_survey`] any of them.
 
+#![warn(missing_docs)]
+
 pub mod bric;
 pub mod device;
 pub mod duplex;

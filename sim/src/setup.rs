@@ -221,6 +221,7 @@ pub enum SetupError {
 }
 
 /// A simulated device ready to run: a DistoX family member or a BRIC.
+#[allow(clippy::large_enum_variant)] // one per program, never moved in a loop
 pub enum Sim {
     /// A3, X310 or DistoX-BLE.
     Distox(Runner),

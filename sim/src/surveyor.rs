@@ -197,7 +197,7 @@ pub fn splays_alone(shots: &[ScenarioShot], station: &str) -> Vec<ScenarioShot> 
 /// `presses` presses of its reading, with the device's noise (within 5 mm
 /// and 0.3°). Splays and their order stay as they are.
 pub fn legs_as_presses(shots: &[ScenarioShot], presses: Presses, seed: u64) -> Vec<ScenarioShot> {
-    let mut rng = Rng::new(seed ^ 0x9e55_e5);
+    let mut rng = Rng::new(seed ^ 0x009e_55e5);
     let mut out = Vec::with_capacity(shots.len());
     for s in shots {
         if !s.is_leg() {
@@ -251,7 +251,7 @@ pub fn walk_order(
             Some(to) if to != &s.from => {
                 if let Some(p) = pairs
                     .iter_mut()
-                    .find(|p| (&p.0 == &s.from && &p.1 == to) || (&p.1 == &s.from && &p.0 == to))
+                    .find(|p| (p.0 == s.from && &p.1 == to) || (p.1 == s.from && &p.0 == to))
                 {
                     p.2.push(s);
                 } else {

@@ -236,6 +236,7 @@ pub fn spikes(
     };
     // Candidates: hull vertices with a splay that deviates, worst first.
     let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
+    #[allow(clippy::needless_range_loop)] // `p` is a point index into three lists
     for p in 0..n {
         if at[p].is_empty() || rings.is_station(p) || !t.hull().is_vertex(p) {
             continue;

@@ -20,6 +20,8 @@ use super::parallel::parallel_map;
 use super::solid::{Solid, segment_meets_ball};
 use crate::store::ShotRowId;
 
+/// A splay end that another station sees: it extends that station's
+/// hedgehog (the PMLS extended hedgehog).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Extension {
     /// The shot.

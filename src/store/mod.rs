@@ -698,6 +698,7 @@ impl Store {
 
     /// Stores an X310 vector packet with the shot it belongs to (or as an
     /// unknown packet when there is none), durably.
+    #[allow(clippy::too_many_arguments)] // the packet's parts, each stored as given
     pub fn store_vector(
         &mut self,
         device: DeviceId,

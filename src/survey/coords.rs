@@ -147,6 +147,7 @@ pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
     // Unknowns: every station but the roots.
     let mut unknown = vec![usize::MAX; n];
     let mut m = 0;
+    #[allow(clippy::needless_range_loop)] // `i` is a station index, compared too
     for i in 0..n {
         if !roots.contains(&i) {
             unknown[i] = m;

@@ -270,7 +270,12 @@ pub enum SpecError {
     #[error(
         "need 3 to {MAX_STATIONS} stations with at least 3 on the main line, got {main} + {side}"
     )]
-    Stations { main: usize, side: usize },
+    Stations {
+        /// Main-line stations asked for.
+        main: usize,
+        /// Side-passage stations asked for.
+        side: usize,
+    },
     /// More than 10,000 splays per station.
     #[error("at most {MAX_SPLAYS} splays per station, got {0}")]
     Splays(usize),
