@@ -425,12 +425,12 @@ fn run() -> anyhow::Result<ExitCode> {
             let extended = field.extended();
             let mut out = io::stdout().lock();
             let mut counts: std::collections::BTreeMap<&str, usize> =
-                ["isolated", "split", "reach", "hole", "outlier", "sparse"]
+                hedgehog::geometry::checks::FindingKind::ALL
                     .into_iter()
-                    .map(|k| (k, 0))
+                    .map(|k| (k.name(), 0))
                     .collect();
             for f in &report.findings {
-                *counts.entry(f.kind).or_default() += 1;
+                *counts.entry(f.kind.name()).or_default() += 1;
                 if json {
                     writeln!(out, "{}", serde_json::to_string(f)?)?;
                 } else {
@@ -471,10 +471,7 @@ fn run() -> anyhow::Result<ExitCode> {
                     extended.added()
                 )?;
             }
-            let alarm = report
-                .findings
-                .iter()
-                .any(|f| f.kind == "isolated" || f.kind == "split");
+            let alarm = report.findings.iter().any(|f| f.kind.is_alarm());
             Ok(if alarm {
                 ExitCode::from(1)
             } else {

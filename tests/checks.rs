@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use hedgehog::geometry::checks::{CheckOptions, Finding, check};
+use hedgehog::geometry::checks::{CheckOptions, Finding, FindingKind, check};
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::store::Store;
 use hedgehog::survey::snapshot::Snapshot;
@@ -35,7 +35,7 @@ fn ferenc_is_one_piece_with_no_alarm() {
         !report
             .findings
             .iter()
-            .any(|f| f.kind == "isolated" || f.kind == "split"),
+            .any(|f| f.kind == FindingKind::Isolated || f.kind == FindingKind::Split),
         "{:?}",
         report.findings
     );
@@ -82,10 +82,10 @@ fn a_turtle_short_of_its_neighbours_is_isolated_and_splits_the_survey() {
     let mut good = check(&passage(None), &CheckOptions::default());
     // Balls 4 m apart are no real cave: each holds splay ends of the next
     // (PMLS Condition 4 notes). Not what this test is about.
-    good.findings.retain(|f| f.kind != "outlier");
+    good.findings.retain(|f| f.kind != FindingKind::Outlier);
     assert_eq!(good.overlap_components, 1);
     assert!(
-        good.findings.iter().all(|f| f.kind == "reach"),
+        good.findings.iter().all(|f| f.kind == FindingKind::Reach),
         "no alarm on the good passage: {:?}",
         good.findings
     );
@@ -103,7 +103,7 @@ fn a_turtle_short_of_its_neighbours_is_isolated_and_splits_the_survey() {
     let isolated: Vec<&str> = bad
         .findings
         .iter()
-        .filter(|f| f.kind == "isolated")
+        .filter(|f| f.kind == FindingKind::Isolated)
         .map(|f| f.stations[0].as_str())
         .collect();
     // B reaches neither neighbour; A's only neighbour is B, so A is cut off
@@ -112,7 +112,7 @@ fn a_turtle_short_of_its_neighbours_is_isolated_and_splits_the_survey() {
     let b = bad
         .findings
         .iter()
-        .find(|f| f.kind == "isolated" && f.stations[0] == "B")
+        .find(|f| f.kind == FindingKind::Isolated && f.stations[0] == "B")
         .unwrap();
     assert_eq!(b.stations, vec!["B", "A", "C"]);
     assert!(
@@ -123,20 +123,20 @@ fn a_turtle_short_of_its_neighbours_is_isolated_and_splits_the_survey() {
     let split = bad
         .findings
         .iter()
-        .find(|f| f.kind == "split")
+        .find(|f| f.kind == FindingKind::Split)
         .expect("split");
     assert!(
         split.message.contains("3 separate pieces: [A] [B] [C D]"),
         "{}",
         split.message
     );
-    assert_eq!(bad.findings[0].kind, "isolated", "alarms first");
+    assert_eq!(bad.findings[0].kind, FindingKind::Isolated, "alarms first");
     assert_eq!(bad.overlap_components, 3);
     // Reach: B's 0.8 m turtle falls 3.2 m short of A (due west) and of C (east).
     let reach: Vec<_> = bad
         .findings
         .iter()
-        .filter(|f| f.kind == "reach" && f.stations[0] == "B")
+        .filter(|f| f.kind == FindingKind::Reach && f.stations[0] == "B")
         .collect();
     assert_eq!(reach.len(), 2, "{:?}", bad.findings);
     for f in reach {
@@ -231,7 +231,7 @@ fn synthetic_caves_good_is_one_piece_and_bad_shows_its_unsampled_hemisphere() {
         !good
             .findings
             .iter()
-            .any(|f| f.kind == "isolated" || f.kind == "split"),
+            .any(|f| f.kind == FindingKind::Isolated || f.kind == FindingKind::Split),
         "{:?}",
         good.findings
     );
@@ -242,7 +242,7 @@ fn synthetic_caves_good_is_one_piece_and_bad_shows_its_unsampled_hemisphere() {
     let hole = bad
         .findings
         .iter()
-        .find(|f| f.kind == "hole" && f.stations[0] == up)
+        .find(|f| f.kind == FindingKind::Hole && f.stations[0] == up)
         .unwrap_or_else(|| panic!("no hole at {up}: {:?}", bad.findings));
     assert!(hole.aim.unwrap().inclination_deg > 30.0, "aim up: {hole:?}");
     // The crawl station only shot the near floor and nobody shot into the
@@ -252,7 +252,7 @@ fn synthetic_caves_good_is_one_piece_and_bad_shows_its_unsampled_hemisphere() {
     let isolated: Vec<&Finding> = bad
         .findings
         .iter()
-        .filter(|f| f.kind == "isolated")
+        .filter(|f| f.kind == FindingKind::Isolated)
         .collect();
     assert_eq!(isolated.len(), 1, "{isolated:?}");
     let mut want = vec![short.clone()];
@@ -261,7 +261,7 @@ fn synthetic_caves_good_is_one_piece_and_bad_shows_its_unsampled_hemisphere() {
     let severe = |r: &hedgehog::geometry::checks::CheckReport, hh: &Hedgehogs| -> Vec<String> {
         r.findings
             .iter()
-            .filter(|f| f.kind == "reach" && f.stations[0] == short)
+            .filter(|f| f.kind == FindingKind::Reach && f.stations[0] == short)
             .filter(|f| {
                 let d = hh.stations[&f.stations[0]]
                     .position
@@ -284,7 +284,7 @@ fn synthetic_caves_good_is_one_piece_and_bad_shows_its_unsampled_hemisphere() {
         "the good survey's {short} reaches its neighbours"
     );
     assert!(
-        !good.findings.iter().any(|f| f.kind == "hole"
+        !good.findings.iter().any(|f| f.kind == FindingKind::Hole
             && f.stations[0] == up
             && f.aim.unwrap().inclination_deg > 30.0),
         "the good survey sampled that hemisphere"
@@ -310,7 +310,7 @@ fn ferenc_with_one_station_not_shooting_toward_its_neighbour_reports_it_isolated
     let isolated: Vec<&Finding> = report
         .findings
         .iter()
-        .filter(|f| f.kind == "isolated")
+        .filter(|f| f.kind == FindingKind::Isolated)
         .collect();
     assert_eq!(isolated.len(), 1, "{isolated:?}");
     assert_eq!(isolated[0].stations, vec!["1.101", "1.2"]);

@@ -3,7 +3,7 @@
 
 use distox_sim::synthetic::{CaveSpec, Noise, SyntheticCave};
 use glam::DVec3;
-use hedgehog::geometry::checks::{CheckOptions, check};
+use hedgehog::geometry::checks::{CheckOptions, FindingKind, check};
 use hedgehog::geometry::field::Field;
 use hedgehog::geometry::hedgehog::{Hedgehog, Hedgehogs, SplayVector};
 use hedgehog::store::ShotRowId;
@@ -60,7 +60,7 @@ fn shots_added_one_by_one_give_the_same_field_as_all_at_once() {
                 assert!(
                     u.findings
                         .iter()
-                        .any(|f| f.kind == "sparse" && f.stations[0] == g),
+                        .any(|f| f.kind == FindingKind::Sparse && f.stations[0] == g),
                     "a station still short of splays is sparse"
                 );
             }

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use distox_sim::synthetic::{CaveSpec, Quality, SyntheticCave};
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
-use hedgehog::geometry::checks::{CheckOptions, Finding, check};
+use hedgehog::geometry::checks::{CheckOptions, Finding, FindingKind, check};
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::live::{LiveApp, LiveConfig};
 use hedgehog::store::{ImportedShot, NewTrip, Store};
@@ -116,7 +116,7 @@ fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_
     let expected = log_of(&db, &imported(&bad));
     let at_short: Vec<&Finding> = expected.iter().filter(|f| f.stations[0] == short).collect();
     assert!(
-        at_short.iter().any(|f| f.kind == "isolated"),
+        at_short.iter().any(|f| f.kind == FindingKind::Isolated),
         "the checks find {short} isolated: {expected:?}"
     );
     let mut h = harness(LiveApp::new(LiveConfig::new(db)));
@@ -128,9 +128,9 @@ fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_
         let node = h.get_by_label_contains(&f.message);
         let label = node.accesskit_node().label().unwrap_or_default();
         let word = match f.kind {
-            "isolated" | "split" => "ALARM",
-            "reach" | "hole" => "guidance",
-            _ => "note",
+            FindingKind::Isolated | FindingKind::Split => "ALARM",
+            FindingKind::Reach | FindingKind::Hole => "guidance",
+            FindingKind::Outlier | FindingKind::Sparse => "note",
         };
         assert!(label.starts_with(word), "{label}");
         if let Some(aim) = f.aim {
@@ -146,7 +146,7 @@ fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_
     }
     // The hint for the short station: back toward a neighbour it is cut
     // off from (the isolated alarm's aim).
-    let reach = at_short.iter().find(|f| f.kind == "isolated");
+    let reach = at_short.iter().find(|f| f.kind == FindingKind::Isolated);
     if let Some(r) = reach {
         let want = format!("Aim here next from {short}");
         let hint = text_of(&h.get_by_label_contains(&want));
@@ -163,7 +163,7 @@ fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_
     h.step();
     let hole = expected
         .iter()
-        .find(|f| f.kind == "hole" && f.stations[0] == up)
+        .find(|f| f.kind == FindingKind::Hole && f.stations[0] == up)
         .expect("a hole at the unsampled station");
     let text = text_of(&h.get_by_label_contains(&hole.message));
     assert!(
@@ -175,11 +175,7 @@ fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_
     let good = cave(Quality::Good);
     let db = temp_db("good");
     let findings = log_of(&db, &imported(&good));
-    assert!(
-        !findings
-            .iter()
-            .any(|f| matches!(f.kind, "isolated" | "split"))
-    );
+    assert!(!findings.iter().any(|f| f.kind.is_alarm()));
     let mut h = harness(LiveApp::new(LiveConfig::new(db)));
     step_until(&mut h, "the check", checked);
     h.state_mut().state.all_findings = true;
@@ -233,7 +229,7 @@ fn isolated_turtle_is_an_alarm_at_its_station() {
     let expected = log_of(&db, &passage_with_short_b());
     let alarm = expected
         .iter()
-        .find(|f| f.kind == "isolated" && f.stations[0] == "B")
+        .find(|f| f.kind == FindingKind::Isolated && f.stations[0] == "B")
         .unwrap_or_else(|| panic!("the checks call B isolated: {expected:?}"));
     let mut h = harness(LiveApp::new(LiveConfig::new(db)));
     step_until(&mut h, "the check", checked);
@@ -735,11 +731,7 @@ fn a_later_trip_is_shown_in_the_whole_cave_checked_with_its_neighbours_and_stand
         assert!(check.scope.contains("A1"), "scope {:?}", check.scope);
         assert!(check.scope.contains("A2") && check.scope.contains("A5"));
         assert!(
-            !check
-                .report
-                .findings
-                .iter()
-                .any(|f| matches!(f.kind, "isolated" | "split")),
+            !check.report.findings.iter().any(|f| f.kind.is_alarm()),
             "{:?}",
             check.report.findings
         );

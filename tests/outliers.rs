@@ -7,7 +7,7 @@
 use std::collections::BTreeSet;
 
 use distox_sim::synthetic::{CaveSpec, Quality, SyntheticCave};
-use hedgehog::geometry::checks::{CheckOptions, check};
+use hedgehog::geometry::checks::{CheckOptions, FindingKind, check};
 use hedgehog::geometry::hedgehog::Hedgehogs;
 
 /// The hedgehogs of a synthetic cave at its true station positions; each
@@ -27,7 +27,7 @@ fn score(spec: &CaveSpec) -> (usize, usize, usize, usize) {
     let flagged: BTreeSet<i64> = report
         .findings
         .iter()
-        .filter(|f| f.kind == "outlier")
+        .filter(|f| f.kind == FindingKind::Outlier)
         .map(|f| f.shot.expect("an outlier names its shot"))
         .collect();
     let hit = truth.intersection(&flagged).count();

@@ -25,7 +25,7 @@
 use super::field::Field;
 use super::hedgehog::Hedgehogs;
 
-pub use super::findings::{Aim, CheckOptions, CheckReport, Finding};
+pub use super::findings::{Aim, CheckOptions, CheckReport, Finding, FindingKind};
 
 /// Runs the checks on a trip's hedgehogs (builds a [`Field`] and asks it
 /// for its report; keep the field to follow new shots).

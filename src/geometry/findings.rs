@@ -68,11 +68,72 @@ impl Aim {
     }
 }
 
+/// What a finding is about. Serialised in lowercase (`"isolated"`), as
+/// `hedgehog check --json` prints it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FindingKind {
+    /// A turtle that meets none of its leg neighbours' turtles.
+    #[default]
+    Isolated,
+    /// The turtles fall apart into pieces that do not meet.
+    Split,
+    /// A station's splays fall short of a neighbour.
+    Reach,
+    /// A direction left unsampled.
+    Hole,
+    /// A splay far off the wall the others describe.
+    Outlier,
+    /// Too few splays for a turtle.
+    Sparse,
+}
+
+impl FindingKind {
+    /// Every kind, alarms first.
+    pub const ALL: [FindingKind; 6] = [
+        FindingKind::Isolated,
+        FindingKind::Split,
+        FindingKind::Reach,
+        FindingKind::Hole,
+        FindingKind::Outlier,
+        FindingKind::Sparse,
+    ];
+
+    /// The word `hedgehog check` prints.
+    pub fn name(self) -> &'static str {
+        match self {
+            FindingKind::Isolated => "isolated",
+            FindingKind::Split => "split",
+            FindingKind::Reach => "reach",
+            FindingKind::Hole => "hole",
+            FindingKind::Outlier => "outlier",
+            FindingKind::Sparse => "sparse",
+        }
+    }
+
+    /// An alarm: reconstruction fails unless the surveyor acts (isolated,
+    /// split).
+    pub fn is_alarm(self) -> bool {
+        matches!(self, FindingKind::Isolated | FindingKind::Split)
+    }
+
+    /// Guidance: where to shoot next (reach, hole).
+    pub fn is_guidance(self) -> bool {
+        matches!(self, FindingKind::Reach | FindingKind::Hole)
+    }
+}
+
+impl std::fmt::Display for FindingKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
 /// One finding.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Finding {
-    /// `isolated`, `split`, `reach`, `hole`, `outlier` or `sparse`.
-    pub kind: &'static str,
+    /// What it is about.
+    pub kind: FindingKind,
     /// The stations it concerns.
     pub stations: Vec<String>,
     /// What to tell the surveyor.
@@ -108,7 +169,7 @@ pub struct CheckReport {
 pub(super) fn isolated(name: &str, neighbours: &[String], aim: Option<Aim>) -> Finding {
     Finding {
         aim,
-        kind: "isolated",
+        kind: FindingKind::Isolated,
         stations: std::iter::once(name.to_string())
             .chain(neighbours.iter().cloned())
             .collect(),
@@ -125,7 +186,7 @@ pub(super) fn isolated(name: &str, neighbours: &[String], aim: Option<Aim>) -> F
 pub(super) fn split(parts: &[Vec<String>]) -> Finding {
     let text: Vec<String> = parts.iter().map(|p| format!("[{}]", p.join(" "))).collect();
     Finding {
-        kind: "split",
+        kind: FindingKind::Split,
         stations: parts.iter().flatten().cloned().collect(),
         message: format!(
             "the turtles fall into {} separate pieces: {} — the model will not be one cave",
@@ -140,7 +201,7 @@ pub(super) fn split(parts: &[Vec<String>]) -> Finding {
 /// toward neighbour `nb`, along `aim`.
 pub(super) fn reach(name: &str, nb: &str, reach: f64, dist: f64, aim: Aim) -> Finding {
     Finding {
-        kind: "reach",
+        kind: FindingKind::Reach,
         stations: vec![name.to_string(), nb.to_string()],
         message: format!(
             "station {name}: the turtle reaches {reach:.1} m of the {dist:.1} m toward {nb}; aim at {:.0}° {:+.0}° to reach it",
@@ -162,7 +223,7 @@ pub(super) fn hole(name: &str, sr: f64, aim: Aim) -> Finding {
     );
     Finding {
         aim: Some(aim),
-        ..at_station("hole", name, message)
+        ..at_station(FindingKind::Hole, name, message)
     }
 }
 
@@ -199,7 +260,7 @@ fn outlier(
     distance_m: f64,
 ) -> Finding {
     Finding {
-        kind: "outlier",
+        kind: FindingKind::Outlier,
         stations,
         message,
         aim,
@@ -215,11 +276,11 @@ pub(super) fn sparse(name: &str, n: usize, min_splays: usize) -> Finding {
     let message = format!(
         "station {name}: only {n} splays, fewer than the {min_splays} a turtle needs; shoot more or it is left out"
     );
-    at_station("sparse", name, message)
+    at_station(FindingKind::Sparse, name, message)
 }
 
 /// A finding of `kind` about station `name` alone.
-fn at_station(kind: &'static str, name: &str, message: String) -> Finding {
+fn at_station(kind: FindingKind, name: &str, message: String) -> Finding {
     Finding {
         kind,
         stations: vec![name.to_string()],

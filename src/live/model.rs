@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use glam::DVec3;
 
-use crate::geometry::checks::{CheckOptions, CheckReport, Finding, check};
+use crate::geometry::checks::{CheckOptions, CheckReport, Finding, FindingKind, check};
 use crate::geometry::hedgehog::{Hedgehog, Hedgehogs};
 use crate::geometry::scope::trip_scope;
 use crate::geometry::turtle::Turtle;
@@ -315,7 +315,7 @@ impl Scene {
             .findings
             .iter()
             .filter(|f| {
-                if f.kind == "split" {
+                if f.kind == FindingKind::Split {
                     // It lists every station of the trip: shown where it matters.
                     f.stations.iter().any(|s| s == station)
                 } else {
@@ -1102,10 +1102,10 @@ fn with_status(stations: &[StationView], check: Option<&CheckView>) -> Vec<Stati
     if let Some(c) = check {
         for f in &c.report.findings {
             match f.kind {
-                "isolated" => {
+                FindingKind::Isolated => {
                     isolated.extend(f.stations.first().cloned());
                 }
-                "sparse" => {
+                FindingKind::Sparse => {
                     sparse.extend(f.stations.first().cloned());
                 }
                 _ => {}

@@ -10,7 +10,7 @@ use super::app::LiveApp;
 use super::model::{Command, Scene, ShotKind, ShotView, StationView};
 use super::view3d::Arrow;
 use crate::daemon::DeviceCommand;
-use crate::geometry::checks::{Aim, Finding};
+use crate::geometry::checks::{Aim, Finding, FindingKind};
 
 /// Text typed into the panels.
 #[derive(Debug, Default, Clone)]
@@ -109,11 +109,13 @@ pub fn aim_words(aim: &Aim, declination_deg: f64) -> String {
 }
 
 /// Alarm, guidance or note.
-pub fn severity(kind: &str) -> (&'static str, Color32) {
-    match kind {
-        "isolated" | "split" => ("ALARM", Color32::from_rgb(255, 90, 80)),
-        "reach" | "hole" => ("guidance", Color32::from_rgb(250, 200, 80)),
-        _ => ("note", Color32::from_rgb(170, 180, 200)),
+pub fn severity(kind: FindingKind) -> (&'static str, Color32) {
+    if kind.is_alarm() {
+        ("ALARM", Color32::from_rgb(255, 90, 80))
+    } else if kind.is_guidance() {
+        ("guidance", Color32::from_rgb(250, 200, 80))
+    } else {
+        ("note", Color32::from_rgb(170, 180, 200))
     }
 }
 
@@ -137,7 +139,7 @@ pub fn shown_findings(app: &LiveApp) -> Vec<&Finding> {
             .map(|c| c.report.findings.iter().collect())
             .unwrap_or_default(),
     };
-    let rank = |k: &str| match severity(k).0 {
+    let rank = |k: FindingKind| match severity(k).0 {
         "ALARM" => 0,
         "guidance" => 1,
         _ => 2,
@@ -159,23 +161,23 @@ pub fn shown_findings(app: &LiveApp) -> Vec<&Finding> {
 /// short, else the largest hole (or the isolated turtle's aim first).
 pub fn aim_next<'a>(scene: &'a Scene, station: &str) -> Option<&'a Finding> {
     let c = scene.check.as_ref()?;
-    let at = |k: &'static str| {
+    let at = |k: FindingKind| {
         c.report
             .findings
             .iter()
             .filter(move |f| f.kind == k && f.stations.first().is_some_and(|s| s == station))
             .filter(|f| f.aim.is_some())
     };
-    at("isolated")
+    at(FindingKind::Isolated)
         .next()
         .or_else(|| {
-            at("reach").max_by(|a, b| {
+            at(FindingKind::Reach).max_by(|a, b| {
                 a.shortfall_m
                     .unwrap_or(0.0)
                     .total_cmp(&b.shortfall_m.unwrap_or(0.0))
             })
         })
-        .or_else(|| at("hole").next())
+        .or_else(|| at(FindingKind::Hole).next())
 }
 
 /// Arrows for the findings shown, from their first station.
@@ -294,7 +296,8 @@ pub fn warnings_ui(app: &mut LiveApp, ui: &mut Ui) {
     if shown.is_empty() {
         ui.label("No findings here");
     }
-    let mut seen: std::collections::HashMap<(&str, &[String], &str), usize> = Default::default();
+    let mut seen: std::collections::HashMap<(FindingKind, &[String], &str), usize> =
+        Default::default();
     for f in shown.iter().take(60) {
         // Keyed by what the finding says (and how many alike came before),
         // not by its place in a list that changes with every check.
