@@ -136,8 +136,9 @@ pub fn sweep_order(splays: Vec<ScenarioShot>) -> Vec<ScenarioShot> {
     let dirs: Vec<[f64; 3]> = splays.iter().map(direction).collect();
     let mut left: Vec<usize> = (1..splays.len()).collect();
     let mut path = vec![0usize];
+    let mut at = 0usize;
     while !left.is_empty() {
-        let here = dirs[*path.last().expect("path starts with one")];
+        let here = dirs[at];
         let (k, _) = left
             .iter()
             .enumerate()
@@ -146,7 +147,8 @@ pub fn sweep_order(splays: Vec<ScenarioShot>) -> Vec<ScenarioShot> {
                 (k, here[0] * d[0] + here[1] * d[1] + here[2] * d[2])
             })
             .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
-        path.push(left.swap_remove(k));
+        at = left.swap_remove(k);
+        path.push(at);
     }
     let mut slots: Vec<Option<ScenarioShot>> = splays.into_iter().map(Some).collect();
     path.into_iter().filter_map(|i| slots[i].take()).collect()

@@ -425,11 +425,18 @@ impl Run<'_> {
         + Send
         + 'static,
     ) -> Result<Result<T, StoreError>, WriterGone> {
-        let journal = self.journal.clone();
-        let r = self.writer.call(move |s| f(s, &journal))?;
+        // Moved to the store thread and back only when storing failed: no
+        // copy on the packet-to-ack path.
+        let journal = std::mem::take(&mut self.journal);
+        let (r, back) = self.writer.call(move |s| {
+            let r = f(s, &journal);
+            let back = if r.is_ok() { Vec::new() } else { journal };
+            (r, back)
+        })?;
         if r.is_ok() {
-            self.journal.clear();
             self.last_flush = Instant::now();
+        } else {
+            self.journal = back;
         }
         Ok(r)
     }

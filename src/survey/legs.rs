@@ -697,7 +697,10 @@ impl LegDetector {
         let Some(mut p) = self.pending.take() else {
             return Vec::new();
         };
-        let last = *p.run.last().expect("a run has shots");
+        // A pending run always has its shots; an empty one decides nothing.
+        let Some(&last) = p.run.last() else {
+            return Vec::new();
+        };
         let prev = p.after.last().copied().unwrap_or(last);
         p.after.push(*r);
         let k = p.after.len();
