@@ -210,6 +210,12 @@ fn synthetic_caves_as_scan_sessions_give_their_legs_exactly() {
     }
 }
 
+/// A survey shot by hand and exported (TopoDroid, PocketTopo: a leg is one
+/// row, the surveyor pressed three times) replayed with the surveyor's
+/// timing: its legs exactly, and no other. Hand splays often step around a
+/// passage like a sweep; they come at the pace of the legs' presses, where
+/// a scan fires much faster. A leg shot twice at once (plomplom's Plm10 →
+/// Plm12: three splays that agree, then the leg) is one leg.
 #[test]
 fn manual_surveys_replayed_give_their_legs_exactly() {
     let mut played = 0;
@@ -222,35 +228,27 @@ fn manual_surveys_replayed_give_their_legs_exactly() {
     ] {
         let Some(p) = shared(rel) else { continue };
         let table = distox_sim::survey::read_survey(&p).unwrap().scenario();
-        // Exports hold a leg as one row: the surveyor pressed three times.
-        let shots = surveyor::legs_as_presses(&table, surveyor::Presses(3), 5);
-        let at = surveyor::timing(&shots, 5);
-        let want = true_legs(&shots);
-        assert_eq!(want.len(), table.iter().filter(|s| s.is_leg()).count());
-        let out = detect(&shots, &at, 1.0, LegRules::default());
-        assert!(!want.is_empty(), "{rel} has legs");
-        let missed: Vec<_> = want.difference(&out.legs).collect();
-        let false_legs: Vec<_> = out.legs.difference(&want).collect();
-        eprintln!(
-            "{rel}: {} legs, missed {missed:?}, false {false_legs:?}",
-            want.len()
-        );
-        if !(missed.is_empty() && false_legs.is_empty()) {
-            failed.push(rel);
+        for seed in 1..=6 {
+            let shots = surveyor::legs_as_presses(&table, surveyor::Presses(3), seed);
+            let at = surveyor::timing(&shots, seed);
+            let want = true_legs(&shots);
+            assert_eq!(want.len(), table.iter().filter(|s| s.is_leg()).count());
+            assert!(!want.is_empty(), "{rel} has legs");
+            for scale in [1.0, 40.0] {
+                let out = detect(&shots, &at, scale, LegRules::default());
+                let missed: Vec<_> = want.difference(&out.legs).collect();
+                let false_legs: Vec<_> = out.legs.difference(&want).collect();
+                if !(missed.is_empty() && false_legs.is_empty()) {
+                    failed.push(format!(
+                        "{rel} (seed {seed}, {scale}× speed): {} legs, missed {missed:?}, false {false_legs:?}",
+                        want.len()
+                    ));
+                }
+            }
         }
         played += 1;
     }
-    // LEFT (issue 15): the TopoDroid samples' hand splays step between
-    // close directions like a sweep, at a pace the presses do not stand
-    // out from: Laci-zsomboly misses 2 of its 86 legs and plomplom makes
-    // a leg of three agreeing splays (the blind detector made it too);
-    // until that is solved these two are not held exactly.
-    let known = [
-        "topodroid-csv/Laci-zsomboly.csv",
-        "topodroid-csv/plomplom.csv",
-    ];
-    failed.retain(|f| !known.contains(f));
-    assert!(failed.is_empty(), "legs not given exactly in {failed:?}");
+    assert!(failed.is_empty(), "legs not given exactly:\n{}", failed.join("\n"));
     if std::env::var_os("CI").is_some() {
         assert_eq!(played, 4);
     }
@@ -332,7 +330,7 @@ fn stream(seed: u64, parts: usize) -> Stream {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    #![proptest_config(ProptestConfig::with_cases(300))]
     #[test]
     fn no_leg_inside_a_scan_and_every_pressed_leg_found(seed in any::<u64>(), parts in 1usize..5, speed in prop_oneof![Just(1.0), Just(10.0), Just(40.0)]) {
         let s = stream(seed, parts);

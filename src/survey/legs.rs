@@ -56,6 +56,19 @@
 //! unless the next four shots carry on a sweep from it, and the run came at
 //! their pace: then it was the start of a scan, and the leg is undone.
 //!
+//!
+//! Hand splays shot one by one around a passage often step like a sweep by
+//! their directions; they come at the pace of the legs' presses (each
+//! interval at least 0.75 × the median interval between the presses of
+//! the last 8 legs), where a scan fires much faster, so at that pace the
+//! stream is no sweep and no scan starts. A run that repeats the leg made
+//! just before it (the same reading within the leg tolerances, no shot
+//! between) is that leg shot again: the later run is the leg, the earlier
+//! one splays of its from-station. When the caver named the station the
+//! next leg reaches ([`LegDetector::set_next_station`]), the next leg that
+//! makes a new station takes that name, and while the name waits a run
+//! counts one sign more for a leg.
+//!
 //! The detector is sans-I/O: readings go in, decisions come out; the caller
 //! stores them (as reversible edits) and can overrule any of them.
 
@@ -218,6 +231,11 @@ const WHERE_SHOTS: usize = 8;
 const ENDS_KEPT: usize = 400;
 /// Signs a leg inside a sweep needs.
 const SIGNS_FOR_A_LEG: u32 = 3;
+/// Legs whose presses give the stream's press pace.
+const PACE_LEGS: usize = 8;
+/// Shots coming at least this share of the press pace apart are pressed
+/// by hand, not fired by a scan.
+const HAND_PACE_RATIO: f64 = 0.75;
 
 /// A shot as the recogniser remembers it.
 #[derive(Debug, Clone, Copy)]
@@ -289,8 +307,20 @@ struct Standing {
     next_from: String,
     last_leg: Option<(String, String, LegReading)>,
     naming_next: u64,
+    /// The name the caver gave the next new station, not yet used.
+    next_name: Option<String>,
     /// Shots after this one were taken where the surveyor stands.
     since_id: i64,
+}
+
+/// A leg just made from a run: a run right after it that repeats its
+/// reading is the same leg shot again.
+#[derive(Debug, Clone)]
+struct FreshLeg {
+    run: Vec<Reading>,
+    before: Standing,
+    /// Shots pushed since its last one.
+    after: usize,
 }
 
 /// A run of agreeing shots whose fate waits on the shots after it.
@@ -343,6 +373,13 @@ pub struct LegDetector {
     last_rest: Option<Pending>,
     /// The surveyor said the sweep the stream is in is no scan.
     not_a_scan: bool,
+    /// The name the caver gave the next new station.
+    next_name: Option<String>,
+    /// The intervals between the shots of recent legs (by their shots),
+    /// newest last: the pace the button is pressed at.
+    press_intervals: VecDeque<(Vec<i64>, Vec<f64>)>,
+    /// The last leg made, while a repeat of it can still come.
+    fresh_leg: Option<FreshLeg>,
 }
 
 /// Shots after the last rest kept for the surveyor's "a leg after all".
@@ -386,6 +423,13 @@ fn average(shots: &[Reading]) -> LegReading {
         azimuth_deg: mean_azimuth_deg(&az),
         inclination_deg: shots.iter().map(|s| s.inclination_deg).sum::<f64>() / n,
     }
+}
+
+/// Whether `b` repeats `a`: the same leg shot again, forward.
+fn repeats(rules: &LegRules, a: &LegReading, b: &LegReading) -> bool {
+    (a.distance_m - b.distance_m).abs() <= rules.distance_m
+        && azimuth_diff_deg(a.azimuth_deg, b.azimuth_deg) <= rules.angle_deg
+        && (a.inclination_deg - b.inclination_deg).abs() <= rules.angle_deg
 }
 
 /// Whether `b` reverses `a` (a backsight of the same leg).
@@ -477,7 +521,24 @@ impl LegDetector {
             since_id: i64::MIN,
             last_rest: None,
             not_a_scan: false,
+            next_name: None,
+            press_intervals: VecDeque::new(),
+            fresh_leg: None,
         }
+    }
+
+    /// The caver named the station the next leg reaches (`None`: the next
+    /// new station is numbered). Used by the next leg that makes a new
+    /// station; a backsight uses none. While a name waits, a run of
+    /// agreeing shots counts one sign more for a leg: the caver who named
+    /// the next station is about to shoot the leg to it.
+    pub fn set_next_station(&mut self, name: Option<&str>) {
+        self.next_name = name.map(str::to_string);
+    }
+
+    /// The name the next new station gets, if the caver gave one.
+    pub fn next_station(&self) -> Option<&str> {
+        self.next_name.as_deref()
     }
 
     /// Where splays go now.
@@ -543,6 +604,7 @@ impl LegDetector {
             next_from: self.next_from.clone(),
             last_leg: self.last_leg.clone(),
             naming_next: self.naming.next,
+            next_name: self.next_name.clone(),
             since_id: self.since_id,
         }
     }
@@ -552,7 +614,57 @@ impl LegDetector {
         self.next_from = s.next_from.clone();
         self.last_leg = s.last_leg.clone();
         self.naming.next = s.naming_next;
+        self.next_name = s.next_name.clone();
         self.since_id = s.since_id;
+    }
+
+    /// The median interval between the presses of recent legs, seconds,
+    /// once two legs have shown it.
+    fn press_pace_s(&self) -> Option<f64> {
+        if self.press_intervals.len() < 2 {
+            return None;
+        }
+        let mut v: Vec<f64> = self
+            .press_intervals
+            .iter()
+            .flat_map(|(_, iv)| iv.iter().copied())
+            .collect();
+        median(&mut v).filter(|c| *c >= RESOLVED_CADENCE_S)
+    }
+
+    /// Whether shots `cadence_s` apart come at the pace of hand presses
+    /// (no scan fires that slowly next to the legs of this stream).
+    fn at_hand_pace(&self, cadence_s: Option<f64>) -> bool {
+        match (cadence_s, self.press_pace_s()) {
+            (Some(c), Some(p)) => c >= HAND_PACE_RATIO * p,
+            _ => false,
+        }
+    }
+
+    fn note_presses(&mut self, run: &[Reading]) {
+        let ids: Vec<i64> = run.iter().map(|r| r.id).collect();
+        self.press_intervals.retain(|(i, _)| *i != ids);
+        let iv: Vec<f64> = run
+            .windows(2)
+            .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+            .collect();
+        if iv.len() + 1 == run.len() {
+            self.press_intervals.push_back((ids, iv));
+        }
+        while self.press_intervals.len() > PACE_LEGS {
+            self.press_intervals.pop_front();
+        }
+    }
+
+    fn forget_presses(&mut self, run: &[i64]) {
+        self.press_intervals.retain(|(i, _)| i.as_slice() != run);
+        if self
+            .fresh_leg
+            .as_ref()
+            .is_some_and(|f| f.run.iter().map(|r| r.id).eq(run.iter().copied()))
+        {
+            self.fresh_leg = None;
+        }
     }
 
     /// The steps between consecutive directions of the last `n + 1`
@@ -592,7 +704,10 @@ impl LegDetector {
             .reduce(f64::max);
         let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
         Context {
-            sweep: m.is_some_and(|m| m <= SWEEP_MEDIAN_DEG),
+            // Splays pressed one by one around a passage can step like a
+            // sweep; they come at the pace of the legs' presses, a scan
+            // much faster.
+            sweep: m.is_some_and(|m| m <= SWEEP_MEDIAN_DEG) && !self.at_hand_pace(cadence),
             jump_deg: m.map_or(40.0, |m| (3.0 * m).max(40.0)),
             cadence_s: cadence,
             longest_s: longest,
@@ -622,6 +737,7 @@ impl LegDetector {
         }
         let reading = average(run);
         let shots: Vec<i64> = run.iter().map(|s| s.id).collect();
+        self.note_presses(run);
         if let Some((from, to, prev)) = &self.last_leg
             && is_backsight(&self.rules, prev, &reading)
         {
@@ -640,7 +756,10 @@ impl LegDetector {
             };
         }
         let from = self.next_from.clone();
-        let to = self.naming.fresh();
+        let to = match self.next_name.take() {
+            Some(name) => name,
+            None => self.naming.fresh(),
+        };
         match self.rules.splays {
             SplayPolicy::AtFrom => self.standing = from.clone(),
             SplayPolicy::AtTo => self.standing = to.clone(),
@@ -676,6 +795,8 @@ impl LegDetector {
         if leg {
             out.push(self.make_leg(&p.run));
         } else {
+            let ids: Vec<i64> = p.run.iter().map(|s| s.id).collect();
+            self.forget_presses(&ids);
             out.push(Decision::Unleg {
                 shots: p.run.iter().map(|s| s.id).collect(),
                 station: self.standing.clone(),
@@ -767,10 +888,16 @@ impl LegDetector {
                 .filter_map(|w| interval(w[0].at_s, w[1].at_s))
                 .collect();
             // (When the times say nothing, the directions decide.)
+            // Shots that follow at the pace of the legs' presses are
+            // pressed by hand, and no scan starts there.
             let at_pace = match median(&mut iv) {
-                Some(c) if c >= RESOLVED_CADENCE_S => p.run.windows(2).all(|w| {
-                    interval(w[0].at_s, w[1].at_s).is_some_and(|g| (0.5 * c..=1.5 * c).contains(&g))
-                }),
+                Some(c) if c >= RESOLVED_CADENCE_S => {
+                    !self.at_hand_pace(Some(c))
+                        && p.run.windows(2).all(|w| {
+                            interval(w[0].at_s, w[1].at_s)
+                                .is_some_and(|g| (0.5 * c..=1.5 * c).contains(&g))
+                        })
+                }
                 _ => true,
             };
             // ... and the sweep steps off the run as it steps on: the first
@@ -837,6 +964,9 @@ impl LegDetector {
 
     /// A new shot.
     pub fn push(&mut self, r: Reading) -> Vec<Decision> {
+        if let Some(f) = &mut self.fresh_leg {
+            f.after += 1;
+        }
         // Revisions first (they move the station), then the new shot's
         // own placement, listed first.
         let revisions = self.follow_up(&r);
@@ -894,10 +1024,49 @@ impl LegDetector {
                 .collect();
             signs += u32::from(presses.len() == n - 1 && presses.iter().all(|g| *g >= c));
         }
+        // The caver named the station the next leg reaches.
+        signs += u32::from(self.next_name.is_some());
         let leg = !context.sweep || signs >= SIGNS_FOR_A_LEG;
-        let before = self.save();
+        let mut before = self.save();
         if leg {
+            // The leg just made, shot again at once (the caver did not
+            // trust the first three, or the device missed a press): the
+            // same leg, the first run its from-station's splays.
+            // (Right after it, no shot between: two legs of one reading,
+            // within 5 cm and 1.7°, one after the other with no splay
+            // between them are as good as never surveyed.)
+            let repeat = self.fresh_leg.take().filter(|f| {
+                f.after == n && repeats(&self.rules, &average(&f.run), &average(&run))
+            });
+            if let Some(f) = repeat {
+                self.restore(&f.before);
+                let ids: Vec<i64> = f.run.iter().map(|r| r.id).collect();
+                self.forget_presses(&ids);
+                if self
+                    .pending
+                    .as_ref()
+                    .is_some_and(|p| p.run.iter().map(|r| r.id).eq(ids.iter().copied()))
+                {
+                    self.pending = None;
+                }
+                out.push(Decision::Unleg {
+                    shots: ids,
+                    station: self.standing.clone(),
+                    current: self.standing.clone(),
+                });
+                before = f.before;
+            }
             let d = self.make_leg(&run);
+            if let Decision::Leg {
+                backsight: false, ..
+            } = &d
+            {
+                self.fresh_leg = Some(FreshLeg {
+                    run: run.clone(),
+                    before: before.clone(),
+                    after: 0,
+                });
+            }
             out.push(d);
         }
         // The walls the shots before it reached, from where they were
@@ -1231,5 +1400,157 @@ mod tests {
             "undone when a sweep carried on from it at the same pace"
         );
         assert_eq!(d.current_station(), "0");
+    }
+
+    /// Applies decisions to a map of where each shot is, and the legs.
+    fn apply(
+        ds: &[Decision],
+        legs: &mut std::collections::BTreeMap<Vec<i64>, (String, String)>,
+    ) {
+        for d in ds {
+            match d {
+                Decision::Leg { shots, from, to, .. } => {
+                    legs.insert(shots.clone(), (from.clone(), to.clone()));
+                }
+                Decision::Unleg { shots, .. } => {
+                    assert!(legs.remove(shots).is_some(), "undid {shots:?}, never a leg");
+                }
+                Decision::Splay { .. } => {}
+            }
+        }
+    }
+
+    #[test]
+    fn the_next_station_named_by_the_caver_is_the_one_the_leg_reaches() {
+        let mut d = LegDetector::new(LegRules::default(), "1.8", naming());
+        d.set_next_station(Some("1.9"));
+        assert_eq!(d.next_station(), Some("1.9"));
+        let mut legs = std::collections::BTreeMap::new();
+        for (id, az) in [(1, 10.0), (2, 10.2), (3, 10.1)] {
+            apply(&d.push(r(id, 4.0, az, 1.0)), &mut legs);
+        }
+        assert_eq!(legs[&vec![1, 2, 3]], ("1.8".to_string(), "1.9".to_string()));
+        assert_eq!(d.next_station(), None, "used once");
+        // A backsight of it reaches no new station and leaves a new name
+        // waiting for the next leg.
+        d.set_next_station(Some("2.1"));
+        for (id, az) in [(4, 190.0), (5, 190.1), (6, 190.2)] {
+            apply(&d.push(r(id, 4.0, az, -1.0)), &mut legs);
+        }
+        assert_eq!(legs[&vec![4, 5, 6]], ("1.9".to_string(), "1.8".to_string()));
+        assert_eq!(d.next_station(), Some("2.1"));
+        for (id, az) in [(7, 90.0), (8, 90.2), (9, 90.1)] {
+            apply(&d.push(r(id, 6.0, az, 1.0)), &mut legs);
+        }
+        assert_eq!(legs[&vec![7, 8, 9]].1, "2.1");
+        // With no name given, the next is numbered.
+        for (id, az) in [(10, 45.0), (11, 45.2), (12, 45.1)] {
+            apply(&d.push(r(id, 2.0, az, 1.0)), &mut legs);
+        }
+        assert_eq!(legs[&vec![10, 11, 12]].1, "1");
+    }
+
+    #[test]
+    fn a_leg_shot_again_at_once_is_one_leg() {
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        let mut legs = std::collections::BTreeMap::new();
+        let shots = [
+            (1, 1.98, 282.6, -18.2),
+            (2, 1.94, 283.0, -18.1),
+            (3, 1.97, 283.0, -18.2),
+            (4, 2.00, 283.0, -17.5),
+            (5, 2.00, 283.1, -17.6),
+            (6, 2.00, 282.8, -17.8),
+        ];
+        for (id, dist, az, inc) in shots {
+            apply(&d.push(r(id, dist, az, inc)), &mut legs);
+        }
+        assert_eq!(legs.len(), 1, "{legs:?}");
+        assert_eq!(legs[&vec![4, 5, 6]], ("0".to_string(), "1".to_string()));
+        // The next leg goes on from its far end, numbered on.
+        for (id, az) in [(7, 10.0), (8, 10.1), (9, 10.2)] {
+            apply(&d.push(r(id, 5.0, az, 0.0)), &mut legs);
+        }
+        assert_eq!(legs[&vec![7, 8, 9]], ("1".to_string(), "2".to_string()));
+        // A shot between two agreeing runs makes them two legs.
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        let mut legs = std::collections::BTreeMap::new();
+        for (id, dist, az, inc) in shots[..3].iter().copied() {
+            apply(&d.push(r(id, dist, az, inc)), &mut legs);
+        }
+        apply(&d.push(r(10, 7.0, 100.0, 30.0)), &mut legs);
+        for (id, dist, az, inc) in shots[3..].iter().copied() {
+            apply(&d.push(r(id, dist, az, inc)), &mut legs);
+        }
+        assert_eq!(legs.len(), 2, "{legs:?}");
+    }
+
+    #[test]
+    fn splays_pressed_at_the_pace_of_the_legs_are_no_sweep() {
+        // Two legs pressed 4 s apart, then hand splays 5 s apart that
+        // step around the passage 6° at a time (like a sweep by their
+        // directions), then a leg shot at the same pace, no pause, no
+        // jump into it: a leg, as in any survey shot by hand.
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        let mut legs = std::collections::BTreeMap::new();
+        let mut t = 0.0;
+        let mut id = 0;
+        let mut shoot = |d: &mut LegDetector, dist: f64, az: f64, inc: f64, gap: f64| {
+            t += gap;
+            id += 1;
+            d.push(Reading {
+                at_s: Some(t),
+                ..r(id, dist, az, inc)
+            })
+        };
+        for (az, walk) in [(0.0, 0.0), (120.0, 40.0)] {
+            for k in 0..3 {
+                let out = shoot(&mut d, 5.0, az + 0.1 * k as f64, 0.0, if k == 0 { walk } else { 4.0 });
+                apply(&out, &mut legs);
+            }
+            for k in 0..12 {
+                let out = shoot(&mut d, 2.0 + 0.1 * k as f64, 200.0 + 6.0 * k as f64, 10.0, 5.0);
+                apply(&out, &mut legs);
+            }
+        }
+        assert_eq!(legs.len(), 2);
+        for k in 0..3 {
+            apply(&shoot(&mut d, 3.2, 272.0 + 0.1 * k as f64, 12.0, 4.5), &mut legs);
+        }
+        for k in 0..8 {
+            let out = shoot(&mut d, 2.0, 280.0 + 6.0 * k as f64, 10.0, 5.0);
+            apply(&out, &mut legs);
+        }
+        assert_eq!(legs.len(), 3, "{legs:?}");
+        // The same directions at a scan's cadence (1.2 s, four times
+        // faster than the presses): the run is the sweep resting.
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        let mut legs = std::collections::BTreeMap::new();
+        let (mut t, mut id) = (0.0, 0);
+        let mut shoot = |d: &mut LegDetector, dist: f64, az: f64, inc: f64, gap: f64| {
+            t += gap;
+            id += 1;
+            d.push(Reading {
+                at_s: Some(t),
+                ..r(id, dist, az, inc)
+            })
+        };
+        for (az, walk) in [(0.0, 0.0), (120.0, 40.0)] {
+            for k in 0..3 {
+                let out = shoot(&mut d, 5.0, az + 0.1 * k as f64, 0.0, if k == 0 { walk } else { 4.0 });
+                apply(&out, &mut legs);
+            }
+            for k in 0..12 {
+                let out = shoot(&mut d, 2.0 + 0.1 * k as f64, 200.0 + 6.0 * k as f64, 10.0, 1.2);
+                apply(&out, &mut legs);
+            }
+        }
+        for k in 0..3 {
+            apply(&shoot(&mut d, 3.2, 272.0 + 0.1 * k as f64, 12.0, 1.2), &mut legs);
+        }
+        for k in 0..8 {
+            apply(&shoot(&mut d, 2.0, 280.0 + 6.0 * k as f64, 10.0, 1.2), &mut legs);
+        }
+        assert_eq!(legs.len(), 2, "{legs:?}");
     }
 }
