@@ -66,7 +66,7 @@ enum Commands {
         #[arg(long, value_name = "SECS")]
         drive: Option<f64>,
     },
-    /// Set the current station: new shots are its splays, the next leg starts there.
+    /// Set the current station (new shots are its splays, the next leg starts there), or name the next.
     Station {
         /// The station log.
         #[arg(long, value_name = "FILE")]
@@ -75,8 +75,12 @@ enum Commands {
         #[arg(long)]
         trip: Option<String>,
         /// The station (created if new).
-        #[arg(long, value_name = "NAME", required_unless_present = "join")]
+        #[arg(long, value_name = "NAME", required_unless_present_any = ["join", "next"])]
         current: Option<String>,
+        /// Name the station the next leg reaches, before shooting it (a
+        /// station of the cave closes a loop there); "" numbers it again.
+        #[arg(long, value_name = "NAME", conflicts_with = "join")]
+        next: Option<String>,
         /// Join this station into the one named by --into: two names for one
         /// point (a reversible edit; the shots keep their readings).
         #[arg(
@@ -482,6 +486,7 @@ fn run() -> anyhow::Result<ExitCode> {
             db,
             trip,
             current,
+            next,
             join,
             into,
         } => {
@@ -503,34 +508,61 @@ fn run() -> anyhow::Result<ExitCode> {
                 );
                 return Ok(ExitCode::SUCCESS);
             }
-            let current = current.unwrap_or_default();
             let t = pick_trip(&store, &db, trip.as_deref())?;
-            // Say whether it continues a station of the cave or starts a
-            // new one, so a typo does not go unseen.
-            let existing = store.find_station(&current)?;
-            let known = store.cave_station_names()?.len();
-            let what = match existing {
-                Some(id) => {
-                    let trips = store.trips()?;
-                    let names: Vec<String> = store
-                        .station_trips(id)?
-                        .into_iter()
-                        .filter(|tid| *tid != t.id)
-                        .filter_map(|tid| trips.iter().find(|x| x.id == tid))
-                        .map(|x| format!("{:?}", x.details.name))
-                        .collect();
-                    if names.is_empty() {
-                        "a station of this trip".to_string()
-                    } else {
-                        format!("the station surveyed in trip {}", names.join(", "))
+            // Say whether a name continues a station of the cave or starts
+            // a new one, so a typo does not go unseen.
+            let say = |store: &mut hedgehog::store::Store, name: &str| -> anyhow::Result<String> {
+                let known = store.cave_station_names()?.len();
+                Ok(match store.find_station(name)? {
+                    Some(id) => {
+                        let trips = store.trips()?;
+                        let names: Vec<String> = store
+                            .station_trips(id)?
+                            .into_iter()
+                            .filter(|tid| *tid != t.id)
+                            .filter_map(|tid| trips.iter().find(|x| x.id == tid))
+                            .map(|x| format!("{:?}", x.details.name))
+                            .collect();
+                        if names.is_empty() {
+                            "a station of this trip".to_string()
+                        } else {
+                            format!("the station surveyed in trip {}", names.join(", "))
+                        }
                     }
-                }
-                None if known > 0 => format!(
-                    "a new station; the cave has {known} others (hedgehog stations --db {} lists them)",
-                    db.display()
-                ),
-                None => "a new station".to_string(),
+                    None if known > 0 => format!(
+                        "a new station; the cave has {known} others (hedgehog stations --db {} lists them)",
+                        db.display()
+                    ),
+                    None => "a new station".to_string(),
+                })
             };
+            if let Some(next) = next {
+                let name = Some(next.trim().to_string()).filter(|n| !n.is_empty());
+                let edit = store.edit(&hedgehog::store::edit::Edit::SetNextStation {
+                    trip: t.id,
+                    name: name.clone(),
+                })?;
+                match name {
+                    Some(n) => {
+                        let what = match say(&mut store, &n)? {
+                            w if w.starts_with("a new station") => w,
+                            w => format!("{w}: the leg closes a loop there"),
+                        };
+                        println!(
+                            "next station of trip {:?} will be {n}: {what} (edit {})",
+                            t.details.name, edit.0
+                        );
+                    }
+                    None => println!(
+                        "next station of trip {:?} will be numbered (edit {})",
+                        t.details.name, edit.0
+                    ),
+                }
+            }
+            let Some(current) = current else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            let what = say(&mut store, &current)?;
             let st = store.station(t.id, &current)?;
             let edit = store.edit(&hedgehog::store::edit::Edit::SetCurrentStation {
                 trip: t.id,

@@ -572,3 +572,223 @@ fn ferenc_walked_logged_live_finds_its_legs_and_no_other() {
         "leg shots missed {missed:?}, splays made legs {false_legs:?}; the daemon said {out}"
     );
 }
+
+/// Station coordinates as `hedgehog stations` prints them, by name.
+fn stations_of(db: &Path) -> std::collections::BTreeMap<String, [f64; 3]> {
+    let out = hedgehog(&["stations", "--db", db.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let xyz = [f[2], f[3], f[4]].map(|v| v.parse::<f64>().unwrap());
+            (f[1].to_string(), xyz)
+        })
+        .collect()
+}
+
+/// The check's summary object.
+fn check_summary(db: &Path) -> (serde_json::Value, Option<i32>) {
+    let out = hedgehog(&["check", "--db", db.to_str().unwrap(), "--json"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let last = text.lines().last().expect("a summary line").to_string();
+    (serde_json::from_str(&last).unwrap(), out.status.code())
+}
+
+/// ferenc walked as a team shoots it (each leg three presses between scans
+/// at scan cadence, `--order walk`), logged live at 500× speed by
+/// `hedgehog log` over a pty, with the caver naming each leg's station as
+/// they shoot it: `hedgehog station --next` before every leg, and
+/// `--current` when the team went back to shoot on from an earlier station.
+/// The two loop closures land on their stations. The log then is the
+/// imported ferenc: its stations where the import has them, and `hedgehog
+/// check` gives what it gives on the import (38 turtles, one piece, no
+/// alarm).
+#[test]
+fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
+    let Some(main) = shared("pmls-ferenc/main.csv") else {
+        return;
+    };
+    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let (played, walked) =
+        distox_sim::surveyor::walk_order(&table, "0", distox_sim::surveyor::Presses(3), 1);
+    let at = distox_sim::surveyor::timing(&played, 1);
+    // Where each leg's first press is.
+    let starts: Vec<usize> = (0..played.len())
+        .filter(|&i| {
+            played[i].is_leg()
+                && (i == 0
+                    || !played[i - 1].is_leg()
+                    || (played[i - 1].from.as_str(), played[i - 1].to.as_deref())
+                        != (played[i].from.as_str(), played[i].to.as_deref()))
+        })
+        .collect();
+    assert_eq!(starts.len(), walked.len());
+    assert_eq!(walked.len(), 54);
+
+    let db = temp_db("ferenc-named");
+    let imported = db.with_file_name("imported.sqlite");
+    let out = hedgehog(&[
+        "import",
+        "--format",
+        "pmls",
+        main.to_str().unwrap(),
+        "--db",
+        imported.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+
+    let total = played.len();
+    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
+    device.load_shots(played.clone());
+    let mut runner = Runner::new(
+        device,
+        Box::new(PtyEndpoint::open().unwrap()),
+        Pacing::At {
+            offsets: at.clone(),
+            speed: 500.0,
+        },
+        None,
+    );
+    let path = runner.describe();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["log", "--device", &path, "--db", db.to_str().unwrap()])
+        .args(["--trip", "ferenc", "--splays-at", "to"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let out = child.stdout.take().unwrap();
+    let (tx, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    let mut daemon = Daemon {
+        child,
+        lines,
+        seen: Vec::new(),
+    };
+    // Waits for a line, after the `from`th, that ends with `text`.
+    let wait_said = |daemon: &mut Daemon, from: usize, text: &str| {
+        let end = Instant::now() + Duration::from_secs(30);
+        loop {
+            if daemon.seen[from..].iter().any(|l| l.ends_with(text)) {
+                return;
+            }
+            match daemon
+                .lines
+                .recv_timeout(end.saturating_duration_since(Instant::now()))
+            {
+                Ok(l) => daemon.seen.push(l),
+                Err(_) => panic!(
+                    "the daemon did not say {text:?}; of legs and stations it said {:?}",
+                    daemon
+                        .seen
+                        .iter()
+                        .filter(|l| !l.starts_with("shot "))
+                        .collect::<Vec<_>>()
+                ),
+            }
+        }
+    };
+    let dbs = db.to_str().unwrap().to_string();
+    // The caver names stations once the logger has opened the trip.
+    wait_until(
+        "the trip opened by the daemon",
+        Duration::from_secs(30),
+        || {
+            Store::open_read_only(&db)
+                .and_then(|s| s.trip_by_name("ferenc"))
+                .ok()
+                .flatten()
+                .is_some()
+        },
+        |&open| open,
+    );
+    let mut standing = "0".to_string();
+    for (leg, &start) in walked.iter().zip(&starts) {
+        // The surveyor shoots up to the leg, and stops to name it (the
+        // device sends what it holds meanwhile).
+        runner.hold_before(Some(start));
+        runner
+            .run(|d| total - d.remaining() == start && d.unsent() == 0)
+            .unwrap();
+        wait(&db, start);
+        let from = daemon.seen.len();
+        if leg.from != standing {
+            let out = hedgehog(&["station", "--db", &dbs, "--current", &leg.from]);
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            wait_said(&mut daemon, from, &format!("current station set to {}", leg.from));
+        }
+        let out = hedgehog(&["station", "--db", &dbs, "--next", &leg.to]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let said = String::from_utf8_lossy(&out.stdout).to_string();
+        assert_eq!(
+            said.contains("closes a loop"),
+            leg.closes_loop,
+            "{}: {said}",
+            leg.to
+        );
+        wait_said(&mut daemon, from, &format!("next station will be {}", leg.to));
+        standing = leg.to.clone();
+    }
+    runner.hold_before(None);
+    runner
+        .run(|d| d.remaining() == 0 && d.unsent() == 0)
+        .unwrap();
+    wait(&db, total);
+    // The last leg's edits land after the acks.
+    let leg_shots = played.iter().filter(|s| s.is_leg()).count();
+    wait_until(
+        "every leg shot stored as a leg",
+        Duration::from_secs(30),
+        || rows(&db).iter().filter(|s| s.to_station.is_some()).count(),
+        |&n| n >= leg_shots,
+    );
+    let said = daemon.stop();
+    let r = rows(&db);
+    assert_eq!(r.len(), total, "every shot stored once");
+    let got: Vec<bool> = r.iter().map(|s| s.to_station.is_some()).collect();
+    let missed: Vec<usize> = (0..total).filter(|&i| played[i].is_leg() && !got[i]).collect();
+    let false_legs: Vec<usize> = (0..total).filter(|&i| !played[i].is_leg() && got[i]).collect();
+    assert!(
+        missed.is_empty() && false_legs.is_empty(),
+        "leg shots missed {missed:?}, splays made legs {false_legs:?}; the daemon said {said}"
+    );
+    // The same stations where the import has them: each leg is the mean
+    // of three presses within 5 mm and 0.3° of the table's reading, so
+    // the stations agree within a few centimetres over the whole survey.
+    let live = stations_of(&db);
+    let want = stations_of(&imported);
+    assert_eq!(
+        live.keys().collect::<Vec<_>>(),
+        want.keys().collect::<Vec<_>>()
+    );
+    let worst = live
+        .iter()
+        .map(|(n, p)| {
+            let q = want[n];
+            let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+            (d, n.clone())
+        })
+        .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
+    assert!(worst.0 < 0.25, "station {} is {:.3} m from the import's", worst.1, worst.0);
+    let (live_check, live_code) = check_summary(&db);
+    let (want_check, want_code) = check_summary(&imported);
+    assert_eq!(live_check["turtles"], 38);
+    assert_eq!(live_check["overlap_components"], 1);
+    assert_eq!(live_check["counts"]["isolated"], 0);
+    assert_eq!(live_check["counts"]["split"], 0);
+    assert_eq!(live_check["turtles"], want_check["turtles"]);
+    assert_eq!(live_check["stations"], want_check["stations"]);
+    assert_eq!((live_code, want_code), (Some(0), Some(0)), "no alarm");
+}

@@ -410,3 +410,75 @@ fn trip_details_edit_turns_the_splays_and_is_undone() {
     );
     assert!((end(&mut s) - v0).length() < 1e-12);
 }
+
+/// The daemon and `hedgehog station` opening a new log at the same moment
+/// both get a log: the schema is set up once (each migration step reads
+/// the version again under its exclusive lock).
+#[test]
+fn two_programs_opening_a_new_log_at_once_both_open_it() {
+    for round in 0..20 {
+        let path = temp(&format!("race-{round}"));
+        let barrier = std::sync::Arc::new(std::sync::Barrier::new(2));
+        let opened: Vec<Result<(), String>> = (0..2)
+            .map(|_| {
+                let (path, barrier) = (path.clone(), barrier.clone());
+                std::thread::spawn(move || {
+                    barrier.wait();
+                    Store::open(&path).map(|_| ()).map_err(|e| e.to_string())
+                })
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .map(|h| h.join().unwrap())
+            .collect();
+        assert!(opened.iter().all(|r| r.is_ok()), "round {round}: {opened:?}");
+        let s = Store::open(&path).unwrap();
+        assert!(s.trips().unwrap().is_empty());
+    }
+}
+
+/// The caver names the next station: an edit, undone like any other;
+/// leg detection's use of the name keeps a name the caver gave meanwhile.
+#[test]
+fn the_next_station_is_named_and_undone_and_used_once() {
+    let path = temp("next-station");
+    let mut s = Store::open(&path).unwrap();
+    let trip = s
+        .create_trip(&NewTrip {
+            name: "t".into(),
+            ..Default::default()
+        })
+        .unwrap();
+    assert_eq!(s.next_station(trip).unwrap(), None);
+    s.edit(&Edit::SetNextStation {
+        trip,
+        name: Some("1.9".into()),
+    })
+    .unwrap();
+    assert_eq!(s.next_station(trip).unwrap().as_deref(), Some("1.9"));
+    assert!(matches!(
+        s.edit(&Edit::SetNextStation {
+            trip,
+            name: Some("  ".into())
+        }),
+        Err(StoreError::Invalid(_))
+    ));
+    let e2 = s
+        .edit(&Edit::SetNextStation {
+            trip,
+            name: Some("2.1".into()),
+        })
+        .unwrap();
+    s.undo(e2).unwrap();
+    assert_eq!(s.next_station(trip).unwrap().as_deref(), Some("1.9"));
+    // A leg took "1.9" while the caver had named "2.1": the caver's stays.
+    s.edit(&Edit::SetNextStation {
+        trip,
+        name: Some("2.1".into()),
+    })
+    .unwrap();
+    assert!(!s.follow_next_station(trip, Some("1.9"), None).unwrap());
+    assert_eq!(s.next_station(trip).unwrap().as_deref(), Some("2.1"));
+    assert!(s.follow_next_station(trip, Some("2.1"), None).unwrap());
+    assert_eq!(s.next_station(trip).unwrap(), None);
+}

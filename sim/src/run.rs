@@ -68,6 +68,26 @@ pub struct Runner {
     faults: Option<Duplex>,
     stop: Arc<AtomicBool>,
     presence: Arc<PresenceWatch>,
+    /// Where the last [`run`](Runner::run) stopped.
+    progress: Progress,
+    /// The surveyor waits before this shot.
+    hold: Option<usize>,
+}
+
+/// How far the runs so far got: a run called again goes on from here.
+#[derive(Debug, Default)]
+struct Progress {
+    /// Shots taken.
+    next: usize,
+    /// Pacing time used, not counting the time between runs.
+    paced: Duration,
+    was_connected: bool,
+    rx_buf: Vec<u8>,
+    /// Powered off by a fault until then.
+    down_until: Option<Instant>,
+    /// Since when the held shot has been due.
+    held_since: Option<Instant>,
+    summary: RunSummary,
 }
 
 /// What the device has seen of its host so far, updated while it runs: a
@@ -106,6 +126,8 @@ impl Runner {
             faults: faults.map(Duplex::new),
             stop: Arc::new(AtomicBool::new(false)),
             presence: Arc::default(),
+            progress: Progress::default(),
+            hold: None,
         }
     }
 
@@ -119,6 +141,17 @@ impl Runner {
         self.presence.clone()
     }
 
+    /// The surveyor waits before taking shot `shot` (counted from 0 in
+    /// the order loaded), until held before another or `None`: the device
+    /// goes on sending and answering meanwhile, and the wait is not counted
+    /// in the pacing (the held shot is taken as soon as the hold is lifted,
+    /// and the shots after it keep their intervals). A test stands in for
+    /// the caver at the station this way, say to name the next station
+    /// before the leg.
+    pub fn hold_before(&mut self, shot: Option<usize>) {
+        self.hold = shot;
+    }
+
     /// The device.
     pub fn device(&self) -> &Device {
         &self.device
@@ -130,43 +163,74 @@ impl Runner {
     }
 
     /// Runs until the stop flag is set (or `until` returns true), then
-    /// returns what happened. Errors are the endpoint's.
+    /// returns what happened so far. Errors are the endpoint's.
+    ///
+    /// Called again, a run goes on where the last one stopped, as a
+    /// surveyor who paused: the shots keep their pacing from there (the
+    /// time between the runs is not counted, nor the time a
+    /// [held](Runner::hold_before) shot waited), and the summary counts
+    /// from the first run. Between runs the device neither shoots nor
+    /// answers; the host's bytes wait in the endpoint.
     pub fn run(&mut self, mut until: impl FnMut(&Device) -> bool) -> std::io::Result<RunSummary> {
-        let start = Instant::now();
+        let mut p = std::mem::take(&mut self.progress);
+        let start = Instant::now().checked_sub(p.paced).unwrap_or_else(Instant::now);
+        p.held_since = None;
+        let r = self.run_from(&mut until, start, &mut p);
+        p.paced = p.held_since.unwrap_or_else(Instant::now).duration_since(start);
+        p.summary.unsent = self.device.unsent();
+        let summary = p.summary;
+        self.progress = p;
+        r.map(|()| summary)
+    }
+
+    fn run_from(
+        &mut self,
+        until: &mut impl FnMut(&Device) -> bool,
+        start: Instant,
+        p: &mut Progress,
+    ) -> std::io::Result<()> {
         let ble = self.device.config().model == DeviceModel::XBle;
-        let mut rx_buf = Vec::new();
         let mut buf = [0u8; 4096];
-        let mut summary = RunSummary::default();
-        let mut was_connected = false;
-        let mut down_until: Option<Instant> = None;
-        let mut next = 0usize;
+        let Progress {
+            next,
+            was_connected,
+            rx_buf,
+            down_until,
+            held_since,
+            summary,
+            ..
+        } = p;
         while !self.stop.load(Ordering::Relaxed) && !until(&self.device) {
             let now = Instant::now();
             // Take the shots that are due.
-            while let Some(d) = self.pacing.due(next) {
+            while let Some(d) = self.pacing.due(*next) {
                 if start + d > now || self.device.remaining() == 0 {
+                    break;
+                }
+                if self.hold == Some(*next) {
+                    held_since.get_or_insert(now);
                     break;
                 }
                 self.device.take_shot(now);
                 summary.taken += 1;
-                next += 1;
+                *next += 1;
             }
-            if let Some(t) = down_until
+            if let Some(t) = *down_until
                 && now >= t
             {
-                down_until = None;
+                *down_until = None;
                 self.device.power_on();
-                was_connected = false;
+                *was_connected = false;
             }
             let present = down_until.is_none() && self.endpoint.presence()? == Presence::Connected;
-            if present && !was_connected {
+            if present && !*was_connected {
                 summary.connections += 1;
                 rx_buf.clear();
                 self.device.connect(now);
-            } else if !present && was_connected {
+            } else if !present && *was_connected {
                 self.device.disconnect();
             }
-            was_connected = present;
+            *was_connected = present;
             self.presence
                 .connections
                 .store(summary.connections, Ordering::Release);
@@ -186,7 +250,7 @@ impl Runner {
                 for chunk in incoming {
                     if ble {
                         rx_buf.extend_from_slice(&chunk);
-                        for m in take_messages(&mut rx_buf) {
+                        for m in take_messages(rx_buf) {
                             self.device.handle_write(now, &m);
                         }
                     } else {
@@ -207,12 +271,12 @@ impl Runner {
                         Some(LinkFault::Dropped) => {
                             self.endpoint.hang_up();
                             self.device.disconnect();
-                            was_connected = false;
+                            *was_connected = false;
                         }
                         Some(LinkFault::PoweredOff) => {
                             self.device.power_off();
                             self.endpoint.hang_up();
-                            down_until = Some(now + Duration::from_secs(3));
+                            *down_until = Some(now + Duration::from_secs(3));
                         }
                     }
                 }
@@ -228,7 +292,6 @@ impl Runner {
                 }
             }
         }
-        summary.unsent = self.device.unsent();
-        Ok(summary)
+        Ok(())
     }
 }

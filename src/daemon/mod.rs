@@ -120,6 +120,9 @@ pub enum Status {
     },
     /// The current station was set from outside (live view, CLI).
     CurrentStation(String),
+    /// The caver named the station the next leg reaches (`None`: it is
+    /// numbered).
+    NextStation(Option<String>),
     /// The device's serial number, read at connect.
     Serial(u16),
     /// Something failed that the surveyor should know.
@@ -208,6 +211,8 @@ impl std::fmt::Display for Status {
             ),
             Status::Discarded { reason } => write!(f, "discarded bytes: {reason}"),
             Status::CurrentStation(c) => write!(f, "current station set to {c}"),
+            Status::NextStation(Some(n)) => write!(f, "next station will be {n}"),
+            Status::NextStation(None) => write!(f, "next station: numbered"),
             Status::Warning(w) => write!(f, "warning: {w}"),
             Status::StoreBusy(why) => write!(
                 f,
@@ -292,6 +297,9 @@ struct Run<'a> {
     proposed_scan: bool,
     scan: Option<(i64, Option<u32>)>,
     scan_checked: Instant,
+    /// The next station's name as the station log had it when last read
+    /// or written.
+    next_seen: Option<String>,
     driver: Option<distox_protocol::scan::ScanDriver>,
     commands: Option<std::sync::mpsc::Receiver<DeviceCommand>>,
 }
@@ -335,6 +343,7 @@ impl Run<'_> {
             scan,
             at_s: Some(now.duration_since(self.clock).as_secs_f64()),
         });
+        self.follow_next_station();
         let recognised = self.detector.recognised_scan();
         if recognised != self.recognised {
             self.recognised = recognised;
@@ -350,12 +359,29 @@ impl Run<'_> {
     /// the revisions are stored.
     fn not_a_scan(&mut self, status: &mut impl FnMut(Status)) {
         let decisions = self.detector.not_a_scan();
+        self.follow_next_station();
         if decisions.is_empty() {
             status(Status::Warning(
                 "not a scan: no resting run to make a leg of; agreeing shots make legs again until this sweep ends".into(),
             ));
         }
         self.store_decisions(decisions, status);
+    }
+
+    /// A leg took the next station's name, or a revision gave it back:
+    /// the station log follows (unless the caver named another meanwhile).
+    fn follow_next_station(&mut self) {
+        let now = self.detector.next_station().map(str::to_string);
+        if now == self.next_seen {
+            return;
+        }
+        let was = std::mem::replace(&mut self.next_seen, now.clone());
+        let trip = self.trip;
+        let _ = self.writer.send(move |s| {
+            if let Err(e) = s.follow_next_station(trip, was.as_deref(), now.as_deref()) {
+                eprintln!("hedgehog: storing the next station's name failed: {e}");
+            }
+        });
     }
 
     /// Says and stores leg detection's decisions (after the ack: they are
@@ -567,6 +593,7 @@ pub fn run_device_with_commands(
         proposed_scan: false,
         scan: None,
         scan_checked: Instant::now() - Duration::from_secs(10),
+        next_seen: None,
         driver: None,
         commands,
     };
@@ -967,13 +994,21 @@ fn poll_scan(
     if run.scan_checked.elapsed() >= Duration::from_millis(500) {
         run.scan_checked = Instant::now();
         let trip = run.trip;
-        let (state, current) = run.writer.call(move |s| -> Result<_, StoreError> {
+        let (state, current, next) = run.writer.call(move |s| -> Result<_, StoreError> {
             let current = match s.current_station(trip)? {
                 Some(c) => Some(s.station_name(c)?),
                 None => None,
             };
-            Ok((s.scan_state(trip)?, current))
+            Ok((s.scan_state(trip)?, current, s.next_station(trip)?))
         })??;
+        // The caver named the next station (or took the name back). The
+        // writer runs jobs in order: the daemon's own use of a name is in
+        // `next` already.
+        if next != run.next_seen {
+            run.detector.set_next_station(next.as_deref());
+            run.next_seen = next.clone();
+            status(Status::NextStation(next));
+        }
         // The surveyor (live view, `hedgehog station --current`) moved the
         // current station: leg detection follows. The writer runs jobs in
         // order, so the daemon's own leg edits are already in `current`.

@@ -1,6 +1,7 @@
 //! Reversible edits of the station log: delete and undelete a shot, move
 //! shots to another station, rename a station, mark or unmark a leg, set
-//! the current station, change a trip's name, team and declination.
+//! the current station, name the next station, change a trip's name, team
+//! and declination.
 //!
 //! Every edit writes a row to `edits` with the values before and after, in
 //! the same transaction as the change, and can be undone. No edit touches a
@@ -86,6 +87,14 @@ pub enum Edit {
         trip: TripId,
         /// The station, or none.
         station: Option<StationId>,
+    },
+    /// Name the station the trip's next leg reaches (`None`: the next new
+    /// station is numbered). Leg detection uses the name once.
+    SetNextStation {
+        /// The trip.
+        trip: TripId,
+        /// The name, or none.
+        name: Option<String>,
     },
     /// Change a trip's name, team and declination (the declination turns
     /// every shot's azimuth; the readings themselves are not touched).
@@ -334,6 +343,37 @@ impl Store {
             })
     }
 
+    /// The name the caver gave the station the trip's next leg reaches,
+    /// not yet used by a leg.
+    pub fn next_station(&mut self, trip: TripId) -> Result<Option<String>, StoreError> {
+        Ok(self
+            .conn()
+            .query_row(
+                "SELECT next_station FROM trip_state WHERE trip_id = ?1",
+                [trip.0],
+                |r| r.get::<_, Option<String>>(0),
+            )
+            .optional()?
+            .flatten())
+    }
+
+    /// Leg detection used the next station's name (`now` `None`), or a
+    /// revision gave it back: sets it to `now` when it is still `was`, so
+    /// a name the caver gave meanwhile is kept. Not an edit: the caver's
+    /// own [`Edit::SetNextStation`] is. Returns whether it was set.
+    pub fn follow_next_station(
+        &mut self,
+        trip: TripId,
+        was: Option<&str>,
+        now: Option<&str>,
+    ) -> Result<bool, StoreError> {
+        let n = self.conn().execute(
+            "UPDATE trip_state SET next_station = ?3 WHERE trip_id = ?1 AND next_station IS ?2",
+            params![trip.0, was, now],
+        )?;
+        Ok(n > 0)
+    }
+
     /// The trip's current station.
     pub fn current_station(&mut self, trip: TripId) -> Result<Option<StationId>, StoreError> {
         Ok(self
@@ -560,6 +600,28 @@ impl Store {
                     json!(station.map(|s| s.0)),
                 )
             }
+            Edit::SetNextStation { trip, name } => {
+                let name = name.as_deref().map(str::trim);
+                if name.is_some_and(str::is_empty) {
+                    return Err(StoreError::Invalid(
+                        "the next station needs a name (or none, to number it)".into(),
+                    ));
+                }
+                let was: Option<String> = tx
+                    .query_row(
+                        "SELECT next_station FROM trip_state WHERE trip_id = ?1",
+                        [trip.0],
+                        |r| r.get(0),
+                    )
+                    .optional()?
+                    .flatten();
+                tx.execute(
+                    "INSERT INTO trip_state (trip_id, next_station) VALUES (?1, ?2)
+                     ON CONFLICT(trip_id) DO UPDATE SET next_station = ?2",
+                    params![trip.0, name],
+                )?;
+                ("next_station", trip.0, json!(was), json!(name))
+            }
             Edit::SetTripDetails {
                 trip,
                 name,
@@ -703,6 +765,12 @@ impl Store {
                 tx.execute(
                     "UPDATE trip_state SET current_station = ?2 WHERE trip_id = ?1",
                     params![target, before["current"].as_i64()],
+                )?;
+            }
+            "next_station" => {
+                tx.execute(
+                    "UPDATE trip_state SET next_station = ?2 WHERE trip_id = ?1",
+                    params![target, before.as_str()],
                 )?;
             }
             "current_station" => {

@@ -227,11 +227,30 @@ pub fn now_utc() -> String {
 
 impl Store {
     /// Opens the station log at `path`, creating it if it does not exist.
+    ///
+    /// When another program is setting the same file up at this moment
+    /// (the daemon and `hedgehog station` started together), waits for it
+    /// (up to 5 s) instead of failing.
     pub fn open(path: &Path) -> Result<Store, StoreError> {
+        let give_up = std::time::Instant::now() + std::time::Duration::from_secs(5);
+        loop {
+            match Self::open_once(path) {
+                Err(e) if e.is_transient() && std::time::Instant::now() < give_up => {
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+                r => return r,
+            }
+        }
+    }
+
+    fn open_once(path: &Path) -> Result<Store, StoreError> {
         let conn = Connection::open(path).map_err(|source| StoreError::Corrupt {
             path: path.to_path_buf(),
             source,
         })?;
+        // Before anything else: another program may be setting the file
+        // up at this moment (switching to WAL takes an exclusive lock).
+        conn.busy_timeout(std::time::Duration::from_secs(5))?;
         let mut store = Store {
             conn,
             path: path.to_path_buf(),
@@ -244,7 +263,6 @@ impl Store {
         // Off while a migration rebuilds a table (the bundled SQLite turns
         // them on by default); checked before each migration commits.
         store.conn.execute_batch("PRAGMA foreign_keys=OFF;")?;
-        store.conn.busy_timeout(std::time::Duration::from_secs(5))?;
         store.migrate()?;
         store.conn.execute_batch("PRAGMA foreign_keys=ON;")?;
         Ok(store)
@@ -292,13 +310,16 @@ impl Store {
     }
 
     fn check(&self) -> Result<(), StoreError> {
-        let app: i32 = self
+        // One statement, one snapshot: a program setting the file up at
+        // this moment commits its first step whole or not at all.
+        let (app, tables): (i32, i64) = self
             .conn
-            .query_row("PRAGMA application_id", [], |r| r.get(0))
-            .map_err(|e| self.corrupt(e))?;
-        let tables: i64 = self
-            .conn
-            .query_row("SELECT count(*) FROM sqlite_master", [], |r| r.get(0))
+            .query_row(
+                "SELECT (SELECT application_id FROM pragma_application_id),
+                        (SELECT count(*) FROM sqlite_master)",
+                [],
+                |r| Ok((r.get(0)?, r.get(1)?)),
+            )
             .map_err(|e| self.corrupt(e))?;
         if app == 0 && tables == 0 {
             // A new (or empty) file: ours to set up.
@@ -323,12 +344,20 @@ impl Store {
 
     /// Runs the migrations the file lacks, each in one transaction, with
     /// foreign keys off (a table is rebuilt) and checked before commit.
+    ///
+    /// The version is read again inside each step's exclusive transaction:
+    /// two programs opening a new log at once (the daemon and `hedgehog
+    /// station`) do not both run a step.
     fn migrate(&mut self) -> Result<(), StoreError> {
-        let v = self.user_version()?;
-        for (i, step) in schema::MIGRATIONS.iter().enumerate().skip(v as usize) {
+        loop {
             let tx = self
                 .conn
                 .transaction_with_behavior(TransactionBehavior::Exclusive)?;
+            let v: i32 = tx.query_row("PRAGMA user_version", [], |r| r.get(0))?;
+            let i = v.max(0) as usize;
+            let Some(step) = schema::MIGRATIONS.get(i) else {
+                return Ok(());
+            };
             match step {
                 schema::Migration::Sql(sql) => tx.execute_batch(sql)?,
                 schema::Migration::Code(f) => self.migration_notes.extend(f(&tx)?),
@@ -349,7 +378,6 @@ impl Store {
             tx.pragma_update(None, "user_version", (i + 1) as i32)?;
             tx.commit()?;
         }
-        Ok(())
     }
 
     /// What the migrations run by this opening did that the surveyor

@@ -12,7 +12,7 @@
 pub const APPLICATION_ID: i32 = 0x4848_4F47;
 
 /// The schema version this build writes.
-pub const VERSION: i32 = 4;
+pub const VERSION: i32 = 5;
 
 /// One step of the schema.
 #[derive(Clone, Copy)]
@@ -30,6 +30,7 @@ pub const MIGRATIONS: &[Migration] = &[
     Migration::Sql(V2),
     Migration::Code(v3_one_cave),
     Migration::Sql(V4),
+    Migration::Sql(V5),
 ];
 
 /// Something a migration did to the surveyor's data, said in words.
@@ -237,6 +238,14 @@ INSERT INTO shots_v4 SELECT id, trip_id, device_id, link_shot, received_at, mode
 DROP TABLE shots;
 ALTER TABLE shots_v4 RENAME TO shots;
 CREATE INDEX shots_trip ON shots(trip_id, id);
+"#;
+
+/// Version 5: the caver can name the station the next leg reaches before
+/// shooting it (`hedgehog station --next`, the live view's station bar);
+/// the name waits in `trip_state.next_station` until a leg takes it. A
+/// name, not a station id: the station need not exist yet.
+const V5: &str = r#"
+ALTER TABLE trip_state ADD COLUMN next_station TEXT;
 "#;
 
 /// The name a later trip's station gets when an earlier trip has its name

@@ -66,8 +66,9 @@
 //! between) is that leg shot again: the later run is the leg, the earlier
 //! one splays of its from-station. When the caver named the station the
 //! next leg reaches ([`LegDetector::set_next_station`]), the next leg that
-//! makes a new station takes that name, and while the name waits a run
-//! counts one sign more for a leg.
+//! makes a new station takes that name, and the first run of agreeing
+//! shots that begins after the name was given is that leg, inside a sweep
+//! too.
 //!
 //! The detector is sans-I/O: readings go in, decisions come out; the caller
 //! stores them (as reversible edits) and can overrule any of them.
@@ -375,6 +376,10 @@ pub struct LegDetector {
     not_a_scan: bool,
     /// The name the caver gave the next new station.
     next_name: Option<String>,
+    /// Shots pushed so far, and how many there were when the caver named
+    /// the next station.
+    pushed: u64,
+    named_at: u64,
     /// The intervals between the shots of recent legs (by their shots),
     /// newest last: the pace the button is pressed at.
     press_intervals: VecDeque<(Vec<i64>, Vec<f64>)>,
@@ -522,6 +527,8 @@ impl LegDetector {
             last_rest: None,
             not_a_scan: false,
             next_name: None,
+            pushed: 0,
+            named_at: 0,
             press_intervals: VecDeque::new(),
             fresh_leg: None,
         }
@@ -529,11 +536,13 @@ impl LegDetector {
 
     /// The caver named the station the next leg reaches (`None`: the next
     /// new station is numbered). Used by the next leg that makes a new
-    /// station; a backsight uses none. While a name waits, a run of
-    /// agreeing shots counts one sign more for a leg: the caver who named
-    /// the next station is about to shoot the leg to it.
+    /// station; a backsight uses none. The caver who named the next
+    /// station is about to shoot the leg to it: the first run of agreeing
+    /// shots that starts after the name was given is that leg, even inside
+    /// a sweep (so name it when the scan of the station is done).
     pub fn set_next_station(&mut self, name: Option<&str>) {
         self.next_name = name.map(str::to_string);
+        self.named_at = self.pushed;
     }
 
     /// The name the next new station gets, if the caver gave one.
@@ -964,6 +973,7 @@ impl LegDetector {
 
     /// A new shot.
     pub fn push(&mut self, r: Reading) -> Vec<Decision> {
+        self.pushed += 1;
         if let Some(f) = &mut self.fresh_leg {
             f.after += 1;
         }
@@ -1024,8 +1034,11 @@ impl LegDetector {
                 .collect();
             signs += u32::from(presses.len() == n - 1 && presses.iter().all(|g| *g >= c));
         }
-        // The caver named the station the next leg reaches.
-        signs += u32::from(self.next_name.is_some());
+        // The caver named the station the next leg reaches, before the
+        // run began: this is the leg.
+        if self.next_name.is_some() && self.named_at + n as u64 <= self.pushed {
+            signs = signs.max(SIGNS_FOR_A_LEG);
+        }
         let leg = !context.sweep || signs >= SIGNS_FOR_A_LEG;
         let mut before = self.save();
         if leg {
@@ -1552,5 +1565,39 @@ mod tests {
             apply(&shoot(&mut d, 2.0, 280.0 + 6.0 * k as f64, 10.0, 1.2), &mut legs);
         }
         assert_eq!(legs.len(), 2, "{legs:?}");
+    }
+
+    #[test]
+    fn a_run_after_the_caver_named_the_next_station_is_the_leg_even_in_a_sweep() {
+        // A sweep at scan cadence that rests on one spot: no leg. The
+        // caver names the next station; the next rest is the leg to it.
+        let mut d = LegDetector::new(LegRules::default(), "A", naming());
+        let mut legs = std::collections::BTreeMap::new();
+        let mut id = 0;
+        let mut sweep = |d: &mut LegDetector, legs: &mut _, from_az: f64| {
+            for k in 0..12 {
+                id += 1;
+                let out = d.push(Reading {
+                    at_s: Some(id as f64 * 1.3),
+                    ..r(id, 3.0 + 0.05 * k as f64, from_az + 5.0 * k as f64, 10.0)
+                });
+                apply(&out, legs);
+            }
+            for _ in 0..3 {
+                id += 1;
+                let out = d.push(Reading {
+                    at_s: Some(id as f64 * 1.3),
+                    ..r(id, 3.6, from_az + 60.0, 10.0)
+                });
+                apply(&out, legs);
+            }
+        };
+        sweep(&mut d, &mut legs, 0.0);
+        sweep(&mut d, &mut legs, 70.0);
+        assert!(legs.is_empty(), "rests of a sweep: {legs:?}");
+        d.set_next_station(Some("B"));
+        sweep(&mut d, &mut legs, 140.0);
+        assert_eq!(legs.len(), 1, "{legs:?}");
+        assert_eq!(legs.values().next().unwrap(), &("A".to_string(), "B".to_string()));
     }
 }
