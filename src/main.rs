@@ -204,11 +204,12 @@ struct LogArgs {
     /// Speed-up factor for --sim.
     #[arg(long, default_value_t = 1.0)]
     speed: f64,
-    /// For a --sim survey: table (its rows as they are), walk (as a team walks it: each
-    /// leg as three presses, then the scan of the station it reaches, at scan cadence),
-    /// or splays (its splays alone, as one scan station).
-    #[arg(long, default_value = "table")]
-    order: distox_sim::setup::Order,
+    /// For a --sim survey or synthetic cave: table (its rows as they are), walk (as a team
+    /// walks it: each leg as three presses, then the scan of the station it reaches, at
+    /// scan cadence), or splays (its splays alone, as one scan station). Default: walk
+    /// for a synthetic cave, table for anything else.
+    #[arg(long)]
+    order: Option<distox_sim::setup::Order>,
     /// Shots that make a leg (2 to 4).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(2..=4))]
     leg_shots: u8,
@@ -270,11 +271,12 @@ struct SimArgs {
     /// Play a survey: a PMLS main.csv (7-field or TopoDroid shots layout), a TopoDroid CSV or PocketTopo text export, or a Polygon .cave.
     #[arg(long, value_name = "FILE")]
     survey: Option<std::path::PathBuf>,
-    /// With --survey: table (its rows as they are, one every --interval), walk (as a team
-    /// walks it: each leg as three presses, then the scan of the station it reaches, at
-    /// scan cadence), or splays (its splays alone, as one scan station).
-    #[arg(long, default_value = "table")]
-    order: distox_sim::setup::Order,
+    /// With --survey or --synthetic: table (its rows as they are, one every --interval),
+    /// walk (as a team walks it: each leg as three presses, then the scan of the station it
+    /// reaches, at scan cadence), or splays (its splays alone, as one scan station).
+    /// Default: walk for a synthetic cave, table for a survey.
+    #[arg(long)]
+    order: Option<distox_sim::setup::Order>,
     /// Play a .dxlog recording.
     #[arg(long, value_name = "FILE")]
     recording: Option<std::path::PathBuf>,
@@ -853,7 +855,9 @@ fn log(args: LogArgs) -> anyhow::Result<ExitCode> {
         sim: args.sim.as_ref().map(|scenario| SimDevice {
             scenario: scenario.clone(),
             speed: args.speed,
-            order: args.order,
+            order: args.order.unwrap_or_else(|| {
+                distox_sim::setup::Scenario::from_name(scenario, 1).default_order()
+            }),
         }),
         db: args.db.clone(),
         trip: trip.clone(),
@@ -947,7 +951,7 @@ fn live(args: LiveArgs) -> anyhow::Result<ExitCode> {
                 speed: args
                     .speed
                     .unwrap_or(if scenario == "ferenc" { 240.0 } else { 30.0 }),
-                order: distox_sim::setup::Order::Table,
+                order: distox_sim::setup::Scenario::from_name(scenario, 1).default_order(),
             }),
             db: db.clone(),
             trip,
@@ -1001,7 +1005,7 @@ fn live(args: LiveArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
-    use distox_sim::setup::{Listen, Scenario, SimOptions, build};
+    use distox_sim::setup::{Listen, Order, Scenario, SimOptions, build};
     use std::io::Write;
     anyhow::ensure!(
         args.interval.is_finite() && (0.001..=3600.0).contains(&args.interval),
@@ -1015,7 +1019,7 @@ fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
         .transpose()
         .map_err(|e| anyhow::anyhow!("--faults: {e}"))?;
     let scenario = match (args.survey, args.recording, args.synthetic) {
-        (Some(p), _, _) => Scenario::Survey(p).in_order(args.order),
+        (Some(p), _, _) => Scenario::Survey(p).in_order(args.order.unwrap_or(Order::Table)),
         (_, Some(p), _) => Scenario::Recording(p),
         (_, _, Some(q)) => Scenario::Synthetic(distox_sim::synthetic::CaveSpec {
             seed: args.seed,
@@ -1026,7 +1030,8 @@ fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
                 SyntheticQuality::Bad => distox_sim::synthetic::Quality::Bad,
             },
             ..Default::default()
-        }),
+        })
+        .in_order(args.order.unwrap_or(Order::Walk)),
         _ => Scenario::Idle,
     };
     let opts = SimOptions {

@@ -550,7 +550,7 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
         "--db",
         db.to_str().unwrap(),
     ]);
-    let cave = distox_sim::synthetic::CaveSpec {
+    let mut cave = distox_sim::synthetic::CaveSpec {
         seed: 1,
         stations: 3,
         splays_per_station: 20,
@@ -558,6 +558,8 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
     }
     .generate()
     .unwrap();
+    // `hedgehog sim --synthetic` plays a cave as a surveyor scans it.
+    cave.shots = distox_sim::surveyor::scan_sessions(&cave.shots);
     let got = wait_for(&db, cave.shots.len(), Duration::from_secs(30));
     // Leg decisions are stored just after the shot that completes them.
     let legs = cave.shots.iter().filter(|s| s.to.is_some()).count();

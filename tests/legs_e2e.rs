@@ -258,3 +258,82 @@ fn scan_sessions_give_legs_and_checks(quality: Quality) {
         }
     }
 }
+
+/// `hedgehog sim --synthetic bad` plays the cave as a surveyor shoots it
+/// unless told `--order table`: each station's splays scanned along a sweep
+/// at scan cadence, each leg three presses with the pauses of a caver, a
+/// walk between stations. `hedgehog log` over the pty the simulator opened
+/// stores every shot once and makes legs of the legs' shots and of nothing
+/// else.
+#[test]
+fn hedgehog_sim_plays_a_synthetic_cave_as_scan_sessions_and_its_legs_are_found() {
+    let spec = CaveSpec {
+        seed: 5,
+        quality: Quality::Bad,
+        stations: 4,
+        splays_per_station: 60,
+        ..Default::default()
+    };
+    let played = distox_sim::surveyor::scan_sessions(&spec.generate().unwrap().shots);
+    // The table order differs: the default really is the sweep.
+    assert_ne!(played, spec.generate().unwrap().shots);
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["sim", "--pty", "--synthetic", "bad", "--seed", "5"])
+        .args(["--stations", "4", "--splays", "60", "--speed", "40"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(sim.stdout.take().unwrap()),
+        &mut line,
+    )
+    .unwrap();
+    let path = line.trim().to_string();
+    let db = temp_db("sim-sessions");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["log", "--quiet", "--device", &path, "--db", db.to_str().unwrap()])
+        .args(["--trip", "synthetic"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let rows = || {
+        Store::open_read_only(&db)
+            .and_then(|s| s.all_shots())
+            .unwrap_or_default()
+    };
+    let legs_want = played.iter().filter(|s| s.is_leg()).count();
+    let end = Instant::now() + Duration::from_secs(180);
+    while Instant::now() < end {
+        let r = rows();
+        if r.len() >= played.len() && r.iter().filter(|s| s.to_station.is_some()).count() >= legs_want
+        {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    // Leg decisions settle over the next shots; give the last a moment.
+    std::thread::sleep(Duration::from_millis(500));
+    let _ = child.kill();
+    let _ = child.wait();
+    let _ = sim.kill();
+    let _ = sim.wait();
+    let r = rows();
+    assert_eq!(r.len(), played.len(), "every shot stored once");
+    let missed: Vec<usize> = (0..r.len())
+        .filter(|&i| played[i].is_leg() && r[i].to_station.is_none())
+        .collect();
+    let false_legs: Vec<usize> = (0..r.len())
+        .filter(|&i| !played[i].is_leg() && r[i].to_station.is_some())
+        .collect();
+    assert!(
+        missed.is_empty() && false_legs.is_empty(),
+        "leg shots missed {missed:?}, splays made legs {false_legs:?}"
+    );
+    // The stored readings are the played ones, in order.
+    for (row, shot) in r.iter().zip(&played) {
+        assert!((row.distance_m - shot.distance_m).abs() < 0.002);
+    }
+}

@@ -47,19 +47,28 @@ pub enum Scenario {
     Recording(PathBuf),
     /// Shots given directly.
     Shots(Vec<crate::scenario::ScenarioShot>),
-    /// A synthetic cave.
+    /// A synthetic cave, in the order it was generated (each leg, then its
+    /// station's splays), one shot every `interval`.
     Synthetic(crate::synthetic::CaveSpec),
+    /// A synthetic cave as a surveyor shoots it: a station's splays (when
+    /// it has at least [`crate::surveyor::SCAN_MIN_SPLAYS`]) scanned along
+    /// a sweep, legs pressed, with the surveyor's timing
+    /// ([`crate::surveyor::scan_sessions`], [`crate::surveyor::timing`]).
+    /// What `hedgehog sim --synthetic` plays unless told `--order table`.
+    SyntheticScanned(crate::synthetic::CaveSpec),
     /// A bundled recording, by name (see [`BUNDLED`]).
     Bundled(&'static str),
 }
 
-/// The order a survey file is played in.
+/// The order a survey file or a synthetic cave is played in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Order {
     /// The table's order, one shot every `interval`.
     Table,
     /// As a team walks it ([`crate::surveyor::walk_order`]): each leg as
     /// three presses, then the splays of the station it reaches, scanned.
+    /// A synthetic cave is generated in walking order: its stations'
+    /// splays are scanned ([`Scenario::SyntheticScanned`]).
     Walk,
     /// Its splays alone, as one scan station `0`
     /// ([`crate::surveyor::splays_alone`]).
@@ -79,13 +88,27 @@ impl std::str::FromStr for Order {
 }
 
 impl Scenario {
-    /// The same scenario played in `order` (only survey files have one).
+    /// The same scenario played in `order` (survey files and synthetic
+    /// caves have one; a synthetic cave's splays alone are its walk).
     pub fn in_order(self, order: Order) -> Scenario {
         match (self, order) {
             (Scenario::Survey(path), Order::Walk | Order::Splays) => {
                 Scenario::Played { path, order }
             }
+            (Scenario::Synthetic(spec), Order::Walk | Order::Splays) => {
+                Scenario::SyntheticScanned(spec)
+            }
+            (Scenario::SyntheticScanned(spec), Order::Table) => Scenario::Synthetic(spec),
             (s, _) => s,
+        }
+    }
+
+    /// The order it plays in when none is asked for: a synthetic cave as a
+    /// surveyor scans it, anything else as it is.
+    pub fn default_order(&self) -> Order {
+        match self {
+            Scenario::Synthetic(_) | Scenario::SyntheticScanned(_) => Order::Walk,
+            _ => Order::Table,
         }
     }
 }
@@ -266,6 +289,9 @@ pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
             Scenario::Survey(path) => read_survey(path)?.scenario(),
             Scenario::Played { path, order } => played_survey(path, *order)?.0,
             Scenario::Synthetic(spec) => spec.generate()?.shots,
+            Scenario::SyntheticScanned(spec) => {
+                crate::surveyor::scan_sessions(&spec.generate()?.shots)
+            }
             Scenario::Recording(_) | Scenario::Bundled(_) => {
                 return Err(SetupError::Model(DeviceModel::Bric));
             }
@@ -354,6 +380,15 @@ fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
             let cave = spec.generate()?;
             device = Device::new(config);
             device.load_shots(cave.shots);
+        }
+        Scenario::SyntheticScanned(spec) => {
+            let shots = crate::surveyor::scan_sessions(&spec.generate()?.shots);
+            pacing = Pacing::At {
+                offsets: crate::surveyor::timing(&shots, spec.seed),
+                speed: opts.speed,
+            };
+            device = Device::new(config);
+            device.load_shots(shots);
         }
         Scenario::Survey(path) => {
             let survey = read_survey(path)?;
