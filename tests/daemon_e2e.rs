@@ -624,3 +624,74 @@ fn a_device_another_logger_has_open_is_busy() {
     terminate(first);
     sim.finish(Duration::ZERO);
 }
+
+/// A BRIC logs through the same station log as the others: the station the
+/// surveyor stands at and the name they gave the next station
+/// (`hedgehog station --current/--next`) are followed, so the BRIC's first
+/// leg starts at that station and reaches the named one.
+#[test]
+fn a_bric_follows_the_current_and_the_next_station_the_surveyor_sets() {
+    let db = temp_db("bric-names");
+    // An earlier day's survey, A → B, imported; the BRIC goes on from B.
+    let csv = db.with_file_name("day1.csv");
+    std::fs::write(
+        &csv,
+        "# day 1\n# from to tape compass clino extend flags\nA,B,5.00,10.0,0.0,,,\n",
+    )
+    .unwrap();
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    };
+    let dbs = db.to_str().unwrap();
+    run(&[
+        "import",
+        "--format",
+        "topodroid-csv",
+        csv.to_str().unwrap(),
+        "--db",
+        dbs,
+        "--trip",
+        "bric day",
+    ]);
+    run(&["station", "--db", dbs, "--current", "B", "--next", "K1"]);
+    let (mut sim, addr) = sim_child(&[
+        "--listen", "127.0.0.1:0", "--model", "bric", "--synthetic", "good", "--order", "table",
+        "--stations", "3", "--splays", "20", "--speed", "300",
+    ]);
+    let d = daemon(&["--tcp", &addr, "--model", "bric", "--db", dbs, "--trip", "bric day"]);
+    let end = Instant::now() + Duration::from_secs(30);
+    let first_leg = || {
+        let s = Store::open_read_only(&db).ok()?;
+        let rows = s.all_shots().ok()?;
+        let leg = rows
+            .iter()
+            .find(|r| r.to_station.is_some() && r.device.is_some())?
+            .clone();
+        let mut s = s;
+        Some((
+            s.station_name(leg.from_station?).ok()?,
+            s.station_name(leg.to_station?).ok()?,
+        ))
+    };
+    let mut got = None;
+    while got.is_none() && Instant::now() < end {
+        got = first_leg();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    terminate(d);
+    let _ = sim.kill();
+    let _ = sim.wait();
+    let rows = Store::open_read_only(&db).unwrap().all_shots().unwrap();
+    assert_eq!(
+        got,
+        Some(("B".to_string(), "K1".to_string())),
+        "{} rows, {} legs: {:?}",
+        rows.len(),
+        rows.iter().filter(|r| r.to_station.is_some()).count(),
+        rows.iter().take(8).map(|r| (r.device, r.from_station, r.to_station)).collect::<Vec<_>>()
+    );
+}

@@ -368,6 +368,44 @@ impl Run<'_> {
         self.store_decisions(decisions, status);
     }
 
+    /// Reads what the surveyor set in the station log (the current and the
+    /// next station, from the live view or `hedgehog station`; the scan
+    /// run, from `hedgehog scan`) and has leg detection follow; returns the
+    /// scan run's state for the caller to drive.
+    fn follow_trip(
+        &mut self,
+        status: &mut impl FnMut(Status),
+    ) -> Result<Option<(i64, Option<u32>)>, Dropped> {
+        self.scan_checked = Instant::now();
+        let trip = self.trip;
+        let (state, current, next) = self.writer.call(move |s| -> Result<_, StoreError> {
+            let current = match s.current_station(trip)? {
+                Some(c) => Some(s.station_name(c)?),
+                None => None,
+            };
+            Ok((s.scan_state(trip)?, current, s.next_station(trip)?))
+        })??;
+        // The caver named the next station (or took the name back). The
+        // writer runs jobs in order: the daemon's own use of a name is in
+        // `next` already.
+        if next != self.next_seen {
+            self.detector.set_next_station(next.as_deref());
+            self.next_seen = next.clone();
+            status(Status::NextStation(next));
+        }
+        // The surveyor (live view, `hedgehog station --current`) moved the
+        // current station: leg detection follows. The writer runs jobs in
+        // order, so the daemon's own leg edits are already in `current`.
+        let new_run = state.is_some() && state.map(|s| s.0) != self.scan.map(|s| s.0);
+        if let Some(c) = current
+            && (c != self.detector.current_station() || new_run)
+        {
+            self.detector.set_current_station(&c);
+            status(Status::CurrentStation(c));
+        }
+        Ok(state)
+    }
+
     /// A leg took the next station's name, or a revision gave it back:
     /// the station log follows (unless the caver named another meanwhile).
     fn follow_next_station(&mut self) {
@@ -864,6 +902,9 @@ fn connected_bric(
         run.journal(false, &bytes, None);
         t.write(&bytes).map_err(|e| Dropped::Link(e.to_string()))
     };
+    // Where the surveyor stands and what the next station is called,
+    // before the first record comes.
+    busy_is_said(run.follow_trip(status).map(|_| ()), status)?;
     for step in connect_steps(DeviceModel::Bric, context) {
         if let Some(op) = step.gatt() {
             gatt(run, &mut t, op)?;
@@ -977,6 +1018,11 @@ fn connected_bric(
         {
             run.flush_journal()?;
         }
+        // The current and next station the surveyor sets (a BRIC has no
+        // scan run to drive).
+        if run.scan_checked.elapsed() >= Duration::from_millis(500) {
+            busy_is_said(run.follow_trip(status).map(|_| ()), status)?;
+        }
         if stop.load(Ordering::Relaxed) {
             return Ok(());
         }
@@ -992,33 +1038,7 @@ fn poll_scan(
     status: &mut impl FnMut(Status),
 ) -> Result<(), Dropped> {
     if run.scan_checked.elapsed() >= Duration::from_millis(500) {
-        run.scan_checked = Instant::now();
-        let trip = run.trip;
-        let (state, current, next) = run.writer.call(move |s| -> Result<_, StoreError> {
-            let current = match s.current_station(trip)? {
-                Some(c) => Some(s.station_name(c)?),
-                None => None,
-            };
-            Ok((s.scan_state(trip)?, current, s.next_station(trip)?))
-        })??;
-        // The caver named the next station (or took the name back). The
-        // writer runs jobs in order: the daemon's own use of a name is in
-        // `next` already.
-        if next != run.next_seen {
-            run.detector.set_next_station(next.as_deref());
-            run.next_seen = next.clone();
-            status(Status::NextStation(next));
-        }
-        // The surveyor (live view, `hedgehog station --current`) moved the
-        // current station: leg detection follows. The writer runs jobs in
-        // order, so the daemon's own leg edits are already in `current`.
-        let new_run = state.is_some() && state.map(|s| s.0) != run.scan.map(|s| s.0);
-        if let Some(c) = current
-            && (c != run.detector.current_station() || new_run)
-        {
-            run.detector.set_current_station(&c);
-            status(Status::CurrentStation(c));
-        }
+        let state = run.follow_trip(status)?;
         if state != run.scan {
             run.scan = state;
             run.driver = None;
