@@ -1,9 +1,10 @@
 //! Hedgehog: a field logger for cave surveyors.
 //!
-//! The application crate: command-line tools now, and (in later work) the
-//! daemon, the station log, the survey model, the turtles and the live view.
-//! The wire protocol lives in the `distox-protocol` crate; the simulated
-//! device in `distox-sim`.
+//! The application crate: the transports and the daemon that talk to the
+//! device, the station log (`store`, its row ids in `ids`), the survey
+//! model, the geometry of hedgehogs and turtles, the live view, the exports
+//! and imports. `ARCHITECTURE.md` maps them. The wire protocol lives in the
+//! `distox-protocol` crate; the simulated device in `distox-sim`.
 
 #![warn(missing_docs)]
 
@@ -11,6 +12,7 @@ pub mod daemon;
 pub mod decode;
 pub mod export;
 pub mod geometry;
+pub mod ids;
 pub mod import;
 pub mod live;
 pub mod store;

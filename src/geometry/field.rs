@@ -29,7 +29,7 @@ use super::overlap::{OverlapGraph, share_volume};
 use super::parallel::parallel_map;
 use super::turtle::{Locator, Turtle, overlap_volume};
 use super::visibility::{self, position_of};
-use crate::store::ShotRowId;
+use crate::ids::ShotRowId;
 
 pub use super::solid::Solid;
 pub use super::visibility::{Extended, Extension};

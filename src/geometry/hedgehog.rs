@@ -12,7 +12,7 @@ use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use glam::DVec3;
 
-use crate::store::ShotRowId;
+use crate::ids::ShotRowId;
 use crate::survey::coords::reading_vector;
 use crate::survey::snapshot::Snapshot;
 
@@ -228,7 +228,7 @@ mod tests {
         };
         let splay = |id, d, az| Splay {
             shot: ShotRowId(id),
-            trip: crate::store::TripId(1),
+            trip: crate::ids::TripId(1),
             distance_m: d,
             azimuth_deg: az,
             inclination_deg: 0.0,

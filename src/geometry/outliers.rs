@@ -24,7 +24,7 @@ use glam::DVec3;
 
 use super::hedgehog::Hedgehog;
 use super::turtle::{Locator, Turtle};
-use crate::store::ShotRowId;
+use crate::ids::ShotRowId;
 
 /// When a splay counts as a spike.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -79,7 +79,7 @@ impl Hedgehogs {
 mod tests {
     use super::*;
     use crate::geometry::hedgehog::{Hedgehog, SplayVector};
-    use crate::store::ShotRowId;
+    use crate::ids::ShotRowId;
     use glam::DVec3;
 
     fn hedgehog(name: &str, x: f64, r: f64) -> (String, Hedgehog) {

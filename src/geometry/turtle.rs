@@ -14,7 +14,7 @@ use glam::DVec3;
 
 use super::hedgehog::{Hedgehog, SplayVector};
 use super::hull::{Hull, HullError, Insertion, PointStatus};
-use crate::store::ShotRowId;
+use crate::ids::ShotRowId;
 
 /// The hull id of the station point.
 const STATION_ID: u32 = u32::MAX;

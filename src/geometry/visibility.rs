@@ -18,7 +18,7 @@ use glam::DVec3;
 use super::hedgehog::Hedgehogs;
 use super::parallel::parallel_map;
 use super::solid::{Solid, segment_meets_ball};
-use crate::store::ShotRowId;
+use crate::ids::ShotRowId;
 
 /// A splay end that another station sees: it extends that station's
 /// hedgehog (the PMLS extended hedgehog).

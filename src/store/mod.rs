@@ -23,21 +23,7 @@ use distox_protocol::packet::{Calibration, Sensor, Vector};
 use distox_protocol::{DeviceModel, Shot};
 use rusqlite::{Connection, OpenFlags, OptionalExtension, TransactionBehavior, params};
 
-/// A trip's row id.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct TripId(pub i64);
-/// A device's row id.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct DeviceId(pub i64);
-/// A connection session's row id.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct SessionId(pub i64);
-/// A shot's row id.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
-pub struct ShotRowId(pub i64);
-/// A station's row id.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct StationId(pub i64);
+pub use crate::ids::{DeviceId, SessionId, ShotRowId, StationId, TripId};
 
 /// What went wrong with the station log.
 #[derive(Debug, thiserror::Error)]

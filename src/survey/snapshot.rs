@@ -13,7 +13,8 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use super::coords::{Coordinates, LegObservation, adjust};
 use super::legs::LegReading;
-use crate::store::{ShotRow, ShotRowId, StationId, Store, StoreError, TripId};
+use crate::ids::{ShotRowId, StationId, TripId};
+use crate::store::{ShotRow, Store, StoreError};
 
 /// A splay of a station.
 #[derive(Debug, Clone, PartialEq)]
