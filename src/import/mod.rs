@@ -15,6 +15,7 @@
 
 use std::path::Path;
 
+use distox_sim::scenario::ScenarioShot;
 use distox_sim::survey::{Survey, SurveyError, read_pmls, read_pockettopo_txt, read_topodroid_csv};
 
 use crate::store::{ImportTrip, ImportedShot, NewTrip, Store, StoreError, TripId};
@@ -173,4 +174,21 @@ pub fn store_survey(
             .collect(),
     };
     Ok(summary)
+}
+
+impl From<&ScenarioShot> for ImportedShot {
+    /// A survey or simulator shot's reading, with no raw record or comment
+    /// (the importer adds the source line it came from).
+    fn from(s: &ScenarioShot) -> Self {
+        ImportedShot {
+            from: s.from.clone(),
+            to: s.to.clone(),
+            distance_m: s.distance_m,
+            azimuth_deg: s.azimuth_deg,
+            inclination_deg: s.inclination_deg,
+            raw: Vec::new(),
+            comment: String::new(),
+            ..Default::default()
+        }
+    }
 }

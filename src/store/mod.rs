@@ -1130,23 +1130,6 @@ pub struct ImportedShot {
     pub dip_deg: Option<f64>,
 }
 
-impl From<&distox_sim::scenario::ScenarioShot> for ImportedShot {
-    /// A survey or simulator shot's reading, with no raw record or comment
-    /// (the importer adds the source line it came from).
-    fn from(s: &distox_sim::scenario::ScenarioShot) -> Self {
-        ImportedShot {
-            from: s.from.clone(),
-            to: s.to.clone(),
-            distance_m: s.distance_m,
-            azimuth_deg: s.azimuth_deg,
-            inclination_deg: s.inclination_deg,
-            raw: Vec::new(),
-            comment: String::new(),
-            ..Default::default()
-        }
-    }
-}
-
 /// A shot to store.
 #[derive(Debug)]
 pub struct NewShot<'a> {
