@@ -1,0 +1,88 @@
+//! What can go wrong with the station log, and whether trying again may
+//! help.
+
+use std::path::PathBuf;
+
+/// What went wrong with the station log.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StoreError {
+    /// The file is a SQLite database of another program.
+    #[error("{path}: not a Hedgehog station log (application id {found:#x}); left untouched")]
+    NotOurs {
+        /// The file.
+        path: PathBuf,
+        /// Its application id.
+        found: i32,
+    },
+    /// The file is not a SQLite database at all, or is damaged.
+    #[error("{path}: not a readable SQLite database; left untouched")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// SQLite's words.
+        source: rusqlite::Error,
+    },
+    /// The file was written by a newer Hedgehog.
+    #[error(
+        "{path}: station log schema version {found} is newer than this Hedgehog reads ({known}); upgrade Hedgehog"
+    )]
+    TooNew {
+        /// The file.
+        path: PathBuf,
+        /// Its version.
+        found: i32,
+        /// Ours.
+        known: i32,
+    },
+    /// The file has an older schema and was opened read-only.
+    #[error(
+        "{path}: station log schema version {found} is older than {known}; open it once with `hedgehog log` to upgrade it"
+    )]
+    Outdated {
+        /// The file.
+        path: PathBuf,
+        /// Its version.
+        found: i32,
+        /// Ours.
+        known: i32,
+    },
+    /// A trip of that name exists already.
+    #[error("a trip named {0:?} already exists")]
+    TripExists(String),
+    /// No trip of that name.
+    #[error("no trip named {0:?}")]
+    NoSuchTrip(String),
+    /// No such shot, station or edit.
+    #[error("no {what} with id {id}")]
+    NotFound {
+        /// What was looked for.
+        what: &'static str,
+        /// Its id.
+        id: i64,
+    },
+    /// A station of that name exists already in the cave.
+    #[error("station {0:?} already exists in this cave (to make them one station, join them)")]
+    StationExists(String),
+    /// An edit with a value the log cannot take.
+    #[error("{0}")]
+    Invalid(String),
+    /// SQLite failed.
+    #[error("station log: {0}")]
+    Sql(#[from] rusqlite::Error),
+}
+
+impl StoreError {
+    /// Whether trying again later may succeed: another program holds the
+    /// file (`SQLITE_BUSY`, `SQLITE_LOCKED`). A full disk, an I/O error or
+    /// a damaged file are not transient.
+    pub fn is_transient(&self) -> bool {
+        match self {
+            StoreError::Sql(rusqlite::Error::SqliteFailure(e, _)) => matches!(
+                e.code,
+                rusqlite::ErrorCode::DatabaseBusy | rusqlite::ErrorCode::DatabaseLocked
+            ),
+            _ => false,
+        }
+    }
+}

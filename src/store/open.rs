@@ -1,0 +1,156 @@
+//! Opening the station log: creating a new file, checking that an existing
+//! one is ours and not too new, migrating an older one forward (each step in
+//! one transaction), and the read-only opening of the readers.
+
+use std::path::Path;
+
+use rusqlite::{Connection, OpenFlags, TransactionBehavior};
+
+use super::{Store, StoreError, schema};
+
+impl Store {
+    /// Opens the station log at `path`, creating it if it does not exist.
+    pub fn open(path: &Path) -> Result<Store, StoreError> {
+        let conn = Connection::open(path).map_err(|source| StoreError::Corrupt {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut store = Store {
+            conn,
+            path: path.to_path_buf(),
+            migration_notes: Vec::new(),
+        };
+        store.check()?;
+        store
+            .conn
+            .execute_batch("PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;")?;
+        // Off while a migration rebuilds a table (the bundled SQLite turns
+        // them on by default); checked before each migration commits.
+        store.conn.execute_batch("PRAGMA foreign_keys=OFF;")?;
+        store.conn.busy_timeout(std::time::Duration::from_secs(5))?;
+        store.migrate()?;
+        store.conn.execute_batch("PRAGMA foreign_keys=ON;")?;
+        Ok(store)
+    }
+
+    /// Opens an existing station log for reading (the live view, export).
+    pub fn open_read_only(path: &Path) -> Result<Store, StoreError> {
+        let conn = Connection::open_with_flags(
+            path,
+            OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+        )
+        .map_err(|source| StoreError::Corrupt {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        conn.busy_timeout(std::time::Duration::from_secs(5))?;
+        let store = Store {
+            conn,
+            path: path.to_path_buf(),
+            migration_notes: Vec::new(),
+        };
+        store.check()?;
+        let v = store.user_version()?;
+        if v < schema::VERSION {
+            return Err(StoreError::Outdated {
+                path: path.to_path_buf(),
+                found: v,
+                known: schema::VERSION,
+            });
+        }
+        Ok(store)
+    }
+
+    fn corrupt(&self, source: rusqlite::Error) -> StoreError {
+        StoreError::Corrupt {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    fn user_version(&self) -> Result<i32, StoreError> {
+        self.conn
+            .query_row("PRAGMA user_version", [], |r| r.get(0))
+            .map_err(|e| self.corrupt(e))
+    }
+
+    fn check(&self) -> Result<(), StoreError> {
+        let app: i32 = self
+            .conn
+            .query_row("PRAGMA application_id", [], |r| r.get(0))
+            .map_err(|e| self.corrupt(e))?;
+        let tables: i64 = self
+            .conn
+            .query_row("SELECT count(*) FROM sqlite_master", [], |r| r.get(0))
+            .map_err(|e| self.corrupt(e))?;
+        if app == 0 && tables == 0 {
+            // A new (or empty) file: ours to set up.
+            return Ok(());
+        }
+        if app != schema::APPLICATION_ID {
+            return Err(StoreError::NotOurs {
+                path: self.path.clone(),
+                found: app,
+            });
+        }
+        let v = self.user_version()?;
+        if v > schema::VERSION {
+            return Err(StoreError::TooNew {
+                path: self.path.clone(),
+                found: v,
+                known: schema::VERSION,
+            });
+        }
+        Ok(())
+    }
+
+    /// Runs the migrations the file lacks, each in one transaction, with
+    /// foreign keys off (a table is rebuilt) and checked before commit.
+    fn migrate(&mut self) -> Result<(), StoreError> {
+        let v = self.user_version()?;
+        for (i, step) in schema::MIGRATIONS.iter().enumerate().skip(v as usize) {
+            let tx = self
+                .conn
+                .transaction_with_behavior(TransactionBehavior::Exclusive)?;
+            match step {
+                schema::Migration::Sql(sql) => tx.execute_batch(sql)?,
+                schema::Migration::Code(f) => self.migration_notes.extend(f(&tx)?),
+            }
+            let broken: i64 =
+                tx.query_row("SELECT count(*) FROM pragma_foreign_key_check", [], |r| {
+                    r.get(0)
+                })?;
+            if broken > 0 {
+                // Rolled back when `tx` drops: the file stays as it was.
+                return Err(StoreError::Invalid(format!(
+                    "{}: migrating to schema version {} left {broken} broken references; the file is left as it was",
+                    self.path.display(),
+                    i + 1
+                )));
+            }
+            tx.pragma_update(None, "application_id", schema::APPLICATION_ID)?;
+            tx.pragma_update(None, "user_version", (i + 1) as i32)?;
+            tx.commit()?;
+        }
+        Ok(())
+    }
+
+    /// What the migrations run by this opening did that the surveyor
+    /// should hear about (also kept in the file's `migration_notes`).
+    pub fn migration_notes(&self) -> &[schema::MigrationNote] {
+        &self.migration_notes
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Changes whenever another connection commits: poll it cheaply, then
+    /// read only the rows after the last id seen.
+    pub fn data_version(&self) -> Result<i64, StoreError> {
+        Ok(self
+            .conn
+            .query_row("PRAGMA data_version", [], |r| r.get(0))?)
+    }
+}
