@@ -410,3 +410,179 @@ fn trip_details_edit_turns_the_splays_and_is_undone() {
     );
     assert!((end(&mut s) - v0).length() < 1e-12);
 }
+
+/// The `kind`, `before` and `after` columns of an edit's row.
+fn edit_row(
+    path: &std::path::Path,
+    edit: hedgehog::store::edit::EditId,
+) -> (String, String, String) {
+    let c = rusqlite::Connection::open(path).unwrap();
+    c.query_row(
+        "SELECT kind, before, after FROM edits WHERE id = ?1",
+        [edit.0],
+        |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+    )
+    .unwrap()
+}
+
+#[test]
+fn edit_records_keep_the_format_older_logs_hold() {
+    let path = temp("edit-format");
+    let mut s = Store::open(&path).unwrap();
+    let trip = s.trip_for_logging("t").unwrap();
+    let a = s.station(trip, "A").unwrap();
+    let b = s.station(trip, "B").unwrap();
+    let id = add(&mut s, trip, 1500, 0);
+    let row = |s: &mut Store, e: &Edit| edit_row(&path, s.edit(e).unwrap());
+    let text = |k: &str, b: String, a: String| (k.to_string(), b, a);
+    assert_eq!(
+        row(&mut s, &Edit::DeleteShot(id)),
+        text("deleted", "false".into(), "true".into())
+    );
+    assert_eq!(
+        row(
+            &mut s,
+            &Edit::MoveShots {
+                shots: vec![id],
+                station: b
+            }
+        ),
+        text(
+            "from_station",
+            format!("[[{},null]]", id.0),
+            format!("[[{},{}]]", id.0, b.0)
+        )
+    );
+    assert_eq!(
+        row(
+            &mut s,
+            &Edit::RenameStation {
+                station: b,
+                name: "B2".into()
+            }
+        ),
+        text("station_name", "\"B\"".into(), "\"B2\"".into())
+    );
+    assert_eq!(
+        row(
+            &mut s,
+            &Edit::SetLeg {
+                shot: id,
+                to: Some(a)
+            }
+        ),
+        text("to_station", "null".into(), a.0.to_string())
+    );
+    assert_eq!(
+        row(
+            &mut s,
+            &Edit::SetCurrentStation {
+                trip,
+                station: Some(a)
+            }
+        ),
+        text("current_station", "null".into(), a.0.to_string())
+    );
+    assert_eq!(
+        row(
+            &mut s,
+            &Edit::MakeLeg {
+                trip,
+                shots: vec![id],
+                from: a,
+                to: b,
+                current: b
+            }
+        ),
+        text(
+            "make_leg",
+            format!(
+                r#"{{"shots":[[{},{},{}]],"current":{}}}"#,
+                id.0, b.0, a.0, a.0
+            ),
+            format!(
+                r#"{{"shots":[[{},{},{}]],"current":{}}}"#,
+                id.0, a.0, b.0, b.0
+            )
+        )
+    );
+    assert_eq!(
+        row(
+            &mut s,
+            &Edit::SetTripDetails {
+                trip,
+                name: "u".into(),
+                team: "AB".into(),
+                declination_deg: 2.5
+            }
+        ),
+        text(
+            "trip_details",
+            r#"{"name":"t","team":"","declination_deg":0.0}"#.into(),
+            r#"{"name":"u","team":"AB","declination_deg":2.5}"#.into()
+        )
+    );
+    assert_eq!(
+        row(
+            &mut s,
+            &Edit::JoinStations {
+                station: a,
+                into: b
+            }
+        ),
+        text(
+            "join_stations",
+            format!(r#"{{"from":[{}],"to":[],"standing":[]}}"#, id.0),
+            format!(r#"{{"into":{}}}"#, b.0)
+        )
+    );
+}
+
+#[test]
+fn a_corrupt_edit_record_is_an_error_naming_the_edit_and_undoes_nothing() {
+    use hedgehog::store::Corruption;
+    let path = temp("edit-corrupt");
+    let mut s = Store::open(&path).unwrap();
+    let trip = s.trip_for_logging("t").unwrap();
+    let id = add(&mut s, trip, 1500, 0);
+    let c = rusqlite::Connection::open(&path).unwrap();
+    for (kind, before) in [
+        ("deleted", "not json"),
+        ("deleted", "\"yes\""),
+        ("make_leg", r#"{"current":3}"#),
+        ("frobnicate", "false"),
+    ] {
+        let edit = s.edit(&Edit::DeleteShot(id)).unwrap();
+        c.execute(
+            "UPDATE edits SET kind = ?2, before = ?3 WHERE id = ?1",
+            rusqlite::params![edit.0, kind, before],
+        )
+        .unwrap();
+        let e = s.undo(edit).unwrap_err();
+        match &e {
+            StoreError::Corrupt {
+                what:
+                    Corruption::Edit {
+                        edit: named,
+                        kind: k,
+                    },
+                ..
+            } => {
+                assert_eq!((*named, k.as_str()), (edit, kind));
+            }
+            other => panic!("{kind} {before}: {other}"),
+        }
+        let msg = e.to_string();
+        assert!(msg.contains(&format!("edit {}", edit.0)), "{msg}");
+        assert!(
+            s.all_shots().unwrap()[0].deleted,
+            "{kind} {before}: nothing undone"
+        );
+        let undone: bool = c
+            .query_row("SELECT undone FROM edits WHERE id = ?1", [edit.0], |r| {
+                r.get(0)
+            })
+            .unwrap();
+        assert!(!undone, "{kind} {before}: not marked undone");
+    }
+}

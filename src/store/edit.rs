@@ -7,9 +7,9 @@
 //! shot's raw packets or its decoded readings.
 
 use rusqlite::{OptionalExtension, TransactionBehavior, params};
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 
-use super::{ShotRowId, StationId, Store, StoreError, TripId, now_utc};
+use super::{Corruption, ShotRowId, StationId, Store, StoreError, TripId, now_utc};
 
 /// An edit's row id.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -99,6 +99,113 @@ pub enum Edit {
         /// Magnetic declination, degrees east.
         declination_deg: f64,
     },
+}
+
+/// What an edit replaced: its row's `kind` and `before` columns, read back
+/// to undo it. Each variant is one kind (its name in snake case) and holds
+/// the `before` JSON exactly as earlier versions wrote it, so old logs undo
+/// the same way. Row ids are the raw `i64`s of the columns they restore.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", content = "before", rename_all = "snake_case")]
+enum Before {
+    /// The shot's deleted mark (`target` is the shot).
+    Deleted(bool),
+    /// Each shot with the from-station it had.
+    FromStation(Vec<(i64, Option<i64>)>),
+    /// The station's name (`target` is the station).
+    StationName(String),
+    /// The shot's to-station (`target` is the shot).
+    ToStation(Option<i64>),
+    /// The shots and trips that used the joined station (`target`).
+    JoinStations {
+        /// Shots that started from it.
+        from: Vec<i64>,
+        /// Shots that reached it.
+        to: Vec<i64>,
+        /// Trips standing at it.
+        standing: Vec<i64>,
+    },
+    /// Each shot's to-station and scan run, and the trip's (`target`) open
+    /// scan run and current station.
+    MarkScan {
+        /// `(shot, to_station, scan_run)`.
+        shots: Vec<(i64, Option<i64>, Option<i64>)>,
+        /// The scan run that was open.
+        open: Option<i64>,
+        /// The current station.
+        current: Option<i64>,
+    },
+    /// Each shot's stations and the trip's (`target`) current station; a
+    /// leg made or unmade.
+    MakeLeg {
+        /// `(shot, from_station, to_station)`.
+        shots: Vec<(i64, Option<i64>, Option<i64>)>,
+        /// The current station.
+        current: Option<i64>,
+    },
+    /// The trip's (`target`) current station.
+    CurrentStation(Option<i64>),
+    /// The trip's (`target`) details.
+    TripDetails {
+        /// Its name.
+        name: String,
+        /// Its team.
+        team: String,
+        /// Its declination, degrees east.
+        declination_deg: f64,
+    },
+}
+
+/// The `after` column of a `join_stations` edit.
+#[derive(Serialize)]
+struct JoinedInto {
+    into: i64,
+}
+
+/// The `after` column of a `mark_scan` edit.
+#[derive(Serialize)]
+struct ScanRun {
+    run: i64,
+}
+
+/// The `after` column of a `make_leg` edit: `(shot, from, to)` and the
+/// current station.
+#[derive(Serialize)]
+struct LegAfter {
+    shots: Vec<(i64, i64, Option<i64>)>,
+    current: i64,
+}
+
+/// The `after` column of a `trip_details` edit.
+#[derive(Serialize)]
+struct TripAfter<'a> {
+    name: &'a str,
+    team: &'a str,
+    declination_deg: f64,
+}
+
+/// Writes an edit's row: its kind and `before` from `before`, and what it
+/// set, in the transaction of the change.
+fn record(
+    tx: &rusqlite::Transaction<'_>,
+    at: &str,
+    target: i64,
+    before: &Before,
+    after: &impl Serialize,
+) -> Result<EditId, StoreError> {
+    let tagged = serde_json::to_value(before).map_err(|e| StoreError::Invalid(e.to_string()))?;
+    let after = serde_json::to_string(after).map_err(|e| StoreError::Invalid(e.to_string()))?;
+    tx.execute(
+        "INSERT INTO edits (at, kind, target, before, after) VALUES (?1, ?2, ?3, ?4, ?5)",
+        params![
+            at,
+            tagged["kind"].as_str(),
+            target,
+            tagged["before"].to_string(),
+            after
+        ],
+    )?;
+    Ok(EditId(tx.last_insert_rowid()))
 }
 
 /// Sets a trip's current station, returning the one it replaces.
@@ -194,17 +301,12 @@ impl Store {
                 params![trip.0, run],
             )?;
         }
-        let before: Vec<Value> = rows.iter().map(|(id, t, r)| json!([id, t, r])).collect();
-        tx.execute(
-            "INSERT INTO edits (at, kind, target, before, after) VALUES (?1, 'mark_scan', ?2, ?3, ?4)",
-            params![
-                at,
-                trip.0,
-                json!({"shots": before, "open": was_open, "current": was_current}).to_string(),
-                json!({"run": run}).to_string()
-            ],
-        )?;
-        let edit = EditId(tx.last_insert_rowid());
+        let before = Before::MarkScan {
+            shots: rows,
+            open: was_open,
+            current: was_current,
+        };
+        let edit = record(&tx, &at, trip.0, &before, &ScanRun { run })?;
         tx.commit()?;
         Ok((run, edit))
     }
@@ -366,7 +468,8 @@ impl Store {
                 Ok(())
             }
         };
-        let (kind, target, before, after) = match edit {
+        let at = now_utc();
+        let id = match edit {
             Edit::DeleteShot(id) | Edit::UndeleteShot(id) => {
                 shot_exists(*id)?;
                 let was: bool =
@@ -378,7 +481,7 @@ impl Store {
                     "UPDATE shots SET deleted = ?2 WHERE id = ?1",
                     params![id.0, now],
                 )?;
-                ("deleted", id.0, json!(was), json!(now))
+                record(&tx, &at, id.0, &Before::Deleted(was), &now)?
             }
             Edit::MoveShots { shots, station } => {
                 let mut before = Vec::new();
@@ -389,14 +492,14 @@ impl Store {
                         [id.0],
                         |r| r.get(0),
                     )?;
-                    before.push(json!([id.0, was]));
+                    before.push((id.0, was));
                     tx.execute(
                         "UPDATE shots SET from_station = ?2 WHERE id = ?1",
                         params![id.0, station.0],
                     )?;
                 }
-                let after: Vec<Value> = shots.iter().map(|id| json!([id.0, station.0])).collect();
-                ("from_station", 0, Value::Array(before), Value::Array(after))
+                let after: Vec<(i64, i64)> = shots.iter().map(|id| (id.0, station.0)).collect();
+                record(&tx, &at, 0, &Before::FromStation(before), &after)?
             }
             Edit::RenameStation { station, name } => {
                 let was: String = tx
@@ -425,7 +528,7 @@ impl Store {
                     "UPDATE stations SET name = ?2 WHERE id = ?1",
                     params![station.0, name],
                 )?;
-                ("station_name", station.0, json!(was), json!(name))
+                record(&tx, &at, station.0, &Before::StationName(was), name)?
             }
             Edit::JoinStations { station, into } => {
                 for id in [station, into] {
@@ -467,12 +570,13 @@ impl Store {
                     "UPDATE trip_state SET current_station = ?2 WHERE current_station = ?1",
                     params![station.0, into.0],
                 )?;
-                (
-                    "join_stations",
+                record(
+                    &tx,
+                    &at,
                     station.0,
-                    json!({"from": from, "to": to, "standing": standing}),
-                    json!({"into": into.0}),
-                )
+                    &Before::JoinStations { from, to, standing },
+                    &JoinedInto { into: into.0 },
+                )?
             }
             Edit::SetLeg { shot, to } => {
                 shot_exists(*shot)?;
@@ -485,7 +589,7 @@ impl Store {
                     "UPDATE shots SET to_station = ?2 WHERE id = ?1",
                     params![shot.0, to.map(|s| s.0)],
                 )?;
-                ("to_station", shot.0, json!(was), json!(to.map(|s| s.0)))
+                record(&tx, &at, shot.0, &Before::ToStation(was), &to.map(|s| s.0))?
             }
             Edit::MakeLeg {
                 trip,
@@ -502,21 +606,22 @@ impl Store {
                         [id.0],
                         |r| Ok((r.get(0)?, r.get(1)?)),
                     )?;
-                    before.push(json!([id.0, f, t]));
+                    before.push((id.0, f, t));
                     tx.execute(
                         "UPDATE shots SET from_station = ?2, to_station = ?3 WHERE id = ?1",
                         params![id.0, from.0, to.0],
                     )?;
                 }
                 let was = swap_current(&tx, *trip, Some(current.0))?;
-                let after: Vec<Value> =
-                    shots.iter().map(|id| json!([id.0, from.0, to.0])).collect();
-                (
-                    "make_leg",
-                    trip.0,
-                    json!({"shots": before, "current": was}),
-                    json!({"shots": after, "current": current.0}),
-                )
+                let after = LegAfter {
+                    shots: shots.iter().map(|id| (id.0, from.0, Some(to.0))).collect(),
+                    current: current.0,
+                };
+                let before = Before::MakeLeg {
+                    shots: before,
+                    current: was,
+                };
+                record(&tx, &at, trip.0, &before, &after)?
             }
             Edit::UnmakeLeg {
                 trip,
@@ -532,33 +637,33 @@ impl Store {
                         [id.0],
                         |r| Ok((r.get(0)?, r.get(1)?)),
                     )?;
-                    before.push(json!([id.0, f, t]));
+                    before.push((id.0, f, t));
                     tx.execute(
                         "UPDATE shots SET from_station = ?2, to_station = NULL WHERE id = ?1",
                         params![id.0, station.0],
                     )?;
                 }
                 let was = swap_current(&tx, *trip, Some(current.0))?;
-                let after: Vec<Value> = shots
-                    .iter()
-                    .map(|id| json!([id.0, station.0, Value::Null]))
-                    .collect();
+                let after = LegAfter {
+                    shots: shots.iter().map(|id| (id.0, station.0, None)).collect(),
+                    current: current.0,
+                };
                 // Recorded as a leg edit: undoing it puts the leg back.
-                (
-                    "make_leg",
-                    trip.0,
-                    json!({"shots": before, "current": was}),
-                    json!({"shots": after, "current": current.0}),
-                )
+                let before = Before::MakeLeg {
+                    shots: before,
+                    current: was,
+                };
+                record(&tx, &at, trip.0, &before, &after)?
             }
             Edit::SetCurrentStation { trip, station } => {
                 let was = swap_current(&tx, *trip, station.map(|s| s.0))?;
-                (
-                    "current_station",
+                record(
+                    &tx,
+                    &at,
                     trip.0,
-                    json!(was),
-                    json!(station.map(|s| s.0)),
-                )
+                    &Before::CurrentStation(was),
+                    &station.map(|s| s.0),
+                )?
             }
             Edit::SetTripDetails {
                 trip,
@@ -597,31 +702,26 @@ impl Store {
                     "UPDATE trips SET name = ?2, team = ?3, declination_deg = ?4 WHERE id = ?1",
                     params![trip.0, name, team, declination_deg],
                 )?;
-                (
-                    "trip_details",
-                    trip.0,
-                    json!({"name": was_name, "team": was_team, "declination_deg": was_decl}),
-                    json!({"name": name, "team": team, "declination_deg": declination_deg}),
-                )
+                let before = Before::TripDetails {
+                    name: was_name,
+                    team: was_team,
+                    declination_deg: was_decl,
+                };
+                let after = TripAfter {
+                    name,
+                    team,
+                    declination_deg: *declination_deg,
+                };
+                record(&tx, &at, trip.0, &before, &after)?
             }
         };
-        tx.execute(
-            "INSERT INTO edits (at, kind, target, before, after) VALUES (?1, ?2, ?3, ?4, ?5)",
-            params![
-                now_utc(),
-                kind,
-                target,
-                before.to_string(),
-                after.to_string()
-            ],
-        )?;
-        let id = EditId(tx.last_insert_rowid());
         tx.commit()?;
         Ok(id)
     }
 
     /// Undoes an edit: puts back the values it replaced.
     pub fn undo(&mut self, edit: EditId) -> Result<(), StoreError> {
+        let path = self.path().to_path_buf();
         let tx = self
             .conn()
             .transaction_with_behavior(TransactionBehavior::Immediate)?;
@@ -639,102 +739,114 @@ impl Store {
         if undone {
             return Ok(());
         }
-        let before: Value = serde_json::from_str(&before).unwrap_or(Value::Null);
-        match kind.as_str() {
-            "deleted" => {
+        let before = read_before(&kind, &before).map_err(|source| StoreError::Corrupt {
+            path,
+            what: Corruption::Edit { edit, kind },
+            source: source.into(),
+        })?;
+        match before {
+            Before::Deleted(was) => {
                 tx.execute(
                     "UPDATE shots SET deleted = ?2 WHERE id = ?1",
-                    params![target, before.as_bool().unwrap_or(false)],
+                    params![target, was],
                 )?;
             }
-            "from_station" => {
-                for pair in before.as_array().into_iter().flatten() {
+            Before::FromStation(shots) => {
+                for (shot, from) in shots {
                     tx.execute(
                         "UPDATE shots SET from_station = ?2 WHERE id = ?1",
-                        params![pair[0].as_i64(), pair[1].as_i64()],
+                        params![shot, from],
                     )?;
                 }
             }
-            "station_name" => {
+            Before::StationName(name) => {
                 tx.execute(
                     "UPDATE stations SET name = ?2 WHERE id = ?1",
-                    params![target, before.as_str().unwrap_or_default()],
+                    params![target, name],
                 )?;
             }
-            "to_station" => {
+            Before::ToStation(to) => {
                 tx.execute(
                     "UPDATE shots SET to_station = ?2 WHERE id = ?1",
-                    params![target, before.as_i64()],
+                    params![target, to],
                 )?;
             }
-            "join_stations" => {
-                for (key, sql) in [
-                    ("from", "UPDATE shots SET from_station = ?2 WHERE id = ?1"),
-                    ("to", "UPDATE shots SET to_station = ?2 WHERE id = ?1"),
+            Before::JoinStations { from, to, standing } => {
+                for (ids, sql) in [
+                    (from, "UPDATE shots SET from_station = ?2 WHERE id = ?1"),
+                    (to, "UPDATE shots SET to_station = ?2 WHERE id = ?1"),
                     (
-                        "standing",
+                        standing,
                         "UPDATE trip_state SET current_station = ?2 WHERE trip_id = ?1",
                     ),
                 ] {
-                    for id in before[key].as_array().into_iter().flatten() {
-                        tx.execute(sql, params![id.as_i64(), target])?;
+                    for id in ids {
+                        tx.execute(sql, params![id, target])?;
                     }
                 }
             }
-            "mark_scan" => {
-                for t in before["shots"].as_array().into_iter().flatten() {
+            Before::MarkScan {
+                shots,
+                open,
+                current,
+            } => {
+                for (shot, to, run) in shots {
                     tx.execute(
                         "UPDATE shots SET to_station = ?2, scan_run = ?3 WHERE id = ?1",
-                        params![t[0].as_i64(), t[1].as_i64(), t[2].as_i64()],
+                        params![shot, to, run],
                     )?;
                 }
                 tx.execute(
                     "UPDATE trip_state SET scan_run = ?2, current_station = ?3 WHERE trip_id = ?1",
-                    params![target, before["open"].as_i64(), before["current"].as_i64()],
+                    params![target, open, current],
                 )?;
             }
-            "make_leg" => {
-                for t in before["shots"].as_array().into_iter().flatten() {
+            Before::MakeLeg { shots, current } => {
+                for (shot, from, to) in shots {
                     tx.execute(
                         "UPDATE shots SET from_station = ?2, to_station = ?3 WHERE id = ?1",
-                        params![t[0].as_i64(), t[1].as_i64(), t[2].as_i64()],
+                        params![shot, from, to],
                     )?;
                 }
                 tx.execute(
                     "UPDATE trip_state SET current_station = ?2 WHERE trip_id = ?1",
-                    params![target, before["current"].as_i64()],
+                    params![target, current],
                 )?;
             }
-            "current_station" => {
+            Before::CurrentStation(current) => {
                 tx.execute(
                     "UPDATE trip_state SET current_station = ?2 WHERE trip_id = ?1",
-                    params![target, before.as_i64()],
+                    params![target, current],
                 )?;
             }
-            "trip_details" => {
-                let name = before["name"].as_str().unwrap_or_default();
+            Before::TripDetails {
+                name,
+                team,
+                declination_deg,
+            } => {
                 let taken: i64 = tx.query_row(
                     "SELECT count(*) FROM trips WHERE name = ?1 AND id != ?2",
                     params![name, target],
                     |r| r.get(0),
                 )?;
                 if taken > 0 {
-                    return Err(StoreError::TripExists(name.to_string()));
+                    return Err(StoreError::TripExists(name));
                 }
                 tx.execute(
                     "UPDATE trips SET name = ?2, team = ?3, declination_deg = ?4 WHERE id = ?1",
-                    params![
-                        target,
-                        name,
-                        before["team"].as_str().unwrap_or_default(),
-                        before["declination_deg"].as_f64().unwrap_or(0.0)
-                    ],
+                    params![target, name, team, declination_deg],
                 )?;
             }
-            _ => {}
         }
         tx.execute("UPDATE edits SET undone = 1 WHERE id = ?1", [edit.0])?;
         tx.commit()?;
         Ok(())
     }
+}
+
+/// Reads an edit's `kind` and `before` columns back; an unknown kind or a
+/// `before` of the wrong shape is an error, never a default.
+fn read_before(kind: &str, before: &str) -> Result<Before, serde_json::Error> {
+    let before: serde_json::Value = serde_json::from_str(before)?;
+    serde_json::from_value(serde_json::json!({ "kind": kind, "before": before }))
 }

@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+use super::edit::EditId;
+
 /// What went wrong with the station log.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -15,13 +17,16 @@ pub enum StoreError {
         /// Its application id.
         found: i32,
     },
-    /// The file is not a SQLite database at all, or is damaged.
-    #[error("{path}: not a readable SQLite database; left untouched")]
+    /// The file is not a SQLite database at all or is damaged, or a record
+    /// in it is not one Hedgehog wrote.
+    #[error("{path}: {what}; left untouched")]
     Corrupt {
         /// The file.
         path: PathBuf,
-        /// SQLite's words.
-        source: rusqlite::Error,
+        /// Which part of it.
+        what: Corruption,
+        /// SQLite's or the record reader's words.
+        source: CorruptSource,
     },
     /// The file was written by a newer Hedgehog.
     #[error(
@@ -85,4 +90,43 @@ impl StoreError {
             _ => false,
         }
     }
+}
+
+/// Which part of a station log is corrupt.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Corruption {
+    /// The file itself: SQLite cannot read it.
+    File,
+    /// The record of an edit: its kind is unknown or what it replaced does
+    /// not read back, so it cannot be undone.
+    Edit {
+        /// The edit.
+        edit: EditId,
+        /// Its kind as stored.
+        kind: String,
+    },
+}
+
+impl std::fmt::Display for Corruption {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Corruption::File => write!(f, "not a readable SQLite database"),
+            Corruption::Edit { edit, kind } => write!(
+                f,
+                "the record of edit {} (kind {kind:?}) does not read back, so it was not undone",
+                edit.0
+            ),
+        }
+    }
+}
+
+/// What could not read a corrupt part.
+#[derive(Debug, thiserror::Error)]
+pub enum CorruptSource {
+    /// SQLite.
+    #[error(transparent)]
+    Sqlite(#[from] rusqlite::Error),
+    /// The JSON of an edit's record.
+    #[error(transparent)]
+    Record(#[from] serde_json::Error),
 }

@@ -34,7 +34,7 @@ use std::path::PathBuf;
 use rusqlite::Connection;
 
 pub use crate::ids::{DeviceId, SessionId, ShotRowId, StationId, TripId};
-pub use error::StoreError;
+pub use error::{CorruptSource, Corruption, StoreError};
 pub use imports::{ImportTrip, ImportedShot};
 pub use packets::{JournalEntry, NewShot};
 pub use reads::{ShotRow, Table};

@@ -6,14 +6,15 @@ use std::path::Path;
 
 use rusqlite::{Connection, OpenFlags, TransactionBehavior};
 
-use super::{Store, StoreError, schema};
+use super::{Corruption, Store, StoreError, schema};
 
 impl Store {
     /// Opens the station log at `path`, creating it if it does not exist.
     pub fn open(path: &Path) -> Result<Store, StoreError> {
         let conn = Connection::open(path).map_err(|source| StoreError::Corrupt {
             path: path.to_path_buf(),
-            source,
+            what: Corruption::File,
+            source: source.into(),
         })?;
         let mut store = Store {
             conn,
@@ -41,7 +42,8 @@ impl Store {
         )
         .map_err(|source| StoreError::Corrupt {
             path: path.to_path_buf(),
-            source,
+            what: Corruption::File,
+            source: source.into(),
         })?;
         conn.busy_timeout(std::time::Duration::from_secs(5))?;
         let store = Store {
@@ -64,7 +66,8 @@ impl Store {
     fn corrupt(&self, source: rusqlite::Error) -> StoreError {
         StoreError::Corrupt {
             path: self.path.clone(),
-            source,
+            what: Corruption::File,
+            source: source.into(),
         }
     }
 
