@@ -1,0 +1,32 @@
+//! `hedgehog import`: a survey file read first (a bad one neither makes
+//! nor touches the log), then stored by `hedgehog::import`.
+
+use std::process::ExitCode;
+
+use super::open_log;
+use crate::cli::{ImportArgs, ImportFormat};
+
+/// Runs `hedgehog import`.
+pub fn run(args: ImportArgs) -> anyhow::Result<ExitCode> {
+    let ImportArgs {
+        db,
+        format,
+        trip,
+        path,
+    } = args;
+    use hedgehog::import::{Format, read, store_survey};
+    let format = match format {
+        ImportFormat::Pmls => Format::Pmls,
+        ImportFormat::TopodroidCsv => Format::TopodroidCsv,
+        ImportFormat::Polygon => Format::Polygon,
+        ImportFormat::PockettopoTxt => Format::PockettopoTxt,
+    };
+    // The file first: a bad one neither makes nor touches the log.
+    let survey = read(format, &path)?;
+    let mut store = open_log(&db)?;
+    let summary = store_survey(&mut store, format, &path, &survey, trip.as_deref())?;
+    for (name, _, n) in summary.trips {
+        println!("imported trip {name:?}: {n} shots");
+    }
+    Ok(ExitCode::SUCCESS)
+}

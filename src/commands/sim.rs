@@ -1,0 +1,60 @@
+//! `hedgehog sim`: a simulated device (`distox_sim::setup`) on a
+//! pseudo-terminal or a TCP address; its first line on standard output says
+//! where to connect.
+
+use std::io::{self, Write};
+use std::process::ExitCode;
+
+use crate::cli::{SimArgs, SyntheticQuality};
+
+/// Runs the simulator until its scenario ends.
+pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
+    use distox_sim::setup::{Listen, Scenario, SimOptions, build};
+    anyhow::ensure!(
+        args.interval.is_finite() && (0.001..=3600.0).contains(&args.interval),
+        "--interval {}: give the time between shots, from 0.001 to 3600 seconds",
+        args.interval
+    );
+    let faults = args
+        .faults
+        .as_deref()
+        .map(|f| distox_sim::duplex::Faults::parse(f, args.seed))
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("--faults: {e}"))?;
+    let scenario = match (args.survey, args.recording, args.synthetic) {
+        (Some(p), _, _) => Scenario::Survey(p).in_order(args.order),
+        (_, Some(p), _) => Scenario::Recording(p),
+        (_, _, Some(q)) => Scenario::Synthetic(distox_sim::synthetic::CaveSpec {
+            seed: args.seed,
+            stations: args.stations,
+            splays_per_station: args.splays,
+            quality: match q {
+                SyntheticQuality::Good => distox_sim::synthetic::Quality::Good,
+                SyntheticQuality::Bad => distox_sim::synthetic::Quality::Bad,
+            },
+            ..Default::default()
+        }),
+        _ => Scenario::Idle,
+    };
+    let opts = SimOptions {
+        model: args.model,
+        firmware: args.firmware,
+        scenario,
+        interval: std::time::Duration::from_secs_f64(args.interval),
+        speed: args.speed,
+        faults,
+        listen: match args.listen {
+            Some(a) => Listen::Tcp(a),
+            None => Listen::Pty,
+        },
+    };
+    let _ = args.pty;
+    let mut runner = build(&opts)?;
+    let mut out = io::stdout().lock();
+    writeln!(out, "{}", runner.describe())?;
+    out.flush()?;
+    drop(out);
+    let (taken, unsent) = runner.run()?;
+    eprintln!("hedgehog sim: {taken} shots taken, {unsent} packets unacknowledged");
+    Ok(ExitCode::SUCCESS)
+}
