@@ -742,7 +742,7 @@ impl Store {
         let before = read_before(&kind, &before).map_err(|source| StoreError::Corrupt {
             path,
             what: Corruption::Edit { edit, kind },
-            source: source.into(),
+            source: Box::new(source.into()),
         })?;
         match before {
             Before::Deleted(was) => {

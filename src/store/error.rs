@@ -25,8 +25,9 @@ pub enum StoreError {
         path: PathBuf,
         /// Which part of it.
         what: Corruption,
-        /// SQLite's or the record reader's words.
-        source: CorruptSource,
+        /// SQLite's or the record reader's words (boxed: the error stays
+        /// small enough to pass around by value).
+        source: Box<CorruptSource>,
     },
     /// The file was written by a newer Hedgehog.
     #[error(

@@ -14,7 +14,7 @@ impl Store {
         let conn = Connection::open(path).map_err(|source| StoreError::Corrupt {
             path: path.to_path_buf(),
             what: Corruption::File,
-            source: source.into(),
+            source: Box::new(source.into()),
         })?;
         let mut store = Store {
             conn,
@@ -43,7 +43,7 @@ impl Store {
         .map_err(|source| StoreError::Corrupt {
             path: path.to_path_buf(),
             what: Corruption::File,
-            source: source.into(),
+            source: Box::new(source.into()),
         })?;
         conn.busy_timeout(std::time::Duration::from_secs(5))?;
         let store = Store {
@@ -67,7 +67,7 @@ impl Store {
         StoreError::Corrupt {
             path: self.path.clone(),
             what: Corruption::File,
-            source: source.into(),
+            source: Box::new(source.into()),
         }
     }
 
