@@ -1,0 +1,314 @@
+//! The device loop for every family spoken through the protocol's [`Link`]:
+//! one connection's reads and writes, the link's events acted on (each
+//! data packet stored before its ack is released), the surveyor's
+//! commands sent, and the trip's scan run followed and driven.
+//!
+//! The BRIC has its own loop (`bric`): its shots do not go through `Link`.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use distox_protocol::DeviceModel;
+use distox_protocol::connect::{ConnectContext, ConnectStep, connect_steps};
+use distox_protocol::link::{Event, Link};
+use distox_protocol::ops::OperationOutput;
+
+use super::storing::settle;
+use super::{DeviceCommand, Dropped, LinkDropped, Run, Status, framed};
+use crate::store::{StoreError, now_utc};
+use crate::transport::{Framing, Transport};
+
+/// One connection to a device spoken through [`Link`] (DistoX A3, X310,
+/// DistoX-BLE, SAP5, SAP6): the connect steps, then bytes in, events
+/// acted on, bytes out, until the link drops or `stop` is set with no ack
+/// outstanding.
+pub(super) fn connected(
+    run: &mut Run<'_>,
+    link: &mut Link,
+    mut t: Box<dyn Transport>,
+    stop: &AtomicBool,
+    status: &mut impl FnMut(Status),
+) -> Result<(), Dropped> {
+    let now = Instant::now();
+    link.reconnected(now);
+    let messages = t.framing() == Framing::LengthPrefixed;
+    // The family's connect steps (distox_protocol::connect): GATT steps
+    // through the transport first, then the reads through the link.
+    for step in connect_steps(link.model(), ConnectContext::default()) {
+        match step {
+            ConnectStep::Operation(op) => {
+                let _ = link.start_operation(now, op);
+            }
+            other => {
+                if let (true, Some(op)) = (messages, other.gatt()) {
+                    let bytes = framed(&op.encode())?;
+                    t.write(&bytes).map_err(LinkDropped::from)?;
+                    run.journal(false, &bytes, None);
+                }
+            }
+        }
+    }
+    if let Some(mtu) = t.mtu() {
+        link.set_mtu(mtu);
+    }
+    let mut buf = [0u8; 4096];
+    let mut pending = Vec::new();
+    let mut firmware: Option<String> = None;
+    loop {
+        let now = Instant::now();
+        let wait = link
+            .poll_timeout()
+            .map(|d| d.saturating_duration_since(now))
+            .unwrap_or(Duration::from_millis(50))
+            .clamp(Duration::from_millis(1), Duration::from_millis(50));
+        let n = t.read(&mut buf, wait).map_err(LinkDropped::from)?;
+        let now = Instant::now();
+        if n > 0 {
+            run.journal(true, &buf[..n], None);
+            if messages {
+                pending.extend_from_slice(&buf[..n]);
+                for m in distox_protocol::framing::take_messages(&mut pending) {
+                    link.handle_notification(now, &m);
+                }
+            } else {
+                link.handle_bytes(now, &buf[..n]);
+            }
+        }
+        link.handle_timeout(now);
+        send_commands(run, link, now, status);
+        while let Some(e) = link.poll_event() {
+            busy_is_said(handle_event(run, link, e, &mut firmware, status), status)?;
+        }
+        while let Some(tx) = link.poll_transmit() {
+            let bytes = if messages {
+                framed(&tx.bytes)?
+            } else {
+                tx.bytes
+            };
+            t.write(&bytes).map_err(LinkDropped::from)?;
+            run.journal(false, &bytes, None);
+        }
+        busy_is_said(poll_scan(run, link, now, status), status)?;
+        run.flush_journal_when_due()?;
+        if stop.load(Ordering::Relaxed) && !link.has_pending_acks() {
+            return Ok(());
+        }
+    }
+}
+
+/// Sends the surveyor's commands to the device (and carries out those for
+/// leg detection).
+fn send_commands(
+    run: &mut Run<'_>,
+    link: &mut Link,
+    now: Instant,
+    status: &mut impl FnMut(Status),
+) {
+    use distox_protocol::command::Command;
+    let Some(rx) = &run.commands else { return };
+    let cmds: Vec<DeviceCommand> = rx.try_iter().collect();
+    for c in cmds {
+        let cmd = match c {
+            DeviceCommand::LaserOn => Command::LaserOn,
+            DeviceCommand::LaserOff => Command::LaserOff,
+            DeviceCommand::TakeShot => Command::TriggerMeasurement,
+            DeviceCommand::NotAScan => {
+                run.not_a_scan(status);
+                continue;
+            }
+        };
+        if let Err(e) = link.send_command(now, cmd) {
+            status(Status::Warning(format!("{c}: {e}")));
+        }
+    }
+}
+
+/// Follows the trip's scan run (opened or closed by `hedgehog scan` or the
+/// live view, through the station log) and drives it when asked.
+fn poll_scan(
+    run: &mut Run<'_>,
+    link: &mut Link,
+    now: Instant,
+    status: &mut impl FnMut(Status),
+) -> Result<(), Dropped> {
+    if run.scan_checked.elapsed() >= Duration::from_millis(500) {
+        run.scan_checked = Instant::now();
+        let trip = run.trip;
+        let (state, current) = run.writer.call(move |s| -> Result<_, StoreError> {
+            let current = match s.current_station(trip)? {
+                Some(c) => Some(s.station_name(c)?),
+                None => None,
+            };
+            Ok((s.scan_state(trip)?, current))
+        })??;
+        // The surveyor (live view, `hedgehog station --current`) moved the
+        // current station: leg detection follows. The writer runs jobs in
+        // order, so the daemon's own leg edits are already in `current`.
+        let new_run = state.is_some() && state.map(|s| s.0) != run.scan.map(|s| s.0);
+        if let Some(c) = current
+            && (c != run.detector.current_station() || new_run)
+        {
+            run.detector.set_current_station(&c);
+            status(Status::CurrentStation(c));
+        }
+        if state != run.scan {
+            run.scan = state;
+            run.driver = None;
+            let (id, drive) = match state {
+                Some((id, drive)) => (Some(id), drive),
+                None => (None, None),
+            };
+            let mut driven = false;
+            if let (Some(id), Some(ms)) = (id, drive) {
+                match distox_protocol::scan::ScanDriver::new(
+                    link.model(),
+                    link.firmware(),
+                    Duration::from_millis(ms as u64),
+                ) {
+                    Ok(mut d) => {
+                        d.start();
+                        run.driver = Some(d);
+                        driven = true;
+                    }
+                    Err(e) => status(Status::Warning(format!(
+                        "scan run {id} is marked but not driven: {e}"
+                    ))),
+                }
+            }
+            status(Status::Scan { run: id, driven });
+        }
+    }
+    if let Some(d) = &mut run.driver
+        && let Some(cmd) = d.poll_command(now)
+    {
+        let _ = link.send_command(now, cmd);
+    }
+    Ok(())
+}
+
+/// A busy station log is said, and the loop goes on: what was not stored
+/// was not acked, and the device sends it again.
+fn busy_is_said(r: Result<(), Dropped>, status: &mut impl FnMut(Status)) -> Result<(), Dropped> {
+    match r {
+        Err(Dropped::Busy(why)) => {
+            status(Status::StoreBusy(why));
+            Ok(())
+        }
+        other => other,
+    }
+}
+
+/// Acts on one link event: stores what must be stored before its ack,
+/// says what the surveyor should know.
+fn handle_event(
+    run: &mut Run<'_>,
+    link: &mut Link,
+    e: Event,
+    firmware: &mut Option<String>,
+    status: &mut impl FnMut(Status),
+) -> Result<(), Dropped> {
+    let received_at = now_utc();
+    let device = run.device;
+    match e {
+        Event::Shot {
+            token,
+            id,
+            shot,
+            suspect,
+        } => {
+            let dedupe = token.dedupe_state().clone();
+            let res = run.store_shot(&shot, Some(id), suspect, Some(dedupe))?;
+            let (row, scan_run) = settle(link, token, res)?;
+            run.shot_stored(row, scan_run, &shot, suspect, status);
+        }
+        Event::Vector {
+            token,
+            shot,
+            vector,
+            raw,
+        } => {
+            let dedupe = token.dedupe_state().clone();
+            let res = run.stored(move |s, journal| {
+                s.store_vector(device, shot, &vector, &raw, &received_at, &dedupe, journal)
+            })?;
+            settle(link, token, res)?;
+        }
+        Event::Calibration {
+            token,
+            reading,
+            m,
+            raw,
+        } => {
+            let dedupe = token.dedupe_state().clone();
+            let readings: Vec<_> = std::iter::once(reading).chain(m).collect();
+            let res = run.stored(move |s, journal| {
+                s.store_calibration(device, &readings, &raw, &received_at, &dedupe, journal)
+            })?;
+            settle(link, token, res)?;
+        }
+        Event::UnknownData { token, raw, error } => {
+            let dedupe = token.dedupe_state().clone();
+            let msg = error.to_string();
+            let res = run.stored(move |s, journal| {
+                s.store_unknown(device, &raw, &msg, &received_at, &dedupe, journal)
+            })?;
+            settle(link, token, res)?;
+        }
+        Event::OperationDone { output, .. } => match output {
+            OperationOutput::Firmware(f) => {
+                *firmware = Some(f.to_string());
+                let fw = f.to_string();
+                run.writer
+                    .call(move |s| s.set_device_info(device, Some(&fw), None, None))??;
+                let looks = if f.major == 1 {
+                    DeviceModel::A3
+                } else {
+                    DeviceModel::X310
+                };
+                if run.spec.model != DeviceModel::XBle && looks != run.spec.model {
+                    status(Status::Warning(format!(
+                        "firmware {f} looks like a {looks}, but logging as a {} (use --model {looks})",
+                        run.spec.model
+                    )));
+                }
+            }
+            OperationOutput::SerialNumber(n) => {
+                run.writer
+                    .call(move |s| s.set_device_info(device, None, None, Some(n)))??;
+                status(Status::Serial(n));
+            }
+            OperationOutput::Status {
+                status: st,
+                firmware: f,
+            } => {
+                status(Status::Device {
+                    firmware: f.to_string(),
+                    status: Some(format!(
+                        "calibration mode {}, silent mode {}",
+                        if st.calibration_mode() { "on" } else { "off" },
+                        if st.silent_mode() { "on" } else { "off" }
+                    )),
+                });
+            }
+            _ => {}
+        },
+        Event::RequestFailed { error, .. } => status(Status::Warning(error.to_string())),
+        Event::PossibleGap { .. } => {
+            let msg = "SAP5: two packets came with the same sequence bit; shots may have been missed on the link".to_string();
+            run.journal(true, &[], Some(msg.clone()));
+            status(Status::Warning(msg));
+        }
+        Event::Discarded { bytes, reason } => {
+            run.journal(
+                true,
+                &[],
+                Some(format!("discarded {} bytes: {reason}", bytes.len())),
+            );
+            status(Status::Discarded {
+                reason: reason.to_string(),
+            });
+        }
+        _ => {}
+    }
+    Ok(())
+}
