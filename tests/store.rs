@@ -509,6 +509,25 @@ fn edit_records_keep_the_format_older_logs_hold() {
     assert_eq!(
         row(
             &mut s,
+            &Edit::UnmakeLeg {
+                trip,
+                shots: vec![id],
+                station: a,
+                current: a
+            }
+        ),
+        text(
+            "make_leg",
+            format!(
+                r#"{{"shots":[[{},{},{}]],"current":{}}}"#,
+                id.0, a.0, b.0, b.0
+            ),
+            format!(r#"{{"shots":[[{},{},null]],"current":{}}}"#, id.0, a.0, a.0)
+        )
+    );
+    assert_eq!(
+        row(
+            &mut s,
             &Edit::SetTripDetails {
                 trip,
                 name: "u".into(),
@@ -532,7 +551,7 @@ fn edit_records_keep_the_format_older_logs_hold() {
         ),
         text(
             "join_stations",
-            format!(r#"{{"from":[{}],"to":[],"standing":[]}}"#, id.0),
+            format!(r#"{{"from":[{}],"to":[],"standing":[{}]}}"#, id.0, trip.0),
             format!(r#"{{"into":{}}}"#, b.0)
         )
     );

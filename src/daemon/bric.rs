@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use distox_protocol::DeviceModel;
 use distox_protocol::connect::{ConnectContext, connect_steps};
 
-use super::{DeviceCommand, Dropped, LinkDropped, Run, Status, framed};
+use super::{ConnectionEnd, DeviceCommand, DeviceRun, LinkDropped, Status, framed};
 use crate::transport::Transport;
 
 /// The BRIC4/BRIC5 loop: its records are joined by `BricDecoder`; the BLE
@@ -22,11 +22,11 @@ use crate::transport::Transport;
 /// stored comes again; a gap in the index within a connection is reported
 /// and rewound the same way. Resends of stored shots are dropped.
 pub(super) fn connected_bric(
-    run: &mut Run<'_>,
+    run: &mut DeviceRun<'_>,
     mut t: Box<dyn Transport>,
     stop: &AtomicBool,
     status: &mut impl FnMut(Status),
-) -> Result<(), Dropped> {
+) -> Result<(), ConnectionEnd> {
     use distox_protocol::ble::bric;
     use distox_protocol::ble::bric::{BricDecoder, BricEvent, BricRecord};
     use distox_protocol::ble::gatt::GattOp;
@@ -47,11 +47,11 @@ pub(super) fn connected_bric(
     let context = ConnectContext {
         bric_last_stored: last_time,
     };
-    let gatt = |run: &mut Run<'_>, t: &mut Box<dyn Transport>, op: GattOp| {
+    let gatt = |run: &mut DeviceRun<'_>, t: &mut Box<dyn Transport>, op: GattOp| {
         let bytes = framed(&op.encode())?;
         run.journal(false, &bytes, None);
         t.write(&bytes)
-            .map_err(|e| Dropped::Link(LinkDropped::Transport(e)))
+            .map_err(|e| ConnectionEnd::Link(LinkDropped::Transport(e)))
     };
     for step in connect_steps(DeviceModel::Bric, context) {
         if let Some(op) = step.gatt() {

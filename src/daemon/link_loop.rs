@@ -13,8 +13,8 @@ use distox_protocol::connect::{ConnectContext, ConnectStep, connect_steps};
 use distox_protocol::link::{Event, Link};
 use distox_protocol::ops::OperationOutput;
 
-use super::storing::settle;
-use super::{DeviceCommand, Dropped, LinkDropped, Run, Status, framed};
+use super::storing::ack_if_stored;
+use super::{ConnectionEnd, DeviceCommand, DeviceRun, LinkDropped, Status, framed};
 use crate::store::{StoreError, now_utc};
 use crate::transport::{Framing, Transport};
 
@@ -23,12 +23,12 @@ use crate::transport::{Framing, Transport};
 /// acted on, bytes out, until the link drops or `stop` is set with no ack
 /// outstanding.
 pub(super) fn connected(
-    run: &mut Run<'_>,
+    run: &mut DeviceRun<'_>,
     link: &mut Link,
     mut t: Box<dyn Transport>,
     stop: &AtomicBool,
     status: &mut impl FnMut(Status),
-) -> Result<(), Dropped> {
+) -> Result<(), ConnectionEnd> {
     let now = Instant::now();
     link.reconnected(now);
     let messages = t.framing() == Framing::LengthPrefixed;
@@ -99,7 +99,7 @@ pub(super) fn connected(
 /// Sends the surveyor's commands to the device (and carries out those for
 /// leg detection).
 fn send_commands(
-    run: &mut Run<'_>,
+    run: &mut DeviceRun<'_>,
     link: &mut Link,
     now: Instant,
     status: &mut impl FnMut(Status),
@@ -126,11 +126,11 @@ fn send_commands(
 /// Follows the trip's scan run (opened or closed by `hedgehog scan` or the
 /// live view, through the station log) and drives it when asked.
 fn poll_scan(
-    run: &mut Run<'_>,
+    run: &mut DeviceRun<'_>,
     link: &mut Link,
     now: Instant,
     status: &mut impl FnMut(Status),
-) -> Result<(), Dropped> {
+) -> Result<(), ConnectionEnd> {
     if run.scan_checked.elapsed() >= Duration::from_millis(500) {
         run.scan_checked = Instant::now();
         let trip = run.trip;
@@ -188,9 +188,12 @@ fn poll_scan(
 
 /// A busy station log is said, and the loop goes on: what was not stored
 /// was not acked, and the device sends it again.
-fn busy_is_said(r: Result<(), Dropped>, status: &mut impl FnMut(Status)) -> Result<(), Dropped> {
+fn busy_is_said(
+    r: Result<(), ConnectionEnd>,
+    status: &mut impl FnMut(Status),
+) -> Result<(), ConnectionEnd> {
     match r {
-        Err(Dropped::Busy(why)) => {
+        Err(ConnectionEnd::Busy(why)) => {
             status(Status::StoreBusy(why));
             Ok(())
         }
@@ -201,12 +204,12 @@ fn busy_is_said(r: Result<(), Dropped>, status: &mut impl FnMut(Status)) -> Resu
 /// Acts on one link event: stores what must be stored before its ack,
 /// says what the surveyor should know.
 fn handle_event(
-    run: &mut Run<'_>,
+    run: &mut DeviceRun<'_>,
     link: &mut Link,
     e: Event,
     firmware: &mut Option<String>,
     status: &mut impl FnMut(Status),
-) -> Result<(), Dropped> {
+) -> Result<(), ConnectionEnd> {
     let received_at = now_utc();
     let device = run.device;
     match e {
@@ -218,7 +221,7 @@ fn handle_event(
         } => {
             let dedupe = token.dedupe_state().clone();
             let res = run.store_shot(&shot, Some(id), suspect, Some(dedupe))?;
-            let (row, scan_run) = settle(link, token, res)?;
+            let (row, scan_run) = ack_if_stored(link, token, res)?;
             run.shot_stored(row, scan_run, &shot, suspect, status);
         }
         Event::Vector {
@@ -231,7 +234,7 @@ fn handle_event(
             let res = run.stored(move |s, journal| {
                 s.store_vector(device, shot, &vector, &raw, &received_at, &dedupe, journal)
             })?;
-            settle(link, token, res)?;
+            ack_if_stored(link, token, res)?;
         }
         Event::Calibration {
             token,
@@ -244,7 +247,7 @@ fn handle_event(
             let res = run.stored(move |s, journal| {
                 s.store_calibration(device, &readings, &raw, &received_at, &dedupe, journal)
             })?;
-            settle(link, token, res)?;
+            ack_if_stored(link, token, res)?;
         }
         Event::UnknownData { token, raw, error } => {
             let dedupe = token.dedupe_state().clone();
@@ -252,7 +255,7 @@ fn handle_event(
             let res = run.stored(move |s, journal| {
                 s.store_unknown(device, &raw, &msg, &received_at, &dedupe, journal)
             })?;
-            settle(link, token, res)?;
+            ack_if_stored(link, token, res)?;
         }
         Event::OperationDone { output, .. } => match output {
             OperationOutput::Firmware(f) => {

@@ -33,7 +33,7 @@ use crate::store::StoreError;
 use crate::store::writer::{StoreWriter, WriterGone};
 use crate::survey::legs::LegRules;
 use crate::transport::{self, Address, Framing, TransportError};
-use run::Run;
+use run::DeviceRun;
 pub use status::{DeviceCommand, Status};
 
 /// What to log.
@@ -100,7 +100,7 @@ pub fn run_device_with_commands(
 ) -> Result<RunSummary, DaemonError> {
     let model = spec.model;
     let address = spec.address.describe();
-    let (mut run, mut link) = Run::open(spec, writer, commands)?;
+    let (mut run, mut link) = DeviceRun::open(spec, writer, commands)?;
     let framing = if matches!(
         model,
         DeviceModel::XBle | DeviceModel::Sap5 | DeviceModel::Sap6 | DeviceModel::Bric
@@ -150,7 +150,7 @@ pub fn run_device_with_commands(
         };
         match outcome {
             Ok(()) => break,
-            Err(Dropped::Link(reason)) => {
+            Err(ConnectionEnd::Link(reason)) => {
                 run.flush_journal()?;
                 drop_commands(&run, &mut status);
                 status(Status::Reconnecting {
@@ -159,7 +159,7 @@ pub fn run_device_with_commands(
                 });
                 sleep_unless(&stop, backoff);
             }
-            Err(Dropped::Busy(why)) => {
+            Err(ConnectionEnd::Busy(why)) => {
                 // Only the BRIC loop gets here: its shots come again once
                 // it is connected anew (Last Time).
                 status(Status::StoreBusy(why));
@@ -167,7 +167,7 @@ pub fn run_device_with_commands(
                 drop_commands(&run, &mut status);
                 sleep_unless(&stop, backoff);
             }
-            Err(Dropped::Fatal(e)) => {
+            Err(ConnectionEnd::Fatal(e)) => {
                 let _ = run.flush_journal();
                 return Err(e);
             }
@@ -180,7 +180,7 @@ pub fn run_device_with_commands(
 
 /// Commands that came while the link was down: said, not kept (a shot
 /// taken minutes later would surprise the surveyor).
-fn drop_commands(run: &Run<'_>, status: &mut impl FnMut(Status)) {
+fn drop_commands(run: &DeviceRun<'_>, status: &mut impl FnMut(Status)) {
     if let Some(rx) = &run.commands {
         while let Ok(c) = rx.try_recv() {
             status(Status::Warning(format!("{c}: not connected")));
@@ -195,8 +195,9 @@ fn sleep_unless(stop: &AtomicBool, d: Duration) {
     }
 }
 
-/// Why a connection ended before `stop`.
-enum Dropped {
+/// Why a connection loop returned before `stop` (the link loop says a
+/// `Busy` and goes on; the BRIC loop connects again).
+enum ConnectionEnd {
     /// The connection failed; the daemon connects again.
     Link(LinkDropped),
     /// The station log was busy: nothing was acked, the link goes on and
@@ -221,36 +222,36 @@ enum LinkDropped {
     },
 }
 
-impl From<LinkDropped> for Dropped {
+impl From<LinkDropped> for ConnectionEnd {
     fn from(e: LinkDropped) -> Self {
-        Dropped::Link(e)
+        ConnectionEnd::Link(e)
     }
 }
 
-impl From<DaemonError> for Dropped {
+impl From<DaemonError> for ConnectionEnd {
     fn from(e: DaemonError) -> Self {
-        Dropped::Fatal(e)
+        ConnectionEnd::Fatal(e)
     }
 }
-impl From<StoreError> for Dropped {
+impl From<StoreError> for ConnectionEnd {
     fn from(e: StoreError) -> Self {
         if e.is_transient() {
-            Dropped::Busy(e.to_string())
+            ConnectionEnd::Busy(e.to_string())
         } else {
-            Dropped::Fatal(e.into())
+            ConnectionEnd::Fatal(e.into())
         }
     }
 }
-impl From<WriterGone> for Dropped {
+impl From<WriterGone> for ConnectionEnd {
     fn from(e: WriterGone) -> Self {
-        Dropped::Fatal(e.into())
+        ConnectionEnd::Fatal(e.into())
     }
 }
 
 /// A message framed for a message stream (BLE over TCP); one too long to
 /// frame drops the link rather than go out cut short.
-fn framed(msg: &[u8]) -> Result<Vec<u8>, Dropped> {
-    distox_protocol::framing::frame_message(msg).ok_or(Dropped::Link(LinkDropped::TooLongToFrame {
-        len: msg.len(),
-    }))
+fn framed(msg: &[u8]) -> Result<Vec<u8>, ConnectionEnd> {
+    distox_protocol::framing::frame_message(msg).ok_or(ConnectionEnd::Link(
+        LinkDropped::TooLongToFrame { len: msg.len() },
+    ))
 }

@@ -16,7 +16,7 @@ use crate::store::{DeviceId, JournalEntry, SessionId, StoreError, TripId};
 use crate::survey::legs::{Decision, LegDetector, Naming, Reading};
 
 /// One device's logging run: what persists across its connections.
-pub(super) struct Run<'a> {
+pub(super) struct DeviceRun<'a> {
     /// What to log.
     pub(super) spec: &'a DeviceSpec,
     /// The store thread.
@@ -60,7 +60,7 @@ pub(super) struct Run<'a> {
 /// name, not a count (no survey reaches it, and `+ 1` cannot overflow).
 const NAMING_LIMIT: u64 = 1_000_000_000_000_000_000;
 
-impl<'a> Run<'a> {
+impl<'a> DeviceRun<'a> {
     /// Opens a run: the device's row, the trip, the link's duplicate
     /// memory and leg detection as the station log left them (the current
     /// station, the next free station number in the whole cave, the shots
@@ -69,7 +69,7 @@ impl<'a> Run<'a> {
         spec: &'a DeviceSpec,
         writer: StoreWriter,
         commands: Option<std::sync::mpsc::Receiver<DeviceCommand>>,
-    ) -> Result<(Run<'a>, Link), DaemonError> {
+    ) -> Result<(DeviceRun<'a>, Link), DaemonError> {
         let model = spec.model;
         let address = spec.address.describe();
         let trip_name = spec.trip.clone();
@@ -129,7 +129,7 @@ impl<'a> Run<'a> {
         if let Some(d) = dedupe {
             link.restore_dedupe(d);
         }
-        let run = Run {
+        let run = DeviceRun {
             spec,
             writer,
             device,

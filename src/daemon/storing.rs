@@ -12,13 +12,13 @@ use std::time::{Duration, Instant};
 use distox_protocol::Shot;
 use distox_protocol::link::{DedupeState, Link, ShotId};
 
-use super::{DaemonError, Dropped, Run, Status};
+use super::{ConnectionEnd, DaemonError, DeviceRun, Status};
 use crate::store::edit::Edit;
 use crate::store::writer::WriterGone;
 use crate::store::{JournalEntry, NewShot, ShotRowId, StoreError, TripId, now_utc};
 use crate::survey::legs::Decision;
 
-impl Run<'_> {
+impl DeviceRun<'_> {
     /// Keeps a chunk in or out (or a note) for the journal of this session.
     pub(super) fn journal(&mut self, from_device: bool, bytes: &[u8], note: Option<String>) {
         if let Some(session) = self.session {
@@ -146,11 +146,11 @@ impl Run<'_> {
 
 /// Releases the ack of a stored packet, or, when storing failed, holds it
 /// back (the device will resend) and stops: nothing unstored is acked.
-pub(super) fn settle<T>(
+pub(super) fn ack_if_stored<T>(
     link: &mut Link,
     token: distox_protocol::AckToken,
     stored: Result<T, StoreError>,
-) -> Result<T, Dropped> {
+) -> Result<T, ConnectionEnd> {
     match stored {
         Ok(v) => {
             let _ = link.confirm(token);
@@ -159,9 +159,9 @@ pub(super) fn settle<T>(
         Err(e) => {
             let _ = link.abandon(token);
             if e.is_transient() {
-                Err(Dropped::Busy(e.to_string()))
+                Err(ConnectionEnd::Busy(e.to_string()))
             } else {
-                Err(Dropped::Fatal(e.into()))
+                Err(ConnectionEnd::Fatal(e.into()))
             }
         }
     }

@@ -469,6 +469,42 @@ impl Store {
             }
         };
         let at = now_utc();
+        // A leg from `from` to `to`, or (`to` None) its shots made splays of
+        // `from`; with the trip's current station, one `make_leg` record.
+        let set_leg = |trip: TripId,
+                       shots: &[ShotRowId],
+                       from: StationId,
+                       to: Option<StationId>,
+                       current: StationId|
+         -> Result<EditId, StoreError> {
+            let mut before = Vec::new();
+            for id in shots {
+                shot_exists(*id)?;
+                let (f, t): (Option<i64>, Option<i64>) = tx.query_row(
+                    "SELECT from_station, to_station FROM shots WHERE id = ?1",
+                    [id.0],
+                    |r| Ok((r.get(0)?, r.get(1)?)),
+                )?;
+                before.push((id.0, f, t));
+                tx.execute(
+                    "UPDATE shots SET from_station = ?2, to_station = ?3 WHERE id = ?1",
+                    params![id.0, from.0, to.map(|t| t.0)],
+                )?;
+            }
+            let was = swap_current(&tx, trip, Some(current.0))?;
+            let after = LegAfter {
+                shots: shots
+                    .iter()
+                    .map(|id| (id.0, from.0, to.map(|t| t.0)))
+                    .collect(),
+                current: current.0,
+            };
+            let before = Before::MakeLeg {
+                shots: before,
+                current: was,
+            };
+            record(&tx, &at, trip.0, &before, &after)
+        };
         let id = match edit {
             Edit::DeleteShot(id) | Edit::UndeleteShot(id) => {
                 shot_exists(*id)?;
@@ -597,64 +633,14 @@ impl Store {
                 from,
                 to,
                 current,
-            } => {
-                let mut before = Vec::new();
-                for id in shots {
-                    shot_exists(*id)?;
-                    let (f, t): (Option<i64>, Option<i64>) = tx.query_row(
-                        "SELECT from_station, to_station FROM shots WHERE id = ?1",
-                        [id.0],
-                        |r| Ok((r.get(0)?, r.get(1)?)),
-                    )?;
-                    before.push((id.0, f, t));
-                    tx.execute(
-                        "UPDATE shots SET from_station = ?2, to_station = ?3 WHERE id = ?1",
-                        params![id.0, from.0, to.0],
-                    )?;
-                }
-                let was = swap_current(&tx, *trip, Some(current.0))?;
-                let after = LegAfter {
-                    shots: shots.iter().map(|id| (id.0, from.0, Some(to.0))).collect(),
-                    current: current.0,
-                };
-                let before = Before::MakeLeg {
-                    shots: before,
-                    current: was,
-                };
-                record(&tx, &at, trip.0, &before, &after)?
-            }
+            } => set_leg(*trip, shots, *from, Some(*to), *current)?,
+            // Recorded as a leg edit: undoing it puts the leg back.
             Edit::UnmakeLeg {
                 trip,
                 shots,
                 station,
                 current,
-            } => {
-                let mut before = Vec::new();
-                for id in shots {
-                    shot_exists(*id)?;
-                    let (f, t): (Option<i64>, Option<i64>) = tx.query_row(
-                        "SELECT from_station, to_station FROM shots WHERE id = ?1",
-                        [id.0],
-                        |r| Ok((r.get(0)?, r.get(1)?)),
-                    )?;
-                    before.push((id.0, f, t));
-                    tx.execute(
-                        "UPDATE shots SET from_station = ?2, to_station = NULL WHERE id = ?1",
-                        params![id.0, station.0],
-                    )?;
-                }
-                let was = swap_current(&tx, *trip, Some(current.0))?;
-                let after = LegAfter {
-                    shots: shots.iter().map(|id| (id.0, station.0, None)).collect(),
-                    current: current.0,
-                };
-                // Recorded as a leg edit: undoing it puts the leg back.
-                let before = Before::MakeLeg {
-                    shots: before,
-                    current: was,
-                };
-                record(&tx, &at, trip.0, &before, &after)?
-            }
+            } => set_leg(*trip, shots, *station, None, *current)?,
             Edit::SetCurrentStation { trip, station } => {
                 let was = swap_current(&tx, *trip, station.map(|s| s.0))?;
                 record(
