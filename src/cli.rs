@@ -29,7 +29,7 @@ pub enum Commands {
     /// Open or close a scan run (while one is open, every shot is a splay), or
     /// mark shots already taken as one (`mark --from ID [--to ID]`).
     Scan(ScanArgs),
-    /// Set the current station: new shots are its splays, the next leg starts there.
+    /// Set the current station (new shots are its splays, the next leg starts there), or name the next.
     Station(StationArgs),
     /// Check whether a trip's turtles make one cave: isolated turtles, splits, sparse stations.
     Check(CheckArgs),
@@ -281,8 +281,12 @@ pub struct StationArgs {
     #[arg(long)]
     pub trip: Option<String>,
     /// The station (created if new).
-    #[arg(long, value_name = "NAME", required_unless_present = "join")]
+    #[arg(long, value_name = "NAME", required_unless_present_any = ["join", "next"])]
     pub current: Option<String>,
+    /// Name the station the next leg reaches, before shooting it (a
+    /// station of the cave closes a loop there); "" numbers it again.
+    #[arg(long, value_name = "NAME", conflicts_with = "join")]
+    pub next: Option<String>,
     /// Join this station into the one named by --into: two names for one
     /// point (a reversible edit; the shots keep their readings).
     #[arg(

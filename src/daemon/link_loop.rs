@@ -134,13 +134,21 @@ fn poll_scan(
     if run.scan_checked.elapsed() >= Duration::from_millis(500) {
         run.scan_checked = Instant::now();
         let trip = run.trip;
-        let (state, current) = run.writer.call(move |s| -> Result<_, StoreError> {
+        let (state, current, next) = run.writer.call(move |s| -> Result<_, StoreError> {
             let current = match s.current_station(trip)? {
                 Some(c) => Some(s.station_name(c)?),
                 None => None,
             };
-            Ok((s.scan_state(trip)?, current))
+            Ok((s.scan_state(trip)?, current, s.next_station(trip)?))
         })??;
+        // The caver named the next station (or took the name back). The
+        // writer runs jobs in order: the daemon's own use of a name is in
+        // `next` already.
+        if next != run.next_seen {
+            run.detector.set_next_station(next.as_deref());
+            run.next_seen = next.clone();
+            status(Status::NextStation(next));
+        }
         // The surveyor (live view, `hedgehog station --current`) moved the
         // current station: leg detection follows. The writer runs jobs in
         // order, so the daemon's own leg edits are already in `current`.

@@ -50,6 +50,9 @@ pub(super) struct DeviceRun<'a> {
     pub(super) scan: Option<(i64, Option<u32>)>,
     /// When the scan run was last read from the log.
     pub(super) scan_checked: Instant,
+    /// The next station's name as the station log had it when last read
+    /// or written.
+    pub(super) next_seen: Option<String>,
     /// Triggers the shots of a driven scan run.
     pub(super) driver: Option<distox_protocol::scan::ScanDriver>,
     /// The surveyor's commands (the live view); `None` from the CLI.
@@ -146,6 +149,7 @@ impl<'a> DeviceRun<'a> {
             proposed_scan: false,
             scan: None,
             scan_checked: Instant::now() - Duration::from_secs(10),
+            next_seen: None,
             driver: None,
             commands,
         };
@@ -190,6 +194,7 @@ impl<'a> DeviceRun<'a> {
             scan,
             at_s: Some(now.duration_since(self.clock).as_secs_f64()),
         });
+        self.follow_next_station();
         let recognised = self.detector.recognised_scan();
         if recognised != self.recognised {
             self.recognised = recognised;
@@ -205,12 +210,29 @@ impl<'a> DeviceRun<'a> {
     /// the revisions are stored.
     pub(super) fn not_a_scan(&mut self, status: &mut impl FnMut(Status)) {
         let decisions = self.detector.not_a_scan();
+        self.follow_next_station();
         if decisions.is_empty() {
             status(Status::Warning(
                 "not a scan: no resting run to make a leg of; agreeing shots make legs again until this sweep ends".into(),
             ));
         }
         self.store_decisions(decisions, status);
+    }
+
+    /// A leg took the next station's name, or a revision gave it back:
+    /// the station log follows (unless the caver named another meanwhile).
+    fn follow_next_station(&mut self) {
+        let now = self.detector.next_station().map(str::to_string);
+        if now == self.next_seen {
+            return;
+        }
+        let was = std::mem::replace(&mut self.next_seen, now.clone());
+        let trip = self.trip;
+        let _ = self.writer.send(move |s| {
+            if let Err(e) = s.follow_next_station(trip, was.as_deref(), now.as_deref()) {
+                eprintln!("hedgehog: storing the next station's name failed: {e}");
+            }
+        });
     }
 
     /// Says and stores leg detection's decisions (after the ack: they are

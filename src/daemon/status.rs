@@ -82,6 +82,9 @@ pub enum Status {
     },
     /// The current station was set from outside (live view, CLI).
     CurrentStation(String),
+    /// The caver named the station the next leg reaches (`None`: it is
+    /// numbered).
+    NextStation(Option<String>),
     /// The device's serial number, read at connect.
     Serial(u16),
     /// Something failed that the surveyor should know.
@@ -170,6 +173,8 @@ impl std::fmt::Display for Status {
             ),
             Status::Discarded { reason } => write!(f, "discarded bytes: {reason}"),
             Status::CurrentStation(c) => write!(f, "current station set to {c}"),
+            Status::NextStation(Some(n)) => write!(f, "next station will be {n}"),
+            Status::NextStation(None) => write!(f, "next station: numbered"),
             Status::Warning(w) => write!(f, "warning: {w}"),
             Status::StoreBusy(why) => write!(
                 f,
