@@ -642,7 +642,11 @@ fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
         "--db",
         imported.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     let total = played.len();
     let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
@@ -726,11 +730,23 @@ fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
         let from = daemon.seen.len();
         if leg.from != standing {
             let out = hedgehog(&["station", "--db", &dbs, "--current", &leg.from]);
-            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-            wait_said(&mut daemon, from, &format!("current station set to {}", leg.from));
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            wait_said(
+                &mut daemon,
+                from,
+                &format!("current station set to {}", leg.from),
+            );
         }
         let out = hedgehog(&["station", "--db", &dbs, "--next", &leg.to]);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let said = String::from_utf8_lossy(&out.stdout).to_string();
         assert_eq!(
             said.contains("closes a loop"),
@@ -738,7 +754,11 @@ fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
             "{}: {said}",
             leg.to
         );
-        wait_said(&mut daemon, from, &format!("next station will be {}", leg.to));
+        wait_said(
+            &mut daemon,
+            from,
+            &format!("next station will be {}", leg.to),
+        );
         standing = leg.to.clone();
     }
     runner.hold_before(None);
@@ -758,8 +778,12 @@ fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
     let r = rows(&db);
     assert_eq!(r.len(), total, "every shot stored once");
     let got: Vec<bool> = r.iter().map(|s| s.to_station.is_some()).collect();
-    let missed: Vec<usize> = (0..total).filter(|&i| played[i].is_leg() && !got[i]).collect();
-    let false_legs: Vec<usize> = (0..total).filter(|&i| !played[i].is_leg() && got[i]).collect();
+    let missed: Vec<usize> = (0..total)
+        .filter(|&i| played[i].is_leg() && !got[i])
+        .collect();
+    let false_legs: Vec<usize> = (0..total)
+        .filter(|&i| !played[i].is_leg() && got[i])
+        .collect();
     assert!(
         missed.is_empty() && false_legs.is_empty(),
         "leg shots missed {missed:?}, splays made legs {false_legs:?}; the daemon said {said}"
@@ -781,7 +805,12 @@ fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
             (d, n.clone())
         })
         .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
-    assert!(worst.0 < 0.25, "station {} is {:.3} m from the import's", worst.1, worst.0);
+    assert!(
+        worst.0 < 0.25,
+        "station {} is {:.3} m from the import's",
+        worst.1,
+        worst.0
+    );
     let (live_check, live_code) = check_summary(&db);
     let (want_check, want_code) = check_summary(&imported);
     assert_eq!(live_check["turtles"], 38);

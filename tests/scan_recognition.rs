@@ -248,7 +248,11 @@ fn manual_surveys_replayed_give_their_legs_exactly() {
         }
         played += 1;
     }
-    assert!(failed.is_empty(), "legs not given exactly:\n{}", failed.join("\n"));
+    assert!(
+        failed.is_empty(),
+        "legs not given exactly:\n{}",
+        failed.join("\n")
+    );
     if std::env::var_os("CI").is_some() {
         assert_eq!(played, 4);
     }

@@ -173,10 +173,15 @@ impl Runner {
     /// answers; the host's bytes wait in the endpoint.
     pub fn run(&mut self, mut until: impl FnMut(&Device) -> bool) -> std::io::Result<RunSummary> {
         let mut p = std::mem::take(&mut self.progress);
-        let start = Instant::now().checked_sub(p.paced).unwrap_or_else(Instant::now);
+        let start = Instant::now()
+            .checked_sub(p.paced)
+            .unwrap_or_else(Instant::now);
         p.held_since = None;
         let r = self.run_from(&mut until, start, &mut p);
-        p.paced = p.held_since.unwrap_or_else(Instant::now).duration_since(start);
+        p.paced = p
+            .held_since
+            .unwrap_or_else(Instant::now)
+            .duration_since(start);
         p.summary.unsent = self.device.unsent();
         let summary = p.summary;
         self.progress = p;

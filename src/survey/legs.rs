@@ -1048,9 +1048,10 @@ impl LegDetector {
             // (Right after it, no shot between: two legs of one reading,
             // within 5 cm and 1.7°, one after the other with no splay
             // between them are as good as never surveyed.)
-            let repeat = self.fresh_leg.take().filter(|f| {
-                f.after == n && repeats(&self.rules, &average(&f.run), &average(&run))
-            });
+            let repeat = self
+                .fresh_leg
+                .take()
+                .filter(|f| f.after == n && repeats(&self.rules, &average(&f.run), &average(&run)));
             if let Some(f) = repeat {
                 self.restore(&f.before);
                 let ids: Vec<i64> = f.run.iter().map(|r| r.id).collect();
@@ -1416,13 +1417,12 @@ mod tests {
     }
 
     /// Applies decisions to a map of where each shot is, and the legs.
-    fn apply(
-        ds: &[Decision],
-        legs: &mut std::collections::BTreeMap<Vec<i64>, (String, String)>,
-    ) {
+    fn apply(ds: &[Decision], legs: &mut std::collections::BTreeMap<Vec<i64>, (String, String)>) {
         for d in ds {
             match d {
-                Decision::Leg { shots, from, to, .. } => {
+                Decision::Leg {
+                    shots, from, to, ..
+                } => {
                     legs.insert(shots.clone(), (from.clone(), to.clone()));
                 }
                 Decision::Unleg { shots, .. } => {
@@ -1518,17 +1518,32 @@ mod tests {
         };
         for (az, walk) in [(0.0, 0.0), (120.0, 40.0)] {
             for k in 0..3 {
-                let out = shoot(&mut d, 5.0, az + 0.1 * k as f64, 0.0, if k == 0 { walk } else { 4.0 });
+                let out = shoot(
+                    &mut d,
+                    5.0,
+                    az + 0.1 * k as f64,
+                    0.0,
+                    if k == 0 { walk } else { 4.0 },
+                );
                 apply(&out, &mut legs);
             }
             for k in 0..12 {
-                let out = shoot(&mut d, 2.0 + 0.1 * k as f64, 200.0 + 6.0 * k as f64, 10.0, 5.0);
+                let out = shoot(
+                    &mut d,
+                    2.0 + 0.1 * k as f64,
+                    200.0 + 6.0 * k as f64,
+                    10.0,
+                    5.0,
+                );
                 apply(&out, &mut legs);
             }
         }
         assert_eq!(legs.len(), 2);
         for k in 0..3 {
-            apply(&shoot(&mut d, 3.2, 272.0 + 0.1 * k as f64, 12.0, 4.5), &mut legs);
+            apply(
+                &shoot(&mut d, 3.2, 272.0 + 0.1 * k as f64, 12.0, 4.5),
+                &mut legs,
+            );
         }
         for k in 0..8 {
             let out = shoot(&mut d, 2.0, 280.0 + 6.0 * k as f64, 10.0, 5.0);
@@ -1550,19 +1565,37 @@ mod tests {
         };
         for (az, walk) in [(0.0, 0.0), (120.0, 40.0)] {
             for k in 0..3 {
-                let out = shoot(&mut d, 5.0, az + 0.1 * k as f64, 0.0, if k == 0 { walk } else { 4.0 });
+                let out = shoot(
+                    &mut d,
+                    5.0,
+                    az + 0.1 * k as f64,
+                    0.0,
+                    if k == 0 { walk } else { 4.0 },
+                );
                 apply(&out, &mut legs);
             }
             for k in 0..12 {
-                let out = shoot(&mut d, 2.0 + 0.1 * k as f64, 200.0 + 6.0 * k as f64, 10.0, 1.2);
+                let out = shoot(
+                    &mut d,
+                    2.0 + 0.1 * k as f64,
+                    200.0 + 6.0 * k as f64,
+                    10.0,
+                    1.2,
+                );
                 apply(&out, &mut legs);
             }
         }
         for k in 0..3 {
-            apply(&shoot(&mut d, 3.2, 272.0 + 0.1 * k as f64, 12.0, 1.2), &mut legs);
+            apply(
+                &shoot(&mut d, 3.2, 272.0 + 0.1 * k as f64, 12.0, 1.2),
+                &mut legs,
+            );
         }
         for k in 0..8 {
-            apply(&shoot(&mut d, 2.0, 280.0 + 6.0 * k as f64, 10.0, 1.2), &mut legs);
+            apply(
+                &shoot(&mut d, 2.0, 280.0 + 6.0 * k as f64, 10.0, 1.2),
+                &mut legs,
+            );
         }
         assert_eq!(legs.len(), 2, "{legs:?}");
     }
@@ -1598,6 +1631,9 @@ mod tests {
         d.set_next_station(Some("B"));
         sweep(&mut d, &mut legs, 140.0);
         assert_eq!(legs.len(), 1, "{legs:?}");
-        assert_eq!(legs.values().next().unwrap(), &("A".to_string(), "B".to_string()));
+        assert_eq!(
+            legs.values().next().unwrap(),
+            &("A".to_string(), "B".to_string())
+        );
     }
 }
