@@ -282,7 +282,7 @@ fn deleting_a_shot_marks_it_and_rebuilds_the_turtle() {
         // The longest splay is a vertex of the turtle: deleting it changes it.
         let shot = app.scene.shots["A1"]
             .iter()
-            .filter(|s| matches!(s.kind, hedgehog::live::model::ShotKind::Splay))
+            .filter(|s| matches!(s.kind, hedgehog::live::scene::ShotKind::Splay))
             .max_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
             .unwrap()
             .id;
@@ -376,7 +376,7 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
     let db = temp_db("scan");
     let mut h = harness(logging_app(&db, "scan trip"));
     step_until(&mut h, "a connected device with shots", |a| {
-        a.devices.iter().any(|(d, _)| d.connected) && a.scene.shot_count > 5
+        a.devices.iter().any(|d| d.connected) && a.scene.shot_count > 5
     });
     h.get_by_label_contains(": connected");
     // The device says who it is: firmware and serial number (the
@@ -384,7 +384,7 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
     step_until(&mut h, "the serial number", |a| {
         a.devices
             .iter()
-            .any(|(d, _)| d.serial.is_some() && d.firmware.is_some())
+            .any(|d| d.serial.is_some() && d.firmware.is_some())
     });
     h.get_by_label_contains("serial 2017");
     h.get_by_label("Start scan").click_accesskit();
@@ -598,7 +598,7 @@ fn clicks_land_on_their_button_while_device_lines_come_and_go() {
         ))
         .unwrap();
     step_until(&mut h, "the open scan run", |a| {
-        a.scene.scan.is_some() && a.devices[0].0.connected
+        a.scene.scan.is_some() && a.devices[0].connected
     });
     // More lines for the device panel, all landing in the click's frame.
     let more_lines = |first_shot: i64| {
@@ -626,7 +626,7 @@ fn clicks_land_on_their_button_while_device_lines_come_and_go() {
     more_lines(1);
     h.step();
     assert!(
-        h.state().devices[0].0.messages.len() >= 2,
+        h.state().devices[0].messages.len() >= 2,
         "the lines arrived in the click's frame"
     );
     step_until(&mut h, "the scan to close", |a| a.scene.scan.is_none());
@@ -778,7 +778,7 @@ fn a_station_log_that_fails_for_good_shows_the_not_logging_banner() {
         )
         .unwrap();
     step_until(&mut h, "the device to stop", |a| {
-        a.devices.iter().any(|(d, _)| d.stopped.is_some())
+        a.devices.iter().any(|d| d.stopped.is_some())
     });
     let banner = text_of(&h.get_by_label_contains("not logging:"));
     assert!(banner.contains("refused by another program"), "{banner}");
@@ -787,7 +787,7 @@ fn a_station_log_that_fails_for_good_shows_the_not_logging_banner() {
         "{banner}"
     );
     assert!(
-        !h.state().devices.iter().any(|(d, _)| d.connected),
+        !h.state().devices.iter().any(|d| d.connected),
         "not shown as connected"
     );
     let kept = other
@@ -801,7 +801,7 @@ fn a_station_log_that_fails_for_good_shows_the_not_logging_banner() {
 /// catches up with everything once the window takes it.
 #[test]
 fn a_window_that_does_not_draw_gets_the_newest_scene_not_a_queue_of_them() {
-    use hedgehog::live::model::{ModelOptions, Update, spawn};
+    use hedgehog::live::worker::{ModelOptions, Update, spawn};
     let db = temp_db("coalesce");
     let shots = imported(&cave(Quality::Good));
     let mut store = Store::open(&db).unwrap();
@@ -813,7 +813,7 @@ fn a_window_that_does_not_draw_gets_the_newest_scene_not_a_queue_of_them() {
         .unwrap();
     store.import_shots(trip, "x310", &shots[..10]).unwrap();
     let model = spawn(ModelOptions::new(db.clone()), std::sync::Arc::new(|| {}));
-    let scenes = |updates: Vec<Update>| -> Vec<std::sync::Arc<hedgehog::live::model::Scene>> {
+    let scenes = |updates: Vec<Update>| -> Vec<std::sync::Arc<hedgehog::live::scene::Scene>> {
         updates
             .into_iter()
             .filter_map(|u| match u {
@@ -894,7 +894,7 @@ fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
     config.session = Some(session);
     let mut h = harness(LiveApp::new(config));
     step_until(&mut h, "the scan recognised", |a| {
-        a.devices.iter().any(|(d, _)| d.recognised_scan.is_some())
+        a.devices.iter().any(|d| d.recognised_scan.is_some())
     });
     h.get_by_label_contains("Scan recognised since shot");
     // Past the first resting spot (splays 1906 to 1908 agree like a
@@ -902,7 +902,7 @@ fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
     step_until(
         &mut h,
         "shots past the first rest, in a recognised scan",
-        |a| a.scene.shot_count > 1960 && a.devices.iter().any(|(d, _)| d.recognised_scan.is_some()),
+        |a| a.scene.shot_count > 1960 && a.devices.iter().any(|d| d.recognised_scan.is_some()),
     );
     let legs = |db: &std::path::Path| {
         Store::open_read_only(db)

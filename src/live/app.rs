@@ -6,7 +6,6 @@
 //! [`LiveApp::ui`] runs without eframe (egui_kittest drives it in tests);
 //! [`LiveApp::from_eframe`] adds the GL renderer and persistence.
 
-use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, Sender};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -15,10 +14,13 @@ use std::time::{Duration, Instant};
 use distox_protocol::DeviceModel;
 use egui::Ui;
 
-use super::model::{self, Command, ModelHandle, ModelOptions, Scene, Update};
-use super::panels;
+use super::commands::Command;
+use super::device::DeviceState;
+use super::panels::{self, Action, Panels};
+use super::scene::Scene;
 use super::state::LiveState;
 use super::view3d::{self, Renderer};
+use super::worker::{self, ModelHandle, ModelOptions, Update};
 use crate::daemon::session::LogSession;
 use crate::daemon::{DeviceCommand, Status};
 
@@ -69,56 +71,18 @@ impl LiveConfig {
     }
 }
 
-/// What the device panel knows about one device.
-#[derive(Debug, Clone)]
-pub struct DeviceState {
-    /// Address.
-    pub name: String,
-    /// Model.
-    pub model: DeviceModel,
-    /// Connected now.
-    pub connected: bool,
-    /// Firmware, once read.
-    pub firmware: Option<String>,
-    /// Serial number, once read.
-    pub serial: Option<u16>,
-    /// Its status word.
-    pub status_word: Option<String>,
-    /// Why it is reconnecting.
-    pub reconnecting: Option<String>,
-    /// Why it stopped logging for good (the banner over the 3D view).
-    pub stopped: Option<String>,
-    /// Arrival times of the recent shots.
-    pub arrivals: VecDeque<Instant>,
-    /// Shots this run.
-    pub shots: u64,
-    /// Laser, as last asked.
-    pub laser: Option<bool>,
-    /// Recent warnings and notes, newest last.
-    pub messages: VecDeque<String>,
-    /// The first shot of the scan leg detection recognises the stream to
-    /// be in now (no one opened it), while it lasts.
-    pub recognised_scan: Option<i64>,
-}
-
-impl DeviceState {
-    /// Shots in the last minute.
-    pub fn shots_per_minute(&self, now: Instant) -> usize {
-        self.arrivals
-            .iter()
-            .filter(|t| now.duration_since(**t) <= Duration::from_secs(60))
-            .count()
-    }
-}
-
 /// The live view.
 pub struct LiveApp {
     /// What is remembered between runs.
     pub state: LiveState,
     /// The newest scene.
     pub scene: Arc<Scene>,
-    /// The devices.
-    pub devices: Vec<(DeviceState, Sender<DeviceCommand>)>,
+    /// The devices of the window's daemon.
+    pub devices: Vec<DeviceState>,
+    /// Commands to each device (by index in `devices`).
+    device_commands: Vec<Sender<DeviceCommand>>,
+    /// What the panels asked for this frame.
+    actions: Vec<Action>,
     /// The newest message from the model (done or failed).
     pub message: Option<(bool, String)>,
     /// Text fields of the panels.
@@ -140,7 +104,7 @@ impl LiveApp {
     /// Starts the model worker on the log; no renderer, no persistence.
     pub fn new(config: LiveConfig) -> LiveApp {
         let wake_cell = config.wake.clone();
-        let wake: model::Wake = Arc::new(move || {
+        let wake: worker::Wake = Arc::new(move || {
             if let Some(c) = wake_cell.get() {
                 c.request_repaint();
             }
@@ -148,7 +112,12 @@ impl LiveApp {
         let mut opts = ModelOptions::new(config.db.clone());
         opts.trip = config.trip.clone();
         opts.read_only = config.read_only;
-        let model = model::spawn(opts, wake);
+        let model = worker::spawn(opts, wake);
+        let (devices, device_commands) = config
+            .devices
+            .into_iter()
+            .map(|d| (DeviceState::new(d.name, d.model), d.commands))
+            .unzip();
         LiveApp {
             state: LiveState::default(),
             scene: Arc::new(Scene {
@@ -157,30 +126,9 @@ impl LiveApp {
                 read_only: config.read_only,
                 ..Default::default()
             }),
-            devices: config
-                .devices
-                .into_iter()
-                .map(|d| {
-                    (
-                        DeviceState {
-                            serial: None,
-                            name: d.name,
-                            model: d.model,
-                            connected: false,
-                            firmware: None,
-                            status_word: None,
-                            reconnecting: None,
-                            stopped: None,
-                            arrivals: VecDeque::new(),
-                            shots: 0,
-                            laser: None,
-                            messages: VecDeque::new(),
-                            recognised_scan: None,
-                        },
-                        d.commands,
-                    )
-                })
-                .collect(),
+            devices,
+            device_commands,
+            actions: Vec::new(),
             message: None,
             fields: panels::Fields::default(),
             model,
@@ -228,11 +176,7 @@ impl LiveApp {
     /// The station the panels are about: the selected one, else the
     /// current one.
     pub fn focus(&self) -> Option<String> {
-        self.state
-            .selected
-            .clone()
-            .filter(|s| self.scene.station(s).is_some())
-            .or_else(|| self.scene.current_station.clone())
+        self.state.focus(&self.scene)
     }
 
     /// The window title: trip and station count.
@@ -271,47 +215,8 @@ impl LiveApp {
         if let Some(rx) = &self.status {
             let now = Instant::now();
             for (name, s) in rx.try_iter() {
-                let Some((d, _)) = self.devices.iter_mut().find(|(d, _)| d.name == name) else {
-                    continue;
-                };
-                match s {
-                    Status::Connected { .. } => {
-                        d.connected = true;
-                        d.reconnecting = None;
-                    }
-                    Status::Device { firmware, status } => {
-                        d.firmware = Some(firmware);
-                        d.status_word = status;
-                    }
-                    Status::Serial(n) => d.serial = Some(n),
-                    Status::Shot { count, .. } => {
-                        d.shots = count;
-                        d.arrivals.push_back(now);
-                        while d
-                            .arrivals
-                            .front()
-                            .is_some_and(|t| now.duration_since(*t) > Duration::from_secs(60))
-                        {
-                            d.arrivals.pop_front();
-                        }
-                    }
-                    Status::Reconnecting { .. } => {
-                        d.connected = false;
-                        d.reconnecting = Some(s.to_string());
-                    }
-                    Status::Stopped(_) => {
-                        d.connected = false;
-                        d.reconnecting = None;
-                        d.stopped = Some(s.to_string());
-                    }
-                    Status::ScanRecognised { first_shot } => d.recognised_scan = first_shot,
-                    Status::Leg { .. } | Status::Discarded { .. } => {}
-                    other => {
-                        d.messages.push_back(other.to_string());
-                        while d.messages.len() > 4 {
-                            d.messages.pop_front();
-                        }
-                    }
+                if let Some(d) = self.devices.iter_mut().find(|d| d.name == name) {
+                    d.take(s, now);
                 }
             }
         }
@@ -365,12 +270,31 @@ impl LiveApp {
         // and then, and the "seconds ago" counters tick.
         ctx.request_repaint_after(Duration::from_millis(250));
 
-        egui::Panel::top("menu").show(ui, |ui| panels::menu_bar_ui(self, ui));
+        // The panels read this scene and push what they ask for; it is
+        // carried out once they are drawn.
+        let scene = self.scene.clone();
+        let read_only = self.read_only;
+        let db_line = self.db_line();
+        macro_rules! panels {
+            () => {
+                &mut Panels {
+                    scene: &scene,
+                    state: &mut self.state,
+                    fields: &mut self.fields,
+                    devices: &self.devices,
+                    read_only,
+                    actions: &mut self.actions,
+                }
+            };
+        }
+        egui::Panel::top("menu").show(ui, |ui| panels::menu_bar_ui(panels!(), ui, &db_line));
         egui::Panel::top("station_bar").show(ui, |ui| {
-            panels::station_bar_ui(self, ui);
-            panels::trip_details_ui(self, ui);
+            panels::station_bar_ui(panels!(), ui);
+            panels::trip_details_ui(panels!(), ui);
         });
-        egui::Panel::bottom("status_line").show(ui, |ui| panels::status_line_ui(self, ui));
+        egui::Panel::bottom("status_line").show(ui, |ui| {
+            panels::status_line_ui(&scene, self.message.as_ref(), ui)
+        });
         egui::Panel::right("side")
             .resizable(true)
             .default_size(420.0)
@@ -382,29 +306,27 @@ impl LiveApp {
                     .show(ui, |ui| {
                         egui::CollapsingHeader::new("Device")
                             .default_open(true)
-                            .show(ui, |ui| panels::device_panel_ui(self, ui));
+                            .show(ui, |ui| panels::device_panel_ui(panels!(), ui));
                         egui::CollapsingHeader::new("Warnings")
                             .default_open(true)
-                            .show(ui, |ui| panels::warnings_ui(self, ui));
+                            .show(ui, |ui| panels::warnings_ui(panels!(), ui));
                         egui::CollapsingHeader::new("Shots")
                             .default_open(true)
-                            .show(ui, |ui| panels::shot_table_ui(self, ui));
+                            .show(ui, |ui| panels::shot_table_ui(panels!(), ui));
                     });
             });
         egui::CentralPanel::default().show(ui, |ui| {
-            panels::not_logging_ui(self, ui);
-            panels::view_buttons_ui(self, ui);
+            panels::not_logging_ui(panels!(), ui);
+            panels::view_buttons_ui(panels!(), ui);
             let flash = self.flash(&ctx);
-            let arrows = panels::arrows(self);
-            let focus = self.focus();
-            let current = self.scene.current_station.clone();
-            let scene = self.scene.clone();
+            let arrows = panels::arrows(&scene, &self.state);
+            let focus = self.state.focus(&scene);
             let out = view3d::view3d_ui(
                 ui,
                 &mut self.state.camera,
                 &scene,
                 &view3d::ViewInput {
-                    current: current.as_deref(),
+                    current: scene.current_station.as_deref(),
                     selected: focus.as_deref(),
                     flash,
                     arrows: &arrows,
@@ -418,6 +340,26 @@ impl LiveApp {
                 self.state.selected = Some(s);
             }
         });
+        self.act();
+    }
+
+    /// Carries out what the panels asked for: commands to the model and
+    /// to the devices (never waiting on either).
+    fn act(&mut self) {
+        for a in std::mem::take(&mut self.actions) {
+            match a {
+                Action::Model(c) => self.model.send(c),
+                Action::Device { device, command } => {
+                    if let (Some(d), Some(tx)) = (
+                        self.devices.get_mut(device),
+                        self.device_commands.get(device),
+                    ) {
+                        let _ = tx.send(command);
+                        d.sent(command);
+                    }
+                }
+            }
+        }
     }
 
     /// Stops the session (the daemon finishes the packet in hand).

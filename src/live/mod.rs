@@ -3,24 +3,39 @@
 //! table edits the log through the store's reversible edits, and the
 //! device panel drives the device the window's own daemon logs.
 //!
-//! - [`model`]: the worker thread (snapshot, hedgehogs, meshes, checks)
-//!   publishing immutable scenes;
-//! - [`view3d`]: the camera and the glow renderer;
-//! - [`panels`]: the panels (`*_ui`) and the theme;
-//! - [`state`]: what is remembered between runs;
+//! - [`scene`]: what the window draws, published whole by the worker;
+//! - [`worker`]: the worker thread and its check thread, publishing scenes;
+//! - [`load`]: a scene read from the station log;
+//! - [`mesh`]: turtle meshes and the scene's drawing data;
+//! - [`commands`]: the panels' commands and the edits they make;
+//! - [`export`]: exports from the window, on their own thread;
+//! - [`view3d`]: the 3D view's input and labels; [`camera`] its camera,
+//!   `render` its glow renderer;
+//! - [`panels`]: the panels (`*_ui`) and the theme; they read the scene
+//!   and push actions, which the app carries out;
+//! - [`device`]: what the window knows of each device of its daemon;
+//! - [`state`]: what is remembered between runs (serde, no drawing);
 //! - [`app`]: the eframe app tying them together.
 //!
 //! Nothing here blocks the UI thread: the log is read and written by the
 //! model worker, shots come in through the daemon threads.
 
 pub mod app;
-pub mod model;
+pub mod camera;
+pub mod commands;
+pub mod device;
+mod export;
+mod load;
+mod mesh;
 pub mod panels;
+mod render;
+pub mod scene;
 pub mod state;
 pub mod view3d;
+pub mod worker;
 
 pub use app::{DeviceLink, LiveApp, LiveConfig};
-pub use model::{export_dir, export_target};
+pub use export::{export_dir, export_target};
 
 /// Why the window could not open.
 #[derive(Debug, thiserror::Error)]

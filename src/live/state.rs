@@ -4,7 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::view3d::Camera;
+use super::scene::Scene;
+use super::camera::Camera;
 
 /// The persisted part of the live view.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,5 +40,16 @@ impl Default for LiveState {
             drive_interval_s: 1.5,
             framed: false,
         }
+    }
+}
+
+impl LiveState {
+    /// The station the panels are about: the selected one while it is in
+    /// the scene, else the trip's current station.
+    pub fn focus(&self, scene: &Scene) -> Option<String> {
+        self.selected
+            .clone()
+            .filter(|s| scene.station(s).is_some())
+            .or_else(|| scene.current_station.clone())
     }
 }

@@ -1,0 +1,274 @@
+//! A scene read from the station log: the trip in view (or the newest),
+//! the whole cave's snapshot with that trip's stations in front, the
+//! hedgehogs, the turtle meshes (through the worker's [`MeshCache`]), the
+//! shot table by station, the newest shot and the next station's name, and
+//! what the field check of the trip is to look at. Reads only; the check
+//! itself runs on the worker's check thread.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
+
+use super::mesh::MeshCache;
+use super::scene::{CheckView, Scene, ShotKind, ShotView, StationView, TurtleStatus, with_status};
+use super::worker::ModelOptions;
+use crate::geometry::hedgehog::Hedgehogs;
+use crate::geometry::scope::trip_scope;
+use crate::store::{ShotRow, ShotRowId, StationId, Store, StoreError, TripId};
+use crate::survey::coords::reading_vector;
+use crate::survey::snapshot::Snapshot;
+
+/// What the trip's field check is to look at.
+pub(super) struct CheckInput {
+    /// The hedgehogs of the check's scope.
+    pub hedgehogs: Arc<Hedgehogs>,
+    /// The newest shot they hold.
+    pub last_shot: ShotRowId,
+    /// The stations of the scope (`geometry::scope`).
+    pub scope: BTreeSet<String>,
+}
+
+/// A scene read from the log.
+pub(super) enum Loaded {
+    /// No trip to show (the scene says why).
+    NoTrip(Scene),
+    /// The trip in view, and what its check is to look at.
+    Trip(Scene, CheckInput),
+}
+
+/// What a rebuild keeps from the worker.
+pub(super) struct Context<'a> {
+    /// The model's settings (log, read-only, check settings).
+    pub opts: &'a ModelOptions,
+    /// The trip asked for (none: the newest).
+    pub trip: Option<&'a str>,
+    /// The new scene's generation.
+    pub generation: u64,
+    /// The newest finished check (colours the stations until the next).
+    pub check: Option<&'a Arc<CheckView>>,
+    /// Edits *Undo* can take back.
+    pub undoable: usize,
+}
+
+/// Reads the scene of `cx.trip` from `store`.
+pub(super) fn load(
+    store: &mut Store,
+    meshes: &mut MeshCache,
+    cx: &Context<'_>,
+) -> Result<Loaded, StoreError> {
+    let trips = store.trips()?;
+    let trip = match cx.trip {
+        Some(name) => trips.iter().find(|t| t.details.name == name).cloned(),
+        None => trips.last().cloned(),
+    };
+    let names: Vec<String> = trips.iter().map(|t| t.details.name.clone()).collect();
+    let Some(trip) = trip else {
+        return Ok(Loaded::NoTrip(Scene {
+            generation: cx.generation,
+            db: cx.opts.db.clone(),
+            trips: names,
+            error: Some(match cx.trip {
+                Some(n) => format!("no trip named {n:?} in the log yet"),
+                None => "no trip in the log yet: waiting for the first shot".into(),
+            }),
+            read_only: cx.opts.read_only,
+            ..Default::default()
+        }));
+    };
+    // The whole cave, with the trip in view: its stations are the ones
+    // it uses; the others are drawn behind them and checked where
+    // their turtles can meet the trip's.
+    let trip_used: BTreeSet<String> = store
+        .station_names(trip.id)?
+        .into_iter()
+        .map(|(_, n)| n)
+        .collect();
+    let station_names: BTreeMap<StationId, String> =
+        store.cave_station_names()?.into_iter().collect();
+    let current = match store.current_station(trip.id)? {
+        Some(c) => station_names.get(&c).cloned(),
+        None => None,
+    };
+    let scan = store.scan_state(trip.id)?;
+    let declinations: BTreeMap<TripId, f64> = trips
+        .iter()
+        .map(|t| (t.id, t.details.declination_deg))
+        .collect();
+    let origin = store.cave_origin()?;
+    let rows = store.shots_after(None, ShotRowId(0))?;
+    let mut snap = Snapshot::from_rows(
+        None,
+        &declinations,
+        station_names.clone(),
+        origin.as_deref(),
+        &rows,
+    );
+    snap.view_trip(trip.id, trip_used);
+    let hh = Arc::new(Hedgehogs::from_snapshot(&snap));
+    let scope = trip_scope(&hh, &snap.trip_stations, cx.opts.check.min_splays);
+    let checked = Arc::new(hh.scoped(&scope));
+    let (shots, unplaced) = shot_table(&rows, &station_names);
+    let trip_rows: Vec<&ShotRow> = rows.iter().filter(|r| r.trip == trip.id).collect();
+    let latest_shot = latest(&trip_rows, &station_names, &snap);
+    let mut stations: Vec<StationView> = station_names
+        .iter()
+        .map(|(id, name)| {
+            let h = hh.stations.get(name);
+            StationView {
+                name: name.clone(),
+                id: *id,
+                position: snap.coordinates.positions.get(name).copied(),
+                splays: h.map_or(0, |h| h.splays.len()),
+                turtle: false,
+                wall: false,
+                volume_m3: 0.0,
+                status: TurtleStatus::Unchecked,
+                last_shot: shots
+                    .get(name)
+                    .and_then(|s| s.first())
+                    .map_or(0, |s| s.id.0),
+                in_trip: snap.trip_stations.contains(name),
+            }
+        })
+        .collect();
+    stations.sort_by(|a, b| a.name.cmp(&b.name));
+    let geometry = meshes.geometry(cx.generation, &hh, &mut stations, cx.opts.check.min_splays);
+    let stations = with_status(&stations, cx.check.map(|c| &**c));
+    let next_station = next_name(station_names.values(), current.as_deref());
+    let check = CheckInput {
+        hedgehogs: checked,
+        last_shot: snap.last_shot,
+        scope,
+    };
+    let scene = Scene {
+        generation: cx.generation,
+        db: cx.opts.db.clone(),
+        trip: Some(trip),
+        trips: names,
+        stations,
+        current_station: current,
+        next_station,
+        scan,
+        shot_count: trip_rows.len(),
+        shots,
+        unplaced,
+        latest_shot,
+        neighbours: hh.legs.clone(),
+        geometry: Arc::new(geometry),
+        check: cx.check.cloned(),
+        undoable: cx.undoable,
+        error: None,
+        read_only: cx.opts.read_only,
+    };
+    Ok(Loaded::Trip(scene, check))
+}
+
+/// Shots by station, newest first, and the unplaced ones.
+fn shot_table(
+    rows: &[ShotRow],
+    names: &BTreeMap<StationId, String>,
+) -> (BTreeMap<String, Vec<ShotView>>, Vec<ShotView>) {
+    let mut by: BTreeMap<String, Vec<ShotView>> = BTreeMap::new();
+    let mut unplaced = Vec::new();
+    let name = |id: Option<StationId>| id.and_then(|i| names.get(&i).cloned());
+    for r in rows.iter().rev() {
+        let view = |kind| ShotView {
+            id: r.id,
+            distance_m: r.distance_m,
+            azimuth_deg: r.azimuth_deg,
+            inclination_deg: r.inclination_deg,
+            kind,
+            scan_run: r.scan_run,
+            suspect: r.suspect,
+            deleted: r.deleted,
+            backsight: r.backsight,
+        };
+        match (name(r.from_station), name(r.to_station)) {
+            (Some(f), Some(t)) if f == t => by.entry(f).or_default().push(view(ShotKind::Zero)),
+            (Some(f), Some(t)) => {
+                by.entry(t.clone())
+                    .or_default()
+                    .push(view(ShotKind::LegFrom(f.clone())));
+                by.entry(f).or_default().push(view(ShotKind::Leg(t)));
+            }
+            (Some(f), None) => by.entry(f).or_default().push(view(ShotKind::Splay)),
+            _ => unplaced.push(view(ShotKind::Splay)),
+        }
+    }
+    (by, unplaced)
+}
+
+/// The newest shot that is not deleted, from its station to its end.
+fn latest(
+    rows: &[&ShotRow],
+    names: &BTreeMap<StationId, String>,
+    snap: &Snapshot,
+) -> Option<(ShotRowId, [f64; 3], [f64; 3])> {
+    let r = rows.iter().rev().find(|r| !r.deleted)?;
+    let from = names.get(&r.from_station?)?;
+    let p = snap.coordinates.positions.get(from)?;
+    let v = reading_vector(
+        r.distance_m,
+        r.azimuth_deg,
+        r.inclination_deg,
+        snap.declination_deg,
+    );
+    Some((r.id, *p, [p[0] + v[0], p[1] + v[1], p[2] + v[2]]))
+}
+
+/// A name for the next station: the current one's number plus one, or
+/// the highest number plus one, kept new.
+pub fn next_name<'a>(names: impl Iterator<Item = &'a String>, current: Option<&str>) -> String {
+    let names: BTreeSet<&str> = names.map(String::as_str).collect();
+    let bump = |s: &str| -> Option<String> {
+        let digits = s.len() - s.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+        if digits == 0 {
+            return None;
+        }
+        let (stem, num) = s.split_at(s.len() - digits);
+        // A number too long for u64, or u64::MAX itself, has no successor
+        // here: the caller appends a digit instead.
+        let n: u64 = num.parse().ok()?;
+        Some(format!("{stem}{}", n.checked_add(1)?))
+    };
+    let mut candidate = current
+        .and_then(bump)
+        .or_else(|| {
+            names
+                .iter()
+                .filter_map(|n| n.parse::<u64>().ok())
+                .max()
+                .and_then(|m| m.checked_add(1))
+                .map(|m| m.to_string())
+        })
+        .unwrap_or_else(|| "1".to_string());
+    while names.contains(candidate.as_str()) {
+        candidate = bump(&candidate).unwrap_or_else(|| format!("{candidate}1"));
+    }
+    candidate
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn next_station_name_follows_the_current_one_and_stays_new() {
+        let names: Vec<String> = ["0", "1", "2", "A3", "A4"].map(String::from).to_vec();
+        assert_eq!(next_name(names.iter(), Some("2")), "3");
+        assert_eq!(next_name(names.iter(), Some("A3")), "A5");
+        assert_eq!(next_name(names.iter(), None), "3");
+        assert_eq!(next_name(std::iter::empty(), Some("entrance")), "1");
+    }
+
+    #[test]
+    fn next_station_name_does_not_overflow_on_the_largest_number() {
+        let max = u64::MAX.to_string();
+        let names = [max.clone()].to_vec();
+        let next = next_name(names.iter(), Some(&max));
+        assert!(!names.contains(&next), "{next} is new");
+        let next = next_name(names.iter(), None);
+        assert!(!names.contains(&next), "{next} is new");
+        let long = "9".repeat(40);
+        assert_ne!(next_name([long.clone()].iter(), Some(&long)), long);
+    }
+}

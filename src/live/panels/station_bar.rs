@@ -1,0 +1,227 @@
+//! The station bar: the trip, the current station, the next station's
+//! name and *New station*, *Stand at…*, *Rename*; and the trip details
+//! editor under it.
+
+use egui::{RichText, Ui};
+
+use super::{Panels, keyed, labelled};
+use crate::live::commands::Command;
+use crate::live::scene::StationView;
+
+/// The station bar: trip, current station, next and new station, rename.
+pub fn station_bar_ui(p: &mut Panels<'_>, ui: &mut Ui) {
+    let editable = !p.read_only;
+    ui.horizontal_wrapped(|ui| {
+        let trip = p.scene.trip.clone();
+        match &trip {
+            Some(t) => {
+                let mut chosen = None;
+                egui::ComboBox::from_label("Trip")
+                    .selected_text(&t.details.name)
+                    .show_ui(ui, |ui| {
+                        for name in &p.scene.trips {
+                            if ui.selectable_label(*name == t.details.name, name).clicked() {
+                                chosen = Some(name.clone());
+                            }
+                        }
+                    });
+                if let Some(name) = chosen {
+                    p.send(Command::SelectTrip(name));
+                }
+                let d = &t.details;
+                ui.label(format!(
+                    "{}{}· declination {:+.1}°",
+                    if d.date.is_empty() {
+                        String::new()
+                    } else {
+                        format!("{} ", d.date)
+                    },
+                    if d.team.is_empty() {
+                        String::new()
+                    } else {
+                        format!("team {} ", d.team)
+                    },
+                    d.declination_deg
+                ));
+                if editable
+                    && !p.fields.trip_editing
+                    && keyed(ui, "trip details", |ui| {
+                        ui.button("Trip details…")
+                            .on_hover_text("Name, team and declination (a reversible edit)")
+                    })
+                    .clicked()
+                {
+                    p.fields.trip_editing = true;
+                    p.fields.trip_name = d.name.clone();
+                    p.fields.trip_team = d.team.clone();
+                    p.fields.trip_declination_deg = d.declination_deg;
+                }
+            }
+            None => {
+                ui.label("No trip yet");
+            }
+        }
+        ui.separator();
+        let current = p.scene.current_station.clone();
+        ui.label(
+            RichText::new(format!("At station {}", current.as_deref().unwrap_or("—")))
+                .strong()
+                .size(18.0),
+        );
+        // The field follows the model's suggestion until the surveyor types.
+        if !p.fields.next_edited {
+            p.fields.next_station = p.scene.next_station.clone();
+        }
+        let l = ui.label("Next station");
+        let r = ui
+            .add(
+                egui::TextEdit::singleline(&mut p.fields.next_station)
+                    .id(egui::Id::unique("hedgehog-field-next station"))
+                    .desired_width(70.0),
+            )
+            .labelled_by(l.id);
+        if r.changed() {
+            p.fields.next_edited = !p.fields.next_station.trim().is_empty();
+        }
+        let next = p.fields.next_station.trim().to_string();
+        // The buttons before this one come and go; each keeps its id.
+        if keyed(ui, "new station", |ui| {
+            ui.add_enabled(
+                editable && !next.is_empty(),
+                egui::Button::new("New station"),
+            )
+            .on_hover_text("Make the next station current: new shots start there")
+        })
+        .clicked()
+        {
+            p.send(Command::SetCurrentStation(next));
+            p.fields.next_edited = false;
+            p.state.selected = None;
+        }
+        // Any station of the cave: the trip's own first, then those of
+        // earlier trips (day 2 starts where day 1 stopped).
+        if editable {
+            keyed(ui, "stand at menu", |ui| {
+                ui.menu_button("Stand at…", |ui| {
+                    stand_at_menu_ui(p, ui, current.as_deref())
+                })
+            });
+        }
+        if let Some(focus) = p.focus() {
+            if Some(&focus) != current.as_ref()
+                && keyed(ui, ("stand at", &focus), |ui| {
+                    ui.add_enabled(editable, egui::Button::new(format!("Stand at {focus}")))
+                })
+                .clicked()
+            {
+                p.send(Command::SetCurrentStation(focus.clone()));
+                p.state.selected = None;
+            }
+            let l = ui.label(format!("Rename {focus} to"));
+            ui.add(
+                egui::TextEdit::singleline(&mut p.fields.rename)
+                    .id(egui::Id::unique("hedgehog-field-rename"))
+                    .desired_width(70.0),
+            )
+            .labelled_by(l.id);
+            let name = p.fields.rename.trim().to_string();
+            if keyed(ui, ("rename", &focus), |ui| {
+                ui.add_enabled(editable && !name.is_empty(), egui::Button::new("Rename"))
+            })
+            .clicked()
+            {
+                p.send(Command::RenameStation {
+                    station: focus.clone(),
+                    name: name.clone(),
+                });
+                if p.state.selected.as_ref() == Some(&focus) {
+                    p.state.selected = Some(name);
+                }
+                p.fields.rename.clear();
+            }
+        }
+    });
+}
+
+/// The *Stand at…* menu: every station of the cave, the trip's own first.
+fn stand_at_menu_ui(p: &mut Panels<'_>, ui: &mut Ui, current: Option<&str>) {
+    let (own, earlier): (Vec<&StationView>, Vec<&StationView>) =
+        p.scene.stations.iter().partition(|s| s.in_trip);
+    let mut chosen = None;
+    egui::ScrollArea::vertical()
+        .max_height(360.0)
+        .show(ui, |ui| {
+            for (title, list) in [("This trip", &own), ("Earlier trips", &earlier)] {
+                if list.is_empty() {
+                    continue;
+                }
+                ui.label(RichText::new(title).small().strong());
+                for s in list.iter() {
+                    let here = Some(s.name.as_str()) == current;
+                    let text = format!(
+                        "{}{} · {} splays",
+                        s.name,
+                        if here { " (here)" } else { "" },
+                        s.splays
+                    );
+                    let r = keyed(ui, ("stand at item", &s.name), |ui| {
+                        ui.add_enabled(!here, egui::Button::new(text))
+                    });
+                    if labelled(r, format!("Stand at {}", s.name)).clicked() {
+                        chosen = Some(s.name.clone());
+                    }
+                }
+            }
+        });
+    if let Some(name) = chosen {
+        p.send(Command::SetCurrentStation(name));
+        p.state.selected = None;
+        ui.close();
+    }
+}
+
+/// The trip details editor (under the station bar while open).
+pub fn trip_details_ui(p: &mut Panels<'_>, ui: &mut Ui) {
+    if !p.fields.trip_editing || p.read_only || p.scene.trip.is_none() {
+        return;
+    }
+    ui.horizontal_wrapped(|ui| {
+        let l = ui.label("Trip name");
+        ui.add(
+            egui::TextEdit::singleline(&mut p.fields.trip_name)
+                .id(egui::Id::unique("hedgehog-field-trip name"))
+                .desired_width(140.0),
+        )
+        .labelled_by(l.id);
+        let l = ui.label("Team");
+        ui.add(
+            egui::TextEdit::singleline(&mut p.fields.trip_team)
+                .id(egui::Id::unique("hedgehog-field-trip team"))
+                .desired_width(200.0),
+        )
+        .labelled_by(l.id);
+        let l = ui.label("Declination");
+        ui.add(
+            egui::DragValue::new(&mut p.fields.trip_declination_deg)
+                .range(-180.0..=180.0)
+                .speed(0.05)
+                .suffix("° E"),
+        )
+        .labelled_by(l.id);
+        let name = p.fields.trip_name.trim().to_string();
+        if ui
+            .add_enabled(!name.is_empty(), egui::Button::new("Apply trip details"))
+            .clicked()
+        {
+            p.send(Command::SetTripDetails {
+                name,
+                team: p.fields.trip_team.trim().to_string(),
+                declination_deg: p.fields.trip_declination_deg,
+            });
+            p.fields.trip_editing = false;
+        }
+        if ui.button("Cancel").clicked() {
+            p.fields.trip_editing = false;
+        }
+    });
+}

@@ -1,0 +1,248 @@
+//! What the window draws: the immutable [`Scene`] the worker publishes and
+//! the UI swaps in whole, with its stations, shot table rows, drawing data
+//! and the newest check. Plain data and lookups; nothing here reads the
+//! log, runs a check or draws.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use crate::geometry::checks::{CheckReport, Finding, FindingKind};
+use crate::store::{ShotRowId, StationId, Trip};
+
+/// A turtle's standing in the field checks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TurtleStatus {
+    /// Overlaps its neighbours.
+    Overlaps,
+    /// Shares no volume with any neighbour.
+    Isolated,
+    /// Too few splays for a turtle.
+    Sparse,
+    /// No splays at all.
+    Bare,
+    /// Not checked yet (the check is still running).
+    Unchecked,
+    /// A station of other trips that no turtle of the trip in view can
+    /// meet: left out of the trip's check.
+    OutOfScope,
+}
+
+/// A station as the view shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StationView {
+    /// Name.
+    pub name: String,
+    /// Id in the log.
+    pub id: StationId,
+    /// East, north, up (none when not joined to the origin).
+    pub position: Option<[f64; 3]>,
+    /// Splays (not deleted).
+    pub splays: usize,
+    /// It has a closed turtle.
+    pub turtle: bool,
+    /// A wall station (the turtle does not enclose the station).
+    pub wall: bool,
+    /// Turtle volume, m³.
+    pub volume_m3: f64,
+    /// Check standing.
+    pub status: TurtleStatus,
+    /// The newest shot from it.
+    pub last_shot: i64,
+    /// The trip in view uses it (its shots' ends, its current station);
+    /// the other stations of the cave are drawn behind the trip's.
+    pub in_trip: bool,
+}
+
+/// The kind of a shot in the table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ShotKind {
+    /// A splay.
+    Splay,
+    /// A leg to that station.
+    Leg(String),
+    /// A leg arriving from that station.
+    LegFrom(String),
+    /// A zero-shot (from == to).
+    Zero,
+}
+
+/// One row of the shot table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShotView {
+    /// Row id.
+    pub id: ShotRowId,
+    /// Distance.
+    pub distance_m: f64,
+    /// Azimuth as read.
+    pub azimuth_deg: f64,
+    /// Inclination.
+    pub inclination_deg: f64,
+    /// Leg, splay, zero.
+    pub kind: ShotKind,
+    /// Scan run.
+    pub scan_run: Option<i64>,
+    /// Suspect (device flags).
+    pub suspect: bool,
+    /// Deleted.
+    pub deleted: bool,
+    /// A backsight leg.
+    pub backsight: bool,
+}
+
+/// The GPU-ready geometry of a scene; rebuilt only when shots or
+/// coordinates change (not when a check finishes).
+#[derive(Debug, Default)]
+pub struct Geometry {
+    /// Bumps on every rebuild: the renderer re-uploads when it changes.
+    pub generation: u64,
+    /// Turtle triangles, non-indexed: position (3) + normal (3) floats per
+    /// vertex, world coordinates.
+    pub turtle_vertices: Vec<f32>,
+    /// Per station (index into [`Scene::stations`]): first vertex, count.
+    pub turtle_ranges: Vec<(usize, u32, u32)>,
+    /// Splay endpoints: x, y, z per point.
+    pub splay_points: Vec<f32>,
+    /// Per station: first point, count.
+    pub splay_ranges: Vec<(usize, u32, u32)>,
+    /// Legs: two points of x, y, z each.
+    pub leg_lines: Vec<f32>,
+    /// Bounding box of everything (min, max).
+    pub bounds: Option<([f64; 3], [f64; 3])>,
+    /// Bounding box of the trip in view's stations and their splay ends
+    /// (what *Fit trip* frames).
+    pub trip_bounds: Option<([f64; 3], [f64; 3])>,
+}
+
+/// The field checks as of one scene.
+#[derive(Debug, Default)]
+pub struct CheckView {
+    /// The report.
+    pub report: CheckReport,
+    /// The highest shot id the check saw.
+    pub last_shot: ShotRowId,
+    /// How long it took.
+    pub took: Duration,
+    /// The stations it looked at: the trip's own and every station of the
+    /// cave whose turtle can meet one of them (`geometry::scope`).
+    pub scope: BTreeSet<String>,
+}
+
+/// Everything the UI draws in one frame: immutable, swapped whole.
+#[derive(Debug, Default)]
+pub struct Scene {
+    /// Bumps on every publish.
+    pub generation: u64,
+    /// The station log.
+    pub db: PathBuf,
+    /// The trip shown.
+    pub trip: Option<Trip>,
+    /// Every trip's name.
+    pub trips: Vec<String>,
+    /// Stations by name.
+    pub stations: Vec<StationView>,
+    /// The trip's current station.
+    pub current_station: Option<String>,
+    /// A name for the next new station.
+    pub next_station: String,
+    /// The open scan run and its drive interval.
+    pub scan: Option<(i64, Option<u32>)>,
+    /// Shots by station (from it, and legs to it), newest first, deleted
+    /// ones included.
+    pub shots: BTreeMap<String, Vec<ShotView>>,
+    /// Shots not placed at any station yet.
+    pub unplaced: Vec<ShotView>,
+    /// Shots in the trip (deleted ones too).
+    pub shot_count: usize,
+    /// The newest shot and where it points: (id, from, to).
+    pub latest_shot: Option<(ShotRowId, [f64; 3], [f64; 3])>,
+    /// Stations joined by legs.
+    pub neighbours: BTreeMap<String, BTreeSet<String>>,
+    /// Drawing data.
+    pub geometry: Arc<Geometry>,
+    /// The newest finished check (may be of an older scene).
+    pub check: Option<Arc<CheckView>>,
+    /// Edits made from this window that can be undone.
+    pub undoable: usize,
+    /// What went wrong reading the log, if anything.
+    pub error: Option<String>,
+    /// The log is being watched read-only.
+    pub read_only: bool,
+}
+
+impl Scene {
+    /// A station by name.
+    pub fn station(&self, name: &str) -> Option<&StationView> {
+        self.stations
+            .binary_search_by(|s| s.name.as_str().cmp(name))
+            .ok()
+            .map(|i| &self.stations[i])
+    }
+
+    /// The findings that concern a station or its leg neighbours.
+    pub fn findings_near<'a>(&'a self, station: &str) -> Vec<&'a Finding> {
+        let Some(c) = &self.check else {
+            return Vec::new();
+        };
+        let mut near: BTreeSet<&str> = BTreeSet::from([station]);
+        if let Some(n) = self.neighbours.get(station) {
+            near.extend(n.iter().map(String::as_str));
+        }
+        c.report
+            .findings
+            .iter()
+            .filter(|f| {
+                if f.kind == FindingKind::Split {
+                    // It lists every station of the trip: shown where it matters.
+                    f.stations.iter().any(|s| s == station)
+                } else {
+                    f.stations
+                        .first()
+                        .is_some_and(|s| near.contains(s.as_str()))
+                }
+            })
+            .collect()
+    }
+}
+
+/// The stations with their standing in a check: isolated and sparse from
+/// its findings, unchecked while the check has not seen a station's newest
+/// shot, out of scope when the check left it out.
+pub(super) fn with_status(stations: &[StationView], check: Option<&CheckView>) -> Vec<StationView> {
+    let mut isolated = BTreeSet::new();
+    let mut sparse = BTreeSet::new();
+    if let Some(c) = check {
+        for f in &c.report.findings {
+            match f.kind {
+                FindingKind::Isolated => {
+                    isolated.extend(f.stations.first().cloned());
+                }
+                FindingKind::Sparse => {
+                    sparse.extend(f.stations.first().cloned());
+                }
+                _ => {}
+            }
+        }
+    }
+    stations
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            s.status = if s.splays == 0 {
+                TurtleStatus::Bare
+            } else if check.is_some_and(|c| !s.in_trip && !c.scope.contains(&s.name)) {
+                TurtleStatus::OutOfScope
+            } else if check.is_none() || check.is_some_and(|c| c.last_shot.0 < s.last_shot) {
+                TurtleStatus::Unchecked
+            } else if isolated.contains(&s.name) {
+                TurtleStatus::Isolated
+            } else if sparse.contains(&s.name) || !s.turtle {
+                TurtleStatus::Sparse
+            } else {
+                TurtleStatus::Overlaps
+            };
+            s
+        })
+        .collect()
+}

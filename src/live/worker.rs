@@ -1,0 +1,422 @@
+//! The live view's worker: a thread that owns the station log's read
+//! connection, notices new shots and edits (`data_version`), rebuilds the
+//! scene ([`super::load`]) and publishes each as an immutable [`Scene`] in
+//! a one-scene slot the window takes at its next frame; a second thread
+//! runs the field checks so a slow check never holds back a shot. Commands
+//! from the panels arrive on a channel: edits go to the [`Editor`], a trip
+//! choice and an export are answered here. Nothing here draws, and the UI
+//! thread never waits on anything here.
+
+use std::path::PathBuf;
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use super::commands::{Command, CommandError, Editor};
+use super::load::{self, CheckInput, Loaded};
+use super::mesh::MeshCache;
+use super::scene::{CheckView, Scene, with_status};
+use crate::geometry::checks::{CheckOptions, check};
+use crate::store::Store;
+
+/// Something that wakes the UI when a new scene is ready (egui's
+/// `request_repaint`, or nothing in tests).
+pub type Wake = Arc<dyn Fn() + Send + Sync>;
+
+/// What the worker tells the UI.
+#[derive(Debug, Clone)]
+pub enum Update {
+    /// A new scene.
+    Scene(Arc<Scene>),
+    /// A command was carried out.
+    Done(String),
+    /// A command failed.
+    Failed(String),
+}
+
+/// Settings of the model.
+#[derive(Debug, Clone)]
+pub struct ModelOptions {
+    /// The station log.
+    pub db: PathBuf,
+    /// The trip (default: the newest).
+    pub trip: Option<String>,
+    /// Watch only: no edits.
+    pub read_only: bool,
+    /// Check settings.
+    pub check: CheckOptions,
+    /// How often to look for changes.
+    pub poll: Duration,
+}
+
+impl ModelOptions {
+    /// Defaults for a log.
+    pub fn new(db: PathBuf) -> Self {
+        ModelOptions {
+            db,
+            trip: None,
+            read_only: false,
+            check: CheckOptions::default(),
+            poll: Duration::from_millis(30),
+        }
+    }
+}
+
+/// What reaches the worker: the panels' commands and the check thread's
+/// results.
+enum Message {
+    Command(Command),
+    Checked(CheckView),
+}
+
+/// The newest scene, waiting for the window: one slot, not a queue, so a
+/// window that does not draw (minimised, busy) never has scenes pile up.
+type SceneSlot = Arc<Mutex<Option<Arc<Scene>>>>;
+
+/// The UI's end of the model.
+pub struct ModelHandle {
+    tx: Sender<Message>,
+    rx: Receiver<Update>,
+    scene: SceneSlot,
+}
+
+impl ModelHandle {
+    /// Sends a command (never blocks).
+    pub fn send(&self, c: Command) {
+        let _ = self.tx.send(Message::Command(c));
+    }
+
+    /// The updates that arrived since the last call: the newest scene
+    /// (older ones the window never took are skipped), then the messages.
+    pub fn poll(&self) -> Vec<Update> {
+        let scene = self.scene.lock().ok().and_then(|mut g| g.take());
+        scene
+            .map(Update::Scene)
+            .into_iter()
+            .chain(self.rx.try_iter())
+            .collect()
+    }
+
+    /// Waits up to `timeout` for an update (tests and benchmarks).
+    pub fn wait(&self, timeout: Duration) -> Option<Update> {
+        let end = Instant::now() + timeout;
+        loop {
+            if let Some(s) = self.scene.lock().ok().and_then(|mut g| g.take()) {
+                return Some(Update::Scene(s));
+            }
+            if let Ok(u) = self.rx.try_recv() {
+                return Some(u);
+            }
+            if Instant::now() >= end {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+/// Starts the worker and its check thread.
+pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
+    let (tx, inbox) = mpsc::channel();
+    let (out, rx) = mpsc::channel();
+    let scene: SceneSlot = Arc::default();
+    let job: Arc<CheckSlot> = Arc::new((Mutex::new(None), Condvar::new()));
+    {
+        let job = job.clone();
+        let tx = tx.clone();
+        let opts = opts.check.clone();
+        std::thread::Builder::new()
+            .name("live-check".into())
+            .spawn(move || check_loop(&job, &tx, &opts))
+            .ok();
+    }
+    let slot = scene.clone();
+    std::thread::Builder::new()
+        .name("live-model".into())
+        .spawn(move || {
+            let mut w = Worker {
+                wake,
+                out,
+                scene: slot,
+                job,
+                editor: Editor::new(&opts.db, opts.read_only),
+                opts,
+                read: None,
+                trip: None,
+                version: None,
+                generation: 0,
+                meshes: MeshCache::default(),
+                check: None,
+                last: None,
+                dirty: true,
+            };
+            w.run(&inbox);
+            // Wake the check thread so it sees the model is gone.
+            let (lock, cv) = &*w.job;
+            if let Ok(mut g) = lock.lock() {
+                *g = Some(CheckJob::Quit);
+            }
+            cv.notify_all();
+        })
+        .ok();
+    ModelHandle { tx, rx, scene }
+}
+
+enum CheckJob {
+    Run(CheckInput),
+    Quit,
+}
+type CheckSlot = (Mutex<Option<CheckJob>>, Condvar);
+
+fn check_loop(slot: &CheckSlot, tx: &Sender<Message>, opts: &CheckOptions) {
+    let (lock, cv) = slot;
+    loop {
+        let job = {
+            let Ok(mut g) = lock.lock() else { return };
+            loop {
+                if let Some(j) = g.take() {
+                    break j;
+                }
+                g = match cv.wait(g) {
+                    Ok(g) => g,
+                    Err(_) => return,
+                };
+            }
+        };
+        let CheckJob::Run(CheckInput {
+            hedgehogs,
+            last_shot,
+            scope,
+        }) = job
+        else {
+            return;
+        };
+        let t0 = Instant::now();
+        let report = check(&hedgehogs, opts);
+        let view = CheckView {
+            report,
+            last_shot,
+            took: t0.elapsed(),
+            scope,
+        };
+        if tx.send(Message::Checked(view)).is_err() {
+            return;
+        }
+    }
+}
+
+/// The model thread's state.
+struct Worker {
+    opts: ModelOptions,
+    wake: Wake,
+    out: Sender<Update>,
+    scene: SceneSlot,
+    job: Arc<CheckSlot>,
+    /// The read connection, once the log exists.
+    read: Option<Store>,
+    /// The writable end, for edits.
+    editor: Editor,
+    /// The trip asked for (none: the newest).
+    trip: Option<String>,
+    /// The log's `data_version` at the last look.
+    version: Option<i64>,
+    /// The last published scene's generation.
+    generation: u64,
+    meshes: MeshCache,
+    /// The newest finished check.
+    check: Option<Arc<CheckView>>,
+    /// The last published scene.
+    last: Option<Arc<Scene>>,
+    /// A rebuild is owed (a command ran, or the window was behind).
+    dirty: bool,
+}
+
+impl Worker {
+    fn run(&mut self, inbox: &Receiver<Message>) {
+        self.trip = self.opts.trip.clone();
+        loop {
+            match inbox.recv_timeout(self.opts.poll) {
+                Ok(Message::Command(c)) => {
+                    let r = self.command(c);
+                    let _ = self.out.send(match r {
+                        Ok(msg) => Update::Done(msg),
+                        Err(e) => Update::Failed(e.to_string()),
+                    });
+                    self.dirty = true;
+                }
+                Ok(Message::Checked(view)) => self.checked(view),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => return,
+            }
+            // While the window has not taken the last scene, the log's
+            // changes wait (coalesced into one rebuild when it has).
+            if self.changed() {
+                if self.window_behind() {
+                    self.dirty = true;
+                } else {
+                    self.rebuild();
+                }
+            }
+        }
+    }
+
+    /// Whether the log changed since the last rebuild (opens it when it
+    /// appears).
+    fn changed(&mut self) -> bool {
+        if self.read.is_none() {
+            match Store::open_read_only(&self.opts.db) {
+                Ok(s) => {
+                    self.read = Some(s);
+                    self.dirty = true;
+                }
+                Err(e) => {
+                    let msg = if self.opts.db.exists() {
+                        format!("cannot read the station log: {e}")
+                    } else {
+                        format!(
+                            "waiting for the station log {} to appear",
+                            self.opts.db.display()
+                        )
+                    };
+                    if self.last.as_ref().and_then(|s| s.error.as_deref()) != Some(&msg) {
+                        self.publish_error(msg);
+                    }
+                    return false;
+                }
+            }
+        }
+        let Some(store) = &self.read else {
+            return false;
+        };
+        match store.data_version() {
+            Ok(v) => {
+                let changed = self.version != Some(v);
+                self.version = Some(v);
+                std::mem::take(&mut self.dirty) || changed
+            }
+            Err(e) => {
+                self.publish_error(format!("reading the station log: {e}"));
+                false
+            }
+        }
+    }
+
+    /// Whether the window has not yet taken the newest scene.
+    fn window_behind(&self) -> bool {
+        self.scene.lock().map(|g| g.is_some()).unwrap_or(false)
+    }
+
+    fn publish_error(&mut self, msg: String) {
+        self.generation += 1;
+        let scene = Scene {
+            generation: self.generation,
+            db: self.opts.db.clone(),
+            error: Some(msg),
+            read_only: self.opts.read_only,
+            ..Default::default()
+        };
+        self.publish(scene);
+    }
+
+    fn publish(&mut self, scene: Scene) {
+        let scene = Arc::new(scene);
+        self.last = Some(scene.clone());
+        if let Ok(mut g) = self.scene.lock() {
+            *g = Some(scene);
+        }
+        (self.wake)();
+    }
+
+    /// Carries out a command: a trip choice and an export here, an edit
+    /// through the editor.
+    fn command(&mut self, c: Command) -> Result<String, CommandError> {
+        let trip = self.last.as_ref().and_then(|s| s.trip.as_ref());
+        match c {
+            Command::SelectTrip(name) => {
+                let msg = format!("showing trip {name:?}");
+                self.trip = Some(name);
+                Ok(msg)
+            }
+            Command::Export { format, day } => {
+                let trip = trip.ok_or(CommandError::NoTrip)?;
+                super::export::start(
+                    &self.opts.db,
+                    &trip.details,
+                    format,
+                    day,
+                    self.out.clone(),
+                    self.wake.clone(),
+                )
+            }
+            edit => {
+                let done = self.editor.apply(edit, trip.map(|t| t.id))?;
+                if let Some(name) = done.renamed_trip {
+                    self.trip = Some(name);
+                }
+                Ok(done.message)
+            }
+        }
+    }
+
+    /// A check finished: its findings colour the last scene. Findings of an
+    /// older scene still colour the current one: a station checked before
+    /// stays as it was until the next check.
+    fn checked(&mut self, view: CheckView) {
+        let view = Arc::new(view);
+        self.check = Some(view.clone());
+        let Some(last) = self.last.clone() else {
+            return;
+        };
+        self.generation += 1;
+        let stations = with_status(&last.stations, Some(&view));
+        let scene = Scene {
+            generation: self.generation,
+            db: last.db.clone(),
+            trip: last.trip.clone(),
+            trips: last.trips.clone(),
+            stations,
+            current_station: last.current_station.clone(),
+            next_station: last.next_station.clone(),
+            scan: last.scan,
+            shots: last.shots.clone(),
+            unplaced: last.unplaced.clone(),
+            shot_count: last.shot_count,
+            latest_shot: last.latest_shot,
+            neighbours: last.neighbours.clone(),
+            geometry: last.geometry.clone(),
+            check: Some(view),
+            undoable: self.editor.undoable(),
+            error: None,
+            read_only: self.opts.read_only,
+        };
+        self.publish(scene);
+    }
+
+    /// Reads the log again and publishes the scene; hands the check its
+    /// job (replacing one not started yet).
+    fn rebuild(&mut self) {
+        let Some(store) = self.read.as_mut() else {
+            return;
+        };
+        self.generation += 1;
+        let cx = load::Context {
+            opts: &self.opts,
+            trip: self.trip.as_deref(),
+            generation: self.generation,
+            check: self.check.as_ref(),
+            undoable: self.editor.undoable(),
+        };
+        match load::load(store, &mut self.meshes, &cx) {
+            Ok(Loaded::NoTrip(scene)) => self.publish(scene),
+            Ok(Loaded::Trip(scene, input)) => {
+                let (lock, cv) = &*self.job;
+                if let Ok(mut g) = lock.lock() {
+                    *g = Some(CheckJob::Run(input));
+                }
+                cv.notify_all();
+                self.publish(scene);
+            }
+            Err(e) => self.publish_error(format!("reading the station log: {e}")),
+        }
+    }
+}
