@@ -927,3 +927,251 @@ fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
     );
     h.state_mut().shutdown();
 }
+
+/// The window sizes the live view is laid out for: a 10" tablet in
+/// landscape and in portrait, and a laptop.
+const SIZES: [(f32, f32); 3] = [(1280.0, 800.0), (800.0, 1280.0), (1920.0, 1080.0)];
+
+/// At most this many pairs of station labels may overlap one another (the
+/// ones always drawn, crowded together, may touch).
+const LABEL_OVERLAPS: usize = 2;
+
+/// A harness the size of a screen of `w` × `h` pixels, in the points the
+/// window has there at its UI scale (the window's default, 1.25, unless
+/// the app was given another).
+fn sized(app: LiveApp, (w, h): (f32, f32)) -> Harness<'static, LiveApp> {
+    let zoom = app.state.zoom;
+    Harness::builder()
+        .with_size(egui::vec2(w / zoom, h / zoom))
+        .build_ui_state(|ui, app: &mut LiveApp| app.ui(ui), app)
+}
+
+/// Where each widget labelled `label` is (egui points), one rect per
+/// widget.
+fn rects_of(h: &Harness<'_, LiveApp>, label: &str) -> Vec<egui::Rect> {
+    let mut out: Vec<egui::Rect> = Vec::new();
+    for n in h.query_all_by_label(label) {
+        let r = n.rect();
+        if !out.contains(&r) {
+            out.push(r);
+        }
+    }
+    assert!(!out.is_empty(), "no widget labelled {label:?}");
+    out
+}
+
+/// Every rect inside the window, and no two of them overlapping.
+fn assert_clear(what: &str, window: egui::Rect, controls: &[(String, egui::Rect)]) {
+    for (label, r) in controls {
+        assert!(
+            window.expand(0.5).contains_rect(*r),
+            "{what}: {label:?} at {r:?} is not inside the window {window:?}"
+        );
+    }
+    for (k, (a, ra)) in controls.iter().enumerate() {
+        for (b, rb) in &controls[k + 1..] {
+            assert!(
+                !ra.shrink(0.5).intersects(rb.shrink(0.5)),
+                "{what}: {a:?} at {ra:?} overlaps {b:?} at {rb:?}"
+            );
+        }
+    }
+}
+
+/// At each size, on the bad survey with its isolated station in view:
+/// every control of the station bar, the view's buttons, the big status
+/// line and the first alarm are inside the window and clear of each other;
+/// in portrait the panels are under the view and one tap swaps the
+/// warnings and the shot table; the shot table shows a whole reading in
+/// the visible width.
+#[test]
+fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() {
+    let bad = cave(Quality::Bad);
+    let short = bad.short_station.clone().unwrap();
+    let db = temp_db("layout");
+    let expected = log_of(&db, &imported(&bad));
+    let alarm = expected
+        .iter()
+        .find(|f| f.kind == FindingKind::Isolated && f.stations[0] == short)
+        .expect("the crawl station is isolated")
+        .clone();
+    // The surveyor stands at the first station and looks at the crawl.
+    {
+        let mut store = Store::open(&db).unwrap();
+        let trip = store.trip_by_name("syn").unwrap().unwrap().id;
+        let first = bad.shots[0].from.clone();
+        assert_ne!(first, short);
+        let at = store.station(trip, &first).unwrap();
+        store
+            .edit(&hedgehog::store::edit::Edit::SetCurrentStation {
+                trip,
+                station: Some(at),
+            })
+            .unwrap();
+    }
+    for size in SIZES {
+        let what = format!("{}×{}", size.0, size.1);
+        let mut h = sized(LiveApp::new(LiveConfig::new(db.clone())), size);
+        step_until(&mut h, "the check", checked);
+        h.state_mut().state.selected = Some(short.clone());
+        for _ in 0..4 {
+            h.step();
+        }
+        let window = h.ctx.content_rect();
+        let portrait = size.1 > size.0;
+        let current = h
+            .state()
+            .scene
+            .current_station
+            .clone()
+            .expect("a current station");
+        assert_ne!(current, short, "the station in view is not the current one");
+        let mut labels: Vec<String> = [
+            "Trip details…",
+            "Trip",
+            "Next station",
+            "New station",
+            "Stand at…",
+            "Rename",
+            "Fit trip",
+            "Plan",
+            "Profile",
+            "Look from the station",
+        ]
+        .map(String::from)
+        .to_vec();
+        labels.push(format!("At station {current}"));
+        labels.push(format!("Stand at {short}"));
+        labels.push(format!("Rename {short} to"));
+        let mut controls: Vec<(String, egui::Rect)> = labels
+            .iter()
+            .flat_map(|l| rects_of(&h, l).into_iter().map(move |r| (l.clone(), r)))
+            .collect();
+        // The big status line over the view says the alarm.
+        let status_text = format!("station {short} · ");
+        let status = h.get_by_label_contains(&status_text);
+        assert!(
+            text_of(&status).contains("ALARM isolated"),
+            "{what}: {}",
+            text_of(&status)
+        );
+        controls.push(("status line".into(), status.rect()));
+        // The first finding listed is the alarm, fully in the window above
+        // the bottom line.
+        let first = h.get_by_label_contains(&alarm.message);
+        assert!(text_of(&first).starts_with("ALARM · isolated"), "{what}");
+        let first_rect = first.rect();
+        let bottom = h.get_by_label_contains("stations (").rect();
+        assert!(
+            first_rect.max.y <= bottom.min.y + 0.5,
+            "{what}: the first alarm {first_rect:?} is under the bottom line {bottom:?}"
+        );
+        controls.push(("first alarm".into(), first_rect));
+        assert_clear(&what, window, &controls);
+        let fit = rects_of(&h, "Fit trip")[0];
+        if portrait {
+            assert!(
+                fit.max.y < first_rect.min.y,
+                "{what}: the panels are under the view"
+            );
+        } else {
+            assert!(
+                fit.max.x < first_rect.min.x,
+                "{what}: the panels are beside the view"
+            );
+        }
+        // The shot table: one tap away in portrait, under the warnings in
+        // landscape.
+        if portrait {
+            h.get_by_label("Shots").click();
+            h.step();
+            h.step();
+            assert!(
+                h.query_by_label_contains(&alarm.message).is_none(),
+                "{what}: the shots took the warnings' place"
+            );
+        }
+        let shot = h.state().scene.shots[&short][0].clone();
+        let line = hedgehog::live::panels::shot_line(&shot);
+        let row = h.get_by_label(&line).rect();
+        let font = hedgehog::live::panels::shot_font(&h.ctx.global_style());
+        let needed = h
+            .ctx
+            .fonts_mut(|f| f.layout_no_wrap(line.clone(), font, egui::Color32::WHITE))
+            .size()
+            .x;
+        assert!(
+            row.width() + 1.0 >= needed,
+            "{what}: the reading {line:?} is cut ({} of {needed} points shown)",
+            row.width()
+        );
+        let delete = h.get_by_label(&format!("Delete shot {}", shot.id.0)).rect();
+        // Across: in landscape the table is under the warnings, scrolled to.
+        let across = egui::Rect::from_x_y_ranges(window.x_range(), -1e6..=1e6);
+        assert_clear(
+            &format!("{what}, shot row"),
+            across,
+            &[("reading".into(), row), ("delete".into(), delete)],
+        );
+        if portrait {
+            h.get_by_label("Warnings").click();
+            h.step();
+            h.step();
+            h.get_by_label_contains(&alarm.message);
+        }
+    }
+}
+
+/// Ferenc's 53 stations at each size: the current station and its
+/// neighbours labelled, and at most a few labels overlapping one another.
+#[test]
+fn ferencs_station_labels_declutter_at_every_size() {
+    let main = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/pmls-ferenc/main.csv");
+    if !main.exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI has ../shared/data/pmls-ferenc"
+        );
+        return;
+    }
+    let db = temp_db("ferenc-labels");
+    {
+        let mut store = Store::open(&db).unwrap();
+        hedgehog::import::import(&mut store, hedgehog::import::Format::Pmls, &main, None).unwrap();
+    }
+    for size in SIZES {
+        let what = format!("{}×{}", size.0, size.1);
+        let mut h = sized(LiveApp::new(LiveConfig::new(db.clone())), size);
+        step_until(&mut h, "the check", checked);
+        // A station mid-cave in view, where the labels crowd.
+        h.state_mut().state.selected = Some("1.9".into());
+        for _ in 0..4 {
+            h.step();
+        }
+        let app = h.state();
+        let rects: Vec<egui::Rect> = app.labels.iter().map(|(_, r)| *r).collect();
+        let overlaps = hedgehog::live::labels::overlapping_pairs(&rects);
+        assert!(
+            overlaps <= LABEL_OVERLAPS,
+            "{what}: {overlaps} pairs of labels overlap: {:?}",
+            app.labels
+        );
+        let named: Vec<&str> = app.labels.iter().map(|(n, _)| n.as_str()).collect();
+        assert!(named.len() >= 10, "{what}: only {named:?} labelled");
+        for must in
+            std::iter::once("1.9").chain(app.scene.neighbours["1.9"].iter().map(String::as_str))
+        {
+            assert!(
+                named.contains(&must),
+                "{what}: {must} is not labelled: {named:?}"
+            );
+        }
+        if let Some(c) = &app.scene.current_station {
+            assert!(
+                named.contains(&c.as_str()),
+                "{what}: the current station {c}"
+            );
+        }
+    }
+}

@@ -16,8 +16,9 @@ use egui::Ui;
 
 use super::commands::Command;
 use super::device::DeviceState;
-use super::panels::{self, Action, Panels};
+use super::panels::{self, Action, Framing, Panels};
 use super::scene::Scene;
+use super::state::Below;
 use super::state::LiveState;
 use super::view3d::{self, Renderer};
 use super::worker::{self, ModelHandle, ModelOptions, Update};
@@ -98,6 +99,9 @@ pub struct LiveApp {
     read_only: bool,
     db_note: String,
     fitted: Option<([f64; 3], [f64; 3])>,
+    /// The station labels the 3D view drew in the last frame, with where
+    /// (egui points): what the layout tests look at.
+    pub labels: Vec<(String, egui::Rect)>,
 }
 
 impl LiveApp {
@@ -142,6 +146,7 @@ impl LiveApp {
             read_only: config.read_only,
             db_note: config.db_note,
             fitted: None,
+            labels: Vec::new(),
         }
     }
 
@@ -234,7 +239,7 @@ impl LiveApp {
                 .or(self.scene.geometry.bounds)
             && self.fitted != Some((lo, hi))
         {
-            self.state.camera.fit(lo, hi);
+            self.actions.push(Action::Frame(Framing::Trip));
             self.fitted = Some((lo, hi));
         }
         let title = self.window_title();
@@ -293,31 +298,71 @@ impl LiveApp {
             panels::trip_details_ui(panels!(), ui);
         });
         egui::Panel::bottom("status_line").show(ui, |ui| {
-            panels::status_line_ui(&scene, self.message.as_ref(), ui)
+            panels::status_line_ui(panels!(), self.message.as_ref(), ui)
         });
-        egui::Panel::right("side")
-            .resizable(true)
-            .default_size(420.0)
-            .size_range(280.0..=560.0)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical()
-                    .id_salt("side_scroll")
-                    .auto_shrink([false, false])
-                    .show(ui, |ui| {
-                        egui::CollapsingHeader::new("Device")
-                            .default_open(true)
-                            .show(ui, |ui| panels::device_panel_ui(panels!(), ui));
-                        egui::CollapsingHeader::new("Warnings")
-                            .default_open(true)
-                            .show(ui, |ui| panels::warnings_ui(panels!(), ui));
-                        egui::CollapsingHeader::new("Shots")
-                            .default_open(true)
-                            .show(ui, |ui| panels::shot_table_ui(panels!(), ui));
+        // Portrait (a tablet held upright): the 3D view on top, one panel
+        // under it, chosen by one tap. Landscape: the panels beside it.
+        let room = ui.available_rect_before_wrap();
+        if room.height() > room.width() {
+            egui::Panel::bottom("below")
+                .resizable(true)
+                .default_size(room.height() * 0.48)
+                .size_range(200.0..=(room.height() * 0.75).max(201.0))
+                .show(ui, |ui| {
+                    ui.horizontal(|ui| {
+                        for (tab, label) in [
+                            (Below::Warnings, "Warnings"),
+                            (Below::Shots, "Shots"),
+                            (Below::Device, "Device"),
+                        ] {
+                            let r = keyed_tab(ui, tab, label, self.state.below == tab);
+                            if r.clicked() {
+                                self.state.below = tab;
+                            }
+                        }
                     });
-            });
+                    ui.separator();
+                    egui::ScrollArea::vertical()
+                        .id_salt("below_scroll")
+                        .auto_shrink([false, false])
+                        .show(ui, |ui| match self.state.below {
+                            Below::Warnings => panels::warnings_ui(panels!(), ui),
+                            Below::Shots => panels::shot_table_ui(panels!(), ui),
+                            Below::Device => panels::device_panel_ui(panels!(), ui),
+                        });
+                });
+        } else {
+            egui::Panel::right("side")
+                .resizable(true)
+                .default_size((room.width() * 0.42).clamp(320.0, 640.0))
+                .size_range(280.0..=(room.width() * 0.6).max(281.0))
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical()
+                        .id_salt("side_scroll")
+                        .auto_shrink([false, false])
+                        .show(ui, |ui| {
+                            egui::CollapsingHeader::new("Warnings")
+                                .default_open(true)
+                                .show(ui, |ui| panels::warnings_ui(panels!(), ui));
+                            egui::CollapsingHeader::new("Shots")
+                                .default_open(true)
+                                .show(ui, |ui| panels::shot_table_ui(panels!(), ui));
+                            egui::CollapsingHeader::new("Device")
+                                .default_open(true)
+                                .show(ui, |ui| panels::device_panel_ui(panels!(), ui));
+                        });
+                });
+        }
         egui::CentralPanel::default().show(ui, |ui| {
             panels::not_logging_ui(panels!(), ui);
+            panels::view_status_ui(panels!(), ui);
             panels::view_buttons_ui(panels!(), ui);
+            // Framing needs the view's shape: done here, before it draws.
+            let view = ui.available_rect_before_wrap();
+            let aspect = view.width() / view.height().max(1.0);
+            for f in self.take_framing() {
+                self.frame(&f, aspect);
+            }
             let flash = self.flash(&ctx);
             let arrows = panels::arrows(&scene, &self.state);
             let focus = self.state.focus(&scene);
@@ -339,8 +384,51 @@ impl LiveApp {
             if let Some(s) = out.clicked_station {
                 self.state.selected = Some(s);
             }
+            self.labels = out.labels;
         });
         self.act();
+    }
+
+    /// Takes the framings the panels asked for out of this frame's actions.
+    fn take_framing(&mut self) -> Vec<Framing> {
+        let mut frames = Vec::new();
+        self.actions.retain(|a| match a {
+            Action::Frame(f) => {
+                frames.push(f.clone());
+                false
+            }
+            _ => true,
+        });
+        frames
+    }
+
+    /// Frames the trip, the cave or a box in a view of this aspect ratio.
+    fn frame(&mut self, f: &Framing, aspect: f32) {
+        let scene = self.scene.clone();
+        let g = &scene.geometry;
+        let trip_only = *f == Framing::Trip && scene.stations.iter().any(|s| s.in_trip);
+        let keep = |i: usize| !trip_only || scene.stations.get(i).is_some_and(|s| s.in_trip);
+        match f {
+            Framing::Box(lo, hi) => self.state.camera.fit(*lo, *hi, aspect),
+            Framing::Trip | Framing::Cave => {
+                let stations = scene
+                    .stations
+                    .iter()
+                    .enumerate()
+                    .filter(move |(i, _)| keep(*i))
+                    .filter_map(|(_, s)| s.position);
+                let splays = g
+                    .splay_ranges
+                    .iter()
+                    .filter(move |(i, _, _)| keep(*i))
+                    .flat_map(|&(_, first, n)| {
+                        let (a, b) = (first as usize * 3, (first + n) as usize * 3);
+                        g.splay_points.get(a..b).unwrap_or_default().chunks_exact(3)
+                    })
+                    .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64]);
+                self.state.camera.fit_points(stations.chain(splays), aspect);
+            }
+        }
     }
 
     /// Carries out what the panels asked for: commands to the model and
@@ -349,6 +437,8 @@ impl LiveApp {
         for a in std::mem::take(&mut self.actions) {
             match a {
                 Action::Model(c) => self.model.send(c),
+                // Taken before the view drew (it needs the view's shape).
+                Action::Frame(_) => {}
                 Action::Device { device, command } => {
                     if let (Some(d), Some(tx)) = (
                         self.devices.get_mut(device),
@@ -395,4 +485,15 @@ impl Drop for LiveApp {
     fn drop(&mut self) {
         self.shutdown();
     }
+}
+
+/// A tab of the panel under the 3D view (portrait), keyed by what it
+/// shows so a tap lands on it whatever else the frame drew.
+fn keyed_tab(ui: &mut Ui, tab: Below, label: &str, on: bool) -> egui::Response {
+    panels::keyed(ui, ("below tab", tab), |ui| {
+        ui.add(egui::Button::selectable(
+            on,
+            egui::RichText::new(label).strong(),
+        ))
+    })
 }

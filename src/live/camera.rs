@@ -36,6 +36,10 @@ impl Default for Camera {
 
 const FOV_Y: f32 = 50.0;
 
+/// The part of the view's width and height left free at each edge when
+/// the camera frames something.
+pub const FIT_MARGIN: f32 = 0.06;
+
 impl Camera {
     /// From target toward the eye.
     fn back(&self) -> Vec3 {
@@ -109,16 +113,66 @@ impl Camera {
         }
     }
 
-    /// Frames a box: looks at its centre from far enough to see all of it.
-    pub fn fit(&mut self, lo: [f64; 3], hi: [f64; 3]) {
-        let (lo, hi) = (
-            Vec3::new(lo[0] as f32, lo[1] as f32, lo[2] as f32),
-            Vec3::new(hi[0] as f32, hi[1] as f32, hi[2] as f32),
-        );
-        let r = ((hi - lo).length() / 2.0).max(2.0);
-        self.target = ((lo + hi) / 2.0).to_array();
-        self.distance_m = r / (FOV_Y.to_radians() / 2.0).sin() * 1.1;
+    /// Frames a box in a view of this aspect ratio (width / height), with
+    /// [`FIT_MARGIN`] left free at each edge; keeps the direction of view.
+    pub fn fit(&mut self, lo: [f64; 3], hi: [f64; 3], aspect: f32) {
+        let corners = (0..8).map(|k| {
+            [
+                if k & 1 == 0 { lo[0] } else { hi[0] },
+                if k & 2 == 0 { lo[1] } else { hi[1] },
+                if k & 4 == 0 { lo[2] } else { hi[2] },
+            ]
+        });
+        self.fit_points(corners, aspect);
+    }
+
+    /// Frames points (east, north, up) in a view of this aspect ratio
+    /// (width / height): keeps the direction of view, looks at the middle
+    /// of what it sees and stands back just far enough that every point is
+    /// inside the view with [`FIT_MARGIN`] left free at each edge. Nothing
+    /// happens without a point.
+    pub fn fit_points<I>(&mut self, points: I, aspect: f32)
+    where
+        I: Iterator<Item = [f64; 3]> + Clone,
+    {
         self.from_station = false;
+        let (r, u, f) = {
+            let f = -self.back();
+            let r = self.right();
+            (r, r.cross(f), f)
+        };
+        let along = |p: [f64; 3]| {
+            let p = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
+            (p.dot(r), p.dot(u), p.dot(f))
+        };
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for p in points.clone() {
+            let (x, y, z) = along(p);
+            let v = Vec3::new(x, y, z);
+            if v.is_finite() {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+        if !lo.is_finite() {
+            return;
+        }
+        let mid = (lo + hi) / 2.0;
+        self.target = (r * mid.x + u * mid.y + f * mid.z).to_array();
+        // A point at `dz` beyond the target and `dx` to the side is in
+        // view when dx / (distance + dz) ≤ tan(half the field of view).
+        let tan_y = (FOV_Y.to_radians() / 2.0).tan() * (1.0 - 2.0 * FIT_MARGIN);
+        let tan_x = tan_y * aspect.max(0.05);
+        let mut distance: f32 = 2.0;
+        for p in points {
+            let (x, y, z) = along(p);
+            let need = ((x - mid.x).abs() / tan_x).max((y - mid.y).abs() / tan_y) - (z - mid.z);
+            if need.is_finite() {
+                distance = distance.max(need);
+            }
+        }
+        self.distance_m = distance.clamp(0.2, 100_000.0);
     }
 
     /// Plan view, north up.
@@ -179,16 +233,23 @@ mod tests {
     #[test]
     fn fit_frames_the_whole_box() {
         let mut c = Camera::default();
-        c.fit([-50.0, -10.0, -5.0], [150.0, 30.0, 5.0]);
+        c.fit([-50.0, -10.0, -5.0], [150.0, 30.0, 5.0], 1.5);
         let m = c.clip_from_world(1.5, 100.0);
         let rect = Rect::from_min_size(Pos2::ZERO, Vec2::new(150.0, 100.0));
-        for p in [
-            [-50.0, -10.0, -5.0],
-            [150.0, 30.0, 5.0],
-            [150.0, -10.0, 5.0],
-        ] {
+        let inner = rect.shrink2(rect.size() * (FIT_MARGIN - 0.01));
+        let mut seen = Rect::NOTHING;
+        for k in 0..8 {
+            let p = [
+                if k & 1 == 0 { -50.0 } else { 150.0 },
+                if k & 2 == 0 { -10.0 } else { 30.0 },
+                if k & 4 == 0 { -5.0 } else { 5.0 },
+            ];
             let s = c.project(&m, rect, p).expect("in front");
-            assert!(rect.contains(s), "{p:?} at {s:?}");
+            assert!(inner.contains(s), "{p:?} at {s:?}, inside {inner:?}");
+            seen = seen.union(Rect::from_min_max(s, s));
         }
+        // Snug: the box fills the view to its margin on one side at least.
+        let fill = (seen.width() / rect.width()).max(seen.height() / rect.height());
+        assert!(fill > 0.8, "the box fills {fill} of the view");
     }
 }

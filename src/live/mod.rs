@@ -25,6 +25,7 @@ pub mod camera;
 pub mod commands;
 pub mod device;
 mod export;
+pub mod labels;
 mod load;
 mod mesh;
 pub mod panels;

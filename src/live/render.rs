@@ -319,7 +319,8 @@ impl Renderer {
         if self.uploaded != Some(f.geometry.generation) {
             self.upload(gl, &f.geometry);
         }
-        let _ = info;
+        // Points are sized in pixels: scaled with the UI (View → Larger text).
+        let ppp = info.pixels_per_point;
         let m = f.clip_from_world.to_cols_array();
         // SAFETY: `gl` is current (paint callback); every program, VAO and
         // buffer bound was made from it, and the draw ranges are within the
@@ -349,7 +350,7 @@ impl Renderer {
                 }
             };
             gl.uniform_4_f32(tint.as_ref(), 1.0, 1.0, 1.0, 1.0);
-            gl.uniform_1_f32(size.as_ref(), 2.0);
+            gl.uniform_1_f32(size.as_ref(), 2.0 * ppp);
             gl.bind_vertex_array(Some(self.leg_vao));
             constant([0.95, 0.95, 0.95, 1.0]);
             gl.draw_arrays(glow::LINES, 0, self.counts.2);
@@ -357,7 +358,7 @@ impl Renderer {
             constant([0.55, 0.6, 0.7, 1.0]);
             gl.draw_arrays(glow::POINTS, 0, self.counts.1);
             if let Some((first, n)) = f.current_splays {
-                gl.uniform_1_f32(size.as_ref(), 4.0);
+                gl.uniform_1_f32(size.as_ref(), 4.0 * ppp);
                 constant([1.0, 0.9, 0.35, 1.0]);
                 gl.draw_arrays(glow::POINTS, first as i32, n as i32);
             }
@@ -367,7 +368,7 @@ impl Renderer {
                 gl.enable_vertex_attrib_array(c);
             }
             gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytes(&f.markers), glow::STREAM_DRAW);
-            gl.uniform_1_f32(size.as_ref(), 9.0);
+            gl.uniform_1_f32(size.as_ref(), 9.0 * ppp);
             gl.draw_arrays(glow::POINTS, 0, (f.markers.len() / 7) as i32);
             gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytes(&f.lines), glow::STREAM_DRAW);
             gl.line_width(1.0);
@@ -416,4 +417,3 @@ impl Renderer {
 fn bytes(v: &[f32]) -> &[u8] {
     bytemuck::cast_slice(v)
 }
-

@@ -4,8 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::scene::Scene;
 use super::camera::Camera;
+use super::scene::Scene;
 
 /// The persisted part of the live view.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -27,6 +27,20 @@ pub struct LiveState {
     /// The surveyor has moved the camera: the view no longer frames the
     /// trip by itself as it grows ("Fit trip" gives that back).
     pub framed: bool,
+    /// In portrait, the panel shown under the 3D view.
+    pub below: Below,
+}
+
+/// The panel under the 3D view in portrait (one tap swaps them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub enum Below {
+    /// The warnings of the field checks.
+    #[default]
+    Warnings,
+    /// The shot table.
+    Shots,
+    /// The device panel.
+    Device,
 }
 
 impl Default for LiveState {
@@ -39,6 +53,7 @@ impl Default for LiveState {
             drive_scan: false,
             drive_interval_s: 1.5,
             framed: false,
+            below: Below::Warnings,
         }
     }
 }

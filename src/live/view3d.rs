@@ -6,15 +6,16 @@
 //! stations and legs with egui shapes, so the view still shows something
 //! and can be clicked.
 
+use std::collections::BTreeSet;
 use std::sync::{Arc, Mutex};
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 
 pub use super::camera::Camera;
+use super::labels::{self, Wanted};
 pub use super::render::{FrameDraw, Renderer, RendererError};
 use super::scene::Scene;
 use super::scene::TurtleStatus;
-
 
 /// Colour of a turtle by its standing.
 pub fn status_color(s: TurtleStatus) -> Color32 {
@@ -48,6 +49,8 @@ pub struct ViewOutput {
     pub clicked_station: Option<String>,
     /// The surveyor moved the camera (stop framing the trip by itself).
     pub moved: bool,
+    /// The station labels drawn, with where (points).
+    pub labels: Vec<(String, Rect)>,
 }
 
 /// Everything one frame of the view needs beyond the scene.
@@ -71,9 +74,7 @@ pub fn view3d_ui(
     renderer: Option<&Arc<Mutex<Renderer>>>,
 ) -> ViewOutput {
     let rect = ui.available_rect_before_wrap();
-    let response = ui
-        .allocate_rect(rect, Sense::click_and_drag())
-        .on_hover_text("drag: turn · right-drag or two fingers: pan · wheel or pinch: zoom");
+    let response = ui.allocate_rect(rect, Sense::click_and_drag());
     let mut out = ViewOutput::default();
     let touch = ui.input(|i| i.multi_touch());
     let before = *camera;
@@ -152,9 +153,7 @@ pub fn view3d_ui(
             }
         }
     }
-    // Station names and the current station's ring, on top of the GL.
-    let font = egui::FontId::proportional(14.0);
-    let many = screen.len() > 60;
+    // The current station's ring, the one in view's, wall stations.
     for (i, p) in &screen {
         let s = &scene.stations[*i];
         let current = Some(s.name.as_str()) == input.current;
@@ -173,16 +172,156 @@ pub fn view3d_ui(
                 egui::StrokeKind::Middle,
             );
         }
-        if !many || current || selected {
-            painter.text(
-                *p + Vec2::new(8.0, -8.0),
-                egui::Align2::LEFT_BOTTOM,
-                &s.name,
-                font.clone(),
-                Color32::from_gray(if s.in_trip { 235 } else { 150 }),
+    }
+    out.labels = labels_ui(&painter, rect, scene, input, &screen);
+    // The station under the pointer (or the last touch): its full name.
+    let hover = response.hover_pos().and_then(|h| {
+        screen
+            .iter()
+            .map(|(i, p)| (*i, *p, p.distance(h)))
+            .filter(|(_, _, d)| *d < 28.0)
+            .min_by(|a, b| a.2.total_cmp(&b.2))
+    });
+    if let Some((i, p, _)) = hover {
+        let s = &scene.stations[i];
+        let text = format!("{} · {} splays", s.name, s.splays);
+        plate(
+            &painter,
+            rect,
+            p,
+            &text,
+            ui.style().text_styles[&egui::TextStyle::Body].size,
+        );
+    }
+    // How to move the view, only after the pointer has rested on it for a
+    // while (never where the last touch was), in the view's own corner.
+    let rested = ui.input(|i| {
+        !i.any_touches()
+            && i.pointer.is_still()
+            && i.pointer.time_since_last_movement() > HINT_AFTER_S
+    });
+    if response.hovered() && hover.is_none() && !response.dragged() {
+        if rested {
+            let font = egui::FontId::proportional(13.0);
+            let text = "drag: turn · right-drag or two fingers: pan · wheel or pinch: zoom";
+            let galley = painter.layout_no_wrap(text.into(), font, Color32::from_gray(210));
+            let at = Pos2::new(rect.left() + 8.0, rect.bottom() - 8.0 - galley.size().y);
+            painter.rect_filled(
+                Rect::from_min_size(at, galley.size()).expand(4.0),
+                4.0,
+                Color32::from_black_alpha(180),
             );
+            painter.galley(at, galley, Color32::from_gray(210));
+        } else {
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_secs_f32(HINT_AFTER_S));
         }
     }
     out
 }
 
+/// Seconds the pointer rests on the view before its hint shows.
+const HINT_AFTER_S: f32 = 1.2;
+
+/// A name plate beside a station, kept inside the view.
+fn plate(painter: &egui::Painter, rect: Rect, at: Pos2, text: &str, size: f32) {
+    let galley = painter.layout_no_wrap(
+        text.to_string(),
+        egui::FontId::proportional(size),
+        Color32::WHITE,
+    );
+    let s = galley.size();
+    let mut r = Rect::from_min_size(Pos2::new(at.x + 14.0, at.y - 14.0 - s.y), s);
+    if r.right() > rect.right() - 4.0 {
+        r = r.translate(Vec2::new(-(s.x + 28.0), 0.0));
+    }
+    if r.top() < rect.top() + 4.0 {
+        r = r.translate(Vec2::new(0.0, s.y + 28.0));
+    }
+    painter.rect_filled(
+        r.expand(5.0),
+        5.0,
+        Color32::from_rgba_unmultiplied(20, 24, 32, 235),
+    );
+    painter.rect_stroke(
+        r.expand(5.0),
+        5.0,
+        Stroke::new(1.0, Color32::from_gray(160)),
+        egui::StrokeKind::Outside,
+    );
+    painter.galley(r.min, galley, Color32::WHITE);
+}
+
+/// Draws the station labels that have room (see [`labels`]); returns them.
+fn labels_ui(
+    painter: &egui::Painter,
+    rect: Rect,
+    scene: &Scene,
+    input: &ViewInput<'_>,
+    screen: &[(usize, Pos2)],
+) -> Vec<(String, Rect)> {
+    let font = egui::FontId::proportional(14.0);
+    let mut near: BTreeSet<&str> = BTreeSet::new();
+    for s in [input.current, input.selected].into_iter().flatten() {
+        near.insert(s);
+        if let Some(n) = scene.neighbours.get(s) {
+            near.extend(n.iter().map(String::as_str));
+        }
+    }
+    let alarmed: BTreeSet<&str> = scene
+        .check
+        .iter()
+        .flat_map(|c| &c.report.findings)
+        .filter(|f| f.kind.is_alarm() && f.kind != crate::geometry::checks::FindingKind::Split)
+        .filter_map(|f| f.stations.first().map(String::as_str))
+        .chain(
+            scene
+                .stations
+                .iter()
+                .filter(|s| s.status == TurtleStatus::Isolated)
+                .map(|s| s.name.as_str()),
+        )
+        .collect();
+    let colour = |i: usize| Color32::from_gray(if scene.stations[i].in_trip { 235 } else { 150 });
+    let mut galleys = std::collections::HashMap::new();
+    let wanted: Vec<Wanted> = screen
+        .iter()
+        .map(|&(i, at)| {
+            let s = &scene.stations[i];
+            let name = s.name.as_str();
+            let rank = if Some(name) == input.current {
+                0
+            } else if Some(name) == input.selected {
+                1
+            } else if alarmed.contains(name) {
+                2
+            } else if near.contains(name) {
+                3
+            } else if s.in_trip {
+                4
+            } else {
+                5
+            };
+            let galley = painter.layout_no_wrap(s.name.clone(), font.clone(), colour(i));
+            let size = galley.size();
+            galleys.insert(i, galley);
+            Wanted {
+                index: i,
+                at,
+                size,
+                always: rank <= 3,
+                rank: (rank, -s.last_shot),
+            }
+        })
+        .collect();
+    let placed = labels::place(wanted, rect);
+    let mut out = Vec::with_capacity(placed.len());
+    for (i, r) in placed {
+        if let Some(g) = galleys.remove(&i) {
+            painter.rect_filled(r.expand(1.0), 3.0, Color32::from_black_alpha(140));
+            painter.galley(r.min, g, colour(i));
+            out.push((scene.stations[i].name.clone(), r));
+        }
+    }
+    out
+}

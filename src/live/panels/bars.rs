@@ -3,9 +3,11 @@
 
 use egui::{Color32, RichText, Ui};
 
-use super::{Panels, keyed};
+use super::words::severity;
+use super::{Action, Framing, Panels, keyed};
+use crate::geometry::checks::FindingKind;
 use crate::live::commands::Command;
-use crate::live::scene::Scene;
+use crate::live::scene::{Scene, TurtleStatus};
 
 /// The menu: export, view scale; and where the log is (`db_line`).
 pub fn menu_bar_ui(p: &mut Panels<'_>, ui: &mut Ui, db_line: &str) {
@@ -36,7 +38,32 @@ pub fn menu_bar_ui(p: &mut Panels<'_>, ui: &mut Ui, db_line: &str) {
                 p.state.zoom = (p.state.zoom - 0.25).max(0.75);
             }
         });
-        ui.label(RichText::new(db_line).small());
+        if let Some(t) = p.scene.trip.as_ref() {
+            let d = &t.details;
+            if !p.read_only
+                && !p.fields.trip_editing
+                && keyed(ui, "trip details", |ui| {
+                    ui.button("Trip details…")
+                        .on_hover_text("Name, team and declination (a reversible edit)")
+                })
+                .clicked()
+            {
+                p.fields.trip_editing = true;
+                p.fields.trip_name = d.name.clone();
+                p.fields.trip_team = d.team.clone();
+                p.fields.trip_declination_deg = d.declination_deg;
+            }
+            let mut said: Vec<String> = Vec::new();
+            if !d.date.is_empty() {
+                said.push(d.date.clone());
+            }
+            if !d.team.is_empty() {
+                said.push(format!("team {}", d.team));
+            }
+            said.push(format!("declination {:+.1}°", d.declination_deg));
+            ui.label(said.join(" · "));
+        }
+        ui.add(egui::Label::new(RichText::new(db_line).small()).truncate());
     });
 }
 
@@ -66,15 +93,13 @@ pub fn not_logging_ui(p: &mut Panels<'_>, ui: &mut Ui) {
 pub fn view_buttons_ui(p: &mut Panels<'_>, ui: &mut Ui) {
     ui.horizontal_wrapped(|ui| {
         let bounds = p.scene.geometry.bounds;
-        let trip_bounds = p.scene.geometry.trip_bounds.or(bounds);
         if keyed(ui, "fit trip", |ui| {
             ui.button("Fit trip")
                 .on_hover_text("Frame the trip in view")
         })
         .clicked()
-            && let Some((lo, hi)) = trip_bounds
         {
-            p.state.camera.fit(lo, hi);
+            p.actions.push(Action::Frame(Framing::Trip));
             p.state.framed = false;
         }
         if p.scene.stations.iter().any(|s| !s.in_trip)
@@ -83,9 +108,8 @@ pub fn view_buttons_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                     .on_hover_text("Frame every trip of the cave")
             })
             .clicked()
-            && let Some((lo, hi)) = bounds
         {
-            p.state.camera.fit(lo, hi);
+            p.actions.push(Action::Frame(Framing::Cave));
             p.state.framed = true;
         }
         if keyed(ui, "plan", |ui| ui.button("Plan")).clicked() {
@@ -106,22 +130,124 @@ pub fn view_buttons_ui(p: &mut Panels<'_>, ui: &mut Ui) {
         {
             p.state.camera.look_from(at);
         }
-        ui.label(
-            RichText::new(format!(
-                "{} stations ({} in the cave) · {} shots",
-                p.scene.stations.iter().filter(|s| s.in_trip).count(),
-                p.scene.stations.len(),
-                p.scene.shot_count
-            ))
-            .small(),
-        );
     });
 }
 
-/// The bottom line: the newest message from the model (done or failed),
-/// or what is wrong with the log.
-pub fn status_line_ui(scene: &Scene, message: Option<&(bool, String)>, ui: &mut Ui) {
+/// What the status line over the 3D view says about a station, and its
+/// colour: "station 6 · 142 splays · ALARM isolated", "station 4 · 310
+/// splays · overlaps 3 and 5 · OK".
+pub fn station_status(scene: &Scene, station: &str) -> (String, Color32) {
+    let Some(s) = scene.station(station) else {
+        return (format!("station {station}"), Color32::from_gray(220));
+    };
+    let mut text = format!("station {} · {} splays", s.name, s.splays);
+    let amber = Color32::from_rgb(250, 200, 80);
+    let check = match (&scene.check, s.status) {
+        (_, TurtleStatus::Bare) => return (text + " · no turtle yet", amber),
+        (_, TurtleStatus::OutOfScope) => {
+            return (
+                text + " · not in this trip's check",
+                Color32::from_gray(170),
+            );
+        }
+        (None, _) | (_, TurtleStatus::Unchecked) => {
+            return (text + " · checking…", Color32::from_rgb(140, 180, 240));
+        }
+        (Some(c), _) => c,
+    };
+    let mut alarms: Vec<String> = Vec::new();
+    for f in &check.report.findings {
+        let here = if f.kind == FindingKind::Split {
+            f.stations.iter().any(|n| n == station)
+        } else {
+            f.stations.first().is_some_and(|n| n == station)
+        };
+        let word = f.kind.to_string();
+        if here && f.kind.is_alarm() && !alarms.contains(&word) {
+            alarms.push(word);
+        }
+    }
+    if !alarms.is_empty() {
+        text.push_str(&format!(" · ALARM {}", alarms.join(", ")));
+        return (text, severity(FindingKind::Isolated).1);
+    }
+    let mut with: Vec<&str> = check
+        .report
+        .overlaps
+        .iter()
+        .filter_map(|(a, b, _)| {
+            if a == station {
+                Some(b.as_str())
+            } else if b == station {
+                Some(a.as_str())
+            } else {
+                None
+            }
+        })
+        .collect();
+    with.sort_unstable();
+    with.dedup();
+    text.push_str(" · ");
+    text.push_str(&match with.as_slice() {
+        [] => "overlaps none".to_string(),
+        [one] => format!("overlaps {one}"),
+        [rest @ .., last] if rest.len() < 4 => format!("overlaps {} and {last}", rest.join(", ")),
+        [first @ .., _] => format!(
+            "overlaps {} and {} more",
+            first[..3].join(", "),
+            with.len() - 3
+        ),
+    });
+    if s.status == TurtleStatus::Sparse {
+        text.push_str(" · too few splays");
+        return (text, amber);
+    }
+    text.push_str(" · OK");
+    (text, Color32::from_rgb(110, 220, 140))
+}
+
+/// The status line at the top of the 3D view, big: the station in view,
+/// its splays, and its alarms or its overlaps.
+pub fn view_status_ui(p: &mut Panels<'_>, ui: &mut Ui) {
+    let (text, color) = match p.focus() {
+        Some(f) => station_status(p.scene, &f),
+        None => ("no station yet".to_string(), Color32::from_gray(200)),
+    };
+    let size = ui.style().text_styles[&egui::TextStyle::Heading].size * 1.2;
+    ui.add(egui::Label::new(RichText::new(text).size(size).strong().color(color)).truncate());
+}
+
+/// The bottom line: the trip's size, the devices' state, the newest
+/// message from the model (done or failed), or what is wrong with the log.
+pub fn status_line_ui(p: &mut Panels<'_>, message: Option<&(bool, String)>, ui: &mut Ui) {
+    let scene = p.scene;
     ui.horizontal_wrapped(|ui| {
+        ui.label(
+            RichText::new(format!(
+                "{} stations ({} in the cave) · {} shots",
+                scene.stations.iter().filter(|s| s.in_trip).count(),
+                scene.stations.len(),
+                scene.shot_count
+            ))
+            .small(),
+        );
+        for d in p.devices {
+            ui.label(
+                RichText::new(format!(
+                    "· {} {} {}",
+                    d.model,
+                    d.name,
+                    if d.connected {
+                        "connected"
+                    } else if d.stopped.is_some() {
+                        "stopped"
+                    } else {
+                        "not connected"
+                    }
+                ))
+                .small(),
+            );
+        }
         if let Some(e) = &scene.error {
             ui.label(RichText::new(e).color(Color32::from_rgb(250, 200, 80)));
         }

@@ -23,9 +23,11 @@ mod station_bar;
 mod warnings;
 mod words;
 
-pub use bars::{menu_bar_ui, not_logging_ui, status_line_ui, view_buttons_ui};
+pub use bars::{
+    menu_bar_ui, not_logging_ui, station_status, status_line_ui, view_buttons_ui, view_status_ui,
+};
 pub use device::device_panel_ui;
-pub use shots::shot_table_ui;
+pub use shots::{shot_font, shot_line, shot_table_ui};
 pub use station_bar::{station_bar_ui, trip_details_ui};
 pub use warnings::{aim_next, arrows, shown_findings, warnings_ui};
 pub use words::{aim_words, compass, severity};
@@ -51,6 +53,18 @@ pub struct Fields {
     pub trip_declination_deg: f64,
 }
 
+/// What to frame in the 3D view (the app knows the view's shape).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Framing {
+    /// The trip in view: its stations and their splay ends (the whole
+    /// cave while the trip has none).
+    Trip,
+    /// Every station of the cave and its splay ends.
+    Cave,
+    /// A box (lowest and highest east, north, up).
+    Box([f64; 3], [f64; 3]),
+}
+
 /// What a panel asks for, carried out by the app after the frame.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Action {
@@ -63,6 +77,8 @@ pub enum Action {
         /// The command.
         command: DeviceCommand,
     },
+    /// Frame something in the 3D view.
+    Frame(Framing),
 }
 
 /// What the panels of one frame work with.
@@ -151,4 +167,64 @@ pub(crate) fn keyed<R>(
 pub(crate) fn labelled(r: egui::Response, label: String) -> egui::Response {
     r.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Button, r.enabled(), &label));
     r
+}
+
+/// Lays out `groups` left to right, each whole on one line (its text never
+/// wrapped, a label never parted from its field), starting a new line
+/// where the next group would not fit. A group's width is the one it took
+/// in the previous frame (remembered under `id`); a group seen for the
+/// first time goes on the current line, and the frame is drawn again once
+/// the widths are known.
+pub(crate) fn flow_ui<G: Copy>(
+    ui: &mut Ui,
+    id: &str,
+    groups: &[G],
+    mut draw: impl FnMut(&mut Ui, G),
+) {
+    let id = egui::Id::unique(("hedgehog-flow", id));
+    let known: Vec<f32> = ui.data(|d| d.get_temp(id)).unwrap_or_default();
+    let gap = ui.spacing().item_spacing.x;
+    let room = ui.available_width();
+    let mut lines: Vec<Vec<usize>> = vec![Vec::new()];
+    let mut x = 0.0;
+    for k in 0..groups.len() {
+        let w = known.get(k).copied().unwrap_or(0.0);
+        if let Some(line) = lines.last()
+            && !line.is_empty()
+            && x + w > room
+        {
+            lines.push(Vec::new());
+            x = 0.0;
+        }
+        if let Some(line) = lines.last_mut() {
+            line.push(k);
+        }
+        if w > 0.0 {
+            x += w + gap;
+        }
+    }
+    let mut widths = vec![0.0; groups.len()];
+    ui.vertical(|ui| {
+        for line in &lines {
+            ui.horizontal(|ui| {
+                for &k in line {
+                    let r = ui.horizontal(|ui| {
+                        ui.style_mut().wrap_mode = Some(egui::TextWrapMode::Extend);
+                        draw(ui, groups[k]);
+                    });
+                    // An empty group takes no room and no gap.
+                    widths[k] = if r.response.rect.width() > 0.5 {
+                        r.response.rect.width()
+                    } else {
+                        0.0
+                    };
+                }
+            });
+        }
+    });
+    if widths.len() != known.len() || widths.iter().zip(&known).any(|(a, b)| (a - b).abs() > 0.5) {
+        ui.data_mut(|d| d.insert_temp(id, widths));
+        ui.ctx()
+            .request_discard("the station bar's groups changed width");
+    }
 }

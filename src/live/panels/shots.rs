@@ -30,6 +30,87 @@ fn shot_marks(s: &ShotView) -> String {
     m
 }
 
+/// The shot table's font: monospace, a little smaller than the panels'.
+pub fn shot_font(style: &egui::Style) -> egui::FontId {
+    egui::FontId::monospace(egui::TextStyle::Monospace.resolve(style).size * 0.93)
+}
+
+/// A shot's row as read: number, distance (m), azimuth and inclination
+/// (degrees) in a compact fixed width, then its marks.
+pub fn shot_line(s: &ShotView) -> String {
+    format!(
+        "{:>5} {:>6.2} {:>5.1} {:>+5.1} {}",
+        s.id.0,
+        s.distance_m,
+        s.azimuth_deg,
+        s.inclination_deg,
+        shot_marks(s)
+    )
+}
+
+/// A row's buttons, right to left: the menu of edits needing a station
+/// (move, leg) or making a splay, then delete or undelete.
+fn shot_row_ui(
+    ui: &mut Ui,
+    s: &ShotView,
+    editable: bool,
+    target: &str,
+    commands: &mut Vec<Command>,
+) {
+    let id = s.id;
+    let has_target = !target.is_empty();
+    let r = ui.add_enabled(editable, egui::Button::new("…"));
+    let menu = labelled(r, format!("More edits of shot {}", id.0));
+    egui::Popup::menu(&menu).show(|ui| {
+        let to = if has_target { target } else { "…" };
+        let r = ui.add_enabled(has_target, egui::Button::new(format!("Move to {to}")));
+        if labelled(r, format!("Move shot {}", id.0)).clicked() {
+            commands.push(Command::MoveShots {
+                shots: vec![id],
+                station: target.to_string(),
+            });
+        }
+        match s.kind {
+            ShotKind::Splay => {
+                let r = ui.add_enabled(has_target, egui::Button::new(format!("Leg to {to}")));
+                if labelled(r, format!("Mark shot {} as a leg", id.0)).clicked() {
+                    commands.push(Command::MarkLeg {
+                        shot: id,
+                        to: target.to_string(),
+                    });
+                }
+            }
+            ShotKind::Leg(_) | ShotKind::LegFrom(_) => {
+                let r = ui.button("Make it a splay");
+                if labelled(r, format!("Mark shot {} as a splay", id.0)).clicked() {
+                    commands.push(Command::MarkSplay(id));
+                }
+            }
+            ShotKind::Zero => {}
+        }
+        if !has_target {
+            ui.label(RichText::new("type a station in “Move or leg to”").small());
+        }
+    });
+    if s.deleted {
+        let r = ui.add_enabled(editable, egui::Button::new("Undel"));
+        if labelled(r, format!("Undelete shot {}", id.0))
+            .on_hover_text("Undelete this shot")
+            .clicked()
+        {
+            commands.push(Command::UndeleteShot(id));
+        }
+    } else {
+        let r = ui.add_enabled(editable, egui::Button::new("Del"));
+        if labelled(r, format!("Delete shot {}", id.0))
+            .on_hover_text("Delete this shot (undoable)")
+            .clicked()
+        {
+            commands.push(Command::DeleteShot(id));
+        }
+    }
+}
+
 /// The shot table of the focus station, newest first.
 pub fn shot_table_ui(p: &mut Panels<'_>, ui: &mut Ui) {
     let Some(focus) = p.focus() else {
@@ -62,9 +143,19 @@ pub fn shot_table_ui(p: &mut Panels<'_>, ui: &mut Ui) {
     let target = p.fields.target.trim().to_string();
     let row_h = ui.spacing().interact_size.y + 4.0;
     let mut commands = Vec::new();
-    // Both ways: a row with its buttons can be wider than the side panel,
-    // and must scroll inside it rather than push the panel over the view.
-    egui::ScrollArea::both()
+    let mono = shot_font(ui.style());
+    ui.label(
+        RichText::new(format!(
+            "{:>5} {:>6} {:>5} {:>5} marks",
+            "shot", "m", "azi°", "inc°"
+        ))
+        .font(mono.clone())
+        .weak(),
+    );
+    // Each row in the visible width: the reading and its marks, then the
+    // row's buttons at its end (delete, and a menu of the rest); a reading
+    // too long for a narrow panel is cut with "…" and shown whole on hover.
+    egui::ScrollArea::vertical()
         .id_salt("shots")
         .max_height(420.0)
         .auto_shrink([false, true])
@@ -72,63 +163,17 @@ pub fn shot_table_ui(p: &mut Panels<'_>, ui: &mut Ui) {
             for s in &rows[range] {
                 // Rows move down as shots arrive; each keeps its ids.
                 keyed(ui, ("shot row", s.id.0), |ui| {
-                    ui.horizontal(|ui| {
-                        let mut text = RichText::new(format!(
-                            "{:>5} {:>7.2} m {:>6.1}° {:>+6.1}°  {}",
-                            s.id.0,
-                            s.distance_m,
-                            s.azimuth_deg,
-                            s.inclination_deg,
-                            shot_marks(s)
-                        ))
-                        .monospace();
+                    ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                        shot_row_ui(ui, s, editable, &target, &mut commands);
+                        let mut text = RichText::new(shot_line(s)).font(mono.clone());
                         if s.deleted {
                             text = text.strikethrough().color(Color32::from_gray(120));
                         } else if s.suspect {
                             text = text.color(Color32::from_rgb(250, 170, 80));
                         }
-                        // The buttons first, so they stay in reach on a narrow
-                        // screen; the reading after them scrolls if it must.
-                        let id = s.id;
-                        if s.deleted {
-                            let r = ui.add_enabled(editable, egui::Button::new("Undelete"));
-                            if labelled(r, format!("Undelete shot {}", id.0)).clicked() {
-                                commands.push(Command::UndeleteShot(id));
-                            }
-                        } else {
-                            let r = ui.add_enabled(editable, egui::Button::new("Delete"));
-                            if labelled(r, format!("Delete shot {}", id.0)).clicked() {
-                                commands.push(Command::DeleteShot(id));
-                            }
-                        }
-                        let has_target = !target.is_empty();
-                        let r = ui.add_enabled(editable && has_target, egui::Button::new("Move"));
-                        if labelled(r, format!("Move shot {}", id.0)).clicked() {
-                            commands.push(Command::MoveShots {
-                                shots: vec![id],
-                                station: target.clone(),
-                            });
-                        }
-                        match s.kind {
-                            ShotKind::Splay => {
-                                let r = ui
-                                    .add_enabled(editable && has_target, egui::Button::new("Leg"));
-                                if labelled(r, format!("Mark shot {} as a leg", id.0)).clicked() {
-                                    commands.push(Command::MarkLeg {
-                                        shot: id,
-                                        to: target.clone(),
-                                    });
-                                }
-                            }
-                            ShotKind::Leg(_) | ShotKind::LegFrom(_) => {
-                                let r = ui.add_enabled(editable, egui::Button::new("Splay"));
-                                if labelled(r, format!("Mark shot {} as a splay", id.0)).clicked() {
-                                    commands.push(Command::MarkSplay(id));
-                                }
-                            }
-                            ShotKind::Zero => {}
-                        }
-                        ui.label(text);
+                        ui.with_layout(egui::Layout::left_to_right(egui::Align::Center), |ui| {
+                            ui.add(egui::Label::new(text).truncate());
+                        });
                     })
                 });
             }

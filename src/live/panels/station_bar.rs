@@ -4,16 +4,48 @@
 
 use egui::{RichText, Ui};
 
-use super::{Panels, keyed, labelled};
+use super::{Panels, flow_ui, keyed, labelled};
 use crate::live::commands::Command;
 use crate::live::scene::StationView;
 
-/// The station bar: trip, current station, next and new station, rename.
+/// The station bar's groups, each kept whole on one line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Group {
+    /// The trip chooser.
+    Trip,
+    /// The current station.
+    Here,
+    /// The next station's name and *New station*.
+    Next,
+    /// *Stand at…* and *Stand at* the station in view.
+    StandAt,
+    /// *Rename* the station in view.
+    Rename,
+}
+
+/// The station bar: trip, current station, next and new station, stand
+/// at, rename. Its groups flow onto as many lines as the window's width
+/// needs, each group whole (a label never parts from its field).
 pub fn station_bar_ui(p: &mut Panels<'_>, ui: &mut Ui) {
+    use Group::*;
+    // Said once, before the groups: the field follows the model's
+    // suggestion until the surveyor types.
+    if !p.fields.next_edited {
+        p.fields.next_station = p.scene.next_station.clone();
+    }
+    flow_ui(
+        ui,
+        "station bar",
+        &[Trip, Here, Next, StandAt, Rename],
+        |ui, g| group_ui(p, ui, g),
+    );
+}
+
+fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
     let editable = !p.read_only;
-    ui.horizontal_wrapped(|ui| {
-        let trip = p.scene.trip.clone();
-        match &trip {
+    let current = p.scene.current_station.clone();
+    match g {
+        Group::Trip => match p.scene.trip.clone() {
             Some(t) => {
                 let mut chosen = None;
                 egui::ComboBox::from_label("Trip")
@@ -28,87 +60,57 @@ pub fn station_bar_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                 if let Some(name) = chosen {
                     p.send(Command::SelectTrip(name));
                 }
-                let d = &t.details;
-                ui.label(format!(
-                    "{}{}· declination {:+.1}°",
-                    if d.date.is_empty() {
-                        String::new()
-                    } else {
-                        format!("{} ", d.date)
-                    },
-                    if d.team.is_empty() {
-                        String::new()
-                    } else {
-                        format!("team {} ", d.team)
-                    },
-                    d.declination_deg
-                ));
-                if editable
-                    && !p.fields.trip_editing
-                    && keyed(ui, "trip details", |ui| {
-                        ui.button("Trip details…")
-                            .on_hover_text("Name, team and declination (a reversible edit)")
-                    })
-                    .clicked()
-                {
-                    p.fields.trip_editing = true;
-                    p.fields.trip_name = d.name.clone();
-                    p.fields.trip_team = d.team.clone();
-                    p.fields.trip_declination_deg = d.declination_deg;
-                }
             }
             None => {
                 ui.label("No trip yet");
             }
+        },
+        Group::Here => {
+            ui.label(
+                RichText::new(format!("At station {}", current.as_deref().unwrap_or("—")))
+                    .strong()
+                    .size(ui.style().text_styles[&egui::TextStyle::Heading].size),
+            );
         }
-        ui.separator();
-        let current = p.scene.current_station.clone();
-        ui.label(
-            RichText::new(format!("At station {}", current.as_deref().unwrap_or("—")))
-                .strong()
-                .size(18.0),
-        );
-        // The field follows the model's suggestion until the surveyor types.
-        if !p.fields.next_edited {
-            p.fields.next_station = p.scene.next_station.clone();
+        Group::Next => {
+            let l = ui.label("Next station");
+            let r = ui
+                .add(
+                    egui::TextEdit::singleline(&mut p.fields.next_station)
+                        .id(egui::Id::unique("hedgehog-field-next station"))
+                        .desired_width(70.0),
+                )
+                .labelled_by(l.id);
+            if r.changed() {
+                p.fields.next_edited = !p.fields.next_station.trim().is_empty();
+            }
+            let next = p.fields.next_station.trim().to_string();
+            if keyed(ui, "new station", |ui| {
+                ui.add_enabled(
+                    editable && !next.is_empty(),
+                    egui::Button::new("New station"),
+                )
+                .on_hover_text("Make the next station current: new shots start there")
+            })
+            .clicked()
+            {
+                p.send(Command::SetCurrentStation(next));
+                p.fields.next_edited = false;
+                p.state.selected = None;
+            }
         }
-        let l = ui.label("Next station");
-        let r = ui
-            .add(
-                egui::TextEdit::singleline(&mut p.fields.next_station)
-                    .id(egui::Id::unique("hedgehog-field-next station"))
-                    .desired_width(70.0),
-            )
-            .labelled_by(l.id);
-        if r.changed() {
-            p.fields.next_edited = !p.fields.next_station.trim().is_empty();
-        }
-        let next = p.fields.next_station.trim().to_string();
-        // The buttons before this one come and go; each keeps its id.
-        if keyed(ui, "new station", |ui| {
-            ui.add_enabled(
-                editable && !next.is_empty(),
-                egui::Button::new("New station"),
-            )
-            .on_hover_text("Make the next station current: new shots start there")
-        })
-        .clicked()
-        {
-            p.send(Command::SetCurrentStation(next));
-            p.fields.next_edited = false;
-            p.state.selected = None;
-        }
-        // Any station of the cave: the trip's own first, then those of
-        // earlier trips (day 2 starts where day 1 stopped).
-        if editable {
-            keyed(ui, "stand at menu", |ui| {
-                ui.menu_button("Stand at…", |ui| {
-                    stand_at_menu_ui(p, ui, current.as_deref())
-                })
-            });
-        }
-        if let Some(focus) = p.focus() {
-            if Some(&focus) != current.as_ref()
+        Group::StandAt => {
+            // Any station of the cave: the trip's own first, then those of
+            // earlier trips (day 2 starts where day 1 stopped).
+            if editable {
+                keyed(ui, "stand at menu", |ui| {
+                    ui.menu_button("Stand at…", |ui| {
+                        stand_at_menu_ui(p, ui, current.as_deref())
+                    })
+                });
+            }
+            if let Some(focus) = p.focus()
+                && Some(&focus) != current.as_ref()
                 && keyed(ui, ("stand at", &focus), |ui| {
                     ui.add_enabled(editable, egui::Button::new(format!("Stand at {focus}")))
                 })
@@ -117,6 +119,9 @@ pub fn station_bar_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                 p.send(Command::SetCurrentStation(focus.clone()));
                 p.state.selected = None;
             }
+        }
+        Group::Rename => {
+            let Some(focus) = p.focus() else { return };
             let l = ui.label(format!("Rename {focus} to"));
             ui.add(
                 egui::TextEdit::singleline(&mut p.fields.rename)
@@ -140,7 +145,7 @@ pub fn station_bar_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                 p.fields.rename.clear();
             }
         }
-    });
+    }
 }
 
 /// The *Stand at…* menu: every station of the cave, the trip's own first.
