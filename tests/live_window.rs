@@ -33,15 +33,21 @@ impl Drop for Kill {
     }
 }
 
-/// Starts Xvfb on a free display; returns it and the display name.
+/// Starts Xvfb on a free display with a 1280×800 screen; returns it and
+/// the display name.
 fn xvfb() -> (Kill, String) {
+    xvfb_sized("1280x800x24")
+}
+
+/// Starts Xvfb on a free display with a screen of this geometry.
+fn xvfb_sized(screen: &str) -> (Kill, String) {
     let mut child = Command::new("Xvfb")
         .args([
             "-displayfd",
             "1",
             "-screen",
             "0",
-            "1280x800x24",
+            screen,
             "-nolisten",
             "tcp",
         ])
@@ -80,8 +86,9 @@ fn stations_in(title: &str) -> Option<usize> {
     rest.rsplit(" — ").next()?.parse().ok()
 }
 
-#[test]
-fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
+/// Whether the window tools are here; without them the test is skipped,
+/// unless `HEDGEHOG_REQUIRE_XVFB` makes that a failure.
+fn tools_here() -> bool {
     let tools = ["Xvfb", "import", "convert", "xdotool"];
     if let Some(missing) = tools.iter().find(|t| !have(t)) {
         assert!(
@@ -91,6 +98,36 @@ fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
         println!(
             "skipped: {missing} is not installed (apt-get install xvfb xauth imagemagick xdotool)"
         );
+        return false;
+    }
+    true
+}
+
+/// Where the screenshots are kept for CI: `target/ci-artifacts/`.
+fn artifacts() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .parent()
+        .unwrap()
+        .join("ci-artifacts");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Says where an artifact is, straight to the process's stderr, past the
+/// test harness's capture, so the CI log names it even when the test
+/// passes.
+fn say_artifact(what: &str, path: &Path) {
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr().lock(),
+        "{what} (CI artifact): {}",
+        path.display()
+    );
+}
+
+#[test]
+fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
+    if !tools_here() {
         return;
     }
     let dir = std::env::temp_dir().join(format!("hedgehog-live-window-{}", std::process::id()));
@@ -161,12 +198,7 @@ fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
     // A screenshot, kept for CI. The window draws its turtles a few
     // frames after the title changes (slower on a loaded machine): take
     // screenshots until one shows the view drawn, or 30 s pass.
-    let artifacts = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .parent()
-        .unwrap()
-        .join("ci-artifacts");
-    std::fs::create_dir_all(&artifacts).unwrap();
-    let png = artifacts.join("live-window.png");
+    let png = artifacts().join("live-window.png");
     let end = Instant::now() + Duration::from_secs(30);
     let (sd, colours, view, vc) = loop {
         let shot = screenshot(&display, &png);
@@ -176,16 +208,7 @@ fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
         }
         std::thread::sleep(Duration::from_millis(250));
     };
-    // Straight to the process's stderr, past the test harness's capture,
-    // so the CI log names the artifact even when the test passes.
-    {
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr().lock(),
-            "live window screenshot (CI artifact): {}",
-            png.display()
-        );
-    }
+    say_artifact("live window screenshot", &png);
     assert!(
         sd > 0.05 && colours > 100,
         "the screenshot looks blank after 30 s: standard deviation {sd}, {colours} colours ({})",
@@ -235,6 +258,12 @@ fn screenshot(display: &str, png: &Path) -> (f64, usize, String, usize) {
         .status()
         .unwrap();
     assert!(ok.success(), "import failed");
+    stats(png, "400x400+40+260")
+}
+
+/// The standard deviation and colour count of a picture, and those of one
+/// part of it (`crop`, ImageMagick geometry).
+fn stats(png: &Path, crop: &str) -> (f64, usize, String, usize) {
     let stats = |crop: &[&str]| {
         let out = Command::new("convert")
             .arg(png)
@@ -248,11 +277,225 @@ fn screenshot(display: &str, png: &Path) -> (f64, usize, String, usize) {
     let mut it = whole.split_whitespace();
     let sd: f64 = it.next().and_then(|s| s.parse().ok()).unwrap_or(0.0);
     let colours: usize = it.next().and_then(|s| s.parse().ok()).unwrap_or(0);
-    let view = stats(&["-crop", "400x400+40+260"]);
+    let view = stats(&["-crop", crop]);
     let vc: usize = view
         .split_whitespace()
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(0);
     (sd, colours, view, vc)
+}
+
+/// The sizes the window is laid out for: a 10" tablet in landscape and in
+/// portrait, and a laptop (pixels).
+const SIZES: [(u32, u32); 3] = [(1280, 800), (800, 1280), (1920, 1080)];
+
+/// A scripted session under Xvfb for each of two surveys: ferenc imported
+/// and watched (`live --watch`), and the bad synthetic survey logged from
+/// the simulator (`live --sim synthetic-bad`). Each window is resized to
+/// each of the three sizes in turn and photographed once it has settled;
+/// the screenshots are kept as CI artifacts, `live-<survey>-<W>x<H>.png`,
+/// their paths printed. Each must show the window drawn, its 3D view
+/// included.
+#[test]
+fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
+    if !tools_here() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("hedgehog-live-shots-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let ferenc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pmls-ferenc/main.csv");
+    let mut sessions: Vec<(&str, Vec<String>, PathBuf)> = Vec::new();
+    if ferenc.exists() {
+        let db = dir.join("ferenc.sqlite");
+        let out = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+            .args(["import", "--format", "pmls", "--db"])
+            .arg(&db)
+            .arg(&ferenc)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        sessions.push((
+            "ferenc",
+            vec!["live".into(), "--watch".into(), db.display().to_string()],
+            db,
+        ));
+    } else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI has ../shared/data/pmls-ferenc"
+        );
+        eprintln!("../shared/data/pmls-ferenc not beside the clone: ferenc's screenshots skipped");
+    }
+    let bad = dir.join("bad.sqlite");
+    sessions.push((
+        "bad-synthetic",
+        [
+            "live",
+            "--sim",
+            "synthetic-bad",
+            "--speed",
+            "300",
+            "--trip",
+            "bad",
+            "--db",
+        ]
+        .map(String::from)
+        .into_iter()
+        .chain([bad.display().to_string()])
+        .collect(),
+        bad,
+    ));
+    // One screen big enough for every size; the window is moved to its
+    // top left corner and resized (no window manager here to do it).
+    let (_x, display) = xvfb_sized("1920x1280x24");
+    for (name, args, db) in sessions {
+        let home = dir.join(format!("home-{name}"));
+        // What the window remembers from an earlier run (eframe's storage):
+        // the bad survey's window lists every station's findings, alarms
+        // first.
+        let storage = home.join("hedgehog-live");
+        std::fs::create_dir_all(&storage).unwrap();
+        if name == "bad-synthetic" {
+            std::fs::write(
+                storage.join("app.ron"),
+                "{\"app\": \"(all_findings:true)\"}",
+            )
+            .unwrap();
+        }
+        let app = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+            .args(&args)
+            .env("DISPLAY", &display)
+            .env_remove("WAYLAND_DISPLAY")
+            .env("LIBGL_ALWAYS_SOFTWARE", "1")
+            .env("XDG_DATA_HOME", &home)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut app = Kill(app);
+        // The session's script: wait for the window, and for the log to
+        // stop growing (the simulator has played the whole survey).
+        let end = Instant::now() + Duration::from_secs(120);
+        let mut last = (-1, Instant::now());
+        let window = loop {
+            assert!(
+                Instant::now() < end,
+                "{name}: no settled window within 120 s"
+            );
+            if let Ok(Some(status)) = app.0.try_wait() {
+                let mut err = String::new();
+                let _ = std::io::Read::read_to_string(app.0.stderr.as_mut().unwrap(), &mut err);
+                panic!("{name}: hedgehog live exited early ({status}): {err}");
+            }
+            std::thread::sleep(Duration::from_millis(300));
+            let shots = Store::open_read_only(&db)
+                .ok()
+                .and_then(|s| s.count(Table::Shots).ok())
+                .unwrap_or(0);
+            if shots != last.0 {
+                last = (shots, Instant::now());
+                continue;
+            }
+            if shots > 0
+                && last.1.elapsed() > Duration::from_secs(3)
+                && let Some(id) = window_id(&display)
+                && window_name(&display)
+                    .and_then(|t| stations_in(&t))
+                    .is_some()
+            {
+                break id;
+            }
+        };
+        for (w, h) in SIZES {
+            let xdo = |args: &[&str]| {
+                let ok = Command::new("xdotool")
+                    .args(args)
+                    .env("DISPLAY", &display)
+                    .status()
+                    .unwrap();
+                assert!(ok.success(), "xdotool {args:?}");
+            };
+            xdo(&["windowmove", &window, "0", "0"]);
+            xdo(&["windowsize", &window, &w.to_string(), &h.to_string()]);
+            // The pointer rests off the window's controls, in its 3D view.
+            xdo(&["mousemove", &(w / 4).to_string(), &(h / 3).to_string()]);
+            let png = artifacts().join(format!("live-{name}-{w}x{h}.png"));
+            let end = Instant::now() + Duration::from_secs(30);
+            let (sd, colours, view, vc) = loop {
+                std::thread::sleep(Duration::from_millis(1500));
+                let shot = screenshot_of(&display, &png, (w, h));
+                if (shot.0 > 0.05 && shot.1 > 100 && shot.3 > 20) || Instant::now() > end {
+                    break shot;
+                }
+            };
+            say_artifact(&format!("live window, {name}, {w}×{h}"), &png);
+            assert!(
+                sd > 0.05 && colours > 100,
+                "{name} {w}×{h}: the screenshot looks blank: standard deviation {sd}, {colours} colours ({})",
+                png.display()
+            );
+            assert!(
+                vc > 20,
+                "{name} {w}×{h}: the 3D view is empty: {view} ({})",
+                png.display()
+            );
+        }
+        nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(app.0.id() as i32),
+            nix::sys::signal::Signal::SIGTERM,
+        )
+        .unwrap();
+        let end = Instant::now() + Duration::from_secs(20);
+        while app.0.try_wait().ok().flatten().is_none() && Instant::now() < end {
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+}
+
+fn window_id(display: &str) -> Option<String> {
+    let out = Command::new("xdotool")
+        .args(["search", "--name", "^Hedgehog"])
+        .env("DISPLAY", display)
+        .output()
+        .ok()?;
+    let s = String::from_utf8_lossy(&out.stdout);
+    s.lines()
+        .next()
+        .map(|l| l.trim().to_string())
+        .filter(|l| !l.is_empty())
+}
+
+/// Takes a screenshot of the top left `w` × `h` of the display (where the
+/// window is) into `png`; returns what [`screenshot`] does, the 3D view's
+/// part taken where it is at that size (top left in landscape, top in
+/// portrait, under the bars).
+fn screenshot_of(display: &str, png: &Path, (w, h): (u32, u32)) -> (f64, usize, String, usize) {
+    let ok = Command::new("import")
+        .args([
+            "-window",
+            "root",
+            "-crop",
+            &format!("{w}x{h}+0+0"),
+            "+repage",
+        ])
+        .arg(png)
+        .env("DISPLAY", display)
+        .status()
+        .unwrap();
+    assert!(ok.success(), "import failed");
+    // The middle of the 3D view: the left part of the window under the
+    // bars in landscape, the upper part in portrait.
+    let (cx, cy) = if h > w {
+        (w / 2, h * 37 / 100)
+    } else {
+        (w * 29 / 100, h * 55 / 100)
+    };
+    let (cw, ch) = (w / 5, h / 6);
+    stats(png, &format!("{cw}x{ch}+{}+{}", cx - cw / 2, cy - ch / 2))
 }

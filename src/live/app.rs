@@ -102,6 +102,8 @@ pub struct LiveApp {
     /// The station labels the 3D view drew in the last frame, with where
     /// (egui points): what the layout tests look at.
     pub labels: Vec<(String, egui::Rect)>,
+    /// The size of the 3D view when it last framed the trip by itself.
+    fitted_view: Option<egui::Vec2>,
 }
 
 impl LiveApp {
@@ -147,6 +149,7 @@ impl LiveApp {
             db_note: config.db_note,
             fitted: None,
             labels: Vec::new(),
+            fitted_view: None,
         }
     }
 
@@ -360,6 +363,18 @@ impl LiveApp {
             // Framing needs the view's shape: done here, before it draws.
             let view = ui.available_rect_before_wrap();
             let aspect = view.width() / view.height().max(1.0);
+            // A view that changed shape (the window resized, turned) frames
+            // the trip again, until the surveyor takes the camera.
+            if !self.state.framed
+                && self
+                    .fitted_view
+                    .is_some_and(|v| (v - view.size()).length() > 1.0)
+            {
+                self.actions.push(Action::Frame(Framing::Trip));
+            }
+            if !self.state.framed {
+                self.fitted_view = Some(view.size());
+            }
             for f in self.take_framing() {
                 self.frame(&f, aspect);
             }
