@@ -1031,6 +1031,7 @@ fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() 
             "Trip",
             "Next station",
             "New station",
+            "Name next leg",
             "Stand at…",
             "Rename",
             "Fit trip",
@@ -1174,4 +1175,47 @@ fn ferencs_station_labels_declutter_at_every_size() {
             );
         }
     }
+}
+
+/// The station bar names the station the next leg reaches (the store's
+/// reversible edit the logging daemon reads), numbers it again, and *Undo*
+/// takes a naming back.
+#[test]
+fn the_next_legs_station_is_named_from_the_station_bar() {
+    let good = cave(Quality::Good);
+    let db = temp_db("name-next");
+    log_of(&db, &imported(&good));
+    let trip = Store::open_read_only(&db)
+        .unwrap()
+        .trip_by_name("syn")
+        .unwrap()
+        .unwrap()
+        .id;
+    let stored = |db: &std::path::Path| Store::open(db).unwrap().next_station(trip).unwrap();
+    let mut h = harness(LiveApp::new(LiveConfig::new(db.clone())));
+    step_until(&mut h, "the trip", |a| a.scene.trip.is_some());
+    assert_eq!(h.state().scene.named_next, None);
+    assert!(h.query_by_label("Number it").is_none());
+    {
+        let f = &mut h.state_mut().fields;
+        f.next_station = "Z9".into();
+        f.next_edited = true;
+    }
+    h.step();
+    h.get_by_label("Name next leg").click();
+    step_until(&mut h, "the name", |a| a.scene.named_next.as_deref() == Some("Z9"));
+    assert_eq!(stored(&db).as_deref(), Some("Z9"));
+    // The field shows the name, the bar offers to number it instead.
+    assert_eq!(h.state().fields.next_station, "Z9");
+    h.get_by_label("Number it").click();
+    step_until(&mut h, "numbered", |a| a.scene.named_next.is_none());
+    assert_eq!(stored(&db), None);
+    // Undo (in the shot table of a station) takes the numbering back: the
+    // name is there again.
+    h.state_mut().state.selected = Some("A1".into());
+    h.step();
+    h.step();
+    h.get_by_label("Undo").click();
+    step_until(&mut h, "the undo", |a| a.scene.named_next.as_deref() == Some("Z9"));
+    assert_eq!(stored(&db).as_deref(), Some("Z9"));
 }

@@ -37,6 +37,9 @@ pub enum Command {
     MarkSplay(ShotRowId),
     /// Set the trip's current station (created if new).
     SetCurrentStation(String),
+    /// Name the station the trip's next leg reaches, before it is shot
+    /// (none: number it); the logging daemon gives the next leg that name.
+    SetNextStation(Option<String>),
     /// Rename a station.
     RenameStation {
         /// Its name now.
@@ -208,6 +211,14 @@ impl Editor {
                     station: Some(st),
                 })?;
                 format!("current station is {name}")
+            }
+            Command::SetNextStation(name) => {
+                let said = match &name {
+                    Some(n) => format!("the next leg reaches {n}"),
+                    None => "the next leg's station will be numbered".to_string(),
+                };
+                self.edit(&Edit::SetNextStation { trip, name })?;
+                said
             }
             Command::RenameStation { station, name } => {
                 let id = self

@@ -89,6 +89,7 @@ pub(super) fn load(
         None => None,
     };
     let scan = store.scan_state(trip.id)?;
+    let named_next = store.next_station(trip.id)?;
     let declinations: BTreeMap<TripId, f64> = trips
         .iter()
         .map(|t| (t.id, t.details.declination_deg))
@@ -133,7 +134,9 @@ pub(super) fn load(
     stations.sort_by(|a, b| a.name.cmp(&b.name));
     let geometry = meshes.geometry(cx.generation, &hh, &mut stations, cx.opts.check.min_splays);
     let stations = with_status(&stations, cx.check.map(|c| &**c));
-    let next_station = next_name(station_names.values(), current.as_deref());
+    let next_station = named_next
+        .clone()
+        .unwrap_or_else(|| next_name(station_names.values(), current.as_deref()));
     let check = CheckInput {
         hedgehogs: checked,
         last_shot: snap.last_shot,
@@ -147,6 +150,7 @@ pub(super) fn load(
         stations,
         current_station: current,
         next_station,
+        named_next,
         scan,
         shot_count: trip_rows.len(),
         shots,

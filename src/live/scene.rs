@@ -144,8 +144,12 @@ pub struct Scene {
     pub stations: Vec<StationView>,
     /// The trip's current station.
     pub current_station: Option<String>,
-    /// A name for the next new station.
+    /// A name for the next new station (the one the caver named, else a
+    /// suggestion: the current station's number plus one).
     pub next_station: String,
+    /// The name the caver gave the station the trip's next leg reaches,
+    /// waiting for that leg (none: the leg's station is numbered).
+    pub named_next: Option<String>,
     /// The open scan run and its drive interval.
     pub scan: Option<(i64, Option<u32>)>,
     /// Shots by station (from it, and legs to it), newest first, deleted

@@ -377,6 +377,7 @@ impl Worker {
             stations,
             current_station: last.current_station.clone(),
             next_station: last.next_station.clone(),
+            named_next: last.named_next.clone(),
             scan: last.scan,
             shots: last.shots.clone(),
             unplaced: last.unplaced.clone(),

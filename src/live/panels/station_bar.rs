@@ -17,6 +17,8 @@ enum Group {
     Here,
     /// The next station's name and *New station*.
     Next,
+    /// *Name next leg* (and *Number it* while one is named).
+    NameNext,
     /// *Stand at…* and *Stand at* the station in view.
     StandAt,
     /// *Rename* the station in view.
@@ -36,7 +38,7 @@ pub fn station_bar_ui(p: &mut Panels<'_>, ui: &mut Ui) {
     flow_ui(
         ui,
         "station bar",
-        &[Trip, Here, Next, StandAt, Rename],
+        &[Trip, Here, Next, NameNext, StandAt, Rename],
         |ui, g| group_ui(p, ui, g),
     );
 }
@@ -97,6 +99,37 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
                 p.send(Command::SetCurrentStation(next));
                 p.fields.next_edited = false;
                 p.state.selected = None;
+            }
+        }
+        Group::NameNext => {
+            // The name the next leg's new station gets: the daemon reads it
+            // from the log (a reversible edit, undone by *Undo*).
+            let next = p.fields.next_station.trim().to_string();
+            let named = p.scene.named_next.clone();
+            let trip = p.scene.trip.is_some();
+            if keyed(ui, "name next", |ui| {
+                ui.add_enabled(
+                    editable && trip && !next.is_empty() && named.as_deref() != Some(next.as_str()),
+                    egui::Button::new("Name next leg"),
+                )
+                .on_hover_text("The next leg shot from here reaches the station of this name")
+            })
+            .clicked()
+            {
+                p.send(Command::SetNextStation(Some(next)));
+                p.fields.next_edited = false;
+            }
+            if let Some(n) = &named
+                && keyed(ui, "number next", |ui| {
+                    ui.add_enabled(editable, egui::Button::new("Number it"))
+                        .on_hover_text(format!(
+                            "The next leg reaches {n} (named); number its station instead"
+                        ))
+                })
+                .clicked()
+            {
+                p.send(Command::SetNextStation(None));
+                p.fields.next_edited = false;
             }
         }
         Group::StandAt => {
