@@ -183,6 +183,15 @@ fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_
     h.step();
     h.get_by_label("No alarms");
     assert!(h.query_by_label_contains("ALARM").is_none());
+    // The big status line of a station in the middle: its overlaps, OK.
+    h.state_mut().state.selected = Some("A2".into());
+    h.step();
+    h.step();
+    let status = text_of(&h.get_by_label_contains("station A2 · "));
+    assert!(
+        status.contains(" splays · overlaps A1") && status.ends_with(" · OK"),
+        "{status}"
+    );
 }
 
 /// Four stations 4 m apart eastward, each with a 3 m hedgehog but `B`,
@@ -244,6 +253,8 @@ fn isolated_turtle_is_an_alarm_at_its_station() {
             .starts_with("ALARM · isolated")
     );
     assert!(h.query_by_label("No alarms").is_none());
+    let status = text_of(&h.get_by_label_contains("station B · "));
+    assert!(status.contains(" splays · ALARM isolated"), "{status}");
     // D is far from B: none of B's alarms are shown there (A and C are
     // B's neighbours, D is not).
     h.state_mut().state.selected = Some("D".into());
@@ -254,6 +265,9 @@ fn isolated_turtle_is_an_alarm_at_its_station() {
     h.state_mut().state.selected = Some("C".into());
     h.step();
     h.step();
+    // The big status line over the view: C is in a cave split in two.
+    let status = text_of(&h.get_by_label_contains("station C · "));
+    assert!(status.ends_with(" splays · ALARM split"), "{status}");
     let before = h.state().state.camera;
     h.get_by_label_contains(&alarm.message).click_accesskit();
     h.step();
@@ -1009,10 +1023,21 @@ fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() 
             })
             .unwrap();
     }
-    for size in SIZES {
-        let what = format!("{}×{}", size.0, size.1);
-        let mut h = sized(LiveApp::new(LiveConfig::new(db.clone())), size);
+    // The three sizes at the window's own scale, and the laptop with
+    // View → Larger text twice (everything scaled, not only the text).
+    let cases = SIZES
+        .map(|s| (s, None))
+        .into_iter()
+        .chain([((1920.0, 1080.0), Some(1.75))]);
+    for (size, zoom) in cases {
+        let what = format!("{}×{} at scale {zoom:?}", size.0, size.1);
+        let mut app = LiveApp::new(LiveConfig::new(db.clone()));
+        if let Some(z) = zoom {
+            app.state.zoom = z;
+        }
+        let mut h = sized(app, size);
         step_until(&mut h, "the check", checked);
+        assert!((h.ctx.pixels_per_point() - h.state().state.zoom).abs() < 1e-3);
         h.state_mut().state.selected = Some(short.clone());
         for _ in 0..4 {
             h.step();
@@ -1203,7 +1228,9 @@ fn the_next_legs_station_is_named_from_the_station_bar() {
     }
     h.step();
     h.get_by_label("Name next leg").click();
-    step_until(&mut h, "the name", |a| a.scene.named_next.as_deref() == Some("Z9"));
+    step_until(&mut h, "the name", |a| {
+        a.scene.named_next.as_deref() == Some("Z9")
+    });
     assert_eq!(stored(&db).as_deref(), Some("Z9"));
     // The field shows the name, the bar offers to number it instead.
     assert_eq!(h.state().fields.next_station, "Z9");
@@ -1216,6 +1243,8 @@ fn the_next_legs_station_is_named_from_the_station_bar() {
     h.step();
     h.step();
     h.get_by_label("Undo").click();
-    step_until(&mut h, "the undo", |a| a.scene.named_next.as_deref() == Some("Z9"));
+    step_until(&mut h, "the undo", |a| {
+        a.scene.named_next.as_deref() == Some("Z9")
+    });
     assert_eq!(stored(&db).as_deref(), Some("Z9"));
 }

@@ -335,10 +335,13 @@ impl LiveApp {
                         });
                 });
         } else {
+            // Never narrower than a shot row needs (whatever the scale).
+            let max = (room.width() * 0.6).max(281.0);
+            let min = panels::shot_row_width(ui).clamp(280.0, max);
             egui::Panel::right("side")
                 .resizable(true)
-                .default_size((room.width() * 0.42).clamp(320.0, 640.0))
-                .size_range(280.0..=(room.width() * 0.6).max(281.0))
+                .default_size((room.width() * 0.42).clamp(min, max))
+                .size_range(min..=max)
                 .show(ui, |ui| {
                     egui::ScrollArea::vertical()
                         .id_salt("side_scroll")

@@ -27,7 +27,7 @@ pub use bars::{
     menu_bar_ui, not_logging_ui, station_status, status_line_ui, view_buttons_ui, view_status_ui,
 };
 pub use device::device_panel_ui;
-pub use shots::{shot_font, shot_line, shot_table_ui};
+pub use shots::{shot_font, shot_line, shot_row_width, shot_table_ui};
 pub use station_bar::{station_bar_ui, trip_details_ui};
 pub use warnings::{aim_next, arrows, shown_findings, warnings_ui};
 pub use words::{aim_words, compass, severity};

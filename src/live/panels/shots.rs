@@ -35,6 +35,17 @@ pub fn shot_font(style: &egui::Style) -> egui::FontId {
     egui::FontId::monospace(egui::TextStyle::Monospace.resolve(style).size * 0.93)
 }
 
+/// How wide a panel must be for a shot row to show its reading whole:
+/// the reading (a splay's, with a five-digit shot number), the row's
+/// buttons, and the panel's margins and indent.
+pub fn shot_row_width(ui: &Ui) -> f32 {
+    let font = shot_font(ui.style());
+    let digit = ui.fonts_mut(|f| f.glyph_width(&font, '0'));
+    let reading = digit * "99999 999.99 359.9 +90.0 splay".chars().count() as f32;
+    let buttons = 2.0 * ui.spacing().interact_size.x + 30.0;
+    reading + buttons + 4.0 * ui.spacing().item_spacing.x + 48.0
+}
+
 /// A shot's row as read: number, distance (m), azimuth and inclination
 /// (degrees) in a compact fixed width, then its marks.
 pub fn shot_line(s: &ShotView) -> String {
