@@ -1,7 +1,9 @@
 //! The live view's app: holds the newest [`Scene`], the persisted
 //! [`LiveState`], the device's status, and lays out the panels around the
-//! 3D view. It draws and sends commands; everything slow happens in the
-//! model worker or the daemon threads.
+//! 3D view: beside it in landscape, under it in portrait (one tab shown,
+//! one tap to change it). It draws, then carries out what the panels asked
+//! for (commands to the model worker or a device, framings of the view);
+//! everything slow happens in the model worker or the daemon threads.
 //!
 //! [`LiveApp::ui`] runs without eframe (egui_kittest drives it in tests);
 //! [`LiveApp::from_eframe`] adds the GL renderer and persistence.

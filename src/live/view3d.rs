@@ -1,6 +1,8 @@
 //! The 3D view of a trip: input (drag, pinch, wheel, a tap on a station),
-//! the station labels and rings drawn over the GL, and the paint callback
-//! that hands the frame to the [`Renderer`].
+//! the station labels (decluttered, see [`labels`]) and rings drawn over
+//! the GL, the full name of the station under the pointer, the hint on
+//! how to move the view after a hover pause, and the paint callback that
+//! hands the frame to the [`Renderer`].
 //!
 //! Without a GL context (tests, benchmarks) the camera projects the
 //! stations and legs with egui shapes, so the view still shows something
