@@ -4,7 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::view3d::Camera;
+use super::camera::Camera;
+use super::scene::Scene;
 
 /// The persisted part of the live view.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -26,6 +27,20 @@ pub struct LiveState {
     /// The surveyor has moved the camera: the view no longer frames the
     /// trip by itself as it grows ("Fit trip" gives that back).
     pub framed: bool,
+    /// In portrait, the panel shown under the 3D view.
+    pub below: Below,
+}
+
+/// The panel under the 3D view in portrait (one tap swaps them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub enum Below {
+    /// The warnings of the field checks.
+    #[default]
+    Warnings,
+    /// The shot table.
+    Shots,
+    /// The device panel.
+    Device,
 }
 
 impl Default for LiveState {
@@ -38,6 +53,18 @@ impl Default for LiveState {
             drive_scan: false,
             drive_interval_s: 1.5,
             framed: false,
+            below: Below::Warnings,
         }
+    }
+}
+
+impl LiveState {
+    /// The station the panels are about: the selected one while it is in
+    /// the scene, else the trip's current station.
+    pub fn focus(&self, scene: &Scene) -> Option<String> {
+        self.selected
+            .clone()
+            .filter(|s| scene.station(s).is_some())
+            .or_else(|| scene.current_station.clone())
     }
 }
