@@ -145,16 +145,15 @@ fn start_with(
     let sim = std::thread::spawn(move || {
         runner.run(|_| false).unwrap();
     });
+    let mut all = vec!["--device", &path, "--db", db.to_str().unwrap(), "--trip", "wall"];
+    all.extend_from_slice(args);
+    (spawn_log(&all), stop, sim)
+}
+
+/// `hedgehog log ARGS…` as a child process, its output read as it comes.
+fn spawn_log(args: &[&str]) -> Daemon {
     let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args([
-            "log",
-            "--device",
-            &path,
-            "--db",
-            db.to_str().unwrap(),
-            "--trip",
-            "wall",
-        ])
+        .arg("log")
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -168,15 +167,11 @@ fn start_with(
             let _ = tx.send(l);
         }
     });
-    (
-        Daemon {
-            child,
-            lines,
-            seen: Vec::new(),
-        },
-        stop,
-        sim,
-    )
+    Daemon {
+        child,
+        lines,
+        seen: Vec::new(),
+    }
 }
 
 fn rows(db: &Path) -> Vec<hedgehog::store::ShotRow> {
@@ -661,26 +656,16 @@ fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
         None,
     );
     let path = runner.describe();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args(["log", "--device", &path, "--db", db.to_str().unwrap()])
-        .args(["--trip", "ferenc", "--splays-at", "to"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let out = child.stdout.take().unwrap();
-    let (tx, lines) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        use std::io::BufRead;
-        for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
-            let _ = tx.send(l);
-        }
-    });
-    let mut daemon = Daemon {
-        child,
-        lines,
-        seen: Vec::new(),
-    };
+    let mut daemon = spawn_log(&[
+        "--device",
+        &path,
+        "--db",
+        db.to_str().unwrap(),
+        "--trip",
+        "ferenc",
+        "--splays-at",
+        "to",
+    ]);
     // Waits for a line, after the `from`th, that ends with `text`.
     let wait_said = |daemon: &mut Daemon, from: usize, text: &str| {
         let end = Instant::now() + Duration::from_secs(30);

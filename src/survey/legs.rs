@@ -1498,105 +1498,53 @@ mod tests {
         assert_eq!(legs.len(), 2, "{legs:?}");
     }
 
-    #[test]
-    fn splays_pressed_at_the_pace_of_the_legs_are_no_sweep() {
-        // Two legs pressed 4 s apart, then hand splays 5 s apart that
-        // step around the passage 6° at a time (like a sweep by their
-        // directions), then a leg shot at the same pace, no pause, no
-        // jump into it: a leg, as in any survey shot by hand.
-        let mut d = LegDetector::new(LegRules::default(), "0", naming());
-        let mut legs = std::collections::BTreeMap::new();
-        let mut t = 0.0;
-        let mut id = 0;
-        let mut shoot = |d: &mut LegDetector, dist: f64, az: f64, inc: f64, gap: f64| {
-            t += gap;
-            id += 1;
-            d.push(Reading {
-                at_s: Some(t),
-                ..r(id, dist, az, inc)
-            })
-        };
-        for (az, walk) in [(0.0, 0.0), (120.0, 40.0)] {
-            for k in 0..3 {
-                let out = shoot(
-                    &mut d,
-                    5.0,
-                    az + 0.1 * k as f64,
-                    0.0,
-                    if k == 0 { walk } else { 4.0 },
-                );
-                apply(&out, &mut legs);
-            }
-            for k in 0..12 {
-                let out = shoot(
-                    &mut d,
-                    2.0 + 0.1 * k as f64,
-                    200.0 + 6.0 * k as f64,
-                    10.0,
-                    5.0,
-                );
-                apply(&out, &mut legs);
-            }
-        }
-        assert_eq!(legs.len(), 2);
-        for k in 0..3 {
-            apply(
-                &shoot(&mut d, 3.2, 272.0 + 0.1 * k as f64, 12.0, 4.5),
-                &mut legs,
-            );
-        }
-        for k in 0..8 {
-            let out = shoot(&mut d, 2.0, 280.0 + 6.0 * k as f64, 10.0, 5.0);
-            apply(&out, &mut legs);
-        }
-        assert_eq!(legs.len(), 3, "{legs:?}");
-        // The same directions at a scan's cadence (1.2 s, four times
-        // faster than the presses): the run is the sweep resting.
+    /// Two legs pressed 4 s apart, each followed by splays `splay_gap_s`
+    /// apart that step around the passage 6° at a time (like a sweep by
+    /// their directions), then a run `run_gap_s` apart with no pause and
+    /// no jump into it, and more splays: the legs made.
+    fn legs_after_stepping_splays(
+        splay_gap_s: f64,
+        run_gap_s: f64,
+    ) -> std::collections::BTreeMap<Vec<i64>, (String, String)> {
         let mut d = LegDetector::new(LegRules::default(), "0", naming());
         let mut legs = std::collections::BTreeMap::new();
         let (mut t, mut id) = (0.0, 0);
-        let mut shoot = |d: &mut LegDetector, dist: f64, az: f64, inc: f64, gap: f64| {
+        let mut shoot = |dist: f64, az: f64, inc: f64, gap: f64| {
             t += gap;
             id += 1;
-            d.push(Reading {
+            let out = d.push(Reading {
                 at_s: Some(t),
                 ..r(id, dist, az, inc)
-            })
+            });
+            apply(&out, &mut legs);
         };
         for (az, walk) in [(0.0, 0.0), (120.0, 40.0)] {
             for k in 0..3 {
-                let out = shoot(
-                    &mut d,
-                    5.0,
-                    az + 0.1 * k as f64,
-                    0.0,
-                    if k == 0 { walk } else { 4.0 },
-                );
-                apply(&out, &mut legs);
+                let gap = if k == 0 { walk } else { 4.0 };
+                shoot(5.0, az + 0.1 * k as f64, 0.0, gap);
             }
             for k in 0..12 {
-                let out = shoot(
-                    &mut d,
-                    2.0 + 0.1 * k as f64,
-                    200.0 + 6.0 * k as f64,
-                    10.0,
-                    1.2,
-                );
-                apply(&out, &mut legs);
+                shoot(2.0 + 0.1 * k as f64, 200.0 + 6.0 * k as f64, 10.0, splay_gap_s);
             }
         }
         for k in 0..3 {
-            apply(
-                &shoot(&mut d, 3.2, 272.0 + 0.1 * k as f64, 12.0, 1.2),
-                &mut legs,
-            );
+            shoot(3.2, 272.0 + 0.1 * k as f64, 12.0, run_gap_s);
         }
         for k in 0..8 {
-            apply(
-                &shoot(&mut d, 2.0, 280.0 + 6.0 * k as f64, 10.0, 1.2),
-                &mut legs,
-            );
+            shoot(2.0, 280.0 + 6.0 * k as f64, 10.0, splay_gap_s);
         }
+        legs
+    }
+
+    #[test]
+    fn splays_pressed_at_the_pace_of_the_legs_are_no_sweep() {
+        // Hand splays 5 s apart, the run 4.5 s apart: a leg, as in any
+        // survey shot by hand.
+        let legs = legs_after_stepping_splays(5.0, 4.5);
+        assert_eq!(legs.len(), 3, "{legs:?}");
+        // The same directions at a scan's cadence (1.2 s, four times
+        // faster than the presses): the run is the sweep resting.
+        let legs = legs_after_stepping_splays(1.2, 1.2);
         assert_eq!(legs.len(), 2, "{legs:?}");
     }
 
