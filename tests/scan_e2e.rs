@@ -145,7 +145,14 @@ fn start_with(
     let sim = std::thread::spawn(move || {
         runner.run(|_| false).unwrap();
     });
-    let mut all = vec!["--device", &path, "--db", db.to_str().unwrap(), "--trip", "wall"];
+    let mut all = vec![
+        "--device",
+        &path,
+        "--db",
+        db.to_str().unwrap(),
+        "--trip",
+        "wall",
+    ];
     all.extend_from_slice(args);
     (spawn_log(&all), stop, sim)
 }

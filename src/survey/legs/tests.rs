@@ -1,0 +1,468 @@
+//! Leg detection, shot by shot: legs, backsights, scans, revisions.
+
+use super::*;
+
+#[test]
+fn station_counter_at_u64_max_does_not_overflow() {
+    let mut n = Naming {
+        prefix: "A".into(),
+        next: u64::MAX,
+    };
+    assert_eq!(n.fresh(), format!("A{}", u64::MAX));
+    n.fresh();
+    assert_eq!(n.next, u64::MAX);
+}
+
+fn r(id: i64, d: f64, az: f64, inc: f64) -> Reading {
+    Reading {
+        id,
+        distance_m: d,
+        azimuth_deg: az,
+        inclination_deg: inc,
+        scan: false,
+        at_s: None,
+    }
+}
+
+fn legs(ds: &[Decision]) -> Vec<&Decision> {
+    ds.iter()
+        .filter(|d| matches!(d, Decision::Leg { .. }))
+        .collect()
+}
+
+fn naming() -> Naming {
+    Naming {
+        prefix: String::new(),
+        next: 1,
+    }
+}
+
+#[test]
+fn three_agreeing_shots_make_a_leg_across_the_north_wrap() {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    d.push(r(1, 4.00, 359.5, 1.0));
+    d.push(r(2, 4.02, 0.3, 1.2));
+    let out = d.push(r(3, 4.01, 0.1, 0.9));
+    let Decision::Leg {
+        shots,
+        from,
+        to,
+        reading,
+        ..
+    } = legs(&out)[0]
+    else {
+        panic!()
+    };
+    assert_eq!(shots, &vec![1, 2, 3]);
+    assert_eq!((from.as_str(), to.as_str()), ("0", "1"));
+    assert!(
+        azimuth_diff_deg(reading.azimuth_deg, 359.966) < 0.01,
+        "{}",
+        reading.azimuth_deg
+    );
+    assert!((reading.distance_m - 4.01).abs() < 1e-9);
+}
+
+#[test]
+fn disagreeing_shots_stay_splays() {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert!(legs(&d.push(r(1, 4.00, 10.0, 1.0))).is_empty());
+    assert!(legs(&d.push(r(2, 4.00, 12.0, 1.0))).is_empty());
+    assert!(legs(&d.push(r(3, 4.00, 10.5, 1.0))).is_empty(), "2° apart");
+    assert!(
+        legs(&d.push(r(4, 4.10, 10.5, 1.0))).is_empty(),
+        "0.1 m apart"
+    );
+}
+
+#[test]
+fn scan_shots_never_make_legs() {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    for i in 0..10 {
+        let mut s = r(i, 2.0, 45.0, 0.0);
+        s.scan = true;
+        assert!(legs(&d.push(s)).is_empty());
+    }
+}
+
+#[test]
+fn backsight_makes_no_new_station() {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    for i in 0..3 {
+        d.push(r(i, 5.0, 90.0, 10.0));
+    }
+    let mut out = Vec::new();
+    for i in 3..6 {
+        out = d.push(r(i, 5.01, 270.4, -10.2));
+    }
+    let Decision::Leg {
+        from,
+        to,
+        backsight,
+        ..
+    } = legs(&out)[0]
+    else {
+        panic!()
+    };
+    assert!(backsight);
+    assert_eq!((from.as_str(), to.as_str()), ("1", "0"));
+    // The next leg still starts at station 1.
+    let mut out = Vec::new();
+    for i in 6..9 {
+        out = d.push(r(i, 3.0, 0.0, 0.0));
+    }
+    let Decision::Leg { from, to, .. } = legs(&out)[0] else {
+        panic!()
+    };
+    assert_eq!((from.as_str(), to.as_str()), ("1", "2"));
+}
+
+#[test]
+fn splay_policy_decides_where_splays_go() {
+    for (policy, want) in [(SplayPolicy::AtFrom, "0"), (SplayPolicy::AtTo, "1")] {
+        let rules = LegRules {
+            splays: policy,
+            ..Default::default()
+        };
+        let mut d = LegDetector::new(rules, "0", naming());
+        for i in 0..3 {
+            d.push(r(i, 5.0, 90.0, 10.0));
+        }
+        let out = d.push(r(9, 1.0, 200.0, 30.0));
+        assert_eq!(
+            out[0],
+            Decision::Splay {
+                shot: 9,
+                station: want.into()
+            }
+        );
+    }
+}
+
+#[test]
+fn a_leg_begun_before_a_restart_is_still_found() {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    d.prime([r(1, 4.0, 10.0, 1.0), r(2, 4.0, 10.1, 1.0)]);
+    let out = d.push(r(3, 4.01, 10.0, 1.1));
+    let Decision::Leg { shots, .. } = legs(&out)[0] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(shots, &vec![1, 2, 3]);
+}
+
+#[test]
+fn two_and_four_shot_legs() {
+    for n in [2usize, 4] {
+        let rules = LegRules {
+            shots: n,
+            ..Default::default()
+        };
+        let mut d = LegDetector::new(rules, "0", naming());
+        let mut found = 0;
+        for i in 0..n as i64 {
+            found += legs(&d.push(r(i, 5.0, 90.0, 10.0))).len();
+        }
+        assert_eq!(found, 1, "{n}-shot legs");
+    }
+}
+
+fn timed(id: i64, d: f64, az: f64, inc: f64, at: f64) -> Reading {
+    Reading {
+        at_s: Some(at),
+        ..r(id, d, az, inc)
+    }
+}
+
+/// A sweep at 1.5 s a shot, 3° a step over a wall 2 to 3 m away, with a
+/// rest of three shots at shot 20 (20 to 22 agree); then (if `leg`) a leg shot with button presses and a walk.
+fn sweep_with_rest(leg: bool) -> Vec<Reading> {
+    let mut v = Vec::new();
+    let mut t = 0.0;
+    let mut az = 10.0;
+    for i in 0..40 {
+        t += 1.5;
+        if !(21..=22).contains(&i) {
+            az += 3.0;
+        }
+        v.push(timed(i, 2.0 + (i / 4) as f64 * 0.1, az, 5.0, t));
+    }
+    if leg {
+        t += 9.0;
+        for k in 0..3 {
+            t += if k == 0 { 0.0 } else { 4.0 };
+            v.push(timed(40 + k, 6.0, 250.0, -10.0, t));
+        }
+        t += 60.0;
+        for i in 43..60 {
+            t += 1.5;
+            v.push(timed(i, 3.0, 100.0 + i as f64 * 3.0, 20.0, t));
+        }
+    }
+    v
+}
+
+fn legs_after_all(d: &mut LegDetector, shots: Vec<Reading>) -> Vec<Vec<i64>> {
+    let mut made: Vec<Vec<i64>> = Vec::new();
+    for s in shots {
+        for dec in d.push(s) {
+            match dec {
+                Decision::Leg { shots, .. } => made.push(shots),
+                Decision::Unleg { shots, .. } => made.retain(|m| *m != shots),
+                Decision::Splay { .. } => {}
+            }
+        }
+    }
+    made
+}
+
+#[test]
+fn a_rest_in_a_sweep_makes_no_leg_and_a_leg_between_scans_does() {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert!(legs_after_all(&mut d, sweep_with_rest(false)).is_empty());
+    assert_eq!(d.recognised_scan(), Some(0), "the sweep is recognised");
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert_eq!(
+        legs_after_all(&mut d, sweep_with_rest(true)),
+        vec![vec![40, 41, 42]]
+    );
+    // Without the scan recognition (no sweep before it), the rest is
+    // a leg: the test above can fail.
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    let rest: Vec<Reading> = sweep_with_rest(false)[20..23]
+        .iter()
+        .map(|s| Reading { at_s: None, ..*s })
+        .collect();
+    assert_eq!(legs_after_all(&mut d, rest), vec![vec![20, 21, 22]]);
+}
+
+#[test]
+fn the_surveyor_says_the_last_rest_was_a_leg_after_all() {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert!(legs_after_all(&mut d, sweep_with_rest(false)).is_empty());
+    let out = d.not_a_scan();
+    let Decision::Leg {
+        shots, from, to, ..
+    } = &out[0]
+    else {
+        panic!("{out:?}")
+    };
+    assert_eq!(
+        (shots.clone(), from.as_str(), to.as_str()),
+        (vec![20, 21, 22], "0", "1")
+    );
+    // The 17 shots since are placed again, where the surveyor stands.
+    assert_eq!(out.len(), 1 + 17);
+    // Until the sweep ends, agreeing shots are legs again.
+    let mut more = Vec::new();
+    for i in 40..43 {
+        more.push(timed(i, 2.5, 130.0, 5.0, 61.5 + (i - 40) as f64 * 1.5));
+    }
+    assert_eq!(legs_after_all(&mut d, more), vec![vec![40, 41, 42]]);
+}
+
+#[test]
+fn a_leg_that_turns_out_to_start_a_sweep_is_undone() {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    let mut all = Vec::new();
+    for i in 0..8 {
+        let az = if i < 3 {
+            40.0 + i as f64 * 0.3
+        } else {
+            40.6 + (i - 2) as f64 * 4.0
+        };
+        all.extend(d.push(timed(i, 2.0, az, 0.0, i as f64 * 1.5)));
+    }
+    let made = all
+        .iter()
+        .filter(|d| matches!(d, Decision::Leg { .. }))
+        .count();
+    let unmade: Vec<&Decision> = all
+        .iter()
+        .filter(|d| matches!(d, Decision::Unleg { .. }))
+        .collect();
+    assert_eq!(made, 1, "decided a leg at its third shot");
+    assert_eq!(
+        unmade,
+        vec![&Decision::Unleg {
+            shots: vec![0, 1, 2],
+            station: "0".into(),
+            current: "0".into()
+        }],
+        "undone when a sweep carried on from it at the same pace"
+    );
+    assert_eq!(d.current_station(), "0");
+}
+
+/// Applies decisions to a map of where each shot is, and the legs.
+fn apply(ds: &[Decision], legs: &mut std::collections::BTreeMap<Vec<i64>, (String, String)>) {
+    for d in ds {
+        match d {
+            Decision::Leg {
+                shots, from, to, ..
+            } => {
+                legs.insert(shots.clone(), (from.clone(), to.clone()));
+            }
+            Decision::Unleg { shots, .. } => {
+                assert!(legs.remove(shots).is_some(), "undid {shots:?}, never a leg");
+            }
+            Decision::Splay { .. } => {}
+        }
+    }
+}
+
+#[test]
+fn the_next_station_named_by_the_caver_is_the_one_the_leg_reaches() {
+    let mut d = LegDetector::new(LegRules::default(), "1.8", naming());
+    d.set_next_station(Some("1.9"));
+    assert_eq!(d.next_station(), Some("1.9"));
+    let mut legs = std::collections::BTreeMap::new();
+    for (id, az) in [(1, 10.0), (2, 10.2), (3, 10.1)] {
+        apply(&d.push(r(id, 4.0, az, 1.0)), &mut legs);
+    }
+    assert_eq!(legs[&vec![1, 2, 3]], ("1.8".to_string(), "1.9".to_string()));
+    assert_eq!(d.next_station(), None, "used once");
+    // A backsight of it reaches no new station and leaves a new name
+    // waiting for the next leg.
+    d.set_next_station(Some("2.1"));
+    for (id, az) in [(4, 190.0), (5, 190.1), (6, 190.2)] {
+        apply(&d.push(r(id, 4.0, az, -1.0)), &mut legs);
+    }
+    assert_eq!(legs[&vec![4, 5, 6]], ("1.9".to_string(), "1.8".to_string()));
+    assert_eq!(d.next_station(), Some("2.1"));
+    for (id, az) in [(7, 90.0), (8, 90.2), (9, 90.1)] {
+        apply(&d.push(r(id, 6.0, az, 1.0)), &mut legs);
+    }
+    assert_eq!(legs[&vec![7, 8, 9]].1, "2.1");
+    // With no name given, the next is numbered.
+    for (id, az) in [(10, 45.0), (11, 45.2), (12, 45.1)] {
+        apply(&d.push(r(id, 2.0, az, 1.0)), &mut legs);
+    }
+    assert_eq!(legs[&vec![10, 11, 12]].1, "1");
+}
+
+#[test]
+fn a_leg_shot_again_at_once_is_one_leg() {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    let mut legs = std::collections::BTreeMap::new();
+    let shots = [
+        (1, 1.98, 282.6, -18.2),
+        (2, 1.94, 283.0, -18.1),
+        (3, 1.97, 283.0, -18.2),
+        (4, 2.00, 283.0, -17.5),
+        (5, 2.00, 283.1, -17.6),
+        (6, 2.00, 282.8, -17.8),
+    ];
+    for (id, dist, az, inc) in shots {
+        apply(&d.push(r(id, dist, az, inc)), &mut legs);
+    }
+    assert_eq!(legs.len(), 1, "{legs:?}");
+    assert_eq!(legs[&vec![4, 5, 6]], ("0".to_string(), "1".to_string()));
+    // The next leg goes on from its far end, numbered on.
+    for (id, az) in [(7, 10.0), (8, 10.1), (9, 10.2)] {
+        apply(&d.push(r(id, 5.0, az, 0.0)), &mut legs);
+    }
+    assert_eq!(legs[&vec![7, 8, 9]], ("1".to_string(), "2".to_string()));
+    // A shot between two agreeing runs makes them two legs.
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    let mut legs = std::collections::BTreeMap::new();
+    for (id, dist, az, inc) in shots[..3].iter().copied() {
+        apply(&d.push(r(id, dist, az, inc)), &mut legs);
+    }
+    apply(&d.push(r(10, 7.0, 100.0, 30.0)), &mut legs);
+    for (id, dist, az, inc) in shots[3..].iter().copied() {
+        apply(&d.push(r(id, dist, az, inc)), &mut legs);
+    }
+    assert_eq!(legs.len(), 2, "{legs:?}");
+}
+
+/// Two legs pressed 4 s apart, each followed by splays `splay_gap_s`
+/// apart that step around the passage 6° at a time (like a sweep by
+/// their directions), then a run `run_gap_s` apart with no pause and
+/// no jump into it, and more splays: the legs made.
+fn legs_after_stepping_splays(
+    splay_gap_s: f64,
+    run_gap_s: f64,
+) -> std::collections::BTreeMap<Vec<i64>, (String, String)> {
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    let mut legs = std::collections::BTreeMap::new();
+    let (mut t, mut id) = (0.0, 0);
+    let mut shoot = |dist: f64, az: f64, inc: f64, gap: f64| {
+        t += gap;
+        id += 1;
+        let out = d.push(Reading {
+            at_s: Some(t),
+            ..r(id, dist, az, inc)
+        });
+        apply(&out, &mut legs);
+    };
+    for (az, walk) in [(0.0, 0.0), (120.0, 40.0)] {
+        for k in 0..3 {
+            let gap = if k == 0 { walk } else { 4.0 };
+            shoot(5.0, az + 0.1 * k as f64, 0.0, gap);
+        }
+        for k in 0..12 {
+            shoot(
+                2.0 + 0.1 * k as f64,
+                200.0 + 6.0 * k as f64,
+                10.0,
+                splay_gap_s,
+            );
+        }
+    }
+    for k in 0..3 {
+        shoot(3.2, 272.0 + 0.1 * k as f64, 12.0, run_gap_s);
+    }
+    for k in 0..8 {
+        shoot(2.0, 280.0 + 6.0 * k as f64, 10.0, splay_gap_s);
+    }
+    legs
+}
+
+#[test]
+fn splays_pressed_at_the_pace_of_the_legs_are_no_sweep() {
+    // Hand splays 5 s apart, the run 4.5 s apart: a leg, as in any
+    // survey shot by hand.
+    let legs = legs_after_stepping_splays(5.0, 4.5);
+    assert_eq!(legs.len(), 3, "{legs:?}");
+    // The same directions at a scan's cadence (1.2 s, four times
+    // faster than the presses): the run is the sweep resting.
+    let legs = legs_after_stepping_splays(1.2, 1.2);
+    assert_eq!(legs.len(), 2, "{legs:?}");
+}
+
+#[test]
+fn a_run_after_the_caver_named_the_next_station_is_the_leg_even_in_a_sweep() {
+    // A sweep at scan cadence that rests on one spot: no leg. The
+    // caver names the next station; the next rest is the leg to it.
+    let mut d = LegDetector::new(LegRules::default(), "A", naming());
+    let mut legs = std::collections::BTreeMap::new();
+    let mut id = 0;
+    let mut sweep = |d: &mut LegDetector, legs: &mut _, from_az: f64| {
+        for k in 0..12 {
+            id += 1;
+            let out = d.push(Reading {
+                at_s: Some(id as f64 * 1.3),
+                ..r(id, 3.0 + 0.05 * k as f64, from_az + 5.0 * k as f64, 10.0)
+            });
+            apply(&out, legs);
+        }
+        for _ in 0..3 {
+            id += 1;
+            let out = d.push(Reading {
+                at_s: Some(id as f64 * 1.3),
+                ..r(id, 3.6, from_az + 60.0, 10.0)
+            });
+            apply(&out, legs);
+        }
+    };
+    sweep(&mut d, &mut legs, 0.0);
+    sweep(&mut d, &mut legs, 70.0);
+    assert!(legs.is_empty(), "rests of a sweep: {legs:?}");
+    d.set_next_station(Some("B"));
+    sweep(&mut d, &mut legs, 140.0);
+    assert_eq!(legs.len(), 1, "{legs:?}");
+    assert_eq!(
+        legs.values().next().unwrap(),
+        &("A".to_string(), "B".to_string())
+    );
+}
