@@ -87,8 +87,10 @@ pub struct LogArgs {
     pub speed: f64,
     /// For a --sim survey or synthetic cave: table (its rows as they are), walk (as a team
     /// walks it: each leg as three presses, then the scan of the station it reaches, at
-    /// scan cadence), or splays (its splays alone, as one scan station). Default: walk
-    /// for a synthetic cave, table for anything else.
+    /// scan cadence), splays (its splays alone, as one scan station), or surveyed (the
+    /// table's order with each leg row as three presses and the surveyor's timing: a
+    /// TopoDroid or PocketTopo export as it was shot). Default: walk for a synthetic cave,
+    /// table for anything else.
     #[arg(long)]
     pub order: Option<distox_sim::setup::Order>,
     /// Shots that make a leg (2 to 4).
@@ -154,8 +156,10 @@ pub struct SimArgs {
     pub survey: Option<std::path::PathBuf>,
     /// With --survey or --synthetic: table (its rows as they are, one every --interval),
     /// walk (as a team walks it: each leg as three presses, then the scan of the station it
-    /// reaches, at scan cadence), or splays (its splays alone, as one scan station).
-    /// Default: walk for a synthetic cave, table for a survey.
+    /// reaches, at scan cadence), splays (its splays alone, as one scan station), or
+    /// surveyed (the table's order with each leg row as three presses and the surveyor's
+    /// timing: a TopoDroid or PocketTopo export as it was shot). Default: walk for a
+    /// synthetic cave, table for a survey.
     #[arg(long)]
     pub order: Option<distox_sim::setup::Order>,
     /// Play a .dxlog recording.

@@ -345,3 +345,66 @@ fn hedgehog_sim_plays_a_synthetic_cave_as_scan_sessions_and_its_legs_are_found()
         assert!((row.distance_m - shot.distance_m).abs() < 0.002);
     }
 }
+
+/// A survey shot by hand, exported by PocketTopo (each leg one averaged
+/// row, the shots in the order taken), replayed as it was shot
+/// (`--order surveyed`: each leg row three presses, the surveyor's timing)
+/// and logged by `hedgehog log --sim`: its legs exactly, and no other.
+#[test]
+fn a_hand_survey_replayed_as_surveyed_gives_its_legs_exactly() {
+    let p =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pockettopo/Demo.txt");
+    if !p.exists() {
+        assert!(std::env::var_os("CI").is_none(), "CI has {}", p.display());
+        return;
+    }
+    let table = distox_sim::survey::read_survey(&p).unwrap().scenario();
+    let played = distox_sim::surveyor::legs_as_presses(&table, distox_sim::surveyor::Presses(3), 1);
+    let legs_want = played.iter().filter(|s| s.is_leg()).count();
+    assert_eq!(legs_want, 3 * table.iter().filter(|s| s.is_leg()).count());
+    let db = temp_db("demo-surveyed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args([
+            "log",
+            "--quiet",
+            "--sim",
+            p.to_str().unwrap(),
+            "--order",
+            "surveyed",
+        ])
+        .args([
+            "--speed",
+            "40",
+            "--db",
+            db.to_str().unwrap(),
+            "--trip",
+            "demo",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let rows = || {
+        Store::open_read_only(&db)
+            .and_then(|s| s.all_shots())
+            .unwrap_or_default()
+    };
+    let end = Instant::now() + Duration::from_secs(120);
+    while Instant::now() < end {
+        let r = rows();
+        if r.len() >= played.len()
+            && r.iter().filter(|s| s.to_station.is_some()).count() >= legs_want
+        {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let _ = child.kill();
+    let _ = child.wait();
+    let r = rows();
+    assert_eq!(r.len(), played.len(), "every shot stored once");
+    let got: Vec<bool> = r.iter().map(|s| s.to_station.is_some()).collect();
+    let want: Vec<bool> = played.iter().map(|s| s.is_leg()).collect();
+    assert_eq!(got, want, "legs where the surveyor shot them, no other");
+}

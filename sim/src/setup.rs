@@ -73,6 +73,11 @@ pub enum Order {
     /// Its splays alone, as one scan station `0`
     /// ([`crate::surveyor::splays_alone`]).
     Splays,
+    /// The table's order, as it was surveyed: for an export that averages
+    /// each leg into one row and keeps the shots in the order taken
+    /// (TopoDroid, PocketTopo), each leg row as three presses
+    /// ([`crate::surveyor::legs_as_presses`]), with the surveyor's timing.
+    Surveyed,
 }
 
 impl std::str::FromStr for Order {
@@ -82,7 +87,10 @@ impl std::str::FromStr for Order {
             "table" => Ok(Order::Table),
             "walk" => Ok(Order::Walk),
             "splays" => Ok(Order::Splays),
-            other => Err(format!("order {other:?}: choose table, walk or splays")),
+            "surveyed" => Ok(Order::Surveyed),
+            other => Err(format!(
+                "order {other:?}: choose table, walk, splays or surveyed"
+            )),
         }
     }
 }
@@ -92,10 +100,10 @@ impl Scenario {
     /// caves have one; a synthetic cave's splays alone are its walk).
     pub fn in_order(self, order: Order) -> Scenario {
         match (self, order) {
-            (Scenario::Survey(path), Order::Walk | Order::Splays) => {
+            (Scenario::Survey(path), Order::Walk | Order::Splays | Order::Surveyed) => {
                 Scenario::Played { path, order }
             }
-            (Scenario::Synthetic(spec), Order::Walk | Order::Splays) => {
+            (Scenario::Synthetic(spec), Order::Walk | Order::Splays | Order::Surveyed) => {
                 Scenario::SyntheticScanned(spec)
             }
             (Scenario::SyntheticScanned(spec), Order::Table) => Scenario::Synthetic(spec),
@@ -123,6 +131,9 @@ pub fn played_survey(
     let shots = match order {
         Order::Table => table,
         Order::Splays => crate::surveyor::splays_alone(&table, "0"),
+        Order::Surveyed => {
+            crate::surveyor::legs_as_presses(&table, crate::surveyor::Presses(3), 1)
+        }
         Order::Walk => {
             let start = survey
                 .trips
