@@ -340,7 +340,7 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
             "--sim",
             "synthetic-bad",
             "--speed",
-            "300",
+            "40",
             "--trip",
             "bad",
             "--db",
@@ -381,12 +381,14 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
         let mut app = Kill(app);
         // The session's script: wait for the window, and for the log to
         // stop growing (the simulator has played the whole survey).
-        let end = Instant::now() + Duration::from_secs(120);
+        // (At 40 times a surveyor's pace leg detection still finds the
+        // legs of the bad survey.)
+        let end = Instant::now() + Duration::from_secs(180);
         let mut last = (-1, Instant::now());
         let window = loop {
             assert!(
                 Instant::now() < end,
-                "{name}: no settled window within 120 s"
+                "{name}: no settled window within 180 s"
             );
             if let Ok(Some(status)) = app.0.try_wait() {
                 let mut err = String::new();
