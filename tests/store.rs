@@ -509,6 +509,16 @@ fn edit_records_keep_the_format_older_logs_hold() {
     assert_eq!(
         row(
             &mut s,
+            &Edit::SetNextStation {
+                trip,
+                name: Some("1.9".into())
+            }
+        ),
+        text("next_station", "null".into(), "\"1.9\"".into())
+    );
+    assert_eq!(
+        row(
+            &mut s,
             &Edit::UnmakeLeg {
                 trip,
                 shots: vec![id],

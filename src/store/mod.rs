@@ -10,9 +10,9 @@
 //! [`Store::data_version`] and row ids, without scanning.
 //!
 //! Its parts: `open` (create, check, migrate), `trips`, `devices` (and
-//! sessions), `packets` (the daemon's durable writes), `scans`, `imports`,
-//! `reads`, and [`edit`] (the reversible edits), on [`schema`]; [`writer`]
-//! is the one write thread.
+//! sessions), `packets` (the daemon's durable writes), `scans`,
+//! `stations`, `imports`, `reads`, and [`edit`] (the reversible edits), on
+//! [`schema`]; [`writer`] is the one write thread.
 //!
 //! It does not decide what is a leg or where stations are (see
 //! `crate::survey`), and it does no I/O besides its file.
@@ -26,6 +26,7 @@ mod packets;
 mod reads;
 mod scans;
 pub mod schema;
+mod stations;
 mod trips;
 pub mod writer;
 
