@@ -10,6 +10,7 @@
 use rusqlite::{OptionalExtension, TransactionBehavior, params};
 use serde::{Deserialize, Serialize};
 
+use super::stations::name_of;
 use super::{Corruption, ShotRowId, StationId, Store, StoreError, TripId, now_utc};
 
 /// An edit's row id.
@@ -410,17 +411,7 @@ impl Store {
                 record(&tx, &at, 0, &Before::FromStation(before), &after)?
             }
             Edit::RenameStation { station, name } => {
-                let was: String = tx
-                    .query_row(
-                        "SELECT name FROM stations WHERE id = ?1",
-                        [station.0],
-                        |r| r.get(0),
-                    )
-                    .optional()?
-                    .ok_or(StoreError::NotFound {
-                        what: "station",
-                        id: station.0,
-                    })?;
+                let was = name_of(&tx, *station)?;
                 if name.trim().is_empty() {
                     return Err(StoreError::Invalid("a station needs a name".into()));
                 }

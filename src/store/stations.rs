@@ -7,7 +7,7 @@
 //! station) are reversible edits (`edit`); only the placement of a new
 //! shot and leg detection's use of a next-station name are not.
 
-use rusqlite::{OptionalExtension, params};
+use rusqlite::{Connection, OptionalExtension, params};
 
 use super::{ShotRowId, StationId, Store, StoreError, TripId};
 
@@ -124,17 +124,7 @@ impl Store {
 
     /// A station's name.
     pub fn station_name(&mut self, station: StationId) -> Result<String, StoreError> {
-        self.conn()
-            .query_row(
-                "SELECT name FROM stations WHERE id = ?1",
-                [station.0],
-                |r| r.get(0),
-            )
-            .optional()?
-            .ok_or(StoreError::NotFound {
-                what: "station",
-                id: station.0,
-            })
+        name_of(self.conn(), station)
     }
 
     /// The name the caver gave the station the trip's next leg reaches,
@@ -181,4 +171,19 @@ impl Store {
             .flatten()
             .map(StationId))
     }
+}
+
+/// A station's name, on the store's connection or in a transaction; a
+/// station that is not there is [`StoreError::NotFound`].
+pub(super) fn name_of(conn: &Connection, station: StationId) -> Result<String, StoreError> {
+    conn.query_row(
+        "SELECT name FROM stations WHERE id = ?1",
+        [station.0],
+        |r| r.get(0),
+    )
+    .optional()?
+    .ok_or(StoreError::NotFound {
+        what: "station",
+        id: station.0,
+    })
 }
