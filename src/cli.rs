@@ -85,11 +85,12 @@ pub struct LogArgs {
     /// Speed-up factor for --sim.
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
-    /// For a --sim survey: table (its rows as they are), walk (as a team walks it: each
-    /// leg as three presses, then the scan of the station it reaches, at scan cadence),
-    /// or splays (its splays alone, as one scan station).
-    #[arg(long, default_value = "table")]
-    pub order: distox_sim::setup::Order,
+    /// For a --sim survey or synthetic cave: table (its rows as they are), walk (as a team
+    /// walks it: each leg as three presses, then the scan of the station it reaches, at
+    /// scan cadence), or splays (its splays alone, as one scan station). Default: walk
+    /// for a synthetic cave, table for anything else.
+    #[arg(long)]
+    pub order: Option<distox_sim::setup::Order>,
     /// Shots that make a leg (2 to 4).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(2..=4))]
     pub leg_shots: u8,
@@ -151,11 +152,12 @@ pub struct SimArgs {
     /// Play a survey: a PMLS main.csv (7-field or TopoDroid shots layout), a TopoDroid CSV or PocketTopo text export, or a Polygon .cave.
     #[arg(long, value_name = "FILE")]
     pub survey: Option<std::path::PathBuf>,
-    /// With --survey: table (its rows as they are, one every --interval), walk (as a team
-    /// walks it: each leg as three presses, then the scan of the station it reaches, at
-    /// scan cadence), or splays (its splays alone, as one scan station).
-    #[arg(long, default_value = "table")]
-    pub order: distox_sim::setup::Order,
+    /// With --survey or --synthetic: table (its rows as they are, one every --interval),
+    /// walk (as a team walks it: each leg as three presses, then the scan of the station it
+    /// reaches, at scan cadence), or splays (its splays alone, as one scan station).
+    /// Default: walk for a synthetic cave, table for a survey.
+    #[arg(long)]
+    pub order: Option<distox_sim::setup::Order>,
     /// Play a .dxlog recording.
     #[arg(long, value_name = "FILE")]
     pub recording: Option<std::path::PathBuf>,

@@ -183,6 +183,15 @@ fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_
     h.step();
     h.get_by_label("No alarms");
     assert!(h.query_by_label_contains("ALARM").is_none());
+    // The big status line of a station in the middle: its overlaps, OK.
+    h.state_mut().state.selected = Some("A2".into());
+    h.step();
+    h.step();
+    let status = text_of(&h.get_by_label_contains("station A2 · "));
+    assert!(
+        status.contains(" splays · overlaps A1") && status.ends_with(" · OK"),
+        "{status}"
+    );
 }
 
 /// Four stations 4 m apart eastward, each with a 3 m hedgehog but `B`,
@@ -244,6 +253,8 @@ fn isolated_turtle_is_an_alarm_at_its_station() {
             .starts_with("ALARM · isolated")
     );
     assert!(h.query_by_label("No alarms").is_none());
+    let status = text_of(&h.get_by_label_contains("station B · "));
+    assert!(status.contains(" splays · ALARM isolated"), "{status}");
     // D is far from B: none of B's alarms are shown there (A and C are
     // B's neighbours, D is not).
     h.state_mut().state.selected = Some("D".into());
@@ -254,6 +265,9 @@ fn isolated_turtle_is_an_alarm_at_its_station() {
     h.state_mut().state.selected = Some("C".into());
     h.step();
     h.step();
+    // The big status line over the view: C is in a cave split in two.
+    let status = text_of(&h.get_by_label_contains("station C · "));
+    assert!(status.ends_with(" splays · ALARM split"), "{status}");
     let before = h.state().state.camera;
     h.get_by_label_contains(&alarm.message).click_accesskit();
     h.step();
@@ -282,7 +296,7 @@ fn deleting_a_shot_marks_it_and_rebuilds_the_turtle() {
         // The longest splay is a vertex of the turtle: deleting it changes it.
         let shot = app.scene.shots["A1"]
             .iter()
-            .filter(|s| matches!(s.kind, hedgehog::live::model::ShotKind::Splay))
+            .filter(|s| matches!(s.kind, hedgehog::live::scene::ShotKind::Splay))
             .max_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
             .unwrap()
             .id;
@@ -376,7 +390,7 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
     let db = temp_db("scan");
     let mut h = harness(logging_app(&db, "scan trip"));
     step_until(&mut h, "a connected device with shots", |a| {
-        a.devices.iter().any(|(d, _)| d.connected) && a.scene.shot_count > 5
+        a.devices.iter().any(|d| d.connected) && a.scene.shot_count > 5
     });
     h.get_by_label_contains(": connected");
     // The device says who it is: firmware and serial number (the
@@ -384,7 +398,7 @@ fn scan_started_and_stopped_in_the_device_panel_flags_the_shots_between() {
     step_until(&mut h, "the serial number", |a| {
         a.devices
             .iter()
-            .any(|(d, _)| d.serial.is_some() && d.firmware.is_some())
+            .any(|d| d.serial.is_some() && d.firmware.is_some())
     });
     h.get_by_label_contains("serial 2017");
     h.get_by_label("Start scan").click_accesskit();
@@ -598,7 +612,7 @@ fn clicks_land_on_their_button_while_device_lines_come_and_go() {
         ))
         .unwrap();
     step_until(&mut h, "the open scan run", |a| {
-        a.scene.scan.is_some() && a.devices[0].0.connected
+        a.scene.scan.is_some() && a.devices[0].connected
     });
     // More lines for the device panel, all landing in the click's frame.
     let more_lines = |first_shot: i64| {
@@ -626,7 +640,7 @@ fn clicks_land_on_their_button_while_device_lines_come_and_go() {
     more_lines(1);
     h.step();
     assert!(
-        h.state().devices[0].0.messages.len() >= 2,
+        h.state().devices[0].messages.len() >= 2,
         "the lines arrived in the click's frame"
     );
     step_until(&mut h, "the scan to close", |a| a.scene.scan.is_none());
@@ -778,7 +792,7 @@ fn a_station_log_that_fails_for_good_shows_the_not_logging_banner() {
         )
         .unwrap();
     step_until(&mut h, "the device to stop", |a| {
-        a.devices.iter().any(|(d, _)| d.stopped.is_some())
+        a.devices.iter().any(|d| d.stopped.is_some())
     });
     let banner = text_of(&h.get_by_label_contains("not logging:"));
     assert!(banner.contains("refused by another program"), "{banner}");
@@ -787,7 +801,7 @@ fn a_station_log_that_fails_for_good_shows_the_not_logging_banner() {
         "{banner}"
     );
     assert!(
-        !h.state().devices.iter().any(|(d, _)| d.connected),
+        !h.state().devices.iter().any(|d| d.connected),
         "not shown as connected"
     );
     let kept = other
@@ -801,7 +815,7 @@ fn a_station_log_that_fails_for_good_shows_the_not_logging_banner() {
 /// catches up with everything once the window takes it.
 #[test]
 fn a_window_that_does_not_draw_gets_the_newest_scene_not_a_queue_of_them() {
-    use hedgehog::live::model::{ModelOptions, Update, spawn};
+    use hedgehog::live::worker::{ModelOptions, Update, spawn};
     let db = temp_db("coalesce");
     let shots = imported(&cave(Quality::Good));
     let mut store = Store::open(&db).unwrap();
@@ -813,7 +827,7 @@ fn a_window_that_does_not_draw_gets_the_newest_scene_not_a_queue_of_them() {
         .unwrap();
     store.import_shots(trip, "x310", &shots[..10]).unwrap();
     let model = spawn(ModelOptions::new(db.clone()), std::sync::Arc::new(|| {}));
-    let scenes = |updates: Vec<Update>| -> Vec<std::sync::Arc<hedgehog::live::model::Scene>> {
+    let scenes = |updates: Vec<Update>| -> Vec<std::sync::Arc<hedgehog::live::scene::Scene>> {
         updates
             .into_iter()
             .filter_map(|u| match u {
@@ -894,7 +908,7 @@ fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
     config.session = Some(session);
     let mut h = harness(LiveApp::new(config));
     step_until(&mut h, "the scan recognised", |a| {
-        a.devices.iter().any(|(d, _)| d.recognised_scan.is_some())
+        a.devices.iter().any(|d| d.recognised_scan.is_some())
     });
     h.get_by_label_contains("Scan recognised since shot");
     // Past the first resting spot (splays 1906 to 1908 agree like a
@@ -902,7 +916,7 @@ fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
     step_until(
         &mut h,
         "shots past the first rest, in a recognised scan",
-        |a| a.scene.shot_count > 1960 && a.devices.iter().any(|(d, _)| d.recognised_scan.is_some()),
+        |a| a.scene.shot_count > 1960 && a.devices.iter().any(|d| d.recognised_scan.is_some()),
     );
     let legs = |db: &std::path::Path| {
         Store::open_read_only(db)
@@ -926,4 +940,311 @@ fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
         "three consecutive agreeing shots: {made:?}"
     );
     h.state_mut().shutdown();
+}
+
+/// The window sizes the live view is laid out for: a 10" tablet in
+/// landscape and in portrait, and a laptop.
+const SIZES: [(f32, f32); 3] = [(1280.0, 800.0), (800.0, 1280.0), (1920.0, 1080.0)];
+
+/// At most this many pairs of station labels may overlap one another (the
+/// ones always drawn, crowded together, may touch).
+const LABEL_OVERLAPS: usize = 2;
+
+/// A harness the size of a screen of `w` × `h` pixels, in the points the
+/// window has there at its UI scale (the window's default, 1.25, unless
+/// the app was given another).
+fn sized(app: LiveApp, (w, h): (f32, f32)) -> Harness<'static, LiveApp> {
+    let zoom = app.state.zoom;
+    Harness::builder()
+        .with_size(egui::vec2(w / zoom, h / zoom))
+        .build_ui_state(|ui, app: &mut LiveApp| app.ui(ui), app)
+}
+
+/// Where each widget labelled `label` is (egui points), one rect per
+/// widget.
+fn rects_of(h: &Harness<'_, LiveApp>, label: &str) -> Vec<egui::Rect> {
+    let mut out: Vec<egui::Rect> = Vec::new();
+    for n in h.query_all_by_label(label) {
+        let r = n.rect();
+        if !out.contains(&r) {
+            out.push(r);
+        }
+    }
+    assert!(!out.is_empty(), "no widget labelled {label:?}");
+    out
+}
+
+/// Every rect inside the window, and no two of them overlapping.
+fn assert_clear(what: &str, window: egui::Rect, controls: &[(String, egui::Rect)]) {
+    for (label, r) in controls {
+        assert!(
+            window.expand(0.5).contains_rect(*r),
+            "{what}: {label:?} at {r:?} is not inside the window {window:?}"
+        );
+    }
+    for (k, (a, ra)) in controls.iter().enumerate() {
+        for (b, rb) in &controls[k + 1..] {
+            assert!(
+                !ra.shrink(0.5).intersects(rb.shrink(0.5)),
+                "{what}: {a:?} at {ra:?} overlaps {b:?} at {rb:?}"
+            );
+        }
+    }
+}
+
+/// At each size, on the bad survey with its isolated station in view:
+/// every control of the station bar, the view's buttons, the big status
+/// line and the first alarm are inside the window and clear of each other;
+/// in portrait the panels are under the view and one tap swaps the
+/// warnings and the shot table; the shot table shows a whole reading in
+/// the visible width.
+#[test]
+fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() {
+    let bad = cave(Quality::Bad);
+    let short = bad.short_station.clone().unwrap();
+    let db = temp_db("layout");
+    let expected = log_of(&db, &imported(&bad));
+    let alarm = expected
+        .iter()
+        .find(|f| f.kind == FindingKind::Isolated && f.stations[0] == short)
+        .expect("the crawl station is isolated")
+        .clone();
+    // The surveyor stands at the first station and looks at the crawl.
+    {
+        let mut store = Store::open(&db).unwrap();
+        let trip = store.trip_by_name("syn").unwrap().unwrap().id;
+        let first = bad.shots[0].from.clone();
+        assert_ne!(first, short);
+        let at = store.station(trip, &first).unwrap();
+        store
+            .edit(&hedgehog::store::edit::Edit::SetCurrentStation {
+                trip,
+                station: Some(at),
+            })
+            .unwrap();
+    }
+    // The three sizes at the window's own scale, and the laptop with
+    // View → Larger text twice (everything scaled, not only the text).
+    let cases = SIZES
+        .map(|s| (s, None))
+        .into_iter()
+        .chain([((1920.0, 1080.0), Some(1.75))]);
+    for (size, zoom) in cases {
+        let what = format!("{}×{} at scale {zoom:?}", size.0, size.1);
+        let mut app = LiveApp::new(LiveConfig::new(db.clone()));
+        if let Some(z) = zoom {
+            app.state.zoom = z;
+        }
+        let mut h = sized(app, size);
+        step_until(&mut h, "the check", checked);
+        assert!((h.ctx.pixels_per_point() - h.state().state.zoom).abs() < 1e-3);
+        h.state_mut().state.selected = Some(short.clone());
+        for _ in 0..4 {
+            h.step();
+        }
+        let window = h.ctx.content_rect();
+        let portrait = size.1 > size.0;
+        let current = h
+            .state()
+            .scene
+            .current_station
+            .clone()
+            .expect("a current station");
+        assert_ne!(current, short, "the station in view is not the current one");
+        let mut labels: Vec<String> = [
+            "Trip details…",
+            "Trip",
+            "Next station",
+            "New station",
+            "Name next leg",
+            "Stand at…",
+            "Rename",
+            "Fit trip",
+            "Plan",
+            "Profile",
+            "Look from the station",
+        ]
+        .map(String::from)
+        .to_vec();
+        labels.push(format!("At station {current}"));
+        labels.push(format!("Stand at {short}"));
+        labels.push(format!("Rename {short} to"));
+        let mut controls: Vec<(String, egui::Rect)> = labels
+            .iter()
+            .flat_map(|l| rects_of(&h, l).into_iter().map(move |r| (l.clone(), r)))
+            .collect();
+        // The big status line over the view says the alarm.
+        let status_text = format!("station {short} · ");
+        let status = h.get_by_label_contains(&status_text);
+        assert!(
+            text_of(&status).contains("ALARM isolated"),
+            "{what}: {}",
+            text_of(&status)
+        );
+        controls.push(("status line".into(), status.rect()));
+        // The first finding listed is the alarm, fully in the window above
+        // the bottom line.
+        let first = h.get_by_label_contains(&alarm.message);
+        assert!(text_of(&first).starts_with("ALARM · isolated"), "{what}");
+        let first_rect = first.rect();
+        let bottom = h.get_by_label_contains("stations (").rect();
+        assert!(
+            first_rect.max.y <= bottom.min.y + 0.5,
+            "{what}: the first alarm {first_rect:?} is under the bottom line {bottom:?}"
+        );
+        controls.push(("first alarm".into(), first_rect));
+        assert_clear(&what, window, &controls);
+        let fit = rects_of(&h, "Fit trip")[0];
+        if portrait {
+            assert!(
+                fit.max.y < first_rect.min.y,
+                "{what}: the panels are under the view"
+            );
+        } else {
+            assert!(
+                fit.max.x < first_rect.min.x,
+                "{what}: the panels are beside the view"
+            );
+        }
+        // The shot table: one tap away in portrait, under the warnings in
+        // landscape.
+        if portrait {
+            h.get_by_label("Shots").click();
+            h.step();
+            h.step();
+            assert!(
+                h.query_by_label_contains(&alarm.message).is_none(),
+                "{what}: the shots took the warnings' place"
+            );
+        }
+        let shot = h.state().scene.shots[&short][0].clone();
+        let line = hedgehog::live::panels::shot_line(&shot);
+        let row = h.get_by_label(&line).rect();
+        let font = hedgehog::live::panels::shot_font(&h.ctx.global_style());
+        let needed = h
+            .ctx
+            .fonts_mut(|f| f.layout_no_wrap(line.clone(), font, egui::Color32::WHITE))
+            .size()
+            .x;
+        assert!(
+            row.width() + 1.0 >= needed,
+            "{what}: the reading {line:?} is cut ({} of {needed} points shown)",
+            row.width()
+        );
+        let delete = h.get_by_label(&format!("Delete shot {}", shot.id.0)).rect();
+        // Across: in landscape the table is under the warnings, scrolled to.
+        let across = egui::Rect::from_x_y_ranges(window.x_range(), -1e6..=1e6);
+        assert_clear(
+            &format!("{what}, shot row"),
+            across,
+            &[("reading".into(), row), ("delete".into(), delete)],
+        );
+        if portrait {
+            h.get_by_label("Warnings").click();
+            h.step();
+            h.step();
+            h.get_by_label_contains(&alarm.message);
+        }
+    }
+}
+
+/// Ferenc's 53 stations at each size: the current station and its
+/// neighbours labelled, and at most a few labels overlapping one another.
+#[test]
+fn ferencs_station_labels_declutter_at_every_size() {
+    let main = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/pmls-ferenc/main.csv");
+    if !main.exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI has ../shared/data/pmls-ferenc"
+        );
+        return;
+    }
+    let db = temp_db("ferenc-labels");
+    {
+        let mut store = Store::open(&db).unwrap();
+        hedgehog::import::import(&mut store, hedgehog::import::Format::Pmls, &main, None).unwrap();
+    }
+    for size in SIZES {
+        let what = format!("{}×{}", size.0, size.1);
+        let mut h = sized(LiveApp::new(LiveConfig::new(db.clone())), size);
+        step_until(&mut h, "the check", checked);
+        // A station mid-cave in view, where the labels crowd.
+        h.state_mut().state.selected = Some("1.9".into());
+        for _ in 0..4 {
+            h.step();
+        }
+        let app = h.state();
+        let rects: Vec<egui::Rect> = app.labels.iter().map(|(_, r)| *r).collect();
+        let overlaps = hedgehog::live::labels::overlapping_pairs(&rects);
+        assert!(
+            overlaps <= LABEL_OVERLAPS,
+            "{what}: {overlaps} pairs of labels overlap: {:?}",
+            app.labels
+        );
+        let named: Vec<&str> = app.labels.iter().map(|(n, _)| n.as_str()).collect();
+        assert!(named.len() >= 10, "{what}: only {named:?} labelled");
+        for must in
+            std::iter::once("1.9").chain(app.scene.neighbours["1.9"].iter().map(String::as_str))
+        {
+            assert!(
+                named.contains(&must),
+                "{what}: {must} is not labelled: {named:?}"
+            );
+        }
+        if let Some(c) = &app.scene.current_station {
+            assert!(
+                named.contains(&c.as_str()),
+                "{what}: the current station {c}"
+            );
+        }
+    }
+}
+
+/// The station bar names the station the next leg reaches (the store's
+/// reversible edit the logging daemon reads), numbers it again, and *Undo*
+/// takes a naming back.
+#[test]
+fn the_next_legs_station_is_named_from_the_station_bar() {
+    let good = cave(Quality::Good);
+    let db = temp_db("name-next");
+    log_of(&db, &imported(&good));
+    let trip = Store::open_read_only(&db)
+        .unwrap()
+        .trip_by_name("syn")
+        .unwrap()
+        .unwrap()
+        .id;
+    let stored = |db: &std::path::Path| Store::open(db).unwrap().next_station(trip).unwrap();
+    let mut h = harness(LiveApp::new(LiveConfig::new(db.clone())));
+    step_until(&mut h, "the trip", |a| a.scene.trip.is_some());
+    assert_eq!(h.state().scene.named_next, None);
+    assert!(h.query_by_label("Number it").is_none());
+    {
+        let f = &mut h.state_mut().fields;
+        f.next_station = "Z9".into();
+        f.next_edited = true;
+    }
+    h.step();
+    h.get_by_label("Name next leg").click();
+    step_until(&mut h, "the name", |a| {
+        a.scene.named_next.as_deref() == Some("Z9")
+    });
+    assert_eq!(stored(&db).as_deref(), Some("Z9"));
+    // The field shows the name, the bar offers to number it instead.
+    assert_eq!(h.state().fields.next_station, "Z9");
+    h.get_by_label("Number it").click();
+    step_until(&mut h, "numbered", |a| a.scene.named_next.is_none());
+    assert_eq!(stored(&db), None);
+    // Undo (in the shot table of a station) takes the numbering back: the
+    // name is there again.
+    h.state_mut().state.selected = Some("A1".into());
+    h.step();
+    h.step();
+    h.get_by_label("Undo").click();
+    step_until(&mut h, "the undo", |a| {
+        a.scene.named_next.as_deref() == Some("Z9")
+    });
+    assert_eq!(stored(&db).as_deref(), Some("Z9"));
 }

@@ -45,7 +45,7 @@ pub fn run(args: LiveArgs) -> anyhow::Result<ExitCode> {
                 speed: args
                     .speed
                     .unwrap_or(if scenario == "ferenc" { 240.0 } else { 30.0 }),
-                order: distox_sim::setup::Order::Table,
+                order: distox_sim::setup::Scenario::from_name(scenario, 1).default_order(),
             }),
             db: db.clone(),
             trip,

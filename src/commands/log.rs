@@ -23,7 +23,9 @@ pub fn run(args: LogArgs) -> anyhow::Result<ExitCode> {
         sim: args.sim.as_ref().map(|scenario| SimDevice {
             scenario: scenario.clone(),
             speed: args.speed,
-            order: args.order,
+            order: args.order.unwrap_or_else(|| {
+                distox_sim::setup::Scenario::from_name(scenario, 1).default_order()
+            }),
         }),
         db: args.db.clone(),
         trip: trip.clone(),

@@ -9,7 +9,7 @@ use crate::cli::{SimArgs, SyntheticQuality};
 
 /// Runs the simulator until its scenario ends.
 pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
-    use distox_sim::setup::{Listen, Scenario, SimOptions, build};
+    use distox_sim::setup::{Listen, Order, Scenario, SimOptions, build};
     anyhow::ensure!(
         args.interval.is_finite() && (0.001..=3600.0).contains(&args.interval),
         "--interval {}: give the time between shots, from 0.001 to 3600 seconds",
@@ -22,7 +22,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         .transpose()
         .map_err(|e| anyhow::anyhow!("--faults: {e}"))?;
     let scenario = match (args.survey, args.recording, args.synthetic) {
-        (Some(p), _, _) => Scenario::Survey(p).in_order(args.order),
+        (Some(p), _, _) => Scenario::Survey(p).in_order(args.order.unwrap_or(Order::Table)),
         (_, Some(p), _) => Scenario::Recording(p),
         (_, _, Some(q)) => Scenario::Synthetic(distox_sim::synthetic::CaveSpec {
             seed: args.seed,
@@ -33,7 +33,8 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
                 SyntheticQuality::Bad => distox_sim::synthetic::Quality::Bad,
             },
             ..Default::default()
-        }),
+        })
+        .in_order(args.order.unwrap_or(Order::Walk)),
         _ => Scenario::Idle,
     };
     let opts = SimOptions {

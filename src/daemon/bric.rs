@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use distox_protocol::DeviceModel;
 use distox_protocol::connect::{ConnectContext, connect_steps};
 
+use super::link_loop::busy_is_said;
 use super::{ConnectionEnd, DeviceCommand, DeviceRun, LinkDropped, Status, framed};
 use crate::transport::Transport;
 
@@ -53,6 +54,9 @@ pub(super) fn connected_bric(
         t.write(&bytes)
             .map_err(|e| ConnectionEnd::Link(LinkDropped::Transport(e)))
     };
+    // Where the surveyor stands and what the next station is called,
+    // before the first record comes.
+    busy_is_said(run.follow_trip(status).map(|_| ()), status)?;
     for step in connect_steps(DeviceModel::Bric, context) {
         if let Some(op) = step.gatt() {
             gatt(run, &mut t, op)?;
@@ -139,6 +143,11 @@ pub(super) fn connected_bric(
             }
         }
         run.flush_journal_when_due()?;
+        // The current and next station the surveyor sets (a BRIC has no
+        // scan run to drive).
+        if run.scan_checked.elapsed() >= Duration::from_millis(500) {
+            busy_is_said(run.follow_trip(status).map(|_| ()), status)?;
+        }
         if stop.load(Ordering::Relaxed) {
             return Ok(());
         }

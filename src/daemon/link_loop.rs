@@ -15,7 +15,7 @@ use distox_protocol::ops::OperationOutput;
 
 use super::storing::ack_if_stored;
 use super::{ConnectionEnd, DeviceCommand, DeviceRun, LinkDropped, Status, framed};
-use crate::store::{StoreError, now_utc};
+use crate::store::now_utc;
 use crate::transport::{Framing, Transport};
 
 /// One connection to a device spoken through [`Link`] (DistoX A3, X310,
@@ -132,33 +132,7 @@ fn poll_scan(
     status: &mut impl FnMut(Status),
 ) -> Result<(), ConnectionEnd> {
     if run.scan_checked.elapsed() >= Duration::from_millis(500) {
-        run.scan_checked = Instant::now();
-        let trip = run.trip;
-        let (state, current, next) = run.writer.call(move |s| -> Result<_, StoreError> {
-            let current = match s.current_station(trip)? {
-                Some(c) => Some(s.station_name(c)?),
-                None => None,
-            };
-            Ok((s.scan_state(trip)?, current, s.next_station(trip)?))
-        })??;
-        // The caver named the next station (or took the name back). The
-        // writer runs jobs in order: the daemon's own use of a name is in
-        // `next` already.
-        if next != run.next_seen {
-            run.detector.set_next_station(next.as_deref());
-            run.next_seen = next.clone();
-            status(Status::NextStation(next));
-        }
-        // The surveyor (live view, `hedgehog station --current`) moved the
-        // current station: leg detection follows. The writer runs jobs in
-        // order, so the daemon's own leg edits are already in `current`.
-        let new_run = state.is_some() && state.map(|s| s.0) != run.scan.map(|s| s.0);
-        if let Some(c) = current
-            && (c != run.detector.current_station() || new_run)
-        {
-            run.detector.set_current_station(&c);
-            status(Status::CurrentStation(c));
-        }
+        let state = run.follow_trip(status)?;
         if state != run.scan {
             run.scan = state;
             run.driver = None;
@@ -196,7 +170,7 @@ fn poll_scan(
 
 /// A busy station log is said, and the loop goes on: what was not stored
 /// was not acked, and the device sends it again.
-fn busy_is_said(
+pub(super) fn busy_is_said(
     r: Result<(), ConnectionEnd>,
     status: &mut impl FnMut(Status),
 ) -> Result<(), ConnectionEnd> {

@@ -219,6 +219,44 @@ impl<'a> DeviceRun<'a> {
         self.store_decisions(decisions, status);
     }
 
+    /// Reads what the surveyor set in the station log (the current and the
+    /// next station, from the live view or `hedgehog station`; the scan
+    /// run, from `hedgehog scan`) and has leg detection follow; returns the
+    /// scan run's state for the caller to drive. Both device loops call it.
+    pub(super) fn follow_trip(
+        &mut self,
+        status: &mut impl FnMut(Status),
+    ) -> Result<Option<(i64, Option<u32>)>, super::ConnectionEnd> {
+        self.scan_checked = Instant::now();
+        let trip = self.trip;
+        let (state, current, next) = self.writer.call(move |s| -> Result<_, StoreError> {
+            let current = match s.current_station(trip)? {
+                Some(c) => Some(s.station_name(c)?),
+                None => None,
+            };
+            Ok((s.scan_state(trip)?, current, s.next_station(trip)?))
+        })??;
+        // The caver named the next station (or took the name back). The
+        // writer runs jobs in order: the daemon's own use of a name is in
+        // `next` already.
+        if next != self.next_seen {
+            self.detector.set_next_station(next.as_deref());
+            self.next_seen = next.clone();
+            status(Status::NextStation(next));
+        }
+        // The surveyor (live view, `hedgehog station --current`) moved the
+        // current station: leg detection follows. The writer runs jobs in
+        // order, so the daemon's own leg edits are already in `current`.
+        let new_run = state.is_some() && state.map(|s| s.0) != self.scan.map(|s| s.0);
+        if let Some(c) = current
+            && (c != self.detector.current_station() || new_run)
+        {
+            self.detector.set_current_station(&c);
+            status(Status::CurrentStation(c));
+        }
+        Ok(state)
+    }
+
     /// A leg took the next station's name, or a revision gave it back:
     /// the station log follows (unless the caver named another meanwhile).
     fn follow_next_station(&mut self) {

@@ -1,12 +1,13 @@
 //! The live view's app: holds the newest [`Scene`], the persisted
 //! [`LiveState`], the device's status, and lays out the panels around the
-//! 3D view. It draws and sends commands; everything slow happens in the
-//! model worker or the daemon threads.
+//! 3D view: beside it in landscape, under it in portrait (one tab shown,
+//! one tap to change it). It draws, then carries out what the panels asked
+//! for (commands to the model worker or a device, framings of the view);
+//! everything slow happens in the model worker or the daemon threads.
 //!
 //! [`LiveApp::ui`] runs without eframe (egui_kittest drives it in tests);
 //! [`LiveApp::from_eframe`] adds the GL renderer and persistence.
 
-use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, Sender};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -15,10 +16,14 @@ use std::time::{Duration, Instant};
 use distox_protocol::DeviceModel;
 use egui::Ui;
 
-use super::model::{self, Command, ModelHandle, ModelOptions, Scene, Update};
-use super::panels;
+use super::commands::Command;
+use super::device::DeviceState;
+use super::panels::{self, Action, Framing, Panels};
+use super::scene::Scene;
+use super::state::Below;
 use super::state::LiveState;
 use super::view3d::{self, Renderer};
+use super::worker::{self, ModelHandle, ModelOptions, Update};
 use crate::daemon::session::LogSession;
 use crate::daemon::{DeviceCommand, Status};
 
@@ -69,56 +74,18 @@ impl LiveConfig {
     }
 }
 
-/// What the device panel knows about one device.
-#[derive(Debug, Clone)]
-pub struct DeviceState {
-    /// Address.
-    pub name: String,
-    /// Model.
-    pub model: DeviceModel,
-    /// Connected now.
-    pub connected: bool,
-    /// Firmware, once read.
-    pub firmware: Option<String>,
-    /// Serial number, once read.
-    pub serial: Option<u16>,
-    /// Its status word.
-    pub status_word: Option<String>,
-    /// Why it is reconnecting.
-    pub reconnecting: Option<String>,
-    /// Why it stopped logging for good (the banner over the 3D view).
-    pub stopped: Option<String>,
-    /// Arrival times of the recent shots.
-    pub arrivals: VecDeque<Instant>,
-    /// Shots this run.
-    pub shots: u64,
-    /// Laser, as last asked.
-    pub laser: Option<bool>,
-    /// Recent warnings and notes, newest last.
-    pub messages: VecDeque<String>,
-    /// The first shot of the scan leg detection recognises the stream to
-    /// be in now (no one opened it), while it lasts.
-    pub recognised_scan: Option<i64>,
-}
-
-impl DeviceState {
-    /// Shots in the last minute.
-    pub fn shots_per_minute(&self, now: Instant) -> usize {
-        self.arrivals
-            .iter()
-            .filter(|t| now.duration_since(**t) <= Duration::from_secs(60))
-            .count()
-    }
-}
-
 /// The live view.
 pub struct LiveApp {
     /// What is remembered between runs.
     pub state: LiveState,
     /// The newest scene.
     pub scene: Arc<Scene>,
-    /// The devices.
-    pub devices: Vec<(DeviceState, Sender<DeviceCommand>)>,
+    /// The devices of the window's daemon.
+    pub devices: Vec<DeviceState>,
+    /// Commands to each device (by index in `devices`).
+    device_commands: Vec<Sender<DeviceCommand>>,
+    /// What the panels asked for this frame.
+    actions: Vec<Action>,
     /// The newest message from the model (done or failed).
     pub message: Option<(bool, String)>,
     /// Text fields of the panels.
@@ -134,13 +101,18 @@ pub struct LiveApp {
     read_only: bool,
     db_note: String,
     fitted: Option<([f64; 3], [f64; 3])>,
+    /// The station labels the 3D view drew in the last frame, with where
+    /// (egui points): what the layout tests look at.
+    pub labels: Vec<(String, egui::Rect)>,
+    /// The size of the 3D view when it last framed the trip by itself.
+    fitted_view: Option<egui::Vec2>,
 }
 
 impl LiveApp {
     /// Starts the model worker on the log; no renderer, no persistence.
     pub fn new(config: LiveConfig) -> LiveApp {
         let wake_cell = config.wake.clone();
-        let wake: model::Wake = Arc::new(move || {
+        let wake: worker::Wake = Arc::new(move || {
             if let Some(c) = wake_cell.get() {
                 c.request_repaint();
             }
@@ -148,7 +120,12 @@ impl LiveApp {
         let mut opts = ModelOptions::new(config.db.clone());
         opts.trip = config.trip.clone();
         opts.read_only = config.read_only;
-        let model = model::spawn(opts, wake);
+        let model = worker::spawn(opts, wake);
+        let (devices, device_commands) = config
+            .devices
+            .into_iter()
+            .map(|d| (DeviceState::new(d.name, d.model), d.commands))
+            .unzip();
         LiveApp {
             state: LiveState::default(),
             scene: Arc::new(Scene {
@@ -157,30 +134,9 @@ impl LiveApp {
                 read_only: config.read_only,
                 ..Default::default()
             }),
-            devices: config
-                .devices
-                .into_iter()
-                .map(|d| {
-                    (
-                        DeviceState {
-                            serial: None,
-                            name: d.name,
-                            model: d.model,
-                            connected: false,
-                            firmware: None,
-                            status_word: None,
-                            reconnecting: None,
-                            stopped: None,
-                            arrivals: VecDeque::new(),
-                            shots: 0,
-                            laser: None,
-                            messages: VecDeque::new(),
-                            recognised_scan: None,
-                        },
-                        d.commands,
-                    )
-                })
-                .collect(),
+            devices,
+            device_commands,
+            actions: Vec::new(),
             message: None,
             fields: panels::Fields::default(),
             model,
@@ -194,6 +150,8 @@ impl LiveApp {
             read_only: config.read_only,
             db_note: config.db_note,
             fitted: None,
+            labels: Vec::new(),
+            fitted_view: None,
         }
     }
 
@@ -228,11 +186,7 @@ impl LiveApp {
     /// The station the panels are about: the selected one, else the
     /// current one.
     pub fn focus(&self) -> Option<String> {
-        self.state
-            .selected
-            .clone()
-            .filter(|s| self.scene.station(s).is_some())
-            .or_else(|| self.scene.current_station.clone())
+        self.state.focus(&self.scene)
     }
 
     /// The window title: trip and station count.
@@ -271,47 +225,8 @@ impl LiveApp {
         if let Some(rx) = &self.status {
             let now = Instant::now();
             for (name, s) in rx.try_iter() {
-                let Some((d, _)) = self.devices.iter_mut().find(|(d, _)| d.name == name) else {
-                    continue;
-                };
-                match s {
-                    Status::Connected { .. } => {
-                        d.connected = true;
-                        d.reconnecting = None;
-                    }
-                    Status::Device { firmware, status } => {
-                        d.firmware = Some(firmware);
-                        d.status_word = status;
-                    }
-                    Status::Serial(n) => d.serial = Some(n),
-                    Status::Shot { count, .. } => {
-                        d.shots = count;
-                        d.arrivals.push_back(now);
-                        while d
-                            .arrivals
-                            .front()
-                            .is_some_and(|t| now.duration_since(*t) > Duration::from_secs(60))
-                        {
-                            d.arrivals.pop_front();
-                        }
-                    }
-                    Status::Reconnecting { .. } => {
-                        d.connected = false;
-                        d.reconnecting = Some(s.to_string());
-                    }
-                    Status::Stopped(_) => {
-                        d.connected = false;
-                        d.reconnecting = None;
-                        d.stopped = Some(s.to_string());
-                    }
-                    Status::ScanRecognised { first_shot } => d.recognised_scan = first_shot,
-                    Status::Leg { .. } | Status::Discarded { .. } => {}
-                    other => {
-                        d.messages.push_back(other.to_string());
-                        while d.messages.len() > 4 {
-                            d.messages.pop_front();
-                        }
-                    }
+                if let Some(d) = self.devices.iter_mut().find(|d| d.name == name) {
+                    d.take(s, now);
                 }
             }
         }
@@ -329,7 +244,7 @@ impl LiveApp {
                 .or(self.scene.geometry.bounds)
             && self.fitted != Some((lo, hi))
         {
-            self.state.camera.fit(lo, hi);
+            self.actions.push(Action::Frame(Framing::Trip));
             self.fitted = Some((lo, hi));
         }
         let title = self.window_title();
@@ -365,46 +280,118 @@ impl LiveApp {
         // and then, and the "seconds ago" counters tick.
         ctx.request_repaint_after(Duration::from_millis(250));
 
-        egui::Panel::top("menu").show(ui, |ui| panels::menu_bar_ui(self, ui));
+        // The panels read this scene and push what they ask for; it is
+        // carried out once they are drawn.
+        let scene = self.scene.clone();
+        let read_only = self.read_only;
+        let db_line = self.db_line();
+        macro_rules! panels {
+            () => {
+                &mut Panels {
+                    scene: &scene,
+                    state: &mut self.state,
+                    fields: &mut self.fields,
+                    devices: &self.devices,
+                    read_only,
+                    actions: &mut self.actions,
+                }
+            };
+        }
+        egui::Panel::top("menu").show(ui, |ui| panels::menu_bar_ui(panels!(), ui, &db_line));
         egui::Panel::top("station_bar").show(ui, |ui| {
-            panels::station_bar_ui(self, ui);
-            panels::trip_details_ui(self, ui);
+            panels::station_bar_ui(panels!(), ui);
+            panels::trip_details_ui(panels!(), ui);
         });
-        egui::Panel::bottom("status_line").show(ui, |ui| panels::status_line_ui(self, ui));
-        egui::Panel::right("side")
-            .resizable(true)
-            .default_size(420.0)
-            .size_range(280.0..=560.0)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical()
-                    .id_salt("side_scroll")
-                    .auto_shrink([false, false])
-                    .show(ui, |ui| {
-                        egui::CollapsingHeader::new("Device")
-                            .default_open(true)
-                            .show(ui, |ui| panels::device_panel_ui(self, ui));
-                        egui::CollapsingHeader::new("Warnings")
-                            .default_open(true)
-                            .show(ui, |ui| panels::warnings_ui(self, ui));
-                        egui::CollapsingHeader::new("Shots")
-                            .default_open(true)
-                            .show(ui, |ui| panels::shot_table_ui(self, ui));
+        egui::Panel::bottom("status_line").show(ui, |ui| {
+            panels::status_line_ui(panels!(), self.message.as_ref(), ui)
+        });
+        // Portrait (a tablet held upright): the 3D view on top, one panel
+        // under it, chosen by one tap. Landscape: the panels beside it.
+        let room = ui.available_rect_before_wrap();
+        if room.height() > room.width() {
+            egui::Panel::bottom("below")
+                .resizable(true)
+                .default_size(room.height() * 0.48)
+                .size_range(200.0..=(room.height() * 0.75).max(201.0))
+                .show(ui, |ui| {
+                    ui.horizontal(|ui| {
+                        for (tab, label) in [
+                            (Below::Warnings, "Warnings"),
+                            (Below::Shots, "Shots"),
+                            (Below::Device, "Device"),
+                        ] {
+                            let r = keyed_tab(ui, tab, label, self.state.below == tab);
+                            if r.clicked() {
+                                self.state.below = tab;
+                            }
+                        }
                     });
-            });
+                    ui.separator();
+                    egui::ScrollArea::vertical()
+                        .id_salt("below_scroll")
+                        .auto_shrink([false, false])
+                        .show(ui, |ui| match self.state.below {
+                            Below::Warnings => panels::warnings_ui(panels!(), ui),
+                            Below::Shots => panels::shot_table_ui(panels!(), ui),
+                            Below::Device => panels::device_panel_ui(panels!(), ui),
+                        });
+                });
+        } else {
+            // Never narrower than a shot row needs (whatever the scale).
+            let max = (room.width() * 0.6).max(281.0);
+            let min = panels::shot_row_width(ui).clamp(280.0, max);
+            egui::Panel::right("side")
+                .resizable(true)
+                .default_size((room.width() * 0.42).clamp(min, max))
+                .size_range(min..=max)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical()
+                        .id_salt("side_scroll")
+                        .auto_shrink([false, false])
+                        .show(ui, |ui| {
+                            egui::CollapsingHeader::new("Warnings")
+                                .default_open(true)
+                                .show(ui, |ui| panels::warnings_ui(panels!(), ui));
+                            egui::CollapsingHeader::new("Shots")
+                                .default_open(true)
+                                .show(ui, |ui| panels::shot_table_ui(panels!(), ui));
+                            egui::CollapsingHeader::new("Device")
+                                .default_open(true)
+                                .show(ui, |ui| panels::device_panel_ui(panels!(), ui));
+                        });
+                });
+        }
         egui::CentralPanel::default().show(ui, |ui| {
-            panels::not_logging_ui(self, ui);
-            panels::view_buttons_ui(self, ui);
+            panels::not_logging_ui(panels!(), ui);
+            panels::view_status_ui(panels!(), ui);
+            panels::view_buttons_ui(panels!(), ui);
+            // Framing needs the view's shape: done here, before it draws.
+            let view = ui.available_rect_before_wrap();
+            let aspect = view.width() / view.height().max(1.0);
+            // A view that changed shape (the window resized, turned) frames
+            // the trip again, until the surveyor takes the camera.
+            if !self.state.framed
+                && self
+                    .fitted_view
+                    .is_some_and(|v| (v - view.size()).length() > 1.0)
+            {
+                self.actions.push(Action::Frame(Framing::Trip));
+            }
+            if !self.state.framed {
+                self.fitted_view = Some(view.size());
+            }
+            for f in self.take_framing() {
+                self.frame(&f, aspect);
+            }
             let flash = self.flash(&ctx);
-            let arrows = panels::arrows(self);
-            let focus = self.focus();
-            let current = self.scene.current_station.clone();
-            let scene = self.scene.clone();
+            let arrows = panels::arrows(&scene, &self.state);
+            let focus = self.state.focus(&scene);
             let out = view3d::view3d_ui(
                 ui,
                 &mut self.state.camera,
                 &scene,
                 &view3d::ViewInput {
-                    current: current.as_deref(),
+                    current: scene.current_station.as_deref(),
                     selected: focus.as_deref(),
                     flash,
                     arrows: &arrows,
@@ -417,7 +404,72 @@ impl LiveApp {
             if let Some(s) = out.clicked_station {
                 self.state.selected = Some(s);
             }
+            self.labels = out.labels;
         });
+        self.act();
+    }
+
+    /// Takes the framings the panels asked for out of this frame's actions.
+    fn take_framing(&mut self) -> Vec<Framing> {
+        let mut frames = Vec::new();
+        self.actions.retain(|a| match a {
+            Action::Frame(f) => {
+                frames.push(f.clone());
+                false
+            }
+            _ => true,
+        });
+        frames
+    }
+
+    /// Frames the trip, the cave or a box in a view of this aspect ratio.
+    fn frame(&mut self, f: &Framing, aspect: f32) {
+        let scene = self.scene.clone();
+        let g = &scene.geometry;
+        let trip_only = *f == Framing::Trip && scene.stations.iter().any(|s| s.in_trip);
+        let keep = |i: usize| !trip_only || scene.stations.get(i).is_some_and(|s| s.in_trip);
+        match f {
+            Framing::Box(lo, hi) => self.state.camera.fit(*lo, *hi, aspect),
+            Framing::Trip | Framing::Cave => {
+                let stations = scene
+                    .stations
+                    .iter()
+                    .enumerate()
+                    .filter(move |(i, _)| keep(*i))
+                    .filter_map(|(_, s)| s.position);
+                let splays = g
+                    .splay_ranges
+                    .iter()
+                    .filter(move |(i, _, _)| keep(*i))
+                    .flat_map(|&(_, first, n)| {
+                        let (a, b) = (first as usize * 3, (first + n) as usize * 3);
+                        g.splay_points.get(a..b).unwrap_or_default().chunks_exact(3)
+                    })
+                    .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64]);
+                self.state.camera.fit_points(stations.chain(splays), aspect);
+            }
+        }
+    }
+
+    /// Carries out what the panels asked for: commands to the model and
+    /// to the devices (never waiting on either).
+    fn act(&mut self) {
+        for a in std::mem::take(&mut self.actions) {
+            match a {
+                Action::Model(c) => self.model.send(c),
+                // Taken before the view drew (it needs the view's shape).
+                Action::Frame(_) => {}
+                Action::Device { device, command } => {
+                    if let (Some(d), Some(tx)) = (
+                        self.devices.get_mut(device),
+                        self.device_commands.get(device),
+                    ) {
+                        let _ = tx.send(command);
+                        d.sent(command);
+                    }
+                }
+            }
+        }
     }
 
     /// Stops the session (the daemon finishes the packet in hand).
@@ -453,4 +505,15 @@ impl Drop for LiveApp {
     fn drop(&mut self) {
         self.shutdown();
     }
+}
+
+/// A tab of the panel under the 3D view (portrait), keyed by what it
+/// shows so a tap lands on it whatever else the frame drew.
+fn keyed_tab(ui: &mut Ui, tab: Below, label: &str, on: bool) -> egui::Response {
+    panels::keyed(ui, ("below tab", tab), |ui| {
+        ui.add(egui::Button::selectable(
+            on,
+            egui::RichText::new(label).strong(),
+        ))
+    })
 }

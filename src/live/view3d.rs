@@ -1,172 +1,23 @@
-//! The 3D view of a trip: an orbit camera (mouse and touch), and a glow
-//! renderer that draws the turtles as translucent flat-shaded meshes, the
-//! legs, the splay endpoints and the station markers inside an egui paint
-//! callback. The scene's buffers are uploaded once per geometry change;
-//! each frame only sends the camera, the colours and a few marker lines.
+//! The 3D view of a trip: input (drag, pinch, wheel, a tap on a station),
+//! the station labels (decluttered, see [`labels`]) and rings drawn over
+//! the GL, the full name of the station under the pointer, the hint on
+//! how to move the view after a hover pause, and the paint callback that
+//! hands the frame to the [`Renderer`].
 //!
-//! Without a GL context (tests, benchmarks) the same camera projects the
+//! Without a GL context (tests, benchmarks) the camera projects the
 //! stations and legs with egui shapes, so the view still shows something
 //! and can be clicked.
 
+use std::collections::BTreeSet;
 use std::sync::{Arc, Mutex};
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Ui, Vec2};
-use glam::{Mat4, Vec3, Vec4};
-use serde::{Deserialize, Serialize};
 
-use super::model::{Geometry, Scene, TurtleStatus};
-
-/// The camera: orbits its target, or stands at it looking out.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Camera {
-    /// What the camera looks at (east, north, up).
-    pub target: [f32; 3],
-    /// Azimuth of the eye seen from the target, degrees from north.
-    pub yaw_deg: f32,
-    /// Elevation of the eye seen from the target (90: plan view).
-    pub pitch_deg: f32,
-    /// Eye to target, metres.
-    pub distance_m: f32,
-    /// Stand at the target and look out (the "look from the station" view).
-    pub from_station: bool,
-}
-
-impl Default for Camera {
-    fn default() -> Self {
-        Camera {
-            target: [0.0; 3],
-            yaw_deg: 200.0,
-            pitch_deg: 35.0,
-            distance_m: 40.0,
-            from_station: false,
-        }
-    }
-}
-
-const FOV_Y: f32 = 50.0;
-
-impl Camera {
-    /// From target toward the eye.
-    fn back(&self) -> Vec3 {
-        let (y, p) = (self.yaw_deg.to_radians(), self.pitch_deg.to_radians());
-        Vec3::new(y.sin() * p.cos(), y.cos() * p.cos(), p.sin())
-    }
-
-    /// Screen right, in world coordinates.
-    fn right(&self) -> Vec3 {
-        let y = self.yaw_deg.to_radians();
-        Vec3::new(-y.cos(), y.sin(), 0.0)
-    }
-
-    /// The eye position.
-    pub fn eye(&self) -> Vec3 {
-        let t = Vec3::from_array(self.target);
-        if self.from_station {
-            t
-        } else {
-            t + self.back() * self.distance_m
-        }
-    }
-
-    /// World to camera space.
-    pub fn view_from_world(&self) -> Mat4 {
-        let forward = -self.back();
-        let up = self.right().cross(forward);
-        glam::camera::rh::view::look_to_mat4(self.eye(), forward, up)
-    }
-
-    /// World to clip space for a viewport of this aspect ratio.
-    pub fn clip_from_world(&self, aspect: f32, scene_radius: f32) -> Mat4 {
-        let (near, far) = if self.from_station {
-            (0.05, (scene_radius * 4.0).max(100.0))
-        } else {
-            (
-                (self.distance_m * 0.01).max(0.02),
-                self.distance_m * 4.0 + scene_radius * 4.0 + 10.0,
-            )
-        };
-        glam::camera::rh::proj::opengl::perspective(FOV_Y.to_radians(), aspect.max(0.01), near, far)
-            * self.view_from_world()
-    }
-
-    /// Turns the camera (drag).
-    pub fn orbit(&mut self, delta: Vec2) {
-        let s = if self.from_station { -0.25 } else { 0.4 };
-        self.yaw_deg = (self.yaw_deg - delta.x * s).rem_euclid(360.0);
-        self.pitch_deg = (self.pitch_deg + delta.y * s).clamp(-90.0, 90.0);
-    }
-
-    /// Moves the target in the screen plane (drag with the right button or
-    /// two fingers); `delta` in points, `height` the viewport's.
-    pub fn pan(&mut self, delta: Vec2, height: f32) {
-        let per_point = if self.from_station {
-            0.01
-        } else {
-            2.0 * self.distance_m * (FOV_Y.to_radians() / 2.0).tan() / height.max(1.0)
-        };
-        let forward = -self.back();
-        let up = self.right().cross(forward);
-        let t = Vec3::from_array(self.target) - self.right() * delta.x * per_point
-            + up * delta.y * per_point;
-        self.target = t.to_array();
-    }
-
-    /// Zooms by a factor (> 1 nearer).
-    pub fn zoom(&mut self, factor: f32) {
-        if factor.is_finite() && factor > 0.0 {
-            self.distance_m = (self.distance_m / factor).clamp(0.2, 100_000.0);
-        }
-    }
-
-    /// Frames a box: looks at its centre from far enough to see all of it.
-    pub fn fit(&mut self, lo: [f64; 3], hi: [f64; 3]) {
-        let (lo, hi) = (
-            Vec3::new(lo[0] as f32, lo[1] as f32, lo[2] as f32),
-            Vec3::new(hi[0] as f32, hi[1] as f32, hi[2] as f32),
-        );
-        let r = ((hi - lo).length() / 2.0).max(2.0);
-        self.target = ((lo + hi) / 2.0).to_array();
-        self.distance_m = r / (FOV_Y.to_radians() / 2.0).sin() * 1.1;
-        self.from_station = false;
-    }
-
-    /// Plan view, north up.
-    pub fn top(&mut self) {
-        self.yaw_deg = 180.0;
-        self.pitch_deg = 90.0;
-        self.from_station = false;
-    }
-
-    /// Profile view, across the trip's longer horizontal extent.
-    pub fn side(&mut self, bounds: Option<([f64; 3], [f64; 3])>) {
-        let along_east = bounds.is_none_or(|(lo, hi)| hi[0] - lo[0] >= hi[1] - lo[1]);
-        self.yaw_deg = if along_east { 180.0 } else { 90.0 };
-        self.pitch_deg = 0.0;
-        self.from_station = false;
-    }
-
-    /// Stands at a station.
-    pub fn look_from(&mut self, p: [f64; 3]) {
-        self.target = [p[0] as f32, p[1] as f32, p[2] as f32];
-        self.from_station = true;
-    }
-
-    /// Where a world point lands in `rect`, if in front of the camera.
-    pub fn project(&self, clip_from_world: &Mat4, rect: Rect, p: [f64; 3]) -> Option<Pos2> {
-        let c = *clip_from_world * Vec4::new(p[0] as f32, p[1] as f32, p[2] as f32, 1.0);
-        if c.w <= 1e-6 {
-            return None;
-        }
-        let n = c.truncate() / c.w;
-        if n.z < -1.0 || n.z > 1.0 {
-            return None;
-        }
-        Some(Pos2::new(
-            rect.left() + (n.x + 1.0) / 2.0 * rect.width(),
-            rect.top() + (1.0 - n.y) / 2.0 * rect.height(),
-        ))
-    }
-}
+pub use super::camera::Camera;
+use super::labels::{self, Wanted};
+pub use super::render::{FrameDraw, Renderer, RendererError};
+use super::scene::Scene;
+use super::scene::TurtleStatus;
 
 /// Colour of a turtle by its standing.
 pub fn status_color(s: TurtleStatus) -> Color32 {
@@ -200,6 +51,8 @@ pub struct ViewOutput {
     pub clicked_station: Option<String>,
     /// The surveyor moved the camera (stop framing the trip by itself).
     pub moved: bool,
+    /// The station labels drawn, with where (points).
+    pub labels: Vec<(String, Rect)>,
 }
 
 /// Everything one frame of the view needs beyond the scene.
@@ -223,9 +76,7 @@ pub fn view3d_ui(
     renderer: Option<&Arc<Mutex<Renderer>>>,
 ) -> ViewOutput {
     let rect = ui.available_rect_before_wrap();
-    let response = ui
-        .allocate_rect(rect, Sense::click_and_drag())
-        .on_hover_text("drag: turn · right-drag or two fingers: pan · wheel or pinch: zoom");
+    let response = ui.allocate_rect(rect, Sense::click_and_drag());
     let mut out = ViewOutput::default();
     let touch = ui.input(|i| i.multi_touch());
     let before = *camera;
@@ -304,9 +155,7 @@ pub fn view3d_ui(
             }
         }
     }
-    // Station names and the current station's ring, on top of the GL.
-    let font = egui::FontId::proportional(14.0);
-    let many = screen.len() > 60;
+    // The current station's ring, the one in view's, wall stations.
     for (i, p) in &screen {
         let s = &scene.stations[*i];
         let current = Some(s.name.as_str()) == input.current;
@@ -325,454 +174,156 @@ pub fn view3d_ui(
                 egui::StrokeKind::Middle,
             );
         }
-        if !many || current || selected {
-            painter.text(
-                *p + Vec2::new(8.0, -8.0),
-                egui::Align2::LEFT_BOTTOM,
-                &s.name,
-                font.clone(),
-                Color32::from_gray(if s.in_trip { 235 } else { 150 }),
+    }
+    out.labels = labels_ui(&painter, rect, scene, input, &screen);
+    // The station under the pointer (or the last touch): its full name.
+    let hover = response.hover_pos().and_then(|h| {
+        screen
+            .iter()
+            .map(|(i, p)| (*i, *p, p.distance(h)))
+            .filter(|(_, _, d)| *d < 28.0)
+            .min_by(|a, b| a.2.total_cmp(&b.2))
+    });
+    if let Some((i, p, _)) = hover {
+        let s = &scene.stations[i];
+        let text = format!("{} · {} splays", s.name, s.splays);
+        plate(
+            &painter,
+            rect,
+            p,
+            &text,
+            ui.style().text_styles[&egui::TextStyle::Body].size,
+        );
+    }
+    // How to move the view, only after the pointer has rested on it for a
+    // while (never where the last touch was), in the view's own corner.
+    let rested = ui.input(|i| {
+        !i.any_touches()
+            && i.pointer.is_still()
+            && i.pointer.time_since_last_movement() > HINT_AFTER_S
+    });
+    if response.hovered() && hover.is_none() && !response.dragged() {
+        if rested {
+            let font = egui::FontId::proportional(13.0);
+            let text = "drag: turn · right-drag or two fingers: pan · wheel or pinch: zoom";
+            let galley = painter.layout_no_wrap(text.into(), font, Color32::from_gray(210));
+            let at = Pos2::new(rect.left() + 8.0, rect.bottom() - 8.0 - galley.size().y);
+            painter.rect_filled(
+                Rect::from_min_size(at, galley.size()).expand(4.0),
+                4.0,
+                Color32::from_black_alpha(180),
             );
+            painter.galley(at, galley, Color32::from_gray(210));
+        } else {
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_secs_f32(HINT_AFTER_S));
         }
     }
     out
 }
 
-/// One frame's worth of drawing orders, moved into the paint callback.
-pub struct FrameDraw {
-    geometry: Arc<Geometry>,
-    clip_from_world: Mat4,
-    eye: Vec3,
-    /// Turtle vertex ranges with their colours.
-    turtles: Vec<(u32, u32, [f32; 4])>,
-    /// The current station's splay endpoints.
-    current_splays: Option<(u32, u32)>,
-    /// Lines: x, y, z, r, g, b, a per vertex.
-    lines: Vec<f32>,
-    /// Points: x, y, z, r, g, b, a per point, drawn large.
-    markers: Vec<f32>,
+/// Seconds the pointer rests on the view before its hint shows.
+const HINT_AFTER_S: f32 = 1.2;
+
+/// A name plate beside a station, kept inside the view.
+fn plate(painter: &egui::Painter, rect: Rect, at: Pos2, text: &str, size: f32) {
+    let galley = painter.layout_no_wrap(
+        text.to_string(),
+        egui::FontId::proportional(size),
+        Color32::WHITE,
+    );
+    let s = galley.size();
+    let mut r = Rect::from_min_size(Pos2::new(at.x + 14.0, at.y - 14.0 - s.y), s);
+    if r.right() > rect.right() - 4.0 {
+        r = r.translate(Vec2::new(-(s.x + 28.0), 0.0));
+    }
+    if r.top() < rect.top() + 4.0 {
+        r = r.translate(Vec2::new(0.0, s.y + 28.0));
+    }
+    painter.rect_filled(
+        r.expand(5.0),
+        5.0,
+        Color32::from_rgba_unmultiplied(20, 24, 32, 235),
+    );
+    painter.rect_stroke(
+        r.expand(5.0),
+        5.0,
+        Stroke::new(1.0, Color32::from_gray(160)),
+        egui::StrokeKind::Outside,
+    );
+    painter.galley(r.min, galley, Color32::WHITE);
 }
 
-impl FrameDraw {
-    /// Colours and markers for a frame.
-    pub fn new(scene: &Scene, input: &ViewInput<'_>, clip_from_world: Mat4, eye: Vec3) -> Self {
-        let g = scene.geometry.clone();
-        let rgba = |c: Color32, a: f32| {
-            let [r, g, b, _] = c.to_normalized_gamma_f32();
-            [r, g, b, a]
-        };
-        let current_index = input.current.and_then(|c| {
+/// Draws the station labels that have room (see [`labels`]); returns them.
+fn labels_ui(
+    painter: &egui::Painter,
+    rect: Rect,
+    scene: &Scene,
+    input: &ViewInput<'_>,
+    screen: &[(usize, Pos2)],
+) -> Vec<(String, Rect)> {
+    let font = egui::FontId::proportional(14.0);
+    let mut near: BTreeSet<&str> = BTreeSet::new();
+    for s in [input.current, input.selected].into_iter().flatten() {
+        near.insert(s);
+        if let Some(n) = scene.neighbours.get(s) {
+            near.extend(n.iter().map(String::as_str));
+        }
+    }
+    let alarmed: BTreeSet<&str> = scene
+        .check
+        .iter()
+        .flat_map(|c| &c.report.findings)
+        .filter(|f| f.kind.is_alarm() && f.kind != crate::geometry::checks::FindingKind::Split)
+        .filter_map(|f| f.stations.first().map(String::as_str))
+        .chain(
             scene
                 .stations
-                .binary_search_by(|s| s.name.as_str().cmp(c))
-                .ok()
-        });
-        let turtles = g
-            .turtle_ranges
-            .iter()
-            .filter_map(|&(i, first, count)| {
-                let s = scene.stations.get(i)?;
-                // The trip in view in front; the rest of the cave behind it.
-                let a = if Some(i) == current_index {
-                    0.55
-                } else if s.in_trip {
-                    0.28
-                } else {
-                    0.12
-                };
-                let c = if Some(i) == current_index && s.status == TurtleStatus::Overlaps {
-                    Color32::from_rgb(120, 230, 160)
-                } else {
-                    status_color(s.status)
-                };
-                Some((first, count, rgba(c, a)))
-            })
-            .collect();
-        let current_splays = current_index.and_then(|ci| {
-            g.splay_ranges
                 .iter()
-                .find(|(i, _, _)| *i == ci)
-                .map(|&(_, f, n)| (f, n))
-        });
-        let mut lines = Vec::new();
-        let mut line = |a: [f64; 3], b: [f64; 3], c: [f32; 4]| {
-            for p in [a, b] {
-                lines.extend_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32]);
-                lines.extend_from_slice(&c);
-            }
-        };
-        for a in input.arrows {
-            let tip = [
-                a.from[0] + a.dir[0] * a.length_m,
-                a.from[1] + a.dir[1] * a.length_m,
-                a.from[2] + a.dir[2] * a.length_m,
-            ];
-            line(a.from, tip, rgba(a.color, 1.0));
-            // Arrow head: two short strokes back from the tip.
-            let d = Vec3::new(a.dir[0] as f32, a.dir[1] as f32, a.dir[2] as f32);
-            let side = d.any_orthonormal_vector();
-            for s in [side, -side] {
-                let back = (-d * 0.3 + s * 0.15) * a.length_m as f32;
-                let end = [
-                    tip[0] + back.x as f64,
-                    tip[1] + back.y as f64,
-                    tip[2] + back.z as f64,
-                ];
-                line(tip, end, rgba(a.color, 1.0));
-            }
-        }
-        if let Some((_, from, to)) = scene.latest_shot
-            && input.flash > 0.0
-        {
-            line(from, to, [1.0, 1.0, 0.4, input.flash]);
-        }
-        let mut markers = Vec::new();
-        for (i, s) in scene.stations.iter().enumerate() {
-            let Some(p) = s.position else { continue };
-            let c = if Some(i) == current_index {
-                rgba(Color32::from_rgb(255, 230, 80), 1.0)
+                .filter(|s| s.status == TurtleStatus::Isolated)
+                .map(|s| s.name.as_str()),
+        )
+        .collect();
+    let colour = |i: usize| Color32::from_gray(if scene.stations[i].in_trip { 235 } else { 150 });
+    let mut galleys = std::collections::HashMap::new();
+    let wanted: Vec<Wanted> = screen
+        .iter()
+        .map(|&(i, at)| {
+            let s = &scene.stations[i];
+            let name = s.name.as_str();
+            let rank = if Some(name) == input.current {
+                0
+            } else if Some(name) == input.selected {
+                1
+            } else if alarmed.contains(name) {
+                2
+            } else if near.contains(name) {
+                3
             } else if s.in_trip {
-                rgba(status_color(s.status), 1.0)
+                4
             } else {
-                rgba(status_color(s.status), 0.45)
+                5
             };
-            markers.extend_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32]);
-            markers.extend_from_slice(&c);
-        }
-        FrameDraw {
-            geometry: g,
-            clip_from_world,
-            eye,
-            turtles,
-            current_splays,
-            lines,
-            markers,
-        }
-    }
-}
-
-/// The GL side: programs and buffers, living as long as the window.
-pub struct Renderer {
-    mesh_program: glow::Program,
-    line_program: glow::Program,
-    mesh_vao: glow::VertexArray,
-    mesh_vbo: glow::Buffer,
-    point_vao: glow::VertexArray,
-    point_vbo: glow::Buffer,
-    leg_vao: glow::VertexArray,
-    leg_vbo: glow::Buffer,
-    dyn_vao: glow::VertexArray,
-    dyn_vbo: glow::Buffer,
-    uploaded: Option<u64>,
-    counts: (i32, i32, i32),
-}
-
-use eframe::glow::{self, HasContext as _};
-
-const MESH_VS: &str = r#"
-in vec3 a_pos;
-in vec3 a_normal;
-uniform mat4 u_clip_from_world;
-out vec3 v_normal;
-out vec3 v_pos;
-void main() {
-    v_normal = a_normal;
-    v_pos = a_pos;
-    gl_Position = u_clip_from_world * vec4(a_pos, 1.0);
-}
-"#;
-const MESH_FS: &str = r#"
-in vec3 v_normal;
-in vec3 v_pos;
-uniform vec4 u_color;
-uniform vec3 u_eye;
-out vec4 out_color;
-void main() {
-    vec3 l = normalize(u_eye - v_pos);
-    float shade = 0.35 + 0.65 * abs(dot(normalize(v_normal), l));
-    out_color = vec4(u_color.rgb * shade * u_color.a, u_color.a);
-}
-"#;
-const LINE_VS: &str = r#"
-in vec3 a_pos;
-in vec4 a_color;
-uniform mat4 u_clip_from_world;
-uniform vec4 u_tint;
-uniform float u_point_size;
-out vec4 v_color;
-void main() {
-    v_color = a_color * u_tint;
-    gl_Position = u_clip_from_world * vec4(a_pos, 1.0);
-    gl_PointSize = u_point_size;
-}
-"#;
-const LINE_FS: &str = r#"
-in vec4 v_color;
-out vec4 out_color;
-void main() {
-    out_color = vec4(v_color.rgb * v_color.a, v_color.a);
-}
-"#;
-
-/// Why the renderer could not be set up.
-#[derive(Debug, thiserror::Error)]
-#[error("3D view: {0}")]
-pub struct RendererError(String);
-
-/// Compiles and links a shader program.
-///
-/// # Safety
-/// `gl` must be the current context of the thread (egui's paint callback
-/// runs with it current).
-unsafe fn program(
-    gl: &glow::Context,
-    header: &str,
-    vs: &str,
-    fs: &str,
-) -> Result<glow::Program, RendererError> {
-    // SAFETY: the caller guarantees `gl` is current; every object used is
-    // created here from it.
-    unsafe {
-        let p = gl.create_program().map_err(RendererError)?;
-        let mut shaders = Vec::new();
-        for (kind, src) in [(glow::VERTEX_SHADER, vs), (glow::FRAGMENT_SHADER, fs)] {
-            let s = gl.create_shader(kind).map_err(RendererError)?;
-            gl.shader_source(s, &format!("{header}{src}"));
-            gl.compile_shader(s);
-            if !gl.get_shader_compile_status(s) {
-                return Err(RendererError(gl.get_shader_info_log(s)));
+            let galley = painter.layout_no_wrap(s.name.clone(), font.clone(), colour(i));
+            let size = galley.size();
+            galleys.insert(i, galley);
+            Wanted {
+                index: i,
+                at,
+                size,
+                always: rank <= 3,
+                rank: (rank, -s.last_shot),
             }
-            gl.attach_shader(p, s);
-            shaders.push(s);
-        }
-        gl.link_program(p);
-        if !gl.get_program_link_status(p) {
-            return Err(RendererError(gl.get_program_info_log(p)));
-        }
-        for s in shaders {
-            gl.detach_shader(p, s);
-            gl.delete_shader(s);
-        }
-        Ok(p)
-    }
-}
-
-impl Renderer {
-    /// Compiles the shaders and makes the buffers.
-    pub fn new(gl: &glow::Context) -> Result<Renderer, RendererError> {
-        let version = eframe::egui_glow::ShaderVersion::get(gl);
-        if !version.is_new_shader_interface() {
-            return Err(RendererError(format!(
-                "needs GLSL 1.40 or GLSL ES 3.00, the driver offers {version:?}"
-            )));
-        }
-        let header = format!(
-            "{}{}",
-            version.version_declaration(),
-            if version.is_embedded() {
-                "precision highp float;\n"
-            } else {
-                ""
-            }
-        );
-        // SAFETY: called from egui's paint callback, where `gl` is the
-        // current context; the objects are created from it and kept with it.
-        unsafe {
-            let mesh_program = program(gl, &header, MESH_VS, MESH_FS)?;
-            let line_program = program(gl, &header, LINE_VS, LINE_FS)?;
-            let mk = |p: glow::Program, layout: &[(&str, i32)]| -> Result<_, RendererError> {
-                let vao = gl.create_vertex_array().map_err(RendererError)?;
-                let vbo = gl.create_buffer().map_err(RendererError)?;
-                gl.bind_vertex_array(Some(vao));
-                gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
-                let stride: i32 = layout.iter().map(|(_, n)| n * 4).sum();
-                let mut offset = 0;
-                for (name, n) in layout {
-                    if let Some(loc) = gl.get_attrib_location(p, name) {
-                        gl.enable_vertex_attrib_array(loc);
-                        gl.vertex_attrib_pointer_f32(loc, *n, glow::FLOAT, false, stride, offset);
-                    }
-                    offset += n * 4;
-                }
-                gl.bind_vertex_array(None);
-                Ok((vao, vbo))
-            };
-            let (mesh_vao, mesh_vbo) = mk(mesh_program, &[("a_pos", 3), ("a_normal", 3)])?;
-            let (point_vao, point_vbo) = mk(line_program, &[("a_pos", 3)])?;
-            let (leg_vao, leg_vbo) = mk(line_program, &[("a_pos", 3)])?;
-            let (dyn_vao, dyn_vbo) = mk(line_program, &[("a_pos", 3), ("a_color", 4)])?;
-            Ok(Renderer {
-                mesh_program,
-                line_program,
-                mesh_vao,
-                mesh_vbo,
-                point_vao,
-                point_vbo,
-                leg_vao,
-                leg_vbo,
-                dyn_vao,
-                dyn_vbo,
-                uploaded: None,
-                counts: (0, 0, 0),
-            })
+        })
+        .collect();
+    let placed = labels::place(wanted, rect);
+    let mut out = Vec::with_capacity(placed.len());
+    for (i, r) in placed {
+        if let Some(g) = galleys.remove(&i) {
+            painter.rect_filled(r.expand(1.0), 3.0, Color32::from_black_alpha(140));
+            painter.galley(r.min, g, colour(i));
+            out.push((scene.stations[i].name.clone(), r));
         }
     }
-
-    fn upload(&mut self, gl: &glow::Context, g: &Geometry) {
-        // SAFETY: `gl` is current (paint callback); the buffers are ours,
-        // made from this context, and the data slices live through the call.
-        unsafe {
-            for (vbo, data) in [
-                (self.mesh_vbo, &g.turtle_vertices),
-                (self.point_vbo, &g.splay_points),
-                (self.leg_vbo, &g.leg_lines),
-            ] {
-                gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
-                gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytes(data), glow::STATIC_DRAW);
-            }
-            gl.bind_buffer(glow::ARRAY_BUFFER, None);
-        }
-        self.counts = (
-            (g.turtle_vertices.len() / 6) as i32,
-            (g.splay_points.len() / 3) as i32,
-            (g.leg_lines.len() / 3) as i32,
-        );
-        self.uploaded = Some(g.generation);
-    }
-
-    /// Draws a frame into the callback's viewport.
-    pub fn paint(&mut self, gl: &glow::Context, info: &egui::PaintCallbackInfo, f: &FrameDraw) {
-        if self.uploaded != Some(f.geometry.generation) {
-            self.upload(gl, &f.geometry);
-        }
-        let _ = info;
-        let m = f.clip_from_world.to_cols_array();
-        // SAFETY: `gl` is current (paint callback); every program, VAO and
-        // buffer bound was made from it, and the draw ranges are within the
-        // uploaded buffers (they come from the same Geometry).
-        unsafe {
-            gl.enable(glow::PROGRAM_POINT_SIZE);
-            gl.enable(glow::DEPTH_TEST);
-            gl.depth_func(glow::LEQUAL);
-            gl.depth_mask(true);
-            gl.clear_depth_f32(1.0);
-            gl.clear(glow::DEPTH_BUFFER_BIT);
-            gl.enable(glow::BLEND);
-            gl.blend_func(glow::ONE, glow::ONE_MINUS_SRC_ALPHA);
-
-            // Legs, splay endpoints, markers: opaque, writing depth.
-            gl.use_program(Some(self.line_program));
-            let loc = |n: &str| gl.get_uniform_location(self.line_program, n);
-            gl.uniform_matrix_4_f32_slice(loc("u_clip_from_world").as_ref(), false, &m);
-            let tint = loc("u_tint");
-            let size = loc("u_point_size");
-            // Attribute 1 (colour) is absent for these buffers: constant.
-            let color_loc = gl.get_attrib_location(self.line_program, "a_color");
-            let constant = |rgba: [f32; 4]| {
-                if let Some(c) = color_loc {
-                    gl.disable_vertex_attrib_array(c);
-                    gl.vertex_attrib_4_f32(c, rgba[0], rgba[1], rgba[2], rgba[3]);
-                }
-            };
-            gl.uniform_4_f32(tint.as_ref(), 1.0, 1.0, 1.0, 1.0);
-            gl.uniform_1_f32(size.as_ref(), 2.0);
-            gl.bind_vertex_array(Some(self.leg_vao));
-            constant([0.95, 0.95, 0.95, 1.0]);
-            gl.draw_arrays(glow::LINES, 0, self.counts.2);
-            gl.bind_vertex_array(Some(self.point_vao));
-            constant([0.55, 0.6, 0.7, 1.0]);
-            gl.draw_arrays(glow::POINTS, 0, self.counts.1);
-            if let Some((first, n)) = f.current_splays {
-                gl.uniform_1_f32(size.as_ref(), 4.0);
-                constant([1.0, 0.9, 0.35, 1.0]);
-                gl.draw_arrays(glow::POINTS, first as i32, n as i32);
-            }
-            gl.bind_vertex_array(Some(self.dyn_vao));
-            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.dyn_vbo));
-            if let Some(c) = color_loc {
-                gl.enable_vertex_attrib_array(c);
-            }
-            gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytes(&f.markers), glow::STREAM_DRAW);
-            gl.uniform_1_f32(size.as_ref(), 9.0);
-            gl.draw_arrays(glow::POINTS, 0, (f.markers.len() / 7) as i32);
-            gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytes(&f.lines), glow::STREAM_DRAW);
-            gl.line_width(1.0);
-            gl.draw_arrays(glow::LINES, 0, (f.lines.len() / 7) as i32);
-
-            // Turtles: translucent, depth-tested but not writing depth.
-            gl.depth_mask(false);
-            gl.use_program(Some(self.mesh_program));
-            let loc = |n: &str| gl.get_uniform_location(self.mesh_program, n);
-            gl.uniform_matrix_4_f32_slice(loc("u_clip_from_world").as_ref(), false, &m);
-            gl.uniform_3_f32(loc("u_eye").as_ref(), f.eye.x, f.eye.y, f.eye.z);
-            let color = loc("u_color");
-            gl.bind_vertex_array(Some(self.mesh_vao));
-            for (first, count, c) in &f.turtles {
-                gl.uniform_4_f32(color.as_ref(), c[0], c[1], c[2], c[3]);
-                gl.draw_arrays(glow::TRIANGLES, *first as i32, *count as i32);
-            }
-            gl.bind_vertex_array(None);
-            gl.bind_buffer(glow::ARRAY_BUFFER, None);
-            gl.use_program(None);
-            gl.depth_mask(true);
-            gl.disable(glow::DEPTH_TEST);
-        }
-    }
-
-    /// Frees the GL objects.
-    pub fn destroy(&self, gl: &glow::Context) {
-        // SAFETY: `gl` is the context the objects were made from (eframe's
-        // on_exit passes it); they are not used after this.
-        unsafe {
-            gl.delete_program(self.mesh_program);
-            gl.delete_program(self.line_program);
-            for (vao, vbo) in [
-                (self.mesh_vao, self.mesh_vbo),
-                (self.point_vao, self.point_vbo),
-                (self.leg_vao, self.leg_vbo),
-                (self.dyn_vao, self.dyn_vbo),
-            ] {
-                gl.delete_vertex_array(vao);
-                gl.delete_buffer(vbo);
-            }
-        }
-    }
-}
-
-fn bytes(v: &[f32]) -> &[u8] {
-    bytemuck::cast_slice(v)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn plan_view_puts_north_up_and_east_right() {
-        let mut c = Camera::default();
-        c.top();
-        let m = c.clip_from_world(1.0, 10.0);
-        let rect = Rect::from_min_size(Pos2::ZERO, Vec2::splat(100.0));
-        let centre = c.project(&m, rect, [0.0, 0.0, 0.0]).unwrap();
-        let north = c.project(&m, rect, [0.0, 5.0, 0.0]).unwrap();
-        let east = c.project(&m, rect, [5.0, 0.0, 0.0]).unwrap();
-        assert!(north.y < centre.y - 1.0, "{north:?} {centre:?}");
-        assert!(east.x > centre.x + 1.0, "{east:?} {centre:?}");
-    }
-
-    #[test]
-    fn fit_frames_the_whole_box() {
-        let mut c = Camera::default();
-        c.fit([-50.0, -10.0, -5.0], [150.0, 30.0, 5.0]);
-        let m = c.clip_from_world(1.5, 100.0);
-        let rect = Rect::from_min_size(Pos2::ZERO, Vec2::new(150.0, 100.0));
-        for p in [
-            [-50.0, -10.0, -5.0],
-            [150.0, 30.0, 5.0],
-            [150.0, -10.0, 5.0],
-        ] {
-            let s = c.project(&m, rect, p).expect("in front");
-            assert!(rect.contains(s), "{p:?} at {s:?}");
-        }
-    }
+    out
 }

@@ -1,0 +1,265 @@
+//! The station bar: the trip, the current station, the next station's
+//! name and *New station*, *Stand at…*, *Rename*; and the trip details
+//! editor under it.
+
+use egui::{RichText, Ui};
+
+use super::{Panels, flow_ui, keyed, labelled};
+use crate::live::commands::Command;
+use crate::live::scene::StationView;
+
+/// The station bar's groups, each kept whole on one line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Group {
+    /// The trip chooser.
+    Trip,
+    /// The current station.
+    Here,
+    /// The next station's name and *New station*.
+    Next,
+    /// *Name next leg* (and *Number it* while one is named).
+    NameNext,
+    /// *Stand at…* and *Stand at* the station in view.
+    StandAt,
+    /// *Rename* the station in view.
+    Rename,
+}
+
+/// The station bar: trip, current station, next and new station, stand
+/// at, rename. Its groups flow onto as many lines as the window's width
+/// needs, each group whole (a label never parts from its field).
+pub fn station_bar_ui(p: &mut Panels<'_>, ui: &mut Ui) {
+    use Group::*;
+    // Said once, before the groups: the field follows the model's
+    // suggestion until the surveyor types.
+    if !p.fields.next_edited {
+        p.fields.next_station = p.scene.next_station.clone();
+    }
+    flow_ui(
+        ui,
+        "station bar",
+        &[Trip, Here, Next, NameNext, StandAt, Rename],
+        |ui, g| group_ui(p, ui, g),
+    );
+}
+
+fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
+    let editable = !p.read_only;
+    let current = p.scene.current_station.clone();
+    match g {
+        Group::Trip => match p.scene.trip.clone() {
+            Some(t) => {
+                let mut chosen = None;
+                egui::ComboBox::from_label("Trip")
+                    .selected_text(&t.details.name)
+                    .show_ui(ui, |ui| {
+                        for name in &p.scene.trips {
+                            if ui.selectable_label(*name == t.details.name, name).clicked() {
+                                chosen = Some(name.clone());
+                            }
+                        }
+                    });
+                if let Some(name) = chosen {
+                    p.send(Command::SelectTrip(name));
+                }
+            }
+            None => {
+                ui.label("No trip yet");
+            }
+        },
+        Group::Here => {
+            ui.label(
+                RichText::new(format!("At station {}", current.as_deref().unwrap_or("—")))
+                    .strong()
+                    .size(ui.style().text_styles[&egui::TextStyle::Heading].size),
+            );
+        }
+        Group::Next => {
+            let l = ui.label("Next station");
+            let r = ui
+                .add(
+                    egui::TextEdit::singleline(&mut p.fields.next_station)
+                        .id(egui::Id::unique("hedgehog-field-next station"))
+                        .desired_width(70.0),
+                )
+                .labelled_by(l.id);
+            if r.changed() {
+                p.fields.next_edited = !p.fields.next_station.trim().is_empty();
+            }
+            let next = p.fields.next_station.trim().to_string();
+            if keyed(ui, "new station", |ui| {
+                ui.add_enabled(
+                    editable && !next.is_empty(),
+                    egui::Button::new("New station"),
+                )
+                .on_hover_text("Make the next station current: new shots start there")
+            })
+            .clicked()
+            {
+                p.send(Command::SetCurrentStation(next));
+                p.fields.next_edited = false;
+                p.state.selected = None;
+            }
+        }
+        Group::NameNext => {
+            // The name the next leg's new station gets: the daemon reads it
+            // from the log (a reversible edit, undone by *Undo*).
+            let next = p.fields.next_station.trim().to_string();
+            let named = p.scene.named_next.clone();
+            let trip = p.scene.trip.is_some();
+            if keyed(ui, "name next", |ui| {
+                ui.add_enabled(
+                    editable && trip && !next.is_empty() && named.as_deref() != Some(next.as_str()),
+                    egui::Button::new("Name next leg"),
+                )
+                .on_hover_text("The next leg shot from here reaches the station of this name")
+            })
+            .clicked()
+            {
+                p.send(Command::SetNextStation(Some(next)));
+                p.fields.next_edited = false;
+            }
+            if let Some(n) = &named
+                && keyed(ui, "number next", |ui| {
+                    ui.add_enabled(editable, egui::Button::new("Number it"))
+                        .on_hover_text(format!(
+                            "The next leg reaches {n} (named); number its station instead"
+                        ))
+                })
+                .clicked()
+            {
+                p.send(Command::SetNextStation(None));
+                p.fields.next_edited = false;
+            }
+        }
+        Group::StandAt => {
+            // Any station of the cave: the trip's own first, then those of
+            // earlier trips (day 2 starts where day 1 stopped).
+            if editable {
+                keyed(ui, "stand at menu", |ui| {
+                    ui.menu_button("Stand at…", |ui| {
+                        stand_at_menu_ui(p, ui, current.as_deref())
+                    })
+                });
+            }
+            if let Some(focus) = p.focus()
+                && Some(&focus) != current.as_ref()
+                && keyed(ui, ("stand at", &focus), |ui| {
+                    ui.add_enabled(editable, egui::Button::new(format!("Stand at {focus}")))
+                })
+                .clicked()
+            {
+                p.send(Command::SetCurrentStation(focus.clone()));
+                p.state.selected = None;
+            }
+        }
+        Group::Rename => {
+            let Some(focus) = p.focus() else { return };
+            let l = ui.label(format!("Rename {focus} to"));
+            ui.add(
+                egui::TextEdit::singleline(&mut p.fields.rename)
+                    .id(egui::Id::unique("hedgehog-field-rename"))
+                    .desired_width(70.0),
+            )
+            .labelled_by(l.id);
+            let name = p.fields.rename.trim().to_string();
+            if keyed(ui, ("rename", &focus), |ui| {
+                ui.add_enabled(editable && !name.is_empty(), egui::Button::new("Rename"))
+            })
+            .clicked()
+            {
+                p.send(Command::RenameStation {
+                    station: focus.clone(),
+                    name: name.clone(),
+                });
+                if p.state.selected.as_ref() == Some(&focus) {
+                    p.state.selected = Some(name);
+                }
+                p.fields.rename.clear();
+            }
+        }
+    }
+}
+
+/// The *Stand at…* menu: every station of the cave, the trip's own first.
+fn stand_at_menu_ui(p: &mut Panels<'_>, ui: &mut Ui, current: Option<&str>) {
+    let (own, earlier): (Vec<&StationView>, Vec<&StationView>) =
+        p.scene.stations.iter().partition(|s| s.in_trip);
+    let mut chosen = None;
+    egui::ScrollArea::vertical()
+        .max_height(360.0)
+        .show(ui, |ui| {
+            for (title, list) in [("This trip", &own), ("Earlier trips", &earlier)] {
+                if list.is_empty() {
+                    continue;
+                }
+                ui.label(RichText::new(title).small().strong());
+                for s in list.iter() {
+                    let here = Some(s.name.as_str()) == current;
+                    let text = format!(
+                        "{}{} · {} splays",
+                        s.name,
+                        if here { " (here)" } else { "" },
+                        s.splays
+                    );
+                    let r = keyed(ui, ("stand at item", &s.name), |ui| {
+                        ui.add_enabled(!here, egui::Button::new(text))
+                    });
+                    if labelled(r, format!("Stand at {}", s.name)).clicked() {
+                        chosen = Some(s.name.clone());
+                    }
+                }
+            }
+        });
+    if let Some(name) = chosen {
+        p.send(Command::SetCurrentStation(name));
+        p.state.selected = None;
+        ui.close();
+    }
+}
+
+/// The trip details editor (under the station bar while open).
+pub fn trip_details_ui(p: &mut Panels<'_>, ui: &mut Ui) {
+    if !p.fields.trip_editing || p.read_only || p.scene.trip.is_none() {
+        return;
+    }
+    ui.horizontal_wrapped(|ui| {
+        let l = ui.label("Trip name");
+        ui.add(
+            egui::TextEdit::singleline(&mut p.fields.trip_name)
+                .id(egui::Id::unique("hedgehog-field-trip name"))
+                .desired_width(140.0),
+        )
+        .labelled_by(l.id);
+        let l = ui.label("Team");
+        ui.add(
+            egui::TextEdit::singleline(&mut p.fields.trip_team)
+                .id(egui::Id::unique("hedgehog-field-trip team"))
+                .desired_width(200.0),
+        )
+        .labelled_by(l.id);
+        let l = ui.label("Declination");
+        ui.add(
+            egui::DragValue::new(&mut p.fields.trip_declination_deg)
+                .range(-180.0..=180.0)
+                .speed(0.05)
+                .suffix("° E"),
+        )
+        .labelled_by(l.id);
+        let name = p.fields.trip_name.trim().to_string();
+        if ui
+            .add_enabled(!name.is_empty(), egui::Button::new("Apply trip details"))
+            .clicked()
+        {
+            p.send(Command::SetTripDetails {
+                name,
+                team: p.fields.trip_team.trim().to_string(),
+                declination_deg: p.fields.trip_declination_deg,
+            });
+            p.fields.trip_editing = false;
+        }
+        if ui.button("Cancel").clicked() {
+            p.fields.trip_editing = false;
+        }
+    });
+}
