@@ -644,7 +644,11 @@ fn a_bric_follows_the_current_and_the_next_station_the_surveyor_sets() {
             .args(args)
             .output()
             .unwrap();
-        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     };
     let dbs = db.to_str().unwrap();
     run(&[
@@ -659,10 +663,24 @@ fn a_bric_follows_the_current_and_the_next_station_the_surveyor_sets() {
     ]);
     run(&["station", "--db", dbs, "--current", "B", "--next", "K1"]);
     let (mut sim, addr) = sim_child(&[
-        "--listen", "127.0.0.1:0", "--model", "bric", "--synthetic", "good", "--order", "table",
-        "--stations", "3", "--splays", "20", "--speed", "300",
+        "--listen",
+        "127.0.0.1:0",
+        "--model",
+        "bric",
+        "--synthetic",
+        "good",
+        "--order",
+        "table",
+        "--stations",
+        "3",
+        "--splays",
+        "20",
+        "--speed",
+        "300",
     ]);
-    let d = daemon(&["--tcp", &addr, "--model", "bric", "--db", dbs, "--trip", "bric day"]);
+    let d = daemon(&[
+        "--tcp", &addr, "--model", "bric", "--db", dbs, "--trip", "bric day",
+    ]);
     let end = Instant::now() + Duration::from_secs(30);
     let first_leg = || {
         let s = Store::open_read_only(&db).ok()?;
@@ -692,6 +710,9 @@ fn a_bric_follows_the_current_and_the_next_station_the_surveyor_sets() {
         "{} rows, {} legs: {:?}",
         rows.len(),
         rows.iter().filter(|r| r.to_station.is_some()).count(),
-        rows.iter().take(8).map(|r| (r.device, r.from_station, r.to_station)).collect::<Vec<_>>()
+        rows.iter()
+            .take(8)
+            .map(|r| (r.device, r.from_station, r.to_station))
+            .collect::<Vec<_>>()
     );
 }

@@ -293,7 +293,14 @@ fn hedgehog_sim_plays_a_synthetic_cave_as_scan_sessions_and_its_legs_are_found()
     let path = line.trim().to_string();
     let db = temp_db("sim-sessions");
     let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args(["log", "--quiet", "--device", &path, "--db", db.to_str().unwrap()])
+        .args([
+            "log",
+            "--quiet",
+            "--device",
+            &path,
+            "--db",
+            db.to_str().unwrap(),
+        ])
         .args(["--trip", "synthetic"])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -308,7 +315,8 @@ fn hedgehog_sim_plays_a_synthetic_cave_as_scan_sessions_and_its_legs_are_found()
     let end = Instant::now() + Duration::from_secs(180);
     while Instant::now() < end {
         let r = rows();
-        if r.len() >= played.len() && r.iter().filter(|s| s.to_station.is_some()).count() >= legs_want
+        if r.len() >= played.len()
+            && r.iter().filter(|s| s.to_station.is_some()).count() >= legs_want
         {
             break;
         }

@@ -10,7 +10,7 @@ use super::{NewTrip, Store, StoreError, TripId, now_utc};
 /// A trip to import whole (see [`Store::import_trips`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImportTrip {
-    /// The trip.
+    /// The trip's details; its name must be new.
     pub trip: NewTrip,
     /// Its shots, in order.
     pub shots: Vec<ImportedShot>,
@@ -21,15 +21,17 @@ pub struct ImportTrip {
 /// A shot read from another program's file.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ImportedShot {
-    /// From station.
+    /// The station it was shot from (a name of the cave's).
     pub from: String,
-    /// To station (a leg; equal to `from` for a zero-shot), or a splay.
+    /// The station a leg reaches (equal to `from` for a zero-length
+    /// shot); `None`: a splay.
     pub to: Option<String>,
-    /// Distance.
+    /// Distance in metres.
     pub distance_m: f64,
-    /// Azimuth as read.
+    /// Azimuth in degrees, magnetic, as the file gives it (the trip's
+    /// declination is not added).
     pub azimuth_deg: f64,
-    /// Inclination.
+    /// Inclination in degrees, up positive.
     pub inclination_deg: f64,
     /// The source record exactly as read (the raw record of an import).
     pub raw: Vec<u8>,
@@ -38,13 +40,13 @@ pub struct ImportedShot {
     /// Deleted in the source (TopoDroid status 1): stored deleted, so an
     /// undelete brings it back.
     pub deleted: bool,
-    /// Roll, when the file gives it.
+    /// Roll in degrees; `None` when the file gives none.
     pub roll_deg: Option<f64>,
     /// The G magnitude as the file gives it (TopoDroid's `acc`).
     pub abs_g: Option<f64>,
     /// The M magnitude (TopoDroid's `mag`).
     pub abs_m: Option<f64>,
-    /// Magnetic dip in degrees.
+    /// Magnetic dip in degrees; `None` when the file gives none.
     pub dip_deg: Option<f64>,
 }
 

@@ -13,21 +13,24 @@ use super::{DeviceId, SessionId, ShotRowId, Store, StoreError, TripId};
 /// A shot to store.
 #[derive(Debug)]
 pub struct NewShot<'a> {
-    /// Trip.
+    /// The trip it goes into.
     pub trip: TripId,
-    /// Device (None for imported shots).
+    /// The device it came from (`None` for imported shots).
     pub device: Option<DeviceId>,
-    /// The link's id for it.
+    /// The link's id for it (`None`: not from a `Link`, e.g. a BRIC).
     pub link_shot: Option<ShotId>,
-    /// Receive time.
+    /// When it arrived (UTC, ISO 8601, see [`super::now_utc`]).
     pub received_at: &'a str,
-    /// The shot.
+    /// The shot as decoded, with its raw bytes.
     pub shot: &'a Shot,
-    /// Suspect.
+    /// The link flagged it (an inclination beyond ±90°); a reading that is
+    /// not a number is flagged whatever this says.
     pub suspect: bool,
-    /// Scan run.
+    /// The scan run it belongs to; `None`: the trip's open scan run, if
+    /// any.
     pub scan_run: Option<i64>,
-    /// The link's duplicate memory after this shot.
+    /// The link's duplicate memory after this shot, stored in the same
+    /// transaction (`None`: no link to restore, e.g. a BRIC).
     pub dedupe: Option<&'a DedupeState>,
     /// Journal entries to write in the same transaction.
     pub journal: &'a [JournalEntry],
@@ -36,13 +39,13 @@ pub struct NewShot<'a> {
 /// One chunk for the journal.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JournalEntry {
-    /// The session.
+    /// The connection session it belongs to.
     pub session: SessionId,
     /// Milliseconds since the session started.
     pub at_ms: i64,
     /// Device to host (else host to device).
     pub from_device: bool,
-    /// The bytes.
+    /// The bytes as they crossed the transport (empty for a note alone).
     pub bytes: Vec<u8>,
     /// What the link made of it, when it discarded it.
     pub note: Option<String>,

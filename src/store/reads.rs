@@ -8,43 +8,49 @@ use super::{DeviceId, ShotRowId, StationId, Store, StoreError, TripId};
 /// A stored shot, as readers see it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShotRow {
-    /// Row id.
+    /// Its row; rows are numbered in the order they were stored.
     pub id: ShotRowId,
-    /// Trip.
+    /// The trip it was shot (or imported) in.
     pub trip: TripId,
-    /// Device, if it came from one.
+    /// The device it came from; `None` for an imported shot.
     pub device: Option<DeviceId>,
-    /// The link's shot id, if it came from a device.
+    /// The link's shot id; `None` for an imported shot or a BRIC's.
     pub link_shot: Option<i64>,
-    /// When it arrived (UTC, ISO 8601).
+    /// When it arrived (UTC, ISO 8601 with milliseconds).
     pub received_at: String,
-    /// Device family.
+    /// The device family (`x310`, `sap6`, …) or, for an imported shot, the
+    /// format it came from (`pmls`, `topodroid-csv`, …).
     pub model: String,
     /// The measurement packet (or record) exactly as received.
     pub raw: Vec<u8>,
     /// The vector packet, when it came.
     pub vector_raw: Option<Vec<u8>>,
-    /// Distance in metres.
+    /// Distance in metres; NaN when the device sent no number.
     pub distance_m: f64,
-    /// Azimuth in degrees as read.
+    /// Azimuth in degrees, magnetic, as the device read it (the trip's
+    /// declination is not added); NaN when the device sent no number.
     pub azimuth_deg: f64,
-    /// Inclination in degrees.
+    /// Inclination in degrees, up positive; NaN when the device sent no
+    /// number.
     pub inclination_deg: f64,
-    /// Roll in degrees.
+    /// Roll in degrees; `None` when the device or file gives none.
     pub roll_deg: Option<f64>,
-    /// Backsight (reverse bit).
+    /// Shot backwards (the X310's reverse bit).
     pub backsight: bool,
-    /// Scan run, if taken in one.
+    /// The scan run it was taken in; `None`: not in a scan.
     pub scan_run: Option<i64>,
-    /// Suspect (kept, flagged).
+    /// Kept but flagged: an inclination beyond ±90° or a reading that is
+    /// not a number.
     pub suspect: bool,
-    /// From station.
+    /// The station it was shot from; `None` until the survey model
+    /// placed it.
     pub from_station: Option<StationId>,
     /// To station (a leg), or `None` (a splay).
     pub to_station: Option<StationId>,
     /// Deleted by an edit (still stored).
     pub deleted: bool,
-    /// Comment.
+    /// The surveyor's note, or where an imported shot came from
+    /// (`1.csv:17`).
     pub comment: String,
 }
 

@@ -7,26 +7,27 @@ use super::{Store, StoreError, TripId, now_utc};
 /// A trip to create.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct NewTrip {
-    /// Name (unique).
+    /// Its name, unique among the log's trips.
     pub name: String,
-    /// Date as the surveyors write it.
+    /// The date as the surveyors write it (a new trip's is `YYYY-MM-DD`).
     pub date: String,
-    /// Team.
+    /// Who surveyed, as written (empty: not said).
     pub team: String,
-    /// Magnetic declination in degrees.
+    /// Magnetic declination in degrees, east positive: added to every
+    /// azimuth of the trip when the cave is placed.
     pub declination_deg: f64,
-    /// Instruments.
+    /// The instruments used, as written.
     pub instruments: String,
-    /// Comment.
+    /// The surveyors' note.
     pub comment: String,
 }
 
 /// A trip as stored.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trip {
-    /// Row id.
+    /// Its row.
     pub id: TripId,
-    /// The rest.
+    /// Its name, date, team, declination and notes.
     pub details: NewTrip,
 }
 
