@@ -176,7 +176,7 @@ pub(super) fn busy_is_said(
 ) -> Result<(), ConnectionEnd> {
     match r {
         Err(ConnectionEnd::Busy(why)) => {
-            status(Status::StoreBusy(why));
+            status(Status::StoreBusy(why.to_string()));
             Ok(())
         }
         other => other,

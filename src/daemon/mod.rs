@@ -162,7 +162,7 @@ pub fn run_device_with_commands(
             Err(ConnectionEnd::Busy(why)) => {
                 // Only the BRIC loop gets here: its shots come again once
                 // it is connected anew (Last Time).
-                status(Status::StoreBusy(why));
+                status(Status::StoreBusy(why.to_string()));
                 run.flush_journal()?;
                 drop_commands(&run, &mut status);
                 sleep_unless(&stop, backoff);
@@ -202,7 +202,7 @@ enum ConnectionEnd {
     Link(LinkDropped),
     /// The station log was busy: nothing was acked, the link goes on and
     /// the device sends the shot again.
-    Busy(String),
+    Busy(StoreError),
     /// The run cannot go on.
     Fatal(DaemonError),
 }
@@ -236,7 +236,7 @@ impl From<DaemonError> for ConnectionEnd {
 impl From<StoreError> for ConnectionEnd {
     fn from(e: StoreError) -> Self {
         if e.is_transient() {
-            ConnectionEnd::Busy(e.to_string())
+            ConnectionEnd::Busy(e)
         } else {
             ConnectionEnd::Fatal(e.into())
         }

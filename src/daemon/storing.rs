@@ -159,7 +159,7 @@ pub(super) fn ack_if_stored<T>(
         Err(e) => {
             let _ = link.abandon(token);
             if e.is_transient() {
-                Err(ConnectionEnd::Busy(e.to_string()))
+                Err(ConnectionEnd::Busy(e))
             } else {
                 Err(ConnectionEnd::Fatal(e.into()))
             }
