@@ -24,7 +24,7 @@ fn bench(c: &mut Criterion) {
     let (device, trip) = writer
         .call(|s| {
             (
-                s.device(DeviceModel::A3, "bench").unwrap(),
+                s.device_or_new(DeviceModel::A3, "bench").unwrap(),
                 s.trip_for_logging("bench").unwrap(),
             )
         })

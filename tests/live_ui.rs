@@ -1015,7 +1015,7 @@ fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() 
         let trip = store.trip_by_name("syn").unwrap().unwrap().id;
         let first = bad.shots[0].from.clone();
         assert_ne!(first, short);
-        let at = store.station(trip, &first).unwrap();
+        let at = store.station_or_new(trip, &first).unwrap();
         store
             .edit(&hedgehog::store::edit::Edit::SetCurrentStation {
                 trip,

@@ -36,7 +36,9 @@ fn shot(mm: u32) -> Shot {
 }
 
 fn add(store: &mut Store, trip: hedgehog::store::TripId, mm: u32, n: u64) -> ShotRowId {
-    let dev = store.device(DeviceModel::X310, "/dev/pts/9").unwrap();
+    let dev = store
+        .device_or_new(DeviceModel::X310, "/dev/pts/9")
+        .unwrap();
     let s = shot(mm);
     let dedupe = DedupeState {
         last_packet: Some(s.raw.clone()),
@@ -72,7 +74,7 @@ fn shots_and_duplicate_memory_survive_reopening() {
     assert_eq!(shots.len(), 2);
     assert_eq!(shots[1].distance_m, 2.345);
     assert_eq!(shots[1].raw, shot(2345).raw);
-    let dev = s.device(DeviceModel::X310, "/dev/pts/9").unwrap();
+    let dev = s.device_or_new(DeviceModel::X310, "/dev/pts/9").unwrap();
     let d = s.dedupe_state(dev).unwrap().unwrap();
     assert_eq!(d.last_packet, Some(shot(2345).raw));
     assert_eq!(d.next_shot, 2);
@@ -166,10 +168,10 @@ fn edits_are_reversible_and_never_touch_raw_packets() {
     let path = temp("edits");
     let mut s = Store::open(&path).unwrap();
     let trip = s.trip_for_logging("t").unwrap();
-    let a = s.station(trip, "A1").unwrap();
-    let a_lower = s.station(trip, "a1").unwrap();
+    let a = s.station_or_new(trip, "A1").unwrap();
+    let a_lower = s.station_or_new(trip, "a1").unwrap();
     assert_ne!(a, a_lower, "station names are case-sensitive");
-    let b = s.station(trip, "A2").unwrap();
+    let b = s.station_or_new(trip, "A2").unwrap();
     s.edit(&Edit::SetCurrentStation {
         trip,
         station: Some(a),
@@ -275,8 +277,8 @@ fn open_window_holds_the_shots_after_the_last_leg() {
     let ids: Vec<_> = (0..6)
         .map(|i| add(&mut s, trip, 1000 + i as u32, i))
         .collect();
-    let a = s.station(trip, "0").unwrap();
-    let b = s.station(trip, "1").unwrap();
+    let a = s.station_or_new(trip, "0").unwrap();
+    let b = s.station_or_new(trip, "1").unwrap();
     s.edit(&Edit::MakeLeg {
         trip,
         shots: ids[1..4].to_vec(),
@@ -285,7 +287,7 @@ fn open_window_holds_the_shots_after_the_last_leg() {
         current: b,
     })
     .unwrap();
-    let dev = s.device(DeviceModel::X310, "/dev/pts/9").unwrap();
+    let dev = s.device_or_new(DeviceModel::X310, "/dev/pts/9").unwrap();
     let w = s.open_window(trip, dev, 4).unwrap();
     assert_eq!(
         w.iter().map(|r| r.id).collect::<Vec<_>>(),
@@ -302,8 +304,8 @@ fn marking_a_scan_afterwards_undoes_its_legs_and_is_itself_undoable() {
     let ids: Vec<_> = (0..5)
         .map(|i| add(&mut s, trip, 3000 + i as u32, i))
         .collect();
-    let a = s.station(trip, "0").unwrap();
-    let b = s.station(trip, "1").unwrap();
+    let a = s.station_or_new(trip, "0").unwrap();
+    let b = s.station_or_new(trip, "1").unwrap();
     s.edit(&Edit::SetCurrentStation {
         trip,
         station: Some(a),
@@ -361,7 +363,7 @@ fn trip_details_edit_turns_the_splays_and_is_undone() {
         })
         .unwrap();
     let id = add(&mut s, trip, 2000, 1);
-    let st = s.station(trip, "1").unwrap();
+    let st = s.station_or_new(trip, "1").unwrap();
     s.place_shot(id, st).unwrap();
     let raw_before = s.all_shots().unwrap()[0].raw.clone();
     let end = |s: &mut Store| {
@@ -430,8 +432,8 @@ fn edit_records_keep_the_format_older_logs_hold() {
     let path = temp("edit-format");
     let mut s = Store::open(&path).unwrap();
     let trip = s.trip_for_logging("t").unwrap();
-    let a = s.station(trip, "A").unwrap();
-    let b = s.station(trip, "B").unwrap();
+    let a = s.station_or_new(trip, "A").unwrap();
+    let b = s.station_or_new(trip, "B").unwrap();
     let id = add(&mut s, trip, 1500, 0);
     let row = |s: &mut Store, e: &Edit| edit_row(&path, s.edit(e).unwrap());
     let text = |k: &str, b: String, a: String| (k.to_string(), b, a);

@@ -131,9 +131,7 @@ pub fn played_survey(
     let shots = match order {
         Order::Table => table,
         Order::Splays => crate::surveyor::splays_alone(&table, "0"),
-        Order::Surveyed => {
-            crate::surveyor::legs_as_presses(&table, crate::surveyor::Presses(3), 1)
-        }
+        Order::Surveyed => crate::surveyor::legs_as_presses(&table, crate::surveyor::Presses(3), 1),
         Order::Walk => {
             let start = survey
                 .trips

@@ -109,7 +109,7 @@ fn prepare_log(db: &std::path::Path, trip: &str, start: Option<&str>) -> anyhow:
     if let Some(start) = start {
         let known = store.find_station(start)?.is_some();
         let t = store.trip_for_logging(trip)?;
-        let st = store.station(t, start)?;
+        let st = store.station_or_new(t, start)?;
         store.edit(&hedgehog::store::edit::Edit::SetCurrentStation {
             trip: t,
             station: Some(st),

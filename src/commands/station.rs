@@ -68,7 +68,7 @@ pub fn run(args: StationArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     };
     let what = describe(&mut store, &db, &t, &current)?;
-    let st = store.station(t.id, &current)?;
+    let st = store.station_or_new(t.id, &current)?;
     let edit = store.edit(&Edit::SetCurrentStation {
         trip: t.id,
         station: Some(st),

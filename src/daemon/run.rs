@@ -79,7 +79,7 @@ impl<'a> DeviceRun<'a> {
         let prefix = spec.station_prefix.clone();
         let (device, trip, dedupe, current, next_number, window) =
             writer.call(move |s| -> Result<_, StoreError> {
-                let d = s.device(model, &address)?;
+                let d = s.device_or_new(model, &address)?;
                 let t = s.trip_for_logging(&trip_name)?;
                 // New stations get names free in the whole cave: day 2's
                 // logger must not call its first new station day 1's `1`.

@@ -176,7 +176,7 @@ pub(super) fn store_decision(
 ) -> Result<(), StoreError> {
     match d {
         Decision::Splay { shot, station } => {
-            let st = s.station(trip, &station)?;
+            let st = s.station_or_new(trip, &station)?;
             s.place_shot(crate::store::ShotRowId(shot), st)?;
         }
         Decision::Leg {
@@ -187,9 +187,9 @@ pub(super) fn store_decision(
             ..
         } => {
             let (from, to, current) = (
-                s.station(trip, &from)?,
-                s.station(trip, &to)?,
-                s.station(trip, &current)?,
+                s.station_or_new(trip, &from)?,
+                s.station_or_new(trip, &to)?,
+                s.station_or_new(trip, &current)?,
             );
             s.edit(&Edit::MakeLeg {
                 trip,
@@ -204,7 +204,10 @@ pub(super) fn store_decision(
             station,
             current,
         } => {
-            let (station, current) = (s.station(trip, &station)?, s.station(trip, &current)?);
+            let (station, current) = (
+                s.station_or_new(trip, &station)?,
+                s.station_or_new(trip, &current)?,
+            );
             s.edit(&Edit::UnmakeLeg {
                 trip,
                 shots: shots.into_iter().map(crate::store::ShotRowId).collect(),

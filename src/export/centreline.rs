@@ -10,7 +10,7 @@
 //! file frame (blocks, units, declination, fixes, equates).
 
 use super::load::Fix;
-use super::{Cave, Kind, TripData, escape_name, first_trip_naming, num, one_line, tool_order};
+use super::{Cave, Kind, TripData, decimal, escape_name, first_trip_naming, one_line, tool_order};
 
 /// How one tool spells the lines both write.
 pub(crate) struct Dialect {
@@ -76,13 +76,13 @@ pub(crate) fn trip_details(out: &mut String, t: &TripData, dialect: &Dialect) {
         None => {}
     }
     for member in team(&d.team) {
-        out.push_str(&format!("{command}team \"{}\"\n", text(&member)));
+        out.push_str(&format!("{command}team \"{}\"\n", quoted_text(&member)));
     }
     if !d.instruments.trim().is_empty() {
         out.push_str(&format!(
             "{command}{} \"{}\"\n",
             dialect.instrument,
-            text(&d.instruments)
+            quoted_text(&d.instruments)
         ));
     }
 }
@@ -103,7 +103,7 @@ pub(crate) fn readings_setup(out: &mut String, t: &TripData, dialect: &Dialect) 
     ));
     out.push_str(&format!(
         "{command}declination {} degrees\n",
-        num(t.trip.details.declination_deg)
+        decimal(t.trip.details.declination_deg)
     ));
     out.push_str(&format!(
         "{comment}Every leg shot weighs the same in every direction, as in Hedgehog's adjustment:\n"
@@ -130,9 +130,9 @@ pub(crate) fn shots(out: &mut String, t: &TripData, dialect: &Dialect) {
     for s in tool_order(&t.shots) {
         let reading = format!(
             "{} {} {}",
-            num(s.distance_m),
-            num(s.azimuth_deg),
-            num(s.inclination_deg)
+            decimal(s.distance_m),
+            decimal(s.azimuth_deg),
+            decimal(s.inclination_deg)
         );
         match s.kind {
             Kind::Splay => {
@@ -165,7 +165,7 @@ pub(crate) fn shots(out: &mut String, t: &TripData, dialect: &Dialect) {
 }
 
 /// Text for a quoted Survex or Therion string.
-pub(crate) fn text(s: &str) -> String {
+pub(crate) fn quoted_text(s: &str) -> String {
     one_line(s).replace(['"', '\\'], "'")
 }
 
@@ -184,7 +184,7 @@ pub(crate) fn fixes_in(cave: &Cave, k: usize) -> impl Iterator<Item = (&Fix, [St
     cave.fixed
         .iter()
         .filter(move |f| first_trip_naming(&cave.trips, &f.station) == k)
-        .map(|f| (f, f.position.map(num)))
+        .map(|f| (f, f.position.map(decimal)))
 }
 
 /// After the blocks: each station several trips name (`shared`, with the

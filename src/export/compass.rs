@@ -28,7 +28,9 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use super::{Cave, ExportError, Format, Header, Kind, escape_name, num, one_line, vector_reading};
+use super::{
+    Cave, ExportError, Format, Header, Kind, decimal, escape_name, one_line, vector_reading,
+};
 
 const FEET: f64 = 0.3048;
 const MAX_NAME: usize = 12;
@@ -99,7 +101,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         out.push_str(&format!("{}\r\n", one_line(&d.team)));
         out.push_str(&format!(
             "DECLINATION: {}  FORMAT: DMMDLUDRLADN  CORRECTIONS: 0.00 0.00 0.00\r\n",
-            num(d.declination_deg)
+            decimal(d.declination_deg)
         ));
         out.push_str("\r\n");
         out.push_str("FROM TO LENGTH BEARING INC LEFT UP DOWN RIGHT FLAGS COMMENTS\r\n");
@@ -108,9 +110,9 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
             let from = &names[s.from.as_str()];
             let reading = format!(
                 "{} {} {}",
-                num(s.distance_m / FEET),
-                num(s.azimuth_deg),
-                num(s.inclination_deg)
+                decimal(s.distance_m / FEET),
+                decimal(s.azimuth_deg),
+                decimal(s.inclination_deg)
             );
             match s.kind {
                 Kind::Leg => {
@@ -155,9 +157,9 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
                     "{} {} {} {} {} {LRUD} #|L# tie: {}\r\n",
                     names[first.station.as_str()],
                     names[f.station.as_str()],
-                    num(dist / FEET),
-                    num(az),
-                    num(inc),
+                    decimal(dist / FEET),
+                    decimal(az),
+                    decimal(inc),
                     one_line(&f.why_text())
                 ));
             }

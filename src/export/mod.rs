@@ -103,7 +103,7 @@ pub(crate) use load::{
 };
 pub use text::unescape_name;
 pub(crate) use text::{
-    Header, escape_name, file_stem, num, one_line, parse_date, quoted, survey_id,
+    Header, decimal, escape_name, file_stem, one_line, parse_date, quoted, survey_id,
 };
 
 #[cfg(doc)]
@@ -247,10 +247,10 @@ mod tests {
             -12.34,
             71.19873046875,
         ] {
-            assert_eq!(num(x).parse::<f64>().unwrap(), x);
-            assert!(!num(x).contains('e'), "{}", num(x));
+            assert_eq!(decimal(x).parse::<f64>().unwrap(), x);
+            assert!(!decimal(x).contains('e'), "{}", decimal(x));
         }
-        assert_eq!(num(-0.0), "0");
+        assert_eq!(decimal(-0.0), "0");
     }
 
     #[test]

@@ -26,7 +26,7 @@
 //! name holding either is an error.
 
 use super::{
-    Cave, ExportError, Format, Kind, Rendered, first_trip_naming, num, one_line, vector_reading,
+    Cave, ExportError, Format, Kind, Rendered, decimal, first_trip_naming, one_line, vector_reading,
 };
 
 pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
@@ -43,7 +43,7 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
             field(&d.date),
             field(&d.team),
             field(&d.comment),
-            num(d.declination_deg),
+            decimal(d.declination_deg),
             if k == 0 { "0" } else { "" }
         ));
         for n in t.station_names() {
@@ -71,9 +71,9 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
             csv.push_str(&format!(
                 "{id}|{tie_id}|0|{}|{}|{}|{}\n",
                 f.station,
-                num(dist),
-                num(az),
-                num(inc)
+                decimal(dist),
+                decimal(az),
+                decimal(inc)
             ));
         }
         for s in &t.shots {
@@ -85,9 +85,9 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
                 "{id}|{}|{}|{to}|{}|{}|{}\n",
                 s.id.0,
                 s.from,
-                num(s.distance_m),
-                num(s.azimuth_deg),
-                num(s.inclination_deg)
+                decimal(s.distance_m),
+                decimal(s.azimuth_deg),
+                decimal(s.inclination_deg)
             ));
             shots += 1;
             splays += (s.kind == Kind::Splay) as usize;

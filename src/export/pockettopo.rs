@@ -11,13 +11,13 @@
 //! `series.number`); a name holding a tab or line break, or starting or
 //! ending with a space, is an error.
 
-use super::{Cave, ExportError, Format, Header, Kind, num, one_line};
+use super::{Cave, ExportError, Format, Header, Kind, decimal, one_line};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let _ = header;
     let mut out = String::from("FIX\n");
     for f in &cave.fixed {
-        let [x, y, z] = f.position.map(num);
+        let [x, y, z] = f.position.map(decimal);
         out.push_str(&format!("{}\t{x}\t{y}\t{z}\n", f.station));
     }
     for t in &cave.trips {
@@ -38,7 +38,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
             Some((y, m, day)) => out.push_str(&format!("DATE {y:04}-{m:02}-{day:02}\n")),
             None => out.push_str(&format!("DATE {}\n", one_line(&d.date))),
         }
-        out.push_str(&format!("DECLINATION\t{}\n", num(d.declination_deg)));
+        out.push_str(&format!("DECLINATION\t{}\n", decimal(d.declination_deg)));
         out.push_str("DATA\n");
         for s in &t.shots {
             let to = match s.kind {
@@ -48,9 +48,9 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
             out.push_str(&format!(
                 "{}\t{to}\t{}\t{}\t{}\t>\n",
                 s.from,
-                num(s.azimuth_deg),
-                num(s.inclination_deg),
-                num(s.distance_m)
+                decimal(s.azimuth_deg),
+                decimal(s.inclination_deg),
+                decimal(s.distance_m)
             ));
         }
     }

@@ -44,7 +44,9 @@
 
 use std::collections::BTreeSet;
 
-use super::centreline::{SURVEX, equates, fixes_in, readings_setup, shots, text, trip_details};
+use super::centreline::{
+    SURVEX, equates, fixes_in, quoted_text, readings_setup, shots, trip_details,
+};
 use super::{Cave, ExportError, Header, escape_name, one_line, shared_stations, survey_id};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
@@ -69,7 +71,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         let id = &ids[k];
         out.push('\n');
         out.push_str(&format!("*begin {id}\n"));
-        out.push_str(&format!("*title \"{}\"\n", text(&d.name)));
+        out.push_str(&format!("*title \"{}\"\n", quoted_text(&d.name)));
         out.push_str("*set separator !\n*set names _-.+\n*alias station - ..\n");
         let exported: Vec<String> = shared
             .iter()

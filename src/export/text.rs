@@ -43,7 +43,7 @@ impl Header {
 
 /// A number in the shortest form that reads back to the same `f64`, never
 /// in exponent notation, `-0` written `0`.
-pub(crate) fn num(x: f64) -> String {
+pub(crate) fn decimal(x: f64) -> String {
     if x == 0.0 {
         "0".to_string()
     } else {

@@ -21,7 +21,9 @@
 
 use std::collections::BTreeSet;
 
-use super::centreline::{THERION, equates, fixes_in, readings_setup, shots, text, trip_details};
+use super::centreline::{
+    THERION, equates, fixes_in, quoted_text, readings_setup, shots, trip_details,
+};
 use super::{Cave, ExportError, Header, escape_name, one_line, shared_stations, survey_id};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
@@ -38,7 +40,10 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         let d = &t.trip.details;
         let id = &ids[k];
         out.push('\n');
-        out.push_str(&format!("survey {id} -title \"{}\"\n", text(&d.name)));
+        out.push_str(&format!(
+            "survey {id} -title \"{}\"\n",
+            quoted_text(&d.name)
+        ));
         if !d.comment.trim().is_empty() {
             out.push_str(&format!("  # {}\n", one_line(&d.comment)));
         }

@@ -13,7 +13,7 @@
 //! fixes no station, so a trip that goes on from another trip's stations
 //! is placed by TopoDroid from its own first station.
 
-use super::{ExportError, Format, Header, Kind, TripData, num, one_line};
+use super::{ExportError, Format, Header, Kind, TripData, decimal, one_line};
 
 pub(crate) fn render(t: &TripData, header: &Header) -> Result<Vec<u8>, ExportError> {
     let d = &t.trip.details;
@@ -37,7 +37,7 @@ pub(crate) fn render(t: &TripData, header: &Header) -> Result<Vec<u8>, ExportErr
     out.push_str(&format!("# name: {survey}\n"));
     out.push_str(&format!("# date: {}\n", one_line(&d.date)));
     out.push_str(&format!("# team: {}\n", one_line(&d.team)));
-    out.push_str(&format!("# declination: {}\n", num(d.declination_deg)));
+    out.push_str(&format!("# declination: {}\n", decimal(d.declination_deg)));
     out.push_str("# units: tape meter compass clino degree\n");
     out.push_str("# from, to, tape, compass, clino, extend, flags, comment\n");
     for s in &t.shots {
@@ -48,9 +48,9 @@ pub(crate) fn render(t: &TripData, header: &Header) -> Result<Vec<u8>, ExportErr
         out.push_str(&format!(
             "{}@{survey},{to},{},{},{},,,\"\"\n",
             s.from,
-            num(s.distance_m),
-            num(s.azimuth_deg),
-            num(s.inclination_deg)
+            decimal(s.distance_m),
+            decimal(s.azimuth_deg),
+            decimal(s.inclination_deg)
         ));
     }
     Ok(out.into_bytes())

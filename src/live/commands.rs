@@ -190,13 +190,13 @@ impl Editor {
                 format!("shot {} restored", id.0)
             }
             Command::MoveShots { shots, station } => {
-                let st = self.writable()?.station(trip, &station)?;
+                let st = self.writable()?.station_or_new(trip, &station)?;
                 let n = shots.len();
                 self.edit(&Edit::MoveShots { shots, station: st })?;
                 format!("{n} shot(s) moved to {station}")
             }
             Command::MarkLeg { shot, to } => {
-                let st = self.writable()?.station(trip, &to)?;
+                let st = self.writable()?.station_or_new(trip, &to)?;
                 self.edit(&Edit::SetLeg { shot, to: Some(st) })?;
                 format!("shot {} is a leg to {to}", shot.0)
             }
@@ -205,7 +205,7 @@ impl Editor {
                 format!("shot {} is a splay", shot.0)
             }
             Command::SetCurrentStation(name) => {
-                let st = self.writable()?.station(trip, &name)?;
+                let st = self.writable()?.station_or_new(trip, &name)?;
                 self.edit(&Edit::SetCurrentStation {
                     trip,
                     station: Some(st),

@@ -1,6 +1,6 @@
 //! The turtles as drawing data: each station's turtle as flat-shaded
 //! triangles, cached by its splays so a new shot rebuilds only its own
-//! station's mesh, and the whole scene's [`Geometry`] (turtles, splay ends,
+//! station's mesh, and the whole scene's [`SceneGeometry`] (turtles, splay ends,
 //! legs, bounds) packed for the GPU. Pure computation: no log, no GL.
 
 use std::collections::{BTreeSet, HashMap};
@@ -8,7 +8,7 @@ use std::hash::{Hash, Hasher};
 
 use glam::DVec3;
 
-use super::scene::{Geometry, StationView};
+use super::scene::{SceneGeometry, StationView};
 use crate::geometry::hedgehog::{Hedgehog, Hedgehogs};
 use crate::geometry::turtle::Turtle;
 
@@ -38,8 +38,8 @@ impl MeshCache {
         hh: &Hedgehogs,
         stations: &mut [StationView],
         min_splays: usize,
-    ) -> Geometry {
-        let mut g = Geometry {
+    ) -> SceneGeometry {
+        let mut g = SceneGeometry {
             generation,
             ..Default::default()
         };

@@ -9,12 +9,12 @@ use std::sync::Arc;
 use egui::Color32;
 use glam::{Mat4, Vec3};
 
-use super::scene::{Geometry, Scene, TurtleStatus};
+use super::scene::{Scene, SceneGeometry, TurtleStatus};
 use super::view3d::{ViewInput, status_color};
 
 /// One frame's worth of drawing orders, moved into the paint callback.
 pub struct FrameDraw {
-    geometry: Arc<Geometry>,
+    geometry: Arc<SceneGeometry>,
     clip_from_world: Mat4,
     eye: Vec3,
     /// Turtle vertex ranges with their colours.
@@ -292,7 +292,7 @@ impl Renderer {
         }
     }
 
-    fn upload(&mut self, gl: &glow::Context, g: &Geometry) {
+    fn upload(&mut self, gl: &glow::Context, g: &SceneGeometry) {
         // SAFETY: `gl` is current (paint callback); the buffers are ours,
         // made from this context, and the data slices live through the call.
         unsafe {
@@ -324,7 +324,7 @@ impl Renderer {
         let m = f.clip_from_world.to_cols_array();
         // SAFETY: `gl` is current (paint callback); every program, VAO and
         // buffer bound was made from it, and the draw ranges are within the
-        // uploaded buffers (they come from the same Geometry).
+        // uploaded buffers (they come from the same SceneGeometry).
         unsafe {
             gl.enable(glow::PROGRAM_POINT_SIZE);
             gl.enable(glow::DEPTH_TEST);

@@ -94,7 +94,7 @@ pub struct ShotView {
 /// The GPU-ready geometry of a scene; rebuilt only when shots or
 /// coordinates change (not when a check finishes).
 #[derive(Debug, Default)]
-pub struct Geometry {
+pub struct SceneGeometry {
     /// Bumps on every rebuild: the renderer re-uploads when it changes.
     pub generation: u64,
     /// Turtle triangles, non-indexed: position (3) + normal (3) floats per
@@ -164,7 +164,7 @@ pub struct Scene {
     /// Stations joined by legs.
     pub neighbours: BTreeMap<String, BTreeSet<String>>,
     /// Drawing data.
-    pub geometry: Arc<Geometry>,
+    pub geometry: Arc<SceneGeometry>,
     /// The newest finished check (may be of an older scene).
     pub check: Option<Arc<CheckView>>,
     /// Edits made from this window that can be undone.

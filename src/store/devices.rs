@@ -10,7 +10,11 @@ use super::{DeviceId, SessionId, Store, StoreError, TripId, now_utc};
 
 impl Store {
     /// The device row for `model` at `address`, created if new.
-    pub fn device(&mut self, model: DeviceModel, address: &str) -> Result<DeviceId, StoreError> {
+    pub fn device_or_new(
+        &mut self,
+        model: DeviceModel,
+        address: &str,
+    ) -> Result<DeviceId, StoreError> {
         self.conn.execute(
             "INSERT OR IGNORE INTO devices (model, address) VALUES (?1, ?2)",
             params![model.as_str(), address],

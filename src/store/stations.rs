@@ -51,7 +51,7 @@ impl Store {
 
     /// The cave's station of that name, created if new (then `trip` is
     /// the trip that named it first).
-    pub fn station(&mut self, trip: TripId, name: &str) -> Result<StationId, StoreError> {
+    pub fn station_or_new(&mut self, trip: TripId, name: &str) -> Result<StationId, StoreError> {
         let c = self.conn();
         c.execute(
             "INSERT OR IGNORE INTO stations (name, first_trip_id) VALUES (?1, ?2)",
