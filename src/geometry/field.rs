@@ -387,25 +387,32 @@ impl Field {
                 .keys()
                 .filter_map(|n| self.sparse_finding(n)),
         );
-        // Neighbouring turtle pairs and their shared volume.
-        let mut overlaps_list = Vec::new();
+        // Neighbouring turtle pairs and their shared volume (on all cores).
         let samples = self.opts.samples.max(16);
-        for a in &names {
-            for b in self.turtle_neighbours(a) {
-                if *a >= b.as_str() {
-                    continue;
-                }
-                let (x, y) = (&self.solids[*a], &self.solids[&b]);
-                let v = if self.touch(a, &b) {
-                    overlap_volume(&x.turtle, &x.locator, &y.turtle, &y.locator, samples).max(
-                        overlap_volume(&y.turtle, &y.locator, &x.turtle, &x.locator, samples),
-                    )
-                } else {
-                    0.0
-                };
-                overlaps_list.push((a.to_string(), b, v));
+        let pairs: Vec<(&str, String)> = names
+            .iter()
+            .flat_map(|a| {
+                self.turtle_neighbours(a)
+                    .into_iter()
+                    .filter(move |b| *a < b.as_str())
+                    .map(move |b| (*a, b))
+            })
+            .collect();
+        let volumes = parallel_map(&pairs, |(a, b)| {
+            let (x, y) = (&self.solids[*a], &self.solids[b]);
+            if self.touch(a, b) {
+                overlap_volume(&x.turtle, &x.locator, &y.turtle, &y.locator, samples).max(
+                    overlap_volume(&y.turtle, &y.locator, &x.turtle, &x.locator, samples),
+                )
+            } else {
+                0.0
             }
-        }
+        });
+        let overlaps_list: Vec<(String, String, f64)> = pairs
+            .into_iter()
+            .zip(volumes)
+            .map(|((a, b), v)| (a.to_string(), b, v))
+            .collect();
         CheckReport {
             findings,
             turtles: self.solids.len(),

@@ -21,7 +21,7 @@ use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 
-use super::turtle::{Locator, Turtle};
+use super::turtle::{Leaving, Locator, Turtle};
 
 /// A turtle with its query structures (rebuilt when the turtle changes).
 #[derive(Clone)]
@@ -32,6 +32,9 @@ pub struct Solid {
     pub locator: Locator,
     /// Radius of the ball around the station that holds the turtle.
     pub reach: f64,
+    /// A box (world, axis-aligned, a little larger than it need be) that
+    /// holds the turtle and its station: what [`Solid::span`] clips.
+    bounds: (DVec3, DVec3),
     /// Faces relative to the station.
     faces: Vec<[DVec3; 3]>,
     bvh: Bvh2,
@@ -50,6 +53,7 @@ impl std::fmt::Debug for Solid {
 impl Solid {
     /// The query structures of a closed turtle.
     pub fn new(turtle: Turtle) -> Solid {
+        turtle.prepare_caps();
         let locator = Locator::new(&turtle);
         let (v, f) = turtle.mesh();
         let faces: Vec<[DVec3; 3]> = f
@@ -74,10 +78,17 @@ impl Solid {
             .flatten()
             .map(|p| p.length())
             .fold(0.0, f64::max);
+        let (lo, hi) = faces.iter().flatten().fold((DVec3::ZERO, DVec3::ZERO), |(lo, hi), p| {
+            (lo.min(*p), hi.max(*p))
+        });
+        // Rounding must never put a point the turtle holds outside.
+        let pad = DVec3::splat(1e-9 * reach + 1e-7);
+        let bounds = (turtle.position + lo - pad, turtle.position + hi + pad);
         Solid {
             turtle,
             locator,
             reach,
+            bounds,
             faces,
             bvh,
         }
@@ -153,6 +164,53 @@ impl Solid {
             }
         });
         best
+    }
+
+    /// The parameters of segment `a`→`b` (world) between which it can be in
+    /// the turtle (where it is in the turtle's box, widened a little);
+    /// `None` when it never is. No point of the segment outside that range
+    /// is inside the turtle, nor is any crossing of its surface.
+    pub(super) fn span(&self, a: DVec3, b: DVec3) -> Option<(f64, f64)> {
+        let d = b - a;
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        let (min, max) = self.bounds;
+        for i in 0..3 {
+            if d[i] == 0.0 {
+                if a[i] < min[i] || a[i] > max[i] {
+                    return None;
+                }
+                continue;
+            }
+            let (t1, t2) = ((min[i] - a[i]) / d[i], (max[i] - a[i]) / d[i]);
+            lo = lo.max(t1.min(t2));
+            hi = hi.min(t1.max(t2));
+        }
+        (lo <= hi && hi >= 0.0 && lo <= 1.0).then_some((lo, hi))
+    }
+
+    /// Whether world point `probe` (the point of segment `a`→`b` at
+    /// parameter `t0`) is inside the turtle, as [`Solid::contains`] says,
+    /// and if so where the segment leaves it after `t0`, as
+    /// [`Solid::exit_after`] says (1 when it does not before `b`). The
+    /// leaving point is walked cone by cone from the station, the
+    /// triangles asked only where that walk cannot say.
+    pub(super) fn carries(&self, a: DVec3, b: DVec3, t0: f64, probe: DVec3) -> Option<f64> {
+        let rel = probe - self.turtle.position;
+        if rel.length_squared() > self.reach * self.reach * (1.0 + 1e-12) {
+            return None;
+        }
+        let (inside, face) = self.locator.locate_rel(rel);
+        if !inside {
+            return None;
+        }
+        let la = a - self.turtle.position;
+        let d = (b - self.turtle.position) - la;
+        let walked = face.map_or(Leaving::Unknown, |f| self.locator.leaving(la, d, t0, f));
+        Some(match walked {
+            Leaving::Exit(t) => t,
+            Leaving::Stays => 1.0,
+            Leaving::Unknown => self.exit_after(a, b, t0).unwrap_or(1.0),
+        })
     }
 
     /// Whether the segment between two world points stays inside this

@@ -35,6 +35,8 @@ pub struct Turtle {
     owner: Vec<Option<ShotRowId>>,
     /// Every splay, with the hull point it maps to.
     splays: Vec<(ShotRowId, usize)>,
+    /// What [`Turtle::empty_caps`] sweeps, once it has been asked for.
+    cap_nearest: std::sync::OnceLock<Vec<f64>>,
 }
 
 impl Turtle {
@@ -58,6 +60,7 @@ impl Turtle {
             splays: Vec::with_capacity(h.splays.len()),
             zero_shot: h.zero_shot,
             hull,
+            cap_nearest: std::sync::OnceLock::new(),
         };
         let inputs: Vec<(u32, usize)> = t.hull.inputs().collect();
         for (id, p) in inputs {
@@ -95,6 +98,9 @@ impl Turtle {
             | Insertion::Flat(p) => p,
         };
         self.record(s, p);
+        if let Some(nearest) = self.cap_nearest.get_mut() {
+            nearest_with(nearest, self.hull.vertices()[p]);
+        }
         Ok(ins)
     }
 
@@ -374,14 +380,20 @@ mod tests {
 pub struct Locator {
     dirs: Vec<DVec3>,
     faces: Vec<[usize; 3]>,
-    /// World vertices relative to the station.
-    rel: Vec<DVec3>,
     /// Neighbour face across edge (v[k], v[k+1]).
     adj: Vec<[usize; 3]>,
     /// Cube-map cells → a face near that direction.
     cells: Vec<usize>,
     /// Faces through a wall station's own point (no cone).
     station_face: Vec<bool>,
+    /// Per face: the normals of its cone's sides (`dirs[v[k]] ×
+    /// dirs[v[k+1]]`), worked out once for every query.
+    cone: Vec<[DVec3; 3]>,
+    /// Per face: which corner is a wall station's own point (3: none).
+    station_corner: Vec<u8>,
+    /// Per face: its plane (normal, and the normal's dot with a corner),
+    /// relative to the station.
+    plane: Vec<(DVec3, f64)>,
     /// The farthest vertex from the station.
     reach: f64,
 }
@@ -409,27 +421,52 @@ impl Locator {
         let rel: Vec<DVec3> = (0..dirs.len())
             .map(|i| t.world_vertex(i) - t.position)
             .collect();
-        let mut edge = std::collections::HashMap::with_capacity(faces.len() * 3);
+        // Directed edges, sorted: the face across an edge is the one that
+        // has it the other way round.
+        let mut edge: Vec<((usize, usize), usize)> = Vec::with_capacity(faces.len() * 3);
         for (f, v) in faces.iter().enumerate() {
             for k in 0..3 {
-                edge.insert((v[k], v[(k + 1) % 3]), f);
+                edge.push(((v[k], v[(k + 1) % 3]), f));
             }
         }
+        edge.sort_unstable();
+        let across = |e: (usize, usize)| {
+            edge.binary_search_by(|(k, _)| k.cmp(&e))
+                .map_or(usize::MAX, |i| edge[i].1)
+        };
         let adj = faces
             .iter()
-            .map(|v| [0, 1, 2].map(|k| *edge.get(&(v[(k + 1) % 3], v[k])).unwrap_or(&usize::MAX)))
+            .map(|v| [0, 1, 2].map(|k| across((v[(k + 1) % 3], v[k]))))
             .collect();
         let station_face = faces
             .iter()
             .map(|v| v.iter().any(|&i| dirs[i] == DVec3::ZERO))
             .collect();
+        let cone = faces
+            .iter()
+            .map(|v| [0, 1, 2].map(|k| dirs[v[k]].cross(dirs[v[(k + 1) % 3]])))
+            .collect();
+        let station_corner = faces
+            .iter()
+            .map(|v| (0..3u8).find(|&k| dirs[v[k as usize]] == DVec3::ZERO).unwrap_or(3))
+            .collect();
+        let plane = faces
+            .iter()
+            .map(|v| {
+                let (a, b, c) = (rel[v[0]], rel[v[1]], rel[v[2]]);
+                let n = (b - a).cross(c - a);
+                (n, n.dot(a))
+            })
+            .collect();
         let reach = rel.iter().map(|v| v.length()).fold(0.0, f64::max);
         let mut loc = Locator {
             reach,
             station_face,
+            cone,
+            station_corner,
+            plane,
             dirs,
             faces,
-            rel,
             adj,
             cells: Vec::new(),
         };
@@ -457,20 +494,15 @@ impl Locator {
     }
 
     fn in_cone(&self, f: usize, d: DVec3) -> Option<usize> {
-        let v = self.faces[f];
         // A face through the station (a wall station's origin vertex) has no
         // cone: no ray from the station leaves through it. Step across its
         // far edge.
-        if let Some(z) = (0..3).find(|&k| self.dirs[v[k]] == DVec3::ZERO) {
+        let z = self.station_corner[f] as usize;
+        if z < 3 {
             return Some((z + 1) % 3);
         }
-        for k in 0..3 {
-            let (a, b) = (self.dirs[v[k]], self.dirs[v[(k + 1) % 3]]);
-            if d.dot(a.cross(b)) < -1e-15 {
-                return Some(k);
-            }
-        }
-        None
+        let sides = &self.cone[f];
+        (0..3).find(|&k| d.dot(sides[k]) < -1e-15)
     }
 
     /// The face whose cone holds direction `d` (unit), starting at `start`.
@@ -500,17 +532,21 @@ impl Locator {
     /// How far the turtle reaches from the station along unit direction
     /// `d` (0 where no face's cone holds it, outside a wall station's reach).
     pub fn radius(&self, d: DVec3) -> f64 {
-        let Some(f) = self.face_of(d, self.cells[cell_of(d)]) else {
-            return 0.0;
-        };
-        let v = self.faces[f];
-        let (a, b, c) = (self.rel[v[0]], self.rel[v[1]], self.rel[v[2]]);
-        let n = (b - a).cross(c - a);
+        match self.face_of(d, self.cells[cell_of(d)]) {
+            Some(f) => self.radius_in(f, d),
+            None => 0.0,
+        }
+    }
+
+    /// How far face `f`'s plane is from the station along unit direction
+    /// `d` in its cone (0 where the plane faces away).
+    fn radius_in(&self, f: usize, d: DVec3) -> f64 {
+        let (n, off) = self.plane[f];
         let den = n.dot(d);
         if den <= 0.0 {
             return 0.0;
         }
-        (n.dot(a) / den).max(0.0)
+        (off / den).max(0.0)
     }
 
     /// The solid angle (steradians, seen from the station) of the face
@@ -540,15 +576,88 @@ impl Locator {
 
     /// Whether a point relative to the station is inside the turtle.
     pub fn contains_rel(&self, p: DVec3) -> bool {
+        self.locate_rel(p).0
+    }
+
+    /// [`Locator::contains_rel`], with the face whose cone holds the point
+    /// when it is inside (none for the station itself).
+    pub(super) fn locate_rel(&self, p: DVec3) -> (bool, Option<usize>) {
         let len = p.length();
         if len == 0.0 {
-            return true;
+            return (true, None);
         }
         if len > self.reach {
-            return false;
+            return (false, None);
         }
-        len <= self.radius(p / len)
+        let d = p / len;
+        match self.face_of(d, self.cells[cell_of(d)]) {
+            Some(f) => (len <= self.radius_in(f, d), Some(f)),
+            None => (len <= 0.0, None),
+        }
     }
+
+    /// Where segment `a + t·d` (relative to the station), inside the turtle
+    /// at parameter `t0` in the cone of face `f`, first leaves the turtle
+    /// after `t0`: walked from cone to cone of the faces along it, each
+    /// face's plane tested where the segment is in its cone.
+    /// [`Leaving::Unknown`] wherever the walk cannot say for sure (a face
+    /// through a wall station's own point, an edge with no face across, a
+    /// crossing within 1e-9 of `t0`, a step that does not add up), for the
+    /// caller to ask the triangles themselves.
+    pub(super) fn leaving(&self, a: DVec3, d: DVec3, t0: f64, mut f: usize) -> Leaving {
+        let mut t = t0;
+        for _ in 0..self.faces.len() + 8 {
+            if self.station_corner[f] < 3 {
+                return Leaving::Unknown;
+            }
+            // Where the segment leaves this face's cone, and across which
+            // side.
+            let (mut t_side, mut side) = (f64::INFINITY, 3);
+            for (k, s) in self.cone[f].iter().enumerate() {
+                let sd = s.dot(d);
+                if sd < 0.0 {
+                    let tk = -s.dot(a) / sd;
+                    if tk < t_side {
+                        (t_side, side) = (tk, k);
+                    }
+                }
+            }
+            let (n, off) = self.plane[f];
+            let nd = n.dot(d);
+            if nd > 0.0 {
+                let tp = (off - n.dot(a)) / nd;
+                if tp <= t_side {
+                    return if tp < t - 1e-12 || tp <= t0 + 1e-9 {
+                        Leaving::Unknown
+                    } else if tp > 1.0 {
+                        Leaving::Stays
+                    } else {
+                        Leaving::Exit(tp)
+                    };
+                }
+            }
+            if t_side >= 1.0 {
+                return Leaving::Stays;
+            }
+            match self.adj[f][side] {
+                usize::MAX => return Leaving::Unknown,
+                next => f = next,
+            }
+            t = t.max(t_side);
+        }
+        Leaving::Unknown
+    }
+}
+
+/// Where a segment leaves a turtle ([`Locator::leaving`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Leaving {
+    /// It crosses the surface here (a parameter of the segment).
+    Exit(f64),
+    /// It does not leave before its end.
+    Stays,
+    /// The walk cannot say; ask the triangles.
+    Unknown,
 }
 
 /// The solid angle (steradians) of the spherical triangle of unit vectors
@@ -566,21 +675,21 @@ impl Turtle {
     /// not overlapping. A cap holding the zero-shot direction is the wall,
     /// not a gap, and is left out.
     pub fn empty_caps(&self, max: usize) -> Vec<(f64, DVec3)> {
-        let dirs: Vec<DVec3> = self
+        if !self
             .splays
             .iter()
-            .map(|(_, p)| self.hull.vertices()[*p])
-            .filter(|d| *d != DVec3::ZERO)
-            .collect();
-        if dirs.is_empty() {
+            .any(|(_, p)| self.hull.vertices()[*p] != DVec3::ZERO)
+        {
             return Vec::new();
         }
         // The nearest splay's angle (as a cosine) for a fixed spread of
         // probe directions.
-        let probes = sphere_directions(1500);
-        let mut nearest: Vec<(f64, DVec3)> = probes
+        let probes = cap_probes();
+        let mut nearest: Vec<(f64, DVec3)> = self
+            .cap_nearest()
             .iter()
-            .map(|p| (dirs.iter().map(|d| d.dot(*p)).fold(-1.0, f64::max), *p))
+            .zip(&probes.dirs)
+            .map(|(&c, &p)| (c, p))
             .collect();
         let mut out = Vec::new();
         while out.len() < max {
@@ -600,6 +709,63 @@ impl Turtle {
             nearest.retain(|(_, p)| p.dot(centre) < cos);
         }
         out
+    }
+
+    /// Per probe of [`cap_probes`]: the cosine of the angle to the nearest
+    /// splay direction (−1 with none), worked out once and then kept up to
+    /// date splay by splay ([`Turtle::add_splay`]).
+    fn cap_nearest(&self) -> &[f64] {
+        self.cap_nearest.get_or_init(|| {
+            let mut nearest = vec![-1.0; cap_probes().dirs.len()];
+            for (_, p) in &self.splays {
+                nearest_with(&mut nearest, self.hull.vertices()[*p]);
+            }
+            nearest
+        })
+    }
+
+    /// Works out what [`Turtle::empty_caps`] needs now rather than at its
+    /// first call (a solid does, so that the first shot after a field is
+    /// built costs what the others do).
+    pub(super) fn prepare_caps(&self) {
+        self.cap_nearest();
+    }
+}
+
+/// The probe directions of [`Turtle::empty_caps`], made once, by
+/// coordinate so that the nearest-splay sweep runs on whole lanes.
+struct CapProbes {
+    dirs: Vec<DVec3>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+fn cap_probes() -> &'static CapProbes {
+    static PROBES: std::sync::OnceLock<CapProbes> = std::sync::OnceLock::new();
+    PROBES.get_or_init(|| {
+        let dirs = sphere_directions(1500);
+        CapProbes {
+            x: dirs.iter().map(|d| d.x).collect(),
+            y: dirs.iter().map(|d| d.y).collect(),
+            z: dirs.iter().map(|d| d.z).collect(),
+            dirs,
+        }
+    })
+}
+
+/// Takes splay direction `d` into every probe's nearest cosine (the
+/// station's own point, the zero vector, is no splay direction). The dot
+/// product is `DVec3::dot`'s, term by term in its order, and the maximum
+/// `f64::max`, so the result is the same bit for bit in whatever order
+/// the splays come.
+fn nearest_with(nearest: &mut [f64], d: DVec3) {
+    if d == DVec3::ZERO {
+        return;
+    }
+    let p = cap_probes();
+    for (((n, x), y), z) in nearest.iter_mut().zip(&p.x).zip(&p.y).zip(&p.z) {
+        *n = n.max((d.x * x) + (d.y * y) + (d.z * z));
     }
 }
 

@@ -65,19 +65,55 @@ impl Extended {
 /// from the current point, the turtle holding it that carries the segment
 /// farthest before leaving it; the union covers the segment when that
 /// reaches `b`.
-fn walk_union(solids: &[&Solid], a: DVec3, b: DVec3, mut t: f64) -> bool {
+///
+/// Only the turtles whose balls and boxes the segment meets are asked, and
+/// only where it is in their boxes: `lead` first
+/// (the turtle likeliest to carry the segment to its end, when the caller
+/// knows one), then the others farthest ball exit first; a turtle whose
+/// ball the segment leaves before the farthest point reached so far cannot
+/// carry it farther, so it is not asked (its exit would not change the
+/// answer); nor is one whose box the segment leaves before it.
+fn walk_union(solids: &[&Solid], a: DVec3, b: DVec3, mut t: f64, lead: Option<&Solid>) -> bool {
     const STEP: f64 = 1e-7;
-    for _ in 0..solids.len() * 4 + 8 {
+    // Each turtle the segment meets: the last parameter it can be in it
+    // (its ball's and its box's exit), the first (its box's entry).
+    let mut meets: Vec<(f64, f64, &Solid)> = solids
+        .iter()
+        .filter_map(|s| {
+            let out = ball_exit(a - s.position(), b - s.position(), s.reach)?;
+            let (lo, hi) = s.span(a, b)?;
+            Some((out.min(hi), lo, *s))
+        })
+        .collect();
+    meets.sort_by(|x, y| y.0.total_cmp(&x.0));
+    let lead = lead.and_then(|l| meets.iter().position(|(_, _, s)| std::ptr::eq(*s, l)));
+    let steps = solids.len() * 4 + 8;
+    for step in 0..steps {
         if t >= 1.0 - STEP {
             return true;
         }
         let probe = a + (b - a) * (t + STEP);
         let mut farthest = t;
-        for s in solids {
-            if s.contains(probe) {
-                let exit = s.exit_after(a, b, t + STEP).unwrap_or(1.0);
+        let asked = lead.into_iter().chain((0..meets.len()).filter(|&j| Some(j) != lead));
+        for j in asked {
+            let (bound, from, s) = meets[j];
+            if bound <= farthest {
+                if Some(j) == lead {
+                    continue;
+                }
+                break;
+            }
+            // The probe is outside its box: not in it.
+            if t + STEP < from || t + STEP > bound {
+                continue;
+            }
+            if let Some(exit) = s.carries(a, b, t + STEP, probe) {
                 farthest = farthest.max(exit);
-                if farthest >= 1.0 {
+                // Within a step of the end, and on: the next step would
+                // start there and find the segment covered (farthest only
+                // grows), whatever else holds the probe.
+                let ends_next = farthest >= 1.0 - STEP && farthest > t + STEP && step + 1 < steps;
+                if farthest >= 1.0 || ends_next {
                     return true;
                 }
             }
@@ -88,6 +124,29 @@ fn walk_union(solids: &[&Solid], a: DVec3, b: DVec3, mut t: f64) -> bool {
         t = farthest;
     }
     false
+}
+
+/// Where segment `a`→`b` (relative to a ball's centre) last is in the ball
+/// of radius `r` around the origin, as a parameter (beyond 1 when `b` is in
+/// it; infinite for a segment of no length in it); `None` when no point of
+/// the segment is. The radius is taken a little larger than `r`
+/// (relatively 1e-9), so that rounding never puts a point of the ball
+/// outside it: every point [`Solid::contains`] holds and every crossing of
+/// its surface comes before the parameter given.
+fn ball_exit(a: DVec3, b: DVec3, r: f64) -> Option<f64> {
+    let r = r * (1.0 + 1e-9) + 1e-9;
+    let d = b - a;
+    let (dd, ad, c) = (d.length_squared(), a.dot(d), a.length_squared() - r * r);
+    if dd == 0.0 {
+        return (c <= 0.0).then_some(f64::INFINITY);
+    }
+    let disc = ad * ad - dd * c;
+    if disc < 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    let (lo, hi) = ((-ad - root) / dd, (-ad + root) / dd);
+    (hi >= 0.0 && lo <= 1.0).then_some(hi)
 }
 
 /// A station's position (the origin for a station not known).
@@ -102,7 +161,7 @@ pub(super) fn inside_union(solids: &BTreeMap<String, Solid>, a: DVec3, b: DVec3)
         .values()
         .filter(|s| segment_meets_ball(a - s.position(), b - s.position(), s.reach))
         .collect();
-    walk_union(&near, a, b, 0.0)
+    walk_union(&near, a, b, 0.0, None)
 }
 
 /// The stations other than `owner` from which world point `end` is
@@ -115,18 +174,31 @@ pub(super) fn visible_from(
     owner: &str,
     end: DVec3,
 ) -> Vec<String> {
-    // The sight lines' turtles, for the stations that may see `end`.
+    viewers(solids, hh, owner)
+        .into_iter()
+        .filter(|(_, s)| s.position().distance(end) <= s.reach)
+        .filter(|(n, s)| sees(s, &ball_neighbours(solids, n), end, solids.get(owner)))
+        .map(|(n, _)| n.to_string())
+        .collect()
+}
+
+/// The stations whose turtles can touch `owner`'s (balls that meet; the
+/// owner's own left out), in name order: the stations that may see its
+/// splay ends.
+fn viewers<'a>(
+    solids: &'a BTreeMap<String, Solid>,
+    hh: &Hedgehogs,
+    owner: &str,
+) -> Vec<(&'a str, &'a Solid)> {
     let reach_owner = solids.get(owner).map_or(0.0, |s| s.reach);
     let origin = position_of(hh, owner);
-    let near: BTreeMap<&str, Vec<&Solid>> = solids
+    solids
         .iter()
-        .filter(|(_, s)| {
-            s.position().distance(origin) <= s.reach + reach_owner
-                && s.position().distance(end) <= s.reach
+        .filter(|(n, s)| {
+            n.as_str() != owner && s.position().distance(origin) <= s.reach + reach_owner
         })
-        .map(|(n, _)| (n.as_str(), ball_neighbours(solids, n)))
-        .collect();
-    visible_with(solids, hh, owner, end, &near)
+        .map(|(n, s)| (n.as_str(), s))
+        .collect()
 }
 
 /// The solids whose balls meet station `name`'s turtle's ball (itself
@@ -141,44 +213,22 @@ fn ball_neighbours<'a>(solids: &'a BTreeMap<String, Solid>, name: &str) -> Vec<&
         .collect()
 }
 
-/// [`visible_from`], given each candidate station's sight-line turtles.
-fn visible_with(
-    solids: &BTreeMap<String, Solid>,
-    hh: &Hedgehogs,
-    owner: &str,
-    end: DVec3,
-    near_of: &BTreeMap<&str, Vec<&Solid>>,
-) -> Vec<String> {
-    let reach_owner = solids.get(owner).map_or(0.0, |s| s.reach);
-    let origin = position_of(hh, owner);
-    let mut out = Vec::new();
-    for (n, s) in solids {
-        if n.as_str() == owner
-            || s.position().distance(origin) > s.reach + reach_owner
-            || s.position().distance(end) > s.reach
-        {
-            continue;
-        }
-        // From its own station a turtle is star-shaped: the sight line
-        // is inside it up to its surface that way.
-        let rel = end - s.position();
-        let len = rel.length();
-        if len == 0.0 {
-            continue;
-        }
-        let own = s.locator.radius(rel / len) / len;
-        if own >= 1.0 {
-            out.push(n.clone());
-            continue;
-        }
-        // Beyond it, other turtles must carry the sight line: those
-        // whose balls meet this station's ball (which holds the line).
-        let near = near_of.get(n.as_str()).map_or(&[][..], |v| v.as_slice());
-        if walk_union(near, s.position(), end, own) {
-            out.push(n.clone());
-        }
+/// Whether `end` is visible from the station of solid `s`, given the
+/// solids that can carry its sight lines (`near`: those whose balls meet
+/// its ball, which holds every sight line it is asked about). The caller
+/// has checked that `end` is in its ball.
+fn sees(s: &Solid, near: &[&Solid], end: DVec3, owner: Option<&Solid>) -> bool {
+    // From its own station a turtle is star-shaped: the sight line is
+    // inside it up to its surface that way.
+    let rel = end - s.position();
+    let len = rel.length();
+    if len == 0.0 {
+        return false;
     }
-    out
+    let own = s.locator.radius(rel / len) / len;
+    // Beyond it, other turtles must carry the sight line.
+    // The owner's turtle holds `end` on its surface: it is asked first.
+    own >= 1.0 || walk_union(near, s.position(), end, own, owner)
 }
 
 /// The extended hedgehogs: every splay of every station with a turtle,
@@ -197,8 +247,29 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
         .keys()
         .map(|n| (n.as_str(), ball_neighbours(solids, n)))
         .collect();
+    // Per owner, the stations that may see its splays (the same for every
+    // splay of it), each with the solids that can carry its sight lines.
+    let viewers_of: BTreeMap<&str, Vec<(&str, &Solid, &[&Solid])>> = solids
+        .keys()
+        .map(|o| {
+            let v = viewers(solids, hh, o)
+                .into_iter()
+                .map(|(n, s)| (n, s, near.get(n).map_or(&[][..], |v| v.as_slice())))
+                .collect();
+            (o.as_str(), v)
+        })
+        .collect();
     let seen = parallel_map(&splays, |(station, shot, end)| {
-        let v = visible_with(solids, hh, station, *end, &near);
+        let owner = solids.get(*station);
+        let v: Vec<String> = viewers_of
+            .get(station)
+            .map_or(&[][..], |v| v.as_slice())
+            .iter()
+            .filter(|(_, s, near)| {
+                s.position().distance(*end) <= s.reach && sees(s, near, *end, owner)
+            })
+            .map(|(n, _, _)| n.to_string())
+            .collect();
         (!v.is_empty()).then(|| Extension {
             shot: *shot,
             station: station.to_string(),
