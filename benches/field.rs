@@ -386,30 +386,61 @@ criterion_main!(benches);
 /// Where the time goes (one core, summed over every station): printed
 /// when `FIELD_BREAKDOWN` is set.
 fn breakdown(hh: &Hedgehogs, opts: &CheckOptions) {
-    use hedgehog::geometry::outliers::{inside_other_turtles, spikes};
     use hedgehog::geometry::field::Solid;
+    use hedgehog::geometry::outliers::{inside_other_turtles, spikes};
     let built = Field::new(hh.clone(), opts.clone());
     let solids: Vec<(&str, &Solid)> = built.solids().collect();
     let near = |me: &Solid| -> Vec<(&Turtle, &hedgehog::geometry::turtle::Locator)> {
         solids
             .iter()
-            .filter(|(_, s)| s.position() != me.position() && s.position().distance(me.position()) <= s.reach + me.reach)
+            .filter(|(_, s)| {
+                s.position() != me.position()
+                    && s.position().distance(me.position()) <= s.reach + me.reach
+            })
             .map(|(_, s)| (&s.turtle, &s.locator))
             .collect()
     };
-    let (mut caps, mut spk, mut ins, mut solid, mut findings, mut vis) = (Duration::ZERO, Duration::ZERO, Duration::ZERO, Duration::ZERO, Duration::ZERO, Duration::ZERO);
+    let (mut caps, mut spk, mut ins, mut solid, mut findings, mut vis) = (
+        Duration::ZERO,
+        Duration::ZERO,
+        Duration::ZERO,
+        Duration::ZERO,
+        Duration::ZERO,
+        Duration::ZERO,
+    );
     for (name, s) in &solids {
         let h = &hh.stations[*name];
         caps += time(|| s.turtle.empty_caps(3));
         let n = near(s);
         spk += time(|| spikes(h, &s.turtle, &n, &opts.spikes));
-        ins += time(|| inside_other_turtles(h, &n, opts.inside_margin_m, opts.inside_ratio, opts.inside_face_sr));
+        ins += time(|| {
+            inside_other_turtles(
+                h,
+                &n,
+                opts.inside_margin_m,
+                opts.inside_ratio,
+                opts.inside_face_sr,
+            )
+        });
         solid += time(|| Solid::new(s.turtle.clone()));
         findings += time(|| built.station_findings(name));
         let end = h.position + h.splays[0].vector;
         vis += time(|| built.visible_from(name, end));
     }
     let n = solids.len() as f64;
-    eprintln!("breakdown, all stations: empty caps {:.1} ms, spikes {:.1} ms, inside {:.1} ms", ms(caps), ms(spk), ms(ins));
-    eprintln!("breakdown, per station: Solid::new {:.3} ms, station findings {:.3} ms, visible_from {:.3} ms, caps {:.3}, spikes {:.3}, inside {:.3}", ms(solid) / n, ms(findings) / n, ms(vis) / n, ms(caps)/n, ms(spk)/n, ms(ins)/n);
+    eprintln!(
+        "breakdown, all stations: empty caps {:.1} ms, spikes {:.1} ms, inside {:.1} ms",
+        ms(caps),
+        ms(spk),
+        ms(ins)
+    );
+    eprintln!(
+        "breakdown, per station: Solid::new {:.3} ms, station findings {:.3} ms, visible_from {:.3} ms, caps {:.3}, spikes {:.3}, inside {:.3}",
+        ms(solid) / n,
+        ms(findings) / n,
+        ms(vis) / n,
+        ms(caps) / n,
+        ms(spk) / n,
+        ms(ins) / n
+    );
 }

@@ -2,10 +2,13 @@
 //! segment maths those queries use.
 //!
 //! A [`Solid`] holds a closed turtle, its point locator, the radius of the
-//! ball around its station that holds it, and a BVH (`obvhs`, `f32`) over
-//! its triangles in station-local coordinates. The BVH only finds
+//! ball around its station that holds it, a box that holds it, and a BVH
+//! (`obvhs`, `f32`) over its triangles in station-local coordinates, built
+//! the first time a query needs the triangles. The BVH only finds
 //! candidates: every hit is tested again exactly in `f64`
-//! (`segment_triangle`).
+//! (`segment_triangle`). Where a segment leaves the turtle is walked from
+//! cone to cone of the locator's faces first ([`Solid::carries`]); the
+//! triangles are asked only where that walk cannot say.
 //!
 //! It answers for one turtle only (contains, crossings, exit, segment
 //! inside); the union of several turtles is [`super::visibility`]'s, their
@@ -21,7 +24,7 @@ use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 
-use super::turtle::{Leaving, Locator, Turtle};
+use super::turtle::{Locator, Turtle};
 
 /// A turtle with its query structures (rebuilt when the turtle changes).
 #[derive(Clone)]
@@ -37,7 +40,9 @@ pub struct Solid {
     bounds: (DVec3, DVec3),
     /// Faces relative to the station.
     faces: Vec<[DVec3; 3]>,
-    bvh: Bvh2,
+    /// Built at the first query that needs the triangles (most sight lines
+    /// never do: [`Solid::carries`] walks the locator's cones).
+    bvh: std::sync::OnceLock<Bvh2>,
 }
 
 impl std::fmt::Debug for Solid {
@@ -60,27 +65,17 @@ impl Solid {
             .iter()
             .map(|t| t.map(|i| v[i] - turtle.position))
             .collect();
-        let tris: Vec<Triangle> = faces
-            .iter()
-            .map(|t| Triangle {
-                v0: t[0].as_vec3a(),
-                v1: t[1].as_vec3a(),
-                v2: t[2].as_vec3a(),
-            })
-            .collect();
-        let bvh = build_bvh2_from_tris(
-            &tris,
-            BvhBuildParams::fast_build(),
-            &mut Duration::default(),
-        );
         let reach = faces
             .iter()
             .flatten()
             .map(|p| p.length())
             .fold(0.0, f64::max);
-        let (lo, hi) = faces.iter().flatten().fold((DVec3::ZERO, DVec3::ZERO), |(lo, hi), p| {
-            (lo.min(*p), hi.max(*p))
-        });
+        let (lo, hi) = faces
+            .iter()
+            .flatten()
+            .fold((DVec3::ZERO, DVec3::ZERO), |(lo, hi), p| {
+                (lo.min(*p), hi.max(*p))
+            });
         // Rounding must never put a point the turtle holds outside.
         let pad = DVec3::splat(1e-9 * reach + 1e-7);
         let bounds = (turtle.position + lo - pad, turtle.position + hi + pad);
@@ -90,8 +85,28 @@ impl Solid {
             reach,
             bounds,
             faces,
-            bvh,
+            bvh: std::sync::OnceLock::new(),
         }
+    }
+
+    /// The BVH over the faces (built the first time it is asked for).
+    fn bvh(&self) -> &Bvh2 {
+        self.bvh.get_or_init(|| {
+            let tris: Vec<Triangle> = self
+                .faces
+                .iter()
+                .map(|t| Triangle {
+                    v0: t[0].as_vec3a(),
+                    v1: t[1].as_vec3a(),
+                    v2: t[2].as_vec3a(),
+                })
+                .collect();
+            build_bvh2_from_tris(
+                &tris,
+                BvhBuildParams::fast_build(),
+                &mut Duration::default(),
+            )
+        })
     }
 
     /// The station.
@@ -124,8 +139,9 @@ impl Solid {
             0.0,
             (len * 1.001 + 1e-3) as f32,
         );
-        self.bvh.ray_traverse_anyhit(ray, |_, id| {
-            let f = self.faces[self.bvh.primitive_indices[id] as usize];
+        let bvh = self.bvh();
+        bvh.ray_traverse_anyhit(ray, |_, id| {
+            let f = self.faces[bvh.primitive_indices[id] as usize];
             if let Some(t) = segment_triangle(la, d, f) {
                 out.push(t);
             }
@@ -151,8 +167,9 @@ impl Solid {
         );
         let mut best: Option<f64> = None;
         let mut hit = RayHit::none();
-        self.bvh.ray_traverse(ray, &mut hit, |_, id| {
-            let f = self.faces[self.bvh.primitive_indices[id] as usize];
+        let bvh = self.bvh();
+        bvh.ray_traverse(ray, &mut hit, |_, id| {
+            let f = self.faces[bvh.primitive_indices[id] as usize];
             match segment_triangle(la, d, f) {
                 Some(t) if t > t0 + 1e-9 => {
                     if best.is_none_or(|b| t < b) {
@@ -205,11 +222,13 @@ impl Solid {
         }
         let la = a - self.turtle.position;
         let d = (b - self.turtle.position) - la;
-        let walked = face.map_or(Leaving::Unknown, |f| self.locator.leaving(la, d, t0, f));
+        let walked = face.map_or(super::turtle::Leaving::Unknown, |f| {
+            self.locator.leaving(la, d, t0, f)
+        });
         Some(match walked {
-            Leaving::Exit(t) => t,
-            Leaving::Stays => 1.0,
-            Leaving::Unknown => self.exit_after(a, b, t0).unwrap_or(1.0),
+            super::turtle::Leaving::Exit(t) => t,
+            super::turtle::Leaving::Stays => 1.0,
+            super::turtle::Leaving::Unknown => self.exit_after(a, b, t0).unwrap_or(1.0),
         })
     }
 

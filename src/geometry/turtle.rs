@@ -394,6 +394,10 @@ pub struct Locator {
     /// Per face: its plane (normal, and the normal's dot with a corner),
     /// relative to the station.
     plane: Vec<(DVec3, f64)>,
+    /// Per cube-map cell: no face whose cone meets the cell reaches farther
+    /// from the station than this (a little more, for rounding), so a point
+    /// farther that way is outside without looking for its face.
+    cell_reach: Vec<f64>,
     /// The farthest vertex from the station.
     reach: f64,
 }
@@ -411,6 +415,63 @@ fn cell_of(d: DVec3) -> usize {
     };
     let q = |x: f64| (((x / m + 1.0) * 0.5 * CELLS as f64) as usize).min(CELLS - 1);
     (face * CELLS + q(u)) * CELLS + q(v)
+}
+
+/// Per cube-map cell, how far from the station the faces whose cones meet
+/// the cell reach (their farthest corner; a triangle's farthest point is a
+/// corner), widened for rounding. A face's cone meets a cell of one side of
+/// the cube only where its corners' projections onto that side (from the
+/// station: great circles become straight lines) bound it; a face with
+/// corners on both sides of that side's plane counts for the whole side. A
+/// face through a wall station's own point has no cone and counts nowhere.
+fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) -> Vec<f64> {
+    const PAD: f64 = 1e-9;
+    let mut out = vec![0.0f64; 6 * CELLS * CELLS];
+    let q = |x: f64| (((x.clamp(-1.0, 1.0) + 1.0) * 0.5 * CELLS as f64) as usize).min(CELLS - 1);
+    for v in faces {
+        let w = v.map(|i| dirs[i]);
+        if w.contains(&DVec3::ZERO) {
+            continue;
+        }
+        let far = v.iter().map(|&i| rel[i].length()).fold(0.0, f64::max) * (1.0 + 1e-9) + 1e-12;
+        for side in 0..6 {
+            // The side's axis and sign, and its other two axes in the
+            // order `cell_of` uses.
+            let (axis, sign) = (side / 2, if side % 2 == 0 { 1.0 } else { -1.0 });
+            let (ua, va) = match axis {
+                0 => (1, 2),
+                1 => (0, 2),
+                _ => (0, 1),
+            };
+            let c = w.map(|d| sign * d[axis]);
+            if c.iter().all(|&x| x <= 0.0) {
+                continue;
+            }
+            let (lo, hi) = if c.iter().all(|&x| x > 0.0) {
+                let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                for (d, ck) in w.iter().zip(c) {
+                    for (k, a) in [ua, va].into_iter().enumerate() {
+                        let x = d[a] / ck;
+                        lo[k] = lo[k].min(x - PAD);
+                        hi[k] = hi[k].max(x + PAD);
+                    }
+                }
+                if lo[0] > 1.0 || lo[1] > 1.0 || hi[0] < -1.0 || hi[1] < -1.0 {
+                    continue;
+                }
+                ((q(lo[0]), q(lo[1])), (q(hi[0]), q(hi[1])))
+            } else {
+                ((0, 0), (CELLS - 1, CELLS - 1))
+            };
+            for a in lo.0..=hi.0 {
+                for b in lo.1..=hi.1 {
+                    let cell = (side * CELLS + a) * CELLS + b;
+                    out[cell] = out[cell].max(far);
+                }
+            }
+        }
+    }
+    out
 }
 
 impl Locator {
@@ -448,7 +509,11 @@ impl Locator {
             .collect();
         let station_corner = faces
             .iter()
-            .map(|v| (0..3u8).find(|&k| dirs[v[k as usize]] == DVec3::ZERO).unwrap_or(3))
+            .map(|v| {
+                (0..3u8)
+                    .find(|&k| dirs[v[k as usize]] == DVec3::ZERO)
+                    .unwrap_or(3)
+            })
             .collect();
         let plane = faces
             .iter()
@@ -459,8 +524,10 @@ impl Locator {
             })
             .collect();
         let reach = rel.iter().map(|v| v.length()).fold(0.0, f64::max);
+        let cell_reach = cell_reaches(&dirs, &rel, &faces);
         let mut loc = Locator {
             reach,
+            cell_reach,
             station_face,
             cone,
             station_corner,
@@ -586,7 +653,7 @@ impl Locator {
         if len == 0.0 {
             return (true, None);
         }
-        if len > self.reach {
+        if len > self.reach || len > self.cell_reach[cell_of(p)] {
             return (false, None);
         }
         let d = p / len;

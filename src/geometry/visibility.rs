@@ -2,9 +2,12 @@
 //!
 //! A point is **visible** from a station when the segment from the station
 //! to it stays inside the union of the turtles (PMLS's voxel test
-//! approximates this; we follow the segment's exact crossings with every
-//! turtle surface and test each piece between them). Crossing from one
-//! turtle into an overlapping one is not leaving the cave.
+//! approximates this; we follow the segment from turtle to turtle, each
+//! time to the farthest point a turtle holding it carries it, with exact
+//! crossings of the turtles' surfaces). Crossing from one turtle into an
+//! overlapping one is not leaving the cave. Only the turtles whose balls
+//! and boxes a sight line meets are asked, and the stations that may see a
+//! station's splays are found once per station, not once per splay.
 //!
 //! [`Extended`] lists every splay visible from stations other than its own:
 //! the points each station's hedgehog gains. The functions here read the
@@ -77,14 +80,12 @@ fn walk_union(solids: &[&Solid], a: DVec3, b: DVec3, mut t: f64, lead: Option<&S
     const STEP: f64 = 1e-7;
     // Each turtle the segment meets: the last parameter it can be in it
     // (its ball's and its box's exit), the first (its box's entry).
-    let mut meets: Vec<(f64, f64, &Solid)> = solids
-        .iter()
-        .filter_map(|s| {
-            let out = ball_exit(a - s.position(), b - s.position(), s.reach)?;
-            let (lo, hi) = s.span(a, b)?;
-            Some((out.min(hi), lo, *s))
-        })
-        .collect();
+    let mut meets: Vec<(f64, f64, &Solid)> = Vec::with_capacity(solids.len());
+    meets.extend(solids.iter().filter_map(|s| {
+        let out = ball_exit(a - s.position(), b - s.position(), s.reach)?;
+        let (lo, hi) = s.span(a, b)?;
+        Some((out.min(hi), lo, *s))
+    }));
     meets.sort_by(|x, y| y.0.total_cmp(&x.0));
     let lead = lead.and_then(|l| meets.iter().position(|(_, _, s)| std::ptr::eq(*s, l)));
     let steps = solids.len() * 4 + 8;
@@ -94,7 +95,9 @@ fn walk_union(solids: &[&Solid], a: DVec3, b: DVec3, mut t: f64, lead: Option<&S
         }
         let probe = a + (b - a) * (t + STEP);
         let mut farthest = t;
-        let asked = lead.into_iter().chain((0..meets.len()).filter(|&j| Some(j) != lead));
+        let asked = lead
+            .into_iter()
+            .chain((0..meets.len()).filter(|&j| Some(j) != lead));
         for j in asked {
             let (bound, from, s) = meets[j];
             if bound <= farthest {
@@ -231,6 +234,10 @@ fn sees(s: &Solid, near: &[&Solid], end: DVec3, owner: Option<&Solid>) -> bool {
     own >= 1.0 || walk_union(near, s.position(), end, own, owner)
 }
 
+/// A station that may see an owner's splays: its name, its solid, and the
+/// solids that can carry its sight lines.
+type Viewer<'a> = (&'a str, &'a Solid, &'a [&'a Solid]);
+
 /// The extended hedgehogs: every splay of every station with a turtle,
 /// and the other stations it is visible from (on all cores).
 pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Extended {
@@ -249,7 +256,7 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
         .collect();
     // Per owner, the stations that may see its splays (the same for every
     // splay of it), each with the solids that can carry its sight lines.
-    let viewers_of: BTreeMap<&str, Vec<(&str, &Solid, &[&Solid])>> = solids
+    let viewers_of: BTreeMap<&str, Vec<Viewer>> = solids
         .keys()
         .map(|o| {
             let v = viewers(solids, hh, o)
