@@ -31,7 +31,11 @@
 //!
 //! Run: `cargo bench --bench field --features qhull-reference`. Without
 //! the feature the ratios are left out (absolute times only), and the
-//! bench needs no libclang.
+//! bench needs no libclang. `FIELD_ONLY=<part of a label>` runs only the
+//! pairwise figures whose label holds it (and criterion's as usual);
+//! `FIELD_BREAKDOWN=1` prints instead where one station's share of the
+//! time goes (empty caps, spikes, splays inside other turtles, a solid
+//! rebuilt, a station's findings, one splay's visibility).
 
 use std::collections::hash_map::DefaultHasher;
 use std::hash::{Hash, Hasher};
@@ -358,7 +362,11 @@ fn field_benches(c: &mut Criterion) {
     g.bench_function("one new shot end to end", |b| {
         b.iter_batched(
             || field.clone(),
-            |mut f| black_box(f.add_splay(station, position, last)),
+            // The field is handed back so that dropping it is not timed.
+            |mut f| {
+                let update = black_box(f.add_splay(station, position, last));
+                (f, update)
+            },
             BatchSize::LargeInput,
         )
     });
