@@ -320,7 +320,10 @@ pub fn inside_other_turtles(
             }
             let rel = end - t.position;
             let dist = rel.length();
-            if dist == 0.0 || dist + margin_m >= l.reach() {
+            // Not deeper than the margin anywhere that way (the radius there
+            // is at most the reach toward it).
+            if dist == 0.0 || dist + margin_m >= l.reach() || dist + margin_m >= l.reach_toward(rel)
+            {
                 continue;
             }
             let u = rel / dist;

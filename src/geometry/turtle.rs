@@ -641,6 +641,13 @@ impl Locator {
         self.reach
     }
 
+    /// At least as far as the turtle reaches from the station along any
+    /// direction near `d` (any length; its cube-map cell's reach): never
+    /// less than [`Locator::radius`] there.
+    pub fn reach_toward(&self, d: DVec3) -> f64 {
+        self.cell_reach[cell_of(d)]
+    }
+
     /// Whether a point relative to the station is inside the turtle.
     pub fn contains_rel(&self, p: DVec3) -> bool {
         self.locate_rel(p).0
