@@ -2,10 +2,13 @@
 //! segment maths those queries use.
 //!
 //! A [`Solid`] holds a closed turtle, its point locator, the radius of the
-//! ball around its station that holds it, and a BVH (`obvhs`, `f32`) over
-//! its triangles in station-local coordinates. The BVH only finds
+//! ball around its station that holds it, a box that holds it, and a BVH
+//! (`obvhs`, `f32`) over its triangles in station-local coordinates, built
+//! the first time a query needs the triangles. The BVH only finds
 //! candidates: every hit is tested again exactly in `f64`
-//! (`segment_triangle`).
+//! (`segment_triangle`). Where a segment leaves the turtle is walked from
+//! cone to cone of the locator's faces first ([`Solid::carries`]); the
+//! triangles are asked only where that walk cannot say.
 //!
 //! It answers for one turtle only (contains, crossings, exit, segment
 //! inside); the union of several turtles is [`super::visibility`]'s, their
@@ -32,9 +35,14 @@ pub struct Solid {
     pub locator: Locator,
     /// Radius of the ball around the station that holds the turtle.
     pub reach: f64,
+    /// A box (world, axis-aligned, a little larger than it need be) that
+    /// holds the turtle and its station: what [`Solid::span`] clips.
+    bounds: (DVec3, DVec3),
     /// Faces relative to the station.
     faces: Vec<[DVec3; 3]>,
-    bvh: Bvh2,
+    /// Built at the first query that needs the triangles (most sight lines
+    /// never do: [`Solid::carries`] walks the locator's cones).
+    bvh: std::sync::OnceLock<Bvh2>,
 }
 
 impl std::fmt::Debug for Solid {
@@ -50,37 +58,55 @@ impl std::fmt::Debug for Solid {
 impl Solid {
     /// The query structures of a closed turtle.
     pub fn new(turtle: Turtle) -> Solid {
+        turtle.prepare_caps();
         let locator = Locator::new(&turtle);
         let (v, f) = turtle.mesh();
         let faces: Vec<[DVec3; 3]> = f
             .iter()
             .map(|t| t.map(|i| v[i] - turtle.position))
             .collect();
-        let tris: Vec<Triangle> = faces
-            .iter()
-            .map(|t| Triangle {
-                v0: t[0].as_vec3a(),
-                v1: t[1].as_vec3a(),
-                v2: t[2].as_vec3a(),
-            })
-            .collect();
-        let bvh = build_bvh2_from_tris(
-            &tris,
-            BvhBuildParams::fast_build(),
-            &mut Duration::default(),
-        );
         let reach = faces
             .iter()
             .flatten()
             .map(|p| p.length())
             .fold(0.0, f64::max);
+        let (lo, hi) = faces
+            .iter()
+            .flatten()
+            .fold((DVec3::ZERO, DVec3::ZERO), |(lo, hi), p| {
+                (lo.min(*p), hi.max(*p))
+            });
+        // Rounding must never put a point the turtle holds outside.
+        let pad = DVec3::splat(1e-9 * reach + 1e-7);
+        let bounds = (turtle.position + lo - pad, turtle.position + hi + pad);
         Solid {
             turtle,
             locator,
             reach,
+            bounds,
             faces,
-            bvh,
+            bvh: std::sync::OnceLock::new(),
         }
+    }
+
+    /// The BVH over the faces (built the first time it is asked for).
+    fn bvh(&self) -> &Bvh2 {
+        self.bvh.get_or_init(|| {
+            let tris: Vec<Triangle> = self
+                .faces
+                .iter()
+                .map(|t| Triangle {
+                    v0: t[0].as_vec3a(),
+                    v1: t[1].as_vec3a(),
+                    v2: t[2].as_vec3a(),
+                })
+                .collect();
+            build_bvh2_from_tris(
+                &tris,
+                BvhBuildParams::fast_build(),
+                &mut Duration::default(),
+            )
+        })
     }
 
     /// The station.
@@ -113,8 +139,9 @@ impl Solid {
             0.0,
             (len * 1.001 + 1e-3) as f32,
         );
-        self.bvh.ray_traverse_anyhit(ray, |_, id| {
-            let f = self.faces[self.bvh.primitive_indices[id] as usize];
+        let bvh = self.bvh();
+        bvh.ray_traverse_anyhit(ray, |_, id| {
+            let f = self.faces[bvh.primitive_indices[id] as usize];
             if let Some(t) = segment_triangle(la, d, f) {
                 out.push(t);
             }
@@ -140,8 +167,9 @@ impl Solid {
         );
         let mut best: Option<f64> = None;
         let mut hit = RayHit::none();
-        self.bvh.ray_traverse(ray, &mut hit, |_, id| {
-            let f = self.faces[self.bvh.primitive_indices[id] as usize];
+        let bvh = self.bvh();
+        bvh.ray_traverse(ray, &mut hit, |_, id| {
+            let f = self.faces[bvh.primitive_indices[id] as usize];
             match segment_triangle(la, d, f) {
                 Some(t) if t > t0 + 1e-9 => {
                     if best.is_none_or(|b| t < b) {
@@ -153,6 +181,55 @@ impl Solid {
             }
         });
         best
+    }
+
+    /// The parameters of segment `a`→`b` (world) between which it can be in
+    /// the turtle (where it is in the turtle's box, widened a little);
+    /// `None` when it never is. No point of the segment outside that range
+    /// is inside the turtle, nor is any crossing of its surface.
+    pub(super) fn span(&self, a: DVec3, b: DVec3) -> Option<(f64, f64)> {
+        let d = b - a;
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        let (min, max) = self.bounds;
+        for i in 0..3 {
+            if d[i] == 0.0 {
+                if a[i] < min[i] || a[i] > max[i] {
+                    return None;
+                }
+                continue;
+            }
+            let (t1, t2) = ((min[i] - a[i]) / d[i], (max[i] - a[i]) / d[i]);
+            lo = lo.max(t1.min(t2));
+            hi = hi.min(t1.max(t2));
+        }
+        (lo <= hi && hi >= 0.0 && lo <= 1.0).then_some((lo, hi))
+    }
+
+    /// Whether world point `probe` (the point of segment `a`→`b` at
+    /// parameter `t0`) is inside the turtle, as [`Solid::contains`] says,
+    /// and if so where the segment leaves it after `t0`, as
+    /// [`Solid::exit_after`] says (1 when it does not before `b`). The
+    /// leaving point is walked cone by cone from the station, the
+    /// triangles asked only where that walk cannot say.
+    pub(super) fn carries(&self, a: DVec3, b: DVec3, t0: f64, probe: DVec3) -> Option<f64> {
+        let rel = probe - self.turtle.position;
+        if rel.length_squared() > self.reach * self.reach * (1.0 + 1e-12) {
+            return None;
+        }
+        let (inside, face) = self.locator.locate_rel(rel);
+        if !inside {
+            return None;
+        }
+        let la = a - self.turtle.position;
+        let d = (b - self.turtle.position) - la;
+        let walked = face.map_or(super::turtle::Leaving::Unknown, |f| {
+            self.locator.leaving(la, d, t0, f)
+        });
+        Some(match walked {
+            super::turtle::Leaving::Exit(t) => t,
+            super::turtle::Leaving::Stays => 1.0,
+            super::turtle::Leaving::Unknown => self.exit_after(a, b, t0).unwrap_or(1.0),
+        })
     }
 
     /// Whether the segment between two world points stays inside this
