@@ -1,0 +1,382 @@
+//! Point location on a turtle: which face's cone from the station holds a
+//! direction, and where a sight line leaves the turtle. Built once per
+//! turtle version; no I/O.
+
+use glam::DVec3;
+
+use super::*;
+
+/// Fast point location on a turtle: which face's cone (from the station)
+/// holds a direction, by walking the face adjacency from a guess found in a
+/// small cube-map of directions. Built once per turtle version.
+#[derive(Debug, Clone)]
+pub struct Locator {
+    dirs: Vec<DVec3>,
+    faces: Vec<[usize; 3]>,
+    /// Neighbour face across edge (v[k], v[k+1]).
+    adj: Vec<[usize; 3]>,
+    /// Cube-map cells → a face near that direction.
+    cells: Vec<usize>,
+    /// Faces through a wall station's own point (no cone).
+    station_face: Vec<bool>,
+    /// Per face: the normals of its cone's sides (`dirs[v[k]] ×
+    /// dirs[v[k+1]]`), worked out once for every query.
+    cone: Vec<[DVec3; 3]>,
+    /// Per face: which corner is a wall station's own point (3: none).
+    station_corner: Vec<u8>,
+    /// Per face: its plane (normal, and the normal's dot with a corner),
+    /// relative to the station.
+    plane: Vec<(DVec3, f64)>,
+    /// Per cube-map cell: no face whose cone meets the cell reaches farther
+    /// from the station than this (a little more, for rounding), so a point
+    /// farther that way is outside without looking for its face.
+    cell_reach: Vec<f64>,
+    /// The farthest vertex from the station.
+    reach: f64,
+}
+
+pub(super) const CELLS: usize = 12;
+
+pub(super) fn cell_of(d: DVec3) -> usize {
+    let a = d.abs();
+    let (face, u, v, m) = if a.x >= a.y && a.x >= a.z {
+        (if d.x > 0.0 { 0 } else { 1 }, d.y, d.z, a.x)
+    } else if a.y >= a.z {
+        (if d.y > 0.0 { 2 } else { 3 }, d.x, d.z, a.y)
+    } else {
+        (if d.z > 0.0 { 4 } else { 5 }, d.x, d.y, a.z)
+    };
+    let q = |x: f64| (((x / m + 1.0) * 0.5 * CELLS as f64) as usize).min(CELLS - 1);
+    (face * CELLS + q(u)) * CELLS + q(v)
+}
+
+/// Per cube-map cell, how far from the station the faces whose cones meet
+/// the cell reach (their farthest corner; a triangle's farthest point is a
+/// corner), widened for rounding. A face's cone meets a cell of one side of
+/// the cube only where its corners' projections onto that side (from the
+/// station: great circles become straight lines) bound it; a face with
+/// corners on both sides of that side's plane counts for the whole side. A
+/// face through a wall station's own point has no cone and counts nowhere.
+pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) -> Vec<f64> {
+    const PAD: f64 = 1e-9;
+    let mut out = vec![0.0f64; 6 * CELLS * CELLS];
+    let q = |x: f64| (((x.clamp(-1.0, 1.0) + 1.0) * 0.5 * CELLS as f64) as usize).min(CELLS - 1);
+    for v in faces {
+        let w = v.map(|i| dirs[i]);
+        if w.contains(&DVec3::ZERO) {
+            continue;
+        }
+        let far = v.iter().map(|&i| rel[i].length()).fold(0.0, f64::max) * (1.0 + 1e-9) + 1e-12;
+        for side in 0..6 {
+            // The side's axis and sign, and its other two axes in the
+            // order `cell_of` uses.
+            let (axis, sign) = (side / 2, if side % 2 == 0 { 1.0 } else { -1.0 });
+            let (ua, va) = match axis {
+                0 => (1, 2),
+                1 => (0, 2),
+                _ => (0, 1),
+            };
+            let c = w.map(|d| sign * d[axis]);
+            if c.iter().all(|&x| x <= 0.0) {
+                continue;
+            }
+            let (lo, hi) = if c.iter().all(|&x| x > 0.0) {
+                let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                for (d, ck) in w.iter().zip(c) {
+                    for (k, a) in [ua, va].into_iter().enumerate() {
+                        let x = d[a] / ck;
+                        lo[k] = lo[k].min(x - PAD);
+                        hi[k] = hi[k].max(x + PAD);
+                    }
+                }
+                if lo[0] > 1.0 || lo[1] > 1.0 || hi[0] < -1.0 || hi[1] < -1.0 {
+                    continue;
+                }
+                ((q(lo[0]), q(lo[1])), (q(hi[0]), q(hi[1])))
+            } else {
+                ((0, 0), (CELLS - 1, CELLS - 1))
+            };
+            for a in lo.0..=hi.0 {
+                for b in lo.1..=hi.1 {
+                    let cell = (side * CELLS + a) * CELLS + b;
+                    out[cell] = out[cell].max(far);
+                }
+            }
+        }
+    }
+    out
+}
+
+impl Locator {
+    /// Builds the locator of a turtle.
+    pub fn new(t: &Turtle) -> Locator {
+        let dirs = t.hull.vertices().to_vec();
+        let faces: Vec<[usize; 3]> = t.hull.faces().collect();
+        let rel: Vec<DVec3> = (0..dirs.len())
+            .map(|i| t.world_vertex(i) - t.position)
+            .collect();
+        // Directed edges, sorted: the face across an edge is the one that
+        // has it the other way round.
+        let mut edge: Vec<((usize, usize), usize)> = Vec::with_capacity(faces.len() * 3);
+        for (f, v) in faces.iter().enumerate() {
+            for k in 0..3 {
+                edge.push(((v[k], v[(k + 1) % 3]), f));
+            }
+        }
+        edge.sort_unstable();
+        let across = |e: (usize, usize)| {
+            edge.binary_search_by(|(k, _)| k.cmp(&e))
+                .map_or(usize::MAX, |i| edge[i].1)
+        };
+        let adj = faces
+            .iter()
+            .map(|v| [0, 1, 2].map(|k| across((v[(k + 1) % 3], v[k]))))
+            .collect();
+        let station_face = faces
+            .iter()
+            .map(|v| v.iter().any(|&i| dirs[i] == DVec3::ZERO))
+            .collect();
+        let cone = faces
+            .iter()
+            .map(|v| [0, 1, 2].map(|k| dirs[v[k]].cross(dirs[v[(k + 1) % 3]])))
+            .collect();
+        let station_corner = faces
+            .iter()
+            .map(|v| {
+                (0..3u8)
+                    .find(|&k| dirs[v[k as usize]] == DVec3::ZERO)
+                    .unwrap_or(3)
+            })
+            .collect();
+        let plane = faces
+            .iter()
+            .map(|v| {
+                let (a, b, c) = (rel[v[0]], rel[v[1]], rel[v[2]]);
+                let n = (b - a).cross(c - a);
+                (n, n.dot(a))
+            })
+            .collect();
+        let reach = rel.iter().map(|v| v.length()).fold(0.0, f64::max);
+        let cell_reach = cell_reaches(&dirs, &rel, &faces);
+        let mut loc = Locator {
+            reach,
+            cell_reach,
+            station_face,
+            cone,
+            station_corner,
+            plane,
+            dirs,
+            faces,
+            adj,
+            cells: Vec::new(),
+        };
+        let mut cells = vec![0usize; 6 * CELLS * CELLS];
+        let mut guess = 0;
+        for (i, c) in cells.iter_mut().enumerate() {
+            let (face, rest) = (i / (CELLS * CELLS), i % (CELLS * CELLS));
+            let (a, b) = (rest / CELLS, rest % CELLS);
+            let u = (a as f64 + 0.5) / CELLS as f64 * 2.0 - 1.0;
+            let v = (b as f64 + 0.5) / CELLS as f64 * 2.0 - 1.0;
+            let d = match face {
+                0 => DVec3::new(1.0, u, v),
+                1 => DVec3::new(-1.0, u, v),
+                2 => DVec3::new(u, 1.0, v),
+                3 => DVec3::new(u, -1.0, v),
+                4 => DVec3::new(u, v, 1.0),
+                _ => DVec3::new(u, v, -1.0),
+            }
+            .normalize();
+            guess = loc.face_of(d, guess).unwrap_or(guess);
+            *c = guess;
+        }
+        loc.cells = cells;
+        loc
+    }
+
+    fn in_cone(&self, f: usize, d: DVec3) -> Option<usize> {
+        // A face through the station (a wall station's origin vertex) has no
+        // cone: no ray from the station leaves through it. Step across its
+        // far edge.
+        let z = self.station_corner[f] as usize;
+        if z < 3 {
+            return Some((z + 1) % 3);
+        }
+        let sides = &self.cone[f];
+        (0..3).find(|&k| d.dot(sides[k]) < -1e-15)
+    }
+
+    /// The face whose cone holds direction `d` (unit), starting at `start`.
+    fn face_of(&self, d: DVec3, start: usize) -> Option<usize> {
+        if self.faces.is_empty() {
+            return None;
+        }
+        let mut f = start.min(self.faces.len() - 1);
+        for _ in 0..self.faces.len().max(256) {
+            let from_station_face = self.station_face[f];
+            match self.in_cone(f, d) {
+                None => return Some(f),
+                Some(k) => match self.adj[f][k] {
+                    usize::MAX => break,
+                    // Leaving the station's tangent cone: a wall station's
+                    // faces with a cone make one convex cone bounded by the
+                    // planes of the faces through the station, so a
+                    // direction beyond one of them is held by no face.
+                    n if self.station_face[n] && !from_station_face => return None,
+                    n => f = n,
+                },
+            }
+        }
+        (0..self.faces.len()).find(|&f| self.in_cone(f, d).is_none())
+    }
+
+    /// How far the turtle reaches from the station along unit direction
+    /// `d` (0 where no face's cone holds it, outside a wall station's reach).
+    pub fn radius(&self, d: DVec3) -> f64 {
+        match self.face_of(d, self.cells[cell_of(d)]) {
+            Some(f) => self.radius_in(f, d),
+            None => 0.0,
+        }
+    }
+
+    /// How far face `f`'s plane is from the station along unit direction
+    /// `d` in its cone (0 where the plane faces away).
+    fn radius_in(&self, f: usize, d: DVec3) -> f64 {
+        let (n, off) = self.plane[f];
+        let den = n.dot(d);
+        if den <= 0.0 {
+            return 0.0;
+        }
+        (off / den).max(0.0)
+    }
+
+    /// The solid angle (steradians, seen from the station) of the face
+    /// whose cone holds unit direction `d`: how finely the turtle is
+    /// sampled that way (0 where no face holds it).
+    pub fn face_solid_angle(&self, d: DVec3) -> f64 {
+        let Some(f) = self.face_of(d, self.cells[cell_of(d)]) else {
+            return 0.0;
+        };
+        let v = self.faces[f];
+        solid_angle(self.dirs[v[0]], self.dirs[v[1]], self.dirs[v[2]])
+    }
+
+    /// The solid angle of every face, steradians (they sum to 4π for a
+    /// turtle whose station is inside it).
+    pub fn face_solid_angles(&self) -> Vec<f64> {
+        self.faces
+            .iter()
+            .map(|v| solid_angle(self.dirs[v[0]], self.dirs[v[1]], self.dirs[v[2]]))
+            .collect()
+    }
+
+    /// The radius of the ball around the station that holds the turtle.
+    pub fn reach(&self) -> f64 {
+        self.reach
+    }
+
+    /// At least as far as the turtle reaches from the station along any
+    /// direction near `d` (any length; its cube-map cell's reach): never
+    /// less than [`Locator::radius`] there.
+    pub fn reach_toward(&self, d: DVec3) -> f64 {
+        self.cell_reach[cell_of(d)]
+    }
+
+    /// Whether a point relative to the station is inside the turtle.
+    pub fn contains_rel(&self, p: DVec3) -> bool {
+        self.locate_rel(p).0
+    }
+
+    /// [`Locator::contains_rel`], with the face whose cone holds the point
+    /// when it is inside (none for the station itself).
+    pub(in crate::geometry) fn locate_rel(&self, p: DVec3) -> (bool, Option<usize>) {
+        let len = p.length();
+        if len == 0.0 {
+            return (true, None);
+        }
+        if len > self.reach || len > self.cell_reach[cell_of(p)] {
+            return (false, None);
+        }
+        let d = p / len;
+        match self.face_of(d, self.cells[cell_of(d)]) {
+            Some(f) => (len <= self.radius_in(f, d), Some(f)),
+            None => (len <= 0.0, None),
+        }
+    }
+
+    /// Where segment `a + t·d` (relative to the station), inside the turtle
+    /// at parameter `t0` in the cone of face `f`, first leaves the turtle
+    /// after `t0`: walked from cone to cone of the faces along it, each
+    /// face's plane tested where the segment is in its cone.
+    /// [`Leaving::Unknown`] wherever the walk cannot say for sure (a face
+    /// through a wall station's own point, an edge with no face across, a
+    /// crossing within 1e-9 of `t0`, a step that does not add up), for the
+    /// caller to ask the triangles themselves.
+    pub(in crate::geometry) fn leaving(
+        &self,
+        a: DVec3,
+        d: DVec3,
+        t0: f64,
+        mut f: usize,
+    ) -> Leaving {
+        let mut t = t0;
+        for _ in 0..self.faces.len() + 8 {
+            if self.station_corner[f] < 3 {
+                return Leaving::Unknown;
+            }
+            // Where the segment leaves this face's cone, and across which
+            // side.
+            let (mut t_side, mut side) = (f64::INFINITY, 3);
+            for (k, s) in self.cone[f].iter().enumerate() {
+                let sd = s.dot(d);
+                if sd < 0.0 {
+                    let tk = -s.dot(a) / sd;
+                    if tk < t_side {
+                        (t_side, side) = (tk, k);
+                    }
+                }
+            }
+            let (n, off) = self.plane[f];
+            let nd = n.dot(d);
+            if nd > 0.0 {
+                let tp = (off - n.dot(a)) / nd;
+                if tp <= t_side {
+                    return if tp < t - 1e-12 || tp <= t0 + 1e-9 {
+                        Leaving::Unknown
+                    } else if tp > 1.0 {
+                        Leaving::Stays
+                    } else {
+                        Leaving::Exit(tp)
+                    };
+                }
+            }
+            if t_side >= 1.0 {
+                return Leaving::Stays;
+            }
+            match self.adj[f][side] {
+                usize::MAX => return Leaving::Unknown,
+                next => f = next,
+            }
+            t = t.max(t_side);
+        }
+        Leaving::Unknown
+    }
+}
+
+/// Where a segment leaves a turtle ([`Locator::leaving`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(in crate::geometry) enum Leaving {
+    /// It crosses the surface here (a parameter of the segment).
+    Exit(f64),
+    /// It does not leave before its end.
+    Stays,
+    /// The walk cannot say; ask the triangles.
+    Unknown,
+}
+
+/// The solid angle (steradians) of the spherical triangle of unit vectors
+/// `a`, `b`, `c` (Van Oosterom and Strackee).
+pub fn solid_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let num = a.dot(b.cross(c)).abs();
+    let den = 1.0 + a.dot(b) + b.dot(c) + c.dot(a);
+    2.0 * num.atan2(den)
+}
