@@ -9,12 +9,12 @@
 //!
 //! | family | steps | why |
 //! |---|---|---|
-//! | A3 | read 0xE000 (firmware), 0x8000 (mode byte), 0x8008 (serial) with `38 lo hi` | [AI]: memory read is the 3-byte `0x38` command |
-//! | X310 | read 0xE000, the status word (address by firmware), 0x8008 with `38 lo hi` | [ID2]; status address from TopoDroid `DeviceX310Details` |
-//! | DistoX-BLE | subscribe notify; ask MTU 247; read 0xE000, 0xE004, 0xC044 with framed `3D lo hi 04` | [XB]: `0x38` alone is the laser trigger and memory is read with `0x3D`; TopoDroid `DistoXBLEComm` reads the same three addresses. No serial read: 0x8008 is not in [XB]'s memory map |
+//! | A3 | read 0xE000 (firmware), 0x8000 (mode byte), 0x8008 (serial) with `38 lo hi` | \[AI\]: memory read is the 3-byte `0x38` command |
+//! | X310 | read 0xE000, the status word (address by firmware), 0x8008 with `38 lo hi` | \[ID2\]; status address from TopoDroid `DeviceX310Details` |
+//! | DistoX-BLE | subscribe notify; ask MTU 247; read 0xE000, 0xE004, 0xC044 with framed `3D lo hi 04` | \[XB\]: `0x38` alone is the laser trigger and memory is read with `0x3D`; TopoDroid `DistoXBLEComm` reads the same three addresses. No serial read: 0x8008 is not in \[XB\]'s memory map |
 //! | SAP5 | subscribe notify; nothing is written | SAP5 firmware acts on no command (`furbrain/SAP5`) |
 //! | SAP6 | subscribe the leg characteristic; nothing is written until a leg is acked | CaveBLE `caveble.py`: one-byte commands only, no memory |
-//! | BRIC | subscribe Metadata, then Errors; write Last Time (the newest stored shot's time, when there is one); subscribe Primary last | [BR]: sending starts once Primary is subscribed and records of characteristics not yet subscribed are skipped; Last Time moves the sync point, so shots confirmed by the BLE stack but never stored come again. TopoDroid `BricComm` also subscribes Primary last |
+//! | BRIC | subscribe Metadata, then Errors; write Last Time (the newest stored shot's time, when there is one); subscribe Primary last | \[BR\]: sending starts once Primary is subscribed and records of characteristics not yet subscribed are skipped; Last Time moves the sync point, so shots confirmed by the BLE stack but never stored come again. TopoDroid `BricComm` also subscribes Primary last |
 
 use crate::ble::bric::{self, BricTime};
 use crate::ble::gatt::GattOp;

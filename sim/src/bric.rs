@@ -1,5 +1,5 @@
 //! A simulated BRIC4/BRIC5, modelled from the BRIC4 Bluetooth protocol
-//! rev F [BR] and `firmware-notes/bric4-bric5.md`, not from the logger.
+//! rev F \[BR\] and `firmware-notes/bric4-bric5.md`, not from the logger.
 //!
 //! [`BricDevice`] (sans-I/O) keeps every measurement it took, as the BRIC
 //! keeps them on its SD card, and a sync tracker: the next measurement to

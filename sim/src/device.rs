@@ -408,12 +408,12 @@ impl Device {
     }
 
     /// One write from the host (DistoX-BLE: a `data:` frame), read as the
-    /// DistoX-BLE sheet [XB] defines it (the table in
+    /// DistoX-BLE sheet \[XB\] defines it (the table in
     /// `firmware-notes/distox-ble.md`), not as the logger writes it: the
     /// command is the payload's first byte; `0x38` is the laser trigger
     /// whatever follows it (so a classic `38 lo hi` read fires the laser),
     /// memory is read and written only with `0x3D`/`0x3E` (both answered
-    /// `3D lo hi data`, as [XB]'s reply tables draw them), and a one-byte
+    /// `3D lo hi data`, as \[XB\]'s reply tables draw them), and a one-byte
     /// `0x55`/`0xD5` is the ack. A GATT operation message (subscribe, MTU;
     /// [`distox_protocol::ble::gatt`]) changes nothing here. Anything else
     /// is ignored and reported as garbage.

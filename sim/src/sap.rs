@@ -141,9 +141,9 @@ impl Sap5Device {
     }
 }
 
-/// How often a SAP6 notifies an unacknowledged leg again ([CB]).
+/// How often a SAP6 notifies an unacknowledged leg again (\[CB\]).
 pub const SAP6_RESEND: Duration = Duration::from_secs(5);
-/// How many legs a SAP6 keeps waiting ([CB]); older ones are dropped.
+/// How many legs a SAP6 keeps waiting (\[CB\]); older ones are dropped.
 pub const SAP6_QUEUE: usize = 20;
 
 /// A simulated SAP6 / DiscoX.

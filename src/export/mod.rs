@@ -7,7 +7,7 @@
 //! - [`export`] opens the station log read-only, picks the trips
 //!   ([`Selection`]), reads the whole cave once (every trip's shots that
 //!   are not deleted, the stations, the origin) and builds its survey
-//!   model ([`Snapshot`], [`Hedgehogs`], [`Turtle`]): one network over
+//!   model ([`Snapshot`](crate::survey::snapshot::Snapshot), [`Hedgehogs`](crate::geometry::hedgehog::Hedgehogs), [`Turtle`]): one network over
 //!   every trip, each trip's shots turned by its own declination, the
 //!   cave's origin at (0, 0, 0). It renders the whole export in memory,
 //!   then writes it: each file to a temporary file beside its destination,
@@ -54,9 +54,9 @@
 //!   a station with shots but no leg is fixed at the origin so the tools
 //!   accept the file.
 //! - Station names are case-sensitive everywhere (`A1` and `a1` are two
-//!   stations). Each survey tool's name rules are in its module: [`survex`]
-//!   and [`therion`] keep names such as `1.10` as they are and escape other
-//!   characters reversibly as `+XX`; [`compass`] refuses names over 12
+//!   stations). Each survey tool's name rules are in its module: `survex`
+//!   and `therion` keep names such as `1.10` as they are and escape other
+//!   characters reversibly as `+XX`; `compass` refuses names over 12
 //!   characters with an error naming the station.
 //!
 //! What it does not do: no reconstruction (the PMLS pipeline does that from

@@ -119,7 +119,7 @@ pub(crate) fn escape_name(name: &str) -> String {
     out
 }
 
-/// Reverses [`escape_name`].
+/// Reverses `escape_name`.
 pub fn unescape_name(escaped: &str) -> Option<String> {
     let b = escaped.as_bytes();
     let mut out = Vec::with_capacity(b.len());

@@ -7,7 +7,7 @@
 //! the first time a query needs the triangles. The BVH only finds
 //! candidates: every hit is tested again exactly in `f64`
 //! (`segment_triangle`). Where a segment leaves the turtle is walked from
-//! cone to cone of the locator's faces first ([`Solid::carries`]); the
+//! cone to cone of the locator's faces first (`Solid::carries`); the
 //! triangles are asked only where that walk cannot say.
 //!
 //! It answers for one turtle only (contains, crossings, exit, segment

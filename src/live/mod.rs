@@ -5,10 +5,10 @@
 //!
 //! - [`scene`]: what the window draws, published whole by the worker;
 //! - [`worker`]: the worker thread and its check thread, publishing scenes;
-//! - [`load`]: a scene read from the station log;
-//! - [`mesh`]: turtle meshes and the scene's drawing data;
+//! - `load`: a scene read from the station log;
+//! - `mesh`: turtle meshes and the scene's drawing data;
 //! - [`commands`]: the panels' commands and the edits they make;
-//! - [`export`]: exports from the window, on their own thread;
+//! - `export`: exports from the window, on their own thread;
 //! - [`view3d`]: the 3D view's input and labels; [`camera`] its camera,
 //!   `render` its glow renderer;
 //! - [`panels`]: the panels (`*_ui`) and the theme; they read the scene

@@ -1,6 +1,6 @@
 //! The live view's worker: a thread that owns the station log's read
 //! connection, notices new shots and edits (`data_version`), rebuilds the
-//! scene ([`super::load`]) and publishes each as an immutable [`Scene`] in
+//! scene (`super::load`) and publishes each as an immutable [`Scene`] in
 //! a one-scene slot the window takes at its next frame; a second thread
 //! runs the field checks so a slow check never holds back a shot. Commands
 //! from the panels arrive on a channel: edits go to the [`Editor`], a trip

@@ -10,7 +10,7 @@
 //! one), reports gaps in the index of regular shots as lost shots and asks
 //! for them back: [`BricEvent::Rewind`] names the time to write to the
 //! Last Time characteristic ([`encode_last_time`]), which moves the BRIC's
-//! sync point back so it sends everything after it again [BR]. Shots that
+//! sync point back so it sends everything after it again \[BR\]. Shots that
 //! fill a gap are handed on once. Commands are ASCII strings written to the
 //! control characteristic. The decoder does no I/O: writing Last Time is the
 //! caller's.
@@ -211,7 +211,7 @@ pub fn encode_primary(
 }
 
 /// The 20 bytes to write to [`LAST_TIME`]: the time stamp as in the
-/// primary record, the rest unused (zero) [BR].
+/// primary record, the rest unused (zero) \[BR\].
 pub fn encode_last_time(t: BricTime) -> Vec<u8> {
     let mut v = encode_primary(t, 0.0, 0.0, 0.0);
     v[8..].fill(0);

@@ -330,7 +330,7 @@ pub(super) fn orient(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> i32 {
 /// side, [`Ordering::Equal`] if the four points are exactly coplanar.
 ///
 /// Exact for finite coordinates whose magnitudes are 0 or within
-/// `[2^-200, 2^200]` (the range [`Hull`] stores); outside that range the
+/// `[2^-200, 2^200]` (the range [`Hull`](super::Hull) stores); outside that range the
 /// answer may be wrong (underflow, overflow) but the function never panics.
 pub fn orient3d(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> Ordering {
     orient(a, b, c, d).cmp(&0)

@@ -13,7 +13,7 @@ use super::*;
 pub struct Locator {
     dirs: Vec<DVec3>,
     faces: Vec<[usize; 3]>,
-    /// Neighbour face across edge (v[k], v[k+1]).
+    /// Neighbour face across edge (`v[k]`, `v[k+1]`).
     adj: Vec<[usize; 3]>,
     /// Cube-map cells → a face near that direction.
     cells: Vec<usize>,
