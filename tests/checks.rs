@@ -19,7 +19,13 @@ fn ferenc() -> Option<Hedgehogs> {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let mut store = Store::open(&dir.join("log.sqlite")).unwrap();
-    hedgehog::import::import(&mut store, hedgehog::import::Format::Pmls, &main, None).unwrap();
+    hedgehog::import::import(
+        &mut store,
+        hedgehog::import::SurveyFormat::Pmls,
+        &main,
+        None,
+    )
+    .unwrap();
     let trip = store.trip_by_name("ferenc").unwrap().unwrap();
     let snap = Snapshot::load(&mut store, trip.id).unwrap();
     Some(Hedgehogs::from_snapshot(&snap))

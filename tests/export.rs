@@ -15,7 +15,7 @@ use hedgehog::store::edit::Edit;
 use hedgehog::store::{NewTrip, Store};
 use hedgehog::survey::snapshot::Snapshot;
 
-fn import(db: &Path, format: hedgehog::import::Format, path: &Path) {
+fn import(db: &Path, format: hedgehog::import::SurveyFormat, path: &Path) {
     let mut s = Store::open(db).unwrap();
     hedgehog::import::import(&mut s, format, path, None).unwrap();
 }
@@ -51,7 +51,11 @@ fn pmls_round_trip_gives_back_every_ferenc_shot_to_full_precision() {
         "{main}"
     );
     let back = dir.join("back.sqlite");
-    import(&back, hedgehog::import::Format::Pmls, &out.join("main.csv"));
+    import(
+        &back,
+        hedgehog::import::SurveyFormat::Pmls,
+        &out.join("main.csv"),
+    );
     let (a, b) = (trip_shots(&db, "ferenc"), trip_shots(&back, "ferenc"));
     assert_eq!(a.len(), b.len());
     assert_eq!(a, b, "same shots, same order, every digit");
@@ -79,7 +83,11 @@ fn pmls_ties_a_trip_without_station_0_to_the_origin() {
     // PMLS (and our importer) put station 0 at the origin: A0 stays there,
     // every other station where Hedgehog has it.
     let back = dir.join("back.sqlite");
-    import(&back, hedgehog::import::Format::Pmls, &out.join("main.csv"));
+    import(
+        &back,
+        hedgehog::import::SurveyFormat::Pmls,
+        &out.join("main.csv"),
+    );
     let (ca, cb) = (
         coordinates(&db, "synthetic"),
         coordinates(&back, "synthetic"),
@@ -116,7 +124,7 @@ fn topodroid_csv_round_trip_keeps_what_the_device_measured() {
     }
     for (k, (src, trip)) in cases.iter().enumerate() {
         let db = dir.join(format!("{k}.sqlite"));
-        import(&db, hedgehog::import::Format::TopodroidCsv, src);
+        import(&db, hedgehog::import::SurveyFormat::TopodroidCsv, src);
         let out = dir.join(format!("{k}.csv"));
         export(
             &db,
@@ -127,7 +135,7 @@ fn topodroid_csv_round_trip_keeps_what_the_device_measured() {
         )
         .unwrap();
         let back = dir.join(format!("{k}-back.sqlite"));
-        import(&back, hedgehog::import::Format::TopodroidCsv, &out);
+        import(&back, hedgehog::import::SurveyFormat::TopodroidCsv, &out);
         let (a, b) = (trip_shots(&db, trip), trip_shots(&back, trip));
         assert!(!a.is_empty());
         assert_eq!(a, b, "{trip}: same shots to every digit");
@@ -159,7 +167,7 @@ fn pockettopo_text_reads_back_through_our_importer() {
     let out = dir.join("awkward.txt");
     export(&db, &Selection::All, Format::PockettopoTxt, &out, false).unwrap();
     let back = dir.join("back.sqlite");
-    import(&back, hedgehog::import::Format::PockettopoTxt, &out);
+    import(&back, hedgehog::import::SurveyFormat::PockettopoTxt, &out);
     let a = trip_shots(&db, "Awkward names");
     let b = trip_shots(&back, "awkward");
     assert_eq!(a, b);
@@ -728,7 +736,11 @@ fn pmls_ties_every_piece_hedgehog_places_at_the_origin() {
     assert!(csv.contains("|B|B|0|90|0\n"), "the zero-shot: {csv}");
     // PMLS reads one connected network with 0 at the origin: so does our importer.
     let back = dir.join("back.sqlite");
-    import(&back, hedgehog::import::Format::Pmls, &out.join("main.csv"));
+    import(
+        &back,
+        hedgehog::import::SurveyFormat::Pmls,
+        &out.join("main.csv"),
+    );
     let c = coordinates(&back, "pieces");
     assert_eq!(c.len(), 6, "A, B, C, D, E and 0: {c:?}");
     let mut s = Store::open_read_only(&back).unwrap();

@@ -1164,7 +1164,13 @@ fn ferencs_station_labels_declutter_at_every_size() {
     let db = temp_db("ferenc-labels");
     {
         let mut store = Store::open(&db).unwrap();
-        hedgehog::import::import(&mut store, hedgehog::import::Format::Pmls, &main, None).unwrap();
+        hedgehog::import::import(
+            &mut store,
+            hedgehog::import::SurveyFormat::Pmls,
+            &main,
+            None,
+        )
+        .unwrap();
     }
     for size in SIZES {
         let what = format!("{}×{}", size.0, size.1);

@@ -14,12 +14,12 @@ pub fn run(args: ImportArgs) -> anyhow::Result<ExitCode> {
         trip,
         path,
     } = args;
-    use hedgehog::import::{Format, read, store_survey};
+    use hedgehog::import::{SurveyFormat, read, store_survey};
     let format = match format {
-        ImportFormat::Pmls => Format::Pmls,
-        ImportFormat::TopodroidCsv => Format::TopodroidCsv,
-        ImportFormat::Polygon => Format::Polygon,
-        ImportFormat::PockettopoTxt => Format::PockettopoTxt,
+        ImportFormat::Pmls => SurveyFormat::Pmls,
+        ImportFormat::TopodroidCsv => SurveyFormat::TopodroidCsv,
+        ImportFormat::Polygon => SurveyFormat::Polygon,
+        ImportFormat::PockettopoTxt => SurveyFormat::PockettopoTxt,
     };
     // The file first: a bad one neither makes nor touches the log.
     let survey = read(format, &path)?;

@@ -22,7 +22,7 @@ use crate::store::{ImportTrip, ImportedShot, NewTrip, Store, StoreError, TripId}
 
 /// The formats `hedgehog import` reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Format {
+pub enum SurveyFormat {
     /// PMLS `main.csv` and its `<id>.csv`.
     Pmls,
     /// TopoDroid CSV export.
@@ -33,14 +33,14 @@ pub enum Format {
     Polygon,
 }
 
-impl Format {
+impl SurveyFormat {
     /// The name used on the command line and as the shots' model.
     pub fn name(self) -> &'static str {
         match self {
-            Format::Pmls => "pmls",
-            Format::TopodroidCsv => "topodroid-csv",
-            Format::PockettopoTxt => "pockettopo-txt",
-            Format::Polygon => "polygon",
+            SurveyFormat::Pmls => "pmls",
+            SurveyFormat::TopodroidCsv => "topodroid-csv",
+            SurveyFormat::PockettopoTxt => "pockettopo-txt",
+            SurveyFormat::Polygon => "polygon",
         }
     }
 }
@@ -78,7 +78,7 @@ pub struct ImportSummary {
 /// names must be new; `trip` renames a single-trip file's trip.
 pub fn import(
     store: &mut Store,
-    format: Format,
+    format: SurveyFormat,
     path: &Path,
     trip: Option<&str>,
 ) -> Result<ImportSummary, ImportError> {
@@ -89,12 +89,12 @@ pub fn import(
 /// Reads and checks a survey file (every file a `main.csv` names) without
 /// touching any station log: a malformed file is an error naming the file
 /// and line before a log is opened or made.
-pub fn read(format: Format, path: &Path) -> Result<Survey, ImportError> {
+pub fn read(format: SurveyFormat, path: &Path) -> Result<Survey, ImportError> {
     Ok(match format {
-        Format::Pmls => read_pmls(path)?,
-        Format::TopodroidCsv => read_topodroid_csv(path)?,
-        Format::PockettopoTxt => read_pockettopo_txt(path)?,
-        Format::Polygon => distox_sim::polygon::read_polygon(path)?,
+        SurveyFormat::Pmls => read_pmls(path)?,
+        SurveyFormat::TopodroidCsv => read_topodroid_csv(path)?,
+        SurveyFormat::PockettopoTxt => read_pockettopo_txt(path)?,
+        SurveyFormat::Polygon => distox_sim::polygon::read_polygon(path)?,
     })
 }
 
@@ -102,7 +102,7 @@ pub fn read(format: Format, path: &Path) -> Result<Survey, ImportError> {
 /// or none.
 pub fn store_survey(
     store: &mut Store,
-    format: Format,
+    format: SurveyFormat,
     path: &Path,
     survey: &Survey,
     trip: Option<&str>,

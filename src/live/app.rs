@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 use distox_protocol::DeviceModel;
 use egui::Ui;
 
-use super::commands::Command;
+use super::commands::LiveCommand;
 use super::device::DeviceState;
 use super::panels::{self, Action, Framing, Panels};
 use super::scene::Scene;
@@ -179,7 +179,7 @@ impl LiveApp {
     }
 
     /// Sends a command to the model.
-    pub fn send(&self, c: Command) {
+    pub fn send(&self, c: LiveCommand) {
         self.model.send(c);
     }
 

@@ -1,5 +1,5 @@
 //! What the surveyor asks of the station log from the window, and how each
-//! ask becomes one of the store's reversible edits: [`Command`] (sent by
+//! ask becomes one of the store's reversible edits: [`LiveCommand`] (sent by
 //! the panels), [`Editor`] (the worker's writable connection and the undo
 //! list of this window's edits) and [`CommandError`] (what went wrong, in
 //! words for the status line). Choosing a trip and exporting are commands
@@ -12,7 +12,7 @@ use crate::store::{ShotRowId, Store, StoreError, TripId};
 
 /// What the surveyor asks of the model (from the panels).
 #[derive(Debug, Clone, PartialEq)]
-pub enum Command {
+pub enum LiveCommand {
     /// Show this trip.
     SelectTrip(String),
     /// Mark a shot deleted.
@@ -175,36 +175,36 @@ impl Editor {
     }
 
     /// Carries out an edit command on trip `trip` (none: no trip in view).
-    pub fn apply(&mut self, c: Command, trip: Option<TripId>) -> Result<Done, CommandError> {
+    pub fn apply(&mut self, c: LiveCommand, trip: Option<TripId>) -> Result<Done, CommandError> {
         let trip = trip.ok_or(CommandError::NoTrip)?;
         let message = match c {
-            Command::SelectTrip(_) | Command::Export { .. } => {
+            LiveCommand::SelectTrip(_) | LiveCommand::Export { .. } => {
                 return Err(CommandError::NotAnEdit);
             }
-            Command::DeleteShot(id) => {
+            LiveCommand::DeleteShot(id) => {
                 self.edit(&Edit::DeleteShot(id))?;
                 format!("shot {} deleted", id.0)
             }
-            Command::UndeleteShot(id) => {
+            LiveCommand::UndeleteShot(id) => {
                 self.edit(&Edit::UndeleteShot(id))?;
                 format!("shot {} restored", id.0)
             }
-            Command::MoveShots { shots, station } => {
+            LiveCommand::MoveShots { shots, station } => {
                 let st = self.writable()?.station_or_new(trip, &station)?;
                 let n = shots.len();
                 self.edit(&Edit::MoveShots { shots, station: st })?;
                 format!("{n} shot(s) moved to {station}")
             }
-            Command::MarkLeg { shot, to } => {
+            LiveCommand::MarkLeg { shot, to } => {
                 let st = self.writable()?.station_or_new(trip, &to)?;
                 self.edit(&Edit::SetLeg { shot, to: Some(st) })?;
                 format!("shot {} is a leg to {to}", shot.0)
             }
-            Command::MarkSplay(shot) => {
+            LiveCommand::MarkSplay(shot) => {
                 self.edit(&Edit::SetLeg { shot, to: None })?;
                 format!("shot {} is a splay", shot.0)
             }
-            Command::SetCurrentStation(name) => {
+            LiveCommand::SetCurrentStation(name) => {
                 let st = self.writable()?.station_or_new(trip, &name)?;
                 self.edit(&Edit::SetCurrentStation {
                     trip,
@@ -212,7 +212,7 @@ impl Editor {
                 })?;
                 format!("current station is {name}")
             }
-            Command::SetNextStation(name) => {
+            LiveCommand::SetNextStation(name) => {
                 let said = match &name {
                     Some(n) => format!("the next leg reaches {n}"),
                     None => "the next leg's station will be numbered".to_string(),
@@ -220,7 +220,7 @@ impl Editor {
                 self.edit(&Edit::SetNextStation { trip, name })?;
                 said
             }
-            Command::RenameStation { station, name } => {
+            LiveCommand::RenameStation { station, name } => {
                 let id = self
                     .writable()?
                     .find_station(&station)?
@@ -231,7 +231,7 @@ impl Editor {
                 })?;
                 format!("station {station} renamed {name}")
             }
-            Command::StartScan { drive_ms } => {
+            LiveCommand::StartScan { drive_ms } => {
                 let run = self.writable()?.start_scan(trip, drive_ms)?;
                 match drive_ms {
                     Some(ms) => format!(
@@ -241,11 +241,11 @@ impl Editor {
                     None => format!("scan run {run} open: every shot is a splay"),
                 }
             }
-            Command::StopScan => match self.writable()?.stop_scan(trip)? {
+            LiveCommand::StopScan => match self.writable()?.stop_scan(trip)? {
                 Some(run) => format!("scan run {run} closed"),
                 None => "no scan run was open".into(),
             },
-            Command::SetTripDetails {
+            LiveCommand::SetTripDetails {
                 name,
                 team,
                 declination_deg,
@@ -261,7 +261,7 @@ impl Editor {
                     renamed_trip: Some(name),
                 });
             }
-            Command::Undo => {
+            LiveCommand::Undo => {
                 let id = self.undo.pop().ok_or(CommandError::NothingToUndo)?;
                 let undone = self
                     .writable()

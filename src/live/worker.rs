@@ -12,7 +12,7 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
-use super::commands::{Command, CommandError, Editor};
+use super::commands::{CommandError, Editor, LiveCommand};
 use super::load::{self, CheckInput, Loaded};
 use super::mesh::MeshCache;
 use super::scene::{CheckView, Scene, with_status};
@@ -65,7 +65,7 @@ impl ModelOptions {
 /// What reaches the worker: the panels' commands and the check thread's
 /// results.
 enum Message {
-    Command(Command),
+    LiveCommand(LiveCommand),
     Checked(CheckView),
 }
 
@@ -82,8 +82,8 @@ pub struct ModelHandle {
 
 impl ModelHandle {
     /// Sends a command (never blocks).
-    pub fn send(&self, c: Command) {
-        let _ = self.tx.send(Message::Command(c));
+    pub fn send(&self, c: LiveCommand) {
+        let _ = self.tx.send(Message::LiveCommand(c));
     }
 
     /// The updates that arrived since the last call: the newest scene
@@ -236,7 +236,7 @@ impl Worker {
         self.trip = self.opts.trip.clone();
         loop {
             match inbox.recv_timeout(self.opts.poll) {
-                Ok(Message::Command(c)) => {
+                Ok(Message::LiveCommand(c)) => {
                     let r = self.command(c);
                     let _ = self.out.send(match r {
                         Ok(msg) => Update::Done(msg),
@@ -329,15 +329,15 @@ impl Worker {
 
     /// Carries out a command: a trip choice and an export here, an edit
     /// through the editor.
-    fn command(&mut self, c: Command) -> Result<String, CommandError> {
+    fn command(&mut self, c: LiveCommand) -> Result<String, CommandError> {
         let trip = self.last.as_ref().and_then(|s| s.trip.as_ref());
         match c {
-            Command::SelectTrip(name) => {
+            LiveCommand::SelectTrip(name) => {
                 let msg = format!("showing trip {name:?}");
                 self.trip = Some(name);
                 Ok(msg)
             }
-            Command::Export { format, day } => {
+            LiveCommand::Export { format, day } => {
                 let trip = trip.ok_or(CommandError::NoTrip)?;
                 super::export::start(
                     &self.opts.db,

@@ -35,7 +35,13 @@ pub fn ferenc_db(dir: &Path) -> Option<PathBuf> {
     let main = shared("data/pmls-ferenc/main.csv")?;
     let db = dir.join("ferenc.sqlite");
     let mut store = Store::open(&db).unwrap();
-    hedgehog::import::import(&mut store, hedgehog::import::Format::Pmls, &main, None).unwrap();
+    hedgehog::import::import(
+        &mut store,
+        hedgehog::import::SurveyFormat::Pmls,
+        &main,
+        None,
+    )
+    .unwrap();
     Some(db)
 }
 

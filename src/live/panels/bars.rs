@@ -6,7 +6,7 @@ use egui::{Color32, RichText, Ui};
 use super::words::severity;
 use super::{Action, Framing, Panels, keyed};
 use crate::geometry::checks::FindingKind;
-use crate::live::commands::Command;
+use crate::live::commands::LiveCommand;
 use crate::live::scene::{Scene, TurtleStatus};
 
 /// The menu: export, view scale; and where the log is (`db_line`).
@@ -23,7 +23,7 @@ pub fn menu_bar_ui(p: &mut Panels<'_>, ui: &mut Ui, db_line: &str) {
                             .add_enabled(enabled, egui::Button::new(f.name()))
                             .on_disabled_hover_text("no trip yet");
                         if b.clicked() {
-                            p.send(Command::Export { format: f, day });
+                            p.send(LiveCommand::Export { format: f, day });
                             ui.close();
                         }
                     }

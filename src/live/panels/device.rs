@@ -6,7 +6,7 @@ use egui::{Color32, RichText, Ui};
 
 use super::{Action, Panels, keyed, labelled};
 use crate::daemon::DeviceCommand;
-use crate::live::commands::Command;
+use crate::live::commands::LiveCommand;
 
 /// The device panel: connection, rate, laser, shot, scan.
 pub fn device_panel_ui(p: &mut Panels<'_>, ui: &mut Ui) {
@@ -143,7 +143,7 @@ fn scan_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                 .add_enabled(editable, egui::Button::new("Stop scan"))
                 .clicked()
             {
-                p.send(Command::StopScan);
+                p.send(LiveCommand::StopScan);
             }
         }
         None => {
@@ -156,7 +156,7 @@ fn scan_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                         .state
                         .drive_scan
                         .then(|| (p.state.drive_interval_s.clamp(0.3, 60.0) * 1000.0) as u32);
-                    p.send(Command::StartScan { drive_ms });
+                    p.send(LiveCommand::StartScan { drive_ms });
                 }
                 ui.checkbox(&mut p.state.drive_scan, "Drive: a shot every")
                     .on_hover_text("X310 firmware 2.3 or later, DistoX-BLE");

@@ -10,7 +10,7 @@
 
 use egui::{Color32, Ui};
 
-use super::commands::Command;
+use super::commands::LiveCommand;
 use super::device::DeviceState;
 use super::scene::Scene;
 use super::state::LiveState;
@@ -69,7 +69,7 @@ pub enum Framing {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Action {
     /// A command for the model worker (an edit, a trip, an export).
-    Model(Command),
+    Model(LiveCommand),
     /// A command for a device of the window's daemon.
     Device {
         /// Its index in [`Panels::devices`].
@@ -99,7 +99,7 @@ pub struct Panels<'a> {
 
 impl Panels<'_> {
     /// Asks the model for `c`.
-    pub fn send(&mut self, c: Command) {
+    pub fn send(&mut self, c: LiveCommand) {
         self.actions.push(Action::Model(c));
     }
 

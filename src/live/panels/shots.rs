@@ -5,7 +5,7 @@
 use egui::{Color32, RichText, Ui};
 
 use super::{Panels, keyed, labelled};
-use crate::live::commands::Command;
+use crate::live::commands::LiveCommand;
 use crate::live::scene::{ShotKind, ShotView};
 
 fn shot_marks(s: &ShotView) -> String {
@@ -66,7 +66,7 @@ fn shot_row_ui(
     s: &ShotView,
     editable: bool,
     target: &str,
-    commands: &mut Vec<Command>,
+    commands: &mut Vec<LiveCommand>,
 ) {
     let id = s.id;
     let has_target = !target.is_empty();
@@ -76,7 +76,7 @@ fn shot_row_ui(
         let to = if has_target { target } else { "…" };
         let r = ui.add_enabled(has_target, egui::Button::new(format!("Move to {to}")));
         if labelled(r, format!("Move shot {}", id.0)).clicked() {
-            commands.push(Command::MoveShots {
+            commands.push(LiveCommand::MoveShots {
                 shots: vec![id],
                 station: target.to_string(),
             });
@@ -85,7 +85,7 @@ fn shot_row_ui(
             ShotKind::Splay => {
                 let r = ui.add_enabled(has_target, egui::Button::new(format!("Leg to {to}")));
                 if labelled(r, format!("Mark shot {} as a leg", id.0)).clicked() {
-                    commands.push(Command::MarkLeg {
+                    commands.push(LiveCommand::MarkLeg {
                         shot: id,
                         to: target.to_string(),
                     });
@@ -94,7 +94,7 @@ fn shot_row_ui(
             ShotKind::Leg(_) | ShotKind::LegFrom(_) => {
                 let r = ui.button("Make it a splay");
                 if labelled(r, format!("Mark shot {} as a splay", id.0)).clicked() {
-                    commands.push(Command::MarkSplay(id));
+                    commands.push(LiveCommand::MarkSplay(id));
                 }
             }
             ShotKind::Zero => {}
@@ -109,7 +109,7 @@ fn shot_row_ui(
             .on_hover_text("Undelete this shot")
             .clicked()
         {
-            commands.push(Command::UndeleteShot(id));
+            commands.push(LiveCommand::UndeleteShot(id));
         }
     } else {
         let r = ui.add_enabled(editable, egui::Button::new("Del"));
@@ -117,7 +117,7 @@ fn shot_row_ui(
             .on_hover_text("Delete this shot (undoable)")
             .clicked()
         {
-            commands.push(Command::DeleteShot(id));
+            commands.push(LiveCommand::DeleteShot(id));
         }
     }
 }
@@ -148,7 +148,7 @@ pub fn shot_table_ui(p: &mut Panels<'_>, ui: &mut Ui) {
             .add_enabled(editable && p.scene.undoable > 0, egui::Button::new("Undo"))
             .clicked()
         {
-            p.send(Command::Undo);
+            p.send(LiveCommand::Undo);
         }
     });
     let target = p.fields.target.trim().to_string();

@@ -5,7 +5,7 @@
 use egui::{RichText, Ui};
 
 use super::{Panels, flow_ui, keyed, labelled};
-use crate::live::commands::Command;
+use crate::live::commands::LiveCommand;
 use crate::live::scene::StationView;
 
 /// The station bar's groups, each kept whole on one line.
@@ -60,7 +60,7 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
                         }
                     });
                 if let Some(name) = chosen {
-                    p.send(Command::SelectTrip(name));
+                    p.send(LiveCommand::SelectTrip(name));
                 }
             }
             None => {
@@ -96,7 +96,7 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
             })
             .clicked()
             {
-                p.send(Command::SetCurrentStation(next));
+                p.send(LiveCommand::SetCurrentStation(next));
                 p.fields.next_edited = false;
                 p.state.selected = None;
             }
@@ -116,7 +116,7 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
             })
             .clicked()
             {
-                p.send(Command::SetNextStation(Some(next)));
+                p.send(LiveCommand::SetNextStation(Some(next)));
                 p.fields.next_edited = false;
             }
             if let Some(n) = &named
@@ -128,7 +128,7 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
                 })
                 .clicked()
             {
-                p.send(Command::SetNextStation(None));
+                p.send(LiveCommand::SetNextStation(None));
                 p.fields.next_edited = false;
             }
         }
@@ -149,7 +149,7 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
                 })
                 .clicked()
             {
-                p.send(Command::SetCurrentStation(focus.clone()));
+                p.send(LiveCommand::SetCurrentStation(focus.clone()));
                 p.state.selected = None;
             }
         }
@@ -168,7 +168,7 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
             })
             .clicked()
             {
-                p.send(Command::RenameStation {
+                p.send(LiveCommand::RenameStation {
                     station: focus.clone(),
                     name: name.clone(),
                 });
@@ -212,7 +212,7 @@ fn stand_at_menu_ui(p: &mut Panels<'_>, ui: &mut Ui, current: Option<&str>) {
             }
         });
     if let Some(name) = chosen {
-        p.send(Command::SetCurrentStation(name));
+        p.send(LiveCommand::SetCurrentStation(name));
         p.state.selected = None;
         ui.close();
     }
@@ -251,7 +251,7 @@ pub fn trip_details_ui(p: &mut Panels<'_>, ui: &mut Ui) {
             .add_enabled(!name.is_empty(), egui::Button::new("Apply trip details"))
             .clicked()
         {
-            p.send(Command::SetTripDetails {
+            p.send(LiveCommand::SetTripDetails {
                 name,
                 team: p.fields.trip_team.trim().to_string(),
                 declination_deg: p.fields.trip_declination_deg,
