@@ -306,29 +306,13 @@ fn hedgehog_sim_plays_a_synthetic_cave_as_scan_sessions_and_its_legs_are_found()
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let rows = || {
-        Store::open_read_only(&db)
-            .and_then(|s| s.all_shots())
-            .unwrap_or_default()
-    };
     let legs_want = played.iter().filter(|s| s.is_leg()).count();
-    let end = Instant::now() + Duration::from_secs(180);
-    while Instant::now() < end {
-        let r = rows();
-        if r.len() >= played.len()
-            && r.iter().filter(|s| s.to_station.is_some()).count() >= legs_want
-        {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(200));
-    }
-    // Leg decisions settle over the next shots; give the last a moment.
-    std::thread::sleep(Duration::from_millis(500));
+    wait_for_legs(&db, played.len(), legs_want, Duration::from_secs(180));
     let _ = child.kill();
     let _ = child.wait();
     let _ = sim.kill();
     let _ = sim.wait();
-    let r = rows();
+    let r = stored(&db);
     assert_eq!(r.len(), played.len(), "every shot stored once");
     let missed: Vec<usize> = (0..r.len())
         .filter(|&i| played[i].is_leg() && r[i].to_station.is_none())
@@ -384,27 +368,34 @@ fn a_hand_survey_replayed_as_surveyed_gives_its_legs_exactly() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let rows = || {
-        Store::open_read_only(&db)
-            .and_then(|s| s.all_shots())
-            .unwrap_or_default()
-    };
-    let end = Instant::now() + Duration::from_secs(120);
+    wait_for_legs(&db, played.len(), legs_want, Duration::from_secs(120));
+    let _ = child.kill();
+    let _ = child.wait();
+    let r = stored(&db);
+    assert_eq!(r.len(), played.len(), "every shot stored once");
+    let got: Vec<bool> = r.iter().map(|s| s.to_station.is_some()).collect();
+    let want: Vec<bool> = played.iter().map(|s| s.is_leg()).collect();
+    assert_eq!(got, want, "legs where the surveyor shot them, no other");
+}
+
+/// The shots in the log so far (none while it is being created).
+fn stored(db: &std::path::Path) -> Vec<hedgehog::store::ShotRow> {
+    Store::open_read_only(db)
+        .and_then(|s| s.all_shots())
+        .unwrap_or_default()
+}
+
+/// Waits (at most `limit`) until the log holds `shots` shots of which
+/// `legs` are leg shots, then a moment more: leg decisions settle over the
+/// shots after them.
+fn wait_for_legs(db: &std::path::Path, shots: usize, legs: usize, limit: Duration) {
+    let end = Instant::now() + limit;
     while Instant::now() < end {
-        let r = rows();
-        if r.len() >= played.len()
-            && r.iter().filter(|s| s.to_station.is_some()).count() >= legs_want
-        {
+        let r = stored(db);
+        if r.len() >= shots && r.iter().filter(|s| s.to_station.is_some()).count() >= legs {
             break;
         }
         std::thread::sleep(Duration::from_millis(200));
     }
     std::thread::sleep(Duration::from_millis(500));
-    let _ = child.kill();
-    let _ = child.wait();
-    let r = rows();
-    assert_eq!(r.len(), played.len(), "every shot stored once");
-    let got: Vec<bool> = r.iter().map(|s| s.to_station.is_some()).collect();
-    let want: Vec<bool> = played.iter().map(|s| s.is_leg()).collect();
-    assert_eq!(got, want, "legs where the surveyor shot them, no other");
 }
