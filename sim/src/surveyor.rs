@@ -57,10 +57,14 @@ fn scan_interval(rng: &mut Rng, distance_m: f64) -> f64 {
     (base + uniform(rng, -0.15, 0.15)).clamp(1.0, 2.0)
 }
 
+/// How a shot is taken, which sets the time before it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
+enum Pace {
+    /// Fired by the scan mode, one every 1–2 s.
     Scan,
+    /// A splay aimed and pressed by hand.
     Hand,
+    /// One of a leg's repeated presses.
     Press,
 }
 
@@ -69,11 +73,11 @@ enum Kind {
 pub fn timing(shots: &[ScenarioShot], seed: u64) -> Vec<Duration> {
     let mut rng = Rng::new(seed ^ 0x5c0f_fee5);
     // Consecutive splays of one station: a scan when there are many.
-    let mut kinds = vec![Kind::Hand; shots.len()];
+    let mut kinds = vec![Pace::Hand; shots.len()];
     let mut i = 0;
     while i < shots.len() {
         if shots[i].is_leg() {
-            kinds[i] = Kind::Press;
+            kinds[i] = Pace::Press;
             i += 1;
             continue;
         }
@@ -82,9 +86,9 @@ pub fn timing(shots: &[ScenarioShot], seed: u64) -> Vec<Duration> {
             j += 1;
         }
         let k = if j - i >= SCAN_MIN_SPLAYS {
-            Kind::Scan
+            Pace::Scan
         } else {
-            Kind::Hand
+            Pace::Hand
         };
         kinds[i..j].iter_mut().for_each(|x| *x = k);
         i = j;
@@ -111,7 +115,7 @@ pub fn timing(shots: &[ScenarioShot], seed: u64) -> Vec<Duration> {
                 uniform(&mut rng, 6.0, 12.0)
             } else if moved {
                 uniform(&mut rng, 30.0, 90.0)
-            } else if kinds[k] == Kind::Scan && kinds[k - 1] == Kind::Scan {
+            } else if kinds[k] == Pace::Scan && kinds[k - 1] == Pace::Scan {
                 scan_interval(&mut rng, s.distance_m)
             } else {
                 uniform(&mut rng, 4.0, 8.0)

@@ -10,7 +10,9 @@
 //! file frame (blocks, units, declination, fixes, equates).
 
 use super::load::Fix;
-use super::{Cave, Kind, TripData, decimal, escape_name, first_trip_naming, one_line, tool_order};
+use super::{
+    Cave, ShotKind, TripData, decimal, escape_name, first_trip_naming, one_line, tool_order,
+};
 
 /// How one tool spells the lines both write.
 pub(crate) struct Dialect {
@@ -135,14 +137,14 @@ pub(crate) fn shots(out: &mut String, t: &TripData, dialect: &Dialect) {
             decimal(s.inclination_deg)
         );
         match s.kind {
-            Kind::Splay => {
+            ShotKind::Splay => {
                 if !in_splays {
                     out.push_str(&format!("{command}flags splay\n"));
                     in_splays = true;
                 }
                 out.push_str(&format!("{data}{} - {reading}\n", escape_name(&s.from)));
             }
-            Kind::Leg => {
+            ShotKind::Leg => {
                 if in_splays {
                     out.push_str(&format!("{command}flags not splay\n"));
                     in_splays = false;
@@ -153,7 +155,7 @@ pub(crate) fn shots(out: &mut String, t: &TripData, dialect: &Dialect) {
                     escape_name(s.to.as_deref().unwrap_or_default())
                 ));
             }
-            Kind::ZeroShot => out.push_str(&format!(
+            ShotKind::ZeroShot => out.push_str(&format!(
                 "{comment}zero-shot (wall normal) at {}: {reading}\n",
                 escape_name(&s.from)
             )),

@@ -29,7 +29,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use super::{
-    Cave, ExportError, Format, Header, Kind, decimal, escape_name, one_line, vector_reading,
+    Cave, ExportError, Format, Header, ShotKind, decimal, escape_name, one_line, vector_reading,
 };
 
 const FEET: f64 = 0.3048;
@@ -115,16 +115,16 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
                 decimal(s.inclination_deg)
             );
             match s.kind {
-                Kind::Leg => {
+                ShotKind::Leg => {
                     let to = &names[s.to.as_deref().unwrap_or_default()];
                     out.push_str(&format!("{from} {to} {reading} {LRUD}\r\n"));
                 }
-                Kind::ZeroShot => {
+                ShotKind::ZeroShot => {
                     out.push_str(&format!(
                         "{from} {from} {reading} {LRUD} #|X# zero-shot\r\n"
                     ));
                 }
-                Kind::Splay => {
+                ShotKind::Splay => {
                     let c = splay_count.entry(s.from.as_str()).or_default();
                     let to = loop {
                         *c += 1;

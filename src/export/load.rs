@@ -18,7 +18,7 @@ use crate::survey::snapshot::Snapshot;
 
 /// What a shot is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Kind {
+pub(crate) enum ShotKind {
     /// A leg shot (between two stations).
     Leg,
     /// A splay.
@@ -36,7 +36,7 @@ pub(crate) struct Shot {
     pub from: String,
     /// The station it reaches (a leg or zero-shot).
     pub to: Option<String>,
-    pub kind: Kind,
+    pub kind: ShotKind,
     pub distance_m: f64,
     /// Azimuth as read (no declination).
     pub azimuth_deg: f64,
@@ -67,7 +67,10 @@ impl TripData {
     }
 
     pub(super) fn splay_count(&self) -> usize {
-        self.shots.iter().filter(|s| s.kind == Kind::Splay).count()
+        self.shots
+            .iter()
+            .filter(|s| s.kind == ShotKind::Splay)
+            .count()
     }
 
     /// The trip's date as (year, month, day), if it reads as one.
@@ -181,11 +184,11 @@ impl Cave {
                 continue;
             }
             let (from, to, kind) = match to {
-                Some(to) if to == from => (from, Some(to), Kind::ZeroShot),
+                Some(to) if to == from => (from, Some(to), ShotKind::ZeroShot),
                 // A backsight was read at the to-station toward the from-station.
-                Some(to) if r.backsight => (to, Some(from), Kind::Leg),
-                Some(to) => (from, Some(to), Kind::Leg),
-                None => (from, None, Kind::Splay),
+                Some(to) if r.backsight => (to, Some(from), ShotKind::Leg),
+                Some(to) => (from, Some(to), ShotKind::Leg),
+                None => (from, None, ShotKind::Splay),
             };
             by_trip.entry(r.trip).or_default().push(Shot {
                 id: r.id,
@@ -437,12 +440,14 @@ pub(super) fn select(
 pub(crate) fn tool_order(shots: &[Shot]) -> Vec<&Shot> {
     fn pair(s: &Shot) -> Option<(&str, &str)> {
         match (s.kind, s.to.as_deref()) {
-            (Kind::Leg, Some(t)) => Some((s.from.as_str(), t)),
+            (ShotKind::Leg, Some(t)) => Some((s.from.as_str(), t)),
             _ => None,
         }
     }
-    let mut pending: std::collections::VecDeque<&Shot> =
-        shots.iter().filter(|s| s.kind != Kind::ZeroShot).collect();
+    let mut pending: std::collections::VecDeque<&Shot> = shots
+        .iter()
+        .filter(|s| s.kind != ShotKind::ZeroShot)
+        .collect();
     let mut out: Vec<&Shot> = Vec::with_capacity(shots.len());
     while let Some(s) = pending.pop_front() {
         let p = pair(s);
@@ -476,6 +481,6 @@ pub(crate) fn tool_order(shots: &[Shot]) -> Vec<&Shot> {
             }
         }
     }
-    out.extend(shots.iter().filter(|s| s.kind == Kind::ZeroShot));
+    out.extend(shots.iter().filter(|s| s.kind == ShotKind::ZeroShot));
     out
 }

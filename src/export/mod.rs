@@ -99,7 +99,7 @@ use commit::{check_names, check_output, commit};
 pub use format::{ExportError, ExportSummary, Format, Selection};
 use load::select;
 pub(crate) use load::{
-    Cave, Kind, TripData, first_trip_naming, shared_stations, tool_order, vector_reading,
+    Cave, ShotKind, TripData, first_trip_naming, shared_stations, tool_order, vector_reading,
 };
 pub use text::unescape_name;
 pub(crate) use text::{
@@ -394,9 +394,9 @@ mod tests {
             from: from.into(),
             to: to.map(Into::into),
             kind: match to {
-                None => Kind::Splay,
-                Some(t) if t == from => Kind::ZeroShot,
-                Some(_) => Kind::Leg,
+                None => ShotKind::Splay,
+                Some(t) if t == from => ShotKind::ZeroShot,
+                Some(_) => ShotKind::Leg,
             },
             distance_m: 1.0,
             azimuth_deg: 0.0,
@@ -438,7 +438,7 @@ mod tests {
             .iter()
             .map(|id| {
                 let s = &shots[*id as usize - 1];
-                (s.kind == Kind::Leg).then(|| (s.from.as_str(), s.to.as_deref().unwrap()))
+                (s.kind == ShotKind::Leg).then(|| (s.from.as_str(), s.to.as_deref().unwrap()))
             })
             .collect();
         for w in legs.windows(2) {

@@ -26,7 +26,8 @@
 //! name holding either is an error.
 
 use super::{
-    Cave, ExportError, Format, Kind, Rendered, decimal, first_trip_naming, one_line, vector_reading,
+    Cave, ExportError, Format, Rendered, ShotKind, decimal, first_trip_naming, one_line,
+    vector_reading,
 };
 
 pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
@@ -78,7 +79,7 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
         }
         for s in &t.shots {
             let to = match s.kind {
-                Kind::Splay => "",
+                ShotKind::Splay => "",
                 _ => s.to.as_deref().unwrap_or(""),
             };
             csv.push_str(&format!(
@@ -90,7 +91,7 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
                 decimal(s.inclination_deg)
             ));
             shots += 1;
-            splays += (s.kind == Kind::Splay) as usize;
+            splays += (s.kind == ShotKind::Splay) as usize;
         }
         files.push((format!("{id}.csv"), csv.into_bytes()));
     }

@@ -11,7 +11,7 @@
 //! `series.number`); a name holding a tab or line break, or starting or
 //! ending with a space, is an error.
 
-use super::{Cave, ExportError, Format, Header, Kind, decimal, one_line};
+use super::{Cave, ExportError, Format, Header, ShotKind, decimal, one_line};
 
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let _ = header;
@@ -42,7 +42,7 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
         out.push_str("DATA\n");
         for s in &t.shots {
             let to = match s.kind {
-                Kind::Splay => "",
+                ShotKind::Splay => "",
                 _ => s.to.as_deref().unwrap_or_default(),
             };
             out.push_str(&format!(

@@ -13,7 +13,7 @@
 //! fixes no station, so a trip that goes on from another trip's stations
 //! is placed by TopoDroid from its own first station.
 
-use super::{ExportError, Format, Header, Kind, TripData, decimal, one_line};
+use super::{ExportError, Format, Header, ShotKind, TripData, decimal, one_line};
 
 pub(crate) fn render(t: &TripData, header: &Header) -> Result<Vec<u8>, ExportError> {
     let d = &t.trip.details;
@@ -42,7 +42,7 @@ pub(crate) fn render(t: &TripData, header: &Header) -> Result<Vec<u8>, ExportErr
     out.push_str("# from, to, tape, compass, clino, extend, flags, comment\n");
     for s in &t.shots {
         let to = match (s.kind, &s.to) {
-            (Kind::Splay, _) | (_, None) => "-".to_string(),
+            (ShotKind::Splay, _) | (_, None) => "-".to_string(),
             (_, Some(to)) => format!("{to}@{survey}"),
         };
         out.push_str(&format!(

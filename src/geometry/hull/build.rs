@@ -18,9 +18,9 @@ impl Hull {
 
     pub(super) fn insertion_of(&self, i: usize) -> Insertion {
         match self.kind[i] {
-            Kind::Vertex => Insertion::Vertex(i),
-            Kind::Interior => Insertion::Interior(i),
-            Kind::Pending | Kind::Outside | Kind::OnFace => Insertion::Flat(i),
+            PointState::Vertex => Insertion::Vertex(i),
+            PointState::Interior => Insertion::Interior(i),
+            PointState::Pending | PointState::Outside | PointState::OnFace => Insertion::Flat(i),
         }
     }
 
@@ -39,7 +39,7 @@ impl Hull {
         let i = self.pts.len() as u32;
         self.pts.push(p);
         self.ids.push(id);
-        self.kind.push(Kind::Pending);
+        self.kind.push(PointState::Pending);
         self.pt_face.push(NONE);
         self.conf_next.push(NONE);
         self.vstamp.push(0);
@@ -151,7 +151,7 @@ impl Hull {
     }
 
     #[inline]
-    pub(super) fn push_conf(&mut self, f: u32, p: u32, kind: Kind) {
+    pub(super) fn push_conf(&mut self, f: u32, p: u32, kind: PointState) {
         let (fu, pu) = (f as usize, p as usize);
         self.conf_next[pu] = self.conf_head[fu];
         self.conf_head[fu] = p;
@@ -170,7 +170,7 @@ impl Hull {
         for &f in cands {
             let s = self.orient_face(f, pp);
             if s > 0 {
-                self.push_conf(f, p, Kind::Outside);
+                self.push_conf(f, p, PointState::Outside);
                 return;
             }
             if s == 0 {
@@ -180,12 +180,12 @@ impl Hull {
         for k in 0..self.s_zero.len() {
             let f = self.s_zero[k];
             if self.in_face(f, pp) {
-                self.push_conf(f, p, Kind::OnFace);
+                self.push_conf(f, p, PointState::OnFace);
                 return;
             }
         }
         let pu = p as usize;
-        self.kind[pu] = Kind::Interior;
+        self.kind[pu] = PointState::Interior;
         self.pt_face[pu] = NONE;
     }
 
@@ -202,7 +202,7 @@ impl Hull {
         for _ in 0..newf.len() {
             let s = self.orient_face(f, pp);
             if s > 0 {
-                self.push_conf(f, p, Kind::Outside);
+                self.push_conf(f, p, PointState::Outside);
                 return;
             }
             any_zero |= s == 0;
@@ -213,7 +213,7 @@ impl Hull {
             return self.assign(p, newf);
         }
         let pu = p as usize;
-        self.kind[pu] = Kind::Interior;
+        self.kind[pu] = PointState::Interior;
         self.pt_face[pu] = NONE;
     }
 
@@ -334,7 +334,7 @@ impl Hull {
             }
         }
         for x in [a, b, c, d] {
-            self.kind[x as usize] = Kind::Vertex;
+            self.kind[x as usize] = PointState::Vertex;
         }
         self.live_vertices = 4;
         self.last_face = fs[0];
@@ -360,8 +360,8 @@ impl Hull {
         for &p in &rest {
             let pu = p as usize;
             match self.kind[pu] {
-                Kind::Outside => self.add_outside(p, self.pt_face[pu])?,
-                Kind::OnFace => self.add_on_face(p, self.pt_face[pu])?,
+                PointState::Outside => self.add_outside(p, self.pt_face[pu])?,
+                PointState::OnFace => self.add_on_face(p, self.pt_face[pu])?,
                 _ => {}
             }
         }
@@ -562,8 +562,8 @@ impl Hull {
         for &f in visible {
             for v in self.fv[f as usize] {
                 let vu = v as usize;
-                if self.vstamp[vu] != ep && self.kind[vu] == Kind::Vertex {
-                    self.kind[vu] = Kind::Interior;
+                if self.vstamp[vu] != ep && self.kind[vu] == PointState::Vertex {
+                    self.kind[vu] = PointState::Interior;
                     self.live_vertices -= 1;
                 }
             }
@@ -609,7 +609,7 @@ impl Hull {
             self.fnb[next as usize][2] = nf;
         }
         let qu = q as usize;
-        self.kind[qu] = Kind::Vertex;
+        self.kind[qu] = PointState::Vertex;
         self.pt_face[qu] = NONE;
         self.live_vertices += 1;
         for &(p, old) in &orphans {
@@ -637,7 +637,7 @@ impl Hull {
             Some(i) => self.split_edge(p, f, i)?,
         }
         let pu = p as usize;
-        self.kind[pu] = Kind::Vertex;
+        self.kind[pu] = PointState::Vertex;
         self.pt_face[pu] = NONE;
         self.live_vertices += 1;
         Ok(())
@@ -657,15 +657,15 @@ impl Hull {
             if x != skip {
                 match self.kind[x as usize] {
                     // Same plane, same visibility.
-                    Kind::Outside => self.push_conf(parts[0], x, Kind::Outside),
-                    Kind::OnFace => {
+                    PointState::Outside => self.push_conf(parts[0], x, PointState::Outside),
+                    PointState::OnFace => {
                         let xp = self.pts[x as usize];
                         let part = parts
                             .iter()
                             .copied()
                             .find(|&g| self.in_face(g, xp))
                             .ok_or(HullError::Internal("split lost a point on the face"))?;
-                        self.push_conf(part, x, Kind::OnFace);
+                        self.push_conf(part, x, PointState::OnFace);
                     }
                     _ => return Err(HullError::Internal("unexpected point in a conflict list")),
                 }

@@ -53,7 +53,7 @@ impl Hull {
             if self.live_faces != 0 || self.faces().next().is_some() {
                 return Err("flat hull has faces".into());
             }
-            if self.kind.iter().any(|k| *k != Kind::Pending) {
+            if self.kind.iter().any(|k| *k != PointState::Pending) {
                 return Err("flat hull has a non-flat point".into());
             }
             if self.pending.len() != n {
@@ -101,7 +101,7 @@ impl Hull {
             }
             for i in 0..3 {
                 let x = v[i];
-                if self.kind[x as usize] != Kind::Vertex {
+                if self.kind[x as usize] != PointState::Vertex {
                     return Err(format!("face {f} uses point {x} which is not a vertex"));
                 }
                 referenced[x as usize] = true;
@@ -129,7 +129,11 @@ impl Hull {
         {
             return Err("an edge is not matched by its reverse".into());
         }
-        let vcount = self.kind.iter().filter(|k| **k == Kind::Vertex).count();
+        let vcount = self
+            .kind
+            .iter()
+            .filter(|k| **k == PointState::Vertex)
+            .count();
         if vcount != self.live_vertices {
             return Err(format!(
                 "{vcount} vertices, counter says {}",
@@ -174,15 +178,15 @@ impl Hull {
             for (i, &p) in self.pts.iter().enumerate() {
                 let s = orient(a, b, c, p);
                 match self.kind[i] {
-                    Kind::Vertex if s > 0 => {
+                    PointState::Vertex if s > 0 => {
                         return Err(format!("vertex {i} is outside face {f}"));
                     }
-                    Kind::Interior if s >= 0 => {
+                    PointState::Interior if s >= 0 => {
                         return Err(format!(
                             "interior point {i} is not strictly inside face {f}"
                         ));
                     }
-                    Kind::Vertex | Kind::Interior => {}
+                    PointState::Vertex | PointState::Interior => {}
                     k => return Err(format!("point {i} left in state {k:?}")),
                 }
             }

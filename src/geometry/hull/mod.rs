@@ -149,9 +149,10 @@ pub enum PointStatus {
     Flat,
 }
 
-/// Internal status of a stored point.
+/// Where a stored point stands while the hull is built (finer than the
+/// public [`PointStatus`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Kind {
+enum PointState {
     /// Stored before the hull became 3D.
     Pending,
     /// Strictly outside; in the conflict list of a face it sees.
@@ -265,7 +266,7 @@ pub struct Hull {
     // Per stored point.
     pts: Vec<DVec3>,
     ids: Vec<u32>,
-    kind: Vec<Kind>,
+    kind: Vec<PointState>,
     /// Conflict face of an `Outside` / `OnFace` point.
     pt_face: Vec<u32>,
     /// Next point in the same conflict list.
@@ -465,11 +466,11 @@ impl Hull {
         }
         match self.locate(self.pts[iu])? {
             Loc::Outside(f) => {
-                self.kind[iu] = Kind::Outside;
+                self.kind[iu] = PointState::Outside;
                 self.add_outside(i, f)?;
             }
             Loc::OnFace(f) => self.add_on_face(i, f)?,
-            Loc::Inside => self.kind[iu] = Kind::Interior,
+            Loc::Inside => self.kind[iu] = PointState::Interior,
         }
         if self.center.is_none() && self.live_vertices >= self.center_retry {
             self.find_center();
@@ -504,15 +505,15 @@ impl Hull {
     /// The status of stored point `i`, or `None` if there is no such point.
     pub fn status(&self, i: usize) -> Option<PointStatus> {
         Some(match self.kind.get(i)? {
-            Kind::Vertex => PointStatus::Vertex,
-            Kind::Interior => PointStatus::Interior,
-            Kind::Pending | Kind::Outside | Kind::OnFace => PointStatus::Flat,
+            PointState::Vertex => PointStatus::Vertex,
+            PointState::Interior => PointStatus::Interior,
+            PointState::Pending | PointState::Outside | PointState::OnFace => PointStatus::Flat,
         })
     }
 
     /// Whether stored point `i` is currently a hull vertex.
     pub fn is_vertex(&self, i: usize) -> bool {
-        self.kind.get(i) == Some(&Kind::Vertex)
+        self.kind.get(i) == Some(&PointState::Vertex)
     }
 
     /// Indices of the current hull vertices, in increasing order.
@@ -520,7 +521,7 @@ impl Hull {
         self.kind
             .iter()
             .enumerate()
-            .filter(|(_, k)| **k == Kind::Vertex)
+            .filter(|(_, k)| **k == PointState::Vertex)
             .map(|(i, _)| i)
     }
 
