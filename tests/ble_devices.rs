@@ -187,6 +187,81 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
     assert_eq!(indices(&shot_raws(&db)), got, "nothing stored twice");
 }
 
+/// The station log is held by another program for longer than the
+/// daemon waits (its 5 s busy timeout): the BRIC shot in hand cannot be
+/// stored. A BRIC does not resend on its own, so the link asks for it again
+/// from just before its time (Last Time); once the log is free, every shot
+/// is stored, each once, and the daemon said the log was busy.
+#[test]
+fn a_bric_shot_the_busy_log_could_not_store_is_asked_for_again_and_stored_once() {
+    const SHOTS: usize = 10;
+    let shots: Vec<ScenarioShot> = (0..SHOTS)
+        .map(|i| ScenarioShot::splay("1", 1.5 + i as f64 * 0.1, 30.0 * i as f64, 2.0))
+        .collect();
+    let mut runner = BricRunner::new(
+        shots,
+        Box::new(TcpEndpoint::bind("127.0.0.1:0").unwrap()),
+        Duration::from_millis(300),
+    );
+    let addr = runner.describe();
+    let stop = runner.stop_flag();
+    let sync_points = runner.sync_points();
+    let sim = std::thread::spawn(move || {
+        runner.run().unwrap();
+        runner.device().unsynced()
+    });
+    let db = temp_db("bric-busy");
+    let daemon = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["log", "--tcp", &addr, "--model", "bric", "--db"])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let wait_for = |n: usize, what: &str| {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while shot_raws(&db).len() < n {
+            assert!(
+                Instant::now() < deadline,
+                "timed out waiting for {what}: {:?}",
+                indices(&shot_raws(&db))
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    };
+    wait_for(3, "the first three shots");
+    // Another program takes the log's write lock and holds it for 7 s.
+    let sync_before = sync_points.lock().unwrap().len();
+    {
+        let conn = rusqlite::Connection::open(&db).unwrap();
+        conn.execute_batch("BEGIN EXCLUSIVE").unwrap();
+        std::thread::sleep(Duration::from_secs(7));
+        conn.execute_batch("COMMIT").unwrap();
+    }
+    wait_for(SHOTS, "every shot");
+    // Let a late resend arrive, if one were to be stored twice.
+    std::thread::sleep(Duration::from_millis(800));
+    let stderr = terminate(daemon);
+    stop.store(true, Ordering::Relaxed);
+    assert_eq!(sim.join().unwrap(), 0, "the BRIC holds nothing unsent");
+    let mut got = indices(&shot_raws(&db));
+    let stored_order = got.clone();
+    got.sort_unstable();
+    assert_eq!(
+        got,
+        (1..=SHOTS as u32).collect::<Vec<_>>(),
+        "every shot once (stored in the order {stored_order:?}); daemon said: {stderr}"
+    );
+    assert!(
+        sync_points.lock().unwrap().len() > sync_before,
+        "the link moved the BRIC's sync point back; daemon said: {stderr}"
+    );
+    assert!(
+        stderr.to_lowercase().contains("busy"),
+        "the surveyor was told the log was busy: {stderr}"
+    );
+}
+
 /// A SAP6 whose second record carries a NaN distance (its float framing
 /// can): the record is stored with its raw bytes, flagged suspect and
 /// acked, so the device goes on to the next; the shot shapes no turtle.

@@ -31,12 +31,13 @@ use distox_protocol::ble::gatt::{GattOp, HostMessage};
 use crate::scenario::ScenarioShot;
 use crate::transport::{Endpoint, Presence, frame_message, take_messages};
 
-/// Tag of a primary-record message.
-pub const TAG_PRIMARY: u8 = 1;
+/// Tag of a primary-record message (the framing's, shared with the app's
+/// BLE transport: [`bric::BricRecord::tag`]).
+pub const TAG_PRIMARY: u8 = bric::BricRecord::Primary.tag();
 /// Tag of a metadata-record message.
-pub const TAG_METADATA: u8 = 2;
+pub const TAG_METADATA: u8 = bric::BricRecord::Metadata.tag();
 /// Tag of an errors-record message.
-pub const TAG_ERRORS: u8 = 3;
+pub const TAG_ERRORS: u8 = bric::BricRecord::Errors.tag();
 
 /// The device clock for the `n`-th measurement taken: one a second from
 /// 2026-12-13 00:00:00.

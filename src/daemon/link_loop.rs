@@ -1,15 +1,19 @@
-//! The device loop for every family spoken through the protocol's [`Link`]:
-//! one connection's reads and writes, the link's events acted on (each
-//! data packet stored before its ack is released), the surveyor's
-//! commands sent, and the trip's scan run followed and driven.
+//! The device loop, one for every family (all are spoken through the
+//! protocol's [`Link`]): one connection's reads and writes, the link's
+//! events acted on (each data packet stored before its ack is released),
+//! the surveyor's commands sent, and the trip's scan run followed and
+//! driven.
 //!
-//! The BRIC has its own loop (`bric`): its shots do not go through `Link`.
+//! A BRIC has no ack to hold back (the BLE stack confirms each record): the
+//! link is told at every connect what the log holds from it, so that the
+//! BRIC is asked to resume after the newest stored shot, and the link asks
+//! again for a shot that could not be stored (`firmware-notes/bric4-bric5.md`).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use distox_protocol::DeviceModel;
-use distox_protocol::connect::{ConnectContext, ConnectStep, connect_steps};
+use distox_protocol::connect::{ConnectStep, connect_steps};
 use distox_protocol::link::{Event, Link};
 use distox_protocol::ops::OperationOutput;
 
@@ -18,10 +22,9 @@ use super::{ConnectionEnd, DeviceCommand, DeviceRun, LinkDropped, Status, framed
 use crate::store::now_utc;
 use crate::transport::{Framing, Transport};
 
-/// One connection to a device spoken through [`Link`] (DistoX A3, X310,
-/// DistoX-BLE, SAP5, SAP6): the connect steps, then bytes in, events
-/// acted on, bytes out, until the link drops or `stop` is set with no ack
-/// outstanding.
+/// One connection to a device (DistoX A3, X310, DistoX-BLE, SAP5, SAP6,
+/// BRIC4/5): the connect steps, then bytes in, events acted on, bytes out,
+/// until the link drops or `stop` is set with no ack outstanding.
 pub(super) fn connected(
     run: &mut DeviceRun<'_>,
     link: &mut Link,
@@ -32,9 +35,20 @@ pub(super) fn connected(
     let now = Instant::now();
     link.reconnected(now);
     let messages = t.framing() == Framing::LengthPrefixed;
+    if link.model() == DeviceModel::Bric {
+        // The newest stored shot by the BRIC's clock (shots that filled a
+        // gap are stored after newer ones, so the last row is not always
+        // it): the BRIC resumes after it.
+        let device = run.device;
+        let recent = run.writer.call(move |s| s.recent_raws(device, 64))??;
+        link.restore_bric_records(recent.iter().map(Vec::as_slice));
+    }
+    // Where the surveyor stands and what the next station is called,
+    // before the first shot comes.
+    busy_is_said(run.follow_trip(status).map(|_| ()), status)?;
     // The family's connect steps (distox_protocol::connect): GATT steps
     // through the transport first, then the reads through the link.
-    for step in connect_steps(link.model(), ConnectContext::default()) {
+    for step in connect_steps(link.model(), link.connect_context()) {
         match step {
             ConnectStep::Operation(op) => {
                 let _ = link.start_operation(now, op);
@@ -278,6 +292,16 @@ fn handle_event(
             _ => {}
         },
         Event::RequestFailed { error, .. } => status(Status::Warning(error.to_string())),
+        Event::LostShots { first, last } => {
+            let msg = format!(
+                "BRIC shots {first} to {last} never arrived (a gap in its index); asking for them again"
+            );
+            run.journal(true, &[], Some(msg.clone()));
+            status(Status::Warning(msg));
+        }
+        Event::IndexReset { previous, now } => status(Status::Warning(format!(
+            "BRIC index went back from {previous} to {now} (memory cleared?)"
+        ))),
         Event::PossibleGap { .. } => {
             let msg = "SAP5: two packets came with the same sequence bit; shots may have been missed on the link".to_string();
             run.journal(true, &[], Some(msg.clone()));

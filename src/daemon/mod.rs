@@ -4,7 +4,8 @@
 //!
 //! It reconnects by itself with backoff when the link drops, restores the
 //! link's duplicate memory from the station log at start (so a packet the
-//! device resends after a crash is re-acked, not stored twice), journals
+//! device resends after a crash is re-acked, not stored twice; a BRIC is
+//! asked to resume after the newest stored shot), journals
 //! every chunk in and out, and on stop finishes the packet in hand.
 //! It does not decide legs or stations, and never touches the UI; the live
 //! view reaches it through [`DeviceCommand`]s and reads its [`Status`].
@@ -12,11 +13,10 @@
 //!
 //! Its parts: `status` (what it says and is asked), `run` (one device's
 //! run: opening it, leg detection), `storing` (what goes to the store
-//! thread, the ack released by the outcome), `link_loop` (the device loop
-//! through the protocol's `Link`), `bric` (the BRIC's loop), `session`
-//! (several devices and a simulator at once).
+//! thread, the ack released by the outcome), `link_loop` (the one device
+//! loop, through the protocol's `Link`), `session` (several devices and a
+//! simulator at once).
 
-mod bric;
 mod link_loop;
 mod run;
 pub mod session;
@@ -143,11 +143,7 @@ pub fn run_device_with_commands(
         status(Status::Connected {
             address: address.clone(),
         });
-        let outcome = if model == DeviceModel::Bric {
-            bric::connected_bric(&mut run, t, &stop, &mut status)
-        } else {
-            link_loop::connected(&mut run, &mut link, t, &stop, &mut status)
-        };
+        let outcome = link_loop::connected(&mut run, &mut link, t, &stop, &mut status);
         match outcome {
             Ok(()) => break,
             Err(ConnectionEnd::Link(reason)) => {
@@ -160,8 +156,9 @@ pub fn run_device_with_commands(
                 sleep_unless(&stop, backoff);
             }
             Err(ConnectionEnd::Busy(why)) => {
-                // Only the BRIC loop gets here: its shots come again once
-                // it is connected anew (Last Time).
+                // The log was busy at connect (the loop itself says a busy
+                // log and goes on): connect again, and what was not stored
+                // comes again (unacked, or a BRIC's Last Time).
                 status(Status::StoreBusy(why.to_string()));
                 run.flush_journal()?;
                 drop_commands(&run, &mut status);
@@ -195,13 +192,13 @@ fn sleep_unless(stop: &AtomicBool, d: Duration) {
     }
 }
 
-/// Why a connection loop returned before `stop` (the link loop says a
-/// `Busy` and goes on; the BRIC loop connects again).
+/// Why a connection loop returned before `stop` (the loop says a `Busy`
+/// and goes on; one that reaches the run, at connect, connects again).
 enum ConnectionEnd {
     /// The connection failed; the daemon connects again.
     Link(LinkDropped),
     /// The station log was busy: nothing was acked, the link goes on and
-    /// the device sends the shot again.
+    /// the device sends the shot again (a BRIC is asked for it again).
     Busy(StoreError),
     /// The run cannot go on.
     Fatal(DaemonError),

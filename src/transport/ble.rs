@@ -23,6 +23,7 @@ use btleplug::api::{
 };
 use btleplug::platform::{Adapter, Manager, Peripheral};
 use distox_protocol::DeviceModel;
+use distox_protocol::ble::bric::BricRecord;
 use distox_protocol::ble::gatt::{GattOp, HostMessage};
 use distox_protocol::ble::{self, GattProfile, bric};
 use futures::StreamExt;
@@ -133,8 +134,8 @@ pub struct BleTransport {
     write: btleplug::api::Characteristic,
     chars: Vec<Characteristic>,
     rx: mpsc::Receiver<(Uuid, Vec<u8>)>,
-    /// For a BRIC: the characteristics in tag order (tag = index + 1).
-    tags: Vec<Uuid>,
+    /// For a BRIC: each record characteristic with its message tag.
+    tags: Vec<(Uuid, u8)>,
     pending: Vec<u8>,
     outgoing: Vec<u8>,
     name: String,
@@ -194,10 +195,14 @@ impl BleTransport {
         // Tags by characteristic, not by subscription order (which puts
         // Primary last).
         let tags = if model == DeviceModel::Bric {
-            [bric::PRIMARY, bric::METADATA, bric::ERRORS]
-                .iter()
-                .filter_map(|u| Uuid::parse_str(u).ok())
-                .collect()
+            [
+                (bric::PRIMARY, BricRecord::Primary),
+                (bric::METADATA, BricRecord::Metadata),
+                (bric::ERRORS, BricRecord::Errors),
+            ]
+            .iter()
+            .filter_map(|(u, r)| Some((Uuid::parse_str(u).ok()?, r.tag())))
+            .collect()
         } else {
             Vec::new()
         };
@@ -239,9 +244,9 @@ impl Transport for BleTransport {
             match got {
                 Ok(Some((uuid, v))) => {
                     // A BRIC's records are told apart by their characteristic:
-                    // tag them as the simulator does (1 primary, 2 metadata, 3 errors).
-                    let msg = match self.tags.iter().position(|t| *t == uuid) {
-                        Some(i) => [&[i as u8 + 1][..], &v].concat(),
+                    // the message starts with the record's tag (BricRecord::tag).
+                    let msg = match self.tags.iter().find(|(t, _)| *t == uuid) {
+                        Some((_, tag)) => [&[*tag][..], &v].concat(),
                         None => v,
                     };
                     // A value too long to frame is not one these devices

@@ -1,8 +1,8 @@
 //! The link state machine driven by a fuzzer-written script.
 //!
 //! Script layout:
-//! - byte 0: the model, `b % 5` → A3, X310 (classic: `handle_bytes`), XBle,
-//!   Sap5, Sap6 (BLE: `handle_notification`);
+//! - byte 0: the model, `b % 6` → A3, X310 (classic: `handle_bytes`), XBle,
+//!   Sap5, Sap6, Bric (BLE: `handle_notification`);
 //! - then steps, each starting with a control byte `c`:
 //!   - `c & 0x07` in 0..=4: a data chunk: a length byte `n`, then `n` bytes
 //!     (fewer at the end of the input), then a time-advance byte `t`
@@ -28,26 +28,29 @@
 //! - `stats.data_packets` equals the data events handed out;
 //! - `confirm`/`abandon` of a fresh token succeed, a dead link's token is
 //!   refused;
-//! - SAP5 never acks; ack bytes have the model's shape;
+//! - SAP5 and BRIC never ack; ack bytes have the model's shape; a GATT
+//!   transmit is a BRIC's Last Time write and nothing else;
 //! - on BLE, an ack caused by a resend names a packet that was confirmed.
 #![no_main]
 
 use std::collections::HashSet;
 use std::time::{Duration, Instant};
 
-use distox_protocol::ble::{sap6, xble};
+use distox_protocol::ble::gatt::{GattOp, HostMessage};
+use distox_protocol::ble::{bric, sap6, xble};
 use distox_protocol::command::Command;
 use distox_protocol::link::{AckToken, Event, Link, LinkConfig, LinkError, TransmitKind};
 use distox_protocol::ops::Operation;
 use distox_protocol::DeviceModel;
 use libfuzzer_sys::fuzz_target;
 
-const MODELS: [DeviceModel; 5] = [
+const MODELS: [DeviceModel; 6] = [
     DeviceModel::A3,
     DeviceModel::X310,
     DeviceModel::XBle,
     DeviceModel::Sap5,
     DeviceModel::Sap6,
+    DeviceModel::Bric,
 ];
 
 struct Script<'a> {
@@ -201,6 +204,16 @@ impl Harness {
                     self.check_ack_bytes(&t.bytes);
                 }
                 TransmitKind::Command => assert!(!t.bytes.is_empty()),
+                TransmitKind::Gatt => {
+                    assert_eq!(self.model, DeviceModel::Bric, "GATT write from a {:?} link", self.model);
+                    match HostMessage::decode(&t.bytes) {
+                        Ok(HostMessage::Gatt(GattOp::Write { characteristic, value })) => {
+                            assert_eq!(characteristic, bric::LAST_TIME);
+                            bric::decode_last_time(&value).expect("a Last Time value");
+                        }
+                        other => panic!("not a Last Time write: {other:?}"),
+                    }
+                }
             }
         }
     }
@@ -214,8 +227,8 @@ impl Harness {
         );
         assert_eq!(s.acks, self.acks_seen, "stats.acks vs Ack transmits: {s:?}");
         assert_eq!(s.data_packets, self.data_events, "stats.data_packets vs data events: {s:?}");
-        if self.model == DeviceModel::Sap5 {
-            assert_eq!(s.acks, 0, "SAP5 reads no ack");
+        if matches!(self.model, DeviceModel::Sap5 | DeviceModel::Bric) {
+            assert_eq!(s.acks, 0, "{:?} reads no ack", self.model);
         }
         let _ = (self.link.poll_timeout(), self.link.has_pending_acks(), self.link.dedupe_state());
     }
@@ -277,6 +290,7 @@ impl Harness {
         let state = self.link.dedupe_state();
         self.link = Link::new(self.model, LinkConfig::default());
         self.link.restore_dedupe(state);
+        self.link.restore_bric_records(self.stored_raws.iter().map(Vec::as_slice));
         self.generation += 1;
         self.confirmed = 0;
         self.data_events = 0;

@@ -111,6 +111,86 @@ pub enum BricRecord {
     Errors,
 }
 
+impl BricRecord {
+    /// The byte that names the characteristic when indications travel as
+    /// messages (the BLE transport's and the simulator's framing, not the
+    /// BRIC's): 1 primary, 2 metadata, 3 errors, before the record.
+    pub const fn tag(self) -> u8 {
+        match self {
+            BricRecord::Primary => 1,
+            BricRecord::Metadata => 2,
+            BricRecord::Errors => 3,
+        }
+    }
+
+    /// The record a message's first byte names ([`BricRecord::tag`]).
+    pub const fn from_tag(tag: u8) -> Option<BricRecord> {
+        match tag {
+            1 => Some(BricRecord::Primary),
+            2 => Some(BricRecord::Metadata),
+            3 => Some(BricRecord::Errors),
+            _ => None,
+        }
+    }
+}
+
+impl BricTime {
+    /// One hundredth of a second earlier, across seconds, days, months
+    /// and years (Gregorian leap years). Written to Last Time it makes the
+    /// BRIC send this measurement again, since it sends those *after* the
+    /// time written \[BR\]. `None` for a time before 1 January of year 0 or
+    /// with a month outside 1–12.
+    pub fn just_before(self) -> Option<BricTime> {
+        let mut t = self;
+        if t.centisecond > 0 {
+            t.centisecond -= 1;
+            return Some(t);
+        }
+        t.centisecond = 99;
+        if t.second > 0 {
+            t.second -= 1;
+            return Some(t);
+        }
+        t.second = 59;
+        if t.minute > 0 {
+            t.minute -= 1;
+            return Some(t);
+        }
+        t.minute = 59;
+        if t.hour > 0 {
+            t.hour -= 1;
+            return Some(t);
+        }
+        t.hour = 23;
+        if !(1..=12).contains(&t.month) {
+            return None;
+        }
+        if t.day > 1 {
+            t.day -= 1;
+            return Some(t);
+        }
+        if t.month > 1 {
+            t.month -= 1;
+        } else {
+            t.year = t.year.checked_sub(1)?;
+            t.month = 12;
+        }
+        t.day = days_in_month(t.year, t.month);
+        Some(t)
+    }
+}
+
+fn days_in_month(year: u16, month: u8) -> u8 {
+    match month {
+        2 if (year.is_multiple_of(4) && !year.is_multiple_of(100)) || year.is_multiple_of(400) => {
+            29
+        }
+        2 => 28,
+        4 | 6 | 9 | 11 => 30,
+        _ => 31,
+    }
+}
+
 /// Why a BRIC record does not decode.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
@@ -370,6 +450,38 @@ impl BricDecoder {
         self.duplicates
     }
 
+    /// The newest shot's time the decoder knows (given at the start, or
+    /// handed on since).
+    pub fn last_time(&self) -> Option<BricTime> {
+        self.last_time
+    }
+
+    /// Whether a primary record waits for its metadata and errors.
+    pub fn holds_partial(&self) -> bool {
+        self.open.is_some()
+    }
+
+    /// A shot handed on could not be stored: it is asked for again. Its
+    /// index (from `raw`, the shot's records as handed on) counts as lost,
+    /// so its resend is handed on once more, and a [`BricEvent::Rewind`] to
+    /// just before its time follows; the shots after it that were stored
+    /// come again and are dropped as resends.
+    pub fn ask_again(&mut self, raw: &[u8]) {
+        let Some(time) = raw
+            .get(..20)
+            .and_then(|p| decode_primary(p).ok())
+            .map(|p| p.0)
+        else {
+            return;
+        };
+        if let Some(m) = raw.get(20..39).and_then(|m| decode_metadata(m).ok()) {
+            self.missing.push((m.index, m.index));
+        }
+        if let Some(before) = time.just_before() {
+            self.events.push_back(BricEvent::Rewind(before));
+        }
+    }
+
     /// One indication.
     pub fn handle(&mut self, record: BricRecord, bytes: &[u8]) -> Result<(), BricError> {
         match record {
@@ -604,6 +716,48 @@ mod tests {
         d.flush();
         assert!(matches!(d.poll_event(), Some(BricEvent::Shot(_))));
         assert_eq!(d.poll_event(), None);
+    }
+
+    #[test]
+    fn just_before_steps_back_across_seconds_days_months_and_leap_years() {
+        let t = |year, month, day, hour, minute, second, centisecond| BricTime {
+            year,
+            month,
+            day,
+            hour,
+            minute,
+            second,
+            centisecond,
+        };
+        for (from, to) in [
+            (t(2026, 12, 15, 10, 0, 5, 40), t(2026, 12, 15, 10, 0, 5, 39)),
+            (t(2026, 12, 15, 10, 0, 5, 0), t(2026, 12, 15, 10, 0, 4, 99)),
+            (t(2026, 12, 15, 0, 0, 0, 0), t(2026, 12, 14, 23, 59, 59, 99)),
+            (t(2026, 3, 1, 0, 0, 0, 0), t(2026, 2, 28, 23, 59, 59, 99)),
+            (t(2024, 3, 1, 0, 0, 0, 0), t(2024, 2, 29, 23, 59, 59, 99)),
+            (t(1900, 3, 1, 0, 0, 0, 0), t(1900, 2, 28, 23, 59, 59, 99)),
+            (t(2000, 3, 1, 0, 0, 0, 0), t(2000, 2, 29, 23, 59, 59, 99)),
+            (t(2026, 5, 1, 0, 0, 0, 0), t(2026, 4, 30, 23, 59, 59, 99)),
+            (t(2027, 1, 1, 0, 0, 0, 0), t(2026, 12, 31, 23, 59, 59, 99)),
+        ] {
+            assert_eq!(from.just_before(), Some(to), "{from:?}");
+            assert!(to < from);
+        }
+        assert_eq!(t(0, 1, 1, 0, 0, 0, 0).just_before(), None);
+        assert_eq!(t(2026, 13, 1, 0, 0, 0, 0).just_before(), None);
+    }
+
+    #[test]
+    fn record_tags_read_back() {
+        for r in [
+            BricRecord::Primary,
+            BricRecord::Metadata,
+            BricRecord::Errors,
+        ] {
+            assert_eq!(BricRecord::from_tag(r.tag()), Some(r));
+        }
+        assert_eq!(BricRecord::from_tag(0), None);
+        assert_eq!(BricRecord::from_tag(4), None);
     }
 
     #[test]

@@ -113,14 +113,20 @@ impl Link {
     }
 
     /// Storing the packet behind `token` failed: no ack is sent, and the
-    /// device's resend will be handed on again as new.
+    /// device's resend will be handed on again as new. A BRIC, which does
+    /// not resend, is asked for the shot again (its sync point moved back
+    /// to just before it).
     pub fn abandon(&mut self, token: AckToken) -> Result<(), LinkError> {
         if token.link != self.link_id {
             return Err(LinkError::UnknownToken);
         }
-        self.pending
+        let pending = self
+            .pending
             .remove(&token.id)
             .ok_or(LinkError::UnknownToken)?;
+        if self.model == crate::DeviceModel::Bric {
+            self.ask_bric_again(&pending.raw);
+        }
         if matches!(&self.last_data, Some((_, LastData::Pending(id))) if *id == token.id) {
             self.last_data = self
                 .stored

@@ -48,16 +48,24 @@ impl LinkConfig {
     /// | DistoX-BLE | 2 s | 5 s | TopoDroid, `dev/distox_ble/DistoXBLEComm.java` |
     /// | SAP5, SAP6, BRIC | – | – | no command has a reply |
     ///
-    /// Each command is sent at most three times.
+    /// Each command is sent at most three times. A BRIC shot whose metadata
+    /// or errors have not come after 2 s of silence is handed on with what
+    /// came (the BRIC resends its three records after 2 s when one fails;
+    /// `firmware-notes/bric4-bric5.md`).
     pub fn for_model(model: DeviceModel) -> Self {
         let (read, write) = match model {
             DeviceModel::A3 => (3000, 3000),
             DeviceModel::XBle => (2000, 5000),
             _ => (1000, 1000),
         };
+        let resync = match model {
+            DeviceModel::Bric => 2000,
+            _ => 1000,
+        };
         LinkConfig {
             reply_timeout: Duration::from_millis(read),
             write_timeout: Duration::from_millis(write),
+            resync_gap: Duration::from_millis(resync),
             ..LinkConfig::default()
         }
     }

@@ -1,7 +1,7 @@
 //! What the link hands the application: events, the ack token and the
 //! dedupe state it carries, bytes to send, errors and counters.
 
-use crate::ble::{sap6, xble};
+use crate::ble::{bric, sap6, xble};
 use crate::command::Command;
 use crate::firmware::Firmware;
 use crate::model::DeviceModel;
@@ -130,6 +130,22 @@ pub enum Event {
         /// The shot that came after the gap.
         after: ShotId,
     },
+    /// BRIC: the index of its regular shots jumped, so shots `first..=last`
+    /// never arrived; the link has asked for them again (a Last Time write
+    /// among the transmits), and each that comes is handed on once.
+    LostShots {
+        /// First missing index.
+        first: u32,
+        /// Last missing index.
+        last: u32,
+    },
+    /// BRIC: the index went back (it restarts at 1 after "clear memory").
+    IndexReset {
+        /// The index before.
+        previous: u32,
+        /// The index now.
+        now: u32,
+    },
     /// Bytes were dropped: they are not a packet, or a reply came that no
     /// command asked for. Nothing acknowledged is ever dropped.
     Discarded {
@@ -176,6 +192,15 @@ pub enum StreamError {
     /// A notification that is not a SAP6 record.
     #[error("bad SAP6 record: {0}")]
     BadSap6(sap6::Sap6Error),
+    /// A BRIC message whose first byte names no record.
+    #[error("a BRIC message with no record tag (first byte {tag:02x?})")]
+    BricTag {
+        /// The first byte, if there was one.
+        tag: Option<u8>,
+    },
+    /// A BRIC record that does not decode.
+    #[error("bad BRIC record: {0}")]
+    BadBric(bric::BricError),
 }
 
 /// Misuse of the link by the application.
@@ -200,7 +225,8 @@ pub enum LinkError {
 /// Bytes to send to the device.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Transmit {
-    /// The bytes (for DistoX-BLE: one write, already framed).
+    /// The bytes (for DistoX-BLE: one write, already framed; for a
+    /// [`TransmitKind::Gatt`], the operation's message).
     pub bytes: Vec<u8>,
     /// What they are.
     pub kind: TransmitKind,
@@ -213,6 +239,9 @@ pub enum TransmitKind {
     Ack,
     /// A command (first send or retry).
     Command,
+    /// A GATT operation other than a command write
+    /// ([`crate::ble::gatt::GattOp::encode`]): the BRIC's Last Time.
+    Gatt,
 }
 
 /// The link counts what it has seen, for the status line and tests.

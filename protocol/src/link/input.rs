@@ -1,6 +1,6 @@
 //! What arrives from the device: the classic byte stream cut into 8-byte
 //! packets, and BLE notifications read by the link's framing (DistoX-BLE,
-//! SAP5, SAP6). Each framing decodes its own bytes; the shot event they
+//! SAP5, SAP6, BRIC in [`super::bric`]). Each framing decodes its own bytes; the shot event they
 //! all hand on is built in one place ([`Link::new_shot`]).
 //!
 //! It decides nothing about acks (that is [`super::acks`]) and matches no
@@ -15,20 +15,20 @@ use crate::packet::{self, Measurement, MemoryReply, Packet};
 use crate::shot::{Reading, Shot};
 
 /// A decoded shot on its way to becoming an [`Event::Shot`].
-struct NewShot {
+pub(super) struct NewShot {
     /// The bytes as received (the dedupe key and `Shot::raw`).
-    raw: Vec<u8>,
+    pub(super) raw: Vec<u8>,
     /// The acknowledgement to send once stored; empty when the framing has
-    /// none (SAP5).
-    ack: Vec<u8>,
+    /// none (SAP5, BRIC).
+    pub(super) ack: Vec<u8>,
     /// What the device measured.
-    reading: Reading,
+    pub(super) reading: Reading,
     /// Classic stream only: whether a vector packet follows this
     /// measurement (X310). `Some` resets what the link waits for; `None`
     /// (BLE framings) leaves it alone.
-    vector_follows: Option<bool>,
+    pub(super) vector_follows: Option<bool>,
     /// SAP5: the sequence bit says packets were missed before this one.
-    gap: bool,
+    pub(super) gap: bool,
 }
 
 impl Link {
@@ -61,13 +61,15 @@ impl Link {
         }
     }
 
-    /// One BLE notification (a whole message): DistoX-BLE, SAP5 or SAP6,
+    /// One BLE notification (a whole message): DistoX-BLE, SAP5, SAP6 or
+    /// BRIC (its record tag, then the record: [`crate::ble::bric::BricRecord::tag`]),
     /// by the link's model.
     pub fn handle_notification(&mut self, now: Instant, notification: &[u8]) {
         self.last_rx = Some(now);
         match self.model {
             DeviceModel::Sap5 => return self.handle_sap5(now, notification),
             DeviceModel::Sap6 => return self.handle_sap6(notification),
+            DeviceModel::Bric => return self.handle_bric(notification),
             _ => {}
         }
         match xble::Notification::decode(notification) {
@@ -219,7 +221,7 @@ impl Link {
     /// The one place a shot event is made, whatever the framing: the shot
     /// gets the next [`ShotId`], is flagged suspect when [`Shot::suspect`]
     /// finds anything, and goes through [`Link::data`] (dedupe, ack held).
-    fn new_shot(&mut self, new: NewShot) {
+    pub(super) fn new_shot(&mut self, new: NewShot) {
         let NewShot {
             raw,
             ack,
@@ -268,6 +270,7 @@ impl Link {
     /// After a pause of [`resync_gap`](super::LinkConfig::resync_gap): the
     /// stream is back in step and a partial packet is dropped.
     pub(super) fn expire_partial(&mut self, now: Instant) {
+        self.expire_bric(now);
         let Some(last) = self.last_rx else { return };
         if now < last + self.config.resync_gap {
             return;

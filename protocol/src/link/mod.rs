@@ -14,15 +14,17 @@
 //! steps at connect are [`crate::connect`]'s.
 //!
 //! It also reads SAP5 and SAP6 notifications, which carry shots the same
-//! way. It does not know leg from splay, does not store anything, and does
-//! not speak the BRIC framing (see [`crate::ble`]).
+//! way, and the BRIC4/BRIC5's three records per shot, whose sync point it
+//! moves instead of acknowledging. It does not know leg from splay and does
+//! not store anything.
 //!
 //! Its parts: [`config`](LinkConfig) (timing per family), `events` (what
 //! it hands out), `input` (the stream and the framings, one place that
-//! makes a shot event), `acks` (dedupe and held acks), `requests`
-//! (commands, replies, retries).
+//! makes a shot event), `bric` (the BRIC's records and sync point), `acks`
+//! (dedupe and held acks), `requests` (commands, replies, retries).
 
 mod acks;
+mod bric;
 mod config;
 mod events;
 mod input;
@@ -37,6 +39,7 @@ pub use events::{
     TransmitKind,
 };
 
+use crate::ble::bric::BricDecoder;
 use crate::command::Command;
 use crate::firmware::Firmware;
 use crate::model::DeviceModel;
@@ -76,8 +79,13 @@ struct Request {
 /// The DistoX link state machine.
 ///
 /// Call its methods in these groups:
+/// 0. **Start**: [`restore_dedupe`](Link::restore_dedupe) (or, for a BRIC,
+///    [`restore_bric_records`](Link::restore_bric_records)) with what the
+///    log holds; the steps at connect are
+///    [`connect_steps`](crate::connect::connect_steps) of the model and
+///    [`connect_context`](Link::connect_context).
 /// 1. **Input**: [`handle_bytes`](Link::handle_bytes) (classic stream) or
-///    [`handle_notification`](Link::handle_notification) (DistoX-BLE), and
+///    [`handle_notification`](Link::handle_notification) (BLE), and
 ///    [`handle_timeout`](Link::handle_timeout) when the deadline from
 ///    [`poll_timeout`](Link::poll_timeout) has passed.
 /// 2. **Application**: [`confirm`](Link::confirm) a token once its packet is
@@ -115,10 +123,12 @@ pub struct Link {
     stats: LinkStats,
     mtu: u16,
     sap5_last_seq: Option<bool>,
+    /// BRIC: joins its records into shots and knows its sync point.
+    bric: Option<BricDecoder>,
 }
 
 impl Link {
-    /// A link to a device of `model` (A3, X310 or DistoX-BLE).
+    /// A link to a device of `model`.
     pub fn new(model: DeviceModel, config: LinkConfig) -> Self {
         static NEXT_LINK: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         Link {
@@ -144,6 +154,7 @@ impl Link {
             stats: LinkStats::default(),
             mtu: crate::ops::DEFAULT_ATT_MTU,
             sap5_last_seq: None,
+            bric: (model == DeviceModel::Bric).then(BricDecoder::default),
         }
     }
 
@@ -161,7 +172,11 @@ impl Link {
 
     /// What the link has counted.
     pub fn stats(&self) -> LinkStats {
-        self.stats
+        let mut stats = self.stats;
+        if let Some(d) = &self.bric {
+            stats.duplicates += d.duplicates();
+        }
+        stats
     }
 
     /// Tells the link the device's firmware (read by an operation, or known
@@ -194,7 +209,7 @@ impl Link {
             .in_flight
             .as_ref()
             .map(|(f, _)| f.sent_at + self.config.timeout_for(&f.command));
-        let partial = (!self.rx.is_empty() || self.out_of_step)
+        let partial = (!self.rx.is_empty() || self.out_of_step || self.bric_partial())
             .then(|| self.last_rx.map(|t| t + self.config.resync_gap))
             .flatten();
         match (reply, partial) {
