@@ -1,7 +1,8 @@
 //! Hedgehog: a field logger for cave surveyors.
 //!
 //! The application crate: the transports and the daemon that talk to the
-//! device, the station log (`store`, its row ids in `ids`), the survey
+//! device, the logging `session` that runs them (with a simulated device
+//! when asked), the station log (`store`, its row ids in `ids`), the survey
 //! model, the geometry of hedgehogs and turtles, the live view, the exports
 //! and imports. `ARCHITECTURE.md` maps them. The wire protocol lives in the
 //! `distox-protocol` crate; the simulated device in `distox-sim`.
@@ -15,6 +16,7 @@ pub mod geometry;
 pub mod ids;
 pub mod import;
 pub mod live;
+pub mod session;
 pub mod store;
 pub mod survey;
 pub mod transport;

@@ -349,7 +349,7 @@ fn deleting_a_shot_marks_it_and_rebuilds_the_turtle() {
 /// The live view logging the synthetic good cave from a simulated X310 in
 /// this process, as `hedgehog live --sim` runs it, into trip `trip`.
 fn logging_app(db: &std::path::Path, trip: &str) -> LiveApp {
-    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    use hedgehog::session::{LogSession, SessionOptions, SimDevice};
     let (tx, rx) = std::sync::mpsc::channel();
     let session = LogSession::start(
         &SessionOptions {
@@ -863,7 +863,7 @@ fn a_window_that_does_not_draw_gets_the_newest_scene_not_a_queue_of_them() {
 /// makes the last resting run a leg after all.
 #[test]
 fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
-    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    use hedgehog::session::{LogSession, SessionOptions, SimDevice};
     let main = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/data/pmls-ferenc/main.csv");
     if !main.exists() {

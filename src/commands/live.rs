@@ -10,8 +10,8 @@ use crate::cli::LiveArgs;
 
 /// Opens the window; returns when it is closed.
 pub fn run(args: LiveArgs) -> anyhow::Result<ExitCode> {
-    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
     use hedgehog::live::{DeviceLink, LiveConfig};
+    use hedgehog::session::{LogSession, SessionOptions, SimDevice};
     hedgehog::live::check_display()?;
     if let Some(watch) = args.watch {
         anyhow::ensure!(

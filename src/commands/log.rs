@@ -1,4 +1,4 @@
-//! `hedgehog log`: a logging session (`hedgehog::daemon::session`) on the
+//! `hedgehog log`: a logging session (`hedgehog::session`) on the
 //! devices named and an optional simulator, one status line per event on
 //! standard output, until Ctrl-C.
 
@@ -13,7 +13,7 @@ use crate::cli::{LogArgs, SplaysAt};
 /// Logs until Ctrl-C; exit code 2 when a device failed.
 pub fn run(args: LogArgs) -> anyhow::Result<ExitCode> {
     use hedgehog::daemon::Status;
-    use hedgehog::daemon::session::{LogSession, SessionOptions, SimDevice};
+    use hedgehog::session::{LogSession, SessionOptions, SimDevice};
     use std::sync::atomic::Ordering;
     let addresses = addresses(&args.devices.device, &args.devices.tcp, &args.devices.ble)?;
     let trip = args.trip.clone().unwrap_or_else(todays_trip);

@@ -24,8 +24,8 @@ use super::state::Below;
 use super::state::LiveState;
 use super::view3d::{self, Renderer};
 use super::worker::{self, ModelHandle, ModelOptions, Update};
-use crate::daemon::session::LogSession;
 use crate::daemon::{DeviceCommand, Status};
+use crate::session::LogSession;
 
 /// The device the window's own daemon logs, and how to reach it.
 pub struct DeviceLink {

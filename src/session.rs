@@ -5,6 +5,10 @@
 //!
 //! It prints nothing: every device's [`Status`] goes to the caller's
 //! callback, named by the device's address.
+//!
+//! It is the one part of the app, beside the commands, that starts the
+//! simulator (`distox_sim::setup`): the daemon itself knows only
+//! transports, so a simulated device reaches it on a pty, like a real one.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -14,7 +18,9 @@ use std::thread::JoinHandle;
 
 use distox_protocol::DeviceModel;
 
-use super::{DaemonError, DeviceCommand, DeviceSpec, RunSummary, Status, run_device_with_commands};
+use crate::daemon::{
+    DaemonError, DeviceCommand, DeviceSpec, RunSummary, Status, run_device_with_commands,
+};
 use crate::store::StoreError;
 use crate::store::writer::{StoreThread, StoreWriter};
 use crate::survey::legs::LegRules;
