@@ -185,6 +185,20 @@ impl Device {
             .collect()
     }
 
+    /// Queues the memory reply for the four bytes at `address`, as they
+    /// are now (a write is answered with what it left there).
+    fn reply_memory(&mut self, address: u16) {
+        let d = self.read_bytes(address, 4);
+        self.replies.push_back(
+            MemoryReply {
+                address,
+                data: [d[0], d[1], d[2], d[3]],
+            }
+            .encode()
+            .to_vec(),
+        );
+    }
+
     fn status_address(&self) -> u16 {
         self.config
             .firmware
@@ -536,29 +550,13 @@ impl Device {
                 self.take_shot(now);
             }
             Command::ReadMemory { address } => {
-                let d = self.read_bytes(address, 4);
-                self.replies.push_back(
-                    MemoryReply {
-                        address,
-                        data: [d[0], d[1], d[2], d[3]],
-                    }
-                    .encode()
-                    .to_vec(),
-                );
+                self.reply_memory(address);
             }
             Command::WriteMemory { address, data } => {
                 if self.writable(address) {
                     self.write_bytes(address, &data);
                 }
-                let d = self.read_bytes(address, 4);
-                self.replies.push_back(
-                    MemoryReply {
-                        address,
-                        data: [d[0], d[1], d[2], d[3]],
-                    }
-                    .encode()
-                    .to_vec(),
-                );
+                self.reply_memory(address);
             }
             _ => {}
         }

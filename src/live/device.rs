@@ -62,6 +62,20 @@ impl DeviceState {
         }
     }
 
+    /// The link in a word: connected, stopped (for good), reconnecting
+    /// (after a drop) or connecting (not heard from yet).
+    pub fn connection_word(&self) -> &'static str {
+        if self.connected {
+            "connected"
+        } else if self.stopped.is_some() {
+            "stopped"
+        } else if self.reconnecting.is_some() {
+            "reconnecting"
+        } else {
+            "connecting"
+        }
+    }
+
     /// Takes in a status line of the daemon that arrived at `now`.
     pub fn take(&mut self, s: Status, now: Instant) {
         match s {

@@ -83,13 +83,7 @@ impl Link {
 
     /// The packet behind `token` is stored: release its acknowledgement.
     pub fn confirm(&mut self, token: AckToken) -> Result<(), LinkError> {
-        if token.link != self.link_id {
-            return Err(LinkError::UnknownToken);
-        }
-        let pending = self
-            .pending
-            .remove(&token.id)
-            .ok_or(LinkError::UnknownToken)?;
+        let pending = self.take_pending(&token)?;
         if let Some((raw, state)) = &mut self.last_data
             && matches!(state, LastData::Pending(id) if *id == token.id)
             && *raw == pending.raw
@@ -117,13 +111,7 @@ impl Link {
     /// not resend, is asked for the shot again (its sync point moved back
     /// to just before it).
     pub fn abandon(&mut self, token: AckToken) -> Result<(), LinkError> {
-        if token.link != self.link_id {
-            return Err(LinkError::UnknownToken);
-        }
-        let pending = self
-            .pending
-            .remove(&token.id)
-            .ok_or(LinkError::UnknownToken)?;
+        let pending = self.take_pending(&token)?;
         if self.model == crate::DeviceModel::Bric {
             self.ask_bric_again(&pending.raw);
         }
@@ -136,5 +124,16 @@ impl Link {
             self.awaiting_vector = self.stored.awaiting_vector;
         }
         Ok(())
+    }
+
+    /// The held ack behind a token of this link, taken out: each token is
+    /// confirmed or abandoned once.
+    fn take_pending(&mut self, token: &AckToken) -> Result<PendingAck, LinkError> {
+        if token.link != self.link_id {
+            return Err(LinkError::UnknownToken);
+        }
+        self.pending
+            .remove(&token.id)
+            .ok_or(LinkError::UnknownToken)
     }
 }

@@ -233,19 +233,7 @@ pub fn status_line_ui(p: &mut Panels<'_>, message: Option<&(bool, String)>, ui: 
         );
         for d in p.devices {
             ui.label(
-                RichText::new(format!(
-                    "· {} {} {}",
-                    d.model,
-                    d.name,
-                    if d.connected {
-                        "connected"
-                    } else if d.stopped.is_some() {
-                        "stopped"
-                    } else {
-                        "not connected"
-                    }
-                ))
-                .small(),
+                RichText::new(format!("· {} {} {}", d.model, d.name, d.connection_word())).small(),
             );
         }
         if let Some(e) = &scene.error {

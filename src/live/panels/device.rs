@@ -27,13 +27,7 @@ pub fn device_panel_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                     "{} on {}: {}",
                     d.model,
                     d.name,
-                    if d.connected {
-                        "connected"
-                    } else if d.reconnecting.is_some() {
-                        "reconnecting"
-                    } else {
-                        "connecting"
-                    }
+                    d.connection_word()
                 ))
                 .strong()
                 .color(if d.connected {
