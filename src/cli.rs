@@ -370,7 +370,7 @@ pub struct ExportArgs {
     /// points-ply, points-xyz, points-las, survex, therion, compass, topodroid-csv,
     /// pockettopo-txt.
     #[arg(long, value_name = "FMT")]
-    pub format: String,
+    pub format: hedgehog::export::Format,
     /// The file to write (a folder for pmls and turtles-*). Never the station log.
     #[arg(long, value_name = "PATH")]
     pub out: std::path::PathBuf,

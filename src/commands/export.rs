@@ -17,8 +17,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
         out,
         force,
     } = args;
-    use hedgehog::export::{Format, Selection, export};
-    let format: Format = format.parse()?;
+    use hedgehog::export::{Selection, export};
     let selection = match (trip, day, all) {
         (Some(t), _, _) => Selection::Trip(t),
         (_, Some(d), _) => Selection::Day(d),
