@@ -44,7 +44,7 @@ pub enum Direction {
 pub struct Chunk {
     /// Time since the start of the recording.
     pub at: Duration,
-    /// Direction.
+    /// Which way the bytes went (device to host, or host to device).
     pub direction: Direction,
     /// The bytes.
     pub bytes: Vec<u8>,

@@ -192,7 +192,7 @@ impl Scenario {
 /// Options for a simulated device.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimOptions {
-    /// Model.
+    /// The device family to simulate.
     pub model: DeviceModel,
     /// Firmware (default: the newest for the model).
     pub firmware: Option<Firmware>,
@@ -236,7 +236,7 @@ pub enum SetupError {
     /// The endpoint could not be opened.
     #[error("cannot open {what}")]
     Endpoint {
-        /// What.
+        /// The endpoint asked for (a pty, a TCP address).
         what: String,
         /// Why.
         source: std::io::Error,

@@ -110,7 +110,7 @@ pub struct Trip {
     /// Team as written (Polygon: the club, then the members with their
     /// roles in parentheses).
     pub team: String,
-    /// Comment.
+    /// The trip's comment as written, else empty.
     pub comment: String,
     /// Magnetic declination in degrees (not applied to the shots).
     pub declination_deg: f64,

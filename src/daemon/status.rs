@@ -13,7 +13,7 @@ pub enum Status {
     },
     /// The device said who it is.
     Device {
-        /// Firmware.
+        /// The firmware version as read from the device, e.g. "2.5".
         firmware: String,
         /// Status word, when read.
         status: Option<String>,
@@ -28,7 +28,7 @@ pub enum Status {
         azimuth_deg: f64,
         /// Inclination.
         inclination_deg: f64,
-        /// Suspect.
+        /// The device flagged the reading (e.g. an inclination beyond ±90°).
         suspect: bool,
     },
     /// The link dropped or could not be opened; retrying.

@@ -256,7 +256,7 @@ pub enum ExportError {
     NothingToWrite {
         /// The format.
         format: Format,
-        /// Why.
+        /// What the selection lacks for this format (no splays, no legs, …).
         why: String,
     },
     /// The output path is of the wrong kind.

@@ -31,7 +31,7 @@ use crate::session::LogSession;
 pub struct DeviceLink {
     /// Its address, as the status lines name it.
     pub name: String,
-    /// Model.
+    /// Its family (decides the framing and the commands it takes).
     pub model: DeviceModel,
     /// Commands to it.
     pub commands: Sender<DeviceCommand>,

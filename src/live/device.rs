@@ -15,7 +15,7 @@ use crate::daemon::{DeviceCommand, Status};
 pub struct DeviceState {
     /// Address.
     pub name: String,
-    /// Model.
+    /// Its family (decides the framing and the commands it takes).
     pub model: DeviceModel,
     /// Connected now.
     pub connected: bool,

@@ -32,7 +32,7 @@ pub enum TurtleStatus {
 /// A station as the view shows it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StationView {
-    /// Name.
+    /// The station's name, as the log has it.
     pub name: String,
     /// Id in the log.
     pub id: StationId,
@@ -85,7 +85,7 @@ pub struct ShotView {
     pub scan_run: Option<i64>,
     /// Suspect (device flags).
     pub suspect: bool,
-    /// Deleted.
+    /// Deleted by an edit (kept, shown struck out; undo brings it back).
     pub deleted: bool,
     /// A backsight leg.
     pub backsight: bool,

@@ -34,7 +34,7 @@ pub fn status_color(s: TurtleStatus) -> Color32 {
 /// An arrow to draw from a station (a finding's aim).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arrow {
-    /// From.
+    /// Where it starts: the station, world coordinates in metres.
     pub from: [f64; 3],
     /// Unit direction.
     pub dir: [f64; 3],

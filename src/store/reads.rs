@@ -57,7 +57,7 @@ pub struct ShotRow {
 /// Tables that can be counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Table {
-    /// Shots.
+    /// Shots as received (every row, deleted or not).
     Shots,
     /// Journal entries.
     Journal,
@@ -65,9 +65,9 @@ pub enum Table {
     CalibrationReadings,
     /// Unknown packets.
     UnknownPackets,
-    /// Stations.
+    /// Stations of every trip.
     Stations,
-    /// Edits.
+    /// Edits made (reversible; undone ones too).
     Edits,
 }
 

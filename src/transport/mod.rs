@@ -69,7 +69,7 @@ pub enum TransportError {
     /// Anything else.
     #[error("{what}")]
     Io {
-        /// What.
+        /// What failed, with the device it names.
         what: String,
         /// Why.
         source: std::io::Error,

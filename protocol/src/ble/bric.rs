@@ -43,7 +43,7 @@ pub const TYPE_SCAN: u8 = 1;
 /// in order of significance).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct BricTime {
-    /// Year.
+    /// Year, e.g. 2026.
     pub year: u16,
     /// Month 1–12.
     pub month: u8,
