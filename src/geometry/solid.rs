@@ -36,7 +36,8 @@ pub struct Solid {
     /// Radius of the ball around the station that holds the turtle.
     pub reach: f64,
     /// A box (world, axis-aligned, a little larger than it need be) that
-    /// holds the turtle and its station: what [`Solid::span`] clips.
+    /// holds the turtle and its station: no point of the turtle is outside
+    /// it, nor any crossing of its surface.
     bounds: (DVec3, DVec3),
     /// Faces relative to the station.
     faces: Vec<[DVec3; 3]>,
@@ -107,6 +108,13 @@ impl Solid {
                 &mut Duration::default(),
             )
         })
+    }
+
+    /// A box (world, axis-aligned, a little larger than it need be) that
+    /// holds the turtle and its station: no point of the turtle is outside
+    /// it, nor any crossing of its surface.
+    pub(super) fn bounds(&self) -> (DVec3, DVec3) {
+        self.bounds
     }
 
     /// The station.
@@ -181,28 +189,6 @@ impl Solid {
             }
         });
         best
-    }
-
-    /// The parameters of segment `a`→`b` (world) between which it can be in
-    /// the turtle (where it is in the turtle's box, widened a little);
-    /// `None` when it never is. No point of the segment outside that range
-    /// is inside the turtle, nor is any crossing of its surface.
-    pub(super) fn span(&self, a: DVec3, b: DVec3) -> Option<(f64, f64)> {
-        let d = b - a;
-        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-        let (min, max) = self.bounds;
-        for i in 0..3 {
-            if d[i] == 0.0 {
-                if a[i] < min[i] || a[i] > max[i] {
-                    return None;
-                }
-                continue;
-            }
-            let (t1, t2) = ((min[i] - a[i]) / d[i], (max[i] - a[i]) / d[i]);
-            lo = lo.max(t1.min(t2));
-            hi = hi.min(t1.max(t2));
-        }
-        (lo <= hi && hi >= 0.0 && lo <= 1.0).then_some((lo, hi))
     }
 
     /// Whether world point `probe` (the point of segment `a`→`b` at

@@ -5,9 +5,12 @@
 //! approximates this; we follow the segment from turtle to turtle, each
 //! time to the farthest point a turtle holding it carries it, with exact
 //! crossings of the turtles' surfaces). Crossing from one turtle into an
-//! overlapping one is not leaving the cave. Only the turtles whose balls
-//! and boxes a sight line meets are asked, and the stations that may see a
-//! station's splays are found once per station, not once per splay.
+//! overlapping one is not leaving the cave. The turtle of the splay's own
+//! station is asked first, alone (it carries most sight lines to their
+//! end); only when it does not are the turtles whose balls and boxes a
+//! sight line meets listed and asked. The stations that may see a
+//! station's splays, and the turtles that may carry their sight lines,
+//! are found once per station, not once per splay.
 //!
 //! [`Extended`] lists every splay visible from stations other than its own:
 //! the points each station's hedgehog gains. The functions here read the
@@ -63,70 +66,149 @@ impl Extended {
     }
 }
 
-/// Whether segment `a`→`b` stays inside the union of `solids` from
+/// A turtle that may carry sight lines, with what a walk asks of every
+/// such turtle before it asks the turtle itself laid out together: its
+/// station, its ball's radius and its box.
+#[derive(Clone, Copy)]
+struct Carrier<'a> {
+    centre: DVec3,
+    reach: f64,
+    bounds: (DVec3, DVec3),
+    solid: &'a Solid,
+}
+
+impl<'a> Carrier<'a> {
+    fn of(solid: &'a Solid) -> Carrier<'a> {
+        Carrier {
+            centre: solid.position(),
+            reach: solid.reach,
+            bounds: solid.bounds(),
+            solid,
+        }
+    }
+
+    /// Where segment `a`→`b` (direction `d`, `inv` its componentwise
+    /// inverse) can be in this turtle: the last parameter (its ball's and
+    /// its box's exit) and the first (its box's entry); `None` when
+    /// nowhere. No point of the segment outside that range is inside the
+    /// turtle, nor any crossing of its surface.
+    fn meets(&self, a: DVec3, b: DVec3, d: DVec3, inv: DVec3) -> Option<(f64, f64)> {
+        let out = ball_exit(a - self.centre, b - self.centre, self.reach)?;
+        let (min, max) = self.bounds;
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        for i in 0..3 {
+            if d[i] == 0.0 {
+                if a[i] < min[i] || a[i] > max[i] {
+                    return None;
+                }
+                continue;
+            }
+            let (t1, t2) = ((min[i] - a[i]) * inv[i], (max[i] - a[i]) * inv[i]);
+            lo = lo.max(t1.min(t2));
+            hi = hi.min(t1.max(t2));
+        }
+        (lo <= hi && hi >= 0.0 && lo <= 1.0).then_some((out.min(hi), lo))
+    }
+}
+
+thread_local! {
+    /// The turtles a sight line meets (last parameter, first parameter,
+    /// index among the carriers): one list per thread, reused from sight
+    /// line to sight line.
+    static MEETS: std::cell::RefCell<Vec<(f64, f64, u32)>> = const {
+        std::cell::RefCell::new(Vec::new())
+    };
+}
+
+/// Whether segment `a`→`b` stays inside the union of the `carriers`' turtles from
 /// parameter `t` on (the part before `t` is known to be inside). Greedy:
 /// from the current point, the turtle holding it that carries the segment
 /// farthest before leaving it; the union covers the segment when that
-/// reaches `b`.
+/// reaches `b`. The answer is that of the farthest any holder carries it
+/// at each step, whatever order the turtles are asked in.
 ///
-/// Only the turtles whose balls and boxes the segment meets are asked, and
-/// only where it is in their boxes: `lead` first
-/// (the turtle likeliest to carry the segment to its end, when the caller
-/// knows one), then the others farthest ball exit first; a turtle whose
-/// ball the segment leaves before the farthest point reached so far cannot
-/// carry it farther, so it is not asked (its exit would not change the
-/// answer); nor is one whose box the segment leaves before it.
-fn walk_union(solids: &[&Solid], a: DVec3, b: DVec3, mut t: f64, lead: Option<&Solid>) -> bool {
+/// `lead` (the turtle likeliest to carry the segment to its end, when the
+/// caller knows one) is asked first, alone: most sight lines it carries to
+/// the end, and then nothing else is looked at. Otherwise only the
+/// turtles whose balls and boxes the segment meets are asked, and only
+/// where it is in their boxes: the lead first, then the others farthest
+/// ball exit first; a turtle whose ball the segment leaves before the
+/// farthest point reached so far cannot carry it farther, so it is not
+/// asked (its exit would not change the answer); nor is one whose box the
+/// segment leaves before it.
+fn walk_union(carriers: &[Carrier], a: DVec3, b: DVec3, mut t: f64, lead: Option<&Solid>) -> bool {
     const STEP: f64 = 1e-7;
-    // Each turtle the segment meets: the last parameter it can be in it
-    // (its ball's and its box's exit), the first (its box's entry).
-    let mut meets: Vec<(f64, f64, &Solid)> = Vec::with_capacity(solids.len());
-    meets.extend(solids.iter().filter_map(|s| {
-        let out = ball_exit(a - s.position(), b - s.position(), s.reach)?;
-        let (lo, hi) = s.span(a, b)?;
-        Some((out.min(hi), lo, *s))
-    }));
-    meets.sort_by(|x, y| y.0.total_cmp(&x.0));
-    let lead = lead.and_then(|l| meets.iter().position(|(_, _, s)| std::ptr::eq(*s, l)));
-    let steps = solids.len() * 4 + 8;
-    for step in 0..steps {
-        if t >= 1.0 - STEP {
-            return true;
-        }
+    let steps = carriers.len() * 4 + 8;
+    if t >= 1.0 - STEP {
+        return true;
+    }
+    // Whether a holder's exit ends the walk at this step: at the end, or
+    // within a step of it and on (the next step would start there and find
+    // the segment covered, farthest only grows, whatever else holds the
+    // probe).
+    let ends = |farthest: f64, t: f64, step: usize| {
+        farthest >= 1.0 || (farthest >= 1.0 - STEP && farthest > t + STEP && step + 1 < steps)
+    };
+    let lead = lead.and_then(|l| carriers.iter().position(|c| std::ptr::eq(c.solid, l)));
+    // The lead alone, at the first step.
+    let mut first = t;
+    if let Some(l) = lead {
         let probe = a + (b - a) * (t + STEP);
-        let mut farthest = t;
-        let asked = lead
-            .into_iter()
-            .chain((0..meets.len()).filter(|&j| Some(j) != lead));
-        for j in asked {
-            let (bound, from, s) = meets[j];
-            if bound <= farthest {
-                if Some(j) == lead {
+        if let Some(exit) = carriers[l].solid.carries(a, b, t + STEP, probe) {
+            first = first.max(exit);
+            if ends(first, t, 0) {
+                return true;
+            }
+        }
+    }
+    let d = b - a;
+    let inv = DVec3::ONE / d;
+    MEETS.with_borrow_mut(|meets| {
+        meets.clear();
+        meets.extend(carriers.iter().enumerate().filter_map(|(i, c)| {
+            let (bound, from) = c.meets(a, b, d, inv)?;
+            Some((bound, from, i as u32))
+        }));
+        meets.sort_unstable_by(|x, y| y.0.total_cmp(&x.0));
+        let lead = lead.map(|l| l as u32);
+        let lead_at = lead.and_then(|l| meets.iter().position(|m| m.2 == l));
+        for step in 0..steps {
+            if t >= 1.0 - STEP {
+                return true;
+            }
+            let probe = a + d * (t + STEP);
+            // At the first step the lead has been asked.
+            let mut farthest = if step == 0 { first } else { t };
+            let asked = lead_at
+                .filter(|_| step > 0)
+                .into_iter()
+                .chain((0..meets.len()).filter(|&j| Some(j) != lead_at));
+            for j in asked {
+                let (bound, from, i) = meets[j];
+                if bound <= farthest {
+                    if Some(j) == lead_at {
+                        continue;
+                    }
+                    break;
+                }
+                // The probe is outside its box: not in it.
+                if t + STEP < from || t + STEP > bound {
                     continue;
                 }
-                break;
-            }
-            // The probe is outside its box: not in it.
-            if t + STEP < from || t + STEP > bound {
-                continue;
-            }
-            if let Some(exit) = s.carries(a, b, t + STEP, probe) {
-                farthest = farthest.max(exit);
-                // Within a step of the end, and on: the next step would
-                // start there and find the segment covered (farthest only
-                // grows), whatever else holds the probe.
-                let ends_next = farthest >= 1.0 - STEP && farthest > t + STEP && step + 1 < steps;
-                if farthest >= 1.0 || ends_next {
-                    return true;
+                if let Some(exit) = carriers[i as usize].solid.carries(a, b, t + STEP, probe) {
+                    farthest = farthest.max(exit);
+                    if ends(farthest, t, step) {
+                        return true;
+                    }
                 }
             }
+            if farthest <= t + STEP {
+                return false;
+            }
+            t = farthest;
         }
-        if farthest <= t + STEP {
-            return false;
-        }
-        t = farthest;
-    }
-    false
+        false
+    })
 }
 
 /// Where segment `a`→`b` (relative to a ball's centre) last is in the ball
@@ -160,9 +242,10 @@ pub(super) fn position_of(hh: &Hedgehogs, station: &str) -> DVec3 {
 /// Whether the segment between two world points stays inside the union
 /// of the turtles.
 pub(super) fn inside_union(solids: &BTreeMap<String, Solid>, a: DVec3, b: DVec3) -> bool {
-    let near: Vec<&Solid> = solids
+    let near: Vec<Carrier> = solids
         .values()
         .filter(|s| segment_meets_ball(a - s.position(), b - s.position(), s.reach))
+        .map(Carrier::of)
         .collect();
     walk_union(&near, a, b, 0.0, None)
 }
@@ -206,13 +289,14 @@ fn viewers<'a>(
 
 /// The solids whose balls meet station `name`'s turtle's ball (itself
 /// included).
-fn ball_neighbours<'a>(solids: &'a BTreeMap<String, Solid>, name: &str) -> Vec<&'a Solid> {
+fn ball_neighbours<'a>(solids: &'a BTreeMap<String, Solid>, name: &str) -> Vec<Carrier<'a>> {
     let Some(me) = solids.get(name) else {
         return Vec::new();
     };
     solids
         .values()
         .filter(|o| o.position().distance(me.position()) <= o.reach + me.reach)
+        .map(Carrier::of)
         .collect()
 }
 
@@ -220,7 +304,7 @@ fn ball_neighbours<'a>(solids: &'a BTreeMap<String, Solid>, name: &str) -> Vec<&
 /// solids that can carry its sight lines (`near`: those whose balls meet
 /// its ball, which holds every sight line it is asked about). The caller
 /// has checked that `end` is in its ball.
-fn sees(s: &Solid, near: &[&Solid], end: DVec3, owner: Option<&Solid>) -> bool {
+fn sees(s: &Solid, near: &[Carrier], end: DVec3, owner: Option<&Solid>) -> bool {
     // From its own station a turtle is star-shaped: the sight line is
     // inside it up to its surface that way.
     let rel = end - s.position();
@@ -236,7 +320,7 @@ fn sees(s: &Solid, near: &[&Solid], end: DVec3, owner: Option<&Solid>) -> bool {
 
 /// A station that may see an owner's splays: its name, its solid, and the
 /// solids that can carry its sight lines.
-type Viewer<'a> = (&'a str, &'a Solid, &'a [&'a Solid]);
+type Viewer<'a> = (&'a str, &'a Solid, &'a [Carrier<'a>]);
 
 /// The extended hedgehogs: every splay of every station with a turtle,
 /// and the other stations it is visible from (on all cores).
@@ -250,7 +334,7 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
                 .map(move |s| (h.station.as_str(), s.shot, h.position + s.vector))
         })
         .collect();
-    let near: BTreeMap<&str, Vec<&Solid>> = solids
+    let near: BTreeMap<&str, Vec<Carrier>> = solids
         .keys()
         .map(|n| (n.as_str(), ball_neighbours(solids, n)))
         .collect();
