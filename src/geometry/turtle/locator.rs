@@ -9,31 +9,55 @@ use super::*;
 /// Fast point location on a turtle: which face's cone (from the station)
 /// holds a direction, by walking the face adjacency from a guess found in a
 /// small cube-map of directions. Built once per turtle version.
+///
+/// What a query reads of a face or of a cube-map cell lies side by side
+/// ([`Face`], [`Cell`]): a query asks many turtles one point each, so it
+/// is bound by cache misses more than by arithmetic.
 #[derive(Debug, Clone)]
 pub struct Locator {
     dirs: Vec<DVec3>,
     faces: Vec<[usize; 3]>,
-    /// Neighbour face across edge (`v[k]`, `v[k+1]`).
-    adj: Vec<[usize; 3]>,
-    /// Cube-map cells → a face near that direction.
-    cells: Vec<usize>,
-    /// Faces through a wall station's own point (no cone).
-    station_face: Vec<bool>,
-    /// Per face: the normals of its cone's sides (`dirs[v[k]] ×
-    /// dirs[v[k+1]]`), worked out once for every query.
-    cone: Vec<[DVec3; 3]>,
-    /// Per face: which corner is a wall station's own point (3: none).
-    station_corner: Vec<u8>,
-    /// Per face: its plane (normal, and the normal's dot with a corner),
-    /// relative to the station.
-    plane: Vec<(DVec3, f64)>,
-    /// Per cube-map cell: no face whose cone meets the cell reaches farther
-    /// from the station than this (a little more, for rounding), so a point
-    /// farther that way is outside without looking for its face.
-    cell_reach: Vec<f64>,
+    /// Per face, what the walks read of it.
+    face: Vec<Face>,
+    /// Per cube-map cell: a face near that direction, and how far the
+    /// faces whose cones meet the cell reach.
+    cells: Vec<Cell>,
     /// The farthest vertex from the station.
     reach: f64,
 }
+
+/// What point location and the leaving walk read of one face, in two
+/// cache lines.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Face {
+    /// Which corner is a wall station's own point (3: none).
+    station_corner: u8,
+    /// Whether a corner is a wall station's own point (no cone).
+    station_face: bool,
+    /// Neighbour face across edge (`v[k]`, `v[k+1]`) (`u32::MAX`: none).
+    adj: [u32; 3],
+    /// The normals of its cone's sides (`dirs[v[k]] × dirs[v[k+1]]`).
+    cone: [DVec3; 3],
+    /// Its plane, relative to the station: the normal, and the normal's
+    /// dot with a corner.
+    normal: DVec3,
+    offset: f64,
+}
+
+/// One cube-map cell of directions.
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    /// No face whose cone meets the cell reaches farther from the station
+    /// than this (a little more, for rounding), so a point farther that
+    /// way is outside without looking for its face.
+    reach: f64,
+    /// A face near the cell's middle direction: where walks start.
+    guess: u32,
+}
+
+/// No face across an edge.
+const NONE: u32 = u32::MAX;
 
 pub(super) const CELLS: usize = 12;
 
@@ -128,51 +152,40 @@ impl Locator {
             edge.binary_search_by(|(k, _)| k.cmp(&e))
                 .map_or(usize::MAX, |i| edge[i].1)
         };
-        let adj = faces
+        let adj: Vec<[usize; 3]> = faces
             .iter()
             .map(|v| [0, 1, 2].map(|k| across((v[(k + 1) % 3], v[k]))))
             .collect();
-        let station_face = faces
+        let face: Vec<Face> = faces
             .iter()
-            .map(|v| v.iter().any(|&i| dirs[i] == DVec3::ZERO))
-            .collect();
-        let cone = faces
-            .iter()
-            .map(|v| [0, 1, 2].map(|k| dirs[v[k]].cross(dirs[v[(k + 1) % 3]])))
-            .collect();
-        let station_corner = faces
-            .iter()
-            .map(|v| {
-                (0..3u8)
-                    .find(|&k| dirs[v[k as usize]] == DVec3::ZERO)
-                    .unwrap_or(3)
-            })
-            .collect();
-        let plane = faces
-            .iter()
-            .map(|v| {
+            .zip(adj)
+            .map(|(v, adj): (&[usize; 3], [usize; 3])| {
                 let (a, b, c) = (rel[v[0]], rel[v[1]], rel[v[2]]);
-                let n = (b - a).cross(c - a);
-                (n, n.dot(a))
+                let normal = (b - a).cross(c - a);
+                Face {
+                    station_corner: (0..3u8)
+                        .find(|&k| dirs[v[k as usize]] == DVec3::ZERO)
+                        .unwrap_or(3),
+                    station_face: v.iter().any(|&i| dirs[i] == DVec3::ZERO),
+                    adj: adj.map(|n| u32::try_from(n).unwrap_or(NONE)),
+                    cone: [0, 1, 2].map(|k| dirs[v[k]].cross(dirs[v[(k + 1) % 3]])),
+                    normal,
+                    offset: normal.dot(a),
+                }
             })
             .collect();
         let reach = rel.iter().map(|v| v.length()).fold(0.0, f64::max);
         let cell_reach = cell_reaches(&dirs, &rel, &faces);
         let mut loc = Locator {
             reach,
-            cell_reach,
-            station_face,
-            cone,
-            station_corner,
-            plane,
+            face,
             dirs,
             faces,
-            adj,
             cells: Vec::new(),
         };
-        let mut cells = vec![0usize; 6 * CELLS * CELLS];
+        let mut cells = Vec::with_capacity(6 * CELLS * CELLS);
         let mut guess = 0;
-        for (i, c) in cells.iter_mut().enumerate() {
+        for (i, reach) in cell_reach.into_iter().enumerate() {
             let (face, rest) = (i / (CELLS * CELLS), i % (CELLS * CELLS));
             let (a, b) = (rest / CELLS, rest % CELLS);
             let u = (a as f64 + 0.5) / CELLS as f64 * 2.0 - 1.0;
@@ -187,21 +200,31 @@ impl Locator {
             }
             .normalize();
             guess = loc.face_of(d, guess).unwrap_or(guess);
-            *c = guess;
+            cells.push(Cell {
+                reach,
+                guess: guess as u32,
+            });
         }
         loc.cells = cells;
         loc
+    }
+
+    /// Where a walk for unit direction `d` starts: its cube-map cell's
+    /// guess.
+    fn start(&self, d: DVec3) -> usize {
+        self.cells[cell_of(d)].guess as usize
     }
 
     fn in_cone(&self, f: usize, d: DVec3) -> Option<usize> {
         // A face through the station (a wall station's origin vertex) has no
         // cone: no ray from the station leaves through it. Step across its
         // far edge.
-        let z = self.station_corner[f] as usize;
+        let face = &self.face[f];
+        let z = face.station_corner as usize;
         if z < 3 {
             return Some((z + 1) % 3);
         }
-        let sides = &self.cone[f];
+        let sides = &face.cone;
         (0..3).find(|&k| d.dot(sides[k]) < -1e-15)
     }
 
@@ -212,17 +235,17 @@ impl Locator {
         }
         let mut f = start.min(self.faces.len() - 1);
         for _ in 0..self.faces.len().max(256) {
-            let from_station_face = self.station_face[f];
+            let from_station_face = self.face[f].station_face;
             match self.in_cone(f, d) {
                 None => return Some(f),
-                Some(k) => match self.adj[f][k] {
-                    usize::MAX => break,
+                Some(k) => match self.face[f].adj[k] {
+                    NONE => break,
                     // Leaving the station's tangent cone: a wall station's
                     // faces with a cone make one convex cone bounded by the
                     // planes of the faces through the station, so a
                     // direction beyond one of them is held by no face.
-                    n if self.station_face[n] && !from_station_face => return None,
-                    n => f = n,
+                    n if self.face[n as usize].station_face && !from_station_face => return None,
+                    n => f = n as usize,
                 },
             }
         }
@@ -232,7 +255,7 @@ impl Locator {
     /// How far the turtle reaches from the station along unit direction
     /// `d` (0 where no face's cone holds it, outside a wall station's reach).
     pub fn radius(&self, d: DVec3) -> f64 {
-        match self.face_of(d, self.cells[cell_of(d)]) {
+        match self.face_of(d, self.start(d)) {
             Some(f) => self.radius_in(f, d),
             None => 0.0,
         }
@@ -241,7 +264,11 @@ impl Locator {
     /// How far face `f`'s plane is from the station along unit direction
     /// `d` in its cone (0 where the plane faces away).
     fn radius_in(&self, f: usize, d: DVec3) -> f64 {
-        let (n, off) = self.plane[f];
+        let Face {
+            normal: n,
+            offset: off,
+            ..
+        } = self.face[f];
         let den = n.dot(d);
         if den <= 0.0 {
             return 0.0;
@@ -253,7 +280,7 @@ impl Locator {
     /// whose cone holds unit direction `d`: how finely the turtle is
     /// sampled that way (0 where no face holds it).
     pub fn face_solid_angle(&self, d: DVec3) -> f64 {
-        let Some(f) = self.face_of(d, self.cells[cell_of(d)]) else {
+        let Some(f) = self.face_of(d, self.start(d)) else {
             return 0.0;
         };
         let v = self.faces[f];
@@ -278,7 +305,7 @@ impl Locator {
     /// direction near `d` (any length; its cube-map cell's reach): never
     /// less than [`Locator::radius`] there.
     pub fn reach_toward(&self, d: DVec3) -> f64 {
-        self.cell_reach[cell_of(d)]
+        self.cells[cell_of(d)].reach
     }
 
     /// Whether a point relative to the station is inside the turtle.
@@ -293,11 +320,11 @@ impl Locator {
         if len == 0.0 {
             return (true, None);
         }
-        if len > self.reach || len > self.cell_reach[cell_of(p)] {
+        if len > self.reach || len > self.cells[cell_of(p)].reach {
             return (false, None);
         }
         let d = p / len;
-        match self.face_of(d, self.cells[cell_of(d)]) {
+        match self.face_of(d, self.start(d)) {
             Some(f) => (len <= self.radius_in(f, d), Some(f)),
             None => (len <= 0.0, None),
         }
@@ -320,13 +347,14 @@ impl Locator {
     ) -> Leaving {
         let mut t = t0;
         for _ in 0..self.faces.len() + 8 {
-            if self.station_corner[f] < 3 {
+            let face = &self.face[f];
+            if face.station_corner < 3 {
                 return Leaving::Unknown;
             }
             // Where the segment leaves this face's cone, and across which
             // side.
             let (mut t_side, mut side) = (f64::INFINITY, 3);
-            for (k, s) in self.cone[f].iter().enumerate() {
+            for (k, s) in face.cone.iter().enumerate() {
                 let sd = s.dot(d);
                 if sd < 0.0 {
                     let tk = -s.dot(a) / sd;
@@ -335,7 +363,7 @@ impl Locator {
                     }
                 }
             }
-            let (n, off) = self.plane[f];
+            let (n, off) = (face.normal, face.offset);
             let nd = n.dot(d);
             if nd > 0.0 {
                 let tp = (off - n.dot(a)) / nd;
@@ -352,9 +380,9 @@ impl Locator {
             if t_side >= 1.0 {
                 return Leaving::Stays;
             }
-            match self.adj[f][side] {
-                usize::MAX => return Leaving::Unknown,
-                next => f = next,
+            match face.adj[side] {
+                NONE => return Leaving::Unknown,
+                next => f = next as usize,
             }
             t = t.max(t_side);
         }
