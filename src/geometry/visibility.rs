@@ -318,57 +318,115 @@ fn sees(s: &Solid, near: &[Carrier], end: DVec3, owner: Option<&Solid>) -> bool 
     own >= 1.0 || walk_union(near, s.position(), end, own, owner)
 }
 
-/// A station that may see an owner's splays: its name, its solid, and the
-/// solids that can carry its sight lines.
-type Viewer<'a> = (&'a str, &'a Solid, &'a [Carrier<'a>]);
+/// Where a direction (any length) points, as a cell of a cube map of 16 ×
+/// 16 cells a side: sight lines of one station looked at in this order
+/// meet the same parts of the same turtles one after another, which keeps
+/// those parts in the cache.
+fn direction_key(d: DVec3) -> u32 {
+    const N: f64 = 16.0;
+    let a = d.abs();
+    let (side, u, v, m) = if a.x >= a.y && a.x >= a.z {
+        (u32::from(d.x < 0.0), d.y, d.z, a.x)
+    } else if a.y >= a.z {
+        (2 + u32::from(d.y < 0.0), d.x, d.z, a.y)
+    } else {
+        (4 + u32::from(d.z < 0.0), d.x, d.y, a.z)
+    };
+    if m == 0.0 {
+        return 0;
+    }
+    let q = |x: f64| ((x / m + 1.0) * 0.5 * N).clamp(0.0, N - 1.0) as u32;
+    (side * 16 + q(u)) * 16 + q(v)
+}
 
 /// The extended hedgehogs: every splay of every station with a turtle,
 /// and the other stations it is visible from (on all cores).
+///
+/// The work is split by viewer, not by splay: each station's sight lines
+/// (to every splay end it may see) are walked together, in the order of
+/// their directions ([`direction_key`]), and the answers are put back in
+/// the splays' order, each splay's viewers in name order.
 pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Extended {
-    let splays: Vec<(&str, ShotRowId, DVec3)> = solids
-        .keys()
-        .filter_map(|n| hh.stations.get(n))
-        .flat_map(|h| {
-            h.splays
-                .iter()
-                .map(move |s| (h.station.as_str(), s.shot, h.position + s.vector))
-        })
-        .collect();
-    let near: BTreeMap<&str, Vec<Carrier>> = solids
-        .keys()
-        .map(|n| (n.as_str(), ball_neighbours(solids, n)))
-        .collect();
-    // Per owner, the stations that may see its splays (the same for every
-    // splay of it), each with the solids that can carry its sight lines.
-    let viewers_of: BTreeMap<&str, Vec<Viewer>> = solids
-        .keys()
-        .map(|o| {
-            let v = viewers(solids, hh, o)
-                .into_iter()
-                .map(|(n, s)| (n, s, near.get(n).map_or(&[][..], |v| v.as_slice())))
-                .collect();
-            (o.as_str(), v)
-        })
-        .collect();
-    let seen = parallel_map(&splays, |(station, shot, end)| {
-        let owner = solids.get(*station);
-        let v: Vec<String> = viewers_of
-            .get(station)
-            .map_or(&[][..], |v| v.as_slice())
-            .iter()
-            .filter(|(_, s, near)| {
-                s.position().distance(*end) <= s.reach && sees(s, near, *end, owner)
-            })
-            .map(|(n, _, _)| n.to_string())
-            .collect();
-        (!v.is_empty()).then(|| Extension {
-            shot: *shot,
-            station: station.to_string(),
-            end: *end,
-            visible_from: v,
-        })
-    });
-    Extended {
-        extensions: seen.into_iter().flatten().collect(),
+    let names: Vec<&str> = solids.keys().map(String::as_str).collect();
+    let list: Vec<&Solid> = solids.values().collect();
+    let index: BTreeMap<&str, usize> = names.iter().enumerate().map(|(i, n)| (*n, i)).collect();
+    // Every splay (owner, shot, end), the owners' splays one range each.
+    let mut splays: Vec<(usize, ShotRowId, DVec3)> = Vec::new();
+    let mut ranges = Vec::with_capacity(names.len());
+    for (o, n) in names.iter().enumerate() {
+        let start = splays.len();
+        if let Some(h) = hh.stations.get(*n) {
+            splays.extend(h.splays.iter().map(|s| (o, s.shot, h.position + s.vector)));
+        }
+        ranges.push(start..splays.len());
     }
+    // Per station, the turtles that can carry its sight lines.
+    let near: Vec<Vec<Carrier>> = names.iter().map(|n| ball_neighbours(solids, n)).collect();
+    // Per owner, the stations that may see its splays (the same for every
+    // splay of it), in name order.
+    let viewers_of: Vec<Vec<usize>> = names
+        .iter()
+        .map(|o| {
+            viewers(solids, hh, o)
+                .into_iter()
+                .filter_map(|(n, _)| index.get(n).copied())
+                .collect()
+        })
+        .collect();
+    // One answer per splay and station that may see it: where it is kept.
+    let mut offset = Vec::with_capacity(splays.len() + 1);
+    offset.push(0usize);
+    for (o, _, _) in &splays {
+        offset.push(offset[offset.len() - 1] + viewers_of[*o].len());
+    }
+    // Per station, the owners it may see the splays of, with its rank
+    // among each one's viewers.
+    let mut looks: Vec<Vec<(usize, usize)>> = vec![Vec::new(); names.len()];
+    for (o, vs) in viewers_of.iter().enumerate() {
+        for (rank, &v) in vs.iter().enumerate() {
+            looks[v].push((o, rank));
+        }
+    }
+    let stations: Vec<usize> = (0..names.len()).collect();
+    let seen = parallel_map(&stations, |&v| {
+        let s = list[v];
+        let mut lines: Vec<(u32, usize, usize)> = Vec::new();
+        for &(o, rank) in &looks[v] {
+            for i in ranges[o].clone() {
+                let end = splays[i].2;
+                if s.position().distance(end) <= s.reach {
+                    lines.push((direction_key(end - s.position()), i, offset[i] + rank));
+                }
+            }
+        }
+        lines.sort_unstable_by_key(|l| l.0);
+        lines
+            .into_iter()
+            .filter(|&(_, i, _)| sees(s, &near[v], splays[i].2, Some(list[splays[i].0])))
+            .map(|(_, _, slot)| slot)
+            .collect::<Vec<usize>>()
+    });
+    let mut visible = vec![false; offset[splays.len()]];
+    for slot in seen.into_iter().flatten() {
+        visible[slot] = true;
+    }
+    let extensions = splays
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &(o, shot, end))| {
+            let v: Vec<String> = viewers_of[o]
+                .iter()
+                .enumerate()
+                .filter(|&(rank, _)| visible[offset[i] + rank])
+                .map(|(_, &n)| names[n].to_string())
+                .collect();
+            (!v.is_empty()).then(|| Extension {
+                shot,
+                station: names[o].to_string(),
+                end,
+                visible_from: v,
+            })
+        })
+        .collect();
+    Extended { extensions }
 }
