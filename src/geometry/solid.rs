@@ -197,12 +197,29 @@ impl Solid {
     /// [`Solid::exit_after`] says (1 when it does not before `b`). The
     /// leaving point is walked cone by cone from the station, the
     /// triangles asked only where that walk cannot say.
-    pub(super) fn carries(&self, a: DVec3, b: DVec3, t0: f64, probe: DVec3) -> Option<f64> {
+    ///
+    /// `hint` is the face found for an earlier probe near this one (none:
+    /// `u32::MAX`), where the search for the probe's face starts; it is
+    /// set to the face found.
+    pub(super) fn carries(
+        &self,
+        a: DVec3,
+        b: DVec3,
+        t0: f64,
+        probe: DVec3,
+        hint: &mut u32,
+    ) -> Option<f64> {
         let rel = probe - self.turtle.position;
         if rel.length_squared() > self.reach * self.reach * (1.0 + 1e-12) {
             return None;
         }
-        let (inside, face) = self.locator.locate_rel(rel);
+        let (inside, face) = match *hint {
+            u32::MAX => self.locator.locate_rel(rel),
+            h => self.locator.locate_near(rel, h as usize),
+        };
+        if let Some(f) = face {
+            *hint = f as u32;
+        }
         if !inside {
             return None;
         }

@@ -136,7 +136,14 @@ thread_local! {
 /// farthest point reached so far cannot carry it farther, so it is not
 /// asked (its exit would not change the answer); nor is one whose box the
 /// segment leaves before it.
-fn walk_union(carriers: &[Carrier], a: DVec3, b: DVec3, mut t: f64, lead: Option<&Solid>) -> bool {
+fn walk_union(
+    carriers: &[Carrier],
+    hints: &mut [u32],
+    a: DVec3,
+    b: DVec3,
+    mut t: f64,
+    lead: Option<&Solid>,
+) -> bool {
     const STEP: f64 = 1e-7;
     let steps = carriers.len() * 4 + 8;
     if t >= 1.0 - STEP {
@@ -154,7 +161,10 @@ fn walk_union(carriers: &[Carrier], a: DVec3, b: DVec3, mut t: f64, lead: Option
     let mut first = t;
     if let Some(l) = lead {
         let probe = a + (b - a) * (t + STEP);
-        if let Some(exit) = carriers[l].solid.carries(a, b, t + STEP, probe) {
+        if let Some(exit) = carriers[l]
+            .solid
+            .carries(a, b, t + STEP, probe, &mut hints[l])
+        {
             first = first.max(exit);
             if ends(first, t, 0) {
                 return true;
@@ -195,7 +205,13 @@ fn walk_union(carriers: &[Carrier], a: DVec3, b: DVec3, mut t: f64, lead: Option
                 if t + STEP < from || t + STEP > bound {
                     continue;
                 }
-                if let Some(exit) = carriers[i as usize].solid.carries(a, b, t + STEP, probe) {
+                if let Some(exit) = carriers[i as usize].solid.carries(
+                    a,
+                    b,
+                    t + STEP,
+                    probe,
+                    &mut hints[i as usize],
+                ) {
                     farthest = farthest.max(exit);
                     if ends(farthest, t, step) {
                         return true;
@@ -247,7 +263,7 @@ pub(super) fn inside_union(solids: &BTreeMap<String, Solid>, a: DVec3, b: DVec3)
         .filter(|s| segment_meets_ball(a - s.position(), b - s.position(), s.reach))
         .map(Carrier::of)
         .collect();
-    walk_union(&near, a, b, 0.0, None)
+    walk_union(&near, &mut vec![u32::MAX; near.len()], a, b, 0.0, None)
 }
 
 /// The stations other than `owner` from which world point `end` is
@@ -263,7 +279,11 @@ pub(super) fn visible_from(
     viewers(solids, hh, owner)
         .into_iter()
         .filter(|(_, s)| s.position().distance(end) <= s.reach)
-        .filter(|(n, s)| sees(s, &ball_neighbours(solids, n), end, solids.get(owner)))
+        .filter(|(n, s)| {
+            let near = ball_neighbours(solids, n);
+            let mut hints = vec![u32::MAX; near.len()];
+            sees(s, &near, &mut hints, end, solids.get(owner))
+        })
         .map(|(n, _)| n.to_string())
         .collect()
 }
@@ -304,7 +324,7 @@ fn ball_neighbours<'a>(solids: &'a BTreeMap<String, Solid>, name: &str) -> Vec<C
 /// solids that can carry its sight lines (`near`: those whose balls meet
 /// its ball, which holds every sight line it is asked about). The caller
 /// has checked that `end` is in its ball.
-fn sees(s: &Solid, near: &[Carrier], end: DVec3, owner: Option<&Solid>) -> bool {
+fn sees(s: &Solid, near: &[Carrier], hints: &mut [u32], end: DVec3, owner: Option<&Solid>) -> bool {
     // From its own station a turtle is star-shaped: the sight line is
     // inside it up to its surface that way.
     let rel = end - s.position();
@@ -315,7 +335,7 @@ fn sees(s: &Solid, near: &[Carrier], end: DVec3, owner: Option<&Solid>) -> bool 
     let own = s.locator.radius(rel / len) / len;
     // Beyond it, other turtles must carry the sight line.
     // The owner's turtle holds `end` on its surface: it is asked first.
-    own >= 1.0 || walk_union(near, s.position(), end, own, owner)
+    own >= 1.0 || walk_union(near, hints, s.position(), end, own, owner)
 }
 
 /// Where a direction (any length) points, as a cell of a cube map of 16 ×
@@ -400,9 +420,19 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
             }
         }
         lines.sort_unstable_by_key(|l| l.0);
+        // Per carrying turtle, the face its last probe was found in.
+        let mut hints = vec![u32::MAX; near[v].len()];
         lines
             .into_iter()
-            .filter(|&(_, i, _)| sees(s, &near[v], splays[i].2, Some(list[splays[i].0])))
+            .filter(|&(_, i, _)| {
+                sees(
+                    s,
+                    &near[v],
+                    &mut hints,
+                    splays[i].2,
+                    Some(list[splays[i].0]),
+                )
+            })
             .map(|(_, _, slot)| slot)
             .collect::<Vec<usize>>()
     });

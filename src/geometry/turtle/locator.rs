@@ -330,6 +330,27 @@ impl Locator {
         }
     }
 
+    /// [`Locator::locate_rel`] with the walk to the point's face started at
+    /// face `hint` (one found for a point near this one: a few steps away,
+    /// its data likely still in the cache) instead of at the cube map's
+    /// guess. The face found may differ from `locate_rel`'s only for a
+    /// direction on the edge between two faces' cones, where their planes
+    /// meet.
+    pub(in crate::geometry) fn locate_near(&self, p: DVec3, hint: usize) -> (bool, Option<usize>) {
+        let len = p.length();
+        if len == 0.0 {
+            return (true, None);
+        }
+        if len > self.reach {
+            return (false, None);
+        }
+        let d = p / len;
+        match self.face_of(d, hint) {
+            Some(f) => (len <= self.radius_in(f, d), Some(f)),
+            None => (len <= 0.0, None),
+        }
+    }
+
     /// Where segment `a + t·d` (relative to the station), inside the turtle
     /// at parameter `t0` in the cone of face `f`, first leaves the turtle
     /// after `t0`: walked from cone to cone of the faces along it, each
