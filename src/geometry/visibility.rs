@@ -338,12 +338,12 @@ fn sees(s: &Solid, near: &[Carrier], hints: &mut [u32], end: DVec3, owner: Optio
     own >= 1.0 || walk_union(near, hints, s.position(), end, own, owner)
 }
 
-/// Where a direction (any length) points, as a cell of a cube map of 16 ×
-/// 16 cells a side: sight lines of one station looked at in this order
+/// Where a direction (any length) points, as a cell of a cube map of 32 ×
+/// 32 cells a side: sight lines of one station looked at in this order
 /// meet the same parts of the same turtles one after another, which keeps
 /// those parts in the cache.
 fn direction_key(d: DVec3) -> u32 {
-    const N: f64 = 16.0;
+    const N: f64 = 32.0;
     let a = d.abs();
     let (side, u, v, m) = if a.x >= a.y && a.x >= a.z {
         (u32::from(d.x < 0.0), d.y, d.z, a.x)
@@ -356,7 +356,7 @@ fn direction_key(d: DVec3) -> u32 {
         return 0;
     }
     let q = |x: f64| ((x / m + 1.0) * 0.5 * N).clamp(0.0, N - 1.0) as u32;
-    (side * 16 + q(u)) * 16 + q(v)
+    (side * 32 + q(u)) * 32 + q(v)
 }
 
 /// The extended hedgehogs: every splay of every station with a turtle,
