@@ -1,7 +1,11 @@
 //! Mapping a function over a slice on the machine's cores, keeping the
 //! order: what the field uses to build turtles, test overlaps and look for
-//! visibility on all cores. No shared state, no pool: scoped threads per
-//! call.
+//! visibility on all cores. No shared state between calls, no pool: scoped
+//! threads per call, which take the next item not yet taken until none is
+//! left (so a thread slowed by other programs on its core, or given the
+//! bigger items, does fewer of them).
+
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Maps `f` over `items` on the machine's cores, keeping the order.
 pub(super) fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
@@ -11,17 +15,20 @@ pub(super) fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + 
     if threads <= 1 || items.len() < 2 {
         return items.iter().map(f).collect();
     }
-    // Interleaved, so stations of every size are spread over the threads.
-    let f = &f;
+    let (f, next) = (&f, &AtomicUsize::new(0));
     let mut slots: Vec<Option<R>> = (0..items.len()).map(|_| None).collect();
     std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
-            .map(|k| {
+            .map(|_| {
                 scope.spawn(move || {
-                    (k..items.len())
-                        .step_by(threads)
-                        .map(|i| (i, f(&items[i])))
-                        .collect::<Vec<_>>()
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(item) = items.get(i) else {
+                            return done;
+                        };
+                        done.push((i, f(item)));
+                    }
                 })
             })
             .collect();
