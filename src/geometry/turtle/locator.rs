@@ -11,7 +11,7 @@ use super::*;
 /// small cube-map of directions. Built once per turtle version.
 ///
 /// What a query reads of a face or of a cube-map cell lies side by side
-/// ([`Face`], [`Cell`]): a query asks many turtles one point each, so it
+/// (`Face`, `Cell`): a query asks many turtles one point each, so it
 /// is bound by cache misses more than by arithmetic.
 #[derive(Debug, Clone)]
 pub struct Locator {
