@@ -93,7 +93,6 @@ impl<'a> Carrier<'a> {
     /// nowhere. No point of the segment outside that range is inside the
     /// turtle, nor any crossing of its surface.
     fn meets(&self, a: DVec3, b: DVec3, d: DVec3, inv: DVec3) -> Option<(f64, f64)> {
-        let out = ball_exit(a - self.centre, b - self.centre, self.reach)?;
         let (min, max) = self.bounds;
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for i in 0..3 {
@@ -107,7 +106,12 @@ impl<'a> Carrier<'a> {
             lo = lo.max(t1.min(t2));
             hi = hi.min(t1.max(t2));
         }
-        (lo <= hi && hi >= 0.0 && lo <= 1.0).then_some((out.min(hi), lo))
+        if !(lo <= hi && hi >= 0.0 && lo <= 1.0) {
+            return None;
+        }
+        // The box first: it needs no square root.
+        let out = ball_exit(a - self.centre, b - self.centre, self.reach)?;
+        Some((out.min(hi), lo))
     }
 }
 
