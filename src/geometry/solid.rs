@@ -36,7 +36,8 @@ pub struct Solid {
     /// Radius of the ball around the station that holds the turtle.
     pub reach: f64,
     /// A box (world, axis-aligned, a little larger than it need be) that
-    /// holds the turtle and its station: what [`Solid::span`] clips.
+    /// holds the turtle and its station: no point of the turtle is outside
+    /// it, nor any crossing of its surface.
     bounds: (DVec3, DVec3),
     /// Faces relative to the station.
     faces: Vec<[DVec3; 3]>,
@@ -107,6 +108,13 @@ impl Solid {
                 &mut Duration::default(),
             )
         })
+    }
+
+    /// A box (world, axis-aligned, a little larger than it need be) that
+    /// holds the turtle and its station: no point of the turtle is outside
+    /// it, nor any crossing of its surface.
+    pub(super) fn bounds(&self) -> (DVec3, DVec3) {
+        self.bounds
     }
 
     /// The station.
@@ -183,40 +191,35 @@ impl Solid {
         best
     }
 
-    /// The parameters of segment `a`→`b` (world) between which it can be in
-    /// the turtle (where it is in the turtle's box, widened a little);
-    /// `None` when it never is. No point of the segment outside that range
-    /// is inside the turtle, nor is any crossing of its surface.
-    pub(super) fn span(&self, a: DVec3, b: DVec3) -> Option<(f64, f64)> {
-        let d = b - a;
-        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-        let (min, max) = self.bounds;
-        for i in 0..3 {
-            if d[i] == 0.0 {
-                if a[i] < min[i] || a[i] > max[i] {
-                    return None;
-                }
-                continue;
-            }
-            let (t1, t2) = ((min[i] - a[i]) / d[i], (max[i] - a[i]) / d[i]);
-            lo = lo.max(t1.min(t2));
-            hi = hi.min(t1.max(t2));
-        }
-        (lo <= hi && hi >= 0.0 && lo <= 1.0).then_some((lo, hi))
-    }
-
     /// Whether world point `probe` (the point of segment `a`→`b` at
     /// parameter `t0`) is inside the turtle, as [`Solid::contains`] says,
     /// and if so where the segment leaves it after `t0`, as
     /// [`Solid::exit_after`] says (1 when it does not before `b`). The
     /// leaving point is walked cone by cone from the station, the
     /// triangles asked only where that walk cannot say.
-    pub(super) fn carries(&self, a: DVec3, b: DVec3, t0: f64, probe: DVec3) -> Option<f64> {
+    ///
+    /// `hint` is the face found for an earlier probe near this one (none:
+    /// `u32::MAX`), where the search for the probe's face starts; it is
+    /// set to the face found.
+    pub(super) fn carries(
+        &self,
+        a: DVec3,
+        b: DVec3,
+        t0: f64,
+        probe: DVec3,
+        hint: &mut u32,
+    ) -> Option<f64> {
         let rel = probe - self.turtle.position;
         if rel.length_squared() > self.reach * self.reach * (1.0 + 1e-12) {
             return None;
         }
-        let (inside, face) = self.locator.locate_rel(rel);
+        let (inside, face) = match *hint {
+            u32::MAX => self.locator.locate_rel(rel),
+            h => self.locator.locate_near(rel, h as usize),
+        };
+        if let Some(f) = face {
+            *hint = f as u32;
+        }
         if !inside {
             return None;
         }
