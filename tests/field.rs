@@ -184,3 +184,141 @@ fn segment_inside_a_star_shaped_turtle_is_not_the_same_as_both_ends_inside() {
     let total: f64 = solid.locator.face_solid_angles().iter().sum();
     assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-6, "{total}");
 }
+
+/// Shots at neighbouring stations in turn: after each, the field's
+/// findings for that station and for the other are those of a field built
+/// from scratch on the same hedgehogs (what each station's outlier memo
+/// kept must not be stale), and so is the whole report at the end.
+#[test]
+fn shots_at_neighbouring_stations_in_turn_give_the_findings_of_a_fresh_field() {
+    let cave = CaveSpec {
+        seed: 5,
+        stations: 5,
+        side_stations: 0,
+        splays_per_station: 90,
+        ..Default::default()
+    }
+    .generate()
+    .unwrap();
+    let full = hedgehogs(&cave);
+    let opts = CheckOptions::default();
+    let turns = ["A2", "A3"];
+    let mut start = full.clone();
+    for g in turns {
+        let h = start.stations.get_mut(g).unwrap();
+        h.splays.truncate(h.splays.len() - 30);
+    }
+    let mut field = Field::new(start, opts.clone());
+    for k in 0..30 {
+        for (i, g) in turns.iter().enumerate() {
+            let h = &full.stations[*g];
+            let s = h.splays[h.splays.len() - 30 + k];
+            let u = field.add_splay(g, h.position, s);
+            let fresh = Field::new(field.hedgehogs().clone(), opts.clone());
+            assert_eq!(u.findings, fresh.station_findings(g), "{g}, shot {k}");
+            let other = turns[1 - i];
+            assert_eq!(
+                field.station_findings(other),
+                fresh.station_findings(other),
+                "{other} after a shot at {g}, shot {k}"
+            );
+        }
+    }
+    assert_eq!(field.report(), Field::new(full, opts).report());
+}
+
+/// A station's round chamber, `n` splays of `r` metres.
+fn chamber(name: &str, at: DVec3, r: f64, n: usize, first_shot: i64) -> Hedgehog {
+    use hedgehog::geometry::turtle::sphere_directions;
+    Hedgehog {
+        station: name.into(),
+        position: at,
+        zero_shot: None,
+        splays: sphere_directions(n)
+            .into_iter()
+            .enumerate()
+            .map(|(i, d)| SplayVector {
+                shot: ShotRowId(first_shot + i as i64),
+                vector: d * r,
+            })
+            .collect(),
+    }
+}
+
+fn outlier_shots(findings: &[hedgehog::geometry::checks::Finding]) -> Vec<(i64, Vec<String>)> {
+    findings
+        .iter()
+        .filter(|f| f.kind == FindingKind::Outlier)
+        .filter_map(|f| Some((f.shot?, f.stations.clone())))
+        .collect()
+}
+
+/// Station 2's splay toward station 1 ends 0.4 m from it, inside 1's
+/// chamber of 0.8 m but not deep enough to be a finding; then station 1
+/// shoots 3 m that way, and the same splay of 2 ends deep inside 1's
+/// turtle. Station 2's findings (asked for without a shot at 2) say so, as
+/// a fresh field's do: what 2's memo kept about 1's turtle was of the
+/// turtle before that shot.
+#[test]
+fn a_neighbour_that_grows_around_a_splay_end_makes_it_an_outlier() {
+    let one = chamber("1", DVec3::ZERO, 0.8, 1000, 0);
+    let mut two = chamber("2", DVec3::new(2.0, 0.0, 0.0), 1.5, 200, 1000);
+    let toward = ShotRowId(5000);
+    two.splays.push(SplayVector {
+        shot: toward,
+        vector: DVec3::new(-1.6, 0.0, 0.0),
+    });
+    let mut hh = Hedgehogs::default();
+    hh.legs.insert("1".into(), ["2".to_string()].into());
+    hh.legs.insert("2".into(), ["1".to_string()].into());
+    hh.stations.insert("1".into(), one);
+    hh.stations.insert("2".into(), two);
+    let opts = CheckOptions::default();
+    let mut field = Field::new(hh, opts.clone());
+    let before = outlier_shots(&field.station_findings("2"));
+    assert!(!before.iter().any(|(s, _)| *s == toward.0), "{before:?}");
+    let u = field.add_splay(
+        "1",
+        DVec3::ZERO,
+        SplayVector {
+            shot: ShotRowId(6000),
+            vector: DVec3::new(3.0, 0.0, 0.0),
+        },
+    );
+    assert!(u.turtle_changed);
+    let fresh = Field::new(field.hedgehogs().clone(), opts);
+    let after = field.station_findings("2");
+    assert_eq!(after, fresh.station_findings("2"));
+    assert!(
+        outlier_shots(&after).contains(&(toward.0, vec!["2".into(), "1".into()])),
+        "{after:?}"
+    );
+}
+
+/// A chamber with one reading through a water drop (a spike); then a
+/// second long reading right beside it, and the wall there looks farther:
+/// the first reading's expected length is worked out again from its new
+/// neighbours, as a fresh field does.
+#[test]
+fn a_spike_is_judged_again_when_a_shot_lands_beside_it() {
+    let mut one = chamber("1", DVec3::ZERO, 4.0, 300, 0);
+    one.splays[10].vector *= 2.5;
+    let beside = (one.splays[10].vector.normalize() + DVec3::new(0.0, 0.0, 0.01)).normalize();
+    let mut hh = Hedgehogs::default();
+    hh.stations.insert("1".into(), one);
+    let opts = CheckOptions::default();
+    let mut field = Field::new(hh, opts.clone());
+    let before = outlier_shots(&field.station_findings("1"));
+    assert_eq!(before, vec![(10, vec!["1".to_string()])]);
+    let u = field.add_splay(
+        "1",
+        DVec3::ZERO,
+        SplayVector {
+            shot: ShotRowId(1000),
+            vector: beside * 10.0,
+        },
+    );
+    let fresh = Field::new(field.hedgehogs().clone(), opts);
+    assert_eq!(u.findings, fresh.station_findings("1"));
+    assert_ne!(outlier_shots(&u.findings), before, "{:?}", u.findings);
+}

@@ -19,12 +19,13 @@
 //! drawing.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::{Mutex, PoisonError};
 
 use glam::DVec3;
 
 use super::findings::{self, Aim, CheckOptions, CheckReport, Finding};
 use super::hedgehog::{Hedgehog, Hedgehogs, SplayVector};
-use super::outliers::{inside_other_turtles, spikes};
+use super::outliers::{Inside, OutlierMemo, Spike, inside_other_turtles_with, spikes_with};
 use super::overlap::{OverlapGraph, share_volume};
 use super::parallel::parallel_map;
 use super::turtle::{Locator, Turtle, overlap_volume};
@@ -54,6 +55,31 @@ pub struct Field {
     solids: BTreeMap<String, Solid>,
     /// Which turtle pairs share volume.
     graph: OverlapGraph,
+    /// Per solid: its version, new whenever it is rebuilt.
+    versions: BTreeMap<String, u64>,
+    /// The last version given out.
+    last_version: u64,
+    /// Per station with a turtle: what its outlier checks keep between
+    /// shots.
+    memos: BTreeMap<String, Memo>,
+}
+
+/// One station's [`OutlierMemo`], behind a lock so that the queries on a
+/// shared field (the report, on all cores, a station each) keep what they
+/// work out.
+#[derive(Debug, Default)]
+struct Memo(Mutex<OutlierMemo>);
+
+impl Memo {
+    fn lock(&self) -> std::sync::MutexGuard<'_, OutlierMemo> {
+        self.0.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+impl Clone for Memo {
+    fn clone(&self) -> Memo {
+        Memo(Mutex::new(self.lock().clone()))
+    }
 }
 
 impl Field {
@@ -75,7 +101,14 @@ impl Field {
             hh,
             opts,
             graph: OverlapGraph::default(),
+            versions: BTreeMap::new(),
+            last_version: 0,
+            memos: BTreeMap::new(),
         };
+        let names: Vec<String> = field.solids.keys().cloned().collect();
+        for n in &names {
+            field.new_version(n);
+        }
         // The pairs of neighbouring turtles, on all cores; then whatever
         // else the overlap graph needs.
         let pairs: Vec<(String, String)> = field.neighbour_pairs();
@@ -84,7 +117,18 @@ impl Field {
         });
         field.graph = OverlapGraph::from_tested(pairs.into_iter().zip(shared));
         field.complete_graph_with(field.neighbour_pairs());
+        // Each station's outlier memo, on all cores (the results are
+        // dropped: the memos keep what the next shot and the report need).
+        parallel_map(&names, |n| field.outliers(n));
         field
+    }
+
+    /// Gives station `name`'s solid a new version (it was just built), and
+    /// the station a memo if it has none.
+    fn new_version(&mut self, name: &str) {
+        self.last_version += 1;
+        self.versions.insert(name.to_string(), self.last_version);
+        self.memos.entry(name.to_string()).or_default();
     }
 
     /// Neighbouring turtle pairs (joined by legs, through stations without
@@ -132,18 +176,22 @@ impl Field {
         self.graph.touch(a, b)
     }
 
-    /// The turtles whose balls meet station `name`'s.
-    fn near(&self, name: &str) -> Vec<(&Turtle, &Locator)> {
+    /// The turtles whose balls meet station `name`'s, in name order, and
+    /// their versions.
+    fn near(&self, name: &str) -> (Vec<(&Turtle, &Locator)>, Vec<u64>) {
         let Some(me) = self.solids.get(name) else {
-            return Vec::new();
+            return (Vec::new(), Vec::new());
         };
         self.solids
             .iter()
             .filter(|(n, s)| {
                 n.as_str() != name && s.position().distance(me.position()) <= s.reach + me.reach
             })
-            .map(|(_, s)| (&s.turtle, &s.locator))
-            .collect()
+            .map(|(n, s)| {
+                let version = self.versions.get(n).copied().unwrap_or(0);
+                ((&s.turtle, &s.locator), version)
+            })
+            .unzip()
     }
 
     /// Adds one splay to a station (a new station is made at `position` if
@@ -163,15 +211,21 @@ impl Field {
         let enough = h.splays.len() >= self.opts.min_splays.max(3);
         let mut changed = false;
         if enough {
-            let turtle = match self.solids.remove(station) {
+            let rebuilt = match self.solids.get_mut(station) {
                 Some(solid) => {
-                    let mut t = solid.turtle;
+                    let t = &mut solid.turtle;
+                    // Whether the hull is as it was (a direction shot
+                    // before): then only a longer reading changes it.
+                    let mut same_hull = false;
                     match t.add_splay(splay) {
                         Ok(super::hull::Insertion::Vertex(_)) => changed = true,
+                        Ok(super::hull::Insertion::Duplicate(_)) => same_hull = true,
                         Ok(_) => {}
                         Err(_) => {
                             // Rebuild from scratch (a degenerate insertion).
-                            t = Turtle::new(h).unwrap_or(t);
+                            if let Ok(fresh) = Turtle::new(h) {
+                                *t = fresh;
+                            }
                             changed = true;
                         }
                     }
@@ -179,15 +233,20 @@ impl Field {
                     changed |= t.splay_vertices().last().is_some_and(|&(_, p)| {
                         (t.world_vertex(p) - t.position).length() == splay.vector.length()
                     });
-                    Some(t)
+                    // A turtle of the same shape and points keeps its solid.
+                    (changed || !same_hull)
+                        .then(|| self.solids.remove(station))
+                        .flatten()
+                        .map(|s| s.turtle)
                 }
                 None => {
                     changed = true;
                     Turtle::new(h).ok().filter(Turtle::is_closed)
                 }
             };
-            if let Some(t) = turtle {
+            if let Some(t) = rebuilt {
                 self.solids.insert(station.to_string(), Solid::new(t));
+                self.new_version(station);
             }
         }
         if changed {
@@ -305,11 +364,28 @@ impl Field {
         out
     }
 
-    fn outlier_findings(&self, name: &str) -> Vec<Finding> {
+    /// Station `name`'s spikes and splays inside other turtles, as its
+    /// memo keeps them (brought up to date).
+    fn outliers(&self, name: &str) -> (Vec<Spike>, Vec<Inside>) {
         let (Some(me), Some(h)) = (self.solids.get(name), self.hh.stations.get(name)) else {
+            return (Vec::new(), Vec::new());
+        };
+        let (near, versions) = self.near(name);
+        let o = &self.opts;
+        let limits = (o.inside_margin_m, o.inside_ratio, o.inside_face_sr);
+        let mut fresh = OutlierMemo::default();
+        let mut kept = self.memos.get(name).map(Memo::lock);
+        let memo = kept.as_deref_mut().unwrap_or(&mut fresh);
+        let spikes = spikes_with(h, &me.turtle, &near, &o.spikes, memo);
+        let inside = inside_other_turtles_with(h, &near, &versions, limits, memo);
+        (spikes, inside)
+    }
+
+    fn outlier_findings(&self, name: &str) -> Vec<Finding> {
+        let Some(h) = self.hh.stations.get(name) else {
             return Vec::new();
         };
-        let near = self.near(name);
+        let (spikes, inside) = self.outliers(name);
         let mut out = Vec::new();
         let mut named = BTreeSet::new();
         let aim_of = |shot: ShotRowId| {
@@ -318,17 +394,11 @@ impl Field {
                 .find(|x| x.shot == shot)
                 .map(|x| Aim::along(x.vector))
         };
-        for s in spikes(h, &me.turtle, &near, &self.opts.spikes) {
+        for s in spikes {
             named.insert(s.shot);
             out.push(findings::spike(name, &s, aim_of(s.shot)));
         }
-        for s in inside_other_turtles(
-            h,
-            &near,
-            self.opts.inside_margin_m,
-            self.opts.inside_ratio,
-            self.opts.inside_face_sr,
-        ) {
+        for s in inside {
             if named.contains(&s.shot) {
                 continue;
             }

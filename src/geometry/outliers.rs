@@ -18,7 +18,17 @@
 //!   an erroneous reading, or the other turtle cuts a corner it did not see.
 //!   Both are worth a look; neither is deleted.
 //!
+//! Both can keep what they worked out in an [`OutlierMemo`] for the next
+//! call on the same station ([`spikes_with`], [`inside_other_turtles_with`]):
+//! a point's expected length is kept while the points around it are the
+//! same (their directions and places, compared bit for bit), a splay's
+//! depth in another turtle while that turtle's version is the same. What
+//! a memo keeps is what the same call without one works out, so the answer
+//! is the same with or without it.
+//!
 //! Candidates only: nothing here removes a shot. No I/O.
+
+use std::collections::HashMap;
 
 use glam::DVec3;
 
@@ -100,6 +110,40 @@ impl Rings {
     /// The station's own point (radius 0): not a wall sample.
     fn is_station(&self, i: usize) -> bool {
         self.rel[i] == DVec3::ZERO
+    }
+
+    /// [`Rings::expected`] with no vertex excluded (`none`: all false), as
+    /// `memo` holds it when the points around `i` are the ones it was
+    /// worked out from (`key`: scratch).
+    fn first_expected(
+        &self,
+        i: usize,
+        none: &[bool],
+        memo: &mut Vec<Option<(Vec<DVec3>, Option<f64>)>>,
+        key: &mut Vec<DVec3>,
+    ) -> Option<f64> {
+        // With nothing excluded, the points around `i` are its neighbours
+        // but the station, and `expected` reads only their directions and
+        // places and `i`'s direction.
+        key.clear();
+        key.push(self.dirs[i]);
+        for &n in &self.adj[i] {
+            if !self.is_station(n) {
+                key.push(self.dirs[n]);
+                key.push(self.rel[n]);
+            }
+        }
+        if memo.len() <= i {
+            memo.resize(i + 1, None);
+        }
+        if let Some((k, e)) = &memo[i]
+            && same_bits(k, key)
+        {
+            return *e;
+        }
+        let e = self.expected(i, none);
+        memo[i] = Some((key.clone(), e));
+        e
     }
 
     /// The length the turtle would have along vertex `i`'s direction
@@ -200,6 +244,19 @@ pub fn spikes(
     others: &[(&Turtle, &Locator)],
     rules: &SpikeRules,
 ) -> Vec<Spike> {
+    spikes_with(h, t, others, rules, &mut OutlierMemo::default())
+}
+
+/// [`spikes`], keeping in `memo` (this station's) each point's expected
+/// length for the next call, and taking from it those whose surroundings
+/// did not change since.
+pub fn spikes_with(
+    h: &Hedgehog,
+    t: &Turtle,
+    others: &[(&Turtle, &Locator)],
+    rules: &SpikeRules,
+    memo: &mut OutlierMemo,
+) -> Vec<Spike> {
     let explained = |l: f64, shot: ShotRowId| {
         let Some(s) = h.splays.iter().find(|s| s.shot == shot) else {
             return false;
@@ -236,12 +293,14 @@ pub fn spikes(
     };
     // Candidates: hull vertices with a splay that deviates, worst first.
     let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
+    let mut key = Vec::new();
     #[allow(clippy::needless_range_loop)] // `p` is a point index into three lists
     for p in 0..n {
         if at[p].is_empty() || rings.is_station(p) || !t.hull().is_vertex(p) {
             continue;
         }
-        let Some(e) = rings.expected(p, &excluded) else {
+        // Nothing is excluded yet.
+        let Some(e) = rings.first_expected(p, &excluded, &mut memo.expected, &mut key) else {
             continue;
         };
         let worst = at[p]
@@ -310,44 +369,123 @@ pub fn inside_other_turtles(
     margin_ratio: f64,
     max_face_sr: f64,
 ) -> Vec<Inside> {
-    let mut out = Vec::new();
-    for s in &h.splays {
-        let end = h.position + s.vector;
-        let mut best: Option<(f64, &str)> = None;
-        for (t, l) in others {
-            if t.station == h.station {
-                continue;
-            }
-            let rel = end - t.position;
-            let dist = rel.length();
-            // Not deeper than the margin anywhere that way (the radius there
-            // is at most the reach toward it).
-            if dist == 0.0 || dist + margin_m >= l.reach() || dist + margin_m >= l.reach_toward(rel)
-            {
-                continue;
-            }
-            let u = rel / dist;
-            let depth = l.radius(u) - dist;
-            // Only where the other turtle was itself sampled finely: a big
-            // face is its guess across a gap, not a wall it saw.
-            if depth > margin_m
-                && depth > margin_ratio * dist
-                && l.face_solid_angle(u) <= max_face_sr
-                && best.is_none_or(|b| depth > b.0)
-            {
-                best = Some((depth, t.station.as_str()));
+    let versions = vec![0; others.len()];
+    let mut memo = OutlierMemo::default();
+    let limits = (margin_m, margin_ratio, max_face_sr);
+    inside_other_turtles_with(h, others, &versions, limits, &mut memo)
+}
+
+/// [`inside_other_turtles`], keeping in `memo` (this station's), per other
+/// turtle, which of `h`'s splays lie deep inside it: a turtle whose version
+/// (`versions`, one per `others`, changed by the caller whenever that
+/// turtle changes) is the one it was judged at is asked only about the
+/// splays added since. `limits` are `margin_m`, `margin_ratio` and
+/// `max_face_sr`, the same at every call with one memo.
+pub fn inside_other_turtles_with(
+    h: &Hedgehog,
+    others: &[(&Turtle, &Locator)],
+    versions: &[u64],
+    limits: (f64, f64, f64),
+    memo: &mut OutlierMemo,
+) -> Vec<Inside> {
+    let n = h.splays.len();
+    // Per splay: the deepest so far, and in which of `others` (the first
+    // of equal depths).
+    let mut best: Vec<Option<(f64, usize)>> = vec![None; n];
+    for (k, ((t, l), &version)) in others.iter().zip(versions).enumerate() {
+        if t.station == h.station {
+            continue;
+        }
+        if !memo.inside.contains_key(&t.station) {
+            memo.inside.insert(t.station.clone(), Against::default());
+        }
+        let Some(a) = memo.inside.get_mut(&t.station) else {
+            continue;
+        };
+        if a.version != version || a.judged > n {
+            *a = Against {
+                version,
+                ..Against::default()
+            };
+        }
+        for (i, s) in h.splays.iter().enumerate().skip(a.judged) {
+            if let Some(depth) = depth_inside(h.position + s.vector, t, l, limits) {
+                a.deep.push((i, depth));
             }
         }
-        if let Some((depth_m, within)) = best {
-            out.push(Inside {
-                shot: s.shot,
-                distance_m: s.vector.length(),
-                within: within.to_string(),
-                depth_m,
-            });
+        a.judged = n;
+        for &(i, depth) in &a.deep {
+            if best[i].is_none_or(|b| depth > b.0) {
+                best[i] = Some((depth, k));
+            }
         }
     }
-    out
+    h.splays
+        .iter()
+        .zip(best)
+        .filter_map(|(s, b)| {
+            let (depth_m, k) = b?;
+            Some(Inside {
+                shot: s.shot,
+                distance_m: s.vector.length(),
+                within: others[k].0.station.clone(),
+                depth_m,
+            })
+        })
+        .collect()
+}
+
+/// How deep world point `end` lies inside turtle `t` (along the ray from
+/// its station), when deeper than the margins of `limits` (`margin_m`,
+/// `margin_ratio`) where `t`'s face is no larger than its `max_face_sr`.
+fn depth_inside(end: DVec3, t: &Turtle, l: &Locator, limits: (f64, f64, f64)) -> Option<f64> {
+    let (margin_m, margin_ratio, max_face_sr) = limits;
+    let rel = end - t.position;
+    let dist = rel.length();
+    // Not deeper than the margin anywhere that way (the radius there is at
+    // most the reach toward it).
+    if dist == 0.0 || dist + margin_m >= l.reach() || dist + margin_m >= l.reach_toward(rel) {
+        return None;
+    }
+    let u = rel / dist;
+    let depth = l.radius(u) - dist;
+    // Only where the other turtle was itself sampled finely: a big face is
+    // its guess across a gap, not a wall it saw.
+    (depth > margin_m && depth > margin_ratio * dist && l.face_solid_angle(u) <= max_face_sr)
+        .then_some(depth)
+}
+
+/// What [`spikes_with`] and [`inside_other_turtles_with`] keep of one
+/// station between calls (see the module docs).
+#[derive(Debug, Clone, Default)]
+pub struct OutlierMemo {
+    /// Per hull point: what its expected length was worked out from (its
+    /// direction, then each point around it: direction and place), and
+    /// that length.
+    expected: Vec<Option<(Vec<DVec3>, Option<f64>)>>,
+    /// Per other turtle, by station.
+    inside: HashMap<String, Against>,
+}
+
+/// The splays of one station judged against one other turtle.
+#[derive(Debug, Clone, Default)]
+struct Against {
+    /// The other turtle's version they were judged at.
+    version: u64,
+    /// How many of the station's splays (the first ones) were judged.
+    judged: usize,
+    /// Those lying deep inside it: splay index and depth.
+    deep: Vec<(usize, f64)>,
+}
+
+/// Whether two lists of vectors are the same bit for bit.
+fn same_bits(a: &[DVec3], b: &[DVec3]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            x.x.to_bits() == y.x.to_bits()
+                && x.y.to_bits() == y.y.to_bits()
+                && x.z.to_bits() == y.z.to_bits()
+        })
 }
 
 #[cfg(test)]
