@@ -322,3 +322,42 @@ fn a_spike_is_judged_again_when_a_shot_lands_beside_it() {
     assert_eq!(u.findings, fresh.station_findings("1"));
     assert_ne!(outlier_shots(&u.findings), before, "{:?}", u.findings);
 }
+
+/// Two chambers 2.5 m apart that do not meet: the trip is split. Station 1
+/// then shoots a lobe toward station 2, shot by shot, until the turtles
+/// share volume: after every shot the pieces and the kinds of findings are
+/// those of a fresh field, and at the end the trip is one piece.
+#[test]
+fn a_lobe_shot_toward_a_neighbour_joins_the_pieces_shot_by_shot() {
+    use hedgehog::geometry::turtle::sphere_directions;
+    let mut hh = Hedgehogs::default();
+    hh.legs.insert("1".into(), ["2".to_string()].into());
+    hh.legs.insert("2".into(), ["1".to_string()].into());
+    hh.stations
+        .insert("1".into(), chamber("1", DVec3::ZERO, 1.0, 200, 0));
+    let at = DVec3::new(2.5, 0.0, 0.0);
+    hh.stations.insert("2".into(), chamber("2", at, 1.0, 200, 1000));
+    let opts = CheckOptions::default();
+    let mut field = Field::new(hh, opts.clone());
+    assert_eq!(field.components().len(), 2);
+    let lobe: Vec<DVec3> = sphere_directions(2000)
+        .into_iter()
+        .filter(|d| d.x > 0.95)
+        .collect();
+    assert!(lobe.len() > 20);
+    for (k, d) in lobe.iter().enumerate() {
+        let s = SplayVector {
+            shot: ShotRowId(5000 + k as i64),
+            vector: *d * 2.2,
+        };
+        let u = field.add_splay("1", DVec3::ZERO, s);
+        let fresh = Field::new(field.hedgehogs().clone(), opts.clone());
+        assert_eq!(field.components(), fresh.components(), "shot {k}");
+        // The kinds: a turtle grown shot by shot may be triangulated
+        // otherwise than one built at once, and its figures differ in the
+        // last bits.
+        let findings = kinds(&u.findings);
+        assert_eq!(findings, kinds(&fresh.station_findings("1")), "shot {k}");
+    }
+    assert_eq!(field.components().len(), 1);
+}

@@ -55,6 +55,8 @@ pub struct Field {
     solids: BTreeMap<String, Solid>,
     /// Which turtle pairs share volume.
     graph: OverlapGraph,
+    /// The graph's components, as [`Field::components`] gives them.
+    parts: Vec<Vec<String>>,
     /// Per solid: its version, new whenever it is rebuilt.
     versions: BTreeMap<String, u64>,
     /// The last version given out.
@@ -101,6 +103,7 @@ impl Field {
             hh,
             opts,
             graph: OverlapGraph::default(),
+            parts: Vec::new(),
             versions: BTreeMap::new(),
             last_version: 0,
             memos: BTreeMap::new(),
@@ -117,6 +120,7 @@ impl Field {
         });
         field.graph = OverlapGraph::from_tested(pairs.into_iter().zip(shared));
         field.complete_graph_with(field.neighbour_pairs());
+        field.count_parts();
         // Each station's outlier memo, on all cores (the results are
         // dropped: the memos keep what the next shot and the report need).
         parallel_map(&names, |n| field.outliers(n));
@@ -260,18 +264,28 @@ impl Field {
         }
     }
 
-    /// Forgets what was known of `station`'s turtle's overlaps, and tests
-    /// again what the overlap graph needs.
+    /// Forgets what was known of `station`'s turtle's overlaps, tests
+    /// again what the overlap graph needs, and counts the pieces again if
+    /// the graph changed.
     fn refresh_pairs(&mut self, station: &str) {
-        self.graph.forget(station);
-        // Only this station's pairs were forgotten; the neighbour relation
+        // Only this station's pairs are forgotten; the neighbour relation
         // is symmetric, so they are its own neighbours.
         let pairs = self
             .turtle_neighbours(station)
             .into_iter()
             .map(|n| OverlapGraph::key(station, &n))
             .collect();
-        self.complete_graph_with(pairs);
+        let samples = self.opts.samples;
+        if self.graph.refresh(&self.solids, samples, station, pairs) {
+            self.count_parts();
+        }
+    }
+
+    /// Works out the pieces the turtles fall into (after the graph
+    /// changed).
+    fn count_parts(&mut self) {
+        let names: Vec<String> = self.solids.keys().cloned().collect();
+        self.parts = self.graph.components(&names);
     }
 
     /// Whether the segment between two world points stays inside the union
@@ -297,8 +311,7 @@ impl Field {
     /// The components of the overlap graph (turtles joined when they share
     /// volume), each sorted, in name order.
     pub fn components(&self) -> Vec<Vec<String>> {
-        let names: Vec<String> = self.solids.keys().cloned().collect();
-        self.graph.components(&names)
+        self.parts.clone()
     }
 
     /// Neighbours of a station that have turtles.
@@ -324,8 +337,7 @@ impl Field {
     }
 
     fn split_finding(&self) -> Option<Finding> {
-        let parts = self.components();
-        (parts.len() >= 2).then(|| findings::split(&parts))
+        (self.parts.len() >= 2).then(|| findings::split(&self.parts))
     }
 
     fn reach_findings(&self, name: &str) -> Vec<Finding> {
@@ -486,7 +498,7 @@ impl Field {
         CheckReport {
             findings,
             turtles: self.solids.len(),
-            overlap_components: self.components().len(),
+            overlap_components: self.parts.len(),
             overlaps: overlaps_list,
         }
     }

@@ -6,7 +6,9 @@
 //! graph *complete enough*: every neighbouring pair is tested, and while
 //! the graph is in several pieces, every pair in different pieces whose
 //! balls meet. Pairs within one piece are never tested: they change
-//! nothing. A private union-find counts the pieces.
+//! nothing. A private union-find counts the pieces. When a turtle changes
+//! ([`OverlapGraph::refresh`]) its pairs are tested again, and the pieces
+//! counted again only if what the graph knows is not as it was.
 //!
 //! It does not decide which stations are neighbours (the field walks the
 //! legs) nor what to tell the caver about a split (that is
@@ -24,6 +26,9 @@ pub(super) struct OverlapGraph {
     /// Turtle pairs (name order) whose balls meet, and whether they share
     /// volume.
     touching: BTreeMap<(String, String), bool>,
+    /// After the last [`OverlapGraph::complete`]: how many turtles there
+    /// were, and in how many pieces (0: not known).
+    last: (usize, usize),
 }
 
 impl OverlapGraph {
@@ -31,6 +36,7 @@ impl OverlapGraph {
     pub(super) fn from_tested(tested: impl IntoIterator<Item = ((String, String), bool)>) -> Self {
         OverlapGraph {
             touching: tested.into_iter().collect(),
+            last: (0, 0),
         }
     }
 
@@ -52,10 +58,44 @@ impl OverlapGraph {
             .unwrap_or(false)
     }
 
-    /// Forgets every pair of `station` (its turtle changed).
-    pub(super) fn forget(&mut self, station: &str) {
-        self.touching
-            .retain(|(a, b), _| a.as_str() != station && b.as_str() != station);
+    /// Station `station`'s turtle changed (or was made): forgets what was
+    /// known of its pairs, tests `pairs` (its neighbouring pairs) again, and
+    /// then what else [`OverlapGraph::complete`] needs. Returns whether the
+    /// graph is other than it was (a pair that now shares volume or no
+    /// longer does, or a turtle that is new). When the pairs tested again
+    /// say what they said before, no other pair was known for the station,
+    /// and the turtles were already in one piece, nothing else can have
+    /// changed and the pieces are not counted again.
+    pub(super) fn refresh(
+        &mut self,
+        solids: &BTreeMap<String, Solid>,
+        samples: usize,
+        station: &str,
+        pairs: Vec<(String, String)>,
+    ) -> bool {
+        let mut before: Vec<((String, String), bool)> = Vec::new();
+        self.touching.retain(|(a, b), v| {
+            let mine = a.as_str() == station || b.as_str() == station;
+            if mine {
+                before.push(((a.clone(), b.clone()), *v));
+            }
+            !mine
+        });
+        let mut after: Vec<((String, String), bool)> = Vec::new();
+        for (a, b) in pairs {
+            let key = (a, b);
+            if !self.touching.contains_key(&key) {
+                let shared = share_volume(solids, samples, &key.0, &key.1);
+                self.touching.insert(key.clone(), shared);
+                after.push((key, shared));
+            }
+        }
+        after.sort();
+        let same = before == after && self.last == (solids.len(), 1);
+        if !same {
+            self.complete(solids, samples, Vec::new());
+        }
+        !same
     }
 
     /// Tests the pairs the overlap graph needs and has not tested yet:
@@ -76,11 +116,13 @@ impl OverlapGraph {
         }
         let names: Vec<String> = solids.keys().cloned().collect();
         let mut uf = UnionFind::new(&names, &self.touching);
+        self.last = (names.len(), uf.pieces);
         if uf.pieces == 1 {
             return;
         }
         for i in 0..names.len() {
             for j in i + 1..names.len() {
+                self.last = (names.len(), uf.pieces);
                 if uf.pieces == 1 {
                     return;
                 }
@@ -102,6 +144,7 @@ impl OverlapGraph {
                 }
             }
         }
+        self.last = (names.len(), uf.pieces);
     }
 
     /// The components of the graph over `names` (turtles joined when they

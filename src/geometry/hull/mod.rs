@@ -539,6 +539,29 @@ impl Hull {
             .map(|v| [v[0] as usize, v[1] as usize, v[2] as usize])
     }
 
+    /// Per face of [`Hull::faces`] (in its order): the faces across its
+    /// edges, as indices into that order; entry `k` is the face across the
+    /// edge from corner `k` to corner `k + 1` (mod 3), the one that has
+    /// that edge the other way round. `usize::MAX` where there is none
+    /// (never in a 3D hull).
+    pub fn face_neighbours(&self) -> Vec<[usize; 3]> {
+        let mut index = vec![usize::MAX; self.fv.len()];
+        let mut next = 0;
+        for (slot, v) in self.fv.iter().enumerate() {
+            if v[0] != NONE {
+                index[slot] = next;
+                next += 1;
+            }
+        }
+        let across = |f: u32| index.get(f as usize).copied().unwrap_or(usize::MAX);
+        self.fv
+            .iter()
+            .zip(&self.fnb)
+            .filter(|(v, _)| v[0] != NONE)
+            .map(|(_, n)| n.map(across))
+            .collect()
+    }
+
     /// Number of faces.
     pub fn face_count(&self) -> usize {
         self.live_faces
@@ -663,5 +686,32 @@ mod tests {
             s.map(|p| p.to_array().map(f64::to_bits)),
             Ok([0, 0, 1f64.to_bits()])
         );
+    }
+
+    #[test]
+    fn geometry_face_neighbours_share_each_edge_the_other_way_round() {
+        // A hull built at once, then grown point by point (faces freed and
+        // their slots reused).
+        let pts: Vec<(DVec3, u32)> = (0..60u32)
+            .map(|i| {
+                let (a, z) = (i as f64 * 2.399_963, 1.0 - (2 * i + 1) as f64 / 120.0);
+                let r = (1.0 - z * z).sqrt();
+                (DVec3::new(r * a.cos(), r * a.sin(), z), i)
+            })
+            .collect();
+        let mut h = Hull::from_points(&pts[..20]).unwrap();
+        for &(p, id) in &pts[20..] {
+            h.insert(p, id).unwrap();
+            let faces: Vec<[usize; 3]> = h.faces().collect();
+            let nb = h.face_neighbours();
+            assert_eq!(nb.len(), faces.len());
+            for (f, v) in faces.iter().enumerate() {
+                for k in 0..3 {
+                    let (a, b) = (v[k], v[(k + 1) % 3]);
+                    let g = faces[nb[f][k]];
+                    assert!((0..3).any(|j| g[j] == b && g[(j + 1) % 3] == a));
+                }
+            }
+        }
     }
 }

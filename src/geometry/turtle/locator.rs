@@ -115,23 +115,8 @@ impl Locator {
         let rel: Vec<DVec3> = (0..dirs.len())
             .map(|i| t.world_vertex(i) - t.position)
             .collect();
-        // Directed edges, sorted: the face across an edge is the one that
-        // has it the other way round.
-        let mut edge: Vec<((usize, usize), usize)> = Vec::with_capacity(faces.len() * 3);
-        for (f, v) in faces.iter().enumerate() {
-            for k in 0..3 {
-                edge.push(((v[k], v[(k + 1) % 3]), f));
-            }
-        }
-        edge.sort_unstable();
-        let across = |e: (usize, usize)| {
-            edge.binary_search_by(|(k, _)| k.cmp(&e))
-                .map_or(usize::MAX, |i| edge[i].1)
-        };
-        let adj = faces
-            .iter()
-            .map(|v| [0, 1, 2].map(|k| across((v[(k + 1) % 3], v[k]))))
-            .collect();
+        // The face across each edge, as the hull keeps it.
+        let adj = t.hull.face_neighbours();
         let station_face = faces
             .iter()
             .map(|v| v.iter().any(|&i| dirs[i] == DVec3::ZERO))
