@@ -81,7 +81,11 @@ impl Spike {
 struct Rings {
     dirs: Vec<DVec3>,
     rel: Vec<DVec3>,
-    adj: Vec<Vec<usize>>,
+    /// Every point's neighbours, in the order they first appear in the
+    /// faces: point `i`'s are `adj[start[i]..start[i] + len[i]]`.
+    adj: Vec<usize>,
+    start: Vec<usize>,
+    len: Vec<usize>,
 }
 
 impl Rings {
@@ -89,22 +93,76 @@ impl Rings {
         let hull = t.hull();
         let n = hull.vertices().len();
         let rel: Vec<DVec3> = (0..n).map(|i| t.world_vertex(i) - t.position).collect();
-        let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
+        // A point has as many neighbours as it has faces (a closed hull);
+        // room for that many, in one list.
+        let mut start = vec![0; n + 1];
+        for f in hull.faces() {
+            for a in f {
+                start[a + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut rings = Rings {
+            dirs: hull.vertices().to_vec(),
+            rel,
+            adj: vec![0; start[n]],
+            start,
+            len: vec![0; n],
+        };
         for [x, y, z] in hull.faces() {
             for (a, b) in [(x, y), (y, z), (z, x)] {
-                if !adj[a].contains(&b) {
-                    adj[a].push(b);
-                }
-                if !adj[b].contains(&a) {
-                    adj[b].push(a);
+                if !(rings.link(a, b) && rings.link(b, a)) {
+                    return rings.linked_without_room(hull);
                 }
             }
         }
-        Rings {
-            dirs: hull.vertices().to_vec(),
-            rel,
-            adj,
+        rings
+    }
+
+    /// Adds `b` to `a`'s neighbours unless it is there; false when there
+    /// is no room for it (never in a closed hull).
+    fn link(&mut self, a: usize, b: usize) -> bool {
+        let (s, l) = (self.start[a], self.len[a]);
+        if self.adj[s..s + l].contains(&b) {
+            return true;
         }
+        if s + l >= self.start[a + 1] {
+            return false;
+        }
+        self.adj[s + l] = b;
+        self.len[a] += 1;
+        true
+    }
+
+    /// The neighbours as [`Rings::new`] lists them, without counting room
+    /// first.
+    fn linked_without_room(mut self, hull: &super::hull::Hull) -> Rings {
+        let mut lists: Vec<Vec<usize>> = vec![Vec::new(); self.dirs.len()];
+        for [x, y, z] in hull.faces() {
+            for (a, b) in [(x, y), (y, z), (z, x)] {
+                if !lists[a].contains(&b) {
+                    lists[a].push(b);
+                }
+                if !lists[b].contains(&a) {
+                    lists[b].push(a);
+                }
+            }
+        }
+        self.adj.clear();
+        for (i, l) in lists.iter().enumerate() {
+            self.start[i] = self.adj.len();
+            self.len[i] = l.len();
+            self.adj.extend(l);
+        }
+        self.start[lists.len()] = self.adj.len();
+        self
+    }
+
+    /// Point `i`'s neighbours.
+    fn ring(&self, i: usize) -> &[usize] {
+        &self.adj[self.start[i]..self.start[i] + self.len[i]]
     }
 
     /// The station's own point (radius 0): not a wall sample.
@@ -127,7 +185,7 @@ impl Rings {
         // places and `i`'s direction.
         key.clear();
         key.push(self.dirs[i]);
-        for &n in &self.adj[i] {
+        for &n in self.ring(i) {
             if !self.is_station(n) {
                 key.push(self.dirs[n]);
                 key.push(self.rel[n]);
@@ -157,7 +215,7 @@ impl Rings {
         let mut around: Vec<usize> = Vec::new();
         let mut k = 0;
         while k < hole.len() && hole.len() < 64 {
-            for &n in &self.adj[hole[k]] {
+            for &n in self.ring(hole[k]) {
                 if hole.contains(&n) || around.contains(&n) {
                     continue;
                 }
@@ -274,18 +332,33 @@ pub fn spikes_with(
     let rings = Rings::new(t);
     let n = rings.dirs.len();
     let mut excluded = vec![false; n];
-    // Every splay at each hull point (duplicates share one).
-    let mut at: Vec<Vec<(ShotRowId, f64)>> = vec![Vec::new(); n];
-    let length: std::collections::HashMap<ShotRowId, f64> = h
+    // Every splay's length by shot (of splays with one shot id, the last).
+    let mut length: Vec<(ShotRowId, f64)> = h
         .splays
         .iter()
         .map(|s| (s.shot, s.vector.length()))
         .collect();
+    length.sort_by_key(|&(shot, _)| shot);
+    let length_of = |shot: ShotRowId| {
+        let end = length.partition_point(|&(s, _)| s <= shot);
+        (end > 0 && length[end - 1].0 == shot).then(|| length[end - 1].1)
+    };
+    // Every splay at each hull point (duplicates share one), in the
+    // turtle's order: point `p`'s are `at_list[at_start[p]..at_start[p + 1]]`.
+    let mut at_start = vec![0; n + 1];
+    let mut at_list: Vec<(usize, ShotRowId, f64)> = Vec::with_capacity(t.splay_vertices().len());
     for &(shot, p) in t.splay_vertices() {
-        if let Some(&l) = length.get(&shot) {
-            at[p].push((shot, l));
+        if let Some(l) = length_of(shot) {
+            at_list.push((p, shot, l));
+            at_start[p + 1] += 1;
         }
     }
+    for p in 0..n {
+        at_start[p + 1] += at_start[p];
+    }
+    at_list.sort_by_key(|&(p, _, _)| p);
+    let at_list: Vec<(ShotRowId, f64)> = at_list.into_iter().map(|(_, s, l)| (s, l)).collect();
+    let at = |p: usize| &at_list[at_start[p]..at_start[p + 1]];
     let deviation = |l: f64, e: f64| {
         let far = l > rules.ratio * e && l - e >= rules.min_diff_m;
         let near = l * rules.ratio < e && e - l >= rules.min_diff_m;
@@ -294,16 +367,15 @@ pub fn spikes_with(
     // Candidates: hull vertices with a splay that deviates, worst first.
     let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
     let mut key = Vec::new();
-    #[allow(clippy::needless_range_loop)] // `p` is a point index into three lists
     for p in 0..n {
-        if at[p].is_empty() || rings.is_station(p) || !t.hull().is_vertex(p) {
+        if at(p).is_empty() || rings.is_station(p) || !t.hull().is_vertex(p) {
             continue;
         }
         // Nothing is excluded yet.
         let Some(e) = rings.first_expected(p, &excluded, &mut memo.expected, &mut key) else {
             continue;
         };
-        let worst = at[p]
+        let worst = at(p)
             .iter()
             .filter_map(|&(_, l)| deviation(l, e))
             .fold(0.0, f64::max);
@@ -315,7 +387,7 @@ pub fn spikes_with(
     let mut out = Vec::new();
     for (_, p, first) in candidates {
         // Judged again without the spikes already found beside it.
-        let near_spike = rings.adj[p].iter().any(|&q| excluded[q]);
+        let near_spike = rings.ring(p).iter().any(|&q| excluded[q]);
         let e = if near_spike {
             match rings.expected(p, &excluded) {
                 Some(e) => e,
@@ -325,7 +397,7 @@ pub fn spikes_with(
             first
         };
         let mut spike_here = false;
-        for &(shot, l) in &at[p] {
+        for &(shot, l) in at(p) {
             if deviation(l, e).is_some() && !(l > e && explained(l, shot)) {
                 out.push(Spike {
                     shot,
@@ -337,7 +409,7 @@ pub fn spikes_with(
         }
         // The point no longer speaks for its neighbours when the reading
         // that shapes it (the longest) is a spike.
-        if spike_here && at[p].iter().all(|&(_, l)| deviation(l, e).is_some()) {
+        if spike_here && at(p).iter().all(|&(_, l)| deviation(l, e).is_some()) {
             excluded[p] = true;
         }
     }
