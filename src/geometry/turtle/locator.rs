@@ -60,6 +60,8 @@ pub(super) fn cell_of(d: DVec3) -> usize {
 pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) -> Vec<f64> {
     const PAD: f64 = 1e-9;
     let mut out = vec![0.0f64; 6 * CELLS * CELLS];
+    // Per side: the farthest of the faces that count for all of it.
+    let mut whole = [0.0f64; 6];
     let q = |x: f64| (((x.clamp(-1.0, 1.0) + 1.0) * 0.5 * CELLS as f64) as usize).min(CELLS - 1);
     for v in faces {
         let w = v.map(|i| dirs[i]);
@@ -94,7 +96,8 @@ pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) 
                 }
                 ((q(lo[0]), q(lo[1])), (q(hi[0]), q(hi[1])))
             } else {
-                ((0, 0), (CELLS - 1, CELLS - 1))
+                whole[side] = whole[side].max(far);
+                continue;
             };
             for a in lo.0..=hi.0 {
                 for b in lo.1..=hi.1 {
@@ -103,6 +106,9 @@ pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) 
                 }
             }
         }
+    }
+    for (cell, r) in out.iter_mut().enumerate() {
+        *r = r.max(whole[cell / (CELLS * CELLS)]);
     }
     out
 }

@@ -317,6 +317,28 @@ mod tests {
     }
 
     #[test]
+    fn no_direction_reaches_farther_than_its_cells_reach() {
+        // Lengths that change from splay to splay, and a wall station, so
+        // that faces straddle the cube map's sides.
+        let dirs = sphere_directions(300);
+        let mut v: Vec<DVec3> = dirs
+            .iter()
+            .enumerate()
+            .map(|(i, d)| *d * (1.0 + (i % 5) as f64))
+            .collect();
+        for wall in [false, true] {
+            if wall {
+                v.retain(|d| d.z > -0.2);
+            }
+            let t = Turtle::new(&hedgehog(&v)).unwrap();
+            let loc = Locator::new(&t);
+            for d in sphere_directions(4000) {
+                assert!(loc.radius(d) <= loc.reach_toward(d), "{d}");
+            }
+        }
+    }
+
+    #[test]
     fn overlap_of_two_balls_is_about_their_lens() {
         let dirs = sphere_directions(400);
         let ball: Vec<DVec3> = dirs.iter().map(|d| *d * 2.0).collect();
