@@ -336,7 +336,8 @@ fn a_lobe_shot_toward_a_neighbour_joins_the_pieces_shot_by_shot() {
     hh.stations
         .insert("1".into(), chamber("1", DVec3::ZERO, 1.0, 200, 0));
     let at = DVec3::new(2.5, 0.0, 0.0);
-    hh.stations.insert("2".into(), chamber("2", at, 1.0, 200, 1000));
+    hh.stations
+        .insert("2".into(), chamber("2", at, 1.0, 200, 1000));
     let opts = CheckOptions::default();
     let mut field = Field::new(hh, opts.clone());
     assert_eq!(field.components().len(), 2);

@@ -17,6 +17,9 @@
 //!   the ray from an interior point towards the new point, a search over the
 //!   faces visible from the point finds the horizon, and a cone of new faces
 //!   replaces the visible ones.
+//! - [`Hull::faces`] lists the faces, [`Hull::face_neighbours`] the faces
+//!   across each face's edges in that order (the hull keeps them: nothing
+//!   is searched).
 //! - All geometric decisions use an exact orientation predicate
 //!   ([`orient3d`]): a floating-point filter with a proven error bound, and
 //!   exact expansion arithmetic (two-sum, two-product) when the filter cannot

@@ -69,7 +69,7 @@ pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) 
             continue;
         }
         let far = v.iter().map(|&i| rel[i].length()).fold(0.0, f64::max) * (1.0 + 1e-9) + 1e-12;
-        for side in 0..6 {
+        for (side, floor) in whole.iter_mut().enumerate() {
             // The side's axis and sign, and its other two axes in the
             // order `cell_of` uses.
             let (axis, sign) = (side / 2, if side % 2 == 0 { 1.0 } else { -1.0 });
@@ -96,7 +96,7 @@ pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) 
                 }
                 ((q(lo[0]), q(lo[1])), (q(hi[0]), q(hi[1])))
             } else {
-                whole[side] = whole[side].max(far);
+                *floor = floor.max(far);
                 continue;
             };
             for a in lo.0..=hi.0 {
