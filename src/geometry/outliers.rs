@@ -18,7 +18,17 @@
 //!   an erroneous reading, or the other turtle cuts a corner it did not see.
 //!   Both are worth a look; neither is deleted.
 //!
+//! Both can keep what they worked out in an [`OutlierMemo`] for the next
+//! call on the same station ([`spikes_with`], [`inside_other_turtles_with`]):
+//! a point's expected length is kept while the points around it are the
+//! same (their directions and places, compared bit for bit), a splay's
+//! depth in another turtle while that turtle's version is the same. What
+//! a memo keeps is what the same call without one works out, so the answer
+//! is the same with or without it.
+//!
 //! Candidates only: nothing here removes a shot. No I/O.
+
+use std::collections::HashMap;
 
 use glam::DVec3;
 
@@ -71,7 +81,11 @@ impl Spike {
 struct Rings {
     dirs: Vec<DVec3>,
     rel: Vec<DVec3>,
-    adj: Vec<Vec<usize>>,
+    /// Every point's neighbours, in the order they first appear in the
+    /// faces: point `i`'s are `adj[start[i]..start[i] + len[i]]`.
+    adj: Vec<usize>,
+    start: Vec<usize>,
+    len: Vec<usize>,
 }
 
 impl Rings {
@@ -79,27 +93,115 @@ impl Rings {
         let hull = t.hull();
         let n = hull.vertices().len();
         let rel: Vec<DVec3> = (0..n).map(|i| t.world_vertex(i) - t.position).collect();
-        let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
+        // A point has as many neighbours as it has faces (a closed hull);
+        // room for that many, in one list.
+        let mut start = vec![0; n + 1];
+        for f in hull.faces() {
+            for a in f {
+                start[a + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut rings = Rings {
+            dirs: hull.vertices().to_vec(),
+            rel,
+            adj: vec![0; start[n]],
+            start,
+            len: vec![0; n],
+        };
         for [x, y, z] in hull.faces() {
             for (a, b) in [(x, y), (y, z), (z, x)] {
-                if !adj[a].contains(&b) {
-                    adj[a].push(b);
-                }
-                if !adj[b].contains(&a) {
-                    adj[b].push(a);
+                if !(rings.link(a, b) && rings.link(b, a)) {
+                    return rings.linked_without_room(hull);
                 }
             }
         }
-        Rings {
-            dirs: hull.vertices().to_vec(),
-            rel,
-            adj,
+        rings
+    }
+
+    /// Adds `b` to `a`'s neighbours unless it is there; false when there
+    /// is no room for it (never in a closed hull).
+    fn link(&mut self, a: usize, b: usize) -> bool {
+        let (s, l) = (self.start[a], self.len[a]);
+        if self.adj[s..s + l].contains(&b) {
+            return true;
         }
+        if s + l >= self.start[a + 1] {
+            return false;
+        }
+        self.adj[s + l] = b;
+        self.len[a] += 1;
+        true
+    }
+
+    /// The neighbours as [`Rings::new`] lists them, without counting room
+    /// first.
+    fn linked_without_room(mut self, hull: &super::hull::Hull) -> Rings {
+        let mut lists: Vec<Vec<usize>> = vec![Vec::new(); self.dirs.len()];
+        for [x, y, z] in hull.faces() {
+            for (a, b) in [(x, y), (y, z), (z, x)] {
+                if !lists[a].contains(&b) {
+                    lists[a].push(b);
+                }
+                if !lists[b].contains(&a) {
+                    lists[b].push(a);
+                }
+            }
+        }
+        self.adj.clear();
+        for (i, l) in lists.iter().enumerate() {
+            self.start[i] = self.adj.len();
+            self.len[i] = l.len();
+            self.adj.extend(l);
+        }
+        self.start[lists.len()] = self.adj.len();
+        self
+    }
+
+    /// Point `i`'s neighbours.
+    fn ring(&self, i: usize) -> &[usize] {
+        &self.adj[self.start[i]..self.start[i] + self.len[i]]
     }
 
     /// The station's own point (radius 0): not a wall sample.
     fn is_station(&self, i: usize) -> bool {
         self.rel[i] == DVec3::ZERO
+    }
+
+    /// [`Rings::expected`] with no vertex excluded (`none`: all false), as
+    /// `memo` holds it when the points around `i` are the ones it was
+    /// worked out from (`key`: scratch).
+    fn first_expected(
+        &self,
+        i: usize,
+        none: &[bool],
+        memo: &mut Vec<Option<(Vec<DVec3>, Option<f64>)>>,
+        key: &mut Vec<DVec3>,
+    ) -> Option<f64> {
+        // With nothing excluded, the points around `i` are its neighbours
+        // but the station, and `expected` reads only their directions and
+        // places and `i`'s direction.
+        key.clear();
+        key.push(self.dirs[i]);
+        for &n in self.ring(i) {
+            if !self.is_station(n) {
+                key.push(self.dirs[n]);
+                key.push(self.rel[n]);
+            }
+        }
+        if memo.len() <= i {
+            memo.resize(i + 1, None);
+        }
+        if let Some((k, e)) = &memo[i]
+            && same_bits(k, key)
+        {
+            return *e;
+        }
+        let e = self.expected(i, none);
+        memo[i] = Some((key.clone(), e));
+        e
     }
 
     /// The length the turtle would have along vertex `i`'s direction
@@ -113,7 +215,7 @@ impl Rings {
         let mut around: Vec<usize> = Vec::new();
         let mut k = 0;
         while k < hole.len() && hole.len() < 64 {
-            for &n in &self.adj[hole[k]] {
+            for &n in self.ring(hole[k]) {
                 if hole.contains(&n) || around.contains(&n) {
                     continue;
                 }
@@ -200,6 +302,19 @@ pub fn spikes(
     others: &[(&Turtle, &Locator)],
     rules: &SpikeRules,
 ) -> Vec<Spike> {
+    spikes_with(h, t, others, rules, &mut OutlierMemo::default())
+}
+
+/// [`spikes`], keeping in `memo` (this station's) each point's expected
+/// length for the next call, and taking from it those whose surroundings
+/// did not change since.
+pub fn spikes_with(
+    h: &Hedgehog,
+    t: &Turtle,
+    others: &[(&Turtle, &Locator)],
+    rules: &SpikeRules,
+    memo: &mut OutlierMemo,
+) -> Vec<Spike> {
     let explained = |l: f64, shot: ShotRowId| {
         let Some(s) = h.splays.iter().find(|s| s.shot == shot) else {
             return false;
@@ -217,18 +332,33 @@ pub fn spikes(
     let rings = Rings::new(t);
     let n = rings.dirs.len();
     let mut excluded = vec![false; n];
-    // Every splay at each hull point (duplicates share one).
-    let mut at: Vec<Vec<(ShotRowId, f64)>> = vec![Vec::new(); n];
-    let length: std::collections::HashMap<ShotRowId, f64> = h
+    // Every splay's length by shot (of splays with one shot id, the last).
+    let mut length: Vec<(ShotRowId, f64)> = h
         .splays
         .iter()
         .map(|s| (s.shot, s.vector.length()))
         .collect();
+    length.sort_by_key(|&(shot, _)| shot);
+    let length_of = |shot: ShotRowId| {
+        let end = length.partition_point(|&(s, _)| s <= shot);
+        (end > 0 && length[end - 1].0 == shot).then(|| length[end - 1].1)
+    };
+    // Every splay at each hull point (duplicates share one), in the
+    // turtle's order: point `p`'s are `at_list[at_start[p]..at_start[p + 1]]`.
+    let mut at_start = vec![0; n + 1];
+    let mut at_list: Vec<(usize, ShotRowId, f64)> = Vec::with_capacity(t.splay_vertices().len());
     for &(shot, p) in t.splay_vertices() {
-        if let Some(&l) = length.get(&shot) {
-            at[p].push((shot, l));
+        if let Some(l) = length_of(shot) {
+            at_list.push((p, shot, l));
+            at_start[p + 1] += 1;
         }
     }
+    for p in 0..n {
+        at_start[p + 1] += at_start[p];
+    }
+    at_list.sort_by_key(|&(p, _, _)| p);
+    let at_list: Vec<(ShotRowId, f64)> = at_list.into_iter().map(|(_, s, l)| (s, l)).collect();
+    let at = |p: usize| &at_list[at_start[p]..at_start[p + 1]];
     let deviation = |l: f64, e: f64| {
         let far = l > rules.ratio * e && l - e >= rules.min_diff_m;
         let near = l * rules.ratio < e && e - l >= rules.min_diff_m;
@@ -236,15 +366,16 @@ pub fn spikes(
     };
     // Candidates: hull vertices with a splay that deviates, worst first.
     let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
-    #[allow(clippy::needless_range_loop)] // `p` is a point index into three lists
+    let mut key = Vec::new();
     for p in 0..n {
-        if at[p].is_empty() || rings.is_station(p) || !t.hull().is_vertex(p) {
+        if at(p).is_empty() || rings.is_station(p) || !t.hull().is_vertex(p) {
             continue;
         }
-        let Some(e) = rings.expected(p, &excluded) else {
+        // Nothing is excluded yet.
+        let Some(e) = rings.first_expected(p, &excluded, &mut memo.expected, &mut key) else {
             continue;
         };
-        let worst = at[p]
+        let worst = at(p)
             .iter()
             .filter_map(|&(_, l)| deviation(l, e))
             .fold(0.0, f64::max);
@@ -256,7 +387,7 @@ pub fn spikes(
     let mut out = Vec::new();
     for (_, p, first) in candidates {
         // Judged again without the spikes already found beside it.
-        let near_spike = rings.adj[p].iter().any(|&q| excluded[q]);
+        let near_spike = rings.ring(p).iter().any(|&q| excluded[q]);
         let e = if near_spike {
             match rings.expected(p, &excluded) {
                 Some(e) => e,
@@ -266,7 +397,7 @@ pub fn spikes(
             first
         };
         let mut spike_here = false;
-        for &(shot, l) in &at[p] {
+        for &(shot, l) in at(p) {
             if deviation(l, e).is_some() && !(l > e && explained(l, shot)) {
                 out.push(Spike {
                     shot,
@@ -278,7 +409,7 @@ pub fn spikes(
         }
         // The point no longer speaks for its neighbours when the reading
         // that shapes it (the longest) is a spike.
-        if spike_here && at[p].iter().all(|&(_, l)| deviation(l, e).is_some()) {
+        if spike_here && at(p).iter().all(|&(_, l)| deviation(l, e).is_some()) {
             excluded[p] = true;
         }
     }
@@ -310,44 +441,123 @@ pub fn inside_other_turtles(
     margin_ratio: f64,
     max_face_sr: f64,
 ) -> Vec<Inside> {
-    let mut out = Vec::new();
-    for s in &h.splays {
-        let end = h.position + s.vector;
-        let mut best: Option<(f64, &str)> = None;
-        for (t, l) in others {
-            if t.station == h.station {
-                continue;
-            }
-            let rel = end - t.position;
-            let dist = rel.length();
-            // Not deeper than the margin anywhere that way (the radius there
-            // is at most the reach toward it).
-            if dist == 0.0 || dist + margin_m >= l.reach() || dist + margin_m >= l.reach_toward(rel)
-            {
-                continue;
-            }
-            let u = rel / dist;
-            let depth = l.radius(u) - dist;
-            // Only where the other turtle was itself sampled finely: a big
-            // face is its guess across a gap, not a wall it saw.
-            if depth > margin_m
-                && depth > margin_ratio * dist
-                && l.face_solid_angle(u) <= max_face_sr
-                && best.is_none_or(|b| depth > b.0)
-            {
-                best = Some((depth, t.station.as_str()));
+    let versions = vec![0; others.len()];
+    let mut memo = OutlierMemo::default();
+    let limits = (margin_m, margin_ratio, max_face_sr);
+    inside_other_turtles_with(h, others, &versions, limits, &mut memo)
+}
+
+/// [`inside_other_turtles`], keeping in `memo` (this station's), per other
+/// turtle, which of `h`'s splays lie deep inside it: a turtle whose version
+/// (`versions`, one per `others`, changed by the caller whenever that
+/// turtle changes) is the one it was judged at is asked only about the
+/// splays added since. `limits` are `margin_m`, `margin_ratio` and
+/// `max_face_sr`, the same at every call with one memo.
+pub fn inside_other_turtles_with(
+    h: &Hedgehog,
+    others: &[(&Turtle, &Locator)],
+    versions: &[u64],
+    limits: (f64, f64, f64),
+    memo: &mut OutlierMemo,
+) -> Vec<Inside> {
+    let n = h.splays.len();
+    // Per splay: the deepest so far, and in which of `others` (the first
+    // of equal depths).
+    let mut best: Vec<Option<(f64, usize)>> = vec![None; n];
+    for (k, ((t, l), &version)) in others.iter().zip(versions).enumerate() {
+        if t.station == h.station {
+            continue;
+        }
+        if !memo.inside.contains_key(&t.station) {
+            memo.inside.insert(t.station.clone(), Against::default());
+        }
+        let Some(a) = memo.inside.get_mut(&t.station) else {
+            continue;
+        };
+        if a.version != version || a.judged > n {
+            *a = Against {
+                version,
+                ..Against::default()
+            };
+        }
+        for (i, s) in h.splays.iter().enumerate().skip(a.judged) {
+            if let Some(depth) = depth_inside(h.position + s.vector, t, l, limits) {
+                a.deep.push((i, depth));
             }
         }
-        if let Some((depth_m, within)) = best {
-            out.push(Inside {
-                shot: s.shot,
-                distance_m: s.vector.length(),
-                within: within.to_string(),
-                depth_m,
-            });
+        a.judged = n;
+        for &(i, depth) in &a.deep {
+            if best[i].is_none_or(|b| depth > b.0) {
+                best[i] = Some((depth, k));
+            }
         }
     }
-    out
+    h.splays
+        .iter()
+        .zip(best)
+        .filter_map(|(s, b)| {
+            let (depth_m, k) = b?;
+            Some(Inside {
+                shot: s.shot,
+                distance_m: s.vector.length(),
+                within: others[k].0.station.clone(),
+                depth_m,
+            })
+        })
+        .collect()
+}
+
+/// How deep world point `end` lies inside turtle `t` (along the ray from
+/// its station), when deeper than the margins of `limits` (`margin_m`,
+/// `margin_ratio`) where `t`'s face is no larger than its `max_face_sr`.
+fn depth_inside(end: DVec3, t: &Turtle, l: &Locator, limits: (f64, f64, f64)) -> Option<f64> {
+    let (margin_m, margin_ratio, max_face_sr) = limits;
+    let rel = end - t.position;
+    let dist = rel.length();
+    // Not deeper than the margin anywhere that way (the radius there is at
+    // most the reach toward it).
+    if dist == 0.0 || dist + margin_m >= l.reach() || dist + margin_m >= l.reach_toward(rel) {
+        return None;
+    }
+    let u = rel / dist;
+    let depth = l.radius(u) - dist;
+    // Only where the other turtle was itself sampled finely: a big face is
+    // its guess across a gap, not a wall it saw.
+    (depth > margin_m && depth > margin_ratio * dist && l.face_solid_angle(u) <= max_face_sr)
+        .then_some(depth)
+}
+
+/// What [`spikes_with`] and [`inside_other_turtles_with`] keep of one
+/// station between calls (see the module docs).
+#[derive(Debug, Clone, Default)]
+pub struct OutlierMemo {
+    /// Per hull point: what its expected length was worked out from (its
+    /// direction, then each point around it: direction and place), and
+    /// that length.
+    expected: Vec<Option<(Vec<DVec3>, Option<f64>)>>,
+    /// Per other turtle, by station.
+    inside: HashMap<String, Against>,
+}
+
+/// The splays of one station judged against one other turtle.
+#[derive(Debug, Clone, Default)]
+struct Against {
+    /// The other turtle's version they were judged at.
+    version: u64,
+    /// How many of the station's splays (the first ones) were judged.
+    judged: usize,
+    /// Those lying deep inside it: splay index and depth.
+    deep: Vec<(usize, f64)>,
+}
+
+/// Whether two lists of vectors are the same bit for bit.
+fn same_bits(a: &[DVec3], b: &[DVec3]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            x.x.to_bits() == y.x.to_bits()
+                && x.y.to_bits() == y.y.to_bits()
+                && x.z.to_bits() == y.z.to_bits()
+        })
 }
 
 #[cfg(test)]

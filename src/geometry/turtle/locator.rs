@@ -84,6 +84,8 @@ pub(super) fn cell_of(d: DVec3) -> usize {
 pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) -> Vec<f64> {
     const PAD: f64 = 1e-9;
     let mut out = vec![0.0f64; 6 * CELLS * CELLS];
+    // Per side: the farthest of the faces that count for all of it.
+    let mut whole = [0.0f64; 6];
     let q = |x: f64| (((x.clamp(-1.0, 1.0) + 1.0) * 0.5 * CELLS as f64) as usize).min(CELLS - 1);
     for v in faces {
         let w = v.map(|i| dirs[i]);
@@ -91,7 +93,7 @@ pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) 
             continue;
         }
         let far = v.iter().map(|&i| rel[i].length()).fold(0.0, f64::max) * (1.0 + 1e-9) + 1e-12;
-        for side in 0..6 {
+        for (side, floor) in whole.iter_mut().enumerate() {
             // The side's axis and sign, and its other two axes in the
             // order `cell_of` uses.
             let (axis, sign) = (side / 2, if side % 2 == 0 { 1.0 } else { -1.0 });
@@ -118,7 +120,8 @@ pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) 
                 }
                 ((q(lo[0]), q(lo[1])), (q(hi[0]), q(hi[1])))
             } else {
-                ((0, 0), (CELLS - 1, CELLS - 1))
+                *floor = floor.max(far);
+                continue;
             };
             for a in lo.0..=hi.0 {
                 for b in lo.1..=hi.1 {
@@ -127,6 +130,9 @@ pub(super) fn cell_reaches(dirs: &[DVec3], rel: &[DVec3], faces: &[[usize; 3]]) 
                 }
             }
         }
+    }
+    for (cell, r) in out.iter_mut().enumerate() {
+        *r = r.max(whole[cell / (CELLS * CELLS)]);
     }
     out
 }
@@ -139,23 +145,8 @@ impl Locator {
         let rel: Vec<DVec3> = (0..dirs.len())
             .map(|i| t.world_vertex(i) - t.position)
             .collect();
-        // Directed edges, sorted: the face across an edge is the one that
-        // has it the other way round.
-        let mut edge: Vec<((usize, usize), usize)> = Vec::with_capacity(faces.len() * 3);
-        for (f, v) in faces.iter().enumerate() {
-            for k in 0..3 {
-                edge.push(((v[k], v[(k + 1) % 3]), f));
-            }
-        }
-        edge.sort_unstable();
-        let across = |e: (usize, usize)| {
-            edge.binary_search_by(|(k, _)| k.cmp(&e))
-                .map_or(usize::MAX, |i| edge[i].1)
-        };
-        let adj: Vec<[usize; 3]> = faces
-            .iter()
-            .map(|v| [0, 1, 2].map(|k| across((v[(k + 1) % 3], v[k]))))
-            .collect();
+        // The face across each edge, as the hull keeps it.
+        let adj = t.hull.face_neighbours();
         let face: Vec<Face> = faces
             .iter()
             .zip(adj)
