@@ -14,8 +14,6 @@ use super::predicates::*;
 use super::*;
 
 impl Hull {
-    // -- internals ---------------------------------------------------------
-
     pub(super) fn insertion_of(&self, i: usize) -> Insertion {
         match self.kind[i] {
             PointState::Vertex => Insertion::Vertex(i),
