@@ -174,28 +174,29 @@ impl Locator {
             faces,
             cells: Vec::new(),
         };
-        let mut cells = Vec::with_capacity(6 * CELLS * CELLS);
-        let mut guess = 0;
-        for (i, reach) in cell_reach.into_iter().enumerate() {
-            let (face, rest) = (i / (CELLS * CELLS), i % (CELLS * CELLS));
-            let (a, b) = (rest / CELLS, rest % CELLS);
-            let u = (a as f64 + 0.5) / CELLS as f64 * 2.0 - 1.0;
-            let v = (b as f64 + 0.5) / CELLS as f64 * 2.0 - 1.0;
-            let d = match face {
-                0 => DVec3::new(1.0, u, v),
-                1 => DVec3::new(-1.0, u, v),
-                2 => DVec3::new(u, 1.0, v),
-                3 => DVec3::new(u, -1.0, v),
-                4 => DVec3::new(u, v, 1.0),
-                _ => DVec3::new(u, v, -1.0),
+        // Each cell's guess: a face whose corners' mean direction falls in
+        // it (no walk: a turtle has about as many faces as the cube map
+        // has cells); a cell that no face's mean falls in takes the guess
+        // of the cell before it. Any face is a right start for a walk; a
+        // near one makes it short.
+        let mut guesses = vec![NONE; 6 * CELLS * CELLS];
+        for (f, v) in loc.faces.iter().enumerate() {
+            let mean = loc.dirs[v[0]] + loc.dirs[v[1]] + loc.dirs[v[2]];
+            if mean.length_squared() > 0.0 {
+                guesses[cell_of(mean)] = f as u32;
             }
-            .normalize();
-            guess = loc.face_of(d, guess).unwrap_or(guess);
-            cells.push(Cell {
-                reach,
-                guess: guess as u32,
-            });
         }
+        let mut guess = guesses.iter().copied().find(|&g| g != NONE).unwrap_or(0);
+        let cells = cell_reach
+            .into_iter()
+            .zip(guesses)
+            .map(|(reach, g)| {
+                if g != NONE {
+                    guess = g;
+                }
+                Cell { reach, guess }
+            })
+            .collect();
         loc.cells = cells;
         loc
     }
