@@ -92,6 +92,29 @@ pub trait Transport: Send {
     }
 }
 
+/// What a byte stream's read with a timeout means for the daemon: bytes,
+/// nothing yet (the timeout passed, or a signal came), or the device gone
+/// (end of stream, or any other error), named by `name`.
+fn read_outcome(
+    r: std::io::Result<usize>,
+    name: impl FnOnce() -> String,
+) -> Result<usize, TransportError> {
+    use std::io::ErrorKind;
+    match r {
+        Ok(0) => Err(TransportError::Disconnected(name())),
+        Ok(n) => Ok(n),
+        Err(e)
+            if matches!(
+                e.kind(),
+                ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+            ) =>
+        {
+            Ok(0)
+        }
+        Err(_) => Err(TransportError::Disconnected(name())),
+    }
+}
+
 /// Opens the transport for an address.
 pub fn open(address: &Address, framing: Framing) -> Result<Box<dyn Transport>, TransportError> {
     match address {

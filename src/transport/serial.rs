@@ -55,19 +55,7 @@ impl SerialTransport {
 impl Transport for SerialTransport {
     fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, TransportError> {
         let _ = self.port.set_timeout(timeout.max(Duration::from_millis(1)));
-        match self.port.read(buf) {
-            Ok(0) => Err(TransportError::Disconnected(self.path.clone())),
-            Ok(n) => Ok(n),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
-                ) =>
-            {
-                Ok(0)
-            }
-            Err(_) => Err(TransportError::Disconnected(self.path.clone())),
-        }
+        super::read_outcome(self.port.read(buf), || self.path.clone())
     }
 
     fn write(&mut self, bytes: &[u8]) -> Result<(), TransportError> {

@@ -37,19 +37,7 @@ impl Transport for TcpTransport {
         let _ = self
             .stream
             .set_read_timeout(Some(timeout.max(Duration::from_millis(1))));
-        match self.stream.read(buf) {
-            Ok(0) => Err(TransportError::Disconnected(format!("tcp:{}", self.addr))),
-            Ok(n) => Ok(n),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
-                ) =>
-            {
-                Ok(0)
-            }
-            Err(_) => Err(TransportError::Disconnected(format!("tcp:{}", self.addr))),
-        }
+        super::read_outcome(self.stream.read(buf), || format!("tcp:{}", self.addr))
     }
 
     fn write(&mut self, bytes: &[u8]) -> Result<(), TransportError> {
