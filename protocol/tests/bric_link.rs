@@ -143,6 +143,39 @@ fn a_gap_in_the_index_is_reported_and_asked_for_again_from_the_shot_before_it() 
     assert_eq!(link.stats().duplicates, 1);
 }
 
+/// The raw records of shot `index` as the log keeps them (no tags).
+fn stored_raw(index: u32) -> Vec<u8> {
+    records(index, 1.0 + index as f32)
+        .into_iter()
+        .flat_map(|m| m[1..].to_vec())
+        .collect()
+}
+
+#[test]
+fn shots_asked_back_before_the_link_dropped_are_asked_for_again_at_the_next_connect() {
+    let mut link = bric();
+    let now = Instant::now();
+    for i in [1, 2, 3, 6] {
+        send(&mut link, now, i);
+    }
+    assert_eq!(store_all(&mut link), [1, 2, 3, 6]);
+    assert_eq!(last_time_writes(&mut link), [at(3)], "4 and 5 asked back");
+    // The link drops before 4 and 5 come. At the next connect the log
+    // holds 1, 2, 3 and 6: resuming after 6 would lose 4 and 5.
+    let log: Vec<Vec<u8>> = [1, 2, 3, 6].into_iter().map(stored_raw).collect();
+    link.reconnected(now);
+    link.restore_bric_records(log.iter().map(Vec::as_slice));
+    assert_eq!(link.connect_context().bric_last_stored, Some(at(3)));
+    for i in 4..=7 {
+        send(&mut link, now, i);
+    }
+    assert_eq!(store_all(&mut link), [4, 5, 7], "6 dropped as a resend");
+    // Nothing is missing any more: the next connect resumes after 7.
+    let log: Vec<Vec<u8>> = [1, 2, 3, 6, 4, 5, 7].into_iter().map(stored_raw).collect();
+    link.restore_bric_records(log.iter().map(Vec::as_slice));
+    assert_eq!(link.connect_context().bric_last_stored, Some(at(7)));
+}
+
 #[test]
 fn at_connect_the_bric_resumes_after_the_newest_stored_shot_by_its_clock() {
     // Stored rows in log order: 7 filled a gap after 9 was stored.

@@ -399,6 +399,9 @@ pub struct BricDecoder {
     last_time: Option<BricTime>,
     /// Index ranges reported lost and asked back, not yet filled.
     missing: Vec<(u32, u32)>,
+    /// The earliest time asked back from while shots are missing: where a
+    /// new connection must resume for them to come.
+    asked_from: Option<BricTime>,
     events: VecDeque<BricEvent>,
     duplicates: u64,
 }
@@ -420,6 +423,36 @@ impl BricDecoder {
             last_time,
             ..Default::default()
         }
+    }
+
+    /// Where the BRIC should resume on a new connection (the time to write
+    /// to Last Time): just after the newest shot known, or, while shots
+    /// asked back have not come, from where they were asked.
+    pub fn resume_after(&self) -> Option<BricTime> {
+        match self.asked_from {
+            Some(t) if !self.missing.is_empty() => Some(self.last_time.map_or(t, |l| l.min(t))),
+            _ => self.last_time,
+        }
+    }
+
+    /// Takes over what `old` still waits for (the shots asked back and
+    /// where from), for a decoder made anew from the log at a new
+    /// connection.
+    pub fn carry_missing(&mut self, old: &BricDecoder) {
+        for &r in &old.missing {
+            if !self.missing.contains(&r) {
+                self.missing.push(r);
+            }
+        }
+        self.asked_from = match (self.asked_from, old.asked_from) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+    }
+
+    fn ask_from(&mut self, t: BricTime) {
+        self.asked_from = Some(self.asked_from.map_or(t, |a| a.min(t)));
+        self.events.push_back(BricEvent::Rewind(t));
     }
 
     /// Index ranges reported lost that have not come back yet.
@@ -478,7 +511,7 @@ impl BricDecoder {
             self.missing.push((m.index, m.index));
         }
         if let Some(before) = time.just_before() {
-            self.events.push_back(BricEvent::Rewind(before));
+            self.ask_from(before);
         }
     }
 
@@ -528,6 +561,9 @@ impl BricDecoder {
             // write). Keep only those that fill a reported gap.
             let resend = self.last_time.is_some_and(|t| time <= t);
             let fills_gap = resend && self.take_missing(m.index);
+            if self.missing.is_empty() {
+                self.asked_from = None;
+            }
             match self.last_index {
                 _ if fills_gap => {}
                 Some(last) if m.index == last || (resend && m.index < last) => {
@@ -546,7 +582,7 @@ impl BricDecoder {
                         .push_back(BricEvent::LostShots { first, last: lost });
                     self.missing.push((first, lost));
                     if let Some(t) = self.last_time {
-                        self.events.push_back(BricEvent::Rewind(t));
+                        self.ask_from(t);
                     }
                     self.last_index = Some(m.index);
                     self.last_time = Some(time);
@@ -557,6 +593,7 @@ impl BricDecoder {
                         now: m.index,
                     });
                     self.missing.clear();
+                    self.asked_from = None;
                     self.last_index = Some(m.index);
                     self.last_time = Some(time);
                 }

@@ -40,21 +40,23 @@ impl Link {
                 Some((time, index))
             })
             .max();
+        let mut decoder = BricDecoder::with_last(newest.map(|n| n.1), newest.map(|n| n.0));
         if let Some(old) = &self.bric {
-            // Counted before the decoder is replaced.
+            // Counted before the decoder is replaced; and the shots it
+            // asked back that never came are still asked for.
             self.stats.duplicates += old.duplicates();
+            decoder.carry_missing(old);
         }
-        self.bric = Some(BricDecoder::with_last(
-            newest.map(|n| n.1),
-            newest.map(|n| n.0),
-        ));
+        self.bric = Some(decoder);
     }
 
     /// What [`crate::connect::connect_steps`] needs to know of this link:
-    /// for a BRIC, the newest shot's time it has stored or handed on.
+    /// for a BRIC, where it should resume (the newest shot's time it has
+    /// stored or handed on, or earlier while shots it asked back have not
+    /// come: a link dropped before they came must not lose them).
     pub fn connect_context(&self) -> ConnectContext {
         ConnectContext {
-            bric_last_stored: self.bric.as_ref().and_then(BricDecoder::last_time),
+            bric_last_stored: self.bric.as_ref().and_then(BricDecoder::resume_after),
         }
     }
 
