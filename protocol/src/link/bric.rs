@@ -34,10 +34,9 @@ impl Link {
         }
         let newest = raws
             .into_iter()
-            .filter_map(|r| {
-                let time = bric::decode_primary(r.get(..20)?).ok()?.0;
-                let index = bric::decode_metadata(r.get(20..)?).ok()?.index;
-                Some((time, index))
+            .filter_map(|r| match bric::time_and_index(r)? {
+                (time, Some(index)) => Some((time, index)),
+                (_, None) => None,
             })
             .max();
         let mut decoder = BricDecoder::with_last(newest.map(|n| n.1), newest.map(|n| n.0));
