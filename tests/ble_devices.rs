@@ -38,6 +38,51 @@ fn indices(raws: &[Vec<u8>]) -> Vec<u32> {
         .collect()
 }
 
+/// A simulated BRIC on a TCP port of its own, taking `shots` one every
+/// `interval`.
+fn bric_on_tcp(shots: Vec<ScenarioShot>, interval: Duration) -> BricRunner {
+    BricRunner::new(
+        shots,
+        Box::new(TcpEndpoint::bind("127.0.0.1:0").unwrap()),
+        interval,
+    )
+}
+
+/// Runs the BRIC on a thread of its own until its stop flag is set; the
+/// thread gives back how many shots the BRIC still holds unsent.
+fn run_bric(mut runner: BricRunner) -> std::thread::JoinHandle<usize> {
+    std::thread::spawn(move || {
+        runner.run().unwrap();
+        runner.device().unsynced()
+    })
+}
+
+/// `hedgehog log` of the BRIC at `addr` into `db`, its stderr kept.
+fn log_bric(addr: &str, db: &Path, quiet: bool) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["log", "--tcp", addr, "--model", "bric", "--db"])
+        .arg(db)
+        .args(quiet.then_some("--quiet"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits (at most 60 s) until `done`, saying `what` and `seen()` if it
+/// never comes.
+fn wait(what: &str, done: &dyn Fn() -> bool, seen: &dyn Fn() -> String) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !done() {
+        assert!(
+            Instant::now() < deadline,
+            "timed out waiting for {what}; last seen: {}",
+            seen()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 fn terminate(child: Child) -> String {
     nix::sys::signal::kill(
         nix::unistd::Pid::from_raw(child.id() as i32),
@@ -55,36 +100,15 @@ fn bric_gets_three_shots_lost_over_a_link_drop_back_through_last_time() {
     let shots: Vec<ScenarioShot> = (0..SHOTS)
         .map(|i| ScenarioShot::splay("1", 1.0 + i as f64 * 0.25, 10.0 * i as f64, -3.0))
         .collect();
-    let mut runner = BricRunner::new(
-        shots,
-        Box::new(TcpEndpoint::bind("127.0.0.1:0").unwrap()),
-        Duration::from_millis(40),
-    );
+    let mut runner = bric_on_tcp(shots, Duration::from_millis(40));
     // After 3 shots, shots 4–6 are sent (and confirmed by the BLE stack,
     // as far as the BRIC knows) but never reach the daemon; the link drops.
     runner.lose_over_a_drop(3, 3);
     let addr = runner.describe();
     let stop = runner.stop_flag();
-    let sim = std::thread::spawn(move || {
-        runner.run().unwrap();
-        runner.device().unsynced()
-    });
+    let sim = run_bric(runner);
     let db = temp_db("bric-lost");
-    let daemon = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args([
-            "log",
-            "--tcp",
-            &addr,
-            "--model",
-            "bric",
-            "--db",
-            db.to_str().unwrap(),
-            "--quiet",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let daemon = log_bric(&addr, &db, true);
     let deadline = Instant::now() + Duration::from_secs(60);
     let mut got = shot_raws(&db);
     while got.len() < SHOTS && Instant::now() < deadline {
@@ -118,11 +142,7 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
     let shots: Vec<ScenarioShot> = (0..SHOTS)
         .map(|i| ScenarioShot::splay("1", 2.0 + i as f64 * 0.5, 20.0 * i as f64, 4.0))
         .collect();
-    let mut runner = BricRunner::new(
-        shots,
-        Box::new(TcpEndpoint::bind("127.0.0.1:0").unwrap()),
-        Duration::from_millis(40),
-    );
+    let mut runner = bric_on_tcp(shots, Duration::from_millis(40));
     // Shots 4 and 5 never reach the daemon; the link stays up, so the
     // daemon sees 6 after 3 and asks for 4 and 5 through Last Time. They
     // are stored after 6.
@@ -130,33 +150,9 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
     let addr = runner.describe();
     let stop = runner.stop_flag();
     let sync_points = runner.sync_points();
-    let sim = std::thread::spawn(move || {
-        runner.run().unwrap();
-        runner.device().unsynced()
-    });
+    let sim = run_bric(runner);
     let db = temp_db("bric-gap");
-    let log = |db: &Path| {
-        Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-            .args(["log", "--tcp", &addr, "--model", "bric", "--db"])
-            .arg(db)
-            .arg("--quiet")
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap()
-    };
-    let wait = |what: &str, done: &dyn Fn() -> bool, seen: &dyn Fn() -> String| {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        while !done() {
-            assert!(
-                Instant::now() < deadline,
-                "timed out waiting for {what}; last seen: {}",
-                seen()
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    };
-    let first = log(&db);
+    let first = log_bric(&addr, &db, true);
     wait(
         "all shots stored",
         &|| shot_raws(&db).len() >= SHOTS,
@@ -173,7 +169,7 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
     assert!(before >= 1, "the gap was rewound through Last Time");
     // A new daemon sets Last Time to the newest stored shot (8), not the
     // last row stored (5): the BRIC has nothing to send again.
-    let second = log(&db);
+    let second = log_bric(&addr, &db, true);
     wait(
         "the second connection's Last Time write",
         &|| sync_points.lock().unwrap().len() > before,
@@ -198,36 +194,17 @@ fn a_bric_shot_the_busy_log_could_not_store_is_asked_for_again_and_stored_once()
     let shots: Vec<ScenarioShot> = (0..SHOTS)
         .map(|i| ScenarioShot::splay("1", 1.5 + i as f64 * 0.1, 30.0 * i as f64, 2.0))
         .collect();
-    let mut runner = BricRunner::new(
-        shots,
-        Box::new(TcpEndpoint::bind("127.0.0.1:0").unwrap()),
-        Duration::from_millis(300),
-    );
+    let runner = bric_on_tcp(shots, Duration::from_millis(300));
     let addr = runner.describe();
     let stop = runner.stop_flag();
     let sync_points = runner.sync_points();
-    let sim = std::thread::spawn(move || {
-        runner.run().unwrap();
-        runner.device().unsynced()
-    });
+    let sim = run_bric(runner);
     let db = temp_db("bric-busy");
-    let daemon = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args(["log", "--tcp", &addr, "--model", "bric", "--db"])
-        .arg(&db)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let daemon = log_bric(&addr, &db, false);
     let wait_for = |n: usize, what: &str| {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        while shot_raws(&db).len() < n {
-            assert!(
-                Instant::now() < deadline,
-                "timed out waiting for {what}: {:?}",
-                indices(&shot_raws(&db))
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        wait(what, &|| shot_raws(&db).len() >= n, &|| {
+            format!("{:?}", indices(&shot_raws(&db)))
+        })
     };
     wait_for(3, "the first three shots");
     // Another program takes the log's write lock and holds it for 7 s.
