@@ -7,6 +7,7 @@ use std::path::Path;
 
 use hedgehog::geometry::checks::{CheckOptions, Finding, FindingKind, check};
 use hedgehog::geometry::hedgehog::Hedgehogs;
+use hedgehog::import::SurveyFormat;
 use hedgehog::store::Store;
 use hedgehog::survey::snapshot::Snapshot;
 
@@ -19,13 +20,7 @@ fn ferenc() -> Option<Hedgehogs> {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let mut store = Store::open(&dir.join("log.sqlite")).unwrap();
-    hedgehog::import::import(
-        &mut store,
-        hedgehog::import::SurveyFormat::Pmls,
-        &main,
-        None,
-    )
-    .unwrap();
+    hedgehog::import::import(&mut store, SurveyFormat::Pmls, &main, None).unwrap();
     let trip = store.trip_by_name("ferenc").unwrap().unwrap();
     let snap = Snapshot::load(&mut store, trip.id).unwrap();
     Some(Hedgehogs::from_snapshot(&snap))

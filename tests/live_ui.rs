@@ -12,6 +12,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use hedgehog::geometry::checks::{CheckOptions, Finding, FindingKind, check};
 use hedgehog::geometry::hedgehog::Hedgehogs;
+use hedgehog::import::SurveyFormat;
 use hedgehog::live::{LiveApp, LiveConfig};
 use hedgehog::store::{ImportedShot, NewTrip, Store};
 use hedgehog::survey::snapshot::Snapshot;
@@ -1164,13 +1165,7 @@ fn ferencs_station_labels_declutter_at_every_size() {
     let db = temp_db("ferenc-labels");
     {
         let mut store = Store::open(&db).unwrap();
-        hedgehog::import::import(
-            &mut store,
-            hedgehog::import::SurveyFormat::Pmls,
-            &main,
-            None,
-        )
-        .unwrap();
+        hedgehog::import::import(&mut store, SurveyFormat::Pmls, &main, None).unwrap();
     }
     for size in SIZES {
         let what = format!("{}×{}", size.0, size.1);

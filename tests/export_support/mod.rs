@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use distox_sim::synthetic::{CaveSpec, SyntheticCave};
+use hedgehog::import::SurveyFormat;
 use hedgehog::store::{ImportedShot, NewTrip, ShotRowId, Store};
 use hedgehog::survey::snapshot::Snapshot;
 
@@ -35,13 +36,7 @@ pub fn ferenc_db(dir: &Path) -> Option<PathBuf> {
     let main = shared("data/pmls-ferenc/main.csv")?;
     let db = dir.join("ferenc.sqlite");
     let mut store = Store::open(&db).unwrap();
-    hedgehog::import::import(
-        &mut store,
-        hedgehog::import::SurveyFormat::Pmls,
-        &main,
-        None,
-    )
-    .unwrap();
+    hedgehog::import::import(&mut store, SurveyFormat::Pmls, &main, None).unwrap();
     Some(db)
 }
 
