@@ -66,52 +66,75 @@ impl Extended {
     }
 }
 
-/// A turtle that may carry sight lines, with what a walk asks of every
-/// such turtle before it asks the turtle itself laid out together: its
-/// station, its ball's radius and its box.
+/// A turtle that may carry sight lines from one point (the viewer's
+/// station, for a viewer's sight lines), with what a walk asks of every
+/// such turtle before it asks the turtle itself laid out together,
+/// relative to that point: its box, and its ball (the centre and the
+/// constant term of the segment-ball equation). Every segment asked of it
+/// must start at that point.
 #[derive(Clone, Copy)]
 struct Carrier<'a> {
-    centre: DVec3,
-    reach: f64,
-    bounds: (DVec3, DVec3),
+    /// The box's corners, minus the point.
+    lo: DVec3,
+    hi: DVec3,
+    /// The point minus the station (the ball's centre).
+    from_centre: DVec3,
+    /// `from_centre`'s squared length minus the squared [`widened`]
+    /// radius.
+    c: f64,
     solid: &'a Solid,
 }
 
 impl<'a> Carrier<'a> {
-    fn of(solid: &'a Solid) -> Carrier<'a> {
+    /// `solid` as a carrier of segments that start at `origin`.
+    fn of(solid: &'a Solid, origin: DVec3) -> Carrier<'a> {
+        let (min, max) = solid.bounds();
+        let from_centre = origin - solid.position();
+        let r = widened(solid.reach);
         Carrier {
-            centre: solid.position(),
-            reach: solid.reach,
-            bounds: solid.bounds(),
+            lo: min - origin,
+            hi: max - origin,
+            from_centre,
+            c: from_centre.length_squared() - r * r,
             solid,
         }
     }
 
-    /// Where segment `a`→`b` (direction `d`, `inv` its componentwise
-    /// inverse) can be in this turtle: the last parameter (its ball's and
-    /// its box's exit) and the first (its box's entry); `None` when
-    /// nowhere. No point of the segment outside that range is inside the
-    /// turtle, nor any crossing of its surface.
-    fn meets(&self, a: DVec3, b: DVec3, d: DVec3, inv: DVec3) -> Option<(f64, f64)> {
-        let (min, max) = self.bounds;
+    /// Where the segment from the carrier's point along `d` (`inv` its
+    /// componentwise inverse, `dd` its squared length) can be in this
+    /// turtle: the last parameter (its ball's and its box's exit) and the
+    /// first (its box's entry); `None` when nowhere. No point of the
+    /// segment outside that range is inside the turtle, nor any crossing
+    /// of its surface.
+    #[inline]
+    fn meets(&self, d: DVec3, inv: DVec3, dd: f64) -> Option<(f64, f64)> {
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-        for i in 0..3 {
-            if d[i] == 0.0 {
-                if a[i] < min[i] || a[i] > max[i] {
+        for (d, inv, min, max) in [
+            (d.x, inv.x, self.lo.x, self.hi.x),
+            (d.y, inv.y, self.lo.y, self.hi.y),
+            (d.z, inv.z, self.lo.z, self.hi.z),
+        ] {
+            if d == 0.0 {
+                if min > 0.0 || max < 0.0 {
                     return None;
                 }
                 continue;
             }
-            let (t1, t2) = ((min[i] - a[i]) * inv[i], (max[i] - a[i]) * inv[i]);
-            lo = lo.max(t1.min(t2));
-            hi = hi.min(t1.max(t2));
+            let (t1, t2) = (min * inv, max * inv);
+            let (near, far) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
+            if near > lo {
+                lo = near;
+            }
+            if far < hi {
+                hi = far;
+            }
         }
         if !(lo <= hi && hi >= 0.0 && lo <= 1.0) {
             return None;
         }
         // The box first: it needs no square root.
-        let out = ball_exit(a - self.centre, b - self.centre, self.reach)?;
-        Some((out.min(hi), lo))
+        let out = ball_exit_from(self.from_centre, d, dd, self.c)?;
+        Some((if out < hi { out } else { hi }, lo))
     }
 }
 
@@ -124,8 +147,31 @@ thread_local! {
     };
 }
 
+/// Where the point-location walks of a viewer's sight lines start: the
+/// face found for the last direction asked of the viewer's own turtle,
+/// and per carrying turtle the face its last probe was found in, one for
+/// the first step of a walk (probes just past the viewer's own wall) and
+/// one for the later steps (probes farther out), so that the two kinds
+/// of probe do not pull one start back and forth. `u32::MAX`: none yet.
+struct Hints {
+    own: u32,
+    first: Vec<u32>,
+    later: Vec<u32>,
+}
+
+impl Hints {
+    fn new(carriers: usize) -> Hints {
+        Hints {
+            own: u32::MAX,
+            first: vec![u32::MAX; carriers],
+            later: vec![u32::MAX; carriers],
+        }
+    }
+}
+
 /// Whether segment `a`→`b` stays inside the union of the `carriers`' turtles from
-/// parameter `t` on (the part before `t` is known to be inside). Greedy:
+/// parameter `t` on (the part before `t` is known to be inside); the
+/// carriers are laid out from `a` ([`Carrier::of`]). Greedy:
 /// from the current point, the turtle holding it that carries the segment
 /// farthest before leaving it; the union covers the segment when that
 /// reaches `b`. The answer is that of the farthest any holder carries it
@@ -142,7 +188,7 @@ thread_local! {
 /// segment leaves before it.
 fn walk_union(
     carriers: &[Carrier],
-    hints: &mut [u32],
+    hints: &mut Hints,
     a: DVec3,
     b: DVec3,
     mut t: f64,
@@ -167,7 +213,7 @@ fn walk_union(
         let probe = a + (b - a) * (t + STEP);
         if let Some(exit) = carriers[l]
             .solid
-            .carries(a, b, t + STEP, probe, &mut hints[l])
+            .carries(a, b, t + STEP, probe, &mut hints.first[l])
         {
             first = first.max(exit);
             if ends(first, t, 0) {
@@ -176,11 +222,11 @@ fn walk_union(
         }
     }
     let d = b - a;
-    let inv = DVec3::ONE / d;
+    let (inv, dd) = (DVec3::ONE / d, d.length_squared());
     MEETS.with_borrow_mut(|meets| {
         meets.clear();
         meets.extend(carriers.iter().enumerate().filter_map(|(i, c)| {
-            let (bound, from) = c.meets(a, b, d, inv)?;
+            let (bound, from) = c.meets(d, inv, dd)?;
             Some((bound, from, i as u32))
         }));
         meets.sort_unstable_by(|x, y| y.0.total_cmp(&x.0));
@@ -209,13 +255,15 @@ fn walk_union(
                 if t + STEP < from || t + STEP > bound {
                     continue;
                 }
-                if let Some(exit) = carriers[i as usize].solid.carries(
-                    a,
-                    b,
-                    t + STEP,
-                    probe,
-                    &mut hints[i as usize],
-                ) {
+                let hint = if step == 0 {
+                    &mut hints.first[i as usize]
+                } else {
+                    &mut hints.later[i as usize]
+                };
+                if let Some(exit) = carriers[i as usize]
+                    .solid
+                    .carries(a, b, t + STEP, probe, hint)
+                {
                     farthest = farthest.max(exit);
                     if ends(farthest, t, step) {
                         return true;
@@ -231,27 +279,36 @@ fn walk_union(
     })
 }
 
-/// Where segment `a`→`b` (relative to a ball's centre) last is in the ball
-/// of radius `r` around the origin, as a parameter (beyond 1 when `b` is in
-/// it; infinite for a segment of no length in it); `None` when no point of
-/// the segment is. The radius is taken a little larger than `r`
-/// (relatively 1e-9), so that rounding never puts a point of the ball
-/// outside it: every point [`Solid::contains`] holds and every crossing of
-/// its surface comes before the parameter given.
-fn ball_exit(a: DVec3, b: DVec3, r: f64) -> Option<f64> {
-    let r = r * (1.0 + 1e-9) + 1e-9;
-    let d = b - a;
-    let (dd, ad, c) = (d.length_squared(), a.dot(d), a.length_squared() - r * r);
+/// A ball's radius `r` taken a little larger (relatively 1e-9), so that
+/// rounding never puts a point of the ball outside it: every point
+/// [`Solid::contains`] holds and every crossing of its surface is inside
+/// the ball so widened.
+fn widened(r: f64) -> f64 {
+    r * (1.0 + 1e-9) + 1e-9
+}
+
+/// Where segment `a + t·d` (`a` relative to a ball's centre, `dd` the
+/// squared length of `d`, `c` the squared length of `a` minus the squared
+/// [`widened`] radius) last is in the ball, as a parameter (beyond 1 when
+/// the segment's end is in it; infinite for a segment of no length in
+/// it); `None` when no point of the segment is.
+fn ball_exit_from(a: DVec3, d: DVec3, dd: f64, c: f64) -> Option<f64> {
     if dd == 0.0 {
         return (c <= 0.0).then_some(f64::INFINITY);
+    }
+    let ad = a.dot(d);
+    // Starting outside the ball and moving away: no point in it.
+    if c > 0.0 && ad >= 0.0 {
+        return None;
     }
     let disc = ad * ad - dd * c;
     if disc < 0.0 {
         return None;
     }
     let root = disc.sqrt();
-    let (lo, hi) = ((-ad - root) / dd, (-ad + root) / dd);
-    (hi >= 0.0 && lo <= 1.0).then_some(hi)
+    // The entry `(-ad - root) / dd` at most 1, without dividing.
+    let hi = (-ad + root) / dd;
+    (hi >= 0.0 && -ad - root <= dd).then_some(hi)
 }
 
 /// A station's position (the origin for a station not known).
@@ -265,9 +322,9 @@ pub(super) fn inside_union(solids: &BTreeMap<String, Solid>, a: DVec3, b: DVec3)
     let near: Vec<Carrier> = solids
         .values()
         .filter(|s| segment_meets_ball(a - s.position(), b - s.position(), s.reach))
-        .map(Carrier::of)
+        .map(|s| Carrier::of(s, a))
         .collect();
-    walk_union(&near, &mut vec![u32::MAX; near.len()], a, b, 0.0, None)
+    walk_union(&near, &mut Hints::new(near.len()), a, b, 0.0, None)
 }
 
 /// The stations other than `owner` from which world point `end` is
@@ -285,8 +342,7 @@ pub(super) fn visible_from(
         .filter(|(_, s)| s.position().distance(end) <= s.reach)
         .filter(|(n, s)| {
             let near = ball_neighbours(solids, n);
-            let mut hints = vec![u32::MAX; near.len()];
-            sees(s, &near, &mut hints, end, solids.get(owner))
+            sees(s, &near, &mut Hints::new(near.len()), end, solids.get(owner))
         })
         .map(|(n, _)| n.to_string())
         .collect()
@@ -320,7 +376,7 @@ fn ball_neighbours<'a>(solids: &'a BTreeMap<String, Solid>, name: &str) -> Vec<C
     solids
         .values()
         .filter(|o| o.position().distance(me.position()) <= o.reach + me.reach)
-        .map(Carrier::of)
+        .map(|o| Carrier::of(o, me.position()))
         .collect()
 }
 
@@ -328,7 +384,7 @@ fn ball_neighbours<'a>(solids: &'a BTreeMap<String, Solid>, name: &str) -> Vec<C
 /// solids that can carry its sight lines (`near`: those whose balls meet
 /// its ball, which holds every sight line it is asked about). The caller
 /// has checked that `end` is in its ball.
-fn sees(s: &Solid, near: &[Carrier], hints: &mut [u32], end: DVec3, owner: Option<&Solid>) -> bool {
+fn sees(s: &Solid, near: &[Carrier], hints: &mut Hints, end: DVec3, owner: Option<&Solid>) -> bool {
     // From its own station a turtle is star-shaped: the sight line is
     // inside it up to its surface that way.
     let rel = end - s.position();
@@ -336,7 +392,7 @@ fn sees(s: &Solid, near: &[Carrier], hints: &mut [u32], end: DVec3, owner: Optio
     if len == 0.0 {
         return false;
     }
-    let own = s.locator.radius(rel / len) / len;
+    let own = s.locator.radius_near(rel / len, &mut hints.own) / len;
     // Beyond it, other turtles must carry the sight line.
     // The owner's turtle holds `end` on its surface: it is asked first.
     own >= 1.0 || walk_union(near, hints, s.position(), end, own, owner)
@@ -424,8 +480,7 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
             }
         }
         lines.sort_unstable_by_key(|l| l.0);
-        // Per carrying turtle, the face its last probe was found in.
-        let mut hints = vec![u32::MAX; near[v].len()];
+        let mut hints = Hints::new(near[v].len());
         lines
             .into_iter()
             .filter(|&(_, i, _)| {

@@ -253,6 +253,25 @@ impl Locator {
         }
     }
 
+    /// [`Locator::radius`] with the walk to the direction's face started
+    /// at face `hint` (one found for a direction near this one; none:
+    /// `u32::MAX`, the cube map's guess) instead of the guess; `hint` is
+    /// set to the face found. The same radius, but on the edge between two
+    /// faces' cones, where their planes meet.
+    pub(in crate::geometry) fn radius_near(&self, d: DVec3, hint: &mut u32) -> f64 {
+        let start = match *hint {
+            NONE => self.start(d),
+            h => h as usize,
+        };
+        match self.face_of(d, start) {
+            Some(f) => {
+                *hint = f as u32;
+                self.radius_in(f, d)
+            }
+            None => 0.0,
+        }
+    }
+
     /// How far face `f`'s plane is from the station along unit direction
     /// `d` in its cone (0 where the plane faces away).
     fn radius_in(&self, f: usize, d: DVec3) -> f64 {
