@@ -225,10 +225,15 @@ fn walk_union(
     let (inv, dd) = (DVec3::ONE / d, d.length_squared());
     MEETS.with_borrow_mut(|meets| {
         meets.clear();
-        meets.extend(carriers.iter().enumerate().filter_map(|(i, c)| {
-            let (bound, from) = c.meets(d, inv, dd)?;
-            Some((bound, from, i as u32))
-        }));
+        // A turtle the segment leaves before the walk's start cannot carry
+        // it on.
+        for (i, c) in carriers.iter().enumerate() {
+            if let Some((bound, from)) = c.meets(d, inv, dd)
+                && bound > t
+            {
+                meets.push((bound, from, i as u32));
+            }
+        }
         meets.sort_unstable_by(|x, y| y.0.total_cmp(&x.0));
         let lead = lead.map(|l| l as u32);
         let lead_at = lead.and_then(|l| meets.iter().position(|m| m.2 == l));
@@ -367,14 +372,19 @@ fn viewers<'a>(
         .collect()
 }
 
-/// The solids whose balls meet station `name`'s turtle's ball (itself
-/// included).
+/// The solids whose balls meet station `name`'s turtle's ball, but its
+/// own, as carriers of its sight lines. Its own turtle carries none of
+/// them past where it leaves it: every point of a sight line has the
+/// line's direction from the station, so the line is inside the turtle
+/// from the station up to the turtle's radius that way and nowhere
+/// beyond.
 fn ball_neighbours<'a>(solids: &'a BTreeMap<String, Solid>, name: &str) -> Vec<Carrier<'a>> {
     let Some(me) = solids.get(name) else {
         return Vec::new();
     };
     solids
         .values()
+        .filter(|o| !std::ptr::eq(*o, me))
         .filter(|o| o.position().distance(me.position()) <= o.reach + me.reach)
         .map(|o| Carrier::of(o, me.position()))
         .collect()
@@ -382,8 +392,9 @@ fn ball_neighbours<'a>(solids: &'a BTreeMap<String, Solid>, name: &str) -> Vec<C
 
 /// Whether `end` is visible from the station of solid `s`, given the
 /// solids that can carry its sight lines (`near`: those whose balls meet
-/// its ball, which holds every sight line it is asked about). The caller
-/// has checked that `end` is in its ball.
+/// its ball, which holds every sight line it is asked about, its own left
+/// out: [`ball_neighbours`]). The caller has checked that `end` is in its
+/// ball.
 fn sees(s: &Solid, near: &[Carrier], hints: &mut Hints, end: DVec3, owner: Option<&Solid>) -> bool {
     // From its own station a turtle is star-shaped: the sight line is
     // inside it up to its surface that way.
