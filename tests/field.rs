@@ -98,7 +98,7 @@ fn shots_added_one_by_one_give_the_same_field_as_all_at_once() {
         batch.visible_from("A3", h.position + last.vector)
     );
     assert!(
-        ext.extensions.iter().any(|e| e.station == "A3"),
+        ext.extensions.iter().any(|e| &*e.station == "A3"),
         "A3's splays are seen from its neighbours"
     );
 }

@@ -38,9 +38,9 @@ pub(crate) fn json(cave: &Cave, header: &Header) -> Rendered {
     let mut seen: BTreeMap<&str, Vec<serde_json::Value>> = BTreeMap::new();
     for e in &extended.extensions {
         for v in &e.visible_from {
-            seen.entry(v.as_str()).or_default().push(json!({
+            seen.entry(v).or_default().push(json!({
                 "shot": e.shot.0,
-                "from": e.station,
+                "from": &*e.station,
                 "end": e.end.to_array(),
             }));
         }

@@ -18,6 +18,7 @@
 //! findings. No I/O.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use glam::DVec3;
 
@@ -32,12 +33,14 @@ use crate::ids::ShotRowId;
 pub struct Extension {
     /// The shot.
     pub shot: ShotRowId,
-    /// The station it was shot from.
-    pub station: String,
+    /// The station it was shot from (one name shared by all its
+    /// entries).
+    pub station: Arc<str>,
     /// Its end, world coordinates.
     pub end: DVec3,
-    /// The other stations it is visible from.
-    pub visible_from: Vec<String>,
+    /// The other stations it is visible from (names shared, not copied:
+    /// a trip's extended hedgehogs hold hundreds of thousands).
+    pub visible_from: Vec<Arc<str>>,
 }
 
 /// The extended hedgehogs of a trip: every splay visible from another
@@ -54,7 +57,7 @@ impl Extended {
         let mut out: BTreeMap<String, Vec<(ShotRowId, DVec3)>> = BTreeMap::new();
         for e in &self.extensions {
             for s in &e.visible_from {
-                out.entry(s.clone()).or_default().push((e.shot, e.end));
+                out.entry(s.to_string()).or_default().push((e.shot, e.end));
             }
         }
         out
@@ -181,11 +184,12 @@ impl Hints {
 /// caller knows one) is asked first, alone: most sight lines it carries to
 /// the end, and then nothing else is looked at. Otherwise only the
 /// turtles whose balls and boxes the segment meets are asked, and only
-/// where it is in their boxes: the lead first, then the others farthest
-/// ball exit first; a turtle whose ball the segment leaves before the
+/// where it is in their boxes: the lead first, then the others in the
+/// carriers' order; a turtle whose ball the segment leaves before the
 /// farthest point reached so far cannot carry it farther, so it is not
 /// asked (its exit would not change the answer); nor is one whose box the
-/// segment leaves before it.
+/// segment leaves before it. (Sorting them farthest exit first asked
+/// fewer but cost more than it saved.)
 fn walk_union(
     carriers: &[Carrier],
     hints: &mut Hints,
@@ -234,7 +238,6 @@ fn walk_union(
                 meets.push((bound, from, i as u32));
             }
         }
-        meets.sort_unstable_by(|x, y| y.0.total_cmp(&x.0));
         let lead = lead.map(|l| l as u32);
         let lead_at = lead.and_then(|l| meets.iter().position(|m| m.2 == l));
         for step in 0..steps {
@@ -251,10 +254,7 @@ fn walk_union(
             for j in asked {
                 let (bound, from, i) = meets[j];
                 if bound <= farthest {
-                    if Some(j) == lead_at {
-                        continue;
-                    }
-                    break;
+                    continue;
                 }
                 // The probe is outside its box: not in it.
                 if t + STEP < from || t + STEP > bound {
@@ -506,27 +506,33 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
             .map(|(_, _, slot)| slot)
             .collect::<Vec<usize>>()
     });
+    let shared: Vec<Arc<str>> = names.iter().map(|&n| Arc::from(n)).collect();
     let mut visible = vec![false; offset[splays.len()]];
     for slot in seen.into_iter().flatten() {
         visible[slot] = true;
     }
-    let extensions = splays
-        .iter()
-        .enumerate()
-        .filter_map(|(i, &(o, shot, end))| {
-            let v: Vec<String> = viewers_of[o]
-                .iter()
-                .enumerate()
-                .filter(|&(rank, _)| visible[offset[i] + rank])
-                .map(|(_, &n)| names[n].to_string())
-                .collect();
-            (!v.is_empty()).then(|| Extension {
-                shot,
-                station: names[o].to_string(),
-                end,
-                visible_from: v,
+    // The entries, an owner's splays at a time (on all cores), in the
+    // splays' order.
+    let per_owner = parallel_map(&stations, |&o| {
+        ranges[o]
+            .clone()
+            .filter_map(|i| {
+                let (_, shot, end) = splays[i];
+                let v: Vec<Arc<str>> = viewers_of[o]
+                    .iter()
+                    .enumerate()
+                    .filter(|&(rank, _)| visible[offset[i] + rank])
+                    .map(|(_, &n)| Arc::clone(&shared[n]))
+                    .collect();
+                (!v.is_empty()).then(|| Extension {
+                    shot,
+                    station: Arc::clone(&shared[o]),
+                    end,
+                    visible_from: v,
+                })
             })
-        })
-        .collect();
+            .collect::<Vec<Extension>>()
+    });
+    let extensions = per_owner.into_iter().flatten().collect();
     Extended { extensions }
 }
