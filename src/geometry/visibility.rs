@@ -160,6 +160,8 @@ struct Hints {
     own: u32,
     first: Vec<u32>,
     later: Vec<u32>,
+    /// The carrier that took the last walk farthest at its first step.
+    second: u32,
 }
 
 impl Hints {
@@ -168,6 +170,7 @@ impl Hints {
             own: u32::MAX,
             first: vec![u32::MAX; carriers],
             later: vec![u32::MAX; carriers],
+            second: u32::MAX,
         }
     }
 }
@@ -225,6 +228,23 @@ fn walk_union(
             }
         }
     }
+    // Then, alone too, the turtle that carried the viewer's last sight line
+    // farthest at its first step (the lead apart): sight lines near each
+    // other leave the viewer's turtle into the same one.
+    let second = Some(hints.second as usize).filter(|&c| c < carriers.len() && Some(c) != lead);
+    if let Some(c) = second {
+        let probe = a + (b - a) * (t + STEP);
+        if let Some(exit) = carriers[c]
+            .solid
+            .carries(a, b, t + STEP, probe, &mut hints.first[c])
+        {
+            first = first.max(exit);
+            if ends(first, t, 0) {
+                return true;
+            }
+        }
+    }
+    let second = second.map(|c| c as u32);
     let d = b - a;
     let (inv, dd) = (DVec3::ONE / d, d.length_squared());
     MEETS.with_borrow_mut(|meets| {
@@ -257,7 +277,7 @@ fn walk_union(
                     continue;
                 }
                 // The probe is outside its box: not in it.
-                if t + STEP < from || t + STEP > bound {
+                if t + STEP < from || t + STEP > bound || (step == 0 && Some(i) == second) {
                     continue;
                 }
                 let hint = if step == 0 {
@@ -269,6 +289,9 @@ fn walk_union(
                     .solid
                     .carries(a, b, t + STEP, probe, hint)
                 {
+                    if step == 0 && exit > farthest {
+                        hints.second = i;
+                    }
                     farthest = farthest.max(exit);
                     if ends(farthest, t, step) {
                         return true;
