@@ -231,15 +231,36 @@ impl Rings {
             return None;
         }
         let d = self.dirs[i];
+        let m = around.len();
+        let p: Vec<DVec3> = around.iter().map(|&q| self.dirs[q]).collect();
+        // Per ordered pair of points around: their cross product, and its
+        // dot with the direction (what the test of whether the direction
+        // is within a triple's spherical triangle reads; the same values
+        // as working them out triple by triple).
+        let mut cross = vec![DVec3::ZERO; m * m];
+        let mut side = vec![0.0; m * m];
+        for a in 0..m {
+            for b in 0..m {
+                if a != b {
+                    cross[a * m + b] = p[a].cross(p[b]);
+                    side[a * m + b] = cross[a * m + b].dot(d);
+                }
+            }
+        }
         let mut best: Option<f64> = None;
-        for a in 0..around.len() {
-            for b in a + 1..around.len() {
-                for c in b + 1..around.len() {
-                    let (pa, pb, pc) = (
-                        self.dirs[around[a]],
-                        self.dirs[around[b]],
-                        self.dirs[around[c]],
-                    );
+        for a in 0..m {
+            for b in a + 1..m {
+                for c in b + 1..m {
+                    let (pa, pb, pc) = (p[a], p[b], p[c]);
+                    // The direction must be within the triple's spherical
+                    // triangle (tested first: the cheapest test, and the
+                    // one most triples fail; the tests all have to pass,
+                    // so their order does not change the answer)...
+                    let sign = pa.dot(cross[b * m + c]);
+                    let s = [side[a * m + b], side[b * m + c], side[c * m + a]];
+                    if s.iter().any(|e| e * sign < -1e-15) {
+                        continue;
+                    }
                     let mut n = (pb - pa).cross(pc - pa);
                     let len = n.length();
                     if len < 1e-18 {
@@ -249,18 +270,14 @@ impl Rings {
                     if n.dot(pa) < 0.0 {
                         n = -n;
                     }
-                    // The direction must cross this face...
+                    // ...cross this face...
                     if n.dot(d) <= 0.0 {
                         continue;
                     }
-                    let s = [pa.cross(pb), pb.cross(pc), pc.cross(pa)];
-                    let sign = pa.dot(s[1]);
-                    if s.iter().any(|e| e.dot(d) * sign < -1e-15) {
-                        continue;
-                    }
-                    // ...and be a face of the hull of the points around.
+                    // ...and it must be a face of the hull of the points
+                    // around.
                     let off = n.dot(pa);
-                    let outside = around.iter().any(|&q| n.dot(self.dirs[q]) > off + 1e-12);
+                    let outside = p.iter().any(|&q| n.dot(q) > off + 1e-12);
                     if outside {
                         continue;
                     }
@@ -269,12 +286,12 @@ impl Rings {
                         self.rel[around[b]],
                         self.rel[around[c]],
                     );
-                    let m = (rb - ra).cross(rc - ra);
-                    let den = m.dot(d);
+                    let plane = (rb - ra).cross(rc - ra);
+                    let den = plane.dot(d);
                     if den.abs() < 1e-18 {
                         continue;
                     }
-                    let t = m.dot(ra) / den;
+                    let t = plane.dot(ra) / den;
                     if t > 0.0 {
                         best = Some(best.map_or(t, |b: f64| b.min(t)));
                     }
@@ -514,9 +531,15 @@ fn depth_inside(end: DVec3, t: &Turtle, l: &Locator, limits: (f64, f64, f64)) ->
     let (margin_m, margin_ratio, max_face_sr) = limits;
     let rel = end - t.position;
     let dist = rel.length();
-    // Not deeper than the margin anywhere that way (the radius there is at
-    // most the reach toward it).
-    if dist == 0.0 || dist + margin_m >= l.reach() || dist + margin_m >= l.reach_toward(rel) {
+    if dist == 0.0 || dist + margin_m >= l.reach() {
+        return None;
+    }
+    // Not deeper than the margins anywhere that way: the radius there is
+    // at most the reach toward it, so the depth is at most `room` (the
+    // rounding of a difference keeps its order).
+    let toward = l.reach_toward(rel);
+    let room = toward - dist;
+    if dist + margin_m >= toward || room <= margin_ratio * dist {
         return None;
     }
     let u = rel / dist;
