@@ -172,17 +172,18 @@ impl Rings {
 
     /// [`Rings::expected`] with no vertex excluded (`none`: all false), as
     /// `memo` holds it when the points around `i` are the ones it was
-    /// worked out from (`key`: scratch).
+    /// worked out from.
     fn first_expected(
         &self,
         i: usize,
         none: &[bool],
         memo: &mut Vec<Option<(Vec<DVec3>, Option<f64>)>>,
-        key: &mut Vec<DVec3>,
+        scratch: &mut Scratch,
     ) -> Option<f64> {
         // With nothing excluded, the points around `i` are its neighbours
         // but the station, and `expected` reads only their directions and
         // places and `i`'s direction.
+        let key = &mut scratch.key;
         key.clear();
         key.push(self.dirs[i]);
         for &n in self.ring(i) {
@@ -199,8 +200,9 @@ impl Rings {
         {
             return *e;
         }
-        let e = self.expected(i, none);
-        memo[i] = Some((key.clone(), e));
+        let key = key.clone();
+        let e = self.expected(i, none, scratch);
+        memo[i] = Some((key, e));
         e
     }
 
@@ -209,10 +211,19 @@ impl Rings {
     /// is closed again the way the hull would close it (the cap faces of
     /// the hull of the points around it), and the face the direction
     /// crosses gives the length. `None` where there are too few points.
-    fn expected(&self, i: usize, excluded: &[bool]) -> Option<f64> {
+    fn expected(&self, i: usize, excluded: &[bool], scratch: &mut Scratch) -> Option<f64> {
+        let Scratch {
+            hole,
+            around,
+            dirs: p,
+            cross,
+            side,
+            ..
+        } = scratch;
         // The points around the hole: walk from i through excluded points.
-        let mut hole = vec![i];
-        let mut around: Vec<usize> = Vec::new();
+        hole.clear();
+        hole.push(i);
+        around.clear();
         let mut k = 0;
         while k < hole.len() && hole.len() < 64 {
             for &n in self.ring(hole[k]) {
@@ -232,22 +243,26 @@ impl Rings {
         }
         let d = self.dirs[i];
         let m = around.len();
-        let p: Vec<DVec3> = around.iter().map(|&q| self.dirs[q]).collect();
-        // Per ordered pair of points around: their cross product, and its
-        // dot with the direction (what the test of whether the direction
-        // is within a triple's spherical triangle reads; the same values
-        // as working them out triple by triple).
-        let mut cross = vec![DVec3::ZERO; m * m];
-        let mut side = vec![0.0; m * m];
+        p.clear();
+        p.extend(around.iter().map(|&q| self.dirs[q]));
+        // Per pair of points around (`a` before `b`): their cross product,
+        // and its dot with the direction (what the test of whether the
+        // direction is within a triple's spherical triangle reads). The
+        // pair the other way round has the negated values, bit for bit
+        // (each is a difference of two products), so these are the values
+        // worked out triple by triple.
+        cross.clear();
+        cross.resize(m * m, DVec3::ZERO);
+        side.clear();
+        side.resize(m * m, 0.0);
         for a in 0..m {
-            for b in 0..m {
-                if a != b {
-                    cross[a * m + b] = p[a].cross(p[b]);
-                    side[a * m + b] = cross[a * m + b].dot(d);
-                }
+            for b in a + 1..m {
+                cross[a * m + b] = p[a].cross(p[b]);
+                side[a * m + b] = cross[a * m + b].dot(d);
             }
         }
         let mut best: Option<f64> = None;
+        let mut last_above = 0;
         for a in 0..m {
             for b in a + 1..m {
                 for c in b + 1..m {
@@ -257,7 +272,7 @@ impl Rings {
                     // one most triples fail; the tests all have to pass,
                     // so their order does not change the answer)...
                     let sign = pa.dot(cross[b * m + c]);
-                    let s = [side[a * m + b], side[b * m + c], side[c * m + a]];
+                    let s = [side[a * m + b], side[b * m + c], -side[a * m + c]];
                     if s.iter().any(|e| e * sign < -1e-15) {
                         continue;
                     }
@@ -276,9 +291,15 @@ impl Rings {
                     }
                     // ...and it must be a face of the hull of the points
                     // around.
+                    // (The point that showed the last triple was none is
+                    // asked first: it often shows the next one too.)
                     let off = n.dot(pa);
-                    let outside = p.iter().any(|&q| n.dot(q) > off + 1e-12);
-                    if outside {
+                    let above = |q: DVec3| n.dot(q) > off + 1e-12;
+                    if above(p[last_above]) {
+                        continue;
+                    }
+                    if let Some(q) = p.iter().position(|&q| above(q)) {
+                        last_above = q;
                         continue;
                     }
                     let (ra, rb, rc) = (
@@ -300,6 +321,22 @@ impl Rings {
         }
         best
     }
+}
+
+/// What [`Rings::expected`] works in, kept from call to call so that its
+/// lists are not made anew for every point.
+#[derive(Default)]
+struct Scratch {
+    /// What [`Rings::first_expected`] compares with its memo.
+    key: Vec<DVec3>,
+    /// The points of the hole and the points around it.
+    hole: Vec<usize>,
+    around: Vec<usize>,
+    /// The directions of the points around; per pair of them, their cross
+    /// product and its dot with the direction judged.
+    dirs: Vec<DVec3>,
+    cross: Vec<DVec3>,
+    side: Vec<f64>,
 }
 
 /// The spikes among a hedgehog's splays, given its turtle.
@@ -383,13 +420,13 @@ pub fn spikes_with(
     };
     // Candidates: hull vertices with a splay that deviates, worst first.
     let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
-    let mut key = Vec::new();
+    let mut scratch = Scratch::default();
     for p in 0..n {
         if at(p).is_empty() || rings.is_station(p) || !t.hull().is_vertex(p) {
             continue;
         }
         // Nothing is excluded yet.
-        let Some(e) = rings.first_expected(p, &excluded, &mut memo.expected, &mut key) else {
+        let Some(e) = rings.first_expected(p, &excluded, &mut memo.expected, &mut scratch) else {
             continue;
         };
         let worst = at(p)
@@ -406,7 +443,7 @@ pub fn spikes_with(
         // Judged again without the spikes already found beside it.
         let near_spike = rings.ring(p).iter().any(|&q| excluded[q]);
         let e = if near_spike {
-            match rings.expected(p, &excluded) {
+            match rings.expected(p, &excluded, &mut scratch) {
                 Some(e) => e,
                 None => continue,
             }
