@@ -255,24 +255,31 @@ impl Rings {
         cross.resize(m * m, DVec3::ZERO);
         side.clear();
         side.resize(m * m, 0.0);
+        let (p, cross, side) = (&p[..], &mut cross[..], &mut side[..]);
         for a in 0..m {
+            let pa = p[a];
             for b in a + 1..m {
-                cross[a * m + b] = p[a].cross(p[b]);
-                side[a * m + b] = cross[a * m + b].dot(d);
+                let ab = pa.cross(p[b]);
+                cross[a * m + b] = ab;
+                side[a * m + b] = ab.dot(d);
             }
         }
+        let (cross, side) = (&*cross, &*side);
         let mut best: Option<f64> = None;
         let mut last_above = 0;
         for a in 0..m {
+            let (pa, side_a) = (p[a], &side[a * m..(a + 1) * m]);
             for b in a + 1..m {
+                let (pb, side_b) = (p[b], &side[b * m..(b + 1) * m]);
+                let cross_b = &cross[b * m..(b + 1) * m];
                 for c in b + 1..m {
-                    let (pa, pb, pc) = (p[a], p[b], p[c]);
+                    let pc = p[c];
                     // The direction must be within the triple's spherical
                     // triangle (tested first: the cheapest test, and the
                     // one most triples fail; the tests all have to pass,
                     // so their order does not change the answer)...
-                    let sign = pa.dot(cross[b * m + c]);
-                    let s = [side[a * m + b], side[b * m + c], -side[a * m + c]];
+                    let sign = pa.dot(cross_b[c]);
+                    let s = [side_a[b], side_b[c], -side_a[c]];
                     if s.iter().any(|e| e * sign < -1e-15) {
                         continue;
                     }
