@@ -235,10 +235,9 @@ fn nearest_of(dirs: impl Iterator<Item = DVec3>) -> Vec<f64> {
         start[c + 1] += start[c];
     }
     let mut fill = start;
-    let (mut x, mut y, mut z) = (vec![0.0; dirs.len()], vec![0.0; dirs.len()], vec![0.0; dirs.len()]);
+    let mut sorted = vec![DVec3::ZERO; dirs.len()];
     for &(c, d) in &dirs {
-        let k = fill[c] as usize;
-        (x[k], y[k], z[k]) = (d.x, d.y, d.z);
+        sorted[fill[c] as usize] = d;
         fill[c] += 1;
     }
     let rows = probes.order.chunks_exact(SWEEP_CELLS);
@@ -247,15 +246,15 @@ fn nearest_of(dirs: impl Iterator<Item = DVec3>) -> Vec<f64> {
         .dirs
         .iter()
         .zip(rows.zip(bounds))
-        .map(|(p, (order, bound))| {
+        .map(|(&p, (order, bound))| {
             let mut best = -1.0f64;
             for (&c, &b) in order.iter().zip(bound) {
                 if f64::from(b) < best {
                     break;
                 }
                 let c = c as usize;
-                for k in start[c] as usize..start[c + 1] as usize {
-                    best = best.max((x[k] * p.x) + (y[k] * p.y) + (z[k] * p.z));
+                for d in &sorted[start[c] as usize..start[c + 1] as usize] {
+                    best = best.max(d.dot(p));
                 }
             }
             best
