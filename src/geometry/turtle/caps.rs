@@ -204,7 +204,7 @@ impl SweepCells {
 /// Side `side` of the cube (+x, −x, +y, −y, +z, −z): its outward axis and
 /// the two axes across it, in the order [`SweepCells::of`] reads them.
 fn side_axes(side: usize) -> (DVec3, DVec3, DVec3) {
-    let sign = if side % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = if side.is_multiple_of(2) { 1.0 } else { -1.0 };
     match side / 2 {
         0 => (DVec3::X * sign, DVec3::Y, DVec3::Z),
         1 => (DVec3::Y * sign, DVec3::X, DVec3::Z),
@@ -330,7 +330,12 @@ mod tests {
             let got = nearest_of(dirs.iter().copied().chain([DVec3::ZERO]));
             assert_eq!(got.len(), want.len());
             for (g, w) in got.iter().zip(&want) {
-                assert_eq!(g.to_bits(), w.to_bits(), "{} splays: {g} vs {w}", dirs.len());
+                assert_eq!(
+                    g.to_bits(),
+                    w.to_bits(),
+                    "{} splays: {g} vs {w}",
+                    dirs.len()
+                );
             }
         }
     }
