@@ -113,7 +113,7 @@ impl Rings {
         };
         for [x, y, z] in hull.faces() {
             for (a, b) in [(x, y), (y, z), (z, x)] {
-                if !(rings.link(a, b) && rings.link(b, a)) {
+                if !rings.link(a, b) {
                     return rings.linked_without_room(hull);
                 }
             }
@@ -121,13 +121,20 @@ impl Rings {
         rings
     }
 
-    /// Adds `b` to `a`'s neighbours unless it is there; false when there
-    /// is no room for it (never in a closed hull).
+    /// Makes `a` and `b` neighbours of each other unless they are; false
+    /// when there is no room for it (never in a closed hull). Points are
+    /// only ever linked both ways at once, so `b` is among `a`'s neighbours
+    /// just when `a` is among `b`'s, and one of the two lists is looked in.
     fn link(&mut self, a: usize, b: usize) -> bool {
-        let (s, l) = (self.start[a], self.len[a]);
-        if self.adj[s..s + l].contains(&b) {
+        if self.ring(a).contains(&b) {
             return true;
         }
+        self.push(a, b) && (a == b || self.push(b, a))
+    }
+
+    /// Adds `b` to `a`'s neighbours; false when there is no room for it.
+    fn push(&mut self, a: usize, b: usize) -> bool {
+        let (s, l) = (self.start[a], self.len[a]);
         if s + l >= self.start[a + 1] {
             return false;
         }
