@@ -81,11 +81,10 @@ pub(super) struct CapProbes {
     x: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
-    /// Per probe, [`SWEEP_CELLS`] cells nearest first: probe `i`'s are
-    /// `order[i * SWEEP_CELLS..(i + 1) * SWEEP_CELLS]`, and beside each in
-    /// `bound` the largest cosine any direction in it or in a cell after it
-    /// can have with the probe (a little more, for rounding; above 1 for a
-    /// cell within reach of the probe).
+    /// Per probe, every cell of [`SweepCells`], nearest first: probe `i`'s
+    /// are `order[i * SWEEP_CELLS..(i + 1) * SWEEP_CELLS]`, and beside each
+    /// in `bound` its [`SweepCells::bound`] for the probe, so no direction
+    /// in it or in a cell after it has a larger cosine with the probe.
     order: Vec<u8>,
     bound: Vec<f32>,
 }
@@ -338,6 +337,45 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn splays_added_keep_the_nearest_cosines_of_a_turtle_built_with_them() {
+        let dirs = sphere_directions(200);
+        let lower: Vec<DVec3> = dirs.iter().copied().filter(|d| d.z < 0.3).collect();
+        let upper: Vec<DVec3> = dirs
+            .iter()
+            .copied()
+            .filter(|d| d.z >= 0.3)
+            .take(5)
+            .collect();
+        let hedgehog = |v: &[DVec3]| Hedgehog {
+            station: "1".into(),
+            position: DVec3::ZERO,
+            zero_shot: None,
+            splays: v
+                .iter()
+                .enumerate()
+                .map(|(i, d)| SplayVector {
+                    shot: ShotRowId(i as i64),
+                    vector: *d * 2.0,
+                })
+                .collect(),
+        };
+        let mut grown = Turtle::new(&hedgehog(&lower)).unwrap();
+        grown.prepare_caps();
+        for (k, d) in upper.iter().enumerate() {
+            grown
+                .add_splay(SplayVector {
+                    shot: ShotRowId(1000 + k as i64),
+                    vector: *d * 2.0,
+                })
+                .unwrap();
+        }
+        let all: Vec<DVec3> = lower.iter().chain(&upper).copied().collect();
+        let built = Turtle::new(&hedgehog(&all)).unwrap();
+        let (a, b) = (grown.cap_nearest(), built.cap_nearest());
+        assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
     #[test]
