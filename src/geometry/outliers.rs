@@ -113,7 +113,7 @@ impl Rings {
         };
         for [x, y, z] in hull.faces() {
             for (a, b) in [(x, y), (y, z), (z, x)] {
-                if !(rings.link(a, b) && rings.link(b, a)) {
+                if !rings.link(a, b) {
                     return rings.linked_without_room(hull);
                 }
             }
@@ -121,13 +121,20 @@ impl Rings {
         rings
     }
 
-    /// Adds `b` to `a`'s neighbours unless it is there; false when there
-    /// is no room for it (never in a closed hull).
+    /// Makes `a` and `b` neighbours of each other unless they are; false
+    /// when there is no room for it (never in a closed hull). Points are
+    /// only ever linked both ways at once, so `b` is among `a`'s neighbours
+    /// just when `a` is among `b`'s, and one of the two lists is looked in.
     fn link(&mut self, a: usize, b: usize) -> bool {
-        let (s, l) = (self.start[a], self.len[a]);
-        if self.adj[s..s + l].contains(&b) {
+        if self.ring(a).contains(&b) {
             return true;
         }
+        self.push(a, b) && (a == b || self.push(b, a))
+    }
+
+    /// Adds `b` to `a`'s neighbours; false when there is no room for it.
+    fn push(&mut self, a: usize, b: usize) -> bool {
+        let (s, l) = (self.start[a], self.len[a]);
         if s + l >= self.start[a + 1] {
             return false;
         }
@@ -172,17 +179,18 @@ impl Rings {
 
     /// [`Rings::expected`] with no vertex excluded (`none`: all false), as
     /// `memo` holds it when the points around `i` are the ones it was
-    /// worked out from (`key`: scratch).
+    /// worked out from.
     fn first_expected(
         &self,
         i: usize,
         none: &[bool],
         memo: &mut Vec<Option<(Vec<DVec3>, Option<f64>)>>,
-        key: &mut Vec<DVec3>,
+        scratch: &mut Scratch,
     ) -> Option<f64> {
         // With nothing excluded, the points around `i` are its neighbours
         // but the station, and `expected` reads only their directions and
         // places and `i`'s direction.
+        let key = &mut scratch.key;
         key.clear();
         key.push(self.dirs[i]);
         for &n in self.ring(i) {
@@ -199,8 +207,9 @@ impl Rings {
         {
             return *e;
         }
-        let e = self.expected(i, none);
-        memo[i] = Some((key.clone(), e));
+        let key = key.clone();
+        let e = self.expected(i, none, scratch);
+        memo[i] = Some((key, e));
         e
     }
 
@@ -209,10 +218,19 @@ impl Rings {
     /// is closed again the way the hull would close it (the cap faces of
     /// the hull of the points around it), and the face the direction
     /// crosses gives the length. `None` where there are too few points.
-    fn expected(&self, i: usize, excluded: &[bool]) -> Option<f64> {
+    fn expected(&self, i: usize, excluded: &[bool], scratch: &mut Scratch) -> Option<f64> {
+        let Scratch {
+            hole,
+            around,
+            dirs: p,
+            cross,
+            side,
+            ..
+        } = scratch;
         // The points around the hole: walk from i through excluded points.
-        let mut hole = vec![i];
-        let mut around: Vec<usize> = Vec::new();
+        hole.clear();
+        hole.push(i);
+        around.clear();
         let mut k = 0;
         while k < hole.len() && hole.len() < 64 {
             for &n in self.ring(hole[k]) {
@@ -231,15 +249,47 @@ impl Rings {
             return None;
         }
         let d = self.dirs[i];
+        let m = around.len();
+        p.clear();
+        p.extend(around.iter().map(|&q| self.dirs[q]));
+        // Per pair of points around (`a` before `b`): their cross product,
+        // and its dot with the direction (what the test of whether the
+        // direction is within a triple's spherical triangle reads). The
+        // pair the other way round has the negated values, bit for bit
+        // (each is a difference of two products), so these are the values
+        // worked out triple by triple.
+        cross.clear();
+        cross.resize(m * m, DVec3::ZERO);
+        side.clear();
+        side.resize(m * m, 0.0);
+        let (p, cross, side) = (&p[..], &mut cross[..], &mut side[..]);
+        for a in 0..m {
+            let pa = p[a];
+            for b in a + 1..m {
+                let ab = pa.cross(p[b]);
+                cross[a * m + b] = ab;
+                side[a * m + b] = ab.dot(d);
+            }
+        }
+        let (cross, side) = (&*cross, &*side);
         let mut best: Option<f64> = None;
-        for a in 0..around.len() {
-            for b in a + 1..around.len() {
-                for c in b + 1..around.len() {
-                    let (pa, pb, pc) = (
-                        self.dirs[around[a]],
-                        self.dirs[around[b]],
-                        self.dirs[around[c]],
-                    );
+        let mut last_above = 0;
+        for a in 0..m {
+            let (pa, side_a) = (p[a], &side[a * m..(a + 1) * m]);
+            for b in a + 1..m {
+                let (pb, side_b) = (p[b], &side[b * m..(b + 1) * m]);
+                let cross_b = &cross[b * m..(b + 1) * m];
+                for c in b + 1..m {
+                    let pc = p[c];
+                    // The direction must be within the triple's spherical
+                    // triangle (tested first: the cheapest test, and the
+                    // one most triples fail; the tests all have to pass,
+                    // so their order does not change the answer)...
+                    let sign = pa.dot(cross_b[c]);
+                    let s = [side_a[b], side_b[c], -side_a[c]];
+                    if s.iter().any(|e| e * sign < -1e-15) {
+                        continue;
+                    }
                     let mut n = (pb - pa).cross(pc - pa);
                     let len = n.length();
                     if len < 1e-18 {
@@ -249,19 +299,21 @@ impl Rings {
                     if n.dot(pa) < 0.0 {
                         n = -n;
                     }
-                    // The direction must cross this face...
+                    // ...cross this face...
                     if n.dot(d) <= 0.0 {
                         continue;
                     }
-                    let s = [pa.cross(pb), pb.cross(pc), pc.cross(pa)];
-                    let sign = pa.dot(s[1]);
-                    if s.iter().any(|e| e.dot(d) * sign < -1e-15) {
+                    // ...and it must be a face of the hull of the points
+                    // around.
+                    // (The point that showed the last triple was none is
+                    // asked first: it often shows the next one too.)
+                    let off = n.dot(pa);
+                    let above = |q: DVec3| n.dot(q) > off + 1e-12;
+                    if above(p[last_above]) {
                         continue;
                     }
-                    // ...and be a face of the hull of the points around.
-                    let off = n.dot(pa);
-                    let outside = around.iter().any(|&q| n.dot(self.dirs[q]) > off + 1e-12);
-                    if outside {
+                    if let Some(q) = p.iter().position(|&q| above(q)) {
+                        last_above = q;
                         continue;
                     }
                     let (ra, rb, rc) = (
@@ -269,12 +321,12 @@ impl Rings {
                         self.rel[around[b]],
                         self.rel[around[c]],
                     );
-                    let m = (rb - ra).cross(rc - ra);
-                    let den = m.dot(d);
+                    let plane = (rb - ra).cross(rc - ra);
+                    let den = plane.dot(d);
                     if den.abs() < 1e-18 {
                         continue;
                     }
-                    let t = m.dot(ra) / den;
+                    let t = plane.dot(ra) / den;
                     if t > 0.0 {
                         best = Some(best.map_or(t, |b: f64| b.min(t)));
                     }
@@ -283,6 +335,22 @@ impl Rings {
         }
         best
     }
+}
+
+/// What [`Rings::expected`] works in, kept from call to call so that its
+/// lists are not made anew for every point.
+#[derive(Default)]
+struct Scratch {
+    /// What [`Rings::first_expected`] compares with its memo.
+    key: Vec<DVec3>,
+    /// The points of the hole and the points around it.
+    hole: Vec<usize>,
+    around: Vec<usize>,
+    /// The directions of the points around; per pair of them, their cross
+    /// product and its dot with the direction judged.
+    dirs: Vec<DVec3>,
+    cross: Vec<DVec3>,
+    side: Vec<f64>,
 }
 
 /// The spikes among a hedgehog's splays, given its turtle.
@@ -366,13 +434,13 @@ pub fn spikes_with(
     };
     // Candidates: hull vertices with a splay that deviates, worst first.
     let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
-    let mut key = Vec::new();
+    let mut scratch = Scratch::default();
     for p in 0..n {
         if at(p).is_empty() || rings.is_station(p) || !t.hull().is_vertex(p) {
             continue;
         }
         // Nothing is excluded yet.
-        let Some(e) = rings.first_expected(p, &excluded, &mut memo.expected, &mut key) else {
+        let Some(e) = rings.first_expected(p, &excluded, &mut memo.expected, &mut scratch) else {
             continue;
         };
         let worst = at(p)
@@ -389,7 +457,7 @@ pub fn spikes_with(
         // Judged again without the spikes already found beside it.
         let near_spike = rings.ring(p).iter().any(|&q| excluded[q]);
         let e = if near_spike {
-            match rings.expected(p, &excluded) {
+            match rings.expected(p, &excluded, &mut scratch) {
                 Some(e) => e,
                 None => continue,
             }
@@ -514,9 +582,15 @@ fn depth_inside(end: DVec3, t: &Turtle, l: &Locator, limits: (f64, f64, f64)) ->
     let (margin_m, margin_ratio, max_face_sr) = limits;
     let rel = end - t.position;
     let dist = rel.length();
-    // Not deeper than the margin anywhere that way (the radius there is at
-    // most the reach toward it).
-    if dist == 0.0 || dist + margin_m >= l.reach() || dist + margin_m >= l.reach_toward(rel) {
+    if dist == 0.0 || dist + margin_m >= l.reach() {
+        return None;
+    }
+    // Not deeper than the margins anywhere that way: the radius there is
+    // at most the reach toward it, so the depth is at most `room` (the
+    // rounding of a difference keeps its order).
+    let toward = l.reach_toward(rel);
+    let room = toward - dist;
+    if dist + margin_m >= toward || room <= margin_ratio * dist {
         return None;
     }
     let u = rel / dist;
