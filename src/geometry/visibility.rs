@@ -111,6 +111,15 @@ impl<'a> Carrier<'a> {
     /// of its surface.
     #[inline]
     fn meets(&self, d: DVec3, inv: DVec3, dd: f64) -> Option<(f64, f64)> {
+        // A ball the point is outside of, and the segment's line misses or
+        // leaves behind: no square root and no box needed (the same tests
+        // as `ball_exit_from`'s, first).
+        if self.c > 0.0 {
+            let ad = self.from_centre.dot(d);
+            if ad >= 0.0 || ad * ad - dd * self.c < 0.0 {
+                return None;
+            }
+        }
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for (d, inv, min, max) in [
             (d.x, inv.x, self.lo.x, self.hi.x),
@@ -135,7 +144,6 @@ impl<'a> Carrier<'a> {
         if !(lo <= hi && hi >= 0.0 && lo <= 1.0) {
             return None;
         }
-        // The box first: it needs no square root.
         let out = ball_exit_from(self.from_centre, d, dd, self.c)?;
         Some((if out < hi { out } else { hi }, lo))
     }
