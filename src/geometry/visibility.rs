@@ -257,49 +257,63 @@ fn walk_union(
     let (inv, dd) = (DVec3::ONE / d, d.length_squared());
     MEETS.with_borrow_mut(|meets| {
         meets.clear();
-        // A turtle the segment leaves before the walk's start cannot carry
-        // it on.
+        let lead = lead.map(|l| l as u32);
+        // The first step as the list is made: each turtle the segment meets
+        // past the walk's start (one it leaves before cannot carry it on)
+        // is kept for the later steps, and asked at once but for the two
+        // asked already.
+        let mut farthest = first;
+        let (at, probe) = (t + STEP, a + d * (t + STEP));
         for (i, c) in carriers.iter().enumerate() {
-            if let Some((bound, from)) = c.meets(d, inv, dd)
-                && bound > t
-            {
-                meets.push((bound, from, i as u32));
+            let Some((bound, from)) = c.meets(d, inv, dd) else {
+                continue;
+            };
+            if bound <= t {
+                continue;
+            }
+            let i = i as u32;
+            meets.push((bound, from, i));
+            // Outside its box, or it cannot carry the segment farther.
+            if Some(i) == lead || Some(i) == second || bound <= farthest || at < from || at > bound {
+                continue;
+            }
+            if let Some(exit) = c.solid.carries(a, b, at, probe, &mut hints.first[i as usize]) {
+                if exit > farthest {
+                    hints.second = i;
+                }
+                farthest = farthest.max(exit);
+                if ends(farthest, t, 0) {
+                    return true;
+                }
             }
         }
-        let lead = lead.map(|l| l as u32);
+        if farthest <= t + STEP {
+            return false;
+        }
+        t = farthest;
         let lead_at = lead.and_then(|l| meets.iter().position(|m| m.2 == l));
-        for step in 0..steps {
+        for step in 1..steps {
             if t >= 1.0 - STEP {
                 return true;
             }
             let probe = a + d * (t + STEP);
-            // At the first step the lead has been asked.
-            let mut farthest = if step == 0 { first } else { t };
+            let mut farthest = t;
+            // The lead first, then the others.
             let asked = lead_at
-                .filter(|_| step > 0)
                 .into_iter()
                 .chain((0..meets.len()).filter(|&j| Some(j) != lead_at));
             for j in asked {
                 let (bound, from, i) = meets[j];
-                if bound <= farthest {
+                if bound <= farthest || t + STEP < from || t + STEP > bound {
                     continue;
                 }
-                // The probe is outside its box: not in it.
-                if t + STEP < from || t + STEP > bound || (step == 0 && Some(i) == second) {
-                    continue;
-                }
-                let hint = if step == 0 {
-                    &mut hints.first[i as usize]
-                } else {
-                    &mut hints.later[i as usize]
-                };
-                if let Some(exit) = carriers[i as usize]
-                    .solid
-                    .carries(a, b, t + STEP, probe, hint)
-                {
-                    if step == 0 && exit > farthest {
-                        hints.second = i;
-                    }
+                if let Some(exit) = carriers[i as usize].solid.carries(
+                    a,
+                    b,
+                    t + STEP,
+                    probe,
+                    &mut hints.later[i as usize],
+                ) {
                     farthest = farthest.max(exit);
                     if ends(farthest, t, step) {
                         return true;
