@@ -7,10 +7,13 @@
 //! crossings of the turtles' surfaces). Crossing from one turtle into an
 //! overlapping one is not leaving the cave. The turtle of the splay's own
 //! station is asked first, alone (it carries most sight lines to their
-//! end); only when it does not are the turtles whose balls and boxes a
-//! sight line meets listed and asked. The stations that may see a
-//! station's splays, and the turtles that may carry their sight lines,
-//! are found once per station, not once per splay.
+//! end), then the one that carried the viewer's last sight line farthest;
+//! only when neither does are the turtles whose balls and boxes a sight
+//! line meets listed and asked. The stations that may see a station's
+//! splays, and the turtles that may carry their sight lines (laid out
+//! relative to the viewer's station; the viewer's own turtle is none of
+//! them, as a sight line never comes back into it), are found once per
+//! station, not once per splay.
 //!
 //! [`Extended`] lists every splay visible from stations other than its own:
 //! the points each station's hedgehog gains. The functions here read the
