@@ -47,6 +47,9 @@ pub(super) fn overlap_samples(
     let y_axis = z_axis.cross(x_axis);
     let solid = 2.0 * std::f64::consts::PI * (1.0 - cos_cap) / samples as f64;
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    // Where the equal-volume shells lie, as shares of a ray's length (the
+    // same for every ray: worked out once, not once a sample).
+    let shell: [f64; SHELLS] = std::array::from_fn(|j| ((j as f64 + 0.5) / SHELLS as f64).cbrt());
     let mut shared = 0.0;
     for i in 0..samples {
         let z = 1.0 - (1.0 - cos_cap) * (i as f64 + 0.5) / samples as f64;
@@ -58,8 +61,8 @@ pub(super) fn overlap_samples(
             continue;
         }
         let w = r * r * r * solid / 3.0 / SHELLS as f64;
-        for j in 0..SHELLS {
-            let t = r * ((j as f64 + 0.5) / SHELLS as f64).cbrt();
+        for &share in &shell {
+            let t = r * share;
             if lb.contains_rel(a.position + u * t - b.position) {
                 shared += w;
                 if first {
