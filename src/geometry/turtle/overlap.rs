@@ -46,7 +46,6 @@ pub(super) fn overlap_samples(
     let x_axis = z_axis.any_orthonormal_vector();
     let y_axis = z_axis.cross(x_axis);
     let solid = 2.0 * std::f64::consts::PI * (1.0 - cos_cap) / samples as f64;
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     // Where the equal-volume shells lie, as shares of a ray's length (the
     // same for every ray: worked out once, not once a sample).
     let shell: [f64; SHELLS] = std::array::from_fn(|j| ((j as f64 + 0.5) / SHELLS as f64).cbrt());
@@ -54,8 +53,8 @@ pub(super) fn overlap_samples(
     for i in 0..samples {
         let z = 1.0 - (1.0 - cos_cap) * (i as f64 + 0.5) / samples as f64;
         let r_xy = (1.0 - z * z).max(0.0).sqrt();
-        let phi = golden * i as f64;
-        let u = x_axis * (r_xy * phi.cos()) + y_axis * (r_xy * phi.sin()) + z_axis * z;
+        let (cos, sin) = turn(i);
+        let u = x_axis * (r_xy * cos) + y_axis * (r_xy * sin) + z_axis * z;
         let r = la.radius(u);
         if r <= 0.0 {
             continue;
@@ -72,4 +71,23 @@ pub(super) fn overlap_samples(
         }
     }
     shared
+}
+
+/// How many of the sample directions' turns about the axis [`turn`] keeps
+/// worked out (more than the 256 samples the checks take).
+const TURNS_KEPT: usize = 1024;
+
+/// The cosine and sine of sample `i`'s turn about the axis (`i` golden
+/// angles): the same for every pair of turtles, so the first
+/// [`TURNS_KEPT`] are worked out once for all.
+fn turn(i: usize) -> (f64, f64) {
+    static TURNS: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    let of = |i: usize| {
+        // The golden angle, radians.
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        let phi = golden * i as f64;
+        (phi.cos(), phi.sin())
+    };
+    let kept = TURNS.get_or_init(|| (0..TURNS_KEPT).map(of).collect());
+    kept.get(i).copied().unwrap_or_else(|| of(i))
 }
