@@ -331,11 +331,14 @@ impl Locator {
         if len == 0.0 {
             return (true, None);
         }
-        if len > self.reach || len > self.cells[cell_of(p)].reach {
+        // The point's cell, for its reach and for where the walk starts
+        // (a cell is one of directions: the point's is its direction's).
+        let cell = &self.cells[cell_of(p)];
+        if len > self.reach || len > cell.reach {
             return (false, None);
         }
         let d = p / len;
-        match self.face_of(d, self.start(d)) {
+        match self.face_of(d, cell.guess as usize) {
             Some(f) => (len <= self.radius_in(f, d), Some(f)),
             None => (len <= 0.0, None),
         }
