@@ -478,6 +478,27 @@ fn direction_key(d: DVec3) -> u32 {
     (side * 32 + q(u)) * 32 + q(v)
 }
 
+/// Sight lines (direction key, splay, slot) put in the order of their
+/// [`direction_key`]s, those with the same key in the order they came: a
+/// counting sort (the keys are few, the lines many).
+fn by_direction(lines: Vec<(u32, usize, usize)>) -> Vec<(u32, usize, usize)> {
+    const KEYS: usize = 6 * 32 * 32;
+    let mut start = vec![0usize; KEYS + 1];
+    for l in &lines {
+        start[l.0 as usize + 1] += 1;
+    }
+    for k in 0..KEYS {
+        start[k + 1] += start[k];
+    }
+    let mut out = vec![(0, 0, 0); lines.len()];
+    for l in lines {
+        let at = &mut start[l.0 as usize];
+        out[*at] = l;
+        *at += 1;
+    }
+    out
+}
+
 /// The extended hedgehogs: every splay of every station with a turtle,
 /// and the other stations it is visible from (on all cores).
 ///
@@ -538,7 +559,7 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
                 }
             }
         }
-        lines.sort_unstable_by_key(|l| l.0);
+        let lines = by_direction(lines);
         let mut hints = Hints::new(near[v].len());
         lines
             .into_iter()
@@ -583,4 +604,34 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
     });
     let extensions = per_owner.into_iter().flatten().collect();
     Extended { extensions }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sight_lines_come_in_direction_order_and_ties_keep_their_order() {
+        let dirs = [
+            DVec3::X,
+            DVec3::NEG_Z,
+            DVec3::new(1.0, 0.01, 0.0),
+            DVec3::Y,
+            DVec3::X,
+            DVec3::NEG_Z,
+        ];
+        let lines: Vec<(u32, usize, usize)> = dirs
+            .iter()
+            .enumerate()
+            .map(|(i, d)| (direction_key(*d), i, 10 + i))
+            .collect();
+        let sorted = by_direction(lines.clone());
+        let mut want = lines;
+        want.sort_by_key(|l| l.0);
+        assert_eq!(sorted, want);
+        // The two lines along +x keep their order (0 before 4), as do the
+        // two along -z (1 before 5).
+        let at = |i: usize| sorted.iter().position(|l| l.1 == i).unwrap();
+        assert!(at(0) < at(4) && at(1) < at(5));
+    }
 }
