@@ -277,10 +277,14 @@ fn walk_union(
             let i = i as u32;
             meets.push((bound, from, i));
             // Outside its box, or it cannot carry the segment farther.
-            if Some(i) == lead || Some(i) == second || bound <= farthest || at < from || at > bound {
+            if Some(i) == lead || Some(i) == second || bound <= farthest || at < from || at > bound
+            {
                 continue;
             }
-            if let Some(exit) = c.solid.carries(a, b, at, probe, &mut hints.first[i as usize]) {
+            if let Some(exit) = c
+                .solid
+                .carries(a, b, at, probe, &mut hints.first[i as usize])
+            {
                 if exit > farthest {
                     hints.second = i;
                 }
@@ -395,7 +399,13 @@ pub(super) fn visible_from(
         .filter(|(_, s)| s.position().distance(end) <= s.reach)
         .filter(|(n, s)| {
             let near = ball_neighbours(solids, n);
-            sees(s, &near, &mut Hints::new(near.len()), end, solids.get(owner))
+            sees(
+                s,
+                &near,
+                &mut Hints::new(near.len()),
+                end,
+                solids.get(owner),
+            )
         })
         .map(|(n, _)| n.to_string())
         .collect()
