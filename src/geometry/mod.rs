@@ -1,5 +1,7 @@
 //! Geometry of hedgehogs and turtles: no I/O, no store, no UI.
 //!
+//! - `buckets`: items put in the order of small integer keys (a
+//!   counting sort).
 //! - [`checks`]: the field checks (isolated turtle, survey split, reach,
 //!   holes, outliers, sparse).
 //! - [`field`]: a trip's turtles kept up to date shot by shot; decides the
@@ -26,6 +28,7 @@
 //! The arrows: `checks` → `field` → `solid`, `overlap`, `visibility`,
 //! `findings` → `turtle` → `hull`; nothing below `field` knows it.
 
+mod buckets;
 pub mod checks;
 pub mod field;
 pub mod findings;

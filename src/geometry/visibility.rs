@@ -25,6 +25,7 @@ use std::sync::Arc;
 
 use glam::DVec3;
 
+use super::buckets::by_key;
 use super::hedgehog::Hedgehogs;
 use super::parallel::parallel_map;
 use super::solid::{Solid, segment_meets_ball};
@@ -114,14 +115,13 @@ impl<'a> Carrier<'a> {
     /// of its surface.
     #[inline]
     fn meets(&self, d: DVec3, inv: DVec3, dd: f64) -> Option<(f64, f64)> {
-        // A ball the point is outside of, and the segment's line misses or
-        // leaves behind: no square root and no box needed (the same tests
-        // as `ball_exit_from`'s, first).
-        if self.c > 0.0 {
-            let ad = self.from_centre.dot(d);
-            if ad >= 0.0 || ad * ad - dd * self.c < 0.0 {
-                return None;
-            }
+        // The ball first, but for its square root: a ball the point is
+        // outside of, and the segment's line misses or leaves behind, is
+        // turned away before the box is looked at.
+        let ad = self.from_centre.dot(d);
+        let disc = ad * ad - dd * self.c;
+        if dd != 0.0 && ((self.c > 0.0 && ad >= 0.0) || disc < 0.0) {
+            return None;
         }
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for (d, inv, min, max) in [
@@ -147,7 +147,22 @@ impl<'a> Carrier<'a> {
         if !(lo <= hi && hi >= 0.0 && lo <= 1.0) {
             return None;
         }
-        let out = ball_exit_from(self.from_centre, d, dd, self.c)?;
+        // Where the segment last is in the ball (beyond 1 when its end is
+        // in it; infinite for a segment of no length in it); its entry,
+        // `(-ad - root) / dd`, at most 1, tested without dividing.
+        let out = if dd == 0.0 {
+            if self.c > 0.0 {
+                return None;
+            }
+            f64::INFINITY
+        } else {
+            let root = disc.sqrt();
+            let out = (-ad + root) / dd;
+            if !(out >= 0.0 && -ad - root <= dd) {
+                return None;
+            }
+            out
+        };
         Some((if out < hi { out } else { hi }, lo))
     }
 }
@@ -344,30 +359,6 @@ fn widened(r: f64) -> f64 {
     r * (1.0 + 1e-9) + 1e-9
 }
 
-/// Where segment `a + t·d` (`a` relative to a ball's centre, `dd` the
-/// squared length of `d`, `c` the squared length of `a` minus the squared
-/// [`widened`] radius) last is in the ball, as a parameter (beyond 1 when
-/// the segment's end is in it; infinite for a segment of no length in
-/// it); `None` when no point of the segment is.
-fn ball_exit_from(a: DVec3, d: DVec3, dd: f64, c: f64) -> Option<f64> {
-    if dd == 0.0 {
-        return (c <= 0.0).then_some(f64::INFINITY);
-    }
-    let ad = a.dot(d);
-    // Starting outside the ball and moving away: no point in it.
-    if c > 0.0 && ad >= 0.0 {
-        return None;
-    }
-    let disc = ad * ad - dd * c;
-    if disc < 0.0 {
-        return None;
-    }
-    let root = disc.sqrt();
-    // The entry `(-ad - root) / dd` at most 1, without dividing.
-    let hi = (-ad + root) / dd;
-    (hi >= 0.0 && -ad - root <= dd).then_some(hi)
-}
-
 /// A station's position (the origin for a station not known).
 pub(super) fn position_of(hh: &Hedgehogs, station: &str) -> DVec3 {
     hh.stations.get(station).map_or(DVec3::ZERO, |h| h.position)
@@ -467,46 +458,18 @@ fn sees(s: &Solid, near: &[Carrier], hints: &mut Hints, end: DVec3, owner: Optio
     own >= 1.0 || walk_union(near, hints, s.position(), end, own, owner)
 }
 
+/// How many [`direction_key`]s there are.
+const DIRECTION_KEYS: usize = 6 * 32 * 32;
+
 /// Where a direction (any length) points, as a cell of a cube map of 32 ×
 /// 32 cells a side: sight lines of one station looked at in this order
 /// meet the same parts of the same turtles one after another, which keeps
 /// those parts in the cache.
 fn direction_key(d: DVec3) -> u32 {
-    const N: f64 = 32.0;
-    let a = d.abs();
-    let (side, u, v, m) = if a.x >= a.y && a.x >= a.z {
-        (u32::from(d.x < 0.0), d.y, d.z, a.x)
-    } else if a.y >= a.z {
-        (2 + u32::from(d.y < 0.0), d.x, d.z, a.y)
-    } else {
-        (4 + u32::from(d.z < 0.0), d.x, d.y, a.z)
-    };
-    if m == 0.0 {
+    if d == DVec3::ZERO {
         return 0;
     }
-    let q = |x: f64| ((x / m + 1.0) * 0.5 * N).clamp(0.0, N - 1.0) as u32;
-    (side * 32 + q(u)) * 32 + q(v)
-}
-
-/// Sight lines (direction key, splay, slot) put in the order of their
-/// [`direction_key`]s, those with the same key in the order they came: a
-/// counting sort (the keys are few, the lines many).
-fn by_direction(lines: Vec<(u32, usize, usize)>) -> Vec<(u32, usize, usize)> {
-    const KEYS: usize = 6 * 32 * 32;
-    let mut start = vec![0usize; KEYS + 1];
-    for l in &lines {
-        start[l.0 as usize + 1] += 1;
-    }
-    for k in 0..KEYS {
-        start[k + 1] += start[k];
-    }
-    let mut out = vec![(0, 0, 0); lines.len()];
-    for l in lines {
-        let at = &mut start[l.0 as usize];
-        out[*at] = l;
-        *at += 1;
-    }
-    out
+    super::turtle::cube_cell::<32>(d) as u32
 }
 
 /// The extended hedgehogs: every splay of every station with a turtle,
@@ -569,7 +532,8 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
                 }
             }
         }
-        let lines = by_direction(lines);
+        // In direction order, those of one direction key as they came.
+        let (lines, _) = by_key(&lines, DIRECTION_KEYS, |l| l.0 as usize);
         let mut hints = Hints::new(near[v].len());
         lines
             .into_iter()
@@ -614,34 +578,4 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
     });
     let extensions = per_owner.into_iter().flatten().collect();
     Extended { extensions }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sight_lines_come_in_direction_order_and_ties_keep_their_order() {
-        let dirs = [
-            DVec3::X,
-            DVec3::NEG_Z,
-            DVec3::new(1.0, 0.01, 0.0),
-            DVec3::Y,
-            DVec3::X,
-            DVec3::NEG_Z,
-        ];
-        let lines: Vec<(u32, usize, usize)> = dirs
-            .iter()
-            .enumerate()
-            .map(|(i, d)| (direction_key(*d), i, 10 + i))
-            .collect();
-        let sorted = by_direction(lines.clone());
-        let mut want = lines;
-        want.sort_by_key(|l| l.0);
-        assert_eq!(sorted, want);
-        // The two lines along +x keep their order (0 before 4), as do the
-        // two along -z (1 before 5).
-        let at = |i: usize| sorted.iter().position(|l| l.1 == i).unwrap();
-        assert!(at(0) < at(4) && at(1) < at(5));
-    }
 }

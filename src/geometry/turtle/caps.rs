@@ -170,16 +170,7 @@ impl SweepCells {
 
     /// The cell of direction `d` (not zero; any length).
     fn of(d: DVec3) -> usize {
-        let a = d.abs();
-        let (side, u, v, m) = if a.x >= a.y && a.x >= a.z {
-            (if d.x > 0.0 { 0 } else { 1 }, d.y, d.z, a.x)
-        } else if a.y >= a.z {
-            (if d.y > 0.0 { 2 } else { 3 }, d.x, d.z, a.y)
-        } else {
-            (if d.z > 0.0 { 4 } else { 5 }, d.x, d.y, a.z)
-        };
-        let q = |x: f64| (((x / m + 1.0) * 0.5 * SWEEP_SIDE as f64) as usize).min(SWEEP_SIDE - 1);
-        (side * SWEEP_SIDE + q(u)) * SWEEP_SIDE + q(v)
+        super::locator::cube_cell::<SWEEP_SIDE>(d)
     }
 
     /// At least the largest cosine of the angle between unit direction `p`
@@ -201,7 +192,8 @@ impl SweepCells {
 }
 
 /// Side `side` of the cube (+x, −x, +y, −y, +z, −z): its outward axis and
-/// the two axes across it, in the order [`SweepCells::of`] reads them.
+/// the two axes across it, in the order [`SweepCells::of`] reads them
+/// ([`super::locator::cube_cell`]).
 fn side_axes(side: usize) -> (DVec3, DVec3, DVec3) {
     let sign = if side.is_multiple_of(2) { 1.0 } else { -1.0 };
     match side / 2 {
@@ -226,19 +218,8 @@ fn nearest_of(dirs: impl Iterator<Item = DVec3>) -> Vec<f64> {
         .map(|d| (SweepCells::of(d), d))
         .collect();
     // The directions by cell: cell `c`'s are `start[c]..start[c + 1]`.
-    let mut start = [0u32; SWEEP_CELLS + 1];
-    for &(c, _) in &dirs {
-        start[c + 1] += 1;
-    }
-    for c in 0..SWEEP_CELLS {
-        start[c + 1] += start[c];
-    }
-    let mut fill = start;
-    let mut sorted = vec![DVec3::ZERO; dirs.len()];
-    for &(c, d) in &dirs {
-        sorted[fill[c] as usize] = d;
-        fill[c] += 1;
-    }
+    let (by_cell, start) = crate::geometry::buckets::by_key(&dirs, SWEEP_CELLS, |&(c, _)| c);
+    let sorted: Vec<DVec3> = by_cell.into_iter().map(|(_, d)| d).collect();
     let rows = probes.order.chunks_exact(SWEEP_CELLS);
     let bounds = probes.bound.chunks_exact(SWEEP_CELLS);
     probes
@@ -252,7 +233,7 @@ fn nearest_of(dirs: impl Iterator<Item = DVec3>) -> Vec<f64> {
                     break;
                 }
                 let c = c as usize;
-                for d in &sorted[start[c] as usize..start[c + 1] as usize] {
+                for d in &sorted[start[c]..start[c + 1]] {
                     best = best.max(d.dot(p));
                 }
             }

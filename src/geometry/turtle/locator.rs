@@ -62,16 +62,27 @@ const NONE: u32 = u32::MAX;
 pub(super) const CELLS: usize = 12;
 
 pub(super) fn cell_of(d: DVec3) -> usize {
+    cube_cell::<CELLS>(d)
+}
+
+/// Which of the `6 × N × N` cells of a cube map of directions direction
+/// `d` (not zero; any length) falls in: the cube's side the direction
+/// leaves through (+x, −x, +y, −y, +z, −z), then the square of that side
+/// across its other two axes (x before y before z), each cut in `N`. The
+/// one cell numbering of the locator's cube map, the caps' sweep and the
+/// sight lines' order.
+#[inline]
+pub(in crate::geometry) fn cube_cell<const N: usize>(d: DVec3) -> usize {
     let a = d.abs();
-    let (face, u, v, m) = if a.x >= a.y && a.x >= a.z {
+    let (side, u, v, m) = if a.x >= a.y && a.x >= a.z {
         (if d.x > 0.0 { 0 } else { 1 }, d.y, d.z, a.x)
     } else if a.y >= a.z {
         (if d.y > 0.0 { 2 } else { 3 }, d.x, d.z, a.y)
     } else {
         (if d.z > 0.0 { 4 } else { 5 }, d.x, d.y, a.z)
     };
-    let q = |x: f64| (((x / m + 1.0) * 0.5 * CELLS as f64) as usize).min(CELLS - 1);
-    (face * CELLS + q(u)) * CELLS + q(v)
+    let q = |x: f64| (((x / m + 1.0) * 0.5 * N as f64) as usize).min(N - 1);
+    (side * N + q(u)) * N + q(v)
 }
 
 /// Per cube-map cell, how far from the station the faces whose cones meet
