@@ -74,21 +74,14 @@ impl Extended {
 }
 
 /// A turtle that may carry sight lines from one point (the viewer's
-/// station, for a viewer's sight lines), with what a walk asks of every
-/// such turtle before it asks the turtle itself laid out together,
-/// relative to that point: its box, and its ball (the centre and the
-/// constant term of the segment-ball equation). Every segment asked of it
-/// must start at that point.
+/// station, for a viewer's sight lines), with its box laid out relative
+/// to that point: what a walk asks of every such turtle before it asks the
+/// turtle itself. Every segment asked of it must start at that point.
 #[derive(Clone, Copy)]
 struct Carrier<'a> {
     /// The box's corners, minus the point.
     lo: DVec3,
     hi: DVec3,
-    /// The point minus the station (the ball's centre).
-    from_centre: DVec3,
-    /// `from_centre`'s squared length minus the squared [`widened`]
-    /// radius.
-    c: f64,
     solid: &'a Solid,
 }
 
@@ -96,84 +89,24 @@ impl<'a> Carrier<'a> {
     /// `solid` as a carrier of segments that start at `origin`.
     fn of(solid: &'a Solid, origin: DVec3) -> Carrier<'a> {
         let (min, max) = solid.bounds();
-        let from_centre = origin - solid.position();
-        let r = widened(solid.reach);
         Carrier {
             lo: min - origin,
             hi: max - origin,
-            from_centre,
-            c: from_centre.length_squared() - r * r,
             solid,
         }
     }
 
-    /// Where the segment from the carrier's point along `d` (`inv` its
-    /// componentwise inverse, `dd` its squared length) can be in this
-    /// turtle: the last parameter (its ball's and its box's exit) and the
-    /// first (its box's entry); `None` when nowhere. No point of the
-    /// segment outside that range is inside the turtle, nor any crossing
-    /// of its surface.
+    /// Whether point `p` (relative to the carrier's point) is in the
+    /// turtle's box: a point outside it is outside the turtle.
     #[inline]
-    fn meets(&self, d: DVec3, inv: DVec3, dd: f64) -> Option<(f64, f64)> {
-        // The ball first, but for its square root: a ball the point is
-        // outside of, and the segment's line misses or leaves behind, is
-        // turned away before the box is looked at.
-        let ad = self.from_centre.dot(d);
-        let disc = ad * ad - dd * self.c;
-        if dd != 0.0 && ((self.c > 0.0 && ad >= 0.0) || disc < 0.0) {
-            return None;
-        }
-        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-        for (d, inv, min, max) in [
-            (d.x, inv.x, self.lo.x, self.hi.x),
-            (d.y, inv.y, self.lo.y, self.hi.y),
-            (d.z, inv.z, self.lo.z, self.hi.z),
-        ] {
-            if d == 0.0 {
-                if min > 0.0 || max < 0.0 {
-                    return None;
-                }
-                continue;
-            }
-            let (t1, t2) = (min * inv, max * inv);
-            let (near, far) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
-            if near > lo {
-                lo = near;
-            }
-            if far < hi {
-                hi = far;
-            }
-        }
-        if !(lo <= hi && hi >= 0.0 && lo <= 1.0) {
-            return None;
-        }
-        // Where the segment last is in the ball (beyond 1 when its end is
-        // in it; infinite for a segment of no length in it); its entry,
-        // `(-ad - root) / dd`, at most 1, tested without dividing.
-        let out = if dd == 0.0 {
-            if self.c > 0.0 {
-                return None;
-            }
-            f64::INFINITY
-        } else {
-            let root = disc.sqrt();
-            let out = (-ad + root) / dd;
-            if !(out >= 0.0 && -ad - root <= dd) {
-                return None;
-            }
-            out
-        };
-        Some((if out < hi { out } else { hi }, lo))
+    fn boxes(&self, p: DVec3) -> bool {
+        p.x >= self.lo.x
+            && p.x <= self.hi.x
+            && p.y >= self.lo.y
+            && p.y <= self.hi.y
+            && p.z >= self.lo.z
+            && p.z <= self.hi.z
     }
-}
-
-thread_local! {
-    /// The turtles a sight line meets (last parameter, first parameter,
-    /// index among the carriers): one list per thread, reused from sight
-    /// line to sight line.
-    static MEETS: std::cell::RefCell<Vec<(f64, f64, u32)>> = const {
-        std::cell::RefCell::new(Vec::new())
-    };
 }
 
 /// Where the point-location walks of a viewer's sight lines start: the
@@ -201,9 +134,9 @@ impl Hints {
     }
 }
 
-/// Whether segment `a`→`b` stays inside the union of the `carriers`' turtles from
-/// parameter `t` on (the part before `t` is known to be inside); the
-/// carriers are laid out from `a` ([`Carrier::of`]). Greedy:
+/// Whether segment `a`→`b` stays inside the union of the `carriers`'
+/// turtles from parameter `t` on (the part before `t` is known to be
+/// inside); the carriers are laid out from `a` ([`Carrier::of`]). Greedy:
 /// from the current point, the turtle holding it that carries the segment
 /// farthest before leaving it; the union covers the segment when that
 /// reaches `b`. The answer is that of the farthest any holder carries it
@@ -211,14 +144,14 @@ impl Hints {
 ///
 /// `lead` (the turtle likeliest to carry the segment to its end, when the
 /// caller knows one) is asked first, alone: most sight lines it carries to
-/// the end, and then nothing else is looked at. Otherwise only the
-/// turtles whose balls and boxes the segment meets are asked, and only
-/// where it is in their boxes: the lead first, then the others in the
-/// carriers' order; a turtle whose ball the segment leaves before the
-/// farthest point reached so far cannot carry it farther, so it is not
-/// asked (its exit would not change the answer); nor is one whose box the
-/// segment leaves before it. (Sorting them farthest exit first asked
-/// fewer but cost more than it saved.)
+/// the end, and then nothing else is looked at. Then, at the first step,
+/// the turtle that carried the last segment farthest there. Otherwise
+/// every turtle whose box holds the step's probe is asked (the lead
+/// first), and only those: a point outside a turtle's box is outside it.
+/// (Listing first the turtles whose balls and boxes the segment meets,
+/// and asking only those that could carry it farther than the farthest
+/// so far, asked a tenth fewer but cost more than it saved: the list was
+/// made for every walk and most walks take one step after the first.)
 fn walk_union(
     carriers: &[Carrier],
     hints: &mut Hints,
@@ -240,71 +173,64 @@ fn walk_union(
         farthest >= 1.0 || (farthest >= 1.0 - STEP && farthest > t + STEP && step + 1 < steps)
     };
     let lead = lead.and_then(|l| carriers.iter().position(|c| std::ptr::eq(c.solid, l)));
-    // The lead alone, at the first step.
-    let mut first = t;
-    if let Some(l) = lead {
-        let probe = a + (b - a) * (t + STEP);
-        if let Some(exit) = carriers[l]
-            .solid
-            .carries(a, b, t + STEP, probe, &mut hints.first[l])
-        {
-            first = first.max(exit);
-            if ends(first, t, 0) {
-                return true;
-            }
-        }
-    }
-    // Then, alone too, the turtle that carried the viewer's last sight line
-    // farthest at its first step (the lead apart): sight lines near each
-    // other leave the viewer's turtle into the same one.
-    let second = Some(hints.second as usize).filter(|&c| c < carriers.len() && Some(c) != lead);
-    if let Some(c) = second {
-        let probe = a + (b - a) * (t + STEP);
-        if let Some(exit) = carriers[c]
-            .solid
-            .carries(a, b, t + STEP, probe, &mut hints.first[c])
-        {
-            first = first.max(exit);
-            if ends(first, t, 0) {
-                return true;
-            }
-        }
-    }
-    let second = second.map(|c| c as u32);
     let d = b - a;
-    let (inv, dd) = (DVec3::ONE / d, d.length_squared());
-    MEETS.with_borrow_mut(|meets| {
-        meets.clear();
-        let lead = lead.map(|l| l as u32);
-        // The first step as the list is made: each turtle the segment meets
-        // past the walk's start (one it leaves before cannot carry it on)
-        // is kept for the later steps, and asked at once but for the two
-        // asked already.
-        let mut farthest = first;
+    // The lead alone, at the first step; then, alone too, the turtle that
+    // carried the viewer's last sight line farthest at its first step (the
+    // lead apart): sight lines near each other leave the viewer's turtle
+    // into the same one.
+    let second = Some(hints.second as usize).filter(|&c| c < carriers.len() && Some(c) != lead);
+    let mut farthest = t;
+    let (at, probe) = (t + STEP, a + d * (t + STEP));
+    for k in [lead, second].into_iter().flatten() {
+        let held = carriers[k]
+            .solid
+            .carries(a, b, at, probe, &mut hints.first[k]);
+        if let Some(exit) = held {
+            farthest = farthest.max(exit);
+            if ends(farthest, t, 0) {
+                return true;
+            }
+        }
+    }
+    // The first step: every other turtle whose box holds the probe.
+    let rel = d * at;
+    for (i, c) in carriers.iter().enumerate() {
+        if Some(i) == lead || Some(i) == second || !c.boxes(rel) {
+            continue;
+        }
+        if let Some(exit) = c.solid.carries(a, b, at, probe, &mut hints.first[i]) {
+            if exit > farthest {
+                hints.second = i as u32;
+            }
+            farthest = farthest.max(exit);
+            if ends(farthest, t, 0) {
+                return true;
+            }
+        }
+    }
+    if farthest <= t + STEP {
+        return false;
+    }
+    t = farthest;
+    for step in 1..steps {
+        if t >= 1.0 - STEP {
+            return true;
+        }
         let (at, probe) = (t + STEP, a + d * (t + STEP));
-        for (i, c) in carriers.iter().enumerate() {
-            let Some((bound, from)) = c.meets(d, inv, dd) else {
-                continue;
-            };
-            if bound <= t {
-                continue;
-            }
-            let i = i as u32;
-            meets.push((bound, from, i));
-            // Outside its box, or it cannot carry the segment farther.
-            if Some(i) == lead || Some(i) == second || bound <= farthest || at < from || at > bound
-            {
+        let rel = d * at;
+        let mut farthest = t;
+        // The lead first, then the others.
+        let asked = lead
+            .into_iter()
+            .chain((0..carriers.len()).filter(|&i| Some(i) != lead));
+        for i in asked {
+            let c = &carriers[i];
+            if !c.boxes(rel) {
                 continue;
             }
-            if let Some(exit) = c
-                .solid
-                .carries(a, b, at, probe, &mut hints.first[i as usize])
-            {
-                if exit > farthest {
-                    hints.second = i;
-                }
+            if let Some(exit) = c.solid.carries(a, b, at, probe, &mut hints.later[i]) {
                 farthest = farthest.max(exit);
-                if ends(farthest, t, 0) {
+                if ends(farthest, t, step) {
                     return true;
                 }
             }
@@ -313,50 +239,8 @@ fn walk_union(
             return false;
         }
         t = farthest;
-        let lead_at = lead.and_then(|l| meets.iter().position(|m| m.2 == l));
-        for step in 1..steps {
-            if t >= 1.0 - STEP {
-                return true;
-            }
-            let probe = a + d * (t + STEP);
-            let mut farthest = t;
-            // The lead first, then the others.
-            let asked = lead_at
-                .into_iter()
-                .chain((0..meets.len()).filter(|&j| Some(j) != lead_at));
-            for j in asked {
-                let (bound, from, i) = meets[j];
-                if bound <= farthest || t + STEP < from || t + STEP > bound {
-                    continue;
-                }
-                if let Some(exit) = carriers[i as usize].solid.carries(
-                    a,
-                    b,
-                    t + STEP,
-                    probe,
-                    &mut hints.later[i as usize],
-                ) {
-                    farthest = farthest.max(exit);
-                    if ends(farthest, t, step) {
-                        return true;
-                    }
-                }
-            }
-            if farthest <= t + STEP {
-                return false;
-            }
-            t = farthest;
-        }
-        false
-    })
-}
-
-/// A ball's radius `r` taken a little larger (relatively 1e-9), so that
-/// rounding never puts a point of the ball outside it: every point
-/// [`Solid::contains`] holds and every crossing of its surface is inside
-/// the ball so widened.
-fn widened(r: f64) -> f64 {
-    r * (1.0 + 1e-9) + 1e-9
+    }
+    false
 }
 
 /// A station's position (the origin for a station not known).
