@@ -191,12 +191,20 @@ impl Solid {
         best
     }
 
-    /// Whether world point `probe` (the point of segment `a`→`b` at
-    /// parameter `t0`) is inside the turtle, as [`Solid::contains`] says,
-    /// and if so where the segment leaves it after `t0`, as
-    /// [`Solid::exit_after`] says (1 when it does not before `b`). The
-    /// leaving point is walked cone by cone from the station, the
-    /// triangles asked only where that walk cannot say.
+    /// The square of the radius within which [`Solid::carries`] asks a
+    /// point's face: a point farther from the station is outside the
+    /// turtle.
+    pub(super) fn reach_squared(&self) -> f64 {
+        self.reach * self.reach * (1.0 + 1e-12)
+    }
+
+    /// Whether the point of segment `a`→`b` (world) at parameter `t0`,
+    /// `rel` from the station and within [`Solid::reach_squared`] of it
+    /// (the caller has checked), is inside the turtle, as
+    /// [`Solid::contains`] says, and if so where the segment leaves it
+    /// after `t0`, as [`Solid::exit_after`] says (1 when it does not
+    /// before `b`). The leaving point is walked cone by cone from the
+    /// station, the triangles asked only where that walk cannot say.
     ///
     /// `hint` is the face found for an earlier probe near this one (none:
     /// `u32::MAX`), where the search for the probe's face starts; it is
@@ -206,13 +214,9 @@ impl Solid {
         a: DVec3,
         b: DVec3,
         t0: f64,
-        probe: DVec3,
+        rel: DVec3,
         hint: &mut u32,
     ) -> Option<f64> {
-        let rel = probe - self.turtle.position;
-        if rel.length_squared() > self.reach * self.reach * (1.0 + 1e-12) {
-            return None;
-        }
         let (inside, face) = match *hint {
             u32::MAX => self.locator.locate_rel(rel),
             h => self.locator.locate_near(rel, h as usize),

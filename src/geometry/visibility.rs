@@ -74,14 +74,21 @@ impl Extended {
 }
 
 /// A turtle that may carry sight lines from one point (the viewer's
-/// station, for a viewer's sight lines), with its box laid out relative
-/// to that point: what a walk asks of every such turtle before it asks the
-/// turtle itself. Every segment asked of it must start at that point.
+/// station, for a viewer's sight lines), with what a walk reads of every
+/// such turtle before it asks the turtle itself kept together (a walk
+/// reads it of every carrier; the solid's own fields are spread over
+/// several cache lines): its box, laid out relative to that point, its
+/// station and its reach. Every segment asked of it must start at that
+/// point.
 #[derive(Clone, Copy)]
 struct Carrier<'a> {
     /// The box's corners, minus the point.
     lo: DVec3,
     hi: DVec3,
+    /// The turtle's station (world).
+    position: DVec3,
+    /// [`Solid::reach_squared`].
+    reach_squared: f64,
     solid: &'a Solid,
 }
 
@@ -92,6 +99,8 @@ impl<'a> Carrier<'a> {
         Carrier {
             lo: min - origin,
             hi: max - origin,
+            position: solid.position(),
+            reach_squared: solid.reach_squared(),
             solid,
         }
     }
@@ -106,6 +115,17 @@ impl<'a> Carrier<'a> {
             && p.y <= self.hi.y
             && p.z >= self.lo.z
             && p.z <= self.hi.z
+    }
+
+    /// [`Solid::carries`] for world point `probe` (outside the turtle's
+    /// ball: `None` without asking it).
+    #[inline]
+    fn carries(&self, a: DVec3, b: DVec3, t0: f64, probe: DVec3, hint: &mut u32) -> Option<f64> {
+        let rel = probe - self.position;
+        if rel.length_squared() > self.reach_squared {
+            return None;
+        }
+        self.solid.carries(a, b, t0, rel, hint)
     }
 }
 
@@ -182,9 +202,7 @@ fn walk_union(
     let mut farthest = t;
     let (at, probe) = (t + STEP, a + d * (t + STEP));
     for k in [lead, second].into_iter().flatten() {
-        let held = carriers[k]
-            .solid
-            .carries(a, b, at, probe, &mut hints.first[k]);
+        let held = carriers[k].carries(a, b, at, probe, &mut hints.first[k]);
         if let Some(exit) = held {
             farthest = farthest.max(exit);
             if ends(farthest, t, 0) {
@@ -198,7 +216,7 @@ fn walk_union(
         if Some(i) == lead || Some(i) == second || !c.boxes(rel) {
             continue;
         }
-        if let Some(exit) = c.solid.carries(a, b, at, probe, &mut hints.first[i]) {
+        if let Some(exit) = c.carries(a, b, at, probe, &mut hints.first[i]) {
             if exit > farthest {
                 hints.second = i as u32;
             }
@@ -228,7 +246,7 @@ fn walk_union(
             if !c.boxes(rel) {
                 continue;
             }
-            if let Some(exit) = c.solid.carries(a, b, at, probe, &mut hints.later[i]) {
+            if let Some(exit) = c.carries(a, b, at, probe, &mut hints.later[i]) {
                 farthest = farthest.max(exit);
                 if ends(farthest, t, step) {
                     return true;

@@ -233,26 +233,27 @@ impl Locator {
 
     /// The face whose cone holds direction `d` (unit), starting at `start`.
     fn face_of(&self, d: DVec3, start: usize) -> Option<usize> {
-        if self.faces.is_empty() {
+        let faces = &self.face[..];
+        if faces.is_empty() {
             return None;
         }
-        let mut f = start.min(self.faces.len() - 1);
-        for _ in 0..self.faces.len().max(256) {
-            let from_station_face = self.face[f].station_face;
+        let mut f = start.min(faces.len() - 1);
+        for _ in 0..faces.len().max(256) {
+            let from_station_face = faces[f].station_face;
             match self.in_cone(f, d) {
                 None => return Some(f),
-                Some(k) => match self.face[f].adj[k] {
+                Some(k) => match faces[f].adj[k] {
                     NONE => break,
                     // Leaving the station's tangent cone: a wall station's
                     // faces with a cone make one convex cone bounded by the
                     // planes of the faces through the station, so a
                     // direction beyond one of them is held by no face.
-                    n if self.face[n as usize].station_face && !from_station_face => return None,
+                    n if faces[n as usize].station_face && !from_station_face => return None,
                     n => f = n as usize,
                 },
             }
         }
-        (0..self.faces.len()).find(|&f| self.in_cone(f, d).is_none())
+        (0..faces.len()).find(|&f| self.in_cone(f, d).is_none())
     }
 
     /// How far the turtle reaches from the station along unit direction
@@ -392,7 +393,7 @@ impl Locator {
         mut f: usize,
     ) -> Leaving {
         let mut t = t0;
-        for _ in 0..self.faces.len() + 8 {
+        for _ in 0..self.face.len() + 8 {
             let face = &self.face[f];
             if face.station_corner < 3 {
                 return Leaving::Unknown;
