@@ -59,6 +59,10 @@ struct Cell {
 /// No face across an edge.
 const NONE: u32 = u32::MAX;
 
+/// How far beyond a side of a face's cone a unit direction may be and
+/// still be held by it (on the edge between two cones, in both).
+const UNIT_EPS: f64 = 1e-15;
+
 pub(super) const CELLS: usize = 12;
 
 pub(super) fn cell_of(d: DVec3) -> usize {
@@ -218,7 +222,9 @@ impl Locator {
         self.cells[cell_of(d)].guess as usize
     }
 
-    fn in_cone(&self, f: usize, d: DVec3) -> Option<usize> {
+    /// Which side of face `f`'s cone direction `d` (any length) is beyond
+    /// by more than `eps` (`1e-15` times `d`'s length), if any.
+    fn in_cone(&self, f: usize, d: DVec3, eps: f64) -> Option<usize> {
         // A face through the station (a wall station's origin vertex) has no
         // cone: no ray from the station leaves through it. Step across its
         // far edge.
@@ -228,11 +234,13 @@ impl Locator {
             return Some((z + 1) % 3);
         }
         let sides = &face.cone;
-        (0..3).find(|&k| d.dot(sides[k]) < -1e-15)
+        (0..3).find(|&k| d.dot(sides[k]) < -eps)
     }
 
-    /// The face whose cone holds direction `d` (unit), starting at `start`.
-    fn face_of(&self, d: DVec3, start: usize) -> Option<usize> {
+    /// The face whose cone holds direction `d`, starting at `start`; `eps`
+    /// is `1e-15` times `d`'s length (the margin within which a direction
+    /// on the edge between two cones is in both).
+    fn face_of(&self, d: DVec3, start: usize, eps: f64) -> Option<usize> {
         let faces = &self.face[..];
         if faces.is_empty() {
             return None;
@@ -240,7 +248,7 @@ impl Locator {
         let mut f = start.min(faces.len() - 1);
         for _ in 0..faces.len().max(256) {
             let from_station_face = faces[f].station_face;
-            match self.in_cone(f, d) {
+            match self.in_cone(f, d, eps) {
                 None => return Some(f),
                 Some(k) => match faces[f].adj[k] {
                     NONE => break,
@@ -253,13 +261,13 @@ impl Locator {
                 },
             }
         }
-        (0..faces.len()).find(|&f| self.in_cone(f, d).is_none())
+        (0..faces.len()).find(|&f| self.in_cone(f, d, eps).is_none())
     }
 
     /// How far the turtle reaches from the station along unit direction
     /// `d` (0 where no face's cone holds it, outside a wall station's reach).
     pub fn radius(&self, d: DVec3) -> f64 {
-        match self.face_of(d, self.start(d)) {
+        match self.face_of(d, self.start(d), UNIT_EPS) {
             Some(f) => self.radius_in(f, d),
             None => 0.0,
         }
@@ -275,13 +283,26 @@ impl Locator {
             NONE => self.start(d),
             h => h as usize,
         };
-        match self.face_of(d, start) {
+        match self.face_of(d, start, UNIT_EPS) {
             Some(f) => {
                 *hint = f as u32;
                 self.radius_in(f, d)
             }
             None => 0.0,
         }
+    }
+
+    /// Whether point `p` (relative to the station, not the station itself)
+    /// in face `f`'s cone is inside the turtle: on the station's side of
+    /// the face's plane (no farther that way than [`Locator::radius`]).
+    fn plane_holds(&self, f: usize, p: DVec3) -> bool {
+        let Face {
+            normal: n,
+            offset: off,
+            ..
+        } = self.face[f];
+        let np = n.dot(p);
+        np > 0.0 && np <= off
     }
 
     /// How far face `f`'s plane is from the station along unit direction
@@ -303,7 +324,7 @@ impl Locator {
     /// whose cone holds unit direction `d`: how finely the turtle is
     /// sampled that way (0 where no face holds it).
     pub fn face_solid_angle(&self, d: DVec3) -> f64 {
-        let Some(f) = self.face_of(d, self.start(d)) else {
+        let Some(f) = self.face_of(d, self.start(d), UNIT_EPS) else {
             return 0.0;
         };
         let v = self.faces[f];
@@ -349,10 +370,9 @@ impl Locator {
         if len > self.reach || len > cell.reach {
             return (false, None);
         }
-        let d = p / len;
-        match self.face_of(d, cell.guess as usize) {
-            Some(f) => (len <= self.radius_in(f, d), Some(f)),
-            None => (len <= 0.0, None),
+        match self.face_of(p, cell.guess as usize, UNIT_EPS * len) {
+            Some(f) => (self.plane_holds(f, p), Some(f)),
+            None => (false, None),
         }
     }
 
@@ -370,10 +390,9 @@ impl Locator {
         if len > self.reach {
             return (false, None);
         }
-        let d = p / len;
-        match self.face_of(d, hint) {
-            Some(f) => (len <= self.radius_in(f, d), Some(f)),
-            None => (len <= 0.0, None),
+        match self.face_of(p, hint, UNIT_EPS * len) {
+            Some(f) => (self.plane_holds(f, p), Some(f)),
+            None => (false, None),
         }
     }
 
