@@ -59,9 +59,26 @@ struct Cell {
 /// No face across an edge.
 const NONE: u32 = u32::MAX;
 
-/// How far beyond a side of a face's cone a unit direction may be and
-/// still be held by it (on the edge between two cones, in both).
-const UNIT_EPS: f64 = 1e-15;
+/// How far beyond a side of a face's cone a direction may be and still be
+/// held by it (on the edge between two cones, in both): `1e-15` times its
+/// length, told from its dot with the side's normal.
+struct Margin;
+
+impl Margin {
+    /// For a unit direction.
+    #[inline]
+    fn unit() -> impl Fn(f64) -> bool + Copy {
+        |dot| dot < -1e-15
+    }
+
+    /// For a direction of squared length `len2` (compared squared: no
+    /// square root on the path of every point located).
+    #[inline]
+    fn of(len2: f64) -> impl Fn(f64) -> bool + Copy {
+        let m2 = 1e-30 * len2;
+        move |dot| dot < 0.0 && dot * dot > m2
+    }
+}
 
 pub(super) const CELLS: usize = 12;
 
@@ -223,8 +240,10 @@ impl Locator {
     }
 
     /// Which side of face `f`'s cone direction `d` (any length) is beyond
-    /// by more than `eps` (`1e-15` times `d`'s length), if any.
-    fn in_cone(&self, f: usize, d: DVec3, eps: f64) -> Option<usize> {
+    /// by more than the margin, if any: `beyond` says it of `d`'s dot
+    /// with the side's normal ([`Margin`]).
+    #[inline]
+    fn in_cone(&self, f: usize, d: DVec3, beyond: impl Fn(f64) -> bool) -> Option<usize> {
         // A face through the station (a wall station's origin vertex) has no
         // cone: no ray from the station leaves through it. Step across its
         // far edge.
@@ -234,13 +253,20 @@ impl Locator {
             return Some((z + 1) % 3);
         }
         let sides = &face.cone;
-        (0..3).find(|&k| d.dot(sides[k]) < -eps)
+        (0..3).find(|&k| beyond(d.dot(sides[k])))
     }
 
-    /// The face whose cone holds direction `d`, starting at `start`; `eps`
-    /// is `1e-15` times `d`'s length (the margin within which a direction
-    /// on the edge between two cones is in both).
-    fn face_of(&self, d: DVec3, start: usize, eps: f64) -> Option<usize> {
+    /// The face whose cone holds direction `d`, starting at `start`;
+    /// `beyond` says whether `d` is beyond a side of a cone by more than
+    /// the margin within which a direction on the edge between two cones
+    /// is in both ([`Margin`]).
+    #[inline]
+    fn face_of(
+        &self,
+        d: DVec3,
+        start: usize,
+        beyond: impl Fn(f64) -> bool + Copy,
+    ) -> Option<usize> {
         let faces = &self.face[..];
         if faces.is_empty() {
             return None;
@@ -248,7 +274,7 @@ impl Locator {
         let mut f = start.min(faces.len() - 1);
         for _ in 0..faces.len().max(256) {
             let from_station_face = faces[f].station_face;
-            match self.in_cone(f, d, eps) {
+            match self.in_cone(f, d, beyond) {
                 None => return Some(f),
                 Some(k) => match faces[f].adj[k] {
                     NONE => break,
@@ -261,13 +287,13 @@ impl Locator {
                 },
             }
         }
-        (0..faces.len()).find(|&f| self.in_cone(f, d, eps).is_none())
+        (0..faces.len()).find(|&f| self.in_cone(f, d, beyond).is_none())
     }
 
     /// How far the turtle reaches from the station along unit direction
     /// `d` (0 where no face's cone holds it, outside a wall station's reach).
     pub fn radius(&self, d: DVec3) -> f64 {
-        match self.face_of(d, self.start(d), UNIT_EPS) {
+        match self.face_of(d, self.start(d), Margin::unit()) {
             Some(f) => self.radius_in(f, d),
             None => 0.0,
         }
@@ -283,7 +309,7 @@ impl Locator {
             NONE => self.start(d),
             h => h as usize,
         };
-        match self.face_of(d, start, UNIT_EPS) {
+        match self.face_of(d, start, Margin::unit()) {
             Some(f) => {
                 *hint = f as u32;
                 self.radius_in(f, d)
@@ -324,7 +350,7 @@ impl Locator {
     /// whose cone holds unit direction `d`: how finely the turtle is
     /// sampled that way (0 where no face holds it).
     pub fn face_solid_angle(&self, d: DVec3) -> f64 {
-        let Some(f) = self.face_of(d, self.start(d), UNIT_EPS) else {
+        let Some(f) = self.face_of(d, self.start(d), Margin::unit()) else {
             return 0.0;
         };
         let v = self.faces[f];
@@ -360,17 +386,18 @@ impl Locator {
     /// [`Locator::contains_rel`], with the face whose cone holds the point
     /// when it is inside (none for the station itself).
     pub(in crate::geometry) fn locate_rel(&self, p: DVec3) -> (bool, Option<usize>) {
-        let len = p.length();
-        if len == 0.0 {
+        let len2 = p.length_squared();
+        if len2 == 0.0 {
             return (true, None);
         }
         // The point's cell, for its reach and for where the walk starts
         // (a cell is one of directions: the point's is its direction's).
         let cell = &self.cells[cell_of(p)];
-        if len > self.reach || len > cell.reach {
+        let reach = self.reach.min(cell.reach);
+        if len2 > reach * reach {
             return (false, None);
         }
-        match self.face_of(p, cell.guess as usize, UNIT_EPS * len) {
+        match self.face_of(p, cell.guess as usize, Margin::of(len2)) {
             Some(f) => (self.plane_holds(f, p), Some(f)),
             None => (false, None),
         }
@@ -383,14 +410,13 @@ impl Locator {
     /// direction on the edge between two faces' cones, where their planes
     /// meet.
     pub(in crate::geometry) fn locate_near(&self, p: DVec3, hint: usize) -> (bool, Option<usize>) {
-        let len = p.length();
-        if len == 0.0 {
+        let len2 = p.length_squared();
+        if len2 == 0.0 {
             return (true, None);
         }
-        if len > self.reach {
-            return (false, None);
-        }
-        match self.face_of(p, hint, UNIT_EPS * len) {
+        // No need to test the reach first: a point in a face's cone farther
+        // than all its corners is beyond its plane.
+        match self.face_of(p, hint, Margin::of(len2)) {
             Some(f) => (self.plane_holds(f, p), Some(f)),
             None => (false, None),
         }
