@@ -27,7 +27,7 @@ use glam::DVec3;
 
 use super::buckets::by_key;
 use super::hedgehog::Hedgehogs;
-use super::parallel::parallel_map;
+use super::parallel::{parallel_map, parallel_map_with};
 use super::solid::{Solid, segment_meets_ball};
 use crate::ids::ShotRowId;
 
@@ -451,25 +451,32 @@ pub(super) fn extended(solids: &BTreeMap<String, Solid>, hh: &Hedgehogs) -> Exte
             .map(|(_, _, slot)| slot)
             .collect::<Vec<usize>>()
     });
-    let shared: Vec<Arc<str>> = names.iter().map(|&n| Arc::from(n)).collect();
     let mut visible = vec![false; offset[splays.len()]];
     for slot in seen.into_iter().flatten() {
         visible[slot] = true;
     }
     // The entries, an owner's splays at a time (on all cores), in the
-    // splays' order.
-    let per_owner = parallel_map(&stations, |&o| {
+    // splays' order. Each thread shares its own copy of the names among
+    // its entries: a name's count of owners is then changed by one core
+    // only, not passed back and forth between them.
+    let names_of_thread = || -> Vec<Arc<str>> { names.iter().map(|&n| Arc::from(n)).collect() };
+    let per_owner = parallel_map_with(&stations, names_of_thread, |shared, &o| {
         ranges[o]
             .clone()
             .filter_map(|i| {
                 let (_, shot, end) = splays[i];
-                let v: Vec<Arc<str>> = viewers_of[o]
-                    .iter()
-                    .enumerate()
-                    .filter(|&(rank, _)| visible[offset[i] + rank])
-                    .map(|(_, &n)| Arc::clone(&shared[n]))
-                    .collect();
-                (!v.is_empty()).then(|| Extension {
+                // Its answers, one per station that may see it: the list
+                // of those that do is made at its length.
+                let seen_by = &visible[offset[i]..offset[i + 1]];
+                let count = seen_by.iter().filter(|&&v| v).count();
+                if count == 0 {
+                    return None;
+                }
+                let mut v: Vec<Arc<str>> = Vec::with_capacity(count);
+                for (&n, _) in viewers_of[o].iter().zip(seen_by).filter(|(_, s)| **s) {
+                    v.push(Arc::clone(&shared[n]));
+                }
+                Some(Extension {
                     shot,
                     station: Arc::clone(&shared[o]),
                     end,
