@@ -201,7 +201,11 @@ fn walk_union(
     let second = Some(hints.second as usize).filter(|&c| c < carriers.len() && Some(c) != lead);
     let mut farthest = t;
     let (at, probe) = (t + STEP, a + d * (t + STEP));
+    let rel = d * at;
     for k in [lead, second].into_iter().flatten() {
+        if !carriers[k].boxes(rel) {
+            continue;
+        }
         let held = carriers[k].carries(a, b, at, probe, &mut hints.first[k]);
         if let Some(exit) = held {
             farthest = farthest.max(exit);
@@ -211,7 +215,6 @@ fn walk_union(
         }
     }
     // The first step: every other turtle whose box holds the probe.
-    let rel = d * at;
     for (i, c) in carriers.iter().enumerate() {
         if Some(i) == lead || Some(i) == second || !c.boxes(rel) {
             continue;
