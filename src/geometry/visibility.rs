@@ -8,8 +8,8 @@
 //! overlapping one is not leaving the cave. The turtle of the splay's own
 //! station is asked first, alone (it carries most sight lines to their
 //! end), then the one that carried the viewer's last sight line farthest;
-//! only when neither does are the turtles whose balls and boxes a sight
-//! line meets listed and asked. The stations that may see a station's
+//! only when neither does are the others asked, each where its box and
+//! ball hold the step's probe. The stations that may see a station's
 //! splays, and the turtles that may carry their sight lines (laid out
 //! relative to the viewer's station; the viewer's own turtle is none of
 //! them, as a sight line never comes back into it), are found once per
