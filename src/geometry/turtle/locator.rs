@@ -322,28 +322,20 @@ impl Locator {
     /// in face `f`'s cone is inside the turtle: on the station's side of
     /// the face's plane (no farther that way than [`Locator::radius`]).
     fn plane_holds(&self, f: usize, p: DVec3) -> bool {
-        let Face {
-            normal: n,
-            offset: off,
-            ..
-        } = self.face[f];
-        let np = n.dot(p);
-        np > 0.0 && np <= off
+        let face = &self.face[f];
+        let np = face.normal.dot(p);
+        np > 0.0 && np <= face.offset
     }
 
     /// How far face `f`'s plane is from the station along unit direction
     /// `d` in its cone (0 where the plane faces away).
     fn radius_in(&self, f: usize, d: DVec3) -> f64 {
-        let Face {
-            normal: n,
-            offset: off,
-            ..
-        } = self.face[f];
-        let den = n.dot(d);
+        let face = &self.face[f];
+        let den = face.normal.dot(d);
         if den <= 0.0 {
             return 0.0;
         }
-        (off / den).max(0.0)
+        (face.offset / den).max(0.0)
     }
 
     /// The solid angle (steradians, seen from the station) of the face
