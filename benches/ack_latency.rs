@@ -77,6 +77,7 @@ fn bench(c: &mut Criterion) {
                             scan_run: None,
                             dedupe: Some(&dedupe),
                             journal: &[],
+                            leg_at_s: None,
                         })
                         .unwrap()
                     })

@@ -56,6 +56,7 @@ fn add(store: &mut Store, trip: hedgehog::store::TripId, mm: u32, n: u64) -> Sho
             scan_run: None,
             dedupe: Some(&dedupe),
             journal: &[],
+            leg_at_s: None,
         })
         .unwrap()
 }

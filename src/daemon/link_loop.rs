@@ -217,8 +217,11 @@ fn handle_event(
         } => {
             let dedupe = token.dedupe_state().clone();
             let res = run.store_shot(&shot, Some(id), suspect, Some(dedupe))?;
-            let (row, scan_run) = ack_if_stored(link, token, res)?;
-            run.shot_stored(row, scan_run, &shot, suspect, status);
+            if res.is_ok() {
+                super::failpoint::reached("after-commit");
+            }
+            let (row, scan_run, leg_at_s) = ack_if_stored(link, token, res)?;
+            run.shot_stored(row, scan_run, leg_at_s, &shot, suspect, status);
         }
         Event::Vector {
             token,

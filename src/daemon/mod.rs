@@ -14,9 +14,11 @@
 //! Its parts: `status` (what it says and is asked), `run` (one device's
 //! run: opening it, leg detection), `storing` (what goes to the store
 //! thread, the ack released by the outcome), `link_loop` (the one device
-//! loop, through the protocol's `Link`). Several devices and a simulator
+//! loop, through the protocol's `Link`), `failpoint` (where the restart
+//! tests abort it). Several devices and a simulator
 //! at once are [`crate::session`]'s.
 
+mod failpoint;
 mod link_loop;
 mod run;
 mod status;

@@ -1,6 +1,7 @@
 //! One device's run across its connections: opening it from what the
-//! station log holds, and leg detection fed shot by shot, its decisions
-//! said and handed to the store thread.
+//! station log holds (leg detection replayed to stand where the last run
+//! stood), and leg detection fed shot by shot, its decisions said and
+//! handed to the store thread with what makes them repeatable.
 //!
 //! It does not talk to the device (`link_loop`, `bric`) nor write the
 //! station log itself (`storing` and the store thread do).
@@ -12,7 +13,9 @@ use distox_protocol::link::{Link, LinkConfig};
 use super::storing::store_decision;
 use super::{DaemonError, DeviceCommand, DeviceSpec, RunSummary, Status};
 use crate::store::writer::StoreWriter;
-use crate::store::{DeviceId, JournalEntry, SessionId, StoreError, TripId};
+use crate::store::{
+    DeviceId, JournalEntry, LegEvent, LegInput, LegStart, SessionId, ShotRowId, StoreError, TripId,
+};
 use crate::survey::legs::{Decision, LegDetector, Naming, Reading};
 
 /// One device's logging run: what persists across its connections.
@@ -38,16 +41,26 @@ pub(super) struct DeviceRun<'a> {
     pub(super) summary: RunSummary,
     /// Leg detection.
     pub(super) detector: LegDetector,
+    /// The last shot given to leg detection (row id 0: none): what the
+    /// caver tells it is recorded after this shot.
+    pub(super) last_pushed: ShotRowId,
+    /// The next shot stored is the first after a restart on a trip with
+    /// earlier shots: its interval to the one before is not known (the
+    /// logger's down time is no pause in the stream).
+    pub(super) resumed: bool,
     /// The last shots' arrival times, to see a steady stream.
     pub(super) arrivals: std::collections::VecDeque<(Instant, crate::store::ShotRowId)>,
-    /// Arrival times are seconds since this.
-    pub(super) clock: Instant,
     /// The scan leg detection recognises the stream to be in.
     pub(super) recognised: Option<i64>,
     /// A steady stream was said to look like a scan (said once).
     pub(super) proposed_scan: bool,
-    /// The trip's open scan run and its drive interval (ms), as last read.
+    /// The trip's open scan run and its drive interval (ms), as last read
+    /// (for the scan driver: `None` at start, so an open run is driven).
     pub(super) scan: Option<(i64, Option<u32>)>,
+    /// The scan run leg detection last stood at the start of (read from
+    /// the log at start, so a restart does not take an open run for a new
+    /// one).
+    pub(super) scan_for_legs: Option<i64>,
     /// When the scan run was last read from the log.
     pub(super) scan_checked: Instant,
     /// The next station's name as the station log had it when last read
@@ -63,11 +76,84 @@ pub(super) struct DeviceRun<'a> {
 /// name, not a count (no survey reaches it, and `+ 1` cannot overflow).
 const NAMING_LIMIT: u64 = 1_000_000_000_000_000_000;
 
+/// What the station log holds for a run to start from.
+struct Opening {
+    device: DeviceId,
+    trip: TripId,
+    dedupe: Option<distox_protocol::link::DedupeState>,
+    start: LegStart,
+    /// Shots logged before leg detection's inputs were kept, after the
+    /// last leg (to prime the detector with, as before).
+    legacy_window: Vec<crate::store::ShotRow>,
+    inputs: Vec<LegInput>,
+    events: Vec<(ShotRowId, LegEvent)>,
+    scan_run: Option<i64>,
+}
+
+/// The first logging of a trip on a device: where leg detection starts
+/// (the trip's current station; else the cave's `0` for a cave's first
+/// trip; else a new station, never silently the cave's `0`), the station
+/// numbers it counts on from (free in the whole cave: day 2's logger must
+/// not call its first new station day 1's `1`), stored with the trip's
+/// current station so that every shot is stored with a place.
+fn first_start(
+    s: &mut crate::store::Store,
+    trip: TripId,
+    device: DeviceId,
+    prefix: &str,
+) -> Result<LegStart, StoreError> {
+    let cave = s.cave_station_names()?;
+    let mut next = cave
+        .iter()
+        .filter_map(|(_, n)| n.strip_prefix(prefix).and_then(|n| n.parse::<u64>().ok()))
+        // A station named with a number near u64::MAX is not part of the
+        // count (counting on from it would overflow).
+        .filter(|n| *n < NAMING_LIMIT)
+        .max()
+        .map_or(1, |m| m + 1);
+    let current = match s.current_station(trip)? {
+        Some(c) => s.station_name(c)?,
+        None if !cave.iter().any(|(_, n)| *n == format!("{prefix}0")) => format!("{prefix}0"),
+        None => {
+            let n = format!("{prefix}{next}");
+            next = next.saturating_add(1);
+            n
+        }
+    };
+    // Shots of this trip from this device logged before leg detection's
+    // inputs were kept are not replayed: their decisions are stored.
+    let last = s.last_device_shot(trip, device)?;
+    let start = LegStart {
+        start_station: current.clone(),
+        naming_prefix: prefix.to_string(),
+        naming_next: next,
+        replay_from: ShotRowId(last.0 + 1),
+        decided_through: last,
+    };
+    s.atomically(|s| {
+        s.begin_leg_detection(trip, device, &start)?;
+        if s.current_station(trip)?.is_none() {
+            let st = s.station_or_new(trip, &current)?;
+            s.edit(&crate::store::edit::Edit::SetCurrentStation {
+                trip,
+                station: Some(st),
+            })?;
+        }
+        Ok(())
+    })?;
+    Ok(start)
+}
+
 impl<'a> DeviceRun<'a> {
     /// Opens a run: the device's row, the trip, the link's duplicate
-    /// memory and leg detection as the station log left them (the current
-    /// station, the next free station number in the whole cave, the shots
-    /// after the last leg).
+    /// memory, and leg detection standing where the last run on this trip
+    /// left it. Leg detection is replayed over every shot this device gave
+    /// the trip, with what the caver told it between them, from the
+    /// station and naming it started with: the detector is deterministic,
+    /// so it stands where a run that was never stopped or killed would
+    /// (see `survey::legs`, "Restarts"). Decisions of shots after the last
+    /// ones stored (the shot in hand when a logger was killed) are stored
+    /// now.
     pub(super) fn open(
         spec: &'a DeviceSpec,
         writer: StoreWriter,
@@ -77,50 +163,41 @@ impl<'a> DeviceRun<'a> {
         let address = spec.address.describe();
         let trip_name = spec.trip.clone();
         let prefix = spec.station_prefix.clone();
-        let (device, trip, dedupe, current, next_number, window) =
-            writer.call(move |s| -> Result<_, StoreError> {
-                let d = s.device_or_new(model, &address)?;
-                let t = s.trip_for_logging(&trip_name)?;
-                // New stations get names free in the whole cave: day 2's
-                // logger must not call its first new station day 1's `1`.
-                let cave = s.cave_station_names()?;
-                let mut next = cave
-                    .iter()
-                    .filter_map(|(_, n)| {
-                        n.strip_prefix(prefix.as_str())
-                            .and_then(|n| n.parse::<u64>().ok())
-                    })
-                    // A station named with a number near u64::MAX is not part
-                    // of the count (counting on from it would overflow).
-                    .filter(|n| *n < NAMING_LIMIT)
-                    .max()
-                    .map_or(1, |m| m + 1);
-                let current = match s.current_station(t)? {
-                    Some(c) => s.station_name(c)?,
-                    // The first trip of a cave starts at its 0.
-                    None if !cave.iter().any(|(_, n)| *n == format!("{prefix}0")) => {
-                        format!("{prefix}0")
-                    }
-                    // A later trip that was not told where it starts: at a new
-                    // station, not silently at the cave's 0.
-                    None => {
-                        let n = format!("{prefix}{next}");
-                        next = next.saturating_add(1);
-                        n
-                    }
-                };
-                let window = s.open_window(t, d, 4)?;
-                Ok((d, t, s.dedupe_state(d)?, current, next, window))
-            })??;
+        let o = writer.call(move |s| -> Result<Opening, StoreError> {
+            let d = s.device_or_new(model, &address)?;
+            let t = s.trip_for_logging(&trip_name)?;
+            let start = match s.leg_start(t, d)? {
+                Some(st) => st,
+                None => first_start(s, t, d, &prefix)?,
+            };
+            let legacy_window = if start.replay_from.0 > 1 {
+                s.open_window(t, d, 4)?
+                    .into_iter()
+                    .filter(|r| r.id.0 < start.replay_from.0)
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            Ok(Opening {
+                device: d,
+                trip: t,
+                dedupe: s.dedupe_state(d)?,
+                inputs: s.leg_inputs(t, d, start.replay_from)?,
+                events: s.leg_events(t, d)?,
+                scan_run: s.scan_state(t)?.map(|r| r.0),
+                start,
+                legacy_window,
+            })
+        })??;
         let mut detector = LegDetector::new(
             spec.legs.clone(),
-            &current,
+            &o.start.start_station,
             Naming {
-                prefix: spec.station_prefix.clone(),
-                next: next_number,
+                prefix: o.start.naming_prefix.clone(),
+                next: o.start.naming_next,
             },
         );
-        detector.prime(window.iter().map(|r| Reading {
+        detector.prime(o.legacy_window.iter().map(|r| Reading {
             id: r.id.0,
             distance_m: r.distance_m,
             azimuth_deg: r.azimuth_deg,
@@ -128,40 +205,55 @@ impl<'a> DeviceRun<'a> {
             scan: r.scan_run.is_some(),
             at_s: None,
         }));
+        let replay = replay(&mut detector, &o.inputs, o.events, o.start.decided_through);
         let mut link = Link::new(model, LinkConfig::for_model(model));
-        if let Some(d) = dedupe {
+        if let Some(d) = o.dedupe {
             link.restore_dedupe(d);
         }
-        let run = DeviceRun {
+        let resumed = !o.inputs.is_empty() || o.start.replay_from.0 > 1;
+        let mut run = DeviceRun {
             spec,
             writer,
-            device,
-            trip,
+            device: o.device,
+            trip: o.trip,
             session: None,
             session_start: Instant::now(),
             journal: Vec::new(),
             last_flush: Instant::now(),
             summary: RunSummary::default(),
-            detector,
+            last_pushed: o.inputs.last().map_or(ShotRowId(0), |i| i.shot),
+            resumed,
             arrivals: std::collections::VecDeque::new(),
-            clock: Instant::now(),
             recognised: None,
             proposed_scan: false,
             scan: None,
+            scan_for_legs: o.scan_run,
             scan_checked: Instant::now() - Duration::from_secs(10),
-            next_seen: None,
+            // The next station's name as the log has it after the last
+            // stored decisions; the tail's bring it to where the detector
+            // stands.
+            next_seen: replay.next_before_tail.clone(),
             driver: None,
             commands,
+            detector,
         };
+        // The shot the last run stored but did not decide (it was killed
+        // in between): decided now, as that run would have.
+        let mut none = |_: Status| {};
+        for (shot, decisions) in replay.tail {
+            run.store_decisions(decisions, Some(shot), None, &mut none);
+        }
         Ok((run, link))
     }
 
     /// Feeds a stored shot to leg detection and stores the decisions (after
-    /// the ack: they are edits, not the shot).
+    /// the ack: they are edits, not the shot), with the mark that this
+    /// shot's decisions are stored, in one transaction.
     pub(super) fn detect_legs(
         &mut self,
-        row: crate::store::ShotRowId,
+        row: ShotRowId,
         scan: bool,
+        at_s: Option<f64>,
         shot: &distox_protocol::Shot,
         status: &mut impl FnMut(Status),
     ) {
@@ -192,9 +284,9 @@ impl<'a> DeviceRun<'a> {
             azimuth_deg: shot.azimuth_deg(),
             inclination_deg: shot.inclination_deg(),
             scan,
-            at_s: Some(now.duration_since(self.clock).as_secs_f64()),
+            at_s,
         });
-        self.follow_next_station();
+        self.last_pushed = row;
         let recognised = self.detector.recognised_scan();
         if recognised != self.recognised {
             self.recognised = recognised;
@@ -202,21 +294,35 @@ impl<'a> DeviceRun<'a> {
                 first_shot: recognised,
             });
         }
-        self.store_decisions(decisions, status);
+        if self.detector.revisable() {
+            super::failpoint::reached("while-revisable");
+        }
+        self.store_decisions(decisions, Some(row), None, status);
     }
 
     /// The surveyor says the recognised scan is none (the live view's
     /// "not a scan: the last rest is a leg"): leg detection revises, and
-    /// the revisions are stored.
+    /// the revisions are stored with the caver's word.
     pub(super) fn not_a_scan(&mut self, status: &mut impl FnMut(Status)) {
         let decisions = self.detector.not_a_scan();
-        self.follow_next_station();
         if decisions.is_empty() {
             status(Status::Warning(
                 "not a scan: no resting run to make a leg of; agreeing shots make legs again until this sweep ends".into(),
             ));
         }
-        self.store_decisions(decisions, status);
+        self.store_decisions(decisions, None, Some(LegEvent::NotAScan), status);
+    }
+
+    /// Records what the caver told leg detection (after the last shot it
+    /// was given). The writer runs jobs in order: any decision stored
+    /// later is stored after it.
+    fn record_event(&mut self, event: LegEvent) {
+        let (trip, device, after) = (self.trip, self.device, self.last_pushed);
+        let _ = self.writer.send(move |s| {
+            if let Err(e) = s.record_leg_event(trip, device, after, &event) {
+                eprintln!("hedgehog: recording what leg detection was told failed: {e}");
+            }
+        });
     }
 
     /// Reads what the surveyor set in the station log (the current and the
@@ -242,40 +348,41 @@ impl<'a> DeviceRun<'a> {
         if next != self.next_seen {
             self.detector.set_next_station(next.as_deref());
             self.next_seen = next.clone();
+            self.record_event(LegEvent::Next(next.clone()));
             status(Status::NextStation(next));
         }
         // The surveyor (live view, `hedgehog station --current`) moved the
-        // current station: leg detection follows. The writer runs jobs in
-        // order, so the daemon's own leg edits are already in `current`.
-        let new_run = state.is_some() && state.map(|s| s.0) != self.scan.map(|s| s.0);
+        // current station, or a new scan run opened (it is taken where
+        // the surveyor stands): leg detection follows. The writer runs
+        // jobs in order, so the daemon's own leg edits are already in
+        // `current`.
+        let run = state.map(|s| s.0);
+        let new_run = run.is_some() && run != self.scan_for_legs;
+        self.scan_for_legs = run;
         if let Some(c) = current
             && (c != self.detector.current_station() || new_run)
         {
             self.detector.set_current_station(&c);
+            self.record_event(LegEvent::Current(c.clone()));
             status(Status::CurrentStation(c));
         }
         Ok(state)
     }
 
-    /// A leg took the next station's name, or a revision gave it back:
-    /// the station log follows (unless the caver named another meanwhile).
-    fn follow_next_station(&mut self) {
-        let now = self.detector.next_station().map(str::to_string);
-        if now == self.next_seen {
-            return;
-        }
-        let was = std::mem::replace(&mut self.next_seen, now.clone());
-        let trip = self.trip;
-        let _ = self.writer.send(move |s| {
-            if let Err(e) = s.follow_next_station(trip, was.as_deref(), now.as_deref()) {
-                eprintln!("hedgehog: storing the next station's name failed: {e}");
-            }
-        });
-    }
-
     /// Says and stores leg detection's decisions (after the ack: they are
-    /// edits, not the shot).
-    fn store_decisions(&mut self, decisions: Vec<Decision>, status: &mut impl FnMut(Status)) {
+    /// edits, not the shot), in one transaction with what makes them
+    /// repeatable after a restart: the mark that the decisions of every
+    /// shot up to `through` are stored, the caver's `event` that caused
+    /// them, and the next station's name as leg detection now has it (a
+    /// leg took it, or a revision gave it back; kept unless the caver
+    /// named another meanwhile).
+    pub(super) fn store_decisions(
+        &mut self,
+        decisions: Vec<Decision>,
+        through: Option<ShotRowId>,
+        event: Option<LegEvent>,
+        status: &mut impl FnMut(Status),
+    ) {
         for d in &decisions {
             if let Decision::Leg {
                 from,
@@ -297,25 +404,104 @@ impl<'a> DeviceRun<'a> {
                 });
             }
         }
-        let trip = self.trip;
+        let now = self.detector.next_station().map(str::to_string);
+        let next = (now != self.next_seen).then(|| {
+            let was = std::mem::replace(&mut self.next_seen, now.clone());
+            (was, now)
+        });
+        let (trip, device, after) = (self.trip, self.device, self.last_pushed);
         let _ = self.writer.send(move |s| {
-            for d in decisions {
-                // A busy log is waited out (the shots are stored already;
-                // this is where they go): up to two minutes, then said.
-                let give_up = Instant::now() + Duration::from_secs(120);
-                let r = loop {
-                    let r = store_decision(s, trip, d.clone());
-                    match &r {
-                        Err(e) if e.is_transient() && Instant::now() < give_up => {
-                            std::thread::sleep(Duration::from_millis(200));
-                        }
-                        _ => break r,
+            if through.is_some() {
+                super::failpoint::reached("before-decisions");
+            }
+            // A busy log is waited out (the shots are stored already;
+            // this is where they go): up to two minutes, then said.
+            let give_up = Instant::now() + Duration::from_secs(120);
+            let r = loop {
+                let r = s.atomically(|s| {
+                    if let Some(e) = &event {
+                        s.record_leg_event(trip, device, after, e)?;
                     }
-                };
-                if let Err(e) = r {
-                    eprintln!("hedgehog: storing a leg decision failed: {e}");
+                    for d in &decisions {
+                        store_decision(s, trip, d.clone())?;
+                    }
+                    if let Some((was, now)) = &next {
+                        s.follow_next_station(trip, was.as_deref(), now.as_deref())?;
+                    }
+                    if let Some(shot) = through {
+                        s.set_decided_through(trip, device, shot)?;
+                    }
+                    Ok(())
+                });
+                match &r {
+                    Err(e) if e.is_transient() && Instant::now() < give_up => {
+                        std::thread::sleep(Duration::from_millis(200));
+                    }
+                    _ => break r,
                 }
+            };
+            if let Err(e) = r {
+                eprintln!("hedgehog: storing leg decisions failed: {e}");
             }
         });
+    }
+}
+
+/// What a replay of leg detection leaves to store.
+struct Replayed {
+    /// The decisions of each shot after the last ones stored, in order.
+    tail: Vec<(ShotRowId, Vec<Decision>)>,
+    /// The next station's name leg detection had before those shots.
+    next_before_tail: Option<String>,
+}
+
+/// Replays leg detection over the shots it was given and what the caver
+/// told it between them (each event after the shot it names, before the
+/// next): the decisions of shots up to `decided_through`, and those of the
+/// caver's events, are in the log already and dropped; those after are
+/// returned.
+fn replay(
+    detector: &mut LegDetector,
+    inputs: &[LegInput],
+    events: Vec<(ShotRowId, LegEvent)>,
+    decided_through: ShotRowId,
+) -> Replayed {
+    let mut events = events.into_iter().peekable();
+    let apply = |detector: &mut LegDetector, e: LegEvent| match e {
+        LegEvent::Current(c) => detector.set_current_station(&c),
+        LegEvent::Next(n) => detector.set_next_station(n.as_deref()),
+        LegEvent::NotAScan => {
+            // Its decisions were stored with it.
+            let _ = detector.not_a_scan();
+        }
+    };
+    let mut tail = Vec::new();
+    let mut next_before_tail = None;
+    for i in inputs {
+        while let Some((_, e)) = events.next_if(|(at, _)| *at < i.shot) {
+            apply(detector, e);
+        }
+        if i.shot > decided_through && tail.is_empty() {
+            next_before_tail = Some(detector.next_station().map(str::to_string));
+        }
+        let d = detector.push(Reading {
+            id: i.shot.0,
+            distance_m: i.distance_m,
+            azimuth_deg: i.azimuth_deg,
+            inclination_deg: i.inclination_deg,
+            scan: i.scan,
+            at_s: i.at_s,
+        });
+        if i.shot > decided_through {
+            tail.push((i.shot, d));
+        }
+    }
+    for (_, e) in events {
+        apply(detector, e);
+    }
+    Replayed {
+        tail,
+        next_before_tail: next_before_tail
+            .unwrap_or_else(|| detector.next_station().map(str::to_string)),
     }
 }

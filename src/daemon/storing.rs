@@ -100,10 +100,18 @@ impl DeviceRun<'_> {
         link_shot: Option<ShotId>,
         suspect: bool,
         dedupe: Option<DedupeState>,
-    ) -> Result<Result<(ShotRowId, Option<i64>), StoreError>, WriterGone> {
+    ) -> Result<Result<(ShotRowId, Option<i64>, Option<f64>), StoreError>, WriterGone> {
         let (trip, device, received_at) = (self.trip, self.device, now_utc());
+        // Leg detection's clock: Unix time, so that it runs on across
+        // restarts; not known for the first shot after one.
+        let leg_at_s = (!self.resumed).then(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap_or_default()
+                .as_secs_f64()
+        });
         let shot = shot.clone();
-        self.stored(move |s, journal| {
+        let r = self.stored(move |s, journal| {
             let row = s.store_shot(&NewShot {
                 trip,
                 device: Some(device),
@@ -114,9 +122,14 @@ impl DeviceRun<'_> {
                 scan_run: None,
                 dedupe: dedupe.as_ref(),
                 journal,
+                leg_at_s,
             })?;
-            Ok((row, s.shot_scan_run(row)?))
-        })
+            Ok((row, s.shot_scan_run(row)?, leg_at_s))
+        })?;
+        if r.is_ok() {
+            self.resumed = false;
+        }
+        Ok(r)
     }
 
     /// A shot is stored (and, on a link, acked): counted, told to the scan
@@ -125,6 +138,7 @@ impl DeviceRun<'_> {
         &mut self,
         row: ShotRowId,
         scan_run: Option<i64>,
+        leg_at_s: Option<f64>,
         shot: &Shot,
         suspect: bool,
         status: &mut impl FnMut(Status),
@@ -133,7 +147,7 @@ impl DeviceRun<'_> {
         if let Some(d) = &mut self.driver {
             d.on_shot();
         }
-        self.detect_legs(row, scan_run.is_some(), shot, status);
+        self.detect_legs(row, scan_run.is_some(), leg_at_s, shot, status);
         status(Status::Shot {
             count: self.summary.shots,
             distance_m: shot.distance_m(),

@@ -199,7 +199,7 @@ struct TripAfter<'a> {
 /// Writes an edit's row: its kind and `before` from `before`, and what it
 /// set, in the transaction of the change.
 fn record(
-    tx: &rusqlite::Transaction<'_>,
+    tx: &rusqlite::Connection,
     at: &str,
     target: i64,
     before: &Before,
@@ -222,7 +222,7 @@ fn record(
 
 /// Sets a trip's current station, returning the one it replaces.
 fn swap_current(
-    tx: &rusqlite::Transaction<'_>,
+    tx: &rusqlite::Connection,
     trip: TripId,
     station: Option<i64>,
 ) -> Result<Option<i64>, StoreError> {
@@ -325,9 +325,9 @@ impl Store {
 
     /// Applies an edit and records it.
     pub fn edit(&mut self, edit: &Edit) -> Result<EditId, StoreError> {
-        let tx = self
-            .conn()
-            .transaction_with_behavior(TransactionBehavior::Immediate)?;
+        // Its own transaction, or a savepoint inside the caller's
+        // ([`Store::atomically`]: leg decisions with their bookkeeping).
+        let tx = super::Nested::begin(self.conn())?;
         let shot_exists = |id: ShotRowId| -> Result<(), StoreError> {
             let n: i64 = tx.query_row("SELECT count(*) FROM shots WHERE id = ?1", [id.0], |r| {
                 r.get(0)

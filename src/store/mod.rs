@@ -11,7 +11,8 @@
 //!
 //! Its parts: `open` (create, check, migrate), `trips`, `devices` (and
 //! sessions), `packets` (the daemon's durable writes), `scans`,
-//! `stations`, `imports`, `reads`, and [`edit`] (the reversible edits), on
+//! `stations`, `imports`, `reads`, `legs` (what leg detection needs to
+//! continue after a restart), and [`edit`] (the reversible edits), on
 //! [`schema`]; [`writer`] is the one write thread.
 //!
 //! It does not decide what is a leg or where stations are (see
@@ -21,6 +22,7 @@ mod devices;
 pub mod edit;
 mod error;
 mod imports;
+mod legs;
 mod open;
 mod packets;
 mod reads;
@@ -37,6 +39,7 @@ use rusqlite::Connection;
 pub use crate::ids::{DeviceId, SessionId, ShotRowId, StationId, TripId};
 pub use error::{CorruptSource, Corruption, StoreError};
 pub use imports::{ImportTrip, ImportedShot};
+pub use legs::{LegEvent, LegInput, LegStart};
 pub use packets::{JournalEntry, NewShot};
 pub use reads::{ShotRow, Table};
 pub use trips::{NewTrip, Trip};
@@ -74,7 +77,65 @@ pub fn now_utc() -> String {
     )
 }
 
+/// A write transaction of its own, or a savepoint inside one already open
+/// on the connection (so that a write can be part of a caller's
+/// [`Store::atomically`]); committed by [`Nested::commit`], rolled back
+/// when dropped.
+pub(crate) enum Nested<'a> {
+    Top(rusqlite::Transaction<'a>),
+    Inner(rusqlite::Savepoint<'a>),
+}
+
+impl<'a> Nested<'a> {
+    pub(crate) fn begin(conn: &'a mut Connection) -> Result<Nested<'a>, rusqlite::Error> {
+        if conn.is_autocommit() {
+            conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+                .map(Nested::Top)
+        } else {
+            conn.savepoint().map(Nested::Inner)
+        }
+    }
+
+    pub(crate) fn commit(self) -> Result<(), rusqlite::Error> {
+        match self {
+            Nested::Top(t) => t.commit(),
+            Nested::Inner(s) => s.commit(),
+        }
+    }
+}
+
+impl std::ops::Deref for Nested<'_> {
+    type Target = Connection;
+    fn deref(&self) -> &Connection {
+        match self {
+            Nested::Top(t) => t,
+            Nested::Inner(s) => s,
+        }
+    }
+}
+
 impl Store {
+    /// Runs `f` in one write transaction: everything it writes (edits
+    /// included, as savepoints) commits together, or nothing does.
+    pub fn atomically<R>(
+        &mut self,
+        f: impl FnOnce(&mut Store) -> Result<R, StoreError>,
+    ) -> Result<R, StoreError> {
+        if !self.conn.is_autocommit() {
+            // Already inside one: part of it.
+            return f(self);
+        }
+        self.conn.execute_batch("BEGIN IMMEDIATE")?;
+        let r = f(self).and_then(|v| {
+            self.conn.execute_batch("COMMIT")?;
+            Ok(v)
+        });
+        if r.is_err() && !self.conn.is_autocommit() {
+            let _ = self.conn.execute_batch("ROLLBACK");
+        }
+        r
+    }
+
     /// The underlying connection, for the edit and survey modules.
     pub(crate) fn conn(&mut self) -> &mut Connection {
         &mut self.conn

@@ -34,6 +34,11 @@ pub struct NewShot<'a> {
     pub dedupe: Option<&'a DedupeState>,
     /// Journal entries to write in the same transaction.
     pub journal: &'a [JournalEntry],
+    /// When it came, seconds on the leg detector's clock (`None`: not
+    /// known). A shot from a device keeps this and whether it came in a
+    /// scan run as leg detection's input (`leg_inputs`), so a restarted
+    /// logger can replay them.
+    pub leg_at_s: Option<f64>,
 }
 
 /// One chunk for the journal.
@@ -149,7 +154,15 @@ impl Store {
                         .all(|v| v.is_finite()),
             ],
         )?;
-        Ok(ShotRowId(tx.last_insert_rowid()))
+        let row = tx.last_insert_rowid();
+        if new.device.is_some() {
+            tx.execute(
+                "INSERT INTO leg_inputs (shot_id, at_s, scan)
+                 SELECT id, ?2, scan_run IS NOT NULL FROM shots WHERE id = ?1",
+                params![row, new.leg_at_s],
+            )?;
+        }
+        Ok(ShotRowId(row))
         })
     }
 

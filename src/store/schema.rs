@@ -12,7 +12,7 @@
 pub const APPLICATION_ID: i32 = 0x4848_4F47;
 
 /// The schema version this build writes.
-pub const VERSION: i32 = 5;
+pub const VERSION: i32 = 6;
 
 /// One step of the schema.
 #[derive(Clone, Copy)]
@@ -31,6 +31,7 @@ pub const MIGRATIONS: &[Migration] = &[
     Migration::Code(v3_one_cave),
     Migration::Sql(V4),
     Migration::Sql(V5),
+    Migration::Sql(V6),
 ];
 
 /// Something a migration did to the surveyor's data, said in words.
@@ -246,6 +247,48 @@ CREATE INDEX shots_trip ON shots(trip_id, id);
 /// name, not a station id: the station need not exist yet.
 const V5: &str = r#"
 ALTER TABLE trip_state ADD COLUMN next_station TEXT;
+"#;
+
+/// Version 6: leg detection continues across restarts. A restarted
+/// logger replays the trip's shots through a fresh leg detector to stand
+/// where the killed one stood, so the detector's inputs are kept as it was
+/// given them: `leg_inputs` (one row per shot a logger received, written in
+/// the shot's own transaction: its time on the detector's clock and whether
+/// it came in a scan run, which a later `mark_scan` may change on the shot),
+/// `leg_detection` (per trip and device: the station it started at, the
+/// naming it counted from, the first shot it replays from, and the last
+/// shot whose decisions are stored, written in the decisions' own
+/// transaction) and `leg_events` (what the caver told it between shots).
+const V6: &str = r#"
+CREATE TABLE leg_inputs (
+    shot_id INTEGER PRIMARY KEY REFERENCES shots(id),
+    -- Seconds on the detector's clock (Unix time); NULL: not known (the
+    -- first shot after a restart: the logger's down time is no pause).
+    at_s REAL,
+    scan INTEGER NOT NULL
+);
+CREATE TABLE leg_detection (
+    trip_id INTEGER NOT NULL REFERENCES trips(id),
+    device_id INTEGER NOT NULL REFERENCES devices(id),
+    start_station TEXT NOT NULL,
+    naming_prefix TEXT NOT NULL,
+    naming_next INTEGER NOT NULL,
+    -- Shots before this one (logged before version 6) are not replayed.
+    replay_from INTEGER NOT NULL,
+    -- The last shot whose decisions are stored (0: none).
+    decided_through INTEGER NOT NULL DEFAULT 0,
+    PRIMARY KEY (trip_id, device_id)
+);
+CREATE TABLE leg_events (
+    id INTEGER PRIMARY KEY,
+    trip_id INTEGER NOT NULL REFERENCES trips(id),
+    device_id INTEGER NOT NULL REFERENCES devices(id),
+    -- The last shot the detector had been given (0: none).
+    after_shot INTEGER NOT NULL,
+    kind TEXT NOT NULL CHECK (kind IN ('current', 'next', 'not_a_scan')),
+    name TEXT
+);
+CREATE INDEX leg_events_run ON leg_events(trip_id, device_id, id);
 "#;
 
 /// The name a later trip's station gets when an earlier trip has its name

@@ -145,6 +145,12 @@ impl LegDetector {
         &self.standing
     }
 
+    /// Whether a run of agreeing shots is still open to revision (its fate
+    /// waits on the shots after it).
+    pub fn revisable(&self) -> bool {
+        self.pending.is_some()
+    }
+
     /// The first shot of the scan the detector recognises the stream to be
     /// in now (a sweep no one opened as a scan run), if it is in one.
     pub fn recognised_scan(&self) -> Option<i64> {

@@ -72,6 +72,21 @@
 //!
 //! The detector is sans-I/O: readings go in, decisions come out; the caller
 //! stores them (as reversible edits) and can overrule any of them.
+//!
+//! # Restarts
+//!
+//! The detector is deterministic: the same readings (with their `at_s`)
+//! and the same calls between them (`set_current_station`,
+//! `set_next_station`, `not_a_scan`) give the same decisions. The daemon
+//! keeps each shot's reading and `at_s` as given, and each call with the
+//! shot it came after, and a restarted logger replays them through a new
+//! detector from the station and naming the trip started with: it stands
+//! where the killed one stood, with the same runs still open to revision,
+//! and decides the shots it was not told of as that one would have.
+//! "The same" has one seam: the first shot stored after a restart has no
+//! `at_s` (the logger's down time is no pause the surveyor made), so the
+//! interval into it and out of it gives no sign of time; a pause that
+//! really fell there is not weighed.
 
 mod detector;
 mod signs;

@@ -1,0 +1,216 @@
+//! What leg detection needs to continue after a restart: per trip and
+//! device, the station and naming it started from and the last shot whose
+//! decisions are stored (`leg_detection`); per shot, its time on the
+//! detector's clock and whether it came in a scan run, as the detector was
+//! given them (`leg_inputs`, written in the shot's own transaction); and
+//! what the caver told the detector between shots (`leg_events`).
+//!
+//! It decides nothing: the daemon replays these through
+//! `survey::legs::LegDetector`, which is deterministic, and stores what the
+//! replay decides beyond `decided_through`.
+
+use rusqlite::{OptionalExtension, params};
+
+use super::{DeviceId, ShotRowId, Store, StoreError, TripId};
+
+/// Where a trip's leg detection for one device started.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LegStart {
+    /// The station it stood at first.
+    pub start_station: String,
+    /// The prefix of the stations it names.
+    pub naming_prefix: String,
+    /// The first number it named a station with.
+    pub naming_next: u64,
+    /// Shots before this row id (logged before leg detection was kept) are
+    /// not replayed.
+    pub replay_from: ShotRowId,
+    /// The last shot whose decisions are stored (row id 0: none).
+    pub decided_through: ShotRowId,
+}
+
+/// A shot as leg detection was given it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegInput {
+    /// The shot.
+    pub shot: ShotRowId,
+    /// Its reading as received (never edited).
+    pub distance_m: f64,
+    /// Azimuth as read.
+    pub azimuth_deg: f64,
+    /// Inclination.
+    pub inclination_deg: f64,
+    /// It came in a scan run.
+    pub scan: bool,
+    /// When it came, seconds on the detector's clock (`None`: not known).
+    pub at_s: Option<f64>,
+}
+
+/// What the caver told leg detection between two shots.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LegEvent {
+    /// Stand at this station (the next leg starts there).
+    Current(String),
+    /// The next new station's name (`None`: numbered).
+    Next(Option<String>),
+    /// The recognised scan is none: its last rest is a leg.
+    NotAScan,
+}
+
+impl Store {
+    /// Where leg detection of `trip` on `device` started, if it has.
+    pub fn leg_start(&self, trip: TripId, device: DeviceId) -> Result<Option<LegStart>, StoreError> {
+        Ok(self
+            .conn_ref()
+            .query_row(
+                "SELECT start_station, naming_prefix, naming_next, replay_from, decided_through
+                 FROM leg_detection WHERE trip_id = ?1 AND device_id = ?2",
+                params![trip.0, device.0],
+                |r| {
+                    Ok(LegStart {
+                        start_station: r.get(0)?,
+                        naming_prefix: r.get(1)?,
+                        naming_next: r.get::<_, i64>(2)? as u64,
+                        replay_from: ShotRowId(r.get(3)?),
+                        decided_through: ShotRowId(r.get(4)?),
+                    })
+                },
+            )
+            .optional()?)
+    }
+
+    /// Records where leg detection of `trip` on `device` starts (once).
+    pub fn begin_leg_detection(
+        &mut self,
+        trip: TripId,
+        device: DeviceId,
+        start: &LegStart,
+    ) -> Result<(), StoreError> {
+        self.conn().execute(
+            "INSERT INTO leg_detection (trip_id, device_id, start_station, naming_prefix,
+                naming_next, replay_from, decided_through) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+            params![
+                trip.0,
+                device.0,
+                start.start_station,
+                start.naming_prefix,
+                start.naming_next.min(i64::MAX as u64) as i64,
+                start.replay_from.0,
+                start.decided_through.0
+            ],
+        )?;
+        Ok(())
+    }
+
+    /// The decisions of every shot up to `shot` are stored (call it in the
+    /// transaction that stores them, [`Store::atomically`]).
+    pub fn set_decided_through(
+        &mut self,
+        trip: TripId,
+        device: DeviceId,
+        shot: ShotRowId,
+    ) -> Result<(), StoreError> {
+        self.conn().execute(
+            "UPDATE leg_detection SET decided_through = max(decided_through, ?3)
+             WHERE trip_id = ?1 AND device_id = ?2",
+            params![trip.0, device.0, shot.0],
+        )?;
+        Ok(())
+    }
+
+    /// The shots of `trip` from `device`, from row `from` on, as leg
+    /// detection was given them, in the order it was (row ids). A shot
+    /// logged before its inputs were kept reads its scan run and no time.
+    pub fn leg_inputs(
+        &self,
+        trip: TripId,
+        device: DeviceId,
+        from: ShotRowId,
+    ) -> Result<Vec<LegInput>, StoreError> {
+        let mut st = self.conn_ref().prepare(
+            "SELECT s.id, s.distance_m, s.azimuth_deg, s.inclination_deg,
+                    coalesce(i.scan, s.scan_run IS NOT NULL), i.at_s
+             FROM shots s LEFT JOIN leg_inputs i ON i.shot_id = s.id
+             WHERE s.trip_id = ?1 AND s.device_id = ?2 AND s.id >= ?3 ORDER BY s.id",
+        )?;
+        let v = st
+            .query_map(params![trip.0, device.0, from.0], |r| {
+                Ok(LegInput {
+                    shot: ShotRowId(r.get(0)?),
+                    distance_m: r.get::<_, Option<f64>>(1)?.unwrap_or(f64::NAN),
+                    azimuth_deg: r.get::<_, Option<f64>>(2)?.unwrap_or(f64::NAN),
+                    inclination_deg: r.get::<_, Option<f64>>(3)?.unwrap_or(f64::NAN),
+                    scan: r.get(4)?,
+                    at_s: r.get(5)?,
+                })
+            })?
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(v)
+    }
+
+    /// What the caver told leg detection of `trip` on `device`, in order,
+    /// each with the last shot it had been given then.
+    pub fn leg_events(
+        &self,
+        trip: TripId,
+        device: DeviceId,
+    ) -> Result<Vec<(ShotRowId, LegEvent)>, StoreError> {
+        let mut st = self.conn_ref().prepare(
+            "SELECT after_shot, kind, name FROM leg_events
+             WHERE trip_id = ?1 AND device_id = ?2 ORDER BY id",
+        )?;
+        let rows = st
+            .query_map(params![trip.0, device.0], |r| {
+                Ok((
+                    r.get::<_, i64>(0)?,
+                    r.get::<_, String>(1)?,
+                    r.get::<_, Option<String>>(2)?,
+                ))
+            })?
+            .collect::<Result<Vec<_>, _>>()?;
+        rows.into_iter()
+            .map(|(at, kind, name)| {
+                let e = match (kind.as_str(), name) {
+                    ("current", Some(n)) => LegEvent::Current(n),
+                    ("next", n) => LegEvent::Next(n),
+                    ("not_a_scan", _) => LegEvent::NotAScan,
+                    (k, _) => {
+                        return Err(StoreError::Invalid(format!(
+                            "leg_events: unknown event {k:?} after shot {at}"
+                        )));
+                    }
+                };
+                Ok((ShotRowId(at), e))
+            })
+            .collect()
+    }
+
+    /// Records what the caver told leg detection, after shot `after`.
+    pub fn record_leg_event(
+        &mut self,
+        trip: TripId,
+        device: DeviceId,
+        after: ShotRowId,
+        event: &LegEvent,
+    ) -> Result<(), StoreError> {
+        let (kind, name) = match event {
+            LegEvent::Current(n) => ("current", Some(n.as_str())),
+            LegEvent::Next(n) => ("next", n.as_deref()),
+            LegEvent::NotAScan => ("not_a_scan", None),
+        };
+        self.conn().execute(
+            "INSERT INTO leg_events (trip_id, device_id, after_shot, kind, name) VALUES (?1, ?2, ?3, ?4, ?5)",
+            params![trip.0, device.0, after.0, kind, name],
+        )?;
+        Ok(())
+    }
+
+    /// The newest shot of `trip` from `device` (row id 0: none).
+    pub fn last_device_shot(&self, trip: TripId, device: DeviceId) -> Result<ShotRowId, StoreError> {
+        Ok(ShotRowId(self.conn_ref().query_row(
+            "SELECT coalesce(max(id), 0) FROM shots WHERE trip_id = ?1 AND device_id = ?2",
+            params![trip.0, device.0],
+            |r| r.get(0),
+        )?))
+    }
+}
