@@ -17,6 +17,7 @@ pub mod ids;
 pub mod import;
 pub mod live;
 pub mod session;
+pub mod station_say;
 pub mod store;
 pub mod survey;
 pub mod transport;

@@ -128,6 +128,7 @@ impl LogSession {
     ) -> Result<LogSession, SessionError> {
         let mut addresses = opts.addresses.clone();
         let mut sim = None;
+        let mut sim_runner = None;
         let mut sim_path = None;
         if let Some(s) = &opts.sim {
             use distox_sim::setup::{Listen, Scenario, SimOptions, build};
@@ -140,36 +141,59 @@ impl LogSession {
                 faults: None,
                 listen: Listen::Pty,
             };
-            let mut runner = build(&sim_opts).map_err(|source| SessionError::Sim {
+            let runner = build(&sim_opts).map_err(|source| SessionError::Sim {
                 scenario: s.scenario.clone(),
                 source,
             })?;
             let path = runner.describe();
             addresses.push(Address::Serial(path.clone()));
             sim_path = Some(path);
+            sim_runner = Some(runner);
+        }
+        if addresses.is_empty() {
+            return Err(SessionError::NoDevice);
+        }
+        let (writer, store_thread) =
+            StoreWriter::spawn(&opts.db).map_err(|source| SessionError::Store {
+                path: opts.db.clone(),
+                source,
+            })?;
+        if let Some(mut runner) = sim_runner {
+            // The simulated surveyor says where they stand and names the
+            // stations, through the edits the live view's station bar
+            // makes; what comes before the first shot is said before any
+            // device starts.
+            let trip = opts.trip.clone();
+            let first: Vec<_> = runner
+                .station_actions()
+                .iter()
+                .filter(|a| a.before_shot == 0)
+                .cloned()
+                .collect();
+            for a in &first {
+                let (trip, a) = (trip.clone(), a.clone());
+                if let Ok(Err(source)) =
+                    writer.call(move |s| crate::station_say::apply(s, &trip, &a.say))
+                {
+                    return Err(SessionError::Store {
+                        path: opts.db.clone(),
+                        source,
+                    });
+                }
+            }
+            let hearer = writer.clone();
+            runner.hear_stations(Box::new(move |a| {
+                let (trip, say) = (trip.clone(), a.say.clone());
+                match hearer.call(move |s| crate::station_say::apply(s, &trip, &say)) {
+                    Ok(Ok(())) => {}
+                    Ok(Err(e)) => eprintln!("hedgehog: the simulated surveyor's {a}: {e}"),
+                    Err(_) => {}
+                }
+            }));
             let flag = runner.stop_flag();
             let h = std::thread::spawn(move || runner.run());
             sim = Some((flag, h));
         }
-        let stop_sim = |sim: Option<SimThread>| {
-            if let Some((flag, h)) = sim {
-                flag.store(true, Ordering::Relaxed);
-                let _ = h.join();
-            }
-        };
-        if addresses.is_empty() {
-            return Err(SessionError::NoDevice);
-        }
-        let (writer, store_thread) = match StoreWriter::spawn(&opts.db) {
-            Ok(w) => w,
-            Err(source) => {
-                stop_sim(sim);
-                return Err(SessionError::Store {
-                    path: opts.db.clone(),
-                    source,
-                });
-            }
-        };
         let stop = Arc::new(AtomicBool::new(false));
         let status = Arc::new(status);
         let mut devices = Vec::new();
@@ -278,12 +302,14 @@ impl LogSession {
 
     fn finish(&mut self) {
         self.devices.clear();
-        if let Some(t) = self.store_thread.take() {
-            t.join();
-        }
+        // The simulator first: its surveyor holds a handle on the store
+        // thread, which ends only when every handle is gone.
         if let Some((flag, h)) = self.sim.take() {
             flag.store(true, Ordering::Relaxed);
             let _ = h.join();
+        }
+        if let Some(t) = self.store_thread.take() {
+            t.join();
         }
     }
 }

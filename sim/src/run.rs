@@ -72,7 +72,16 @@ pub struct Runner {
     progress: Progress,
     /// The surveyor waits before this shot.
     hold: Option<usize>,
+    /// What the surveyor says at the station, in order, and who hears it.
+    actions: Vec<crate::surveyor::StationAction>,
+    said: usize,
+    hearer: Option<StationHearer>,
 }
+
+/// Who hears what the surveyor says at the station (the logger's station
+/// bar, or a line on a terminal). Called on the device's thread with the
+/// device idle: every shot before it acknowledged, the next not taken.
+pub type StationHearer = Box<dyn FnMut(&crate::surveyor::StationAction) + Send>;
 
 /// How far the runs so far got: a run called again goes on from here.
 #[derive(Debug, Default)]
@@ -128,7 +137,31 @@ impl Runner {
             presence: Arc::default(),
             progress: Progress::default(),
             hold: None,
+            actions: Vec::new(),
+            said: 0,
+            hearer: None,
         }
+    }
+
+    /// What the surveyor says at the station while playing (see
+    /// [`crate::surveyor::station_actions`]); said only once someone
+    /// hears it ([`hear_stations`](Runner::hear_stations)).
+    pub fn set_station_actions(&mut self, actions: Vec<crate::surveyor::StationAction>) {
+        self.actions = actions;
+        self.said = 0;
+    }
+
+    /// What the surveyor will say at the station.
+    pub fn station_actions(&self) -> &[crate::surveyor::StationAction] {
+        &self.actions
+    }
+
+    /// Who hears what the surveyor says. Each action is said before its
+    /// shot is taken and once every shot before it is acknowledged, so a
+    /// logger that hears it (it returns when the logger has it) places
+    /// the shots after it by it.
+    pub fn hear_stations(&mut self, hearer: StationHearer) {
+        self.hearer = Some(hearer);
     }
 
     /// A flag that stops [`run`](Runner::run) when set.
@@ -215,6 +248,21 @@ impl Runner {
                 if self.hold == Some(*next) {
                     held_since.get_or_insert(now);
                     break;
+                }
+                // The surveyor speaks at the station before the shot,
+                // once the shots before it are acknowledged.
+                if let Some(hear) = &mut self.hearer
+                    && self.actions.get(self.said).is_some_and(|a| a.before_shot <= *next)
+                {
+                    if self.device.unsent() > 0 {
+                        break;
+                    }
+                    while let Some(a) = self.actions.get(self.said)
+                        && a.before_shot <= *next
+                    {
+                        hear(a);
+                        self.said += 1;
+                    }
                 }
                 self.device.take_shot(now);
                 summary.taken += 1;

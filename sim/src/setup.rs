@@ -270,6 +270,22 @@ impl Sim {
         }
     }
 
+    /// What the surveyor says at the station while playing (a DistoX
+    /// family member playing a synthetic cave; nothing otherwise).
+    pub fn station_actions(&self) -> &[crate::surveyor::StationAction] {
+        match self {
+            Sim::Distox(r) => r.station_actions(),
+            Sim::Bric(_) => &[],
+        }
+    }
+
+    /// Who hears what the surveyor says ([`Runner::hear_stations`]).
+    pub fn hear_stations(&mut self, hearer: crate::run::StationHearer) {
+        if let Sim::Distox(r) = self {
+            r.hear_stations(hearer);
+        }
+    }
+
     /// A flag that stops [`run`](Sim::run).
     pub fn stop_flag(&self) -> std::sync::Arc<std::sync::atomic::AtomicBool> {
         match self {
@@ -379,6 +395,7 @@ fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
         speed: opts.speed,
     };
     let mut device;
+    let mut actions = Vec::new();
     match &opts.scenario {
         Scenario::Idle => device = Device::new(config),
         Scenario::Shots(shots) => {
@@ -396,6 +413,10 @@ fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
                 offsets: crate::surveyor::timing(&shots, spec.seed),
                 speed: opts.speed,
             };
+            actions = crate::surveyor::station_actions(
+                &shots,
+                crate::surveyor::SplaysAfterLeg::OfFrom,
+            );
             device = Device::new(config);
             device.load_shots(shots);
         }
@@ -452,5 +473,7 @@ fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
         }
     }
     let endpoint = open_endpoint(&opts.listen)?;
-    Ok(Runner::new(device, endpoint, pacing, opts.faults.clone()))
+    let mut runner = Runner::new(device, endpoint, pacing, opts.faults.clone());
+    runner.set_station_actions(actions);
+    Ok(runner)
 }

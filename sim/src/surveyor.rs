@@ -435,3 +435,117 @@ mod tests {
         assert!(step(&swept) < step(&splays) / 3.0);
     }
 }
+
+/// What the surveyor tells the logger at the station, as a caver does
+/// with the logger's station bar (*Stand at…*, naming the next station):
+/// said before shot `before_shot` of the played order is taken.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StationAction {
+    /// The index of the shot it comes before.
+    pub before_shot: usize,
+    /// What is said.
+    pub say: StationSay,
+}
+
+/// The words of a [`StationAction`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum StationSay {
+    /// "I stand at this station": the splays and the next leg start here.
+    StandAt(String),
+    /// "The leg I shoot next reaches this new station": its name.
+    NextStation(String),
+}
+
+impl std::fmt::Display for StationAction {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.say {
+            StationSay::StandAt(s) => write!(f, "stand at {s} (before shot {})", self.before_shot + 1),
+            StationSay::NextStation(s) => {
+                write!(f, "next station {s} (before shot {})", self.before_shot + 1)
+            }
+        }
+    }
+}
+
+/// Whose splays the shots after a leg are, in the surveyor's practice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SplaysAfterLeg {
+    /// Leg first, then the hedgehog of the station shot from (a synthetic
+    /// cave's order).
+    OfFrom,
+    /// Hedgehog after the leg, at the station it reached (a walked survey).
+    OfTo,
+}
+
+/// What a surveyor who uses a logger's station bar says while shooting
+/// `shots` in this order. The logger takes a leg as starting where the
+/// last leg led (a shot back along the last leg: where it was shot from)
+/// and splays as the hedgehog the practice gives; where the shots say
+/// otherwise (the start of a side passage, the first station of the day,
+/// a dead end walked back from), the surveyor says *Stand at*. Each new
+/// station is named before the leg to it, as in the survey book, so the
+/// logger's names are the book's.
+pub fn station_actions(shots: &[ScenarioShot], practice: SplaysAfterLeg) -> Vec<StationAction> {
+    let mut out = Vec::new();
+    let mut seen: BTreeSet<String> = BTreeSet::new();
+    // Where the logger puts splays, and where it starts the next leg.
+    let mut splays_at: Option<String> = None;
+    let mut legs_from: Option<String> = None;
+    let mut last_leg: Option<(String, String)> = None;
+    let mut i = 0;
+    while i < shots.len() {
+        let s = &shots[i];
+        let stand = |out: &mut Vec<StationAction>, at: &str| {
+            out.push(StationAction {
+                before_shot: i,
+                say: StationSay::StandAt(at.to_string()),
+            })
+        };
+        match &s.to {
+            None => {
+                if splays_at.as_deref() != Some(&s.from) {
+                    stand(&mut out, &s.from);
+                    splays_at = Some(s.from.clone());
+                    legs_from = Some(s.from.clone());
+                    last_leg = None;
+                }
+                seen.insert(s.from.clone());
+                i += 1;
+            }
+            Some(to) => {
+                // The presses of one leg: consecutive shots of one pair.
+                let mut j = i;
+                while j < shots.len() && shots[j].from == s.from && shots[j].to.as_ref() == Some(to)
+                {
+                    j += 1;
+                }
+                let back = last_leg
+                    .as_ref()
+                    .is_some_and(|(f, t)| *f == *to && *t == s.from);
+                if !back && legs_from.as_deref() != Some(&s.from) {
+                    stand(&mut out, &s.from);
+                }
+                seen.insert(s.from.clone());
+                if !back && seen.insert(to.clone()) {
+                    out.push(StationAction {
+                        before_shot: i,
+                        say: StationSay::NextStation(to.clone()),
+                    });
+                }
+                if back {
+                    splays_at = Some(s.from.clone());
+                    legs_from = Some(s.from.clone());
+                } else {
+                    splays_at = Some(match practice {
+                        SplaysAfterLeg::OfFrom => s.from.clone(),
+                        SplaysAfterLeg::OfTo => to.clone(),
+                    });
+                    legs_from = Some(to.clone());
+                }
+                last_leg = Some((s.from.clone(), to.clone()));
+                i = j;
+            }
+        }
+    }
+    out
+}

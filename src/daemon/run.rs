@@ -61,6 +61,9 @@ pub(super) struct DeviceRun<'a> {
     /// the log at start, so a restart does not take an open run for a new
     /// one).
     pub(super) scan_for_legs: Option<i64>,
+    /// The newest edit that set the trip's current station that leg
+    /// detection has followed.
+    pub(super) current_edit_seen: i64,
     /// When the scan run was last read from the log.
     pub(super) scan_checked: Instant,
     /// The next station's name as the station log had it when last read
@@ -129,9 +132,9 @@ fn first_start(
         naming_next: next,
         replay_from: ShotRowId(last.0 + 1),
         decided_through: last,
+        start_edit: 0,
     };
     s.atomically(|s| {
-        s.begin_leg_detection(trip, device, &start)?;
         if s.current_station(trip)?.is_none() {
             let st = s.station_or_new(trip, &current)?;
             s.edit(&crate::store::edit::Edit::SetCurrentStation {
@@ -139,9 +142,13 @@ fn first_start(
                 station: Some(st),
             })?;
         }
-        Ok(())
-    })?;
-    Ok(start)
+        let start = LegStart {
+            start_edit: s.last_current_station_edit(trip)?,
+            ..start
+        };
+        s.begin_leg_detection(trip, device, &start)?;
+        Ok(start)
+    })
 }
 
 impl<'a> DeviceRun<'a> {
@@ -228,6 +235,7 @@ impl<'a> DeviceRun<'a> {
             proposed_scan: false,
             scan: None,
             scan_for_legs: o.scan_run,
+            current_edit_seen: replay.current_edit.max(o.start.start_edit),
             scan_checked: Instant::now() - Duration::from_secs(10),
             // The next station's name as the log has it after the last
             // stored decisions; the tail's bring it to where the detector
@@ -335,12 +343,17 @@ impl<'a> DeviceRun<'a> {
     ) -> Result<Option<(i64, Option<u32>)>, super::ConnectionEnd> {
         self.scan_checked = Instant::now();
         let trip = self.trip;
-        let (state, current, next) = self.writer.call(move |s| -> Result<_, StoreError> {
+        let (state, current, next, edit) = self.writer.call(move |s| -> Result<_, StoreError> {
             let current = match s.current_station(trip)? {
                 Some(c) => Some(s.station_name(c)?),
                 None => None,
             };
-            Ok((s.scan_state(trip)?, current, s.next_station(trip)?))
+            Ok((
+                s.scan_state(trip)?,
+                current,
+                s.next_station(trip)?,
+                s.last_current_station_edit(trip)?,
+            ))
         })??;
         // The caver named the next station (or took the name back). The
         // writer runs jobs in order: the daemon's own use of a name is in
@@ -356,14 +369,22 @@ impl<'a> DeviceRun<'a> {
         // the surveyor stands): leg detection follows. The writer runs
         // jobs in order, so the daemon's own leg edits are already in
         // `current`.
+        // A caver who says *Stand at* the station leg detection stands at
+        // is heard too: the next leg starts there (not where the last leg
+        // led).
         let run = state.map(|s| s.0);
         let new_run = run.is_some() && run != self.scan_for_legs;
         self.scan_for_legs = run;
+        let said = edit > self.current_edit_seen;
+        self.current_edit_seen = self.current_edit_seen.max(edit);
         if let Some(c) = current
-            && (c != self.detector.current_station() || new_run)
+            && (c != self.detector.current_station() || new_run || said)
         {
             self.detector.set_current_station(&c);
-            self.record_event(LegEvent::Current(c.clone()));
+            self.record_event(LegEvent::Current {
+                station: c.clone(),
+                edit,
+            });
             status(Status::CurrentStation(c));
         }
         Ok(state)
@@ -453,6 +474,8 @@ struct Replayed {
     tail: Vec<(ShotRowId, Vec<Decision>)>,
     /// The next station's name leg detection had before those shots.
     next_before_tail: Option<String>,
+    /// The newest `current_station` edit it followed.
+    current_edit: i64,
 }
 
 /// Replays leg detection over the shots it was given and what the caver
@@ -467,8 +490,12 @@ fn replay(
     decided_through: ShotRowId,
 ) -> Replayed {
     let mut events = events.into_iter().peekable();
-    let apply = |detector: &mut LegDetector, e: LegEvent| match e {
-        LegEvent::Current(c) => detector.set_current_station(&c),
+    let mut current_edit = 0;
+    let mut apply = |detector: &mut LegDetector, e: LegEvent| match e {
+        LegEvent::Current { station, edit } => {
+            current_edit = current_edit.max(edit);
+            detector.set_current_station(&station)
+        }
         LegEvent::Next(n) => detector.set_next_station(n.as_deref()),
         LegEvent::NotAScan => {
             // Its decisions were stored with it.
@@ -500,6 +527,7 @@ fn replay(
         apply(detector, e);
     }
     Replayed {
+        current_edit,
         tail,
         next_before_tail: next_before_tail
             .unwrap_or_else(|| detector.next_station().map(str::to_string)),

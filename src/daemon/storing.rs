@@ -147,6 +147,12 @@ impl DeviceRun<'_> {
         if let Some(d) = &mut self.driver {
             d.on_shot();
         }
+        // What the surveyor said since the last shot (the live view's
+        // station bar, `hedgehog station`, a simulated surveyor) is read
+        // before leg detection places this one.
+        if let Err(super::ConnectionEnd::Busy(why)) = self.follow_trip(status) {
+            status(Status::StoreBusy(why.to_string()));
+        }
         self.detect_legs(row, scan_run.is_some(), leg_at_s, shot, status);
         status(Status::Shot {
             count: self.summary.shots,

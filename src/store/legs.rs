@@ -27,6 +27,9 @@ pub struct LegStart {
     pub replay_from: ShotRowId,
     /// The last shot whose decisions are stored (row id 0: none).
     pub decided_through: ShotRowId,
+    /// The newest edit that set the trip's current station when it
+    /// started (0: none).
+    pub start_edit: i64,
 }
 
 /// A shot as leg detection was given it.
@@ -49,8 +52,15 @@ pub struct LegInput {
 /// What the caver told leg detection between two shots.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LegEvent {
-    /// Stand at this station (the next leg starts there).
-    Current(String),
+    /// Stand at this station (the next leg starts there): `edit` the edit
+    /// that set it (0: a change no edit of that kind made, e.g. a scan
+    /// marked).
+    Current {
+        /// The station.
+        station: String,
+        /// The `current_station` edit followed.
+        edit: i64,
+    },
     /// The next new station's name (`None`: numbered).
     Next(Option<String>),
     /// The recognised scan is none: its last rest is a leg.
@@ -63,7 +73,8 @@ impl Store {
         Ok(self
             .conn_ref()
             .query_row(
-                "SELECT start_station, naming_prefix, naming_next, replay_from, decided_through
+                "SELECT start_station, naming_prefix, naming_next, replay_from, decided_through,
+                        start_edit
                  FROM leg_detection WHERE trip_id = ?1 AND device_id = ?2",
                 params![trip.0, device.0],
                 |r| {
@@ -73,6 +84,7 @@ impl Store {
                         naming_next: r.get::<_, i64>(2)? as u64,
                         replay_from: ShotRowId(r.get(3)?),
                         decided_through: ShotRowId(r.get(4)?),
+                        start_edit: r.get(5)?,
                     })
                 },
             )
@@ -88,7 +100,8 @@ impl Store {
     ) -> Result<(), StoreError> {
         self.conn().execute(
             "INSERT INTO leg_detection (trip_id, device_id, start_station, naming_prefix,
-                naming_next, replay_from, decided_through) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                naming_next, replay_from, decided_through, start_edit)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
             params![
                 trip.0,
                 device.0,
@@ -96,7 +109,8 @@ impl Store {
                 start.naming_prefix,
                 start.naming_next.min(i64::MAX as u64) as i64,
                 start.replay_from.0,
-                start.decided_through.0
+                start.decided_through.0,
+                start.start_edit
             ],
         )?;
         Ok(())
@@ -156,7 +170,7 @@ impl Store {
         device: DeviceId,
     ) -> Result<Vec<(ShotRowId, LegEvent)>, StoreError> {
         let mut st = self.conn_ref().prepare(
-            "SELECT after_shot, kind, name FROM leg_events
+            "SELECT after_shot, kind, name, coalesce(edit_id, 0) FROM leg_events
              WHERE trip_id = ?1 AND device_id = ?2 ORDER BY id",
         )?;
         let rows = st
@@ -165,13 +179,14 @@ impl Store {
                     r.get::<_, i64>(0)?,
                     r.get::<_, String>(1)?,
                     r.get::<_, Option<String>>(2)?,
+                    r.get::<_, i64>(3)?,
                 ))
             })?
             .collect::<Result<Vec<_>, _>>()?;
         rows.into_iter()
-            .map(|(at, kind, name)| {
+            .map(|(at, kind, name, edit)| {
                 let e = match (kind.as_str(), name) {
-                    ("current", Some(n)) => LegEvent::Current(n),
+                    ("current", Some(station)) => LegEvent::Current { station, edit },
                     ("next", n) => LegEvent::Next(n),
                     ("not_a_scan", _) => LegEvent::NotAScan,
                     (k, _) => {
@@ -193,16 +208,29 @@ impl Store {
         after: ShotRowId,
         event: &LegEvent,
     ) -> Result<(), StoreError> {
-        let (kind, name) = match event {
-            LegEvent::Current(n) => ("current", Some(n.as_str())),
-            LegEvent::Next(n) => ("next", n.as_deref()),
-            LegEvent::NotAScan => ("not_a_scan", None),
+        let (kind, name, edit) = match event {
+            LegEvent::Current { station, edit } => ("current", Some(station.as_str()), Some(*edit)),
+            LegEvent::Next(n) => ("next", n.as_deref(), None),
+            LegEvent::NotAScan => ("not_a_scan", None, None),
         };
         self.conn().execute(
-            "INSERT INTO leg_events (trip_id, device_id, after_shot, kind, name) VALUES (?1, ?2, ?3, ?4, ?5)",
-            params![trip.0, device.0, after.0, kind, name],
+            "INSERT INTO leg_events (trip_id, device_id, after_shot, kind, name, edit_id)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+            params![trip.0, device.0, after.0, kind, name, edit],
         )?;
         Ok(())
+    }
+
+    /// The newest edit that set `trip`'s current station (`hedgehog
+    /// station --current`, *Stand at…*, a logger's start; 0: none): a
+    /// caver who says where they stand is heard even when the station is
+    /// the one the log had.
+    pub fn last_current_station_edit(&self, trip: TripId) -> Result<i64, StoreError> {
+        Ok(self.conn_ref().query_row(
+            "SELECT coalesce(max(id), 0) FROM edits WHERE kind = 'current_station' AND target = ?1",
+            [trip.0],
+            |r| r.get(0),
+        )?)
     }
 
     /// The newest shot of `trip` from `device` (row id 0: none).

@@ -277,6 +277,8 @@ CREATE TABLE leg_detection (
     replay_from INTEGER NOT NULL,
     -- The last shot whose decisions are stored (0: none).
     decided_through INTEGER NOT NULL DEFAULT 0,
+    -- The newest edit that set the trip's current station when it started.
+    start_edit INTEGER NOT NULL DEFAULT 0,
     PRIMARY KEY (trip_id, device_id)
 );
 CREATE TABLE leg_events (
@@ -286,7 +288,9 @@ CREATE TABLE leg_events (
     -- The last shot the detector had been given (0: none).
     after_shot INTEGER NOT NULL,
     kind TEXT NOT NULL CHECK (kind IN ('current', 'next', 'not_a_scan')),
-    name TEXT
+    name TEXT,
+    -- For 'current': the edit that set the station, when the caver did.
+    edit_id INTEGER
 );
 CREATE INDEX leg_events_run ON leg_events(trip_id, device_id, id);
 "#;

@@ -53,6 +53,9 @@ pub(super) struct Pending {
     /// Where the surveyor stands after the leg, if it is one, from where
     /// the shots before it were taken.
     shift: Option<[f64; 3]>,
+    /// The caver named the station it reaches before it began: a leg,
+    /// whatever follows.
+    named: bool,
 }
 
 /// The incremental detector.
@@ -479,7 +482,11 @@ impl LegDetector {
         }
         let step = angle_deg(direction(&prev), direction(r));
         let paused = pause_signs(interval(prev.at_s, r.at_s), &p.context) > 0;
-        let should_be_leg = if step > CARRY_ON_DEG || paused {
+        let should_be_leg = if p.named {
+            // The caver named the station it reaches: the leg they said
+            // they would shoot, even when a scan starts right after it.
+            Some(true)
+        } else if step > CARRY_ON_DEG || paused {
             // Outside a sweep: no sweep carries on from it, a leg it stays.
             Some(true)
         } else if k >= CARRY_ON_SHOTS {
@@ -632,7 +639,8 @@ impl LegDetector {
         }
         // The caver named the station the next leg reaches, before the
         // run began: this is the leg.
-        if self.next_name.is_some() && self.named_at + n as u64 <= self.pushed {
+        let named = self.next_name.is_some() && self.named_at + n as u64 <= self.pushed;
+        if named {
             signs = signs.max(SIGNS_FOR_A_LEG);
         }
         let leg = !context.sweep || signs >= SIGNS_FOR_A_LEG;
@@ -712,6 +720,7 @@ impl LegDetector {
             waits_for_presses: false,
             ends,
             shift,
+            named,
         });
         out
     }

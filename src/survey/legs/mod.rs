@@ -54,8 +54,8 @@
 //! say the recognised scan is none ([`LegDetector::not_a_scan`]). Outside a sweep
 //! (a survey shot by hand) the run is a leg at once, as it always was,
 //! unless the next four shots carry on a sweep from it, and the run came at
-//! their pace: then it was the start of a scan, and the leg is undone.
-//!
+//! their pace: then it was the start of a scan, and the leg is undone
+//! (unless the caver named the station it reaches: see below).
 //!
 //! Hand splays shot one by one around a passage often step like a sweep by
 //! their directions; they come at the pace of the legs' presses (each
@@ -68,7 +68,7 @@
 //! next leg reaches ([`LegDetector::set_next_station`]), the next leg that
 //! makes a new station takes that name, and the first run of agreeing
 //! shots that begins after the name was given is that leg, inside a sweep
-//! too.
+//! too, and a sweep starting right after it does not undo it.
 //!
 //! The detector is sans-I/O: readings go in, decisions come out; the caller
 //! stores them (as reversible edits) and can overrule any of them.
