@@ -387,7 +387,7 @@ impl<'a> Parser<'a> {
             if to_name.is_empty() {
                 return Err(err(path, n, "empty To station"));
             }
-            let shot = ScenarioShot {
+            let mut shot = ScenarioShot {
                 from: text(from).to_string(),
                 to: Some(to_name.to_string()),
                 distance_m: number(path, n, "Length", text(length))?,
@@ -396,7 +396,7 @@ impl<'a> Parser<'a> {
                 roll_deg: 0.0,
                 backsight: false,
             };
-            check_shot(path, n, &shot)?;
+            let folded = check_shot(path, n, &mut shot)?;
             let lrud_m = match lrud {
                 [Some(l), Some(r), Some(u), Some(d)] => Some([
                     number(path, n, "Left", text(l))?,
@@ -420,6 +420,7 @@ impl<'a> Parser<'a> {
                 shot,
                 details,
                 (path.to_path_buf(), n, line.to_string()),
+                folded,
             );
         }
         Ok(())

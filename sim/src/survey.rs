@@ -72,9 +72,43 @@
 //! deleted shots too: the device took them; TopoDroid deleted them
 //! afterwards.
 //!
+//! `main.csv` keys its trips by id, as PMLS does: two trips may have the
+//! same name (TopoDroid names every trip of a survey alike), and are read
+//! as two trips; giving them distinct names in a cave is the importer's
+//! business. An id listed twice is an error (which `<id>.csv` is whose
+//! cannot be told), and so is a `main.csv` that lists no trip. An empty
+//! `<id>.csv` is a trip with no shots, as PMLS takes it.
+//!
 //! # TopoDroid CSV and PocketTopo text
 //!
-//! See [`read_topodroid_csv`] and [`read_pockettopo_txt`].
+//! See [`read_topodroid_csv`] and [`read_pockettopo_txt`]. A TopoDroid CSV
+//! with no shot row (an empty file, or its `#` header lines alone) is an
+//! error: the file is one trip, and there is none in it.
+//!
+//! # What refuses a row, and inclinations beyond ±90°
+//!
+//! Every reader refuses a row whose reading is not a reading: a field that
+//! is not a finite number (`nan` and `inf` included), a negative distance
+//! or one beyond what a DistoX sends (1310.71 m), an empty from station.
+//! Such an error names the file and line, and the whole file is refused.
+//!
+//! An inclination beyond ±90° is not refused. A real survey has a few (a
+//! TopoDroid file with −179.69°), and PMLS takes each as the direction
+//! its angles describe (it turns the angles into a vector with sines and
+//! cosines). So do these readers, in every format (PMLS, TopoDroid CSV,
+//! PocketTopo text, Polygon): the inclination is taken round the circle
+//! into ±90° and the azimuth turned by 180° when it passes the vertical
+//! (95° at azimuth 10° is read as 85° at 190°, −179.69° at 10° as −0.31°
+//! at 190°, −90.0001° at 10° as −89.9999° at 190°), the same unit
+//! vector. This is stored as the reading rather than the row flagged
+//! suspect because it is not suspect: it is a direction, and what every
+//! consumer of a reading (station coordinates, turtles, the simulated
+//! device's packets, Survex and Therion exports that take only ±90°)
+//! needs is that direction within range. Nothing of the row is lost: the
+//! line's text stays in [`Survey::sources`] (the importer keeps it as the
+//! shot's raw record), and each folded row is listed in
+//! [`Survey::folded`] with its file, line and the angles as written, for
+//! the importer to say.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -197,6 +231,71 @@ pub struct Survey {
     /// For each shot, where it came from: file, 1-based line, the line's
     /// text (decoded to UTF-8, without its line end).
     pub sources: Vec<Source>,
+    /// The shots whose inclination was written beyond ±90° and which
+    /// were read as the direction they describe (see the module docs),
+    /// in file order.
+    pub folded: Vec<Folded>,
+}
+
+/// A row whose inclination is beyond ±90°, read as the direction it
+/// describes: the shot holds the folded reading, this the one written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Folded {
+    /// Index of the shot in [`Survey::shots`].
+    pub shot: usize,
+    /// The file.
+    pub path: PathBuf,
+    /// Its 1-based line.
+    pub line: usize,
+    /// The azimuth as written, in degrees.
+    pub azimuth_written_deg: f64,
+    /// The inclination as written, in degrees.
+    pub inclination_written_deg: f64,
+    /// The azimuth read (the written one turned by 180°, in [0°, 360°)).
+    pub azimuth_deg: f64,
+    /// The inclination read, within ±90°.
+    pub inclination_deg: f64,
+}
+
+impl fmt::Display for Folded {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}:{}: inclination {}° is beyond ±90°: read as the direction it describes, inclination {}° at azimuth {}° (written {}°)",
+            self.path.display(),
+            self.line,
+            self.inclination_written_deg,
+            round6(self.inclination_deg),
+            round6(self.azimuth_deg),
+            self.azimuth_written_deg
+        )
+    }
+}
+
+/// A folded angle for messages: `-0.31`, not `-0.31000000000000227`.
+fn round6(v: f64) -> f64 {
+    let r = (v * 1e6).round() / 1e6;
+    if r == 0.0 { 0.0 } else { r }
+}
+
+/// The reading `(azimuth, inclination)` of the direction an inclination
+/// beyond ±90° describes: the inclination taken round the circle into
+/// ±90° and the azimuth turned by 180° when it passes the vertical
+/// (95° at 10° is 85° at 190°; −179.69° at 10° is −0.31° at 190°).
+/// `None` when the inclination is within ±90° already. Both finite.
+fn fold_direction(azimuth_deg: f64, inclination_deg: f64) -> Option<(f64, f64)> {
+    if (-90.0..=90.0).contains(&inclination_deg) {
+        return None;
+    }
+    // Into [-180°, 180°): the same direction.
+    let r = (inclination_deg + 180.0).rem_euclid(360.0) - 180.0;
+    if (-90.0..=90.0).contains(&r) {
+        // A whole number of turns away (450° is 90°): the azimuth stays.
+        return Some((azimuth_deg, r));
+    }
+    let inclination = if r > 90.0 { 180.0 - r } else { -180.0 - r };
+    let azimuth = (azimuth_deg + 180.0).rem_euclid(360.0);
+    Some((azimuth, inclination))
 }
 
 /// One shot of a survey with everything known about it.
@@ -243,20 +342,39 @@ impl Survey {
     /// result reads as one survey; trip indices of `other` are shifted.
     pub fn extend(&mut self, other: Survey) {
         let base = self.trips.len();
+        let shots = self.shots.len();
         self.trips.extend(other.trips);
+        self.folded.extend(other.folded.into_iter().map(|f| Folded {
+            shot: f.shot + shots,
+            ..f
+        }));
         self.shots
             .extend(other.shots.into_iter().map(|(t, s)| (t + base, s)));
         self.details.extend(other.details);
         self.sources.extend(other.sources);
     }
 
+    /// Adds a shot that [`check_shot`] passed; `folded` is what it
+    /// returned (the reading as written, when the shot was folded).
     pub(crate) fn push(
         &mut self,
         trip: usize,
         shot: ScenarioShot,
         details: ShotDetails,
         source: Source,
+        folded: Option<(f64, f64)>,
     ) {
+        if let Some((azimuth_written_deg, inclination_written_deg)) = folded {
+            self.folded.push(Folded {
+                shot: self.shots.len(),
+                path: source.0.clone(),
+                line: source.1,
+                azimuth_written_deg,
+                inclination_written_deg,
+                azimuth_deg: shot.azimuth_deg,
+                inclination_deg: shot.inclination_deg,
+            });
+        }
         self.shots.push((trip, shot));
         self.details.push(details);
         self.sources.push(source);
@@ -344,7 +462,16 @@ fn pmls_number(
     })
 }
 
-pub(crate) fn check_shot(path: &Path, line: usize, s: &ScenarioShot) -> Result<(), SurveyError> {
+/// Checks a shot's reading: a negative distance, one beyond what a DistoX
+/// sends, or an empty from station is an error. An inclination beyond ±90°
+/// is folded into the direction it describes ([`fold_direction`]): the shot
+/// is changed, and the reading as written, `(azimuth, inclination)`, is
+/// returned for [`Survey::folded`].
+pub(crate) fn check_shot(
+    path: &Path,
+    line: usize,
+    s: &mut ScenarioShot,
+) -> Result<Option<(f64, f64)>, SurveyError> {
     if s.distance_m < 0.0 {
         return Err(err(
             path,
@@ -362,17 +489,17 @@ pub(crate) fn check_shot(path: &Path, line: usize, s: &ScenarioShot) -> Result<(
             ),
         ));
     }
-    if !(-90.0..=90.0).contains(&s.inclination_deg) {
-        return Err(err(
-            path,
-            line,
-            format!("inclination {} outside ±90°", s.inclination_deg),
-        ));
-    }
     if s.from.is_empty() {
         return Err(err(path, line, "empty from station"));
     }
-    Ok(())
+    let written = (s.azimuth_deg, s.inclination_deg);
+    Ok(
+        fold_direction(s.azimuth_deg, s.inclination_deg).map(|(azimuth, inclination)| {
+            s.azimuth_deg = azimuth;
+            s.inclination_deg = inclination;
+            written
+        }),
+    )
 }
 
 /// Reads any supported survey file: a Polygon `.cave` (by its extension or
@@ -477,7 +604,7 @@ pub fn parse_pockettopo_txt(path: &Path, text: &str) -> Result<Survey, SurveyErr
                     ));
                 }
                 let to = f[1].trim();
-                let shot = ScenarioShot {
+                let mut shot = ScenarioShot {
                     from: f[0].trim().to_string(),
                     to: (!to.is_empty()).then(|| to.to_string()),
                     azimuth_deg: number(path, n, "azimuth", f[2])?,
@@ -486,7 +613,7 @@ pub fn parse_pockettopo_txt(path: &Path, text: &str) -> Result<Survey, SurveyErr
                     roll_deg: 0.0,
                     backsight: false,
                 };
-                check_shot(path, n, &shot)?;
+                let folded = check_shot(path, n, &mut shot)?;
                 let k = survey.trips.len() - 1;
                 if survey.trips[k].init_station.is_empty() {
                     survey.trips[k].init_station = shot.from.clone();
@@ -496,6 +623,7 @@ pub fn parse_pockettopo_txt(path: &Path, text: &str) -> Result<Survey, SurveyErr
                     shot,
                     ShotDetails::default(),
                     (path.to_path_buf(), n, line.to_string()),
+                    folded,
                 );
             }
             _ => {}
@@ -517,6 +645,13 @@ pub fn read_pmls(main_csv: &Path) -> Result<Survey, SurveyError> {
     let text = read(main_csv)?;
     let dir = main_csv.parent().unwrap_or(Path::new("."));
     let trips = parse_main_csv(main_csv, &text)?;
+    if trips.is_empty() {
+        return Err(err(
+            main_csv,
+            0,
+            "lists no trips (a header and no trip line): nothing to read",
+        ));
+    }
     let mut survey = Survey::default();
     for (trip, n) in trips {
         let path = dir.join(format!("{}.csv", trip.id));
@@ -544,7 +679,7 @@ pub fn read_pmls(main_csv: &Path) -> Result<Survey, SurveyError> {
 /// Reads the text of a PMLS `main.csv`: its trips, each with the 1-based
 /// line it is on. `path` is only for error messages.
 pub fn parse_main_csv(path: &Path, text: &str) -> Result<Vec<(Trip, usize)>, SurveyError> {
-    let mut trips = Vec::new();
+    let mut trips: Vec<(Trip, usize)> = Vec::new();
     let mut header_seen = false;
     for (i, line) in text.lines().enumerate() {
         let n = i + 1;
@@ -580,6 +715,15 @@ pub fn parse_main_csv(path: &Path, text: &str) -> Result<Vec<(Trip, usize)>, Sur
             None | Some("") => 0.0,
             Some(d) => pmls_number(path, n, "declination", 6, d)?,
         };
+        if let Some((_, first)) = trips.iter().find(|(t, _)| t.id == id) {
+            return Err(err(
+                path,
+                n,
+                format!(
+                    "trip id {id:?} is listed twice (lines {first} and {n}): which trip its {id}.csv is cannot be told (field 1)"
+                ),
+            ));
+        }
         let mut trip = Trip::new(id, field(1));
         trip.day = field(2);
         trip.team = field(3);
@@ -682,7 +826,7 @@ fn parse_trip_lines(
         }
         let details = topodroid_columns(&f);
         let to = (!f[3].is_empty()).then(|| f[3].to_string());
-        let shot = ScenarioShot {
+        let mut shot = ScenarioShot {
             from: f[2].to_string(),
             to,
             distance_m: pmls_number(path, n, "distance", 5, f[4])?,
@@ -691,12 +835,13 @@ fn parse_trip_lines(
             roll_deg: details.roll_deg.unwrap_or(0.0),
             backsight: false,
         };
-        check_shot(path, n, &shot)?;
+        let folded = check_shot(path, n, &mut shot)?;
         survey.push(
             trip,
             shot,
             details,
             (path.to_path_buf(), n, line.to_string()),
+            folded,
         );
     }
     Ok(())
@@ -762,7 +907,7 @@ pub fn parse_topodroid_csv(path: &Path, text: &str) -> Result<Survey, SurveyErro
             ));
         }
         let to = station(f[1].trim());
-        let shot = ScenarioShot {
+        let mut shot = ScenarioShot {
             from: station(f[0].trim()),
             to: (!to.is_empty() && to != "-").then_some(to),
             distance_m: number(path, n, "tape", f[2])?,
@@ -771,7 +916,7 @@ pub fn parse_topodroid_csv(path: &Path, text: &str) -> Result<Survey, SurveyErro
             roll_deg: 0.0,
             backsight: false,
         };
-        check_shot(path, n, &shot)?;
+        let folded = check_shot(path, n, &mut shot)?;
         if trip.init_station.is_empty() {
             trip.init_station = shot.from.clone();
         }
@@ -780,7 +925,20 @@ pub fn parse_topodroid_csv(path: &Path, text: &str) -> Result<Survey, SurveyErro
             shot,
             ShotDetails::default(),
             (path.to_path_buf(), n, line.to_string()),
+            folded,
         );
+    }
+    if survey.shots.is_empty() {
+        let what = if text.lines().all(|l| l.trim().is_empty()) {
+            "empty file"
+        } else {
+            "only header lines"
+        };
+        return Err(err(
+            path,
+            0,
+            format!("{what}, no shot rows: a TopoDroid CSV export of a trip has at least one"),
+        ));
     }
     survey.trips.push(trip);
     Ok(survey)

@@ -147,11 +147,18 @@ fn malformed_survey_names_file_and_line() {
         e.to_string().contains("distance \"x\" is not a number"),
         "{e}"
     );
-    std::fs::write(dir.join("1.csv"), "1|1|0|1|3.2|10.0|95.0\n").unwrap();
+    std::fs::write(dir.join("1.csv"), "1|1|0|1|3.2|10.0|inf\n").unwrap();
     let e = read_survey(&dir.join("main.csv")).unwrap_err();
     assert!(
-        e.to_string().contains("1.csv:1: inclination 95 outside"),
+        e.to_string().contains("1.csv:1: inclination \"inf\" is not finite"),
         "{e}"
+    );
+    // Beyond ±90° is a direction, read as the one it describes.
+    std::fs::write(dir.join("1.csv"), "1|1|0|1|3.2|10.0|95.0\n").unwrap();
+    let s = read_survey(&dir.join("main.csv")).unwrap();
+    assert_eq!(
+        (s.shots[0].1.azimuth_deg, s.shots[0].1.inclination_deg),
+        (190.0, 85.0)
     );
     std::fs::write(dir.join("td.csv"), "# from, to, tape\nA,-,1.0,2.0\n").unwrap();
     let e = read_survey(&dir.join("td.csv")).unwrap_err();

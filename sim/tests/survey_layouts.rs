@@ -9,7 +9,10 @@ use std::path::{Path, PathBuf};
 
 use distox_sim::polygon::{parse_polygon, read_polygon};
 use distox_sim::scenario::ScenarioShot;
-use distox_sim::survey::{Survey, SurveyError, parse_pmls_trip, read_pmls, read_survey};
+use distox_sim::survey::{
+    Survey, SurveyError, parse_pmls_trip, parse_pockettopo_txt, parse_topodroid_csv, read_pmls,
+    read_survey,
+};
 
 fn shared(rel: &str) -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -623,9 +626,25 @@ fn bad_polygon_input_names_the_file_and_line() {
         e.to_string().contains("bad.cave:18: empty To station"),
         "{e}"
     );
-    let e = parse_polygon(p, &polygon_with_row("1\t2\t1.5\t10\t-93\t\t0\t0\t0\t0\t")).unwrap_err();
+    // An inclination beyond ±90° is the direction it describes, not an
+    // error: -93° at 10° is -87° at 190°.
+    let ok = parse_polygon(p, &polygon_with_row("1\t2\t1.5\t10\t-93\t\t0\t0\t0\t0\t")).unwrap();
+    let s = &ok.shots[1].1;
+    assert!((s.inclination_deg - -87.0).abs() < 1e-12, "{s:?}");
+    assert!((s.azimuth_deg - 190.0).abs() < 1e-12, "{s:?}");
+    assert_eq!(ok.folded.len(), 1);
+    assert_eq!((ok.folded[0].shot, ok.folded[0].line), (1, 18));
     assert!(
-        e.to_string().contains("bad.cave:18: inclination -93"),
+        ok.folded[0]
+            .to_string()
+            .starts_with("bad.cave:18: inclination -93° is beyond ±90°"),
+        "{}",
+        ok.folded[0]
+    );
+    assert_eq!(ok.sources[1].2, "1\t2\t1.5\t10\t-93\t\t0\t0\t0\t0\t");
+    let e = parse_polygon(p, &polygon_with_row("1\t2\t1.5\t10\tnan\t\t0\t0\t0\t0\t")).unwrap_err();
+    assert!(
+        e.to_string().contains("bad.cave:18: Vertical \"nan\" is not finite"),
         "{e}"
     );
 
@@ -761,4 +780,128 @@ fn the_simulator_plays_a_17_field_file_deleted_shots_included() {
     }
     // Shot 6 (deleted in TopoDroid) came through like the others.
     assert_eq!(shots[5].distance_m(), 2.932);
+}
+
+/// The unit vector (east, north, up) of a reading, by the textbook
+/// formula: what the angles as written describe.
+fn direction(azimuth_deg: f64, inclination_deg: f64) -> [f64; 3] {
+    let (a, i) = (azimuth_deg.to_radians(), inclination_deg.to_radians());
+    [i.cos() * a.sin(), i.cos() * a.cos(), i.sin()]
+}
+
+/// Inclinations written beyond ±90° (as at azimuth 10°), each with the
+/// reading it describes worked out by hand.
+const BEYOND: [(&str, f64, f64); 5] = [
+    ("-179.69", 190.0, -0.31),
+    ("95", 190.0, 85.0),
+    ("-90.0001", 190.0, -89.9999),
+    ("180", 190.0, 0.0),
+    ("450", 10.0, 90.0),
+];
+
+fn assert_folded(s: &Survey, file: &str, first_line: usize) {
+    assert_eq!(s.shots.len(), BEYOND.len() + 1, "every row read");
+    assert_eq!(s.folded.len(), BEYOND.len(), "{:?}", s.folded);
+    for (k, (written, az, inc)) in BEYOND.iter().enumerate() {
+        let shot = &s.shots[k + 1].1;
+        let f = &s.folded[k];
+        assert_eq!((f.shot, f.line), (k + 1, first_line + k), "{f:?}");
+        assert!(f.path.ends_with(file), "{f:?}");
+        assert_eq!(f.inclination_written_deg, written.parse::<f64>().unwrap());
+        assert_eq!(f.azimuth_written_deg, 10.0);
+        assert!(
+            (shot.azimuth_deg - az).abs() < 1e-9 && (shot.inclination_deg - inc).abs() < 1e-9,
+            "{written}: read as {shot:?}"
+        );
+        // The same direction as the angles written.
+        let (got, want) = (
+            direction(shot.azimuth_deg, shot.inclination_deg),
+            direction(10.0, written.parse().unwrap()),
+        );
+        for c in 0..3 {
+            assert!((got[c] - want[c]).abs() < 1e-12, "{written}: {got:?} vs {want:?}");
+        }
+        // The line as written is kept.
+        assert!(s.sources[k + 1].2.contains(written), "{:?}", s.sources[k + 1]);
+        assert!(
+            f.to_string().starts_with(&format!(
+                "{file}:{}: inclination {}° is beyond ±90°: read as the direction it describes",
+                first_line + k,
+                written.parse::<f64>().unwrap()
+            )),
+            "{f}"
+        );
+    }
+    // A row within ±90° is read as written.
+    assert_eq!(
+        (s.shots[0].1.azimuth_deg, s.shots[0].1.inclination_deg),
+        (10.0, -90.0)
+    );
+}
+
+#[test]
+fn every_reader_reads_an_inclination_beyond_90_as_the_direction_it_describes() {
+    let p = Path::new("t.csv");
+    let mut pmls = String::from("1|1|0|1|2.0|10|-90\n");
+    let mut td = String::from("# name: t\n0,1,2.0,10,-90\n");
+    let mut pt = String::from("TRIP\nDATE 2020-01-01\nDATA\n0\t1\t10\t-90\t2.0\t>\n");
+    for (k, (written, _, _)) in BEYOND.iter().enumerate() {
+        pmls.push_str(&format!("1|{}|1||1.5|10|{written}\n", k + 2));
+        td.push_str(&format!("1,-,1.5,10,{written}\n"));
+        pt.push_str(&format!("1\t\t10\t{written}\t1.5\t>\n"));
+    }
+    assert_folded(&parse_pmls_trip(p, &pmls).unwrap(), "t.csv", 2);
+    assert_folded(&parse_topodroid_csv(p, &td).unwrap(), "t.csv", 3);
+    let pt_path = Path::new("t.txt");
+    assert_folded(&parse_pockettopo_txt(pt_path, &pt).unwrap(), "t.txt", 5);
+    // Not a number stays an error.
+    let e = parse_pmls_trip(p, "1|1|0|1|2.0|10|-inf\n").unwrap_err();
+    assert!(e.to_string().contains("t.csv:1: inclination \"-inf\" is not finite"), "{e}");
+    let e = parse_topodroid_csv(p, "0,1,2.0,10,NaN\n").unwrap_err();
+    assert!(e.to_string().contains("t.csv:1: clino \"NaN\" is not finite"), "{e}");
+}
+
+#[test]
+fn main_csv_keys_trips_by_id_and_refuses_an_id_listed_twice() {
+    let dir = temp("ids");
+    let main = dir.join("main.csv");
+    std::fs::write(
+        &main,
+        "id|name|day|team|comment|declination|init_station\n3|cave|2024.05.01|||0|0\n4|cave|2024.05.01|||0|\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("3.csv"), "3|1|0|1|2.0|10|0\n").unwrap();
+    // An empty trip file: a trip with no shots.
+    std::fs::write(dir.join("4.csv"), "").unwrap();
+    let s = read_pmls(&main).unwrap();
+    let trips: Vec<(&str, &str)> = s.trips.iter().map(|t| (t.id.as_str(), t.name.as_str())).collect();
+    assert_eq!(trips, [("3", "cave"), ("4", "cave")]);
+    assert_eq!(s.shots.len(), 1);
+
+    std::fs::write(
+        &main,
+        "id|name|day|team|comment|declination|init_station\n3|a|||||\n4|b|||||\n3|c|||||\n",
+    )
+    .unwrap();
+    let e = read_err(&main);
+    assert_eq!(e.line, 4, "{e}");
+    assert!(e.message.contains("trip id \"3\" is listed twice (lines 2 and 4)"), "{e}");
+
+    std::fs::write(&main, "id|name|day|team|comment|declination|init_station\n").unwrap();
+    let e = read_err(&main);
+    assert!(e.to_string().ends_with("main.csv: lists no trips (a header and no trip line): nothing to read"), "{e}");
+}
+
+#[test]
+fn a_topodroid_csv_with_no_shot_row_is_an_error() {
+    let p = Path::new("empty.csv");
+    for (text, what) in [
+        ("", "empty file"),
+        ("\n\n", "empty file"),
+        ("# name: x\n# date: 2024.01.01\n# from, to, tape, compass, clino\n", "only header lines"),
+    ] {
+        let e = parse_topodroid_csv(p, text).unwrap_err();
+        assert_eq!(e.line, 0);
+        assert_eq!(e.to_string(), format!("empty.csv: {what}, no shot rows: a TopoDroid CSV export of a trip has at least one"));
+    }
 }
