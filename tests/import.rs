@@ -1,5 +1,6 @@
 //! `hedgehog import` as a user runs it, on the real surveys in `../shared`
-//! when it is beside the clone, and on small files written here otherwise.
+//! when it is beside the clone, and on small files written here or kept in
+//! `tests/data/` (PMLS trips sharing a name, inclinations beyond ±90°).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -165,4 +166,196 @@ fn pockettopo_and_topodroid_exports_import() {
         assert!(snap.stations.values().any(|n| n == "-1"));
         assert!(snap.splays.values().map(|v| v.len()).sum::<usize>() > 700);
     }
+}
+
+/// A test file of `tests/data/`.
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(rel)
+}
+
+/// The trips and the shot rows of a log, for "nothing stored" checks.
+fn counts(db: &Path) -> (usize, usize) {
+    let s = Store::open_read_only(db).unwrap();
+    (s.trips().unwrap().len(), s.all_shots().unwrap().len())
+}
+
+/// `b - a`, by component.
+fn minus(b: [f64; 3], a: [f64; 3]) -> [f64; 3] {
+    [b[0] - a[0], b[1] - a[1], b[2] - a[2]]
+}
+
+fn assert_close(got: [f64; 3], want: [f64; 3], what: &str) {
+    for c in 0..3 {
+        assert!(
+            (got[c] - want[c]).abs() < 1e-9,
+            "{what}: got {got:?}, want {want:?}"
+        );
+    }
+}
+
+#[test]
+fn pmls_trips_sharing_a_name_and_inclinations_beyond_90_import_with_every_shot() {
+    // tests/data/pmls-shared-names: four trips named "Barlang" (ids 3 to
+    // 6, 5.csv empty), legs and splays with inclinations -179.69°, 95° and
+    // -90.0001°.
+    let main = data("pmls-shared-names/main.csv");
+    let db = temp("shared-names").join("log.sqlite");
+    let (code, out) = import(&db, "pmls", &main, None);
+    assert_eq!(code, 0, "{out}");
+    for id in 3..=6 {
+        assert!(
+            out.contains(&format!(
+                "trip id {id} of the file is named \"Barlang\" like another of its trips: imported as \"Barlang (id {id})\""
+            )),
+            "{out}"
+        );
+    }
+    for (file, line, written) in [
+        ("3.csv", 2, "-179.69"),
+        ("3.csv", 3, "95"),
+        ("4.csv", 1, "-90.0001"),
+    ] {
+        let at = format!("pmls-shared-names/{file}:{line}: inclination {written}° is beyond ±90°");
+        assert!(out.contains(&at), "{at:?} not in\n{out}");
+    }
+    assert_eq!(out.matches("is beyond ±90°").count(), 3, "{out}");
+    for (id, n) in [(3, 4), (4, 2), (5, 0), (6, 1)] {
+        assert!(
+            out.contains(&format!("imported trip \"Barlang (id {id})\": {n} shots")),
+            "{out}"
+        );
+    }
+    assert_eq!(counts(&db), (4, 7), "every trip and every shot");
+
+    let mut s = Store::open_read_only(&db).unwrap();
+    let t3 = s.trip_by_name("Barlang (id 3)").unwrap().unwrap();
+    let snap = Snapshot::load(&mut s, t3.id).unwrap();
+    let p = |n: &str| snap.coordinates.positions[n];
+    // The legs as the rows describe them, worked out here from the angles
+    // as written: d (cos i sin a, cos i cos a, sin i).
+    let leg = |d: f64, a: f64, i: f64| {
+        let (a, i) = (a.to_radians(), i.to_radians());
+        [d * i.cos() * a.sin(), d * i.cos() * a.cos(), d * i.sin()]
+    };
+    assert_close(p("0"), [0.0; 3], "station 0");
+    assert_close(p("1"), [4.0, 0.0, 0.0], "station 1");
+    // 1 -> 2: 3 m at azimuth 10°, inclination -179.69°: nearly level,
+    // back towards azimuth 190°, a little down.
+    let want = [
+        3.0 * (-179.69f64).to_radians().cos() * 10f64.to_radians().sin(),
+        3.0 * (-179.69f64).to_radians().cos() * 10f64.to_radians().cos(),
+        3.0 * (-179.69f64).to_radians().sin(),
+    ];
+    assert!(want[0] < -0.5 && want[1] < -2.9 && (-0.02..0.0).contains(&want[2]));
+    assert_close(minus(p("2"), p("1")), want, "leg 1-2");
+    assert_close(minus(p("2"), p("1")), leg(3.0, 10.0, -179.69), "leg 1-2");
+    // 2 -> 3 (trip id 4): 2 m at -90.0001°: straight down, and 3.5 µm
+    // towards azimuth 180°.
+    assert_close(minus(p("3"), p("2")), leg(2.0, 0.0, -90.0001), "leg 2-3");
+    assert!((p("3")[2] - p("2")[2] + 2.0).abs() < 1e-9);
+
+    // The splay of 95° at 10° is stored as 85° at 190°, its line kept.
+    let rows = s.all_shots().unwrap();
+    let splay = rows
+        .iter()
+        .find(|r| r.raw.starts_with(b"3|3|1||2.000|10.00|95.00|"))
+        .expect("the 95° row");
+    assert_eq!(
+        splay.raw,
+        b"3|3|1||2.000|10.00|95.00|0.0|0|0|0|0|0|0|0||0".to_vec()
+    );
+    assert!((splay.azimuth_deg - 190.0).abs() < 1e-9, "{}", splay.azimuth_deg);
+    assert!((splay.inclination_deg - 85.0).abs() < 1e-9, "{}", splay.inclination_deg);
+    assert!(
+        splay.comment.starts_with("3.csv:3 (written: azimuth 10°, inclination 95°"),
+        "{}",
+        splay.comment
+    );
+    let sp = &snap.splays["1"];
+    assert_eq!(sp.len(), 2, "{sp:?}");
+    let leg12 = rows
+        .iter()
+        .find(|r| r.raw == b"3|2|1|2|3.000|10.00|-179.69".to_vec())
+        .expect("the -179.69° row, its line as written");
+    assert!((leg12.inclination_deg - -0.31).abs() < 1e-9);
+    // A row within ±90° is stored as written.
+    let plain = rows.iter().find(|r| r.raw == b"4|2|2||1.000|45.00|30.00".to_vec()).unwrap();
+    assert_eq!((plain.azimuth_deg, plain.inclination_deg), (45.0, 30.0));
+    assert_eq!(plain.comment, "4.csv:2");
+    drop(s);
+
+    // The same file again: refused, nothing stored twice.
+    let (code, out) = import(&db, "pmls", &main, None);
+    assert_eq!(code, 2, "{out}");
+    assert!(
+        out.contains("main.csv: a trip named \"Barlang (id 3)\" already exists in the station log (trip id 3 of the file)")
+            && out.contains("nothing imported"),
+        "{out}"
+    );
+    assert_eq!(counts(&db), (4, 7));
+}
+
+#[test]
+fn a_name_the_renaming_makes_that_the_file_has_already_is_refused() {
+    let dir = temp("clash");
+    std::fs::write(
+        dir.join("main.csv"),
+        "id|name|day|team|comment|declination|init_station\n1|a|||||\n2|a (id 1)|||||\n3|a|||||\n",
+    )
+    .unwrap();
+    for id in 1..=3 {
+        std::fs::write(dir.join(format!("{id}.csv")), format!("{id}|1|0|{id}|1.0|0|0\n")).unwrap();
+    }
+    let db = dir.join("log.sqlite");
+    let (code, out) = import(&db, "pmls", &dir.join("main.csv"), None);
+    assert_eq!(code, 2, "{out}");
+    assert!(
+        out.contains("main.csv: trips 1 and 2 of the file would both be named \"a (id 1)\""),
+        "{out}"
+    );
+}
+
+#[test]
+fn an_empty_or_header_only_topodroid_csv_is_an_error_and_stores_nothing() {
+    let dir = temp("empty-td");
+    let db = dir.join("log.sqlite");
+    // A log with a trip in it already.
+    let (code, out) = import(&db, "pmls", &data("v2-two-trip-survey/main.csv"), None);
+    assert_eq!(code, 0, "{out}");
+    let before = counts(&db);
+    assert_eq!(before, (2, 99));
+    for (name, text, why) in [
+        ("empty.csv", "", "empty file"),
+        ("blank.csv", "\r\n\n", "empty file"),
+        (
+            "header.csv",
+            "# TopoDroid v 6.2.74\n# 2024.08.10\n# name: null\n# from to tape compass clino\n",
+            "only header lines",
+        ),
+    ] {
+        let f = dir.join(name);
+        std::fs::write(&f, text).unwrap();
+        let (code, out) = import(&db, "topodroid-csv", &f, None);
+        assert_eq!(code, 2, "{out}");
+        assert!(
+            out.contains(&format!("{}: {why}, no shot rows", f.display())),
+            "{out}"
+        );
+        assert!(!out.contains("imported trip"), "{out}");
+        assert_eq!(counts(&db), before, "{name}: nothing stored");
+        // Into no log: none is made.
+        let fresh = dir.join(format!("{name}.sqlite"));
+        let (code, _) = import(&fresh, "topodroid-csv", &f, None);
+        assert_eq!(code, 2);
+        assert!(!fresh.exists());
+    }
+    // A main.csv with no trip line.
+    std::fs::write(dir.join("main.csv"), "id|name|day|team|comment|declination|init_station\n")
+        .unwrap();
+    let (code, out) = import(&db, "pmls", &dir.join("main.csv"), None);
+    assert_eq!(code, 2, "{out}");
+    assert!(out.contains("main.csv: lists no trips"), "{out}");
+    assert_eq!(counts(&db), before);
 }

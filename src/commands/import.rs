@@ -1,5 +1,9 @@
 //! `hedgehog import`: a survey file read first (a bad one neither makes
-//! nor touches the log), then stored by `hedgehog::import`.
+//! nor touches the log), then stored by `hedgehog::import`. Prints each
+//! trip stored under another name than the file's (trips of the file that
+//! share a name), each row whose inclination beyond ±90° was read as the
+//! direction it describes (file, line, the angles as written and read),
+//! then each trip with its shot count.
 
 use std::process::ExitCode;
 
@@ -25,6 +29,15 @@ pub fn run(args: ImportArgs) -> anyhow::Result<ExitCode> {
     let survey = read(format, &path)?;
     let mut store = open_log(&db)?;
     let summary = store_survey(&mut store, format, &path, &survey, trip.as_deref())?;
+    for r in &summary.renamed {
+        println!(
+            "trip id {} of the file is named {:?} like another of its trips: imported as {:?}",
+            r.id, r.name, r.stored_as
+        );
+    }
+    for f in &summary.folded {
+        println!("{f}");
+    }
     for (name, _, n) in summary.trips {
         println!("imported trip {name:?}: {n} shots");
     }

@@ -10,13 +10,51 @@
 //! the origin of a cave that was empty. Each shot keeps its source line as
 //! its raw record, so nothing of the original is lost.
 //!
+//! # Trip names
+//!
+//! A file's trips are keyed by the file's id (PMLS's `main.csv` id; the
+//! position of a trip in the other formats), and a trip's name in the log
+//! is its name in the file, unless another trip of the same file has that
+//! name too (TopoDroid names every trip of a survey alike, and PMLS does
+//! not mind): then every trip sharing it is stored as `NAME (id ID)`, the
+//! first one too, so that no trip takes the plain name by the accident of
+//! coming first and each name says which trip of the file it is. The rule
+//! depends only on the file, so importing the same file into another log
+//! gives the same names. [`ImportSummary::renamed`] lists each such trip
+//! (`hedgehog import` prints them). A name the rule makes that another
+//! trip of the file has as its own is refused, naming both.
+//!
+//! A trip whose name (after that rule) is in the log already is refused,
+//! and nothing of the file is stored: it is the same file imported again,
+//! most likely, and storing it under another name would put every shot in
+//! the cave twice (station names are the cave's, so its splays would join
+//! the same turtles). `--trip` names a one-trip file's trip when it is
+//! really another trip.
+//!
+//! # Rows read differently from how they are written
+//!
+//! An inclination beyond ±90° is read as the direction it describes
+//! (`distox_sim::survey`'s module docs say how, and why rather than a
+//! suspect flag). Such a shot keeps its source line as its raw record, its
+//! comment says the angles as written, and [`ImportSummary::folded`] lists
+//! it with file and line (`hedgehog import` prints each).
+//!
+//! # Empty files
+//!
+//! A TopoDroid CSV with no shot row is an error of the reader (the file is
+//! one trip, and there is none). A PMLS trip file with no line is a trip
+//! with no shots, as PMLS takes it. A survey that comes to no trip at all
+//! is an error. Nothing is stored in any of the errors.
+//!
 //! The file readers live in `distox_sim::survey`, because the simulator
 //! plays the same files as packet streams and must not depend on the app.
 
 use std::path::Path;
 
 use distox_sim::scenario::ScenarioShot;
-use distox_sim::survey::{Survey, SurveyError, read_pmls, read_pockettopo_txt, read_topodroid_csv};
+use distox_sim::survey::{
+    Folded, Survey, SurveyError, read_pmls, read_pockettopo_txt, read_topodroid_csv,
+};
 
 use crate::store::{ImportTrip, ImportedShot, NewTrip, Store, StoreError, TripId};
 
@@ -65,6 +103,50 @@ pub enum ImportError {
         /// How many.
         n: usize,
     },
+    /// A trip of the file has a name a trip of the log has already.
+    #[error(
+        "{path}: a trip named {name:?} already exists in the station log (trip id {id} of the file): importing it again would store its shots twice; nothing imported (--trip NAME imports a one-trip file under another name)"
+    )]
+    TripInLog {
+        /// The file.
+        path: String,
+        /// The trip's name, as it would be stored.
+        name: String,
+        /// The trip's id in the file.
+        id: String,
+    },
+    /// Two trips of the file would have one name in the log.
+    #[error(
+        "{path}: trips {first} and {second} of the file would both be named {name:?} in the station log; nothing imported"
+    )]
+    NameClash {
+        /// The file.
+        path: String,
+        /// The name.
+        name: String,
+        /// One trip's id in the file.
+        first: String,
+        /// The other's.
+        second: String,
+    },
+    /// The file holds no trip.
+    #[error("{path}: no trips and no shots in it; nothing imported")]
+    Empty {
+        /// The file.
+        path: String,
+    },
+}
+
+/// A trip stored under another name than the file gives it, because
+/// another trip of the file has that name too.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RenamedTrip {
+    /// Its id in the file.
+    pub id: String,
+    /// Its name in the file.
+    pub name: String,
+    /// Its name in the log.
+    pub stored_as: String,
 }
 
 /// What an import stored.
@@ -72,6 +154,12 @@ pub enum ImportError {
 pub struct ImportSummary {
     /// Trips created, with their shot counts.
     pub trips: Vec<(String, TripId, usize)>,
+    /// Trips stored under a name other than the file's (see the module
+    /// docs), in file order.
+    pub renamed: Vec<RenamedTrip>,
+    /// Rows whose inclination was beyond ±90°, stored as the direction
+    /// they describe, in file order.
+    pub folded: Vec<Folded>,
 }
 
 /// Imports `path` into `store`: [`read`], then [`store_survey`]. Trip
@@ -113,17 +201,24 @@ pub fn store_survey(
             n: survey.trips.len(),
         });
     }
+    if survey.trips.is_empty() {
+        return Err(ImportError::Empty {
+            path: path.display().to_string(),
+        });
+    }
+    let (names, renamed) = trip_names(path, survey, trip)?;
     // Check every name first, so a clash stores nothing.
-    let names: Vec<String> = survey
-        .trips
-        .iter()
-        .map(|t| trip.map(str::to_string).unwrap_or_else(|| t.name.clone()))
-        .collect();
-    for n in &names {
+    for (k, n) in names.iter().enumerate() {
         if store.trip_by_name(n)?.is_some() {
-            return Err(StoreError::TripExists(n.to_string()).into());
+            return Err(ImportError::TripInLog {
+                path: path.display().to_string(),
+                name: n.clone(),
+                id: survey.trips[k].id.clone(),
+            });
         }
     }
+    let folded_at: std::collections::HashMap<usize, &Folded> =
+        survey.folded.iter().map(|f| (f.shot, f)).collect();
     let trips: Vec<ImportTrip> = survey
         .trips
         .iter()
@@ -139,18 +234,26 @@ pub fn store_survey(
             },
             shots: survey
                 .records()
-                .filter(|r| r.trip_index == k)
-                .map(|r| {
+                .enumerate()
+                .filter(|(_, r)| r.trip_index == k)
+                .map(|(i, r)| {
                     let (file, line, text) = r.source;
                     let d = r.details;
+                    let mut comment = format!(
+                        "{}:{line}",
+                        file.file_name()
+                            .map(|f| f.to_string_lossy().into_owned())
+                            .unwrap_or_default()
+                    );
+                    if let Some(f) = folded_at.get(&i) {
+                        comment.push_str(&format!(
+                            " (written: azimuth {}°, inclination {}°; stored as the direction it describes)",
+                            f.azimuth_written_deg, f.inclination_written_deg
+                        ));
+                    }
                     ImportedShot {
                         raw: text.as_bytes().to_vec(),
-                        comment: format!(
-                            "{}:{line}",
-                            file.file_name()
-                                .map(|f| f.to_string_lossy().into_owned())
-                                .unwrap_or_default()
-                        ),
+                        comment,
                         // TopoDroid's status 1: in the log, deleted.
                         deleted: d.deleted,
                         roll_deg: d.roll_deg,
@@ -172,8 +275,58 @@ pub fn store_survey(
             .zip(names)
             .map(|((id, n), name)| (name, id, n))
             .collect(),
+        renamed,
+        folded: survey.folded.clone(),
     };
     Ok(summary)
+}
+
+/// The name each trip of `survey` gets in the log (the module docs give
+/// the rule), and the trips renamed by it.
+fn trip_names(
+    path: &Path,
+    survey: &Survey,
+    trip: Option<&str>,
+) -> Result<(Vec<String>, Vec<RenamedTrip>), ImportError> {
+    if let Some(t) = trip {
+        return Ok((vec![t.to_string()], Vec::new()));
+    }
+    let mut count: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    for t in &survey.trips {
+        *count.entry(t.name.as_str()).or_default() += 1;
+    }
+    let mut names = Vec::new();
+    let mut renamed = Vec::new();
+    for t in &survey.trips {
+        if count[t.name.as_str()] > 1 {
+            let stored_as = if t.name.trim().is_empty() {
+                format!("id {}", t.id)
+            } else {
+                format!("{} (id {})", t.name, t.id)
+            };
+            renamed.push(RenamedTrip {
+                id: t.id.clone(),
+                name: t.name.clone(),
+                stored_as: stored_as.clone(),
+            });
+            names.push(stored_as);
+        } else {
+            names.push(t.name.clone());
+        }
+    }
+    let mut seen: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    for (k, n) in names.iter().enumerate() {
+        if let Some(&j) = seen.get(n.as_str()) {
+            return Err(ImportError::NameClash {
+                path: path.display().to_string(),
+                name: n.clone(),
+                first: survey.trips[j].id.clone(),
+                second: survey.trips[k].id.clone(),
+            });
+        }
+        seen.insert(n, k);
+    }
+    Ok((names, renamed))
 }
 
 impl From<&ScenarioShot> for ImportedShot {
