@@ -279,7 +279,7 @@ fn pmls_trips_sharing_a_name_and_inclinations_beyond_90_import_with_every_shot()
         .iter()
         .find(|r| r.raw == b"3|2|1|2|3.000|10.00|-179.69".to_vec())
         .expect("the -179.69° row, its line as written");
-    assert!((leg12.inclination_deg - -0.31).abs() < 1e-9);
+    assert_eq!((leg12.azimuth_deg, leg12.inclination_deg), (190.0, -0.31));
     // A row within ±90° is stored as written.
     let plain = rows.iter().find(|r| r.raw == b"4|2|2||1.000|45.00|30.00".to_vec()).unwrap();
     assert_eq!((plain.azimuth_deg, plain.inclination_deg), (45.0, 30.0));

@@ -265,17 +265,11 @@ impl fmt::Display for Folded {
             self.path.display(),
             self.line,
             self.inclination_written_deg,
-            round6(self.inclination_deg),
-            round6(self.azimuth_deg),
+            self.inclination_deg,
+            self.azimuth_deg,
             self.azimuth_written_deg
         )
     }
-}
-
-/// A folded angle for messages: `-0.31`, not `-0.31000000000000227`.
-fn round6(v: f64) -> f64 {
-    let r = (v * 1e6).round() / 1e6;
-    if r == 0.0 { 0.0 } else { r }
 }
 
 /// The reading `(azimuth, inclination)` of the direction an inclination
@@ -283,19 +277,28 @@ fn round6(v: f64) -> f64 {
 /// ±90° and the azimuth turned by 180° when it passes the vertical
 /// (95° at 10° is 85° at 190°; −179.69° at 10° is −0.31° at 190°).
 /// `None` when the inclination is within ±90° already. Both finite.
+///
+/// The folded angles are rounded to 10⁻⁹°, so that −179.69° reads as
+/// −0.31°, as a surveyor would fold it, and not as the
+/// −0.31000000000000227° of binary arithmetic (10⁻⁹° is a million times
+/// finer than any instrument reads).
 fn fold_direction(azimuth_deg: f64, inclination_deg: f64) -> Option<(f64, f64)> {
     if (-90.0..=90.0).contains(&inclination_deg) {
         return None;
     }
+    let tidy = |v: f64| {
+        let r = (v * 1e9).round() / 1e9;
+        if r == 0.0 { 0.0 } else { r }
+    };
     // Into [-180°, 180°): the same direction.
     let r = (inclination_deg + 180.0).rem_euclid(360.0) - 180.0;
     if (-90.0..=90.0).contains(&r) {
         // A whole number of turns away (450° is 90°): the azimuth stays.
-        return Some((azimuth_deg, r));
+        return Some((azimuth_deg, tidy(r)));
     }
     let inclination = if r > 90.0 { 180.0 - r } else { -180.0 - r };
     let azimuth = (azimuth_deg + 180.0).rem_euclid(360.0);
-    Some((azimuth, inclination))
+    Some((tidy(azimuth), tidy(inclination)))
 }
 
 /// One shot of a survey with everything known about it.

@@ -809,8 +809,10 @@ fn assert_folded(s: &Survey, file: &str, first_line: usize) {
         assert!(f.path.ends_with(file), "{f:?}");
         assert_eq!(f.inclination_written_deg, written.parse::<f64>().unwrap());
         assert_eq!(f.azimuth_written_deg, 10.0);
-        assert!(
-            (shot.azimuth_deg - az).abs() < 1e-9 && (shot.inclination_deg - inc).abs() < 1e-9,
+        // Exactly the folded angles a surveyor writes (no -0.31000000000000227).
+        assert_eq!(
+            (shot.azimuth_deg, shot.inclination_deg),
+            (*az, *inc),
             "{written}: read as {shot:?}"
         );
         // The same direction as the angles written.
@@ -819,7 +821,7 @@ fn assert_folded(s: &Survey, file: &str, first_line: usize) {
             direction(10.0, written.parse().unwrap()),
         );
         for c in 0..3 {
-            assert!((got[c] - want[c]).abs() < 1e-12, "{written}: {got:?} vs {want:?}");
+            assert!((got[c] - want[c]).abs() < 1e-10, "{written}: {got:?} vs {want:?}");
         }
         // The line as written is kept.
         assert!(s.sources[k + 1].2.contains(written), "{:?}", s.sources[k + 1]);
