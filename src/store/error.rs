@@ -53,6 +53,18 @@ pub enum StoreError {
         /// Ours.
         known: i32,
     },
+    /// A command that writes was given a station log it cannot write: the
+    /// file is read-only, or its folder is (SQLite writes its `-wal` and
+    /// `-shm` files beside it). Reading commands work on it.
+    #[error(
+        "{path}: the station log is not writable: {why}; nothing was changed"
+    )]
+    NotWritable {
+        /// The file.
+        path: PathBuf,
+        /// Why, in words.
+        why: String,
+    },
     /// A trip of that name exists already.
     #[error("a trip named {0:?} already exists")]
     TripExists(String),
@@ -79,6 +91,19 @@ pub enum StoreError {
 }
 
 impl StoreError {
+    /// SQLite's error code, when SQLite said no (directly or as the reason
+    /// a file is not readable).
+    pub fn sqlite_code(&self) -> Option<rusqlite::ErrorCode> {
+        match self {
+            StoreError::Sql(rusqlite::Error::SqliteFailure(e, _)) => Some(e.code),
+            StoreError::Corrupt { source, .. } => match source.as_ref() {
+                CorruptSource::Sqlite(rusqlite::Error::SqliteFailure(e, _)) => Some(e.code),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
     /// Whether trying again later may succeed: another program holds the
     /// file (`SQLITE_BUSY`, `SQLITE_LOCKED`). A full disk, an I/O error or
     /// a damaged file are not transient.

@@ -46,6 +46,10 @@ pub struct Store {
     conn: Connection,
     path: PathBuf,
     migration_notes: Vec<schema::MigrationNote>,
+    /// A private copy read instead of `path` (see
+    /// [`Store::open_read_only`]); after `conn`, so it is removed only
+    /// once the connection is closed.
+    _scratch: Option<open::Scratch>,
 }
 
 /// The current UTC time as ISO 8601 with milliseconds.
