@@ -15,7 +15,10 @@
 //! [`schema`]; [`writer`] is the one write thread.
 //!
 //! It does not decide what is a leg or where stations are (see
-//! `crate::survey`), and it does no I/O besides its file.
+//! `crate::survey`), and it does no I/O besides its file (and the private
+//! copy a reader makes of a log SQLite cannot read in place in a read-only
+//! folder: see `open`'s docs). A log a writing command may not write is
+//! refused as [`StoreError::NotWritable`].
 
 mod devices;
 pub mod edit;
