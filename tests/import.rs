@@ -266,10 +266,20 @@ fn pmls_trips_sharing_a_name_and_inclinations_beyond_90_import_with_every_shot()
         splay.raw,
         b"3|3|1||2.000|10.00|95.00|0.0|0|0|0|0|0|0|0||0".to_vec()
     );
-    assert!((splay.azimuth_deg - 190.0).abs() < 1e-9, "{}", splay.azimuth_deg);
-    assert!((splay.inclination_deg - 85.0).abs() < 1e-9, "{}", splay.inclination_deg);
     assert!(
-        splay.comment.starts_with("3.csv:3 (written: azimuth 10°, inclination 95°"),
+        (splay.azimuth_deg - 190.0).abs() < 1e-9,
+        "{}",
+        splay.azimuth_deg
+    );
+    assert!(
+        (splay.inclination_deg - 85.0).abs() < 1e-9,
+        "{}",
+        splay.inclination_deg
+    );
+    assert!(
+        splay
+            .comment
+            .starts_with("3.csv:3 (written: azimuth 10°, inclination 95°"),
         "{}",
         splay.comment
     );
@@ -281,7 +291,10 @@ fn pmls_trips_sharing_a_name_and_inclinations_beyond_90_import_with_every_shot()
         .expect("the -179.69° row, its line as written");
     assert_eq!((leg12.azimuth_deg, leg12.inclination_deg), (190.0, -0.31));
     // A row within ±90° is stored as written.
-    let plain = rows.iter().find(|r| r.raw == b"4|2|2||1.000|45.00|30.00".to_vec()).unwrap();
+    let plain = rows
+        .iter()
+        .find(|r| r.raw == b"4|2|2||1.000|45.00|30.00".to_vec())
+        .unwrap();
     assert_eq!((plain.azimuth_deg, plain.inclination_deg), (45.0, 30.0));
     assert_eq!(plain.comment, "4.csv:2");
     drop(s);
@@ -306,7 +319,11 @@ fn a_name_the_renaming_makes_that_the_file_has_already_is_refused() {
     )
     .unwrap();
     for id in 1..=3 {
-        std::fs::write(dir.join(format!("{id}.csv")), format!("{id}|1|0|{id}|1.0|0|0\n")).unwrap();
+        std::fs::write(
+            dir.join(format!("{id}.csv")),
+            format!("{id}|1|0|{id}|1.0|0|0\n"),
+        )
+        .unwrap();
     }
     let db = dir.join("log.sqlite");
     let (code, out) = import(&db, "pmls", &dir.join("main.csv"), None);
@@ -352,8 +369,11 @@ fn an_empty_or_header_only_topodroid_csv_is_an_error_and_stores_nothing() {
         assert!(!fresh.exists());
     }
     // A main.csv with no trip line.
-    std::fs::write(dir.join("main.csv"), "id|name|day|team|comment|declination|init_station\n")
-        .unwrap();
+    std::fs::write(
+        dir.join("main.csv"),
+        "id|name|day|team|comment|declination|init_station\n",
+    )
+    .unwrap();
     let (code, out) = import(&db, "pmls", &dir.join("main.csv"), None);
     assert_eq!(code, 2, "{out}");
     assert!(out.contains("main.csv: lists no trips"), "{out}");

@@ -29,7 +29,8 @@ struct Setup {
 }
 
 fn setup(name: &str) -> Setup {
-    let dir = std::env::temp_dir().join(format!("hedgehog-read-only-{}-{name}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("hedgehog-read-only-{}-{name}", std::process::id()));
     if dir.exists() {
         make_writable(&dir);
         std::fs::remove_dir_all(&dir).unwrap();
@@ -161,14 +162,29 @@ fn readings(db: &Path, out: &Path, run: &dyn Fn(&[&str]) -> Output) -> Vec<(Opti
             "{args:?}: {}",
             text(&o)
         );
-        got.push((o.status.code(), String::from_utf8_lossy(&o.stdout).into_owned()));
+        got.push((
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        ));
     }
-    let o = run(&["export", "--db", db, "--all", "--format", "survex", "--out", svx.to_str().unwrap()]);
+    let o = run(&[
+        "export",
+        "--db",
+        db,
+        "--all",
+        "--format",
+        "survex",
+        "--out",
+        svx.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "export: {}", text(&o));
     // Its first line says when it was written.
     let svx = std::fs::read_to_string(&svx).unwrap();
     let (stamp, rest) = svx.split_once('\n').unwrap();
-    assert!(stamp.starts_with("; Hedgehog ") && stamp.contains(" export of cave.sqlite, "), "{stamp}");
+    assert!(
+        stamp.starts_with("; Hedgehog ") && stamp.contains(" export of cave.sqlite, "),
+        "{stamp}"
+    );
     got.push((o.status.code(), rest.to_string()));
     got
 }
@@ -177,11 +193,17 @@ fn readings(db: &Path, out: &Path, run: &dyn Fn(&[&str]) -> Output) -> Vec<(Opti
 /// it was.
 fn assert_not_writable(s: &Setup, db: &Path, why: &str) {
     let before = std::fs::read(db).unwrap();
-    let o = run_as_user(s, &["station", "--current", "2", "--db", db.to_str().unwrap()]);
+    let o = run_as_user(
+        s,
+        &["station", "--current", "2", "--db", db.to_str().unwrap()],
+    );
     let t = text(&o);
     assert_eq!(o.status.code(), Some(2), "{t}");
     assert!(
-        t.contains(&format!("{}: the station log is not writable: {why}", db.display())),
+        t.contains(&format!(
+            "{}: the station log is not writable: {why}",
+            db.display()
+        )),
         "{t}"
     );
     assert!(t.contains("nothing was changed"), "{t}");
@@ -218,7 +240,10 @@ fn a_read_only_log_reads_as_a_writable_one_and_refuses_writes_by_name() {
     set_mode(&db, 0o666);
     set_mode(&folder, 0o555);
     let got = readings(&db, &out, &|a| run_as_user(&s, a));
-    assert_eq!(got, want, "a log in a read-only folder reads as the writable one");
+    assert_eq!(
+        got, want,
+        "a log in a read-only folder reads as the writable one"
+    );
     assert_not_writable(
         &s,
         &db,
@@ -227,7 +252,11 @@ fn a_read_only_log_reads_as_a_writable_one_and_refuses_writes_by_name() {
             folder.display()
         ),
     );
-    let files: Vec<_> = std::fs::read_dir(&folder).unwrap().flatten().map(|e| e.file_name()).collect();
+    let files: Vec<_> = std::fs::read_dir(&folder)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
     assert_eq!(files, ["cave.sqlite"], "nothing made beside it");
 
     make_writable(&s.dir);
@@ -257,16 +286,33 @@ fn a_read_only_folder_with_a_wal_and_no_shm_reads_every_committed_shot() {
         )
         .unwrap();
         let wal = PathBuf::from(format!("{}-wal", writable.display()));
-        assert!(std::fs::metadata(&wal).unwrap().len() > 0, "the import is in the -wal");
+        assert!(
+            std::fs::metadata(&wal).unwrap().len() > 0,
+            "the import is in the -wal"
+        );
         std::fs::copy(&writable, &db).unwrap();
         std::fs::copy(&wal, folder.join("cave.sqlite-wal")).unwrap();
         // The main file alone has only the first survey's two trips.
         let alone = s.dir.join("alone.sqlite");
         std::fs::copy(&writable, &alone).unwrap();
-        assert_eq!(Store::open_read_only(&alone).unwrap().trips().unwrap().len(), 2);
+        assert_eq!(
+            Store::open_read_only(&alone)
+                .unwrap()
+                .trips()
+                .unwrap()
+                .len(),
+            2
+        );
     }
     // Closed: the writable log has all six trips, checkpointed.
-    assert_eq!(Store::open_read_only(&writable).unwrap().trips().unwrap().len(), 6);
+    assert_eq!(
+        Store::open_read_only(&writable)
+            .unwrap()
+            .trips()
+            .unwrap()
+            .len(),
+        6
+    );
     let want = readings(&writable, &out, &|a| run_as_me(a));
     assert!(want[3].1.contains("*title \"Barlang (id 4)\""), "{want:?}");
 
@@ -275,7 +321,11 @@ fn a_read_only_folder_with_a_wal_and_no_shm_reads_every_committed_shot() {
     set_mode(&folder, 0o555);
     let got = readings(&db, &out, &|a| run_as_user(&s, a));
     assert_eq!(got, want, "the -wal's trips are read too");
-    let files: Vec<_> = std::fs::read_dir(&folder).unwrap().flatten().map(|e| e.file_name()).collect();
+    let files: Vec<_> = std::fs::read_dir(&folder)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
     assert_eq!(files.len(), 2, "nothing made beside it: {files:?}");
     assert_not_writable(&s, &db, "the file is read-only");
 

@@ -150,7 +150,8 @@ fn malformed_survey_names_file_and_line() {
     std::fs::write(dir.join("1.csv"), "1|1|0|1|3.2|10.0|inf\n").unwrap();
     let e = read_survey(&dir.join("main.csv")).unwrap_err();
     assert!(
-        e.to_string().contains("1.csv:1: inclination \"inf\" is not finite"),
+        e.to_string()
+            .contains("1.csv:1: inclination \"inf\" is not finite"),
         "{e}"
     );
     // Beyond ±90° is a direction, read as the one it describes.

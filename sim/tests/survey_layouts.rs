@@ -644,7 +644,8 @@ fn bad_polygon_input_names_the_file_and_line() {
     assert_eq!(ok.sources[1].2, "1\t2\t1.5\t10\t-93\t\t0\t0\t0\t0\t");
     let e = parse_polygon(p, &polygon_with_row("1\t2\t1.5\t10\tnan\t\t0\t0\t0\t0\t")).unwrap_err();
     assert!(
-        e.to_string().contains("bad.cave:18: Vertical \"nan\" is not finite"),
+        e.to_string()
+            .contains("bad.cave:18: Vertical \"nan\" is not finite"),
         "{e}"
     );
 
@@ -821,10 +822,17 @@ fn assert_folded(s: &Survey, file: &str, first_line: usize) {
             direction(10.0, written.parse().unwrap()),
         );
         for c in 0..3 {
-            assert!((got[c] - want[c]).abs() < 1e-10, "{written}: {got:?} vs {want:?}");
+            assert!(
+                (got[c] - want[c]).abs() < 1e-10,
+                "{written}: {got:?} vs {want:?}"
+            );
         }
         // The line as written is kept.
-        assert!(s.sources[k + 1].2.contains(written), "{:?}", s.sources[k + 1]);
+        assert!(
+            s.sources[k + 1].2.contains(written),
+            "{:?}",
+            s.sources[k + 1]
+        );
         assert!(
             f.to_string().starts_with(&format!(
                 "{file}:{}: inclination {}° is beyond ±90°: read as the direction it describes",
@@ -858,9 +866,17 @@ fn every_reader_reads_an_inclination_beyond_90_as_the_direction_it_describes() {
     assert_folded(&parse_pockettopo_txt(pt_path, &pt).unwrap(), "t.txt", 5);
     // Not a number stays an error.
     let e = parse_pmls_trip(p, "1|1|0|1|2.0|10|-inf\n").unwrap_err();
-    assert!(e.to_string().contains("t.csv:1: inclination \"-inf\" is not finite"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("t.csv:1: inclination \"-inf\" is not finite"),
+        "{e}"
+    );
     let e = parse_topodroid_csv(p, "0,1,2.0,10,NaN\n").unwrap_err();
-    assert!(e.to_string().contains("t.csv:1: clino \"NaN\" is not finite"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("t.csv:1: clino \"NaN\" is not finite"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -876,7 +892,11 @@ fn main_csv_keys_trips_by_id_and_refuses_an_id_listed_twice() {
     // An empty trip file: a trip with no shots.
     std::fs::write(dir.join("4.csv"), "").unwrap();
     let s = read_pmls(&main).unwrap();
-    let trips: Vec<(&str, &str)> = s.trips.iter().map(|t| (t.id.as_str(), t.name.as_str())).collect();
+    let trips: Vec<(&str, &str)> = s
+        .trips
+        .iter()
+        .map(|t| (t.id.as_str(), t.name.as_str()))
+        .collect();
     assert_eq!(trips, [("3", "cave"), ("4", "cave")]);
     assert_eq!(s.shots.len(), 1);
 
@@ -887,11 +907,19 @@ fn main_csv_keys_trips_by_id_and_refuses_an_id_listed_twice() {
     .unwrap();
     let e = read_err(&main);
     assert_eq!(e.line, 4, "{e}");
-    assert!(e.message.contains("trip id \"3\" is listed twice (lines 2 and 4)"), "{e}");
+    assert!(
+        e.message
+            .contains("trip id \"3\" is listed twice (lines 2 and 4)"),
+        "{e}"
+    );
 
     std::fs::write(&main, "id|name|day|team|comment|declination|init_station\n").unwrap();
     let e = read_err(&main);
-    assert!(e.to_string().ends_with("main.csv: lists no trips (a header and no trip line): nothing to read"), "{e}");
+    assert!(
+        e.to_string()
+            .ends_with("main.csv: lists no trips (a header and no trip line): nothing to read"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -900,10 +928,18 @@ fn a_topodroid_csv_with_no_shot_row_is_an_error() {
     for (text, what) in [
         ("", "empty file"),
         ("\n\n", "empty file"),
-        ("# name: x\n# date: 2024.01.01\n# from, to, tape, compass, clino\n", "only header lines"),
+        (
+            "# name: x\n# date: 2024.01.01\n# from, to, tape, compass, clino\n",
+            "only header lines",
+        ),
     ] {
         let e = parse_topodroid_csv(p, text).unwrap_err();
         assert_eq!(e.line, 0);
-        assert_eq!(e.to_string(), format!("empty.csv: {what}, no shot rows: a TopoDroid CSV export of a trip has at least one"));
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "empty.csv: {what}, no shot rows: a TopoDroid CSV export of a trip has at least one"
+            )
+        );
     }
 }

@@ -56,9 +56,7 @@ pub enum StoreError {
     /// A command that writes was given a station log it cannot write: the
     /// file is read-only, or its folder is (SQLite writes its `-wal` and
     /// `-shm` files beside it). Reading commands work on it.
-    #[error(
-        "{path}: the station log is not writable: {why}; nothing was changed"
-    )]
+    #[error("{path}: the station log is not writable: {why}; nothing was changed")]
     NotWritable {
         /// The file.
         path: PathBuf,
