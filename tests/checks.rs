@@ -321,3 +321,123 @@ fn ferenc_with_one_station_not_shooting_toward_its_neighbour_reports_it_isolated
     assert!((aim.azimuth_deg - want.azimuth_deg).abs() < 1e-6);
     assert_eq!(report.turtles, 38, "its turtle is still there");
 }
+
+/// A finely sampled passage A–B (1,000 splays of 3 m each, 4 m apart),
+/// and a second piece P–Q of 60 splays of 1 m each, 1.5 m apart, whose
+/// positions in its own frame are inside A's turtle: placed as one
+/// network, P's splays would end 2 m inside A's turtle.
+fn two_pieces() -> (Hedgehogs, hedgehog::survey::coords::Pieces) {
+    use glam::DVec3;
+    use hedgehog::geometry::hedgehog::{Hedgehog, SplayVector};
+    use hedgehog::geometry::turtle::sphere_directions;
+    use hedgehog::store::ShotRowId;
+    use hedgehog::survey::coords::{LegObservation, adjust_network};
+    use hedgehog::survey::legs::LegReading;
+    let mut hh = Hedgehogs::default();
+    for (k, (n, x, r, count)) in [
+        ("A", 0.0, 3.0, 1000),
+        ("B", 4.0, 3.0, 1000),
+        ("P", 0.0, 1.0, 60),
+        ("Q", 1.5, 1.0, 60),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let splays = sphere_directions(count)
+            .into_iter()
+            .enumerate()
+            .map(|(i, d)| SplayVector {
+                shot: ShotRowId((k * 10_000 + i) as i64),
+                vector: d * r,
+            })
+            .collect();
+        hh.stations.insert(
+            n.to_string(),
+            Hedgehog {
+                station: n.to_string(),
+                position: DVec3::new(x, 0.0, 0.0),
+                splays,
+                zero_shot: None,
+            },
+        );
+    }
+    let leg = |from: &str, to: &str, distance_m: f64| LegObservation {
+        from: from.into(),
+        to: to.into(),
+        reading: LegReading {
+            distance_m,
+            azimuth_deg: 90.0,
+            inclination_deg: 0.0,
+        },
+        backsight: false,
+        declination_deg: 0.0,
+    };
+    for (a, b) in [("A", "B"), ("P", "Q")] {
+        hh.legs.entry(a.into()).or_default().insert(b.into());
+        hh.legs.entry(b.into()).or_default().insert(a.into());
+    }
+    let c = adjust_network(&[leg("A", "B", 4.0), leg("P", "Q", 1.5)], &[], "A");
+    let q = c.positions["Q"];
+    assert!(
+        (q[0] - 1.5).abs() < 1e-9 && q[1].abs() < 1e-9 && c.positions["P"] == [0.0; 3],
+        "P–Q in a frame of its own: {q:?}"
+    );
+    (hh, c.pieces)
+}
+
+#[test]
+fn an_untied_piece_is_checked_alone_and_said_to_be_untied() {
+    let (mut hh, pieces) = two_pieces();
+    let opts = CheckOptions::default();
+    // As one network (what the check did before): P's splays end inside
+    // A's turtle, and P's turtle overlaps A's.
+    let one = check(&hh, &opts);
+    let relates = |f: &Finding| {
+        let caves = f.stations.iter().any(|s| s == "A" || s == "B");
+        let trips = f.stations.iter().any(|s| s == "P" || s == "Q");
+        caves && trips
+    };
+    assert!(
+        one.findings
+            .iter()
+            .any(|f| f.kind == FindingKind::Outlier && f.stations == ["P", "A"]),
+        "placed together, P's splays are inside A's turtle: {:?}",
+        one.findings
+    );
+    assert!(one.findings.iter().all(|f| f.kind != FindingKind::Untied));
+    // With the pieces said: P–Q is its own piece, untied, checked alone.
+    hh.pieces = pieces;
+    let two = check(&hh, &opts);
+    assert!(
+        !two.findings.iter().any(relates),
+        "nothing relates the pieces: {:?}",
+        two.findings
+    );
+    assert!(
+        !two.overlaps
+            .iter()
+            .any(|(a, b, _)| (a < &"P".to_string()) != (b < &"P".to_string())),
+        "{:?}",
+        two.overlaps
+    );
+    let untied: Vec<&Finding> = two
+        .findings
+        .iter()
+        .filter(|f| f.kind == FindingKind::Untied)
+        .collect();
+    assert_eq!(untied.len(), 1, "{:?}", two.findings);
+    assert_eq!(untied[0].stations, ["P", "Q"]);
+    assert!(untied[0].kind.is_alarm());
+    assert!(
+        untied[0]
+            .message
+            .contains("hedgehog station --join P --into NAME"),
+        "{}",
+        untied[0].message
+    );
+    assert_eq!(two.findings[0].kind, FindingKind::Untied, "alarms first");
+    // Each piece is one overlap component of its own: no split alarm.
+    assert_eq!((two.pieces, two.overlap_components), (2, 2));
+    assert!(two.findings.iter().all(|f| f.kind != FindingKind::Split));
+    assert_eq!(two.turtles, 4);
+}

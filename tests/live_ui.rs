@@ -129,7 +129,7 @@ fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_
         let node = h.get_by_label_contains(&f.message);
         let label = node.accesskit_node().label().unwrap_or_default();
         let word = match f.kind {
-            FindingKind::Isolated | FindingKind::Split => "ALARM",
+            FindingKind::Isolated | FindingKind::Split | FindingKind::Untied => "ALARM",
             FindingKind::Reach | FindingKind::Hole => "guidance",
             FindingKind::Outlier | FindingKind::Sparse => "note",
         };

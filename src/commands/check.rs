@@ -1,14 +1,15 @@
 //! `hedgehog check`: whether a trip's turtles (or the whole cave's) make
 //! one cave. The check itself is `hedgehog::geometry`'s; this module picks
 //! what to check and writes the findings, as text lines or as JSON objects
-//! and a summary object. Exit code 1 when any finding is an alarm.
+//! and a summary object. Exit code 1 when any finding is an alarm. Each
+//! piece of the leg network in scope is checked alone; a piece not tied to
+//! the cave is an `untied` alarm.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{self, Write};
 use std::process::ExitCode;
 
-use hedgehog::geometry::checks::{CheckOptions, FindingKind};
-use hedgehog::geometry::field::Field;
+use hedgehog::geometry::checks::{CheckOptions, FindingKind, PieceChecks};
 use hedgehog::geometry::findings::CheckReport;
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::geometry::scope::trip_scope;
@@ -55,9 +56,9 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
     let cave = Hedgehogs::from_snapshot(&snap);
     let scope = trip_scope(&cave, &snap.trip_stations, min_splays);
     let hh = cave.scoped(&scope);
-    let field = Field::new(
-        hh,
-        CheckOptions {
+    let field = PieceChecks::new(
+        &hh,
+        &CheckOptions {
             min_splays,
             samples,
             ..Default::default()
@@ -112,12 +113,18 @@ fn write_text(out: &mut impl Write, o: &Outcome<'_>) -> anyhow::Result<()> {
     }
     writeln!(
         out,
-        "{trip_label}: {} turtles, {} overlap component(s), {} finding(s), {} splay ends seen from other stations (extended hedgehogs)",
+        "{trip_label}: {} turtles, {} overlap component(s), {} finding(s), {} splay ends seen from other stations (extended hedgehogs){}",
         o.report.turtles,
         o.report.overlap_components,
         o.report.findings.len(),
-        o.extended
+        o.extended,
+        if o.report.pieces != 1 || o.report.findings.iter().any(|f| f.kind == FindingKind::Untied) {
+            format!("; {} pieces of the network, each checked alone", o.report.pieces)
+        } else {
+            String::new()
+        }
     )?;
+
     Ok(())
 }
 
@@ -139,6 +146,7 @@ fn write_json(out: &mut impl Write, o: &Outcome<'_>) -> anyhow::Result<()> {
         "stations_of_other_trips": o.around,
         "turtles": o.report.turtles,
         "overlap_components": o.report.overlap_components,
+        "pieces": o.report.pieces,
         "counts": counts,
         "extended_points": o.extended,
     });

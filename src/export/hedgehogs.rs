@@ -13,8 +13,9 @@
 //!   `neighbours` are the stations joined by legs that have splays of
 //!   their own (walking through those without). `extended` is the
 //!   station's extended hedgehog (PMLS's first step): the splay ends of
-//!   other stations of the cave visible from it, as [`Field::extended`]
-//!   finds them (stations with a turtle only).
+//!   other stations of the cave visible from it, as
+//!   [`PieceChecks::extended`] finds them (stations with a turtle only; a
+//!   sight line never leaves its piece of the network).
 //! - OFF: a point set (no faces): for each station its position, then its
 //!   splay ends; `#` comments before the counts name each station and
 //!   its vertex range. Stations without splays are points on their own.
@@ -23,8 +24,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use serde_json::json;
 
-use crate::geometry::checks::CheckOptions;
-use crate::geometry::field::Field;
+use crate::geometry::checks::{CheckOptions, PieceChecks};
 use crate::store::{ShotRowId, TripId};
 
 use super::{Cave, Header, Rendered};
@@ -33,7 +33,7 @@ pub(crate) fn json(cave: &Cave, header: &Header) -> Rendered {
     let (mut stations, mut splays) = (0, 0);
     // The extended hedgehogs: splay ends of other stations each station
     // sees (PMLS's first step), from the field model of the whole cave.
-    let field = Field::new(cave.hedgehogs.clone(), CheckOptions::default());
+    let field = PieceChecks::new(&cave.hedgehogs, &CheckOptions::default());
     let extended = field.extended();
     let mut seen: BTreeMap<&str, Vec<serde_json::Value>> = BTreeMap::new();
     for e in &extended.extensions {

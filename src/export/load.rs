@@ -153,11 +153,7 @@ impl Cave {
         let stations: BTreeMap<StationId, String> =
             store.cave_station_names()?.into_iter().collect();
         let origin = store.cave_origin()?;
-        let declinations: BTreeMap<TripId, f64> = all
-            .iter()
-            .map(|t| (t.id, t.details.declination_deg))
-            .collect();
-        let snapshot = Snapshot::from_rows(None, &declinations, stations, origin.as_deref(), &rows);
+        let snapshot = Snapshot::from_rows(None, &all, stations, origin.as_deref(), &rows);
         let hedgehogs = Hedgehogs::from_snapshot(&snapshot);
         let name = |id: Option<StationId>| id.and_then(|i| snapshot.stations.get(&i).cloned());
         let chosen: BTreeSet<TripId> = selected.iter().map(|t| t.id).collect();

@@ -13,6 +13,11 @@
 //!   the direction to aim at.
 //! - **sparse**: a station with splays, but too few for a turtle.
 //!
+//! - **untied** (an alarm): a piece of the leg network with no leg to the
+//!   cave and no station shared with it (a trip logged without saying
+//!   where it started, a station with splays and no leg): where it lies is
+//!   unknown, so reconstruction cannot join it; says how to tie it.
+//!
 //! - **outlier** (a note): a spike, much longer or shorter than the wall
 //!   its neighbours describe, or a splay ending deep inside another turtle
 //!   (PMLS Condition 4); names the shot and its distance.
@@ -20,15 +25,87 @@
 //! Findings are values with a message a caver understands
 //! ([`super::findings`] words them). The work is done by [`Field`], which
 //! also follows a trip shot by shot; this module is the one call that
-//! checks a whole trip. No I/O.
+//! checks a whole trip.
+//!
+//! Each piece of the leg network is checked alone, as if it were its own
+//! cave ([`PieceChecks`]: one [`Field`] per piece): no turtle of one piece
+//! is ever said to overlap, hold a splay of, or see a turtle of another,
+//! since their positions are in different frames. No I/O.
 
 use super::field::Field;
+use super::findings;
 use super::hedgehog::Hedgehogs;
+use super::visibility::Extended;
 
 pub use super::findings::{Aim, CheckOptions, CheckReport, Finding, FindingKind};
 
-/// Runs the checks on a trip's hedgehogs (builds a [`Field`] and asks it
-/// for its report; keep the field to follow new shots).
+/// Runs the checks on a trip's hedgehogs, each piece of the network alone
+/// (see [`PieceChecks`]).
 pub fn check(hh: &Hedgehogs, opts: &CheckOptions) -> CheckReport {
-    Field::new(hh.clone(), opts.clone()).report()
+    PieceChecks::new(hh, opts).report()
+}
+
+/// The checks of hedgehogs that may span several pieces of the leg
+/// network: one [`Field`] per piece, and the `untied` alarm for each piece
+/// not tied to the cave.
+#[derive(Debug, Clone)]
+pub struct PieceChecks {
+    /// Each piece's index (in the hedgehogs' pieces) and its field, the
+    /// cave's piece first.
+    fields: Vec<(usize, Field)>,
+    /// The untied alarms.
+    untied: Vec<Finding>,
+}
+
+impl PieceChecks {
+    /// Builds the field of every piece the hedgehogs hold.
+    pub fn new(hh: &Hedgehogs, opts: &CheckOptions) -> PieceChecks {
+        let parts = hh.by_piece();
+        let untied = parts
+            .iter()
+            .filter_map(|(i, _)| hh.pieces.list().get(*i).filter(|p| !p.tied))
+            .map(|p| findings::untied(&p.root, &p.stations, &p.trips))
+            .collect();
+        let fields = parts
+            .into_iter()
+            .map(|(i, part)| (i, Field::new(part, opts.clone())))
+            .collect();
+        PieceChecks { fields, untied }
+    }
+
+    /// Each piece's index and field.
+    pub fn fields(&self) -> impl Iterator<Item = (usize, &Field)> {
+        self.fields.iter().map(|(i, f)| (*i, f))
+    }
+
+    /// The findings of every piece: alarms (the untied ones first), then
+    /// guidance, then notes, each piece's in its order; the counts summed.
+    pub fn report(&self) -> CheckReport {
+        let mut out = CheckReport {
+            findings: self.untied.clone(),
+            ..CheckReport::default()
+        };
+        for (_, f) in &self.fields {
+            let r = f.report();
+            out.findings.extend(r.findings);
+            out.turtles += r.turtles;
+            out.overlap_components += r.overlap_components;
+            out.pieces += r.pieces;
+            out.overlaps.extend(r.overlaps);
+        }
+        out.findings.sort_by_key(|f| f.kind.class());
+        out
+    }
+
+    /// The extended hedgehogs of every piece (sight lines never leave a
+    /// piece).
+    pub fn extended(&self) -> Extended {
+        Extended {
+            extensions: self
+                .fields
+                .iter()
+                .flat_map(|(_, f)| f.extended().extensions)
+                .collect(),
+        }
+    }
 }

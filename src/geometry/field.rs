@@ -17,6 +17,11 @@
 //! [`super::visibility`] (visible in PMLS's meaning, extended hedgehogs)
 //! and [`super::findings`] (the finding values and their words). No I/O; no
 //! drawing.
+//!
+//! A field relates every turtle it holds (overlaps, splays inside another
+//! turtle, sight lines): it is the field of one piece of the leg network.
+//! Hedgehogs of several pieces (a trip not tied to the cave) are checked
+//! with [`super::checks::PieceChecks`], one field per piece.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::{Mutex, PoisonError};
@@ -499,6 +504,7 @@ impl Field {
             findings,
             turtles: self.solids.len(),
             overlap_components: self.parts.len(),
+            pieces: 1,
             overlaps: overlaps_list,
         }
     }

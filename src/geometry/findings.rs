@@ -78,6 +78,9 @@ pub enum FindingKind {
     Isolated,
     /// The turtles fall apart into pieces that do not meet.
     Split,
+    /// A piece of the leg network with no leg to the cave and no station
+    /// shared with it: where it lies in the cave is unknown.
+    Untied,
     /// A station's splays fall short of a neighbour.
     Reach,
     /// A direction left unsampled.
@@ -90,9 +93,10 @@ pub enum FindingKind {
 
 impl FindingKind {
     /// Every kind, alarms first.
-    pub const ALL: [FindingKind; 6] = [
+    pub const ALL: [FindingKind; 7] = [
         FindingKind::Isolated,
         FindingKind::Split,
+        FindingKind::Untied,
         FindingKind::Reach,
         FindingKind::Hole,
         FindingKind::Outlier,
@@ -104,6 +108,7 @@ impl FindingKind {
         match self {
             FindingKind::Isolated => "isolated",
             FindingKind::Split => "split",
+            FindingKind::Untied => "untied",
             FindingKind::Reach => "reach",
             FindingKind::Hole => "hole",
             FindingKind::Outlier => "outlier",
@@ -112,9 +117,23 @@ impl FindingKind {
     }
 
     /// An alarm: reconstruction fails unless the surveyor acts (isolated,
-    /// split).
+    /// split, untied).
     pub fn is_alarm(self) -> bool {
-        matches!(self, FindingKind::Isolated | FindingKind::Split)
+        matches!(
+            self,
+            FindingKind::Isolated | FindingKind::Split | FindingKind::Untied
+        )
+    }
+
+    /// Where it comes in a report: alarms (0), guidance (1), notes (2).
+    pub fn class(self) -> u8 {
+        if self.is_alarm() {
+            0
+        } else if self.is_guidance() {
+            1
+        } else {
+            2
+        }
     }
 
     /// Guidance: where to shoot next (reach, hole).
@@ -159,8 +178,12 @@ pub struct CheckReport {
     pub findings: Vec<Finding>,
     /// Stations with a turtle.
     pub turtles: usize,
-    /// Components of the overlap graph.
+    /// Components of the overlap graph, over every piece of the network
+    /// checked (each piece's turtles are joined only among themselves).
     pub overlap_components: usize,
+    /// Pieces of the leg network checked (each alone): 1 for a trip tied
+    /// to the cave, one more for each untied piece.
+    pub pieces: usize,
     /// Neighbouring turtle pairs and their shared volume, m³.
     pub overlaps: Vec<(String, String, f64)>,
 }
@@ -193,6 +216,53 @@ pub(super) fn split(parts: &[Vec<String>]) -> Finding {
             parts.len(),
             text.join(" ")
         ),
+        ..Finding::default()
+    }
+}
+
+/// How many station names a message lists before it says how many more.
+const LISTED: usize = 8;
+
+/// The stations of an untied piece of the network (`stations`, its first
+/// station `root` first), with shots of `trips`: where they lie in the cave
+/// is unknown, and how to tie them.
+pub(super) fn untied(root: &str, stations: &[String], trips: &[String]) -> Finding {
+    let shown = stations
+        .iter()
+        .take(LISTED)
+        .map(String::as_str)
+        .collect::<Vec<_>>()
+        .join(", ");
+    let more = stations.len().saturating_sub(LISTED);
+    let list = if more > 0 {
+        format!("{shown} and {more} more")
+    } else {
+        shown
+    };
+    let (what, they, them, start) = if stations.len() == 1 {
+        (format!("station {list}"), "it", "it", "where it is")
+    } else {
+        (format!("stations {list}"), "they", "them", "where they start")
+    };
+    let be = if stations.len() == 1 { "is" } else { "are" };
+    let of = match trips {
+        [] => String::new(),
+        [t] => format!(" of trip {t:?}"),
+        ts => format!(
+            " of trips {}",
+            ts.iter()
+                .map(|t| format!("{t:?}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    let message = format!(
+        "{what}{of} {be} not tied to the cave: no leg joins {them} to its other stations and no station is shared, so where {they} lie in the cave is unknown; drawn apart and checked alone. To tie {them}: if {root} ({start}) is a station of the cave under another name, join it (hedgehog station --join {root} --into NAME); else Stand at… the cave's station beside {root} (hedgehog station --current NAME --next {root}) and shoot the leg to {root}"
+    );
+    Finding {
+        kind: FindingKind::Untied,
+        stations: stations.to_vec(),
+        message,
         ..Finding::default()
     }
 }

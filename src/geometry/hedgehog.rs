@@ -7,13 +7,19 @@
 //! kept apart as the station's own direction on the unit sphere. Neighbours are stations joined by legs, walking through
 //! stations that have no splays of their own. Built from a
 //! [`crate::survey::snapshot::Snapshot`]; no I/O here.
+//!
+//! The hedgehogs keep the snapshot's [`Pieces`]: a station of an untied
+//! piece has its position in its piece's own frame, so two stations'
+//! positions relate only when [`Pieces::same`] says so.
+//! [`Hedgehogs::by_piece`] splits them, so that each piece is checked
+//! alone.
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use glam::DVec3;
 
 use crate::ids::ShotRowId;
-use crate::survey::coords::reading_vector;
+use crate::survey::coords::{Pieces, reading_vector};
 use crate::survey::snapshot::Snapshot;
 
 /// Splays shorter than this are left out (PMLS does the same).
@@ -64,12 +70,17 @@ pub struct Hedgehogs {
     pub stations: BTreeMap<String, Hedgehog>,
     /// Station → the stations it is joined to by a leg.
     pub legs: BTreeMap<String, BTreeSet<String>>,
+    /// The pieces of the network the stations are in (default: one).
+    pub pieces: Pieces,
 }
 
 impl Hedgehogs {
     /// Builds the hedgehogs of a snapshot.
     pub fn from_snapshot(snap: &Snapshot) -> Hedgehogs {
-        let mut out = Hedgehogs::default();
+        let mut out = Hedgehogs {
+            pieces: snap.coordinates.pieces.clone(),
+            ..Hedgehogs::default()
+        };
         for (name, p) in &snap.coordinates.positions {
             out.stations.insert(
                 name.clone(),
@@ -169,6 +180,30 @@ impl Hedgehogs {
             }
         }
         out
+    }
+
+    /// The hedgehogs of each piece of the network apart, by piece index
+    /// (see [`Pieces`]), in that order; each keeps the pieces. Legs never
+    /// join two pieces, so every leg stays with its stations.
+    pub fn by_piece(&self) -> Vec<(usize, Hedgehogs)> {
+        let mut out: BTreeMap<usize, Hedgehogs> = BTreeMap::new();
+        let empty = || Hedgehogs {
+            pieces: self.pieces.clone(),
+            ..Hedgehogs::default()
+        };
+        for (name, h) in &self.stations {
+            out.entry(self.pieces.of(name))
+                .or_insert_with(empty)
+                .stations
+                .insert(name.clone(), h.clone());
+        }
+        for (name, to) in &self.legs {
+            out.entry(self.pieces.of(name))
+                .or_insert_with(empty)
+                .legs
+                .insert(name.clone(), to.clone());
+        }
+        out.into_iter().collect()
     }
 
     /// The neighbours of `station` that have at least `min_splays` splays:

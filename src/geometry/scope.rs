@@ -7,7 +7,10 @@
 //! the ball around a station that holds all its splay ends (its reach)
 //! overlaps the ball of a trip station. A turtle lies inside its ball, so
 //! two turtles whose balls are apart cannot overlap; the test never leaves
-//! out a turtle that could.
+//! out a turtle that could. Only stations of the trip's own pieces of the
+//! network are taken in: a station of another piece has its position in
+//! another frame (see `crate::survey::coords::Pieces`), so its turtle is
+//! never said to meet the trip's.
 //!
 //! No I/O; it only chooses stations. [`Hedgehogs::scoped`] then keeps those.
 
@@ -35,14 +38,17 @@ pub fn trip_scope(
         .iter()
         .filter_map(|s| hh.stations.get(s))
         .filter(|h| !h.splays.is_empty())
-        .map(|h| (h.position, h.reach_m()))
+        .map(|h| (hh.pieces.of(&h.station), h.position, h.reach_m()))
         .collect();
     for (name, h) in &hh.stations {
         if scope.contains(name) || h.splays.is_empty() {
             continue;
         }
-        let r = h.reach_m();
-        if balls.iter().any(|(p, rt)| p.distance(h.position) <= r + rt) {
+        let (piece, r) = (hh.pieces.of(name), h.reach_m());
+        if balls
+            .iter()
+            .any(|(q, p, rt)| *q == piece && p.distance(h.position) <= r + rt)
+        {
             scope.insert(name.clone());
         }
     }
@@ -71,6 +77,7 @@ impl Hedgehogs {
                 .filter(|(n, _)| kept(n))
                 .map(|(n, to)| (n.clone(), to.iter().filter(|t| kept(t)).cloned().collect()))
                 .collect(),
+            pieces: self.pieces.clone(),
         }
     }
 }

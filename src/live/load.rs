@@ -13,7 +13,7 @@ use super::scene::{CheckView, Scene, ShotKind, ShotView, StationView, TurtleStat
 use super::worker::ModelOptions;
 use crate::geometry::hedgehog::Hedgehogs;
 use crate::geometry::scope::trip_scope;
-use crate::store::{ShotRow, ShotRowId, StationId, Store, StoreError, TripId};
+use crate::store::{ShotRow, ShotRowId, StationId, Store, StoreError};
 use crate::survey::coords::reading_vector;
 use crate::survey::snapshot::Snapshot;
 
@@ -90,15 +90,11 @@ pub(super) fn load(
     };
     let scan = store.scan_state(trip.id)?;
     let named_next = store.next_station(trip.id)?;
-    let declinations: BTreeMap<TripId, f64> = trips
-        .iter()
-        .map(|t| (t.id, t.details.declination_deg))
-        .collect();
     let origin = store.cave_origin()?;
     let rows = store.shots_after(None, ShotRowId(0))?;
     let mut snap = Snapshot::from_rows(
         None,
-        &declinations,
+        &trips,
         station_names.clone(),
         origin.as_deref(),
         &rows,

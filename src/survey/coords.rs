@@ -2,6 +2,16 @@
 //! the first (or named) station at the origin, declination applied. Where
 //! legs close loops, the positions are the least-squares fit of all legs
 //! (nalgebra), and each leg's residual is reported as the misclosure.
+//!
+//! **Pieces.** The network may fall apart: a trip logged without saying
+//! where it started, a station with splays and no leg, a survey whose legs
+//! really are in two. Stations joined by legs (directly or through others)
+//! are one [`Piece`]; the origin's piece is the cave's, *tied*; every other
+//! piece is *untied*: its position relative to the cave is unknown. An
+//! untied piece is placed in a frame of its own, its first station (where
+//! its first leg starts) at (0, 0, 0) of that frame, and [`Pieces`] says
+//! so for every station: its coordinates are comparable only with those
+//! of its own piece, and nothing may put it among the stations of another.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
 
@@ -40,22 +50,109 @@ pub fn reading_vector(
     )
 }
 
+/// One piece of the network: stations joined by legs to each other and to
+/// no station outside it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Piece {
+    /// The station it is placed from, at (0, 0, 0) of its frame: the
+    /// origin for the cave's piece, else its first station (the from-station
+    /// of its first leg: where a trip started), or its only one.
+    pub root: String,
+    /// Its stations, the root first, then in order of first mention.
+    pub stations: Vec<String>,
+    /// The cave's piece (the origin's): its positions are the cave's. Every
+    /// other piece is untied: where it lies in the cave is unknown.
+    pub tied: bool,
+    /// The trips with shots in it, by name in trip order (filled by
+    /// [`super::snapshot::Snapshot`]; the network knows no trips).
+    pub trips: Vec<String>,
+}
+
+/// The pieces of a network and which piece each station is in.
+///
+/// The default (no pieces) is one network: every station counts as the
+/// cave's, as for hedgehogs built without a snapshot (a synthetic cave,
+/// tests).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Pieces {
+    /// The cave's piece first, then each untied piece.
+    list: Vec<Piece>,
+    /// Station name → index into `list`.
+    of: BTreeMap<String, usize>,
+}
+
+impl Pieces {
+    /// Every piece: the cave's first (when the network has stations), then
+    /// the untied ones.
+    pub fn list(&self) -> &[Piece] {
+        &self.list
+    }
+
+    /// The piece a station is in (0, the cave's, for a station not in the
+    /// network).
+    pub fn of(&self, station: &str) -> usize {
+        self.of.get(station).copied().unwrap_or(0)
+    }
+
+    /// The piece of a station, if the network has it.
+    pub fn piece_of(&self, station: &str) -> Option<&Piece> {
+        self.of.get(station).and_then(|&i| self.list.get(i))
+    }
+
+    /// Whether two stations are in one piece: only then do their positions
+    /// relate.
+    pub fn same(&self, a: &str, b: &str) -> bool {
+        self.of(a) == self.of(b)
+    }
+
+    /// Whether a station's position is the cave's (it is in the tied
+    /// piece, or not in the network at all).
+    pub fn is_tied(&self, station: &str) -> bool {
+        self.list.get(self.of(station)).is_none_or(|p| p.tied)
+    }
+
+    /// The untied pieces, with their index.
+    pub fn untied(&self) -> impl Iterator<Item = (usize, &Piece)> {
+        self.list.iter().enumerate().filter(|(_, p)| !p.tied)
+    }
+
+    /// Names the trips of each piece: `trips_of(station)` gives the trips
+    /// with shots at a station, by name in trip order.
+    pub fn name_trips<'a>(&mut self, mut trips_of: impl FnMut(&str) -> Vec<&'a str>) {
+        for p in &mut self.list {
+            let mut names: Vec<&str> = Vec::new();
+            for s in &p.stations {
+                for t in trips_of(s) {
+                    if !names.contains(&t) {
+                        names.push(t);
+                    }
+                }
+            }
+            p.trips = names.into_iter().map(str::to_string).collect();
+        }
+    }
+}
+
 /// The result.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Coordinates {
-    /// Position of every station reached.
+    /// Position of every station in the network, each in its piece's
+    /// frame (see [`Pieces`]: only the tied piece's are the cave's).
     pub positions: BTreeMap<String, [f64; 3]>,
     /// Per leg (in input order): measured minus adjusted vector, metres.
     pub residuals: Vec<[f64; 3]>,
     /// Independent loops in the network.
     pub loops: usize,
-    /// Stations in other pieces of the network than the origin's; each
-    /// piece is placed with its first station at the origin.
+    /// Stations in other pieces of the network than the origin's (the
+    /// untied pieces' stations, in name order; what [`Coordinates::pieces`]
+    /// says, as a list of names).
     pub disconnected: Vec<String>,
-    /// The station each piece of the network is placed from, at (0, 0, 0):
-    /// the origin's piece first, then the first station of every other
-    /// piece (what a survey tool must fix to place the stations as here).
+    /// The station each piece of the network is placed from, at (0, 0, 0)
+    /// of its frame: the origin's piece first, then the first station of
+    /// every untied piece (each piece's [`Piece::root`]).
     pub roots: Vec<String>,
+    /// The pieces of the network: the cave's, and the untied ones.
+    pub pieces: Pieces,
 }
 
 impl Coordinates {
@@ -68,17 +165,27 @@ impl Coordinates {
     }
 }
 
-/// Computes station coordinates. `origin` is placed at (0, 0, 0); when it
-/// is not in the network the first leg's from-station is.
+/// Computes station coordinates of the legs' stations. `origin` is placed
+/// at (0, 0, 0); when it is not in the network the first leg's
+/// from-station is.
 pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
+    adjust_network(legs, &[], origin)
+}
+
+/// Computes station coordinates of the legs' stations and of `lone`
+/// stations (stations with shots but perhaps no leg: each not in a leg is
+/// a piece of its own, at the origin of its frame). `origin` is placed at
+/// (0, 0, 0), its piece is the cave's (tied); when it is not in the
+/// network, the first leg's from-station (or the first lone station) takes
+/// its place.
+pub fn adjust_network(legs: &[LegObservation], lone: &[String], origin: &str) -> Coordinates {
     let mut index: HashMap<&str, usize> = HashMap::new();
     let mut names: Vec<&str> = Vec::new();
-    for l in legs {
-        for n in [l.from.as_str(), l.to.as_str()] {
-            if !index.contains_key(n) {
-                index.insert(n, names.len());
-                names.push(n);
-            }
+    let leg_ends = legs.iter().flat_map(|l| [l.from.as_str(), l.to.as_str()]);
+    for n in leg_ends.chain(lone.iter().map(String::as_str)) {
+        if !index.contains_key(n) {
+            index.insert(n, names.len());
+            names.push(n);
         }
     }
     let n = names.len();
@@ -86,6 +193,15 @@ pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
     if n == 0 {
         out.positions.insert(origin.to_string(), [0.0; 3]);
         out.roots.push(origin.to_string());
+        out.pieces = Pieces {
+            list: vec![Piece {
+                root: origin.to_string(),
+                stations: vec![origin.to_string()],
+                tied: true,
+                trips: Vec::new(),
+            }],
+            of: BTreeMap::from([(origin.to_string(), 0)]),
+        };
         return out;
     }
     let vectors: Vec<[f64; 3]> = legs
@@ -117,6 +233,7 @@ pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
     let order: Vec<usize> = std::iter::once(first)
         .chain((0..n).filter(|&i| i != first))
         .collect();
+    let mut members: Vec<Vec<usize>> = Vec::new();
     for &start in &order {
         if piece[start] != usize::MAX {
             continue;
@@ -125,7 +242,9 @@ pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
         roots.push(start);
         let mut q = VecDeque::from([start]);
         piece[start] = p;
+        let mut these = Vec::new();
         while let Some(u) = q.pop_front() {
+            these.push(u);
             for &v in &adj[u] {
                 if piece[v] == usize::MAX {
                     piece[v] = p;
@@ -133,6 +252,9 @@ pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
                 }
             }
         }
+        // The root first, then in order of first mention.
+        these[1..].sort_unstable();
+        members.push(these);
     }
     // Repeated shots of one leg are not loops: count distinct station pairs.
     let pairs: std::collections::HashSet<(usize, usize)> = legs
@@ -238,6 +360,20 @@ pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
             out.disconnected.push(names[i].to_string());
         }
     }
+    out.disconnected.sort();
+    out.pieces = Pieces {
+        list: members
+            .iter()
+            .enumerate()
+            .map(|(k, m)| Piece {
+                root: names[m[0]].to_string(),
+                stations: m.iter().map(|&i| names[i].to_string()).collect(),
+                tied: k == 0,
+                trips: Vec::new(),
+            })
+            .collect(),
+        of: (0..n).map(|i| (names[i].to_string(), piece[i])).collect(),
+    };
     out
 }
 
@@ -337,5 +473,53 @@ mod tests {
             c.worst_misclosure_m() > 9.0,
             "this backsight contradicts the foresight"
         );
+    }
+
+    #[test]
+    fn each_piece_is_placed_in_a_frame_of_its_own_and_only_the_origins_is_tied() {
+        // The cave: 0 → 1 → 2 (10 m north each). An untied trip: 7 → 8
+        // (5 m east), shot before it joined nothing; a station with splays
+        // and no leg: 9. A lone station the legs name too: 1.
+        let legs = [
+            leg("0", "1", 10.0, 0.0, 0.0),
+            leg("7", "8", 5.0, 90.0, 0.0),
+            leg("1", "2", 10.0, 0.0, 0.0),
+        ];
+        let lone = ["9".to_string(), "1".to_string()];
+        let c = adjust_network(&legs, &lone, "0");
+        let p = &c.pieces;
+        assert_eq!(p.list().len(), 3, "{p:?}");
+        assert!(p.list()[0].tied && !p.list()[1].tied && !p.list()[2].tied);
+        assert_eq!(p.list()[0].stations, ["0", "1", "2"]);
+        assert_eq!(p.list()[1].root, "7", "where the untied trip starts");
+        assert_eq!(p.list()[1].stations, ["7", "8"]);
+        assert_eq!(p.list()[2].stations, ["9"]);
+        assert!(p.same("0", "2") && p.same("7", "8"));
+        assert!(!p.same("0", "7") && !p.same("8", "9") && !p.same("2", "9"));
+        assert!(p.is_tied("2") && !p.is_tied("8") && !p.is_tied("9"));
+        assert_eq!(
+            p.untied().map(|(i, q)| (i, q.root.as_str())).collect::<Vec<_>>(),
+            [(1, "7"), (2, "9")]
+        );
+        // Each untied piece starts at the origin of its own frame.
+        assert_eq!(c.positions["7"], [0.0; 3]);
+        assert!((c.positions["8"][0] - 5.0).abs() < 1e-9);
+        assert_eq!(c.positions["9"], [0.0; 3]);
+        assert!((c.positions["2"][1] - 20.0).abs() < 1e-9);
+        assert_eq!(c.roots, ["0", "7", "9"]);
+        assert_eq!(c.disconnected, ["7", "8", "9"]);
+        assert_eq!(c.loops, 0);
+    }
+
+    #[test]
+    fn without_the_origin_in_the_network_the_first_legs_piece_is_the_caves() {
+        let c = adjust_network(&[leg("A", "B", 3.0, 0.0, 0.0)], &["Z".into()], "0");
+        assert!(c.pieces.is_tied("A") && c.pieces.is_tied("B"));
+        assert!(!c.pieces.is_tied("Z"));
+        // A name the network does not have counts as the cave's.
+        assert!(c.pieces.is_tied("nowhere") && c.pieces.piece_of("nowhere").is_none());
+        let empty = adjust_network(&[], &[], "0");
+        assert_eq!(empty.pieces.list().len(), 1);
+        assert!(empty.pieces.list()[0].tied);
     }
 }

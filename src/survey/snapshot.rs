@@ -11,10 +11,10 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use super::coords::{Coordinates, LegObservation, adjust};
+use super::coords::{Coordinates, LegObservation, adjust_network};
 use super::legs::LegReading;
 use crate::ids::{ShotRowId, StationId, TripId};
-use crate::store::{ShotRow, Store, StoreError};
+use crate::store::{ShotRow, Store, StoreError, Trip};
 
 /// A splay of a station.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,6 +44,8 @@ pub struct Snapshot {
     pub declination_deg: f64,
     /// Every trip's declination.
     pub declinations: BTreeMap<TripId, f64>,
+    /// Every trip's name.
+    pub trip_names: BTreeMap<TripId, String>,
     /// Station names by id: every station of the cave.
     pub stations: BTreeMap<StationId, String>,
     /// The stations the trip in view uses (its shots' ends and its current
@@ -57,7 +59,9 @@ pub struct Snapshot {
     pub legs: Vec<LegObservation>,
     /// The trip of each leg in `legs`.
     pub leg_trips: Vec<TripId>,
-    /// The adjusted coordinates over the whole connected network.
+    /// The adjusted coordinates of every station with a shot, and the
+    /// pieces of the network: the cave's (the origin's) and the untied ones,
+    /// each piece named with the trips that shot in it.
     pub coordinates: Coordinates,
     /// The station at the origin.
     pub origin: String,
@@ -80,18 +84,14 @@ impl Snapshot {
 
     /// Reads the whole cave from the log, no trip in view.
     pub fn load_cave(store: &mut Store) -> Result<Snapshot, StoreError> {
-        let declinations = store
-            .trips()?
-            .into_iter()
-            .map(|t| (t.id, t.details.declination_deg))
-            .collect();
+        let trips = store.trips()?;
         let stations: BTreeMap<StationId, String> =
             store.cave_station_names()?.into_iter().collect();
         let origin = store.cave_origin()?;
         let shots = store.shots_after(None, ShotRowId(0))?;
         Ok(Self::from_rows(
             None,
-            &declinations,
+            &trips,
             stations,
             origin.as_deref(),
             &shots,
@@ -105,16 +105,27 @@ impl Snapshot {
         self.trip_stations = used;
     }
 
-    /// Builds a snapshot from rows already read: `shots` of any trips,
-    /// `declinations` of those trips, `stations` of the cave, and the
-    /// cave's origin (`None`: the station named `0`, else the first).
+    /// Builds a snapshot from rows already read: `shots` of any of
+    /// `trips`, `stations` of the cave, and the cave's origin (`None`: the
+    /// station named `0`, else the first). Every station with a shot is
+    /// placed: a station with splays and no leg is a piece of its own.
     pub fn from_rows(
         trip: Option<TripId>,
-        declinations: &BTreeMap<TripId, f64>,
+        trips: &[Trip],
         stations: BTreeMap<StationId, String>,
         origin: Option<&str>,
         shots: &[ShotRow],
     ) -> Snapshot {
+        let declinations: BTreeMap<TripId, f64> = trips
+            .iter()
+            .map(|t| (t.id, t.details.declination_deg))
+            .collect();
+        let trip_names: BTreeMap<TripId, String> = trips
+            .iter()
+            .map(|t| (t.id, t.details.name.clone()))
+            .collect();
+        // The trips with shots at each station (for the pieces' words).
+        let mut shot_trips: BTreeMap<String, BTreeSet<TripId>> = BTreeMap::new();
         let mut splays: BTreeMap<String, Vec<Splay>> = BTreeMap::new();
         let mut zero_shots: BTreeMap<String, Vec<Splay>> = BTreeMap::new();
         let mut legs = Vec::new();
@@ -134,6 +145,9 @@ impl Snapshot {
             }
             let declination_deg = declinations.get(&s.trip).copied().unwrap_or(0.0);
             let (from, to) = (name(s.from_station), name(s.to_station));
+            for n in from.iter().chain(to.iter()) {
+                shot_trips.entry(n.clone()).or_default().insert(s.trip);
+            }
             if trip.is_none_or(|t| t == s.trip) {
                 trip_stations.extend(from.iter().chain(to.iter()).cloned());
             }
@@ -174,13 +188,31 @@ impl Snapshot {
             .or_else(|| stations.values().find(|n| *n == "0").cloned())
             .or_else(|| stations.values().next().cloned())
             .unwrap_or_else(|| "0".into());
-        let coordinates = adjust(&legs, &origin);
+        // Stations with shots but perhaps no leg: each such is a piece of
+        // its own (an untied one unless it is the origin).
+        let lone: Vec<String> = splays
+            .keys()
+            .chain(zero_shots.keys())
+            .cloned()
+            .collect::<BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        let mut coordinates = adjust_network(&legs, &lone, &origin);
+        coordinates.pieces.name_trips(|station| {
+            shot_trips
+                .get(station)
+                .into_iter()
+                .flatten()
+                .filter_map(|t| trip_names.get(t).map(String::as_str))
+                .collect()
+        });
         Snapshot {
             trip,
             declination_deg: trip
                 .and_then(|t| declinations.get(&t).copied())
                 .unwrap_or(0.0),
-            declinations: declinations.clone(),
+            declinations,
+            trip_names,
             stations,
             trip_stations,
             splays,
