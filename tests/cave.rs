@@ -471,6 +471,10 @@ fn a_new_trip_logged_from_an_earlier_station_names_its_stations_free_in_the_cave
     for n in new {
         assert!(pos.contains_key(n.as_str()), "{n} placed");
     }
+    // Started at the cave's 3, it is tied: no untied alarm.
+    let (_, summary, _) = check_json(&db, &["--trip", "day 3"]);
+    assert_eq!(summary["counts"]["untied"], 0, "{summary}");
+    assert_eq!(summary["pieces"], 1, "{summary}");
     // Standing at a station of an earlier trip says so; a name the cave
     // does not have is said to be new (a typo shows at once).
     let db_s = db.to_str().unwrap();
@@ -751,4 +755,274 @@ fn bad_survey_files_are_errors_naming_file_and_line_and_store_nothing() {
     let store = Store::open_read_only(&db).unwrap();
     assert!(store.trip_by_name("day 5").unwrap().is_some());
     assert!(store.trip_by_name("day 6").unwrap().is_some());
+}
+
+/// Logs `survey` from a simulated DistoX2 into trip `trip` of `db`
+/// (starting at `start` when given), stopping the logger once its 99
+/// shots and their 5 legs of 3 shots are in (or the log stops growing).
+fn log_survey(db: &Path, survey: &Path, trip: &str, start: Option<&str>) {
+    let mut args = vec![
+        "log",
+        "--sim",
+        survey.to_str().unwrap(),
+        "--speed",
+        "400",
+        "--quiet",
+        "--db",
+        db.to_str().unwrap(),
+        "--trip",
+        trip,
+    ];
+    if let Some(s) = start {
+        args.extend(["--start", s]);
+    }
+    let child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(&args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let done = || -> (usize, usize) {
+        let Ok(s) = Store::open_read_only(db) else {
+            return (0, 0);
+        };
+        let Ok(Some(t)) = s.trip_by_name(trip) else {
+            return (0, 0);
+        };
+        let rows: Vec<_> = s
+            .all_shots()
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|r| r.trip == t.id)
+            .collect();
+        (
+            rows.len(),
+            rows.iter().filter(|r| r.to_station.is_some()).count(),
+        )
+    };
+    let mut last = (0, 0);
+    let mut moved = std::time::Instant::now();
+    while last != (99, 15) && moved.elapsed() < std::time::Duration::from_secs(30) {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        let now = done();
+        if now != last {
+            last = now;
+            moved = std::time::Instant::now();
+        }
+    }
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    )
+    .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    assert_eq!(last, (99, 15), "every shot in, 5 legs of 3 shots");
+}
+
+/// `hedgehog check --json` with `args`: the findings and the summary, and
+/// whether it exited 0.
+fn check_json(db: &Path, args: &[&str]) -> (Vec<serde_json::Value>, serde_json::Value, bool) {
+    let mut all = vec!["check", "--db", db.to_str().unwrap(), "--json"];
+    all.extend(args);
+    let out = hedgehog(&all);
+    let mut lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let summary = lines.pop().expect("a summary");
+    assert_eq!(summary["kind"], "summary", "{summary}");
+    (lines, summary, out.status.success())
+}
+
+/// The stations a trip's shots name.
+fn trip_stations(db: &Path, trip: &str) -> BTreeSet<String> {
+    let mut store = Store::open_read_only(db).unwrap();
+    let t = store.trip_by_name(trip).unwrap().unwrap();
+    store
+        .station_names(t.id)
+        .unwrap()
+        .into_iter()
+        .map(|(_, n)| n)
+        .collect()
+}
+
+// The caver forgot *Stand at…*: the two-trip survey logged again into its
+// own cave without `--start`. Its shots are the cave's own readings, so,
+// placed at the cave's origin as before, every one of its turtles sat on a
+// cave turtle and the check took in the cave's stations. Now it is its own
+// piece, untied: an alarm saying so, checked alone; joined to the cave, the
+// alarm goes and it is checked with the cave.
+#[test]
+fn a_trip_logged_without_a_start_is_untied_and_checked_alone_until_joined() {
+    let dir = temp("untied");
+    let db = dir.join("log.sqlite");
+    let survey = data("v2-two-trip-survey/main.csv");
+    import(&db, "pmls", &survey);
+    let cave: BTreeSet<String> = ["0", "1", "2", "3", "4", "5"].map(String::from).into();
+    log_survey(&db, &survey, "day 3", None);
+    let day3 = trip_stations(&db, "day 3");
+    assert_eq!(day3.len(), 6, "{day3:?}");
+    assert!(day3.is_disjoint(&cave), "free names: {day3:?}");
+    // The 12-splay stations get turtles with --min-splays 10.
+    let opts = ["--trip", "day 3", "--min-splays", "10"];
+    let (findings, summary, ok) = check_json(&db, &opts);
+    assert!(!ok, "an alarm: exit 1");
+    let untied: Vec<&serde_json::Value> =
+        findings.iter().filter(|f| f["kind"] == "untied").collect();
+    assert_eq!(untied.len(), 1, "{findings:?}");
+    let named: BTreeSet<String> = untied[0]["stations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(named, day3, "it covers the trip's stations");
+    let root = untied[0]["stations"][0].as_str().unwrap().to_string();
+    let message = untied[0]["message"].as_str().unwrap();
+    assert!(
+        message.contains("trip \"day 3\"")
+            && message.contains(&format!("hedgehog station --join {root} --into NAME"))
+            && message.contains("hedgehog station --current NAME"),
+        "{message}"
+    );
+    assert_eq!(summary["counts"]["untied"], 1, "{summary}");
+    assert_eq!(summary["pieces"], 1, "the trip's piece alone: {summary}");
+    assert_eq!(
+        summary["stations_of_other_trips"],
+        serde_json::json!([]),
+        "no cave station in its check: {summary}"
+    );
+    for f in &findings {
+        for s in f["stations"].as_array().unwrap() {
+            assert!(
+                !cave.contains(s.as_str().unwrap()),
+                "a finding names a cave station: {f}"
+            );
+        }
+    }
+    assert!(summary["turtles"].as_u64().unwrap() >= 4, "its turtles are checked: {summary}");
+    // The text says it too.
+    let out = hedgehog(&[
+        "check",
+        "--db",
+        db.to_str().unwrap(),
+        "--trip",
+        "day 3",
+        "--min-splays",
+        "10",
+    ]);
+    assert!(
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .any(|l| l.starts_with("untied") && l.contains(&root)),
+        "{}",
+        text(&out)
+    );
+    // The whole cave: its own piece and day 3's, each checked alone.
+    let (findings, summary, _) = check_json(&db, &["--all", "--min-splays", "10"]);
+    assert_eq!(summary["pieces"], 2, "{summary}");
+    assert_eq!(summary["counts"]["untied"], 1, "{summary}");
+    for f in &findings {
+        let names: BTreeSet<String> = f["stations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s.as_str().unwrap().to_string())
+            .collect();
+        assert!(
+            names.is_disjoint(&cave) || names.is_disjoint(&day3),
+            "a finding relates the pieces: {f}"
+        );
+    }
+    // `hedgehog stations`: day 3 in its own frame, marked.
+    let out = hedgehog(&["stations", "--db", db.to_str().unwrap()]);
+    let csv = String::from_utf8_lossy(&out.stdout).into_owned();
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let want = if day3.contains(f[1]) {
+            format!("untied from {root}")
+        } else {
+            "cave".to_string()
+        };
+        assert_eq!(f[5], want, "{line}");
+    }
+    assert!(
+        csv.contains(&format!("day 3,{root},0.0000,0.0000,0.0000,untied from {root}")),
+        "{csv}"
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains(&format!("untied from {root}")),
+        "{}",
+        text(&out)
+    );
+    // Day 3 started at the cave's 0: joined there, it is tied, checked with
+    // the cave's turtles around it, and the alarm goes.
+    let out = hedgehog(&[
+        "station",
+        "--db",
+        db.to_str().unwrap(),
+        "--join",
+        &root,
+        "--into",
+        "0",
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    let (findings, summary, _) = check_json(&db, &opts);
+    assert!(
+        findings.iter().all(|f| f["kind"] != "untied"),
+        "{findings:?}"
+    );
+    assert_eq!(summary["counts"]["untied"], 0, "{summary}");
+    assert_eq!(summary["pieces"], 1, "{summary}");
+    let others = summary["stations_of_other_trips"].as_array().unwrap();
+    assert!(
+        !others.is_empty()
+            && others
+                .iter()
+                .all(|s| cave.contains(s.as_str().unwrap())),
+        "the cave's turtles around it are in scope now: {summary}"
+    );
+    let (_, summary, _) = check_json(&db, &["--all", "--min-splays", "10"]);
+    assert_eq!(
+        (summary["pieces"].as_u64(), summary["counts"]["untied"].as_u64()),
+        (Some(1), Some(0)),
+        "{summary}"
+    );
+}
+
+// An imported trip that names no station of the cave is untied too, and a
+// survey whose legs really fall in two pieces has the untied alarm for the
+// piece away from its origin.
+#[test]
+fn an_imported_trip_and_a_survey_in_two_pieces_are_untied() {
+    let dir = temp("untied-import");
+    let db = dir.join("log.sqlite");
+    import(&db, "pmls", &data("v2-two-trip-survey/main.csv"));
+    let side = data("untied-side-passage/main.csv");
+    import(&db, "pmls", &side);
+    let (findings, summary, ok) = check_json(&db, &["--trip", "side passage"]);
+    assert!(!ok);
+    let untied: Vec<&serde_json::Value> =
+        findings.iter().filter(|f| f["kind"] == "untied").collect();
+    assert_eq!(untied.len(), 2, "S0–S2 and T0–T1 apart: {findings:?}");
+    assert_eq!(untied[0]["stations"], serde_json::json!(["S0", "S1", "S2"]));
+    assert_eq!(untied[1]["stations"], serde_json::json!(["T0", "T1"]));
+    assert_eq!(summary["pieces"], 2, "{summary}");
+    assert_eq!(summary["stations_of_other_trips"], serde_json::json!([]));
+    // The same file alone is a cave in two pieces: the origin's is tied,
+    // the other untied.
+    let alone = dir.join("alone.sqlite");
+    import(&alone, "pmls", &side);
+    let (findings, summary, ok) = check_json(&alone, &["--all"]);
+    assert!(!ok);
+    let untied: Vec<&serde_json::Value> =
+        findings.iter().filter(|f| f["kind"] == "untied").collect();
+    assert_eq!(untied.len(), 1, "{findings:?}");
+    assert_eq!(untied[0]["stations"], serde_json::json!(["T0", "T1"]));
+    assert_eq!(summary["pieces"], 2, "{summary}");
+    // Its turtles are checked within each piece: T0's and T1's overlap,
+    // S0's, S1's and S2's too; no split across the pieces.
+    assert_eq!(summary["counts"]["split"], 0, "{summary}");
+    assert_eq!(summary["overlap_components"], 2, "{summary}");
 }

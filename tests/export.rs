@@ -772,7 +772,7 @@ fn stations_command_still_prints_coordinates() {
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
-        text.starts_with("trip,station,east_m,north_m,up_m\n"),
+        text.starts_with("trip,station,east_m,north_m,up_m,piece\n"),
         "{text}"
     );
     assert!(

@@ -182,7 +182,7 @@ fn stations_command_prints_the_coordinates() {
         .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.starts_with("trip,station,east_m,north_m,up_m\n"));
+    assert!(text.starts_with("trip,station,east_m,north_m,up_m,piece\n"));
     assert!(text.contains("synthetic,0,0.0000,0.0000,0.0000"), "{text}");
     assert_eq!(text.lines().count(), 1 + cave.stations.len());
 }

@@ -1,5 +1,7 @@
 //! `hedgehog stations`: station coordinates as CSV, over the one network
-//! of every trip.
+//! of every trip. A station of a piece not tied to the cave is listed with
+//! its piece's own coordinates (its first station at 0, 0, 0) and marked
+//! `untied from FIRST` in the `piece` column; the cave's are `cave`.
 
 use std::io::{self, Write};
 use std::process::ExitCode;
@@ -7,8 +9,8 @@ use std::process::ExitCode;
 use super::open_log_read_only;
 use crate::cli::StationsArgs;
 
-/// Prints `trip,station,east_m,north_m,up_m` lines; loops and pieces not
-/// joined to the origin go to stderr.
+/// Prints `trip,station,east_m,north_m,up_m,piece` lines; loops and the
+/// untied pieces go to stderr too.
 pub fn run(args: StationsArgs) -> anyhow::Result<ExitCode> {
     let StationsArgs { db, trip } = args;
     let (db, trip) = (db.as_path(), trip.as_deref());
@@ -25,7 +27,8 @@ pub fn run(args: StationsArgs) -> anyhow::Result<ExitCode> {
     // the first trip (of those asked for) that uses it.
     let snap = hedgehog::survey::snapshot::Snapshot::load_cave(&mut store)?;
     let mut out = io::stdout().lock();
-    writeln!(out, "trip,station,east_m,north_m,up_m")?;
+    writeln!(out, "trip,station,east_m,north_m,up_m,piece")?;
+    let pieces = &snap.coordinates.pieces;
     let mut listed = std::collections::BTreeSet::new();
     for t in &trips {
         for (_, name) in store.station_names(t.id)? {
@@ -33,9 +36,13 @@ pub fn run(args: StationsArgs) -> anyhow::Result<ExitCode> {
                 continue;
             };
             if listed.insert(name.clone()) {
+                let piece = match pieces.piece_of(&name) {
+                    Some(q) if !q.tied => format!("untied from {}", q.root),
+                    _ => "cave".to_string(),
+                };
                 writeln!(
                     out,
-                    "{},{},{:.4},{:.4},{:.4}",
+                    "{},{},{:.4},{:.4},{:.4},{piece}",
                     t.details.name, name, p[0], p[1], p[2]
                 )?;
             }
@@ -48,11 +55,12 @@ pub fn run(args: StationsArgs) -> anyhow::Result<ExitCode> {
             snap.coordinates.worst_misclosure_m()
         );
     }
-    if !snap.coordinates.disconnected.is_empty() {
+    for (_, q) in pieces.untied() {
         eprintln!(
-            "not connected to the origin {} (placed as if their first station were there): {}",
+            "untied from {root}: not connected to the origin {} by any leg or shared station, so where it lies in the cave is unknown; listed from {root} at 0, 0, 0: {}",
             snap.origin,
-            snap.coordinates.disconnected.join(", ")
+            q.stations.join(", "),
+            root = q.root,
         );
     }
     Ok(ExitCode::SUCCESS)
