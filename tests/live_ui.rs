@@ -1249,3 +1249,124 @@ fn the_next_legs_station_is_named_from_the_station_bar() {
     });
     assert_eq!(stored(&db).as_deref(), Some("Z9"));
 }
+
+/// A box as (min, max): whether two share a point.
+fn boxes_meet(a: ([f64; 3], [f64; 3]), b: ([f64; 3], [f64; 3])) -> bool {
+    (0..3).all(|k| a.0[k] <= b.1[k] && b.0[k] <= a.1[k])
+}
+
+/// The two-trip survey, then a side passage imported with no station of
+/// it and in two pieces of its own (tests/data): the live model draws each
+/// untied piece beside the cave, never on top of it, says so, and checks
+/// it alone.
+#[test]
+fn an_untied_trip_is_drawn_beside_the_cave_and_checked_alone() {
+    use hedgehog::live::worker::{ModelOptions, Update, spawn};
+    let db = temp_db("untied");
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let mut store = Store::open(&db).unwrap();
+    for main in ["v2-two-trip-survey/main.csv", "untied-side-passage/main.csv"] {
+        hedgehog::import::import(&mut store, SurveyFormat::Pmls, &data.join(main), None).unwrap();
+    }
+    drop(store);
+    let cave: Vec<&str> = vec!["0", "1", "2", "3", "4", "5"];
+    let side: Vec<&str> = vec!["S0", "S1", "S2", "T0", "T1"];
+    let mut opts = ModelOptions::new(db.clone());
+    opts.trip = Some("side passage".into());
+    let model = spawn(opts, std::sync::Arc::new(|| {}));
+    let end = Instant::now() + Duration::from_secs(60);
+    let scene = loop {
+        assert!(Instant::now() < end, "a checked scene");
+        let got = model.poll().into_iter().find_map(|u| match u {
+            Update::Scene(s) if s.check.is_some() => Some(s),
+            _ => None,
+        });
+        if let Some(s) = got {
+            break s;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    // The pieces: the cave's where it is, then S0–S2 and T0–T1, untied.
+    let p = &scene.pieces;
+    assert_eq!(p.len(), 3, "{p:?}");
+    assert!(p[0].tied && !p[1].tied && !p[2].tied, "{p:?}");
+    assert_eq!((p[1].root.as_str(), p[2].root.as_str()), ("S0", "T0"));
+    assert_eq!(p[0].offset, [0.0; 3]);
+    let bounds: Vec<_> = p.iter().map(|q| q.bounds.expect("drawn")).collect();
+    for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+        assert!(
+            !boxes_meet(bounds[a], bounds[b]),
+            "piece {a} and piece {b} drawn apart: {bounds:?}"
+        );
+    }
+    assert!(
+        p[1].label().contains("untied from S0") && p[1].label().contains("position in the cave unknown"),
+        "{}",
+        p[1].label()
+    );
+    // Every station drawn inside its own piece's box, and marked.
+    let expected = {
+        let mut store = Store::open_read_only(&db).unwrap();
+        Snapshot::load_cave(&mut store).unwrap().coordinates
+    };
+    for name in cave.iter().chain(&side) {
+        let s = scene.station(name).unwrap_or_else(|| panic!("{name}"));
+        let at = s.position.expect("placed");
+        let k = expected.pieces.of(name);
+        let inside = (0..3).all(|i| bounds[k].0[i] <= at[i] && at[i] <= bounds[k].1[i]);
+        assert!(inside, "{name} at {at:?}, its piece {k} at {:?}", bounds[k]);
+        assert_eq!(s.untied, side.contains(name), "{name}");
+        // Moved whole: as drawn, the piece's offset from its own frame.
+        let own = expected.positions[*name];
+        for i in 0..3 {
+            assert!((at[i] - (own[i] + p[k].offset[i])).abs() < 1e-9, "{name}");
+        }
+    }
+    // Stored coordinates unchanged: S0 and T0 each at 0, 0, 0 of their frame.
+    assert_eq!(expected.positions["S0"], [0.0; 3]);
+    assert_eq!(expected.positions["T0"], [0.0; 3]);
+    // The drawing data holds the untied pieces where they are drawn.
+    let (lo, hi) = scene.geometry.bounds.unwrap();
+    assert!(hi[0] >= bounds[2].1[0] - 1e-3 && lo[0] <= bounds[0].0[0] + 1e-3);
+    // Checked alone: the untied alarms, and no cave station in its check.
+    let check = scene.check.as_ref().unwrap();
+    let untied: Vec<&Finding> = check
+        .report
+        .findings
+        .iter()
+        .filter(|f| f.kind == FindingKind::Untied)
+        .collect();
+    assert_eq!(untied.len(), 2, "{:?}", check.report.findings);
+    assert!(check.scope.iter().all(|s| side.contains(&s.as_str())), "{:?}", check.scope);
+    for f in &check.report.findings {
+        assert!(
+            f.stations.iter().all(|s| !cave.contains(&s.as_str())),
+            "{f:?}"
+        );
+    }
+}
+
+/// The untied alarm in the warnings panel, at the piece's stations, with
+/// how to tie it.
+#[test]
+fn the_untied_alarm_is_shown_in_the_warnings_panel() {
+    let db = temp_db("untied-panel");
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let mut store = Store::open(&db).unwrap();
+    for main in ["v2-two-trip-survey/main.csv", "untied-side-passage/main.csv"] {
+        hedgehog::import::import(&mut store, SurveyFormat::Pmls, &data.join(main), None).unwrap();
+    }
+    drop(store);
+    let mut h = harness(LiveApp::new(LiveConfig::new(db)));
+    step_until(&mut h, "the check", checked);
+    h.state_mut().state.selected = Some("S1".into());
+    h.step();
+    h.step();
+    let node = h.get_by_label_contains("are not tied to the cave");
+    let label = node.accesskit_node().label().unwrap_or_default();
+    assert!(label.starts_with("ALARM · untied"), "{label}");
+    assert!(
+        label.contains("stations S0, S1, S2") && label.contains("Stand at…"),
+        "{label}"
+    );
+}

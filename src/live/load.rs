@@ -9,6 +9,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 use super::mesh::MeshCache;
+use super::pieces::lay_out;
 use super::scene::{CheckView, Scene, ShotKind, ShotView, StationView, TurtleStatus, with_status};
 use super::worker::ModelOptions;
 use crate::geometry::hedgehog::Hedgehogs;
@@ -103,17 +104,21 @@ pub(super) fn load(
     let hh = Arc::new(Hedgehogs::from_snapshot(&snap));
     let scope = trip_scope(&hh, &snap.trip_stations, cx.opts.check.min_splays);
     let checked = Arc::new(hh.scoped(&scope));
+    // As drawn: each untied piece beside the cave (the check keeps the
+    // pieces' own coordinates).
+    let (shown, pieces) = lay_out(&hh);
     let (shots, unplaced) = shot_table(&rows, &station_names);
     let trip_rows: Vec<&ShotRow> = rows.iter().filter(|r| r.trip == trip.id).collect();
-    let latest_shot = latest(&trip_rows, &station_names, &snap);
+    let latest_shot = latest(&trip_rows, &station_names, &shown, snap.declination_deg);
     let mut stations: Vec<StationView> = station_names
         .iter()
         .map(|(id, name)| {
-            let h = hh.stations.get(name);
+            let h = shown.stations.get(name);
             StationView {
                 name: name.clone(),
                 id: *id,
-                position: snap.coordinates.positions.get(name).copied(),
+                position: h.map(|h| h.position.to_array()),
+                untied: !hh.pieces.is_tied(name),
                 splays: h.map_or(0, |h| h.splays.len()),
                 turtle: false,
                 wall: false,
@@ -128,7 +133,12 @@ pub(super) fn load(
         })
         .collect();
     stations.sort_by(|a, b| a.name.cmp(&b.name));
-    let geometry = meshes.geometry(cx.generation, &hh, &mut stations, cx.opts.check.min_splays);
+    let geometry = meshes.geometry(
+        cx.generation,
+        &shown,
+        &mut stations,
+        cx.opts.check.min_splays,
+    );
     let stations = with_status(&stations, cx.check.map(|c| &**c));
     let next_station = named_next
         .clone()
@@ -153,6 +163,7 @@ pub(super) fn load(
         unplaced,
         latest_shot,
         neighbours: hh.legs.clone(),
+        pieces,
         geometry: Arc::new(geometry),
         check: cx.check.cloned(),
         undoable: cx.undoable,
@@ -197,22 +208,24 @@ fn shot_table(
     (by, unplaced)
 }
 
-/// The newest shot that is not deleted, from its station to its end.
+/// The newest shot that is not deleted, from its station (where `shown`
+/// draws it) to its end; `declination_deg` is its trip's.
 fn latest(
     rows: &[&ShotRow],
     names: &BTreeMap<StationId, String>,
-    snap: &Snapshot,
+    shown: &Hedgehogs,
+    declination_deg: f64,
 ) -> Option<(ShotRowId, [f64; 3], [f64; 3])> {
     let r = rows.iter().rev().find(|r| !r.deleted)?;
     let from = names.get(&r.from_station?)?;
-    let p = snap.coordinates.positions.get(from)?;
+    let p = shown.stations.get(from)?.position.to_array();
     let v = reading_vector(
         r.distance_m,
         r.azimuth_deg,
         r.inclination_deg,
-        snap.declination_deg,
+        declination_deg,
     );
-    Some((r.id, *p, [p[0] + v[0], p[1] + v[1], p[2] + v[2]]))
+    Some((r.id, p, [p[0] + v[0], p[1] + v[1], p[2] + v[2]]))
 }
 
 /// A name for the next station: the current one's number plus one, or

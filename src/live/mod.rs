@@ -7,6 +7,8 @@
 //! - [`worker`]: the worker thread and its check thread, publishing scenes;
 //! - `load`: a scene read from the station log;
 //! - `mesh`: turtle meshes and the scene's drawing data;
+//! - `pieces`: where each piece of the leg network is drawn (an untied
+//!   one beside the cave, never on top of it);
 //! - [`commands`]: the panels' commands and the edits they make;
 //! - `export`: exports from the window, on their own thread;
 //! - [`view3d`]: the 3D view's input and labels; [`camera`] its camera,
@@ -28,6 +30,7 @@ mod export;
 pub mod labels;
 mod load;
 mod mesh;
+mod pieces;
 pub mod panels;
 mod render;
 pub mod scene;

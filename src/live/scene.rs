@@ -36,8 +36,13 @@ pub struct StationView {
     pub name: String,
     /// Id in the log.
     pub id: StationId,
-    /// East, north, up (none when not joined to the origin).
+    /// East, north, up as drawn (none without a shot): the cave's
+    /// coordinates, or, for a station of an untied piece, its piece's own
+    /// moved beside the cave (see [`PieceView`]).
     pub position: Option<[f64; 3]>,
+    /// In a piece of the network not tied to the cave: where it lies in
+    /// the cave is unknown.
+    pub untied: bool,
     /// Splays (not deleted).
     pub splays: usize,
     /// It has a closed turtle.
@@ -115,6 +120,40 @@ pub struct SceneGeometry {
     pub trip_bounds: Option<([f64; 3], [f64; 3])>,
 }
 
+/// A piece of the leg network as the view draws it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PieceView {
+    /// Its first station (the origin, for the cave's piece).
+    pub root: String,
+    /// Its stations.
+    pub stations: Vec<String>,
+    /// The cave's piece; the others are untied: drawn apart, labelled.
+    pub tied: bool,
+    /// The trips with shots in it.
+    pub trips: Vec<String>,
+    /// What is added to its own coordinates to draw it (zero for the
+    /// cave's): a display offset, nothing stored.
+    pub offset: [f64; 3],
+    /// Its bounding box as drawn (stations and splay ends; none without a
+    /// placed station).
+    pub bounds: Option<([f64; 3], [f64; 3])>,
+}
+
+impl PieceView {
+    /// The label an untied piece is drawn with.
+    pub fn label(&self) -> String {
+        let trips = match self.trips.as_slice() {
+            [] => String::new(),
+            [t] => format!(" (trip {t})"),
+            ts => format!(" (trips {})", ts.join(", ")),
+        };
+        format!(
+            "untied from {}{trips}: position in the cave unknown",
+            self.root
+        )
+    }
+}
+
 /// The field checks as of one scene.
 #[derive(Debug, Default)]
 pub struct CheckView {
@@ -163,6 +202,9 @@ pub struct Scene {
     pub latest_shot: Option<(ShotRowId, [f64; 3], [f64; 3])>,
     /// Stations joined by legs.
     pub neighbours: BTreeMap<String, BTreeSet<String>>,
+    /// The pieces of the leg network, the cave's first, each where it is
+    /// drawn.
+    pub pieces: Vec<PieceView>,
     /// Drawing data.
     pub geometry: Arc<SceneGeometry>,
     /// The newest finished check (may be of an older scene).
@@ -197,8 +239,8 @@ impl Scene {
             .findings
             .iter()
             .filter(|f| {
-                if f.kind == FindingKind::Split {
-                    // It lists every station of the trip: shown where it matters.
+                if matches!(f.kind, FindingKind::Split | FindingKind::Untied) {
+                    // It lists a whole piece: shown at each of its stations.
                     f.stations.iter().any(|s| s == station)
                 } else {
                     f.stations

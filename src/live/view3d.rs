@@ -1,6 +1,7 @@
 //! The 3D view of a trip: input (drag, pinch, wheel, a tap on a station),
 //! the station labels (decluttered, see [`labels`]) and rings drawn over
-//! the GL, the full name of the station under the pointer, the hint on
+//! the GL, the label over each untied piece of the network (drawn beside
+//! the cave, see [`super::scene::PieceView`]), the full name of the station under the pointer, the hint on
 //! how to move the view after a hover pause, and the paint callback that
 //! hands the frame to the [`Renderer`].
 //!
@@ -176,6 +177,7 @@ pub fn view3d_ui(
         }
     }
     out.labels = labels_ui(&painter, rect, scene, input, &screen);
+    pieces_ui(&painter, camera, &clip_from_world, rect, scene);
     // The station under the pointer (or the last touch): its full name.
     let hover = response.hover_pos().and_then(|h| {
         screen
@@ -255,6 +257,30 @@ fn plate(painter: &egui::Painter, rect: Rect, at: Pos2, text: &str, size: f32) {
 }
 
 /// Draws the station labels that have room (see [`labels`]); returns them.
+/// Over each untied piece, drawn beside the cave: a label saying its
+/// position in the cave is unknown, above the middle of its box.
+fn pieces_ui(
+    painter: &egui::Painter,
+    camera: &Camera,
+    clip_from_world: &glam::Mat4,
+    rect: Rect,
+    scene: &Scene,
+) {
+    let font = egui::FontId::proportional(14.0);
+    let colour = Color32::from_rgb(255, 150, 110);
+    for p in scene.pieces.iter().filter(|p| !p.tied) {
+        let Some((lo, hi)) = p.bounds else { continue };
+        let top = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, hi[2]];
+        let Some(at) = camera.project(clip_from_world, rect, top) else {
+            continue;
+        };
+        let galley = painter.layout_no_wrap(p.label(), font.clone(), colour);
+        let r = Rect::from_center_size(at - Vec2::new(0.0, 14.0), galley.size());
+        painter.rect_filled(r.expand(2.0), 3.0, Color32::from_black_alpha(170));
+        painter.galley(r.min, galley, colour);
+    }
+}
+
 fn labels_ui(
     painter: &egui::Painter,
     rect: Rect,

@@ -384,6 +384,7 @@ impl Worker {
             shot_count: last.shot_count,
             latest_shot: last.latest_shot,
             neighbours: last.neighbours.clone(),
+            pieces: last.pieces.clone(),
             geometry: last.geometry.clone(),
             check: Some(view),
             undoable: self.editor.undoable(),
