@@ -101,9 +101,11 @@ fn stations(db: &Path, trip: Option<&str>) -> (Positions, String) {
     assert!(out.status.success(), "{}", text(&out));
     let mut m = BTreeMap::new();
     for line in String::from_utf8_lossy(&out.stdout).lines().skip(1) {
-        let f: Vec<&str> = line.rsplitn(4, ',').collect();
-        let p = [f[2], f[1], f[0]].map(|v| v.parse::<f64>().unwrap());
-        let name = f[3].split_once(',').unwrap().1.to_string();
+        // trip,station,east,north,up,piece: names may hold commas, the
+        // last four fields do not.
+        let f: Vec<&str> = line.rsplitn(5, ',').collect();
+        let p = [f[3], f[2], f[1]].map(|v| v.parse::<f64>().unwrap());
+        let name = f[4].split_once(',').unwrap().1.to_string();
         assert!(m.insert(name.clone(), p).is_none(), "{name} listed twice");
     }
     (m, String::from_utf8_lossy(&out.stderr).into_owned())

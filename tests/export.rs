@@ -719,22 +719,45 @@ fn survex_text_keeps_names_case_and_splays_apart() {
 }
 
 #[test]
-fn pmls_ties_every_piece_hedgehog_places_at_the_origin() {
+fn pmls_ties_the_origin_to_0_and_writes_untied_pieces_without_a_tie() {
     let dir = temp("pmls-pieces");
     let db = pieces_db(&dir);
     let out = dir.join("pmls");
-    export(&db, &Selection::All, Format::Pmls, &out, false).unwrap();
+    let summary = export(&db, &Selection::All, Format::Pmls, &out, false).unwrap();
     let csv = std::fs::read_to_string(out.join("1.csv")).unwrap();
     let ties: Vec<&str> = csv
         .lines()
         .filter(|l| l.split('|').nth(2) == Some("0"))
         .collect();
-    assert_eq!(ties.len(), 3, "{csv}");
-    for (t, station) in ties.iter().zip(["A", "C", "E"]) {
-        assert!(t.ends_with(&format!("|0|{station}|0|0|0")), "{t}");
+    // The origin A (the cave has no 0) is tied to 0 with a zero-length
+    // leg; C–D and E (no leg) are untied: no tie places them at 0.
+    assert_eq!(ties.len(), 1, "{csv}");
+    assert!(ties[0].ends_with("|0|A|0|0|0"), "{}", ties[0]);
+    for untied in ["C", "D", "E"] {
+        assert!(
+            !csv.lines()
+                .any(|l| l.split('|').nth(3) == Some(untied) && l.split('|').nth(2) == Some("0")),
+            "no leg from 0 to {untied}: {csv}"
+        );
     }
+    assert!(csv.contains("|C|D|6|200|-20\n"), "C's own leg as shot: {csv}");
     assert!(csv.contains("|B|B|0|90|0\n"), "the zero-shot: {csv}");
-    // PMLS reads one connected network with 0 at the origin: so does our importer.
+    // main.csv's comment and the summary say so.
+    let main = std::fs::read_to_string(out.join("main.csv")).unwrap();
+    assert!(
+        main.contains("untied: stations C D (from C) have no leg to the cave")
+            && main.contains("untied: stations E (from E)"),
+        "{main}"
+    );
+    assert_eq!(summary.untied.len(), 2, "{:?}", summary.untied);
+    assert!(
+        summary.untied[0].starts_with("untied from C (C, D)")
+            && summary.untied[0].contains("written without a tie to station 0"),
+        "{:?}",
+        summary.untied
+    );
+    // Read back: the same pieces, untied again, each in its own frame
+    // where Hedgehog had it.
     let back = dir.join("back.sqlite");
     import(
         &back,
@@ -745,12 +768,12 @@ fn pmls_ties_every_piece_hedgehog_places_at_the_origin() {
     assert_eq!(c.len(), 6, "A, B, C, D, E and 0: {c:?}");
     let mut s = Store::open_read_only(&back).unwrap();
     let t = s.trip_by_name("pieces").unwrap().unwrap();
-    assert!(
-        Snapshot::load(&mut s, t.id)
-            .unwrap()
-            .coordinates
-            .disconnected
-            .is_empty()
+    let snap = Snapshot::load(&mut s, t.id).unwrap();
+    assert_eq!(
+        snap.coordinates.disconnected,
+        ["C", "D", "E"],
+        "{:?}",
+        snap.coordinates.pieces
     );
     for (name, p) in coordinates(&db, "pieces") {
         let q = c[&name];

@@ -465,22 +465,39 @@ fn pieces_not_joined_by_legs_sit_where_hedgehog_puts_them_in_every_tool() {
     assert_eq!(want["A"], [0.0; 3]);
     assert_eq!(
         want["C"], [0.0; 3],
-        "Hedgehog starts each piece at the origin"
+        "each untied piece starts at the origin of its own frame"
     );
-    assert!(
-        !want.contains_key("E"),
-        "E has no leg: Hedgehog cannot place it"
+    assert_eq!(
+        want["E"], [0.0; 3],
+        "E has no leg: an untied piece of its own"
     );
     survex_and_therion(&dir, &db, "pieces", "pieces");
     let cave = dump3d(&dir, &dir.join("pieces.3d"), Some("pieces"));
     assert_eq!(
         cave.stations["E"], [0.0; 3],
-        "fixed at the origin so cavern accepts it"
+        "fixed at 0, 0, 0 so that cavern reads it"
     );
     let svx = std::fs::read_to_string(dir.join("pieces.svx")).unwrap();
     assert!(
         svx.contains("; zero-shot (wall normal) at B: 0 90 0"),
         "{svx}"
+    );
+    // The untied pieces' first stations are fixed at 0, 0, 0 (cavern
+    // refuses a piece with no fixed station), each saying that this is no
+    // place in the cave.
+    for line in ["*fix A 0 0 0", "*fix C 0 0 0", "*fix E 0 0 0"] {
+        assert!(svx.lines().any(|l| l == line), "{line:?} in\n{svx}");
+    }
+    assert!(
+        svx.contains("; C is the first station of an untied piece")
+            && svx.contains("where it lies in the cave is unknown"),
+        "{svx}"
+    );
+    let th = std::fs::read_to_string(dir.join("pieces.th")).unwrap();
+    assert!(
+        th.contains("    # C is the first station of an untied piece")
+            && th.contains("    fix C 0 0 0"),
+        "{th}"
     );
 
     let dat = dir.join("pieces.dat");

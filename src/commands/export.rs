@@ -38,5 +38,8 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
         "{format}: {} trip(s), {} station(s), {} shot(s) of which {} splay(s)",
         s.trips, s.stations, s.shots, s.splays
     );
+    for u in &s.untied {
+        println!("{u}");
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -100,6 +100,26 @@ impl Format {
         self.file_extension()
     }
 
+    /// How the format writes an untied piece of the network (one whose
+    /// place in the cave is unknown), for the export's summary.
+    pub(crate) fn untied_words(self) -> &'static str {
+        match self {
+            Format::Pmls => {
+                "written without a tie to station 0: nothing in the file places it from the cave"
+            }
+            Format::Survex | Format::Therion => {
+                "its first station fixed at 0, 0, 0 only so that the tool reads it (a comment says so), not at its place"
+            }
+            Format::Compass => {
+                "tied to the first fixed station with a leg of their coordinate difference in its own frame, only so that the file reads as one survey"
+            }
+            Format::TopodroidCsv | Format::PockettopoTxt => {
+                "written as shot: the file places it no more than the cave does"
+            }
+            _ => "in its piece's own coordinates (its first station at 0, 0, 0), not the cave's",
+        }
+    }
+
     /// The extension of the files written (inside the folder, for folder
     /// formats; PMLS names its own `.csv` files).
     pub(crate) fn file_extension(self) -> &'static str {
@@ -172,6 +192,10 @@ pub struct ExportSummary {
     /// Files that were there before and were replaced (only with
     /// `replace`).
     pub replaced: Vec<PathBuf>,
+    /// One line per untied piece of the network among the stations
+    /// written (no leg or shared station ties it to the cave, so its place
+    /// in the cave is unknown), saying how the format wrote it.
+    pub untied: Vec<String>,
 }
 
 /// Why an export failed. Nothing is written then.

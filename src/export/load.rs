@@ -84,8 +84,9 @@ impl TripData {
 pub(crate) enum FixReason {
     /// The cave's origin.
     Origin,
-    /// The first station of a piece of the cave's leg network not joined to
-    /// the origin: Hedgehog places it at the origin.
+    /// The first station of an untied piece of the cave's leg network (no
+    /// leg to the origin's piece, no station shared with it): where it lies
+    /// in the cave is unknown; at (0, 0, 0) of its piece's own frame.
     Piece,
     /// A station the selected trips share with these trips that are not
     /// exported: fixed where the whole cave places it.
@@ -100,9 +101,13 @@ pub(crate) enum FixReason {
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Fix {
     pub station: String,
-    /// Cave coordinates: east, north, up in metres.
+    /// Cave coordinates: east, north, up in metres (for a station of an
+    /// untied piece, its piece's own frame's).
     pub position: [f64; 3],
     pub why: FixReason,
+    /// In an untied piece: its position in the cave is unknown, and
+    /// `position` is in its piece's own frame.
+    pub untied: bool,
 }
 
 impl Fix {
@@ -110,9 +115,11 @@ impl Fix {
     pub fn why_text(&self) -> String {
         match &self.why {
             FixReason::Origin => "the cave's origin".into(),
-            FixReason::Piece => {
-                "not joined to the origin by legs: Hedgehog places it at the origin".into()
-            }
+            FixReason::Piece => "the first station of an untied piece: no leg or shared station ties it to the cave, so where it lies in the cave is unknown; fixed at 0, 0, 0 only so that the file reads, not at its place".into(),
+            FixReason::Joins(trips) if self.untied => format!(
+                "shared with {} (not exported), in an untied piece: where that piece's own frame places it (its place in the cave is unknown)",
+                quoted(trips)
+            ),
             FixReason::Joins(trips) => format!(
                 "shared with {} (not exported): where the whole cave places it",
                 quoted(trips)
@@ -254,6 +261,7 @@ impl Cave {
             }
         }
         let positions = &snap.coordinates.positions;
+        let untied = |n: &str| !snap.coordinates.pieces.is_tied(n);
         let mut out: Vec<Fix> = Vec::new();
         let mut done: BTreeSet<&str> = BTreeSet::new();
         for (k, root) in snap.coordinates.roots.iter().enumerate() {
@@ -266,6 +274,7 @@ impl Cave {
                     } else {
                         FixReason::Piece
                     },
+                    untied: untied(root),
                 });
             }
         }
@@ -283,6 +292,7 @@ impl Cave {
                             .filter_map(|t| trip_names.get(t).cloned())
                             .collect(),
                     ),
+                    untied: untied(n),
                 });
             }
         }
@@ -292,10 +302,30 @@ impl Cave {
                     station: n.to_string(),
                     position: [0.0; 3],
                     why: FixReason::Unplaced,
+                    untied: true,
                 });
             }
         }
         out
+    }
+
+    /// The untied pieces of the network that exported stations are in:
+    /// each piece's first station and its stations the export writes.
+    pub fn untied_pieces(&self) -> Vec<(&str, Vec<&str>)> {
+        self.snapshot
+            .coordinates
+            .pieces
+            .untied()
+            .filter_map(|(_, p)| {
+                let here: Vec<&str> = p
+                    .stations
+                    .iter()
+                    .filter(|s| self.stations.contains(*s))
+                    .map(String::as_str)
+                    .collect();
+                (!here.is_empty()).then_some((p.root.as_str(), here))
+            })
+            .collect()
     }
 
     /// The hedgehogs of the stations exported, in station order.

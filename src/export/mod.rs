@@ -48,11 +48,18 @@
 //!   comments elsewhere. Shots not yet placed at any station, and readings
 //!   that are not finite numbers, are left out, as the survey model leaves
 //!   them out.
-//! - Pieces of the cave's network not joined to the origin are placed as
-//!   Hedgehog places them: their first station fixed at the origin (the
-//!   survey model's choice, [`crate::survey::coords::Coordinates::roots`]);
-//!   a station with shots but no leg is fixed at the origin so the tools
-//!   accept the file.
+//! - A piece of the cave's network with no leg to the origin's piece and no
+//!   station shared with it (a trip logged without saying where it
+//!   started; a station with splays and no leg is one too) is *untied*:
+//!   where it lies in the cave is unknown
+//!   ([`crate::survey::coords::Pieces`]). PMLS gets no tie for it (a leg
+//!   from `0` would say its place is known); Survex and Therion, which
+//!   refuse a survey not connected to a fixed station, fix its first
+//!   station at 0, 0, 0 with a comment saying its place is unknown and the
+//!   fix is no place; Compass ties it to the first fixed station, saying
+//!   so in the tie's comment; the coordinate formats write its piece's own
+//!   frame. The summary ([`ExportSummary::untied`]) names each such piece
+//!   and how the format wrote it.
 //! - Station names are case-sensitive everywhere (`A1` and `a1` are two
 //!   stations). Each survey tool's name rules are in its module: `survex`
 //!   and `therion` keep names such as `1.10` as they are and escape other
@@ -145,9 +152,21 @@ pub fn export(
     let rendered = render(&cave, format, db)?;
     check_names(&rendered.files)?;
     let (files, replaced) = commit(out, format.writes_folder(), &rendered.files, db)?;
+    let untied = cave
+        .untied_pieces()
+        .into_iter()
+        .map(|(root, stations)| {
+            format!(
+                "untied from {root} ({}): no leg or shared station ties it to the cave, so its place in the cave is unknown; {}",
+                stations.join(", "),
+                format.untied_words()
+            )
+        })
+        .collect();
     Ok(ExportSummary {
         files,
         replaced,
+        untied,
         trips: cave.trips.len(),
         stations: rendered.stations,
         shots: rendered.shots,
@@ -352,14 +371,26 @@ mod tests {
                 .map(|f| (f.station, f.why))
                 .collect()
         };
-        // The whole cave: the origin, the piece C, and E with no leg.
+        // The whole cave: the origin, the untied piece of C, and E with no
+        // leg, an untied piece of its own.
         assert_eq!(
             fixes(&["A", "B", "C"], &mut store),
             vec![
                 ("0".to_string(), FixReason::Origin),
                 ("9".to_string(), FixReason::Piece),
-                ("E".to_string(), FixReason::Unplaced),
+                ("E".to_string(), FixReason::Piece),
             ]
+        );
+        let cave = Cave::load(&mut store, &by(&["A", "B", "C"])).unwrap();
+        let untied: Vec<(&str, bool)> = cave
+            .fixed
+            .iter()
+            .map(|f| (f.station.as_str(), f.untied))
+            .collect();
+        assert_eq!(untied, [("0", false), ("9", true), ("E", true)]);
+        assert_eq!(
+            cave.untied_pieces(),
+            [("9", vec!["9", "10"]), ("E", vec!["E"])]
         );
         // B alone: where it joins A (2, and 1 where it shot a splay), at
         // the cave's coordinates.

@@ -14,14 +14,25 @@
 //! ignores `init_station`, written `0` on the first row and empty on the
 //! others, which our importer reads as "its first shot's station") and
 //! places each other station from one already placed, in file order, with
-//! no loop adjustment. So every station the survey tools would fix (the
-//! cave's origin when it is not `0`, each piece of the network not joined
-//! to it, stations with shots but no leg, and for `--trip`/`--day` the
-//! stations shared with trips not exported) is tied to `0` by a leg of its
-//! cave coordinates (zero-length at the origin), written at the top of the
-//! first exported trip naming it, before the shots from it (the tie legs
-//! get ids after that trip's last shot). A cave with a station named `0`
-//! that is not its origin is shifted by PMLS so that `0` is at the origin.
+//! no loop adjustment. So every station the survey tools would fix whose
+//! place in the cave is known (the cave's origin when it is not `0`, and
+//! for `--trip`/`--day` the stations shared with trips not exported) is
+//! tied to `0` by a leg of its cave coordinates (zero-length at the
+//! origin), written at the top of the first exported trip naming it,
+//! before the shots from it (the tie legs get ids after that trip's last
+//! shot). A cave with a station named `0` that is not its origin is
+//! shifted by PMLS so that `0` is at the origin.
+//!
+//! An untied piece of the network (no leg to the cave, no station shared
+//! with it: a trip logged without saying where it started, a station with
+//! splays and no leg) gets no tie: its place in the cave is unknown, and a
+//! leg from `0` would tell PMLS it is known (it used to be tied to `0` by a
+//! zero-length leg, so PMLS built it on top of the cave's origin). It is
+//! written as it was shot, so nothing in the files places it from `0`;
+//! the `comment` of each trip holding one says so in `main.csv`
+//! (`untied: stations … have no leg to the cave; their place in it is
+//! unknown`), and so does the export's summary. Tie it in the cave
+//! (`hedgehog station --join`) before reconstructing it with the cave.
 //! Text fields lose `|` and line breaks (written `/` and space); a station
 //! name holding either is an error.
 
@@ -38,12 +49,28 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
         let id = k + 1;
         let d = &t.trip.details;
         let field = |s: &str| one_line(s).replace('|', "/");
+        // The trip's stations in untied pieces, said in its comment.
+        let named: std::collections::BTreeSet<&str> = t.station_names().into_iter().collect();
+        let mut comment = d.comment.clone();
+        for (root, stations) in cave.untied_pieces() {
+            let here: Vec<&str> = stations.into_iter().filter(|s| named.contains(s)).collect();
+            if here.is_empty() {
+                continue;
+            }
+            if !comment.trim().is_empty() {
+                comment.push_str("; ");
+            }
+            comment.push_str(&format!(
+                "untied: stations {} (from {root}) have no leg to the cave; their place in it is unknown",
+                here.join(" ")
+            ));
+        }
         main.push_str(&format!(
             "{id}|{}|{}|{}|{}|{}|{}\n",
             field(&d.name),
             field(&d.date),
             field(&d.team),
-            field(&d.comment),
+            field(&comment),
             decimal(d.declination_deg),
             if k == 0 { "0" } else { "" }
         ));
@@ -65,7 +92,9 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
         for f in cave
             .fixed
             .iter()
-            .filter(|f| f.station != "0" && first_trip_naming(&cave.trips, &f.station) == k)
+            .filter(|f| {
+                !f.untied && f.station != "0" && first_trip_naming(&cave.trips, &f.station) == k
+            })
         {
             tie_id += 1;
             let (dist, az, inc) = vector_reading(f.position, d.declination_deg);

@@ -33,10 +33,14 @@
 //! splay or other leg, or between two earlier lines (only a trip holding
 //! nothing but one leg's shots keeps them together, and then their average
 //! is what Hedgehog computes too). Zero-shots, comments, come last. Delete the `*sd` lines to have cavern weigh
-//! the shots by its own instrument errors instead. The origin, and the
-//! first station of each piece of the cave's network not joined to it, are
-//! fixed at (0, 0, 0) as Hedgehog places them (stations with shots but no
-//! leg too, so that cavern accepts the file). A `--trip`/`--day` export
+//! the shots by its own instrument errors instead. The origin is fixed at
+//! (0, 0, 0). The first station of each untied piece of the network (no
+//! leg to the origin's piece, no station shared with it; a station with
+//! shots but no leg is one) is fixed at (0, 0, 0) too, with a comment
+//! saying that its place in the cave is unknown and the fix is no place:
+//! cavern refuses a survey not connected to a fixed station, and takes
+//! only one `*fix` with no coordinates (Survex's spelling for "anywhere")
+//! in a whole survey, so a cave with two untied pieces could not use it. A `--trip`/`--day` export
 //! also fixes each station its trips share with trips not exported at its
 //! cave coordinates (`*fix 12 3.2 -4.75 1.5`), in the block of the first
 //! trip naming it, with a comment saying why: cavern then places the

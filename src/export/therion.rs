@@ -14,10 +14,14 @@
 //! Positions: Therion computes them with Survex's engine, so the file
 //! takes the same care as the `.svx` (equal weight for every leg shot: tiny
 //! `sd` for length, compass and clino, and no shot of a leg right after
-//! another of the same leg; the origin and each unjoined piece fixed at
-//! (0, 0, 0), and for `--trip`/`--day` the stations shared with trips not
-//! exported fixed at their cave coordinates): its `.3d` matches cavern's
-//! and Hedgehog's coordinates.
+//! another of the same leg; the origin fixed at (0, 0, 0), and for
+//! `--trip`/`--day` the stations shared with trips not exported fixed at
+//! their cave coordinates): its `.3d` matches cavern's and Hedgehog's
+//! coordinates. The first station of an untied piece (no leg to the
+//! origin's piece, no station shared with it) is fixed at (0, 0, 0) too,
+//! since Therion's `fix` needs coordinates and refuses a survey it cannot
+//! connect to a fixed station; its comment says that its place in the cave
+//! is unknown and the fix is no place.
 
 use std::collections::BTreeSet;
 

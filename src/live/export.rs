@@ -73,12 +73,16 @@ pub(super) fn start(
         .spawn(move || {
             let msg = match crate::export::export(&db, &selection, format, &target, true) {
                 Ok(sum) => Update::Done(format!(
-                    "exported {what} as {}: {} shots, {} stations, {} file(s) in {}",
+                    "exported {what} as {}: {} shots, {} stations, {} file(s) in {}{}",
                     format.name(),
                     sum.shots,
                     sum.stations,
                     sum.files.len(),
-                    target.display()
+                    target.display(),
+                    sum.untied
+                        .iter()
+                        .map(|u| format!("; {u}"))
+                        .collect::<String>()
                 )),
                 Err(e) => Update::Failed(format!("export failed: {e}")),
             };
