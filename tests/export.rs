@@ -785,6 +785,31 @@ fn pmls_ties_the_origin_to_0_and_writes_untied_pieces_without_a_tie() {
 }
 
 #[test]
+fn hedgehogs_json_says_which_stations_are_untied() {
+    let dir = temp("json-pieces");
+    let db = pieces_db(&dir);
+    let out = dir.join("h.json");
+    let summary = export(&db, &Selection::All, Format::HedgehogsJson, &out, false).unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let of: std::collections::BTreeMap<String, serde_json::Value> = doc["stations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| (s["station"].as_str().unwrap().to_string(), s["untied_from"].clone()))
+        .collect();
+    let want = serde_json::json!({"A": null, "B": null, "C": "C", "D": "C", "E": "E"});
+    assert_eq!(serde_json::to_value(&of).unwrap(), want);
+    assert_eq!(summary.untied.len(), 2, "{:?}", summary.untied);
+    assert!(
+        summary.untied[1].starts_with("untied from E (E)")
+            && summary.untied[1].contains("in its piece's own coordinates"),
+        "{:?}",
+        summary.untied
+    );
+}
+
+#[test]
 fn stations_command_still_prints_coordinates() {
     let dir = temp("stations");
     let db = awkward_db(&dir);

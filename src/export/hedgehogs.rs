@@ -7,10 +7,14 @@
 //! those trips' shots name, each with its whole hedgehog.
 //!
 //! - JSON: `{"origin", "trips": [{"trip", "date", "declination_deg"}],
-//!   "stations": [{"station", "trips", "position", "zero_shot", "neighbours",
+//!   "stations": [{"station", "trips", "untied_from", "position", "zero_shot", "neighbours",
 //!   "splays": [{"shot", "trip", "end"}], "extended": [{"shot", "from",
 //!   "end"}]}]}`. A station's `trips` are the trips whose splays it holds.
-//!   `neighbours` are the stations joined by legs that have splays of
+//!   `untied_from` is `null` for a station of the cave's piece of the
+//!   network, else the first station of its untied piece (no leg to the
+//!   cave, no station shared with it): its `position` and splay ends are
+//!   then in that piece's own frame (the first station at 0, 0, 0), its
+//!   place in the cave unknown. `neighbours` are the stations joined by legs that have splays of
 //!   their own (walking through those without). `extended` is the
 //!   station's extended hedgehog (PMLS's first step): the splay ends of
 //!   other stations of the cave visible from it, as
@@ -74,6 +78,12 @@ pub(crate) fn json(cave: &Cave, header: &Header) -> Rendered {
             json!({
                 "station": h.station,
                 "trips": trips,
+                "untied_from": cave
+                    .hedgehogs
+                    .pieces
+                    .piece_of(&h.station)
+                    .filter(|p| !p.tied)
+                    .map(|p| p.root.as_str()),
                 "position": h.position.to_array(),
                 "zero_shot": h.zero_shot.map(|z| z.to_array()),
                 "neighbours": cave.hedgehogs.neighbours(&h.station, 1),
