@@ -901,7 +901,10 @@ fn a_trip_logged_without_a_start_is_untied_and_checked_alone_until_joined() {
             );
         }
     }
-    assert!(summary["turtles"].as_u64().unwrap() >= 4, "its turtles are checked: {summary}");
+    assert!(
+        summary["turtles"].as_u64().unwrap() >= 4,
+        "its turtles are checked: {summary}"
+    );
     // The text says it too.
     let out = hedgehog(&[
         "check",
@@ -948,7 +951,9 @@ fn a_trip_logged_without_a_start_is_untied_and_checked_alone_until_joined() {
         assert_eq!(f[5], want, "{line}");
     }
     assert!(
-        csv.contains(&format!("day 3,{root},0.0000,0.0000,0.0000,untied from {root}")),
+        csv.contains(&format!(
+            "day 3,{root},0.0000,0.0000,0.0000,untied from {root}"
+        )),
         "{csv}"
     );
     assert!(
@@ -977,15 +982,15 @@ fn a_trip_logged_without_a_start_is_untied_and_checked_alone_until_joined() {
     assert_eq!(summary["pieces"], 1, "{summary}");
     let others = summary["stations_of_other_trips"].as_array().unwrap();
     assert!(
-        !others.is_empty()
-            && others
-                .iter()
-                .all(|s| cave.contains(s.as_str().unwrap())),
+        !others.is_empty() && others.iter().all(|s| cave.contains(s.as_str().unwrap())),
         "the cave's turtles around it are in scope now: {summary}"
     );
     let (_, summary, _) = check_json(&db, &["--all", "--min-splays", "10"]);
     assert_eq!(
-        (summary["pieces"].as_u64(), summary["counts"]["untied"].as_u64()),
+        (
+            summary["pieces"].as_u64(),
+            summary["counts"]["untied"].as_u64()
+        ),
         (Some(1), Some(0)),
         "{summary}"
     );

@@ -740,7 +740,10 @@ fn pmls_ties_the_origin_to_0_and_writes_untied_pieces_without_a_tie() {
             "no leg from 0 to {untied}: {csv}"
         );
     }
-    assert!(csv.contains("|C|D|6|200|-20\n"), "C's own leg as shot: {csv}");
+    assert!(
+        csv.contains("|C|D|6|200|-20\n"),
+        "C's own leg as shot: {csv}"
+    );
     assert!(csv.contains("|B|B|0|90|0\n"), "the zero-shot: {csv}");
     // main.csv's comment and the summary say so.
     let main = std::fs::read_to_string(out.join("main.csv")).unwrap();
@@ -796,7 +799,12 @@ fn hedgehogs_json_says_which_stations_are_untied() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|s| (s["station"].as_str().unwrap().to_string(), s["untied_from"].clone()))
+        .map(|s| {
+            (
+                s["station"].as_str().unwrap().to_string(),
+                s["untied_from"].clone(),
+            )
+        })
         .collect();
     let want = serde_json::json!({"A": null, "B": null, "C": "C", "D": "C", "E": "E"});
     assert_eq!(serde_json::to_value(&of).unwrap(), want);

@@ -1265,7 +1265,10 @@ fn an_untied_trip_is_drawn_beside_the_cave_and_checked_alone() {
     let db = temp_db("untied");
     let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     let mut store = Store::open(&db).unwrap();
-    for main in ["v2-two-trip-survey/main.csv", "untied-side-passage/main.csv"] {
+    for main in [
+        "v2-two-trip-survey/main.csv",
+        "untied-side-passage/main.csv",
+    ] {
         hedgehog::import::import(&mut store, SurveyFormat::Pmls, &data.join(main), None).unwrap();
     }
     drop(store);
@@ -1300,7 +1303,8 @@ fn an_untied_trip_is_drawn_beside_the_cave_and_checked_alone() {
         );
     }
     assert!(
-        p[1].label().contains("untied from S0") && p[1].label().contains("position in the cave unknown"),
+        p[1].label().contains("untied from S0")
+            && p[1].label().contains("position in the cave unknown"),
         "{}",
         p[1].label()
     );
@@ -1337,7 +1341,11 @@ fn an_untied_trip_is_drawn_beside_the_cave_and_checked_alone() {
         .filter(|f| f.kind == FindingKind::Untied)
         .collect();
     assert_eq!(untied.len(), 2, "{:?}", check.report.findings);
-    assert!(check.scope.iter().all(|s| side.contains(&s.as_str())), "{:?}", check.scope);
+    assert!(
+        check.scope.iter().all(|s| side.contains(&s.as_str())),
+        "{:?}",
+        check.scope
+    );
     for f in &check.report.findings {
         assert!(
             f.stations.iter().all(|s| !cave.contains(&s.as_str())),
@@ -1353,7 +1361,10 @@ fn the_untied_alarm_is_shown_in_the_warnings_panel() {
     let db = temp_db("untied-panel");
     let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     let mut store = Store::open(&db).unwrap();
-    for main in ["v2-two-trip-survey/main.csv", "untied-side-passage/main.csv"] {
+    for main in [
+        "v2-two-trip-survey/main.csv",
+        "untied-side-passage/main.csv",
+    ] {
         hedgehog::import::import(&mut store, SurveyFormat::Pmls, &data.join(main), None).unwrap();
     }
     drop(store);

@@ -118,8 +118,16 @@ fn write_text(out: &mut impl Write, o: &Outcome<'_>) -> anyhow::Result<()> {
         o.report.overlap_components,
         o.report.findings.len(),
         o.extended,
-        if o.report.pieces != 1 || o.report.findings.iter().any(|f| f.kind == FindingKind::Untied) {
-            format!("; {} pieces of the network, each checked alone", o.report.pieces)
+        if o.report.pieces != 1
+            || o.report
+                .findings
+                .iter()
+                .any(|f| f.kind == FindingKind::Untied)
+        {
+            format!(
+                "; {} pieces of the network, each checked alone",
+                o.report.pieces
+            )
         } else {
             String::new()
         }

@@ -89,13 +89,9 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
         // station from one already placed, meets them before the shots
         // from them; their ids come after the trip's last shot.
         let mut tie_id = t.shots.iter().map(|s| s.id.0).max().unwrap_or(0);
-        for f in cave
-            .fixed
-            .iter()
-            .filter(|f| {
-                !f.untied && f.station != "0" && first_trip_naming(&cave.trips, &f.station) == k
-            })
-        {
+        for f in cave.fixed.iter().filter(|f| {
+            !f.untied && f.station != "0" && first_trip_naming(&cave.trips, &f.station) == k
+        }) {
             tie_id += 1;
             let (dist, az, inc) = vector_reading(f.position, d.declination_deg);
             csv.push_str(&format!(

@@ -242,7 +242,12 @@ pub(super) fn untied(root: &str, stations: &[String], trips: &[String]) -> Findi
     let (what, they, them, start) = if stations.len() == 1 {
         (format!("station {list}"), "it", "it", "where it is")
     } else {
-        (format!("stations {list}"), "they", "them", "where they start")
+        (
+            format!("stations {list}"),
+            "they",
+            "them",
+            "where they start",
+        )
     };
     let be = if stations.len() == 1 { "is" } else { "are" };
     let of = match trips {

@@ -142,7 +142,11 @@ mod tests {
         assert!(b[1].0[0] >= b[0].1[0] + 5.0, "{b:?}");
         assert!(b[2].0[0] >= b[1].1[0] + 5.0, "{b:?}");
         for k in 0..3 {
-            assert_eq!(b[1].0[k] - b[1].1[k], -[14.0, 4.0, 2.0][k], "its size is kept");
+            assert_eq!(
+                b[1].0[k] - b[1].1[k],
+                -[14.0, 4.0, 2.0][k],
+                "its size is kept"
+            );
         }
         // Moved whole: its legs keep their length, its stations their
         // splays; the cave's are not moved.

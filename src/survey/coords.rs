@@ -498,7 +498,9 @@ mod tests {
         assert!(!p.same("0", "7") && !p.same("8", "9") && !p.same("2", "9"));
         assert!(p.is_tied("2") && !p.is_tied("8") && !p.is_tied("9"));
         assert_eq!(
-            p.untied().map(|(i, q)| (i, q.root.as_str())).collect::<Vec<_>>(),
+            p.untied()
+                .map(|(i, q)| (i, q.root.as_str()))
+                .collect::<Vec<_>>(),
             [(1, "7"), (2, "9")]
         );
         // Each untied piece starts at the origin of its own frame.
