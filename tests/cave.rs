@@ -761,6 +761,17 @@ fn bad_survey_files_are_errors_naming_file_and_line_and_store_nothing() {
 /// (starting at `start` when given), stopping the logger once its 99
 /// shots and their 5 legs of 3 shots are in (or the log stops growing).
 fn log_survey(db: &Path, survey: &Path, trip: &str, start: Option<&str>) {
+    log_survey_until(db, survey, trip, start, (99, 15));
+}
+
+/// [`log_survey`], until the trip holds `want` (shots, leg shots).
+fn log_survey_until(
+    db: &Path,
+    survey: &Path,
+    trip: &str,
+    start: Option<&str>,
+    want: (usize, usize),
+) {
     let mut args = vec![
         "log",
         "--sim",
@@ -802,7 +813,7 @@ fn log_survey(db: &Path, survey: &Path, trip: &str, start: Option<&str>) {
     };
     let mut last = (0, 0);
     let mut moved = std::time::Instant::now();
-    while last != (99, 15) && moved.elapsed() < std::time::Duration::from_secs(30) {
+    while last != want && moved.elapsed() < std::time::Duration::from_secs(30) {
         std::thread::sleep(std::time::Duration::from_millis(100));
         let now = done();
         if now != last {
@@ -817,7 +828,7 @@ fn log_survey(db: &Path, survey: &Path, trip: &str, start: Option<&str>) {
     .unwrap();
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", text(&out));
-    assert_eq!(last, (99, 15), "every shot in, 5 legs of 3 shots");
+    assert_eq!(last, want, "every shot in, every leg of 3 shots");
 }
 
 /// `hedgehog check --json` with `args`: the findings and the summary, and
@@ -1030,4 +1041,53 @@ fn an_imported_trip_and_a_survey_in_two_pieces_are_untied() {
     // S0's, S1's and S2's too; no split across the pieces.
     assert_eq!(summary["counts"]["split"], 0, "{summary}");
     assert_eq!(summary["overlap_components"], 2, "{summary}");
+}
+
+// The untied alarm's other advice, followed: stand at the cave's station
+// beside the trip's first one and name that first station as the next
+// leg's (`hedgehog station --current 3 --next R`); the next leg shot
+// reaches it, and the trip is tied by a leg.
+#[test]
+fn an_untied_trip_is_tied_by_a_leg_to_its_first_station_from_the_cave() {
+    let dir = temp("untied-leg");
+    let db = dir.join("log.sqlite");
+    let survey = data("v2-two-trip-survey/main.csv");
+    import(&db, "pmls", &survey);
+    log_survey(&db, &survey, "day 3", None);
+    let (findings, _, _) = check_json(&db, &["--trip", "day 3"]);
+    let untied: Vec<&serde_json::Value> =
+        findings.iter().filter(|f| f["kind"] == "untied").collect();
+    assert_eq!(untied.len(), 1, "{findings:?}");
+    let root = untied[0]["stations"][0].as_str().unwrap().to_string();
+    let db_s = db.to_str().unwrap();
+    let out = hedgehog(&[
+        "station",
+        "--db",
+        db_s,
+        "--trip",
+        "day 3",
+        "--current",
+        "3",
+        "--next",
+        &root,
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    // The survey again, into day 3: its first leg goes from 3 to the
+    // trip's first station.
+    log_survey_until(&db, &survey, "day 3", None, (198, 30));
+    let mut store = Store::open_read_only(&db).unwrap();
+    let snap = Snapshot::load_cave(&mut store).unwrap();
+    assert!(
+        snap.legs
+            .iter()
+            .any(|l| (l.from == "3" && l.to == root) || (l.from == root && l.to == "3")),
+        "a leg 3 – {root}"
+    );
+    assert!(snap.coordinates.pieces.is_tied(&root));
+    let (findings, summary, _) = check_json(&db, &["--trip", "day 3"]);
+    assert!(
+        findings.iter().all(|f| f["kind"] != "untied"),
+        "{findings:?}"
+    );
+    assert_eq!(summary["pieces"], 1, "{summary}");
 }

@@ -2,10 +2,11 @@
 //!
 //! - `buckets`: items put in the order of small integer keys (a
 //!   counting sort).
-//! - [`checks`]: the field checks (isolated turtle, survey split, reach,
-//!   holes, outliers, sparse).
-//! - [`field`]: a trip's turtles kept up to date shot by shot; decides the
-//!   findings from the parts below.
+//! - [`checks`]: the field checks (isolated turtle, survey split, untied
+//!   piece, reach, holes, outliers, sparse), each piece of the leg network
+//!   checked alone.
+//! - [`field`]: one piece's turtles kept up to date shot by shot; decides
+//!   the findings from the parts below.
 //! - [`findings`]: the finding values, the check settings, and the words
 //!   of each finding.
 //! - [`hedgehog`]: stations with their splays as vectors, and neighbours.

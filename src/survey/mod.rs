@@ -2,7 +2,10 @@
 //!
 //! - [`legs`]: which shots are legs, decided as they arrive.
 //! - [`coords`]: station coordinates from the leg network, loops closed by
-//!   least squares.
+//!   least squares, and the pieces of the network (the cave's, tied, and
+//!   the untied ones, whose place in the cave is unknown).
+//! - [`snapshot`]: the whole cave read from the station log as the model
+//!   sees it.
 //!
 //! No I/O here: the daemon feeds shots in and stores the decisions.
 

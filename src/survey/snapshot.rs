@@ -1,5 +1,7 @@
 //! The cave as the survey model sees it, read from the station log:
-//! stations with coordinates, legs, and the splays of each station, over
+//! stations with coordinates (every station with a shot; each piece of the
+//! network in its own frame, the untied ones said to be untied, see
+//! [`super::coords::Pieces`]), legs, and the splays of each station, over
 //! every trip (station names belong to the cave, so day 2's shots from `4`
 //! are more splays of day 1's `4`), each shot turned by its own trip's
 //! declination. A snapshot also names the trip in view and the stations it
