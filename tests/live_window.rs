@@ -82,8 +82,11 @@ fn window_name(display: &str) -> Option<String> {
 }
 
 fn stations_in(title: &str) -> Option<usize> {
-    let rest = title.strip_suffix(" stations")?;
-    rest.rsplit(" — ").next()?.parse().ok()
+    title
+        .split(" — ")
+        .find_map(|part| part.strip_suffix(" stations"))?
+        .parse()
+        .ok()
 }
 
 /// Whether the window tools are here; without them the test is skipped,
@@ -332,6 +335,17 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
         );
         eprintln!("../shared/data/pmls-ferenc not beside the clone: ferenc's screenshots skipped");
     }
+    // What `--sim synthetic-bad` plays: the default bad cave of seed 1.
+    let crawl = distox_sim::synthetic::CaveSpec {
+        seed: 1,
+        quality: distox_sim::synthetic::Quality::Bad,
+        ..Default::default()
+    }
+    .generate()
+    .unwrap()
+    .short_station
+    .unwrap();
+    let crawl_alarm = format!(" — 1 alarm: isolated {crawl}");
     let bad = dir.join("bad.sqlite");
     sessions.push((
         "bad-synthetic",
@@ -388,7 +402,9 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
         let window = loop {
             assert!(
                 Instant::now() < end,
-                "{name}: no settled window within 180 s"
+                "{name}: no settled window within 180 s (title {:?}, {} shots)",
+                window_name(&display),
+                last.0
             );
             if let Ok(Some(status)) = app.0.try_wait() {
                 let mut err = String::new();
@@ -404,12 +420,16 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
                 last = (shots, Instant::now());
                 continue;
             }
+            // The bad survey's window has checked the whole survey when its
+            // title names the crawl station's isolated turtle (the one
+            // alarm of that survey, `live --sim` saying where the side
+            // passage starts).
+            let title = window_name(&display).unwrap_or_default();
             if shots > 0
                 && last.1.elapsed() > Duration::from_secs(3)
                 && let Some(id) = window_id(&display)
-                && window_name(&display)
-                    .and_then(|t| stations_in(&t))
-                    .is_some()
+                && stations_in(&title).is_some()
+                && (name != "bad-synthetic" || title.ends_with(&crawl_alarm))
             {
                 break id;
             }

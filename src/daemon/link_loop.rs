@@ -146,6 +146,7 @@ fn poll_scan(
     status: &mut impl FnMut(Status),
 ) -> Result<(), ConnectionEnd> {
     if run.scan_checked.elapsed() >= Duration::from_millis(500) {
+        run.scan_checked = Instant::now();
         let state = run.follow_trip(status)?;
         if state != run.scan {
             run.scan = state;

@@ -341,7 +341,6 @@ impl<'a> DeviceRun<'a> {
         &mut self,
         status: &mut impl FnMut(Status),
     ) -> Result<Option<(i64, Option<u32>)>, super::ConnectionEnd> {
-        self.scan_checked = Instant::now();
         let trip = self.trip;
         let (state, current, next, edit) = self.writer.call(move |s| -> Result<_, StoreError> {
             let current = match s.current_station(trip)? {

@@ -190,15 +190,35 @@ impl LiveApp {
     }
 
     /// The window title: trip and station count.
+    /// The window's title: the trip, its stations, and once checked its
+    /// alarms, so a glance at the taskbar says whether the survey holds.
     pub fn window_title(&self) -> String {
-        match &self.scene.trip {
-            Some(t) => format!(
-                "Hedgehog — trip {} — {} stations",
-                t.details.name,
-                self.scene.stations.len()
-            ),
-            None => "Hedgehog — no trip yet".into(),
+        let Some(t) = &self.scene.trip else {
+            return "Hedgehog — no trip yet".into();
+        };
+        let mut title = format!(
+            "Hedgehog — trip {} — {} stations",
+            t.details.name,
+            self.scene.stations.len()
+        );
+        if let Some(check) = &self.scene.check {
+            let alarms: Vec<String> = check
+                .report
+                .findings
+                .iter()
+                .filter(|f| f.kind.is_alarm())
+                .map(|f| match f.stations.first() {
+                    Some(s) => format!("{} {s}", f.kind),
+                    None => f.kind.to_string(),
+                })
+                .collect();
+            match alarms.len() {
+                0 => title.push_str(" — no alarms"),
+                1 => title.push_str(&format!(" — 1 alarm: {}", alarms[0])),
+                n => title.push_str(&format!(" — {n} alarms: {}", alarms.join(", "))),
+            }
         }
+        title
     }
 
     /// Where the log is, as the window says it.
