@@ -161,9 +161,17 @@ fn terminate(child: Child) -> String {
     .unwrap();
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "logger exit {:?}: {stderr}", out.status);
+    assert!(
+        out.status.success(),
+        "logger exit {:?}: {stderr}",
+        out.status
+    );
     stderr
 }
+
+/// A shot: raw bytes, its station, the station it reaches, deleted, in a
+/// scan run.
+type ShotView = (Vec<u8>, Option<String>, Option<String>, bool, bool);
 
 /// The whole station log as a caver reads it: each shot (in the order
 /// stored) with its raw bytes, station, the station it reaches and its
@@ -171,7 +179,7 @@ fn terminate(child: Child) -> String {
 /// station is called.
 #[derive(Debug, PartialEq)]
 struct LogView {
-    shots: Vec<(Vec<u8>, Option<String>, Option<String>, bool, bool)>,
+    shots: Vec<ShotView>,
     stations: BTreeSet<String>,
     current: Option<String>,
     next: Option<String>,
@@ -179,11 +187,9 @@ struct LogView {
 
 impl LogView {
     fn read(db: &Path) -> Option<LogView> {
-        let c = rusqlite::Connection::open_with_flags(
-            db,
-            rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY,
-        )
-        .ok()?;
+        let c =
+            rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+                .ok()?;
         let shots = {
             let mut st = c
                 .prepare(
@@ -243,7 +249,8 @@ impl LogView {
 
 /// Every shot stored, and the decisions of the last one stored with it.
 fn settled(db: &Path, n: usize) -> bool {
-    let Ok(c) = rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+    let Ok(c) =
+        rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
     else {
         return false;
     };
@@ -252,7 +259,13 @@ fn settled(db: &Path, n: usize) -> bool {
                 (SELECT coalesce(max(id), 0) FROM shots),
                 (SELECT coalesce(max(decided_through), 0) FROM leg_detection)",
         [],
-        |r| Ok((r.get::<_, i64>(0)?, r.get::<_, i64>(1)?, r.get::<_, i64>(2)?)),
+        |r| {
+            Ok((
+                r.get::<_, i64>(0)?,
+                r.get::<_, i64>(1)?,
+                r.get::<_, i64>(2)?,
+            ))
+        },
     );
     matches!(q, Ok((count, last, decided)) if count as usize == n && decided == last)
 }
@@ -263,7 +276,9 @@ fn wait_settled(db: &Path, n: usize, within: Duration) {
     while !settled(db, n) {
         if Instant::now() > end {
             let seen = LogView::read(db).map(|v| v.shots.len());
-            panic!("the log did not settle at {n} shots with their decisions; last seen {seen:?} shots");
+            panic!(
+                "the log did not settle at {n} shots with their decisions; last seen {seen:?} shots"
+            );
         }
         std::thread::sleep(Duration::from_millis(50));
     }
@@ -355,10 +370,16 @@ fn compare(name: &str, shots: &[ScenarioShot], seed: u64, min_legs: usize) {
         want.legs().len(),
         want.legs()
     );
-    assert!(want.shots.iter().all(|s| s.1.is_some()), "a shot with no station in the reference");
+    assert!(
+        want.shots.iter().all(|s| s.1.is_some()),
+        "a shot with no station in the reference"
+    );
     let (got, fired) = killed(name, shots, seed);
     for point in ["after-commit", "before-decisions", "while-revisable"] {
-        assert!(fired.iter().any(|p| p == point), "failpoint {point} never fired: {fired:?}");
+        assert!(
+            fired.iter().any(|p| p == point),
+            "failpoint {point} never fired: {fired:?}"
+        );
     }
     assert_eq!(got.shots.len(), want.shots.len(), "each shot exactly once");
     for (i, (g, w)) in got.shots.iter().zip(&want.shots).enumerate() {
@@ -366,7 +387,11 @@ fn compare(name: &str, shots: &[ScenarioShot], seed: u64, min_legs: usize) {
     }
     assert_eq!(got.legs(), want.legs(), "the legs");
     assert_eq!(got.stations, want.stations, "the stations");
-    assert_eq!((&got.current, &got.next), (&want.current, &want.next), "where the trip stands");
+    assert_eq!(
+        (&got.current, &got.next),
+        (&want.current, &want.next),
+        "where the trip stands"
+    );
 }
 
 #[test]

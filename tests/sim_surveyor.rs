@@ -25,7 +25,10 @@ fn leg(from: &str, to: &str) -> ScenarioShot {
 }
 
 fn say(before_shot: usize, s: StationSay) -> StationAction {
-    StationAction { before_shot, say: s }
+    StationAction {
+        before_shot,
+        say: s,
+    }
 }
 
 #[test]
@@ -86,7 +89,8 @@ fn temp_db(name: &str) -> PathBuf {
 
 /// Shots stored, and whether the decisions of the last are stored too.
 fn progress(db: &Path) -> (usize, bool) {
-    let Ok(c) = rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+    let Ok(c) =
+        rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
     else {
         return (0, false);
     };
@@ -118,7 +122,9 @@ fn log_demo(quality: Quality) -> (PathBuf, distox_sim::synthetic::SyntheticCave)
     let n = distox_sim::surveyor::scan_sessions(&cave.shots).len();
     let db = temp_db(name);
     let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args(["log", "--sim", name, "--speed", "300", "--trip", "demo", "--quiet", "--db"])
+        .args([
+            "log", "--sim", name, "--speed", "300", "--trip", "demo", "--quiet", "--db",
+        ])
         .arg(&db)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -133,7 +139,10 @@ fn log_demo(quality: Quality) -> (PathBuf, distox_sim::synthetic::SyntheticCave)
         if let Some(status) = child.try_wait().unwrap() {
             panic!("hedgehog log ended early ({status}) at {got} of {n} shots");
         }
-        assert!(Instant::now() < end, "{name}: {got} of {n} shots logged within 240 s");
+        assert!(
+            Instant::now() < end,
+            "{name}: {got} of {n} shots logged within 240 s"
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
     nix::sys::signal::kill(
@@ -142,7 +151,11 @@ fn log_demo(quality: Quality) -> (PathBuf, distox_sim::synthetic::SyntheticCave)
     )
     .unwrap();
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     (db, cave)
 }
 
@@ -179,10 +192,17 @@ fn legs_as_in_the_book(db: &Path, cave: &distox_sim::synthetic::SyntheticCave) {
             || logged.contains(&(b.to_string(), a.to_string()))
     };
     for (from, to) in &cave.legs {
-        assert!(unordered(from, to), "leg {from} → {to} not logged: {logged:?}");
+        assert!(
+            unordered(from, to),
+            "leg {from} → {to} not logged: {logged:?}"
+        );
     }
     let unplaced: i64 = c
-        .query_row("SELECT count(*) FROM shots WHERE from_station IS NULL", [], |r| r.get(0))
+        .query_row(
+            "SELECT count(*) FROM shots WHERE from_station IS NULL",
+            [],
+            |r| r.get(0),
+        )
         .unwrap();
     assert_eq!(unplaced, 0, "shots with no station");
 }
@@ -197,7 +217,8 @@ fn the_bad_demo_ends_with_its_crawl_isolated_and_a_hole() {
     assert_eq!(isolated.len(), 1, "{f:?}");
     assert_eq!(isolated[0]["stations"][0], crawl.as_str(), "{f:?}");
     assert!(
-        !f.iter().any(|v| v["kind"] == "split" || v["kind"] == "untied"),
+        !f.iter()
+            .any(|v| v["kind"] == "split" || v["kind"] == "untied"),
         "{f:?}"
     );
     assert!(f.iter().any(|v| v["kind"] == "hole"), "no hole: {f:?}");

@@ -252,7 +252,10 @@ impl Runner {
                 // The surveyor speaks at the station before the shot,
                 // once the shots before it are acknowledged.
                 if let Some(hear) = &mut self.hearer
-                    && self.actions.get(self.said).is_some_and(|a| a.before_shot <= *next)
+                    && self
+                        .actions
+                        .get(self.said)
+                        .is_some_and(|a| a.before_shot <= *next)
                 {
                     if self.device.unsent() > 0 {
                         break;

@@ -413,10 +413,8 @@ fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
                 offsets: crate::surveyor::timing(&shots, spec.seed),
                 speed: opts.speed,
             };
-            actions = crate::surveyor::station_actions(
-                &shots,
-                crate::surveyor::SplaysAfterLeg::OfFrom,
-            );
+            actions =
+                crate::surveyor::station_actions(&shots, crate::surveyor::SplaysAfterLeg::OfFrom);
             device = Device::new(config);
             device.load_shots(shots);
         }

@@ -459,7 +459,9 @@ pub enum StationSay {
 impl std::fmt::Display for StationAction {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match &self.say {
-            StationSay::StandAt(s) => write!(f, "stand at {s} (before shot {})", self.before_shot + 1),
+            StationSay::StandAt(s) => {
+                write!(f, "stand at {s} (before shot {})", self.before_shot + 1)
+            }
             StationSay::NextStation(s) => {
                 write!(f, "next station {s} (before shot {})", self.before_shot + 1)
             }

@@ -342,18 +342,19 @@ impl<'a> DeviceRun<'a> {
         status: &mut impl FnMut(Status),
     ) -> Result<Option<(i64, Option<u32>)>, super::ConnectionEnd> {
         let trip = self.trip;
-        let (state, current, next, edit) = self.writer.call(move |s| -> Result<_, StoreError> {
-            let current = match s.current_station(trip)? {
-                Some(c) => Some(s.station_name(c)?),
-                None => None,
-            };
-            Ok((
-                s.scan_state(trip)?,
-                current,
-                s.next_station(trip)?,
-                s.last_current_station_edit(trip)?,
-            ))
-        })??;
+        let (state, current, next, edit) =
+            self.writer.call(move |s| -> Result<_, StoreError> {
+                let current = match s.current_station(trip)? {
+                    Some(c) => Some(s.station_name(c)?),
+                    None => None,
+                };
+                Ok((
+                    s.scan_state(trip)?,
+                    current,
+                    s.next_station(trip)?,
+                    s.last_current_station_edit(trip)?,
+                ))
+            })??;
         // The caver named the next station (or took the name back). The
         // writer runs jobs in order: the daemon's own use of a name is in
         // `next` already.

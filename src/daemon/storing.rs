@@ -100,7 +100,7 @@ impl DeviceRun<'_> {
         link_shot: Option<ShotId>,
         suspect: bool,
         dedupe: Option<DedupeState>,
-    ) -> Result<Result<(ShotRowId, Option<i64>, Option<f64>), StoreError>, WriterGone> {
+    ) -> Result<Result<StoredShot, StoreError>, WriterGone> {
         let (trip, device, received_at) = (self.trip, self.device, now_utc());
         // Leg detection's clock: Unix time, so that it runs on across
         // restarts; not known for the first shot after one.
@@ -163,6 +163,10 @@ impl DeviceRun<'_> {
         });
     }
 }
+
+/// A shot as stored: its row, the scan run it fell in, and its time on
+/// leg detection's clock.
+pub(super) type StoredShot = (ShotRowId, Option<i64>, Option<f64>);
 
 /// Releases the ack of a stored packet, or, when storing failed, holds it
 /// back (the device will resend) and stops: nothing unstored is acked.

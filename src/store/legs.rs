@@ -69,7 +69,11 @@ pub enum LegEvent {
 
 impl Store {
     /// Where leg detection of `trip` on `device` started, if it has.
-    pub fn leg_start(&self, trip: TripId, device: DeviceId) -> Result<Option<LegStart>, StoreError> {
+    pub fn leg_start(
+        &self,
+        trip: TripId,
+        device: DeviceId,
+    ) -> Result<Option<LegStart>, StoreError> {
         Ok(self
             .conn_ref()
             .query_row(
@@ -234,7 +238,11 @@ impl Store {
     }
 
     /// The newest shot of `trip` from `device` (row id 0: none).
-    pub fn last_device_shot(&self, trip: TripId, device: DeviceId) -> Result<ShotRowId, StoreError> {
+    pub fn last_device_shot(
+        &self,
+        trip: TripId,
+        device: DeviceId,
+    ) -> Result<ShotRowId, StoreError> {
         Ok(ShotRowId(self.conn_ref().query_row(
             "SELECT coalesce(max(id), 0) FROM shots WHERE trip_id = ?1 AND device_id = ?2",
             params![trip.0, device.0],
