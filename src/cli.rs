@@ -187,6 +187,14 @@ pub struct SimArgs {
     /// Seed for the faults and the synthetic cave.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Apply what the simulated surveyor says at the station (*Stand at…*, the next
+    /// station's name; printed as `surveyor: …` lines) to this station log, as the live
+    /// view's station bar would, for a `hedgehog log` on the same file.
+    #[arg(long, value_name = "LOG")]
+    pub say_into: Option<std::path::PathBuf>,
+    /// With --say-into: the trip the logger logs into (default: today's, as `hedgehog log`).
+    #[arg(long)]
+    pub trip: Option<String>,
 }
 
 /// What `hedgehog import` reads.

@@ -1,6 +1,7 @@
 //! `hedgehog sim`: a simulated device (`distox_sim::setup`) on a
 //! pseudo-terminal or a TCP address; its first line on standard output says
-//! where to connect.
+//! where to connect. What its surveyor says at the station follows as
+//! `surveyor: …` lines, and with `--say-into LOG` is applied to that log.
 
 use std::io::{self, Write};
 use std::process::ExitCode;
@@ -55,6 +56,26 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
     writeln!(out, "{}", runner.describe())?;
     out.flush()?;
     drop(out);
+    // The simulated surveyor's words at the station: printed, and with
+    // `--say-into` applied to that log as the station bar's edits (the
+    // logger reads them before the next shot: each is said once the
+    // device has no shot in flight).
+    if !runner.station_actions().is_empty() {
+        let into = args.say_into.clone();
+        let trip = args.trip.clone();
+        runner.hear_stations(Box::new(move |a| {
+            println!("surveyor: {a}");
+            if let Some(db) = &into {
+                let r = hedgehog::store::Store::open(db).and_then(|mut s| {
+                    let trip = trip.clone().unwrap_or_else(super::todays_trip);
+                    hedgehog::station_say::apply(&mut s, &trip, &a.say)
+                });
+                if let Err(e) = r {
+                    eprintln!("hedgehog sim: {} ({a}): {e}", db.display());
+                }
+            }
+        }));
+    }
     let (taken, unsent) = runner.run()?;
     eprintln!("hedgehog sim: {taken} shots taken, {unsent} packets unacknowledged");
     Ok(ExitCode::SUCCESS)
