@@ -58,6 +58,7 @@ use crate::scenario::ScenarioShot;
 mod layout;
 mod rng;
 mod shape;
+mod scan_walk;
 mod shot_plan;
 
 use layout::Layout;
@@ -66,6 +67,7 @@ use rng::Rng;
 use shape::Geometry;
 #[cfg(test)]
 use shot_plan::random_direction;
+pub use scan_walk::{ScanWalk, WalkedScans};
 pub use shot_plan::shot_direction;
 
 /// Shots report distances strictly below this, in metres.
