@@ -4,6 +4,7 @@
 //! match the simulator's ground truth.
 #![cfg(target_os = "linux")]
 
+use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::sync::atomic::Ordering;
@@ -398,4 +399,147 @@ fn wait_for_legs(db: &std::path::Path, shots: usize, legs: usize, limit: Duratio
         std::thread::sleep(Duration::from_millis(200));
     }
     std::thread::sleep(Duration::from_millis(500));
+}
+
+/// A synthetic cave surveyed as a scan team surveys it and walked
+/// (`SyntheticCave::scan_walk`: the first station's scan, then each leg as
+/// three presses and the scan of the station it reaches), with scans of
+/// `sizes` splays that sweep and rest on spots of the wall (runs of 3 to 6
+/// agreeing shots, one at shots 4 to 6 of the stream), played at `speed`
+/// over a pty and logged live by `hedgehog log --splays-at to`. Every shot
+/// must end on the station it was cast from (station `Ak` is the logger's
+/// `k`), every leg a leg, and no splay a leg.
+fn walked_scans_logged_live(seed: u64, stations: usize, sizes: &[usize], speed: f64) {
+    let cave = CaveSpec {
+        seed,
+        stations,
+        side_stations: 0,
+        splays_per_station: 0,
+        noise: Noise::NONE,
+        ..Default::default()
+    }
+    .generate()
+    .unwrap();
+    let walk = cave.scan_walk(&distox_sim::synthetic::ScanWalk {
+        seed,
+        splays: sizes.to_vec(),
+        ..Default::default()
+    });
+    let played = walk.shots;
+    // The stream is hard: rests that agree like a leg's triple shot, the
+    // first at shots 4 to 6.
+    assert_eq!(walk.rests[0].0, 3);
+    assert!(walk.rests.len() >= 20, "{} rests", walk.rests.len());
+    let name = |s: &str| s.trim_start_matches('A').to_string();
+    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
+    device.load_shots(played.iter().cloned());
+    let pacing = Pacing::At {
+        offsets: distox_sim::surveyor::timing(&played, seed),
+        speed,
+    };
+    let mut runner = Runner::new(device, Box::new(PtyEndpoint::open().unwrap()), pacing, None);
+    let path = runner.describe();
+    let stop = runner.stop_flag();
+    let sim = std::thread::spawn(move || runner.run(|_| false).unwrap());
+    let db = temp_db(&format!("walked-scans-{seed}-{speed}"));
+    let child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["log", "--quiet", "--device", &path, "--db"])
+        .arg(&db)
+        .args(["--trip", "scans", "--splays-at", "to"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Every shot stored; the decisions the last ones complete are stored
+    // by the time the logger stops (its store thread finishes its queue).
+    let limit = Duration::from_secs(120 + (played.len() as f64 * 3.0 / speed) as u64);
+    let end = Instant::now() + limit;
+    let mut seen = 0;
+    while seen < played.len() {
+        assert!(
+            Instant::now() < end,
+            "{seen} of {} shots stored after {limit:?}",
+            played.len()
+        );
+        std::thread::sleep(Duration::from_millis(200));
+        seen = Store::open_read_only(&db)
+            .and_then(|s| s.all_shots())
+            .map_or(0, |v| v.len());
+    }
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    )
+    .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stop.store(true, Ordering::Relaxed);
+    sim.join().unwrap();
+    let mut store = Store::open_read_only(&db).unwrap();
+    let rows = store.all_shots().unwrap();
+    assert_eq!(rows.len(), played.len(), "every shot stored once");
+    let trip = store.trip_by_name("scans").unwrap().unwrap();
+    let names: std::collections::BTreeMap<_, _> =
+        store.station_names(trip.id).unwrap().into_iter().collect();
+    let of = |id: Option<hedgehog::store::StationId>| id.map(|i| names[&i].clone());
+    let mut false_legs = Vec::new();
+    let mut missed = Vec::new();
+    let mut misplaced = Vec::new();
+    for (i, (row, shot)) in rows.iter().zip(&played).enumerate() {
+        assert!(
+            (row.distance_m - shot.distance_m).abs() < 0.002,
+            "shot {i} in order"
+        );
+        match (&shot.to, of(row.to_station)) {
+            (None, Some(to)) => false_legs.push(format!("{i} (to {to})")),
+            (Some(_), None) => missed.push(i),
+            _ => {}
+        }
+        if of(row.from_station) != Some(name(&shot.from)) {
+            misplaced.push(format!(
+                "{i}: {:?} not {}",
+                of(row.from_station),
+                name(&shot.from)
+            ));
+        }
+    }
+    eprintln!(
+        "walked scans, seed {seed} at {speed}x: {} shots, {} rests, {} legs; false legs {false_legs:?}, missed {missed:?}, {} misplaced",
+        played.len(),
+        walk.rests.len(),
+        cave.legs.len(),
+        misplaced.len()
+    );
+    assert!(
+        false_legs.is_empty() && missed.is_empty(),
+        "splays made legs: {false_legs:?}; leg shots missed: {missed:?}"
+    );
+    assert!(
+        misplaced.is_empty(),
+        "{} shots on the wrong station, the first {:?}",
+        misplaced.len(),
+        &misplaced[..misplaced.len().min(10)]
+    );
+    // The legs are the cave's, between its stations in walking order.
+    let legs: BTreeSet<(String, String)> = rows
+        .iter()
+        .filter_map(|r| Some((of(r.from_station)?, of(r.to_station)?)))
+        .collect();
+    let want: BTreeSet<(String, String)> =
+        cave.legs.iter().map(|(a, b)| (name(a), name(b))).collect();
+    assert_eq!(legs, want);
+}
+
+#[test]
+fn big_scan_stations_walked_at_50x_give_every_leg_and_no_false_leg() {
+    walked_scans_logged_live(28, 4, &[2000, 500, 1200, 800], 50.0);
+}
+
+#[test]
+fn big_scan_stations_walked_at_20x_give_every_leg_and_no_false_leg() {
+    walked_scans_logged_live(5, 3, &[500, 2000, 600], 20.0);
 }

@@ -344,3 +344,116 @@ proptest! {
         prop_assert_eq!(&out.legs, &s.legs);
     }
 }
+
+/// The times a logger sees a stream taken at `at` and played `speed` times
+/// faster: each shot up to `jitter_s` late, and one in a hundred held up
+/// 20 to 80 ms more (a loaded machine; the shots behind it then come in a
+/// burst, 1 ms apart).
+fn as_logged(at: &[Duration], speed: f64, jitter_s: f64, seed: u64) -> Vec<Duration> {
+    let mut rng = distox_sim::duplex::Rng::new(seed ^ 0x0109_9ed5);
+    let mut last = 0.0f64;
+    at.iter()
+        .map(|t| {
+            let mut x = t.as_secs_f64() / speed + jitter_s * rng.unit();
+            if jitter_s > 0.0 && rng.unit() < 0.01 {
+                x += 0.02 + 0.06 * rng.unit();
+            }
+            x = x.max(last + 0.001);
+            last = x;
+            Duration::from_secs_f64(x)
+        })
+        .collect()
+}
+
+/// Where each shot ends after every decision and revision.
+fn placed(out: &Outcome, n: usize) -> Vec<Option<String>> {
+    let mut at = vec![None; n];
+    for d in &out.decisions {
+        match d {
+            Decision::Splay { shot, station } => at[*shot as usize] = Some(station.clone()),
+            Decision::Leg { shots, from, .. } => {
+                for s in shots {
+                    at[*s as usize] = Some(from.clone());
+                }
+            }
+            Decision::Unleg { shots, station, .. } => {
+                for s in shots {
+                    at[*s as usize] = Some(station.clone());
+                }
+            }
+        }
+    }
+    at
+}
+
+/// Synthetic caves of 12 scan stations of 500 to 2,000 splays, scanned and
+/// walked as a team does (`SyntheticCave::scan_walk`: sweeps that rest on
+/// spots of the wall, one rest at shots 4 to 6 of the stream, rests at the
+/// start of a station's scan right after the walk, each leg three
+/// presses), their times as the logger sees them at 1×, and at 20× and
+/// 50× with the jitter and stalls of a loaded machine: every leg found, no
+/// other, every shot on the station it was cast from. With no time to go
+/// by, still no false leg.
+#[test]
+fn big_scan_stations_walked_give_their_legs_exactly() {
+    let mut failed = Vec::new();
+    let mut rests = 0;
+    for seed in 1..=24u64 {
+        let cave = distox_sim::synthetic::CaveSpec {
+            seed,
+            stations: 12,
+            side_stations: 0,
+            splays_per_station: 0,
+            noise: distox_sim::synthetic::Noise::NONE,
+            ..Default::default()
+        }
+        .generate()
+        .unwrap();
+        let walk = cave.scan_walk(&distox_sim::synthetic::ScanWalk {
+            seed,
+            ..Default::default()
+        });
+        assert_eq!(walk.rests[0].0, 3, "a rest at shots 4 to 6");
+        rests += walk.rests.len();
+        let shots = walk.shots;
+        let at = surveyor::timing(&shots, seed);
+        let want = true_legs(&shots);
+        assert_eq!(want.len(), 11);
+        let truth: Vec<Option<String>> = shots
+            .iter()
+            .map(|s| Some(s.from.trim_start_matches('A').to_string()))
+            .collect();
+        let rules = LegRules {
+            splays: SplayPolicy::AtTo,
+            ..Default::default()
+        };
+        for (speed, jitter) in [(1.0, 0.0), (20.0, 0.004), (50.0, 0.004), (50.0, 0.01)] {
+            let out = detect(
+                &shots,
+                &as_logged(&at, speed, jitter, seed),
+                1.0,
+                rules.clone(),
+            );
+            let missed: Vec<_> = want.difference(&out.legs).collect();
+            let false_legs: Vec<_> = out.legs.difference(&want).collect();
+            let misplaced = placed(&out, shots.len())
+                .iter()
+                .zip(&truth)
+                .filter(|(a, b)| a != b)
+                .count();
+            if !(missed.is_empty() && false_legs.is_empty() && misplaced == 0) {
+                failed.push(format!(
+                    "seed {seed} at {speed}x (jitter {jitter} s): missed {missed:?}, false {false_legs:?}, {misplaced} shots misplaced"
+                ));
+            }
+        }
+        let untimed = detect(&shots, &at, f64::INFINITY, rules);
+        let false_legs: Vec<_> = untimed.legs.difference(&want).collect();
+        if !false_legs.is_empty() {
+            failed.push(format!("seed {seed} untimed: false {false_legs:?}"));
+        }
+    }
+    // The streams are hard: thousands of runs that agree like a leg.
+    assert!(rests > 24 * 100, "{rests} rests");
+    assert!(failed.is_empty(), "{}", failed.join("\n"));
+}

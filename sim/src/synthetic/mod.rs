@@ -46,8 +46,10 @@
 //!
 //! The parts: `rng` (the seeded random streams), `shape` (the distance
 //! function, its grid and ray marching), `layout` (passages, stations,
-//! chambers, pillars) and `shot_plan` (the surveyor's shots, noise and
-//! outliers). This module holds the spec, the cave's public types and
+//! chambers, pillars), `shot_plan` (the surveyor's shots, noise and
+//! outliers) and `scan_walk` (the cave surveyed as a scan team does and
+//! walked: [`SyntheticCave::scan_walk`], scans that sweep and rest on spots
+//! of the wall, legs pressed between them). This module holds the spec, the cave's public types and
 //! calls.
 
 use glam::DVec3;
@@ -57,17 +59,17 @@ use crate::scenario::ScenarioShot;
 
 mod layout;
 mod rng;
-mod shape;
 mod scan_walk;
+mod shape;
 mod shot_plan;
 
 use layout::Layout;
 #[cfg(test)]
 use rng::Rng;
+pub use scan_walk::{ScanWalk, WalkedScans};
 use shape::Geometry;
 #[cfg(test)]
 use shot_plan::random_direction;
-pub use scan_walk::{ScanWalk, WalkedScans};
 pub use shot_plan::shot_direction;
 
 /// Shots report distances strictly below this, in metres.

@@ -85,7 +85,12 @@ impl SyntheticCave {
         let Some(first) = self.stations.first() else {
             return out;
         };
-        let size = |k: usize| plan.splays.get(k % plan.splays.len().max(1)).copied().unwrap_or(0);
+        let size = |k: usize| {
+            plan.splays
+                .get(k % plan.splays.len().max(1))
+                .copied()
+                .unwrap_or(0)
+        };
         let n = size(0);
         self.sweep(&mut rng, first, n, plan, plan.early_rest, &mut out);
         let mut scanned = vec![first.name.clone()];
@@ -273,7 +278,12 @@ mod tests {
             assert!(agree(&walk.shots[at..at + 3]), "rest at {at}");
         }
         // A sweep: most steps are a few degrees.
-        let dir = |s: &ScenarioShot| DVec3::from(super::super::shot_direction(s.azimuth_deg, s.inclination_deg));
+        let dir = |s: &ScenarioShot| {
+            DVec3::from(super::super::shot_direction(
+                s.azimuth_deg,
+                s.inclination_deg,
+            ))
+        };
         let mut steps: Vec<f64> = walk
             .shots
             .windows(2)

@@ -53,6 +53,16 @@ pub(super) struct Pending {
     /// Where the surveyor stands after the leg, if it is one, from where
     /// the shots before it were taken.
     shift: Option<[f64; 3]>,
+    /// The sweep was shown to carry on through it at its pace (see
+    /// `sweeps_through`): splays, whatever else the stream says.
+    swept: bool,
+    /// The caver named the station the next leg reaches before it began:
+    /// it is that leg, whatever the shots after it show.
+    named: bool,
+    /// The intervals and the steps between the shots before it (the
+    /// stream's recent cadence and sweep, as far as it has a past).
+    before_iv: Vec<f64>,
+    before_steps: Vec<f64>,
 }
 
 /// The incremental detector.
@@ -307,7 +317,7 @@ impl LegDetector {
             // sweep; they come at the pace of the legs' presses, a scan
             // much faster.
             sweep: m.is_some_and(|m| m <= SWEEP_MEDIAN_DEG) && !self.at_hand_pace(cadence),
-            jump_deg: m.map_or(40.0, |m| (3.0 * m).max(40.0)),
+            jump_deg: m.map_or(JUMP_MIN_DEG, |m| (3.0 * m).max(JUMP_MIN_DEG)),
             cadence_s: cadence,
             longest_s: longest,
         }
@@ -454,12 +464,20 @@ impl LegDetector {
                 let leg = p.base >= SIGNS_FOR_A_LEG;
                 out = self.revise(&mut p, leg);
             }
+            if k == CARRY_ON_SHOTS && !p.named && self.sweeps_through(&p, true) {
+                // The sweep goes on through it at its pace: a rest, though
+                // it came after a pause or a jump (the start of a scan
+                // after the team walked, or a stream with no past yet).
+                p.swept = true;
+                let mut rev = self.revise(&mut p, false);
+                out.append(&mut rev);
+            }
             if k == WHERE_SHOTS {
                 // Where the shots after it were taken from.
                 let after: Vec<[f64; 3]> = p.after.iter().map(end_point).collect();
                 let geo = where_taken(&p.ends, &after, p.shift);
                 let signs = p.base as i64 + geo;
-                let leg = signs >= SIGNS_FOR_A_LEG as i64;
+                let leg = !p.swept && signs >= SIGNS_FOR_A_LEG as i64;
                 let mut rev = self.revise(&mut p, leg);
                 out.append(&mut rev);
                 if !leg {
@@ -471,54 +489,108 @@ impl LegDetector {
             self.pending = Some(p);
             return out;
         }
-        let step = angle_deg(direction(&prev), direction(r));
-        let paused = pause_signs(interval(prev.at_s, r.at_s), &p.context) > 0;
-        let should_be_leg = if step > CARRY_ON_DEG || paused {
-            // Outside a sweep: no sweep carries on from it, a leg it stays.
-            Some(true)
-        } else if k >= CARRY_ON_SHOTS {
-            // A sweep carries on from it: the start of a scan, if the run
-            // came at the pace of what follows (not slower, as presses
-            // come, nor in a burst, as shots queued in the device do).
-            let mut iv: Vec<f64> = std::iter::once(last)
-                .chain(p.after.iter().copied())
-                .collect::<Vec<_>>()
-                .windows(2)
-                .filter_map(|w| interval(w[0].at_s, w[1].at_s))
-                .collect();
-            // (When the times say nothing, the directions decide.)
-            // Shots that follow at the pace of the legs' presses are
-            // pressed by hand, and no scan starts there.
-            let at_pace = match median(&mut iv) {
-                Some(c) if c >= RESOLVED_CADENCE_S => {
-                    !self.at_hand_pace(Some(c))
-                        && p.run.windows(2).all(|w| {
-                            interval(w[0].at_s, w[1].at_s)
-                                .is_some_and(|g| (0.5 * c..=1.5 * c).contains(&g))
-                        })
-                }
-                _ => true,
-            };
-            // ... and the sweep steps off the run as it steps on: the first
-            // step no wider than twice its next ones (a leg is followed by
-            // a sweep that starts elsewhere; when the times say nothing,
-            // as for shots queued before the logger connected, this tells).
-            let mut steps: Vec<f64> = p
-                .after
-                .windows(2)
-                .map(|w| angle_deg(direction(&w[0]), direction(&w[1])))
-                .collect();
-            let first = angle_deg(direction(&last), direction(&p.after[0]));
-            let carries_on = median(&mut steps).is_some_and(|m| first <= (2.0 * m).max(5.0));
-            Some(!(at_pace && carries_on))
-        } else {
-            None
-        };
-        let Some(leg) = should_be_leg else {
+        // Outside a sweep, or before the stream has a past to tell one by:
+        // a leg at once, until the shots after it show whether a sweep
+        // carries on through it at its pace (nothing they show earlier
+        // decides: a wide step or a pause right after a rest is no proof
+        // of a leg, least of all measured against a stream with no past).
+        if k < CARRY_ON_SHOTS {
             self.pending = Some(p);
             return Vec::new();
-        };
+        }
+        let leg = p.named || !self.sweeps_through(&p, false);
         self.revise(&mut p, leg)
+    }
+
+    /// Whether the shots after a pending run (its first
+    /// [`CARRY_ON_SHOTS`]) sweep on through it at its pace: the run is a
+    /// sweep that rested (or started) there, no leg.
+    ///
+    /// - *At its pace*: the median of the run's own intervals and the one
+    ///   after it is within 0.5 to 1.5 times the cadence of the shots after
+    ///   it (a leg's presses come slower than the scan that follows it,
+    ///   and the walk after it slower still; shots queued in the device
+    ///   come in a burst), and that cadence is not the pace of the legs'
+    ///   presses (hand splays). A median, so that one late shot (a loaded
+    ///   machine) does not hide a rest. When the times say nothing (a
+    ///   replay faster than the link), the directions alone decide.
+    /// - *Sweeping on*: the steps between the shots after it are a sweep's
+    ///   (their median at most [`CARRY_ON_DEG`]; inside a recognised sweep
+    ///   [`SWEEP_MEDIAN_DEG`]), and the first step off the run is no wider
+    ///   than twice their median (or 5°) and [`CARRY_ON_DEG`]; with the
+    ///   times saying it is at pace, three times (or 10°) and
+    ///   [`JUMP_MIN_DEG`], as a sweep can flick off a rest.
+    ///
+    /// `in_sweep`: the run was inside a recognised sweep; there only a
+    /// timed stream is tested (untimed, the signs decide, as they did).
+    fn sweeps_through(&self, p: &Pending, in_sweep: bool) -> bool {
+        let (Some(&last), Some(first_after)) = (p.run.last(), p.after.first()) else {
+            return false;
+        };
+        let after = &p.after[..p.after.len().min(CARRY_ON_SHOTS)];
+        // The cadence: the median interval between the shots before the
+        // run and between those after it (not the run's own, nor those
+        // into and out of it). A median, so that a loaded machine, which
+        // delays one shot and delivers the next in a burst, moves it not.
+        let mut iv: Vec<f64> = after
+            .windows(2)
+            .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+            .chain(p.before_iv.iter().copied())
+            .collect();
+        let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
+        if in_sweep && cadence.is_none() {
+            return false;
+        }
+        let at_pace = match cadence {
+            // Shots that follow at the pace of the legs' presses are
+            // pressed by hand, and no scan starts there.
+            Some(c) => {
+                // The run's own intervals and the one out of it: their
+                // median no slower than twice the cadence (presses come
+                // slower, and the walk after a leg slower still),
+                // their mean no faster than half of it (shots queued in
+                // the device come in a burst) ...
+                let mut own: Vec<f64> = p
+                    .run
+                    .windows(2)
+                    .map(|w| (w[0], w[1]))
+                    .chain(std::iter::once((last, *first_after)))
+                    .filter_map(|(a, b)| interval(a.at_s, b.at_s))
+                    .collect();
+                let mean = own.iter().sum::<f64>() / own.len().max(1) as f64;
+                // ... and no long pause out of it (the team walked on).
+                let out = own.last().copied();
+                !self.at_hand_pace(Some(c))
+                    && own.len() == p.run.len()
+                    && mean >= 0.5 * c
+                    && out.is_some_and(|g| g < LONG_PAUSE_RATIO * c)
+                    && median(&mut own).is_some_and(|m| m <= REST_PACE_RATIO * c)
+            }
+            None => true,
+        };
+        let mut steps: Vec<f64> = after
+            .windows(2)
+            .map(|w| angle_deg(direction(&w[0]), direction(&w[1])))
+            .collect();
+        let first = angle_deg(direction(&last), direction(first_after));
+        let widest = if in_sweep {
+            SWEEP_MEDIAN_DEG
+        } else {
+            CARRY_ON_DEG
+        };
+        let cap = if cadence.is_some() {
+            JUMP_MIN_DEG
+        } else {
+            CARRY_ON_DEG
+        };
+        // The sweep's step, from both sides of the run.
+        let mut both: Vec<f64> = steps.iter().chain(&p.before_steps).copied().collect();
+        let wide = median(&mut both)
+            .map_or(0.0, |m| 3.0 * m)
+            .max(10.0)
+            .min(cap);
+        let carries_on = median(&mut steps).is_some_and(|m| m <= widest) && first <= wide;
+        at_pace && carries_on
     }
 
     fn remember(&mut self, r: &Reading) {
@@ -603,6 +675,8 @@ impl LegDetector {
         // The stream before the run, and the signs known now.
         let n = run.len();
         let mut context = self.context(n);
+        let before_iv = self.intervals(n, CADENCE_INTERVALS);
+        let before_steps = self.steps(n, SWEEP_STEPS);
         if self.not_a_scan {
             context.sweep = false;
         }
@@ -626,7 +700,8 @@ impl LegDetector {
         }
         // The caver named the station the next leg reaches, before the
         // run began: this is the leg.
-        if self.next_name.is_some() && self.named_at + n as u64 <= self.pushed {
+        let named = self.next_name.is_some() && self.named_at + n as u64 <= self.pushed;
+        if named {
             signs = signs.max(SIGNS_FOR_A_LEG);
         }
         let leg = !context.sweep || signs >= SIGNS_FOR_A_LEG;
@@ -706,6 +781,10 @@ impl LegDetector {
             waits_for_presses: false,
             ends,
             shift,
+            swept: false,
+            named,
+            before_iv,
+            before_steps,
         });
         out
     }

@@ -44,18 +44,58 @@
 //! Inside a sweep (the median of the last 8 steps between consecutive
 //! directions at most 20°), three signs make a leg. The decision is
 //! made at the run's last shot from the signs known then, and revised when
-//! the next shot and the eighth after it have come: a leg becomes a
+//! the next shot, the fourth and the eighth after it have come (the fourth:
+//! see below): a leg becomes a
 //! [`Decision::Unleg`], a rest becomes a [`Decision::Leg`]. A run that
 //! looked like the sweep in every way and is followed by a pause waits for
 //! the shots after the pause: when they are a run at the pace of button
 //! presses, the sweep rested before the caver aimed and shot a leg, and
 //! the first run is no leg. Legs are forgotten from the sweep's memory, so
 //! that legs shot one after another do not look like a sweep. The caver can
-//! say the recognised scan is none ([`LegDetector::not_a_scan`]). Outside a sweep
-//! (a survey shot by hand) the run is a leg at once, as it always was,
-//! unless the next four shots carry on a sweep from it, and the run came at
-//! their pace: then it was the start of a scan, and the leg is undone.
+//! say the recognised scan is none ([`LegDetector::not_a_scan`]).
 //!
+//! Outside a sweep (a survey shot by hand), and wherever the stream has
+//! too little past to tell a sweep by (fewer than 6 steps between its
+//! shots: its first 7 shots), the run is a leg at once, as it always was,
+//! so that a leg shot by hand is found at its last press. It stays
+//! revisable until the fourth shot after it, and only that shot decides
+//! (neither a wide step nor a pause right after it does): it is never a
+//! leg only because nothing before it showed a sweep.
+//!
+//! # The sweep goes on through it: a rest
+//!
+//! Four shots after a run, inside a sweep or not, the detector asks
+//! whether the sweep goes on through it at its pace; if so the run is a
+//! rest and its shots are splays (a leg made of it is undone), whatever
+//! the other signs said, and the eighth shot does not make it a leg again.
+//! This is what tells the rests that the signs above take for legs: a
+//! rest at the start of a station's scan right after the team walked (a
+//! pause and a jump before it), or one at the stream's first shots, where
+//! a pause or a wide step is measured against two intervals of past. It
+//! holds when all of these do:
+//!
+//! - *At the sweep's pace* (when the times tell anything): the cadence is
+//!   the median interval between the 8 shots before the run (as many as
+//!   there are) and between the 4 after it, not counting the intervals into,
+//!   inside and out of the run; that cadence is not the pace of the legs'
+//!   presses (hand splays); the median of the run's own intervals and the
+//!   one out of it is at most twice the cadence (a leg's presses come
+//!   slower than the scan that follows it), their mean at least half of
+//!   it (shots queued in the device come in a burst), and the interval out
+//!   of it is shorter than 6 times the cadence (after a leg, the team
+//!   walks). Medians and means, so that a loaded machine that delays one
+//!   shot and delivers the next in a burst hides no rest.
+//! - *Sweeping on*: the median step between the 4 shots after the run is a
+//!   sweep's (at most 20° inside a recognised sweep, 30° outside), and the
+//!   first step off the run is at most three times the sweep's step (the
+//!   median of the steps between the 8 shots before and the 4 after, as
+//!   far as the stream has them), or 10°, and never more than 40° (30°
+//!   when the times say nothing).
+//!
+//! When the times say nothing (a median interval under 15 ms), outside a
+//! sweep the directions alone decide; inside one the signs decide, as
+//! above. A run that begins after the caver named the next station is
+//! that leg, whatever the shots after it show.
 //!
 //! Hand splays shot one by one around a passage often step like a sweep by
 //! their directions; they come at the pace of the legs' presses (each

@@ -10,7 +10,13 @@ pub(super) const SWEEP_STEPS: usize = 8;
 pub(super) const SWEEP_MEDIAN_DEG: f64 = 20.0;
 /// Steps of a sweep carried on after a run, outside a sweep: at most this.
 pub(super) const CARRY_ON_DEG: f64 = 30.0;
-/// Shots after a run outside a sweep that tell whether a sweep carries on.
+/// A jump: a step at least this wide (and wider than three of the
+/// sweep's recent steps).
+pub(super) const JUMP_MIN_DEG: f64 = 40.0;
+/// A rest's shots come at the sweep's cadence: the median of its intervals
+/// at most this many times it (a leg's presses come slower).
+pub(super) const REST_PACE_RATIO: f64 = 2.0;
+/// Shots after a run that tell whether a sweep carries on through it.
 pub(super) const CARRY_ON_SHOTS: usize = 4;
 /// Intervals whose median is the stream's cadence.
 pub(super) const CADENCE_INTERVALS: usize = 8;

@@ -466,3 +466,215 @@ fn a_run_after_the_caver_named_the_next_station_is_the_leg_even_in_a_sweep() {
         &("A".to_string(), "B".to_string())
     );
 }
+
+/// Final legs and where every shot is, after every revision.
+fn outcome(
+    d: &mut LegDetector,
+    shots: &[Reading],
+) -> (Vec<Vec<i64>>, std::collections::BTreeMap<i64, String>) {
+    let mut made: Vec<Vec<i64>> = Vec::new();
+    let mut at = std::collections::BTreeMap::new();
+    for s in shots {
+        for dec in d.push(*s) {
+            match dec {
+                Decision::Leg { shots, from, .. } => {
+                    for s in &shots {
+                        at.insert(*s, from.clone());
+                    }
+                    made.push(shots);
+                }
+                Decision::Unleg { shots, station, .. } => {
+                    for s in &shots {
+                        at.insert(*s, station.clone());
+                    }
+                    made.retain(|m| *m != shots);
+                }
+                Decision::Splay { shot, station } => {
+                    at.insert(shot, station);
+                }
+            }
+        }
+    }
+    (made, at)
+}
+
+/// A sweep from the stream's first shot at 1.5 s a shot and `step_deg` a
+/// step, resting at shots 4 to 6 (ids 3 to 5 agree), then sweeping on for
+/// `after` shots; the shot after the rest comes `late_s` late, and the
+/// sweep leaves the rest with a step of `flick_deg`.
+fn rest_at_the_start(step_deg: f64, after: usize, late_s: f64, flick_deg: f64) -> Vec<Reading> {
+    let mut v = Vec::new();
+    let (mut t, mut az, mut d) = (0.0, 100.0, 3.0);
+    for i in 0..6 + after as i64 {
+        let resting = (4..=5).contains(&i);
+        t += match i {
+            0 => 0.0,
+            6 => 1.5 + late_s,
+            _ => 1.5,
+        };
+        if !resting {
+            az += if i == 6 { flick_deg } else { step_deg };
+            d += 0.2;
+        }
+        // The device's own noise on a spot: a few millimetres and tenths.
+        let jitter = 0.1 * (i % 2) as f64;
+        v.push(timed(i, d + jitter / 20.0, az + jitter, 5.0 - jitter, t));
+    }
+    v
+}
+
+#[test]
+fn a_rest_at_shots_4_to_6_of_a_stream_that_sweeps_on_ends_as_splays() {
+    // The stream has no past at the rest: it is a leg at once, and stays
+    // revisable until the shots after it show the sweep going on through
+    // it at its pace. Neither a late shot right after it (a pause, against
+    // three intervals of past) nor a step off it wider than 30° (in a fast
+    // sweep) make it a leg.
+    for (step_deg, late_s, flick_deg) in [
+        (4.0, 0.0, 4.0),
+        (4.0, 3.5, 4.0),
+        (13.0, 0.0, 32.0),
+        (13.0, 3.5, 32.0),
+    ] {
+        let case = format!("{step_deg}° steps, {late_s} s late, {flick_deg}° off it");
+        let mut d = LegDetector::new(LegRules::default(), "0", naming());
+        let shots = rest_at_the_start(step_deg, 20, late_s, flick_deg);
+        let mut early = Vec::new();
+        for s in &shots[..6] {
+            early.extend(d.push(*s));
+        }
+        let Decision::Leg { shots: run, .. } = legs(&early)[0] else {
+            panic!("{case}: a leg at once, for now: {early:?}")
+        };
+        assert_eq!(run, &vec![3, 4, 5]);
+        let later = d.push(shots[6]);
+        assert!(
+            !later.iter().any(|d| matches!(d, Decision::Unleg { .. })),
+            "{case}: not undone before the sweep shows: {later:?}"
+        );
+        let (_, at) = outcome(&mut d, &shots[7..]);
+        assert_eq!(d.current_station(), "0", "{case}");
+        assert!(at.values().all(|s| s == "0"), "{case}: {at:?}");
+        // The rest and the shot after it placed again, the rest as they come.
+        let again: Vec<i64> = at.keys().copied().collect();
+        assert_eq!(again, (3..shots.len() as i64).collect::<Vec<_>>(), "{case}");
+        let mut all = LegDetector::new(LegRules::default(), "0", naming());
+        let (made, at_all) = outcome(&mut all, &shots);
+        assert!(made.is_empty(), "{case}: {made:?}");
+        assert!(at_all.values().all(|s| s == "0"), "{case}: {at_all:?}");
+        assert_eq!(at_all.len(), shots.len());
+    }
+}
+
+#[test]
+fn a_hand_leg_as_the_first_shots_of_a_trip_stays_a_leg() {
+    // Three presses 4 s apart, then hand splays 5 s apart around the
+    // passage (left, right, up, down: wide steps), no past before them.
+    let mut shots = Vec::new();
+    let mut t = 0.0;
+    for k in 0..3 {
+        t += if k == 0 { 0.0 } else { 4.0 };
+        shots.push(timed(k, 6.2, 40.0 + 0.2 * k as f64, -3.0, t));
+    }
+    for (k, (az, inc)) in [
+        (130.0, 0.0),
+        (310.0, 5.0),
+        (40.0, 80.0),
+        (220.0, -70.0),
+        (100.0, 10.0),
+        (280.0, -10.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        t += 5.0;
+        shots.push(timed(3 + k as i64, 1.5 + 0.3 * k as f64, az, inc, t));
+    }
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    let mut first = Vec::new();
+    for s in &shots[..3] {
+        first.extend(d.push(*s));
+    }
+    assert_eq!(legs(&first).len(), 1, "found at once");
+    let (made, at) = outcome(&mut d, &shots[3..]);
+    assert!(made.is_empty(), "not undone: {made:?}");
+    assert_eq!(
+        d.current_station(),
+        "0",
+        "splays after a leg are its from-station's"
+    );
+    assert!(at.values().all(|s| s == "0"));
+    // The next leg starts at its far end.
+    let mut next = Vec::new();
+    for k in 0..3 {
+        t += if k == 0 { 10.0 } else { 4.0 };
+        next.extend(d.push(timed(20 + k, 4.0, 200.0, 2.0, t)));
+    }
+    let Decision::Leg { from, to, .. } = legs(&next)[0] else {
+        panic!("{next:?}")
+    };
+    assert_eq!((from.as_str(), to.as_str()), ("1", "2"));
+}
+
+#[test]
+fn a_rest_that_starts_a_stations_scan_after_the_walk_is_no_leg() {
+    // A station's scan at 1.4 s a shot, a leg to the next pressed (aimed
+    // 9 s, presses 4 s apart), a walk of 60 s, and the next station's
+    // scan starting with a rest somewhere else (a pause before it and a
+    // jump into it: two signs of a leg, and the presses' sign missing),
+    // then sweeping on at its pace. Splays after a leg are the station it
+    // reaches (`AtTo`).
+    let rules = LegRules {
+        splays: SplayPolicy::AtTo,
+        ..Default::default()
+    };
+    let mut shots = Vec::new();
+    let (mut t, mut id) = (0.0, 0);
+    let mut push = |shots: &mut Vec<Reading>, gap: f64, d: f64, az: f64, inc: f64| {
+        t += gap;
+        shots.push(timed(id, d, az, inc, t));
+        id += 1;
+    };
+    for k in 0..30 {
+        push(
+            &mut shots,
+            1.4,
+            2.0 + 0.05 * k as f64,
+            10.0 + 5.0 * k as f64,
+            0.0,
+        );
+    }
+    for k in 0..3 {
+        push(
+            &mut shots,
+            if k == 0 { 9.0 } else { 4.0 },
+            5.0,
+            300.0 + 0.1 * k as f64,
+            -5.0,
+        );
+    }
+    for k in 0..3 {
+        push(
+            &mut shots,
+            if k == 0 { 60.0 } else { 1.4 },
+            4.0,
+            80.0 + 0.1 * k as f64,
+            30.0,
+        );
+    }
+    for k in 0..20 {
+        push(
+            &mut shots,
+            1.4,
+            4.1 + 0.05 * k as f64,
+            84.0 + 4.0 * k as f64,
+            30.0 - k as f64,
+        );
+    }
+    let mut d = LegDetector::new(rules, "0", naming());
+    let (made, at) = outcome(&mut d, &shots);
+    assert_eq!(made, vec![vec![30, 31, 32]]);
+    assert_eq!(d.current_station(), "1");
+    assert!((0..30).all(|i| at[&i] == "0"));
+    assert!((33..56).all(|i| at[&i] == "1"), "{at:?}");
+}
