@@ -504,22 +504,21 @@ impl LegDetector {
 
     /// Whether the shots after a pending run (its first
     /// [`CARRY_ON_SHOTS`]) sweep on through it at its pace: the run is a
-    /// sweep that rested (or started) there, no leg.
+    /// sweep that rested (or started) there, no leg. The rules are the
+    /// module docs' ("The sweep goes on through it: a rest"):
     ///
-    /// - *At its pace*: the median of the run's own intervals and the one
-    ///   after it is within 0.5 to 1.5 times the cadence of the shots after
-    ///   it (a leg's presses come slower than the scan that follows it,
-    ///   and the walk after it slower still; shots queued in the device
-    ///   come in a burst), and that cadence is not the pace of the legs'
-    ///   presses (hand splays). A median, so that one late shot (a loaded
-    ///   machine) does not hide a rest. When the times say nothing (a
-    ///   replay faster than the link), the directions alone decide.
-    /// - *Sweeping on*: the steps between the shots after it are a sweep's
-    ///   (their median at most [`CARRY_ON_DEG`]; inside a recognised sweep
-    ///   [`SWEEP_MEDIAN_DEG`]), and the first step off the run is no wider
-    ///   than twice their median (or 5°) and [`CARRY_ON_DEG`]; with the
-    ///   times saying it is at pace, three times (or 10°) and
-    ///   [`JUMP_MIN_DEG`], as a sweep can flick off a rest.
+    /// - *At its pace* (when the cadence is resolved): the cadence is the
+    ///   median interval between the shots before the run and between
+    ///   those after it; not the pace of the legs' presses; the median of
+    ///   the run's own intervals and the one out of it at most
+    ///   [`REST_PACE_RATIO`] times it, their mean at least half of it, and
+    ///   the interval out of it under [`LONG_PAUSE_RATIO`] times it. When
+    ///   the times say nothing, the directions alone decide.
+    /// - *Sweeping on*: no step between the shots after it wider than
+    ///   [`CARRY_ON_DEG`] (inside a recognised sweep, their median at most
+    ///   [`SWEEP_MEDIAN_DEG`]), and the first step off the run at most
+    ///   three times the median step before and after it, or 10°, and
+    ///   never more than [`JUMP_MIN_DEG`] ([`CARRY_ON_DEG`] untimed).
     ///
     /// `in_sweep`: the run was inside a recognised sweep; there only a
     /// timed stream is tested (untimed, the signs decide, as they did).
@@ -589,7 +588,10 @@ impl LegDetector {
             .map_or(0.0, |m| 3.0 * m)
             .max(10.0)
             .min(cap);
-        let carries_on = median(&mut steps).is_some_and(|m| m <= widest) && first <= wide;
+        let carries_on = !steps.is_empty()
+            && steps.iter().all(|s| *s <= CARRY_ON_DEG)
+            && median(&mut steps).is_some_and(|m| m <= widest)
+            && first <= wide;
         at_pace && carries_on
     }
 

@@ -85,8 +85,9 @@
 //!   of it is shorter than 6 times the cadence (after a leg, the team
 //!   walks). Medians and means, so that a loaded machine that delays one
 //!   shot and delivers the next in a burst hides no rest.
-//! - *Sweeping on*: the median step between the 4 shots after the run is a
-//!   sweep's (at most 20° inside a recognised sweep, 30° outside), and the
+//! - *Sweeping on*: the steps between the 4 shots after the run are a
+//!   sweep's (none wider than 30°, their median at most 20° inside a
+//!   recognised sweep), and the
 //!   first step off the run is at most three times the sweep's step (the
 //!   median of the steps between the 8 shots before and the 4 after, as
 //!   far as the stream has them), or 10°, and never more than 40° (30°
