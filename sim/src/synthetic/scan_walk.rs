@@ -156,12 +156,10 @@ impl SyntheticCave {
                     first_of_rest = true;
                 }
             }
-            if held > 0 && !first_of_rest {
-                held -= 1;
-            } else {
-                if held > 0 {
-                    held -= 1;
-                }
+            // Held on the spot: the same direction as the shot before.
+            let holding = held > 0 && !first_of_rest;
+            held = held.saturating_sub(1);
+            if !holding {
                 if rng.f64() < JUMP_RATE && !first_of_rest {
                     // Off to another part of the wall.
                     let angle = rng.range(40.0f64, 120.0).to_radians();
