@@ -56,9 +56,11 @@ pub(super) struct Pending {
     /// The sweep was shown to carry on through it at its pace (see
     /// `sweeps_through`): splays, whatever else the stream says.
     swept: bool,
-    /// The caver named the station the next leg reaches before it began:
-    /// it is that leg, whatever the shots after it show.
-    named: bool,
+    /// The caver named the station the next leg reaches before it began
+    /// (it is that leg), or said the sweep it is in is no scan (its runs
+    /// are legs, as in a survey shot by hand): whatever the shots after it
+    /// show, no sweep goes on through it.
+    told: bool,
     /// The intervals and the steps between the shots before it (the
     /// stream's recent cadence and sweep, as far as it has a past).
     before_iv: Vec<f64>,
@@ -464,7 +466,7 @@ impl LegDetector {
                 let leg = p.base >= SIGNS_FOR_A_LEG;
                 out = self.revise(&mut p, leg);
             }
-            if k == CARRY_ON_SHOTS && !p.named && self.sweeps_through(&p, true) {
+            if k == CARRY_ON_SHOTS && !p.told && self.sweeps_through(&p, true) {
                 // The sweep goes on through it at its pace: a rest, though
                 // it came after a pause or a jump (the start of a scan
                 // after the team walked, or a stream with no past yet).
@@ -498,7 +500,7 @@ impl LegDetector {
             self.pending = Some(p);
             return Vec::new();
         }
-        let leg = p.named || !self.sweeps_through(&p, false);
+        let leg = p.told || !self.sweeps_through(&p, false);
         self.revise(&mut p, leg)
     }
 
@@ -784,7 +786,7 @@ impl LegDetector {
             ends,
             shift,
             swept: false,
-            named,
+            told: named || self.not_a_scan,
             before_iv,
             before_steps,
         });

@@ -75,9 +75,9 @@
 //! holds when all of these do:
 //!
 //! - *At the sweep's pace* (when the times tell anything): the cadence is
-//!   the median interval between the 8 shots before the run (as many as
-//!   there are) and between the 4 after it, not counting the intervals into,
-//!   inside and out of the run; that cadence is not the pace of the legs'
+//!   the median of the last 8 intervals before the run (as many as the
+//!   stream has) and the 3 between the 4 shots after it, not counting the
+//!   intervals into, inside and out of the run; that cadence is not the pace of the legs'
 //!   presses (hand splays); the median of the run's own intervals and the
 //!   one out of it is at most twice the cadence (a leg's presses come
 //!   slower than the scan that follows it), their mean at least half of
@@ -89,14 +89,15 @@
 //!   sweep's (none wider than 30°, their median at most 20° inside a
 //!   recognised sweep), and the
 //!   first step off the run is at most three times the sweep's step (the
-//!   median of the steps between the 8 shots before and the 4 after, as
-//!   far as the stream has them), or 10°, and never more than 40° (30°
-//!   when the times say nothing).
+//!   median of the last 8 steps before the run, as far as the stream has
+//!   them, and the 3 after it), or 10°, and never more than 40° (30° when
+//!   the times say nothing).
 //!
 //! When the times say nothing (a median interval under 15 ms), outside a
 //! sweep the directions alone decide; inside one the signs decide, as
 //! above. A run that begins after the caver named the next station is
-//! that leg, whatever the shots after it show.
+//! that leg, and one in a sweep the caver said is no scan is a leg,
+//! whatever the shots after it show.
 //!
 //! Hand splays shot one by one around a passage often step like a sweep by
 //! their directions; they come at the pace of the legs' presses (each

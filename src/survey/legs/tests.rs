@@ -678,3 +678,52 @@ fn a_rest_that_starts_a_stations_scan_after_the_walk_is_no_leg() {
     assert!((0..30).all(|i| at[&i] == "0"));
     assert!((33..56).all(|i| at[&i] == "1"), "{at:?}");
 }
+
+/// A sweep at 1.5 s a shot and 3° a step with no rest, then three
+/// agreeing shots at its cadence, and the sweep going on from them.
+fn sweep_then_rest() -> (Vec<Reading>, Vec<Reading>) {
+    let mut sweep = Vec::new();
+    let mut t = 0.0;
+    for i in 0..40 {
+        t += 1.5;
+        sweep.push(timed(
+            i,
+            2.0 + (i / 4) as f64 * 0.1,
+            10.0 + 3.0 * i as f64,
+            5.0,
+            t,
+        ));
+    }
+    let mut rest = Vec::new();
+    for i in 40..43 {
+        t += 1.5;
+        rest.push(timed(i, 3.0, 130.0, 5.0, t));
+    }
+    for (k, i) in (43..52).enumerate() {
+        t += 1.5;
+        rest.push(timed(
+            i,
+            3.0 + 0.05 * k as f64,
+            133.0 + 3.0 * k as f64,
+            5.0,
+            t,
+        ));
+    }
+    (sweep, rest)
+}
+
+#[test]
+fn in_a_sweep_the_caver_said_is_no_scan_a_run_stays_a_leg_though_the_sweep_goes_on() {
+    let (sweep, rest) = sweep_then_rest();
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert!(legs_after_all(&mut d, sweep.clone()).is_empty());
+    assert_eq!(d.recognised_scan(), Some(0));
+    assert!(d.not_a_scan().is_empty(), "no rest to make a leg of yet");
+    // The caver said this is no scan: the run is a leg as in a survey
+    // shot by hand, though the sweep goes on from it at its cadence.
+    assert_eq!(legs_after_all(&mut d, rest.clone()), vec![vec![40, 41, 42]]);
+    assert_eq!(d.current_station(), "0");
+    // Without the caver's word, the same shots end as splays.
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert!(legs_after_all(&mut d, sweep.into_iter().chain(rest).collect()).is_empty());
+}
