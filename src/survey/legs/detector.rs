@@ -53,9 +53,18 @@ pub(super) struct Pending {
     /// Where the surveyor stands after the leg, if it is one, from where
     /// the shots before it were taken.
     shift: Option<[f64; 3]>,
-    /// The caver named the station it reaches before it began: a leg,
-    /// whatever follows.
-    named: bool,
+    /// The sweep was shown to carry on through it at its pace (see
+    /// `sweeps_through`): splays, whatever else the stream says.
+    swept: bool,
+    /// The caver named the station the next leg reaches before it began
+    /// (it is that leg), or said the sweep it is in is no scan (its runs
+    /// are legs, as in a survey shot by hand): whatever the shots after it
+    /// show, no sweep goes on through it.
+    told: bool,
+    /// The intervals and the steps between the shots before it (the
+    /// stream's recent cadence and sweep, as far as it has a past).
+    before_iv: Vec<f64>,
+    before_steps: Vec<f64>,
 }
 
 /// The incremental detector.
@@ -316,7 +325,7 @@ impl LegDetector {
             // sweep; they come at the pace of the legs' presses, a scan
             // much faster.
             sweep: m.is_some_and(|m| m <= SWEEP_MEDIAN_DEG) && !self.at_hand_pace(cadence),
-            jump_deg: m.map_or(40.0, |m| (3.0 * m).max(40.0)),
+            jump_deg: m.map_or(JUMP_MIN_DEG, |m| (3.0 * m).max(JUMP_MIN_DEG)),
             cadence_s: cadence,
             longest_s: longest,
         }
@@ -463,12 +472,20 @@ impl LegDetector {
                 let leg = p.base >= SIGNS_FOR_A_LEG;
                 out = self.revise(&mut p, leg);
             }
+            if k == CARRY_ON_SHOTS && !p.told && self.sweeps_through(&p, true) {
+                // The sweep goes on through it at its pace: a rest, though
+                // it came after a pause or a jump (the start of a scan
+                // after the team walked, or a stream with no past yet).
+                p.swept = true;
+                let mut rev = self.revise(&mut p, false);
+                out.append(&mut rev);
+            }
             if k == WHERE_SHOTS {
                 // Where the shots after it were taken from.
                 let after: Vec<[f64; 3]> = p.after.iter().map(end_point).collect();
                 let geo = where_taken(&p.ends, &after, p.shift);
                 let signs = p.base as i64 + geo;
-                let leg = signs >= SIGNS_FOR_A_LEG as i64;
+                let leg = !p.swept && signs >= SIGNS_FOR_A_LEG as i64;
                 let mut rev = self.revise(&mut p, leg);
                 out.append(&mut rev);
                 if !leg {
@@ -480,58 +497,110 @@ impl LegDetector {
             self.pending = Some(p);
             return out;
         }
-        let step = angle_deg(direction(&prev), direction(r));
-        let paused = pause_signs(interval(prev.at_s, r.at_s), &p.context) > 0;
-        let should_be_leg = if p.named {
-            // The caver named the station it reaches: the leg they said
-            // they would shoot, even when a scan starts right after it.
-            Some(true)
-        } else if step > CARRY_ON_DEG || paused {
-            // Outside a sweep: no sweep carries on from it, a leg it stays.
-            Some(true)
-        } else if k >= CARRY_ON_SHOTS {
-            // A sweep carries on from it: the start of a scan, if the run
-            // came at the pace of what follows (not slower, as presses
-            // come, nor in a burst, as shots queued in the device do).
-            let mut iv: Vec<f64> = std::iter::once(last)
-                .chain(p.after.iter().copied())
-                .collect::<Vec<_>>()
-                .windows(2)
-                .filter_map(|w| interval(w[0].at_s, w[1].at_s))
-                .collect();
-            // (When the times say nothing, the directions decide.)
-            // Shots that follow at the pace of the legs' presses are
-            // pressed by hand, and no scan starts there.
-            let at_pace = match median(&mut iv) {
-                Some(c) if c >= RESOLVED_CADENCE_S => {
-                    !self.at_hand_pace(Some(c))
-                        && p.run.windows(2).all(|w| {
-                            interval(w[0].at_s, w[1].at_s)
-                                .is_some_and(|g| (0.5 * c..=1.5 * c).contains(&g))
-                        })
-                }
-                _ => true,
-            };
-            // ... and the sweep steps off the run as it steps on: the first
-            // step no wider than twice its next ones (a leg is followed by
-            // a sweep that starts elsewhere; when the times say nothing,
-            // as for shots queued before the logger connected, this tells).
-            let mut steps: Vec<f64> = p
-                .after
-                .windows(2)
-                .map(|w| angle_deg(direction(&w[0]), direction(&w[1])))
-                .collect();
-            let first = angle_deg(direction(&last), direction(&p.after[0]));
-            let carries_on = median(&mut steps).is_some_and(|m| first <= (2.0 * m).max(5.0));
-            Some(!(at_pace && carries_on))
-        } else {
-            None
-        };
-        let Some(leg) = should_be_leg else {
+        // Outside a sweep, or before the stream has a past to tell one by:
+        // a leg at once, until the shots after it show whether a sweep
+        // carries on through it at its pace (nothing they show earlier
+        // decides: a wide step or a pause right after a rest is no proof
+        // of a leg, least of all measured against a stream with no past).
+        if k < CARRY_ON_SHOTS {
             self.pending = Some(p);
             return Vec::new();
-        };
+        }
+        let leg = p.told || !self.sweeps_through(&p, false);
         self.revise(&mut p, leg)
+    }
+
+    /// Whether the shots after a pending run (its first
+    /// [`CARRY_ON_SHOTS`]) sweep on through it at its pace: the run is a
+    /// sweep that rested (or started) there, no leg. The rules are the
+    /// module docs' ("The sweep goes on through it: a rest"):
+    ///
+    /// - *At its pace* (when the cadence is resolved): the cadence is the
+    ///   median interval between the shots before the run and between
+    ///   those after it; not the pace of the legs' presses; the median of
+    ///   the run's own intervals and the one out of it at most
+    ///   [`REST_PACE_RATIO`] times it, their mean at least half of it, and
+    ///   the interval out of it under [`LONG_PAUSE_RATIO`] times it. When
+    ///   the times say nothing, the directions alone decide.
+    /// - *Sweeping on*: no step between the shots after it wider than
+    ///   [`CARRY_ON_DEG`] (inside a recognised sweep, their median at most
+    ///   [`SWEEP_MEDIAN_DEG`]), and the first step off the run at most
+    ///   three times the median step before and after it, or 10°, and
+    ///   never more than [`JUMP_MIN_DEG`] ([`CARRY_ON_DEG`] untimed).
+    ///
+    /// `in_sweep`: the run was inside a recognised sweep; there only a
+    /// timed stream is tested (untimed, the signs decide, as they did).
+    fn sweeps_through(&self, p: &Pending, in_sweep: bool) -> bool {
+        let (Some(&last), Some(first_after)) = (p.run.last(), p.after.first()) else {
+            return false;
+        };
+        let after = &p.after[..p.after.len().min(CARRY_ON_SHOTS)];
+        // The cadence: the median interval between the shots before the
+        // run and between those after it (not the run's own, nor those
+        // into and out of it). A median, so that a loaded machine, which
+        // delays one shot and delivers the next in a burst, moves it not.
+        let mut iv: Vec<f64> = after
+            .windows(2)
+            .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+            .chain(p.before_iv.iter().copied())
+            .collect();
+        let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
+        if in_sweep && cadence.is_none() {
+            return false;
+        }
+        let at_pace = match cadence {
+            // Shots that follow at the pace of the legs' presses are
+            // pressed by hand, and no scan starts there.
+            Some(c) => {
+                // The run's own intervals and the one out of it: their
+                // median no slower than twice the cadence (presses come
+                // slower, and the walk after a leg slower still),
+                // their mean no faster than half of it (shots queued in
+                // the device come in a burst) ...
+                let mut own: Vec<f64> = p
+                    .run
+                    .windows(2)
+                    .map(|w| (w[0], w[1]))
+                    .chain(std::iter::once((last, *first_after)))
+                    .filter_map(|(a, b)| interval(a.at_s, b.at_s))
+                    .collect();
+                let mean = own.iter().sum::<f64>() / own.len().max(1) as f64;
+                // ... and no long pause out of it (the team walked on).
+                let out = own.last().copied();
+                !self.at_hand_pace(Some(c))
+                    && own.len() == p.run.len()
+                    && mean >= 0.5 * c
+                    && out.is_some_and(|g| g < LONG_PAUSE_RATIO * c)
+                    && median(&mut own).is_some_and(|m| m <= REST_PACE_RATIO * c)
+            }
+            None => true,
+        };
+        let mut steps: Vec<f64> = after
+            .windows(2)
+            .map(|w| angle_deg(direction(&w[0]), direction(&w[1])))
+            .collect();
+        let first = angle_deg(direction(&last), direction(first_after));
+        let widest = if in_sweep {
+            SWEEP_MEDIAN_DEG
+        } else {
+            CARRY_ON_DEG
+        };
+        let cap = if cadence.is_some() {
+            JUMP_MIN_DEG
+        } else {
+            CARRY_ON_DEG
+        };
+        // The sweep's step, from both sides of the run.
+        let mut both: Vec<f64> = steps.iter().chain(&p.before_steps).copied().collect();
+        let wide = median(&mut both)
+            .map_or(0.0, |m| 3.0 * m)
+            .max(10.0)
+            .min(cap);
+        let carries_on = !steps.is_empty()
+            && steps.iter().all(|s| *s <= CARRY_ON_DEG)
+            && median(&mut steps).is_some_and(|m| m <= widest)
+            && first <= wide;
+        at_pace && carries_on
     }
 
     fn remember(&mut self, r: &Reading) {
@@ -616,6 +685,8 @@ impl LegDetector {
         // The stream before the run, and the signs known now.
         let n = run.len();
         let mut context = self.context(n);
+        let before_iv = self.intervals(n, CADENCE_INTERVALS);
+        let before_steps = self.steps(n, SWEEP_STEPS);
         if self.not_a_scan {
             context.sweep = false;
         }
@@ -720,7 +791,10 @@ impl LegDetector {
             waits_for_presses: false,
             ends,
             shift,
-            named,
+            swept: false,
+            told: named || self.not_a_scan,
+            before_iv,
+            before_steps,
         });
         out
     }
