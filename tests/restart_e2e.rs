@@ -14,7 +14,8 @@
 //! cave with a fixed seed, played over a real pseudo-terminal a few
 //! milliseconds a shot: faster than leg detection resolves time (15 ms),
 //! so its decisions rest on the readings alone and two runs of the same
-//! stream are comparable shot for shot.
+//! stream are comparable shot for shot (where the times decide, two runs
+//! with no kill can differ too: a loaded machine delays shots at random).
 #![cfg(target_os = "linux")]
 
 use std::collections::BTreeSet;
@@ -360,7 +361,13 @@ fn killed(name: &str, shots: &[ScenarioShot], seed: u64) -> (LogView, Vec<String
     (LogView::read(&db).unwrap(), fired)
 }
 
+/// One comparison at a time: two at once load the machine until the
+/// stream's pace is one leg detection resolves, and their decisions would
+/// rest on the machine's stalls, not on the restarts.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn compare(name: &str, shots: &[ScenarioShot], seed: u64, min_legs: usize) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let want = reference(name, shots);
     // The reference is a survey, not a heap of splays: it has its legs and
     // places every shot.

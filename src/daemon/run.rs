@@ -44,10 +44,9 @@ pub(super) struct DeviceRun<'a> {
     /// The last shot given to leg detection (row id 0: none): what the
     /// caver tells it is recorded after this shot.
     pub(super) last_pushed: ShotRowId,
-    /// The next shot stored is the first after a restart on a trip with
-    /// earlier shots: its interval to the one before is not known (the
-    /// logger's down time is no pause in the stream).
-    pub(super) resumed: bool,
+    /// Leg detection's clock: Unix time less the time loggers on this trip
+    /// were down (see [`LegClock`]).
+    pub(super) clock: LegClock,
     /// The last shots' arrival times, to see a steady stream.
     pub(super) arrivals: std::collections::VecDeque<(Instant, crate::store::ShotRowId)>,
     /// The scan leg detection recognises the stream to be in.
@@ -217,7 +216,7 @@ impl<'a> DeviceRun<'a> {
         if let Some(d) = o.dedupe {
             link.restore_dedupe(d);
         }
-        let resumed = !o.inputs.is_empty() || o.start.replay_from.0 > 1;
+        let clock = LegClock::resuming(&o.inputs);
         let mut run = DeviceRun {
             spec,
             writer,
@@ -229,7 +228,7 @@ impl<'a> DeviceRun<'a> {
             last_flush: Instant::now(),
             summary: RunSummary::default(),
             last_pushed: o.inputs.last().map_or(ShotRowId(0), |i| i.shot),
-            resumed,
+            clock,
             arrivals: std::collections::VecDeque::new(),
             recognised: None,
             proposed_scan: false,
@@ -465,6 +464,50 @@ impl<'a> DeviceRun<'a> {
                 eprintln!("hedgehog: storing leg decisions failed: {e}");
             }
         });
+    }
+}
+
+/// Leg detection's clock: seconds of Unix time, less the time the logger
+/// was down. A restarted logger's first shot is put one cadence (the
+/// median of the last 8 intervals replayed) after the last shot the trip
+/// had, and the shots after it keep their own intervals: the logger's
+/// down time is no pause the surveyor made, and the stream's pace runs on
+/// across the restart. With no earlier time (a new trip, shots logged
+/// before their times were kept) it is Unix time.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct LegClock {
+    /// Subtracted from Unix time; `None` until the first shot of this run.
+    offset: Option<f64>,
+    /// Where the first shot of this run goes: the last time and the
+    /// cadence before it.
+    resume: Option<(f64, f64)>,
+}
+
+impl LegClock {
+    /// The clock of a run starting after these inputs.
+    fn resuming(inputs: &[LegInput]) -> LegClock {
+        let times: Vec<f64> = inputs.iter().rev().map_while(|i| i.at_s).take(9).collect();
+        let mut iv: Vec<f64> = times.windows(2).map(|w| w[0] - w[1]).collect();
+        iv.sort_by(f64::total_cmp);
+        let cadence = iv.get(iv.len() / 2).copied();
+        LegClock {
+            offset: None,
+            resume: times.first().copied().zip(cadence),
+        }
+    }
+
+    /// The time of a shot arriving now.
+    pub(super) fn at(&mut self) -> f64 {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default()
+            .as_secs_f64();
+        let offset = *self.offset.get_or_insert_with(|| match self.resume {
+            Some((last, cadence)) => now - (last + cadence),
+            // Nothing to run on from (a new trip): Unix time.
+            None => 0.0,
+        });
+        now - offset
     }
 }
 

@@ -102,14 +102,8 @@ impl DeviceRun<'_> {
         dedupe: Option<DedupeState>,
     ) -> Result<Result<StoredShot, StoreError>, WriterGone> {
         let (trip, device, received_at) = (self.trip, self.device, now_utc());
-        // Leg detection's clock: Unix time, so that it runs on across
-        // restarts; not known for the first shot after one.
-        let leg_at_s = (!self.resumed).then(|| {
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .unwrap_or_default()
-                .as_secs_f64()
-        });
+        // Leg detection's clock: it runs on across restarts.
+        let leg_at_s = Some(self.clock.at());
         let shot = shot.clone();
         let r = self.stored(move |s, journal| {
             let row = s.store_shot(&NewShot {
@@ -126,9 +120,6 @@ impl DeviceRun<'_> {
             })?;
             Ok((row, s.shot_scan_run(row)?, leg_at_s))
         })?;
-        if r.is_ok() {
-            self.resumed = false;
-        }
         Ok(r)
     }
 

@@ -125,10 +125,13 @@
 //! detector from the station and naming the trip started with: it stands
 //! where the killed one stood, with the same runs still open to revision,
 //! and decides the shots it was not told of as that one would have.
-//! "The same" has one seam: the first shot stored after a restart has no
-//! `at_s` (the logger's down time is no pause the surveyor made), so the
-//! interval into it and out of it gives no sign of time; a pause that
-//! really fell there is not weighed.
+//! "The same" has one seam: the logger's down time is no pause the
+//! surveyor made, so the daemon's clock for `at_s` leaves it out (the first
+//! shot after a restart comes one cadence after the last shot before it);
+//! a pause that really fell there is not weighed. Two runs that received
+//! the same shots at different moments (a loaded machine delays some) can
+//! differ wherever the times decide; a replay faster than the times
+//! resolve (15 ms a shot) is decided by the readings alone.
 
 mod detector;
 mod signs;
