@@ -64,7 +64,11 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         let into = args.say_into.clone();
         let trip = args.trip.clone();
         runner.hear_stations(Box::new(move |a| {
-            println!("surveyor: {a}");
+            // Whoever reads the first line may close the pipe after it:
+            // the simulator plays on.
+            let mut out = io::stdout().lock();
+            let _ = writeln!(out, "surveyor: {a}").and_then(|()| out.flush());
+            drop(out);
             if let Some(db) = &into {
                 let r = hedgehog::store::Store::open(db).and_then(|mut s| {
                     let trip = trip.clone().unwrap_or_else(super::todays_trip);
