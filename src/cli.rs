@@ -287,7 +287,7 @@ pub struct StationArgs {
     #[arg(long)]
     pub trip: Option<String>,
     /// The station (created if new).
-    #[arg(long, value_name = "NAME", required_unless_present_any = ["join", "next"])]
+    #[arg(long, value_name = "NAME", required_unless_present_any = ["join", "next", "fix", "unfix"])]
     pub current: Option<String>,
     /// Name the station the next leg reaches, before shooting it (a
     /// station of the cave closes a loop there); "" numbers it again.
@@ -305,6 +305,24 @@ pub struct StationArgs {
     /// The station --join joins into.
     #[arg(long, value_name = "NAME", requires = "join")]
     pub into: Option<String>,
+    /// Fix a station of the cave at known coordinates, metres east, north
+    /// and up (a grid's, or a local frame's): its piece of the survey is
+    /// placed by it (a reversible edit; replaces the station's fix).
+    #[arg(
+        long,
+        num_args = 4,
+        value_names = ["NAME", "EAST", "NORTH", "UP"],
+        allow_negative_numbers = true,
+        conflicts_with_all = ["current", "next", "join", "unfix"]
+    )]
+    pub fix: Option<Vec<String>>,
+    /// Remove a station's fix (a reversible edit).
+    #[arg(
+        long,
+        value_name = "NAME",
+        conflicts_with_all = ["current", "next", "join"]
+    )]
+    pub unfix: Option<String>,
 }
 
 /// `hedgehog check`.

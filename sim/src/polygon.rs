@@ -320,6 +320,7 @@ impl<'a> Parser<'a> {
             east_m: number(self.path, n, "fix point easting", f[0])?,
             north_m: number(self.path, n, "fix point northing", f[1])?,
             up_m: number(self.path, n, "fix point altitude", f[2])?,
+            path: self.path.to_path_buf(),
             line: n,
         };
         if let Some(trip) = self.survey.trips.last_mut() {

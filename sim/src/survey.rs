@@ -35,6 +35,13 @@
 //! twelve) are ignored. `init_station`, when set, is the station at the
 //! origin.
 //!
+//! No PMLS file gives coordinates: `init_station` is a station's name,
+//! not a position (and pmls4matlab ignores it, placing station `0` at its
+//! origin), and the trip files hold readings only; so a PMLS survey has no
+//! fixed point to read (its [`Survey::fixed`] is empty and no trip's
+//! [`Trip::fixed`] is set). PocketTopo's `FIX` section and Polygon's
+//! `Fix point:` are the fixed points the readers find.
+//!
 //! `<id>.csv` has no header. Each line has 7 or more `|`-separated fields;
 //! as in PMLS (pmls4matlab's `getrays.m`), fields 3–7 are from, to
 //! (empty for a splay), distance in metres, azimuth and inclination in
@@ -126,7 +133,9 @@ pub struct FixedPoint {
     pub north_m: f64,
     /// Altitude in metres, as written.
     pub up_m: f64,
-    /// The 1-based line of the coordinates, in the trip's file.
+    /// The file the coordinates are in.
+    pub path: PathBuf,
+    /// The 1-based line of the coordinates, in that file.
     pub line: usize,
 }
 
@@ -235,6 +244,20 @@ pub struct Survey {
     /// were read as the direction they describe (see the module docs),
     /// in file order.
     pub folded: Vec<Folded>,
+    /// Stations whose coordinates the file gives for the whole survey,
+    /// not for one trip (PocketTopo's `FIX` section), in file order; a
+    /// Polygon survey's fixed point is its trip's [`Trip::fixed`].
+    pub fixed: Vec<FixedPoint>,
+}
+
+impl Survey {
+    /// Every fixed point the file gives: the survey's, then each trip's,
+    /// in file order.
+    pub fn fixed_points(&self) -> impl Iterator<Item = &FixedPoint> + '_ {
+        self.fixed
+            .iter()
+            .chain(self.trips.iter().filter_map(|t| t.fixed.as_ref()))
+    }
 }
 
 /// A row whose inclination is beyond ±90°, read as the direction it
@@ -355,6 +378,7 @@ impl Survey {
             .extend(other.shots.into_iter().map(|(t, s)| (t + base, s)));
         self.details.extend(other.details);
         self.sources.extend(other.sources);
+        self.fixed.extend(other.fixed);
     }
 
     /// Adds a shot that [`check_shot`] passed; `folded` is what it
@@ -533,6 +557,16 @@ pub fn read_survey(path: &Path) -> Result<Survey, SurveyError> {
 /// `from to azimuth inclination distance extend`, an empty `to` for a splay.
 /// Each `TRIP` starts a new trip. The drawing sections after the data
 /// (`PLAN`, `ELEVATION` and what they hold) are skipped.
+///
+/// `FIX` lines are tab-separated `station east north altitude` (metres;
+/// `503.0	600123.000	200456.000	777.770` in PocketTopo's own
+/// `Demo.txt`, which its Therion export writes as `fix 503.0 600123.000
+/// 200456.000 777.770`): each is a [`FixedPoint`] of the survey
+/// ([`Survey::fixed`]). Fields after the fourth are not read. A `FIX`
+/// line with fewer than four fields, an empty station or a coordinate
+/// that is not a finite number is an error naming the line; a station
+/// fixed twice in one file at different coordinates is an error naming
+/// both lines (the same coordinates twice are one fix).
 pub fn read_pockettopo_txt(path: &Path) -> Result<Survey, SurveyError> {
     let text = read(path)?;
     parse_pockettopo_txt(path, &text)
@@ -581,6 +615,48 @@ pub fn parse_pockettopo_txt(path: &Path, text: &str) -> Result<Survey, SurveyErr
             _ => {}
         }
         match section {
+            "fix" => {
+                let f: Vec<&str> = line.split('\t').collect();
+                if f.len() < 4 {
+                    return Err(err(
+                        path,
+                        n,
+                        format!(
+                            "FIX line: expected station, east, north and altitude, tab-separated; found {} field(s)",
+                            f.len()
+                        ),
+                    ));
+                }
+                let station = f[0].trim();
+                if station.is_empty() {
+                    return Err(err(path, n, "FIX line: no station name"));
+                }
+                let fixed = FixedPoint {
+                    station: station.to_string(),
+                    east_m: number(path, n, "FIX east", f[1])?,
+                    north_m: number(path, n, "FIX north", f[2])?,
+                    up_m: number(path, n, "FIX altitude", f[3])?,
+                    path: path.to_path_buf(),
+                    line: n,
+                };
+                if let Some(old) = survey.fixed.iter().find(|o| o.station == fixed.station) {
+                    if (old.east_m, old.north_m, old.up_m)
+                        != (fixed.east_m, fixed.north_m, fixed.up_m)
+                    {
+                        return Err(err(
+                            path,
+                            n,
+                            format!(
+                                "FIX line: station {station:?} is fixed at {} {} {} on line {} and at {} {} {} here",
+                                old.east_m, old.north_m, old.up_m, old.line,
+                                fixed.east_m, fixed.north_m, fixed.up_m
+                            ),
+                        ));
+                    }
+                    continue;
+                }
+                survey.fixed.push(fixed);
+            }
             "trip" => {
                 let Some(trip) = survey.trips.last_mut() else {
                     continue;

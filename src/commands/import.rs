@@ -3,7 +3,8 @@
 //! trip stored under another name than the file's (trips of the file that
 //! share a name), each row whose inclination beyond ±90° was read as the
 //! direction it describes (file, line, the angles as written and read),
-//! then each trip with its shot count.
+//! then each trip with its shot count, then each fixed point the file
+//! gives (stored as the cave's fix of that station).
 
 use std::process::ExitCode;
 
@@ -40,6 +41,12 @@ pub fn run(args: ImportArgs) -> anyhow::Result<ExitCode> {
     }
     for (name, _, n) in summary.trips {
         println!("imported trip {name:?}: {n} shots");
+    }
+    for f in &summary.fixes {
+        println!(
+            "fixed station {} at east {} north {} up {} m ({})",
+            f.station, f.position[0], f.position[1], f.position[2], f.source
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

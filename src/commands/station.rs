@@ -1,6 +1,7 @@
 //! `hedgehog station`: sets a trip's current station, names the station
 //! its next leg reaches (saying whether each name continues a station of
-//! the cave or starts a new one), or joins two station names into one; all
+//! the cave or starts a new one), joins two station names into one, or
+//! fixes a station at known coordinates (`--fix`, `--unfix`); all
 //! reversible edits.
 
 use std::path::Path;
@@ -21,8 +22,16 @@ pub fn run(args: StationArgs) -> anyhow::Result<ExitCode> {
         next,
         join,
         into,
+        fix,
+        unfix,
     } = args;
     let mut store = open_log(&db)?;
+    if let Some(fix) = fix {
+        return set_fix(&mut store, &db, &fix);
+    }
+    if let Some(name) = unfix {
+        return remove_fix(&mut store, &db, &name);
+    }
     if let (Some(join), Some(into)) = (join, into) {
         let find = |name: &str| -> anyhow::Result<StationId> {
             store.find_station(name)?.ok_or_else(|| {
@@ -106,4 +115,64 @@ fn describe(store: &mut Store, db: &Path, trip: &Trip, name: &str) -> anyhow::Re
         ),
         None => "a new station".to_string(),
     })
+}
+
+/// A station of the cave by name, or an error naming the log.
+fn cave_station(store: &Store, db: &Path, name: &str) -> anyhow::Result<StationId> {
+    store.find_station(name)?.ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}: no station named {name:?} in the cave (hedgehog stations --db {} lists them)",
+            db.display(),
+            db.display()
+        )
+    })
+}
+
+/// `--fix NAME EAST NORTH UP`.
+fn set_fix(store: &mut Store, db: &Path, fix: &[String]) -> anyhow::Result<ExitCode> {
+    let [name, e, n, u] = fix else {
+        anyhow::bail!("--fix takes NAME EAST NORTH UP, got {} value(s)", fix.len());
+    };
+    let number = |what: &str, v: &str| -> anyhow::Result<f64> {
+        match v.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => anyhow::bail!("--fix {name}: {what} {v:?} is not a number of metres"),
+        }
+    };
+    let p = [number("east", e)?, number("north", n)?, number("up", u)?];
+    let station = cave_station(store, db, name)?;
+    let was = store.fix_of(station)?;
+    let edit = store.edit(&Edit::SetFix {
+        station,
+        position: Some(p),
+    })?;
+    let replaced = match was {
+        Some(w) => format!(
+            ", replacing its fix at {} {} {} (from {})",
+            w.position[0], w.position[1], w.position[2], w.source
+        ),
+        None => String::new(),
+    };
+    println!(
+        "station {name} fixed at east {} north {} up {} m{replaced} (edit {}; undo or --unfix {name} removes it); hedgehog stations places its piece of the survey by it",
+        p[0], p[1], p[2], edit.0
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--unfix NAME`.
+fn remove_fix(store: &mut Store, db: &Path, name: &str) -> anyhow::Result<ExitCode> {
+    let station = cave_station(store, db, name)?;
+    let Some(was) = store.fix_of(station)? else {
+        anyhow::bail!("{}: station {name:?} has no fix; nothing changed", db.display());
+    };
+    let edit = store.edit(&Edit::SetFix {
+        station,
+        position: None,
+    })?;
+    println!(
+        "station {name} no longer fixed (it was at east {} north {} up {} m, from {}) (edit {}; undo puts the fix back)",
+        was.position[0], was.position[1], was.position[2], was.source, edit.0
+    );
+    Ok(ExitCode::SUCCESS)
 }

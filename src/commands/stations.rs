@@ -1,5 +1,9 @@
 //! `hedgehog stations`: station coordinates as CSV, over the one network
-//! of every trip. A station of a piece not tied to the cave is listed with
+//! of every trip. In a cave with fixed points (`hedgehog station --fix`,
+//! or an imported file's) the coordinates are the fixes' (see
+//! `hedgehog::survey::coords::adjust_fixed`): each fix is said on stderr,
+//! with how far each fix after its piece's first misses where the legs
+//! alone put it. A station of a piece not tied to the cave is listed with
 //! its piece's own coordinates (its first station at 0, 0, 0) and marked
 //! `untied from FIRST` in the `piece` column; the cave's are `cave`.
 
@@ -55,10 +59,33 @@ pub fn run(args: StationsArgs) -> anyhow::Result<ExitCode> {
             snap.coordinates.worst_misclosure_m()
         );
     }
+    let fixes = &snap.coordinates.fixes;
+    for f in fixes {
+        eprintln!(
+            "fixed: {} at east {} north {} up {} m",
+            f.station, f.position[0], f.position[1], f.position[2]
+        );
+    }
+    for m in &snap.coordinates.misfits {
+        eprintln!(
+            "fix of {} is {:.3} m from where the legs from {} put it (east {:+.3} north {:+.3} up {:+.3} m); both held, the difference spread over the legs between them",
+            m.station,
+            m.length_m(),
+            m.first,
+            m.misfit[0],
+            m.misfit[1],
+            m.misfit[2]
+        );
+    }
+    let to_what = if fixes.is_empty() {
+        format!("the origin {}", snap.origin)
+    } else {
+        let names: Vec<&str> = fixes.iter().map(|f| f.station.as_str()).collect();
+        format!("a fixed station ({})", names.join(", "))
+    };
     for (_, q) in pieces.untied() {
         eprintln!(
-            "untied from {root}: not connected to the origin {} by any leg or shared station, so where it lies in the cave is unknown; listed from {root} at 0, 0, 0: {}",
-            snap.origin,
+            "untied from {root}: not connected to {to_what} by any leg or shared station, so where it lies in the cave is unknown; listed from {root} at 0, 0, 0: {}",
             q.stations.join(", "),
             root = q.root,
         );

@@ -16,7 +16,8 @@
 //! processing). Passage dimensions are `-9.90` (missing). Survey names are
 //! the trip's letters and digits, made unique.
 //!
-//! Compass holds no fixed points (those are in a `.mak`): the stations the
+//! Compass holds no fixed points in a `.dat` (they are in a project's
+//! `.mak`, which this export does not write): the stations the
 //! other formats fix (pieces Hedgehog places at the origin; for
 //! `--trip`/`--day`, the stations shared with trips not exported) are tied
 //! to the first of them, in the first survey, by legs of their
@@ -24,7 +25,11 @@
 //! flagged `L` (not counted in the length). No error model either: cavern
 //! weighs a `.dat` by its default instrument errors, so around loops its
 //! positions can differ from Hedgehog's by the loop's misclosure share,
-//! and the tie legs are observations, not fixes.
+//! and the tie legs are observations, not fixes. A georeferenced cave's
+//! fixed points are written in the first survey's header comment (`fixed:
+//! 503.0 E 600123 N 200456 U 777.77 m, …`), so that they can be entered
+//! as the `.mak`'s fixed stations (`#cave.dat,503.0[m,600123,200456,777.77];`);
+//! the `.dat`'s positions themselves are relative to its first station.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -92,8 +97,24 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
             n += 1;
         }
         out.push_str(&format!("SURVEY NAME: {survey}\r\n"));
+        let mut fixed_words = String::new();
+        if k == 0 {
+            for f in &cave.fixed {
+                if let crate::export::load::FixReason::Fixed(_) = f.why {
+                    let [x, y, z] = f.position.map(decimal);
+                    fixed_words.push_str(&format!(
+                        "{}{} E {x} N {y} U {z} m",
+                        if fixed_words.is_empty() { " fixed: " } else { ", " },
+                        names[f.station.as_str()]
+                    ));
+                }
+            }
+            if !fixed_words.is_empty() {
+                fixed_words.push_str(" (a .mak's fixed stations)");
+            }
+        }
         out.push_str(&format!(
-            "SURVEY DATE: {m} {day} {y}  COMMENT:{} ({})\r\n",
+            "SURVEY DATE: {m} {day} {y}  COMMENT:{} ({}){fixed_words}\r\n",
             one_line(&d.comment),
             header.line()
         ));

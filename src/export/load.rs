@@ -82,8 +82,11 @@ impl TripData {
 /// Why a station is fixed in a survey tool's file.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum FixReason {
-    /// The cave's origin.
+    /// The cave's origin (a cave with no fixed point).
     Origin,
+    /// A fixed point of the cave: known coordinates, from this source
+    /// (`FILE:LINE` of an import, or `hedgehog station --fix`).
+    Fixed(String),
     /// The first station of an untied piece of the cave's leg network (no
     /// leg to the origin's piece, no station shared with it): where it lies
     /// in the cave is unknown; at (0, 0, 0) of its piece's own frame.
@@ -115,6 +118,7 @@ impl Fix {
     pub fn why_text(&self) -> String {
         match &self.why {
             FixReason::Origin => "the cave's origin".into(),
+            FixReason::Fixed(source) => format!("a fixed point of the cave (from {source})"),
             FixReason::Piece => "the first station of an untied piece: no leg or shared station ties it to the cave, so where it lies in the cave is unknown; fixed at 0, 0, 0 only so that the file reads, not at its place".into(),
             FixReason::Joins(trips) if self.untied => format!(
                 "shared with {} (not exported), in an untied piece: where that piece's own frame places it (its place in the cave is unknown)",
@@ -160,7 +164,15 @@ impl Cave {
         let stations: BTreeMap<StationId, String> =
             store.cave_station_names()?.into_iter().collect();
         let origin = store.cave_origin()?;
-        let snapshot = Snapshot::from_rows(None, &all, stations, origin.as_deref(), &rows);
+        let fixes = store.fixes()?;
+        let fixed: Vec<_> = fixes
+            .iter()
+            .map(|f| crate::survey::coords::FixedStation {
+                station: f.name.clone(),
+                position: f.position,
+            })
+            .collect();
+        let snapshot = Snapshot::from_rows(None, &all, stations, origin.as_deref(), &rows, &fixed);
         let hedgehogs = Hedgehogs::from_snapshot(&snapshot);
         let name = |id: Option<StationId>| id.and_then(|i| snapshot.stations.get(&i).cloned());
         let chosen: BTreeSet<TripId> = selected.iter().map(|t| t.id).collect();
@@ -216,7 +228,7 @@ impl Cave {
         }
         let trip_names: BTreeMap<TripId, String> =
             all.iter().map(|t| (t.id, t.details.name.clone())).collect();
-        let fixed = Self::fixes(&snapshot, &trips, &others, &trip_names);
+        let fixed = Self::fixes(&snapshot, &fixes, &trips, &others, &trip_names);
         let all_trips = trip_names;
         let stations = trips
             .iter()
@@ -236,9 +248,9 @@ impl Cave {
 
     /// The stations to fix so that a survey tool reading only the selected
     /// trips' shots places them where the whole cave's adjustment does:
-    /// the station each piece of the cave's network is placed from (the
-    /// origin, and the first station of each piece not joined to it, as the
-    /// survey model picks them), then every station the selected trips share
+    /// the cave's fixed points when it has any (each at its fix), else the
+    /// origin; the first station of each untied piece, as the survey model
+    /// picks them; then every station the selected trips share
     /// with trips not exported, at its cave coordinates, then the stations
     /// with shots but no leg (at the origin). Only stations the selected
     /// shots name, each once, in that order (joins in order of first
@@ -247,6 +259,7 @@ impl Cave {
     /// alone gives the other stations their whole-cave positions too.
     fn fixes(
         snap: &Snapshot,
+        cave_fixes: &[crate::store::StationFix],
         trips: &[TripData],
         others: &BTreeMap<String, BTreeSet<TripId>>,
         trip_names: &BTreeMap<TripId, String>,
@@ -264,12 +277,28 @@ impl Cave {
         let untied = |n: &str| !snap.coordinates.pieces.is_tied(n);
         let mut out: Vec<Fix> = Vec::new();
         let mut done: BTreeSet<&str> = BTreeSet::new();
+        let georeferenced = !snap.coordinates.fixes.is_empty();
+        for f in cave_fixes {
+            if seen.contains(f.name.as_str()) && done.insert(f.name.as_str()) {
+                out.push(Fix {
+                    station: f.name.clone(),
+                    position: f.position,
+                    why: FixReason::Fixed(f.source.clone()),
+                    untied: false,
+                });
+            }
+        }
         for (k, root) in snap.coordinates.roots.iter().enumerate() {
+            // With fixed points the tied piece is placed by them, not from
+            // its root.
+            if georeferenced && k == 0 {
+                continue;
+            }
             if seen.contains(root.as_str()) && done.insert(root.as_str()) {
                 out.push(Fix {
                     station: root.clone(),
                     position: positions.get(root).copied().unwrap_or([0.0; 3]),
-                    why: if k == 0 {
+                    why: if k == 0 && !georeferenced {
                         FixReason::Origin
                     } else {
                         FixReason::Piece

@@ -23,6 +23,17 @@
 //! shot). A cave with a station named `0` that is not its origin is
 //! shifted by PMLS so that `0` is at the origin.
 //!
+//! PMLS's files hold no coordinates (`main.csv`'s `init_station` is a
+//! name, and PMLS ignores it): a georeferenced cave (one with fixed
+//! points, `hedgehog station --fix`) is written in the cave's frame moved
+//! so that station `0` is at PMLS's origin: the ties are legs of each
+//! tied fixed station's coordinates minus `0`'s (when `0` is a station of
+//! the tied piece), or minus the first fixed station's fix (which `0`
+//! then stands at). The first trip's `comment` in `main.csv` says where
+//! PMLS's origin is (`georeferenced: PMLS's origin (station 0) is … at
+//! east E north N up U m`), so PMLS's output can be put back at the fixes
+//! by adding it.
+//!
 //! An untied piece of the network (no leg to the cave, no station shared
 //! with it: a trip logged without saying where it started, a station with
 //! splays and no leg) gets no tie: its place in the cave is unknown, and a
@@ -41,8 +52,28 @@ use super::{
     vector_reading,
 };
 
+/// Where PMLS's origin (station `0`) is in the cave's coordinates: the
+/// origin (0, 0, 0) in a cave with no fixed point; in a georeferenced one,
+/// station `0` when it is in the tied piece, else the first fixed station
+/// (then written as `0`'s position by its tie).
+fn pmls_origin(cave: &Cave) -> Option<([f64; 3], String)> {
+    let c = &cave.snapshot.coordinates;
+    let first = c.fixes.first()?;
+    match c.positions.get("0") {
+        Some(p) if c.pieces.is_tied("0") => Some((*p, "station 0".to_string())),
+        _ => Some((
+            first.position,
+            format!("the fix of station {}", first.station),
+        )),
+    }
+}
+
 pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
     let mut main = String::from("id|name|day|team|comment|declination|init_station\n");
+    // PMLS reads no coordinates: in a georeferenced cave its frame is the
+    // cave's moved so that `0` is at PMLS's origin, said in the comment.
+    let origin = pmls_origin(cave);
+    let offset = origin.as_ref().map_or([0.0; 3], |(p, _)| *p);
     let mut files = Vec::new();
     let (mut shots, mut splays) = (0, 0);
     for (k, t) in cave.trips.iter().enumerate() {
@@ -52,6 +83,17 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
         // The trip's stations in untied pieces, said in its comment.
         let named: std::collections::BTreeSet<&str> = t.station_names().into_iter().collect();
         let mut comment = d.comment.clone();
+        if let (0, Some((p, what))) = (k, &origin) {
+            if !comment.trim().is_empty() {
+                comment.push_str("; ");
+            }
+            comment.push_str(&format!(
+                "georeferenced: PMLS's origin (station 0) is {what}, at east {} north {} up {} m of the cave's fixed points; add it to PMLS's coordinates",
+                decimal(p[0]),
+                decimal(p[1]),
+                decimal(p[2])
+            ));
+        }
         for (root, stations) in cave.untied_pieces() {
             let here: Vec<&str> = stations.into_iter().filter(|s| named.contains(s)).collect();
             if here.is_empty() {
@@ -93,7 +135,8 @@ pub(crate) fn render(cave: &Cave) -> Result<Rendered, ExportError> {
             !f.untied && f.station != "0" && first_trip_naming(&cave.trips, &f.station) == k
         }) {
             tie_id += 1;
-            let (dist, az, inc) = vector_reading(f.position, d.declination_deg);
+            let v = [0, 1, 2].map(|i| f.position[i] - offset[i]);
+            let (dist, az, inc) = vector_reading(v, d.declination_deg);
             csv.push_str(&format!(
                 "{id}|{tie_id}|0|{}|{}|{}|{}\n",
                 f.station,

@@ -2,7 +2,7 @@
 //! and its survey files, one trip per survey, declination from `main.csv`),
 //! TopoDroid CSV exports, PocketTopo text exports and Polygon `.cave`
 //! centrelines (each survey a trip; its fixed station is the origin of a
-//! new cave). Station names are kept
+//! new cave), with the fixed points the files give (below). Station names are kept
 //! as they are (case-sensitive) and are the cave's: a trip that names `4`
 //! continues the `4` of any trip already in the log, as PMLS reads every
 //! trip of a `main.csv` into one namespace. A file's trips are stored in
@@ -39,6 +39,18 @@
 //! comment says the angles as written, and [`ImportSummary::folded`] lists
 //! it with file and line (`hedgehog import` prints each).
 //!
+//! # Fixed points
+//!
+//! The coordinates a file gives for a station (PocketTopo's `FIX` lines,
+//! a Polygon survey's `Fix point:`; PMLS files give none, see
+//! `distox_sim::survey`) are stored as the cave's fixes, in the import's
+//! transaction, each with its source (`FILE:LINE`, the file as named on
+//! the command line). A station that has the same fix already (within
+//! 1 mm) keeps it; one fixed elsewhere at other coordinates (by an earlier
+//! import, `hedgehog station --fix`, or another line of the same file)
+//! refuses the file, naming both fixes and where each came from, and
+//! nothing is stored. [`ImportSummary::fixes`] lists what was read.
+//!
 //! # Empty files
 //!
 //! A TopoDroid CSV with no shot row is an error of the reader (the file is
@@ -56,7 +68,7 @@ use distox_sim::survey::{
     Folded, Survey, SurveyError, read_pmls, read_pockettopo_txt, read_topodroid_csv,
 };
 
-use crate::store::{ImportTrip, ImportedShot, NewTrip, Store, StoreError, TripId};
+use crate::store::{ImportTrip, ImportedShot, NewFix, NewTrip, Store, StoreError, TripId};
 
 /// The formats `hedgehog import` reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -160,6 +172,9 @@ pub struct ImportSummary {
     /// Rows whose inclination was beyond ±90°, stored as the direction
     /// they describe, in file order.
     pub folded: Vec<Folded>,
+    /// The fixed points the file gives, stored (or found stored already,
+    /// the same), in file order.
+    pub fixes: Vec<NewFix>,
 }
 
 /// Imports `path` into `store`: [`read`], then [`store_survey`]. Trip
@@ -267,8 +282,16 @@ pub fn store_survey(
             start: Some(t.init_station.clone()).filter(|s| !s.is_empty()),
         })
         .collect();
-    // All the file's trips in one transaction, or none.
-    let stored = store.import_trips(format.name(), &trips)?;
+    let fixes: Vec<NewFix> = survey
+        .fixed_points()
+        .map(|f| NewFix {
+            station: f.station.clone(),
+            position: [f.east_m, f.north_m, f.up_m],
+            source: format!("{}:{}", f.path.display(), f.line),
+        })
+        .collect();
+    // All the file's trips and fixes in one transaction, or none.
+    let stored = store.import_trips_fixed(format.name(), &trips, &fixes)?;
     let summary = ImportSummary {
         trips: stored
             .into_iter()
@@ -277,6 +300,7 @@ pub fn store_survey(
             .collect(),
         renamed,
         folded: survey.folded.clone(),
+        fixes,
     };
     Ok(summary)
 }

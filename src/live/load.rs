@@ -93,12 +93,14 @@ pub(super) fn load(
     let named_next = store.next_station(trip.id)?;
     let origin = store.cave_origin()?;
     let rows = store.shots_after(None, ShotRowId(0))?;
+    let fixes = crate::survey::snapshot::fixed_stations(store)?;
     let mut snap = Snapshot::from_rows(
         None,
         &trips,
         station_names.clone(),
         origin.as_deref(),
         &rows,
+        &fixes,
     );
     snap.view_trip(trip.id, trip_used);
     let hh = Arc::new(Hedgehogs::from_snapshot(&snap));

@@ -1,7 +1,7 @@
 //! Reversible edits of the station log: delete and undelete a shot, move
 //! shots to another station, rename a station, mark or unmark a leg, set
 //! the current station, name the next station, change a trip's name, team
-//! and declination.
+//! and declination, fix a station at known coordinates or remove its fix.
 //!
 //! Every edit writes a row to `edits` with the values before and after, in
 //! the same transaction as the change, and can be undone. No edit touches a
@@ -97,6 +97,15 @@ pub enum Edit {
         /// The name, or none.
         name: Option<String>,
     },
+    /// Fix a station at east, north, up (metres), replacing any fix it
+    /// had, or (`None`) remove its fix. The source recorded is
+    /// [`MANUAL_FIX`].
+    SetFix {
+        /// The station.
+        station: StationId,
+        /// Its coordinates, or none.
+        position: Option<[f64; 3]>,
+    },
     /// Change a trip's name, team and declination (the declination turns
     /// every shot's azimuth; the readings themselves are not touched).
     SetTripDetails {
@@ -109,6 +118,20 @@ pub enum Edit {
         /// Magnetic declination, degrees east.
         declination_deg: f64,
     },
+}
+
+/// The source of a fix set by [`Edit::SetFix`].
+pub const MANUAL_FIX: &str = "hedgehog station --fix";
+
+/// A station's fix row as an edit saves it, to put it back.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct FixRow {
+    id: i64,
+    east_m: f64,
+    north_m: f64,
+    up_m: f64,
+    source: String,
+    set_at: String,
 }
 
 /// What an edit replaced: its row's `kind` and `before` columns, read back
@@ -157,6 +180,8 @@ enum Before {
     CurrentStation(Option<i64>),
     /// The name the trip (`target`) had for its next station.
     NextStation(Option<String>),
+    /// The station's (`target`) fix, if it had one.
+    Fix(Option<FixRow>),
     /// The trip's (`target`) details.
     TripDetails {
         /// Its name.
@@ -536,6 +561,37 @@ impl Store {
                 )?;
                 record(&tx, &at, trip.0, &Before::NextStation(was), &name)?
             }
+            Edit::SetFix { station, position } => {
+                let name = name_of(&tx, *station)?;
+                if let Some(p) = position {
+                    super::fixes::check_position(&name, *p)?;
+                }
+                let was: Option<FixRow> = tx
+                    .query_row(
+                        "SELECT id, east_m, north_m, up_m, source, set_at FROM fixes WHERE station_id = ?1",
+                        [station.0],
+                        |r| {
+                            Ok(FixRow {
+                                id: r.get(0)?,
+                                east_m: r.get(1)?,
+                                north_m: r.get(2)?,
+                                up_m: r.get(3)?,
+                                source: r.get(4)?,
+                                set_at: r.get(5)?,
+                            })
+                        },
+                    )
+                    .optional()?;
+                tx.execute("DELETE FROM fixes WHERE station_id = ?1", [station.0])?;
+                if let Some(p) = position {
+                    tx.execute(
+                        "INSERT INTO fixes (station_id, east_m, north_m, up_m, source, set_at)
+                         VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                        params![station.0, p[0], p[1], p[2], MANUAL_FIX, at],
+                    )?;
+                }
+                record(&tx, &at, station.0, &Before::Fix(was), position)?
+            }
             Edit::SetTripDetails {
                 trip,
                 name,
@@ -695,6 +751,16 @@ impl Store {
                     "UPDATE trip_state SET current_station = ?2 WHERE trip_id = ?1",
                     params![target, current],
                 )?;
+            }
+            Before::Fix(was) => {
+                tx.execute("DELETE FROM fixes WHERE station_id = ?1", [target])?;
+                if let Some(f) = was {
+                    tx.execute(
+                        "INSERT INTO fixes (id, station_id, east_m, north_m, up_m, source, set_at)
+                         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                        params![f.id, target, f.east_m, f.north_m, f.up_m, f.source, f.set_at],
+                    )?;
+                }
             }
             Before::TripDetails {
                 name,

@@ -80,6 +80,23 @@ pub enum StoreError {
     /// A station of that name exists already in the cave.
     #[error("station {0:?} already exists in this cave (to make them one station, join them)")]
     StationExists(String),
+    /// A fix of a station that has a different fix already.
+    #[error(
+        "station {station:?} is fixed at {} {} {} (from {stored_from}); {new_from} fixes it at {} {} {}: two fixes of one station disagree; nothing stored (remove the stored one with hedgehog station --unfix {station:?} if the new one is right)",
+        stored[0], stored[1], stored[2], new[0], new[1], new[2]
+    )]
+    FixConflict {
+        /// The station.
+        station: String,
+        /// The fix stored (east, north, up).
+        stored: [f64; 3],
+        /// Where it came from.
+        stored_from: String,
+        /// The new fix.
+        new: [f64; 3],
+        /// Where it came from.
+        new_from: String,
+    },
     /// An edit with a value the log cannot take.
     #[error("{0}")]
     Invalid(String),

@@ -1,5 +1,6 @@
 //! Shots and trips from other programs' files, each file in one
-//! transaction; stations by name, the cave's. What the files say is read
+//! transaction with the fixed points it gives; stations by name, the
+//! cave's. What the files say is read
 //! by `crate::import`; this only stores it.
 
 use rusqlite::{TransactionBehavior, params};
@@ -78,6 +79,21 @@ impl Store {
         model: &str,
         trips: &[ImportTrip],
     ) -> Result<Vec<(TripId, usize)>, StoreError> {
+        self.import_trips_fixed(model, trips, &[])
+    }
+
+    /// [`Store::import_trips`] with the fixed points the file gives, in
+    /// the same transaction: each fix's station (created if the file names
+    /// it nowhere else, as a station of the first trip) gets it, unless it
+    /// has the same fix already (within [`super::SAME_FIX_M`]); a station
+    /// with another fix is [`StoreError::FixConflict`] and nothing of the
+    /// file is stored.
+    pub fn import_trips_fixed(
+        &mut self,
+        model: &str,
+        trips: &[ImportTrip],
+        fixes: &[super::NewFix],
+    ) -> Result<Vec<(TripId, usize)>, StoreError> {
         let tx = self
             .conn
             .transaction_with_behavior(TransactionBehavior::Immediate)?;
@@ -118,6 +134,20 @@ impl Store {
                 }
             }
             out.push((id, n));
+        }
+        let at = now_utc();
+        for f in fixes {
+            let first_trip = out.first().map(|(id, _)| id.0);
+            tx.execute(
+                "INSERT OR IGNORE INTO stations (name, first_trip_id) VALUES (?1, ?2)",
+                params![f.station, first_trip],
+            )?;
+            let st: i64 = tx.query_row(
+                "SELECT id FROM stations WHERE name = ?1",
+                [&f.station],
+                |r| r.get(0),
+            )?;
+            super::fixes::insert_import_fix(&tx, super::StationId(st), f, &at)?;
         }
         tx.commit()?;
         Ok(out)

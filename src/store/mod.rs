@@ -11,7 +11,7 @@
 //!
 //! Its parts: `open` (create, check, migrate), `trips`, `devices` (and
 //! sessions), `packets` (the daemon's durable writes), `scans`,
-//! `stations`, `imports`, `reads`, `legs` (what leg detection needs to
+//! `stations`, `fixes` (the cave's fixed points), `imports`, `reads`, `legs` (what leg detection needs to
 //! continue after a restart), and [`edit`] (the reversible edits), on
 //! [`schema`]; [`writer`] is the one write thread.
 //!
@@ -24,6 +24,7 @@
 mod devices;
 pub mod edit;
 mod error;
+mod fixes;
 mod imports;
 mod legs;
 mod open;
@@ -41,6 +42,7 @@ use rusqlite::Connection;
 
 pub use crate::ids::{DeviceId, SessionId, ShotRowId, StationId, TripId};
 pub use error::{CorruptSource, Corruption, StoreError};
+pub use fixes::{NewFix, SAME_FIX_M, StationFix, same_fix};
 pub use imports::{ImportTrip, ImportedShot};
 pub use legs::{LegEvent, LegInput, LegStart};
 pub use packets::{JournalEntry, NewShot};

@@ -12,7 +12,7 @@
 pub const APPLICATION_ID: i32 = 0x4848_4F47;
 
 /// The schema version this build writes.
-pub const VERSION: i32 = 6;
+pub const VERSION: i32 = 7;
 
 /// One step of the schema.
 #[derive(Clone, Copy)]
@@ -32,6 +32,7 @@ pub const MIGRATIONS: &[Migration] = &[
     Migration::Sql(V4),
     Migration::Sql(V5),
     Migration::Sql(V6),
+    Migration::Sql(V7),
 ];
 
 /// Something a migration did to the surveyor's data, said in words.
@@ -293,6 +294,27 @@ CREATE TABLE leg_events (
     edit_id INTEGER
 );
 CREATE INDEX leg_events_run ON leg_events(trip_id, device_id, id);
+"#;
+
+/// Version 7: the cave's fixed points (georeferencing). A station with
+/// known coordinates (east, north, up in metres, in whatever frame the
+/// surveyor's fixes share: a national grid, UTM, a local one) and where
+/// the fix came from: an imported file's name and line
+/// (`Demo.txt:2`), or `hedgehog station --fix`. One fix per station;
+/// `id` keeps the order the fixes were made in (the first fix of a piece
+/// is the one its misfits are measured from). Setting and removing a fix
+/// by hand is a reversible edit (`fix`); an import's fixes are stored
+/// with its shots, in its transaction.
+const V7: &str = r#"
+CREATE TABLE fixes (
+    id INTEGER PRIMARY KEY,
+    station_id INTEGER NOT NULL UNIQUE REFERENCES stations(id),
+    east_m REAL NOT NULL,
+    north_m REAL NOT NULL,
+    up_m REAL NOT NULL,
+    source TEXT NOT NULL,
+    set_at TEXT NOT NULL
+);
 "#;
 
 /// The name a later trip's station gets when an earlier trip has its name

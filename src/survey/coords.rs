@@ -153,6 +153,13 @@ pub struct Coordinates {
     pub roots: Vec<String>,
     /// The pieces of the network: the cave's, and the untied ones.
     pub pieces: Pieces,
+    /// The fixed stations that place the cave (see [`adjust_fixed`]), in
+    /// the order they were made; empty when the cave has none (then the
+    /// origin is at (0, 0, 0)).
+    pub fixes: Vec<FixedStation>,
+    /// For each fixed station after its piece's first: how far the legs
+    /// from that first fix alone miss it.
+    pub misfits: Vec<FixMisfit>,
 }
 
 impl Coordinates {
@@ -179,10 +186,75 @@ pub fn adjust(legs: &[LegObservation], origin: &str) -> Coordinates {
 /// network, the first leg's from-station (or the first lone station) takes
 /// its place.
 pub fn adjust_network(legs: &[LegObservation], lone: &[String], origin: &str) -> Coordinates {
+    adjust_fixed(legs, lone, origin, &[])
+}
+
+/// A station with known coordinates, placing its piece (see
+/// [`adjust_fixed`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixedStation {
+    /// The station.
+    pub station: String,
+    /// East, north, up in metres.
+    pub position: [f64; 3],
+}
+
+/// A fixed station that is not its piece's first fix: how far its fix is
+/// from where the legs alone put it, placed from the first fix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixMisfit {
+    /// The station.
+    pub station: String,
+    /// Its piece's first fixed station, the legs are laid from.
+    pub first: String,
+    /// Its fix minus where the legs from `first` alone put it (east,
+    /// north, up, metres). The adjustment holds both fixes and spreads
+    /// this over the legs between them.
+    pub misfit: [f64; 3],
+}
+
+impl FixMisfit {
+    /// Its length, metres.
+    pub fn length_m(&self) -> f64 {
+        let m = self.misfit;
+        (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()
+    }
+}
+
+/// [`adjust_network`] with fixed stations (the cave's georeference).
+///
+/// Without fixes it is [`adjust_network`]: the origin's piece is tied, at
+/// (0, 0, 0). With fixes, the fixes are the cave's frame:
+///
+/// - A fixed station not in the network (no shot yet) is a lone station.
+/// - Every piece (connected by legs) holding a fixed station is *tied*:
+///   its fixed stations are held at their fixes, exactly, and the others
+///   are the least squares of its legs with them held, as a survey tool
+///   with several fixes computes them (each leg's misclosure is then in
+///   [`Coordinates::residuals`]). With one fix the piece is the legs laid
+///   from it: every station moved by the same vector. With several, each
+///   fix after the piece's first says in [`Coordinates::misfits`] how far
+///   it is from where the legs from the first alone put it.
+/// - All tied pieces are one [`Piece`] of [`Pieces`] (the first): their
+///   positions relate through the fixes, so they are drawn and checked
+///   together. Its root is the first fixed station.
+/// - A piece with no fixed station is untied, in a frame of its own from
+///   its first station, the origin's piece too: where it lies among the
+///   fixes is unknown. (Fix one of its stations, or tie it by a leg.)
+pub fn adjust_fixed(
+    legs: &[LegObservation],
+    lone: &[String],
+    origin: &str,
+    fixes: &[FixedStation],
+) -> Coordinates {
     let mut index: HashMap<&str, usize> = HashMap::new();
     let mut names: Vec<&str> = Vec::new();
     let leg_ends = legs.iter().flat_map(|l| [l.from.as_str(), l.to.as_str()]);
-    for n in leg_ends.chain(lone.iter().map(String::as_str)) {
+    let fixed_names = fixes.iter().map(|f| f.station.as_str());
+    for n in leg_ends
+        .chain(lone.iter().map(String::as_str))
+        .chain(fixed_names)
+    {
         if !index.contains_key(n) {
             index.insert(n, names.len());
             names.push(n);
@@ -220,10 +292,13 @@ pub fn adjust_network(legs: &[LegObservation], lone: &[String], origin: &str) ->
             }
         })
         .collect();
+    let ends: Vec<(usize, usize)> = legs
+        .iter()
+        .map(|l| (index[l.from.as_str()], index[l.to.as_str()]))
+        .collect();
     // Connected pieces, the origin's first.
     let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for l in legs {
-        let (a, b) = (index[l.from.as_str()], index[l.to.as_str()]);
+    for &(a, b) in &ends {
         adj[a].push(b);
         adj[b].push(a);
     }
@@ -257,41 +332,175 @@ pub fn adjust_network(legs: &[LegObservation], lone: &[String], origin: &str) ->
         members.push(these);
     }
     // Repeated shots of one leg are not loops: count distinct station pairs.
-    let pairs: std::collections::HashSet<(usize, usize)> = legs
+    let pairs: std::collections::HashSet<(usize, usize)> = ends
         .iter()
-        .map(|l| {
-            let (a, b) = (index[l.from.as_str()], index[l.to.as_str()]);
-            (a.min(b), a.max(b))
-        })
+        .map(|&(a, b)| (a.min(b), a.max(b)))
         .filter(|(a, b)| a != b)
         .collect();
     out.loops = (pairs.len() + roots.len()).saturating_sub(n);
-    // Unknowns: every station but the roots.
+    // Each fix once (the first given for a station), in order.
+    let mut fixed_at: Vec<Option<[f64; 3]>> = vec![None; n];
+    let mut fix_order: Vec<usize> = Vec::new();
+    for f in fixes {
+        let i = index[f.station.as_str()];
+        if fixed_at[i].is_none() {
+            fixed_at[i] = Some(f.position);
+            fix_order.push(i);
+        }
+    }
+    let pos = if fix_order.is_empty() {
+        // No fix: every piece from its root at (0, 0, 0).
+        let mut known = vec![None; n];
+        for &r in &roots {
+            known[r] = Some([0.0; 3]);
+        }
+        solve(n, &ends, &vectors, &known)
+    } else {
+        // The legs from each fixed piece's first fix alone, for the
+        // misfits of its other fixes; then every fix held.
+        let mut first_fix = vec![usize::MAX; roots.len()];
+        for &i in &fix_order {
+            if first_fix[piece[i]] == usize::MAX {
+                first_fix[piece[i]] = i;
+            }
+        }
+        let mut known = vec![None; n];
+        for (p, &r) in roots.iter().enumerate() {
+            match first_fix[p] {
+                usize::MAX => known[r] = Some([0.0; 3]),
+                f => known[f] = fixed_at[f],
+            }
+        }
+        let free = solve(n, &ends, &vectors, &known);
+        for &i in &fix_order {
+            let f = first_fix[piece[i]];
+            if f != i
+                && let Some(at) = fixed_at[i]
+            {
+                out.misfits.push(FixMisfit {
+                    station: names[i].to_string(),
+                    first: names[f].to_string(),
+                    misfit: [0, 1, 2].map(|k| at[k] - free[i][k]),
+                });
+            }
+        }
+        for &i in &fix_order {
+            known[i] = fixed_at[i];
+        }
+        out.fixes = fix_order
+            .iter()
+            .map(|&i| FixedStation {
+                station: names[i].to_string(),
+                position: fixed_at[i].unwrap_or_default(),
+            })
+            .collect();
+        solve(n, &ends, &vectors, &known)
+    };
+    for (&(a, b), v) in ends.iter().zip(&vectors) {
+        out.residuals
+            .push([0, 1, 2].map(|k| v[k] - (pos[b][k] - pos[a][k])));
+    }
+    // Which pieces are tied: without fixes the origin's; with fixes each
+    // holding one, all of them one piece of `Pieces`.
+    let tied: Vec<bool> = if fix_order.is_empty() {
+        (0..roots.len()).map(|p| p == 0).collect()
+    } else {
+        let mut t = vec![false; roots.len()];
+        for &i in &fix_order {
+            t[piece[i]] = true;
+        }
+        t
+    };
+    let mut list: Vec<Piece> = Vec::new();
+    let mut slot = vec![usize::MAX; roots.len()];
+    if tied.iter().any(|&t| t) {
+        let root = match fix_order.first() {
+            Some(&f) => f,
+            None => roots[0],
+        };
+        let mut stations: Vec<usize> = vec![root];
+        // The first fix's piece first, then the other tied pieces in order.
+        let mut tied_order: Vec<usize> = vec![piece[root]];
+        tied_order.extend((0..roots.len()).filter(|&p| tied[p] && p != piece[root]));
+        for &p in &tied_order {
+            stations.extend(members[p].iter().copied().filter(|&i| i != root));
+            slot[p] = 0;
+        }
+        list.push(Piece {
+            root: names[root].to_string(),
+            stations: stations.iter().map(|&i| names[i].to_string()).collect(),
+            tied: true,
+            trips: Vec::new(),
+        });
+        out.roots.push(names[root].to_string());
+    }
+    for (p, m) in members.iter().enumerate() {
+        if tied[p] {
+            continue;
+        }
+        slot[p] = list.len();
+        list.push(Piece {
+            root: names[m[0]].to_string(),
+            stations: m.iter().map(|&i| names[i].to_string()).collect(),
+            tied: false,
+            trips: Vec::new(),
+        });
+        out.roots.push(names[m[0]].to_string());
+    }
+    for i in 0..n {
+        out.positions.insert(names[i].to_string(), pos[i]);
+        if !tied[piece[i]] {
+            out.disconnected.push(names[i].to_string());
+        }
+    }
+    out.disconnected.sort();
+    out.pieces = Pieces {
+        list,
+        of: (0..n).map(|i| (names[i].to_string(), slot[piece[i]])).collect(),
+    };
+    out
+}
+
+/// Least squares of the legs (`ends[k]`: from, to; `vectors[k]`: the
+/// reading) with the `known` stations held where they are: each leg shot
+/// weighs the same in every direction.
+fn solve(
+    n: usize,
+    ends: &[(usize, usize)],
+    vectors: &[[f64; 3]],
+    known: &[Option<[f64; 3]>],
+) -> Vec<[f64; 3]> {
+    // Unknowns: every station not held.
     let mut unknown = vec![usize::MAX; n];
     let mut m = 0;
-    #[allow(clippy::needless_range_loop)] // `i` is a station index, compared too
     for i in 0..n {
-        if !roots.contains(&i) {
+        if known[i].is_none() {
             unknown[i] = m;
             m += 1;
         }
     }
+    let mut pos: Vec<[f64; 3]> = known.iter().map(|k| k.unwrap_or([0.0; 3])).collect();
     let mut normal = DMatrix::<f64>::zeros(m, m);
     let mut rhs = [
         DVector::<f64>::zeros(m),
         DVector::<f64>::zeros(m),
         DVector::<f64>::zeros(m),
     ];
-    for (l, v) in legs.iter().zip(&vectors) {
-        let (a, b) = (
-            unknown[index[l.from.as_str()]],
-            unknown[index[l.to.as_str()]],
-        );
+    // A held station at (0, 0, 0) adds nothing: skipped, so that a
+    // network with no fix is computed exactly as it always was.
+    let held = |i: usize| known[i].filter(|p| *p != [0.0; 3]);
+    for (&(ia, ib), v) in ends.iter().zip(vectors) {
+        let (a, b) = (unknown[ia], unknown[ib]);
         // Observation: x_b - x_a = v.
         if b != usize::MAX {
             normal[(b, b)] += 1.0;
             for k in 0..3 {
                 rhs[k][b] += v[k];
+            }
+            if let Some(xa) = held(ia) {
+                for k in 0..3 {
+                    rhs[k][b] += xa[k];
+                }
             }
         }
         if a != usize::MAX {
@@ -299,13 +508,17 @@ pub fn adjust_network(legs: &[LegObservation], lone: &[String], origin: &str) ->
             for k in 0..3 {
                 rhs[k][a] -= v[k];
             }
+            if let Some(xb) = held(ib) {
+                for k in 0..3 {
+                    rhs[k][a] += xb[k];
+                }
+            }
         }
         if a != usize::MAX && b != usize::MAX {
             normal[(a, b)] -= 1.0;
             normal[(b, a)] -= 1.0;
         }
     }
-    let mut pos = vec![[0.0f64; 3]; n];
     if m > 0 {
         match normal.clone().cholesky() {
             Some(ch) => {
@@ -319,62 +532,32 @@ pub fn adjust_network(legs: &[LegObservation], lone: &[String], origin: &str) ->
                 }
             }
             None => {
-                // Cannot happen for a connected network with a fixed root;
-                // fall back to walking the tree.
-                for &r in &roots {
-                    let mut q = VecDeque::from([r]);
-                    let mut seen = vec![false; n];
-                    seen[r] = true;
-                    while let Some(u) = q.pop_front() {
-                        for (l, v) in legs.iter().zip(&vectors) {
-                            let (a, b) = (index[l.from.as_str()], index[l.to.as_str()]);
-                            let next = if a == u && !seen[b] {
-                                Some((b, 1.0))
-                            } else if b == u && !seen[a] {
-                                Some((a, -1.0))
-                            } else {
-                                None
-                            };
-                            if let Some((w, s)) = next {
-                                seen[w] = true;
-                                for k in 0..3 {
-                                    pos[w][k] = pos[u][k] + s * v[k];
-                                }
-                                q.push_back(w);
+                // Cannot happen for a connected network with a held
+                // station; fall back to walking the tree from each.
+                let mut seen: Vec<bool> = known.iter().map(Option::is_some).collect();
+                let mut q: VecDeque<usize> = (0..n).filter(|&i| seen[i]).collect();
+                while let Some(u) = q.pop_front() {
+                    for (&(a, b), v) in ends.iter().zip(vectors) {
+                        let next = if a == u && !seen[b] {
+                            Some((b, 1.0))
+                        } else if b == u && !seen[a] {
+                            Some((a, -1.0))
+                        } else {
+                            None
+                        };
+                        if let Some((w, s)) = next {
+                            seen[w] = true;
+                            for k in 0..3 {
+                                pos[w][k] = pos[u][k] + s * v[k];
                             }
+                            q.push_back(w);
                         }
                     }
                 }
             }
         }
     }
-    for (l, v) in legs.iter().zip(&vectors) {
-        let (a, b) = (index[l.from.as_str()], index[l.to.as_str()]);
-        out.residuals
-            .push([0, 1, 2].map(|k| v[k] - (pos[b][k] - pos[a][k])));
-    }
-    out.roots = roots.iter().map(|&r| names[r].to_string()).collect();
-    for i in 0..n {
-        out.positions.insert(names[i].to_string(), pos[i]);
-        if piece[i] != 0 {
-            out.disconnected.push(names[i].to_string());
-        }
-    }
-    out.disconnected.sort();
-    out.pieces = Pieces {
-        list: members
-            .iter()
-            .enumerate()
-            .map(|(k, m)| Piece {
-                root: names[m[0]].to_string(),
-                stations: m.iter().map(|&i| names[i].to_string()).collect(),
-                tied: k == 0,
-                trips: Vec::new(),
-            })
-            .collect(),
-        of: (0..n).map(|i| (names[i].to_string(), piece[i])).collect(),
-    };
-    out
+    pos
 }
 
 #[cfg(test)]

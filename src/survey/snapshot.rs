@@ -1,6 +1,8 @@
 //! The cave as the survey model sees it, read from the station log:
-//! stations with coordinates (every station with a shot; each piece of the
-//! network in its own frame, the untied ones said to be untied, see
+//! stations with coordinates (every station with a shot, and every fixed
+//! station; placed by the cave's fixed points when it has any, see
+//! [`super::coords::adjust_fixed`]; each piece of the network in its own
+//! frame, the untied ones said to be untied, see
 //! [`super::coords::Pieces`]), legs, and the splays of each station, over
 //! every trip (station names belong to the cave, so day 2's shots from `4`
 //! are more splays of day 1's `4`), each shot turned by its own trip's
@@ -13,7 +15,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use super::coords::{Coordinates, LegObservation, adjust_network};
+use super::coords::{Coordinates, FixedStation, LegObservation, adjust_fixed};
 use super::legs::LegReading;
 use crate::ids::{ShotRowId, StationId, TripId};
 use crate::store::{ShotRow, Store, StoreError, Trip};
@@ -91,12 +93,14 @@ impl Snapshot {
             store.cave_station_names()?.into_iter().collect();
         let origin = store.cave_origin()?;
         let shots = store.shots_after(None, ShotRowId(0))?;
+        let fixes = fixed_stations(store)?;
         Ok(Self::from_rows(
             None,
             &trips,
             stations,
             origin.as_deref(),
             &shots,
+            &fixes,
         ))
     }
 
@@ -111,12 +115,17 @@ impl Snapshot {
     /// `trips`, `stations` of the cave, and the cave's origin (`None`: the
     /// station named `0`, else the first). Every station with a shot is
     /// placed: a station with splays and no leg is a piece of its own.
+    /// `fixes` are the cave's fixed points ([`fixed_stations`]): with any,
+    /// the pieces holding one are placed by them and tied, the others
+    /// untied (see [`adjust_fixed`]); a fixed station with no shot is
+    /// placed at its fix.
     pub fn from_rows(
         trip: Option<TripId>,
         trips: &[Trip],
         stations: BTreeMap<StationId, String>,
         origin: Option<&str>,
         shots: &[ShotRow],
+        fixes: &[FixedStation],
     ) -> Snapshot {
         let declinations: BTreeMap<TripId, f64> = trips
             .iter()
@@ -199,7 +208,7 @@ impl Snapshot {
             .collect::<BTreeSet<_>>()
             .into_iter()
             .collect();
-        let mut coordinates = adjust_network(&legs, &lone, &origin);
+        let mut coordinates = adjust_fixed(&legs, &lone, &origin, fixes);
         coordinates.pieces.name_trips(|station| {
             shot_trips
                 .get(station)
@@ -226,4 +235,17 @@ impl Snapshot {
             last_shot,
         }
     }
+}
+
+/// The cave's fixed points as the survey model takes them, in the order
+/// they were made.
+pub fn fixed_stations(store: &Store) -> Result<Vec<FixedStation>, StoreError> {
+    Ok(store
+        .fixes()?
+        .into_iter()
+        .map(|f| FixedStation {
+            station: f.name,
+            position: f.position,
+        })
+        .collect())
 }
