@@ -648,8 +648,13 @@ pub fn parse_pockettopo_txt(path: &Path, text: &str) -> Result<Survey, SurveyErr
                             n,
                             format!(
                                 "FIX line: station {station:?} is fixed at {} {} {} on line {} and at {} {} {} here",
-                                old.east_m, old.north_m, old.up_m, old.line,
-                                fixed.east_m, fixed.north_m, fixed.up_m
+                                old.east_m,
+                                old.north_m,
+                                old.up_m,
+                                old.line,
+                                fixed.east_m,
+                                fixed.north_m,
+                                fixed.up_m
                             ),
                         ));
                     }

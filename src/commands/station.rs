@@ -164,7 +164,10 @@ fn set_fix(store: &mut Store, db: &Path, fix: &[String]) -> anyhow::Result<ExitC
 fn remove_fix(store: &mut Store, db: &Path, name: &str) -> anyhow::Result<ExitCode> {
     let station = cave_station(store, db, name)?;
     let Some(was) = store.fix_of(station)? else {
-        anyhow::bail!("{}: station {name:?} has no fix; nothing changed", db.display());
+        anyhow::bail!(
+            "{}: station {name:?} has no fix; nothing changed",
+            db.display()
+        );
     };
     let edit = store.edit(&Edit::SetFix {
         station,

@@ -34,6 +34,9 @@ pub(crate) struct Dialect {
     equate: &'static str,
     /// Station `station` of the block of survey `id`.
     in_survey: fn(id: &str, station: &str) -> String,
+    /// Whether the tool takes a team member's name as written (Therion's
+    /// `team` takes a person: one or two words, or `First/Surname`).
+    person: fn(&str) -> bool,
 }
 
 /// Survex `.svx`.
@@ -47,6 +50,7 @@ pub(crate) const SURVEX: Dialect = Dialect {
     outer_comment: "; ",
     equate: "*equate",
     in_survey: |id, station| format!("{id}!{station}"),
+    person: |_| true,
 };
 
 /// Therion `.th`, inside a `centreline`.
@@ -60,10 +64,13 @@ pub(crate) const THERION: Dialect = Dialect {
     outer_comment: "# ",
     equate: "equate",
     in_survey: |id, station| format!("{station}@{id}"),
+    person: |name| name.contains('/') || name.split_whitespace().count() <= 2,
 };
 
 /// The trip's date (or, if it is not one, a comment quoting it), one team
-/// line per member and its instruments, if any.
+/// line per member (a member the tool would not read as a person's name,
+/// such as Polygon's `Club: member (role)` in Therion, as a comment) and
+/// its instruments, if any.
 pub(crate) fn trip_details(out: &mut String, t: &TripData, dialect: &Dialect) {
     let Dialect {
         command, comment, ..
@@ -78,7 +85,14 @@ pub(crate) fn trip_details(out: &mut String, t: &TripData, dialect: &Dialect) {
         None => {}
     }
     for member in team(&d.team) {
-        out.push_str(&format!("{command}team \"{}\"\n", quoted_text(&member)));
+        if (dialect.person)(&member) {
+            out.push_str(&format!("{command}team \"{}\"\n", quoted_text(&member)));
+        } else {
+            out.push_str(&format!(
+                "{comment}team as written: {}\n",
+                one_line(&member)
+            ));
+        }
     }
     if !d.instruments.trim().is_empty() {
         out.push_str(&format!(

@@ -104,7 +104,11 @@ pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportErro
                     let [x, y, z] = f.position.map(decimal);
                     fixed_words.push_str(&format!(
                         "{}{} E {x} N {y} U {z} m",
-                        if fixed_words.is_empty() { " fixed: " } else { ", " },
+                        if fixed_words.is_empty() {
+                            " fixed: "
+                        } else {
+                            ", "
+                        },
                         names[f.station.as_str()]
                     ));
                 }

@@ -758,7 +758,9 @@ impl Store {
                     tx.execute(
                         "INSERT INTO fixes (id, station_id, east_m, north_m, up_m, source, set_at)
                          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-                        params![f.id, target, f.east_m, f.north_m, f.up_m, f.source, f.set_at],
+                        params![
+                            f.id, target, f.east_m, f.north_m, f.up_m, f.source, f.set_at
+                        ],
                     )?;
                 }
             }

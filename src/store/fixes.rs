@@ -62,9 +62,7 @@ pub(super) fn all_fixes(conn: &Connection) -> Result<Vec<StationFix>, StoreError
         "SELECT f.id, f.station_id, s.name, f.east_m, f.north_m, f.up_m, f.source
          FROM fixes f JOIN stations s ON s.id = f.station_id ORDER BY f.id",
     )?;
-    let v = st
-        .query_map([], row)?
-        .collect::<Result<Vec<_>, _>>()?;
+    let v = st.query_map([], row)?.collect::<Result<Vec<_>, _>>()?;
     Ok(v)
 }
 

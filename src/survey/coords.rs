@@ -456,7 +456,9 @@ pub fn adjust_fixed(
     out.disconnected.sort();
     out.pieces = Pieces {
         list,
-        of: (0..n).map(|i| (names[i].to_string(), slot[piece[i]])).collect(),
+        of: (0..n)
+            .map(|i| (names[i].to_string(), slot[piece[i]]))
+            .collect(),
     };
     out
 }
