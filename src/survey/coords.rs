@@ -12,6 +12,16 @@
 //! its first leg starts) at (0, 0, 0) of that frame, and [`Pieces`] says
 //! so for every station: its coordinates are comparable only with those
 //! of its own piece, and nothing may put it among the stations of another.
+//!
+//! **Fixed points.** A cave may have stations with known coordinates (a
+//! grid's, or a local frame's): [`adjust_fixed`]. Then the fixes are the
+//! cave's frame: every piece holding a fixed station is tied, its fixes
+//! held exactly and its other stations the least squares of its legs with
+//! them (one fix: the piece laid from it; several: each after the first
+//! says how far the legs from the first miss it, [`FixMisfit`]), and all
+//! tied pieces are one piece of [`Pieces`], drawn and checked together; a
+//! piece with no fix is untied, the origin's too. No fix: the origin's
+//! piece is tied at (0, 0, 0), as above.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
 
@@ -51,17 +61,20 @@ pub fn reading_vector(
 }
 
 /// One piece of the network: stations joined by legs to each other and to
-/// no station outside it.
+/// no station outside it (the tied piece of a cave with fixed points:
+/// every such set holding a fixed station).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Piece {
     /// The station it is placed from, at (0, 0, 0) of its frame: the
-    /// origin for the cave's piece, else its first station (the from-station
+    /// origin for the cave's piece (in a cave with fixed points: its first
+    /// fixed station, at its fix), else its first station (the from-station
     /// of its first leg: where a trip started), or its only one.
     pub root: String,
     /// Its stations, the root first, then in order of first mention.
     pub stations: Vec<String>,
-    /// The cave's piece (the origin's): its positions are the cave's. Every
-    /// other piece is untied: where it lies in the cave is unknown.
+    /// The cave's piece (the origin's, or with fixed points every piece
+    /// holding one, see [`adjust_fixed`]): its positions are the cave's.
+    /// Every other piece is untied: where it lies in the cave is unknown.
     pub tied: bool,
     /// The trips with shots in it, by name in trip order (filled by
     /// [`super::snapshot::Snapshot`]; the network knows no trips).
@@ -143,13 +156,15 @@ pub struct Coordinates {
     pub residuals: Vec<[f64; 3]>,
     /// Independent loops in the network.
     pub loops: usize,
-    /// Stations in other pieces of the network than the origin's (the
+    /// Stations in other pieces of the network than the tied one (the
     /// untied pieces' stations, in name order; what [`Coordinates::pieces`]
     /// says, as a list of names).
     pub disconnected: Vec<String>,
-    /// The station each piece of the network is placed from, at (0, 0, 0)
-    /// of its frame: the origin's piece first, then the first station of
-    /// every untied piece (each piece's [`Piece::root`]).
+    /// The station each piece of [`Coordinates::pieces`] is placed from
+    /// (each piece's [`Piece::root`]), the tied piece's first: the origin,
+    /// at (0, 0, 0), in a cave with no fixed point, else the first fixed
+    /// station, at its fix; then the first station of every untied piece,
+    /// at (0, 0, 0) of its frame.
     pub roots: Vec<String>,
     /// The pieces of the network: the cave's, and the untied ones.
     pub pieces: Pieces,
@@ -708,5 +723,98 @@ mod tests {
         let empty = adjust_network(&[], &[], "0");
         assert_eq!(empty.pieces.list().len(), 1);
         assert!(empty.pieces.list()[0].tied);
+    }
+
+    fn fixed(station: &str, position: [f64; 3]) -> FixedStation {
+        FixedStation {
+            station: station.into(),
+            position,
+        }
+    }
+
+    #[test]
+    fn with_no_fix_the_fixed_adjustment_is_the_plain_one() {
+        let legs = [
+            leg("0", "1", 10.0, 0.0, 0.0),
+            leg("1", "2", 10.0, 90.0, 0.0),
+            leg("2", "0", 14.0, 225.0, 3.0),
+            leg("7", "8", 5.0, 90.0, 0.0),
+        ];
+        let lone = ["9".to_string()];
+        let plain = adjust_network(&legs, &lone, "0");
+        assert_eq!(adjust_fixed(&legs, &lone, "0", &[]), plain);
+        assert!(plain.fixes.is_empty() && plain.misfits.is_empty());
+    }
+
+    #[test]
+    fn one_fix_moves_its_piece_by_one_vector() {
+        // 0 -> 1 10 m north, 1 -> 2 5 m east; 1 fixed at (100, 200, 30).
+        let legs = [leg("0", "1", 10.0, 0.0, 0.0), leg("1", "2", 5.0, 90.0, 0.0)];
+        let c = adjust_fixed(&legs, &[], "0", &[fixed("1", [100.0, 200.0, 30.0])]);
+        let near = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-9);
+        assert!(near(c.positions["0"], [100.0, 190.0, 30.0]), "{c:?}");
+        assert_eq!(c.positions["1"], [100.0, 200.0, 30.0]);
+        assert!(near(c.positions["2"], [105.0, 200.0, 30.0]), "{c:?}");
+        assert!(c.pieces.is_tied("0") && c.pieces.list().len() == 1);
+        assert_eq!(c.pieces.list()[0].root, "1", "placed from its fix");
+        assert_eq!(c.roots, ["1"]);
+        assert!(c.misfits.is_empty() && c.worst_misclosure_m() < 1e-9);
+    }
+
+    #[test]
+    fn two_fixes_are_held_their_misfit_reported_and_spread_over_the_legs() {
+        // 0 -> 1 -> 2, 10 m east each; the fixes are 20.4 m apart.
+        let legs = [
+            leg("0", "1", 10.0, 90.0, 0.0),
+            leg("1", "2", 10.0, 90.0, 0.0),
+        ];
+        let fixes = [fixed("0", [100.0, 0.0, 0.0]), fixed("2", [120.4, 0.0, 0.0])];
+        let c = adjust_fixed(&legs, &[], "0", &fixes);
+        assert_eq!(c.positions["0"], [100.0, 0.0, 0.0]);
+        assert_eq!(c.positions["2"], [120.4, 0.0, 0.0]);
+        assert!((c.positions["1"][0] - 110.2).abs() < 1e-9, "{c:?}");
+        assert_eq!(c.misfits.len(), 1);
+        let m = &c.misfits[0];
+        assert_eq!((m.station.as_str(), m.first.as_str()), ("2", "0"));
+        assert!((m.misfit[0] - 0.4).abs() < 1e-9 && m.misfit[1].abs() < 1e-9);
+        assert!((m.length_m() - 0.4).abs() < 1e-9);
+        for r in &c.residuals {
+            assert!((r[0] + 0.2).abs() < 1e-9, "each leg 0.2 m short: {r:?}");
+        }
+        assert_eq!(c.fixes, fixes);
+    }
+
+    #[test]
+    fn fixed_pieces_are_one_tied_piece_and_a_piece_without_a_fix_is_untied() {
+        let legs = [leg("0", "1", 10.0, 0.0, 0.0), leg("7", "8", 5.0, 90.0, 0.0)];
+        let lone = ["9".to_string()];
+        // Both leg pieces fixed: one tied piece, checked together.
+        let both = [fixed("1", [5.0, 5.0, 0.0]), fixed("8", [50.0, 0.0, 0.0])];
+        let c = adjust_fixed(&legs, &lone, "0", &both);
+        let p = c.pieces.list();
+        assert_eq!(p.len(), 2, "{p:?}");
+        assert!(p[0].tied && !p[1].tied);
+        assert_eq!(p[0].root, "1");
+        assert_eq!(p[0].stations, ["1", "0", "7", "8"]);
+        assert_eq!(p[1].stations, ["9"]);
+        assert!(c.pieces.same("0", "7"));
+        let p7 = c.positions["7"];
+        assert!((p7[0] - 45.0).abs() < 1e-9 && p7[1].abs() < 1e-9 && p7[2] == 0.0);
+        assert_eq!(c.disconnected, ["9"]);
+        assert_eq!(c.roots, ["1", "9"]);
+        // Only the other piece fixed: the origin's place among the fixes
+        // is unknown, so its piece is untied, at 0, 0, 0 of its own frame.
+        let c = adjust_fixed(&legs, &lone, "0", &[fixed("8", [50.0, 0.0, 0.0])]);
+        let p = c.pieces.list();
+        assert_eq!(p.len(), 3, "{p:?}");
+        assert!(p[0].tied && p[0].stations == ["8", "7"]);
+        assert!(!p[1].tied && p[1].root == "0" && p[1].stations == ["0", "1"]);
+        assert!(!c.pieces.is_tied("1") && c.pieces.is_tied("7"));
+        assert_eq!(c.positions["0"], [0.0; 3]);
+        assert_eq!(c.disconnected, ["0", "1", "9"]);
+        // A fixed station with no shot is placed at its fix, in the cave.
+        let c = adjust_fixed(&legs, &[], "0", &[fixed("E", [1.0, 2.0, 3.0])]);
+        assert_eq!(c.positions["E"], [1.0, 2.0, 3.0]);
+        assert!(c.pieces.is_tied("E") && !c.pieces.is_tied("0"));
     }
 }
