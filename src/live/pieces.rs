@@ -5,6 +5,12 @@
 //! east of it, with a gap, one after another, each labelled as untied. The
 //! offset is for drawing only: the checks and everything stored keep each
 //! piece's own coordinates. Pure computation: no log, no GL.
+//!
+//! The cave's piece is drawn from its root: the origin, at (0, 0, 0), in
+//! a cave with no fixed point (so drawn where it is), else its first fixed
+//! station, whose fix may be millions of metres from 0 on a national grid,
+//! where the window's single-precision vertices would be half a metre
+//! apart; drawn from the fix, they keep millimetres.
 
 use std::collections::BTreeMap;
 
@@ -46,7 +52,15 @@ pub(super) fn lay_out(hh: &Hedgehogs) -> (Hedgehogs, Vec<PieceView>) {
         .filter(|(_, p)| p.tied)
         .filter_map(|(i, _)| boxes.get(&i).copied().flatten())
         .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)));
-    let (cave_lo, cave_hi) = cave.unwrap_or((DVec3::ZERO, DVec3::ZERO));
+    // The cave drawn from its root (at 0, 0, 0 without fixed points).
+    let base = hh
+        .pieces
+        .list()
+        .iter()
+        .find(|p| p.tied)
+        .and_then(|p| hh.stations.get(&p.root))
+        .map_or(DVec3::ZERO, |h| h.position);
+    let (cave_lo, cave_hi) = cave.map_or((DVec3::ZERO, DVec3::ZERO), |(lo, hi)| (lo - base, hi - base));
     let extent = (cave_hi - cave_lo).max_element();
     let gap = MIN_GAP_M.max(GAP_SHARE * extent);
     let mut next_x = cave_hi.x + gap;
@@ -60,6 +74,7 @@ pub(super) fn lay_out(hh: &Hedgehogs) -> (Hedgehogs, Vec<PieceView>) {
                 next_x += (hi.x - lo.x) + gap;
                 o
             }
+            _ if p.tied => -base,
             _ => DVec3::ZERO,
         };
         offsets.insert(i, offset);
@@ -154,5 +169,49 @@ mod tests {
         assert!((d - DVec3::new(10.0, 0.0, 0.0)).length() < 1e-9);
         assert_eq!(shown.stations["1"].position, hh.stations["1"].position);
         assert_eq!(shown.stations["9"].splays, hh.stations["9"].splays);
+    }
+
+    #[test]
+    fn a_georeferenced_cave_is_drawn_from_its_first_fix() {
+        use crate::survey::coords::{FixedStation, adjust_fixed};
+        let leg = |f: &str, t: &str| LegObservation {
+            from: f.into(),
+            to: t.into(),
+            reading: LegReading {
+                distance_m: 10.0,
+                azimuth_deg: 90.0,
+                inclination_deg: 0.0,
+            },
+            backsight: false,
+            declination_deg: 0.0,
+        };
+        let fix = [650_000.5, 5_250_000.25, 400.0];
+        let c = adjust_fixed(
+            &[leg("0", "1"), leg("7", "8")],
+            &[],
+            "0",
+            &[FixedStation {
+                station: "0".into(),
+                position: fix,
+            }],
+        );
+        let mut hh = Hedgehogs {
+            pieces: c.pieces.clone(),
+            ..Default::default()
+        };
+        for (n, p) in &c.positions {
+            let (k, h) = hedgehog(n, *p, 2.0);
+            hh.stations.insert(k, h);
+        }
+        let (shown, views) = lay_out(&hh);
+        assert_eq!(views[0].offset, fix.map(|v| -v));
+        assert_eq!(shown.stations["0"].position, DVec3::ZERO);
+        let p1 = shown.stations["1"].position;
+        assert!((p1.x - 10.0).abs() < 1e-6 && p1.y.abs() < 1e-6, "{p1}");
+        // The untied trip beside the cave as drawn, not 650 km away.
+        let b = views[1].bounds.unwrap();
+        assert!(b.0[0] >= 12.0 + 5.0 && b.0[0] < 30.0, "{b:?}");
+        // The hedgehogs themselves keep the cave's coordinates.
+        assert_eq!(hh.stations["0"].position, DVec3::from_array(fix));
     }
 }
