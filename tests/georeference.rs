@@ -691,3 +691,29 @@ fn a_v6_log_migrates_to_v7_with_its_data_intact() {
     Store::open(&db).unwrap().undo(edit_id(&out)).unwrap();
     assert_eq!(positions(&db)["0"], [0.0; 3]);
 }
+
+#[test]
+fn a_pockettopo_export_fixes_no_untied_station_so_reading_it_back_keeps_it_untied() {
+    let dir = temp("untied-pockettopo");
+    let db = dir.join("cave.sqlite");
+    let d = db.to_str().unwrap();
+    import(&db, "pmls", &data("untied-side-passage/main.csv"));
+    let txt = dir.join("c.txt");
+    ok(&[
+        "export",
+        "--db",
+        d,
+        "--all",
+        "--format",
+        "pockettopo-txt",
+        "--out",
+        txt.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&txt).unwrap();
+    assert!(text.starts_with("FIX\nS0\t0\t0\t0\nTRIP\n"), "{text:.80}");
+    let back = dir.join("back.sqlite");
+    import(&back, "pockettopo-txt", &txt);
+    let s = stations(&back);
+    assert_eq!(s["T1"].1, "untied from T0", "{s:?}");
+    assert_eq!(s["S1"].1, "cave");
+}

@@ -9,7 +9,8 @@
 //!   are not deleted, the stations, the origin) and builds its survey
 //!   model ([`Snapshot`](crate::survey::snapshot::Snapshot), [`Hedgehogs`](crate::geometry::hedgehog::Hedgehogs), [`Turtle`]): one network over
 //!   every trip, each trip's shots turned by its own declination, the
-//!   cave's origin at (0, 0, 0). It renders the whole export in memory,
+//!   cave's origin at (0, 0, 0), or in a georeferenced cave (fixed points)
+//!   the stations placed by the fixes. It renders the whole export in memory,
 //!   then writes it: each file to a temporary file beside its destination,
 //!   synced, then renamed over it. If anything fails before the renames,
 //!   every temporary file is removed and no destination is touched;
@@ -35,7 +36,16 @@
 //!   feet) or only single precision (STL), the conversion is the only loss.
 //! - Coordinates (hedgehogs, turtles, points, fixed stations) are the
 //!   cave's: east, north, up in metres, declination applied, the cave's
-//!   origin at (0, 0, 0): the coordinates `hedgehog stations` prints.
+//!   origin at (0, 0, 0) or the fixes' frame: the coordinates `hedgehog
+//!   stations` prints.
+//! - Fixed points (georeferencing): each format writes the cave's fixes
+//!   as far as it can hold them: Survex `*fix`, Therion `fix` and
+//!   PocketTopo `FIX` at the fix (no origin fixed at 0 then); Compass's
+//!   `.dat` holds none (a project's `.mak` does, not written here), so the
+//!   first survey's header comment lists them for the `.mak`; PMLS reads
+//!   no coordinates, so its files are in the cave's frame moved to put
+//!   station `0` at PMLS's origin, and `main.csv`'s first comment says
+//!   where that origin is. The other formats' coordinates are the fixes'.
 //! - Hedgehogs, turtles and points are per station of the cave: a station
 //!   is one hedgehog, one turtle, one file (named by the station), its
 //!   splays from every trip that shot them. `--trip`/`--day` write the

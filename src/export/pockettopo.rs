@@ -1,6 +1,9 @@
 //! PocketTopo's text export: a `FIX` section (the stations to fix at
-//! their cave coordinates: the origin at 0 0 0, and for one trip of
-//! several, the stations it shares with the others), then one `TRIP`
+//! their cave coordinates: the cave's fixed points at their fixes, or in
+//! a cave with none the origin at 0 0 0, and for one trip of several, the
+//! stations it shares with the others; `station east north up`, read back
+//! by the importer as fixes, so never a station of an untied piece, whose
+//! place is unknown), then one `TRIP`
 //! section (date, declination) and its `DATA` lines per trip,
 //! tab-separated `from to azimuth inclination distance extend`, an empty
 //! `to` for a splay, `from == to` for a zero-shot, as
@@ -16,7 +19,10 @@ use super::{Cave, ExportError, Format, Header, ShotKind, decimal, one_line};
 pub(crate) fn render(cave: &Cave, header: &Header) -> Result<Vec<u8>, ExportError> {
     let _ = header;
     let mut out = String::from("FIX\n");
-    for f in &cave.fixed {
+    // Only stations whose place is known: a `FIX` line says where a
+    // station is (the importer stores it as a fix), so an untied piece's
+    // stations, whose place in the cave is unknown, get none.
+    for f in cave.fixed.iter().filter(|f| !f.untied) {
         let [x, y, z] = f.position.map(decimal);
         out.push_str(&format!("{}\t{x}\t{y}\t{z}\n", f.station));
     }

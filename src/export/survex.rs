@@ -34,7 +34,13 @@
 //! nothing but one leg's shots keeps them together, and then their average
 //! is what Hedgehog computes too). Zero-shots, comments, come last. Delete the `*sd` lines to have cavern weigh
 //! the shots by its own instrument errors instead. The origin is fixed at
-//! (0, 0, 0). The first station of each untied piece of the network (no
+//! (0, 0, 0) in a cave with no fixed point. A georeferenced cave (fixed
+//! points imported or set with `hedgehog station --fix`) has each fixed
+//! station its trips name fixed at its fix instead (`*fix A0 1000 2000
+//! 300`, a comment saying where the fix came from), with no standard
+//! deviation, so cavern holds every fix exactly, as Hedgehog's adjustment
+//! does, and spreads what the legs between two fixes miss over them as
+//! Hedgehog does (every shot weighed alike). The first station of each untied piece of the network (no
 //! leg to the origin's piece, no station shared with it; a station with
 //! shots but no leg is one) is fixed at (0, 0, 0) too, with a comment
 //! saying that its place in the cave is unknown and the fix is no place:

@@ -14,7 +14,9 @@
 //! Positions: Therion computes them with Survex's engine, so the file
 //! takes the same care as the `.svx` (equal weight for every leg shot: tiny
 //! `sd` for length, compass and clino, and no shot of a leg right after
-//! another of the same leg; the origin fixed at (0, 0, 0), and for
+//! another of the same leg; the origin fixed at (0, 0, 0), or in a
+//! georeferenced cave each fixed station at its fix (`fix A0 1000 2000
+//! 300`), and for
 //! `--trip`/`--day` the stations shared with trips not exported fixed at
 //! their cave coordinates): its `.3d` matches cavern's and Hedgehog's
 //! coordinates. The first station of an untied piece (no leg to the
@@ -22,6 +24,11 @@
 //! since Therion's `fix` needs coordinates and refuses a survey it cannot
 //! connect to a fixed station; its comment says that its place in the cave
 //! is unknown and the fix is no place.
+//!
+//! A team member Therion would not read as a person (its `team` takes one
+//! or two words, or `First/Surname`; Polygon's team is `Club: member
+//! (role)`) is written as a comment, since therion refuses the file
+//! otherwise.
 
 use std::collections::BTreeSet;
 

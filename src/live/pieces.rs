@@ -60,7 +60,9 @@ pub(super) fn lay_out(hh: &Hedgehogs) -> (Hedgehogs, Vec<PieceView>) {
         .find(|p| p.tied)
         .and_then(|p| hh.stations.get(&p.root))
         .map_or(DVec3::ZERO, |h| h.position);
-    let (cave_lo, cave_hi) = cave.map_or((DVec3::ZERO, DVec3::ZERO), |(lo, hi)| (lo - base, hi - base));
+    let (cave_lo, cave_hi) = cave.map_or((DVec3::ZERO, DVec3::ZERO), |(lo, hi)| {
+        (lo - base, hi - base)
+    });
     let extent = (cave_hi - cave_lo).max_element();
     let gap = MIN_GAP_M.max(GAP_SHARE * extent);
     let mut next_x = cave_hi.x + gap;
