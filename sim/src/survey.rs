@@ -559,7 +559,7 @@ pub fn read_survey(path: &Path) -> Result<Survey, SurveyError> {
 /// (`PLAN`, `ELEVATION` and what they hold) are skipped.
 ///
 /// `FIX` lines are tab-separated `station east north altitude` (metres;
-/// `503.0	600123.000	200456.000	777.770` in PocketTopo's own
+/// `503.0⇥600123.000⇥200456.000⇥777.770`, ⇥ a tab, in PocketTopo's own
 /// `Demo.txt`, which its Therion export writes as `fix 503.0 600123.000
 /// 200456.000 777.770`): each is a [`FixedPoint`] of the survey
 /// ([`Survey::fixed`]). Fields after the fourth are not read. A `FIX`

@@ -80,23 +80,10 @@ pub enum StoreError {
     /// A station of that name exists already in the cave.
     #[error("station {0:?} already exists in this cave (to make them one station, join them)")]
     StationExists(String),
-    /// A fix of a station that has a different fix already.
-    #[error(
-        "station {station:?} is fixed at {} {} {} (from {stored_from}); {new_from} fixes it at {} {} {}: two fixes of one station disagree; nothing stored (remove the stored one with hedgehog station --unfix {station:?} if the new one is right)",
-        stored[0], stored[1], stored[2], new[0], new[1], new[2]
-    )]
-    FixConflict {
-        /// The station.
-        station: String,
-        /// The fix stored (east, north, up).
-        stored: [f64; 3],
-        /// Where it came from.
-        stored_from: String,
-        /// The new fix.
-        new: [f64; 3],
-        /// Where it came from.
-        new_from: String,
-    },
+    /// A fix of a station that has a different fix already (boxed: the
+    /// error stays small).
+    #[error("{0}")]
+    FixConflict(Box<FixConflict>),
     /// An edit with a value the log cannot take.
     #[error("{0}")]
     Invalid(String),
@@ -130,6 +117,38 @@ impl StoreError {
             ),
             _ => false,
         }
+    }
+}
+
+/// Two fixes of one station that disagree.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixConflict {
+    /// The station.
+    pub station: String,
+    /// The fix stored (east, north, up).
+    pub stored: [f64; 3],
+    /// Where it came from.
+    pub stored_from: String,
+    /// The new fix.
+    pub new: [f64; 3],
+    /// Where it came from.
+    pub new_from: String,
+}
+
+impl std::fmt::Display for FixConflict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let FixConflict {
+            station,
+            stored: s,
+            stored_from,
+            new: n,
+            new_from,
+        } = self;
+        write!(
+            f,
+            "station {station:?} is fixed at {} {} {} (from {stored_from}); {new_from} fixes it at {} {} {}: two fixes of one station disagree; nothing stored (remove the stored one with hedgehog station --unfix {station:?} if the new one is right)",
+            s[0], s[1], s[2], n[0], n[1], n[2]
+        )
     }
 }
 

@@ -122,13 +122,13 @@ pub(super) fn insert_import_fix(
         if same_fix(old.position, fix.position) {
             return Ok(());
         }
-        return Err(StoreError::FixConflict {
+        return Err(StoreError::FixConflict(Box::new(super::FixConflict {
             station: fix.station.clone(),
             stored: old.position,
             stored_from: old.source,
             new: fix.position,
             new_from: fix.source.clone(),
-        });
+        })));
     }
     conn.execute(
         "INSERT INTO fixes (station_id, east_m, north_m, up_m, source, set_at)

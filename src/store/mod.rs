@@ -41,7 +41,7 @@ use std::path::PathBuf;
 use rusqlite::Connection;
 
 pub use crate::ids::{DeviceId, SessionId, ShotRowId, StationId, TripId};
-pub use error::{CorruptSource, Corruption, StoreError};
+pub use error::{CorruptSource, Corruption, FixConflict, StoreError};
 pub use fixes::{NewFix, SAME_FIX_M, StationFix, same_fix};
 pub use imports::{ImportTrip, ImportedShot};
 pub use legs::{LegEvent, LegInput, LegStart};
