@@ -717,3 +717,88 @@ fn a_pockettopo_export_fixes_no_untied_station_so_reading_it_back_keeps_it_untie
     assert_eq!(s["T1"].1, "untied from T0", "{s:?}");
     assert_eq!(s["S1"].1, "cave");
 }
+
+#[test]
+fn joining_a_fixed_station_takes_its_fix_along_or_is_refused_when_both_are_fixed() {
+    let dir = temp("join");
+    let db = dir.join("cave.sqlite");
+    let d = db.to_str().unwrap();
+    import(&db, "pockettopo-txt", &data("pockettopo-fix.txt"));
+    import(&db, "polygon", &data("polygon-fix.cave"));
+    // Both fixed, 650 km apart: one point cannot be both.
+    let (code, out, err) = hedgehog(&["station", "--db", d, "--join", "A0", "--into", "P0"]);
+    assert_ne!(code, 0, "{out}");
+    assert!(
+        err.contains("station \"P0\" is fixed at 650100.5 250200.25 410")
+            && err.contains("joining station \"A0\" (fixed from")
+            && err.contains("fixes it at 1000 2000 300"),
+        "{err}"
+    );
+    // P0 unfixed: the join takes A0's fix to P0.
+    ok(&["station", "--db", d, "--unfix", "P0"]);
+    let out = ok(&["station", "--db", d, "--join", "A0", "--into", "P0"]);
+    let fixes = Store::open_read_only(&db).unwrap().fixes().unwrap();
+    assert_eq!(fixes.len(), 1, "{fixes:?}");
+    assert_eq!(
+        (fixes[0].name.as_str(), fixes[0].position),
+        ("P0", [1000.0, 2000.0, 300.0])
+    );
+    let p = positions(&db);
+    assert_at(
+        "joined",
+        &p,
+        &[
+            ("P0", [1000.0, 2000.0, 300.0]),
+            ("P1", [1000.0, 2004.0, 300.0]),
+            ("P2", [1003.0, 2004.0, 300.0]),
+            ("A1", [1010.0, 2000.0, 300.0]),
+        ],
+        1e-4,
+    );
+    // Undone: the fix is A0's again.
+    Store::open(&db).unwrap().undo(edit_id(&out)).unwrap();
+    let fixes = Store::open_read_only(&db).unwrap().fixes().unwrap();
+    assert_eq!(fixes[0].name, "A0");
+    assert_at("unjoined", &positions(&db), &POCKETTOPO, 1e-4);
+}
+
+#[test]
+fn a_trip_of_a_georeferenced_cave_exported_alone_is_placed_at_the_fixes_by_cavern() {
+    // Day 2 names no fixed station: its station 3, shared with day 1,
+    // is fixed where the fixes put it, so cavern places day 2 there.
+    let dir = temp("tools-one-trip");
+    let db = dir.join("cave.sqlite");
+    let d = db.to_str().unwrap();
+    import(&db, "pmls", &data("v2-two-trip-survey/main.csv"));
+    let before = positions(&db);
+    ok(&["station", "--db", d, "--fix", "0", "1000", "2000", "100"]);
+    let want: Vec<(&str, [f64; 3])> = ["3", "4", "5"]
+        .iter()
+        .map(|n| {
+            let old = before[*n];
+            (*n, [1000.0 + old[0], 2000.0 + old[1], 100.0 + old[2]])
+        })
+        .collect();
+    assert_at("hedgehog", &positions(&db), &want, 2e-4);
+    let svx = dir.join("day2.svx");
+    ok(&[
+        "export",
+        "--db",
+        d,
+        "--trip",
+        "day 2",
+        "--format",
+        "survex",
+        "--out",
+        svx.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&svx).unwrap();
+    assert!(!text.contains("*fix 0 "), "day 2 does not name 0: {text}");
+    run(
+        &dir,
+        "cavern",
+        &["-o", dir.to_str().unwrap(), svx.to_str().unwrap()],
+    );
+    let got = dump3d(&dir, &dir.join("day2.3d"), "day_2");
+    assert_at("cavern day 2", &got, &want, 0.02);
+}

@@ -40,8 +40,10 @@ pub enum Edit {
     },
     /// Join `station` into `into`: every shot from or to it, and every
     /// trip standing at it, now uses `into` (two names for one point, as a
-    /// v2 log's trips or two teams' names leave them). The emptied station
-    /// keeps its row and name, so undoing puts everything back.
+    /// v2 log's trips or two teams' names leave them), and so does its fix
+    /// when `into` has none (both fixed at different coordinates is
+    /// [`StoreError::FixConflict`]: one point has one place). The emptied
+    /// station keeps its row and name, so undoing puts everything back.
     JoinStations {
         /// The station that goes.
         station: StationId,
@@ -157,6 +159,11 @@ enum Before {
         to: Vec<i64>,
         /// Trips standing at it.
         standing: Vec<i64>,
+        /// Its fix went to the station it was joined into (written only
+        /// when it did, so a join with no fix keeps the format older logs
+        /// hold; absent: false).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        fix_moved: bool,
     },
     /// Each shot's to-station and scan run, and the trip's (`target`) open
     /// scan run and current station.
@@ -482,6 +489,32 @@ impl Store {
                 let from = ids("SELECT id FROM shots WHERE from_station = ?1")?;
                 let to = ids("SELECT id FROM shots WHERE to_station = ?1")?;
                 let standing = ids("SELECT trip_id FROM trip_state WHERE current_station = ?1")?;
+                // One point, one fix: the joined station's goes with it.
+                let fix_moved = match (
+                    super::fixes::fix_of(&tx, *station)?,
+                    super::fixes::fix_of(&tx, *into)?,
+                ) {
+                    (Some(_), None) => {
+                        tx.execute(
+                            "UPDATE fixes SET station_id = ?2 WHERE station_id = ?1",
+                            params![station.0, into.0],
+                        )?;
+                        true
+                    }
+                    (Some(f), Some(g)) if !super::fixes::same_fix(f.position, g.position) => {
+                        return Err(StoreError::FixConflict(Box::new(super::FixConflict {
+                            station: g.name,
+                            stored: g.position,
+                            stored_from: g.source,
+                            new: f.position,
+                            new_from: format!(
+                                "joining station {:?} (fixed from {})",
+                                f.name, f.source
+                            ),
+                        })));
+                    }
+                    _ => false,
+                };
                 tx.execute(
                     "UPDATE shots SET from_station = ?2 WHERE from_station = ?1",
                     params![station.0, into.0],
@@ -498,7 +531,12 @@ impl Store {
                     &tx,
                     &at,
                     station.0,
-                    &Before::JoinStations { from, to, standing },
+                    &Before::JoinStations {
+                        from,
+                        to,
+                        standing,
+                        fix_moved,
+                    },
                     &JoinedInto { into: into.0 },
                 )?
             }
@@ -698,7 +736,23 @@ impl Store {
                     params![target, to],
                 )?;
             }
-            Before::JoinStations { from, to, standing } => {
+            Before::JoinStations {
+                from,
+                to,
+                standing,
+                fix_moved,
+            } => {
+                if fix_moved {
+                    let into: i64 = tx.query_row(
+                        "SELECT json_extract(after, '$.into') FROM edits WHERE id = ?1",
+                        [edit.0],
+                        |r| r.get(0),
+                    )?;
+                    tx.execute(
+                        "UPDATE fixes SET station_id = ?2 WHERE station_id = ?1",
+                        params![into, target],
+                    )?;
+                }
                 for (ids, sql) in [
                     (from, "UPDATE shots SET from_station = ?2 WHERE id = ?1"),
                     (to, "UPDATE shots SET to_station = ?2 WHERE id = ?1"),
