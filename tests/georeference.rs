@@ -802,3 +802,54 @@ fn a_trip_of_a_georeferenced_cave_exported_alone_is_placed_at_the_fixes_by_caver
     let got = dump3d(&dir, &dir.join("day2.3d"), "day_2");
     assert_at("cavern day 2", &got, &want, 0.02);
 }
+
+#[test]
+fn the_pmls_export_of_a_georeferenced_cave_keeps_0_at_pmls_origin_and_says_where_it_is() {
+    let dir = temp("pmls-origin");
+    let db = dir.join("cave.sqlite");
+    let d = db.to_str().unwrap();
+    import(&db, "pmls", &data("v2-two-trip-survey/main.csv"));
+    let old3 = positions(&db)["3"];
+    ok(&["station", "--db", d, "--fix", "3", "500", "600", "70"]);
+    let out = dir.join("pmls");
+    ok(&[
+        "export",
+        "--db",
+        d,
+        "--all",
+        "--format",
+        "pmls",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let main = std::fs::read_to_string(out.join("main.csv")).unwrap();
+    let row = main.lines().nth(1).unwrap();
+    assert!(
+        row.contains("georeferenced: PMLS's origin (station 0) is station 0, at east "),
+        "{row}"
+    );
+    // Where 0 is: the fix minus 3's vector from 0.
+    let at: Vec<f64> = row
+        .split("at east ")
+        .nth(1)
+        .unwrap()
+        .split(" m of")
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    let want = [500.0 - old3[0], 600.0 - old3[1], 70.0 - old3[2]];
+    assert!(
+        at.len() == 3 && (0..3).all(|k| (at[k] - want[k]).abs() < 2e-4),
+        "{at:?} vs {want:?}"
+    );
+    // 3 is tied to 0 by a leg of its vector from 0 (the legs' own), not
+    // of its grid coordinates.
+    let tie = std::fs::read_to_string(out.join("1.csv")).unwrap();
+    let first: Vec<&str> = tie.lines().next().unwrap().split('|').collect();
+    assert_eq!((first[2], first[3]), ("0", "3"), "{first:?}");
+    let dist: f64 = first[4].parse().unwrap();
+    let len = (old3[0].powi(2) + old3[1].powi(2) + old3[2].powi(2)).sqrt();
+    assert!((dist - len).abs() < 2e-4, "{dist} vs {len}");
+}
