@@ -502,7 +502,7 @@ impl LegClock {
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap_or_default()
             .as_secs_f64();
-        let offset = *self.offset.get_or_insert_with(|| match self.resume {
+        let offset = *self.offset.get_or_insert(match self.resume {
             Some((last, cadence)) => now - (last + cadence),
             // Nothing to run on from (a new trip): Unix time.
             None => 0.0,
