@@ -576,3 +576,49 @@ fn replay(
             .unwrap_or_else(|| detector.next_station().map(str::to_string)),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input(id: i64, at_s: Option<f64>) -> LegInput {
+        LegInput {
+            shot: ShotRowId(id),
+            distance_m: 1.0,
+            azimuth_deg: 0.0,
+            inclination_deg: 0.0,
+            scan: false,
+            at_s,
+        }
+    }
+
+    #[test]
+    fn a_restarted_clock_puts_the_first_shot_one_cadence_after_the_last() {
+        // Intervals 1.5, 1, 1: the cadence is 1 s; the last shot at 3.5 s.
+        let inputs = [
+            input(1, Some(100.0)),
+            input(2, Some(101.0)),
+            input(3, Some(102.0)),
+            input(4, Some(103.5)),
+        ];
+        let mut clock = LegClock::resuming(&inputs);
+        let first = clock.at();
+        assert!((first - 104.5).abs() < 1e-6, "{first}");
+        // Later shots keep their real intervals from there.
+        let second = clock.at();
+        assert!((0.0..1.0).contains(&(second - first)), "{first} {second}");
+    }
+
+    #[test]
+    fn a_new_trips_clock_is_unix_time() {
+        let mut clock = LegClock::resuming(&[]);
+        let unix = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_secs_f64();
+        assert!((clock.at() - unix).abs() < 5.0);
+        // Shots logged before their times were kept give nothing to run on.
+        let mut clock = LegClock::resuming(&[input(1, None), input(2, None)]);
+        assert!((clock.at() - unix).abs() < 5.0);
+    }
+}
