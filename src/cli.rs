@@ -403,4 +403,11 @@ pub struct ExportArgs {
     /// Replace a file (or a folder's files) that is there already.
     #[arg(long)]
     pub force: bool,
+    /// pmls only: how the legs are written. adjusted (the default): each leg PMLS
+    /// places a station from is the vector between its stations as Hedgehog places
+    /// them, loops closed, so PMLS places every station where `hedgehog stations`
+    /// does; measured: every leg shot as read, and PMLS places the stations from the
+    /// first legs it reads, closing no loop.
+    #[arg(long, value_name = "adjusted|measured")]
+    pub legs: Option<hedgehog::export::PmlsLegs>,
 }

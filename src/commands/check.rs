@@ -3,13 +3,15 @@
 //! what to check and writes the findings, as text lines or as JSON objects
 //! and a summary object. Exit code 1 when any finding is an alarm. Each
 //! piece of the leg network in scope is checked alone; a piece not tied to
-//! the cave is an `untied` alarm.
+//! the cave is an `untied` alarm. The `pmls` notes say where PMLS would
+//! place a station of a `--legs measured` PMLS export more than a few
+//! centimetres from its coordinates.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{self, Write};
 use std::process::ExitCode;
 
-use hedgehog::geometry::checks::{CheckOptions, FindingKind, PieceChecks};
+use hedgehog::geometry::checks::{CheckOptions, FindingKind, PieceChecks, pmls_notes};
 use hedgehog::geometry::findings::CheckReport;
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::geometry::scope::trip_scope;
@@ -64,7 +66,12 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             ..Default::default()
         },
     );
-    let report = field.report();
+    let mut report = field.report();
+    // Where PMLS would place the stations of a `--legs measured` export.
+    report
+        .findings
+        .extend(pmls_notes(&snap, Some(&scope)));
+    report.findings.sort_by_key(|f| f.kind.class());
     let outcome = Outcome {
         trip: t.as_ref(),
         // Stations of other trips in scope: in it but not the trip's own.

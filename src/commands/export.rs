@@ -1,5 +1,6 @@
 //! `hedgehog export`: the trips picked by `--trip`, `--day` or `--all`
-//! (default: the newest) written in one format by `hedgehog::export`.
+//! (default: the newest) written in one format by `hedgehog::export`;
+//! `--legs` says how the PMLS export writes the legs.
 
 use std::process::ExitCode;
 
@@ -16,8 +17,14 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
         format,
         out,
         force,
+        legs,
     } = args;
-    use hedgehog::export::{Selection, export};
+    use hedgehog::export::{ExportOptions, Format, Selection, export_with};
+    if legs.is_some() && format != Format::Pmls {
+        anyhow::bail!(
+            "--legs is for --format pmls: the {format} export always writes the legs as measured and lets the tool adjust them"
+        );
+    }
     let selection = match (trip, day, all) {
         (Some(t), _, _) => Selection::Trip(t),
         (_, Some(d), _) => Selection::Day(d),
@@ -27,7 +34,10 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
             Selection::Trip(pick_trip(&store, &db, None)?.details.name)
         }
     };
-    let s = export(&db, &selection, format, &out, force)?;
+    let options = ExportOptions {
+        pmls_legs: legs.unwrap_or_default(),
+    };
+    let s = export_with(&db, &selection, format, &out, force, &options)?;
     for f in &s.files {
         println!("wrote {}", f.display());
     }
@@ -38,6 +48,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
         "{format}: {} trip(s), {} station(s), {} shot(s) of which {} splay(s)",
         s.trips, s.stations, s.shots, s.splays
     );
+    for n in &s.notes {
+        println!("{format}: {n}");
+    }
     for u in &s.untied {
         println!("{u}");
     }

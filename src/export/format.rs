@@ -1,5 +1,6 @@
 //! The export's vocabulary: the [`Format`] registry (names, extensions,
 //! which formats write a folder), the [`Selection`] of trips, the
+//! [`ExportOptions`] (how PMLS gets its legs, [`PmlsLegs`]), the
 //! [`ExportSummary`] of what was written, and [`ExportError`], every way an
 //! export can fail.
 //!
@@ -164,6 +165,54 @@ impl std::str::FromStr for Format {
     }
 }
 
+/// How the PMLS export writes the legs (`hedgehog export --legs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PmlsLegs {
+    /// Each leg PMLS places a station from written as the vector between
+    /// its stations as Hedgehog places them (loops closed), so that PMLS
+    /// places every station where `hedgehog stations` does; a leg whose
+    /// shots read that vector already is written as its shots.
+    #[default]
+    Adjusted,
+    /// Every leg shot as read: PMLS places the stations from the first
+    /// legs it reads, closing no loop.
+    Measured,
+}
+
+impl PmlsLegs {
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PmlsLegs::Adjusted => "adjusted",
+            PmlsLegs::Measured => "measured",
+        }
+    }
+}
+
+impl fmt::Display for PmlsLegs {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for PmlsLegs {
+    type Err = String;
+    fn from_str(s: &str) -> Result<PmlsLegs, String> {
+        [PmlsLegs::Adjusted, PmlsLegs::Measured]
+            .into_iter()
+            .find(|l| l.name() == s)
+            .ok_or_else(|| format!("{s:?}: the legs are written adjusted or measured"))
+    }
+}
+
+/// What an export is asked besides the format and the trips.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ExportOptions {
+    /// How the PMLS export writes the legs (the other formats always
+    /// write them as measured).
+    pub pmls_legs: PmlsLegs,
+}
+
 /// Which trips to export.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Selection {
@@ -196,6 +245,9 @@ pub struct ExportSummary {
     /// written (no leg or shared station ties it to the cave, so its place
     /// in the cave is unknown), saying how the format wrote it.
     pub untied: Vec<String>,
+    /// What else the format says of how it wrote the cave (PMLS: how the
+    /// legs were written).
+    pub notes: Vec<String>,
 }
 
 /// Why an export failed. Nothing is written then.

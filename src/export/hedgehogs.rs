@@ -121,6 +121,7 @@ pub(crate) fn json(cave: &Cave, header: &Header) -> Rendered {
         stations,
         shots: splays,
         splays,
+        notes: Vec::new(),
     }
 }
 
@@ -156,5 +157,6 @@ pub(crate) fn off(cave: &Cave, header: &Header) -> Rendered {
         stations,
         shots: splays,
         splays,
+        notes: Vec::new(),
     }
 }

@@ -80,6 +80,7 @@ pub(crate) fn render(
         stations,
         shots: splays,
         splays,
+        notes: Vec::new(),
     })
 }
 

@@ -113,7 +113,7 @@ use std::path::Path;
 use crate::store::Store;
 
 use commit::{check_names, check_output, commit};
-pub use format::{ExportError, ExportSummary, Format, Selection};
+pub use format::{ExportError, ExportOptions, ExportSummary, Format, PmlsLegs, Selection};
 use load::select;
 pub(crate) use load::{
     Cave, ShotKind, TripData, first_trip_naming, shared_stations, tool_order, vector_reading,
@@ -138,6 +138,25 @@ pub fn export(
     out: &Path,
     replace: bool,
 ) -> Result<ExportSummary, ExportError> {
+    export_with(
+        db,
+        selection,
+        format,
+        out,
+        replace,
+        &ExportOptions::default(),
+    )
+}
+
+/// [`export`] with [`ExportOptions`] (`hedgehog export --legs measured`).
+pub fn export_with(
+    db: &Path,
+    selection: &Selection,
+    format: Format,
+    out: &Path,
+    replace: bool,
+    options: &ExportOptions,
+) -> Result<ExportSummary, ExportError> {
     let store_err = |source| ExportError::Store {
         path: db.to_path_buf(),
         source,
@@ -159,7 +178,7 @@ pub fn export(
         });
     }
     check_output(out, format, db, replace)?;
-    let rendered = render(&cave, format, db)?;
+    let rendered = render(&cave, format, db, options)?;
     check_names(&rendered.files)?;
     let (files, replaced) = commit(out, format.writes_folder(), &rendered.files, db)?;
     let untied = cave
@@ -177,6 +196,7 @@ pub fn export(
         files,
         replaced,
         untied,
+        notes: rendered.notes,
         trips: cave.trips.len(),
         stations: rendered.stations,
         shots: rendered.shots,
@@ -192,6 +212,8 @@ pub(crate) struct Rendered {
     pub stations: usize,
     pub shots: usize,
     pub splays: usize,
+    /// What the format says of how it wrote the cave, for the summary.
+    pub notes: Vec<String>,
 }
 
 impl Rendered {
@@ -203,11 +225,17 @@ impl Rendered {
             stations: cave.stations.len(),
             shots: cave.trips.iter().map(|t| t.shots.len()).sum(),
             splays: cave.trips.iter().map(|t| t.splay_count()).sum(),
+            notes: Vec::new(),
         }
     }
 }
 
-fn render(cave: &Cave, format: Format, db: &Path) -> Result<Rendered, ExportError> {
+fn render(
+    cave: &Cave,
+    format: Format,
+    db: &Path,
+    options: &ExportOptions,
+) -> Result<Rendered, ExportError> {
     let header = Header::new(db);
     let trips = &cave.trips;
     let one = |format| -> Result<&TripData, ExportError> {
@@ -221,7 +249,7 @@ fn render(cave: &Cave, format: Format, db: &Path) -> Result<Rendered, ExportErro
         }
     };
     Ok(match format {
-        Format::Pmls => pmls::render(cave)?,
+        Format::Pmls => pmls::render(cave, options.pmls_legs)?,
         Format::HedgehogsJson => hedgehogs::json(cave, &header),
         Format::HedgehogsOff => hedgehogs::off(cave, &header),
         Format::TurtlesPly | Format::TurtlesObj | Format::TurtlesStl => {

@@ -63,6 +63,7 @@ pub(crate) fn render(
         stations: names.len(),
         shots: pts.len(),
         splays: pts.len(),
+        notes: Vec::new(),
     })
 }
 

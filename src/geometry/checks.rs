@@ -22,6 +22,13 @@
 //!   its neighbours describe, or a splay ending deep inside another turtle
 //!   (PMLS Condition 4); names the shot and its distance.
 //!
+//! - **pmls** (a note): PMLS places the stations of its input itself, in
+//!   file order and closing no loop ([`crate::survey::pmls`]); where its
+//!   placement of a `--legs measured` PMLS export of the whole cave puts a
+//!   station more than [`PMLS_NOTE_M`] from the cave's coordinates, says
+//!   how far ([`pmls_notes`]). The default PMLS export closes the loops,
+//!   so this says what `--legs measured` would cost.
+//!
 //! Findings are values with a message a caver understands
 //! ([`super::findings`] words them). The work is done by [`Field`], which
 //! also follows a trip shot by shot; this module is the one call that
@@ -38,6 +45,35 @@ use super::hedgehog::Hedgehogs;
 use super::visibility::Extended;
 
 pub use super::findings::{Aim, CheckOptions, CheckReport, Finding, FindingKind};
+
+use std::collections::BTreeSet;
+
+use crate::survey::snapshot::Snapshot;
+
+/// A station PMLS would place further than this from its coordinates
+/// (from a `--legs measured` export) gets a `pmls` note, metres.
+pub const PMLS_NOTE_M: f64 = 0.03;
+
+/// The `pmls` notes of the stations in `scope` (every station when
+/// `None`): where PMLS's placement of the whole cave's PMLS export
+/// written with `--legs measured` is more than [`PMLS_NOTE_M`] from the
+/// cave's coordinates, the farthest first. Stations of untied pieces are
+/// left out (their place in the cave is unknown; the `untied` alarm says
+/// so), and so are stations PMLS cannot place.
+pub fn pmls_notes(snap: &Snapshot, scope: Option<&BTreeSet<String>>) -> Vec<Finding> {
+    let c = &snap.coordinates;
+    let mut off: Vec<(f64, String)> = crate::survey::pmls::measured_placement(snap)
+        .into_iter()
+        .filter(|(s, _)| scope.is_none_or(|sc| sc.contains(s)) && c.pieces.is_tied(s))
+        .filter_map(|(s, p)| {
+            let q = c.positions.get(&s)?;
+            let d = (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt();
+            (d > PMLS_NOTE_M).then_some((d, s))
+        })
+        .collect();
+    off.sort_by(|a, b| b.0.total_cmp(&a.0).then_with(|| a.1.cmp(&b.1)));
+    off.into_iter().map(|(d, s)| findings::pmls(&s, d)).collect()
+}
 
 /// Runs the checks on a trip's hedgehogs, each piece of the network alone
 /// (see [`PieceChecks`]).

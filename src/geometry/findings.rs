@@ -89,11 +89,16 @@ pub enum FindingKind {
     Outlier,
     /// Too few splays for a turtle.
     Sparse,
+    /// PMLS's own placement of a `--legs measured` PMLS export (in file
+    /// order, no loop closed) puts a station more than a few centimetres
+    /// from the cave's coordinates (a note: the default PMLS export closes
+    /// the loops).
+    Pmls,
 }
 
 impl FindingKind {
     /// Every kind, alarms first.
-    pub const ALL: [FindingKind; 7] = [
+    pub const ALL: [FindingKind; 8] = [
         FindingKind::Isolated,
         FindingKind::Split,
         FindingKind::Untied,
@@ -101,6 +106,7 @@ impl FindingKind {
         FindingKind::Hole,
         FindingKind::Outlier,
         FindingKind::Sparse,
+        FindingKind::Pmls,
     ];
 
     /// The word `hedgehog check` prints.
@@ -113,6 +119,7 @@ impl FindingKind {
             FindingKind::Hole => "hole",
             FindingKind::Outlier => "outlier",
             FindingKind::Sparse => "sparse",
+            FindingKind::Pmls => "pmls",
         }
     }
 
@@ -169,6 +176,10 @@ pub struct Finding {
     /// That shot's distance reading, metres (outlier).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub distance_m: Option<f64>,
+    /// How far from the station's coordinates PMLS would place it, metres
+    /// (pmls).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pmls_off_m: Option<f64>,
 }
 
 /// The result for a trip.
@@ -352,6 +363,18 @@ pub(super) fn sparse(name: &str, n: usize, min_splays: usize) -> Finding {
         "station {name}: only {n} splays, fewer than the {min_splays} a turtle needs; shoot more or it is left out"
     );
     at_station(FindingKind::Sparse, name, message)
+}
+
+/// PMLS's placement of a `--legs measured` export puts station `name`
+/// `off_m` metres from its coordinates.
+pub(super) fn pmls(name: &str, off_m: f64) -> Finding {
+    let message = format!(
+        "station {name}: PMLS will place {name} {off_m:.2} m from here unless the export closes the loops (the PMLS export does; one written with --legs measured does not)"
+    );
+    Finding {
+        pmls_off_m: Some(off_m),
+        ..at_station(FindingKind::Pmls, name, message)
+    }
 }
 
 /// A finding of `kind` about station `name` alone.

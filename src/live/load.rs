@@ -26,6 +26,10 @@ pub(super) struct CheckInput {
     pub last_shot: ShotRowId,
     /// The stations of the scope (`geometry::scope`).
     pub scope: BTreeSet<String>,
+    /// The `pmls` notes of the scope's stations (where PMLS would place
+    /// them from a `--legs measured` export), added to the check's
+    /// findings.
+    pub pmls: Vec<crate::geometry::checks::Finding>,
 }
 
 /// A scene read from the log.
@@ -148,6 +152,7 @@ pub(super) fn load(
     let check = CheckInput {
         hedgehogs: checked,
         last_shot: snap.last_shot,
+        pmls: crate::geometry::checks::pmls_notes(&snap, Some(&scope)),
         scope,
     };
     let scene = Scene {

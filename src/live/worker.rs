@@ -187,12 +187,15 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Message>, opts: &CheckOptions) {
             hedgehogs,
             last_shot,
             scope,
+            pmls,
         }) = job
         else {
             return;
         };
         let t0 = Instant::now();
-        let report = check(&hedgehogs, opts);
+        let mut report = check(&hedgehogs, opts);
+        report.findings.extend(pmls);
+        report.findings.sort_by_key(|f| f.kind.class());
         let view = CheckView {
             report,
             last_shot,

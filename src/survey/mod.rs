@@ -6,9 +6,12 @@
 //!   the untied ones, whose place in the cave is unknown).
 //! - [`snapshot`]: the whole cave read from the station log as the model
 //!   sees it.
+//! - [`pmls`]: how PMLS places the stations of its input (in file order,
+//!   no loop closed), for the PMLS export and the checks.
 //!
 //! No I/O here: the daemon feeds shots in and stores the decisions.
 
 pub mod coords;
 pub mod legs;
+pub mod pmls;
 pub mod snapshot;
