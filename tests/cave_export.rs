@@ -578,7 +578,7 @@ fn pmls_holds_every_trip_and_reads_back_to_the_same_cave() {
     assert_eq!(
         rows,
         vec![
-            "1|ferenc day 1|1900.01.01|||0|0",
+            "1|ferenc day 1|1900.01.01||legs adjusted: each leg PMLS places a station from is the vector between its stations as Hedgehog places them, loops closed (the readings are in the station log and the survey-tool exports)|0|0",
             "2|ferenc day 2|1900.01.02|||3|"
         ],
         "{main}"

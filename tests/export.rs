@@ -9,7 +9,9 @@ mod export_support;
 use std::path::Path;
 
 use export_support::*;
-use hedgehog::export::{ExportError, Format, Selection, export};
+use hedgehog::export::{
+    ExportError, ExportOptions, Format, PmlsLegs, Selection, export, export_with,
+};
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::store::edit::Edit;
 use hedgehog::store::{NewTrip, Store};
@@ -32,12 +34,17 @@ fn pmls_round_trip_gives_back_every_ferenc_shot_to_full_precision() {
     let dir = temp("pmls-rt");
     let Some(db) = ferenc_db(&dir) else { return };
     let out = dir.join("pmls");
-    let s = export(
+    // As measured: every shot as read. (The default writes each leg of
+    // two disagreeing shots as one row, the vector between its stations.)
+    let s = export_with(
         &db,
         &Selection::Trip("ferenc".into()),
         Format::Pmls,
         &out,
         false,
+        &ExportOptions {
+            pmls_legs: PmlsLegs::Measured,
+        },
     )
     .unwrap();
     assert_eq!(s.shots, 9494);
@@ -47,7 +54,7 @@ fn pmls_round_trip_gives_back_every_ferenc_shot_to_full_precision() {
     let main = std::fs::read_to_string(out.join("main.csv")).unwrap();
     assert_eq!(
         main.lines().nth(1),
-        Some("1|ferenc|1900.01.01|||0|0"),
+        Some("1|ferenc|1900.01.01||legs as measured (--legs measured): PMLS places each station from the first leg it reads to it, closing no loop|0|0"),
         "{main}"
     );
     let back = dir.join("back.sqlite");
@@ -58,10 +65,24 @@ fn pmls_round_trip_gives_back_every_ferenc_shot_to_full_precision() {
     );
     let (a, b) = (trip_shots(&db, "ferenc"), trip_shots(&back, "ferenc"));
     assert_eq!(a.len(), b.len());
-    assert_eq!(a, b, "same shots, same order, every digit");
+    // ferenc's first row, 1.2 -> 1.1, is one PMLS cannot read before
+    // 1.1 -> 0 has placed 1.1: it is written after it, so the order moves.
+    assert_ne!(a, b, "written in an order PMLS can read");
+    let sorted = |mut v: Vec<ShotTuple>| {
+        v.sort_by(|x, y| format!("{x:?}").cmp(&format!("{y:?}")));
+        v
+    };
+    assert_eq!(sorted(a.clone()), sorted(b.clone()), "same shots, every digit");
     assert_eq!(station_set(&a), station_set(&b));
     let (ca, cb) = (coordinates(&db, "ferenc"), coordinates(&back, "ferenc"));
-    assert_eq!(ca, cb, "same stations at the same places");
+    assert_eq!(ca.len(), cb.len());
+    for (name, p) in &ca {
+        let q = cb[name];
+        assert!(
+            (0..3).all(|k| (p[k] - q[k]).abs() < 1e-9),
+            "{name}: {p:?} {q:?}: same stations at the same places"
+        );
+    }
 }
 
 #[test]
@@ -218,13 +239,28 @@ fn a_deleted_shot_is_left_out_of_every_format() {
             assert!(!text.contains(",1.6,") && !text.contains("|1.6|"), "{f}");
         }
         match f {
-            Format::Survex
-            | Format::Therion
-            | Format::TopodroidCsv
-            | Format::PockettopoTxt
-            | Format::Pmls => {
+            Format::Survex | Format::Therion | Format::TopodroidCsv | Format::PockettopoTxt => {
                 assert_eq!(summary.shots, 14, "{f}");
                 assert_eq!(summary.splays, 4, "{f}");
+            }
+            Format::Pmls => {
+                // Every leg is in the loop, so each is one row, the vector
+                // between its stations (the leg shot three times too): 7
+                // legs, the zero-shot and 4 splays.
+                assert_eq!(summary.shots, 12, "{f}");
+                assert_eq!(summary.splays, 4, "{f}");
+                let measured = export_with(
+                    &db,
+                    &Selection::All,
+                    f,
+                    &dir.join("out-pmls-measured"),
+                    false,
+                    &ExportOptions {
+                        pmls_legs: PmlsLegs::Measured,
+                    },
+                )
+                .unwrap();
+                assert_eq!((measured.shots, measured.splays), (14, 4), "{f} measured");
             }
             _ => assert_eq!(summary.splays, 4, "{f}"),
         }
