@@ -54,7 +54,9 @@ fn pmls_round_trip_gives_back_every_ferenc_shot_to_full_precision() {
     let main = std::fs::read_to_string(out.join("main.csv")).unwrap();
     assert_eq!(
         main.lines().nth(1),
-        Some("1|ferenc|1900.01.01||legs as measured (--legs measured): PMLS places each station from the first leg it reads to it, closing no loop|0|0"),
+        Some(
+            "1|ferenc|1900.01.01||legs as measured (--legs measured): PMLS places each station from the first leg it reads to it, closing no loop|0|0"
+        ),
         "{main}"
     );
     let back = dir.join("back.sqlite");
@@ -72,7 +74,11 @@ fn pmls_round_trip_gives_back_every_ferenc_shot_to_full_precision() {
         v.sort_by(|x, y| format!("{x:?}").cmp(&format!("{y:?}")));
         v
     };
-    assert_eq!(sorted(a.clone()), sorted(b.clone()), "same shots, every digit");
+    assert_eq!(
+        sorted(a.clone()),
+        sorted(b.clone()),
+        "same shots, every digit"
+    );
     assert_eq!(station_set(&a), station_set(&b));
     let (ca, cb) = (coordinates(&db, "ferenc"), coordinates(&back, "ferenc"));
     assert_eq!(ca.len(), cb.len());

@@ -46,11 +46,7 @@ struct Pmls {
 /// declination.
 fn vector(d: f64, az: f64, inc: f64, decl: f64) -> Position {
     let (a, i) = ((az + decl).to_radians(), inc.to_radians());
-    [
-        d * i.cos() * a.sin(),
-        d * i.cos() * a.cos(),
-        d * i.sin(),
-    ]
+    [d * i.cos() * a.sin(), d * i.cos() * a.cos(), d * i.sin()]
 }
 
 fn distance(p: Position, q: Position) -> f64 {
@@ -71,8 +67,11 @@ fn pmls_read(folder: &Path) -> Pmls {
         for (n, line) in text.lines().enumerate() {
             let r: Vec<&str> = line.split('|').collect();
             let (id, from, to) = (r[1], r[2], r[3]);
-            let (d, az, inc): (f64, f64, f64) =
-                (r[4].parse().unwrap(), r[5].parse().unwrap(), r[6].parse().unwrap());
+            let (d, az, inc): (f64, f64, f64) = (
+                r[4].parse().unwrap(),
+                r[5].parse().unwrap(),
+                r[6].parse().unwrap(),
+            );
             let v = vector(d, az, inc, decl);
             let at = |s: &str| out.stations.get(s).copied();
             let here = || format!("{}:{}: {line}", file.display(), n + 1);
@@ -203,7 +202,13 @@ fn loop_survey(dir: &Path) -> PathBuf {
     let splays = |shots: &mut Vec<ImportedShot>, at: &str, seed: f64| {
         for k in 0..6 {
             let k = k as f64;
-            shots.push(shot(at, None, 1.5 + 0.1 * k + seed, 60.0 * k + seed, 10.0 * k - 25.0));
+            shots.push(shot(
+                at,
+                None,
+                1.5 + 0.1 * k + seed,
+                60.0 * k + seed,
+                10.0 * k - 25.0,
+            ));
         }
     };
     let mut north = Vec::new();
@@ -277,7 +282,11 @@ fn pmls_places_the_default_export_where_hedgehog_does_and_the_measured_one_apart
     for (name, p) in &want {
         let d = distance(*p, got.stations[name]);
         worst = worst.max(d);
-        assert!(d < 0.001, "{name}: PMLS {:?}, hedgehog {p:?}", got.stations[name]);
+        assert!(
+            d < 0.001,
+            "{name}: PMLS {:?}, hedgehog {p:?}",
+            got.stations[name]
+        );
     }
     eprintln!("default export: PMLS places every station within {worst:.5} m of hedgehog stations");
     // One row per leg, and every row (the loop-closing ones too) is the
@@ -289,13 +298,24 @@ fn pmls_places_the_default_export_where_hedgehog_does_and_the_measured_one_apart
         let miss = distance([0, 1, 2].map(|k| q[k] - p[k]), *v);
         assert!(miss < 1e-6, "{a}-{b} misses by {miss}");
     }
-    assert!(got.comments[0].starts_with("legs adjusted"), "{:?}", got.comments);
+    assert!(
+        got.comments[0].starts_with("legs adjusted"),
+        "{:?}",
+        got.comments
+    );
 
     let measured = dir.join("measured");
     let said = export(&db, &measured, &["--legs", "measured"]);
-    assert!(said.contains("pmls: legs as measured (--legs measured)"), "{said}");
+    assert!(
+        said.contains("pmls: legs as measured (--legs measured)"),
+        "{said}"
+    );
     let raw = pmls_read(&measured);
-    assert!(raw.comments[0].starts_with("legs as measured"), "{:?}", raw.comments);
+    assert!(
+        raw.comments[0].starts_with("legs as measured"),
+        "{:?}",
+        raw.comments
+    );
     assert_eq!(raw.legs.len(), 24, "every leg shot as read");
     assert_eq!(raw.stations.len(), want.len());
     let (mut far, mut at) = (0.0f64, String::new());
@@ -305,7 +325,9 @@ fn pmls_places_the_default_export_where_hedgehog_does_and_the_measured_one_apart
             (far, at) = (d, name.clone());
         }
     }
-    eprintln!("--legs measured: PMLS places {at} {far:.4} m from hedgehog stations (the largest difference)");
+    eprintln!(
+        "--legs measured: PMLS places {at} {far:.4} m from hedgehog stations (the largest difference)"
+    );
     assert!(far > 0.02, "the loops misclose by centimetres: {far}");
 
     // The same splays, shot for shot, in both, and as the log has them.
@@ -324,7 +346,8 @@ fn pmls_places_the_default_export_where_hedgehog_does_and_the_measured_one_apart
             let s = v["stations"][0].as_str().unwrap().to_string();
             let m = v["message"].as_str().unwrap();
             assert!(
-                m.contains(&format!("PMLS will place {s} ")) && m.contains("unless the export closes the loops"),
+                m.contains(&format!("PMLS will place {s} "))
+                    && m.contains("unless the export closes the loops"),
                 "{m}"
             );
             (s, v["pmls_off_m"].as_f64().unwrap())
@@ -334,14 +357,18 @@ fn pmls_places_the_default_export_where_hedgehog_does_and_the_measured_one_apart
     for (name, p) in &want {
         let d = distance(*p, raw.stations[name]);
         match notes.get(name) {
-            Some(off) => assert!((off - d).abs() < 0.001, "{name}: check says {off}, PMLS {d}"),
+            Some(off) => assert!(
+                (off - d).abs() < 0.001,
+                "{name}: check says {off}, PMLS {d}"
+            ),
             None => assert!(d <= 0.03 + 0.001, "{name} is {d} m off and has no note"),
         }
     }
     assert!(notes.contains_key(&at), "{at} is the farthest: {notes:?}");
     let (_, text, _) = hedgehog(&["check", "--db", db.to_str().unwrap(), "--all"]);
     assert!(
-        text.lines().any(|l| l.starts_with("pmls ") && l.contains(&format!("PMLS will place {at} {far:.2} m from here"))),
+        text.lines().any(|l| l.starts_with("pmls ")
+            && l.contains(&format!("PMLS will place {at} {far:.2} m from here"))),
         "{text}"
     );
 }
@@ -477,7 +504,8 @@ fn run(dir: &Path, tool: &str, args: &[&str]) -> String {
         .unwrap_or_else(|e| {
             panic!("{tool} could not be run ({e}): apt-get install survex therion")
         });
-    let text = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+    let text =
+        String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{tool} failed:\n{text}");
     text
 }
@@ -528,12 +556,18 @@ fn survex_and_therion_keep_the_measured_legs_and_cavern_places_them_where_hedgeh
     run(
         &dir,
         "cavern",
-        &["-o", dir.to_str().unwrap(), dir.join("cave.svx").to_str().unwrap()],
+        &[
+            "-o",
+            dir.to_str().unwrap(),
+            dir.join("cave.svx").to_str().unwrap(),
+        ],
     );
     let cave = dump3d(&dir, &dir.join("cave.3d"));
     let mut worst = 0.0f64;
     for (name, p) in &want {
-        let q = cave.get(name).unwrap_or_else(|| panic!("cavern has no {name}: {cave:?}"));
+        let q = cave
+            .get(name)
+            .unwrap_or_else(|| panic!("cavern has no {name}: {cave:?}"));
         let d = distance(*p, *q);
         worst = worst.max(d);
         assert!(d <= 0.02, "cavern puts {name} at {q:?}, hedgehog at {p:?}");
@@ -551,7 +585,76 @@ fn survex_and_therion_keep_the_measured_legs_and_cavern_places_them_where_hedgeh
     run(&dir, "therion", &["thconfig"]);
     let model = dump3d(&dir, &dir.join("therion.3d"));
     for (name, p) in &want {
-        let q = model.get(name).unwrap_or_else(|| panic!("therion has no {name}: {model:?}"));
-        assert!(distance(*p, *q) <= 0.02, "therion puts {name} at {q:?}, hedgehog at {p:?}");
+        let q = model
+            .get(name)
+            .unwrap_or_else(|| panic!("therion has no {name}: {model:?}"));
+        assert!(
+            distance(*p, *q) <= 0.02,
+            "therion puts {name} at {q:?}, hedgehog at {p:?}"
+        );
     }
+}
+
+/// Where `main.csv`'s comment says PMLS's origin is, if it says.
+fn said_origin(comment: &str) -> Position {
+    let at = comment
+        .split(", at east ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{comment}"));
+    let w: Vec<&str> = at.split_whitespace().collect();
+    assert_eq!((w[1], w[3]), ("north", "up"), "{comment}");
+    [w[0], w[2], w[4]].map(|x| x.parse().unwrap())
+}
+
+#[test]
+fn a_georeferenced_cave_and_a_trip_alone_are_placed_where_hedgehog_does() {
+    let dir = temp("pmls-georef");
+    let db = loop_survey(&dir);
+    let (code, out, err) = hedgehog(&[
+        "station",
+        "--db",
+        db.to_str().unwrap(),
+        "--fix",
+        "2",
+        "650000.5",
+        "250000.25",
+        "400",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let want = stations(&db);
+    assert!((want["2"][0] - 650000.5).abs() < 1e-4, "{want:?}");
+    // The whole cave: PMLS's frame is the cave's moved so that 0 is at its
+    // origin, and the comment says by how much.
+    let all = dir.join("all");
+    export(&db, &all, &[]);
+    let got = pmls_read(&all);
+    let origin = said_origin(&got.comments[0]);
+    for (name, p) in &want {
+        let q = got.stations[name];
+        let d = distance(*p, [0, 1, 2].map(|k| q[k] + origin[k]));
+        assert!(d < 0.001, "{name}: PMLS {q:?} + {origin:?}, hedgehog {p:?}");
+    }
+    // One trip: the stations it shares with the other (1 and 2) tied to 0
+    // where the cave has them, the rest from them.
+    let east = dir.join("east");
+    let (code, text, err) = hedgehog(&[
+        "export",
+        "--db",
+        db.to_str().unwrap(),
+        "--trip",
+        "east",
+        "--format",
+        "pmls",
+        "--out",
+        east.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{text}{err}");
+    let got = pmls_read(&east);
+    let origin = said_origin(&got.comments[0]);
+    for name in ["1", "2", "4", "5", "6"] {
+        let (p, q) = (want[name], got.stations[name]);
+        let d = distance(p, [0, 1, 2].map(|k| q[k] + origin[k]));
+        assert!(d < 0.001, "{name}: PMLS {q:?} + {origin:?}, hedgehog {p:?}");
+    }
+    assert!(!got.stations.contains_key("3"), "3 is not in trip east");
 }

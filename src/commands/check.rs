@@ -68,9 +68,7 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
     );
     let mut report = field.report();
     // Where PMLS would place the stations of a `--legs measured` export.
-    report
-        .findings
-        .extend(pmls_notes(&snap, Some(&scope)));
+    report.findings.extend(pmls_notes(&snap, Some(&scope)));
     report.findings.sort_by_key(|f| f.kind.class());
     let outcome = Outcome {
         trip: t.as_ref(),

@@ -50,7 +50,11 @@
 //!   is one hedgehog, one turtle, one file (named by the station), its
 //!   splays from every trip that shot them. `--trip`/`--day` write the
 //!   stations those trips' shots name, each with its whole-cave turtle.
-//! - Legs are written as their individual shots, in the order taken. A
+//! - Legs are written as their individual shots, in the order taken (PMLS,
+//!   which places the stations itself in file order and closes no loop,
+//!   gets by default each leg as the vector between its stations as
+//!   Hedgehog places them: see `pmls`; [`PmlsLegs::Measured`] writes its
+//!   shots as read). A
 //!   backsight shot (the reverse bit of an X310) is written from the station
 //!   it was read at, so every format sees the reading as a foresight.
 //!   Zero-shots (a shot from a station to itself: the wall normal) go into

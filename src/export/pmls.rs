@@ -89,11 +89,11 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use super::load::Shot;
 use super::{
     Cave, ExportError, Format, PmlsLegs, Rendered, ShotKind, decimal, first_trip_naming, one_line,
     vector_reading,
 };
-use super::load::Shot;
 use crate::survey::coords::reading_vector;
 use crate::survey::pmls::{Row, origin_offset, reading_order};
 

@@ -72,7 +72,9 @@ pub fn pmls_notes(snap: &Snapshot, scope: Option<&BTreeSet<String>>) -> Vec<Find
         })
         .collect();
     off.sort_by(|a, b| b.0.total_cmp(&a.0).then_with(|| a.1.cmp(&b.1)));
-    off.into_iter().map(|(d, s)| findings::pmls(&s, d)).collect()
+    off.into_iter()
+        .map(|(d, s)| findings::pmls(&s, d))
+        .collect()
 }
 
 /// Runs the checks on a trip's hedgehogs, each piece of the network alone

@@ -30,7 +30,7 @@
 //! coordinates.)
 //!
 //! No I/O: [`measured_placement`] works on a
-//! [`Snapshot`](super::snapshot::Snapshot) already read.
+//! [`Snapshot`] already read.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -117,7 +117,9 @@ fn emit(rows: &[Row<'_>], i: usize, placed: &mut BTreeSet<String>, out: &mut Vec
 /// each row in order, its vector east, north, up with the trip's
 /// declination applied. A row it cannot read places nothing (PMLS stops
 /// there). Returns every station placed, in PMLS's frame.
-pub fn place<'a>(rows: impl IntoIterator<Item = (Row<'a>, [f64; 3])>) -> BTreeMap<String, [f64; 3]> {
+pub fn place<'a>(
+    rows: impl IntoIterator<Item = (Row<'a>, [f64; 3])>,
+) -> BTreeMap<String, [f64; 3]> {
     let mut at: BTreeMap<String, [f64; 3]> = BTreeMap::from([("0".to_string(), [0.0; 3])]);
     for (r, v) in rows {
         let Some(to) = r.to else { continue };
