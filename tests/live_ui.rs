@@ -1381,3 +1381,63 @@ fn the_untied_alarm_is_shown_in_the_warnings_panel() {
         "{label}"
     );
 }
+
+/// A square loop 0-1-2-3-0 of 10 m legs whose last leg misses by 0.16 m
+/// east, one shot a leg: Hedgehog spreads the 0.16 m over the four legs,
+/// 0.04 m each, while PMLS reading the legs as measured places 1, 2 and 3
+/// straight from 0 and moves nothing when 3-0 closes the loop: 1 is
+/// 0.04 m, 2 0.08 m and 3 0.12 m from Hedgehog's place.
+#[test]
+fn the_live_view_notes_where_pmls_would_place_a_station_of_a_measured_export() {
+    let db = temp_db("pmls-note");
+    let miss = 0.16f64;
+    let south = (miss.hypot(10.0), (miss.atan2(-10.0)).to_degrees(), 0.0);
+    let mut shots = Vec::new();
+    for (from, to, (d, az, inc)) in [
+        ("0", "1", (10.0, 90.0, 0.0)),
+        ("1", "2", (10.0, 0.0, 0.0)),
+        ("2", "3", (10.0, 270.0, 0.0)),
+        ("3", "0", south),
+    ] {
+        shots.push(ImportedShot {
+            from: from.into(),
+            to: Some(to.into()),
+            distance_m: d,
+            azimuth_deg: az,
+            inclination_deg: inc,
+            ..Default::default()
+        });
+        for k in 0..4 {
+            shots.push(ImportedShot {
+                from: to.into(),
+                distance_m: 2.0,
+                azimuth_deg: 90.0 * k as f64,
+                ..Default::default()
+            });
+        }
+    }
+    log_of(&db, &shots);
+    let mut h = harness(LiveApp::new(LiveConfig::new(db)));
+    step_until(&mut h, "the check", checked);
+    h.state_mut().state.all_findings = true;
+    h.step();
+    h.step();
+    for (station, off) in [("3", "0.12"), ("2", "0.08"), ("1", "0.04")] {
+        let words = format!("PMLS will place {station} {off} m from here");
+        let node = h.get_by_label_contains(&words);
+        let label = node.accesskit_node().label().unwrap_or_default();
+        assert!(label.starts_with("note"), "{label}");
+    }
+    let notes: Vec<&Finding> = h
+        .state()
+        .scene
+        .check
+        .as_ref()
+        .unwrap()
+        .report
+        .findings
+        .iter()
+        .filter(|f| f.kind == FindingKind::Pmls)
+        .collect();
+    assert_eq!(notes.len(), 3, "0 is where PMLS starts: {notes:?}");
+}
