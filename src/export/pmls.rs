@@ -385,7 +385,7 @@ pub(crate) fn render(cave: &Cave, legs: PmlsLegs) -> Result<Rendered, ExportErro
         PmlsLegs::Adjusted => format!(
             "legs adjusted: {rewritten} of {leg_items} legs written as the vector between their stations as Hedgehog places them (loops closed, a leg's shots as one row), so PMLS places every station where `hedgehog stations` does; the others read so already and are written as shot; --legs measured writes every leg shot as read"
         ),
-        PmlsLegs::Measured => "legs as measured (--legs measured): PMLS places each station from the first leg it reads to it, closing no loop; `hedgehog check` says where that is more than a few centimetres from `hedgehog stations`".to_string(),
+        PmlsLegs::Measured => "legs as measured (--legs measured): PMLS places each station from the first leg it reads to it, closing no loop; `hedgehog check` notes each station that puts more than 3 cm from `hedgehog stations`".to_string(),
     };
     Ok(Rendered {
         files,
