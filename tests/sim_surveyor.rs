@@ -235,3 +235,79 @@ fn the_good_demo_ends_with_no_alarm() {
         .collect();
     assert!(alarms.is_empty(), "{alarms:?}");
 }
+
+/// `hedgehog sim` over a wire says the same words as `surveyor: …` lines,
+/// and with `--say-into` applies them to the log a `hedgehog log` in
+/// another process writes: the side passage starts where the book says.
+#[test]
+fn hedgehog_sim_says_its_words_into_the_log_of_another_process() {
+    let db = temp_db("say-into");
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args([
+            "sim",
+            "--pty",
+            "--synthetic",
+            "bad",
+            "--speed",
+            "300",
+            "--trip",
+            "demo",
+        ])
+        .arg("--say-into")
+        .arg(&db)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(sim.stdout.take().unwrap()));
+    let path = lines.next().unwrap().unwrap();
+    let said = std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<String>>());
+    let cave = CaveSpec {
+        seed: 1,
+        quality: Quality::Bad,
+        ..Default::default()
+    }
+    .generate()
+    .unwrap();
+    let n = distox_sim::surveyor::scan_sessions(&cave.shots).len();
+    let mut log = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args([
+            "log", "--device", &path, "--trip", "demo", "--start", "A0", "--quiet", "--db",
+        ])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let end = Instant::now() + Duration::from_secs(240);
+    loop {
+        let (got, decided) = progress(&db);
+        if got == n && decided {
+            break;
+        }
+        assert!(
+            Instant::now() < end,
+            "{got} of {n} shots logged within 240 s"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(log.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    assert!(log.wait().unwrap().success());
+    let _ = sim.kill();
+    let _ = sim.wait();
+    let said = said.join().unwrap();
+    assert!(
+        said.iter().any(|l| l.starts_with("surveyor: stand at A3")),
+        "{said:?}"
+    );
+    assert!(
+        said.iter()
+            .any(|l| l.starts_with("surveyor: next station B1")),
+        "{said:?}"
+    );
+    legs_as_in_the_book(&db, &cave);
+}
