@@ -11,8 +11,11 @@ use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod testdata_support;
+
 use hedgehog::store::Store;
 use hedgehog::survey::snapshot::Snapshot;
+use testdata_support::testdata;
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hedgehog-cave-{}-{name}", std::process::id()));
@@ -207,16 +210,8 @@ fn v2_log_is_upgraded_keeping_every_shot_and_names_are_not_joined_silently() {
 /// centreline: trip 2 has its own `main.csv` row, a declination 3° more
 /// (its azimuths read 3° less, so the cave is the same), and continues
 /// from stations of trip 1. Returns the two-trip main.csv and ferenc's.
-fn ferenc_in_two_trips(dir: &Path) -> Option<(PathBuf, PathBuf)> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pmls-ferenc");
-    if !src.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI has ../shared/data/pmls-ferenc"
-        );
-        eprintln!("../shared/data/pmls-ferenc not beside the clone: skipped");
-        return None;
-    }
+fn ferenc_in_two_trips(dir: &Path) -> (PathBuf, PathBuf) {
+    let src = testdata("pmls-ferenc");
     let table = std::fs::read_to_string(src.join("1.csv")).unwrap();
     let rows: Vec<Vec<String>> = table
         .lines()
@@ -268,15 +263,13 @@ fn ferenc_in_two_trips(dir: &Path) -> Option<(PathBuf, PathBuf)> {
          2|ferenc day 2|1900.01.02|||3.0|\n",
     )
     .unwrap();
-    Some((dir.join("main.csv"), src.join("main.csv")))
+    (dir.join("main.csv"), src.join("main.csv"))
 }
 
 #[test]
 fn a_survey_of_two_trips_is_one_cave_placed_and_checked_as_one() {
     let dir = temp("ferenc2");
-    let Some((two, one)) = ferenc_in_two_trips(&dir) else {
-        return;
-    };
+    let (two, one) = ferenc_in_two_trips(&dir);
     let db1 = dir.join("one.sqlite");
     let db2 = dir.join("two.sqlite");
     for (db, main) in [(&db1, &one), (&db2, &two)] {
@@ -501,21 +494,6 @@ fn a_new_trip_logged_from_an_earlier_station_names_its_stations_free_in_the_cave
     );
 }
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    if !p.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI has ../shared/data/{rel}"
-        );
-        eprintln!("../shared/data/{rel} not beside the clone: skipped");
-        return None;
-    }
-    Some(p)
-}
-
 fn import(db: &Path, format: &str, path: &Path) {
     let out = hedgehog(&[
         "import",
@@ -530,9 +508,7 @@ fn import(db: &Path, format: &str, path: &Path) {
 
 #[test]
 fn pmls_in_seven_and_in_seventeen_fields_imports_the_same_shots_and_status_1_comes_in_deleted() {
-    let Some(ferenc) = shared("pmls-ferenc") else {
-        return;
-    };
+    let ferenc = testdata("pmls-ferenc");
     let dir = temp("layouts");
     // ferenc's table with TopoDroid's columns after the seven PMLS reads
     // (roll|acc|mag|dip|extend|flag|leg|status|comment|type); shot 5 has
@@ -603,12 +579,10 @@ fn pmls_in_seven_and_in_seventeen_fields_imports_the_same_shots_and_status_1_com
 
 #[test]
 fn a_polygon_centreline_and_the_pmls_hedgehogs_on_it_are_one_cave() {
-    let (Some(cave), Some(hedgehogs)) = (
-        shared("polygon/example.cave"),
-        shared("polygon/pmls/main.csv"),
-    ) else {
-        return;
-    };
+    let (cave, hedgehogs) = (
+        testdata("polygon/example.cave"),
+        testdata("polygon/pmls/main.csv"),
+    );
     let dir = temp("polygon");
     let db = dir.join("log.sqlite");
     import(&db, "polygon", &cave);
@@ -703,7 +677,8 @@ fn bad_survey_files_are_errors_naming_file_and_line_and_store_nothing() {
     .unwrap();
     cases.push((td, "topodroid-csv", "td.csv:2: declination".into()));
     // The Polygon example with a table row cut short.
-    if let Some(polygon) = shared("polygon/example.cave") {
+    {
+        let polygon = testdata("polygon/example.cave");
         let bytes = std::fs::read(polygon).unwrap();
         let row = b"1\t2\t6.85\t88.0\t-4.5\t";
         let at = bytes

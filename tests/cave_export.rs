@@ -4,8 +4,8 @@
 //! cave does, Compass and PMLS hold every trip under the same station
 //! names, turtles are one file per station of the cave. The caves: ferenc
 //! split into two trips (as `tests/cave.rs` splits it) and the Polygon
-//! example with its PMLS hedgehogs, from `../shared` (skipped with a
-//! message when it is missing, a failure under CI). A missing tool fails
+//! example with its PMLS hedgehogs, from `testdata/` (a missing file
+//! fails the test, naming it). A missing tool fails
 //! the test, saying which: a test that skips then would pass without the
 //! feature.
 //!
@@ -19,7 +19,10 @@ use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod testdata_support;
+
 use hedgehog::export::unescape_name;
+use testdata_support::testdata;
 
 type Positions = BTreeMap<String, [f64; 3]>;
 
@@ -35,21 +38,6 @@ fn temp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    if !p.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI has ../shared/data/{rel}"
-        );
-        eprintln!("../shared/data/{rel} not beside the clone: skipped");
-        return None;
-    }
-    Some(p)
 }
 
 fn hedgehog(args: &[&str]) -> Output {
@@ -236,8 +224,8 @@ fn assert_close(what: &str, want: &Positions, got: &Positions, tolerance: f64) {
 /// other splay of the trip 1 stations trip 2 continues from moved into
 /// trip 2: those stations have splays of both trips. Returns the
 /// two-trip `main.csv` and the stations with splays of both.
-fn ferenc_in_two_trips(dir: &Path) -> Option<(PathBuf, BTreeSet<String>)> {
-    let src = shared("pmls-ferenc")?;
+fn ferenc_in_two_trips(dir: &Path) -> (PathBuf, BTreeSet<String>) {
+    let src = testdata("pmls-ferenc");
     let table = std::fs::read_to_string(src.join("1.csv")).unwrap();
     let rows: Vec<Vec<String>> = table
         .lines()
@@ -310,22 +298,22 @@ fn ferenc_in_two_trips(dir: &Path) -> Option<(PathBuf, BTreeSet<String>)> {
          2|ferenc day 2|1900.01.02|||3.0|\n",
     )
     .unwrap();
-    Some((dir.join("main.csv"), both))
+    (dir.join("main.csv"), both)
 }
 
 /// The two-trip ferenc in a station log of its own, with `hedgehog
 /// stations`' positions (one connected network) and the stations with
 /// splays of both trips.
-fn two_trip_ferenc(dir: &Path) -> Option<(PathBuf, Positions, BTreeSet<String>)> {
+fn two_trip_ferenc(dir: &Path) -> (PathBuf, Positions, BTreeSet<String>) {
     let src = dir.join("src");
     std::fs::create_dir_all(&src).unwrap();
-    let (main, both) = ferenc_in_two_trips(&src)?;
+    let (main, both) = ferenc_in_two_trips(&src);
     let db = dir.join("cave.sqlite");
     import(&db, "pmls", &main);
     let (pos, err) = stations(&db, None);
     assert!(!err.contains("not connected"), "{err}");
     assert_eq!(pos.len(), 53, "ferenc's stations");
-    Some((db, pos, both))
+    (db, pos, both)
 }
 
 const TRIPS: [&str; 2] = ["ferenc_day_1", "ferenc_day_2"];
@@ -333,9 +321,7 @@ const TRIPS: [&str; 2] = ["ferenc_day_1", "ferenc_day_2"];
 #[test]
 fn all_trips_to_survex_and_therion_are_one_cave_where_hedgehog_has_it() {
     let dir = temp("all-svx-th");
-    let Some((db, want, both)) = two_trip_ferenc(&dir) else {
-        return;
-    };
+    let (db, want, both) = two_trip_ferenc(&dir);
     let svx = dir.join("cave.svx");
     let said = export(&db, &["--all"], "survex", &svx);
     assert!(said.contains("survex: 2 trip(s), 53 station(s)"), "{said}");
@@ -371,9 +357,7 @@ fn all_trips_to_survex_and_therion_are_one_cave_where_hedgehog_has_it() {
 #[test]
 fn one_trip_of_the_cave_is_placed_where_the_cave_places_it() {
     let dir = temp("one-trip");
-    let Some((db, cave, _)) = two_trip_ferenc(&dir) else {
-        return;
-    };
+    let (db, cave, _) = two_trip_ferenc(&dir);
     let (day2, _) = stations(&db, Some("ferenc day 2"));
     // Day 2's stations, those it shares with day 1 among them.
     let want: Positions = day2.keys().map(|n| (n.clone(), cave[n])).collect();
@@ -410,9 +394,7 @@ fn one_trip_of_the_cave_is_placed_where_the_cave_places_it() {
 #[test]
 fn compass_holds_both_trips_under_the_same_station_names() {
     let dir = temp("compass");
-    let Some((db, want, _)) = two_trip_ferenc(&dir) else {
-        return;
-    };
+    let (db, want, _) = two_trip_ferenc(&dir);
     let dat = dir.join("cave.dat");
     export(&db, &["--all"], "compass", &dat);
     let file = std::fs::read_to_string(&dat).unwrap();
@@ -462,9 +444,7 @@ fn compass_holds_both_trips_under_the_same_station_names() {
 #[test]
 fn pockettopo_holds_both_trips_and_reads_back_to_the_same_cave() {
     let dir = temp("pockettopo");
-    let Some((db, want, _)) = two_trip_ferenc(&dir) else {
-        return;
-    };
+    let (db, want, _) = two_trip_ferenc(&dir);
     let txt = dir.join("cave.txt");
     export(&db, &["--all"], "pockettopo-txt", &txt);
     let file = std::fs::read_to_string(&txt).unwrap();
@@ -488,9 +468,7 @@ fn pockettopo_holds_both_trips_and_reads_back_to_the_same_cave() {
 #[test]
 fn pmls_of_one_trip_ties_its_shared_stations_where_the_cave_has_them() {
     let dir = temp("pmls-trip");
-    let Some((db, want, _)) = two_trip_ferenc(&dir) else {
-        return;
-    };
+    let (db, want, _) = two_trip_ferenc(&dir);
     let out = dir.join("pmls");
     export(&db, &["--trip", "ferenc day 2"], "pmls", &out);
     let csv = std::fs::read_to_string(out.join("1.csv")).unwrap();
@@ -514,9 +492,7 @@ fn pmls_of_one_trip_ties_its_shared_stations_where_the_cave_has_them() {
 #[test]
 fn turtles_are_one_file_per_station_of_the_cave() {
     let dir = temp("turtles");
-    let Some((db, _, both)) = two_trip_ferenc(&dir) else {
-        return;
-    };
+    let (db, _, both) = two_trip_ferenc(&dir);
     let out = dir.join("turtles");
     export(&db, &["--all"], "turtles-ply", &out);
     let files: BTreeSet<String> = std::fs::read_dir(&out)
@@ -568,9 +544,7 @@ fn turtles_are_one_file_per_station_of_the_cave() {
 #[test]
 fn pmls_holds_every_trip_and_reads_back_to_the_same_cave() {
     let dir = temp("pmls");
-    let Some((db, want, _)) = two_trip_ferenc(&dir) else {
-        return;
-    };
+    let (db, want, _) = two_trip_ferenc(&dir);
     let out = dir.join("pmls");
     export(&db, &["--all"], "pmls", &out);
     let main = std::fs::read_to_string(out.join("main.csv")).unwrap();
@@ -608,12 +582,10 @@ fn pmls_holds_every_trip_and_reads_back_to_the_same_cave() {
 
 #[test]
 fn the_polygon_example_and_its_hedgehogs_agree_with_cavern() {
-    let (Some(cave), Some(hedgehogs)) = (
-        shared("polygon/example.cave"),
-        shared("polygon/pmls/main.csv"),
-    ) else {
-        return;
-    };
+    let (cave, hedgehogs) = (
+        testdata("polygon/example.cave"),
+        testdata("polygon/pmls/main.csv"),
+    );
     let dir = temp("polygon");
     let db = dir.join("log.sqlite");
     import(&db, "polygon", &cave);
@@ -666,9 +638,7 @@ fn the_polygon_example_and_its_hedgehogs_agree_with_cavern() {
 #[test]
 fn hedgehogs_and_points_are_per_station_of_the_cave() {
     let dir = temp("hedgehogs");
-    let Some((db, cave, both)) = two_trip_ferenc(&dir) else {
-        return;
-    };
+    let (db, cave, both) = two_trip_ferenc(&dir);
     let json = dir.join("h.json");
     export(&db, &["--all"], "hedgehogs-json", &json);
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();

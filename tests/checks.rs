@@ -1,9 +1,10 @@
-//! The field checks on the PMLS team's ferenc survey (`../shared` when
-//! present): its 38 turtles make one overlap component with no alarm. And on
+//! The field checks on the PMLS team's ferenc survey (`testdata/`): its 38 turtles make one overlap component with no alarm. And on
 //! a constructed passage, a station whose splays stop short of its
 //! neighbours is reported isolated, with the survey split around it.
 
-use std::path::Path;
+mod testdata_support;
+
+use testdata_support::testdata;
 
 use hedgehog::geometry::checks::{CheckOptions, Finding, FindingKind, check};
 use hedgehog::geometry::hedgehog::Hedgehogs;
@@ -11,11 +12,8 @@ use hedgehog::import::SurveyFormat;
 use hedgehog::store::Store;
 use hedgehog::survey::snapshot::Snapshot;
 
-fn ferenc() -> Option<Hedgehogs> {
-    let main = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pmls-ferenc/main.csv");
-    if !main.exists() {
-        return None;
-    }
+fn ferenc() -> Hedgehogs {
+    let main = testdata("pmls-ferenc/main.csv");
     let dir = std::env::temp_dir().join(format!("hedgehog-checks-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -23,12 +21,12 @@ fn ferenc() -> Option<Hedgehogs> {
     hedgehog::import::import(&mut store, SurveyFormat::Pmls, &main, None).unwrap();
     let trip = store.trip_by_name("ferenc").unwrap().unwrap();
     let snap = Snapshot::load(&mut store, trip.id).unwrap();
-    Some(Hedgehogs::from_snapshot(&snap))
+    Hedgehogs::from_snapshot(&snap)
 }
 
 #[test]
 fn ferenc_is_one_piece_with_no_alarm() {
-    let Some(hh) = ferenc() else { return };
+    let hh = ferenc();
     let report = check(&hh, &CheckOptions::default());
     assert_eq!(report.turtles, 38);
     assert_eq!(report.overlap_components, 1, "{:?}", report.findings);
@@ -153,10 +151,7 @@ fn a_turtle_short_of_its_neighbours_is_isolated_and_splits_the_survey() {
 
 #[test]
 fn check_command_prints_json_findings_and_a_summary() {
-    let main = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pmls-ferenc/main.csv");
-    if !main.exists() {
-        return;
-    }
+    let main = testdata("pmls-ferenc/main.csv");
     let dir = std::env::temp_dir().join(format!("hedgehog-check-cli-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -294,7 +289,7 @@ fn synthetic_caves_good_is_one_piece_and_bad_shows_its_unsampled_hemisphere() {
 
 #[test]
 fn ferenc_with_one_station_not_shooting_toward_its_neighbour_reports_it_isolated() {
-    let Some(mut hh) = ferenc() else { return };
+    let mut hh = ferenc();
     let opts = CheckOptions::default();
     // 1.101 hangs off 1.2 alone. Drop its splays into the half of the
     // sphere facing 1.2, as if the surveyor had never turned that way.

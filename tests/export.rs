@@ -30,7 +30,7 @@ fn station_set(shots: &[ShotTuple]) -> std::collections::BTreeSet<String> {
 #[test]
 fn pmls_round_trip_gives_back_every_ferenc_shot_to_full_precision() {
     let dir = temp("pmls-rt");
-    let Some(db) = ferenc_db(&dir) else { return };
+    let db = ferenc_db(&dir);
     let out = dir.join("pmls");
     let s = export(
         &db,
@@ -116,10 +116,12 @@ fn topodroid_csv_round_trip_keeps_what_the_device_measured() {
     )
     .unwrap();
     let mut cases = vec![(src, "fine".to_string())];
-    if let Some(p) = shared("data/topodroid-csv/plomplom.csv") {
+    {
+        let p = testdata("topodroid-csv/plomplom.csv");
         cases.push((p, "plomplom".into()));
     }
-    if let Some(p) = shared("data/topodroid-csv/Laci_Fogadalom.csv") {
+    {
+        let p = testdata("topodroid-csv/Laci_Fogadalom.csv");
         cases.push((p, "Laci_Fogadalom".into()));
     }
     for (k, (src, trip)) in cases.iter().enumerate() {

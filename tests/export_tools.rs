@@ -237,7 +237,7 @@ fn survex_and_therion(dir: &Path, db: &Path, trip: &str, survey: &str) {
 #[test]
 fn cavern_and_therion_place_the_ferenc_stations_where_hedgehog_does() {
     let dir = temp("tools-ferenc");
-    let Some(db) = ferenc_db(&dir) else { return };
+    let db = ferenc_db(&dir);
     survex_and_therion(&dir, &db, "ferenc", "ferenc");
 }
 
@@ -308,7 +308,8 @@ fn cavern_reads_the_compass_export() {
     let mut cases = vec![(db, "synthetic", 0.01)];
     // Compass files carry no error model: cavern weighs them with its own
     // instrument errors, so ferenc's loops close a little differently.
-    if let Some(f) = ferenc_db(&dir) {
+    {
+        let f = ferenc_db(&dir);
         cases.push((f, "ferenc", 0.05));
     }
     for (db, trip, tolerance) in cases {
@@ -374,7 +375,8 @@ fn every_turtle_mesh_is_watertight_in_trimesh_with_our_volume() {
     let dir = temp("tools-turtles");
     let (db, _) = synthetic_db(&dir);
     let mut cases = vec![(db, "synthetic")];
-    if let Some(f) = ferenc_db(&dir) {
+    {
+        let f = ferenc_db(&dir);
         cases.push((f, "ferenc"));
     }
     // One Python run for every folder (importing trimesh takes a second).

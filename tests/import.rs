@@ -1,19 +1,15 @@
-//! `hedgehog import` as a user runs it, on the real surveys in `../shared`
-//! when it is beside the clone, and on small files written here or kept in
+//! `hedgehog import` as a user runs it, on the real surveys in `testdata/`,
+//! and on small files written here or kept in
 //! `tests/data/` (PMLS trips sharing a name, inclinations beyond ±90°).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod testdata_support;
+
 use hedgehog::store::Store;
 use hedgehog::survey::snapshot::Snapshot;
-
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared")
-        .join(rel);
-    p.exists().then_some(p)
-}
+use testdata_support::testdata;
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hedgehog-import-{}-{name}", std::process::id()));
@@ -119,9 +115,7 @@ fn malformed_file_names_file_and_line_and_stores_nothing() {
 
 #[test]
 fn ferenc_imports_with_its_stations() {
-    let Some(main) = shared("data/pmls-ferenc/main.csv") else {
-        return;
-    };
+    let main = testdata("pmls-ferenc/main.csv");
     let db = temp("ferenc").join("log.sqlite");
     let (code, out) = import(&db, "pmls", &main, None);
     assert_eq!(code, 0, "{out}");
@@ -144,7 +138,8 @@ fn ferenc_imports_with_its_stations() {
 
 #[test]
 fn pockettopo_and_topodroid_exports_import() {
-    if let Some(p) = shared("data/pockettopo/Demo.txt") {
+    {
+        let p = testdata("pockettopo/Demo.txt");
         let db = temp("pt").join("log.sqlite");
         let (code, out) = import(&db, "pockettopo-txt", &p, Some("demo"));
         assert_eq!(code, 0, "{out}");
@@ -155,7 +150,8 @@ fn pockettopo_and_topodroid_exports_import() {
         assert_eq!(snap.splays.values().map(|v| v.len()).sum::<usize>(), 41);
         assert_eq!(snap.splays["503.0"][0].distance_m, 1.8);
     }
-    if let Some(p) = shared("data/topodroid-csv/Laci-zsomboly.csv") {
+    {
+        let p = testdata("topodroid-csv/Laci-zsomboly.csv");
         let db = temp("td").join("log.sqlite");
         let (code, out) = import(&db, "topodroid-csv", &p, None);
         assert_eq!(code, 0, "{out}");

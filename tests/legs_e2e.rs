@@ -9,6 +9,8 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
+mod testdata_support;
+
 use distox_protocol::DeviceModel;
 use distox_sim::device::{Device, DeviceConfig};
 use distox_sim::run::{Pacing, Runner};
@@ -16,6 +18,7 @@ use distox_sim::synthetic::{CaveSpec, Noise, Quality, SyntheticCave};
 use distox_sim::transport::PtyEndpoint;
 use hedgehog::store::Store;
 use hedgehog::survey::snapshot::Snapshot;
+use testdata_support::testdata;
 
 fn temp_db(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hedgehog-legs-{}-{name}", std::process::id()));
@@ -336,12 +339,7 @@ fn hedgehog_sim_plays_a_synthetic_cave_as_scan_sessions_and_its_legs_are_found()
 /// and logged by `hedgehog log --sim`: its legs exactly, and no other.
 #[test]
 fn a_hand_survey_replayed_as_surveyed_gives_its_legs_exactly() {
-    let p =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pockettopo/Demo.txt");
-    if !p.exists() {
-        assert!(std::env::var_os("CI").is_none(), "CI has {}", p.display());
-        return;
-    }
+    let p = testdata("pockettopo/Demo.txt");
     let table = distox_sim::survey::read_survey(&p).unwrap().scenario();
     let played = distox_sim::surveyor::legs_as_presses(&table, distox_sim::surveyor::Presses(3), 1);
     let legs_want = played.iter().filter(|s| s.is_leg()).count();

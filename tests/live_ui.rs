@@ -7,6 +7,8 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+mod testdata_support;
+
 use distox_sim::synthetic::{CaveSpec, Quality, SyntheticCave};
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
@@ -16,6 +18,7 @@ use hedgehog::import::SurveyFormat;
 use hedgehog::live::{LiveApp, LiveConfig};
 use hedgehog::store::{ImportedShot, NewTrip, Store};
 use hedgehog::survey::snapshot::Snapshot;
+use testdata_support::testdata;
 
 fn temp_db(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hedgehog-live-ui-{}-{name}", std::process::id()));
@@ -865,15 +868,7 @@ fn a_window_that_does_not_draw_gets_the_newest_scene_not_a_queue_of_them() {
 #[test]
 fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
     use hedgehog::session::{LogSession, SessionOptions, SimDevice};
-    let main = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/pmls-ferenc/main.csv");
-    if !main.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI has ../shared/data/pmls-ferenc"
-        );
-        return;
-    }
+    let main = testdata("pmls-ferenc/main.csv");
     let db = temp_db("recognised");
     let (tx, rx) = std::sync::mpsc::channel();
     let session = LogSession::start(
@@ -1153,15 +1148,7 @@ fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() 
 /// neighbours labelled, and at most a few labels overlapping one another.
 #[test]
 fn ferencs_station_labels_declutter_at_every_size() {
-    let main = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/pmls-ferenc/main.csv");
-    if !main.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI has ../shared/data/pmls-ferenc"
-        );
-        return;
-    }
+    let main = testdata("pmls-ferenc/main.csv");
     let db = temp_db("ferenc-labels");
     {
         let mut store = Store::open(&db).unwrap();

@@ -4,9 +4,10 @@
 //! screenshot of it is not blank, and SIGTERM closes the window and stops
 //! the daemon cleanly. The screenshot is kept under `target/ci-artifacts/`.
 //!
-//! Needs `Xvfb`, ImageMagick (`import`, `convert`) and `xdotool` (`.ci/run`
-//! installs them). Without them the test says it was skipped, unless
-//! `HEDGEHOG_REQUIRE_XVFB=1` (set by `.ci/run`) makes their absence a failure.
+//! Needs `Xvfb`, ImageMagick (`import`, `convert`) and `xdotool`
+//! (`.ci/run` installs them). Without one of them the tests fail, naming it
+//! and the `apt-get install` that brings it: a test that skipped would pass
+//! with the window untested.
 
 #![cfg(target_os = "linux")]
 
@@ -15,7 +16,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod testdata_support;
+
 use hedgehog::store::{Store, Table};
+use testdata_support::testdata;
 
 fn have(tool: &str) -> bool {
     Command::new("sh")
@@ -86,21 +90,25 @@ fn stations_in(title: &str) -> Option<usize> {
     rest.rsplit(" — ").next()?.parse().ok()
 }
 
-/// Whether the window tools are here; without them the test is skipped,
-/// unless `HEDGEHOG_REQUIRE_XVFB` makes that a failure.
-fn tools_here() -> bool {
-    let tools = ["Xvfb", "import", "convert", "xdotool"];
-    if let Some(missing) = tools.iter().find(|t| !have(t)) {
-        assert!(
-            std::env::var_os("HEDGEHOG_REQUIRE_XVFB").is_none(),
-            "{missing} is missing: install xvfb imagemagick xdotool"
-        );
-        println!(
-            "skipped: {missing} is not installed (apt-get install xvfb xauth imagemagick xdotool)"
-        );
-        return false;
-    }
-    true
+/// Fails the test, naming the tool, when a window tool is not installed.
+fn require_tools() {
+    let tools = [
+        ("Xvfb", "xvfb"),
+        ("import", "imagemagick"),
+        ("convert", "imagemagick"),
+        ("xdotool", "xdotool"),
+    ];
+    let missing: Vec<String> = tools
+        .iter()
+        .filter(|(t, _)| !have(t))
+        .map(|(t, p)| format!("{t} (package {p})"))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "the window test needs {}: `.ci/run` installs them, or \
+         `apt-get install xvfb imagemagick xdotool libgl1-mesa-dri libegl1`",
+        missing.join(", ")
+    );
 }
 
 /// Where the screenshots are kept for CI: `target/ci-artifacts/`.
@@ -127,9 +135,7 @@ fn say_artifact(what: &str, path: &Path) {
 
 #[test]
 fn live_window_under_xvfb_logs_shows_the_trip_and_is_not_blank() {
-    if !tools_here() {
-        return;
-    }
+    require_tools();
     let dir = std::env::temp_dir().join(format!("hedgehog-live-window-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -299,15 +305,13 @@ const SIZES: [(u32, u32); 3] = [(1280, 800), (800, 1280), (1920, 1080)];
 /// included.
 #[test]
 fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
-    if !tools_here() {
-        return;
-    }
+    require_tools();
     let dir = std::env::temp_dir().join(format!("hedgehog-live-shots-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let ferenc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pmls-ferenc/main.csv");
+    let ferenc = testdata("pmls-ferenc/main.csv");
     let mut sessions: Vec<(&str, Vec<String>, PathBuf)> = Vec::new();
-    if ferenc.exists() {
+    {
         let db = dir.join("ferenc.sqlite");
         let out = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
             .args(["import", "--format", "pmls", "--db"])
@@ -325,12 +329,6 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
             vec!["live".into(), "--watch".into(), db.display().to_string()],
             db,
         ));
-    } else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI has ../shared/data/pmls-ferenc"
-        );
-        eprintln!("../shared/data/pmls-ferenc not beside the clone: ferenc's screenshots skipped");
     }
     let bad = dir.join("bad.sqlite");
     sessions.push((

@@ -11,12 +11,15 @@ use std::sync::atomic::Ordering;
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
+mod testdata_support;
+
 use distox_protocol::DeviceModel;
 use distox_sim::device::{Device, DeviceConfig};
 use distox_sim::run::{Pacing, Runner};
 use distox_sim::scenario::ScenarioShot;
 use distox_sim::transport::PtyEndpoint;
 use hedgehog::store::Store;
+use testdata_support::testdata;
 
 fn temp_db(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hedgehog-scan-{}-{name}", std::process::id()));
@@ -404,20 +407,6 @@ fn a_proposed_scan_confirmed_afterwards_undoes_its_false_legs() {
     sim.join().unwrap();
 }
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    if !p.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI has ../shared/data/{rel}"
-        );
-        return None;
-    }
-    Some(p)
-}
-
 /// `hedgehog log --sim FILE ARGS…` as a child process, until `n` shots are
 /// stored; then stopped. Returns what it printed.
 fn log_sim(db: &Path, sim: &Path, args: &[&str], n: usize) -> String {
@@ -466,9 +455,7 @@ fn log_sim(db: &Path, sim: &Path, args: &[&str], n: usize) -> String {
 /// shot (see tests/scan_recognition.rs).
 #[test]
 fn ferenc_splays_alone_logged_live_make_one_station_and_no_leg() {
-    let Some(main) = shared("pmls-ferenc/main.csv") else {
-        return;
-    };
+    let main = testdata("pmls-ferenc/main.csv");
     let db = temp_db("ferenc-splays");
     let out = log_sim(&db, &main, &["--order", "splays", "--speed", "500"], 9381);
     let r = rows(&db);
@@ -492,9 +479,7 @@ fn ferenc_splays_alone_logged_live_make_one_station_and_no_leg() {
 /// in the whole replay at speed 500 (all splays of the one station).
 #[test]
 fn ferenc_splays_at_speed_1_are_decided_as_at_speed_500() {
-    let Some(main) = shared("pmls-ferenc/main.csv") else {
-        return;
-    };
+    let main = testdata("pmls-ferenc/main.csv");
     let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
     let all = distox_sim::surveyor::splays_alone(&table, "0");
     let at = distox_sim::surveyor::timing(&all, 1);
@@ -533,9 +518,7 @@ fn ferenc_splays_at_speed_1_are_decided_as_at_speed_500() {
 /// Every leg is found, and no other.
 #[test]
 fn ferenc_walked_logged_live_finds_its_legs_and_no_other() {
-    let Some(main) = shared("pmls-ferenc/main.csv") else {
-        return;
-    };
+    let main = testdata("pmls-ferenc/main.csv");
     let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
     let (played, _) =
         distox_sim::surveyor::walk_order(&table, "0", distox_sim::surveyor::Presses(3), 1);
@@ -614,9 +597,7 @@ fn check_summary(db: &Path) -> (serde_json::Value, Option<i32>) {
 /// alarm).
 #[test]
 fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
-    let Some(main) = shared("pmls-ferenc/main.csv") else {
-        return;
-    };
+    let main = testdata("pmls-ferenc/main.csv");
     let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
     let (played, walked) =
         distox_sim::surveyor::walk_order(&table, "0", distox_sim::surveyor::Presses(3), 1);

@@ -4,27 +4,15 @@
 //! gives it. No leg is made of a scan; every leg shot by hand is found.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
 use std::time::Duration;
+
+mod testdata_support;
 
 use distox_sim::scenario::ScenarioShot;
 use distox_sim::surveyor;
 use hedgehog::survey::legs::{Decision, LegDetector, LegRules, Naming, Reading, SplayPolicy};
 use proptest::prelude::*;
-
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    if !p.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI has ../shared/data/{rel}"
-        );
-        return None;
-    }
-    Some(p)
-}
+use testdata_support::testdata;
 
 /// What detection ends with: the legs (their shot indices) after every
 /// revision, and every decision in order.
@@ -115,9 +103,7 @@ fn true_legs(shots: &[ScenarioShot]) -> BTreeSet<Vec<i64>> {
 
 #[test]
 fn ferenc_splays_alone_make_no_leg_at_any_speed() {
-    let Some(main) = shared("pmls-ferenc/main.csv") else {
-        return;
-    };
+    let main = testdata("pmls-ferenc/main.csv");
     let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
     let shots = surveyor::splays_alone(&table, "0");
     assert_eq!(shots.len(), 9381);
@@ -156,9 +142,7 @@ fn ferenc_splays_alone_make_no_leg_at_any_speed() {
 
 #[test]
 fn ferenc_walked_finds_each_of_its_54_legs_and_no_other() {
-    let Some(main) = shared("pmls-ferenc/main.csv") else {
-        return;
-    };
+    let main = testdata("pmls-ferenc/main.csv");
     let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
     let (shots, walked) = surveyor::walk_order(&table, "0", surveyor::Presses(3), 1);
     assert_eq!(walked.len(), 54);
@@ -226,7 +210,7 @@ fn manual_surveys_replayed_give_their_legs_exactly() {
         "topodroid-csv/plomplom.csv",
         "pockettopo/Demo.txt",
     ] {
-        let Some(p) = shared(rel) else { continue };
+        let p = testdata(rel);
         let table = distox_sim::survey::read_survey(&p).unwrap().scenario();
         for seed in 1..=6 {
             let shots = surveyor::legs_as_presses(&table, surveyor::Presses(3), seed);
@@ -253,9 +237,7 @@ fn manual_surveys_replayed_give_their_legs_exactly() {
         "legs not given exactly:\n{}",
         failed.join("\n")
     );
-    if std::env::var_os("CI").is_some() {
-        assert_eq!(played, 4);
-    }
+    assert_eq!(played, 4, "every survey file was played");
 }
 
 /// A random scan stream: sweeps (a random walk over the walls, at scan

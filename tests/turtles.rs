@@ -1,9 +1,11 @@
-//! Turtles on the PMLS team's own ferenc survey (`../shared` when present):
+//! Turtles on the PMLS team's own ferenc survey (`testdata/`):
 //! every turtle of a station with at least 20 splays is a closed 2-manifold
 //! with positive volume, and the wall stations are the ones the issue
 //! counted (15 of 38).
 
-use std::path::Path;
+mod testdata_support;
+
+use testdata_support::testdata;
 
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::geometry::turtle::Turtle;
@@ -13,10 +15,7 @@ use hedgehog::survey::snapshot::Snapshot;
 
 #[test]
 fn ferenc_turtles_are_closed_and_15_are_wall_stations() {
-    let main = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pmls-ferenc/main.csv");
-    if !main.exists() {
-        return;
-    }
+    let main = testdata("pmls-ferenc/main.csv");
     let dir = std::env::temp_dir().join(format!("hedgehog-turtles-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();

@@ -1,5 +1,6 @@
 //! Makes the bundled recordings in `sim/recordings/` from the real data in
-//! `../shared/data/`: `cargo run -p distox-sim --example make_recordings`.
+//! the repository's `testdata/` (see `testdata/SOURCES.md`):
+//! `cargo run -p distox-sim --example make_recordings`.
 
 use std::path::Path;
 use std::time::Duration;
@@ -11,11 +12,11 @@ use distox_sim::survey::read_survey;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let shared = root.join("../../shared/data");
+    let data = root.join("../testdata");
     let out = root.join("recordings");
     std::fs::create_dir_all(&out)?;
 
-    let survey = read_survey(&shared.join("pmls-ferenc/main.csv"))?;
+    let survey = read_survey(&data.join("pmls-ferenc/main.csv"))?;
     let spec = RecordSpec {
         config: DeviceConfig::new(DeviceModel::X310),
         shots: survey.scenario(),
@@ -29,7 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(out.join("ferenc-x310.dxlog"))?);
     record(&spec).write(&mut f)?;
 
-    let text = std::fs::read_to_string(shared.join("calibration/set1.csv"))?;
+    let text = std::fs::read_to_string(data.join("calibration/set1.csv"))?;
     let mut readings = Vec::new();
     for line in text
         .lines()

@@ -11,12 +11,10 @@ use distox_sim::dxlog::Recording;
 use distox_sim::record::{Received, RecordSpec, record, replay};
 use distox_sim::survey::{SurveyError, read_survey};
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared")
-        .join(rel);
-    p.exists().then_some(p)
-}
+#[path = "../../tests/testdata_support/mod.rs"]
+mod testdata_support;
+
+use testdata_support::testdata;
 
 fn recordings() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings")
@@ -48,9 +46,7 @@ fn bundled_ferenc_stream_decodes_back_to_the_csv() {
     assert_eq!(shots.len(), vectors, "an X310 sends a vector per shot");
     // The figures in the recording's note.
     assert_eq!(shots.len(), 9494);
-    let Some(main) = shared("data/pmls-ferenc/main.csv") else {
-        return; // ../shared is not beside this clone: the count above still holds.
-    };
+    let main = testdata("pmls-ferenc/main.csv");
     let survey = read_survey(&main).unwrap();
     let want = survey.scenario();
     assert_eq!(want.len(), shots.len());
@@ -171,9 +167,7 @@ fn malformed_survey_names_file_and_line() {
 
 #[test]
 fn topodroid_csv_reads_every_row() {
-    let Some(p) = shared("data/topodroid-csv/plomplom.csv") else {
-        return;
-    };
+    let p = testdata("topodroid-csv/plomplom.csv");
     let s = read_survey(&p).unwrap();
     assert!(s.shots.len() > 700);
     let first = &s.shots[0].1;

@@ -14,12 +14,10 @@ use distox_sim::survey::{
     read_survey,
 };
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared")
-        .join(rel);
-    p.exists().then_some(p)
-}
+#[path = "../../tests/testdata_support/mod.rs"]
+mod testdata_support;
+
+use testdata_support::testdata;
 
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!(
@@ -125,8 +123,8 @@ fn widen(line: &str, i: usize, fields: usize, deleted: bool) -> String {
 
 /// Writes ferenc's trip in the layout of `fields` fields into a new
 /// directory, the lines in `deleted` with status 1; returns its main.csv.
-fn ferenc_as(fields: usize, deleted: &[usize]) -> Option<PathBuf> {
-    let src = shared("data/pmls-ferenc")?;
+fn ferenc_as(fields: usize, deleted: &[usize]) -> PathBuf {
+    let src = testdata("pmls-ferenc");
     // Tests run in parallel: each layout and set of deleted lines has its
     // own directory.
     let tag: Vec<String> = deleted.iter().map(|d| d.to_string()).collect();
@@ -139,14 +137,12 @@ fn ferenc_as(fields: usize, deleted: &[usize]) -> Option<PathBuf> {
         out.push('\n');
     }
     std::fs::write(dir.join("1.csv"), out).unwrap();
-    Some(dir.join("main.csv"))
+    dir.join("main.csv")
 }
 
 #[test]
 fn ferenc_reads_to_the_same_shots_in_every_topodroid_layout() {
-    let Some(main) = shared("data/pmls-ferenc/main.csv") else {
-        return; // ../shared is not beside this clone
-    };
+    let main = testdata("pmls-ferenc/main.csv");
     let seven = read_pmls(&main).unwrap();
     assert_eq!(seven.shots.len(), 9494);
     assert!(
@@ -157,7 +153,7 @@ fn ferenc_reads_to_the_same_shots_in_every_topodroid_layout() {
     );
     assert_eq!(seven.trips[0].init_station, "0");
     for fields in [12, 13, 15, 16, 17, 30] {
-        let wide = read_pmls(&ferenc_as(fields, &[]).unwrap()).unwrap();
+        let wide = read_pmls(&ferenc_as(fields, &[])).unwrap();
         assert_eq!(wide.trips, seven.trips, "{fields} fields");
         assert_eq!(wide.shots.len(), seven.shots.len(), "{fields} fields");
         for (i, ((ta, a), (tb, b))) in seven.shots.iter().zip(&wide.shots).enumerate() {
@@ -196,9 +192,7 @@ fn ferenc_reads_to_the_same_shots_in_every_topodroid_layout() {
 
 #[test]
 fn a_status_1_shot_reads_as_deleted_and_stays_in_the_survey() {
-    let Some(main) = ferenc_as(17, &[2, 40]) else {
-        return;
-    };
+    let main = ferenc_as(17, &[2, 40]);
     let s = read_pmls(&main).unwrap();
     let deleted: Vec<usize> = s
         .details
@@ -217,7 +211,7 @@ fn a_status_1_shot_reads_as_deleted_and_stays_in_the_survey() {
     assert!(r[40].details.deleted && r[40].source.1 == 41 && r[40].trip.id == "1");
     // Old layouts carry the status too.
     for fields in [12, 13, 15, 16] {
-        let s = read_pmls(&ferenc_as(fields, &[7]).unwrap()).unwrap();
+        let s = read_pmls(&ferenc_as(fields, &[7])).unwrap();
         assert!(s.details[7].deleted, "{fields} fields");
         assert_eq!(s.details.iter().filter(|d| d.deleted).count(), 1);
     }
@@ -404,9 +398,7 @@ fn cp1250(s: &str) -> Vec<u8> {
 
 #[test]
 fn the_polygon_example_reads_with_its_surveys_fixed_point_and_loop() {
-    let Some(cave) = shared("data/polygon/example.cave") else {
-        return;
-    };
+    let cave = testdata("polygon/example.cave");
     let s = read_survey(&cave).unwrap();
     assert_eq!(s, read_polygon(&cave).unwrap());
     assert_eq!(s.trips.len(), 2);
@@ -479,9 +471,7 @@ fn the_polygon_example_reads_with_its_surveys_fixed_point_and_loop() {
 
 #[test]
 fn polygon_station_and_team_names_keep_their_hungarian_letters() {
-    let Some(cave) = shared("data/polygon/example.cave") else {
-        return;
-    };
+    let cave = testdata("polygon/example.cave");
     let bytes = std::fs::read(&cave).unwrap();
     // Rename station 2A and a member, in the file's own encoding.
     let text: String = bytes.iter().map(|&b| b as char).collect();
@@ -517,12 +507,10 @@ fn polygon_station_and_team_names_keep_their_hungarian_letters() {
 
 #[test]
 fn the_polygon_hedgehogs_read_and_hang_off_its_stations_by_name() {
-    let (Some(cave), Some(main)) = (
-        shared("data/polygon/example.cave"),
-        shared("data/polygon/pmls/main.csv"),
-    ) else {
-        return;
-    };
+    let (cave, main) = (
+        testdata("polygon/example.cave"),
+        testdata("polygon/pmls/main.csv"),
+    );
     let pmls = read_survey(&main).unwrap();
     assert_eq!(pmls.trips.len(), 1);
     assert_eq!(pmls.trips[0].name, "pelda");
@@ -689,9 +677,7 @@ fn the_simulator_plays_a_17_field_file_deleted_shots_included() {
     use std::os::fd::AsFd;
     use std::time::{Duration, Instant};
 
-    let Some(main) = shared("data/polygon/pmls/main.csv") else {
-        return;
-    };
+    let main = testdata("polygon/pmls/main.csv");
     let want = read_survey(&main).unwrap();
     // As `hedgehog sim --survey FILE` builds it.
     let opts = SimOptions {
@@ -704,7 +690,8 @@ fn the_simulator_plays_a_17_field_file_deleted_shots_included() {
         listen: Listen::Pty,
     };
     // A Polygon centreline plays too, its legs as shots.
-    if let Some(cave) = shared("data/polygon/example.cave") {
+    {
+        let cave = testdata("polygon/example.cave");
         let cave = SimOptions {
             scenario: Scenario::from_name(cave.to_str().unwrap(), 1),
             ..opts.clone()

@@ -1,5 +1,5 @@
 //! The PMLS input, as pmls4matlab's README describes it and
-//! `../shared/data/pmls-ferenc/` shows: a folder holding `main.csv`
+//! `testdata/pmls-ferenc/` shows: a folder holding `main.csv`
 //! (`id|name|day|team|comment|declination|init_station`, a header line,
 //! one row per exported trip) and one `<id>.csv` per trip in the TopoDroid
 //! shots-table layout (`surveyId|shotId|from|to|dist|azimuth|clino`, no

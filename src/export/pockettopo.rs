@@ -4,7 +4,7 @@
 //! section (date, declination) and its `DATA` lines per trip,
 //! tab-separated `from to azimuth inclination distance extend`, an empty
 //! `to` for a splay, `from == to` for a zero-shot, as
-//! `../shared/data/pockettopo/` shows. Every digit is kept (PocketTopo
+//! `testdata/pockettopo/` shows. Every digit is kept (PocketTopo
 //! writes 2 or 3). Extend is `>` (Hedgehog records none). Station names are
 //! the cave's, kept as they are (PocketTopo's trips share one set of
 //! stations, as Hedgehog's do; PocketTopo itself names stations

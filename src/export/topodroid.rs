@@ -1,5 +1,5 @@
 //! TopoDroid's CSV export, as its own files under
-//! `../shared/data/topodroid-csv/` look: `#` header lines (name, date,
+//! `testdata/topodroid-csv/` look: `#` header lines (name, date,
 //! team, declination, units, the column list), then one line per shot
 //! `from@survey,to@survey,tape,compass,clino,extend,flags,"comment"`, `-`
 //! as the to-station of a splay, `from == to` for a zero-shot.

@@ -1,5 +1,5 @@
 //! Shared by the export tests: station logs to export (the ferenc survey
-//! from `../shared` when present, a synthetic cave, a small survey with
+//! from `testdata/`, a synthetic cave, a small survey with
 //! every awkward name), and reading a trip's shots back.
 #![allow(dead_code)]
 
@@ -7,10 +7,14 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+#[path = "../testdata_support/mod.rs"]
+mod testdata_support;
+
 use distox_sim::synthetic::{CaveSpec, SyntheticCave};
 use hedgehog::import::SurveyFormat;
 use hedgehog::store::{ImportedShot, NewTrip, ShotRowId, Store};
 use hedgehog::survey::snapshot::Snapshot;
+pub use testdata_support::testdata;
 
 pub fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hedgehog-export-{}-{name}", std::process::id()));
@@ -19,25 +23,13 @@ pub fn temp(name: &str) -> PathBuf {
     dir
 }
 
-pub fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared")
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("{} not present: this part is skipped", p.display());
-        None
-    }
-}
-
 /// The ferenc survey imported into a new station log in `dir`.
-pub fn ferenc_db(dir: &Path) -> Option<PathBuf> {
-    let main = shared("data/pmls-ferenc/main.csv")?;
+pub fn ferenc_db(dir: &Path) -> PathBuf {
+    let main = testdata("pmls-ferenc/main.csv");
     let db = dir.join("ferenc.sqlite");
     let mut store = Store::open(&db).unwrap();
     hedgehog::import::import(&mut store, SurveyFormat::Pmls, &main, None).unwrap();
-    Some(db)
+    db
 }
 
 fn imported(from: &str, to: Option<&str>, d: f64, az: f64, inc: f64) -> ImportedShot {
