@@ -27,7 +27,8 @@
 //!
 //! The run also prints a fingerprint of the report and of the extended
 //! hedgehogs (counts and a hash of every value), so that a change meant to
-//! be faster only can be seen to give the same results.
+//! be faster only can be seen to give the same results; the second of its
+//! two hashes is the one `tests/fingerprints.rs` pins for this cave.
 //!
 //! Run: `cargo bench --bench field --features qhull-reference`. Without
 //! the feature the ratios are left out (absolute times only), and the
@@ -41,6 +42,9 @@ use std::collections::hash_map::DefaultHasher;
 use std::hash::{Hash, Hasher};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+
+#[path = "../tests/fingerprint_support/mod.rs"]
+mod fingerprint_support;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use distox_sim::synthetic::CaveSpec;
@@ -209,11 +213,18 @@ fn paired(label: &str, reps: usize, refs: &[Vec<[f64; 3]>], mut ours: impl FnMut
 }
 
 /// Counts and a hash of every value, to show a faster version gives the
-/// same results.
+/// same results: `DefaultHasher` over the `Debug` text, as BENCHMARKS.md
+/// has quoted it since issue 11 (exact to the bit, but Rust does not keep
+/// that hasher between releases), then the fingerprint that
+/// `tests/fingerprints.rs` pins (`tests/fingerprint_support`).
 fn fingerprint(label: &str, count: usize, value: &impl std::fmt::Debug) {
     let mut h = DefaultHasher::new();
     format!("{value:?}").hash(&mut h);
-    eprintln!("{label}: {count}, fingerprint {:016x}", h.finish());
+    eprintln!(
+        "{label}: {count}, fingerprint {:016x} (pinned: {})",
+        h.finish(),
+        fingerprint_support::fingerprint(value)
+    );
 }
 
 /// The pairwise figures (see the module docs).

@@ -78,12 +78,11 @@ fn shots_added_one_by_one_give_the_same_field_as_all_at_once() {
         );
         a.turtle.hull().check_invariants().unwrap();
     }
-    assert_eq!(
-        kinds(&field.report().findings),
-        kinds(&batch.report().findings)
-    );
+    // The field grown shot by shot finds what the checks of the whole
+    // survey at once find (`check`, as `hedgehog check` runs it): the same
+    // findings, word for word, number for number.
+    assert_eq!(field.report().findings, check(&full, &opts).findings);
     assert_eq!(field.components(), batch.components());
-    assert_eq!(check(&full, &opts).findings, batch.report().findings);
     // Each update's visibility is what the final field says for that shot
     // while the turtles around it were as they were: the last splay of each
     // growing station sees the final field.
