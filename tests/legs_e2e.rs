@@ -289,11 +289,11 @@ fn hedgehog_sim_plays_a_synthetic_cave_as_scan_sessions_and_its_legs_are_found()
         .spawn()
         .unwrap();
     let mut line = String::new();
-    std::io::BufRead::read_line(
-        &mut std::io::BufReader::new(sim.stdout.take().unwrap()),
-        &mut line,
-    )
-    .unwrap();
+    let mut out = std::io::BufReader::new(sim.stdout.take().unwrap());
+    std::io::BufRead::read_line(&mut out, &mut line).unwrap();
+    // The simulator goes on printing (its surveyor's words): keep reading,
+    // or its next line meets a closed pipe and it stops.
+    std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
     let path = line.trim().to_string();
     let db = temp_db("sim-sessions");
     let mut child = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
