@@ -1,7 +1,7 @@
 //! Reversible edits of the station log: delete and undelete a shot, move
 //! shots to another station, rename a station, mark or unmark a leg, set
 //! the current station, name the next station, change a trip's name, team
-//! and declination.
+//! and declination, fix a station at known coordinates or remove its fix.
 //!
 //! Every edit writes a row to `edits` with the values before and after, in
 //! the same transaction as the change, and can be undone. No edit touches a
@@ -40,8 +40,10 @@ pub enum Edit {
     },
     /// Join `station` into `into`: every shot from or to it, and every
     /// trip standing at it, now uses `into` (two names for one point, as a
-    /// v2 log's trips or two teams' names leave them). The emptied station
-    /// keeps its row and name, so undoing puts everything back.
+    /// v2 log's trips or two teams' names leave them), and so does its fix
+    /// when `into` has none (both fixed at different coordinates is
+    /// [`StoreError::FixConflict`]: one point has one place). The emptied
+    /// station keeps its row and name, so undoing puts everything back.
     JoinStations {
         /// The station that goes.
         station: StationId,
@@ -97,6 +99,15 @@ pub enum Edit {
         /// The name, or none.
         name: Option<String>,
     },
+    /// Fix a station at east, north, up (metres), replacing any fix it
+    /// had, or (`None`) remove its fix. The source recorded is
+    /// [`MANUAL_FIX`].
+    SetFix {
+        /// The station.
+        station: StationId,
+        /// Its coordinates, or none.
+        position: Option<[f64; 3]>,
+    },
     /// Change a trip's name, team and declination (the declination turns
     /// every shot's azimuth; the readings themselves are not touched).
     SetTripDetails {
@@ -109,6 +120,20 @@ pub enum Edit {
         /// Magnetic declination, degrees east.
         declination_deg: f64,
     },
+}
+
+/// The source of a fix set by [`Edit::SetFix`].
+pub const MANUAL_FIX: &str = "hedgehog station --fix";
+
+/// A station's fix row as an edit saves it, to put it back.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct FixRow {
+    id: i64,
+    east_m: f64,
+    north_m: f64,
+    up_m: f64,
+    source: String,
+    set_at: String,
 }
 
 /// What an edit replaced: its row's `kind` and `before` columns, read back
@@ -134,6 +159,11 @@ enum Before {
         to: Vec<i64>,
         /// Trips standing at it.
         standing: Vec<i64>,
+        /// Its fix went to the station it was joined into (written only
+        /// when it did, so a join with no fix keeps the format older logs
+        /// hold; absent: false).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        fix_moved: bool,
     },
     /// Each shot's to-station and scan run, and the trip's (`target`) open
     /// scan run and current station.
@@ -157,6 +187,8 @@ enum Before {
     CurrentStation(Option<i64>),
     /// The name the trip (`target`) had for its next station.
     NextStation(Option<String>),
+    /// The station's (`target`) fix, if it had one.
+    Fix(Option<FixRow>),
     /// The trip's (`target`) details.
     TripDetails {
         /// Its name.
@@ -457,6 +489,32 @@ impl Store {
                 let from = ids("SELECT id FROM shots WHERE from_station = ?1")?;
                 let to = ids("SELECT id FROM shots WHERE to_station = ?1")?;
                 let standing = ids("SELECT trip_id FROM trip_state WHERE current_station = ?1")?;
+                // One point, one fix: the joined station's goes with it.
+                let fix_moved = match (
+                    super::fixes::fix_of(&tx, *station)?,
+                    super::fixes::fix_of(&tx, *into)?,
+                ) {
+                    (Some(_), None) => {
+                        tx.execute(
+                            "UPDATE fixes SET station_id = ?2 WHERE station_id = ?1",
+                            params![station.0, into.0],
+                        )?;
+                        true
+                    }
+                    (Some(f), Some(g)) if !super::fixes::same_fix(f.position, g.position) => {
+                        return Err(StoreError::FixConflict(Box::new(super::FixConflict {
+                            station: g.name,
+                            stored: g.position,
+                            stored_from: g.source,
+                            new: f.position,
+                            new_from: format!(
+                                "joining station {:?} (fixed from {})",
+                                f.name, f.source
+                            ),
+                        })));
+                    }
+                    _ => false,
+                };
                 tx.execute(
                     "UPDATE shots SET from_station = ?2 WHERE from_station = ?1",
                     params![station.0, into.0],
@@ -473,7 +531,12 @@ impl Store {
                     &tx,
                     &at,
                     station.0,
-                    &Before::JoinStations { from, to, standing },
+                    &Before::JoinStations {
+                        from,
+                        to,
+                        standing,
+                        fix_moved,
+                    },
                     &JoinedInto { into: into.0 },
                 )?
             }
@@ -535,6 +598,37 @@ impl Store {
                     params![trip.0, name],
                 )?;
                 record(&tx, &at, trip.0, &Before::NextStation(was), &name)?
+            }
+            Edit::SetFix { station, position } => {
+                let name = name_of(&tx, *station)?;
+                if let Some(p) = position {
+                    super::fixes::check_position(&name, *p)?;
+                }
+                let was: Option<FixRow> = tx
+                    .query_row(
+                        "SELECT id, east_m, north_m, up_m, source, set_at FROM fixes WHERE station_id = ?1",
+                        [station.0],
+                        |r| {
+                            Ok(FixRow {
+                                id: r.get(0)?,
+                                east_m: r.get(1)?,
+                                north_m: r.get(2)?,
+                                up_m: r.get(3)?,
+                                source: r.get(4)?,
+                                set_at: r.get(5)?,
+                            })
+                        },
+                    )
+                    .optional()?;
+                tx.execute("DELETE FROM fixes WHERE station_id = ?1", [station.0])?;
+                if let Some(p) = position {
+                    tx.execute(
+                        "INSERT INTO fixes (station_id, east_m, north_m, up_m, source, set_at)
+                         VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                        params![station.0, p[0], p[1], p[2], MANUAL_FIX, at],
+                    )?;
+                }
+                record(&tx, &at, station.0, &Before::Fix(was), position)?
             }
             Edit::SetTripDetails {
                 trip,
@@ -642,7 +736,23 @@ impl Store {
                     params![target, to],
                 )?;
             }
-            Before::JoinStations { from, to, standing } => {
+            Before::JoinStations {
+                from,
+                to,
+                standing,
+                fix_moved,
+            } => {
+                if fix_moved {
+                    let into: i64 = tx.query_row(
+                        "SELECT json_extract(after, '$.into') FROM edits WHERE id = ?1",
+                        [edit.0],
+                        |r| r.get(0),
+                    )?;
+                    tx.execute(
+                        "UPDATE fixes SET station_id = ?2 WHERE station_id = ?1",
+                        params![into, target],
+                    )?;
+                }
                 for (ids, sql) in [
                     (from, "UPDATE shots SET from_station = ?2 WHERE id = ?1"),
                     (to, "UPDATE shots SET to_station = ?2 WHERE id = ?1"),
@@ -695,6 +805,18 @@ impl Store {
                     "UPDATE trip_state SET current_station = ?2 WHERE trip_id = ?1",
                     params![target, current],
                 )?;
+            }
+            Before::Fix(was) => {
+                tx.execute("DELETE FROM fixes WHERE station_id = ?1", [target])?;
+                if let Some(f) = was {
+                    tx.execute(
+                        "INSERT INTO fixes (id, station_id, east_m, north_m, up_m, source, set_at)
+                         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                        params![
+                            f.id, target, f.east_m, f.north_m, f.up_m, f.source, f.set_at
+                        ],
+                    )?;
+                }
             }
             Before::TripDetails {
                 name,
