@@ -179,6 +179,7 @@ fn decode_prints_what_the_readme_shows() {
         }
         assert!(s.ends_with("...") || at == g.len(), "{g} goes on past {s}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -247,6 +248,7 @@ fn the_imports_check_and_export_run_as_written() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(dir.join("ferenc.3d").is_file(), "cavern wrote ferenc.3d");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The summary object of `hedgehog check --json`'s output.
@@ -335,9 +337,10 @@ fn the_simulator_plays_the_survey_files_and_recordings_as_written() {
             e.0
         );
         assert!(status.is_none(), "README.md:{}: it ended at once", e.0);
-        // Stopped by SIGTERM: the pty went away with it.
+        // Stopped as Ctrl-C would stop it (it plays on until then).
         r.stop();
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -377,4 +380,5 @@ fn the_logger_logs_the_survey_files_as_written() {
         let s = Store::open_read_only(&db).unwrap();
         assert!(s.all_shots().unwrap().len() >= last);
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
