@@ -255,6 +255,9 @@ fn a_nan_sap6_record_is_stored_acked_and_flagged_and_places_nothing() {
     let addr = ep.describe();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let stop2 = stop.clone();
+    // How many records the device has seen acknowledged, as it runs.
+    let acked_now = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let acked_seen = acked_now.clone();
     // The device's loop: host messages in, a shot every 100 ms while a
     // host is there, notifications out.
     let sim = std::thread::spawn(move || {
@@ -281,6 +284,7 @@ fn a_nan_sap6_record_is_stored_acked_and_flagged_and_places_nothing() {
             while let Some(m) = dev.poll_transmit() {
                 ep.write_all(&frame_message(&m)).unwrap();
             }
+            acked_now.store(dev.acknowledged().len(), Ordering::Relaxed);
         }
         dev.acknowledged().to_vec()
     });
@@ -292,13 +296,19 @@ fn a_nan_sap6_record_is_stored_acked_and_flagged_and_places_nothing() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while shot_raws(&db).len() < 3 && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    // The third ack may still be on its way: give the device a moment to
-    // see it before it stops.
-    std::thread::sleep(Duration::from_millis(300));
+    // All three stored, and the device has seen the three acks (the last
+    // leaves the host after its commit).
+    wait(
+        "three records stored and acknowledged",
+        &|| shot_raws(&db).len() >= 3 && acked_seen.load(Ordering::Relaxed) >= 3,
+        &|| {
+            format!(
+                "{} stored, {} acknowledged",
+                shot_raws(&db).len(),
+                acked_seen.load(Ordering::Relaxed)
+            )
+        },
+    );
     let stderr = terminate(daemon);
     stop.store(true, Ordering::Relaxed);
     let acked = sim.join().unwrap();

@@ -78,18 +78,14 @@ fn log_shots(
         std::thread::sleep(Duration::from_millis(100));
     }
     // The last leg decisions are stored just after the ack of the shot
-    // that completes them: wait for every leg shot to be one (a detector
-    // that misses some is caught by `check` below after the wait ends).
-    let legs = cave.shots.iter().filter(|s| s.to.is_some()).count();
+    // that completes them: wait until every shot's are (a detector that
+    // misses a leg is caught by `check` below).
     let end = Instant::now() + Duration::from_secs(30);
-    while Instant::now() < end {
-        let n = Store::open_read_only(&db)
-            .and_then(|s| s.all_shots())
-            .map(|v| v.iter().filter(|r| r.to_station.is_some()).count())
-            .unwrap_or(0);
-        if n >= legs {
-            break;
-        }
+    while !decided(&db) {
+        assert!(
+            Instant::now() < end,
+            "the last shots' decisions were never stored"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     nix::sys::signal::kill(
@@ -384,19 +380,43 @@ fn stored(db: &std::path::Path) -> Vec<hedgehog::store::ShotRow> {
         .unwrap_or_default()
 }
 
-/// Waits (at most `limit`) until the log holds `shots` shots of which
-/// `legs` are leg shots, then a moment more: leg decisions settle over the
-/// shots after them.
+/// Whether the decisions of every stored shot are stored too (the
+/// daemon marks the last shot decided in the decisions' own transaction):
+/// then no decision about these shots is still to come.
+fn decided(db: &std::path::Path) -> bool {
+    let Ok(c) =
+        rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+    else {
+        return false;
+    };
+    c.query_row(
+        "SELECT (SELECT coalesce(max(id), 0) FROM shots) =
+                (SELECT coalesce(max(decided_through), 0) FROM leg_detection)",
+        [],
+        |r| r.get(0),
+    )
+    .unwrap_or(false)
+}
+
+/// Waits (at most `limit`) until the log holds `shots` shots and the
+/// decisions of all of them (`legs` leg shots are expected: said if the
+/// wait ends without them).
 fn wait_for_legs(db: &std::path::Path, shots: usize, legs: usize, limit: Duration) {
     let end = Instant::now() + limit;
-    while Instant::now() < end {
+    loop {
         let r = stored(db);
-        if r.len() >= shots && r.iter().filter(|s| s.to_station.is_some()).count() >= legs {
-            break;
+        if r.len() >= shots && decided(db) {
+            return;
         }
+        assert!(
+            Instant::now() < end,
+            "the log did not settle within {limit:?}: {} of {shots} shots, {} of {legs} leg shots, decisions stored: {}",
+            r.len(),
+            r.iter().filter(|s| s.to_station.is_some()).count(),
+            decided(db)
+        );
         std::thread::sleep(Duration::from_millis(200));
     }
-    std::thread::sleep(Duration::from_millis(500));
 }
 
 /// A synthetic cave surveyed as a scan team surveys it and walked

@@ -443,6 +443,20 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
             };
             xdo(&["windowmove", &window, "0", "0"]);
             xdo(&["windowsize", &window, &w.to_string(), &h.to_string()]);
+            // The window really is that size (no window manager here to
+            // refuse it; the X server says so once it has done it).
+            let end = Instant::now() + Duration::from_secs(10);
+            loop {
+                let size = window_size(&display, &window);
+                if size == Some((w, h)) {
+                    break;
+                }
+                assert!(
+                    Instant::now() < end,
+                    "{name}: the window is {size:?}, not {w}×{h}"
+                );
+                std::thread::sleep(Duration::from_millis(100));
+            }
             // The pointer rests off the window's controls, in its 3D view.
             xdo(&["mousemove", &(w / 4).to_string(), &(h / 3).to_string()]);
             let png = artifacts().join(format!("live-{name}-{w}x{h}.png"));
@@ -465,6 +479,16 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
                 "{name} {w}×{h}: the 3D view is empty: {view} ({})",
                 png.display()
             );
+            // The cave is drawn in it: a good share of the middle of the
+            // 3D view is not its background colour (labels alone cover
+            // far less).
+            let drawn = drawn_share(&png, (w, h));
+            assert!(
+                drawn > 0.10,
+                "{name} {w}×{h}: only {:.1}% of the 3D view's middle differs from its background ({})",
+                100.0 * drawn,
+                png.display()
+            );
         }
         nix::sys::signal::kill(
             nix::unistd::Pid::from_raw(app.0.id() as i32),
@@ -472,10 +496,65 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
         )
         .unwrap();
         let end = Instant::now() + Duration::from_secs(20);
-        while app.0.try_wait().ok().flatten().is_none() && Instant::now() < end {
+        let status = loop {
+            if let Ok(Some(s)) = app.0.try_wait() {
+                break s;
+            }
+            assert!(
+                Instant::now() < end,
+                "{name}: hedgehog live did not exit within 20 s of SIGTERM"
+            );
             std::thread::sleep(Duration::from_millis(100));
-        }
+        };
+        assert!(
+            status.success(),
+            "{name}: exit status {status} after SIGTERM"
+        );
     }
+}
+
+/// The window's size as the X server has it.
+fn window_size(display: &str, window: &str) -> Option<(u32, u32)> {
+    let out = Command::new("xdotool")
+        .args(["getwindowgeometry", "--shell", window])
+        .env("DISPLAY", display)
+        .output()
+        .ok()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let field = |k: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(k))
+            .and_then(|v| v.trim().parse().ok())
+    };
+    Some((field("WIDTH=")?, field("HEIGHT=")?))
+}
+
+/// The share of the 3D view's middle (where [`screenshot_of`] crops it)
+/// whose pixels are not the view's background colour, rgb(8, 10, 14)
+/// (`live::view3d`), within a small fuzz.
+fn drawn_share(png: &Path, (w, h): (u32, u32)) -> f64 {
+    let (cx, cy) = if h > w {
+        (w / 2, h * 37 / 100)
+    } else {
+        (w * 29 / 100, h * 55 / 100)
+    };
+    let (cw, ch) = (w / 5, h / 6);
+    let out = Command::new("convert")
+        .arg(png)
+        .args([
+            "-crop",
+            &format!("{cw}x{ch}+{}+{}", cx - cw / 2, cy - ch / 2),
+            "+repage",
+        ])
+        .args(["-fuzz", "3%", "-fill", "black", "-opaque", "rgb(8,10,14)"])
+        .args(["-fill", "white", "+opaque", "black", "-colorspace", "gray"])
+        .args(["-format", "%[fx:mean]", "info:"])
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout)
+        .trim()
+        .parse()
+        .unwrap_or(0.0)
 }
 
 fn window_id(display: &str) -> Option<String> {

@@ -230,7 +230,15 @@ fn the_imports_check_and_export_run_as_written() {
     // The export examples, then cavern on the Survex file.
     for e in examples("hedgehog export ") {
         let out = ok(&dir, &e);
-        assert!(out.contains("9494 shot(s)"), "{out}");
+        if e.1.contains("--format pmls") && !e.1.contains("--legs measured") {
+            // PMLS's rows: each adjusted leg one row, every splay.
+            assert!(
+                out.contains("legs adjusted") && out.contains("9381 splay(s)"),
+                "{out}"
+            );
+        } else {
+            assert!(out.contains("9494 shot(s)"), "{out}");
+        }
     }
     assert!(dir.join("ferenc.svx").is_file());
     assert!(dir.join("pmls-input/main.csv").is_file());

@@ -24,6 +24,7 @@ pub fn run(args: LiveArgs) -> anyhow::Result<ExitCode> {
         config.trip = args.trip;
         config.read_only = true;
         config.db_note = "--watch".into();
+        close_on_signal(&config)?;
         hedgehog::live::run(config)?;
         return Ok(ExitCode::SUCCESS);
     }
@@ -81,19 +82,21 @@ pub fn run(args: LiveArgs) -> anyhow::Result<ExitCode> {
         config.trip = args.trip;
     }
     eprintln!("hedgehog live: station log {}", db.display());
-    {
-        // Ctrl-C or SIGTERM closes the window as its close button does: the
-        // daemon finishes the packet in hand and the log is closed.
-        let wake = config.wake.clone();
-        ctrlc::set_handler(move || match wake.get() {
-            Some(c) => {
-                c.send_viewport_cmd(egui::ViewportCommand::Close);
-                c.request_repaint();
-            }
-            None => std::process::exit(130),
-        })
-        .context("installing the Ctrl-C handler")?;
-    }
+    close_on_signal(&config)?;
     hedgehog::live::run(config)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Ctrl-C or SIGTERM closes the window as its close button does: the
+/// daemon (if any) finishes the packet in hand and the log is closed.
+fn close_on_signal(config: &hedgehog::live::LiveConfig) -> anyhow::Result<()> {
+    let wake = config.wake.clone();
+    ctrlc::set_handler(move || match wake.get() {
+        Some(c) => {
+            c.send_viewport_cmd(egui::ViewportCommand::Close);
+            c.request_repaint();
+        }
+        None => std::process::exit(130),
+    })
+    .context("installing the Ctrl-C handler")
 }
