@@ -561,16 +561,26 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
     // `hedgehog sim --synthetic` plays a cave as a surveyor scans it.
     cave.shots = distox_sim::surveyor::scan_sessions(&cave.shots);
     let got = wait_for(&db, cave.shots.len(), Duration::from_secs(30));
-    // Leg decisions are stored just after the shot that completes them.
-    let legs = cave.shots.iter().filter(|s| s.to.is_some()).count();
-    let end = Instant::now() + Duration::from_secs(30);
-    let leg_rows = || {
-        Store::open_read_only(&db)
-            .and_then(|s| s.all_shots())
-            .map(|rows| rows.iter().filter(|r| r.to_station.is_some()).count())
-            .unwrap_or(0)
+    // Leg decisions are stored just after the shot that completes them,
+    // with the mark of the last shot decided.
+    let decided = || {
+        rusqlite::Connection::open_with_flags(&db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+            .and_then(|c| {
+                c.query_row(
+                    "SELECT (SELECT coalesce(max(id), 0) FROM shots) =
+                            (SELECT coalesce(max(decided_through), 0) FROM leg_detection)",
+                    [],
+                    |r| r.get::<_, bool>(0),
+                )
+            })
+            .unwrap_or(false)
     };
-    while leg_rows() < legs && Instant::now() < end {
+    let end = Instant::now() + Duration::from_secs(30);
+    while !decided() {
+        assert!(
+            Instant::now() < end,
+            "the last shots' decisions were never stored"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     terminate(d);
@@ -590,9 +600,42 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
             s.distance_m
         );
     }
+    // The leg shots are the played legs' shots; each leg's presses are one
+    // leg between two stations; and two legs join the same two stations
+    // exactly when the cave's legs do (a dead end's backsight is the leg
+    // it reverses), so the logged network is the cave's.
+    let is_leg: Vec<bool> = rows.iter().map(|r| r.to_station.is_some()).collect();
+    let want: Vec<bool> = cave.shots.iter().map(|s| s.to.is_some()).collect();
+    assert_eq!(is_leg, want, "which shots are legs");
+    assert!(
+        rows.iter().all(|r| r.from_station.is_some()),
+        "every shot has a station"
+    );
+    let unordered = |a: String, b: String| if a <= b { (a, b) } else { (b, a) };
+    let mut by_cave: std::collections::BTreeMap<(String, String), (i64, i64)> =
+        std::collections::BTreeMap::new();
+    for (r, s) in rows.iter().zip(&cave.shots) {
+        let Some(to) = &s.to else { continue };
+        let (f, t) = (r.from_station.unwrap().0, r.to_station.unwrap().0);
+        assert_ne!(f, t, "a leg joins a station to itself");
+        let logged = (f.min(t), f.max(t));
+        let key = unordered(s.from.clone(), to.clone());
+        assert_eq!(
+            *by_cave.entry(key.clone()).or_insert(logged),
+            logged,
+            "leg {key:?}"
+        );
+    }
+    let logged: std::collections::BTreeSet<(i64, i64)> = by_cave.values().copied().collect();
     assert_eq!(
-        rows.iter().filter(|r| r.to_station.is_some()).count(),
-        cave.shots.iter().filter(|s| s.to.is_some()).count()
+        logged.len(),
+        by_cave.len(),
+        "distinct legs join distinct stations: {by_cave:?}"
+    );
+    assert_eq!(
+        by_cave.len(),
+        cave.legs.len(),
+        "one leg per leg of the cave"
     );
 }
 
