@@ -2,7 +2,9 @@
 //! order a survey table is played.
 //!
 //! This is the caver's practice, not the logger's rules (see
-//! `firmware-notes/scan-capture.md` and the PMLS paper in `../shared`):
+//! `firmware-notes/scan-capture.md`, and Gáti, Rehány, Holl, Fekete and
+//! Sűrű, "The Poor Man's Laser Scanner: A Simple Method of 3D Cave
+//! Surveying"):
 //!
 //! - **Scan splays** come at scan cadence: the modified firmware's scan mode
 //!   samples as fast as the rangefinder allows, one shot every 1–2 s, longer
