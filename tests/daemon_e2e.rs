@@ -10,6 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod log_support;
+
 use distox_protocol::DeviceModel;
 use distox_sim::device::{Device, DeviceConfig};
 use distox_sim::duplex::Faults;
@@ -563,20 +565,8 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
     let got = wait_for(&db, cave.shots.len(), Duration::from_secs(30));
     // Leg decisions are stored just after the shot that completes them,
     // with the mark of the last shot decided.
-    let decided = || {
-        rusqlite::Connection::open_with_flags(&db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
-            .and_then(|c| {
-                c.query_row(
-                    "SELECT (SELECT coalesce(max(id), 0) FROM shots) =
-                            (SELECT coalesce(max(decided_through), 0) FROM leg_detection)",
-                    [],
-                    |r| r.get::<_, bool>(0),
-                )
-            })
-            .unwrap_or(false)
-    };
     let end = Instant::now() + Duration::from_secs(30);
-    while !decided() {
+    while !log_support::decided(&db) {
         assert!(
             Instant::now() < end,
             "the last shots' decisions were never stored"

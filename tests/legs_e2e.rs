@@ -10,6 +10,7 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
+mod log_support;
 mod testdata_support;
 
 use distox_protocol::DeviceModel;
@@ -19,6 +20,7 @@ use distox_sim::synthetic::{CaveSpec, Noise, Quality, SyntheticCave};
 use distox_sim::transport::PtyEndpoint;
 use hedgehog::store::Store;
 use hedgehog::survey::snapshot::Snapshot;
+use log_support::decided;
 use testdata_support::testdata;
 
 fn temp_db(name: &str) -> PathBuf {
@@ -378,24 +380,6 @@ fn stored(db: &std::path::Path) -> Vec<hedgehog::store::ShotRow> {
     Store::open_read_only(db)
         .and_then(|s| s.all_shots())
         .unwrap_or_default()
-}
-
-/// Whether the decisions of every stored shot are stored too (the
-/// daemon marks the last shot decided in the decisions' own transaction):
-/// then no decision about these shots is still to come.
-fn decided(db: &std::path::Path) -> bool {
-    let Ok(c) =
-        rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
-    else {
-        return false;
-    };
-    c.query_row(
-        "SELECT (SELECT coalesce(max(id), 0) FROM shots) =
-                (SELECT coalesce(max(decided_through), 0) FROM leg_detection)",
-        [],
-        |r| r.get(0),
-    )
-    .unwrap_or(false)
 }
 
 /// Waits (at most `limit`) until the log holds `shots` shots and the

@@ -30,6 +30,8 @@ use distox_sim::scenario::ScenarioShot;
 use distox_sim::synthetic::CaveSpec;
 use distox_sim::transport::PtyEndpoint;
 
+mod log_support;
+
 const TRIP: &str = "day 1";
 
 fn temp_db(name: &str) -> PathBuf {
@@ -248,27 +250,9 @@ impl LogView {
     }
 }
 
-/// Every shot stored, and the decisions of the last one stored with it.
+/// Every shot stored, and the decisions of all of them.
 fn settled(db: &Path, n: usize) -> bool {
-    let Ok(c) =
-        rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
-    else {
-        return false;
-    };
-    let q = c.query_row(
-        "SELECT (SELECT count(*) FROM shots),
-                (SELECT coalesce(max(id), 0) FROM shots),
-                (SELECT coalesce(max(decided_through), 0) FROM leg_detection)",
-        [],
-        |r| {
-            Ok((
-                r.get::<_, i64>(0)?,
-                r.get::<_, i64>(1)?,
-                r.get::<_, i64>(2)?,
-            ))
-        },
-    );
-    matches!(q, Ok((count, last, decided)) if count as usize == n && decided == last)
+    log_support::progress(db) == (n, true)
 }
 
 /// Waits for [`settled`], with a deadline that says what was last seen.

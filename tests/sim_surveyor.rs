@@ -17,6 +17,9 @@ use distox_sim::scenario::ScenarioShot;
 use distox_sim::surveyor::{SplaysAfterLeg, StationAction, StationSay, station_actions};
 use distox_sim::synthetic::{CaveSpec, Quality};
 
+mod log_support;
+use log_support::progress;
+
 fn leg(from: &str, to: &str) -> ScenarioShot {
     ScenarioShot {
         to: Some(to.to_string()),
@@ -85,23 +88,6 @@ fn temp_db(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir.join("log.sqlite")
-}
-
-/// Shots stored, and whether the decisions of the last are stored too.
-fn progress(db: &Path) -> (usize, bool) {
-    let Ok(c) =
-        rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
-    else {
-        return (0, false);
-    };
-    c.query_row(
-        "SELECT (SELECT count(*) FROM shots),
-                (SELECT coalesce(max(id), 0) FROM shots) =
-                (SELECT coalesce(max(decided_through), 0) FROM leg_detection)",
-        [],
-        |r| Ok((r.get::<_, i64>(0)? as usize, r.get(1)?)),
-    )
-    .unwrap_or((0, false))
 }
 
 /// Logs the bundled synthetic survey of `quality` with its simulated
