@@ -140,7 +140,11 @@ impl DeviceRun<'_> {
         }
         // What the surveyor said since the last shot (the live view's
         // station bar, `hedgehog station`, a simulated surveyor) is read
-        // before leg detection places this one.
+        // before leg detection places this one. This runs before the ack's
+        // bytes leave (one read on the store thread, whose queue is empty
+        // here: the shot's commit was the last job): a surveyor who speaks
+        // once the device has seen the ack speaks after this shot is
+        // placed, never into its placing.
         if let Err(super::ConnectionEnd::Busy(why)) = self.follow_trip(status) {
             status(Status::StoreBusy(why.to_string()));
         }
