@@ -45,6 +45,8 @@ use std::time::{Duration, Instant};
 
 #[path = "../tests/fingerprint_support/mod.rs"]
 mod fingerprint_support;
+#[path = "../tests/synthetic_support/mod.rs"]
+mod synthetic_support;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use distox_sim::synthetic::CaveSpec;
@@ -57,7 +59,7 @@ fn banyasz() -> Hedgehogs {
     let cave = CaveSpec::banyasz()
         .generate()
         .expect("the Bányász-scale cave");
-    let hh = Hedgehogs::from_synthetic(&cave);
+    let hh = synthetic_support::hedgehogs(&cave);
     let splays: usize = hh.stations.values().map(|h| h.splays.len()).sum();
     eprintln!(
         "Bányász-scale cave: {} stations, {splays} splays",

@@ -10,6 +10,9 @@
 
 use std::time::{Duration, Instant};
 
+#[path = "../tests/synthetic_support/mod.rs"]
+mod synthetic_support;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use hedgehog::live::{LiveApp, LiveConfig};
 use hedgehog::store::{ImportedShot, NewTrip, Store};
@@ -22,7 +25,7 @@ fn banyasz_log() -> std::path::PathBuf {
     let cave = distox_sim::synthetic::CaveSpec::banyasz()
         .generate()
         .unwrap();
-    let shots: Vec<ImportedShot> = cave.shots.iter().map(ImportedShot::from).collect();
+    let shots: Vec<ImportedShot> = synthetic_support::imported_shots(&cave);
     let mut store = Store::open(&db).unwrap();
     let trip = store
         .create_trip(&NewTrip {

@@ -2,10 +2,12 @@
 //!
 //! The application crate: the transports and the daemon that talk to the
 //! device, the logging `session` that runs them (with a simulated device
-//! when asked), the station log (`store`, its row ids in `ids`), the survey
+//! when a command asks: `sim_device`, the one module that knows the
+//! simulator), the station log (`store`, its row ids in `ids`), the survey
 //! model, the geometry of hedgehogs and turtles, the live view, the exports
 //! and imports. `ARCHITECTURE.md` maps them. The wire protocol lives in the
-//! `distox-protocol` crate; the simulated device in `distox-sim`.
+//! `distox-protocol` crate; the readers of other programs' survey files in
+//! `survey-files`; the simulated device in `distox-sim`.
 
 #![warn(missing_docs)]
 
@@ -17,7 +19,7 @@ pub mod ids;
 pub mod import;
 pub mod live;
 pub mod session;
-pub mod station_say;
+pub mod sim_device;
 pub mod store;
 pub mod survey;
 pub mod transport;

@@ -6,8 +6,9 @@
 //! It prints nothing: every device's [`Status`] goes to the caller's
 //! callback, named by the device's address.
 //!
-//! It is the one part of the app, beside the commands, that starts the
-//! simulator (`distox_sim::setup`): the daemon itself knows only
+//! A simulated device (`--sim`) is the commands': [`crate::sim_device`]
+//! builds and runs it, and the session only adds its pty to the devices
+//! and stops it before the store thread. The daemon itself knows only
 //! transports, so a simulated device reaches it on a pty, like a real one.
 
 use std::path::PathBuf;
@@ -26,17 +27,7 @@ use crate::store::writer::{StoreThread, StoreWriter};
 use crate::survey::legs::LegRules;
 use crate::transport::Address;
 
-/// A simulated device to start in this process.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SimDevice {
-    /// A bundled recording's name, a `.dxlog` file, a survey `.csv`, or
-    /// `synthetic-good` / `synthetic-bad`.
-    pub scenario: String,
-    /// Speed-up factor.
-    pub speed: f64,
-    /// The order a survey file is played in.
-    pub order: distox_sim::setup::Order,
-}
+pub use crate::sim_device::SimDevice;
 
 /// What to log, and where.
 #[derive(Debug, Clone)]
@@ -67,7 +58,7 @@ pub enum SessionError {
         /// The scenario asked for.
         scenario: String,
         /// Why.
-        source: distox_sim::setup::SetupError,
+        source: crate::sim_device::SimError,
     },
     /// No device named.
     #[error("say which device to log: --device PATH, --tcp ADDR, --ble NAME or --sim")]
@@ -95,16 +86,13 @@ pub struct SessionDevice {
 /// before, and why.
 type DeviceFailure = (String, u64, DaemonError);
 
-/// The simulator's thread and its stop flag.
-type SimThread = (Arc<AtomicBool>, JoinHandle<std::io::Result<(usize, usize)>>);
-
 /// A running session.
 pub struct LogSession {
     stop: Arc<AtomicBool>,
     devices: Vec<(SessionDevice, mpsc::Sender<DeviceCommand>)>,
     handles: Vec<JoinHandle<Result<RunSummary, DeviceFailure>>>,
     store_thread: Option<StoreThread>,
-    sim: Option<SimThread>,
+    sim: Option<crate::sim_device::RunningSim>,
     sim_path: Option<String>,
 }
 
@@ -128,27 +116,16 @@ impl LogSession {
     ) -> Result<LogSession, SessionError> {
         let mut addresses = opts.addresses.clone();
         let mut sim = None;
-        let mut sim_runner = None;
+        let mut listening = None;
         let mut sim_path = None;
         if let Some(s) = &opts.sim {
-            use distox_sim::setup::{Listen, Scenario, SimOptions, build};
-            let sim_opts = SimOptions {
-                model: opts.model,
-                firmware: None,
-                scenario: Scenario::from_name(&s.scenario, 1).in_order(s.order),
-                interval: std::time::Duration::from_millis(1500),
-                speed: s.speed,
-                faults: None,
-                listen: Listen::Pty,
-            };
-            let runner = build(&sim_opts).map_err(|source| SessionError::Sim {
+            let device = s.listen(opts.model).map_err(|source| SessionError::Sim {
                 scenario: s.scenario.clone(),
                 source,
             })?;
-            let path = runner.describe();
-            addresses.push(Address::Serial(path.clone()));
-            sim_path = Some(path);
-            sim_runner = Some(runner);
+            addresses.push(Address::Serial(device.path().to_string()));
+            sim_path = Some(device.path().to_string());
+            listening = Some(device);
         }
         if addresses.is_empty() {
             return Err(SessionError::NoDevice);
@@ -158,41 +135,19 @@ impl LogSession {
                 path: opts.db.clone(),
                 source,
             })?;
-        if let Some(mut runner) = sim_runner {
+        if let Some(device) = listening {
             // The simulated surveyor says where they stand and names the
             // stations, through the edits the live view's station bar
             // makes; what comes before the first shot is said before any
             // device starts.
-            let trip = opts.trip.clone();
-            let first: Vec<_> = runner
-                .station_actions()
-                .iter()
-                .filter(|a| a.before_shot == 0)
-                .cloned()
-                .collect();
-            for a in &first {
-                let (trip, a) = (trip.clone(), a.clone());
-                if let Ok(Err(source)) =
-                    writer.call(move |s| crate::station_say::apply(s, &trip, &a.say))
-                {
-                    return Err(SessionError::Store {
+            let running =
+                device
+                    .start(&writer, &opts.trip)
+                    .map_err(|source| SessionError::Store {
                         path: opts.db.clone(),
                         source,
-                    });
-                }
-            }
-            let hearer = writer.clone();
-            runner.hear_stations(Box::new(move |a| {
-                let (trip, say) = (trip.clone(), a.say.clone());
-                match hearer.call(move |s| crate::station_say::apply(s, &trip, &say)) {
-                    Ok(Ok(())) => {}
-                    Ok(Err(e)) => eprintln!("hedgehog: the simulated surveyor's {a}: {e}"),
-                    Err(_) => {}
-                }
-            }));
-            let flag = runner.stop_flag();
-            let h = std::thread::spawn(move || runner.run());
-            sim = Some((flag, h));
+                    })?;
+            sim = Some(running);
         }
         let stop = Arc::new(AtomicBool::new(false));
         let status = Arc::new(status);
@@ -304,9 +259,8 @@ impl LogSession {
         self.devices.clear();
         // The simulator first: its surveyor holds a handle on the store
         // thread, which ends only when every handle is gone.
-        if let Some((flag, h)) = self.sim.take() {
-            flag.store(true, Ordering::Relaxed);
-            let _ = h.join();
+        if let Some(sim) = self.sim.take() {
+            sim.stop();
         }
         if let Some(t) = self.store_thread.take() {
             t.join();

@@ -2,6 +2,7 @@
 //! a constructed passage, a station whose splays stop short of its
 //! neighbours is reported isolated, with the survey split around it.
 
+mod synthetic_support;
 mod testdata_support;
 
 use testdata_support::testdata;
@@ -214,7 +215,7 @@ fn synthetic(
     }
     .generate()
     .unwrap();
-    (Hedgehogs::from_synthetic(&cave), cave)
+    (synthetic_support::hedgehogs(&cave), cave)
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! The field model followed shot by shot, and its visibility (extended
 //! hedgehogs) scored against the simulator's cave walls.
 
+mod synthetic_support;
+
 use distox_sim::synthetic::{CaveSpec, Noise, SyntheticCave};
 use glam::DVec3;
 use hedgehog::geometry::checks::{CheckOptions, FindingKind, check};
@@ -9,7 +11,7 @@ use hedgehog::geometry::hedgehog::{Hedgehog, Hedgehogs, SplayVector};
 use hedgehog::store::ShotRowId;
 
 fn hedgehogs(cave: &SyntheticCave) -> Hedgehogs {
-    Hedgehogs::from_synthetic(cave)
+    synthetic_support::hedgehogs(cave)
 }
 
 fn kinds(findings: &[hedgehog::geometry::checks::Finding]) -> Vec<(String, Vec<String>)> {

@@ -16,6 +16,7 @@
 //! fingerprint for a change that was meant to keep results.
 
 mod fingerprint_support;
+mod synthetic_support;
 mod testdata_support;
 
 use distox_sim::synthetic::{CaveSpec, Quality};
@@ -104,7 +105,7 @@ fn synthetic(quality: Quality) -> Hedgehogs {
     }
     .generate()
     .unwrap();
-    Hedgehogs::from_synthetic(&cave)
+    synthetic_support::hedgehogs(&cave)
 }
 
 fn ferenc_pinned() -> Pinned {
@@ -162,7 +163,7 @@ fn synthetic_bad_results_are_pinned() {
 #[test]
 fn banyasz_scale_results_are_pinned() {
     let cave = CaveSpec::banyasz().generate().unwrap();
-    let (got, _) = results(&Hedgehogs::from_synthetic(&cave));
+    let (got, _) = results(&synthetic_support::hedgehogs(&cave));
     assert_pinned(
         "Bányász-scale",
         &got,

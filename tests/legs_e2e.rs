@@ -339,7 +339,7 @@ fn hedgehog_sim_plays_a_synthetic_cave_as_scan_sessions_and_its_legs_are_found()
 #[test]
 fn a_hand_survey_replayed_as_surveyed_gives_its_legs_exactly() {
     let p = testdata("pockettopo/Demo.txt");
-    let table = distox_sim::survey::read_survey(&p).unwrap().scenario();
+    let table = distox_sim::survey::read_scenario(&p).unwrap();
     let played = distox_sim::surveyor::legs_as_presses(&table, distox_sim::surveyor::Presses(3), 1);
     let legs_want = played.iter().filter(|s| s.is_leg()).count();
     assert_eq!(legs_want, 3 * table.iter().filter(|s| s.is_leg()).count());

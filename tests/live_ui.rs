@@ -7,6 +7,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+mod synthetic_support;
 mod testdata_support;
 
 use distox_sim::synthetic::{CaveSpec, Quality, SyntheticCave};
@@ -57,7 +58,7 @@ fn log_of(db: &std::path::Path, shots: &[ImportedShot]) -> Vec<Finding> {
 }
 
 fn imported(cave: &SyntheticCave) -> Vec<ImportedShot> {
-    cave.shots.iter().map(ImportedShot::from).collect()
+    synthetic_support::imported_shots(cave)
 }
 
 /// What a node says (buttons carry it as their label, text as its value).

@@ -6,6 +6,8 @@
 
 use std::collections::BTreeSet;
 
+mod synthetic_support;
+
 use distox_sim::synthetic::{CaveSpec, Quality, SyntheticCave};
 use hedgehog::geometry::checks::{CheckOptions, FindingKind, check};
 use hedgehog::geometry::hedgehog::Hedgehogs;
@@ -13,7 +15,7 @@ use hedgehog::geometry::hedgehog::Hedgehogs;
 /// The hedgehogs of a synthetic cave at its true station positions; each
 /// splay's shot id is its index in `cave.shots`.
 fn hedgehogs(cave: &SyntheticCave) -> Hedgehogs {
-    Hedgehogs::from_synthetic(cave)
+    synthetic_support::hedgehogs(cave)
 }
 
 /// (outliers injected, of them flagged, splays, flagged in all): every

@@ -480,7 +480,7 @@ fn ferenc_splays_alone_logged_live_make_one_station_and_no_leg() {
 #[test]
 fn ferenc_splays_at_speed_1_are_decided_as_at_speed_500() {
     let main = testdata("pmls-ferenc/main.csv");
-    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let table = distox_sim::survey::read_scenario(&main).unwrap();
     let all = distox_sim::surveyor::splays_alone(&table, "0");
     let at = distox_sim::surveyor::timing(&all, 1);
     // Splays 1890..1916: the sweep, the rest at 1906-1908, the flick up.
@@ -519,7 +519,7 @@ fn ferenc_splays_at_speed_1_are_decided_as_at_speed_500() {
 #[test]
 fn ferenc_walked_logged_live_finds_its_legs_and_no_other() {
     let main = testdata("pmls-ferenc/main.csv");
-    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let table = distox_sim::survey::read_scenario(&main).unwrap();
     let (played, _) =
         distox_sim::surveyor::walk_order(&table, "0", distox_sim::surveyor::Presses(3), 1);
     let at = distox_sim::surveyor::timing(&played, 1);
@@ -598,7 +598,7 @@ fn check_summary(db: &Path) -> (serde_json::Value, Option<i32>) {
 #[test]
 fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
     let main = testdata("pmls-ferenc/main.csv");
-    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let table = distox_sim::survey::read_scenario(&main).unwrap();
     let (played, walked) =
         distox_sim::surveyor::walk_order(&table, "0", distox_sim::surveyor::Presses(3), 1);
     let at = distox_sim::surveyor::timing(&played, 1);

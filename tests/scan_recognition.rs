@@ -104,7 +104,7 @@ fn true_legs(shots: &[ScenarioShot]) -> BTreeSet<Vec<i64>> {
 #[test]
 fn ferenc_splays_alone_make_no_leg_at_any_speed() {
     let main = testdata("pmls-ferenc/main.csv");
-    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let table = distox_sim::survey::read_scenario(&main).unwrap();
     let shots = surveyor::splays_alone(&table, "0");
     assert_eq!(shots.len(), 9381);
     let at = surveyor::timing(&shots, 1);
@@ -143,7 +143,7 @@ fn ferenc_splays_alone_make_no_leg_at_any_speed() {
 #[test]
 fn ferenc_walked_finds_each_of_its_54_legs_and_no_other() {
     let main = testdata("pmls-ferenc/main.csv");
-    let table = distox_sim::survey::read_survey(&main).unwrap().scenario();
+    let table = distox_sim::survey::read_scenario(&main).unwrap();
     let (shots, walked) = surveyor::walk_order(&table, "0", surveyor::Presses(3), 1);
     assert_eq!(walked.len(), 54);
     assert_eq!(walked.iter().filter(|l| l.closes_loop).count(), 2);
@@ -211,7 +211,7 @@ fn manual_surveys_replayed_give_their_legs_exactly() {
         "pockettopo/Demo.txt",
     ] {
         let p = testdata(rel);
-        let table = distox_sim::survey::read_survey(&p).unwrap().scenario();
+        let table = distox_sim::survey::read_scenario(&p).unwrap();
         for seed in 1..=6 {
             let shots = surveyor::legs_as_presses(&table, surveyor::Presses(3), seed);
             let at = surveyor::timing(&shots, seed);

@@ -8,7 +8,7 @@ use std::time::Duration;
 use distox_protocol::DeviceModel;
 use distox_sim::device::{CalibrationReading, DeviceConfig};
 use distox_sim::record::{RecordSpec, record};
-use distox_sim::survey::read_survey;
+use distox_sim::survey::read_scenario;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -16,10 +16,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = root.join("recordings");
     std::fs::create_dir_all(&out)?;
 
-    let survey = read_survey(&data.join("pmls-ferenc/main.csv"))?;
+    let shots = read_scenario(&data.join("pmls-ferenc/main.csv"))?;
     let spec = RecordSpec {
         config: DeviceConfig::new(DeviceModel::X310),
-        shots: survey.scenario(),
+        shots,
         calibration: vec![],
         interval: Duration::from_millis(1500),
         header: vec![

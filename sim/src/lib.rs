@@ -8,10 +8,9 @@
 //!   commands), sans-I/O.
 //! - [`bric`], [`sap`]: the BRIC4/5, SAP5 and SAP6 devices, each modelled
 //!   from its command table in `firmware-notes/`.
-//! - [`scenario`]: what the device measures; [`survey`] reads PMLS and
-//!   TopoDroid shot tables; [`synthetic`] builds a cave with known walls.
-//! - [`polygon`]: Polygon `.cave` centrelines; [`survey`] also reads
-//!   PocketTopo text exports, and [`survey::read_survey`] any of them.
+//! - [`scenario`]: what the device measures; [`survey`] plays the survey
+//!   files the `survey-files` crate reads (PMLS, TopoDroid, PocketTopo,
+//!   Polygon); [`synthetic`] builds a cave with known walls.
 
 #![warn(missing_docs)]
 
@@ -19,7 +18,6 @@ pub mod bric;
 pub mod device;
 pub mod duplex;
 pub mod dxlog;
-pub mod polygon;
 pub mod record;
 pub mod run;
 pub mod sap;

@@ -12,7 +12,7 @@ use crate::duplex::Faults;
 use crate::dxlog::{DxlogError, Recording};
 use crate::record::device_items;
 use crate::run::{Pacing, Runner};
-use crate::survey::{SurveyError, read_survey};
+use crate::survey::{SurveyError, read_scenario, scenario};
 use crate::transport::{Endpoint, TcpEndpoint};
 
 /// Where the device listens.
@@ -29,7 +29,7 @@ pub enum Listen {
 pub enum Scenario {
     /// Nothing: the device is idle and answers commands.
     Idle,
-    /// A survey file, in any layout [`read_survey`] reads: PMLS (7 fields
+    /// A survey file, in any layout [`survey_files::read_survey`] reads: PMLS (7 fields
     /// or TopoDroid's `shots` layouts), TopoDroid CSV, PocketTopo text, a
     /// Polygon `.cave`. Shots the source marks deleted are played too: the
     /// device took them.
@@ -126,8 +126,8 @@ pub fn played_survey(
     path: &std::path::Path,
     order: Order,
 ) -> Result<(Vec<crate::scenario::ScenarioShot>, Vec<Duration>), SurveyError> {
-    let survey = read_survey(path)?;
-    let table = survey.scenario();
+    let survey = survey_files::read_survey(path)?;
+    let table = scenario(&survey);
     let shots = match order {
         Order::Table => table,
         Order::Splays => crate::surveyor::splays_alone(&table, "0"),
@@ -311,7 +311,7 @@ pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
         let shots = match &opts.scenario {
             Scenario::Idle => Vec::new(),
             Scenario::Shots(s) => s.clone(),
-            Scenario::Survey(path) => read_survey(path)?.scenario(),
+            Scenario::Survey(path) => read_scenario(path)?,
             Scenario::Played { path, order } => played_survey(path, *order)?.0,
             Scenario::Synthetic(spec) => spec.generate()?.shots,
             Scenario::SyntheticScanned(spec) => {
@@ -419,9 +419,9 @@ fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
             device.load_shots(shots);
         }
         Scenario::Survey(path) => {
-            let survey = read_survey(path)?;
+            let shots = read_scenario(path)?;
             device = Device::new(config);
-            device.load_shots(survey.scenario());
+            device.load_shots(shots);
         }
         Scenario::Played { path, order } => {
             let (shots, at) = played_survey(path, *order)?;

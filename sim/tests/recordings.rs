@@ -1,4 +1,4 @@
-//! Recordings and survey files: the rebuilt ferenc stream decodes back to
+//! Recordings: the rebuilt ferenc stream decodes back to
 //! the CSV, a replayed recording gives the same shots as the session it
 //! recorded, and the bundled recordings hold what their notes say.
 
@@ -9,7 +9,7 @@ use distox_protocol::DeviceModel;
 use distox_sim::device::DeviceConfig;
 use distox_sim::dxlog::Recording;
 use distox_sim::record::{Received, RecordSpec, record, replay};
-use distox_sim::survey::{SurveyError, read_survey};
+use distox_sim::survey::read_scenario;
 
 #[path = "../../tests/testdata_support/mod.rs"]
 mod testdata_support;
@@ -47,8 +47,7 @@ fn bundled_ferenc_stream_decodes_back_to_the_csv() {
     // The figures in the recording's note.
     assert_eq!(shots.len(), 9494);
     let main = testdata("pmls-ferenc/main.csv");
-    let survey = read_survey(&main).unwrap();
-    let want = survey.scenario();
+    let want = read_scenario(&main).unwrap();
     assert_eq!(want.len(), shots.len());
     let splays = want.iter().filter(|s| s.to.is_none()).count();
     assert_eq!(splays, 9381);
@@ -124,57 +123,6 @@ fn bundled_calibration_session_holds_56_readings() {
         .filter(|r| matches!(r, Received::Calibration(_)))
         .count();
     assert_eq!(cal, 112, "56 readings, each a G and an M packet");
-}
-
-#[test]
-fn malformed_survey_names_file_and_line() {
-    let dir = std::env::temp_dir().join(format!("hedgehog-survey-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(
-        dir.join("main.csv"),
-        "id|name|day|team|comment|declination|init_station\n1|t|d|||2.5|0\n",
-    )
-    .unwrap();
-    std::fs::write(dir.join("1.csv"), "1|1|0|1|3.2|10.0|5.0\n1|2|1||x|10|5\n").unwrap();
-    let e: SurveyError = read_survey(&dir.join("main.csv")).unwrap_err();
-    assert_eq!(e.line, 2);
-    assert!(e.path.ends_with("1.csv"));
-    assert!(
-        e.to_string().contains("distance \"x\" is not a number"),
-        "{e}"
-    );
-    std::fs::write(dir.join("1.csv"), "1|1|0|1|3.2|10.0|inf\n").unwrap();
-    let e = read_survey(&dir.join("main.csv")).unwrap_err();
-    assert!(
-        e.to_string()
-            .contains("1.csv:1: inclination \"inf\" is not finite"),
-        "{e}"
-    );
-    // Beyond ±90° is a direction, read as the one it describes.
-    std::fs::write(dir.join("1.csv"), "1|1|0|1|3.2|10.0|95.0\n").unwrap();
-    let s = read_survey(&dir.join("main.csv")).unwrap();
-    assert_eq!(
-        (s.shots[0].1.azimuth_deg, s.shots[0].1.inclination_deg),
-        (190.0, 85.0)
-    );
-    std::fs::write(dir.join("td.csv"), "# from, to, tape\nA,-,1.0,2.0\n").unwrap();
-    let e = read_survey(&dir.join("td.csv")).unwrap_err();
-    assert!(
-        e.to_string().contains("td.csv:2: expected at least 5"),
-        "{e}"
-    );
-}
-
-#[test]
-fn topodroid_csv_reads_every_row() {
-    let p = testdata("topodroid-csv/plomplom.csv");
-    let s = read_survey(&p).unwrap();
-    assert!(s.shots.len() > 700);
-    let first = &s.shots[0].1;
-    assert_eq!(first.from, "Plm0");
-    assert_eq!(first.to, None);
-    assert_eq!(first.distance_m, 0.19);
-    assert!(s.shots.iter().any(|(_, x)| x.to.as_deref() == Some("Plm1")));
 }
 
 #[test]

@@ -41,12 +41,9 @@ pub fn run(args: LiveArgs) -> anyhow::Result<ExitCode> {
         config.trip = Some(trip.clone());
         let opts = SessionOptions {
             addresses,
-            sim: args.sim.as_ref().map(|scenario| SimDevice {
-                scenario: scenario.clone(),
-                speed: args
-                    .speed
-                    .unwrap_or(if scenario == "ferenc" { 240.0 } else { 30.0 }),
-                order: distox_sim::setup::Scenario::from_name(scenario, 1).default_order(),
+            sim: args.sim.as_ref().map(|scenario| {
+                let speed = if scenario == "ferenc" { 240.0 } else { 30.0 };
+                SimDevice::new(scenario, args.speed.unwrap_or(speed), None)
             }),
             db: db.clone(),
             trip,

@@ -20,13 +20,10 @@ pub fn run(args: LogArgs) -> anyhow::Result<ExitCode> {
     let many = addresses.len() + usize::from(args.sim.is_some()) > 1;
     let opts = SessionOptions {
         addresses,
-        sim: args.sim.as_ref().map(|scenario| SimDevice {
-            scenario: scenario.clone(),
-            speed: args.speed,
-            order: args.order.unwrap_or_else(|| {
-                distox_sim::setup::Scenario::from_name(scenario, 1).default_order()
-            }),
-        }),
+        sim: args
+            .sim
+            .as_ref()
+            .map(|scenario| SimDevice::new(scenario, args.speed, args.order)),
         db: args.db.clone(),
         trip: trip.clone(),
         model: args.model,

@@ -72,7 +72,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
             if let Some(db) = &into {
                 let r = hedgehog::store::Store::open(db).and_then(|mut s| {
                     let trip = trip.clone().unwrap_or_else(super::todays_trip);
-                    hedgehog::station_say::apply(&mut s, &trip, &a.say)
+                    hedgehog::sim_device::say(&mut s, &trip, &a.say)
                 });
                 if let Err(e) = r {
                     eprintln!("hedgehog sim: {} ({a}): {e}", db.display());

@@ -6,7 +6,9 @@
 //! zero-shot (a shot from a station to itself, marking the wall normal) is
 //! kept apart as the station's own direction on the unit sphere. Neighbours are stations joined by legs, walking through
 //! stations that have no splays of their own. Built from a
-//! [`crate::survey::snapshot::Snapshot`]; no I/O here.
+//! [`crate::survey::snapshot::Snapshot`], or from plain stations and legs
+//! ([`Hedgehogs::from_stations`]: a simulated cave's true walls, in the
+//! tests and benchmarks); no I/O here.
 //!
 //! The hedgehogs keep the snapshot's [`Pieces`]: a station of an untied
 //! piece has its position in its piece's own frame, so two stations'
@@ -134,50 +136,27 @@ impl Hedgehogs {
         out
     }
 
-    /// The hedgehogs of a simulated cave at its true station positions
-    /// (no declination; splays under [`MIN_SPLAY_M`] left out). Each splay's
-    /// shot id is its index in `cave.shots`, so findings can be scored
-    /// against the simulator's ground truth.
-    pub fn from_synthetic(cave: &distox_sim::synthetic::SyntheticCave) -> Hedgehogs {
+    /// Hedgehogs from plain data: each station with its position, splays
+    /// and zero-shot as given, and the legs between stations (a pair given
+    /// either way round, or twice, is one leg; a leg from a station to
+    /// itself is left out). All in one frame, one piece. Nothing is left
+    /// out of the splays: a caller that wants PMLS's rule leaves out
+    /// splays under [`MIN_SPLAY_M`], as [`Hedgehogs::from_snapshot`] does.
+    /// A station given twice is the later one.
+    pub fn from_stations(
+        stations: impl IntoIterator<Item = Hedgehog>,
+        legs: impl IntoIterator<Item = (String, String)>,
+    ) -> Hedgehogs {
         let mut out = Hedgehogs::default();
-        for st in &cave.stations {
-            out.stations.insert(
-                st.name.clone(),
-                Hedgehog {
-                    station: st.name.clone(),
-                    position: DVec3::from_array(st.position),
-                    splays: Vec::new(),
-                    zero_shot: None,
-                },
-            );
+        for h in stations {
+            out.stations.insert(h.station.clone(), h);
         }
-        for (i, s) in cave.shots.iter().enumerate() {
-            match &s.to {
-                None => {
-                    if s.distance_m < MIN_SPLAY_M {
-                        continue;
-                    }
-                    let Some(h) = out.stations.get_mut(&s.from) else {
-                        continue;
-                    };
-                    let v = reading_vector(s.distance_m, s.azimuth_deg, s.inclination_deg, 0.0);
-                    h.splays.push(SplayVector {
-                        shot: ShotRowId(i as i64),
-                        vector: DVec3::from_array(v),
-                    });
-                }
-                Some(to) if *to != s.from => {
-                    out.legs
-                        .entry(s.from.clone())
-                        .or_default()
-                        .insert(to.clone());
-                    out.legs
-                        .entry(to.clone())
-                        .or_default()
-                        .insert(s.from.clone());
-                }
-                Some(_) => {}
+        for (from, to) in legs {
+            if from == to {
+                continue;
             }
+            out.legs.entry(from.clone()).or_default().insert(to.clone());
+            out.legs.entry(to).or_default().insert(from);
         }
         out
     }
@@ -302,5 +281,51 @@ mod tests {
             "B has no splays"
         );
         assert_eq!(h.neighbours("C", 1), vec!["A".to_string()]);
+    }
+
+    #[test]
+    fn plain_stations_and_legs_make_one_piece_of_hedgehogs() {
+        let station = |name: &str, x: f64, splays: &[(i64, [f64; 3])]| Hedgehog {
+            station: name.into(),
+            position: DVec3::new(x, 0.0, 0.0),
+            splays: splays
+                .iter()
+                .map(|&(id, v)| SplayVector {
+                    shot: ShotRowId(id),
+                    vector: DVec3::from_array(v),
+                })
+                .collect(),
+            zero_shot: None,
+        };
+        let h = Hedgehogs::from_stations(
+            [
+                station("A", 0.0, &[(7, [0.0, 0.05, 0.0])]),
+                station("B", 5.0, &[]),
+                station("C", 10.0, &[(8, [0.0, 1.0, 0.0])]),
+                station("C", 11.0, &[(9, [0.0, 2.0, 0.0])]),
+            ],
+            [
+                ("A".to_string(), "B".to_string()),
+                ("B".to_string(), "A".to_string()),
+                ("C".to_string(), "B".to_string()),
+                ("C".to_string(), "C".to_string()),
+            ],
+        );
+        assert_eq!(h.stations.len(), 3);
+        // Splays as given, the 5 cm one too; the later C.
+        assert_eq!(h.stations["A"].splays[0].shot, ShotRowId(7));
+        assert_eq!(h.stations["C"].position, DVec3::new(11.0, 0.0, 0.0));
+        assert_eq!(h.stations["C"].splays[0].shot, ShotRowId(9));
+        let legs: Vec<(&str, Vec<&str>)> = h
+            .legs
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.iter().map(String::as_str).collect()))
+            .collect();
+        assert_eq!(
+            legs,
+            [("A", vec!["B"]), ("B", vec!["A", "C"]), ("C", vec!["B"])]
+        );
+        assert_eq!(h.neighbours("A", 1), vec!["C".to_string()]);
+        assert!(h.pieces.same("A", "C"));
     }
 }

@@ -34,7 +34,7 @@
 //! # Rows read differently from how they are written
 //!
 //! An inclination beyond ±90° is read as the direction it describes
-//! (`distox_sim::survey`'s module docs say how, and why rather than a
+//! (the `survey_files` crate's docs say how, and why rather than a
 //! suspect flag). Such a shot keeps its source line as its raw record, its
 //! comment says the angles as written, and [`ImportSummary::folded`] lists
 //! it with file and line (`hedgehog import` prints each).
@@ -43,7 +43,7 @@
 //!
 //! The coordinates a file gives for a station (PocketTopo's `FIX` lines,
 //! a Polygon survey's `Fix point:`; PMLS files give none, see
-//! `distox_sim::survey`) are stored as the cave's fixes, in the import's
+//! `survey_files::pmls`) are stored as the cave's fixes, in the import's
 //! transaction, each with its source (`FILE:LINE`, the file as named on
 //! the command line). A station that has the same fix already (within
 //! 1 mm) keeps it; one fixed elsewhere at other coordinates (by an earlier
@@ -58,15 +58,17 @@
 //! with no shots, as PMLS takes it. A survey that comes to no trip at all
 //! is an error. Nothing is stored in any of the errors.
 //!
-//! The file readers live in `distox_sim::survey`, because the simulator
-//! plays the same files as packet streams and must not depend on the app.
+//! The file readers are the `survey-files` crate's, which the simulator
+//! uses too (it plays the same files as packet streams); this module turns
+//! what they read into the station log's rows.
 
 use std::path::Path;
 
-use distox_sim::scenario::ScenarioShot;
-use distox_sim::survey::{
-    Folded, Survey, SurveyError, read_pmls, read_pockettopo_txt, read_topodroid_csv,
-};
+use survey_files::pmls::read_pmls;
+use survey_files::pockettopo::read_pockettopo_txt;
+use survey_files::polygon::read_polygon;
+use survey_files::topodroid::read_topodroid_csv;
+use survey_files::{Folded, Survey, SurveyError, SurveyShot};
 
 use crate::store::{ImportTrip, ImportedShot, NewFix, NewTrip, Store, StoreError, TripId};
 
@@ -197,7 +199,7 @@ pub fn read(format: SurveyFormat, path: &Path) -> Result<Survey, ImportError> {
         SurveyFormat::Pmls => read_pmls(path)?,
         SurveyFormat::TopodroidCsv => read_topodroid_csv(path)?,
         SurveyFormat::PockettopoTxt => read_pockettopo_txt(path)?,
-        SurveyFormat::Polygon => distox_sim::polygon::read_polygon(path)?,
+        SurveyFormat::Polygon => read_polygon(path)?,
     })
 }
 
@@ -252,13 +254,15 @@ pub fn store_survey(
                 .enumerate()
                 .filter(|(_, r)| r.trip_index == k)
                 .map(|(i, r)| {
-                    let (file, line, text) = r.source;
                     let d = r.details;
                     let mut comment = format!(
-                        "{}:{line}",
-                        file.file_name()
+                        "{}:{}",
+                        r.source
+                            .path
+                            .file_name()
                             .map(|f| f.to_string_lossy().into_owned())
-                            .unwrap_or_default()
+                            .unwrap_or_default(),
+                        r.source.line
                     );
                     if let Some(f) = folded_at.get(&i) {
                         comment.push_str(&format!(
@@ -267,7 +271,7 @@ pub fn store_survey(
                         ));
                     }
                     ImportedShot {
-                        raw: text.as_bytes().to_vec(),
+                        raw: r.source.text.as_bytes().to_vec(),
                         comment,
                         // TopoDroid's status 1: in the log, deleted.
                         deleted: d.deleted,
@@ -275,7 +279,7 @@ pub fn store_survey(
                         abs_g: d.acceleration,
                         abs_m: d.magnetic,
                         dip_deg: d.dip_deg,
-                        ..ImportedShot::from(r.shot)
+                        ..reading(r.shot)
                     }
                 })
                 .collect(),
@@ -353,19 +357,15 @@ fn trip_names(
     Ok((names, renamed))
 }
 
-impl From<&ScenarioShot> for ImportedShot {
-    /// A survey or simulator shot's reading, with no raw record or comment
-    /// (the importer adds the source line it came from).
-    fn from(s: &ScenarioShot) -> Self {
-        ImportedShot {
-            from: s.from.clone(),
-            to: s.to.clone(),
-            distance_m: s.distance_m,
-            azimuth_deg: s.azimuth_deg,
-            inclination_deg: s.inclination_deg,
-            raw: Vec::new(),
-            comment: String::new(),
-            ..Default::default()
-        }
+/// A survey file's shot as a row to import: its reading, with no raw
+/// record or comment yet (the caller adds the source line it came from).
+fn reading(s: &SurveyShot) -> ImportedShot {
+    ImportedShot {
+        from: s.from.clone(),
+        to: s.to.clone(),
+        distance_m: s.distance_m,
+        azimuth_deg: s.azimuth_deg,
+        inclination_deg: s.inclination_deg,
+        ..Default::default()
     }
 }

@@ -7,7 +7,7 @@
 //! are returned as written), and it does not join the legs to any other
 //! file's stations: names are returned as written, and PMLS hedgehogs
 //! whose `from` is a Polygon station hang off it by that name
-//! ([`Survey::extend`] puts the two in one survey).
+//! ([`Survey::extend`](crate::Survey::extend) puts the two in one survey).
 //!
 //! # The layout read
 //!
@@ -57,8 +57,10 @@
 
 use std::path::Path;
 
-use crate::scenario::ScenarioShot;
-use crate::survey::{FixedPoint, ShotDetails, Survey, SurveyError, Trip, check_shot, err, number};
+use crate::check::check_shot;
+use crate::error::{SurveyError, err};
+use crate::lines::{not_text, number, read_bytes};
+use crate::survey::{FixedPoint, ShotDetails, Source, Survey, SurveyShot, Trip};
 
 /// Windows-1250, bytes 0x80–0xFF, as Unicode scalar values.
 const CP1250_HIGH: [u16; 128] = [
@@ -109,7 +111,7 @@ pub fn looks_like_polygon(path: &Path, bytes: &[u8]) -> bool {
 
 /// Reads a Polygon `.cave` file.
 pub fn read_polygon(path: &Path) -> Result<Survey, SurveyError> {
-    let bytes = crate::survey::read_bytes(path)?;
+    let bytes = read_bytes(path)?;
     parse_polygon(path, &bytes)
 }
 
@@ -118,11 +120,9 @@ pub fn read_polygon(path: &Path) -> Result<Survey, SurveyError> {
 pub fn parse_polygon(path: &Path, bytes: &[u8]) -> Result<Survey, SurveyError> {
     let text = match bytes.strip_prefix(BOM) {
         Some(rest) => String::from_utf8(rest.to_vec()).map_err(|e| {
-            let valid = &rest[..e.utf8_error().valid_up_to()];
-            let line = valid.iter().filter(|b| **b == b'\n').count() + 1;
-            err(
+            not_text(
                 path,
-                line,
+                &rest[..e.utf8_error().valid_up_to()],
                 "starts with a UTF-8 byte order mark but is not valid UTF-8",
             )
         })?,
@@ -388,14 +388,12 @@ impl<'a> Parser<'a> {
             if to_name.is_empty() {
                 return Err(err(path, n, "empty To station"));
             }
-            let mut shot = ScenarioShot {
+            let mut shot = SurveyShot {
                 from: text(from).to_string(),
                 to: Some(to_name.to_string()),
                 distance_m: number(path, n, "Length", text(length))?,
                 azimuth_deg: number(path, n, "Azimuth", text(azimuth))?,
                 inclination_deg: number(path, n, "Vertical", text(vertical))?,
-                roll_deg: 0.0,
-                backsight: false,
             };
             let folded = check_shot(path, n, &mut shot)?;
             let lrud_m = match lrud {
@@ -416,13 +414,8 @@ impl<'a> Parser<'a> {
                 lrud_m,
                 ..ShotDetails::default()
             };
-            self.survey.push(
-                trip,
-                shot,
-                details,
-                (path.to_path_buf(), n, line.to_string()),
-                folded,
-            );
+            self.survey
+                .push(trip, shot, details, Source::new(path, n, line), folded);
         }
         Ok(())
     }
