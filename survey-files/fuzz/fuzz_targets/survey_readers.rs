@@ -15,8 +15,9 @@
 
 use std::path::Path;
 
-use distox_sim::polygon::parse_polygon;
-use distox_sim::survey::{parse_main_csv, parse_pmls_trip, Survey, SurveyError};
+use survey_files::pmls::{parse_main_csv, parse_pmls_trip};
+use survey_files::polygon::parse_polygon;
+use survey_files::{Survey, SurveyError};
 use libfuzzer_sys::fuzz_target;
 
 fn lines(text: &str) -> usize {
@@ -27,13 +28,17 @@ fn common(s: &Survey, max_line: usize) {
     assert_eq!(s.details.len(), s.shots.len());
     assert_eq!(s.sources.len(), s.shots.len());
     assert_eq!(s.records().count(), s.shots.len());
-    for ((t, shot), (_, line, _)) in s.shots.iter().zip(&s.sources) {
+    for ((t, shot), source) in s.shots.iter().zip(&s.sources) {
+        let line = source.line;
         assert!(*t < s.trips.len());
-        assert!(*line >= 1 && *line <= max_line, "line {line} of {max_line}");
+        assert!(line >= 1 && line <= max_line, "line {line} of {max_line}");
         assert!((0.0..=1310.71).contains(&shot.distance_m));
         assert!((-90.0..=90.0).contains(&shot.inclination_deg));
-        assert!(shot.azimuth_deg.is_finite() && shot.roll_deg.is_finite());
+        assert!(shot.azimuth_deg.is_finite());
         assert!(!shot.from.is_empty());
+    }
+    for d in &s.details {
+        assert!(d.roll_deg.is_none_or(f64::is_finite));
     }
 }
 
@@ -68,9 +73,9 @@ fuzz_target!(|data: &[u8]| {
         Ok(s) => {
             common(&s, n);
             assert_eq!(s.trips.len(), 1);
-            for (d, (_, _, line)) in s.details.iter().zip(&s.sources) {
+            for (d, source) in s.details.iter().zip(&s.sources) {
                 assert!(d.fields >= 7);
-                assert_eq!(d.fields, line.split('|').count());
+                assert_eq!(d.fields, source.text.split('|').count());
                 assert_eq!(d.deleted, d.status == Some(1));
             }
         }
