@@ -14,8 +14,9 @@
 //! No PMLS file gives coordinates: `init_station` is a station's name,
 //! not a position (and pmls4matlab ignores it, placing station `0` at its
 //! origin), and the trip files hold readings only; so a PMLS survey has no
-//! fixed point to read (its [`Survey::fixed`](crate::Survey::fixed) is empty and no trip's
-//! [`Trip::fixed`](crate::Trip::fixed) is set). PocketTopo's `FIX` section ([`crate::pockettopo`]) and Polygon's
+//! fixed point to read (its [`Survey::fixed`](crate::Survey::fixed) is
+//! empty and no trip's [`Trip::fixed`](crate::Trip::fixed) is set).
+//! PocketTopo's `FIX` section ([`crate::pockettopo`]) and Polygon's
 //! `Fix point:` ([`crate::polygon`]) are the fixed points the readers find.
 //!
 //! `<id>.csv` has no header. Each line has 7 or more `|`-separated fields;
@@ -23,13 +24,13 @@
 //! (empty for a splay), distance in metres, azimuth and inclination in
 //! degrees, and nothing else is needed. Field 1 is the survey id (PMLS
 //! does not compare it with the file's name, and neither does this
-//! reader) and field 2 the shot id, kept as [`ShotDetails::shot_id`]. The files PMLS
-//! gets are mostly `SELECT * FROM shots` of TopoDroid's SQLite database,
+//! reader) and field 2 the shot id, kept as [`ShotDetails::shot_id`]. The
+//! files PMLS gets are mostly `SELECT * FROM shots` of TopoDroid's SQLite database,
 //! whose columns after those seven changed as TopoDroid grew. Lines end
 //! in LF or CRLF, empty lines are skipped, and a line whose from station
 //! is empty is an error, as in PMLS (TopoDroid's shots not yet named have
-//! one). A UTF-8 byte order mark at the start of a file is skipped. The layouts
-//! accepted, by field count (sources: TopoDroid's `DataHelper.java`, the
+//! one). A UTF-8 byte order mark at the start of a file is skipped. The
+//! layouts accepted, by field count (sources: TopoDroid's `DataHelper.java`, the
 //! `create table shots` statement and the `ALTER TABLE shots` upgrades, in
 //! the TopoDroid repository and the old branches kept in the TopoLinux
 //! repository; the 15- and 16-field files in pmls4matlab's `testdata/legeny`,
@@ -61,7 +62,6 @@
 //! business. An id listed twice is an error (which `<id>.csv` is whose
 //! cannot be told), and so is a `main.csv` that lists no trip. An empty
 //! `<id>.csv` is a trip with no shots, as PMLS takes it.
-//!
 
 use std::path::Path;
 

@@ -2,6 +2,8 @@
 //! and `DATA` sections, tab-separated; [`read_pockettopo_txt`] says the
 //! layout. Each `TRIP` starts a trip, named after the file (the second
 //! `NAME 2`, and so on), whose initial station is the first one shot from.
+//! Not read: the drawings (`PLAN`, `ELEVATION`), a data line's `extend`
+//! and anything after it (they stay in the shot's source line).
 
 use std::path::Path;
 
@@ -20,7 +22,7 @@ use crate::survey::{FixedPoint, ShotDetails, Source, Survey, SurveyShot, Trip};
 /// `503.0⇥600123.000⇥200456.000⇥777.770`, ⇥ a tab, in PocketTopo's own
 /// `Demo.txt`, which its Therion export writes as `fix 503.0 600123.000
 /// 200456.000 777.770`): each is a [`FixedPoint`] of the survey
-/// ([`Survey::fixed`](crate::Survey::fixed)). Fields after the fourth are not read. A `FIX`
+/// ([`Survey::fixed`]). Fields after the fourth are not read. A `FIX`
 /// line with fewer than four fields, an empty station or a coordinate
 /// that is not a finite number is an error naming the line; a station
 /// fixed twice in one file at different coordinates is an error naming

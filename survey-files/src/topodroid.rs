@@ -4,7 +4,8 @@
 //! station written `NAME@SURVEY` is `NAME`. The file is one trip, whose
 //! initial station is the first one shot from. A file with no shot row (an
 //! empty file, or its `#` header lines alone) is an error: there is no
-//! trip in it.
+//! trip in it. Not read: the columns after `clino` (they stay in the
+//! shot's source line), and any other `#` line.
 
 use std::path::Path;
 
