@@ -6,6 +6,11 @@
 //! It prints nothing: every device's [`Status`] goes to the caller's
 //! callback, named by the device's address.
 //!
+//! Its store thread is the process's one write path: the daemons' shots
+//! and their placement stages, the simulated surveyor's words
+//! (`station_say`, told to the placement stages as they commit) and, in
+//! `hedgehog live`, the window's edits ([`LogSession::writer`]).
+//!
 //! It is the one part of the app, beside the commands, that starts the
 //! simulator (`distox_sim::setup`): the daemon itself knows only
 //! transports, so a simulated device reaches it on a pty, like a real one.
@@ -98,8 +103,22 @@ type DeviceFailure = (String, u64, DaemonError);
 /// The simulator's thread and its stop flag.
 type SimThread = (Arc<AtomicBool>, JoinHandle<std::io::Result<(usize, usize)>>);
 
+/// Applies what the simulated surveyor said, for the store thread to
+/// tell the placement stages of the trip it changed.
+fn say(
+    s: &mut crate::store::Store,
+    trip: &str,
+    said: &distox_sim::surveyor::StationSay,
+) -> (Result<(), StoreError>, Option<crate::store::TripId>) {
+    match crate::station_say::apply(s, trip, said) {
+        Ok(t) => (Ok(()), Some(t)),
+        Err(e) => (Err(e), None),
+    }
+}
+
 /// A running session.
 pub struct LogSession {
+    writer: StoreWriter,
     stop: Arc<AtomicBool>,
     devices: Vec<(SessionDevice, mpsc::Sender<DeviceCommand>)>,
     handles: Vec<JoinHandle<Result<RunSummary, DeviceFailure>>>,
@@ -172,9 +191,7 @@ impl LogSession {
                 .collect();
             for a in &first {
                 let (trip, a) = (trip.clone(), a.clone());
-                if let Ok(Err(source)) =
-                    writer.call(move |s| crate::station_say::apply(s, &trip, &a.say))
-                {
+                if let Ok(Err(source)) = writer.call_telling(move |s| say(s, &trip, &a.say)) {
                     return Err(SessionError::Store {
                         path: opts.db.clone(),
                         source,
@@ -183,8 +200,8 @@ impl LogSession {
             }
             let hearer = writer.clone();
             runner.hear_stations(Box::new(move |a| {
-                let (trip, say) = (trip.clone(), a.say.clone());
-                match hearer.call(move |s| crate::station_say::apply(s, &trip, &say)) {
+                let (trip, said) = (trip.clone(), a.say.clone());
+                match hearer.call_telling(move |s| say(s, &trip, &said)) {
                     Ok(Ok(())) => {}
                     Ok(Err(e)) => eprintln!("hedgehog: the simulated surveyor's {a}: {e}"),
                     Err(_) => {}
@@ -243,6 +260,7 @@ impl LogSession {
             }));
         }
         Ok(LogSession {
+            writer,
             stop,
             devices,
             handles,
@@ -255,6 +273,13 @@ impl LogSession {
     /// The flag that stops every device (each finishes the packet in hand).
     pub fn stop_flag(&self) -> Arc<AtomicBool> {
         self.stop.clone()
+    }
+
+    /// The session's store thread: the one write path of the process (the
+    /// live view's edits go through it, so the placement stages hear the
+    /// station bar's changes as they commit).
+    pub fn writer(&self) -> StoreWriter {
+        self.writer.clone()
     }
 
     /// Where the simulated device listens, when there is one.
@@ -302,8 +327,8 @@ impl LogSession {
 
     fn finish(&mut self) {
         self.devices.clear();
-        // The simulator first: its surveyor holds a handle on the store
-        // thread, which ends only when every handle is gone.
+        // The simulator first: its surveyor speaks through the store
+        // thread, which is closed next (after every job sent before).
         if let Some((flag, h)) = self.sim.take() {
             flag.store(true, Ordering::Relaxed);
             let _ = h.join();

@@ -6,17 +6,20 @@
 //! `hedgehog live --sim`, `hedgehog sim --stations-into`), so a bundled
 //! demo's side passage starts where the survey says it does.
 //!
-//! It decides nothing about legs: the daemon's leg detection reads the
-//! trip's current and next station from the log before each shot.
+//! It decides nothing about legs: in a logging session these edits go
+//! through the session's store thread, which tells the daemon's placement
+//! stage of them as they commit (`store::writer`); written by another
+//! process (`hedgehog sim --say-into`) the stage reads them when the log's
+//! `data_version` moves.
 
 use distox_sim::surveyor::StationSay;
 
 use crate::store::edit::Edit;
-use crate::store::{Store, StoreError};
+use crate::store::{Store, StoreError, TripId};
 
 /// Applies what was said to trip `trip` (created if new, as a logger
-/// creates it).
-pub fn apply(s: &mut Store, trip: &str, say: &StationSay) -> Result<(), StoreError> {
+/// creates it); returns the trip.
+pub fn apply(s: &mut Store, trip: &str, say: &StationSay) -> Result<TripId, StoreError> {
     let t = s.trip_for_logging(trip)?;
     match say {
         StationSay::StandAt(name) => {
@@ -33,5 +36,5 @@ pub fn apply(s: &mut Store, trip: &str, say: &StationSay) -> Result<(), StoreErr
             })?;
         }
     }
-    Ok(())
+    Ok(t)
 }

@@ -1,8 +1,10 @@
 //! The device loop, one for every family (all are spoken through the
 //! protocol's [`Link`]): one connection's reads and writes, the link's
-//! events acted on (each data packet stored before its ack is released),
-//! the surveyor's commands sent, and the trip's scan run followed and
-//! driven.
+//! events acted on (each data packet stored before its ack is released,
+//! each shot then handed to the placement stage), the surveyor's commands
+//! sent, and the scan run the placement stage tells of driven. It moves
+//! bytes between the transport, the `Link` and the store, and reads
+//! nothing of the trip's state itself.
 //!
 //! A BRIC has no ack to hold back (the BLE stack confirms each record): the
 //! link is told at every connect what the log holds from it, so that the
@@ -43,9 +45,6 @@ pub(super) fn connected(
         let recent = run.writer.call(move |s| s.recent_raws(device, 64))??;
         link.restore_bric_records(recent.iter().map(Vec::as_slice));
     }
-    // Where the surveyor stands and what the next station is called,
-    // before the first shot comes.
-    busy_is_said(run.follow_trip(status).map(|_| ()), status)?;
     // The family's connect steps (distox_protocol::connect): GATT steps
     // through the transport first, then the reads through the link.
     for step in connect_steps(link.model(), link.connect_context()) {
@@ -102,7 +101,7 @@ pub(super) fn connected(
             t.write(&bytes).map_err(LinkDropped::from)?;
             run.journal(false, &bytes, None);
         }
-        busy_is_said(poll_scan(run, link, now, status), status)?;
+        drive_scan(run, link, now, status);
         run.flush_journal_when_due()?;
         if stop.load(Ordering::Relaxed) && !link.has_pending_acks() {
             return Ok(());
@@ -127,7 +126,9 @@ fn send_commands(
             DeviceCommand::LaserOff => Command::LaserOff,
             DeviceCommand::TakeShot => Command::TriggerMeasurement,
             DeviceCommand::NotAScan => {
-                run.not_a_scan(status);
+                if run.placement.not_a_scan().is_err() {
+                    status(Status::Warning(format!("{c}: the station log is closed")));
+                }
                 continue;
             }
         };
@@ -137,50 +138,47 @@ fn send_commands(
     }
 }
 
-/// Follows the trip's scan run (opened or closed by `hedgehog scan` or the
-/// live view, through the station log) and drives it when asked.
-fn poll_scan(
+/// Drives the scan run the placement stage tells of (opened or closed by
+/// the live view or `hedgehog scan`), when its interval asks for it.
+fn drive_scan(
     run: &mut DeviceRun<'_>,
     link: &mut Link,
     now: Instant,
     status: &mut impl FnMut(Status),
-) -> Result<(), ConnectionEnd> {
-    if run.scan_checked.elapsed() >= Duration::from_millis(500) {
-        run.scan_checked = Instant::now();
-        let state = run.follow_trip(status)?;
-        if state != run.scan {
-            run.scan = state;
-            run.driver = None;
-            let (id, drive) = match state {
-                Some((id, drive)) => (Some(id), drive),
-                None => (None, None),
-            };
-            let mut driven = false;
-            if let (Some(id), Some(ms)) = (id, drive) {
-                match distox_protocol::scan::ScanDriver::new(
-                    link.model(),
-                    link.firmware(),
-                    Duration::from_millis(ms as u64),
-                ) {
-                    Ok(mut d) => {
-                        d.start();
-                        run.driver = Some(d);
-                        driven = true;
-                    }
-                    Err(e) => status(Status::Warning(format!(
-                        "scan run {id} is marked but not driven: {e}"
-                    ))),
+) {
+    run.hear_placement(status);
+    let state = run.scan_told;
+    if state != run.scan {
+        run.scan = state;
+        run.driver = None;
+        let (id, drive) = match state {
+            Some((id, drive)) => (Some(id), drive),
+            None => (None, None),
+        };
+        let mut driven = false;
+        if let (Some(id), Some(ms)) = (id, drive) {
+            match distox_protocol::scan::ScanDriver::new(
+                link.model(),
+                link.firmware(),
+                Duration::from_millis(ms as u64),
+            ) {
+                Ok(mut d) => {
+                    d.start();
+                    run.driver = Some(d);
+                    driven = true;
                 }
+                Err(e) => status(Status::Warning(format!(
+                    "scan run {id} is marked but not driven: {e}"
+                ))),
             }
-            status(Status::Scan { run: id, driven });
         }
+        status(Status::Scan { run: id, driven });
     }
     if let Some(d) = &mut run.driver
         && let Some(cmd) = d.poll_command(now)
     {
         let _ = link.send_command(now, cmd);
     }
-    Ok(())
 }
 
 /// A busy station log is said, and the loop goes on: what was not stored
@@ -221,8 +219,8 @@ fn handle_event(
             if res.is_ok() {
                 super::failpoint::reached("after-commit");
             }
-            let (row, scan_run, leg_at_s) = ack_if_stored(link, token, res)?;
-            run.shot_stored(row, scan_run, leg_at_s, &shot, suspect, status);
+            let stored = ack_if_stored(link, token, res)?;
+            run.shot_stored(stored, &shot, suspect, status)?;
         }
         Event::Vector {
             token,

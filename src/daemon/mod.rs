@@ -7,19 +7,27 @@
 //! device resends after a crash is re-acked, not stored twice; a BRIC is
 //! asked to resume after the newest stored shot), journals
 //! every chunk in and out, and on stop finishes the packet in hand.
-//! It does not decide legs or stations, and never touches the UI; the live
-//! view reaches it through [`DeviceCommand`]s and reads its [`Status`].
-
+//! The device loop moves bytes between the transport, the `Link` and the
+//! store, nothing else: each committed shot is handed to the device's
+//! placement stage (`placement`), which owns leg detection and the trip's
+//! state as the surveyor sets it, runs on the store thread, and tells the
+//! loop which scan run to drive and what to say. It decides no legs itself
+//! (`survey::legs` does) and never touches the UI; the live view reaches
+//! it through [`DeviceCommand`]s, the trip's state through the store
+//! thread (`store::writer`), and reads its [`Status`].
 //!
 //! Its parts: `status` (what it says and is asked), `run` (one device's
-//! run: opening it, leg detection), `storing` (what goes to the store
-//! thread, the ack released by the outcome), `link_loop` (the one device
-//! loop, through the protocol's `Link`), `failpoint` (where the restart
-//! tests abort it). Several devices and a simulator
-//! at once are [`crate::session`]'s.
+//! run across connections), `storing` (what goes to the store thread, the
+//! ack released by the outcome), `link_loop` (the one device loop, through
+//! the protocol's `Link`), `placement` (the placement stage), `replay`
+//! (where a run's placement starts: a first logging, a restart),
+//! `failpoint` (where the restart tests abort it). Several devices and a
+//! simulator at once are [`crate::session`]'s.
 
 mod failpoint;
 mod link_loop;
+mod placement;
+mod replay;
 mod run;
 mod status;
 mod storing;
@@ -148,6 +156,7 @@ pub fn run_device_with_commands(
         match outcome {
             Ok(()) => break,
             Err(ConnectionEnd::Link(reason)) => {
+                run.hear_placement(&mut status);
                 run.flush_journal()?;
                 drop_commands(&run, &mut status);
                 status(Status::Reconnecting {
@@ -166,12 +175,16 @@ pub fn run_device_with_commands(
                 sleep_unless(&stop, backoff);
             }
             Err(ConnectionEnd::Fatal(e)) => {
+                run.hear_placement(&mut status);
                 let _ = run.flush_journal();
                 return Err(e);
             }
         }
     }
     run.flush_journal()?;
+    // The last shots' placements are said before the run ends.
+    run.placement.settled()?;
+    run.hear_placement(&mut status);
     run.summary.duplicates = link.stats().duplicates;
     Ok(run.summary)
 }

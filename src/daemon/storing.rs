@@ -1,22 +1,20 @@
-//! What the daemon hands the store thread: every packet with the journal
-//! entries before it, in one call that commits both (the journal comes back
-//! only when storing failed); the ack released or held back by the
-//! outcome; the stored-shot bookkeeping both device loops share; and leg
-//! decisions as edits.
+//! What the device loop hands the store thread: every packet with the
+//! journal entries before it, in one call that commits both (the journal
+//! comes back only when storing failed); the ack released or held back by
+//! the outcome; and a committed shot handed on to the placement stage.
 //!
-//! It decides nothing: what a shot is comes from the link or the BRIC
-//! decoder, legs from `survey::legs`.
+//! It decides nothing: what a shot is comes from the link, where it goes
+//! from the placement stage.
 
 use std::time::{Duration, Instant};
 
 use distox_protocol::Shot;
 use distox_protocol::link::{DedupeState, Link, ShotId};
 
+use super::placement::Committed;
 use super::{ConnectionEnd, DaemonError, DeviceRun, Status};
-use crate::store::edit::Edit;
 use crate::store::writer::WriterGone;
-use crate::store::{JournalEntry, NewShot, ShotRowId, StoreError, TripId, now_utc};
-use crate::survey::legs::Decision;
+use crate::store::{JournalEntry, NewShot, ShotRowId, StoreError, now_utc};
 
 impl DeviceRun<'_> {
     /// Keeps a chunk in or out (or a note) for the journal of this session.
@@ -124,31 +122,30 @@ impl DeviceRun<'_> {
     }
 
     /// A shot is stored (and, on a link, acked): counted, told to the scan
-    /// driver, given to leg detection, and said.
+    /// driver, handed to the placement stage, and said. This runs before
+    /// the ack's bytes leave, so the shot reaches the placement stage (on
+    /// the store thread) before anything the surveyor says once the device
+    /// has the ack (see `placement`, "When a caver's word counts").
     pub(super) fn shot_stored(
         &mut self,
-        row: ShotRowId,
-        scan_run: Option<i64>,
-        leg_at_s: Option<f64>,
+        (row, scan_run, leg_at_s): StoredShot,
         shot: &Shot,
         suspect: bool,
         status: &mut impl FnMut(Status),
-    ) {
+    ) -> Result<(), WriterGone> {
         self.summary.shots += 1;
         if let Some(d) = &mut self.driver {
             d.on_shot();
         }
-        // What the surveyor said since the last shot (the live view's
-        // station bar, `hedgehog station`, a simulated surveyor) is read
-        // before leg detection places this one. This runs before the ack's
-        // bytes leave (one read on the store thread, whose queue is empty
-        // here: the shot's commit was the last job): a surveyor who speaks
-        // once the device has seen the ack speaks after this shot is
-        // placed, never into its placing.
-        if let Err(super::ConnectionEnd::Busy(why)) = self.follow_trip(status) {
-            status(Status::StoreBusy(why.to_string()));
-        }
-        self.detect_legs(row, scan_run.is_some(), leg_at_s, shot, status);
+        self.placement.committed(Committed {
+            row,
+            scan: scan_run.is_some(),
+            at_s: leg_at_s,
+            distance_m: shot.distance_m(),
+            azimuth_deg: shot.azimuth_deg(),
+            inclination_deg: shot.inclination_deg(),
+            arrived: Instant::now(),
+        })?;
         status(Status::Shot {
             count: self.summary.shots,
             distance_m: shot.distance_m(),
@@ -156,6 +153,7 @@ impl DeviceRun<'_> {
             inclination_deg: shot.inclination_deg(),
             suspect,
         });
+        Ok(())
     }
 }
 
@@ -184,56 +182,4 @@ pub(super) fn ack_if_stored<T>(
             }
         }
     }
-}
-
-/// Stores one leg-detection decision: a splay's station, or a leg (a
-/// reversible edit).
-pub(super) fn store_decision(
-    s: &mut crate::store::Store,
-    trip: TripId,
-    d: Decision,
-) -> Result<(), StoreError> {
-    match d {
-        Decision::Splay { shot, station } => {
-            let st = s.station_or_new(trip, &station)?;
-            s.place_shot(crate::store::ShotRowId(shot), st)?;
-        }
-        Decision::Leg {
-            shots,
-            from,
-            to,
-            current,
-            ..
-        } => {
-            let (from, to, current) = (
-                s.station_or_new(trip, &from)?,
-                s.station_or_new(trip, &to)?,
-                s.station_or_new(trip, &current)?,
-            );
-            s.edit(&Edit::MakeLeg {
-                trip,
-                shots: shots.into_iter().map(crate::store::ShotRowId).collect(),
-                from,
-                to,
-                current,
-            })?;
-        }
-        Decision::Unleg {
-            shots,
-            station,
-            current,
-        } => {
-            let (station, current) = (
-                s.station_or_new(trip, &station)?,
-                s.station_or_new(trip, &current)?,
-            );
-            s.edit(&Edit::UnmakeLeg {
-                trip,
-                shots: shots.into_iter().map(crate::store::ShotRowId).collect(),
-                station,
-                current,
-            })?;
-        }
-    }
-    Ok(())
 }

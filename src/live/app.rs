@@ -120,6 +120,9 @@ impl LiveApp {
         let mut opts = ModelOptions::new(config.db.clone());
         opts.trip = config.trip.clone();
         opts.read_only = config.read_only;
+        // The window's edits go through its session's store thread, the
+        // one write path of the process.
+        opts.writer = config.session.as_ref().map(LogSession::writer);
         let model = worker::spawn(opts, wake);
         let (devices, device_commands) = config
             .devices

@@ -1,13 +1,21 @@
 //! What the surveyor asks of the station log from the window, and how each
 //! ask becomes one of the store's reversible edits: [`LiveCommand`] (sent by
-//! the panels), [`Editor`] (the worker's writable connection and the undo
-//! list of this window's edits) and [`CommandError`] (what went wrong, in
-//! words for the status line). Choosing a trip and exporting are commands
-//! too, but not edits: the worker answers those itself.
+//! the panels), [`Editor`] (the worker's end of the store thread and the
+//! undo list of this window's edits) and [`CommandError`] (what went wrong,
+//! in words for the status line). Choosing a trip and exporting are
+//! commands too, but not edits: the worker answers those itself.
+//!
+//! Every edit goes through the store thread (`store::writer`), the one
+//! write path of the process: the logging session's when the window logs a
+//! device (so its placement stage hears a *Stand at*, a next station's name
+//! or a scan run as the edit commits), else one the editor starts at its
+//! first edit. The editor runs on the model worker's thread, which waits
+//! for the answer; the UI thread never does.
 
 use std::path::{Path, PathBuf};
 
 use crate::store::edit::{Edit, EditId};
+use crate::store::writer::{StoreThread, StoreWriter, WriterGone};
 use crate::store::{ShotRowId, Store, StoreError, TripId};
 
 /// What the surveyor asks of the model (from the panels).
@@ -98,6 +106,9 @@ pub enum CommandError {
     /// The station log refused or failed.
     #[error(transparent)]
     Store(#[from] StoreError),
+    /// The store thread has stopped (the session is closing).
+    #[error(transparent)]
+    Writer(#[from] WriterGone),
     /// The export folder could not be made.
     #[error("cannot make the export folder {}: {source}", dir.display())]
     ExportFolder {
@@ -130,23 +141,53 @@ impl Done {
     }
 }
 
-/// The worker's writable end of the station log: opened at the first
-/// edit (WAL lets it write beside the logging daemon), and the edits made
-/// from this window, newest last, for *Undo*.
+/// The worker's end of the store thread, and the edits made from this
+/// window, newest last, for *Undo*.
 pub struct Editor {
     db: PathBuf,
     read_only: bool,
-    write: Option<Store>,
+    writer: Option<StoreWriter>,
+    /// The store thread this editor started itself (no session).
+    own: Option<StoreThread>,
     undo: Vec<EditId>,
 }
 
+/// What one carried-out command did: its words, and the edit it made or
+/// took back.
+struct Outcome {
+    done: Done,
+    made: Option<EditId>,
+    undone: bool,
+}
+
+impl Outcome {
+    fn made(message: String, id: EditId) -> Outcome {
+        Outcome {
+            done: Done::says(message),
+            made: Some(id),
+            undone: false,
+        }
+    }
+
+    fn says(message: String) -> Outcome {
+        Outcome {
+            done: Done::says(message),
+            made: None,
+            undone: false,
+        }
+    }
+}
+
 impl Editor {
-    /// An editor of the log at `db`; a read-only one refuses every edit.
-    pub fn new(db: &Path, read_only: bool) -> Editor {
+    /// An editor of the log at `db` through `writer` (the logging
+    /// session's store thread; `None`: one of its own, started at the
+    /// first edit); a read-only one refuses every edit.
+    pub fn new(db: &Path, read_only: bool, writer: Option<StoreWriter>) -> Editor {
         Editor {
             db: db.to_path_buf(),
             read_only,
-            write: None,
+            writer,
+            own: None,
             undo: Vec::new(),
         }
     }
@@ -156,123 +197,157 @@ impl Editor {
         self.undo.len()
     }
 
-    fn writable(&mut self) -> Result<&mut Store, CommandError> {
+    fn writer(&mut self) -> Result<&StoreWriter, CommandError> {
         if self.read_only {
             return Err(CommandError::ReadOnly);
         }
-        let store = match self.write.take() {
-            Some(s) => s,
-            None => Store::open(&self.db)?,
-        };
-        Ok(self.write.insert(store))
+        if self.writer.is_none() {
+            let (w, t) = StoreWriter::spawn(&self.db)?;
+            self.own = Some(t);
+            self.writer = Some(w);
+        }
+        self.writer.as_ref().ok_or(CommandError::Writer(WriterGone))
     }
 
-    /// Makes an edit and remembers it for *Undo*.
-    fn edit(&mut self, edit: &Edit) -> Result<(), CommandError> {
-        let id = self.writable()?.edit(edit)?;
-        self.undo.push(id);
-        Ok(())
-    }
-
-    /// Carries out an edit command on trip `trip` (none: no trip in view).
+    /// Carries out an edit command on trip `trip` (none: no trip in view),
+    /// on the store thread, and waits for it.
     pub fn apply(&mut self, c: LiveCommand, trip: Option<TripId>) -> Result<Done, CommandError> {
         let trip = trip.ok_or(CommandError::NoTrip)?;
-        let message = match c {
-            LiveCommand::SelectTrip(_) | LiveCommand::Export { .. } => {
-                return Err(CommandError::NotAnEdit);
-            }
-            LiveCommand::DeleteShot(id) => {
-                self.edit(&Edit::DeleteShot(id))?;
-                format!("shot {} deleted", id.0)
-            }
-            LiveCommand::UndeleteShot(id) => {
-                self.edit(&Edit::UndeleteShot(id))?;
-                format!("shot {} restored", id.0)
-            }
-            LiveCommand::MoveShots { shots, station } => {
-                let st = self.writable()?.station_or_new(trip, &station)?;
-                let n = shots.len();
-                self.edit(&Edit::MoveShots { shots, station: st })?;
-                format!("{n} shot(s) moved to {station}")
-            }
-            LiveCommand::MarkLeg { shot, to } => {
-                let st = self.writable()?.station_or_new(trip, &to)?;
-                self.edit(&Edit::SetLeg { shot, to: Some(st) })?;
-                format!("shot {} is a leg to {to}", shot.0)
-            }
-            LiveCommand::MarkSplay(shot) => {
-                self.edit(&Edit::SetLeg { shot, to: None })?;
-                format!("shot {} is a splay", shot.0)
-            }
-            LiveCommand::SetCurrentStation(name) => {
-                let st = self.writable()?.station_or_new(trip, &name)?;
-                self.edit(&Edit::SetCurrentStation {
-                    trip,
-                    station: Some(st),
-                })?;
-                format!("current station is {name}")
-            }
-            LiveCommand::SetNextStation(name) => {
-                let said = match &name {
-                    Some(n) => format!("the next leg reaches {n}"),
-                    None => "the next leg's station will be numbered".to_string(),
-                };
-                self.edit(&Edit::SetNextStation { trip, name })?;
-                said
-            }
-            LiveCommand::RenameStation { station, name } => {
-                let id = self
-                    .writable()?
-                    .find_station(&station)?
-                    .ok_or_else(|| CommandError::NoStation(station.clone()))?;
-                self.edit(&Edit::RenameStation {
-                    station: id,
-                    name: name.clone(),
-                })?;
-                format!("station {station} renamed {name}")
-            }
-            LiveCommand::StartScan { drive_ms } => {
-                let run = self.writable()?.start_scan(trip, drive_ms)?;
-                match drive_ms {
-                    Some(ms) => format!(
-                        "scan run {run} open, a shot every {:.1} s",
-                        ms as f64 / 1000.0
-                    ),
-                    None => format!("scan run {run} open: every shot is a splay"),
-                }
-            }
-            LiveCommand::StopScan => match self.writable()?.stop_scan(trip)? {
-                Some(run) => format!("scan run {run} closed"),
-                None => "no scan run was open".into(),
-            },
-            LiveCommand::SetTripDetails {
-                name,
+        if matches!(c, LiveCommand::SelectTrip(_) | LiveCommand::Export { .. }) {
+            return Err(CommandError::NotAnEdit);
+        }
+        let undo = match c {
+            LiveCommand::Undo => Some(*self.undo.last().ok_or(CommandError::NothingToUndo)?),
+            _ => None,
+        };
+        let out = self.writer()?.call_telling(move |s| {
+            let r = carry_out(s, c, trip, undo);
+            let told = r.is_ok().then_some(trip);
+            (r, told)
+        })??;
+        if let Some(id) = out.made {
+            self.undo.push(id);
+        }
+        if out.undone {
+            self.undo.pop();
+        }
+        Ok(out.done)
+    }
+}
+
+impl Drop for Editor {
+    /// Closes the store thread this editor started (after its edits).
+    fn drop(&mut self) {
+        self.writer = None;
+        if let Some(t) = self.own.take() {
+            t.join();
+        }
+    }
+}
+
+/// Carries out an edit command on the store thread (`undo`: the edit
+/// *Undo* takes back).
+fn carry_out(
+    s: &mut Store,
+    c: LiveCommand,
+    trip: TripId,
+    undo: Option<EditId>,
+) -> Result<Outcome, CommandError> {
+    Ok(match c {
+        LiveCommand::SelectTrip(_) | LiveCommand::Export { .. } => {
+            return Err(CommandError::NotAnEdit);
+        }
+        LiveCommand::DeleteShot(id) => {
+            let e = s.edit(&Edit::DeleteShot(id))?;
+            Outcome::made(format!("shot {} deleted", id.0), e)
+        }
+        LiveCommand::UndeleteShot(id) => {
+            let e = s.edit(&Edit::UndeleteShot(id))?;
+            Outcome::made(format!("shot {} restored", id.0), e)
+        }
+        LiveCommand::MoveShots { shots, station } => {
+            let st = s.station_or_new(trip, &station)?;
+            let n = shots.len();
+            let e = s.edit(&Edit::MoveShots { shots, station: st })?;
+            Outcome::made(format!("{n} shot(s) moved to {station}"), e)
+        }
+        LiveCommand::MarkLeg { shot, to } => {
+            let st = s.station_or_new(trip, &to)?;
+            let e = s.edit(&Edit::SetLeg { shot, to: Some(st) })?;
+            Outcome::made(format!("shot {} is a leg to {to}", shot.0), e)
+        }
+        LiveCommand::MarkSplay(shot) => {
+            let e = s.edit(&Edit::SetLeg { shot, to: None })?;
+            Outcome::made(format!("shot {} is a splay", shot.0), e)
+        }
+        LiveCommand::SetCurrentStation(name) => {
+            let st = s.station_or_new(trip, &name)?;
+            let e = s.edit(&Edit::SetCurrentStation {
+                trip,
+                station: Some(st),
+            })?;
+            Outcome::made(format!("current station is {name}"), e)
+        }
+        LiveCommand::SetNextStation(name) => {
+            let said = match &name {
+                Some(n) => format!("the next leg reaches {n}"),
+                None => "the next leg's station will be numbered".to_string(),
+            };
+            let e = s.edit(&Edit::SetNextStation { trip, name })?;
+            Outcome::made(said, e)
+        }
+        LiveCommand::RenameStation { station, name } => {
+            let id = s
+                .find_station(&station)?
+                .ok_or_else(|| CommandError::NoStation(station.clone()))?;
+            let e = s.edit(&Edit::RenameStation {
+                station: id,
+                name: name.clone(),
+            })?;
+            Outcome::made(format!("station {station} renamed {name}"), e)
+        }
+        LiveCommand::StartScan { drive_ms } => {
+            let run = s.start_scan(trip, drive_ms)?;
+            Outcome::says(match drive_ms {
+                Some(ms) => format!(
+                    "scan run {run} open, a shot every {:.1} s",
+                    ms as f64 / 1000.0
+                ),
+                None => format!("scan run {run} open: every shot is a splay"),
+            })
+        }
+        LiveCommand::StopScan => Outcome::says(match s.stop_scan(trip)? {
+            Some(run) => format!("scan run {run} closed"),
+            None => "no scan run was open".into(),
+        }),
+        LiveCommand::SetTripDetails {
+            name,
+            team,
+            declination_deg,
+        } => {
+            let e = s.edit(&Edit::SetTripDetails {
+                trip,
+                name: name.clone(),
                 team,
                 declination_deg,
-            } => {
-                self.edit(&Edit::SetTripDetails {
-                    trip,
-                    name: name.clone(),
-                    team,
-                    declination_deg,
-                })?;
-                return Ok(Done {
+            })?;
+            Outcome {
+                done: Done {
                     message: format!("trip {name:?}: declination {declination_deg:+.2}°"),
                     renamed_trip: Some(name),
-                });
+                },
+                made: Some(e),
+                undone: false,
             }
-            LiveCommand::Undo => {
-                let id = self.undo.pop().ok_or(CommandError::NothingToUndo)?;
-                let undone = self
-                    .writable()
-                    .and_then(|s| s.undo(id).map_err(CommandError::from));
-                if let Err(e) = undone {
-                    self.undo.push(id);
-                    return Err(e);
-                }
-                format!("edit {} undone", id.0)
+        }
+        LiveCommand::Undo => {
+            let id = undo.ok_or(CommandError::NothingToUndo)?;
+            s.undo(id)?;
+            Outcome {
+                done: Done::says(format!("edit {} undone", id.0)),
+                made: None,
+                undone: true,
             }
-        };
-        Ok(Done::says(message))
-    }
+        }
+    })
 }

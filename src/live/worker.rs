@@ -47,6 +47,9 @@ pub struct ModelOptions {
     pub check: CheckOptions,
     /// How often to look for changes.
     pub poll: Duration,
+    /// The logging session's store thread, for the edits (`None`: the
+    /// editor starts its own at the first edit).
+    pub writer: Option<crate::store::writer::StoreWriter>,
 }
 
 impl ModelOptions {
@@ -58,6 +61,7 @@ impl ModelOptions {
             read_only: false,
             check: CheckOptions::default(),
             poll: Duration::from_millis(30),
+            writer: None,
         }
     }
 }
@@ -139,7 +143,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
                 out,
                 scene: slot,
                 job,
-                editor: Editor::new(&opts.db, opts.read_only),
+                editor: Editor::new(&opts.db, opts.read_only, opts.writer.clone()),
                 opts,
                 read: None,
                 trip: None,

@@ -47,6 +47,7 @@ pub use imports::{ImportTrip, ImportedShot};
 pub use legs::{LegEvent, LegInput, LegStart};
 pub use packets::{JournalEntry, NewShot};
 pub use reads::{ShotRow, Table};
+pub use stations::TripState;
 pub use trips::{NewTrip, Trip};
 
 /// The station log.

@@ -173,6 +173,41 @@ impl Store {
     }
 }
 
+/// What the surveyor set of a trip, as the placement stage follows it:
+/// where they stand, the next station's name, the open scan run, and the
+/// newest edit that set the current station (0: none), so that a caver who
+/// says *Stand at* the station already current is heard too.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TripState {
+    /// The trip.
+    pub trip: TripId,
+    /// The current station's name.
+    pub current: Option<String>,
+    /// The name the caver gave the station the next leg reaches.
+    pub next: Option<String>,
+    /// The open scan run and its drive interval (ms), if any.
+    pub scan: Option<(i64, Option<u32>)>,
+    /// The newest `current_station` edit of the trip (0: none).
+    pub current_edit: i64,
+}
+
+impl Store {
+    /// The trip's state as the surveyor set it ([`TripState`]).
+    pub fn trip_state(&mut self, trip: TripId) -> Result<TripState, StoreError> {
+        let current = match self.current_station(trip)? {
+            Some(c) => Some(self.station_name(c)?),
+            None => None,
+        };
+        Ok(TripState {
+            trip,
+            current,
+            next: self.next_station(trip)?,
+            scan: self.scan_state(trip)?,
+            current_edit: self.last_current_station_edit(trip)?,
+        })
+    }
+}
+
 /// A station's name, on the store's connection or in a transaction; a
 /// station that is not there is [`StoreError::NotFound`].
 pub(super) fn name_of(conn: &Connection, station: StationId) -> Result<String, StoreError> {
