@@ -525,3 +525,163 @@ fn store_decision(s: &mut Store, trip: TripId, d: Decision) -> Result<(), StoreE
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::{NewShot, now_utc};
+    use distox_protocol::packet::Measurement;
+    use distox_protocol::shot::Reading as Raw;
+    use distox_protocol::{DeviceModel, Shot};
+
+    fn spec() -> super::super::DeviceSpec {
+        super::super::DeviceSpec {
+            address: crate::transport::Address::Serial("/dev/pts/placement-test".into()),
+            model: DeviceModel::X310,
+            trip: "day 1".into(),
+            legs: LegRules::default(),
+            station_prefix: String::new(),
+        }
+    }
+
+    /// Stores shot `k` (each in its own direction: a splay) and hands it
+    /// to the stage, as the device loop does.
+    fn shoot(w: &StoreWriter, p: &Placement, o: &Opening, k: u32) -> ShotRowId {
+        let m = Measurement {
+            seq: k % 2 == 1,
+            distance_raw: 1000 + 37 * k,
+            azimuth_raw: (k * 0x0900) as u16,
+            inclination_raw: (0x0100 * (k % 5)) as i16,
+            roll_raw: 0,
+        };
+        let shot = Shot {
+            model: DeviceModel::X310,
+            raw: m.encode().to_vec(),
+            reading: Raw::Distox {
+                measurement: m,
+                vector: None,
+            },
+        };
+        let (trip, device, stored) = (o.trip, o.device, shot.clone());
+        let row = w
+            .call(move |s| {
+                s.store_shot(&NewShot {
+                    trip,
+                    device: Some(device),
+                    link_shot: None,
+                    received_at: &now_utc(),
+                    shot: &stored,
+                    suspect: false,
+                    scan_run: None,
+                    dedupe: None,
+                    journal: &[],
+                    leg_at_s: None,
+                })
+            })
+            .unwrap()
+            .unwrap();
+        p.committed(Committed {
+            row,
+            scan: false,
+            at_s: None,
+            distance_m: shot.distance_m(),
+            azimuth_deg: shot.azimuth_deg(),
+            inclination_deg: shot.inclination_deg(),
+            arrived: Instant::now(),
+        })
+        .unwrap();
+        row
+    }
+
+    fn stand_at(s: &mut Store, trip: TripId, name: &str) {
+        let st = s.station_or_new(trip, name).unwrap();
+        s.edit(&Edit::SetCurrentStation {
+            trip,
+            station: Some(st),
+        })
+        .unwrap();
+    }
+
+    fn station_of(w: &StoreWriter, row: ShotRowId) -> String {
+        w.call(move |s| {
+            let r = s.all_shots().unwrap().into_iter().find(|r| r.id == row);
+            s.station_name(r.unwrap().from_station.unwrap()).unwrap()
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn a_word_counts_for_the_shots_the_stage_places_after_it_from_this_process_or_another() {
+        let dir = std::env::temp_dir().join(format!("hedgehog-placement-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let db = dir.join("log.sqlite");
+        let (w, thread) = StoreWriter::spawn(&db).unwrap();
+        let (p, o, said) = Placement::open(&w, &spec()).unwrap();
+        let trip = o.trip;
+        // A new trip starts at the cave's 0.
+        let first = shoot(&w, &p, &o, 1);
+        // Said in this process before the next shot is committed: it
+        // places that shot.
+        w.call_telling(move |s| {
+            stand_at(s, trip, "K");
+            ((), Some(trip))
+        })
+        .unwrap();
+        let second = shoot(&w, &p, &o, 2);
+        // Said once the shot was handed on (the device has its ack): the
+        // shot stays where it was said before, the next goes by the word.
+        let third = shoot(&w, &p, &o, 3);
+        w.call_telling(move |s| {
+            stand_at(s, trip, "M");
+            ((), Some(trip))
+        })
+        .unwrap();
+        let fourth = shoot(&w, &p, &o, 4);
+        // Another connection (`hedgehog station` in another process): read
+        // when the write connection's data_version moved.
+        let mut other = Store::open(&db).unwrap();
+        stand_at(&mut other, trip, "Q");
+        let fifth = shoot(&w, &p, &o, 5);
+        p.settled().unwrap();
+        let got: Vec<String> = [first, second, third, fourth, fifth]
+            .into_iter()
+            .map(|r| station_of(&w, r))
+            .collect();
+        assert_eq!(got, ["0", "K", "K", "M", "Q"]);
+        // A scan run opened elsewhere with no shot coming: the stage wakes,
+        // sees it and tells the device loop to drive it.
+        let run = other.start_scan(trip, Some(700)).unwrap();
+        let end = Instant::now() + Duration::from_secs(5);
+        let mut told = None;
+        while told.is_none() && Instant::now() < end {
+            if let Ok(StageOut::Scan(s)) = said.recv_timeout(Duration::from_millis(50)) {
+                told = s;
+            }
+        }
+        assert_eq!(told, Some((run, Some(700))));
+        // What the stage followed is in the log for a restart's replay
+        // (the scan run, new, is taken where the surveyor stands: Q again).
+        let events = w
+            .call(move |s| s.leg_events(trip, o.device).unwrap())
+            .unwrap();
+        let stations: Vec<_> = events
+            .iter()
+            .filter_map(|(after, e)| match e {
+                LegEvent::Current { station, .. } => Some((after.0, station.clone())),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(
+            stations,
+            [
+                (first.0, "K".to_string()),
+                (third.0, "M".to_string()),
+                (fourth.0, "Q".to_string()),
+                (fifth.0, "Q".to_string())
+            ]
+        );
+        drop(p);
+        thread.join();
+    }
+}
