@@ -166,7 +166,9 @@ impl Placement {
             .spawn(move || {
                 while let Err(RecvTimeoutError::Timeout) = woken.recv_timeout(WAKE) {
                     let Some(stage) = weak.upgrade() else { return };
-                    if w.send(move |s| with_stage(&stage, |st| st.look(s))).is_err() {
+                    if w.send(move |s| with_stage(&stage, |st| st.look(s)))
+                        .is_err()
+                    {
                         return;
                     }
                 }

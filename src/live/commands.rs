@@ -351,3 +351,83 @@ fn carry_out(
         }
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::TripState;
+    use std::sync::{Arc, Mutex};
+
+    fn temp_db(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("hedgehog-editor-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join("log.sqlite")
+    }
+
+    #[test]
+    fn edits_and_their_undo_go_through_the_store_thread_it_is_given() {
+        let db = temp_db("session");
+        let (w, thread) = StoreWriter::spawn(&db).unwrap();
+        let trip = w.call(|s| s.trip_for_logging("day 1").unwrap()).unwrap();
+        let heard: Arc<Mutex<Vec<TripState>>> = Arc::default();
+        let h = heard.clone();
+        w.listen(Box::new(move |_, st| {
+            h.lock().unwrap().push(st.clone());
+            true
+        }));
+        let mut ed = Editor::new(&db, false, Some(w.clone()));
+        ed.apply(LiveCommand::SetCurrentStation("A3".into()), Some(trip))
+            .unwrap();
+        ed.apply(LiveCommand::SetNextStation(Some("B1".into())), Some(trip))
+            .unwrap();
+        assert_eq!(ed.undoable(), 2);
+        let done = ed.apply(LiveCommand::Undo, Some(trip)).unwrap();
+        assert!(done.message.ends_with("undone"), "{}", done.message);
+        assert_eq!(ed.undoable(), 1);
+        // Each edit was told to the store thread's listener as it
+        // committed: the current station, the name, the name taken back.
+        let got: Vec<_> = heard
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|s| (s.current.clone(), s.next.clone()))
+            .collect();
+        let a3 = Some("A3".to_string());
+        assert_eq!(
+            got,
+            [
+                (a3.clone(), None),
+                (a3.clone(), Some("B1".to_string())),
+                (a3, None)
+            ]
+        );
+        drop(ed);
+        // The editor started no store thread of its own: the session's is
+        // still open.
+        assert!(w.call(|_| ()).is_ok());
+        thread.join();
+    }
+
+    #[test]
+    fn a_window_without_a_session_writes_through_its_own_store_thread_and_a_watching_one_not_at_all()
+     {
+        let db = temp_db("own");
+        let trip = Store::open(&db).unwrap().trip_for_logging("day 1").unwrap();
+        let mut ed = Editor::new(&db, false, None);
+        ed.apply(LiveCommand::SetCurrentStation("C7".into()), Some(trip))
+            .unwrap();
+        drop(ed);
+        let mut s = Store::open_read_only(&db).unwrap();
+        let st = s.trip_state(trip).unwrap();
+        assert_eq!(st.current.as_deref(), Some("C7"));
+        let mut watching = Editor::new(&db, true, None);
+        let r = watching.apply(LiveCommand::SetCurrentStation("D1".into()), Some(trip));
+        assert!(matches!(r, Err(CommandError::ReadOnly)), "{r:?}");
+        assert!(matches!(
+            watching.apply(LiveCommand::Undo, Some(trip)),
+            Err(CommandError::NothingToUndo)
+        ));
+    }
+}

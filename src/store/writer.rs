@@ -222,7 +222,11 @@ mod tests {
         let got = heard.lock().unwrap().clone();
         assert_eq!(got.len(), 2);
         assert_eq!(got[1].next.as_deref(), Some("B1"));
-        assert_eq!(*calls.lock().unwrap(), 1, "a listener that stopped is not told again");
+        assert_eq!(
+            *calls.lock().unwrap(),
+            1,
+            "a listener that stopped is not told again"
+        );
         // Joined with a handle still held: closed, and the handle says so.
         thread.join();
         assert!(w.call(|_| ()).is_err());
