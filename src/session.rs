@@ -6,6 +6,11 @@
 //! It prints nothing: every device's [`Status`] goes to the caller's
 //! callback, named by the device's address.
 //!
+//! Its store thread is the process's one write path: the daemons' shots
+//! and their placement stages, the simulated surveyor's words
+//! (`sim_device`, told to the placement stages as they commit) and, in
+//! `hedgehog live`, the window's edits ([`LogSession::writer`]).
+//!
 //! A simulated device (`--sim`) is the commands': [`crate::sim_device`]
 //! builds and runs it, and the session only adds its pty to the devices
 //! and stops it before the store thread. The daemon itself knows only
@@ -88,6 +93,7 @@ type DeviceFailure = (String, u64, DaemonError);
 
 /// A running session.
 pub struct LogSession {
+    writer: StoreWriter,
     stop: Arc<AtomicBool>,
     devices: Vec<(SessionDevice, mpsc::Sender<DeviceCommand>)>,
     handles: Vec<JoinHandle<Result<RunSummary, DeviceFailure>>>,
@@ -198,6 +204,7 @@ impl LogSession {
             }));
         }
         Ok(LogSession {
+            writer,
             stop,
             devices,
             handles,
@@ -210,6 +217,13 @@ impl LogSession {
     /// The flag that stops every device (each finishes the packet in hand).
     pub fn stop_flag(&self) -> Arc<AtomicBool> {
         self.stop.clone()
+    }
+
+    /// The session's store thread: the one write path of the process (the
+    /// live view's edits go through it, so the placement stages hear the
+    /// station bar's changes as they commit).
+    pub fn writer(&self) -> StoreWriter {
+        self.writer.clone()
     }
 
     /// Where the simulated device listens, when there is one.
@@ -257,8 +271,8 @@ impl LogSession {
 
     fn finish(&mut self) {
         self.devices.clear();
-        // The simulator first: its surveyor holds a handle on the store
-        // thread, which ends only when every handle is gone.
+        // The simulator first: its surveyor speaks through the store
+        // thread, which is closed next (after every job sent before).
         if let Some(sim) = self.sim.take() {
             sim.stop();
         }

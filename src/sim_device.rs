@@ -15,8 +15,11 @@
 //! `SetNextStation`), what comes before the first shot before any device
 //! starts and the rest once the device is idle, before the next shot; so a
 //! bundled demo's side passage starts where the survey says it does. It
-//! decides nothing about legs: the daemon's leg detection reads the trip's
-//! current and next station from the log before each shot.
+//! decides nothing about legs: in a logging session these edits go through
+//! the session's store thread, which tells the daemon's placement stage of
+//! them as they commit (`store::writer`); written by another process
+//! (`hedgehog sim --say-into`) the stage reads them when the log's
+//! `data_version` moves.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -29,7 +32,7 @@ use distox_sim::surveyor::StationSay;
 
 use crate::store::edit::Edit;
 use crate::store::writer::StoreWriter;
-use crate::store::{Store, StoreError};
+use crate::store::{Store, StoreError, TripId};
 
 pub use distox_sim::setup::{Order, SetupError as SimError};
 
@@ -102,7 +105,7 @@ impl ListeningSim {
             .collect();
         for a in first {
             let trip = trip.to_string();
-            if let Ok(Err(e)) = writer.call(move |s| say(s, &trip, &a.say)) {
+            if let Ok(Err(e)) = writer.call_telling(move |s| told(s, &trip, &a.say)) {
                 return Err(e);
             }
         }
@@ -110,7 +113,7 @@ impl ListeningSim {
         let trip = trip.to_string();
         self.sim.hear_stations(Box::new(move |a| {
             let (trip, words) = (trip.clone(), a.say.clone());
-            match hearer.call(move |s| say(s, &trip, &words)) {
+            match hearer.call_telling(move |s| told(s, &trip, &words)) {
                 Ok(Ok(())) => {}
                 Ok(Err(e)) => eprintln!("hedgehog: the simulated surveyor's {a}: {e}"),
                 Err(_) => {}
@@ -138,9 +141,18 @@ impl RunningSim {
     }
 }
 
+/// [`say`], for the store thread to tell the placement stages of the trip
+/// it changed.
+fn told(s: &mut Store, trip: &str, said: &StationSay) -> (Result<(), StoreError>, Option<TripId>) {
+    match say(s, trip, said) {
+        Ok(t) => (Ok(()), Some(t)),
+        Err(e) => (Err(e), None),
+    }
+}
+
 /// Applies what the surveyor said to trip `trip` (created if new, as a
-/// logger creates it), as the station bar's edit.
-pub fn say(s: &mut Store, trip: &str, say: &StationSay) -> Result<(), StoreError> {
+/// logger creates it), as the station bar's edit; returns the trip.
+pub fn say(s: &mut Store, trip: &str, say: &StationSay) -> Result<TripId, StoreError> {
     let t = s.trip_for_logging(trip)?;
     match say {
         StationSay::StandAt(name) => {
@@ -157,5 +169,5 @@ pub fn say(s: &mut Store, trip: &str, say: &StationSay) -> Result<(), StoreError
             })?;
         }
     }
-    Ok(())
+    Ok(t)
 }
