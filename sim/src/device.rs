@@ -8,20 +8,20 @@
 //! packet every 5 s, sends an X310 shot as a measurement and a vector packet
 //! acknowledged separately, answers memory reads and writes from an emulated
 //! memory map, and obeys the commands (laser, trigger, calibration mode,
-//! silent mode, power off). It does not know about sockets or ptys
-//! ([`crate::transport`]) nor where its shots come from ([`crate::scenario`]).
+//! silent mode, power off). Every byte it reads or writes comes from the
+//! document tables in [`crate::wire::distox`], not from the logger's
+//! codecs. It does not know about sockets or ptys ([`crate::transport`])
+//! nor where its shots come from ([`crate::scenario`]). The configuration
+//! still names the model and firmware with the protocol crate's types.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 
-use distox_protocol::Firmware;
-use distox_protocol::ble::xble;
-use distox_protocol::coefficients::{CoefficientBlock, Coefficients, SensorCoefficients};
-use distox_protocol::command::{Command, HostFrame};
-use distox_protocol::firmware::address;
-use distox_protocol::model::{self, DeviceModel};
-use distox_protocol::packet::{Calibration, Measurement, MemoryReply, Sensor, Vector};
+use distox_protocol::{DeviceModel, Firmware};
 
+use crate::wire::distox::{
+    self as wire, Board, CALIBRATION_G, CALIBRATION_M, Classic, HostCommand, SEQ, Version, address,
+};
 use crate::scenario::ScenarioShot;
 
 /// How the device is built.
@@ -84,8 +84,9 @@ pub enum DeviceEvent {
     },
     /// The device switched itself off (power-off command).
     PoweredOff,
-    /// A command was carried out.
-    Command(Command),
+    /// A command was read (carried out only if the board obeys it: see
+    /// [`wire::classic_obeys`]).
+    Command(HostCommand),
     /// Host bytes that are no command and no ack.
     Garbage(u8),
 }
@@ -154,22 +155,29 @@ impl Device {
         d
     }
 
+    fn board(&self) -> Board {
+        board(self.config.model)
+    }
+
+    fn version(&self) -> Version {
+        let f = self.config.firmware;
+        Version::new(f.major, f.minor, f.patch)
+    }
+
+    /// The memory the host can read: firmware, hardware (X310 family),
+    /// serial number, the identity coefficients and the status.
     fn init_memory(&mut self) {
-        let c = self.config.clone();
-        let fw = c.firmware.to_memory();
-        let serial = c.serial.to_le_bytes();
-        let hw = c.hardware;
-        self.write_bytes(address::FIRMWARE, &fw);
-        self.write_bytes(address::HARDWARE, &[hw, 0, 0, 0]);
-        self.write_bytes(address::SERIAL_NUMBER, &[serial[0], serial[1], 0, 0]);
-        let identity = Coefficients {
-            g: SensorCoefficients::IDENTITY,
-            m: SensorCoefficients::IDENTITY,
-            nonlinear: (c.model != DeviceModel::A3 && c.firmware >= Firmware::new(2, 3))
-                .then_some([0.0; 3]),
-        };
-        let block = CoefficientBlock::encode(&identity);
-        self.write_bytes(address::COEFFICIENTS, block.as_bytes());
+        let (board, version) = (self.board(), self.version());
+        self.write_bytes(address::FIRMWARE, &version.to_memory());
+        if board != Board::A3 {
+            self.write_bytes(address::HARDWARE, &[self.config.hardware, 0, 0, 0]);
+        }
+        let [s0, s1] = self.config.serial.to_le_bytes();
+        self.write_bytes(address::SERIAL_NUMBER, &[s0, s1, 0, 0]);
+        self.write_bytes(
+            address::COEFFICIENTS,
+            &wire::identity_coefficients(board, version),
+        );
         self.store_status();
     }
 
@@ -189,41 +197,15 @@ impl Device {
     /// are now (a write is answered with what it left there).
     fn reply_memory(&mut self, address: u16) {
         let d = self.read_bytes(address, 4);
-        self.replies.push_back(
-            MemoryReply {
-                address,
-                data: [d[0], d[1], d[2], d[3]],
-            }
-            .encode()
-            .to_vec(),
-        );
-    }
-
-    fn status_address(&self) -> u16 {
-        self.config
-            .firmware
-            .status_address(self.config.model)
-            .unwrap_or(address::X310_STATUS_2_4)
+        self.replies
+            .push_back(wire::memory_reply(address, [d[0], d[1], d[2], d[3]]).to_vec());
     }
 
     fn store_status(&mut self) {
-        let at = self.status_address();
-        if self.config.model == DeviceModel::A3 {
-            let mode = 0b0110 | (self.calibration_mode as u8) << 3 | (self.silent as u8) << 4;
-            self.write_bytes(at, &[mode]);
-        } else {
-            let word: u16 =
-                1 << 9 | (self.calibration_mode as u16) << 5 | (self.silent as u16) << 13;
-            self.write_bytes(at, &word.to_le_bytes());
-        }
-    }
-
-    /// Whether an address may be written by the host.
-    fn writable(&self, at: u16) -> bool {
-        let end = at.wrapping_add(3);
-        let config_store = (0x8000..=0x80FF).contains(&at) && (0x8000..=0x80FF).contains(&end);
-        let ram = (0xC000..=0xDFFF).contains(&at) && (0xC000..=0xDFFF).contains(&end);
-        config_store && at >= address::COEFFICIENTS || ram
+        let board = self.board();
+        let at = wire::status_address(board, self.version());
+        let bytes = wire::status_bytes(board, self.calibration_mode, self.silent);
+        self.write_bytes(at, &bytes);
     }
 
     /// The configuration.
@@ -309,23 +291,16 @@ impl Device {
                 return false;
             };
             self.calibration_index = self.calibration_index.wrapping_add(1).max(1);
-            let index = if self.config.model == DeviceModel::A3 {
+            // Byte 7: 0 on the A3 [AI], the reading's number on the X310 [ID2].
+            let number = if self.board() == Board::A3 {
                 0
             } else {
                 self.calibration_index
             };
-            let g = Calibration {
-                seq: false,
-                sensor: Sensor::G,
-                xyz: r.g,
-                index,
-            };
-            let m = Calibration {
-                sensor: Sensor::M,
-                xyz: r.m,
-                ..g
-            };
-            vec![g.encode().to_vec(), m.encode().to_vec()]
+            vec![
+                wire::calibration(CALIBRATION_G, r.g, number).to_vec(),
+                wire::calibration(CALIBRATION_M, r.m, number).to_vec(),
+            ]
         } else {
             let Some(s) = self.shots.pop_front() else {
                 return false;
@@ -342,11 +317,13 @@ impl Device {
         if queued {
             if raw_item {
                 self.queue.extend(packets);
-            } else if self.config.model == DeviceModel::XBle {
+            } else if self.board() == Board::XBle {
+                // One 17-byte notification: identifier, then the X2's two
+                // packets [XB].
                 let id = if self.calibration_mode {
-                    xble::CALIBRATION
+                    wire::XBLE_CALIBRATION
                 } else {
-                    xble::SHOT
+                    wire::XBLE_SHOT
                 };
                 self.queue.push_back([vec![id], packets.concat()].concat());
             } else {
@@ -406,14 +383,22 @@ impl Device {
         }
         self.rx.extend_from_slice(bytes);
         loop {
-            match HostFrame::decode_prefix(&self.rx) {
-                Ok(None) => break,
-                Ok(Some((frame, used))) => {
+            match wire::decode_classic(&self.rx) {
+                Classic::Incomplete => break,
+                Classic::Command(c, used) => {
+                    let code = self.rx[0];
                     self.rx.drain(..used);
-                    self.handle_frame(now, frame);
+                    if let HostCommand::Ack { seq } = c {
+                        self.acked(seq);
+                        continue;
+                    }
+                    self.events.push_back(DeviceEvent::Command(c.clone()));
+                    if wire::classic_obeys(self.board(), self.version(), code) {
+                        self.command(now, c);
+                    }
                 }
-                Err(_) => {
-                    let b = self.rx.remove(0);
+                Classic::Garbage(b) => {
+                    self.rx.remove(0);
                     self.events.push_back(DeviceEvent::Garbage(b));
                 }
             }
@@ -435,130 +420,97 @@ impl Device {
         if !self.powered || !self.connected {
             return;
         }
-        if write.first() == Some(&distox_protocol::ble::gatt::CONTROL) {
+        if write.first() == Some(&crate::wire::gatt::CONTROL) {
             return;
         }
-        let Ok(payload) = xble::unframe(write) else {
+        let Some(command) = wire::xble_unframe(write).and_then(wire::decode_xble) else {
             for b in write {
                 self.events.push_back(DeviceEvent::Garbage(*b));
             }
             return;
         };
-        let payload = payload.to_vec();
-        let one = Some;
-        let command = match payload.as_slice() {
-            [b @ (0x55 | 0xD5)] => {
-                self.handle_frame(now, HostFrame::Ack { seq: b & 0x80 != 0 });
-                None
-            }
-            [0x38, ..] => one(Command::TriggerMeasurement),
-            [0x30] => one(Command::CalibrationOff),
-            [0x31] => one(Command::CalibrationOn),
-            [0x32] => one(Command::SilentOff),
-            [0x33] => one(Command::SilentOn),
-            [0x34] => one(Command::PowerOff),
-            [0x36] => one(Command::LaserOn),
-            [0x37] => one(Command::LaserOff),
-            [0x3D, lo, hi, n] if n % 4 == 0 => {
-                let address = u16::from_le_bytes([*lo, *hi]);
-                self.events
-                    .push_back(DeviceEvent::Command(Command::ReadBlock {
-                        address,
-                        len: *n,
-                    }));
-                let data = self.read_bytes(address, *n as usize);
+        match command {
+            HostCommand::Ack { seq } => self.acked(seq),
+            HostCommand::ReadBlock { address, len } => {
+                let data = self.read_bytes(address, len as usize);
                 self.replies
-                    .push_back([vec![0x3D, *lo, *hi], data].concat());
-                None
-            }
-            [0x3E, lo, hi, n, data @ ..] if data.len() == *n as usize && n % 4 == 0 => {
-                let address = u16::from_le_bytes([*lo, *hi]);
+                    .push_back(wire::xble_memory_reply(address, &data));
                 self.events
-                    .push_back(DeviceEvent::Command(Command::WriteBlock {
-                        address,
-                        data: data.to_vec(),
-                    }));
-                if self.writable(address) {
-                    self.write_bytes(address, data);
+                    .push_back(DeviceEvent::Command(HostCommand::ReadBlock { address, len }));
+            }
+            HostCommand::WriteBlock { address, data } => {
+                if wire::writable(Board::XBle, address, data.len()) {
+                    self.write_bytes(address, &data);
                 }
                 let back = self.read_bytes(address, data.len());
                 self.replies
-                    .push_back([vec![0x3D, *lo, *hi], back].concat());
-                None
+                    .push_back(wire::xble_memory_reply(address, &back));
+                self.events
+                    .push_back(DeviceEvent::Command(HostCommand::WriteBlock { address, data }));
             }
-            other => {
-                for b in other {
-                    self.events.push_back(DeviceEvent::Garbage(*b));
-                }
-                None
-            }
-        };
-        if let Some(c) = command {
-            self.events.push_back(DeviceEvent::Command(c.clone()));
-            self.command(now, c);
-        }
-        self.pump(now);
-    }
-
-    fn handle_frame(&mut self, now: Instant, frame: HostFrame) {
-        match frame {
-            HostFrame::Ack { seq } => {
-                let ack = self.ack_for(seq);
-                if self.in_flight.as_ref().is_some_and(|(o, _)| o.ack == ack)
-                    && let Some((o, _)) = self.in_flight.take()
-                {
-                    self.seq = !self.seq;
-                    self.acknowledged.push(o.bytes.clone());
-                    self.events.push_back(DeviceEvent::Acknowledged(o.bytes));
-                }
-            }
-            HostFrame::Command(c) => {
+            c => {
                 self.events.push_back(DeviceEvent::Command(c.clone()));
                 self.command(now, c);
             }
         }
+        self.pump(now);
     }
 
+    /// The host acknowledged the packet with sequence bit `seq`.
+    fn acked(&mut self, seq: bool) {
+        let ack = self.ack_for(seq);
+        if self.in_flight.as_ref().is_some_and(|(o, _)| o.ack == ack)
+            && let Some((o, _)) = self.in_flight.take()
+        {
+            // [ID2]: the bit is complemented per packet. A DistoX-BLE frame
+            // holds two packets, so it flips twice (D23).
+            if self.board() != Board::XBle {
+                self.seq = !self.seq;
+            }
+            self.acknowledged.push(o.bytes.clone());
+            self.events.push_back(DeviceEvent::Acknowledged(o.bytes));
+        }
+    }
+
+    /// The ack for the packet with sequence bit `seq`: `(b0 & 0x80) | 0x55`
+    /// [AI], framed on a DistoX-BLE [XB].
     fn ack_for(&self, seq: bool) -> Vec<u8> {
         let b = if seq { 0xD5 } else { 0x55 };
-        if self.config.model == DeviceModel::XBle {
-            xble::frame(&[b])
+        if self.board() == Board::XBle {
+            wire::xble_frame(&[b])
         } else {
             vec![b]
         }
     }
 
-    fn command(&mut self, now: Instant, c: Command) {
-        let supported = c.supported_by(self.config.model, Some(self.config.firmware));
-        if !supported {
-            return;
-        }
+    /// Carries out a command the board obeys.
+    fn command(&mut self, now: Instant, c: HostCommand) {
         match c {
-            Command::CalibrationOn => self.calibration_mode = true,
-            Command::CalibrationOff => self.calibration_mode = false,
-            Command::SilentOn => {
+            HostCommand::CalibrationOn => self.calibration_mode = true,
+            HostCommand::CalibrationOff => self.calibration_mode = false,
+            HostCommand::SilentOn => {
                 self.silent = true;
                 // Pending data is marked as already sent.
                 self.queue.clear();
                 self.in_flight = None;
             }
-            Command::SilentOff => self.silent = false,
-            Command::PowerOff => return self.power_off(),
-            Command::LaserOn => self.laser = true,
-            Command::LaserOff => self.laser = false,
-            Command::TriggerMeasurement => {
+            HostCommand::SilentOff => self.silent = false,
+            HostCommand::PowerOff => return self.power_off(),
+            HostCommand::LaserOn => self.laser = true,
+            HostCommand::LaserOff => self.laser = false,
+            HostCommand::Trigger => {
                 self.take_shot(now);
             }
-            Command::ReadMemory { address } => {
-                self.reply_memory(address);
-            }
-            Command::WriteMemory { address, data } => {
-                if self.writable(address) {
+            HostCommand::Read { address } => self.reply_memory(address),
+            HostCommand::Write { address, data } => {
+                if wire::writable(self.board(), address, 4) {
                     self.write_bytes(address, &data);
                 }
                 self.reply_memory(address);
             }
-            _ => {}
+            HostCommand::Ack { .. }
+            | HostCommand::ReadBlock { .. }
+            | HostCommand::WriteBlock { .. } => {}
         }
         self.store_status();
     }
@@ -600,14 +552,15 @@ impl Device {
                 let Some(mut p) = self.queue.pop_front() else {
                     return;
                 };
-                let i = if self.config.model == DeviceModel::XBle {
-                    1
+                let bit = |on: bool| if on { SEQ } else { 0 };
+                if self.board() == Board::XBle {
+                    // Packet 1 carries the frame's bit, packet 2 its
+                    // complement, as every real frame in CaveSurvey's tests
+                    // does (firmware-notes D23).
+                    p[1] = (p[1] & !SEQ) | bit(self.seq);
+                    p[9] = (p[9] & !SEQ) | bit(!self.seq);
                 } else {
-                    0
-                };
-                p[i] = (p[i] & 0x7F) | if self.seq { 0x80 } else { 0 };
-                if self.config.model == DeviceModel::XBle {
-                    p[9] = (p[9] & 0x7F) | if self.seq { 0x80 } else { 0 };
+                    p[0] = (p[0] & !SEQ) | bit(self.seq);
                 }
                 let o = Outgoing {
                     ack: self.ack_for(self.seq),
@@ -631,36 +584,40 @@ impl Device {
     }
 }
 
+/// The board a model names.
+fn board(model: DeviceModel) -> Board {
+    match model {
+        DeviceModel::A3 => Board::A3,
+        DeviceModel::XBle => Board::XBle,
+        _ => Board::X310,
+    }
+}
+
+/// |G| and |M| of every simulated shot (unitless [ID2]), and a dip of −62°,
+/// a northern cave's.
+const ABS_G: u16 = 16384;
+const ABS_M: u16 = 14500;
+const DIP_DEG: f64 = -62.0;
+
 /// The packets a device of `model` sends for a shot: the measurement and,
-/// for the X310 family, the vector. Sequence bits are left clear.
+/// for the X310 family, the vector [ID2]. Sequence bits are left clear.
 pub fn encode_shot(model: DeviceModel, s: &ScenarioShot) -> ([u8; 8], Option<[u8; 8]>) {
+    let b = board(model);
     let mm = (s.distance_m * 1000.0).round().max(0.0) as u64;
-    let distance_raw = model::distance_raw_from_mm(model, mm)
-        .or_else(|| model::distance_raw_from_mm(model, mm / 10 * 10))
-        .unwrap_or(0x1_FFFF);
-    let roll16 = model::angle_raw_from_deg(s.roll_deg);
-    let roll_raw = if model.sends_vector() {
-        (roll16 >> 8) as u8
-    } else {
-        ((s.roll_deg.rem_euclid(360.0) / 360.0 * 256.0).round() as u32 % 256) as u8
-    };
-    let m = Measurement {
-        seq: false,
-        distance_raw,
-        azimuth_raw: model::angle_raw_from_deg(s.azimuth_deg),
-        inclination_raw: model::signed_angle_raw_from_deg(s.inclination_deg),
-        roll_raw,
-    };
-    let v = model.sends_vector().then(|| {
-        Vector {
-            seq: false,
-            reverse: s.backsight,
-            abs_g_raw: 16384,
-            abs_m_raw: 14500,
-            dip_raw: model::signed_angle_raw_from_deg(-62.0),
-            roll_low_raw: roll16 as u8,
-        }
-        .encode()
-    });
-    (m.encode(), v)
+    let distance = wire::distance_raw(b, mm);
+    let azimuth = wire::angle_raw(s.azimuth_deg);
+    let inclination = wire::signed_angle_raw(s.inclination_deg);
+    if b == Board::A3 {
+        let roll = wire::a3_roll_raw(s.roll_deg);
+        return (wire::measurement(distance, azimuth, inclination, roll), None);
+    }
+    // The X310's 16-bit roll: high byte in the measurement, low byte in
+    // the vector [ID2].
+    let [roll_low, roll_high] = wire::angle_raw(s.roll_deg).to_le_bytes();
+    let m = wire::measurement(distance, azimuth, inclination, roll_high);
+    let dip = wire::signed_angle_raw(DIP_DEG);
+    (
+        m,
+        Some(wire::vector(s.backsight, ABS_G, ABS_M, dip, roll_low)),
+    )
 }

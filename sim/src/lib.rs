@@ -29,5 +29,6 @@ pub mod survey;
 pub mod surveyor;
 pub mod synthetic;
 pub mod transport;
+pub mod wire;
 
 pub use distox_protocol as protocol;
