@@ -168,7 +168,16 @@ fn cavesurvey_distox_ble_frames_through_the_link_are_acked_as_cavesurvey_expects
     for (s, v) in shots.iter().zip(&CS_BLE) {
         assert_eq!(s.raw, v.bytes.to_vec());
         assert_eq!(s.distance_m(), v.caves_survey.0);
-        assert!(matches!(s.reading, Reading::Distox { vector: Some(_), .. }), "{s:?}");
+        assert!(
+            matches!(
+                s.reading,
+                Reading::Distox {
+                    vector: Some(_),
+                    ..
+                }
+            ),
+            "{s:?}"
+        );
     }
     // Roll from the two halves: (0x47 << 8 | 0x42) × 360 / 65536 = 100.2063°.
     let roll = shots[5].roll_deg().unwrap();
@@ -207,13 +216,23 @@ fn cavesurvey_classic_distox_packet() {
     assert_eq!(link.poll_transmit().unwrap().bytes, [0x55]);
 }
 
+/// A packet, its distance/azimuth/inclination raw fields, and what the app
+/// expects (m, °, °).
+type Packet = [u8; 8];
+type RawFields = (u32, u16, i16);
+type Expected = (f64, f64, f64);
+/// A BRIC primary record, its stamp (year … centisecond), and its floats.
+type BricRecord = [u8; 20];
+type StampFields = (u16, u8, u8, u8, u8, u8, u8);
+type BricValues = (f32, f32, f32);
+
 #[test]
 fn sexytopo_measurement_packets() {
     // [ST] MeasurementProtocolTest: {1, -31, 7, -94, 50, 58, 3, -5} is a
     // flat leg of 2.017 m, 71.2°, 4.5°; {1, 84, 3, 113, -87, -83, -54, -13}
     // a down leg of 0.852 m, 238.3°, -75.0° (SexyTopo's tolerance: 0.01 m,
     // 0.1°).
-    let cases: [([u8; 8], (u32, u16, i16), (f64, f64, f64)); 2] = [
+    let cases: [(Packet, RawFields, Expected); 2] = [
         (
             [0x01, 0xE1, 0x07, 0xA2, 0x32, 0x3A, 0x03, 0xFB],
             (2017, 0x32A2, 0x033A),
@@ -227,7 +246,10 @@ fn sexytopo_measurement_packets() {
     ];
     for (bytes, (d, az, inc), (st_d, st_az, st_inc)) in cases {
         let m = Measurement::decode(&bytes).unwrap();
-        assert_eq!((m.distance_raw, m.azimuth_raw, m.inclination_raw), (d, az, inc));
+        assert_eq!(
+            (m.distance_raw, m.azimuth_raw, m.inclination_raw),
+            (d, az, inc)
+        );
         for model in [DeviceModel::A3, DeviceModel::X310, DeviceModel::XBle] {
             assert_eq!(m.distance_m(model), st_d);
         }
@@ -250,8 +272,14 @@ fn sexytopo_calibration_packets() {
     let m = [0x03, 0x30, 0x1F, 0xD5, 0xF9, 0xC8, 0x3E, 0x01];
     let g = Calibration::decode(&g).unwrap();
     let m = Calibration::decode(&m).unwrap();
-    assert_eq!((g.sensor, g.xyz, g.index), (Sensor::G, [-102, -682, 24780], 11));
-    assert_eq!((m.sensor, m.xyz, m.index), (Sensor::M, [7984, -1579, 16072], 1));
+    assert_eq!(
+        (g.sensor, g.xyz, g.index),
+        (Sensor::G, [-102, -682, 24780], 11)
+    );
+    assert_eq!(
+        (m.sensor, m.xyz, m.index),
+        (Sensor::M, [7984, -1579, 16072], 1)
+    );
     for (got, want) in g.xyz.iter().zip([-79, -603, 24785]) {
         assert!((*got as i32 - want).abs() <= 80, "{got} vs {want}");
     }
@@ -265,19 +293,19 @@ fn cavesurvey_bric4_primary_records() {
     // [CS-BRIC]: {-27, 7, 2, 13, 0, 29, 14, 97, -123, -21, 57, 64, -118,
     // -102, 13, 66, 46, 116, -59, 65} is 2.905 m, 35.400917°, 24.681728°;
     // the second record 2.306 m, 12.861023°, 18.430416°.
-    let cases: [([u8; 20], (u16, u8, u8, u8, u8, u8, u8), (f32, f32, f32)); 2] = [
+    let cases: [(BricRecord, StampFields, BricValues); 2] = [
         (
             [
-                0xE5, 0x07, 0x02, 0x0D, 0x00, 0x1D, 0x0E, 0x61, 0x85, 0xEB, 0x39, 0x40, 0x8A,
-                0x9A, 0x0D, 0x42, 0x2E, 0x74, 0xC5, 0x41,
+                0xE5, 0x07, 0x02, 0x0D, 0x00, 0x1D, 0x0E, 0x61, 0x85, 0xEB, 0x39, 0x40, 0x8A, 0x9A,
+                0x0D, 0x42, 0x2E, 0x74, 0xC5, 0x41,
             ],
             (2021, 2, 13, 0, 29, 14, 97),
             (2.905, 35.400917, 24.681728),
         ),
         (
             [
-                0xE5, 0x07, 0x02, 0x0D, 0x00, 0x1D, 0x14, 0x14, 0x81, 0x95, 0x13, 0x40, 0xC0,
-                0xC6, 0x4D, 0x41, 0x7E, 0x71, 0x93, 0x41,
+                0xE5, 0x07, 0x02, 0x0D, 0x00, 0x1D, 0x14, 0x14, 0x81, 0x95, 0x13, 0x40, 0xC0, 0xC6,
+                0x4D, 0x41, 0x7E, 0x71, 0x93, 0x41,
             ],
             (2021, 2, 13, 0, 29, 20, 20),
             (2.306, 12.861023, 18.430416),
@@ -286,7 +314,15 @@ fn cavesurvey_bric4_primary_records() {
     for (bytes, (y, mo, d, h, mi, s, cs), (dist, az, inc)) in cases {
         let (t, got_d, got_az, got_inc) = bric::decode_primary(&bytes).unwrap();
         assert_eq!(
-            (t.year, t.month, t.day, t.hour, t.minute, t.second, t.centisecond),
+            (
+                t.year,
+                t.month,
+                t.day,
+                t.hour,
+                t.minute,
+                t.second,
+                t.centisecond
+            ),
             (y, mo, d, h, mi, s, cs)
         );
         assert!((got_d - dist).abs() < 1e-6, "{got_d}");

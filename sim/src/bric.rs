@@ -18,31 +18,27 @@
 //! record travels as one length-prefixed message whose first byte names the
 //! characteristic: [`TAG_PRIMARY`], [`TAG_METADATA`], [`TAG_ERRORS`], the
 //! same tags the app's BLE transport puts on real indications; the host's
-//! GATT operations arrive as [`distox_protocol::ble::gatt`] messages.
+//! GATT operations arrive as [`crate::wire::gatt`] messages. Records, tags
+//! and the Last Time value are [`crate::wire::bric`]'s, written from \[BR\],
+//! not the logger's BRIC codec.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use distox_protocol::ble::bric::{self, BricErrors, BricMetadata, BricTime};
-use distox_protocol::ble::gatt::{GattOp, HostMessage};
+use crate::wire::bric::{self as records, Stamp};
+use crate::wire::gatt::{self, HostWrite};
 
 use crate::scenario::ScenarioShot;
 use crate::transport::{Endpoint, Presence, frame_message, take_messages};
 
-/// Tag of a primary-record message (the framing's, shared with the app's
-/// BLE transport: [`bric::BricRecord::tag`]).
-pub const TAG_PRIMARY: u8 = bric::BricRecord::Primary.tag();
-/// Tag of a metadata-record message.
-pub const TAG_METADATA: u8 = bric::BricRecord::Metadata.tag();
-/// Tag of an errors-record message.
-pub const TAG_ERRORS: u8 = bric::BricRecord::Errors.tag();
+pub use crate::wire::bric::{Stamp as BricTime, TAG_ERRORS, TAG_METADATA, TAG_PRIMARY};
 
 /// The device clock for the `n`-th measurement taken: one a second from
 /// 2026-12-13 00:00:00.
-pub fn time_of(n: u32) -> BricTime {
-    BricTime {
+pub fn time_of(n: u32) -> Stamp {
+    Stamp {
         year: 2026,
         month: 12,
         day: 13,
@@ -60,37 +56,27 @@ pub fn shot_messages(s: &ScenarioShot, index: u32, scan: bool) -> Vec<Vec<u8>> {
 }
 
 /// The messages (tag + record) for a shot with `index` taken at `t`.
-pub fn shot_messages_at(s: &ScenarioShot, index: u32, scan: bool, t: BricTime) -> Vec<Vec<u8>> {
-    let m = BricMetadata {
-        index,
-        dip_deg: 62.0,
-        roll_deg: s.roll_deg as f32,
-        temperature_c: 9.5,
-        samples: 8,
-        kind: if scan { bric::TYPE_SCAN } else { 0 },
-    };
-    let e = BricErrors {
-        errors: [(0, 0.0, 0.0), (0, 0.0, 0.0)],
-    };
+pub fn shot_messages_at(s: &ScenarioShot, index: u32, scan: bool, t: Stamp) -> Vec<Vec<u8>> {
+    let kind = if scan { records::TYPE_SCAN } else { 0 };
+    let primary = records::primary(
+        t,
+        s.distance_m as f32,
+        s.azimuth_deg as f32,
+        s.inclination_deg as f32,
+    );
+    // Dip 62°, 9.5 °C, 8 samples averaged; no error (code 0) [BR].
+    let metadata = records::metadata(index, 62.0, s.roll_deg as f32, 9.5, 8, kind);
+    let errors = records::errors([(0, 0.0, 0.0); 2]);
     vec![
-        [
-            &[TAG_PRIMARY][..],
-            &bric::encode_primary(
-                t,
-                s.distance_m as f32,
-                s.azimuth_deg as f32,
-                s.inclination_deg as f32,
-            ),
-        ]
-        .concat(),
-        [&[TAG_METADATA][..], &bric::encode_metadata(&m)].concat(),
-        [&[TAG_ERRORS][..], &bric::encode_errors(&e)].concat(),
+        [&[TAG_PRIMARY][..], &primary].concat(),
+        [&[TAG_METADATA][..], &metadata].concat(),
+        [&[TAG_ERRORS][..], &errors].concat(),
     ]
 }
 
 #[derive(Debug, Clone)]
 struct Stored {
-    time: BricTime,
+    time: Stamp,
     messages: Vec<Vec<u8>>,
 }
 
@@ -132,7 +118,7 @@ pub struct BricDevice {
     powered: bool,
     lose: usize,
     drop_link: bool,
-    last_time: Option<BricTime>,
+    last_time: Option<Stamp>,
     out: VecDeque<Vec<u8>>,
     events: VecDeque<BricDeviceEvent>,
     writes: Vec<Vec<u8>>,
@@ -218,20 +204,17 @@ impl BricDevice {
         if !self.powered {
             return;
         }
-        match HostMessage::decode(msg) {
-            Ok(HostMessage::Gatt(GattOp::Subscribe { characteristic })) => {
-                let slot = [bric::PRIMARY, bric::METADATA, bric::ERRORS]
+        match gatt::read_host(msg) {
+            HostWrite::Subscribe(characteristic) => {
+                let slot = [gatt::BRIC_PRIMARY, gatt::BRIC_METADATA, gatt::BRIC_ERRORS]
                     .iter()
                     .position(|c| *c == characteristic);
                 if let Some(i) = slot {
                     self.subscribed[i] = true;
                 }
             }
-            Ok(HostMessage::Gatt(GattOp::Write {
-                characteristic,
-                value,
-            })) if characteristic == bric::LAST_TIME => {
-                if let Ok(t) = bric::decode_last_time(&value) {
+            HostWrite::Write(characteristic, value) if characteristic == gatt::BRIC_LAST_TIME => {
+                if let Some(t) = Stamp::from_last_time(value) {
                     self.sync = self
                         .stored
                         .iter()
@@ -242,8 +225,8 @@ impl BricDevice {
                     });
                 }
             }
-            Ok(HostMessage::Gatt(_)) | Err(_) => {}
-            Ok(HostMessage::Command(c)) => self.command(&String::from_utf8_lossy(&c)),
+            HostWrite::Command(c) => self.command(&String::from_utf8_lossy(c)),
+            HostWrite::Write(..) | HostWrite::Mtu(_) | HostWrite::Malformed => {}
         }
         self.pump();
     }
@@ -283,7 +266,7 @@ impl BricDevice {
     }
 
     /// The Last Time value: the time of the last measurement synced.
-    pub fn last_time(&self) -> Option<BricTime> {
+    pub fn last_time(&self) -> Option<Stamp> {
         self.last_time
     }
 
@@ -298,7 +281,7 @@ impl BricDevice {
         while self.powered && self.subscribed[0] && !self.drop_link && self.sync < self.stored.len()
         {
             let s = &self.stored[self.sync];
-            let index = u32::from_le_bytes(s.messages[1][1..5].try_into().unwrap_or([0; 4]));
+            let index = records::metadata_index(&s.messages[1][1..]).unwrap_or(0);
             let time = s.time;
             let messages: Vec<Vec<u8>> = s
                 .messages

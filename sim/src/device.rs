@@ -19,10 +19,10 @@ use std::time::{Duration, Instant};
 
 use distox_protocol::{DeviceModel, Firmware};
 
+use crate::scenario::ScenarioShot;
 use crate::wire::distox::{
     self as wire, Board, CALIBRATION_G, CALIBRATION_M, Classic, HostCommand, SEQ, Version, address,
 };
-use crate::scenario::ScenarioShot;
 
 /// How the device is built.
 #[derive(Debug, Clone, PartialEq)]
@@ -414,7 +414,7 @@ impl Device {
     /// memory is read and written only with `0x3D`/`0x3E` (both answered
     /// `3D lo hi data`, as \[XB\]'s reply tables draw them), and a one-byte
     /// `0x55`/`0xD5` is the ack. A GATT operation message (subscribe, MTU;
-    /// [`distox_protocol::ble::gatt`]) changes nothing here. Anything else
+    /// [`crate::wire::gatt`]) changes nothing here. Anything else
     /// is ignored and reported as garbage.
     pub fn handle_write(&mut self, now: Instant, write: &[u8]) {
         if !self.powered || !self.connected {
@@ -436,7 +436,10 @@ impl Device {
                 self.replies
                     .push_back(wire::xble_memory_reply(address, &data));
                 self.events
-                    .push_back(DeviceEvent::Command(HostCommand::ReadBlock { address, len }));
+                    .push_back(DeviceEvent::Command(HostCommand::ReadBlock {
+                        address,
+                        len,
+                    }));
             }
             HostCommand::WriteBlock { address, data } => {
                 if wire::writable(Board::XBle, address, data.len()) {
@@ -446,7 +449,10 @@ impl Device {
                 self.replies
                     .push_back(wire::xble_memory_reply(address, &back));
                 self.events
-                    .push_back(DeviceEvent::Command(HostCommand::WriteBlock { address, data }));
+                    .push_back(DeviceEvent::Command(HostCommand::WriteBlock {
+                        address,
+                        data,
+                    }));
             }
             c => {
                 self.events.push_back(DeviceEvent::Command(c.clone()));
@@ -609,7 +615,10 @@ pub fn encode_shot(model: DeviceModel, s: &ScenarioShot) -> ([u8; 8], Option<[u8
     let inclination = wire::signed_angle_raw(s.inclination_deg);
     if b == Board::A3 {
         let roll = wire::a3_roll_raw(s.roll_deg);
-        return (wire::measurement(distance, azimuth, inclination, roll), None);
+        return (
+            wire::measurement(distance, azimuth, inclination, roll),
+            None,
+        );
     }
     // The X310's 16-bit roll: high byte in the measurement, low byte in
     // the vector [ID2].

@@ -12,15 +12,16 @@
 //!   laser, `0x30`/`0x31` calibration, `0x34` off) and ignores any write of
 //!   more than one byte.
 //!
-//! Both take GATT operation messages ([`distox_protocol::ble::gatt`]) as the
-//! BLE stack would show them: a subscription starts the notifications.
+//! Both take GATT operation messages ([`crate::wire::gatt`]) as the BLE
+//! stack would show them: a subscription starts the notifications. Neither
+//! uses the logger's codecs: the SAP5 packet follows \[S5\] and the SAP6
+//! record \[CB\], written out here.
 //! Neither knows sockets; a test or runner moves their bytes.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use distox_protocol::ble::gatt::{GattOp, HostMessage};
-use distox_protocol::ble::{sap5, sap6};
+use crate::wire::gatt::{self, HostWrite};
 
 use crate::scenario::ScenarioShot;
 
@@ -41,10 +42,37 @@ pub enum SapEvent {
 }
 
 fn subscribes(msg: &[u8], characteristic: &str) -> Option<bool> {
-    match HostMessage::decode(msg) {
-        Ok(HostMessage::Gatt(GattOp::Subscribe { characteristic: c })) => Some(c == characteristic),
-        Ok(HostMessage::Gatt(_)) => Some(false),
-        _ => None,
+    match gatt::read_host(msg) {
+        HostWrite::Subscribe(c) => Some(c == characteristic),
+        HostWrite::Write(..) | HostWrite::Mtu(_) => Some(false),
+        HostWrite::Command(_) | HostWrite::Malformed => None,
+    }
+}
+
+/// A SAP6 leg record as \[CB\] `caveble.py` packs it: the sequence byte (0
+/// or 1), then azimuth, inclination, roll (degrees) and distance (metres)
+/// as little-endian float32; 17 bytes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Leg {
+    seq: u8,
+    azimuth_deg: f32,
+    inclination_deg: f32,
+    roll_deg: f32,
+    distance_m: f32,
+}
+
+impl Leg {
+    fn bytes(&self) -> Vec<u8> {
+        let mut v = vec![self.seq];
+        for f in [
+            self.azimuth_deg,
+            self.inclination_deg,
+            self.roll_deg,
+            self.distance_m,
+        ] {
+            v.extend(f.to_le_bytes());
+        }
+        v
     }
 }
 
@@ -112,7 +140,7 @@ impl Sap5Device {
     /// One host message (a GATT operation, or a write to `…0003`).
     pub fn handle_write(&mut self, msg: &[u8]) {
         self.writes.push(msg.to_vec());
-        match subscribes(msg, sap5::NOTIFY) {
+        match subscribes(msg, gatt::SAP5_NOTIFY) {
             Some(true) => self.subscribed = true,
             Some(false) => {}
             None => self.events.push_back(SapEvent::Ignored(msg.to_vec())),
@@ -150,8 +178,8 @@ pub const SAP6_QUEUE: usize = 20;
 #[derive(Debug, Default)]
 pub struct Sap6Device {
     shots: VecDeque<ScenarioShot>,
-    queue: VecDeque<sap6::Record>,
-    in_flight: Option<(sap6::Record, Option<Instant>)>,
+    queue: VecDeque<Leg>,
+    in_flight: Option<(Leg, Option<Instant>)>,
     subscribed: bool,
     seq: u8,
     laser: bool,
@@ -186,7 +214,7 @@ impl Sap6Device {
         self.events
             .push_back(SapEvent::ShotTaken { index: self.taken });
         self.taken += 1;
-        self.queue.push_back(sap6::Record {
+        self.queue.push_back(Leg {
             seq: 0,
             azimuth_deg: s.azimuth_deg as f32,
             inclination_deg: s.inclination_deg as f32,
@@ -204,7 +232,7 @@ impl Sap6Device {
     /// characteristic `…c967` (one byte; longer writes are ignored).
     pub fn handle_write(&mut self, now: Instant, msg: &[u8]) {
         self.writes.push(msg.to_vec());
-        if let Some(sub) = subscribes(msg, sap6::LEG) {
+        if let Some(sub) = subscribes(msg, gatt::SAP6_LEG) {
             if sub {
                 self.subscribed = true;
                 // A leg still unacked goes out again on the new subscription.
@@ -228,7 +256,7 @@ impl Sap6Device {
                     && let Some((r, _)) = self.in_flight.take()
                 {
                     self.seq ^= 1;
-                    let bytes = r.encode().to_vec();
+                    let bytes = r.bytes();
                     self.acknowledged.push(bytes.clone());
                     self.events.push_back(SapEvent::Acknowledged(bytes));
                 }
@@ -275,7 +303,7 @@ impl Sap6Device {
             && sent.is_none_or(|t| now >= t + SAP6_RESEND)
         {
             *sent = Some(now);
-            self.out.push_back(r.encode().to_vec());
+            self.out.push_back(r.bytes());
         }
     }
 

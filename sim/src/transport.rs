@@ -39,14 +39,16 @@ pub trait Endpoint: Send {
     fn describe(&self) -> String;
 }
 
-/// One message as it travels over a stream for the BLE families (the
-/// protocol crate's framing; a message is at most 255 bytes).
+/// One message as it travels over a stream for the BLE families
+/// ([`crate::wire::gatt::frame_message`]). Every message a simulated
+/// device sends fits: the longest, a DistoX-BLE block reply, is 3 + N
+/// bytes with N a multiple of 4 below 256, so at most 255.
 pub fn frame_message(msg: &[u8]) -> Vec<u8> {
-    distox_protocol::framing::frame_message(msg)
-        .expect("the simulated devices' GATT values are under 256 bytes")
+    let n = msg.len().min(255);
+    crate::wire::gatt::frame_message(&msg[..n]).unwrap_or_default()
 }
 
-pub use distox_protocol::framing::take_messages;
+pub use crate::wire::gatt::take_messages;
 
 /// A TCP listener that serves one host at a time.
 pub struct TcpEndpoint {

@@ -1,18 +1,28 @@
 //! The connect sequence of every device family (`distox_protocol::connect`),
 //! carried out by the real link (or the BRIC decoder) against the simulated
-//! devices, which are modelled from the command tables in `firmware-notes/`.
+//! devices, which are built from the command tables in `firmware-notes/`
+//! (`sim/src/wire`), not from the logger's codecs.
 //!
 //! For each family a golden test records every byte the host writes from
-//! connect to the first acknowledged (or, with no ack, stored) shot, checks
-//! it against a literal list, and checks every write against the family's
+//! connect to the first acknowledged (or, with no ack, stored) shot, and
+//! every byte the device sends back, and compares both with literal bytes
+//! written out here from the documents (each line cites its source; tags
+//! as in `firmware-notes/README.md`). Nothing expected is built with the
+//! code under test. Every host write is also checked against the family's
 //! "Host writes" table in `firmware-notes/`. Then one test per discrepancy
 //! of issue 14: each failed on the code before the fix.
+//!
+//! Over the simulator's stream a BLE write is one message: a command
+//! write as it is, a subscription `00 'S' uuid`, a characteristic write
+//! `00 'W' uuid value`, an MTU request `00 'M' lo hi` (Hedgehog's own
+//! framing [HH], `protocol/src/ble/gatt.rs`); [`sub`], [`char_write`] and
+//! [`MTU_247`] spell those out.
 
 use std::time::{Duration, Instant};
 
 use distox_protocol::ble::bric::{self, BricDecoder, BricEvent, BricRecord};
-use distox_protocol::ble::gatt::{GattOp, HostMessage};
-use distox_protocol::ble::{sap5, sap6, xble};
+use distox_protocol::ble::gatt::GattOp;
+use distox_protocol::ble::{sap5, xble};
 use distox_protocol::coefficients::{CoefficientBlock, Coefficients, SensorCoefficients};
 use distox_protocol::command::Command;
 use distox_protocol::connect::{ConnectContext, ConnectStep, connect_steps};
@@ -23,31 +33,7 @@ use distox_sim::bric::{BricDevice, TAG_ERRORS, TAG_METADATA, TAG_PRIMARY};
 use distox_sim::device::{Device, DeviceConfig, DeviceEvent};
 use distox_sim::sap::{Sap5Device, Sap6Device, SapEvent};
 use distox_sim::scenario::ScenarioShot;
-
-/// One thing the host wrote, as the device sees it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-enum Wrote {
-    /// Bytes to the command characteristic (or the serial stream).
-    Bytes(Vec<u8>),
-    /// A subscription.
-    Subscribe(String),
-    /// An MTU request.
-    Mtu(u16),
-    /// A write of another characteristic.
-    Char(String, Vec<u8>),
-}
-
-fn read_host(msg: &[u8]) -> Wrote {
-    match HostMessage::decode(msg).unwrap() {
-        HostMessage::Command(b) => Wrote::Bytes(b),
-        HostMessage::Gatt(GattOp::Subscribe { characteristic }) => Wrote::Subscribe(characteristic),
-        HostMessage::Gatt(GattOp::RequestMtu(m)) => Wrote::Mtu(m),
-        HostMessage::Gatt(GattOp::Write {
-            characteristic,
-            value,
-        }) => Wrote::Char(characteristic, value),
-    }
-}
+use distox_sim::wire::gatt::{HostWrite, read_host};
 
 fn hex(b: &[u8]) -> String {
     b.iter()
@@ -70,47 +56,71 @@ fn table(page: &str) -> String {
 
 /// Every write must be a row of the page's table: bytes as `HEX` in
 /// backticks, subscriptions and characteristic writes by UUID.
-fn check_against_notes(page: &str, writes: &[Wrote]) {
+fn check_against_notes(page: &str, writes: &[Vec<u8>]) {
     let t = table(page);
     let upper = t.to_uppercase();
     for w in writes {
-        match w {
-            Wrote::Bytes(b) => assert!(
+        match read_host(w) {
+            HostWrite::Command(b) => assert!(
                 upper.contains(&format!("`{}`", hex(b))),
                 "{page}: `{}` is written but is not in the Host writes table",
                 hex(b)
             ),
-            Wrote::Subscribe(c) => assert!(
+            HostWrite::Subscribe(c) => assert!(
                 t.contains(&format!("subscribe `{c}`")),
                 "{page}: subscribing {c} is not in the Host writes table"
             ),
-            Wrote::Mtu(m) => assert!(
+            HostWrite::Mtu(m) => assert!(
                 t.contains(&format!("MTU {m}")),
                 "{page}: MTU {m} is not in the Host writes table"
             ),
-            Wrote::Char(c, _) => assert!(
+            HostWrite::Write(c, _) => assert!(
                 t.contains(&format!("write `{c}`")),
                 "{page}: writing {c} is not in the Host writes table"
             ),
+            HostWrite::Malformed => panic!("{page}: a malformed control message {w:02X?}"),
         }
     }
 }
+
+/// A subscription message for `uuid` (a literal from the device's document).
+fn sub(uuid: &str) -> Vec<u8> {
+    [&[0x00, b'S'][..], uuid.as_bytes()].concat()
+}
+
+/// A write of `value` to `uuid`.
+fn char_write(uuid: &str, value: &[u8]) -> Vec<u8> {
+    [&[0x00, b'W'][..], uuid.as_bytes(), value].concat()
+}
+
+/// The MTU request: 247 = 0x00F7, low byte first.
+const MTU_247: [u8; 4] = [0x00, b'M', 0xF7, 0x00];
 
 fn shot(d: f64) -> ScenarioShot {
     ScenarioShot::splay("1", d, 123.0, -4.5)
 }
 
+/// Every byte both ways, from connect to the first acknowledged shot.
+struct Transcript {
+    /// What the host wrote (serial chunks, or one BLE message each).
+    host: Vec<Vec<u8>>,
+    /// What the device sent (serial chunks, or one notification each).
+    device: Vec<Vec<u8>>,
+    link: Link,
+}
+
 /// Runs the link's connect steps against a classic or DistoX-BLE device,
-/// then takes one shot; returns every host write until the device saw the
-/// shot acknowledged (measurement and, on a classic X310, vector).
-fn distox_connect(model: DeviceModel) -> (Vec<Wrote>, Link, Device) {
+/// then takes one shot; returns every byte until the device saw the shot
+/// acknowledged (measurement and, on a classic X310, vector).
+fn distox_connect(model: DeviceModel) -> Transcript {
     let t0 = Instant::now();
     let ble = model == DeviceModel::XBle;
     let mut link = Link::new(model, LinkConfig::for_model(model));
     let mut dev = Device::new(DeviceConfig::new(model));
     dev.load_shots([shot(2.5)]);
     dev.connect(t0);
-    let mut writes = Vec::new();
+    let mut host = Vec::new();
+    let mut device = Vec::new();
     let mut ops = 0;
     for step in connect_steps(model, ConnectContext::default()) {
         match step {
@@ -120,7 +130,7 @@ fn distox_connect(model: DeviceModel) -> (Vec<Wrote>, Link, Device) {
             }
             other => {
                 let msg = other.gatt().unwrap().encode();
-                writes.push(read_host(&msg));
+                host.push(msg.clone());
                 dev.handle_write(t0, &msg);
             }
         }
@@ -132,16 +142,16 @@ fn distox_connect(model: DeviceModel) -> (Vec<Wrote>, Link, Device) {
     for _ in 0..200 {
         now += Duration::from_millis(10);
         while let Some(tx) = link.poll_transmit() {
+            host.push(tx.bytes.clone());
             if ble {
-                writes.push(read_host(&tx.bytes));
                 dev.handle_write(now, &tx.bytes);
             } else {
-                writes.push(Wrote::Bytes(tx.bytes.clone()));
                 dev.handle_bytes(now, &tx.bytes);
             }
         }
         dev.handle_timeout(now);
         while let Some(b) = dev.poll_transmit() {
+            device.push(b.clone());
             if ble {
                 link.handle_notification(now, &b);
             } else {
@@ -169,78 +179,135 @@ fn distox_connect(model: DeviceModel) -> (Vec<Wrote>, Link, Device) {
             dev.take_shot(now);
         }
         if dev.acknowledged().len() == packets && link.poll_transmit().is_none() {
-            return (writes, link, dev);
+            return Transcript { host, device, link };
         }
     }
     panic!(
-        "{model}: no acknowledged shot; {done}/{ops} operations done, writes {writes:02x?}, device acked {:?}",
+        "{model}: no acknowledged shot; {done}/{ops} operations done, writes {host:02x?}, device acked {:?}",
         dev.acknowledged()
     );
 }
 
-fn b(bytes: &[u8]) -> Wrote {
-    Wrote::Bytes(bytes.to_vec())
-}
-
-fn framed(payload: &[u8]) -> Wrote {
-    Wrote::Bytes(xble::frame(payload))
-}
+// The shot every golden test takes: 2.5 m at 123°, -4.5°, roll 0.
+// Distance 2500 mm = 0x09C4 [AI]/[ID2] (below 100 m: millimetres).
+// Azimuth 123° × 65536 / 360 = 22391.5 → 0x5777 [AI] (full circle 2^16).
+// Inclination -4.5° × 65536 / 360 = -819.2 → -819 = 0xFCCD [AI] (int16).
+// Roll 0. Dip -62° → -11287 = 0xD3E9; |G| 16384 = 0x4000, |M| 14500 =
+// 0x38A4 (the simulator's fixed field; [ID2] vector layout).
 
 #[test]
 fn golden_a3_connect_to_first_acked_shot() {
-    let (writes, link, _) = distox_connect(DeviceModel::A3);
+    let t = distox_connect(DeviceModel::A3);
     assert_eq!(
-        writes,
+        t.host,
         vec![
-            b(&[0x38, 0x00, 0xE0]),
-            b(&[0x38, 0x00, 0x80]),
-            b(&[0x38, 0x08, 0x80]),
-            b(&[0x55]),
+            vec![0x38, 0x00, 0xE0], // [AI] read 0xE000, firmware
+            vec![0x38, 0x00, 0x80], // [AI] read 0x8000, mode byte
+            vec![0x38, 0x08, 0x80], // [AI] read 0x8008, serial number
+            vec![0x55],             // [AI] ack, seq 0
         ]
     );
-    assert_eq!(link.firmware(), Some(Firmware::new(1, 4)));
-    check_against_notes("distox-a3.md", &writes);
+    assert_eq!(
+        t.device,
+        vec![
+            // [AI] read reply 38 lo hi d0..d3 00: firmware 1.4, 0, 0.
+            vec![0x38, 0x00, 0xE0, 0x01, 0x04, 0x00, 0x00, 0x00],
+            // Mode byte: Bluetooth (bit 1) and compass (bit 2) on [AI].
+            vec![0x38, 0x00, 0x80, 0x06, 0x00, 0x00, 0x00, 0x00],
+            // Serial 2017 = 0x07E1, low byte first [AI].
+            vec![0x38, 0x08, 0x80, 0xE1, 0x07, 0x00, 0x00, 0x00],
+            // [AI] measurement, seq 0: type 1, distance, azimuth,
+            // inclination, roll byte.
+            vec![0x01, 0xC4, 0x09, 0x77, 0x57, 0xCD, 0xFC, 0x00],
+        ]
+    );
+    assert_eq!(t.link.firmware(), Some(Firmware::new(1, 4)));
+    check_against_notes("distox-a3.md", &t.host);
 }
 
 #[test]
 fn golden_x310_connect_to_first_acked_shot() {
-    let (writes, _, _) = distox_connect(DeviceModel::X310);
+    let t = distox_connect(DeviceModel::X310);
     assert_eq!(
-        writes,
+        t.host,
         vec![
-            b(&[0x38, 0x00, 0xE0]),
-            b(&[0x38, 0x44, 0xC0]),
-            b(&[0x38, 0x08, 0x80]),
-            b(&[0x55]),
-            b(&[0xD5]),
+            vec![0x38, 0x00, 0xE0], // [ID2] read 0xE000, firmware
+            vec![0x38, 0x44, 0xC0], // [TD] status word of fw 2.4+ (D8)
+            vec![0x38, 0x08, 0x80], // [ID2] read 0x8008, serial number
+            vec![0x55],             // [ID2] ack of the measurement, seq 0
+            vec![0xD5],             // [ID2] ack of the vector, seq 1
         ]
     );
-    check_against_notes("distox2-x310.md", &writes);
+    assert_eq!(
+        t.device,
+        vec![
+            // [ID2] firmware 2.5 (major, minor, 0, 0).
+            vec![0x38, 0x00, 0xE0, 0x02, 0x05, 0x00, 0x00, 0x00],
+            // Status word 0x0200: Bluetooth on (bit 9) [TD].
+            vec![0x38, 0x44, 0xC0, 0x00, 0x02, 0x00, 0x00, 0x00],
+            vec![0x38, 0x08, 0x80, 0xE1, 0x07, 0x00, 0x00, 0x00],
+            // [ID2] measurement, seq 0, byte 7 the roll's high byte.
+            vec![0x01, 0xC4, 0x09, 0x77, 0x57, 0xCD, 0xFC, 0x00],
+            // [ID2] vector after the ack, seq 1 (0x80 | 0x04): |G|, |M|,
+            // dip, roll low byte.
+            vec![0x84, 0x00, 0x40, 0xA4, 0x38, 0xE9, 0xD3, 0x00],
+        ]
+    );
+    check_against_notes("distox2-x310.md", &t.host);
 }
 
 #[test]
 fn golden_distox_ble_connect_to_first_acked_shot() {
-    let (writes, link, _) = distox_connect(DeviceModel::XBle);
+    let t = distox_connect(DeviceModel::XBle);
+    // [XB]: host writes are framed "data:" LEN payload CR LF.
     assert_eq!(
-        writes,
+        t.host,
         vec![
-            Wrote::Subscribe(xble::NOTIFY.into()),
-            Wrote::Mtu(247),
-            framed(&[0x3D, 0x00, 0xE0, 0x04]),
-            framed(&[0x3D, 0x04, 0xE0, 0x04]),
-            framed(&[0x3D, 0x44, 0xC0, 0x04]),
-            framed(&[0x55]),
+            sub("6e400003-b5a3-f393-e0a9-e50e24dcca9e"), // [XB] read (notify) characteristic
+            MTU_247.to_vec(),                            // [HH] distox-ble.md MTU
+            // [XB] read memory 3D lo hi N: 0xE000, 4 bytes (firmware).
+            vec![
+                0x64, 0x61, 0x74, 0x61, 0x3A, 0x04, 0x3D, 0x00, 0xE0, 0x04, 0x0D, 0x0A
+            ],
+            // 0xE004, hardware [XB] memory map.
+            vec![
+                0x64, 0x61, 0x74, 0x61, 0x3A, 0x04, 0x3D, 0x04, 0xE0, 0x04, 0x0D, 0x0A
+            ],
+            // 0xC044, status word [TD] (D8).
+            vec![
+                0x64, 0x61, 0x74, 0x61, 0x3A, 0x04, 0x3D, 0x44, 0xC0, 0x04, 0x0D, 0x0A
+            ],
+            // [XB] reply: (2nd byte of the notification & 0x80) | 0x55.
+            vec![0x64, 0x61, 0x74, 0x61, 0x3A, 0x01, 0x55, 0x0D, 0x0A],
         ]
     );
     assert_eq!(
-        link.firmware().map(|f| (f.major, f.minor, f.patch)),
+        t.device,
+        vec![
+            // [XB] read reply 3D lo hi data: firmware 2.7.0 (D6).
+            vec![0x3D, 0x00, 0xE0, 0x02, 0x07, 0x00, 0x00],
+            // Hardware 23 = 0x17 (2.3, major·10 + minor) [ID2].
+            vec![0x3D, 0x04, 0xE0, 0x17, 0x00, 0x00, 0x00],
+            // Status word 0x0200 [TD].
+            vec![0x3D, 0x44, 0xC0, 0x00, 0x02, 0x00, 0x00],
+            // [XB] shot notification: 0x01, the X2 measurement (seq 0),
+            // the X2 vector (seq 1: per-packet bit, as in CaveSurvey's real
+            // frames, D23).
+            vec![
+                0x01, 0x01, 0xC4, 0x09, 0x77, 0x57, 0xCD, 0xFC, 0x00, 0x84, 0x00, 0x40, 0xA4, 0x38,
+                0xE9, 0xD3, 0x00,
+            ],
+        ]
+    );
+    assert_eq!(
+        t.link.firmware().map(|f| (f.major, f.minor, f.patch)),
         Some((2, 7, 0))
     );
-    check_against_notes("distox-ble.md", &writes);
+    check_against_notes("distox-ble.md", &t.host);
 }
 
 /// SAP5: subscribe, and nothing else is ever written; the shot is stored.
-fn sap5_connect() -> (Vec<Wrote>, Link, Sap5Device) {
+fn sap5_connect() -> (Vec<Vec<u8>>, Vec<Vec<u8>>, Link) {
     let t0 = Instant::now();
     let mut link = Link::new(DeviceModel::Sap5, LinkConfig::for_model(DeviceModel::Sap5));
     let mut dev = Sap5Device::new([shot(40.0)]);
@@ -252,7 +319,7 @@ fn sap5_connect() -> (Vec<Wrote>, Link, Sap5Device) {
             }
             other => {
                 let msg = other.gatt().unwrap().encode();
-                writes.push(read_host(&msg));
+                writes.push(msg.clone());
                 dev.handle_write(&msg);
             }
         }
@@ -268,25 +335,35 @@ fn sap5_connect() -> (Vec<Wrote>, Link, Sap5Device) {
     assert_eq!(shot.distance_m(), 40.0, "the bit-16 fix, on by default");
     link.confirm(token).unwrap();
     while let Some(tx) = link.poll_transmit() {
-        writes.push(read_host(&tx.bytes));
+        writes.push(tx.bytes.clone());
         dev.handle_write(&tx.bytes);
     }
-    (writes, link, dev)
+    (writes, vec![n], link)
 }
 
 #[test]
 fn golden_sap5_connect_to_first_stored_shot() {
-    let (writes, _, _) = sap5_connect();
-    assert_eq!(writes, vec![Wrote::Subscribe(sap5::NOTIFY.into())]);
+    let (writes, device, _) = sap5_connect();
+    // [S5] gatt_db.c: the device notifies on ...0002 ("TX").
+    assert_eq!(writes, vec![sub("6e400002-b5a3-f393-e0a9-e50e24dcca9e")]);
+    // [S5] make_bt_packet: 40 000 mm > 32 767 sets the long flag (byte 0
+    // bit 6, D16) and bytes 1-2 hold 40 000 & 0xFFFF = 0x9C40; angles
+    // deg × 32768 / 180 truncated: 123° → 22391 = 0x5777, -4.5° → -819 =
+    // 0xFCCD; byte 7 is 0.
+    assert_eq!(
+        device,
+        vec![vec![0x41, 0x40, 0x9C, 0x77, 0x57, 0xCD, 0xFC, 0x00]]
+    );
     check_against_notes("sap5.md", &writes);
 }
 
 /// SAP6: subscribe, take a shot from the host, ack it.
-fn sap6_connect(take: Command) -> (Vec<Wrote>, Sap6Device) {
+fn sap6_connect(take: Command) -> (Vec<Vec<u8>>, Vec<Vec<u8>>, Sap6Device) {
     let t0 = Instant::now();
     let mut link = Link::new(DeviceModel::Sap6, LinkConfig::for_model(DeviceModel::Sap6));
     let mut dev = Sap6Device::new([shot(3.25)]);
     let mut writes = Vec::new();
+    let mut device = Vec::new();
     for step in connect_steps(DeviceModel::Sap6, ConnectContext::default()) {
         match step {
             ConnectStep::Operation(op) => {
@@ -294,7 +371,7 @@ fn sap6_connect(take: Command) -> (Vec<Wrote>, Sap6Device) {
             }
             other => {
                 let msg = other.gatt().unwrap().encode();
-                writes.push(read_host(&msg));
+                writes.push(msg.clone());
                 dev.handle_write(t0, &msg);
             }
         }
@@ -304,11 +381,12 @@ fn sap6_connect(take: Command) -> (Vec<Wrote>, Sap6Device) {
     for _ in 0..50 {
         now += Duration::from_millis(10);
         while let Some(tx) = link.poll_transmit() {
-            writes.push(read_host(&tx.bytes));
+            writes.push(tx.bytes.clone());
             dev.handle_write(now, &tx.bytes);
         }
         dev.handle_timeout(now);
         while let Some(n) = dev.poll_transmit() {
+            device.push(n.clone());
             link.handle_notification(now, &n);
         }
         while let Some(e) = link.poll_event() {
@@ -320,16 +398,29 @@ fn sap6_connect(take: Command) -> (Vec<Wrote>, Sap6Device) {
             break;
         }
     }
-    (writes, dev)
+    (writes, device, dev)
 }
 
 #[test]
 fn golden_sap6_connect_to_first_acked_shot() {
-    let (writes, dev) = sap6_connect(Command::TriggerMeasurement);
+    let (writes, device, dev) = sap6_connect(Command::TriggerMeasurement);
     assert_eq!(dev.acknowledged().len(), 1, "writes {writes:02x?}");
     assert_eq!(
         writes,
-        vec![Wrote::Subscribe(sap6::LEG.into()), b(&[0x38]), b(&[0x55]),]
+        vec![
+            sub("137c4435-8a64-4bcb-93f1-3792c6bdc968"), // [CB] leg characteristic
+            vec![0x38],                                  // [CB] take a reading
+            vec![0x55],                                  // [CB] ack: 0x55 + seq 0
+        ]
+    );
+    // [CB] `<Bffff`: seq 0, azimuth 123.0 (0x42F60000), inclination -4.5
+    // (0xC0900000), roll 0.0, distance 3.25 m (0x40500000), little endian.
+    assert_eq!(
+        device,
+        vec![vec![
+            0x00, 0x00, 0x00, 0xF6, 0x42, 0x00, 0x00, 0x90, 0xC0, 0x00, 0x00, 0x00, 0x00, 0x00,
+            0x00, 0x50, 0x40,
+        ]]
     );
     check_against_notes("sap6-discox.md", &writes);
 }
@@ -337,7 +428,8 @@ fn golden_sap6_connect_to_first_acked_shot() {
 /// The host side of a BRIC link: the decoder, as the daemon drives it.
 struct BricHost {
     decoder: BricDecoder,
-    writes: Vec<Wrote>,
+    writes: Vec<Vec<u8>>,
+    received: Vec<Vec<u8>>,
     shots: Vec<distox_protocol::Shot>,
 }
 
@@ -347,12 +439,13 @@ impl BricHost {
         BricHost {
             decoder: BricDecoder::with_last(stored.map(|h| h.0), stored.map(|h| h.1)),
             writes: Vec::new(),
+            received: Vec::new(),
             shots: Vec::new(),
         }
     }
 
     fn write(&mut self, dev: &mut BricDevice, msg: &[u8]) {
-        self.writes.push(read_host(msg));
+        self.writes.push(msg.to_vec());
         dev.handle_write(msg);
         self.pump(dev);
     }
@@ -368,6 +461,7 @@ impl BricHost {
     /// Takes in what the device sent, and writes Last Time on a rewind.
     fn pump(&mut self, dev: &mut BricDevice) {
         while let Some(m) = dev.poll_transmit() {
+            self.received.push(m.clone());
             let record = match m[0] {
                 TAG_PRIMARY => BricRecord::Primary,
                 TAG_METADATA => BricRecord::Metadata,
@@ -395,6 +489,12 @@ impl BricHost {
     }
 }
 
+/// [BR] characteristics, 128-bit form `0000xxxx-0000-1000-8000-00805f9b34fb`.
+const PRIMARY: &str = "000058d1-0000-1000-8000-00805f9b34fb";
+const METADATA: &str = "000058d2-0000-1000-8000-00805f9b34fb";
+const ERRORS: &str = "000058d3-0000-1000-8000-00805f9b34fb";
+const LAST_TIME: &str = "000058d4-0000-1000-8000-00805f9b34fb";
+
 #[test]
 fn golden_bric_connect_to_first_stored_shot() {
     let mut dev = BricDevice::new([shot(1.5)]);
@@ -405,24 +505,57 @@ fn golden_bric_connect_to_first_stored_shot() {
     );
     dev.take_shot();
     host.pump(&mut dev);
+    // [BR]: sending starts once Primary is subscribed; [TD] BricComm
+    // subscribes it last (D20).
+    assert_eq!(host.writes, vec![sub(METADATA), sub(ERRORS), sub(PRIMARY)]);
+    // The first measurement, index 1, stamped 2026-12-13 00:00:01.00 (the
+    // simulator's clock). Tag 1/2/3 names the characteristic [HH].
     assert_eq!(
-        host.writes,
+        host.received,
         vec![
-            Wrote::Subscribe(bric::METADATA.into()),
-            Wrote::Subscribe(bric::ERRORS.into()),
-            Wrote::Subscribe(bric::PRIMARY.into()),
+            // [BR] Primary: year 2026 = 0x07EA, month, day, h, m, s, cs;
+            // distance 1.5 (0x3FC00000), azimuth 123.0 (0x42F60000),
+            // inclination -4.5 (0xC0900000), float32 little endian.
+            vec![
+                1, 0xEA, 0x07, 12, 13, 0, 0, 1, 0, 0x00, 0x00, 0xC0, 0x3F, 0x00, 0x00, 0xF6, 0x42,
+                0x00, 0x00, 0x90, 0xC0,
+            ],
+            // [BR] Metadata: index 1 (u32), dip 62.0 (0x42780000), roll 0.0,
+            // temperature 9.5 (0x41180000), 8 samples (u16), type 0.
+            vec![
+                2, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x78, 0x42, 0x00, 0x00, 0x00, 0x00, 0x00,
+                0x00, 0x18, 0x41, 0x08, 0x00, 0x00,
+            ],
+            // [BR] Errors: two (code 0 = no error, 0.0, 0.0).
+            [vec![3], vec![0; 18]].concat(),
         ]
     );
     assert_eq!(host.shots.len(), 1);
-    assert_eq!(host.shots[0].raw.len(), 20 + 19 + 18);
+    assert_eq!(
+        host.shots[0].raw,
+        [
+            &host.received[0][1..],
+            &host.received[1][1..],
+            &host.received[2][1..]
+        ]
+        .concat()
+    );
     check_against_notes("bric4-bric5.md", &host.writes);
 
     // With shots already stored, Last Time goes before Primary.
-    let t = distox_sim::bric::time_of(4);
+    let stored = bric::BricTime {
+        year: 2026,
+        month: 12,
+        day: 13,
+        hour: 0,
+        minute: 0,
+        second: 4,
+        centisecond: 0,
+    };
     let steps = connect_steps(
         DeviceModel::Bric,
         ConnectContext {
-            bric_last_stored: Some(t),
+            bric_last_stored: Some(stored),
         },
     );
     let mut dev = BricDevice::new([shot(1.5)]);
@@ -431,10 +564,17 @@ fn golden_bric_connect_to_first_stored_shot() {
     assert_eq!(
         host.writes,
         vec![
-            Wrote::Subscribe(bric::METADATA.into()),
-            Wrote::Subscribe(bric::ERRORS.into()),
-            Wrote::Char(bric::LAST_TIME.into(), bric::encode_last_time(t)),
-            Wrote::Subscribe(bric::PRIMARY.into()),
+            sub(METADATA),
+            sub(ERRORS),
+            // [BR] Last Time: the Primary record's 8-byte stamp
+            // (2026-12-13 00:00:04.00), the rest of the 20 bytes unused.
+            char_write(
+                LAST_TIME,
+                &[
+                    0xEA, 0x07, 12, 13, 0, 0, 4, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+                ]
+            ),
+            sub(PRIMARY),
         ]
     );
     check_against_notes("bric4-bric5.md", &host.writes);
@@ -446,11 +586,11 @@ fn golden_bric_connect_to_first_stored_shot() {
 /// `38 lo hi` (the old read) fires the simulated laser and gets no reply.
 #[test]
 fn row1_distox_ble_connect_reads_with_3d_and_never_fires_the_laser() {
-    let (writes, _, _) = distox_connect(DeviceModel::XBle);
+    let writes = distox_connect(DeviceModel::XBle).host;
     assert!(
         writes
             .iter()
-            .all(|w| !matches!(w, Wrote::Bytes(b) if xble::unframe(b).is_ok_and(|p| p.len() > 1 && p[0] == 0x38))),
+            .all(|b| !xble::unframe(b).is_ok_and(|p| p.len() > 1 && p[0] == 0x38)),
         "{writes:02x?}"
     );
     // The device as documented: framed 38 is the trigger, whatever follows.
@@ -460,7 +600,7 @@ fn row1_distox_ble_connect_reads_with_3d_and_never_fires_the_laser() {
     dev.connect(t);
     dev.handle_write(t, &xble::frame(&[0x38, 0x00, 0xE0]));
     let first = dev.poll_transmit().expect("a shot");
-    assert_eq!(first[0], xble::SHOT, "the laser fired: {first:02x?}");
+    assert_eq!(first[0], 0x01, "the laser fired: {first:02x?}");
     assert_eq!(dev.poll_transmit(), None, "and no memory reply");
     // The link never queues the 4-byte forms on DistoX-BLE.
     let mut link = Link::new(DeviceModel::XBle, LinkConfig::for_model(DeviceModel::XBle));
@@ -480,7 +620,7 @@ fn row2_sap6_take_shot_is_0x38() {
         Command::TriggerMeasurement.encode_for(DeviceModel::Sap6),
         Some(vec![0x38])
     );
-    let (_, dev) = sap6_connect(Command::TriggerMeasurement);
+    let (_, _, dev) = sap6_connect(Command::TriggerMeasurement);
     assert_eq!(
         dev.acknowledged().len(),
         1,

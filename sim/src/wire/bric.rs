@@ -84,7 +84,14 @@ pub fn primary(t: Stamp, distance_m: f32, azimuth_deg: f32, inclination_deg: f32
 
 /// The Metadata record, 19 bytes \[BR\]: reference index (u32), dip, roll,
 /// temperature (float32), samples averaged (u16), measurement type (u8).
-pub fn metadata(index: u32, dip: f32, roll: f32, temperature: f32, samples: u16, kind: u8) -> Vec<u8> {
+pub fn metadata(
+    index: u32,
+    dip: f32,
+    roll: f32,
+    temperature: f32,
+    samples: u16,
+    kind: u8,
+) -> Vec<u8> {
     let mut v = index.to_le_bytes().to_vec();
     for f in [dip, roll, temperature] {
         v.extend(f.to_le_bytes());
@@ -133,8 +140,8 @@ mod tests {
         assert_eq!(
             primary(stamp(), 1.5, 90.0, 0.0),
             [
-                0xEA, 0x07, 12, 13, 0, 0, 4, 0, 0x00, 0x00, 0xC0, 0x3F, 0x00, 0x00, 0xB4, 0x42,
-                0, 0, 0, 0
+                0xEA, 0x07, 12, 13, 0, 0, 4, 0, 0x00, 0x00, 0xC0, 0x3F, 0x00, 0x00, 0xB4, 0x42, 0,
+                0, 0, 0
             ]
         );
         let m = metadata(7, 0.0, 0.0, 0.0, 8, TYPE_SCAN);

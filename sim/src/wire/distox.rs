@@ -130,7 +130,13 @@ pub const CLASSIC_COMMANDS: [CommandRow; 12] = [
     row(0x32, 1, true, ALL_X310, "[AI] [ID2] stop silent mode (D3)"),
     row(0x33, 1, true, ALL_X310, "[AI] [ID2] start silent mode"),
     row(0x34, 1, false, ALL_X310, "[ID2] power off; [AI] has none"),
-    row(0x35, 1, false, X310_2_3, "[ID2] trigger measurement, fw ≥ 2.3"),
+    row(
+        0x35,
+        1,
+        false,
+        X310_2_3,
+        "[ID2] trigger measurement, fw ≥ 2.3",
+    ),
     row(0x36, 1, false, X310_2_3, "[ID2] laser on, fw ≥ 2.3"),
     row(0x37, 1, false, X310_2_3, "[ID2] laser off, fw ≥ 2.3"),
     row(0x38, 3, true, ALL_X310, "[AI] [ID2] read 4 bytes"),
@@ -177,7 +183,9 @@ pub fn decode_classic(bytes: &[u8]) -> Classic {
     }
     let address = || u16::from_le_bytes([bytes[1], bytes[2]]);
     let c = match b0 {
-        0x55 | 0xD5 => HostCommand::Ack { seq: b0 & 0x80 != 0 },
+        0x55 | 0xD5 => HostCommand::Ack {
+            seq: b0 & 0x80 != 0,
+        },
         0x30 => HostCommand::CalibrationOff,
         0x31 => HostCommand::CalibrationOn,
         0x32 => HostCommand::SilentOff,
@@ -325,7 +333,12 @@ pub fn a3_roll_raw(deg: f64) -> u8 {
 /// with bit 6 = distance bit 16; distance, azimuth, inclination little
 /// endian; byte 7 the roll (A3: all of it; X310: its high byte).
 pub fn measurement(distance_raw: u32, azimuth: u16, inclination: i16, roll: u8) -> [u8; 8] {
-    let b0 = MEASUREMENT | if distance_raw & 0x1_0000 != 0 { 0x40 } else { 0 };
+    let b0 = MEASUREMENT
+        | if distance_raw & 0x1_0000 != 0 {
+            0x40
+        } else {
+            0
+        };
     let [d0, d1] = (distance_raw as u16).to_le_bytes();
     let [a0, a1] = azimuth.to_le_bytes();
     let [i0, i1] = inclination.to_le_bytes();
@@ -485,13 +498,19 @@ mod tests {
     fn xble_frames_and_commands() {
         assert_eq!(
             xble_frame(&[0x3D, 0x00, 0xE0, 0x04]),
-            [0x64, 0x61, 0x74, 0x61, 0x3A, 0x04, 0x3D, 0x00, 0xE0, 0x04, 0x0D, 0x0A]
+            [
+                0x64, 0x61, 0x74, 0x61, 0x3A, 0x04, 0x3D, 0x00, 0xE0, 0x04, 0x0D, 0x0A
+            ]
         );
         let w = [0x64, 0x61, 0x74, 0x61, 0x3A, 0x01, 0x38, 0x0D, 0x0A];
         assert_eq!(xble_unframe(&w), Some(&[0x38][..]));
         assert_eq!(xble_unframe(&w[..8]), None);
         assert_eq!(decode_xble(&[0x38, 0x00, 0xE0]), Some(HostCommand::Trigger));
-        assert_eq!(decode_xble(&[0x3D, 0x10, 0x80, 6]), None, "N not a multiple of 4");
+        assert_eq!(
+            decode_xble(&[0x3D, 0x10, 0x80, 6]),
+            None,
+            "N not a multiple of 4"
+        );
         assert_eq!(decode_xble(&[0x35]), None, "0x35 is not in [XB]");
     }
 
@@ -536,8 +555,14 @@ mod tests {
         assert_eq!(b[16..24], [0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x40]);
         assert_eq!(b[24..48], b[..24]);
         assert_eq!(b[48..], [0xFF; 4]);
-        assert_eq!(identity_coefficients(Board::A3, Version::new(1, 4, 0)).len(), 48);
-        assert_eq!(identity_coefficients(Board::X310, Version::new(2, 2, 0)).len(), 48);
+        assert_eq!(
+            identity_coefficients(Board::A3, Version::new(1, 4, 0)).len(),
+            48
+        );
+        assert_eq!(
+            identity_coefficients(Board::X310, Version::new(2, 2, 0)).len(),
+            48
+        );
     }
 
     #[test]

@@ -99,7 +99,10 @@ mod tests {
         let sub = [&[0x00, b'S'][..], BRIC_PRIMARY.as_bytes()].concat();
         assert_eq!(read_host(&sub), HostWrite::Subscribe(BRIC_PRIMARY));
         let w = [&[0x00, b'W'][..], BRIC_LAST_TIME.as_bytes(), &[0xEA, 0x07]].concat();
-        assert_eq!(read_host(&w), HostWrite::Write(BRIC_LAST_TIME, &[0xEA, 0x07]));
+        assert_eq!(
+            read_host(&w),
+            HostWrite::Write(BRIC_LAST_TIME, &[0xEA, 0x07])
+        );
         assert_eq!(read_host(&[0x00, b'M', 0xF7, 0x00]), HostWrite::Mtu(247));
         assert_eq!(read_host(b"scan"), HostWrite::Command(b"scan"));
         assert_eq!(read_host(&[0x00, b'S', b'x']), HostWrite::Malformed);
