@@ -119,6 +119,12 @@ pub struct SessionOutcome {
     pub panicked: bool,
 }
 
+/// The simulator's name for the logger's model: the simulator shares only
+/// bytes with the logger, not its types.
+pub fn sim_model(model: DeviceModel) -> Result<distox_sim::Model, distox_sim::setup::SetupError> {
+    Ok(model.as_str().parse::<distox_sim::Model>()?)
+}
+
 impl LogSession {
     /// Starts the store thread, the simulator (if any) and one daemon thread
     /// per device. `status` gets every device's status lines with its name.
@@ -132,8 +138,12 @@ impl LogSession {
         let mut sim_path = None;
         if let Some(s) = &opts.sim {
             use distox_sim::setup::{Listen, Scenario, SimOptions, build};
+            let sim_error = |source| SessionError::Sim {
+                scenario: s.scenario.clone(),
+                source,
+            };
             let sim_opts = SimOptions {
-                model: opts.model,
+                model: sim_model(opts.model).map_err(sim_error)?,
                 firmware: None,
                 scenario: Scenario::from_name(&s.scenario, 1).in_order(s.order),
                 interval: std::time::Duration::from_millis(1500),
@@ -141,10 +151,7 @@ impl LogSession {
                 faults: None,
                 listen: Listen::Pty,
             };
-            let runner = build(&sim_opts).map_err(|source| SessionError::Sim {
-                scenario: s.scenario.clone(),
-                source,
-            })?;
+            let runner = build(&sim_opts).map_err(sim_error)?;
             let path = runner.describe();
             addresses.push(Address::Serial(path.clone()));
             sim_path = Some(path);

@@ -12,11 +12,10 @@ use std::time::{Duration, Instant};
 
 mod log_support;
 
-use distox_protocol::DeviceModel;
 use distox_sim::device::{Device, DeviceConfig};
 use distox_sim::duplex::Faults;
 use distox_sim::dxlog::Recording;
-use distox_sim::record::{Received, replay};
+use distox_sim::record::shot_packets;
 use distox_sim::run::{Pacing, Runner};
 use distox_sim::scenario::ScenarioShot;
 use distox_sim::transport::{Endpoint, PtyEndpoint, TcpEndpoint};
@@ -86,13 +85,7 @@ fn ferenc_packets() -> (Recording, Vec<Vec<u8>>) {
         "/sim/recordings/ferenc-x310.dxlog"
     )))
     .unwrap();
-    let raws = replay(&rec)
-        .into_iter()
-        .filter_map(|r| match r {
-            Received::Shot(s) => Some(s.raw),
-            _ => None,
-        })
-        .collect();
+    let raws = shot_packets(&rec);
     (rec, raws)
 }
 
@@ -211,7 +204,7 @@ fn sim_in_process(
     interval: Duration,
     faults: Option<Faults>,
 ) -> InProcessSim {
-    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
+    let mut device = Device::new(DeviceConfig::new(distox_sim::Model::X310));
     device.load_shots(scenario(shots));
     let mut runner = Runner::new(
         device,

@@ -13,7 +13,6 @@ use std::time::{Duration, Instant};
 mod log_support;
 mod testdata_support;
 
-use distox_protocol::DeviceModel;
 use distox_sim::device::{Device, DeviceConfig};
 use distox_sim::run::{Pacing, Runner};
 use distox_sim::synthetic::{CaveSpec, Noise, Quality, SyntheticCave};
@@ -45,7 +44,7 @@ fn log_shots(
     pacing: Pacing,
     name: &str,
 ) -> (Snapshot, PathBuf) {
-    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
+    let mut device = Device::new(DeviceConfig::new(distox_sim::Model::X310));
     device.load_shots(shots.iter().cloned());
     let mut runner = Runner::new(device, Box::new(PtyEndpoint::open().unwrap()), pacing, None);
     let path = runner.describe();
@@ -433,7 +432,7 @@ fn walked_scans_logged_live(seed: u64, stations: usize, sizes: &[usize], speed: 
     assert_eq!(walk.rests[0].0, 3);
     assert!(walk.rests.len() >= 20, "{} rests", walk.rests.len());
     let name = |s: &str| s.trim_start_matches('A').to_string();
-    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
+    let mut device = Device::new(DeviceConfig::new(distox_sim::Model::X310));
     device.load_shots(played.iter().cloned());
     let pacing = Pacing::At {
         offsets: distox_sim::surveyor::timing(&played, seed),

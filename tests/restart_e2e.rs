@@ -23,7 +23,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use distox_protocol::DeviceModel;
 use distox_sim::device::{Device, DeviceConfig};
 use distox_sim::run::{Pacing, Runner};
 use distox_sim::scenario::ScenarioShot;
@@ -108,7 +107,7 @@ struct Sim {
 }
 
 fn start_sim(shots: &[ScenarioShot]) -> Sim {
-    let mut config = DeviceConfig::new(DeviceModel::X310);
+    let mut config = DeviceConfig::new(distox_sim::Model::X310);
     config.resend_interval = Duration::from_millis(150);
     let mut device = Device::new(config);
     device.load_shots(shots.iter().cloned());

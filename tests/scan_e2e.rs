@@ -13,7 +13,6 @@ use std::time::{Duration, Instant};
 
 mod testdata_support;
 
-use distox_protocol::DeviceModel;
 use distox_sim::device::{Device, DeviceConfig};
 use distox_sim::run::{Pacing, Runner};
 use distox_sim::scenario::ScenarioShot;
@@ -140,7 +139,7 @@ fn start_with(
     std::sync::Arc<std::sync::atomic::AtomicBool>,
     std::thread::JoinHandle<()>,
 ) {
-    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
+    let mut device = Device::new(DeviceConfig::new(distox_sim::Model::X310));
     device.load_shots(shots);
     let mut runner = Runner::new(device, Box::new(PtyEndpoint::open().unwrap()), pacing, None);
     let path = runner.describe();
@@ -632,7 +631,7 @@ fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
     );
 
     let total = played.len();
-    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
+    let mut device = Device::new(DeviceConfig::new(distox_sim::Model::X310));
     device.load_shots(played.clone());
     let mut runner = Runner::new(
         device,

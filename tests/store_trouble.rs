@@ -11,7 +11,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use distox_sim::dxlog::Recording;
-use distox_sim::record::{Received, replay};
+use distox_sim::record::shot_packets;
 use hedgehog::store::Store;
 
 fn temp_db(name: &str) -> PathBuf {
@@ -82,13 +82,7 @@ fn recording_raws() -> Vec<Vec<u8>> {
         "/sim/recordings/synthetic-scan-x310.dxlog"
     )))
     .unwrap();
-    replay(&rec)
-        .into_iter()
-        .filter_map(|r| match r {
-            Received::Shot(s) => Some(s.raw),
-            _ => None,
-        })
-        .collect()
+    shot_packets(&rec)
 }
 
 /// Waits for the child to end by itself, collecting its lines.

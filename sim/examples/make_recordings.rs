@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use distox_protocol::DeviceModel;
+use distox_sim::Model;
 use distox_sim::device::{CalibrationReading, DeviceConfig};
 use distox_sim::record::{RecordSpec, record};
 use distox_sim::survey::read_survey;
@@ -18,7 +18,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let survey = read_survey(&data.join("pmls-ferenc/main.csv"))?;
     let spec = RecordSpec {
-        config: DeviceConfig::new(DeviceModel::X310),
+        config: DeviceConfig::new(Model::X310),
         shots: survey.scenario(),
         calibration: vec![],
         interval: Duration::from_millis(1500),
@@ -46,7 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         });
     }
     let spec = RecordSpec {
-        config: DeviceConfig::new(DeviceModel::X310),
+        config: DeviceConfig::new(Model::X310),
         shots: vec![],
         calibration: readings,
         interval: Duration::from_secs(4),
@@ -66,7 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     .generate()?;
     let spec = RecordSpec {
-        config: DeviceConfig::new(DeviceModel::X310),
+        config: DeviceConfig::new(Model::X310),
         shots: cave.shots,
         calibration: vec![],
         interval: Duration::from_millis(1500),

@@ -11,13 +11,12 @@
 //! silent mode, power off). Every byte it reads or writes comes from the
 //! document tables in [`crate::wire::distox`], not from the logger's
 //! codecs. It does not know about sockets or ptys ([`crate::transport`])
-//! nor where its shots come from ([`crate::scenario`]). The configuration
-//! still names the model and firmware with the protocol crate's types.
+//! nor where its shots come from ([`crate::scenario`]).
 
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 
-use distox_protocol::{DeviceModel, Firmware};
+use crate::model::{Firmware, Model};
 
 use crate::scenario::ScenarioShot;
 use crate::wire::distox::{
@@ -28,7 +27,7 @@ use crate::wire::distox::{
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeviceConfig {
     /// A3, X310 or DistoX-BLE.
-    pub model: DeviceModel,
+    pub model: Model,
     /// Firmware reported at 0xE000.
     pub firmware: Firmware,
     /// Hardware version as major·10 + minor.
@@ -41,14 +40,10 @@ pub struct DeviceConfig {
 
 impl DeviceConfig {
     /// Defaults for a model: the newest firmware of its family.
-    pub fn new(model: DeviceModel) -> Self {
+    pub fn new(model: Model) -> Self {
         let firmware = match model {
-            DeviceModel::A3 => Firmware::new(1, 4),
-            DeviceModel::XBle => Firmware {
-                major: 2,
-                minor: 7,
-                patch: 0,
-            },
+            Model::A3 => Firmware::new(1, 4),
+            Model::XBle => Firmware::with_patch(2, 7, 0),
             _ => Firmware::new(2, 5),
         };
         DeviceConfig {
@@ -160,8 +155,7 @@ impl Device {
     }
 
     fn version(&self) -> Version {
-        let f = self.config.firmware;
-        Version::new(f.major, f.minor, f.patch)
+        self.config.firmware
     }
 
     /// The memory the host can read: firmware, hardware (X310 family),
@@ -591,10 +585,10 @@ impl Device {
 }
 
 /// The board a model names.
-fn board(model: DeviceModel) -> Board {
+fn board(model: Model) -> Board {
     match model {
-        DeviceModel::A3 => Board::A3,
-        DeviceModel::XBle => Board::XBle,
+        Model::A3 => Board::A3,
+        Model::XBle => Board::XBle,
         _ => Board::X310,
     }
 }
@@ -607,7 +601,7 @@ const DIP_DEG: f64 = -62.0;
 
 /// The packets a device of `model` sends for a shot: the measurement and,
 /// for the X310 family, the vector [ID2]. Sequence bits are left clear.
-pub fn encode_shot(model: DeviceModel, s: &ScenarioShot) -> ([u8; 8], Option<[u8; 8]>) {
+pub fn encode_shot(model: Model, s: &ScenarioShot) -> ([u8; 8], Option<[u8; 8]>) {
     let b = board(model);
     let mm = (s.distance_m * 1000.0).round().max(0.0) as u64;
     let distance = wire::distance_raw(b, mm);

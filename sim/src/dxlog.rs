@@ -26,7 +26,7 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use distox_protocol::{DeviceModel, Firmware};
+use crate::model::{Firmware, Model};
 
 /// The latest time a record may have, in seconds from the start.
 pub const MAX_TIME_S: f64 = 366.0 * 24.0 * 3600.0;
@@ -54,7 +54,7 @@ pub struct Chunk {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Recording {
     /// The device family.
-    pub model: DeviceModel,
+    pub model: Model,
     /// The firmware, when the header names it.
     pub firmware: Option<Firmware>,
     /// Other header lines, in order.
@@ -82,7 +82,7 @@ impl fmt::Display for DxlogError {
 
 impl Recording {
     /// An empty recording for a device.
-    pub fn new(model: DeviceModel, firmware: Option<Firmware>) -> Self {
+    pub fn new(model: Model, firmware: Option<Firmware>) -> Self {
         Recording {
             model,
             firmware,
@@ -149,12 +149,7 @@ impl Recording {
                 })?;
                 let (k, v) = (k.trim(), v.trim());
                 match k {
-                    "model" => {
-                        model = Some(
-                            v.parse::<DeviceModel>()
-                                .map_err(|e| bad(n, e.to_string()))?,
-                        )
-                    }
+                    "model" => model = Some(v.parse::<Model>().map_err(|e| bad(n, e.to_string()))?),
                     "firmware" => {
                         firmware = Some(v.parse::<Firmware>().map_err(|e| bad(n, e.to_string()))?)
                     }
@@ -288,7 +283,7 @@ mod tests {
     #[test]
     fn parses_and_writes_back_the_same_text() {
         let r = Recording::parse(GOOD).unwrap();
-        assert_eq!(r.model, DeviceModel::X310);
+        assert_eq!(r.model, Model::X310);
         assert_eq!(r.firmware, Some(Firmware::new(2, 5)));
         assert_eq!(r.chunks.len(), 2);
         assert_eq!(r.chunks[1].bytes, vec![0x55]);

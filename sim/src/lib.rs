@@ -1,9 +1,15 @@
 //! `distox-sim`: a simulated DistoX, the device side of the wire.
 //!
-//! Built on the same `distox-protocol` codecs the host uses, so every
-//! behaviour of Hedgehog can be tested without hardware and a user can try
-//! the app with no DistoX. It never touches the app's store or UI.
+//! Written from the device documents, not from the logger: it shares only
+//! bytes with `distox-protocol` (which its tests play it against), so a
+//! misreading of a document on either side fails a test instead of two
+//! codecs agreeing. Every behaviour of Hedgehog can be tested without
+//! hardware and a user can try the app with no DistoX. It never touches the
+//! app's store or UI.
 //!
+//! - [`wire`]: the document tables: host commands, packets, records, memory
+//!   map, each row citing its source (`firmware-notes/simulator.md`).
+//! - [`model`]: the simulator's own names for models and firmware.
 //! - [`device`]: the device model (queue, sequence bit, resends, memory map,
 //!   commands), sans-I/O.
 //! - [`bric`], [`sap`]: the BRIC4/5, SAP5 and SAP6 devices, each modelled
@@ -19,6 +25,7 @@ pub mod bric;
 pub mod device;
 pub mod duplex;
 pub mod dxlog;
+pub mod model;
 pub mod polygon;
 pub mod record;
 pub mod run;
@@ -31,4 +38,4 @@ pub mod synthetic;
 pub mod transport;
 pub mod wire;
 
-pub use distox_protocol as protocol;
+pub use model::{Firmware, Model};

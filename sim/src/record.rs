@@ -1,18 +1,23 @@
-//! Makes recordings: plays a scenario on the simulated device against a host
-//! that stores and acknowledges every packet at once, over a fault-free
-//! wire, and writes every chunk both ways with its time.
+//! Recordings from the device's side: makes them, and reads back the data
+//! packets a recording holds.
 //!
-//! This is how the bundled recordings in `sim/recordings/` are made. The
-//! host side is the protocol crate's own [`Link`]; nothing is stored.
+//! [`record`] plays a scenario on the simulated device against an ideal
+//! host that acknowledges every data packet at once, as the documents say
+//! a host must (`(b0 & 0x80) | 0x55` \[AI\] \[ID2\]; on a DistoX-BLE
+//! `data:` 01 `(byte 1 & 0x80) | 0x55` CR LF \[XB\]), over a fault-free
+//! wire, and writes every chunk both ways with its time. This is how the
+//! bundled recordings in `sim/recordings/` are made. [`device_items`] and
+//! [`shot_packets`] cut what the device sent into its data packets, from
+//! the documents' packet layouts, leaving out memory replies and resends.
+//! Nothing here is the logger's: no link, no decoder, nothing stored.
 
 use std::time::{Duration, Instant};
 
-use distox_protocol::DeviceModel;
-use distox_protocol::link::{Event, Link, LinkConfig};
-
 use crate::device::{CalibrationReading, Device, DeviceConfig};
 use crate::dxlog::{Chunk, Direction, Recording};
+use crate::model::Model;
 use crate::scenario::ScenarioShot;
+use crate::wire::distox::{self as wire, MEASUREMENT, MEMORY_REPLY, XBLE_CALIBRATION, XBLE_SHOT};
 
 /// What to record.
 #[derive(Debug, Clone)]
@@ -29,15 +34,24 @@ pub struct RecordSpec {
     pub header: Vec<(String, String)>,
 }
 
+/// The ideal host's ack for one thing the device sent, if it is data.
+fn ack_for(ble: bool, sent: &[u8]) -> Option<Vec<u8>> {
+    if ble {
+        let data = matches!(sent.first(), Some(&(XBLE_SHOT | XBLE_CALIBRATION)));
+        let b1 = *sent.get(1)?;
+        return data.then(|| wire::xble_frame(&[(b1 & wire::SEQ) | 0x55]));
+    }
+    (sent[0] != MEMORY_REPLY).then(|| vec![(sent[0] & wire::SEQ) | 0x55])
+}
+
 /// Plays `spec` and returns the recording.
 pub fn record(spec: &RecordSpec) -> Recording {
     let model = spec.config.model;
-    let ble = model == DeviceModel::XBle;
+    let ble = model == Model::XBle;
     let t0 = Instant::now();
     let mut device = Device::new(spec.config.clone());
     device.load_shots(spec.shots.iter().cloned());
     device.load_calibration(spec.calibration.iter().copied());
-    let mut link = Link::new(model, LinkConfig::default());
     let mut rec = Recording::new(model, Some(spec.config.firmware));
     rec.header = spec.header.clone();
     device.connect(t0);
@@ -48,26 +62,30 @@ pub fn record(spec: &RecordSpec) -> Recording {
             bytes,
         })
     };
+    let send = |device: &mut Device, now: Instant, bytes: &[u8]| {
+        if ble {
+            device.handle_write(now, bytes);
+        } else {
+            device.handle_bytes(now, bytes);
+        }
+    };
     let total = spec.shots.len() + spec.calibration.len();
     let mut now = t0;
     let mut taken = 0;
     let mut calibrating = false;
+    let mut stream = Vec::new();
     loop {
         if taken < total {
             if taken == spec.shots.len() && !calibrating {
-                // The surveyor switches calibration on from the host.
-                let cmd = distox_protocol::Command::CalibrationOn;
+                // The surveyor switches calibration on from the host: `31`
+                // [AI] [ID2], framed on a DistoX-BLE [XB].
                 let bytes = if ble {
-                    distox_protocol::ble::xble::frame(&cmd.encode_xble())
+                    wire::xble_frame(&[0x31])
                 } else {
-                    cmd.encode()
+                    vec![0x31]
                 };
                 push(&mut rec, now, Direction::HostToDevice, bytes.clone());
-                if ble {
-                    device.handle_write(now, &bytes);
-                } else {
-                    device.handle_bytes(now, &bytes);
-                }
+                send(&mut device, now, &bytes);
                 calibrating = true;
             }
             device.take_shot(now);
@@ -75,40 +93,27 @@ pub fn record(spec: &RecordSpec) -> Recording {
         }
         // Exchange until the wire is quiet.
         loop {
-            let mut moved = false;
+            let mut acks = Vec::new();
             device.handle_timeout(now);
             while let Some(b) = device.poll_transmit() {
-                moved = true;
                 push(&mut rec, now, Direction::DeviceToHost, b.clone());
                 if ble {
-                    link.handle_notification(now, &b);
+                    acks.extend(ack_for(true, &b));
                 } else {
-                    link.handle_bytes(now, &b);
-                }
-            }
-            while let Some(e) = link.poll_event() {
-                match e {
-                    Event::Shot { token, .. }
-                    | Event::Vector { token, .. }
-                    | Event::Calibration { token, .. }
-                    | Event::UnknownData { token, .. } => {
-                        let _ = link.confirm(token);
+                    stream.extend_from_slice(&b);
+                    while stream.len() >= 8 {
+                        let packet: Vec<u8> = stream.drain(..8).collect();
+                        acks.extend(ack_for(false, &packet));
                     }
-                    _ => {}
                 }
             }
-            while let Some(t) = link.poll_transmit() {
-                moved = true;
-                now += Duration::from_millis(4);
-                push(&mut rec, now, Direction::HostToDevice, t.bytes.clone());
-                if ble {
-                    device.handle_write(now, &t.bytes);
-                } else {
-                    device.handle_bytes(now, &t.bytes);
-                }
-            }
-            if !moved {
+            if acks.is_empty() {
                 break;
+            }
+            for a in acks {
+                now += Duration::from_millis(4);
+                push(&mut rec, now, Direction::HostToDevice, a.clone());
+                send(&mut device, now, &a);
             }
             now += Duration::from_millis(4);
         }
@@ -120,82 +125,132 @@ pub fn record(spec: &RecordSpec) -> Recording {
     rec
 }
 
-/// A data packet as a host link handed it on.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Received {
-    /// A shot (for the classic X310 without its vector).
-    Shot(distox_protocol::Shot),
-    /// A vector packet's bytes.
-    Vector([u8; 8]),
-    /// A calibration packet's (or notification's) bytes.
-    Calibration(Vec<u8>),
-    /// A packet of unknown type.
-    Unknown(Vec<u8>),
+/// The data packets of a recording as the device would queue them again,
+/// with the time each first went out: one item per data packet (for
+/// DistoX-BLE one per notification). Memory replies (`38 …` \[AI\]; on a
+/// DistoX-BLE `3D`/`3E …` \[XB\]) are left out, and so are resends: a data
+/// packet equal, sequence bit and all, to the one before it is that packet
+/// again (the documents' repeat rule, firmware-notes D1).
+pub fn device_items(rec: &Recording) -> Vec<(Duration, Vec<Vec<u8>>)> {
+    data_packets(rec)
+        .into_iter()
+        .map(|(at, p)| (at, vec![p]))
+        .collect()
 }
 
-impl Received {
-    /// The bytes the packet arrived in.
-    pub fn raw(&self) -> Vec<u8> {
-        match self {
-            Received::Shot(s) => s.raw.clone(),
-            Received::Vector(r) => r.to_vec(),
-            Received::Calibration(r) | Received::Unknown(r) => r.clone(),
-        }
-    }
-}
-
-/// Feeds the device side of a recording into a fresh link at the recorded
-/// times, stores (confirms) everything at once, and returns what it handed
-/// on, in order, with the time each arrived.
-fn replay_timed(rec: &Recording) -> Vec<(Duration, Received)> {
-    let t0 = Instant::now();
-    let mut link = Link::new(rec.model, LinkConfig::default());
-    if let Some(f) = rec.firmware {
-        link.set_firmware(f);
-    }
+/// The shots of a recording as the device sent them: measurement packets
+/// (type 1 \[AI\]; an X310's vector comes apart), DistoX-BLE shot
+/// notifications (identifier 0x01 \[XB\]), resends left out.
+pub fn shot_packets(rec: &Recording) -> Vec<Vec<u8>> {
     let ble = matches!(
         rec.model,
-        DeviceModel::XBle | DeviceModel::Sap5 | DeviceModel::Sap6
+        Model::XBle | Model::Sap5 | Model::Sap6 | Model::Bric
     );
-    let mut out = Vec::new();
+    data_packets(rec)
+        .into_iter()
+        .map(|(_, p)| p)
+        .filter(|p| {
+            if rec.model == Model::XBle {
+                p[0] == XBLE_SHOT
+            } else {
+                ble || p[0] & 0x3F == MEASUREMENT
+            }
+        })
+        .collect()
+}
+
+fn data_packets(rec: &Recording) -> Vec<(Duration, Vec<u8>)> {
+    let stream = !matches!(
+        rec.model,
+        Model::XBle | Model::Sap5 | Model::Sap6 | Model::Bric
+    );
+    let mut out: Vec<(Duration, Vec<u8>)> = Vec::new();
+    let mut last: Option<Vec<u8>> = None;
+    let mut keep = |at: Duration, p: Vec<u8>, out: &mut Vec<(Duration, Vec<u8>)>| {
+        if last.as_ref() != Some(&p) {
+            last = Some(p.clone());
+            out.push((at, p));
+        }
+    };
+    let mut pending: Vec<u8> = Vec::new();
+    let mut pending_at = Duration::ZERO;
     for c in rec.device_chunks() {
-        let now = t0 + c.at;
-        link.handle_timeout(now);
-        if ble {
-            link.handle_notification(now, &c.bytes);
-        } else {
-            link.handle_bytes(now, &c.bytes);
+        if !stream {
+            let reply =
+                rec.model == Model::XBle && matches!(c.bytes.first(), Some(&(0x38 | 0x3D | 0x3E)));
+            if !reply && !c.bytes.is_empty() {
+                keep(c.at, c.bytes.clone(), &mut out);
+            }
+            continue;
         }
-        while let Some(e) = link.poll_event() {
-            let (token, r) = match e {
-                Event::Shot { token, shot, .. } => (token, Received::Shot(shot)),
-                Event::Vector { token, raw, .. } => (token, Received::Vector(raw)),
-                Event::Calibration { token, raw, .. } => (token, Received::Calibration(raw)),
-                Event::UnknownData { token, raw, .. } => (token, Received::Unknown(raw)),
-                _ => continue,
-            };
-            let _ = link.confirm(token);
-            out.push((c.at, r));
+        for &b in &c.bytes {
+            if pending.is_empty() {
+                pending_at = c.at;
+            }
+            pending.push(b);
+            if pending.len() == 8 {
+                let p = std::mem::take(&mut pending);
+                if p[0] != MEMORY_REPLY {
+                    keep(pending_at, p, &mut out);
+                }
+            }
         }
-        while link.poll_transmit().is_some() {}
     }
     out
 }
 
-/// Feeds the device side of a recording into a fresh link at the recorded
-/// times, stores (confirms) everything at once, and returns what it handed
-/// on, in order.
-pub fn replay(rec: &Recording) -> Vec<Received> {
-    replay_timed(rec).into_iter().map(|(_, r)| r).collect()
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// The data packets of a recording as the device would queue them again,
-/// with the time each first went out: one item per data packet (for
-/// DistoX-BLE one per notification). Resends and replies are left out, by
-/// replaying through a link.
-pub fn device_items(rec: &Recording) -> Vec<(Duration, Vec<Vec<u8>>)> {
-    replay_timed(rec)
-        .into_iter()
-        .map(|(at, r)| (at, vec![r.raw()]))
-        .collect()
+    #[test]
+    fn a_recording_holds_each_packet_once_and_every_ack() {
+        let shots: Vec<_> = (0..3)
+            .map(|i| ScenarioShot::splay("1", 1.0 + i as f64, 10.0, 0.0))
+            .collect();
+        let rec = record(&RecordSpec {
+            config: DeviceConfig::new(Model::X310),
+            shots,
+            calibration: vec![],
+            interval: Duration::from_secs(1),
+            header: vec![],
+        });
+        let items = device_items(&rec);
+        // Measurement + vector per shot, the seq bit complemented per
+        // packet: 0, 1, 0, 1, 0, 1 [ID2].
+        let b0: Vec<u8> = items.iter().map(|(_, p)| p[0][0]).collect();
+        assert_eq!(b0, [0x01, 0x84, 0x01, 0x84, 0x01, 0x84]);
+        // 1 m = 1000 mm = 0x03E8 [AI].
+        assert_eq!(items[0].1[0][1..3], [0xE8, 0x03]);
+        let acks: Vec<Vec<u8>> = rec
+            .chunks
+            .iter()
+            .filter(|c| c.direction == Direction::HostToDevice)
+            .map(|c| c.bytes.clone())
+            .collect();
+        let want: Vec<Vec<u8>> = [0x55, 0xD5, 0x55, 0xD5, 0x55, 0xD5]
+            .iter()
+            .map(|b| vec![*b])
+            .collect();
+        assert_eq!(acks, want);
+        assert_eq!(shot_packets(&rec).len(), 3);
+    }
+
+    #[test]
+    fn resends_and_replies_are_left_out() {
+        let mut rec = Recording::new(Model::X310, None);
+        let chunk = |ms: u64, bytes: &[u8]| Chunk {
+            at: Duration::from_millis(ms),
+            direction: Direction::DeviceToHost,
+            bytes: bytes.to_vec(),
+        };
+        let m = [0x01, 0xE8, 0x03, 0, 0, 0, 0, 0];
+        rec.chunks
+            .push(chunk(0, &[0x38, 0x00, 0xE0, 2, 5, 0, 0, 0]));
+        rec.chunks.push(chunk(10, &m[..5]));
+        rec.chunks.push(chunk(12, &m[5..]));
+        rec.chunks.push(chunk(5000, &m));
+        let items = device_items(&rec);
+        assert_eq!(items, vec![(Duration::from_millis(10), vec![m.to_vec()])]);
+    }
 }

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use distox_protocol::DeviceModel;
+use crate::model::Model;
 
 use crate::device::Device;
 use crate::duplex::{Duplex, Faults, LinkFault};
@@ -227,7 +227,7 @@ impl Runner {
         start: Instant,
         p: &mut Progress,
     ) -> std::io::Result<()> {
-        let ble = self.device.config().model == DeviceModel::XBle;
+        let ble = self.device.config().model == Model::XBle;
         let mut buf = [0u8; 4096];
         let Progress {
             next,

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use distox_protocol::{DeviceModel, Firmware};
+use crate::model::{Firmware, Model};
 
 use crate::device::{Device, DeviceConfig};
 use crate::duplex::Faults;
@@ -193,7 +193,7 @@ impl Scenario {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimOptions {
     /// The device family to simulate.
-    pub model: DeviceModel,
+    pub model: Model,
     /// Firmware (default: the newest for the model).
     pub firmware: Option<Firmware>,
     /// What to play.
@@ -224,15 +224,18 @@ pub enum SetupError {
         /// The file.
         path: String,
         /// Its model.
-        recorded: DeviceModel,
+        recorded: Model,
         /// The model asked for.
-        asked: DeviceModel,
+        asked: Model,
     },
+    /// The name is no model the simulator plays.
+    #[error(transparent)]
+    UnknownModel(#[from] crate::model::UnknownModel),
     /// The model cannot be simulated.
     #[error(
         "cannot simulate a {0} this way (choose a3, x310 or xble; a bric plays surveys and synthetic caves, not recordings)"
     )]
-    Model(DeviceModel),
+    Model(Model),
     /// The endpoint could not be opened.
     #[error("cannot open {what}")]
     Endpoint {
@@ -307,7 +310,7 @@ impl Sim {
 /// Sets the device up; returns it, not yet running.
 pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
     check_pace(opts)?;
-    if opts.model == DeviceModel::Bric {
+    if opts.model == Model::Bric {
         let shots = match &opts.scenario {
             Scenario::Idle => Vec::new(),
             Scenario::Shots(s) => s.clone(),
@@ -318,7 +321,7 @@ pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
                 crate::surveyor::scan_sessions(&spec.generate()?.shots)
             }
             Scenario::Recording(_) | Scenario::Bundled(_) => {
-                return Err(SetupError::Model(DeviceModel::Bric));
+                return Err(SetupError::Model(Model::Bric));
             }
         };
         let endpoint = open_endpoint(&opts.listen)?;
@@ -379,10 +382,7 @@ fn open_endpoint(listen: &Listen) -> Result<Box<dyn Endpoint>, SetupError> {
 }
 
 fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
-    if !matches!(
-        opts.model,
-        DeviceModel::A3 | DeviceModel::X310 | DeviceModel::XBle
-    ) {
+    if !matches!(opts.model, Model::A3 | Model::X310 | Model::XBle) {
         return Err(SetupError::Model(opts.model));
     }
     check_pace(opts)?;

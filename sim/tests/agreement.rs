@@ -12,6 +12,11 @@ use distox_sim::device::{Device, DeviceConfig, encode_shot};
 use distox_sim::duplex::{Duplex, FaultKind, Faults, LinkFault};
 use distox_sim::scenario::ScenarioShot;
 
+/// The simulator's name for a model the link is built for.
+fn sim_model(m: DeviceModel) -> distox_sim::Model {
+    m.as_str().parse().expect("every model the simulator plays")
+}
+
 fn scenario(n: usize) -> Vec<ScenarioShot> {
     (0..n)
         .map(|i| ScenarioShot {
@@ -30,7 +35,7 @@ fn scenario(n: usize) -> Vec<ScenarioShot> {
 fn expected(model: DeviceModel, shots: &[ScenarioShot]) -> Vec<Vec<u8>> {
     let mut out = Vec::new();
     for s in shots {
-        let (m, v) = encode_shot(model, s);
+        let (m, v) = encode_shot(sim_model(model), s);
         match (model, v) {
             (DeviceModel::XBle, Some(v)) => out.push([&[0x01][..], &m, &v].concat()),
             (_, Some(v)) => {
@@ -64,7 +69,7 @@ fn session(model: DeviceModel, shots: &[ScenarioShot], faults: Faults) -> Outcom
     let t0 = Instant::now();
     let mut now = t0;
     let limit = t0 + Duration::from_secs(3600);
-    let mut device = Device::new(DeviceConfig::new(model));
+    let mut device = Device::new(DeviceConfig::new(sim_model(model)));
     device.load_shots(shots.iter().cloned());
     let mut link = Link::new(model, LinkConfig::default());
     let mut wire = Duplex::new(faults);

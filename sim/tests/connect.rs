@@ -35,6 +35,11 @@ use distox_sim::sap::{Sap5Device, Sap6Device, SapEvent};
 use distox_sim::scenario::ScenarioShot;
 use distox_sim::wire::gatt::{HostWrite, read_host};
 
+/// The simulator's name for a model the link is built for.
+fn sim_model(m: DeviceModel) -> distox_sim::Model {
+    m.as_str().parse().expect("every model the simulator plays")
+}
+
 fn hex(b: &[u8]) -> String {
     b.iter()
         .map(|b| format!("{b:02X}"))
@@ -116,7 +121,7 @@ fn distox_connect(model: DeviceModel) -> Transcript {
     let t0 = Instant::now();
     let ble = model == DeviceModel::XBle;
     let mut link = Link::new(model, LinkConfig::for_model(model));
-    let mut dev = Device::new(DeviceConfig::new(model));
+    let mut dev = Device::new(DeviceConfig::new(sim_model(model)));
     dev.load_shots([shot(2.5)]);
     dev.connect(t0);
     let mut host = Vec::new();
@@ -595,7 +600,7 @@ fn row1_distox_ble_connect_reads_with_3d_and_never_fires_the_laser() {
     );
     // The device as documented: framed 38 is the trigger, whatever follows.
     let t = Instant::now();
-    let mut dev = Device::new(DeviceConfig::new(DeviceModel::XBle));
+    let mut dev = Device::new(DeviceConfig::new(distox_sim::Model::XBle));
     dev.load_shots([shot(1.0)]);
     dev.connect(t);
     dev.handle_write(t, &xble::frame(&[0x38, 0x00, 0xE0]));
@@ -819,7 +824,7 @@ fn row7_coefficient_write_fits_the_mtu() {
         let t = Instant::now();
         let mut link = Link::new(DeviceModel::XBle, LinkConfig::for_model(DeviceModel::XBle));
         link.set_mtu(mtu);
-        let mut dev = Device::new(DeviceConfig::new(DeviceModel::XBle));
+        let mut dev = Device::new(DeviceConfig::new(distox_sim::Model::XBle));
         dev.connect(t);
         link.start_operation(t, Operation::WriteCoefficients(block.clone()))
             .unwrap();

@@ -20,9 +20,9 @@ struct Pair {
 
 impl Pair {
     fn new(model: DeviceModel, firmware: Option<Firmware>) -> Self {
-        let mut config = DeviceConfig::new(model);
+        let mut config = DeviceConfig::new(model.as_str().parse().unwrap());
         if let Some(f) = firmware {
-            config.firmware = f;
+            config.firmware = f.to_string().parse().unwrap();
         }
         let now = Instant::now();
         let mut dev = Device::new(config);
@@ -287,7 +287,7 @@ fn power_off_drops_the_link_and_keeps_the_queue() {
 
 #[test]
 fn unacknowledged_packet_is_resent_every_five_seconds() {
-    let mut dev = Device::new(DeviceConfig::new(DeviceModel::A3));
+    let mut dev = Device::new(DeviceConfig::new(distox_sim::Model::A3));
     let t = Instant::now();
     dev.connect(t);
     dev.load_shots([ScenarioShot::splay("1", 2.5, 10.0, 5.0)]);

@@ -31,7 +31,7 @@ type Started = (
 );
 
 fn start(endpoint: Box<dyn Endpoint>, n: usize) -> Started {
-    let mut device = Device::new(DeviceConfig::new(DeviceModel::X310));
+    let mut device = Device::new(DeviceConfig::new(distox_sim::Model::X310));
     device.load_shots(shots(n));
     let pacing = Pacing::Every {
         interval: Duration::from_millis(20),

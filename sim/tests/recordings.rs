@@ -5,10 +5,12 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use distox_protocol::DeviceModel;
+use distox_protocol::link::{Event, Link, LinkConfig};
+use distox_protocol::{DeviceModel, Firmware};
+use distox_sim::Model;
 use distox_sim::device::DeviceConfig;
 use distox_sim::dxlog::Recording;
-use distox_sim::record::{Received, RecordSpec, record, replay};
+use distox_sim::record::{RecordSpec, record, shot_packets};
 use distox_sim::survey::{SurveyError, read_survey};
 
 #[path = "../../tests/testdata_support/mod.rs"]
@@ -18,6 +20,52 @@ use testdata_support::testdata;
 
 fn recordings() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings")
+}
+
+/// A data packet as the logger's link handed it on.
+enum Received {
+    Shot(distox_protocol::Shot),
+    Vector,
+    Calibration,
+    Unknown,
+}
+
+/// Feeds what the device sent into a fresh link (the logger's side), stores
+/// (confirms) everything at once, and returns what it handed on, in order.
+fn replay(rec: &Recording) -> Vec<Received> {
+    let t0 = std::time::Instant::now();
+    let model: DeviceModel = rec.model.as_str().parse().unwrap();
+    let mut link = Link::new(model, LinkConfig::default());
+    if let Some(f) = rec.firmware {
+        link.set_firmware(f.to_string().parse::<Firmware>().unwrap());
+    }
+    let mut out = Vec::new();
+    for c in rec.device_chunks() {
+        let now = t0 + c.at;
+        link.handle_timeout(now);
+        if rec.model == Model::XBle {
+            link.handle_notification(now, &c.bytes);
+        } else {
+            link.handle_bytes(now, &c.bytes);
+        }
+        while let Some(e) = link.poll_event() {
+            let (token, r) = match e {
+                Event::Shot { token, shot, .. } => (token, Received::Shot(shot)),
+                Event::Vector { token, .. } => (token, Received::Vector),
+                Event::Calibration { token, .. } => (token, Received::Calibration),
+                Event::UnknownData { token, .. } => (token, Received::Unknown),
+                _ => continue,
+            };
+            let _ = link.confirm(token);
+            out.push(r);
+        }
+        while link.poll_transmit().is_some() {}
+    }
+    assert!(
+        !out.iter().any(|r| matches!(r, Received::Unknown)),
+        "the link read every packet"
+    );
+    out
 }
 
 fn shots_of(r: &[Received]) -> Vec<distox_protocol::Shot> {
@@ -36,13 +84,10 @@ fn r2(x: f64) -> String {
 #[test]
 fn bundled_ferenc_stream_decodes_back_to_the_csv() {
     let rec = Recording::read(&recordings().join("ferenc-x310.dxlog")).expect("bundled recording");
-    assert_eq!(rec.model, DeviceModel::X310);
+    assert_eq!(rec.model, Model::X310);
     let got = replay(&rec);
     let shots = shots_of(&got);
-    let vectors = got
-        .iter()
-        .filter(|r| matches!(r, Received::Vector(_)))
-        .count();
+    let vectors = got.iter().filter(|r| matches!(r, Received::Vector)).count();
     assert_eq!(shots.len(), vectors, "an X310 sends a vector per shot");
     // The figures in the recording's note.
     assert_eq!(shots.len(), 9494);
@@ -92,7 +137,7 @@ fn replayed_recording_gives_the_same_shots_as_the_session() {
             )
         })
         .collect();
-    for model in [DeviceModel::A3, DeviceModel::X310, DeviceModel::XBle] {
+    for model in [Model::A3, Model::X310, Model::XBle] {
         let spec = RecordSpec {
             config: DeviceConfig::new(model),
             shots: survey_rows.clone(),
@@ -107,6 +152,9 @@ fn replayed_recording_gives_the_same_shots_as_the_session() {
         assert_eq!(back, rec, "{model}: the text form holds the whole session");
         let shots = shots_of(&replay(&back));
         assert_eq!(shots.len(), survey_rows.len(), "{model}");
+        // The device's own cut of the recording agrees with the link's.
+        let raws: Vec<Vec<u8>> = shots.iter().map(|s| s.raw.clone()).collect();
+        assert_eq!(shot_packets(&back), raws, "{model}");
         for (s, w) in shots.iter().zip(&survey_rows) {
             assert_eq!(s.distance_m(), (w.distance_m * 1000.0).round() / 1000.0);
             assert!((s.azimuth_deg() - w.azimuth_deg).abs() < 0.006);
@@ -121,7 +169,7 @@ fn bundled_calibration_session_holds_56_readings() {
     let got = replay(&rec);
     let cal = got
         .iter()
-        .filter(|r| matches!(r, Received::Calibration(_)))
+        .filter(|r| matches!(r, Received::Calibration))
         .count();
     assert_eq!(cal, 112, "56 readings, each a G and an M packet");
 }

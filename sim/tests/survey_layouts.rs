@@ -681,7 +681,7 @@ fn the_simulator_plays_a_17_field_file_deleted_shots_included() {
     let want = read_survey(&main).unwrap();
     // As `hedgehog sim --survey FILE` builds it.
     let opts = SimOptions {
-        model: DeviceModel::X310,
+        model: distox_sim::Model::X310,
         firmware: None,
         scenario: Scenario::from_name(main.to_str().unwrap(), 1),
         interval: Duration::from_millis(5),

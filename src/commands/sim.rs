@@ -39,8 +39,10 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         _ => Scenario::Idle,
     };
     let opts = SimOptions {
-        model: args.model,
-        firmware: args.firmware,
+        model: hedgehog::session::sim_model(args.model)?,
+        firmware: args
+            .firmware
+            .map(|f| distox_sim::Firmware::with_patch(f.major, f.minor, f.patch)),
         scenario,
         interval: std::time::Duration::from_secs_f64(args.interval),
         speed: args.speed,

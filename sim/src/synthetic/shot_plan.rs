@@ -335,10 +335,14 @@ pub(super) fn wrap_azimuth(az: f64) -> f64 {
 }
 
 /// Unit vector (east, north, up) for an azimuth (degrees clockwise from
-/// north) and an inclination (degrees, up positive).
-/// [`distox_protocol::shot::reading_vector`] at 1 m.
+/// north) and an inclination (degrees, up positive): the same arithmetic,
+/// operation for operation, as the logger's reading of a 1 m shot, so a
+/// synthetic cave's walls and the shots aimed at them agree to the bit.
 pub fn shot_direction(azimuth_deg: f64, inclination_deg: f64) -> [f64; 3] {
-    distox_protocol::shot::reading_vector(1.0, azimuth_deg, inclination_deg)
+    let az = azimuth_deg.to_radians();
+    let inc = inclination_deg.to_radians();
+    let h = inc.cos();
+    [h * az.sin(), h * az.cos(), inc.sin()]
 }
 
 /// `n` directions spread evenly (a jittered Fibonacci lattice) over the

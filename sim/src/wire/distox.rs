@@ -21,34 +21,7 @@ pub enum Board {
     XBle,
 }
 
-/// A firmware version as the board stores it at 0xE000.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub struct Version {
-    /// Major (1 on the A3, 2 on the X310 family).
-    pub major: u8,
-    /// Minor.
-    pub minor: u8,
-    /// Patch (the DistoX-BLE's third number, 2.7.0; 0 on classic boards).
-    pub patch: u8,
-}
-
-impl Version {
-    /// `major.minor.patch`.
-    pub const fn new(major: u8, minor: u8, patch: u8) -> Self {
-        Version {
-            major,
-            minor,
-            patch,
-        }
-    }
-
-    /// The four bytes at 0xE000: major, minor, 0, 0 \[AI\] \[ID2\]; the
-    /// DistoX-BLE puts its patch number third (\[TD\] reads three bytes,
-    /// firmware-notes D6).
-    pub fn to_memory(self) -> [u8; 4] {
-        [self.major, self.minor, self.patch, 0]
-    }
-}
+pub use crate::model::Firmware as Version;
 
 /// A host write, as the board reads it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -117,8 +90,8 @@ pub struct CommandRow {
     pub source: &'static str,
 }
 
-const ALL_X310: Option<Version> = Some(Version::new(2, 0, 0));
-const X310_2_3: Option<Version> = Some(Version::new(2, 3, 0));
+const ALL_X310: Option<Version> = Some(Version::new(2, 0));
+const X310_2_3: Option<Version> = Some(Version::new(2, 3));
 
 /// The classic boards' commands (serial link). A byte that starts no row
 /// is no command: the board drops it.
@@ -405,8 +378,8 @@ pub fn status_address(board: Board, firmware: Version) -> u16 {
     match board {
         Board::A3 => address::A3_MODE,
         Board::XBle => 0xC044,
-        Board::X310 if firmware < Version::new(2, 3, 0) => 0xC006,
-        Board::X310 if firmware < Version::new(2, 4, 0) => 0xC034,
+        Board::X310 if firmware < Version::new(2, 3) => 0xC006,
+        Board::X310 if firmware < Version::new(2, 4) => 0xC034,
         Board::X310 => 0xC044,
     }
 }
@@ -448,7 +421,7 @@ pub fn identity_coefficients(board: Board, firmware: Version) -> Vec<u8> {
         .flat_map(|i| if i % 5 == 1 { ONE } else { [0, 0] })
         .collect();
     let mut block = [sensor.clone(), sensor].concat();
-    if board != Board::A3 && firmware >= Version::new(2, 3, 0) {
+    if board != Board::A3 && firmware >= Version::new(2, 3) {
         block.extend([0xFF; 4]);
     }
     block
@@ -485,7 +458,7 @@ mod tests {
 
     #[test]
     fn who_obeys_what() {
-        let v = |m, n| Version::new(m, n, 0);
+        let v = |m, n| Version::new(m, n);
         assert!(!classic_obeys(Board::A3, v(1, 4), 0x34));
         assert!(!classic_obeys(Board::A3, v(1, 4), 0x35));
         assert!(classic_obeys(Board::A3, v(1, 4), 0x31));
@@ -548,7 +521,7 @@ mod tests {
 
     #[test]
     fn identity_block_is_52_bytes_from_2_3() {
-        let b = identity_coefficients(Board::X310, Version::new(2, 5, 0));
+        let b = identity_coefficients(Board::X310, Version::new(2, 5));
         assert_eq!(b.len(), 52);
         assert_eq!(b[..8], [0x00, 0x00, 0x00, 0x40, 0x00, 0x00, 0x00, 0x00]);
         assert_eq!(b[8..16], [0x00, 0x00, 0x00, 0x00, 0x00, 0x40, 0x00, 0x00]);
@@ -556,11 +529,11 @@ mod tests {
         assert_eq!(b[24..48], b[..24]);
         assert_eq!(b[48..], [0xFF; 4]);
         assert_eq!(
-            identity_coefficients(Board::A3, Version::new(1, 4, 0)).len(),
+            identity_coefficients(Board::A3, Version::new(1, 4)).len(),
             48
         );
         assert_eq!(
-            identity_coefficients(Board::X310, Version::new(2, 2, 0)).len(),
+            identity_coefficients(Board::X310, Version::new(2, 2)).len(),
             48
         );
     }
