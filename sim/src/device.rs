@@ -20,7 +20,7 @@ use crate::model::{Firmware, Model};
 
 use crate::scenario::ScenarioShot;
 use crate::wire::distox::{
-    self as wire, Board, CALIBRATION_G, CALIBRATION_M, Classic, HostCommand, SEQ, Version, address,
+    self as wire, Board, CALIBRATION_G, CALIBRATION_M, Classic, HostCommand, SEQ, address,
 };
 
 /// How the device is built.
@@ -154,14 +154,10 @@ impl Device {
         board(self.config.model)
     }
 
-    fn version(&self) -> Version {
-        self.config.firmware
-    }
-
     /// The memory the host can read: firmware, hardware (X310 family),
     /// serial number, the identity coefficients and the status.
     fn init_memory(&mut self) {
-        let (board, version) = (self.board(), self.version());
+        let (board, version) = (self.board(), self.config.firmware);
         self.write_bytes(address::FIRMWARE, &version.to_memory());
         if board != Board::A3 {
             self.write_bytes(address::HARDWARE, &[self.config.hardware, 0, 0, 0]);
@@ -197,7 +193,7 @@ impl Device {
 
     fn store_status(&mut self) {
         let board = self.board();
-        let at = wire::status_address(board, self.version());
+        let at = wire::status_address(board, self.config.firmware);
         let bytes = wire::status_bytes(board, self.calibration_mode, self.silent);
         self.write_bytes(at, &bytes);
     }
@@ -387,7 +383,7 @@ impl Device {
                         continue;
                     }
                     self.events.push_back(DeviceEvent::Command(c.clone()));
-                    if wire::classic_obeys(self.board(), self.version(), code) {
+                    if wire::classic_obeys(self.board(), self.config.firmware, code) {
                         self.command(now, c);
                     }
                 }

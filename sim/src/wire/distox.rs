@@ -10,6 +10,8 @@
 //! where the logger reads the same bytes differently. No I/O and no state:
 //! the device model ([`crate::device`]) keeps the state.
 
+use crate::model::Firmware;
+
 /// The board inside the instrument.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Board {
@@ -20,8 +22,6 @@ pub enum Board {
     /// Siwei Tian's DistoX-BLE board in an X310, firmware 2.7 \[XB\].
     XBle,
 }
-
-pub use crate::model::Firmware as Version;
 
 /// A host write, as the board reads it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -85,13 +85,13 @@ pub struct CommandRow {
     /// Obeyed by the A3.
     pub a3: bool,
     /// The first X310 firmware that obeys it (`None`: no X310 does).
-    pub x310_from: Option<Version>,
+    pub x310_from: Option<Firmware>,
     /// Where the row comes from.
     pub source: &'static str,
 }
 
-const ALL_X310: Option<Version> = Some(Version::new(2, 0));
-const X310_2_3: Option<Version> = Some(Version::new(2, 3));
+const ALL_X310: Option<Firmware> = Some(Firmware::new(2, 0));
+const X310_2_3: Option<Firmware> = Some(Firmware::new(2, 3));
 
 /// The classic boards' commands (serial link). A byte that starts no row
 /// is no command: the board drops it.
@@ -120,7 +120,7 @@ const fn row(
     code: u8,
     len: usize,
     a3: bool,
-    x310_from: Option<Version>,
+    x310_from: Option<Firmware>,
     source: &'static str,
 ) -> CommandRow {
     CommandRow {
@@ -178,7 +178,7 @@ pub fn decode_classic(bytes: &[u8]) -> Classic {
 
 /// Whether a classic board with this firmware obeys the command that
 /// starts with `code` (the table's A3 and X310 columns).
-pub fn classic_obeys(board: Board, firmware: Version, code: u8) -> bool {
+pub fn classic_obeys(board: Board, firmware: Firmware, code: u8) -> bool {
     CLASSIC_COMMANDS
         .iter()
         .find(|r| r.code == code)
@@ -374,12 +374,12 @@ pub mod address {
 /// \[TD\] `dev/distox2/DeviceX310Details.STATUS_ADDRESS` and
 /// `dev/distox_ble/DistoXBLEDetails` (D8, UNCERTAIN). The A3 keeps its mode
 /// in the configuration byte [`address::A3_MODE`] \[AI\].
-pub fn status_address(board: Board, firmware: Version) -> u16 {
+pub fn status_address(board: Board, firmware: Firmware) -> u16 {
     match board {
         Board::A3 => address::A3_MODE,
         Board::XBle => 0xC044,
-        Board::X310 if firmware < Version::new(2, 3) => 0xC006,
-        Board::X310 if firmware < Version::new(2, 4) => 0xC034,
+        Board::X310 if firmware < Firmware::new(2, 3) => 0xC006,
+        Board::X310 if firmware < Firmware::new(2, 4) => 0xC034,
         Board::X310 => 0xC044,
     }
 }
@@ -415,13 +415,13 @@ pub fn writable(board: Board, at: u16, len: usize) -> bool {
 /// `calib/CalibTransform`; G then M. Boards that take non-linear terms
 /// (X310 fw ≥ 2.3, DistoX-BLE: D10, UNCERTAIN) add three bytes n = 0,
 /// stored as `round(n × 2796) − 1` = 0xFF, and a pad 0xFF \[CN\].
-pub fn identity_coefficients(board: Board, firmware: Version) -> Vec<u8> {
+pub fn identity_coefficients(board: Board, firmware: Firmware) -> Vec<u8> {
     const ONE: [u8; 2] = 0x4000u16.to_le_bytes();
     let sensor: Vec<u8> = (0..12)
         .flat_map(|i| if i % 5 == 1 { ONE } else { [0, 0] })
         .collect();
     let mut block = [sensor.clone(), sensor].concat();
-    if board != Board::A3 && firmware >= Version::new(2, 3) {
+    if board != Board::A3 && firmware >= Firmware::new(2, 3) {
         block.extend([0xFF; 4]);
     }
     block
@@ -458,7 +458,7 @@ mod tests {
 
     #[test]
     fn who_obeys_what() {
-        let v = |m, n| Version::new(m, n);
+        let v = |m, n| Firmware::new(m, n);
         assert!(!classic_obeys(Board::A3, v(1, 4), 0x34));
         assert!(!classic_obeys(Board::A3, v(1, 4), 0x35));
         assert!(classic_obeys(Board::A3, v(1, 4), 0x31));
@@ -521,7 +521,7 @@ mod tests {
 
     #[test]
     fn identity_block_is_52_bytes_from_2_3() {
-        let b = identity_coefficients(Board::X310, Version::new(2, 5));
+        let b = identity_coefficients(Board::X310, Firmware::new(2, 5));
         assert_eq!(b.len(), 52);
         assert_eq!(b[..8], [0x00, 0x00, 0x00, 0x40, 0x00, 0x00, 0x00, 0x00]);
         assert_eq!(b[8..16], [0x00, 0x00, 0x00, 0x00, 0x00, 0x40, 0x00, 0x00]);
@@ -529,11 +529,11 @@ mod tests {
         assert_eq!(b[24..48], b[..24]);
         assert_eq!(b[48..], [0xFF; 4]);
         assert_eq!(
-            identity_coefficients(Board::A3, Version::new(1, 4)).len(),
+            identity_coefficients(Board::A3, Firmware::new(1, 4)).len(),
             48
         );
         assert_eq!(
-            identity_coefficients(Board::X310, Version::new(2, 2)).len(),
+            identity_coefficients(Board::X310, Firmware::new(2, 2)).len(),
             48
         );
     }
