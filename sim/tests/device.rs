@@ -304,3 +304,35 @@ fn unacknowledged_packet_is_resent_every_five_seconds() {
     dev.handle_bytes(t + Duration::from_secs(6), &[0x55]);
     assert_eq!(dev.unsent(), 0);
 }
+
+/// The A3's memory as [AI] maps it: no hardware version (0xE001–0xFFFF is
+/// reserved), RAM only up to 0xC0FF, and no power-off, trigger or laser.
+#[test]
+fn the_a3_keeps_the_memory_and_commands_of_its_document() {
+    let t = Instant::now();
+    let mut dev = Device::new(DeviceConfig::new(distox_sim::Model::A3));
+    dev.connect(t);
+    dev.load_shots([ScenarioShot::splay("1", 2.5, 10.0, 5.0)]);
+    // Read 0xE004: reserved on the A3, so nothing is kept there.
+    dev.handle_bytes(t, &[0x38, 0x04, 0xE0]);
+    assert_eq!(
+        dev.poll_transmit(),
+        Some(vec![0x38, 0x04, 0xE0, 0x00, 0x00, 0x00, 0x00, 0x00])
+    );
+    // A write into RAM within 0xC000–0xC0FF takes; beyond it does not.
+    dev.handle_bytes(t, &[0x39, 0x10, 0xC0, 1, 2, 3, 4]);
+    assert_eq!(
+        dev.poll_transmit(),
+        Some(vec![0x38, 0x10, 0xC0, 1, 2, 3, 4, 0x00])
+    );
+    dev.handle_bytes(t, &[0x39, 0x00, 0xD0, 1, 2, 3, 4]);
+    assert_eq!(
+        dev.poll_transmit(),
+        Some(vec![0x38, 0x00, 0xD0, 0x00, 0x00, 0x00, 0x00, 0x00])
+    );
+    // 0x34–0x37 are X310 commands [ID2]: the A3 takes no shot and stays on.
+    dev.handle_bytes(t, &[0x35, 0x36, 0x34]);
+    assert_eq!(dev.poll_transmit(), None);
+    assert!(dev.is_powered() && !dev.laser_on());
+    assert_eq!(dev.remaining(), 1);
+}
