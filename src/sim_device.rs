@@ -36,6 +36,12 @@ use crate::store::{Store, StoreError, TripId};
 
 pub use distox_sim::setup::{Order, SetupError as SimError};
 
+/// The simulator's name for the logger's model: the simulator shares only
+/// bytes with the logger, not its types.
+pub fn sim_model(model: DeviceModel) -> Result<distox_sim::Model, SimError> {
+    Ok(model.as_str().parse::<distox_sim::Model>()?)
+}
+
 /// A simulated device to start in this process.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimDevice {
@@ -64,7 +70,7 @@ impl SimDevice {
     /// [`ListeningSim::start`].
     pub fn listen(&self, model: DeviceModel) -> Result<ListeningSim, SimError> {
         let sim = build(&SimOptions {
-            model,
+            model: sim_model(model)?,
             firmware: None,
             scenario: Scenario::from_name(&self.scenario, 1).in_order(self.order),
             interval: Duration::from_millis(1500),
