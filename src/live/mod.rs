@@ -3,16 +3,13 @@
 //! table edits the log through the store's reversible edits, and the
 //! device panel drives the device the window's own daemon logs.
 //!
-//! - [`scene`]: what the window draws, published whole by the worker;
-//! - [`worker`]: the worker thread and its check thread, publishing scenes;
-//! - `load`: a scene read from the station log;
-//! - `mesh`: turtle meshes and the scene's drawing data;
-//! - `pieces`: where each piece of the leg network is drawn (an untied
-//!   one beside the cave, never on top of it);
+//! - [`model`]: everything computed without egui, on the worker's
+//!   threads: the [`scene`] the window draws, the [`worker`] and its check
+//!   thread, the scene read from the log, the turtle meshes, where each
+//!   piece of the leg network is drawn, and exports from the window;
 //! - [`commands`]: the panels' commands and the edits they make;
-//! - `export`: exports from the window, on their own thread;
-//! - [`view3d`]: the 3D view's input and labels; [`camera`] its camera,
-//!   `render` its glow renderer;
+//! - [`view`]: the 3D view ([`view3d`] its input and labels, [`camera`]
+//!   its camera, its glow renderer);
 //! - [`panels`]: the panels (`*_ui`) and the theme; they read the scene
 //!   and push actions, which the app carries out;
 //! - [`device`]: what the window knows of each device of its daemon;
@@ -23,23 +20,17 @@
 //! model worker, shots come in through the daemon threads.
 
 pub mod app;
-pub mod camera;
 pub mod commands;
 pub mod device;
-mod export;
-pub mod labels;
-mod load;
-mod mesh;
+pub mod model;
 pub mod panels;
-mod pieces;
-mod render;
-pub mod scene;
 pub mod state;
-pub mod view3d;
-pub mod worker;
+pub mod view;
 
 pub use app::{DeviceLink, LiveApp, LiveConfig};
-pub use export::{export_dir, export_target};
+pub use model::export::{export_dir, export_target};
+pub use model::{scene, worker};
+pub use view::{camera, labels, view3d};
 
 /// Why the window could not open.
 #[derive(Debug, thiserror::Error)]

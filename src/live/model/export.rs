@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::Sender;
 
-use super::commands::CommandError;
+use crate::live::commands::CommandError;
 use super::worker::{Update, Wake};
 use crate::export::{Format, Selection};
 use crate::store::NewTrip;

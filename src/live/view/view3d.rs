@@ -1,7 +1,7 @@
 //! The 3D view of a trip: input (drag, pinch, wheel, a tap on a station),
 //! the station labels (decluttered, see [`labels`]) and rings drawn over
 //! the GL, the label over each untied piece of the network (drawn beside
-//! the cave, see [`super::scene::PieceView`]), the full name of the station under the pointer, the hint on
+//! the cave, see [`crate::live::scene::PieceView`]), the full name of the station under the pointer, the hint on
 //! how to move the view after a hover pause, and the paint callback that
 //! hands the frame to the [`Renderer`].
 //!
@@ -17,8 +17,8 @@ use egui::{Color32, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 pub use super::camera::Camera;
 use super::labels::{self, Wanted};
 pub use super::render::{FrameDraw, Renderer, RendererError};
-use super::scene::Scene;
-use super::scene::TurtleStatus;
+use crate::live::scene::Scene;
+use crate::live::scene::TurtleStatus;
 
 /// Colour of a turtle by its standing.
 pub fn status_color(s: TurtleStatus) -> Color32 {

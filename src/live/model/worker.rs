@@ -12,7 +12,7 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
-use super::commands::{CommandError, Editor, LiveCommand};
+use crate::live::commands::{CommandError, Editor, LiveCommand};
 use super::load::{self, CheckInput, Loaded};
 use super::mesh::MeshCache;
 use super::scene::{CheckView, Scene, with_status};

@@ -1,0 +1,20 @@
+//! The live view's model: everything `hedgehog live` computes without
+//! egui, on the worker's threads.
+//!
+//! - [`scene`]: what the window draws, published whole by the worker;
+//! - [`worker`]: the worker thread and its check thread, publishing scenes;
+//! - `load`: a scene read from the station log;
+//! - `mesh`: turtle meshes and the scene's drawing data;
+//! - `pieces`: where each piece of the leg network is drawn (an untied
+//!   one beside the cave, never on top of it);
+//! - `export`: exports from the window, on their own thread.
+//!
+//! Nothing here draws or touches egui; the view (`super::view`, the
+//! panels) reads the scenes it publishes.
+
+pub(crate) mod export;
+mod load;
+mod mesh;
+mod pieces;
+pub mod scene;
+pub mod worker;

@@ -1,0 +1,9 @@
+//! The live view's 3D view: [`view3d`] its input and labels, [`camera`]
+//! its camera, `render` its glow renderer, [`labels`] the label layout.
+//! They draw the model's scenes (`super::model::scene`) and change nothing
+//! in them.
+
+pub mod camera;
+pub mod labels;
+mod render;
+pub mod view3d;
