@@ -9,6 +9,7 @@
 
 #![warn(missing_docs)]
 
+pub mod cave;
 pub mod daemon;
 pub mod decode;
 pub mod export;

@@ -325,7 +325,7 @@ fn a_nan_sap6_record_is_stored_acked_and_flagged_and_places_nothing() {
     assert!(rows[1].suspect, "flagged");
     assert!(!rows[0].suspect && !rows[2].suspect);
     let trip = store.trips().unwrap()[0].id;
-    let snap = hedgehog::survey::snapshot::Snapshot::load(&mut store, trip).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, Some(trip)).unwrap();
     let splays: Vec<f64> = snap
         .splays
         .values()

@@ -14,7 +14,6 @@ use std::process::{Command, Output};
 mod testdata_support;
 
 use hedgehog::store::Store;
-use hedgehog::survey::snapshot::Snapshot;
 use testdata_support::testdata;
 
 fn temp(name: &str) -> PathBuf {
@@ -324,7 +323,7 @@ fn a_survey_of_two_trips_is_one_cave_placed_and_checked_as_one() {
     assert!(out.status.success(), "no alarm: exit {:?}", out.status);
     // A station shot from on both days has one turtle: its splays from
     // both trips.
-    let snap = Snapshot::load_cave(&mut store).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, None).unwrap();
     let both: Vec<_> = snap
         .splays
         .iter()
@@ -595,7 +594,7 @@ fn a_polygon_centreline_and_the_pmls_hedgehogs_on_it_are_one_cave() {
     );
     // The fixed point of the first survey is the origin.
     assert_eq!(store.cave_origin().unwrap().as_deref(), Some("0"));
-    let snap = Snapshot::load_cave(&mut store).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, None).unwrap();
     // The hedgehogs hang off the centreline's stations 2 and 3 (40 splays
     // each; TopoDroid's two deleted ones left out of the survey model).
     let splays = |s: &str| snap.splays.get(s).map_or(0, |v| v.len());
@@ -1051,7 +1050,7 @@ fn an_untied_trip_is_tied_by_a_leg_to_its_first_station_from_the_cave() {
     // trip's first station.
     log_survey_until(&db, &survey, "day 3", None, (198, 30));
     let mut store = Store::open_read_only(&db).unwrap();
-    let snap = Snapshot::load_cave(&mut store).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, None).unwrap();
     assert!(
         snap.legs
             .iter()

@@ -510,7 +510,7 @@ fn turtles_are_one_file_per_station_of_the_cave() {
     }
     // A station shot on both days is one turtle of all its splays.
     let mut store = hedgehog::store::Store::open_read_only(&db).unwrap();
-    let snap = hedgehog::survey::snapshot::Snapshot::load_cave(&mut store).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, None).unwrap();
     for j in &both {
         let trips: BTreeSet<_> = snap.splays[j].iter().map(|s| s.trip).collect();
         assert_eq!(trips.len(), 2, "{j} has splays of both trips");
@@ -619,7 +619,7 @@ fn the_polygon_example_and_its_hedgehogs_agree_with_cavern() {
     // The loop is closed: the legs around it fit their stations as
     // Hedgehog's adjustment does, and 3 is one station of both surveys.
     let mut store = hedgehog::store::Store::open_read_only(&db).unwrap();
-    let snap = hedgehog::survey::snapshot::Snapshot::load_cave(&mut store).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, None).unwrap();
     assert_eq!(snap.coordinates.loops, 1);
     assert!(snap.coordinates.disconnected.is_empty());
     // Stations 2 and 3 get turtles, one file each.

@@ -10,7 +10,6 @@ use hedgehog::geometry::checks::{CheckOptions, Finding, FindingKind, check};
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::import::SurveyFormat;
 use hedgehog::store::Store;
-use hedgehog::survey::snapshot::Snapshot;
 
 fn ferenc() -> Hedgehogs {
     let main = testdata("pmls-ferenc/main.csv");
@@ -20,7 +19,7 @@ fn ferenc() -> Hedgehogs {
     let mut store = Store::open(&dir.join("log.sqlite")).unwrap();
     hedgehog::import::import(&mut store, SurveyFormat::Pmls, &main, None).unwrap();
     let trip = store.trip_by_name("ferenc").unwrap().unwrap();
-    let snap = Snapshot::load(&mut store, trip.id).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, Some(trip.id)).unwrap();
     Hedgehogs::from_snapshot(&snap)
 }
 

@@ -15,7 +15,6 @@ use hedgehog::export::{
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::store::edit::Edit;
 use hedgehog::store::{NewTrip, Store};
-use hedgehog::survey::snapshot::Snapshot;
 
 fn import(db: &Path, format: hedgehog::import::SurveyFormat, path: &Path) {
     let mut s = Store::open(db).unwrap();
@@ -583,7 +582,8 @@ fn las_header_and_points_read_back() {
     // The points are the hedgehogs' splay ends, within 0.05 mm.
     let mut store = Store::open_read_only(&db).unwrap();
     let trip = store.trip_by_name("synthetic").unwrap().unwrap();
-    let hh = Hedgehogs::from_snapshot(&Snapshot::load(&mut store, trip.id).unwrap());
+    let hh =
+        Hedgehogs::from_snapshot(&hedgehog::cave::snapshot(&mut store, Some(trip.id)).unwrap());
     let ends: Vec<[f64; 3]> = hh
         .stations
         .values()
@@ -623,7 +623,7 @@ fn hedgehogs_json_and_point_files_hold_every_splay_end() {
     let (db, _) = synthetic_db(&dir);
     let mut store = Store::open_read_only(&db).unwrap();
     let trip = store.trip_by_name("synthetic").unwrap().unwrap();
-    let snap = Snapshot::load(&mut store, trip.id).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, Some(trip.id)).unwrap();
     let hh = Hedgehogs::from_snapshot(&snap);
     let n_splays: usize = hh.stations.values().map(|h| h.splays.len()).sum();
 
@@ -815,7 +815,7 @@ fn pmls_ties_the_origin_to_0_and_writes_untied_pieces_without_a_tie() {
     assert_eq!(c.len(), 6, "A, B, C, D, E and 0: {c:?}");
     let mut s = Store::open_read_only(&back).unwrap();
     let t = s.trip_by_name("pieces").unwrap().unwrap();
-    let snap = Snapshot::load(&mut s, t.id).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut s, Some(t.id)).unwrap();
     assert_eq!(
         snap.coordinates.disconnected,
         ["C", "D", "E"],

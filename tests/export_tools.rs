@@ -18,7 +18,6 @@ use hedgehog::export::{Format, Selection, export, unescape_name};
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::geometry::turtle::Turtle;
 use hedgehog::store::Store;
-use hedgehog::survey::snapshot::Snapshot;
 
 /// Runs a tool, failing clearly when it is not installed.
 fn run(dir: &Path, tool: &str, args: &[&str]) -> String {
@@ -361,7 +360,7 @@ for folder in sys.argv[1:]:
 fn turtle_volumes(db: &Path, trip: &str) -> BTreeMap<String, f64> {
     let mut s = Store::open_read_only(db).unwrap();
     let t = s.trip_by_name(trip).unwrap().unwrap();
-    let hh = Hedgehogs::from_snapshot(&Snapshot::load(&mut s, t.id).unwrap());
+    let hh = Hedgehogs::from_snapshot(&hedgehog::cave::snapshot(&mut s, Some(t.id)).unwrap());
     hh.stations
         .values()
         .filter_map(|h| Turtle::new(h).ok())
@@ -445,7 +444,7 @@ fn laspy_reads_the_las_point_cloud() {
     assert_eq!((head[1], head[2]), ("1.2", "0"));
     let mut store = Store::open_read_only(&db).unwrap();
     let t = store.trip_by_name("synthetic").unwrap().unwrap();
-    let hh = Hedgehogs::from_snapshot(&Snapshot::load(&mut store, t.id).unwrap());
+    let hh = Hedgehogs::from_snapshot(&hedgehog::cave::snapshot(&mut store, Some(t.id)).unwrap());
     let ends: Vec<[f64; 3]> = hh
         .stations
         .values()
@@ -539,7 +538,7 @@ fn trimesh_reads_the_hedgehog_and_point_sets() {
     );
     let mut store = Store::open_read_only(&db).unwrap();
     let t = store.trip_by_name("synthetic").unwrap().unwrap();
-    let hh = Hedgehogs::from_snapshot(&Snapshot::load(&mut store, t.id).unwrap());
+    let hh = Hedgehogs::from_snapshot(&hedgehog::cave::snapshot(&mut store, Some(t.id)).unwrap());
     // OFF: each station, then its splay ends, in station order.
     let mut off_points: Vec<[f64; 3]> = Vec::new();
     for h in hh.stations.values() {

@@ -25,7 +25,6 @@ use hedgehog::geometry::field::Field;
 use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::import::SurveyFormat;
 use hedgehog::store::Store;
-use hedgehog::survey::snapshot::Snapshot;
 use testdata_support::testdata;
 
 /// What is pinned of one cave.
@@ -90,7 +89,7 @@ fn ferenc() -> Hedgehogs {
     let mut store = Store::open(&dir.join("log.sqlite")).unwrap();
     hedgehog::import::import(&mut store, SurveyFormat::Pmls, &main, None).unwrap();
     let trip = store.trip_by_name("ferenc").unwrap().unwrap();
-    let snap = Snapshot::load(&mut store, trip.id).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, Some(trip.id)).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     Hedgehogs::from_snapshot(&snap)
 }

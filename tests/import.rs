@@ -8,7 +8,6 @@ use std::process::Command;
 mod testdata_support;
 
 use hedgehog::store::Store;
-use hedgehog::survey::snapshot::Snapshot;
 use testdata_support::testdata;
 
 fn temp(name: &str) -> PathBuf {
@@ -51,7 +50,7 @@ fn pmls_import_keeps_every_shot_station_name_and_source_line() {
     let mut s = Store::open_read_only(&db).unwrap();
     let trip = s.trip_by_name("Lower").unwrap().unwrap();
     assert_eq!(trip.details.declination_deg, 3.5);
-    let snap = Snapshot::load(&mut s, trip.id).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut s, Some(trip.id)).unwrap();
     let names: Vec<&String> = snap.stations.values().collect();
     assert!(
         names.contains(&&"A1".to_string()) && names.contains(&&"a1".to_string()),
@@ -121,7 +120,7 @@ fn ferenc_imports_with_its_stations() {
     assert_eq!(code, 0, "{out}");
     let mut s = Store::open_read_only(&db).unwrap();
     let trip = s.trip_by_name("ferenc").unwrap().unwrap();
-    let snap = Snapshot::load(&mut s, trip.id).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut s, Some(trip.id)).unwrap();
     assert_eq!(snap.stations.len(), 53);
     let splays: usize = snap.splays.values().map(|v| v.len()).sum();
     let zero_shots = s
@@ -146,7 +145,7 @@ fn pockettopo_and_topodroid_exports_import() {
         let mut s = Store::open_read_only(&db).unwrap();
         let t = s.trip_by_name("demo").unwrap().unwrap();
         assert_eq!(t.details.date, "2008-01-01");
-        let snap = Snapshot::load(&mut s, t.id).unwrap();
+        let snap = hedgehog::cave::snapshot(&mut s, Some(t.id)).unwrap();
         assert_eq!(snap.splays.values().map(|v| v.len()).sum::<usize>(), 41);
         assert_eq!(snap.splays["503.0"][0].distance_m, 1.8);
     }
@@ -158,7 +157,7 @@ fn pockettopo_and_topodroid_exports_import() {
         let mut s = Store::open_read_only(&db).unwrap();
         let t = s.trip_by_name("Laci-zsomboly").unwrap().unwrap();
         assert_eq!(t.details.date, "2022.01.29");
-        let snap = Snapshot::load(&mut s, t.id).unwrap();
+        let snap = hedgehog::cave::snapshot(&mut s, Some(t.id)).unwrap();
         assert!(snap.stations.values().any(|n| n == "-1"));
         assert!(snap.splays.values().map(|v| v.len()).sum::<usize>() > 700);
     }
@@ -227,7 +226,7 @@ fn pmls_trips_sharing_a_name_and_inclinations_beyond_90_import_with_every_shot()
 
     let mut s = Store::open_read_only(&db).unwrap();
     let t3 = s.trip_by_name("Barlang (id 3)").unwrap().unwrap();
-    let snap = Snapshot::load(&mut s, t3.id).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut s, Some(t3.id)).unwrap();
     let p = |n: &str| snap.coordinates.positions[n];
     // The legs as the rows describe them, worked out here from the angles
     // as written: d (cos i sin a, cos i cos a, sin i).

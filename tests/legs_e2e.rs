@@ -106,7 +106,10 @@ fn log_shots(
     let mut store = Store::open_read_only(&db).unwrap();
     assert_eq!(store.all_shots().unwrap().len(), want);
     let trip = store.trip_by_name("synthetic").unwrap().unwrap();
-    (Snapshot::load(&mut store, trip.id).unwrap(), db)
+    (
+        hedgehog::cave::snapshot(&mut store, Some(trip.id)).unwrap(),
+        db,
+    )
 }
 
 fn check(cave: &SyntheticCave, snap: &Snapshot, tolerance: impl Fn(f64) -> f64) {

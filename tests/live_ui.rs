@@ -17,7 +17,6 @@ use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::import::SurveyFormat;
 use hedgehog::live::{LiveApp, LiveConfig};
 use hedgehog::store::{ImportedShot, NewTrip, Store};
-use hedgehog::survey::snapshot::Snapshot;
 use testdata_support::testdata;
 
 fn temp_db(name: &str) -> PathBuf {
@@ -52,7 +51,7 @@ fn log_of(db: &std::path::Path, shots: &[ImportedShot]) -> Vec<Finding> {
         })
         .unwrap();
     store.import_shots(trip, "x310", shots).unwrap();
-    let snap = Snapshot::load(&mut store, trip).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, Some(trip)).unwrap();
     check(&Hedgehogs::from_snapshot(&snap), &CheckOptions::default()).findings
 }
 
@@ -557,21 +556,53 @@ fn a_new_shot_shows_within_two_frames_of_reaching_the_view() {
         comment: String::new(),
         ..Default::default()
     };
+    let want = good.shots.len() + 1;
     let t0 = Instant::now();
     store.import_shots(trip, "x310", &[shot]).unwrap();
     drop(store);
-    std::thread::sleep(Duration::from_millis(500));
+    // The worker notices it on its own and leaves the scene that shows it
+    // waiting for the window's next frame.
+    let end = Instant::now() + Duration::from_secs(60);
+    loop {
+        let waiting = h.state().model().peek();
+        if waiting.as_ref().is_some_and(|s| s.shot_count == want) {
+            break;
+        }
+        assert!(
+            Instant::now() < end,
+            "no scene with the new shot reached the view in 60 s: the scene waiting is {:?} \
+             (generation, shots), the window shows generation {} with {} shots; the worker: {:?}",
+            waiting.map(|s| (s.generation, s.shot_count)),
+            h.state().scene.generation,
+            h.state().scene.shot_count,
+            h.state().model().progress()
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let reached = t0.elapsed();
     let mut frames = 0;
-    while h.state().scene.shot_count <= good.shots.len() {
+    while h.state().scene.shot_count < want {
         frames += 1;
-        assert!(frames <= 2, "the new shot was not shown within two frames");
+        assert!(
+            frames <= 2,
+            "the new shot was not shown within two frames of its scene reaching the view: \
+             the window shows generation {} with {} shots",
+            h.state().scene.generation,
+            h.state().scene.shot_count
+        );
         h.step();
     }
     eprintln!(
-        "new shot shown after {frames} frame(s), {:?} after it was stored",
-        t0.elapsed()
+        "new shot shown after {frames} frame(s); its scene was ready {reached:?} after it was stored"
     );
-    assert_eq!(h.state().scene.shot_count, good.shots.len() + 1);
+    assert_eq!(h.state().scene.shot_count, want);
+    // A new splay is taken into the model in place: the model was read
+    // whole once, when the window opened, and never again.
+    assert_eq!(
+        h.state().scene.model_rebuilds,
+        0,
+        "a new splay made the worker read the cave again"
+    );
 }
 
 /// Guards the click lost "one run in three" on *Stop scan*: egui numbers a
@@ -720,7 +751,7 @@ fn a_later_trip_is_shown_in_the_whole_cave_checked_with_its_neighbours_and_stand
     });
     let expected = {
         let mut store = Store::open_read_only(&db).unwrap();
-        Snapshot::load_cave(&mut store)
+        hedgehog::cave::snapshot(&mut store, None)
             .unwrap()
             .coordinates
             .positions
@@ -845,14 +876,30 @@ fn a_window_that_does_not_draw_gets_the_newest_scene_not_a_queue_of_them() {
         assert!(Instant::now() < end, "the first scene");
         std::thread::sleep(Duration::from_millis(20));
     }
-    // Twenty changes to the log, one by one, while the window looks away.
+    // Twenty changes to the log, one by one, while the window looks away;
+    // each is noticed by the worker before the next is made.
+    let before = model.progress();
     for k in 0..20 {
+        let seen = model.progress().noticed;
         store
             .import_shots(trip, "x310", &shots[10 + k..11 + k])
             .unwrap();
-        std::thread::sleep(Duration::from_millis(40));
+        while model.progress().noticed == seen {
+            assert!(
+                Instant::now() < end,
+                "the worker never noticed change {k}; it stands at {:?}",
+                model.progress()
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
     }
-    std::thread::sleep(Duration::from_millis(300));
+    let after = model.progress();
+    assert!(
+        after.made - before.made <= 1,
+        "while the window took no scene the worker made {} scenes for 20 changes \
+         (it stood at {before:?}, now {after:?}): the changes were not coalesced",
+        after.made - before.made
+    );
     let got = scenes(model.poll());
     assert_eq!(got.len(), 1, "one scene, not a queue");
     // Taken: the model now builds the log as it is.
@@ -1298,7 +1345,9 @@ fn an_untied_trip_is_drawn_beside_the_cave_and_checked_alone() {
     // Every station drawn inside its own piece's box, and marked.
     let expected = {
         let mut store = Store::open_read_only(&db).unwrap();
-        Snapshot::load_cave(&mut store).unwrap().coordinates
+        hedgehog::cave::snapshot(&mut store, None)
+            .unwrap()
+            .coordinates
     };
     for name in cave.iter().chain(&side) {
         let s = scene.station(name).unwrap_or_else(|| panic!("{name}"));

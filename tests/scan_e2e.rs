@@ -336,7 +336,7 @@ fn the_surveyor_moves_the_current_station_while_logging() {
     assert!(stdout.contains("current station set to K9"), "{stdout}");
     let mut s = Store::open_read_only(&db).unwrap();
     let trip = s.trip_by_name("wall").unwrap().unwrap();
-    let snap = hedgehog::survey::snapshot::Snapshot::load(&mut s, trip.id).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut s, Some(trip.id)).unwrap();
     let at_k9 = snap.splays.get("K9").map_or(0, |v| v.len());
     let at_0 = snap.splays.get("0").map_or(0, |v| v.len());
     assert_eq!(at_k9 + at_0, 30);

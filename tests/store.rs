@@ -368,7 +368,7 @@ fn trip_details_edit_turns_the_splays_and_is_undone() {
     s.place_shot(id, st).unwrap();
     let raw_before = s.all_shots().unwrap()[0].raw.clone();
     let end = |s: &mut Store| {
-        let snap = Snapshot::load(s, trip).unwrap();
+        let snap = hedgehog::cave::snapshot(s, Some(trip)).unwrap();
         let hh = Hedgehogs::from_snapshot(&snap);
         let h = hh.stations.values().find(|h| !h.splays.is_empty()).unwrap();
         h.splays.iter().find(|x| x.shot == id).unwrap().vector

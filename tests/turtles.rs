@@ -11,7 +11,6 @@ use hedgehog::geometry::hedgehog::Hedgehogs;
 use hedgehog::geometry::turtle::Turtle;
 use hedgehog::import::SurveyFormat;
 use hedgehog::store::Store;
-use hedgehog::survey::snapshot::Snapshot;
 
 #[test]
 fn ferenc_turtles_are_closed_and_15_are_wall_stations() {
@@ -22,7 +21,7 @@ fn ferenc_turtles_are_closed_and_15_are_wall_stations() {
     let mut store = Store::open(&dir.join("log.sqlite")).unwrap();
     hedgehog::import::import(&mut store, SurveyFormat::Pmls, &main, None).unwrap();
     let trip = store.trip_by_name("ferenc").unwrap().unwrap();
-    let snap = Snapshot::load(&mut store, trip.id).unwrap();
+    let snap = hedgehog::cave::snapshot(&mut store, Some(trip.id)).unwrap();
     let hh = Hedgehogs::from_snapshot(&snap);
     let mut turtles = 0;
     let mut walls = 0;

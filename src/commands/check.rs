@@ -11,12 +11,10 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::{self, Write};
 use std::process::ExitCode;
 
-use hedgehog::geometry::checks::{CheckOptions, FindingKind, PieceChecks, pmls_notes};
+use hedgehog::cave::{CaveModel, TripPick};
+use hedgehog::geometry::checks::{CheckOptions, FindingKind};
 use hedgehog::geometry::findings::CheckReport;
-use hedgehog::geometry::hedgehog::Hedgehogs;
-use hedgehog::geometry::scope::trip_scope;
 use hedgehog::store::Trip;
-use hedgehog::survey::snapshot::Snapshot;
 
 use super::{open_log_read_only, pick_trip};
 use crate::cli::CheckArgs;
@@ -48,28 +46,24 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
     let mut store = open_log_read_only(&db)?;
     // The whole cave is placed and built; the check looks at the
     // trip's stations and the cave's turtles around them.
-    let (t, snap) = if all {
-        (None, Snapshot::load_cave(&mut store)?)
+    let t = if all {
+        None
     } else {
-        let t = pick_trip(&store, &db, trip.as_deref())?;
-        let snap = Snapshot::load(&mut store, t.id)?;
-        (Some(t), snap)
+        Some(pick_trip(&store, &db, trip.as_deref())?)
     };
-    let cave = Hedgehogs::from_snapshot(&snap);
-    let scope = trip_scope(&cave, &snap.trip_stations, min_splays);
-    let hh = cave.scoped(&scope);
-    let field = PieceChecks::new(
-        &hh,
-        &CheckOptions {
-            min_splays,
-            samples,
-            ..Default::default()
-        },
-    );
-    let mut report = field.report();
-    // Where PMLS would place the stations of a `--legs measured` export.
-    report.findings.extend(pmls_notes(&snap, Some(&scope)));
-    report.findings.sort_by_key(|f| f.kind.class());
+    let opts = CheckOptions {
+        min_splays,
+        samples,
+        ..Default::default()
+    };
+    let pick = t.as_ref().map_or(TripPick::Cave, |t| TripPick::Id(t.id));
+    let mut model = CaveModel::load(&mut store, pick, Some(opts))?;
+    // The report of the scope's fields, with the `pmls` notes (where PMLS
+    // would place the stations of a `--legs measured` export).
+    let report = model.report().unwrap_or_default();
+    let extended = model.fields().map_or(0, |f| f.extended().added());
+    let snap = model.snapshot();
+    let scope = model.checks().map(|c| c.scope.clone()).unwrap_or_default();
     let outcome = Outcome {
         trip: t.as_ref(),
         // Stations of other trips in scope: in it but not the trip's own.
@@ -79,7 +73,7 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             .collect(),
         scope: &scope,
         report: &report,
-        extended: field.extended().added(),
+        extended,
     };
     let mut out = io::stdout().lock();
     if json {

@@ -29,7 +29,7 @@ pub fn run(args: StationsArgs) -> anyhow::Result<ExitCode> {
     };
     // One network over every trip: a station is placed once, listed under
     // the first trip (of those asked for) that uses it.
-    let snap = hedgehog::survey::snapshot::Snapshot::load_cave(&mut store)?;
+    let snap = hedgehog::cave::snapshot(&mut store, None)?;
     let mut out = io::stdout().lock();
     writeln!(out, "trip,station,east_m,north_m,up_m,piece")?;
     let pieces = &snap.coordinates.pieces;

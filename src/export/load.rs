@@ -1,10 +1,11 @@
-//! The cave as the export sees it: the station log's trips read once in
-//! one read transaction ([`Cave::load`]), each trip's shots
+//! The cave as the export sees it: the station log read once, in the
+//! store's one read transaction of the cave ([`crate::cave::CaveModel`],
+//! [`Cave::load`]), each trip's shots
 //! ([`TripData`], [`Shot`]), the stations a partial export must fix
 //! ([`Fix`]), and which trips a [`Selection`] picks.
 //!
-//! It builds the survey model (snapshot, hedgehogs) of the whole cave and
-//! answers what the formats ask of it (shared stations, readings back from
+//! It takes the survey model (snapshot, hedgehogs) of the whole cave from
+//! the cave model and answers what the formats ask of it (shared stations, readings back from
 //! vectors, the order survey tools read shots in). It renders nothing and
 //! writes nothing.
 
@@ -12,8 +13,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 use super::{ExportError, Selection, parse_date, quoted};
+use crate::cave::CaveModel;
 use crate::geometry::hedgehog::{Hedgehog, Hedgehogs};
-use crate::store::{ShotRowId, StationId, Store, StoreError, Trip, TripId};
+use crate::store::{ShotRowId, StationId, Trip, TripId};
 use crate::survey::snapshot::Snapshot;
 
 /// What a shot is.
@@ -156,30 +158,31 @@ pub(crate) struct Cave {
 impl Cave {
     /// One read of the cave: its trips, shots and stations, the survey
     /// model over all of them, and the selected trips' shots.
-    pub(super) fn load(store: &mut Store, selected: &[Trip]) -> Result<Cave, StoreError> {
-        let all = store.trips()?;
-        // Shots first, then the stations, so every station a shot read
-        // names is known even while the daemon logs.
-        let rows = store.shots_after(None, ShotRowId(0))?;
-        let stations: BTreeMap<StationId, String> =
-            store.cave_station_names()?.into_iter().collect();
-        let origin = store.cave_origin()?;
-        let fixes = store.fixes()?;
-        let fixed: Vec<_> = fixes
-            .iter()
-            .map(|f| crate::survey::coords::FixedStation {
-                station: f.name.clone(),
-                position: f.position,
-            })
-            .collect();
-        let snapshot = Snapshot::from_rows(None, &all, stations, origin.as_deref(), &rows, &fixed);
-        let hedgehogs = Hedgehogs::from_snapshot(&snapshot);
+    #[cfg(test)]
+    pub(super) fn load(
+        store: &mut crate::store::Store,
+        selected: &[Trip],
+    ) -> Result<Cave, crate::store::StoreError> {
+        Ok(Self::of_model(
+            CaveModel::load(store, crate::cave::TripPick::Cave, None)?,
+            selected,
+        ))
+    }
+
+    /// The cave of a model (the whole cave, no trip in view) with the
+    /// selected trips' shots.
+    pub(super) fn of_model(model: CaveModel, selected: &[Trip]) -> Cave {
+        let snapshot = model.snapshot().clone();
+        let hedgehogs = model.hedgehogs().clone();
+        let rows = &model.rows().shots;
+        let all = &model.rows().trips;
+        let fixes = &model.rows().fixes;
         let name = |id: Option<StationId>| id.and_then(|i| snapshot.stations.get(&i).cloned());
         let chosen: BTreeSet<TripId> = selected.iter().map(|t| t.id).collect();
         let mut by_trip: BTreeMap<TripId, Vec<Shot>> = BTreeMap::new();
         // Which unselected trips name each station.
         let mut others: BTreeMap<String, BTreeSet<TripId>> = BTreeMap::new();
-        for r in &rows {
+        for r in rows {
             // As the survey model: deleted shots, and readings that are not
             // finite numbers, place nothing and are not written.
             let finite = [r.distance_m, r.azimuth_deg, r.inclination_deg]
@@ -228,14 +231,14 @@ impl Cave {
         }
         let trip_names: BTreeMap<TripId, String> =
             all.iter().map(|t| (t.id, t.details.name.clone())).collect();
-        let fixed = Self::fixes(&snapshot, &fixes, &trips, &others, &trip_names);
+        let fixed = Self::fixes(&snapshot, fixes, &trips, &others, &trip_names);
         let all_trips = trip_names;
         let stations = trips
             .iter()
             .flat_map(|t| t.station_names())
             .map(str::to_string)
             .collect();
-        Ok(Cave {
+        Cave {
             snapshot,
             hedgehogs,
             trips,
@@ -243,7 +246,7 @@ impl Cave {
             fixed,
             empty,
             all_trips,
-        })
+        }
     }
 
     /// The stations to fix so that a survey tool reading only the selected
@@ -427,20 +430,15 @@ pub(crate) fn vector_reading(v: [f64; 3], declination_deg: f64) -> (f64, f64, f6
 }
 
 pub(super) fn select(
-    store: &Store,
+    all: &[Trip],
     db: &Path,
     selection: &Selection,
 ) -> Result<Vec<Trip>, ExportError> {
-    let store_err = |source| ExportError::Store {
-        path: db.to_path_buf(),
-        source,
-    };
-    let all = store.trips().map_err(store_err)?;
     if all.is_empty() {
         return Err(ExportError::NoTrips(db.to_path_buf()));
     }
     match selection {
-        Selection::All => Ok(all),
+        Selection::All => Ok(all.to_vec()),
         Selection::Trip(name) => match all.iter().find(|t| &t.details.name == name) {
             Some(t) => Ok(vec![t.clone()]),
             None => Err(ExportError::NoSuchTrip {

@@ -114,6 +114,7 @@ mod topodroid;
 
 use std::path::Path;
 
+use crate::cave::{CaveModel, TripPick};
 use crate::store::Store;
 
 use commit::{check_names, check_output, commit};
@@ -169,12 +170,12 @@ pub fn export_with(
         return Err(ExportError::NoStationLog(db.to_path_buf()));
     }
     let mut store = Store::open_read_only(db).map_err(store_err)?;
-    // One read transaction: the trips, shots and stations as of one moment,
-    // so a leg the daemon makes meanwhile is wholly in or wholly out.
-    store.begin_read().map_err(store_err)?;
-    let trips = select(&store, db, selection)?;
-    let cave = Cave::load(&mut store, &trips).map_err(store_err)?;
-    store.end_read().map_err(store_err)?;
+    // One read transaction (the cave model's): the trips, shots and
+    // stations as of one moment, so a leg the daemon makes meanwhile is
+    // wholly in or wholly out.
+    let model = CaveModel::load(&mut store, TripPick::Cave, None).map_err(store_err)?;
+    let trips = select(&model.rows().trips, db, selection)?;
+    let cave = Cave::of_model(model, &trips);
     if cave.trips.is_empty() {
         return Err(match selection {
             Selection::Trip(name) => ExportError::EmptyTrip(name.clone()),

@@ -111,6 +111,21 @@ impl PieceChecks {
         PieceChecks { fields, untied }
     }
 
+    /// Adds one splay to the station's piece's field
+    /// ([`Field::add_splay`]); `None` when no field holds that piece.
+    pub fn add_splay(
+        &mut self,
+        station: &str,
+        position: glam::DVec3,
+        splay: super::hedgehog::SplayVector,
+    ) -> Option<super::field::ShotUpdate> {
+        let (_, field) = self
+            .fields
+            .iter_mut()
+            .find(|(_, f)| f.hedgehogs().stations.contains_key(station))?;
+        Some(field.add_splay(station, position, splay))
+    }
+
     /// Each piece's index and field.
     pub fn fields(&self) -> impl Iterator<Item = (usize, &Field)> {
         self.fields.iter().map(|(i, f)| (*i, f))

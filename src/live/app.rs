@@ -109,6 +109,12 @@ pub struct LiveApp {
 }
 
 impl LiveApp {
+    /// The model worker's end the window reads from (tests and
+    /// benchmarks look at what it has done, see [`ModelHandle::progress`]).
+    pub fn model(&self) -> &ModelHandle {
+        &self.model
+    }
+
     /// Starts the model worker on the log; no renderer, no persistence.
     pub fn new(config: LiveConfig) -> LiveApp {
         let wake_cell = config.wake.clone();

@@ -9,7 +9,8 @@
 //! connection ([`Store::open_read_only`]) and learn of new rows from
 //! [`Store::data_version`] and row ids, without scanning.
 //!
-//! Its parts: `open` (create, check, migrate), `trips`, `devices` (and
+//! Its parts: `open` (create, check, migrate), `cave` (the whole cave
+//! read in one read transaction, and what changed since), `trips`, `devices` (and
 //! sessions), `packets` (the daemon's durable writes), `scans`,
 //! `stations`, `fixes` (the cave's fixed points), `imports`, `reads`, `legs` (what leg detection needs to
 //! continue after a restart), and [`edit`] (the reversible edits), on
@@ -21,6 +22,7 @@
 //! folder: see `open`'s docs). A log a writing command may not write is
 //! refused as [`StoreError::NotWritable`].
 
+mod cave;
 mod devices;
 pub mod edit;
 mod error;
@@ -41,6 +43,7 @@ use std::path::PathBuf;
 use rusqlite::Connection;
 
 pub use crate::ids::{DeviceId, SessionId, ShotRowId, StationId, TripId};
+pub use cave::{CaveChanges, CaveRows, CaveStamp, Decided, TripRows};
 pub use error::{CorruptSource, Corruption, FixConflict, StoreError};
 pub use fixes::{NewFix, SAME_FIX_M, StationFix, same_fix};
 pub use imports::{ImportTrip, ImportedShot};

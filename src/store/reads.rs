@@ -54,6 +54,37 @@ pub struct ShotRow {
     pub comment: String,
 }
 
+/// The columns of a [`ShotRow`], as [`shot_row`] reads them.
+const SHOT_COLUMNS: &str = "SELECT id, trip_id, device_id, link_shot, received_at, model, raw,
+    vector_raw, distance_m, azimuth_deg, inclination_deg, roll_deg, backsight, scan_run, suspect,
+    from_station, to_station, deleted, comment FROM shots";
+
+/// A [`ShotRow`] from a row of [`SHOT_COLUMNS`].
+fn shot_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ShotRow> {
+    Ok(ShotRow {
+        id: ShotRowId(r.get(0)?),
+        trip: TripId(r.get(1)?),
+        device: r.get::<_, Option<i64>>(2)?.map(DeviceId),
+        link_shot: r.get(3)?,
+        received_at: r.get(4)?,
+        model: r.get(5)?,
+        raw: r.get(6)?,
+        vector_raw: r.get(7)?,
+        // NULL: the device sent something that is not a number.
+        distance_m: r.get::<_, Option<f64>>(8)?.unwrap_or(f64::NAN),
+        azimuth_deg: r.get::<_, Option<f64>>(9)?.unwrap_or(f64::NAN),
+        inclination_deg: r.get::<_, Option<f64>>(10)?.unwrap_or(f64::NAN),
+        roll_deg: r.get(11)?,
+        backsight: r.get(12)?,
+        scan_run: r.get(13)?,
+        suspect: r.get(14)?,
+        from_station: r.get::<_, Option<i64>>(15)?.map(StationId),
+        to_station: r.get::<_, Option<i64>>(16)?.map(StationId),
+        deleted: r.get(17)?,
+        comment: r.get(18)?,
+    })
+}
+
 /// Tables that can be counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Table {
@@ -105,37 +136,19 @@ impl Store {
         trip: Option<TripId>,
         after: ShotRowId,
     ) -> Result<Vec<ShotRow>, StoreError> {
-        let mut st = self.conn.prepare_cached(
-            "SELECT id, trip_id, device_id, link_shot, received_at, model, raw, vector_raw, distance_m,
-                azimuth_deg, inclination_deg, roll_deg, backsight, scan_run, suspect, from_station,
-                to_station, deleted, comment
-             FROM shots WHERE id > ?1 AND (?2 IS NULL OR trip_id = ?2) ORDER BY id",
-        )?;
-        let rows = st.query_map(params![after.0, trip.map(|t| t.0)], |r| {
-            Ok(ShotRow {
-                id: ShotRowId(r.get(0)?),
-                trip: TripId(r.get(1)?),
-                device: r.get::<_, Option<i64>>(2)?.map(DeviceId),
-                link_shot: r.get(3)?,
-                received_at: r.get(4)?,
-                model: r.get(5)?,
-                raw: r.get(6)?,
-                vector_raw: r.get(7)?,
-                // NULL: the device sent something that is not a number.
-                distance_m: r.get::<_, Option<f64>>(8)?.unwrap_or(f64::NAN),
-                azimuth_deg: r.get::<_, Option<f64>>(9)?.unwrap_or(f64::NAN),
-                inclination_deg: r.get::<_, Option<f64>>(10)?.unwrap_or(f64::NAN),
-                roll_deg: r.get(11)?,
-                backsight: r.get(12)?,
-                scan_run: r.get(13)?,
-                suspect: r.get(14)?,
-                from_station: r.get::<_, Option<i64>>(15)?.map(StationId),
-                to_station: r.get::<_, Option<i64>>(16)?.map(StationId),
-                deleted: r.get(17)?,
-                comment: r.get(18)?,
-            })
-        })?;
+        let mut st = self.conn.prepare_cached(&format!(
+            "{SHOT_COLUMNS} WHERE id > ?1 AND (?2 IS NULL OR trip_id = ?2) ORDER BY id"
+        ))?;
+        let rows = st.query_map(params![after.0, trip.map(|t| t.0)], shot_row)?;
         Ok(rows.collect::<Result<_, _>>()?)
+    }
+
+    /// One shot row, if it is there.
+    pub(super) fn shot_row(&self, id: ShotRowId) -> Result<Option<ShotRow>, StoreError> {
+        let mut st = self
+            .conn
+            .prepare_cached(&format!("{SHOT_COLUMNS} WHERE id = ?1"))?;
+        Ok(st.query_row([id.0], shot_row).optional()?)
     }
 
     /// The raw record of a device's newest shot, if any.

@@ -1,4 +1,6 @@
-//! The cave as the survey model sees it, read from the station log:
+//! The cave as the survey model sees it, built from the station log's
+//! rows (`crate::store::CaveRows`, read by the store in one read
+//! transaction):
 //! stations with coordinates (every station with a shot, and every fixed
 //! station; placed by the cave's fixed points when it has any, see
 //! [`super::coords::adjust_fixed`]; each piece of the network in its own
@@ -10,7 +12,8 @@
 //! uses. This is what the geometry, the live view and the exports read; it
 //! is rebuilt from the log and never written back.
 //!
-//! It does not decide which stations a check looks at (see
+//! It does not read the log (the store does; `crate::cave` keeps a
+//! snapshot current), decide which stations a check looks at (see
 //! `crate::geometry::scope`) nor store anything.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -18,7 +21,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use super::coords::{Coordinates, FixedStation, LegObservation, adjust_fixed};
 use super::legs::LegReading;
 use crate::ids::{ShotRowId, StationId, TripId};
-use crate::store::{ShotRow, Store, StoreError, Trip};
+use crate::store::{CaveRows, ShotRow, StationFix, Trip, TripRows};
 
 /// A splay of a station.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,37 +74,31 @@ pub struct Snapshot {
     pub origin: String,
     /// The highest shot id read.
     pub last_shot: ShotRowId,
+    /// The trips with shots (not deleted, finite) at each station: what
+    /// names the pieces' trips.
+    pub station_trips: BTreeMap<String, BTreeSet<TripId>>,
 }
 
 impl Snapshot {
-    /// Reads the whole cave from the log, with `trip` in view.
-    pub fn load(store: &mut Store, trip: TripId) -> Result<Snapshot, StoreError> {
-        let mut snap = Self::load_cave(store)?;
-        let used: BTreeSet<String> = store
-            .station_names(trip)?
-            .into_iter()
-            .map(|(_, n)| n)
-            .collect();
-        snap.view_trip(trip, used);
-        Ok(snap)
-    }
-
-    /// Reads the whole cave from the log, no trip in view.
-    pub fn load_cave(store: &mut Store) -> Result<Snapshot, StoreError> {
-        let trips = store.trips()?;
-        let stations: BTreeMap<StationId, String> =
-            store.cave_station_names()?.into_iter().collect();
-        let origin = store.cave_origin()?;
-        let shots = store.shots_after(None, ShotRowId(0))?;
-        let fixes = fixed_stations(store)?;
-        Ok(Self::from_rows(
+    /// Builds the snapshot of the cave's rows, with the trip of
+    /// `rows.trip` in view (its stations: those its shots start from or
+    /// reach, deleted ones too, those it named first, and its current
+    /// station), or none.
+    pub fn from_cave(rows: &CaveRows) -> Snapshot {
+        let fixes = fixed_stations(&rows.fixes);
+        let mut snap = Self::from_rows(
             None,
-            &trips,
-            stations,
-            origin.as_deref(),
-            &shots,
+            &rows.trips,
+            rows.stations.clone(),
+            rows.origin.as_deref(),
+            &rows.shots,
             &fixes,
-        ))
+        );
+        if let Some(t) = &rows.trip {
+            let used = trip_stations(t, &rows.shots, &rows.stations);
+            snap.view_trip(t.trip, used);
+        }
+        snap
     }
 
     /// Puts `trip` in view: `used` are the stations it uses.
@@ -233,19 +230,37 @@ impl Snapshot {
             coordinates,
             origin,
             last_shot,
+            station_trips: shot_trips,
         }
     }
 }
 
 /// The cave's fixed points as the survey model takes them, in the order
 /// they were made.
-pub fn fixed_stations(store: &Store) -> Result<Vec<FixedStation>, StoreError> {
-    Ok(store
-        .fixes()?
-        .into_iter()
+pub fn fixed_stations(fixes: &[StationFix]) -> Vec<FixedStation> {
+    fixes
+        .iter()
         .map(|f| FixedStation {
-            station: f.name,
+            station: f.name.clone(),
             position: f.position,
         })
-        .collect())
+        .collect()
+}
+
+/// The stations trip `t` uses: those its shots (deleted ones too) start
+/// from or reach, those it named first, and its current station.
+pub fn trip_stations(
+    t: &TripRows,
+    shots: &[ShotRow],
+    stations: &BTreeMap<StationId, String>,
+) -> BTreeSet<String> {
+    let ids = shots
+        .iter()
+        .filter(|s| s.trip == t.trip)
+        .flat_map(|s| [s.from_station, s.to_station])
+        .chain(t.first_named.iter().copied().map(Some))
+        .chain([t.current]);
+    ids.flatten()
+        .filter_map(|id| stations.get(&id).cloned())
+        .collect()
 }

@@ -13,7 +13,6 @@ mod testdata_support;
 use distox_sim::synthetic::{CaveSpec, SyntheticCave};
 use hedgehog::import::SurveyFormat;
 use hedgehog::store::{ImportedShot, NewTrip, ShotRowId, Store};
-use hedgehog::survey::snapshot::Snapshot;
 pub use testdata_support::testdata;
 
 pub fn temp(name: &str) -> PathBuf {
@@ -151,7 +150,10 @@ pub fn trip_shots(db: &Path, trip: &str) -> Vec<ShotTuple> {
 pub fn coordinates(db: &Path, trip: &str) -> BTreeMap<String, [f64; 3]> {
     let mut s = Store::open_read_only(db).unwrap();
     let t = s.trip_by_name(trip).unwrap().unwrap();
-    Snapshot::load(&mut s, t.id).unwrap().coordinates.positions
+    hedgehog::cave::snapshot(&mut s, Some(t.id))
+        .unwrap()
+        .coordinates
+        .positions
 }
 
 /// Runs `hedgehog export`; returns (exit code, stdout + stderr).

@@ -6,9 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::Sender;
 
-use crate::live::commands::CommandError;
 use super::worker::{Update, Wake};
 use crate::export::{Format, Selection};
+use crate::live::commands::CommandError;
 use crate::store::NewTrip;
 
 /// Where the live view's exports go: a folder beside the station log.

@@ -1,9 +1,10 @@
-//! A scene read from the station log: the trip in view (or the newest),
-//! the whole cave's snapshot with that trip's stations in front, the
-//! hedgehogs, the turtle meshes (through the worker's [`MeshCache`]), the
-//! shot table by station, the newest shot and the next station's name, and
-//! what the field check of the trip is to look at. Reads only; the check
-//! itself runs on the worker's check thread.
+//! A scene of the cave model ([`CaveModel`], which the worker keeps
+//! current): the trip in view (or the newest), the whole cave with that
+//! trip's stations in front, the turtle meshes (through the worker's
+//! [`MeshCache`]), the shot table by station, the newest shot and the next
+//! station's name, and what the field check of the trip is to look at.
+//! Reads only the model; the check itself runs on the worker's check
+//! thread.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
@@ -12,16 +13,17 @@ use super::mesh::MeshCache;
 use super::pieces::lay_out;
 use super::scene::{CheckView, Scene, ShotKind, ShotView, StationView, TurtleStatus, with_status};
 use super::worker::ModelOptions;
+use crate::cave::CaveModel;
+use crate::geometry::checks::{Finding, PieceChecks};
 use crate::geometry::hedgehog::Hedgehogs;
-use crate::geometry::scope::trip_scope;
-use crate::store::{ShotRow, ShotRowId, StationId, Store, StoreError};
+use crate::store::{ShotRow, ShotRowId, StationId};
 use crate::survey::coords::reading_vector;
-use crate::survey::snapshot::Snapshot;
 
 /// What the trip's field check is to look at.
 pub(super) struct CheckInput {
-    /// The hedgehogs of the check's scope.
-    pub hedgehogs: Arc<Hedgehogs>,
+    /// The fields of the check's scope (shared with the model: the
+    /// model's next change copies them if the check still runs).
+    pub fields: Arc<PieceChecks>,
     /// The newest shot they hold.
     pub last_shot: ShotRowId,
     /// The stations of the scope (`geometry::scope`).
@@ -29,18 +31,10 @@ pub(super) struct CheckInput {
     /// The `pmls` notes of the scope's stations (where PMLS would place
     /// them from a `--legs measured` export), added to the check's
     /// findings.
-    pub pmls: Vec<crate::geometry::checks::Finding>,
+    pub pmls: Vec<Finding>,
 }
 
-/// A scene read from the log.
-pub(super) enum Loaded {
-    /// No trip to show (the scene says why).
-    NoTrip(Scene),
-    /// The trip in view, and what its check is to look at.
-    Trip(Scene, CheckInput),
-}
-
-/// What a rebuild keeps from the worker.
+/// What a scene keeps from the worker.
 pub(super) struct Context<'a> {
     /// The model's settings (log, read-only, check settings).
     pub opts: &'a ModelOptions,
@@ -54,20 +48,27 @@ pub(super) struct Context<'a> {
     pub undoable: usize,
 }
 
-/// Reads the scene of `cx.trip` from `store`.
-pub(super) fn load(
-    store: &mut Store,
-    meshes: &mut MeshCache,
-    cx: &Context<'_>,
-) -> Result<Loaded, StoreError> {
-    let trips = store.trips()?;
-    let trip = match cx.trip {
-        Some(name) => trips.iter().find(|t| t.details.name == name).cloned(),
-        None => trips.last().cloned(),
-    };
-    let names: Vec<String> = trips.iter().map(|t| t.details.name.clone()).collect();
-    let Some(trip) = trip else {
-        return Ok(Loaded::NoTrip(Scene {
+/// What the check of the model's trip is to look at (none without a trip
+/// in view); builds the model's fields if it has none yet.
+pub(super) fn check_input(model: &mut CaveModel) -> Option<CheckInput> {
+    model.trip()?;
+    let last_shot = model.snapshot().last_shot;
+    let fields = model.fields()?.clone();
+    let c = model.checks()?;
+    Some(CheckInput {
+        fields,
+        last_shot,
+        scope: c.scope.clone(),
+        pmls: c.pmls.clone(),
+    })
+}
+
+/// The scene of the model's trip.
+pub(super) fn scene(model: &CaveModel, meshes: &mut MeshCache, cx: &Context<'_>) -> Scene {
+    let rows = model.rows();
+    let names: Vec<String> = rows.trips.iter().map(|t| t.details.name.clone()).collect();
+    let (Some(trip), Some(state)) = (model.trip(), model.trip_rows()) else {
+        return Scene {
             generation: cx.generation,
             db: cx.opts.db.clone(),
             trips: names,
@@ -77,45 +78,21 @@ pub(super) fn load(
             }),
             read_only: cx.opts.read_only,
             ..Default::default()
-        }));
+        };
     };
     // The whole cave, with the trip in view: its stations are the ones
     // it uses; the others are drawn behind them and checked where
     // their turtles can meet the trip's.
-    let trip_used: BTreeSet<String> = store
-        .station_names(trip.id)?
-        .into_iter()
-        .map(|(_, n)| n)
-        .collect();
-    let station_names: BTreeMap<StationId, String> =
-        store.cave_station_names()?.into_iter().collect();
-    let current = match store.current_station(trip.id)? {
-        Some(c) => station_names.get(&c).cloned(),
-        None => None,
-    };
-    let scan = store.scan_state(trip.id)?;
-    let named_next = store.next_station(trip.id)?;
-    let origin = store.cave_origin()?;
-    let rows = store.shots_after(None, ShotRowId(0))?;
-    let fixes = crate::survey::snapshot::fixed_stations(store)?;
-    let mut snap = Snapshot::from_rows(
-        None,
-        &trips,
-        station_names.clone(),
-        origin.as_deref(),
-        &rows,
-        &fixes,
-    );
-    snap.view_trip(trip.id, trip_used);
-    let hh = Arc::new(Hedgehogs::from_snapshot(&snap));
-    let scope = trip_scope(&hh, &snap.trip_stations, cx.opts.check.min_splays);
-    let checked = Arc::new(hh.scoped(&scope));
+    let snap = model.snapshot();
+    let station_names = &rows.stations;
+    let current = state.current.and_then(|c| station_names.get(&c).cloned());
+    let hh = model.hedgehogs();
     // As drawn: each untied piece beside the cave (the check keeps the
     // pieces' own coordinates).
-    let (shown, pieces) = lay_out(&hh);
-    let (shots, unplaced) = shot_table(&rows, &station_names);
-    let trip_rows: Vec<&ShotRow> = rows.iter().filter(|r| r.trip == trip.id).collect();
-    let latest_shot = latest(&trip_rows, &station_names, &shown, snap.declination_deg);
+    let (shown, pieces) = lay_out(hh);
+    let (shots, unplaced) = shot_table(&rows.shots, station_names);
+    let trip_rows: Vec<&ShotRow> = rows.shots.iter().filter(|r| r.trip == trip.id).collect();
+    let latest_shot = latest(&trip_rows, station_names, &shown, snap.declination_deg);
     let mut stations: Vec<StationView> = station_names
         .iter()
         .map(|(id, name)| {
@@ -146,25 +123,20 @@ pub(super) fn load(
         cx.opts.check.min_splays,
     );
     let stations = with_status(&stations, cx.check.map(|c| &**c));
+    let named_next = state.next.clone();
     let next_station = named_next
         .clone()
         .unwrap_or_else(|| next_name(station_names.values(), current.as_deref()));
-    let check = CheckInput {
-        hedgehogs: checked,
-        last_shot: snap.last_shot,
-        pmls: crate::geometry::checks::pmls_notes(&snap, Some(&scope)),
-        scope,
-    };
-    let scene = Scene {
+    Scene {
         generation: cx.generation,
         db: cx.opts.db.clone(),
-        trip: Some(trip),
+        trip: Some(trip.clone()),
         trips: names,
         stations,
         current_station: current,
         next_station,
         named_next,
-        scan,
+        scan: state.scan,
         shot_count: trip_rows.len(),
         shots,
         unplaced,
@@ -176,8 +148,8 @@ pub(super) fn load(
         undoable: cx.undoable,
         error: None,
         read_only: cx.opts.read_only,
-    };
-    Ok(Loaded::Trip(scene, check))
+        model_rebuilds: model.rebuilds(),
+    }
 }
 
 /// Shots by station, newest first, and the unplaced ones.

@@ -215,6 +215,10 @@ pub struct Scene {
     pub error: Option<String>,
     /// The log is being watched read-only.
     pub read_only: bool,
+    /// How many times the worker's cave model was built again from a
+    /// whole read of the log since it was first read (a new splay is taken
+    /// in place; see `crate::cave`).
+    pub model_rebuilds: u64,
 }
 
 impl Scene {

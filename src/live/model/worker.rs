@@ -1,22 +1,27 @@
 //! The live view's worker: a thread that owns the station log's read
-//! connection, notices new shots and edits (`data_version`), rebuilds the
-//! scene (`super::load`) and publishes each as an immutable [`Scene`] in
-//! a one-scene slot the window takes at its next frame; a second thread
-//! runs the field checks so a slow check never holds back a shot. Commands
+//! connection and the [`CaveModel`], notices new shots and edits
+//! (`data_version`), brings the model up to date ([`CaveModel::refresh`]:
+//! a new splay goes to its station's field through `Field::add_splay`,
+//! an edit builds the model again), makes the scene of it (`super::load`)
+//! and publishes each as an immutable [`Scene`] in a one-scene slot the
+//! window takes at its next frame; a second thread reports the field
+//! checks of the model's fields so a slow check never holds back a shot. Commands
 //! from the panels arrive on a channel: edits go to the [`Editor`], a trip
 //! choice and an export are answered here. Nothing here draws, and the UI
 //! thread never waits on anything here.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
-use crate::live::commands::{CommandError, Editor, LiveCommand};
-use super::load::{self, CheckInput, Loaded};
+use super::load::{self, CheckInput};
 use super::mesh::MeshCache;
 use super::scene::{CheckView, Scene, with_status};
-use crate::geometry::checks::{CheckOptions, check};
+use crate::cave::{CaveModel, TripPick, report_of};
+use crate::geometry::checks::CheckOptions;
+use crate::live::commands::{CommandError, Editor, LiveCommand};
 use crate::store::Store;
 
 /// Something that wakes the UI when a new scene is ready (egui's
@@ -73,11 +78,38 @@ enum Message {
 /// window that does not draw (minimised, busy) never has scenes pile up.
 type SceneSlot = Arc<Mutex<Option<Arc<Scene>>>>;
 
+/// What the worker has done so far, counted as it goes (for tests and
+/// benchmarks to wait on states, not on time).
+#[derive(Debug, Default)]
+struct Counters {
+    /// Changes to the log the worker noticed (`data_version` moved).
+    noticed: AtomicU64,
+    /// Scenes made from the cave model (the check's recolourings not
+    /// counted).
+    made: AtomicU64,
+    /// The generation of the newest scene published.
+    published: AtomicU64,
+}
+
+/// What the worker has done so far (see [`ModelHandle::progress`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Progress {
+    /// Changes to the log it noticed (each look that found the log
+    /// changed counts once, however many commits it found).
+    pub noticed: u64,
+    /// Scenes it made from the cave model (after a change, or a command).
+    pub made: u64,
+    /// The generation of the newest scene it published (a check's result
+    /// publishes one too).
+    pub published: u64,
+}
+
 /// The UI's end of the model.
 pub struct ModelHandle {
     tx: Sender<Message>,
     rx: Receiver<Update>,
     scene: SceneSlot,
+    counters: Arc<Counters>,
 }
 
 impl ModelHandle {
@@ -95,6 +127,22 @@ impl ModelHandle {
             .into_iter()
             .chain(self.rx.try_iter())
             .collect()
+    }
+
+    /// The newest scene waiting for the window, left there (tests and
+    /// benchmarks: what the next frame will take).
+    pub fn peek(&self) -> Option<Arc<Scene>> {
+        self.scene.lock().ok().and_then(|g| g.clone())
+    }
+
+    /// What the worker has done so far.
+    pub fn progress(&self) -> Progress {
+        let c = &self.counters;
+        Progress {
+            noticed: c.noticed.load(Ordering::SeqCst),
+            made: c.made.load(Ordering::SeqCst),
+            published: c.published.load(Ordering::SeqCst),
+        }
     }
 
     /// Waits up to `timeout` for an update (tests and benchmarks).
@@ -124,13 +172,14 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
     {
         let job = job.clone();
         let tx = tx.clone();
-        let opts = opts.check.clone();
         std::thread::Builder::new()
             .name("live-check".into())
-            .spawn(move || check_loop(&job, &tx, &opts))
+            .spawn(move || check_loop(&job, &tx))
             .ok();
     }
     let slot = scene.clone();
+    let counters = Arc::new(Counters::default());
+    let mine = counters.clone();
     std::thread::Builder::new()
         .name("live-model".into())
         .spawn(move || {
@@ -138,10 +187,12 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
                 wake,
                 out,
                 scene: slot,
+                counters: mine,
                 job,
                 editor: Editor::new(&opts.db, opts.read_only),
                 opts,
                 read: None,
+                model: None,
                 trip: None,
                 version: None,
                 generation: 0,
@@ -159,7 +210,12 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
             cv.notify_all();
         })
         .ok();
-    ModelHandle { tx, rx, scene }
+    ModelHandle {
+        tx,
+        rx,
+        scene,
+        counters,
+    }
 }
 
 enum CheckJob {
@@ -168,7 +224,7 @@ enum CheckJob {
 }
 type CheckSlot = (Mutex<Option<CheckJob>>, Condvar);
 
-fn check_loop(slot: &CheckSlot, tx: &Sender<Message>, opts: &CheckOptions) {
+fn check_loop(slot: &CheckSlot, tx: &Sender<Message>) {
     let (lock, cv) = slot;
     loop {
         let job = {
@@ -184,7 +240,7 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Message>, opts: &CheckOptions) {
             }
         };
         let CheckJob::Run(CheckInput {
-            hedgehogs,
+            fields,
             last_shot,
             scope,
             pmls,
@@ -193,9 +249,8 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Message>, opts: &CheckOptions) {
             return;
         };
         let t0 = Instant::now();
-        let mut report = check(&hedgehogs, opts);
-        report.findings.extend(pmls);
-        report.findings.sort_by_key(|f| f.kind.class());
+        let report = report_of(&fields, pmls);
+        drop(fields);
         let view = CheckView {
             report,
             last_shot,
@@ -214,9 +269,12 @@ struct Worker {
     wake: Wake,
     out: Sender<Update>,
     scene: SceneSlot,
+    counters: Arc<Counters>,
     job: Arc<CheckSlot>,
     /// The read connection, once the log exists.
     read: Option<Store>,
+    /// The cave model of the trip in view, once read.
+    model: Option<CaveModel>,
     /// The writable end, for edits.
     editor: Editor,
     /// The trip asked for (none: the newest).
@@ -295,6 +353,9 @@ impl Worker {
             Ok(v) => {
                 let changed = self.version != Some(v);
                 self.version = Some(v);
+                if changed {
+                    self.counters.noticed.fetch_add(1, Ordering::SeqCst);
+                }
                 std::mem::take(&mut self.dirty) || changed
             }
             Err(e) => {
@@ -322,6 +383,9 @@ impl Worker {
     }
 
     fn publish(&mut self, scene: Scene) {
+        self.counters
+            .published
+            .store(scene.generation, Ordering::SeqCst);
         let scene = Arc::new(scene);
         self.last = Some(scene.clone());
         if let Ok(mut g) = self.scene.lock() {
@@ -393,14 +457,38 @@ impl Worker {
             undoable: self.editor.undoable(),
             error: None,
             read_only: self.opts.read_only,
+            model_rebuilds: last.model_rebuilds,
         };
         self.publish(scene);
     }
 
-    /// Reads the log again and publishes the scene; hands the check its
-    /// job (replacing one not started yet).
+    /// Brings the model up to date (reading it whole the first time, or
+    /// when another trip is asked for), publishes its scene and hands the
+    /// check its job (replacing one not started yet).
     fn rebuild(&mut self) {
         let Some(store) = self.read.as_mut() else {
+            return;
+        };
+        let pick = match &self.trip {
+            Some(n) => TripPick::Named(n.clone()),
+            None => TripPick::Newest,
+        };
+        let wanted = |m: &CaveModel| {
+            // A named trip that appeared, or a newer trip: the model
+            // rebuilds itself when trips are added.
+            m.pick() == &pick
+        };
+        let r = match self.model.as_mut().filter(|m| wanted(m)) {
+            Some(m) => m.refresh(store).map(|_| ()),
+            None => CaveModel::load(store, pick, Some(self.opts.check.clone()))
+                .map(|m| self.model = Some(m)),
+        };
+        if let Err(e) = r {
+            self.model = None;
+            self.publish_error(format!("reading the station log: {e}"));
+            return;
+        }
+        let Some(mut model) = self.model.take() else {
             return;
         };
         self.generation += 1;
@@ -411,17 +499,18 @@ impl Worker {
             check: self.check.as_ref(),
             undoable: self.editor.undoable(),
         };
-        match load::load(store, &mut self.meshes, &cx) {
-            Ok(Loaded::NoTrip(scene)) => self.publish(scene),
-            Ok(Loaded::Trip(scene, input)) => {
-                let (lock, cv) = &*self.job;
-                if let Ok(mut g) = lock.lock() {
-                    *g = Some(CheckJob::Run(input));
-                }
-                cv.notify_all();
-                self.publish(scene);
+        let scene = load::scene(&model, &mut self.meshes, &cx);
+        self.counters.made.fetch_add(1, Ordering::SeqCst);
+        self.publish(scene);
+        // After the scene is out: the fields (built now if the model was
+        // read again) and the check's job.
+        if let Some(input) = load::check_input(&mut model) {
+            let (lock, cv) = &*self.job;
+            if let Ok(mut g) = lock.lock() {
+                *g = Some(CheckJob::Run(input));
             }
-            Err(e) => self.publish_error(format!("reading the station log: {e}")),
+            cv.notify_all();
         }
+        self.model = Some(model);
     }
 }

@@ -9,8 +9,8 @@ use std::sync::Arc;
 use egui::Color32;
 use glam::{Mat4, Vec3};
 
-use crate::live::scene::{Scene, SceneGeometry, TurtleStatus};
 use super::view3d::{ViewInput, status_color};
+use crate::live::scene::{Scene, SceneGeometry, TurtleStatus};
 
 /// One frame's worth of drawing orders, moved into the paint callback.
 pub struct FrameDraw {
