@@ -237,6 +237,12 @@ fn a_logged_stream_of_splays_is_taken_shot_by_shot_and_ends_where_a_fresh_read_d
         in_place >= held - 2,
         "only {in_place} of {held} splays were taken in place: {after:?}"
     );
+    let c = model.counts();
+    assert!(
+        c.splays_added > 0,
+        "no splay reached a field one by one: {c:?}"
+    );
+    eprintln!("{in_place} of {held} splays taken in place; {c:?}");
     // Every X310 shot's vector came after it: the rows were read again.
     assert!(
         model

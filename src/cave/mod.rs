@@ -134,6 +134,9 @@ pub struct Checks {
     /// for ([`CaveModel::fields`]), shared with a check in progress (a
     /// change while one runs copies it).
     fields: Option<Arc<PieceChecks>>,
+    /// New splays of the scope not yet given to the fields: station, its
+    /// position, the splay.
+    pending: Vec<(String, DVec3, SplayVector)>,
     /// The `pmls` notes of the scope's stations.
     pub pmls: Vec<Finding>,
 }
@@ -149,7 +152,19 @@ pub struct CaveModel {
     checks: Option<Checks>,
     /// The held rows that may change without an edit.
     open: Vec<ShotRowId>,
-    rebuilds: u64,
+    counts: Counts,
+}
+
+/// What a model has done since it was loaded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counts {
+    /// Whole reads of the cave after the first (see [`Why`]).
+    pub rebuilds: u64,
+    /// Fields built from their hedgehogs ([`PieceChecks::new`]): the
+    /// first, after each rebuild, and after a burst of splays.
+    pub field_builds: u64,
+    /// Splays given to a field one by one ([`PieceChecks::add_splay`]).
+    pub splays_added: u64,
 }
 
 impl CaveModel {
@@ -175,6 +190,7 @@ impl CaveModel {
                 pmls: pmls_notes(&snapshot, Some(&scope)),
                 scope,
                 fields: None,
+                pending: Vec::new(),
                 opts,
             }
         });
@@ -186,7 +202,7 @@ impl CaveModel {
             hedgehogs,
             checks,
             open: Vec::new(),
-            rebuilds: 0,
+            counts: Counts::default(),
         };
         m.open = m.open_rows();
         m
@@ -235,15 +251,45 @@ impl CaveModel {
 
     /// How many times the model was built again since it was loaded.
     pub fn rebuilds(&self) -> u64 {
-        self.rebuilds
+        self.counts.rebuilds
     }
 
-    /// The fields of the checks' scope, built now if they were not (none
-    /// without checks).
+    /// What the model has done since it was loaded.
+    pub fn counts(&self) -> Counts {
+        self.counts
+    }
+
+    /// The fields of the checks' scope, up to date (none without checks):
+    /// built now if they were not, else given the new splays one by one
+    /// ([`PieceChecks::add_splay`]) — unless that costs more than building
+    /// them: each splay costs about a rebuild of its station's turtle, the
+    /// fields the sum of every station's, so a burst whose stations hold
+    /// more splays between them than the whole scope (a logger catching
+    /// up) builds the fields anew.
     pub fn fields(&mut self) -> Option<&Arc<PieceChecks>> {
         let c = self.checks.as_mut()?;
+        let pending = std::mem::take(&mut c.pending);
+        if let Some(fields) = &mut c.fields
+            && !pending.is_empty()
+        {
+            let size = |s: &str| c.hedgehogs.stations.get(s).map_or(0, |h| h.splays.len());
+            let burst: usize = pending.iter().map(|(s, _, _)| size(s)).sum();
+            let total: usize = c.hedgehogs.stations.values().map(|h| h.splays.len()).sum();
+            let mut added = true;
+            if burst <= total {
+                let fields = Arc::make_mut(fields);
+                for (station, at, splay) in &pending {
+                    added &= fields.add_splay(station, *at, *splay).is_some();
+                    self.counts.splays_added += 1;
+                }
+            }
+            if burst > total || !added {
+                c.fields = None;
+            }
+        }
         if c.fields.is_none() {
             c.fields = Some(Arc::new(PieceChecks::new(&c.hedgehogs, &c.opts)));
+            self.counts.field_builds += 1;
         }
         c.fields.as_ref()
     }
@@ -283,9 +329,10 @@ impl CaveModel {
 
     /// Builds the model again from a fresh read.
     pub fn rebuild(&mut self, store: &mut Store) -> Result<(), StoreError> {
-        let rebuilds = self.rebuilds + 1;
+        let mut counts = self.counts;
+        counts.rebuilds += 1;
         *self = Self::load(store, self.pick.clone(), self.opts.clone())?;
-        self.rebuilds = rebuilds;
+        self.counts = counts;
         Ok(())
     }
 
@@ -417,11 +464,10 @@ impl CaveModel {
                     return Err(Why::Scope);
                 };
                 h.splays.push(splay);
-                if let Some(fields) = &mut c.fields {
-                    let at = DVec3::from_array(position);
-                    if Arc::make_mut(fields).add_splay(&from, at, splay).is_none() {
-                        return Err(Why::Scope);
-                    }
+                if c.fields.is_some() {
+                    // Given to the fields when they are next asked for.
+                    c.pending
+                        .push((from.clone(), DVec3::from_array(position), splay));
                 }
             } else if c.hedgehogs.stations.contains_key(&from) {
                 // Kept only as a station to walk through (it had no
