@@ -3,8 +3,9 @@
 //! The application crate: the transports and the daemon that talk to the
 //! device, the logging `session` that runs them (with a simulated device
 //! when asked), the station log (`store`, its row ids in `ids`), the survey
-//! model, the geometry of hedgehogs and turtles, the live view, the exports
-//! and imports. `ARCHITECTURE.md` maps them. The wire protocol lives in the
+//! model, the geometry of hedgehogs and turtles, the cave model kept
+//! current from the log (`cave`), the live view, the exports and imports.
+//! `ARCHITECTURE.md` maps them. The wire protocol lives in the
 //! `distox-protocol` crate; the simulated device in `distox-sim`.
 
 #![warn(missing_docs)]

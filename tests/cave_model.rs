@@ -71,6 +71,19 @@ fn import_all_but(
     keep_back.iter().map(|&i| cave.shots[i].clone()).collect()
 }
 
+/// Whether every logged shot's vector packet is stored (an X310 sends it
+/// after the measurement, so it may come after the shot's decisions).
+fn vectors_in(db: &std::path::Path) -> bool {
+    let c = rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+        .unwrap();
+    c.query_row(
+        "SELECT count(*) = 0 FROM shots WHERE device_id IS NOT NULL AND vector_raw IS NULL",
+        [],
+        |r| r.get(0),
+    )
+    .unwrap()
+}
+
 fn opts() -> CheckOptions {
     CheckOptions::default()
 }
@@ -203,7 +216,7 @@ fn a_logged_stream_of_splays_is_taken_shot_by_shot_and_ends_where_a_fresh_read_d
             settled = Some(model.rebuilds());
         }
         let (stored, decided) = log_support::progress(&db);
-        if stored == total && decided && model.rows().shots.len() == total {
+        if stored == total && decided && vectors_in(&db) && model.rows().shots.len() == total {
             // One more look: the last decisions and vector are in.
             let r = model.refresh(&mut reader).unwrap();
             assert!(

@@ -347,7 +347,6 @@ fn marking_a_scan_afterwards_undoes_its_legs_and_is_itself_undoable() {
 #[test]
 fn trip_details_edit_turns_the_splays_and_is_undone() {
     use hedgehog::geometry::hedgehog::Hedgehogs;
-    use hedgehog::survey::snapshot::Snapshot;
     let path = temp("trip-details");
     let mut s = Store::open(&path).unwrap();
     let trip = s

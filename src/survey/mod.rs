@@ -4,12 +4,13 @@
 //! - [`coords`]: station coordinates from the leg network, loops closed by
 //!   least squares, and the pieces of the network (the cave's, tied, and
 //!   the untied ones, whose place in the cave is unknown).
-//! - [`snapshot`]: the whole cave read from the station log as the model
-//!   sees it.
+//! - [`snapshot`]: the whole cave as the model sees it, built from the
+//!   rows the store reads (`crate::store::CaveRows`).
 //! - [`pmls`]: how PMLS places the stations of its input (in file order,
 //!   no loop closed), for the PMLS export and the checks.
 //!
-//! No I/O here: the daemon feeds shots in and stores the decisions.
+//! No I/O here: the daemon feeds shots in and stores the decisions; the
+//! store reads the cave, and `crate::cave` keeps a snapshot current.
 
 pub mod coords;
 pub mod legs;

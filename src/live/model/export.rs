@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::Sender;
 
-use super::worker::{Update, Wake};
+use super::messages::{Update, Wake};
 use crate::export::{Format, Selection};
 use crate::live::commands::CommandError;
 use crate::store::NewTrip;

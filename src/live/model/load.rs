@@ -10,9 +10,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 use super::mesh::MeshCache;
+use super::messages::ModelOptions;
 use super::pieces::lay_out;
 use super::scene::{CheckView, Scene, ShotKind, ShotView, StationView, TurtleStatus, with_status};
-use super::worker::ModelOptions;
 use crate::cave::CaveModel;
 use crate::geometry::checks::{Finding, PieceChecks};
 use crate::geometry::hedgehog::Hedgehogs;

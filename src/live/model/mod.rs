@@ -7,7 +7,9 @@
 //! - `mesh`: turtle meshes and the scene's drawing data;
 //! - `pieces`: where each piece of the leg network is drawn (an untied
 //!   one beside the cave, never on top of it);
-//! - `export`: exports from the window, on their own thread.
+//! - `export`: exports from the window, on their own thread;
+//! - [`messages`]: the settings, updates and wake call the worker and the
+//!   window share.
 //!
 //! Nothing here draws or touches egui; the view (`super::view`, the
 //! panels) reads the scenes it publishes.
@@ -15,6 +17,7 @@
 pub(crate) mod export;
 mod load;
 mod mesh;
+pub mod messages;
 mod pieces;
 pub mod scene;
 pub mod worker;

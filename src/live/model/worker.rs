@@ -5,12 +5,13 @@
 //! an edit builds the model again), makes the scene of it (`super::load`)
 //! and publishes each as an immutable [`Scene`] in a one-scene slot the
 //! window takes at its next frame; a second thread reports the field
-//! checks of the model's fields so a slow check never holds back a shot. Commands
-//! from the panels arrive on a channel: edits go to the [`Editor`], a trip
+//! checks of the model's fields so a slow check never holds back a shot.
+//! The shot is in the scene before its field is touched: the worker gives
+//! the fields their new splays after publishing. Commands from the panels
+//! arrive on a channel: edits go to the [`Editor`], a trip
 //! choice and an export are answered here. Nothing here draws, and the UI
 //! thread never waits on anything here.
 
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Condvar, Mutex};
@@ -18,54 +19,11 @@ use std::time::{Duration, Instant};
 
 use super::load::{self, CheckInput};
 use super::mesh::MeshCache;
+pub use super::messages::{ModelOptions, Update, Wake};
 use super::scene::{CheckView, Scene, with_status};
 use crate::cave::{CaveModel, TripPick, report_of};
-use crate::geometry::checks::CheckOptions;
 use crate::live::commands::{CommandError, Editor, LiveCommand};
 use crate::store::Store;
-
-/// Something that wakes the UI when a new scene is ready (egui's
-/// `request_repaint`, or nothing in tests).
-pub type Wake = Arc<dyn Fn() + Send + Sync>;
-
-/// What the worker tells the UI.
-#[derive(Debug, Clone)]
-pub enum Update {
-    /// A new scene.
-    Scene(Arc<Scene>),
-    /// A command was carried out.
-    Done(String),
-    /// A command failed.
-    Failed(String),
-}
-
-/// Settings of the model.
-#[derive(Debug, Clone)]
-pub struct ModelOptions {
-    /// The station log.
-    pub db: PathBuf,
-    /// The trip (default: the newest).
-    pub trip: Option<String>,
-    /// Watch only: no edits.
-    pub read_only: bool,
-    /// Check settings.
-    pub check: CheckOptions,
-    /// How often to look for changes.
-    pub poll: Duration,
-}
-
-impl ModelOptions {
-    /// Defaults for a log.
-    pub fn new(db: PathBuf) -> Self {
-        ModelOptions {
-            db,
-            trip: None,
-            read_only: false,
-            check: CheckOptions::default(),
-            poll: Duration::from_millis(30),
-        }
-    }
-}
 
 /// What reaches the worker: the panels' commands and the check thread's
 /// results.

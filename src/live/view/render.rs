@@ -9,7 +9,7 @@ use std::sync::Arc;
 use egui::Color32;
 use glam::{Mat4, Vec3};
 
-use super::view3d::{ViewInput, status_color};
+use super::frame::{ViewInput, status_color};
 use crate::live::scene::{Scene, SceneGeometry, TurtleStatus};
 
 /// One frame's worth of drawing orders, moved into the paint callback.

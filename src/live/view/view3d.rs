@@ -15,35 +15,11 @@ use std::sync::{Arc, Mutex};
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 
 pub use super::camera::Camera;
+pub use super::frame::{Arrow, ViewInput, status_color};
 use super::labels::{self, Wanted};
 pub use super::render::{FrameDraw, Renderer, RendererError};
 use crate::live::scene::Scene;
 use crate::live::scene::TurtleStatus;
-
-/// Colour of a turtle by its standing.
-pub fn status_color(s: TurtleStatus) -> Color32 {
-    match s {
-        TurtleStatus::Overlaps => Color32::from_rgb(70, 190, 120),
-        TurtleStatus::Isolated => Color32::from_rgb(240, 70, 60),
-        TurtleStatus::Sparse => Color32::from_rgb(240, 180, 50),
-        TurtleStatus::Bare => Color32::from_rgb(150, 150, 160),
-        TurtleStatus::Unchecked => Color32::from_rgb(120, 160, 230),
-        TurtleStatus::OutOfScope => Color32::from_rgb(105, 110, 125),
-    }
-}
-
-/// An arrow to draw from a station (a finding's aim).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Arrow {
-    /// Where it starts: the station, world coordinates in metres.
-    pub from: [f64; 3],
-    /// Unit direction.
-    pub dir: [f64; 3],
-    /// Length, metres.
-    pub length_m: f64,
-    /// Colour.
-    pub color: Color32,
-}
 
 /// What the 3D view reports back to the app.
 #[derive(Debug, Default)]
@@ -54,18 +30,6 @@ pub struct ViewOutput {
     pub moved: bool,
     /// The station labels drawn, with where (points).
     pub labels: Vec<(String, Rect)>,
-}
-
-/// Everything one frame of the view needs beyond the scene.
-pub struct ViewInput<'a> {
-    /// The station the surveyor is at (highlighted).
-    pub current: Option<&'a str>,
-    /// The station whose shots are listed (outlined).
-    pub selected: Option<&'a str>,
-    /// How bright the newest shot flashes, 0 to 1.
-    pub flash: f32,
-    /// Arrows of the findings shown.
-    pub arrows: &'a [Arrow],
 }
 
 /// Shows the view: handles input, then paints (GL when there is a renderer).
