@@ -4,13 +4,15 @@
 //! device, the logging `session` that runs them (with a simulated device
 //! when a command asks: `sim_device`, the one module that knows the
 //! simulator), the station log (`store`, its row ids in `ids`), the survey
-//! model, the geometry of hedgehogs and turtles, the live view, the exports
-//! and imports. `ARCHITECTURE.md` maps them. The wire protocol lives in the
+//! model, the geometry of hedgehogs and turtles, the cave model kept
+//! current from the log (`cave`), the live view, the exports and imports.
+//! `ARCHITECTURE.md` maps them. The wire protocol lives in the
 //! `distox-protocol` crate; the readers of other programs' survey files in
 //! `survey-files`; the simulated device in `distox-sim`.
 
 #![warn(missing_docs)]
 
+pub mod cave;
 pub mod daemon;
 pub mod decode;
 pub mod export;

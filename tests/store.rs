@@ -347,7 +347,6 @@ fn marking_a_scan_afterwards_undoes_its_legs_and_is_itself_undoable() {
 #[test]
 fn trip_details_edit_turns_the_splays_and_is_undone() {
     use hedgehog::geometry::hedgehog::Hedgehogs;
-    use hedgehog::survey::snapshot::Snapshot;
     let path = temp("trip-details");
     let mut s = Store::open(&path).unwrap();
     let trip = s
@@ -368,7 +367,7 @@ fn trip_details_edit_turns_the_splays_and_is_undone() {
     s.place_shot(id, st).unwrap();
     let raw_before = s.all_shots().unwrap()[0].raw.clone();
     let end = |s: &mut Store| {
-        let snap = Snapshot::load(s, trip).unwrap();
+        let snap = hedgehog::cave::snapshot(s, Some(trip)).unwrap();
         let hh = Hedgehogs::from_snapshot(&snap);
         let h = hh.stations.values().find(|h| !h.splays.is_empty()).unwrap();
         h.splays.iter().find(|x| x.shot == id).unwrap().vector

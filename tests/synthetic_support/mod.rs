@@ -8,6 +8,7 @@
 
 use std::collections::BTreeMap;
 
+use distox_sim::scenario::ScenarioShot;
 use distox_sim::synthetic::SyntheticCave;
 use glam::DVec3;
 use hedgehog::geometry::hedgehog::{Hedgehog, Hedgehogs, MIN_SPLAY_M, SplayVector};
@@ -51,15 +52,17 @@ pub fn hedgehogs(cave: &SyntheticCave) -> Hedgehogs {
 /// The cave's shots as another program's file would give them, in order:
 /// the readings, no raw record, comment or roll.
 pub fn imported_shots(cave: &SyntheticCave) -> Vec<ImportedShot> {
-    cave.shots
-        .iter()
-        .map(|s| ImportedShot {
-            from: s.from.clone(),
-            to: s.to.clone(),
-            distance_m: s.distance_m,
-            azimuth_deg: s.azimuth_deg,
-            inclination_deg: s.inclination_deg,
-            ..Default::default()
-        })
-        .collect()
+    cave.shots.iter().map(imported_shot).collect()
+}
+
+/// One simulated shot as another program's file would give it.
+pub fn imported_shot(s: &ScenarioShot) -> ImportedShot {
+    ImportedShot {
+        from: s.from.clone(),
+        to: s.to.clone(),
+        distance_m: s.distance_m,
+        azimuth_deg: s.azimuth_deg,
+        inclination_deg: s.inclination_deg,
+        ..Default::default()
+    }
 }
