@@ -58,15 +58,14 @@ fn run_bric(mut runner: BricRunner) -> std::thread::JoinHandle<usize> {
 }
 
 /// `hedgehog log` of the BRIC at `addr` into `db`, its stderr kept.
-fn log_bric(addr: &str, db: &Path, quiet: bool) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args(["log", "--tcp", addr, "--model", "bric", "--db"])
+fn log_bric(addr: &str, db: &Path, quiet: bool) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hedgehog"));
+    c.args(["log", "--tcp", addr, "--model", "bric", "--db"])
         .arg(db)
         .args(quiet.then_some("--quiet"))
         .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+        .stderr(Stdio::piped());
+    c
 }
 
 /// Waits (at most 60 s) until `done`, saying `what` and `seen()` if it
@@ -108,13 +107,13 @@ fn bric_gets_three_shots_lost_over_a_link_drop_back_through_last_time() {
     let stop = runner.stop_flag();
     let sim = run_bric(runner);
     let db = temp_db("bric-lost");
-    let daemon = log_bric(&addr, &db, true);
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let mut got = shot_raws(&db);
-    while got.len() < SHOTS && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(50));
-        got = shot_raws(&db);
-    }
+    let daemon = log_bric(&addr, &db, true).spawn().unwrap();
+    wait(
+        "every shot stored",
+        &|| shot_raws(&db).len() >= SHOTS,
+        &|| format!("{:?}", indices(&shot_raws(&db))),
+    );
+    let got = shot_raws(&db);
     let stderr = terminate(daemon);
     stop.store(true, Ordering::Relaxed);
     let unsynced = sim.join().unwrap();
@@ -152,7 +151,7 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
     let sync_points = runner.sync_points();
     let sim = run_bric(runner);
     let db = temp_db("bric-gap");
-    let first = log_bric(&addr, &db, true);
+    let first = log_bric(&addr, &db, true).spawn().unwrap();
     wait(
         "all shots stored",
         &|| shot_raws(&db).len() >= SHOTS,
@@ -169,7 +168,7 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
     assert!(before >= 1, "the gap was rewound through Last Time");
     // A new daemon sets Last Time to the newest stored shot (8), not the
     // last row stored (5): the BRIC has nothing to send again.
-    let second = log_bric(&addr, &db, true);
+    let second = log_bric(&addr, &db, true).spawn().unwrap();
     wait(
         "the second connection's Last Time write",
         &|| sync_points.lock().unwrap().len() > before,
@@ -183,6 +182,106 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
     assert_eq!(indices(&shot_raws(&db)), got, "nothing stored twice");
 }
 
+/// A simulated BRIC driven by the test on a thread of its own: it takes a
+/// shot every 100 ms while a host is there, up to the number `allowed`
+/// says, and shows as it runs how many it has taken, how many of those
+/// its tracker has not passed (not sent since the last Last Time write),
+/// and where each Last Time write moved the tracker.
+struct DrivenBric {
+    allowed: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    taken: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    unsynced: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    sync_points: std::sync::Arc<std::sync::Mutex<Vec<usize>>>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    handle: std::thread::JoinHandle<usize>,
+}
+
+impl DrivenBric {
+    fn start(shots: Vec<ScenarioShot>, allowed: usize) -> (DrivenBric, String) {
+        use distox_sim::bric::{BricDevice, BricDeviceEvent};
+        use distox_sim::transport::{Endpoint, Presence, frame_message, take_messages};
+        use std::sync::Arc;
+        use std::sync::atomic::{AtomicBool, AtomicUsize};
+        let mut ep = TcpEndpoint::bind("127.0.0.1:0").unwrap();
+        let addr = ep.describe();
+        let allowed = Arc::new(AtomicUsize::new(allowed));
+        let taken = Arc::new(AtomicUsize::new(0));
+        let unsynced = Arc::new(AtomicUsize::new(0));
+        let sync_points: Arc<std::sync::Mutex<Vec<usize>>> = Arc::default();
+        let stop = Arc::new(AtomicBool::new(false));
+        let bric = (
+            allowed.clone(),
+            taken.clone(),
+            unsynced.clone(),
+            sync_points.clone(),
+            stop.clone(),
+        );
+        let handle = std::thread::spawn(move || {
+            let mut dev = BricDevice::new(shots);
+            let (mut rx, mut buf) = (Vec::new(), [0u8; 512]);
+            let (mut was_present, mut n_taken) = (false, 0);
+            let mut next = Instant::now();
+            while !stop.load(Ordering::Relaxed) {
+                let present = ep.presence().unwrap() == Presence::Connected;
+                if was_present && !present {
+                    dev.disconnect();
+                    rx.clear();
+                }
+                was_present = present;
+                let n = ep.read(&mut buf, Duration::from_millis(5)).unwrap();
+                rx.extend_from_slice(&buf[..n]);
+                for m in take_messages(&mut rx) {
+                    dev.handle_write(&m);
+                }
+                let now = Instant::now();
+                if present && now >= next && n_taken < allowed.load(Ordering::Relaxed) {
+                    if dev.take_shot() {
+                        n_taken += 1;
+                    }
+                    next = now + Duration::from_millis(100);
+                }
+                while let Some(m) = dev.poll_transmit() {
+                    ep.write_all(&frame_message(&m)).unwrap();
+                }
+                while let Some(e) = dev.poll_event() {
+                    if let BricDeviceEvent::SyncPointMoved { position } = e {
+                        sync_points.lock().unwrap().push(position);
+                    }
+                }
+                taken.store(n_taken, Ordering::Relaxed);
+                unsynced.store(dev.unsynced(), Ordering::Relaxed);
+            }
+            dev.unsynced()
+        });
+        let (allowed, taken, unsynced, sync_points, stop) = bric;
+        let bric = DrivenBric {
+            allowed,
+            taken,
+            unsynced,
+            sync_points,
+            stop,
+            handle,
+        };
+        (bric, addr)
+    }
+
+    /// What it shows now, for a wait's message.
+    fn seen(&self) -> String {
+        format!(
+            "{} shots taken, {} not sent, sync points {:?}",
+            self.taken.load(Ordering::Relaxed),
+            self.unsynced.load(Ordering::Relaxed),
+            self.sync_points.lock().unwrap()
+        )
+    }
+
+    /// Stops it; how many shots it still holds unsent.
+    fn stop(self) -> usize {
+        self.stop.store(true, Ordering::Relaxed);
+        self.handle.join().unwrap()
+    }
+}
+
 /// The station log is held by another program for longer than the
 /// daemon waits (its 5 s busy timeout): the BRIC shot in hand cannot be
 /// stored. A BRIC does not resend on its own, so the link asks for it again
@@ -191,51 +290,103 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
 #[test]
 fn a_bric_shot_the_busy_log_could_not_store_is_asked_for_again_and_stored_once() {
     const SHOTS: usize = 10;
-    let shots: Vec<ScenarioShot> = (0..SHOTS)
+    // The ten, and one more shot taken only once they are all stored.
+    let shots: Vec<ScenarioShot> = (0..=SHOTS)
         .map(|i| ScenarioShot::splay("1", 1.5 + i as f64 * 0.1, 30.0 * i as f64, 2.0))
         .collect();
-    let runner = bric_on_tcp(shots, Duration::from_millis(300));
-    let addr = runner.describe();
-    let stop = runner.stop_flag();
-    let sync_points = runner.sync_points();
-    let sim = run_bric(runner);
+    let (bric, addr) = DrivenBric::start(shots, 3);
     let db = temp_db("bric-busy");
-    let daemon = log_bric(&addr, &db, false);
-    let wait_for = |n: usize, what: &str| {
-        wait(what, &|| shot_raws(&db).len() >= n, &|| {
-            format!("{:?}", indices(&shot_raws(&db)))
+    let mut daemon = log_bric(&addr, &db, false);
+    daemon.stdout(Stdio::piped());
+    let mut daemon = daemon.spawn().unwrap();
+    // The daemon's words, as it says them.
+    let said = std::sync::Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
+    let reader = {
+        let out = daemon.stdout.take().unwrap();
+        let said = said.clone();
+        std::thread::spawn(move || {
+            use std::io::BufRead;
+            for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+                said.lock().unwrap().push(l);
+            }
         })
     };
-    wait_for(3, "the first three shots");
-    // Another program takes the log's write lock and holds it for 7 s.
-    let sync_before = sync_points.lock().unwrap().len();
+    let stored = || {
+        format!(
+            "stored {:?}; the BRIC: {}",
+            indices(&shot_raws(&db)),
+            bric.seen()
+        )
+    };
+    wait(
+        "the first three shots",
+        &|| shot_raws(&db).len() >= 3,
+        &stored,
+    );
+    // Another program takes the log's write lock and holds it until the
+    // daemon has said the log is busy (its busy timeout is over: a shot
+    // could not be stored) and the BRIC has sent all ten shots.
+    let sync_before = bric.sync_points.lock().unwrap().len();
     {
         let conn = rusqlite::Connection::open(&db).unwrap();
         conn.execute_batch("BEGIN EXCLUSIVE").unwrap();
-        std::thread::sleep(Duration::from_secs(7));
+        bric.allowed.store(SHOTS, Ordering::Relaxed);
+        wait(
+            "the daemon to say the log is busy, and the ten shots sent",
+            &|| {
+                said.lock()
+                    .unwrap()
+                    .iter()
+                    .any(|l| l.contains("station log busy"))
+                    && bric.taken.load(Ordering::Relaxed) == SHOTS
+                    && bric.unsynced.load(Ordering::Relaxed) == 0
+            },
+            &|| {
+                format!(
+                    "the daemon said {:?}; the BRIC: {}",
+                    said.lock().unwrap(),
+                    bric.seen()
+                )
+            },
+        );
         conn.execute_batch("COMMIT").unwrap();
     }
-    wait_for(SHOTS, "every shot");
-    // Let a late resend arrive, if one were to be stored twice.
-    std::thread::sleep(Duration::from_millis(800));
+    // The link asks for the shot again (the tracker moved back), the BRIC
+    // sends everything after it again, and every shot is stored.
+    wait(
+        "every shot stored, the shot not stored asked for again and sent",
+        &|| {
+            shot_raws(&db).len() >= SHOTS
+                && bric.sync_points.lock().unwrap().len() > sync_before
+                && bric.unsynced.load(Ordering::Relaxed) == 0
+        },
+        &stored,
+    );
+    // Whatever the BRIC sent again came before the next shot on the link,
+    // and is stored before it or dropped: once the next shot is stored, a
+    // shot stored twice would be in the log.
+    bric.allowed.store(SHOTS + 1, Ordering::Relaxed);
+    wait(
+        "the shot after the ten stored",
+        &|| indices(&shot_raws(&db)).contains(&(SHOTS as u32 + 1)),
+        &stored,
+    );
+    let sync_points = bric.sync_points.lock().unwrap().clone();
     let stderr = terminate(daemon);
-    stop.store(true, Ordering::Relaxed);
-    assert_eq!(sim.join().unwrap(), 0, "the BRIC holds nothing unsent");
-    let mut got = indices(&shot_raws(&db));
-    let stored_order = got.clone();
+    reader.join().unwrap();
+    assert_eq!(bric.stop(), 0, "the BRIC holds nothing unsent");
+    let said = said.lock().unwrap().join("\n");
+    let stored_order = indices(&shot_raws(&db));
+    let mut got = stored_order.clone();
     got.sort_unstable();
     assert_eq!(
         got,
-        (1..=SHOTS as u32).collect::<Vec<_>>(),
-        "every shot once (stored in the order {stored_order:?}); daemon said: {stderr}"
+        (1..=SHOTS as u32 + 1).collect::<Vec<_>>(),
+        "every shot once (stored in the order {stored_order:?}, sync points {sync_points:?}); daemon said: {said}\n{stderr}"
     );
     assert!(
-        sync_points.lock().unwrap().len() > sync_before,
-        "the link moved the BRIC's sync point back; daemon said: {stderr}"
-    );
-    assert!(
-        stderr.to_lowercase().contains("busy"),
-        "the surveyor was told the log was busy: {stderr}"
+        said.contains("station log busy"),
+        "the surveyor was told the log was busy: {said}"
     );
 }
 

@@ -392,22 +392,94 @@ fn ble_without_bluetooth_is_a_clear_error_not_a_panic() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("ble"));
 }
 
+/// What crossed the simulated DistoX-BLE's link, in order, as the device
+/// saw it.
+#[derive(Debug)]
+enum Wire {
+    /// A notification the device sent (unframed, as [XB] has them).
+    Sent(Vec<u8>),
+    /// A write from the host, as it came (its `data:` frame whole).
+    Wrote(Vec<u8>),
+}
+
+/// The host's ack of a 17-byte shot frame whose packet 1 has its sequence
+/// bit clear, and set: `64 61 74 61 3A 01 R 0D 0A` with R = (frame byte 1 &
+/// 0x80) | 0x55 (firmware-notes/distox-ble.md, "Ack" and the host writes'
+/// "ack, seq 0 / 1" row).
+const XBLE_ACK_SEQ_0: [u8; 9] = [0x64, 0x61, 0x74, 0x61, 0x3A, 0x01, 0x55, 0x0D, 0x0A];
+const XBLE_ACK_SEQ_1: [u8; 9] = [0x64, 0x61, 0x74, 0x61, 0x3A, 0x01, 0xD5, 0x0D, 0x0A];
+
+/// A simulated DistoX-BLE over TCP logged by `hedgehog log --model xble`:
+/// the log holds each shot frame the device sent, byte for byte, once and
+/// in order; they are the frames the device saw acknowledged; and each
+/// frame was acknowledged with the ack bytes the DistoX-BLE document gives
+/// for its sequence bit, and with nothing else.
 #[test]
 fn distox_ble_stream_over_tcp_lands_in_the_log() {
-    let (mut sim, addr) = sim_child(&[
-        "--listen",
-        "127.0.0.1:0",
-        "--model",
-        "xble",
-        "--synthetic",
-        "good",
-        "--stations",
-        "3",
-        "--splays",
-        "30",
-        "--speed",
-        "500",
-    ]);
+    use distox_sim::transport::{Presence, frame_message, take_messages};
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let cave = distox_sim::synthetic::CaveSpec {
+        seed: 1,
+        stations: 3,
+        splays_per_station: 30,
+        ..Default::default()
+    }
+    .generate()
+    .unwrap();
+    let total = cave.shots.len();
+    let mut ep = TcpEndpoint::bind("127.0.0.1:0").unwrap();
+    let addr = ep.describe();
+    let stop = Arc::new(AtomicBool::new(false));
+    // What the device has seen acknowledged, and what it still holds
+    // (shots not taken, frames not acknowledged), as it runs.
+    let acked = Arc::new(AtomicUsize::new(0));
+    let held = Arc::new(AtomicUsize::new(total));
+    let sim = {
+        let (stop, acked, held) = (stop.clone(), acked.clone(), held.clone());
+        let shots = cave.shots.clone();
+        std::thread::spawn(move || {
+            let mut dev = Device::new(DeviceConfig::new(DeviceModel::XBle));
+            dev.load_shots(shots);
+            let (mut rx, mut buf) = (Vec::new(), [0u8; 512]);
+            let mut wire = Vec::new();
+            let mut was_present = false;
+            let mut next = Instant::now();
+            while !stop.load(Ordering::Relaxed) {
+                let present = ep.presence().unwrap() == Presence::Connected;
+                let now = Instant::now();
+                if present && !was_present {
+                    rx.clear();
+                    dev.connect(now);
+                } else if !present && was_present {
+                    dev.disconnect();
+                }
+                was_present = present;
+                let n = ep.read(&mut buf, Duration::from_millis(5)).unwrap();
+                rx.extend_from_slice(&buf[..n]);
+                let now = Instant::now();
+                for m in take_messages(&mut rx) {
+                    wire.push(Wire::Wrote(m.clone()));
+                    dev.handle_write(now, &m);
+                }
+                dev.handle_timeout(now);
+                // The surveyor shoots every 10 ms while the host is there;
+                // the device sends the next frame after the ack [XB].
+                if present && now >= next {
+                    dev.take_shot(now);
+                    next = now + Duration::from_millis(10);
+                }
+                while dev.poll_event().is_some() {}
+                while let Some(m) = dev.poll_transmit() {
+                    ep.write_all(&frame_message(&m)).unwrap();
+                    wire.push(Wire::Sent(m));
+                }
+                acked.store(dev.acknowledged().len(), Ordering::Relaxed);
+                held.store(dev.remaining() + dev.unsent(), Ordering::Relaxed);
+            }
+            (dev.acknowledged().to_vec(), wire)
+        })
+    };
     let db = temp_db("xble");
     let d = daemon(&[
         "--tcp",
@@ -417,28 +489,126 @@ fn distox_ble_stream_over_tcp_lands_in_the_log() {
         "--db",
         db.to_str().unwrap(),
     ]);
-    let cave = distox_sim::synthetic::CaveSpec {
-        seed: 1,
-        stations: 3,
-        splays_per_station: 30,
-        ..Default::default()
+    // Every shot stored, and the device holds nothing: the last ack, which
+    // leaves the host after its shot's commit, has reached it.
+    let end = Instant::now() + Duration::from_secs(60);
+    loop {
+        let (stored, a, h) = (
+            shot_raws(&db).len(),
+            acked.load(Ordering::Relaxed),
+            held.load(Ordering::Relaxed),
+        );
+        if stored == total && a == total && h == 0 {
+            break;
+        }
+        assert!(
+            Instant::now() < end,
+            "timed out: {stored} of {total} shots stored, {a} acknowledged, {h} held by the device"
+        );
+        std::thread::sleep(Duration::from_millis(50));
     }
-    .generate()
-    .unwrap();
-    let got = wait_for(&db, cave.shots.len(), Duration::from_secs(30));
     terminate(d);
-    let _ = sim.kill();
-    let _ = sim.wait();
-    assert_eq!(got.len(), cave.shots.len());
+    stop.store(true, Ordering::Relaxed);
+    let (acknowledged, wire) = sim.join().unwrap();
+    let got = shot_raws(&db);
+    // The shot frames the device sent, each once (a frame resent when its
+    // ack was late is the same frame), in order.
+    let mut sent: Vec<Vec<u8>> = Vec::new();
+    for w in &wire {
+        if let Wire::Sent(m) = w
+            && m.len() == 17
+            && m[0] == 0x01
+            && sent.last() != Some(m)
+        {
+            sent.push(m.clone());
+        }
+    }
+    assert_eq!(sent.len(), total, "one shot frame per shot");
+    assert_eq!(got, sent, "the log holds the frames as sent, byte for byte");
+    assert_eq!(acknowledged, sent, "the device saw each frame acknowledged");
+    // The host wrote the connect steps' reads (firmware, hardware, status
+    // word: the host writes' table of the DistoX-BLE document) and acks,
+    // nothing else, besides the GATT operations of the test's transport
+    // (the subscribe).
+    let is_ack = |m: &[u8]| m == XBLE_ACK_SEQ_0 || m == XBLE_ACK_SEQ_1;
+    let mut others: Vec<&Vec<u8>> = wire
+        .iter()
+        .filter_map(|w| match w {
+            Wire::Wrote(m) if !is_ack(m) && m[0] != distox_protocol::ble::gatt::CONTROL => Some(m),
+            _ => None,
+        })
+        .collect();
+    // A read sent again after its 2 s timeout (a loaded machine) is the
+    // same read.
+    others.dedup();
+    let connect: [&[u8]; 3] = [
+        &[
+            0x64, 0x61, 0x74, 0x61, 0x3A, 0x04, 0x3D, 0x00, 0xE0, 0x04, 0x0D, 0x0A,
+        ],
+        &[
+            0x64, 0x61, 0x74, 0x61, 0x3A, 0x04, 0x3D, 0x04, 0xE0, 0x04, 0x0D, 0x0A,
+        ],
+        &[
+            0x64, 0x61, 0x74, 0x61, 0x3A, 0x04, 0x3D, 0x44, 0xC0, 0x04, 0x0D, 0x0A,
+        ],
+    ];
+    assert_eq!(
+        others, connect,
+        "the host's writes other than acks are the connect steps'"
+    );
+    // Each frame's ack: every ack the host wrote between the frame's first
+    // sending and the next frame's (a resent frame is acked again, D15) is
+    // that frame's, and there is at least one.
+    let first_sent: Vec<usize> = sent
+        .iter()
+        .map(|f| {
+            wire.iter()
+                .position(|w| matches!(w, Wire::Sent(m) if m == f))
+                .unwrap()
+        })
+        .collect();
+    let before_first = wire[..first_sent[0]]
+        .iter()
+        .filter(|w| matches!(w, Wire::Wrote(m) if is_ack(m)))
+        .count();
+    assert_eq!(before_first, 0, "no ack before the first frame");
+    for (i, f) in sent.iter().enumerate() {
+        let want = if f[1] & 0x80 == 0 {
+            XBLE_ACK_SEQ_0
+        } else {
+            XBLE_ACK_SEQ_1
+        };
+        let until = first_sent.get(i + 1).copied().unwrap_or(wire.len());
+        let acks: Vec<&Vec<u8>> = wire[first_sent[i]..until]
+            .iter()
+            .filter_map(|w| match w {
+                Wire::Wrote(m) if is_ack(m) => Some(m),
+                _ => None,
+            })
+            .collect();
+        assert!(
+            !acks.is_empty() && acks.iter().all(|m| m.as_slice() == want),
+            "shot {i} (frame {f:02X?}) acknowledged with {acks:02X?}, not {want:02X?}"
+        );
+    }
+    let seq_set = sent.iter().filter(|f| f[1] & 0x80 != 0).count();
     assert!(
-        got.iter().all(|raw| raw.len() == 17 && raw[0] == 0x01),
-        "whole DistoX-BLE notifications kept raw"
+        seq_set > 0 && seq_set < total,
+        "both sequence bits, both acks: {seq_set} of {total} frames with it set"
     );
     let rows = Store::open_read_only(&db).unwrap().all_shots().unwrap();
     assert!(
         rows.iter().all(|r| r.vector_raw.is_some()),
         "the vector came in the same notification"
     );
+    for (i, (r, s)) in rows.iter().zip(&cave.shots).enumerate() {
+        assert!(
+            (r.distance_m - s.distance_m).abs() < 0.0015,
+            "shot {i}: {} m logged, {} m shot",
+            r.distance_m,
+            s.distance_m
+        );
+    }
 }
 
 #[test]
@@ -590,10 +760,7 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
             s.distance_m
         );
     }
-    // The leg shots are the played legs' shots; each leg's presses are one
-    // leg between two stations; and two legs join the same two stations
-    // exactly when the cave's legs do (a dead end's backsight is the leg
-    // it reverses), so the logged network is the cave's.
+    // The leg shots are the played legs' shots.
     let is_leg: Vec<bool> = rows.iter().map(|r| r.to_station.is_some()).collect();
     let want: Vec<bool> = cave.shots.iter().map(|s| s.to.is_some()).collect();
     assert_eq!(is_leg, want, "which shots are legs");
@@ -601,31 +768,79 @@ fn bric_records_over_tcp_land_in_the_log_and_make_legs() {
         rows.iter().all(|r| r.from_station.is_some()),
         "every shot has a station"
     );
-    let unordered = |a: String, b: String| if a <= b { (a, b) } else { (b, a) };
-    let mut by_cave: std::collections::BTreeMap<(String, String), (i64, i64)> =
-        std::collections::BTreeMap::new();
-    for (r, s) in rows.iter().zip(&cave.shots) {
-        let Some(to) = &s.to else { continue };
-        let (f, t) = (r.from_station.unwrap().0, r.to_station.unwrap().0);
-        assert_ne!(f, t, "a leg joins a station to itself");
-        let logged = (f.min(t), f.max(t));
-        let key = unordered(s.from.clone(), to.clone());
+    // The BRIC says no station names (the daemon numbers its stations), so
+    // the stations are matched through the shots: each shot's station in
+    // the cave (a leg's both ends) is one logged station, every time it
+    // comes; no two of the cave's stations are one logged station; and
+    // every logged station is one of the cave's. So the logged network is
+    // the cave's, station for station, and each logged leg joins the
+    // stations the cave's leg does.
+    let mut as_logged: std::collections::BTreeMap<String, i64> = std::collections::BTreeMap::new();
+    let mut pairs = Vec::new();
+    for (i, (r, s)) in rows.iter().zip(&cave.shots).enumerate() {
+        pairs.push((i, s.from.clone(), r.from_station.unwrap().0));
+        if let (Some(to), Some(logged)) = (&s.to, r.to_station) {
+            pairs.push((i, to.clone(), logged.0));
+        }
+    }
+    for (i, name, logged) in &pairs {
+        let first = *as_logged.entry(name.clone()).or_insert(*logged);
         assert_eq!(
-            *by_cave.entry(key.clone()).or_insert(logged),
-            logged,
-            "leg {key:?}"
+            first, *logged,
+            "shot {i}: the cave's station {name} is logged station {logged} here and {first} before"
         );
     }
-    let logged: std::collections::BTreeSet<(i64, i64)> = by_cave.values().copied().collect();
+    let mut as_cave: std::collections::BTreeMap<i64, &str> = std::collections::BTreeMap::new();
+    for (name, logged) in &as_logged {
+        if let Some(other) = as_cave.insert(*logged, name) {
+            panic!(
+                "the cave's stations {other} and {name} are both logged station {logged}: {as_logged:?}"
+            );
+        }
+    }
+    let cave_stations: std::collections::BTreeSet<&str> =
+        cave.stations.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(
-        logged.len(),
-        by_cave.len(),
-        "distinct legs join distinct stations: {by_cave:?}"
+        as_logged
+            .keys()
+            .map(String::as_str)
+            .collect::<std::collections::BTreeSet<_>>(),
+        cave_stations,
+        "every station of the cave is logged"
+    );
+    let logged_stations: std::collections::BTreeSet<i64> = rows
+        .iter()
+        .flat_map(|r| std::iter::once(r.from_station.unwrap().0).chain(r.to_station.map(|t| t.0)))
+        .collect();
+    assert_eq!(
+        logged_stations,
+        as_cave.keys().copied().collect(),
+        "every logged station is one of the cave's: {as_logged:?}"
+    );
+    // The cave's legs, by their stations, are the logged legs.
+    let cave_legs: std::collections::BTreeSet<(i64, i64)> = cave
+        .legs
+        .iter()
+        .map(|l| {
+            let (a, b) = (as_logged[&l.0], as_logged[&l.1]);
+            (a.min(b), a.max(b))
+        })
+        .collect();
+    let logged_legs: std::collections::BTreeSet<(i64, i64)> = rows
+        .iter()
+        .filter_map(|r| {
+            let (a, b) = (r.from_station?.0, r.to_station?.0);
+            Some((a.min(b), a.max(b)))
+        })
+        .collect();
+    assert_eq!(
+        logged_legs, cave_legs,
+        "the logged legs join the stations the cave's legs do ({as_logged:?})"
     );
     assert_eq!(
-        by_cave.len(),
+        cave_legs.len(),
         cave.legs.len(),
-        "one leg per leg of the cave"
+        "no two legs of the cave join the same stations"
     );
 }
 

@@ -200,27 +200,163 @@ fn wait(db: &Path, n: usize) {
     );
 }
 
+/// A simulated X310 on a pty driven by the test on a thread of its own:
+/// it takes its first shot when the host connects and then only what the
+/// host triggers, or a shot of its own when the test presses (a reading
+/// given by the test). It shows as it runs how many triggers it has
+/// received and how many of the pressed shots it has seen acknowledged
+/// (measurement and vector).
+struct PressedX310 {
+    path: String,
+    press: std::sync::Arc<std::sync::Mutex<Vec<ScenarioShot>>>,
+    triggers: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    pressed_acked: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    handle: std::thread::JoinHandle<()>,
+}
+
+impl PressedX310 {
+    fn start(shots: Vec<ScenarioShot>) -> PressedX310 {
+        use distox_protocol::command::Command;
+        use distox_sim::device::{DeviceEvent, encode_shot};
+        use distox_sim::transport::{Endpoint, Presence};
+        use std::sync::Arc;
+        use std::sync::atomic::{AtomicBool, AtomicUsize};
+        let mut ep = PtyEndpoint::open().unwrap();
+        let path = ep.describe();
+        let press: Arc<std::sync::Mutex<Vec<ScenarioShot>>> = Arc::default();
+        let triggers = Arc::new(AtomicUsize::new(0));
+        let pressed_acked = Arc::new(AtomicUsize::new(0));
+        let stop = Arc::new(AtomicBool::new(false));
+        let handle = {
+            let (press, triggers, pressed_acked, stop) = (
+                press.clone(),
+                triggers.clone(),
+                pressed_acked.clone(),
+                stop.clone(),
+            );
+            std::thread::spawn(move || {
+                let mut dev = Device::new(DeviceConfig::new(DeviceModel::X310));
+                dev.load_shots(shots);
+                let mut buf = [0u8; 4096];
+                let (mut was_present, mut first_taken) = (false, false);
+                // Where each pressed shot's vector packet lands in the
+                // device's list of acknowledged packets.
+                let mut pressed_at: Vec<usize> = Vec::new();
+                let mut n_triggers = 0;
+                while !stop.load(Ordering::Relaxed) {
+                    let present = ep.presence().unwrap() == Presence::Connected;
+                    let now = Instant::now();
+                    if present && !was_present {
+                        dev.connect(now);
+                    } else if !present && was_present {
+                        dev.disconnect();
+                    }
+                    was_present = present;
+                    let n = ep.read(&mut buf, Duration::from_millis(5)).unwrap();
+                    let now = Instant::now();
+                    if n > 0 && present {
+                        dev.handle_bytes(now, &buf[..n]);
+                    }
+                    dev.handle_timeout(now);
+                    if present && !first_taken {
+                        first_taken = dev.take_shot(now);
+                    }
+                    let asked = press.lock().unwrap().clone();
+                    if present && pressed_at.len() < asked.len() {
+                        let s = &asked[pressed_at.len()];
+                        let (m, v) = encode_shot(DeviceModel::X310, s);
+                        let v = v.expect("an X310 sends the vector");
+                        pressed_at.push(dev.acknowledged().len() + dev.unsent() + 1);
+                        dev.load_raw([vec![m.to_vec(), v.to_vec()]]);
+                        dev.take_shot(now);
+                    }
+                    while let Some(e) = dev.poll_event() {
+                        if e == DeviceEvent::Command(Command::TriggerMeasurement) {
+                            n_triggers += 1;
+                        }
+                    }
+                    while let Some(b) = dev.poll_transmit() {
+                        ep.write_all(&b).unwrap();
+                    }
+                    // Triggers first: a pressed shot seen acknowledged
+                    // means every trigger written before its ack is counted.
+                    triggers.store(n_triggers, Ordering::SeqCst);
+                    let acked = dev.acknowledged().len();
+                    pressed_acked.store(
+                        pressed_at.iter().filter(|&&i| i < acked).count(),
+                        Ordering::SeqCst,
+                    );
+                }
+            })
+        };
+        PressedX310 {
+            path,
+            press,
+            triggers,
+            pressed_acked,
+            stop,
+            handle,
+        }
+    }
+
+    /// The device takes `s` as a shot of its own, and the test waits until
+    /// the host has acknowledged it.
+    fn press_and_wait_for_ack(&self, s: ScenarioShot) {
+        let n = {
+            let mut p = self.press.lock().unwrap();
+            p.push(s);
+            p.len()
+        };
+        wait_until(
+            &format!("the ack of pressed shot {n}"),
+            Duration::from_secs(60),
+            || {
+                (
+                    self.pressed_acked.load(Ordering::SeqCst),
+                    self.triggers.load(Ordering::SeqCst),
+                )
+            },
+            |&(acked, _)| acked >= n,
+        );
+    }
+
+    fn stop(self) {
+        self.stop.store(true, Ordering::Relaxed);
+        self.handle.join().unwrap();
+    }
+}
+
 #[test]
 fn driven_scan_is_marked_and_makes_no_legs() {
     let db = temp_db("driven");
-    // The device takes no shot by itself: only the host's triggers.
-    let never = Pacing::Every {
-        interval: Duration::from_secs(1_000_000),
-        speed: 1.0,
-    };
-    let (mut child, stop, sim) = start(wall(40), never, &db);
+    // The device takes no shot by itself but its first: only the host's
+    // triggers, and the two the test presses after the run.
+    let device = PressedX310::start(wall(40));
+    let mut child = spawn_log(&[
+        "--device",
+        &device.path,
+        "--db",
+        db.to_str().unwrap(),
+        "--trip",
+        "wall",
+    ]);
     // Wait for the daemon to create the trip, then open a driven scan run.
-    let end = Instant::now() + Duration::from_secs(20);
-    while Store::open_read_only(&db)
-        .ok()
-        .and_then(|s| s.trip_by_name("wall").ok().flatten())
-        .is_none()
-    {
-        assert!(Instant::now() < end, "the daemon never created the trip");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    // Pacing `never` takes shot 0 at once; let it land first.
+    wait_until(
+        "the trip opened by the daemon",
+        Duration::from_secs(20),
+        || {
+            Store::open_read_only(&db)
+                .and_then(|s| s.trip_by_name("wall"))
+                .ok()
+                .flatten()
+                .is_some()
+        },
+        |&open| open,
+    );
+    // The device's first shot; let it land first.
     wait(&db, 1);
+    let drive = Duration::from_millis(300);
     let out = hedgehog(&[
         "scan",
         "start",
@@ -238,26 +374,57 @@ fn driven_scan_is_marked_and_makes_no_legs() {
     let out = hedgehog(&["scan", "stop", "--db", db.to_str().unwrap()]);
     assert!(out.status.success());
     child.wait_for_line("scan run closed", Duration::from_secs(30));
-    // With the run closed, the daemon stops triggering: three drive
-    // intervals pass with at most the one shot triggered before it saw
-    // the close.
-    let n = rows(&db).len();
-    std::thread::sleep(Duration::from_millis(900));
-    let later = rows(&db).len();
+    // With the run closed, the daemon stops triggering. Had it gone on, it
+    // would trigger at least once every two drive intervals (a trigger
+    // waits for the last one's shot, or 2 × interval). Two drive intervals
+    // after the close the device takes a shot of its own (A); the daemon
+    // reads it at a moment when such a trigger was due, and a trigger
+    // queued then leaves before its next ack. So once the device has seen
+    // the ack of a second shot (B), pressed after A's ack, every trigger
+    // due by then has reached it: at most the one the daemon sent before
+    // it saw the close has come since.
+    let closed = Instant::now();
+    let triggers_at_close = device.triggers.load(Ordering::SeqCst);
+    let stored_at_close = rows(&db).len();
+    wait_until(
+        "two drive intervals after the close",
+        Duration::from_secs(60),
+        Instant::now,
+        |now| *now >= closed + 2 * drive,
+    );
+    device.press_and_wait_for_ack(ScenarioShot::splay("1", 2.0, 200.0, -10.0));
+    device.press_and_wait_for_ack(ScenarioShot::splay("1", 4.0, 300.0, 20.0));
+    let triggers = device.triggers.load(Ordering::SeqCst);
     assert!(
-        later <= n + 1,
-        "no more triggers after the run closed: {n} shots, then {later}"
+        triggers <= triggers_at_close + 1,
+        "no more triggers after the run closed: {triggers_at_close} when it closed \
+         ({stored_at_close} shots stored), then {triggers}"
     );
     let stdout = child.stop();
-    stop.store(true, Ordering::Relaxed);
-    sim.join().unwrap();
+    device.stop();
     let r = rows(&db);
-    assert!(r.len() >= 13, "{} shots", r.len());
+    assert!(r.len() >= 13 + 2, "{} shots", r.len());
     let scanned = r.iter().filter(|s| s.scan_run.is_some()).count();
     assert!(
         scanned >= 12,
         "driven shots are marked: {scanned} of {}",
         r.len()
+    );
+    let pressed: Vec<(usize, f64, bool)> = r
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.azimuth_deg > 150.0)
+        .map(|(i, s)| {
+            (
+                i,
+                (s.azimuth_deg * 10.0).round() / 10.0,
+                s.scan_run.is_some(),
+            )
+        })
+        .collect();
+    assert!(
+        matches!(pressed[..], [(a, 200.0, false), (b, 300.0, false)] if a < b),
+        "the pressed shots stored once each, in order, in no scan run: {pressed:?}"
     );
     assert!(
         r.iter().all(|s| s.to_station.is_none()),
