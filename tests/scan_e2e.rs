@@ -928,9 +928,17 @@ fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
         missed.is_empty() && false_legs.is_empty(),
         "leg shots missed {missed:?}, splays made legs {false_legs:?}; the daemon said {said}"
     );
-    // The same stations where the import has them: each leg is the mean
-    // of three presses within 5 mm and 0.3° of the table's reading, so
-    // the stations agree within a few centimetres over the whole survey.
+    // The same stations where the import has them, within the presses'
+    // noise. Each leg is the mean of three presses, each within 5 mm and
+    // 0.3° (uniform) of the table's reading: the mean's angles are off by
+    // σ = 0.3° / 3 = 0.1° (1.7 mm per metre of leg), its length by 1.7 mm.
+    // From station 0 the walk goes up to 17 legs deep (2.7 m long on
+    // average, up to 9.8 m), and the errors add up as a random walk: at
+    // the deepest stations σ is about 4 cm before the loops are closed.
+    // The presses are seeded, so the log is the same every run: the worst
+    // station, 2.5, is 3.0 cm from the import's (all 53: RMS 1.7 cm).
+    // Legs taken from one press each, not the mean of three, would be
+    // about √3 times as far off (some 5 cm).
     let live = stations_of(&db);
     let want = stations_of(&imported);
     assert_eq!(
@@ -946,7 +954,7 @@ fn ferenc_walked_with_the_cavers_names_is_the_imported_ferenc() {
         })
         .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
     assert!(
-        worst.0 < 0.25,
+        worst.0 < 0.04,
         "station {} is {:.3} m from the import's",
         worst.1,
         worst.0
