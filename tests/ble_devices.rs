@@ -8,6 +8,8 @@ use std::process::{Child, Command, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
+mod log_support;
+
 use distox_protocol::ble::bric;
 use distox_sim::bric::BricRunner;
 use distox_sim::scenario::ScenarioShot;
@@ -318,10 +320,20 @@ fn a_bric_shot_the_busy_log_could_not_store_is_asked_for_again_and_stored_once()
             bric.seen()
         )
     };
+    // The first three stored, and their leg decisions too: a decisions
+    // write caught by the lock below would be waited out on the log's one
+    // write thread (up to two minutes, before any shot behind it is tried),
+    // and the daemon would not yet say the log is busy.
     wait(
-        "the first three shots",
-        &|| shot_raws(&db).len() >= 3,
-        &stored,
+        "the first three shots stored and decided",
+        &|| log_support::progress(&db) == (3, true),
+        &|| {
+            format!(
+                "{:?} (stored, decided); {}",
+                log_support::progress(&db),
+                stored()
+            )
+        },
     );
     // Another program takes the log's write lock and holds it until the
     // daemon has said the log is busy (its busy timeout is over: a shot
