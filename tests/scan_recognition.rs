@@ -10,7 +10,7 @@ mod testdata_support;
 
 use distox_sim::scenario::ScenarioShot;
 use distox_sim::surveyor;
-use hedgehog::survey::legs::{Decision, LegDetector, LegRules, Naming, Reading, SplayPolicy};
+use hedgehog::survey::legs::{Decision, DetectorShot, LegDetector, LegRules, Naming, SplayPolicy};
 use proptest::prelude::*;
 use testdata_support::testdata;
 
@@ -35,7 +35,7 @@ fn detect(shots: &[ScenarioShot], at: &[Duration], scale: f64, rules: LegRules) 
     let mut legs = BTreeSet::new();
     let mut decisions = Vec::new();
     for (i, (s, t)) in shots.iter().zip(at).enumerate() {
-        for dec in d.push(Reading {
+        for dec in d.push(DetectorShot {
             id: i as i64,
             distance_m: s.distance_m,
             azimuth_deg: s.azimuth_deg,

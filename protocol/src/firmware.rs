@@ -145,21 +145,21 @@ impl fmt::Display for Hardware {
 /// byte (A3). The raw value is kept; only the bits the host acts on are
 /// decoded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Status {
+pub struct StatusWord {
     /// The family the bits were read for.
     pub model: DeviceModel,
     /// The word as read (A3: the mode byte).
     pub raw: u16,
 }
 
-impl Status {
+impl StatusWord {
     /// Reads the status from the four bytes at [`Firmware::status_address`].
     pub fn from_memory(model: DeviceModel, data: [u8; 4]) -> Self {
         let raw = match model {
             DeviceModel::A3 => data[0] as u16,
             _ => u16::from_le_bytes([data[0], data[1]]),
         };
-        Status { model, raw }
+        StatusWord { model, raw }
     }
 
     fn bit(&self, a3: u32, x310: u32) -> bool {
@@ -218,9 +218,9 @@ mod tests {
 
     #[test]
     fn status_bits_per_family() {
-        let s = Status::from_memory(DeviceModel::X310, [0x20, 0x20, 0, 0]);
+        let s = StatusWord::from_memory(DeviceModel::X310, [0x20, 0x20, 0, 0]);
         assert!(s.calibration_mode() && s.silent_mode());
-        let s = Status::from_memory(DeviceModel::A3, [0x08, 0, 0, 0]);
+        let s = StatusWord::from_memory(DeviceModel::A3, [0x08, 0, 0, 0]);
         assert!(s.calibration_mode() && !s.silent_mode());
     }
 }

@@ -13,7 +13,7 @@
 
 use crate::coefficients::{self, CoefficientBlock};
 use crate::command::Command;
-use crate::firmware::{Firmware, Hardware, Status, address};
+use crate::firmware::{Firmware, Hardware, StatusWord, address};
 use crate::model::DeviceModel;
 
 /// What the application can ask the device.
@@ -56,7 +56,7 @@ pub enum OperationOutput {
     /// The status word, with the firmware it was read for.
     Status {
         /// The status.
-        status: Status,
+        status: StatusWord,
         /// The firmware that chose the address.
         firmware: Firmware,
     },
@@ -326,7 +326,7 @@ impl OperationState {
                 }
             }
             Goal::Status(f) => OpStep::Done(OperationOutput::Status {
-                status: Status::from_memory(self.model, word()),
+                status: StatusWord::from_memory(self.model, word()),
                 firmware: *f,
             }),
             Goal::ReadRange { output } => {

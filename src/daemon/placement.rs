@@ -39,7 +39,7 @@ use super::replay::{Opening, replay};
 use crate::store::edit::Edit;
 use crate::store::writer::{StoreWriter, WriterGone};
 use crate::store::{DeviceId, LegEvent, ShotRowId, Store, StoreError, TripId, TripState};
-use crate::survey::legs::{Decision, LegDetector, LegRules, Naming, Reading};
+use crate::survey::legs::{Decision, DetectorShot, LegDetector, LegRules, Naming};
 
 /// How often the stage looks for other processes' changes while no shot
 /// comes.
@@ -227,7 +227,7 @@ impl Stage {
                 next: o.start.naming_next,
             },
         );
-        detector.prime(o.legacy_window.iter().map(|r| Reading {
+        detector.prime(o.legacy_window.iter().map(|r| DetectorShot {
             id: r.id.0,
             distance_m: r.distance_m,
             azimuth_deg: r.azimuth_deg,
@@ -370,7 +370,7 @@ impl Stage {
         } else if !steady {
             self.proposed_scan = false;
         }
-        let decisions = self.detector.push(Reading {
+        let decisions = self.detector.push(DetectorShot {
             id: shot.row.0,
             distance_m: shot.distance_m,
             azimuth_deg: shot.azimuth_deg,

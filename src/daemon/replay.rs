@@ -11,7 +11,7 @@
 //! (`survey::legs`) is deterministic, so replaying its inputs is enough.
 
 use crate::store::{DeviceId, LegEvent, LegInput, LegStart, ShotRowId, StoreError, TripId};
-use crate::survey::legs::{Decision, LegDetector, Reading};
+use crate::survey::legs::{Decision, DetectorShot, LegDetector};
 
 /// Station numbers the logger counts on from: anything at or above is a
 /// name, not a count (no survey reaches it, and `+ 1` cannot overflow).
@@ -176,7 +176,7 @@ pub(super) fn replay(
         if i.shot > decided_through && tail.is_empty() {
             next_before_tail = Some(detector.next_station().map(str::to_string));
         }
-        let d = detector.push(Reading {
+        let d = detector.push(DetectorShot {
             id: i.shot.0,
             distance_m: i.distance_m,
             azimuth_deg: i.azimuth_deg,

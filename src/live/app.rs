@@ -18,7 +18,7 @@ use egui::Ui;
 
 use super::commands::LiveCommand;
 use super::device::DeviceState;
-use super::panels::{self, Action, Framing, Panels};
+use super::panels::{self, Action, Panels, ZoomTo};
 use super::scene::Scene;
 use super::state::Below;
 use super::state::LiveState;
@@ -273,7 +273,7 @@ impl LiveApp {
                 .or(self.scene.geometry.bounds)
             && self.fitted != Some((lo, hi))
         {
-            self.actions.push(Action::Frame(Framing::Trip));
+            self.actions.push(Action::Frame(ZoomTo::Trip));
             self.fitted = Some((lo, hi));
         }
         let title = self.window_title();
@@ -404,7 +404,7 @@ impl LiveApp {
                     .fitted_view
                     .is_some_and(|v| (v - view.size()).length() > 1.0)
             {
-                self.actions.push(Action::Frame(Framing::Trip));
+                self.actions.push(Action::Frame(ZoomTo::Trip));
             }
             if !self.state.framed {
                 self.fitted_view = Some(view.size());
@@ -439,7 +439,7 @@ impl LiveApp {
     }
 
     /// Takes the framings the panels asked for out of this frame's actions.
-    fn take_framing(&mut self) -> Vec<Framing> {
+    fn take_framing(&mut self) -> Vec<ZoomTo> {
         let mut frames = Vec::new();
         self.actions.retain(|a| match a {
             Action::Frame(f) => {
@@ -452,14 +452,14 @@ impl LiveApp {
     }
 
     /// Frames the trip, the cave or a box in a view of this aspect ratio.
-    fn frame(&mut self, f: &Framing, aspect: f32) {
+    fn frame(&mut self, f: &ZoomTo, aspect: f32) {
         let scene = self.scene.clone();
         let g = &scene.geometry;
-        let trip_only = *f == Framing::Trip && scene.stations.iter().any(|s| s.in_trip);
+        let trip_only = *f == ZoomTo::Trip && scene.stations.iter().any(|s| s.in_trip);
         let keep = |i: usize| !trip_only || scene.stations.get(i).is_some_and(|s| s.in_trip);
         match f {
-            Framing::Box(lo, hi) => self.state.camera.fit(*lo, *hi, aspect),
-            Framing::Trip | Framing::Cave => {
+            ZoomTo::Box(lo, hi) => self.state.camera.fit(*lo, *hi, aspect),
+            ZoomTo::Trip | ZoomTo::Cave => {
                 let stations = scene
                     .stations
                     .iter()

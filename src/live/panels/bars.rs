@@ -4,7 +4,7 @@
 use egui::{Color32, RichText, Ui};
 
 use super::words::severity;
-use super::{Action, Framing, Panels, keyed};
+use super::{Action, Panels, ZoomTo, keyed};
 use crate::geometry::checks::FindingKind;
 use crate::live::commands::LiveCommand;
 use crate::live::scene::{Scene, TurtleStatus};
@@ -99,7 +99,7 @@ pub fn view_buttons_ui(p: &mut Panels<'_>, ui: &mut Ui) {
         })
         .clicked()
         {
-            p.actions.push(Action::Frame(Framing::Trip));
+            p.actions.push(Action::Frame(ZoomTo::Trip));
             p.state.framed = false;
         }
         if p.scene.stations.iter().any(|s| !s.in_trip)
@@ -109,7 +109,7 @@ pub fn view_buttons_ui(p: &mut Panels<'_>, ui: &mut Ui) {
             })
             .clicked()
         {
-            p.actions.push(Action::Frame(Framing::Cave));
+            p.actions.push(Action::Frame(ZoomTo::Cave));
             p.state.framed = true;
         }
         if keyed(ui, "plan", |ui| ui.button("Plan")).clicked() {

@@ -55,7 +55,7 @@ pub struct Fields {
 
 /// What to frame in the 3D view (the app knows the view's shape).
 #[derive(Debug, Clone, PartialEq)]
-pub enum Framing {
+pub enum ZoomTo {
     /// The trip in view: its stations and their splay ends (the whole
     /// cave while the trip has none).
     Trip,
@@ -78,7 +78,7 @@ pub enum Action {
         command: DeviceCommand,
     },
     /// Frame something in the 3D view.
-    Frame(Framing),
+    Frame(ZoomTo),
 }
 
 /// What the panels of one frame work with.

@@ -6,7 +6,7 @@
 use egui::{Color32, RichText, Ui};
 
 use super::words::{aim_words, direction, severity};
-use super::{Action, Framing, Panels, keyed};
+use super::{Action, Panels, ZoomTo, keyed};
 use crate::geometry::checks::{Aim, Finding, FindingKind};
 use crate::live::scene::Scene;
 use crate::live::state::LiveState;
@@ -115,7 +115,7 @@ fn frame_finding(p: &mut Panels<'_>, f: &Finding) {
         add([at[0] + 3.0 * d[0], at[1] + 3.0 * d[1], at[2] + 3.0 * d[2]]);
     }
     if lo[0].is_finite() {
-        p.actions.push(Action::Frame(Framing::Box(lo, hi)));
+        p.actions.push(Action::Frame(ZoomTo::Box(lo, hi)));
     }
     if let Some(s) = f.stations.first() {
         p.state.selected = Some(s.clone());

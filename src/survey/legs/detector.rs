@@ -6,7 +6,7 @@
 use std::collections::VecDeque;
 
 use super::signs::*;
-use super::{Decision, LegReading, LegRules, Naming, Reading, SplayPolicy, is_backsight};
+use super::{Decision, DetectorShot, LegReading, LegRules, Naming, SplayPolicy, is_backsight};
 
 /// The detector's station state, kept to revise a decision.
 #[derive(Debug, Clone)]
@@ -25,7 +25,7 @@ pub(super) struct Standing {
 /// reading is the same leg shot again.
 #[derive(Debug, Clone)]
 pub(super) struct FreshLeg {
-    run: Vec<Reading>,
+    run: Vec<DetectorShot>,
     before: Standing,
     /// Shots pushed since its last one.
     after: usize,
@@ -34,7 +34,7 @@ pub(super) struct FreshLeg {
 /// A run of agreeing shots whose fate waits on the shots after it.
 #[derive(Debug, Clone)]
 pub(super) struct Pending {
-    run: Vec<Reading>,
+    run: Vec<DetectorShot>,
     context: Context,
     /// Signs known at the run's last shot.
     signs: u32,
@@ -43,7 +43,7 @@ pub(super) struct Pending {
     /// The station state before it.
     before: Standing,
     /// Shots after it so far.
-    after: Vec<Reading>,
+    after: Vec<DetectorShot>,
     /// Signs once the next shot came.
     base: u32,
     /// Waiting for the shots after a pause to tell (see `follow_up`).
@@ -76,7 +76,7 @@ pub struct LegDetector {
     standing: String,
     /// Where the next leg starts.
     next_from: String,
-    window: VecDeque<Reading>,
+    window: VecDeque<DetectorShot>,
     last_leg: Option<(String, String, LegReading)>,
     /// Recent shots (not those of known scan runs), newest last.
     recent: VecDeque<Seen>,
@@ -202,7 +202,7 @@ impl LegDetector {
 
     /// Refills the window with shots already placed (after a restart), so a
     /// leg begun before the restart is still found. Makes no decisions.
-    pub fn prime(&mut self, shots: impl IntoIterator<Item = Reading>) {
+    pub fn prime(&mut self, shots: impl IntoIterator<Item = DetectorShot>) {
         for r in shots {
             if r.scan {
                 self.window.clear();
@@ -258,7 +258,7 @@ impl LegDetector {
         }
     }
 
-    fn note_presses(&mut self, run: &[Reading]) {
+    fn note_presses(&mut self, run: &[DetectorShot]) {
         let ids: Vec<i64> = run.iter().map(|r| r.id).collect();
         self.press_intervals.retain(|(i, _)| *i != ids);
         let iv: Vec<f64> = run
@@ -331,7 +331,7 @@ impl LegDetector {
         }
     }
 
-    fn make_leg(&mut self, run: &[Reading]) -> Decision {
+    fn make_leg(&mut self, run: &[DetectorShot]) -> Decision {
         // A leg's shots are no part of a sweep: forget them, so that legs
         // shot one after another do not look like a resting sweep.
         let before = self.recent.len();
@@ -431,7 +431,7 @@ impl LegDetector {
 
     /// Weighs the pending run against the shot that just came (`r`, not
     /// yet remembered); returns the revisions.
-    fn follow_up(&mut self, r: &Reading) -> Vec<Decision> {
+    fn follow_up(&mut self, r: &DetectorShot) -> Vec<Decision> {
         let Some(mut p) = self.pending.take() else {
             return Vec::new();
         };
@@ -603,7 +603,7 @@ impl LegDetector {
         at_pace && carries_on
     }
 
-    fn remember(&mut self, r: &Reading) {
+    fn remember(&mut self, r: &DetectorShot) {
         self.recent.push_back(Seen {
             id: r.id,
             dir: direction(r),
@@ -644,7 +644,7 @@ impl LegDetector {
     }
 
     /// A new shot.
-    pub fn push(&mut self, r: Reading) -> Vec<Decision> {
+    pub fn push(&mut self, r: DetectorShot) -> Vec<Decision> {
         self.pushed += 1;
         if let Some(f) = &mut self.fresh_leg {
             f.after += 1;
@@ -677,7 +677,7 @@ impl LegDetector {
         if self.window.len() < self.rules.shots {
             return out;
         }
-        let run: Vec<Reading> = self.window.iter().copied().collect();
+        let run: Vec<DetectorShot> = self.window.iter().copied().collect();
         if !agree(&self.rules, &run) {
             return out;
         }

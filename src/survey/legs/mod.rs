@@ -12,7 +12,7 @@
 //!
 //! # Scans nobody opened
 //!
-//! A scan run opened by the caver or the host is known (`Reading::scan`).
+//! A scan run opened by the caver or the host is known (`DetectorShot::scan`).
 //! When no one opened one, the detector recognises a sweep from the stream
 //! itself, and a run of agreeing shots inside a sweep (the device resting on
 //! one spot of the wall) is weighed before it becomes a leg. Six signs speak
@@ -182,7 +182,7 @@ impl Default for LegRules {
 
 /// A shot as the detector sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Reading {
+pub struct DetectorShot {
     /// The caller's id for the shot.
     pub id: i64,
     /// Distance.

@@ -2,7 +2,7 @@
 //! cadence and pauses, whether shots agree as a leg, and where the shots
 //! after a run were taken from. Pure functions of readings; no state.
 
-use super::{LegReading, LegRules, Reading, azimuth_diff_deg, mean_azimuth_deg};
+use super::{DetectorShot, LegReading, LegRules, azimuth_diff_deg, mean_azimuth_deg};
 
 /// A sweep: the median of this many recent steps...
 pub(super) const SWEEP_STEPS: usize = 8;
@@ -57,7 +57,7 @@ pub(super) struct Seen {
     pub(super) gap_before: bool,
 }
 
-pub(super) fn direction(r: &Reading) -> [f64; 3] {
+pub(super) fn direction(r: &DetectorShot) -> [f64; 3] {
     let (a, i) = (r.azimuth_deg.to_radians(), r.inclination_deg.to_radians());
     [i.cos() * a.sin(), i.cos() * a.cos(), i.sin()]
 }
@@ -109,7 +109,7 @@ impl Context {
     }
 }
 
-pub(super) fn agree(rules: &LegRules, shots: &[Reading]) -> bool {
+pub(super) fn agree(rules: &LegRules, shots: &[DetectorShot]) -> bool {
     for (i, a) in shots.iter().enumerate() {
         for b in &shots[i + 1..] {
             if (a.distance_m - b.distance_m).abs() > rules.distance_m
@@ -123,7 +123,7 @@ pub(super) fn agree(rules: &LegRules, shots: &[Reading]) -> bool {
     true
 }
 
-pub(super) fn average(shots: &[Reading]) -> LegReading {
+pub(super) fn average(shots: &[DetectorShot]) -> LegReading {
     let n = shots.len() as f64;
     let az: Vec<f64> = shots.iter().map(|s| s.azimuth_deg).collect();
     LegReading {
@@ -141,7 +141,7 @@ pub(super) fn repeats(rules: &LegRules, a: &LegReading, b: &LegReading) -> bool 
 }
 
 pub(super) fn leg_vector(l: &LegReading) -> [f64; 3] {
-    end_point(&Reading {
+    end_point(&DetectorShot {
         id: 0,
         distance_m: l.distance_m,
         azimuth_deg: l.azimuth_deg,
@@ -151,7 +151,7 @@ pub(super) fn leg_vector(l: &LegReading) -> [f64; 3] {
     })
 }
 
-pub(super) fn end_point(r: &Reading) -> [f64; 3] {
+pub(super) fn end_point(r: &DetectorShot) -> [f64; 3] {
     let d = direction(r);
     [
         d[0] * r.distance_m,

@@ -13,8 +13,8 @@ fn station_counter_at_u64_max_does_not_overflow() {
     assert_eq!(n.next, u64::MAX);
 }
 
-fn r(id: i64, d: f64, az: f64, inc: f64) -> Reading {
-    Reading {
+fn r(id: i64, d: f64, az: f64, inc: f64) -> DetectorShot {
+    DetectorShot {
         id,
         distance_m: d,
         azimuth_deg: az,
@@ -166,8 +166,8 @@ fn two_and_four_shot_legs() {
     }
 }
 
-fn timed(id: i64, d: f64, az: f64, inc: f64, at: f64) -> Reading {
-    Reading {
+fn timed(id: i64, d: f64, az: f64, inc: f64, at: f64) -> DetectorShot {
+    DetectorShot {
         at_s: Some(at),
         ..r(id, d, az, inc)
     }
@@ -175,7 +175,7 @@ fn timed(id: i64, d: f64, az: f64, inc: f64, at: f64) -> Reading {
 
 /// A sweep at 1.5 s a shot, 3° a step over a wall 2 to 3 m away, with a
 /// rest of three shots at shot 20 (20 to 22 agree); then (if `leg`) a leg shot with button presses and a walk.
-fn sweep_with_rest(leg: bool) -> Vec<Reading> {
+fn sweep_with_rest(leg: bool) -> Vec<DetectorShot> {
     let mut v = Vec::new();
     let mut t = 0.0;
     let mut az = 10.0;
@@ -201,7 +201,7 @@ fn sweep_with_rest(leg: bool) -> Vec<Reading> {
     v
 }
 
-fn legs_after_all(d: &mut LegDetector, shots: Vec<Reading>) -> Vec<Vec<i64>> {
+fn legs_after_all(d: &mut LegDetector, shots: Vec<DetectorShot>) -> Vec<Vec<i64>> {
     let mut made: Vec<Vec<i64>> = Vec::new();
     for s in shots {
         for dec in d.push(s) {
@@ -228,9 +228,9 @@ fn a_rest_in_a_sweep_makes_no_leg_and_a_leg_between_scans_does() {
     // Without the scan recognition (no sweep before it), the rest is
     // a leg: the test above can fail.
     let mut d = LegDetector::new(LegRules::default(), "0", naming());
-    let rest: Vec<Reading> = sweep_with_rest(false)[20..23]
+    let rest: Vec<DetectorShot> = sweep_with_rest(false)[20..23]
         .iter()
-        .map(|s| Reading { at_s: None, ..*s })
+        .map(|s| DetectorShot { at_s: None, ..*s })
         .collect();
     assert_eq!(legs_after_all(&mut d, rest), vec![vec![20, 21, 22]]);
 }
@@ -389,7 +389,7 @@ fn legs_after_stepping_splays(
     let mut shoot = |dist: f64, az: f64, inc: f64, gap: f64| {
         t += gap;
         id += 1;
-        let out = d.push(Reading {
+        let out = d.push(DetectorShot {
             at_s: Some(t),
             ..r(id, dist, az, inc)
         });
@@ -440,7 +440,7 @@ fn a_run_after_the_caver_named_the_next_station_is_the_leg_even_in_a_sweep() {
     let mut sweep = |d: &mut LegDetector, legs: &mut _, from_az: f64| {
         for k in 0..12 {
             id += 1;
-            let out = d.push(Reading {
+            let out = d.push(DetectorShot {
                 at_s: Some(id as f64 * 1.3),
                 ..r(id, 3.0 + 0.05 * k as f64, from_az + 5.0 * k as f64, 10.0)
             });
@@ -448,7 +448,7 @@ fn a_run_after_the_caver_named_the_next_station_is_the_leg_even_in_a_sweep() {
         }
         for _ in 0..3 {
             id += 1;
-            let out = d.push(Reading {
+            let out = d.push(DetectorShot {
                 at_s: Some(id as f64 * 1.3),
                 ..r(id, 3.6, from_az + 60.0, 10.0)
             });
@@ -470,7 +470,7 @@ fn a_run_after_the_caver_named_the_next_station_is_the_leg_even_in_a_sweep() {
 /// Final legs and where every shot is, after every revision.
 fn outcome(
     d: &mut LegDetector,
-    shots: &[Reading],
+    shots: &[DetectorShot],
 ) -> (Vec<Vec<i64>>, std::collections::BTreeMap<i64, String>) {
     let mut made: Vec<Vec<i64>> = Vec::new();
     let mut at = std::collections::BTreeMap::new();
@@ -502,7 +502,12 @@ fn outcome(
 /// step, resting at shots 4 to 6 (ids 3 to 5 agree), then sweeping on for
 /// `after` shots; the shot after the rest comes `late_s` late, and the
 /// sweep leaves the rest with a step of `flick_deg`.
-fn rest_at_the_start(step_deg: f64, after: usize, late_s: f64, flick_deg: f64) -> Vec<Reading> {
+fn rest_at_the_start(
+    step_deg: f64,
+    after: usize,
+    late_s: f64,
+    flick_deg: f64,
+) -> Vec<DetectorShot> {
     let mut v = Vec::new();
     let (mut t, mut az, mut d) = (0.0, 100.0, 3.0);
     for i in 0..6 + after as i64 {
@@ -630,7 +635,7 @@ fn a_rest_that_starts_a_stations_scan_after_the_walk_is_no_leg() {
     };
     let mut shots = Vec::new();
     let (mut t, mut id) = (0.0, 0);
-    let mut push = |shots: &mut Vec<Reading>, gap: f64, d: f64, az: f64, inc: f64| {
+    let mut push = |shots: &mut Vec<DetectorShot>, gap: f64, d: f64, az: f64, inc: f64| {
         t += gap;
         shots.push(timed(id, d, az, inc, t));
         id += 1;
@@ -681,7 +686,7 @@ fn a_rest_that_starts_a_stations_scan_after_the_walk_is_no_leg() {
 
 /// A sweep at 1.5 s a shot and 3° a step with no rest, then three
 /// agreeing shots at its cadence, and the sweep going on from them.
-fn sweep_then_rest() -> (Vec<Reading>, Vec<Reading>) {
+fn sweep_then_rest() -> (Vec<DetectorShot>, Vec<DetectorShot>) {
     let mut sweep = Vec::new();
     let mut t = 0.0;
     for i in 0..40 {
