@@ -432,7 +432,7 @@ fn distox_ble_stream_over_tcp_lands_in_the_log() {
         let (stop, acked, held) = (stop.clone(), acked.clone(), held.clone());
         let shots = cave.shots.clone();
         std::thread::spawn(move || {
-            let mut dev = Device::new(DeviceConfig::new(DeviceModel::XBle));
+            let mut dev = Device::new(DeviceConfig::new(distox_sim::Model::XBle));
             dev.load_shots(shots);
             let (mut rx, mut buf) = (Vec::new(), [0u8; 512]);
             let mut wire = Vec::new();

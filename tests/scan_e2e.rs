@@ -216,9 +216,9 @@ struct PressedX310 {
 
 impl PressedX310 {
     fn start(shots: Vec<ScenarioShot>) -> PressedX310 {
-        use distox_protocol::command::Command;
         use distox_sim::device::{DeviceEvent, encode_shot};
         use distox_sim::transport::{Endpoint, Presence};
+        use distox_sim::wire::distox::HostCommand;
         use std::sync::Arc;
         use std::sync::atomic::{AtomicBool, AtomicUsize};
         let mut ep = PtyEndpoint::open().unwrap();
@@ -235,7 +235,7 @@ impl PressedX310 {
                 stop.clone(),
             );
             std::thread::spawn(move || {
-                let mut dev = Device::new(DeviceConfig::new(DeviceModel::X310));
+                let mut dev = Device::new(DeviceConfig::new(distox_sim::Model::X310));
                 dev.load_shots(shots);
                 let mut buf = [0u8; 4096];
                 let (mut was_present, mut first_taken) = (false, false);
@@ -264,14 +264,14 @@ impl PressedX310 {
                     let asked = press.lock().unwrap().clone();
                     if present && pressed_at.len() < asked.len() {
                         let s = &asked[pressed_at.len()];
-                        let (m, v) = encode_shot(DeviceModel::X310, s);
+                        let (m, v) = encode_shot(distox_sim::Model::X310, s);
                         let v = v.expect("an X310 sends the vector");
                         pressed_at.push(dev.acknowledged().len() + dev.unsent() + 1);
                         dev.load_raw([vec![m.to_vec(), v.to_vec()]]);
                         dev.take_shot(now);
                     }
                     while let Some(e) = dev.poll_event() {
-                        if e == DeviceEvent::Command(Command::TriggerMeasurement) {
+                        if e == DeviceEvent::Command(HostCommand::Trigger) {
                             n_triggers += 1;
                         }
                     }
