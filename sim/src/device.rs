@@ -469,7 +469,7 @@ impl Device {
     }
 
     /// The ack for the packet with sequence bit `seq`: `(b0 & 0x80) | 0x55`
-    /// [AI], framed on a DistoX-BLE [XB].
+    /// \[AI\], framed on a DistoX-BLE \[XB\].
     fn ack_for(&self, seq: bool) -> Vec<u8> {
         let b = if seq { 0xD5 } else { 0x55 };
         if self.board() == Board::XBle {
@@ -589,14 +589,14 @@ fn board(model: Model) -> Board {
     }
 }
 
-/// |G| and |M| of every simulated shot (unitless [ID2]), and a dip of −62°,
+/// |G| and |M| of every simulated shot (unitless \[ID2\]), and a dip of −62°,
 /// a northern cave's.
 const ABS_G: u16 = 16384;
 const ABS_M: u16 = 14500;
 const DIP_DEG: f64 = -62.0;
 
 /// The packets a device of `model` sends for a shot: the measurement and,
-/// for the X310 family, the vector [ID2]. Sequence bits are left clear.
+/// for the X310 family, the vector \[ID2\]. Sequence bits are left clear.
 pub fn encode_shot(model: Model, s: &ScenarioShot) -> ([u8; 8], Option<[u8; 8]>) {
     let b = board(model);
     let mm = (s.distance_m * 1000.0).round().max(0.0) as u64;

@@ -1,6 +1,6 @@
 //! The cave as the export sees it: the station log read once, in the
 //! store's one read transaction of the cave ([`crate::cave::CaveModel`],
-//! [`Cave::load`]), each trip's shots
+//! `Cave::load`), each trip's shots
 //! ([`TripData`], [`Shot`]), the stations a partial export must fix
 //! ([`Fix`]), and which trips a [`Selection`] picks.
 //!

@@ -22,7 +22,7 @@ use super::{DeviceId, ShotRow, ShotRowId, StationFix, StationId, Store, StoreErr
 const TRIP_STATE_EDITS: &str = "('current_station', 'next_station')";
 
 /// What can change rows a reader already holds, as of one read: edits
-/// (other than the trip-state ones, see [`TRIP_STATE_EDITS`]) made or
+/// (other than the trip-state ones: the current and next station) made or
 /// undone, stations, fixes and trips added or removed, the origin chosen.
 /// Two equal stamps mean none of these happened between the two reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
