@@ -300,7 +300,7 @@ fn deleting_a_shot_marks_it_and_rebuilds_the_turtle() {
         // The longest splay is a vertex of the turtle: deleting it changes it.
         let shot = app.scene.shots["A1"]
             .iter()
-            .filter(|s| matches!(s.kind, hedgehog::live::scene::ShotKind::Splay))
+            .filter(|s| matches!(s.kind, hedgehog::live::scene::ShotRole::Splay))
             .max_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
             .unwrap()
             .id;

@@ -1,7 +1,7 @@
 //! The cave as the export sees it: the station log read once, in the
 //! store's one read transaction of the cave ([`crate::cave::CaveModel`],
 //! `Cave::load`), each trip's shots
-//! ([`TripData`], [`Shot`]), the stations a partial export must fix
+//! ([`TripData`], [`NamedShot`]), the stations a partial export must fix
 //! ([`Fix`]), and which trips a [`Selection`] picks.
 //!
 //! It takes the survey model (snapshot, hedgehogs) of the whole cave from
@@ -29,9 +29,9 @@ pub(crate) enum ShotKind {
     ZeroShot,
 }
 
-/// One shot to export.
+/// One shot to export, under its stations' names.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Shot {
+pub(crate) struct NamedShot {
     /// Row id in the station log.
     pub id: ShotRowId,
     /// The station the reading was taken at.
@@ -50,7 +50,7 @@ pub(crate) struct Shot {
 pub(crate) struct TripData {
     pub trip: Trip,
     /// Every shot not deleted and placed at a station, in the order stored.
-    pub shots: Vec<Shot>,
+    pub shots: Vec<NamedShot>,
 }
 
 impl TripData {
@@ -179,7 +179,7 @@ impl Cave {
         let fixes = &model.rows().fixes;
         let name = |id: Option<StationId>| id.and_then(|i| snapshot.stations.get(&i).cloned());
         let chosen: BTreeSet<TripId> = selected.iter().map(|t| t.id).collect();
-        let mut by_trip: BTreeMap<TripId, Vec<Shot>> = BTreeMap::new();
+        let mut by_trip: BTreeMap<TripId, Vec<NamedShot>> = BTreeMap::new();
         // Which unselected trips name each station.
         let mut others: BTreeMap<String, BTreeSet<TripId>> = BTreeMap::new();
         for r in rows {
@@ -208,7 +208,7 @@ impl Cave {
                 Some(to) => (from, Some(to), ShotKind::Leg),
                 None => (from, None, ShotKind::Splay),
             };
-            by_trip.entry(r.trip).or_default().push(Shot {
+            by_trip.entry(r.trip).or_default().push(NamedShot {
                 id: r.id,
                 from,
                 to,
@@ -490,18 +490,18 @@ pub(super) fn select(
 /// are not that leg. Only a trip holding nothing but one leg's shots keeps
 /// them together (and then their average is Hedgehog's too). Zero-shots,
 /// comments there, come last.
-pub(crate) fn tool_order(shots: &[Shot]) -> Vec<&Shot> {
-    fn pair(s: &Shot) -> Option<(&str, &str)> {
+pub(crate) fn tool_order(shots: &[NamedShot]) -> Vec<&NamedShot> {
+    fn pair(s: &NamedShot) -> Option<(&str, &str)> {
         match (s.kind, s.to.as_deref()) {
             (ShotKind::Leg, Some(t)) => Some((s.from.as_str(), t)),
             _ => None,
         }
     }
-    let mut pending: std::collections::VecDeque<&Shot> = shots
+    let mut pending: std::collections::VecDeque<&NamedShot> = shots
         .iter()
         .filter(|s| s.kind != ShotKind::ZeroShot)
         .collect();
-    let mut out: Vec<&Shot> = Vec::with_capacity(shots.len());
+    let mut out: Vec<&NamedShot> = Vec::with_capacity(shots.len());
     while let Some(s) = pending.pop_front() {
         let p = pair(s);
         if p.is_some()

@@ -276,7 +276,7 @@ fn render(
 
 #[cfg(test)]
 mod tests {
-    use super::load::{FixReason, Shot};
+    use super::load::{FixReason, NamedShot};
     use super::*;
     use crate::store::{ShotRowId, Trip};
 
@@ -462,8 +462,8 @@ mod tests {
         );
     }
 
-    fn shot(id: i64, from: &str, to: Option<&str>) -> Shot {
-        Shot {
+    fn shot(id: i64, from: &str, to: Option<&str>) -> NamedShot {
+        NamedShot {
             id: ShotRowId(id),
             from: from.into(),
             to: to.map(Into::into),

@@ -89,7 +89,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use super::load::Shot;
+use super::load::NamedShot;
 use super::{
     Cave, ExportError, Format, PmlsLegs, Rendered, ShotKind, decimal, first_trip_naming, one_line,
     vector_reading,
@@ -122,11 +122,11 @@ fn pmls_origin(cave: &Cave) -> Option<([f64; 3], String)> {
 /// What is written for one item of a trip: a leg (its shots) or one
 /// splay or zero-shot.
 struct Item<'a> {
-    shots: Vec<&'a Shot>,
+    shots: Vec<&'a NamedShot>,
 }
 
 impl<'a> Item<'a> {
-    fn first(&self) -> &'a Shot {
+    fn first(&self) -> &'a NamedShot {
         self.shots[0]
     }
 
@@ -152,7 +152,7 @@ impl<'a> Item<'a> {
 /// The trip's shots as items: with `by_leg` a leg's shots (every shot
 /// between the same two stations) are one item, where its first shot
 /// stands; else every shot is one.
-fn items(shots: &[Shot], by_leg: bool) -> Vec<Item<'_>> {
+fn items(shots: &[NamedShot], by_leg: bool) -> Vec<Item<'_>> {
     let mut out: Vec<Item<'_>> = Vec::new();
     let mut leg_at: BTreeMap<(&str, &str), usize> = BTreeMap::new();
     for s in shots {
@@ -176,7 +176,7 @@ fn items(shots: &[Shot], by_leg: bool) -> Vec<Item<'_>> {
     out
 }
 
-fn shot_line(id: usize, s: &Shot) -> String {
+fn shot_line(id: usize, s: &NamedShot) -> String {
     let to = match s.kind {
         ShotKind::Splay => "",
         _ => s.to.as_deref().unwrap_or(""),
@@ -192,7 +192,7 @@ fn shot_line(id: usize, s: &Shot) -> String {
 }
 
 /// The vector between a leg shot's stations as Hedgehog places them.
-fn adjusted(cave: &Cave, s: &Shot) -> Option<[f64; 3]> {
+fn adjusted(cave: &Cave, s: &NamedShot) -> Option<[f64; 3]> {
     let p = &cave.snapshot.coordinates.positions;
     let (a, b) = (p.get(&s.from)?, p.get(s.to.as_deref()?)?);
     Some([0, 1, 2].map(|i| b[i] - a[i]))

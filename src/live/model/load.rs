@@ -12,7 +12,7 @@ use std::sync::Arc;
 use super::mesh::MeshCache;
 use super::messages::ModelOptions;
 use super::pieces::lay_out;
-use super::scene::{CheckView, Scene, ShotKind, ShotView, StationView, TurtleStatus, with_status};
+use super::scene::{CheckView, Scene, ShotRole, ShotView, StationView, TurtleStatus, with_status};
 use crate::cave::CaveModel;
 use crate::geometry::checks::{Finding, PieceChecks};
 use crate::geometry::hedgehog::Hedgehogs;
@@ -173,15 +173,15 @@ fn shot_table(
             backsight: r.backsight,
         };
         match (name(r.from_station), name(r.to_station)) {
-            (Some(f), Some(t)) if f == t => by.entry(f).or_default().push(view(ShotKind::Zero)),
+            (Some(f), Some(t)) if f == t => by.entry(f).or_default().push(view(ShotRole::Zero)),
             (Some(f), Some(t)) => {
                 by.entry(t.clone())
                     .or_default()
-                    .push(view(ShotKind::LegFrom(f.clone())));
-                by.entry(f).or_default().push(view(ShotKind::Leg(t)));
+                    .push(view(ShotRole::LegFrom(f.clone())));
+                by.entry(f).or_default().push(view(ShotRole::Leg(t)));
             }
-            (Some(f), None) => by.entry(f).or_default().push(view(ShotKind::Splay)),
-            _ => unplaced.push(view(ShotKind::Splay)),
+            (Some(f), None) => by.entry(f).or_default().push(view(ShotRole::Splay)),
+            _ => unplaced.push(view(ShotRole::Splay)),
         }
     }
     (by, unplaced)

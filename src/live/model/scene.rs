@@ -60,9 +60,10 @@ pub struct StationView {
     pub in_trip: bool,
 }
 
-/// The kind of a shot in the table.
+/// What a shot of the table is to the station shown (its leg to or from
+/// another station, a splay, a zero-shot).
 #[derive(Debug, Clone, PartialEq)]
-pub enum ShotKind {
+pub enum ShotRole {
     /// A splay.
     Splay,
     /// A leg to that station.
@@ -85,7 +86,7 @@ pub struct ShotView {
     /// Inclination.
     pub inclination_deg: f64,
     /// Leg, splay, zero.
-    pub kind: ShotKind,
+    pub kind: ShotRole,
     /// Scan run.
     pub scan_run: Option<i64>,
     /// Suspect (device flags).

@@ -6,14 +6,14 @@ use egui::{Color32, RichText, Ui};
 
 use super::{Panels, keyed, labelled};
 use crate::live::commands::LiveCommand;
-use crate::live::scene::{ShotKind, ShotView};
+use crate::live::scene::{ShotRole, ShotView};
 
 fn shot_marks(s: &ShotView) -> String {
     let mut m = match &s.kind {
-        ShotKind::Splay => "splay".to_string(),
-        ShotKind::Leg(to) => format!("leg → {to}"),
-        ShotKind::LegFrom(from) => format!("leg ← {from}"),
-        ShotKind::Zero => "zero".to_string(),
+        ShotRole::Splay => "splay".to_string(),
+        ShotRole::Leg(to) => format!("leg → {to}"),
+        ShotRole::LegFrom(from) => format!("leg ← {from}"),
+        ShotRole::Zero => "zero".to_string(),
     };
     if s.backsight {
         m.push_str(" back");
@@ -82,7 +82,7 @@ fn shot_row_ui(
             });
         }
         match s.kind {
-            ShotKind::Splay => {
+            ShotRole::Splay => {
                 let r = ui.add_enabled(has_target, egui::Button::new(format!("Leg to {to}")));
                 if labelled(r, format!("Mark shot {} as a leg", id.0)).clicked() {
                     commands.push(LiveCommand::MarkLeg {
@@ -91,13 +91,13 @@ fn shot_row_ui(
                     });
                 }
             }
-            ShotKind::Leg(_) | ShotKind::LegFrom(_) => {
+            ShotRole::Leg(_) | ShotRole::LegFrom(_) => {
                 let r = ui.button("Make it a splay");
                 if labelled(r, format!("Mark shot {} as a splay", id.0)).clicked() {
                     commands.push(LiveCommand::MarkSplay(id));
                 }
             }
-            ShotKind::Zero => {}
+            ShotRole::Zero => {}
         }
         if !has_target {
             ui.label(RichText::new("type a station in “Move or leg to”").small());
