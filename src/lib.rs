@@ -1,11 +1,13 @@
 //! Hedgehog: a field logger for cave surveyors.
 //!
 //! The application crate: the transports and the daemon that talk to the
-//! device, the logging `session` that runs them (with a simulated device
-//! when a command asks: `sim_device`, the one module that knows the
-//! simulator), the station log (`store`, its row ids in `ids`), the survey
-//! model, the geometry of hedgehogs and turtles, the cave model kept
-//! current from the log (`cave`), the live view, the exports and imports.
+//! device (with its placement stage, which decides legs and splays on the
+//! store thread), the logging `session` that runs them (with a simulated
+//! device when a command asks: `sim_device`, the one library module that
+//! knows the simulator), the station log (`store`, its row ids in `ids`),
+//! the survey model, the geometry of hedgehogs and turtles, the cave model
+//! kept current from the log (`cave`), the live view, the exports and
+//! imports, and `decode` (`hedgehog decode`'s packets as JSON).
 //! `ARCHITECTURE.md` maps them. The wire protocol lives in the
 //! `distox-protocol` crate; the readers of other programs' survey files in
 //! `survey-files`; the simulated device in `distox-sim`.

@@ -10,13 +10,20 @@
 //! - [`wire`]: the document tables: host commands, packets, records, memory
 //!   map, each row citing its source (`firmware-notes/simulator.md`).
 //! - [`model`]: the simulator's own names for models and firmware.
-//! - [`device`]: the device model (queue, sequence bit, resends, memory map,
-//!   commands), sans-I/O.
+//! - [`device`]: the device model of the DistoX A3, X310 and DistoX-BLE
+//!   (queue, sequence bit, resends, memory map, commands), sans-I/O.
 //! - [`bric`], [`sap`]: the BRIC4/5, SAP5 and SAP6 devices, each modelled
 //!   from its command table in `firmware-notes/`.
+//! - [`duplex`]: an in-memory wire with seeded faults and simulated time.
+//! - [`record`], [`dxlog`]: recordings, and the `.dxlog` format they are
+//!   kept in.
 //! - [`scenario`]: what the device measures; [`survey`] plays the survey
 //!   files the `survey-files` crate reads (PMLS, TopoDroid, PocketTopo,
 //!   Polygon); [`synthetic`] builds a cave with known walls.
+//! - [`surveyor`]: the surveyor's hands: when each shot is taken, in what
+//!   order a table is played, what is said at each station.
+//! - [`setup`], [`run`], [`transport`]: a simulator built from options,
+//!   played in real time on a pseudo-terminal or a TCP listener.
 
 #![warn(missing_docs)]
 
