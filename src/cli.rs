@@ -92,7 +92,7 @@ pub struct LogArgs {
     /// TopoDroid or PocketTopo export as it was shot). Default: walk for a synthetic cave,
     /// table for anything else.
     #[arg(long)]
-    pub order: Option<distox_sim::setup::Order>,
+    pub order: Option<hedgehog::sim_device::Order>,
     /// Shots that make a leg (2 to 4).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(2..=4))]
     pub leg_shots: u8,
@@ -161,7 +161,7 @@ pub struct SimArgs {
     /// timing: a TopoDroid or PocketTopo export as it was shot). Default: walk for a
     /// synthetic cave, table for a survey.
     #[arg(long)]
-    pub order: Option<distox_sim::setup::Order>,
+    pub order: Option<hedgehog::sim_device::Order>,
     /// Play a .dxlog recording.
     #[arg(long, value_name = "FILE")]
     pub recording: Option<std::path::PathBuf>,

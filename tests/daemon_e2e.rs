@@ -584,10 +584,19 @@ fn distox_ble_stream_over_tcp_lands_in_the_log() {
             "shot {i} (frame {f:02X?}) acknowledged with {acks:02X?}, not {want:02X?}"
         );
     }
-    let seq_set = sent.iter().filter(|f| f[1] & 0x80 != 0).count();
+    // The frames as CaveSurvey's real ones are (firmware-notes D23): the
+    // X2's measurement packet with sequence bit 0, its vector packet with
+    // bit 1, so the frame's own bit (byte 1, what the ack is built from)
+    // stays clear and every frame is acked `55`.
+    let not_as_documented: Vec<&Vec<u8>> = sent
+        .iter()
+        .filter(|f| f[1] & 0x80 != 0 || f[9] & 0x80 == 0)
+        .collect();
     assert!(
-        seq_set > 0 && seq_set < total,
-        "both sequence bits, both acks: {seq_set} of {total} frames with it set"
+        not_as_documented.is_empty(),
+        "{} of {total} frames without the documented sequence bits (measurement 0, vector 1): {:02X?}",
+        not_as_documented.len(),
+        not_as_documented.first()
     );
     let rows = Store::open_read_only(&db).unwrap().all_shots().unwrap();
     assert!(
