@@ -4,7 +4,7 @@
 #![cfg(target_os = "linux")]
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
@@ -84,17 +84,6 @@ fn wait(what: &str, done: &dyn Fn() -> bool, seen: &dyn Fn() -> String) {
     }
 }
 
-fn terminate(child: Child) -> String {
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(child.id() as i32),
-        nix::sys::signal::Signal::SIGTERM,
-    )
-    .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "daemon exit: {:?}", out.status);
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
 #[test]
 fn bric_gets_three_shots_lost_over_a_link_drop_back_through_last_time() {
     const SHOTS: usize = 10;
@@ -116,7 +105,7 @@ fn bric_gets_three_shots_lost_over_a_link_drop_back_through_last_time() {
         &|| format!("{:?}", indices(&shot_raws(&db))),
     );
     let got = shot_raws(&db);
-    let stderr = terminate(daemon);
+    let stderr = log_support::terminate(daemon);
     stop.store(true, Ordering::Relaxed);
     let unsynced = sim.join().unwrap();
     assert_eq!(
@@ -159,7 +148,7 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
         &|| shot_raws(&db).len() >= SHOTS,
         &|| format!("{:?}", indices(&shot_raws(&db))),
     );
-    terminate(first);
+    log_support::terminate(first);
     let got = indices(&shot_raws(&db));
     assert_eq!(
         got,
@@ -177,7 +166,7 @@ fn bric_gap_within_a_connection_is_rewound_and_a_restart_resends_nothing() {
         &|| format!("sync points {:?}", sync_points.lock().unwrap()),
     );
     let moved_to = *sync_points.lock().unwrap().last().unwrap();
-    terminate(second);
+    log_support::terminate(second);
     stop.store(true, Ordering::Relaxed);
     assert_eq!(sim.join().unwrap(), 0, "the BRIC holds nothing unsent");
     assert_eq!(moved_to, SHOTS, "the sync point is after the newest shot");
@@ -384,7 +373,7 @@ fn a_bric_shot_the_busy_log_could_not_store_is_asked_for_again_and_stored_once()
         &stored,
     );
     let sync_points = bric.sync_points.lock().unwrap().clone();
-    let stderr = terminate(daemon);
+    let stderr = log_support::terminate(daemon);
     reader.join().unwrap();
     assert_eq!(bric.stop(), 0, "the BRIC holds nothing unsent");
     let said = said.lock().unwrap().join("\n");
@@ -472,7 +461,7 @@ fn a_nan_sap6_record_is_stored_acked_and_flagged_and_places_nothing() {
             )
         },
     );
-    let stderr = terminate(daemon);
+    let stderr = log_support::terminate(daemon);
     stop.store(true, Ordering::Relaxed);
     let acked = sim.join().unwrap();
     let mut store = Store::open_read_only(&db).unwrap();

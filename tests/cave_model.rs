@@ -232,17 +232,7 @@ fn a_logged_stream_of_splays_is_taken_shot_by_shot_and_ends_where_a_fresh_read_d
         );
         std::thread::sleep(Duration::from_millis(5));
     }
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(child.id() as i32),
-        nix::sys::signal::Signal::SIGTERM,
-    )
-    .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    log_support::terminate(child);
     stop.store(true, Ordering::Relaxed);
     sim.join().unwrap();
 

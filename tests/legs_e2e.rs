@@ -89,17 +89,7 @@ fn log_shots(
         );
         std::thread::sleep(Duration::from_millis(50));
     }
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(child.id() as i32),
-        nix::sys::signal::Signal::SIGTERM,
-    )
-    .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    log_support::terminate(child);
     stop.store(true, Ordering::Relaxed);
     sim.join().unwrap();
     let mut store = Store::open_read_only(&db).unwrap();
@@ -470,17 +460,7 @@ fn walked_scans_logged_live(seed: u64, stations: usize, sizes: &[usize], speed: 
             .and_then(|s| s.all_shots())
             .map_or(0, |v| v.len());
     }
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(child.id() as i32),
-        nix::sys::signal::Signal::SIGTERM,
-    )
-    .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    log_support::terminate(child);
     stop.store(true, Ordering::Relaxed);
     sim.join().unwrap();
     let mut store = Store::open_read_only(&db).unwrap();

@@ -8,6 +8,7 @@
 #![allow(dead_code)]
 
 use std::path::Path;
+use std::process::Child;
 
 /// Shots stored, and whether the decisions of all of them are stored too;
 /// `(0, false)` while the log cannot be read (not made yet).
@@ -30,4 +31,22 @@ pub fn progress(db: &Path) -> (usize, bool) {
 /// Whether the decisions of every stored shot are stored.
 pub fn decided(db: &Path) -> bool {
     progress(db).1
+}
+
+/// Stops a logger as a caver's Ctrl-C or a service manager does (SIGTERM),
+/// waits for it and asserts it exited cleanly; returns its standard error.
+pub fn terminate(child: Child) -> String {
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    )
+    .unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        out.status.success(),
+        "logger exit {:?}: {stderr}",
+        out.status
+    );
+    stderr
 }
