@@ -45,8 +45,11 @@ use std::time::{Duration, Instant};
 
 #[path = "../tests/fingerprint_support/mod.rs"]
 mod fingerprint_support;
+#[path = "support/mod.rs"]
+mod support;
 #[path = "../tests/synthetic_support/mod.rs"]
 mod synthetic_support;
+use support::{ms, qhull, quantile};
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use distox_sim::synthetic::CaveSpec;
@@ -81,22 +84,6 @@ fn turtle_points(h: &Hedgehog) -> Vec<[f64; 3]> {
             .map(|d| d.to_array()),
     );
     pts
-}
-
-/// Qhull on a turtle's points: the reference. `None` when the bench was
-/// built without the `qhull-reference` feature.
-#[cfg(feature = "qhull-reference")]
-fn qhull(points: &[[f64; 3]]) -> Option<usize> {
-    let qh = qhull::Qh::builder()
-        .compute(true)
-        .build_from_iter(points.iter().copied())
-        .expect("qhull builds a turtle's hull");
-    Some(qh.num_vertices())
-}
-
-#[cfg(not(feature = "qhull-reference"))]
-fn qhull(_points: &[[f64; 3]]) -> Option<usize> {
-    None
 }
 
 /// Times `f` once.
@@ -139,10 +126,6 @@ fn reference(points: &[Vec<[f64; 3]>]) -> Option<(Duration, Duration)> {
     }))
 }
 
-fn ms(d: Duration) -> f64 {
-    d.as_secs_f64() * 1e3
-}
-
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -151,10 +134,6 @@ fn median(v: &mut [f64]) -> f64 {
     } else {
         0.5 * (v[n / 2 - 1] + v[n / 2])
     }
-}
-
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Whether a figure is asked for: all of them, or those whose label holds

@@ -29,6 +29,8 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
+#[path = "support/mod.rs"]
+mod support;
 #[path = "../tests/synthetic_support/mod.rs"]
 mod synthetic_support;
 use distox_sim::scenario::ScenarioShot;
@@ -37,6 +39,7 @@ use hedgehog::cave::{CaveModel, TripPick};
 use hedgehog::geometry::checks::CheckOptions;
 use hedgehog::live::worker::{ModelHandle, ModelOptions, Update, spawn};
 use hedgehog::store::{ImportedShot, NewTrip, Store, TripId};
+use support::{ms, qhull, quantile};
 
 /// The log of the cave without the held-back splays, and those splays
 /// with their station's turtle points (before the shot).
@@ -122,20 +125,6 @@ fn setup(name: &str) -> Setup {
     }
 }
 
-#[cfg(feature = "qhull-reference")]
-fn qhull(points: &[[f64; 3]]) -> Option<usize> {
-    let qh = qhull::Qh::builder()
-        .compute(true)
-        .build_from_iter(points.iter().copied())
-        .expect("qhull builds a turtle's hull");
-    Some(qh.num_vertices())
-}
-
-#[cfg(not(feature = "qhull-reference"))]
-fn qhull(_points: &[[f64; 3]]) -> Option<usize> {
-    None
-}
-
 /// The model worker and the scenes it publishes, taken as they come.
 struct Live {
     handle: ModelHandle,
@@ -203,14 +192,6 @@ fn checked_through(s: &hedgehog::live::scene::Scene, shots: usize) -> bool {
         && s.check
             .as_ref()
             .is_some_and(|c| c.last_shot.0 as usize >= shots)
-}
-
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
-}
-
-fn ms(d: Duration) -> f64 {
-    d.as_secs_f64() * 1e3
 }
 
 /// Commits every held shot in turn and times it to its scene, each
