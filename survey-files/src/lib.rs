@@ -19,7 +19,7 @@
 //!
 //! # What a reader returns
 //!
-//! A [`Survey`]: its [`Trip`]s, and three lists in step, one entry per shot:
+//! A [`Survey`]: its [`SurveyTrip`]s, and three lists in step, one entry per shot:
 //! [`Survey::shots`] (the reading, [`SurveyShot`], with the index of its
 //! trip), [`Survey::details`] (what the file says besides the reading:
 //! [`ShotDetails`]) and [`Survey::sources`] (file, line, the line's text:
@@ -76,7 +76,9 @@ pub mod topodroid;
 use std::path::Path;
 
 pub use error::{ErrorKind, SurveyError};
-pub use survey::{FixedPoint, Folded, ShotDetails, ShotRecord, Source, Survey, SurveyShot, Trip};
+pub use survey::{
+    FixedPoint, Folded, ShotDetails, ShotRecord, Source, Survey, SurveyShot, SurveyTrip,
+};
 
 /// Reads any supported survey file: a Polygon `.cave` (by its extension or
 /// its first line), a PMLS `main.csv` (or a `|`-separated table whose

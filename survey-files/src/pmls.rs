@@ -15,7 +15,7 @@
 //! not a position (and pmls4matlab ignores it, placing station `0` at its
 //! origin), and the trip files hold readings only; so a PMLS survey has no
 //! fixed point to read (its [`Survey::fixed`](crate::Survey::fixed) is
-//! empty and no trip's [`Trip::fixed`](crate::Trip::fixed) is set).
+//! empty and no trip's [`SurveyTrip::fixed`](crate::SurveyTrip::fixed) is set).
 //! PocketTopo's `FIX` section ([`crate::pockettopo`]) and Polygon's
 //! `Fix point:` ([`crate::polygon`]) are the fixed points the readers find.
 //!
@@ -68,7 +68,7 @@ use std::path::Path;
 use crate::check::check_shot;
 use crate::error::{SurveyError, err};
 use crate::lines::{number, numbered, read, utf8};
-use crate::survey::{ShotDetails, Source, Survey, SurveyShot, Trip};
+use crate::survey::{ShotDetails, Source, Survey, SurveyShot, SurveyTrip};
 
 /// Reads PMLS input: `main.csv` and, beside it, the `<id>.csv` of each of
 /// its trips, in the layouts this module's docs list.
@@ -109,8 +109,8 @@ pub fn read_pmls(main_csv: &Path) -> Result<Survey, SurveyError> {
 
 /// Reads the text of a PMLS `main.csv`: its trips, each with the 1-based
 /// line it is on. `path` is only for error messages.
-pub fn parse_main_csv(path: &Path, text: &str) -> Result<Vec<(Trip, usize)>, SurveyError> {
-    let mut trips: Vec<(Trip, usize)> = Vec::new();
+pub fn parse_main_csv(path: &Path, text: &str) -> Result<Vec<(SurveyTrip, usize)>, SurveyError> {
+    let mut trips: Vec<(SurveyTrip, usize)> = Vec::new();
     let mut header_seen = false;
     for (n, line) in numbered(text) {
         if line.trim().is_empty() {
@@ -153,7 +153,7 @@ pub fn parse_main_csv(path: &Path, text: &str) -> Result<Vec<(Trip, usize)>, Sur
                 ),
             ));
         }
-        let mut trip = Trip::new(id, field(1));
+        let mut trip = SurveyTrip::new(id, field(1));
         trip.day = field(2);
         trip.team = field(3);
         trip.comment = field(4);
@@ -176,7 +176,7 @@ pub fn parse_pmls_trip(path: &Path, text: &str) -> Result<Survey, SurveyError> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let mut survey = Survey::default();
-    survey.trips.push(Trip::new(stem.clone(), stem));
+    survey.trips.push(SurveyTrip::new(stem.clone(), stem));
     parse_trip_lines(path, text, 0, &mut survey)?;
     Ok(survey)
 }

@@ -10,7 +10,7 @@ use std::path::Path;
 use crate::check::check_shot;
 use crate::error::{SurveyError, err};
 use crate::lines::{number, numbered, read};
-use crate::survey::{FixedPoint, ShotDetails, Source, Survey, SurveyShot, Trip};
+use crate::survey::{FixedPoint, ShotDetails, Source, Survey, SurveyShot, SurveyTrip};
 
 /// Reads a PocketTopo text export: `FIX`, `TRIP` (with `DATE` and
 /// `DECLINATION`) and `DATA` sections; data lines are tab-separated
@@ -67,7 +67,7 @@ pub fn parse_pockettopo_txt(path: &Path, text: &str) -> Result<Survey, SurveyErr
                 } else {
                     format!("{stem} {k}")
                 };
-                survey.trips.push(Trip::new(k.to_string(), name));
+                survey.trips.push(SurveyTrip::new(k.to_string(), name));
                 continue;
             }
             _ => {}

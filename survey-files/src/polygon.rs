@@ -1,6 +1,6 @@
 //! Polygon `.cave` centrelines (Polygon is the Hungarian cave surveying
 //! program; PMLS can take one as the centreline its hedgehogs hang off):
-//! each survey of the file becomes a [`Trip`] with its legs.
+//! each survey of the file becomes a [`SurveyTrip`] with its legs.
 //!
 //! What it does not do: it reads no drawing or surface data, applies no
 //! declination and computes no coordinates (the fixed point's coordinates
@@ -60,7 +60,7 @@ use std::path::Path;
 use crate::check::check_shot;
 use crate::error::{SurveyError, err};
 use crate::lines::{not_text, number, read_bytes};
-use crate::survey::{FixedPoint, ShotDetails, Source, Survey, SurveyShot, Trip};
+use crate::survey::{FixedPoint, ShotDetails, Source, Survey, SurveyShot, SurveyTrip};
 
 /// Windows-1250, bytes 0x80–0xFF, as Unicode scalar values.
 const CP1250_HIGH: [u16; 128] = [
@@ -195,7 +195,7 @@ impl<'a> Parser<'a> {
                 let k = self.survey.trips.len() + 1;
                 self.survey
                     .trips
-                    .push(Trip::new(k.to_string(), name.trim()));
+                    .push(SurveyTrip::new(k.to_string(), name.trim()));
                 block = Block::Head;
                 continue;
             }

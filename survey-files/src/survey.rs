@@ -1,4 +1,4 @@
-//! What the readers return: a [`Survey`] of [`Trip`]s and shots, each shot
+//! What the readers return: a [`Survey`] of [`SurveyTrip`]s and shots, each shot
 //! a [`SurveyShot`] (the reading) with its [`ShotDetails`] (the rest of
 //! what the file says) and its [`Source`] (file, line, text); the
 //! [`FixedPoint`]s the file gives; the [`Folded`] rows. Plain data: no
@@ -72,7 +72,7 @@ pub struct FixedPoint {
 
 /// A trip as its file describes it.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Trip {
+pub struct SurveyTrip {
     /// The trip id: PMLS's `<id>` (the `<id>.csv` file), the 1-based
     /// position of the trip in a Polygon, PocketTopo or TopoDroid file.
     pub id: String,
@@ -99,9 +99,9 @@ pub struct Trip {
     pub instruments: String,
 }
 
-impl Trip {
-    pub(crate) fn new(id: impl Into<String>, name: impl Into<String>) -> Trip {
-        Trip {
+impl SurveyTrip {
+    pub(crate) fn new(id: impl Into<String>, name: impl Into<String>) -> SurveyTrip {
+        SurveyTrip {
             id: id.into(),
             name: name.into(),
             day: String::new(),
@@ -158,7 +158,7 @@ pub struct ShotDetails {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Survey {
     /// Trips (one for a TopoDroid CSV).
-    pub trips: Vec<Trip>,
+    pub trips: Vec<SurveyTrip>,
     /// Every shot, in file order, with the trip index it belongs to. Shots
     /// deleted in the source are here too ([`ShotDetails::deleted`]).
     pub shots: Vec<(usize, SurveyShot)>,
@@ -173,7 +173,7 @@ pub struct Survey {
     pub folded: Vec<Folded>,
     /// Stations whose coordinates the file gives for the whole survey,
     /// not for one trip (PocketTopo's `FIX` section), in file order; a
-    /// Polygon survey's fixed point is its trip's [`Trip::fixed`].
+    /// Polygon survey's fixed point is its trip's [`SurveyTrip::fixed`].
     pub fixed: Vec<FixedPoint>,
 }
 
@@ -228,7 +228,7 @@ pub struct ShotRecord<'a> {
     /// Index of its trip in [`Survey::trips`].
     pub trip_index: usize,
     /// Its trip.
-    pub trip: &'a Trip,
+    pub trip: &'a SurveyTrip,
     /// The reading.
     pub shot: &'a SurveyShot,
     /// The rest.

@@ -12,7 +12,7 @@ use std::path::Path;
 use crate::check::check_shot;
 use crate::error::{SurveyError, err};
 use crate::lines::{number, numbered, read};
-use crate::survey::{ShotDetails, Source, Survey, SurveyShot, Trip};
+use crate::survey::{ShotDetails, Source, Survey, SurveyShot, SurveyTrip};
 
 /// A TopoDroid station name without its `@SURVEY`.
 fn station(name: &str) -> String {
@@ -32,7 +32,7 @@ pub fn read_topodroid_csv(path: &Path) -> Result<Survey, SurveyError> {
 /// [`read_topodroid_csv`] on text already read (`path` names it in errors
 /// and gives the trip's name when the header has none).
 pub fn parse_topodroid_csv(path: &Path, text: &str) -> Result<Survey, SurveyError> {
-    let mut trip = Trip::new(
+    let mut trip = SurveyTrip::new(
         "1",
         path.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
