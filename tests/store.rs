@@ -692,3 +692,35 @@ fn the_next_station_is_named_and_undone_and_used_once() {
     assert!(s.follow_next_station(trip, Some("2.1"), None).unwrap());
     assert_eq!(s.next_station(trip).unwrap(), None);
 }
+
+/// Guards the placement stage's second write: a splay decided at the
+/// station it was stored at is not written again (nothing commits for
+/// other connections to see), one decided elsewhere is.
+#[test]
+fn placing_a_shot_where_it_is_writes_nothing() {
+    let path = temp("place-unchanged");
+    let mut s = Store::open(&path).unwrap();
+    let trip = s
+        .create_trip(&NewTrip {
+            name: "day 1".into(),
+            ..Default::default()
+        })
+        .unwrap();
+    let id = add(&mut s, trip, 2000, 1);
+    let a = s.station_or_new(trip, "1").unwrap();
+    let b = s.station_or_new(trip, "2").unwrap();
+    s.place_shot(id, a).unwrap();
+    let reader = Store::open_read_only(&path).unwrap();
+    let seen = reader.data_version().unwrap();
+    s.place_shot(id, a).unwrap();
+    assert_eq!(reader.data_version().unwrap(), seen, "nothing written");
+    s.place_shot(id, b).unwrap();
+    assert_ne!(reader.data_version().unwrap(), seen, "the move is written");
+    let row = s
+        .all_shots()
+        .unwrap()
+        .into_iter()
+        .find(|r| r.id == id)
+        .unwrap();
+    assert_eq!(row.from_station, Some(b));
+}

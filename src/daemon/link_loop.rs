@@ -108,7 +108,7 @@ pub(super) fn connected(
             };
             t.write(&bytes).map_err(LinkDropped::from)?;
             if tx.kind == TransmitKind::Ack {
-                pace.acked(now, Instant::now());
+                pace.acked(Instant::now());
             }
             run.journal(false, &bytes, None);
         }

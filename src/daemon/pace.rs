@@ -5,15 +5,24 @@
 //! family but the BRIC) holds a shot taken while the logger was still
 //! busy with the one before, and sends it the moment the ack arrives. The
 //! arrival of such a shot says when the logger finished, not when the
-//! surveyor pressed: a logger that stalled for three seconds (a slow card
-//! syncing, a loaded laptop) would otherwise hand leg detection a
-//! three-second pause the surveyor never made, and a burst of intervals at
-//! the logger's pace. A shot that arrives this soon after the logger's
-//! last ack — sooner than the logger itself took to answer, or than
-//! [`HELD_FLOOR`] — was held by the device, and leg detection is given no
-//! time for it (the time of the shots around it stands).
+//! surveyor pressed: a run of them is a burst at the logger's pace, and a
+//! loaded logger's pace (tens of milliseconds a shot) looks like a
+//! surveyor's cadence to leg detection when the shots come faster than
+//! that (a replay at hundreds of times the surveyor's speed). A shot that
+//! arrives within [`HELD_FLOOR`] of the logger's last ack was held by the
+//! device, and leg detection is given no time for it (the times of the
+//! shots around it stand).
 //!
-//! This module only keeps the two instants and answers; the device loop
+//! Only that floor, not the time the logger took to answer: a slow logger
+//! does not prove the device held the next shot (the press may have come
+//! after the ack), and taking every shot after a slow answer as held threw
+//! away the very intervals that show a leg's presses on a loaded machine
+//! (legs_e2e's walked scans at 50× missed legs). What a device held while
+//! the logger stalled for longer than its reply takes over the air (tens of
+//! milliseconds over Bluetooth) is not told apart; leg detection's medians
+//! bear one such interval.
+//!
+//! This module only keeps the last ack's instant and answers; the device loop
 //! (`link_loop`) tells it of each ack it sends and asks it of each read.
 
 use std::time::{Duration, Instant};
@@ -24,30 +33,23 @@ use std::time::{Duration, Instant};
 /// the logger's pace).
 pub(super) const HELD_FLOOR: Duration = Duration::from_millis(15);
 
-/// The logger's last ack: when the bytes it answered were read, and when
-/// it left.
+/// When the logger's last ack left.
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct AckPace {
-    last: Option<(Instant, Instant)>,
+    last: Option<Instant>,
 }
 
 impl AckPace {
-    /// An ack left at `sent`, answering bytes read at `read`.
-    pub(super) fn acked(&mut self, read: Instant, sent: Instant) {
-        self.last = Some((read, sent));
+    /// An ack left at `sent`.
+    pub(super) fn acked(&mut self, sent: Instant) {
+        self.last = Some(sent);
     }
 
     /// Whether bytes read at `read` were held by the device until the
-    /// logger's last ack: they came sooner after it than the logger took to
-    /// answer, or than [`HELD_FLOOR`].
+    /// logger's last ack: they came within [`HELD_FLOOR`] of it.
     pub(super) fn held(&self, read: Instant) -> bool {
-        match self.last {
-            Some((answered, sent)) => {
-                let took = sent.saturating_duration_since(answered);
-                read.saturating_duration_since(sent) < took.max(HELD_FLOOR)
-            }
-            None => false,
-        }
+        self.last
+            .is_some_and(|sent| read.saturating_duration_since(sent) < HELD_FLOOR)
     }
 }
 
@@ -65,26 +67,23 @@ mod tests {
     }
 
     #[test]
-    fn a_shot_right_after_a_stalled_ack_was_held_by_the_device() {
-        // The logger took 3 s to store and ack a shot (a stalled card); the
-        // next came 40 ms after the ack: the device held it.
+    fn a_shot_within_the_floor_of_the_last_ack_was_held_by_the_device() {
         let t0 = Instant::now();
         let mut p = AckPace::default();
-        p.acked(t0, t0 + ms(3000));
-        assert!(p.held(t0 + ms(3040)));
-        // One that came 3.5 s after the ack is the surveyor's.
-        assert!(!p.held(t0 + ms(6500)));
+        p.acked(t0);
+        assert!(p.held(t0 + HELD_FLOOR - ms(1)));
+        assert!(!p.held(t0 + HELD_FLOOR + ms(1)));
+        // A surveyor's pace of 1.5 s keeps every time.
+        assert!(!p.held(t0 + ms(1500)));
     }
 
     #[test]
-    fn a_quick_logger_holds_only_what_comes_within_the_floor() {
-        // The logger answered in 2 ms.
+    fn a_slow_answer_does_not_make_the_next_shot_held() {
+        // The logger took 3 s to store and ack a shot; the next came 60 ms
+        // after the ack (a press after it): its time is the surveyor's.
         let t0 = Instant::now();
         let mut p = AckPace::default();
-        p.acked(t0, t0 + ms(2));
-        assert!(p.held(t0 + ms(2) + HELD_FLOOR - ms(1)));
-        assert!(!p.held(t0 + ms(2) + HELD_FLOOR + ms(1)));
-        // A surveyor's pace of 1.5 s keeps every time.
-        assert!(!p.held(t0 + ms(1500)));
+        p.acked(t0 + ms(3000));
+        assert!(!p.held(t0 + ms(3060)));
     }
 }

@@ -25,6 +25,17 @@
 //! any change sent after its ack, so a leg never overwrites a *Stand at*
 //! said after it.
 //!
+//! **Why a shot's placement is a transaction of its own.** The shot's
+//! commit (its row at the trip's current station, the journal, the link's
+//! duplicate memory, leg detection's input) is all the ack waits for: one
+//! sync, whatever leg detection costs. Its decisions come in the next
+//! transaction, with the mark of the last shot decided, because they are
+//! not the shot's alone: a run of agreeing shots is decided with the shots
+//! after it, and a decision may revise earlier shots. A splay decided
+//! where it was stored (most are) does not write its row again
+//! (`Store::place_shot`); a killed logger replays the decisions it had not
+//! stored (`replay`).
+//!
 //! It never talks to the device: what the device loop must do (drive a
 //! scan run) and what the surveyor should hear go back to it as
 //! [`StageOut`]s.

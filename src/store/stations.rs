@@ -14,9 +14,12 @@ use super::{ShotRowId, StationId, Store, StoreError, TripId};
 impl Store {
     /// Sets a shot's from-station without recording an edit: the survey
     /// model's first placement of a new shot (not a change by the user).
+    /// A shot already stored at that station (a splay of the station the
+    /// trip stood at when it came, the common case) is not written again.
     pub fn place_shot(&mut self, shot: ShotRowId, station: StationId) -> Result<(), StoreError> {
         self.conn().execute(
-            "UPDATE shots SET from_station = ?2 WHERE id = ?1 AND to_station IS NULL",
+            "UPDATE shots SET from_station = ?2
+              WHERE id = ?1 AND to_station IS NULL AND from_station IS NOT ?2",
             params![shot.0, station.0],
         )?;
         Ok(())
