@@ -92,8 +92,7 @@ pub(super) fn first_start(
 /// Leg detection's clock: seconds of Unix time, less the time the logger
 /// was down. A restarted logger's first shot is put one cadence (the
 /// median of the last 8 intervals replayed) after the last shot the trip
-/// had (the newest that has a time: a shot the device held has none),
-/// and the shots after it keep their own intervals: the logger's
+/// had, and the shots after it keep their own intervals: the logger's
 /// down time is no pause the surveyor made, and the stream's pace runs on
 /// across the restart. With no earlier time (a new trip, shots logged
 /// before their times were kept) it is Unix time.
@@ -109,8 +108,7 @@ pub(super) struct LegClock {
 impl LegClock {
     /// The clock of a run starting after these inputs.
     pub(super) fn resuming(inputs: &[LegInput]) -> LegClock {
-        // The newest times (a shot the device held has none: `pace`).
-        let times: Vec<f64> = inputs.iter().rev().filter_map(|i| i.at_s).take(9).collect();
+        let times: Vec<f64> = inputs.iter().rev().map_while(|i| i.at_s).take(9).collect();
         let mut iv: Vec<f64> = times.windows(2).map(|w| w[0] - w[1]).collect();
         iv.sort_by(f64::total_cmp);
         let cadence = iv.get(iv.len() / 2).copied();
@@ -263,21 +261,6 @@ mod tests {
         // Later shots keep their real intervals from there.
         let second = clock.at();
         assert!((0.0..1.0).contains(&(second - first)), "{first} {second}");
-    }
-
-    #[test]
-    fn held_shots_at_the_end_leave_the_clock_running_on_from_the_last_time() {
-        // The last two shots were held by the device (no time): the clock
-        // resumes from the last shot that had one.
-        let inputs = [
-            input(1, Some(100.0)),
-            input(2, Some(101.0)),
-            input(3, Some(102.0)),
-            input(4, None),
-            input(5, None),
-        ];
-        let first = LegClock::resuming(&inputs).at();
-        assert!((first - 103.0).abs() < 1e-6, "{first}");
     }
 
     #[test]

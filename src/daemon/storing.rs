@@ -91,21 +91,17 @@ impl DeviceRun<'_> {
 
     /// Stores a new shot of this run's device in its trip, with the journal
     /// before it and (for a link) the link's duplicate memory, in one
-    /// transaction: its row and the scan run it fell in. A shot the device
-    /// `held` until the logger's last ack is given to leg detection with no
-    /// time (`pace`).
+    /// transaction: its row and the scan run it fell in.
     pub(super) fn store_shot(
         &mut self,
         shot: &Shot,
         link_shot: Option<ShotId>,
         suspect: bool,
         dedupe: Option<DedupeState>,
-        held: bool,
     ) -> Result<Result<StoredShot, StoreError>, WriterGone> {
         let (trip, device, received_at) = (self.trip, self.device, now_utc());
-        // Leg detection's clock: it runs on across restarts. A shot held by
-        // the device arrived at the logger's pace: no time of the surveyor's.
-        let leg_at_s = (!held).then(|| self.clock.at());
+        // Leg detection's clock: it runs on across restarts.
+        let leg_at_s = Some(self.clock.at());
         let shot = shot.clone();
         let r = self.stored(move |s, journal| {
             let row = s.store_shot(&NewShot {

@@ -14,7 +14,7 @@
 
 use std::time::Instant;
 
-use super::input::NewShot;
+use super::input::DecodedShot;
 use super::{Event, Link, StreamError, Transmit, TransmitKind};
 use crate::ble::bric::{self, BricDecoder, BricEvent, BricRecord};
 use crate::ble::gatt::GattOp;
@@ -91,7 +91,7 @@ impl Link {
     fn bric_events(&mut self) {
         while let Some(e) = self.bric.as_mut().and_then(BricDecoder::poll_event) {
             match e {
-                BricEvent::Shot(Shot { raw, reading, .. }) => self.new_shot(NewShot {
+                BricEvent::Shot(Shot { raw, reading, .. }) => self.new_shot(DecodedShot {
                     raw,
                     ack: Vec::new(),
                     reading,

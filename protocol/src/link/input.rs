@@ -15,7 +15,7 @@ use crate::packet::{self, Measurement, MemoryReply, Packet};
 use crate::shot::{Reading, Shot};
 
 /// A decoded shot on its way to becoming an [`Event::Shot`].
-pub(super) struct NewShot {
+pub(super) struct DecodedShot {
     /// The bytes as received (the dedupe key and `Shot::raw`).
     pub(super) raw: Vec<u8>,
     /// The acknowledgement to send once stored; empty when the framing has
@@ -76,7 +76,7 @@ impl Link {
             Ok(xble::Notification::Shot {
                 measurement,
                 vector,
-            }) => self.new_shot(NewShot {
+            }) => self.new_shot(DecodedShot {
                 raw: notification.to_vec(),
                 ack: xble::frame(&[packet::ack_byte(notification[1])]),
                 reading: Reading::Distox {
@@ -133,7 +133,7 @@ impl Link {
                 if !is_repeat {
                     self.sap5_last_seq = Some(seq);
                 }
-                self.new_shot(NewShot {
+                self.new_shot(DecodedShot {
                     raw: raw.to_vec(),
                     ack: Vec::new(),
                     reading: Reading::Distox {
@@ -156,7 +156,7 @@ impl Link {
                 return;
             }
         };
-        self.new_shot(NewShot {
+        self.new_shot(DecodedShot {
             raw: notification.to_vec(),
             ack: vec![record.ack()],
             reading: Reading::Sap6 {
@@ -181,7 +181,7 @@ impl Link {
             return;
         }
         match Packet::decode(&raw) {
-            Ok(Packet::Measurement(measurement)) => self.new_shot(NewShot {
+            Ok(Packet::Measurement(measurement)) => self.new_shot(DecodedShot {
                 raw: raw.to_vec(),
                 ack,
                 reading: Reading::Distox {
@@ -221,8 +221,8 @@ impl Link {
     /// The one place a shot event is made, whatever the framing: the shot
     /// gets the next [`ShotId`], is flagged suspect when [`Shot::suspect`]
     /// finds anything, and goes through [`Link::data`] (dedupe, ack held).
-    pub(super) fn new_shot(&mut self, new: NewShot) {
-        let NewShot {
+    pub(super) fn new_shot(&mut self, new: DecodedShot) {
+        let DecodedShot {
             raw,
             ack,
             reading,
