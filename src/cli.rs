@@ -294,7 +294,8 @@ pub struct StationArgs {
     /// The trip (default: the newest).
     #[arg(long)]
     pub trip: Option<String>,
-    /// The station (created if new).
+    /// The station the caver stands at: a station of the cave (a name it
+    /// does not have is an error naming the nearest ones, unless --new).
     #[arg(long, value_name = "NAME", required_unless_present_any = ["join", "next", "fix", "unfix"])]
     pub current: Option<String>,
     /// Name the station the next leg reaches, before shooting it (a
@@ -331,6 +332,10 @@ pub struct StationArgs {
         conflicts_with_all = ["current", "next", "join"]
     )]
     pub unfix: Option<String>,
+    /// The name of --current (or --next) is a new station, not a
+    /// mistyped one of the cave.
+    #[arg(long, conflicts_with_all = ["join", "fix", "unfix"])]
+    pub new: bool,
 }
 
 /// `hedgehog check`.

@@ -477,6 +477,8 @@ fn a_new_trip_logged_from_an_earlier_station_names_its_stations_free_in_the_cave
         "{}",
         text(&out)
     );
+    // A name the cave does not have is refused, naming the nearest ones,
+    // unless --new says it is new.
     let out = hedgehog(&[
         "station",
         "--db",
@@ -486,6 +488,23 @@ fn a_new_trip_logged_from_an_earlier_station_names_its_stations_free_in_the_cave
         "--current",
         "4x",
     ]);
+    assert!(!out.status.success(), "{}", text(&out));
+    assert!(
+        text(&out).contains("no station `4x` in the cave; nearest names: `4`"),
+        "{}",
+        text(&out)
+    );
+    let out = hedgehog(&[
+        "station",
+        "--db",
+        db_s,
+        "--trip",
+        "day 3",
+        "--current",
+        "4x",
+        "--new",
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
     assert!(
         text(&out).contains("4x: a new station; the cave has"),
         "{}",

@@ -481,7 +481,14 @@ fn the_surveyor_moves_the_current_station_while_logging() {
     };
     let (mut child, stop, sim) = start(splays, pacing, &db);
     wait(&db, 5);
-    let out = hedgehog(&["station", "--current", "K9", "--db", db.to_str().unwrap()]);
+    let out = hedgehog(&[
+        "station",
+        "--current",
+        "K9",
+        "--new",
+        "--db",
+        db.to_str().unwrap(),
+    ]);
     assert!(
         out.status.success(),
         "{}",

@@ -3,12 +3,19 @@
 //! the cave or starts a new one), joins two station names into one, or
 //! fixes a station at known coordinates (`--fix`, `--unfix`); all
 //! reversible edits.
+//!
+//! A name that is not a station of the cave is an error that says the
+//! nearest names by spelling (`survey::find`): for `--join` and `--into`
+//! always; for `--current` unless `--new` says to make it (or the cave has
+//! no station yet); for `--next`, whose new name is its use, only when it
+//! differs from a station's name in case alone.
 
 use std::path::Path;
 use std::process::ExitCode;
 
 use hedgehog::store::edit::Edit;
 use hedgehog::store::{StationId, Store, Trip};
+use hedgehog::survey::find::{Finder, Place};
 
 use super::{open_log, pick_trip};
 use crate::cli::StationArgs;
@@ -24,6 +31,7 @@ pub fn run(args: StationArgs) -> anyhow::Result<ExitCode> {
         into,
         fix,
         unfix,
+        new,
     } = args;
     let mut store = open_log(&db)?;
     if let Some(fix) = fix {
@@ -33,12 +41,10 @@ pub fn run(args: StationArgs) -> anyhow::Result<ExitCode> {
         return remove_fix(&mut store, &db, &name);
     }
     if let (Some(join), Some(into)) = (join, into) {
-        let find = |name: &str| -> anyhow::Result<StationId> {
-            store.find_station(name)?.ok_or_else(|| {
-                anyhow::anyhow!("{}: no station named {name:?} in the cave", db.display())
-            })
-        };
-        let (station, into_id) = (find(&join)?, find(&into)?);
+        let (station, into_id) = (
+            known_station(&store, &db, &join, false)?,
+            known_station(&store, &db, &into, false)?,
+        );
         let edit = store.edit(&Edit::JoinStations {
             station,
             into: into_id,
@@ -52,6 +58,18 @@ pub fn run(args: StationArgs) -> anyhow::Result<ExitCode> {
     let t = pick_trip(&store, &db, trip.as_deref())?;
     if let Some(next) = next {
         let name = Some(next.trim().to_string()).filter(|n| !n.is_empty());
+        if let Some(n) = &name
+            && !new
+            && store.find_station(n)?.is_none()
+        {
+            let names = store.cave_station_names()?;
+            if names
+                .iter()
+                .any(|(_, s)| s.to_lowercase() == n.to_lowercase())
+            {
+                anyhow::bail!("{}", unknown(&db, n, &names, true));
+            }
+        }
         let edit = store.edit(&Edit::SetNextStation {
             trip: t.id,
             name: name.clone(),
@@ -76,6 +94,12 @@ pub fn run(args: StationArgs) -> anyhow::Result<ExitCode> {
     let Some(current) = current else {
         return Ok(ExitCode::SUCCESS);
     };
+    if !new && store.find_station(&current)?.is_none() {
+        let names = store.cave_station_names()?;
+        if !names.is_empty() {
+            anyhow::bail!("{}", unknown(&db, &current, &names, true));
+        }
+    }
     let what = describe(&mut store, &db, &t, &current)?;
     let st = store.station_or_new(t.id, &current)?;
     let edit = store.edit(&Edit::SetCurrentStation {
@@ -115,6 +139,56 @@ fn describe(store: &mut Store, db: &Path, trip: &Trip, name: &str) -> anyhow::Re
         ),
         None => "a new station".to_string(),
     })
+}
+
+/// How many names an unknown name's error offers.
+const OFFERED: usize = 3;
+
+/// The words for a name no station of the cave has: the nearest names by
+/// spelling, and (`may_be_new`) how to make it a new station.
+fn unknown(db: &Path, name: &str, names: &[(StationId, String)], may_be_new: bool) -> String {
+    let finder = Finder::new(
+        names
+            .iter()
+            .map(|(_, n)| Place {
+                name: n.clone(),
+                position: None,
+                piece: 0,
+                in_trip: false,
+            })
+            .collect(),
+        None,
+    );
+    let nearest: Vec<String> = finder
+        .nearest_names(name, OFFERED)
+        .into_iter()
+        .map(|n| format!("`{n}`"))
+        .collect();
+    let mut s = format!("{}: no station `{name}` in the cave", db.display());
+    if !nearest.is_empty() {
+        s.push_str(&format!("; nearest names: {}", nearest.join(", ")));
+    }
+    if may_be_new {
+        s.push_str(&format!(" (--new makes `{name}` a new station)"));
+    }
+    s
+}
+
+/// A station of the cave by its exact name, or the error naming the
+/// nearest names.
+fn known_station(
+    store: &Store,
+    db: &Path,
+    name: &str,
+    may_be_new: bool,
+) -> anyhow::Result<StationId> {
+    match store.find_station(name)? {
+        Some(id) => Ok(id),
+        None => {
+            let names = store.cave_station_names()?;
+            anyhow::bail!("{}", unknown(db, name, &names, may_be_new))
+        }
+    }
 }
 
 /// A station of the cave by name, or an error naming the log.

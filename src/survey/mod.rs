@@ -6,6 +6,9 @@
 //!   the untied ones, whose place in the cave is unknown).
 //! - [`snapshot`]: the whole cave as the model sees it, built from the
 //!   rows the store reads (`crate::store::CaveRows`).
+//! - [`find`]: a station found by a typed name: ranked candidates (the
+//!   nearest first, by coordinates within one piece of the network) and
+//!   the nearest names by spelling.
 //! - [`pmls`]: how PMLS places the stations of its input (in file order,
 //!   no loop closed), for the PMLS export and the checks.
 //!
@@ -13,6 +16,7 @@
 //! store reads the cave, and `crate::cave` keeps a snapshot current.
 
 pub mod coords;
+pub mod find;
 pub mod legs;
 pub mod pmls;
 pub mod snapshot;
