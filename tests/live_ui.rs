@@ -1102,7 +1102,6 @@ fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() 
             "New station",
             "Name next leg",
             "Stand at…",
-            "Rename",
             "Fit trip",
             "Plan",
             "Profile",
@@ -1112,7 +1111,8 @@ fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() 
         .to_vec();
         labels.push(format!("At station {current}"));
         labels.push(format!("Stand at {short}"));
-        labels.push(format!("Rename {short} to"));
+        // Rename and Join are behind the station's menu.
+        labels.push(format!("Station {short}…"));
         let mut controls: Vec<(String, egui::Rect)> = labels
             .iter()
             .flat_map(|l| rects_of(&h, l).into_iter().map(move |r| (l.clone(), r)))

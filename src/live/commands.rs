@@ -55,6 +55,13 @@ pub enum LiveCommand {
         /// The new name.
         name: String,
     },
+    /// Join a station into another of the cave: two names for one point.
+    JoinStations {
+        /// The station that goes.
+        station: String,
+        /// The station that stays.
+        into: String,
+    },
     /// Open a scan run; with an interval, the daemon drives it.
     StartScan {
         /// Milliseconds between triggered shots.
@@ -305,6 +312,18 @@ fn carry_out(
                 name: name.clone(),
             })?;
             Outcome::made(format!("station {station} renamed {name}"), e)
+        }
+        LiveCommand::JoinStations { station, into } => {
+            let find = |s: &Store, name: &str| {
+                s.find_station(name)?
+                    .ok_or_else(|| CommandError::NoStation(name.to_string()))
+            };
+            let (from, to) = (find(s, &station)?, find(s, &into)?);
+            let e = s.edit(&Edit::JoinStations {
+                station: from,
+                into: to,
+            })?;
+            Outcome::made(format!("station {station} joined into {into}"), e)
         }
         LiveCommand::StartScan { drive_ms } => {
             let run = s.start_scan(trip, drive_ms)?;

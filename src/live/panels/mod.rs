@@ -18,6 +18,7 @@ use crate::daemon::DeviceCommand;
 
 mod bars;
 mod device;
+mod find;
 mod shots;
 mod station_bar;
 mod warnings;
@@ -27,6 +28,7 @@ pub use bars::{
     menu_bar_ui, not_logging_ui, station_status, status_line_ui, view_buttons_ui, view_status_ui,
 };
 pub use device::device_panel_ui;
+pub use find::finder_of;
 pub use shots::{shot_font, shot_line, shot_row_width, shot_table_ui};
 pub use station_bar::{station_bar_ui, trip_details_ui};
 pub use warnings::{aim_next, arrows, shown_findings, warnings_ui};
@@ -41,6 +43,10 @@ pub struct Fields {
     pub next_edited: bool,
     /// A new name for the focus station.
     pub rename: String,
+    /// The station the focus station is to be joined into.
+    pub join: String,
+    /// The name typed in *Stand at…*.
+    pub stand_at: String,
     /// Station that "move" and "leg" in the shot table go to.
     pub target: String,
     /// The trip details editor is open, with these values.

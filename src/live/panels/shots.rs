@@ -138,12 +138,9 @@ pub fn shot_table_ui(p: &mut Panels<'_>, ui: &mut Ui) {
     });
     ui.horizontal(|ui| {
         let l = ui.label("Move or leg to");
-        ui.add(
-            egui::TextEdit::singleline(&mut p.fields.target)
-                .id(egui::Id::unique("hedgehog-field-target"))
-                .desired_width(90.0),
-        )
-        .labelled_by(l.id);
+        let (r, _) =
+            super::find::station_field_ui(ui, p.scene, "target", &mut p.fields.target, 90.0);
+        r.labelled_by(l.id);
         if ui
             .add_enabled(editable && p.scene.undoable > 0, egui::Button::new("Undo"))
             .clicked()

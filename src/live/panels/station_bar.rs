@@ -1,12 +1,14 @@
 //! The station bar: the trip, the current station, the next station's
-//! name and *New station*, *Stand at…*, *Rename*; and the trip details
-//! editor under it.
+//! name and *New station*, *Stand at…* (a typed name, the nearest stations
+//! first), and the menu of the station in view (*Rename*, *Join into*);
+//! and the trip details editor under it. Every station name is typed with
+//! completion (`super::find`).
 
 use egui::{RichText, Ui};
 
-use super::{Panels, flow_ui, keyed, labelled};
+use super::find::{stand_at_list_ui, station_field_ui};
+use super::{Panels, flow_ui, keyed};
 use crate::live::commands::LiveCommand;
-use crate::live::scene::StationView;
 
 /// The station bar's groups, each kept whole on one line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -21,12 +23,12 @@ enum Group {
     NameNext,
     /// *Stand at…* and *Stand at* the station in view.
     StandAt,
-    /// *Rename* the station in view.
-    Rename,
+    /// The menu of the station in view: *Rename*, *Join into*.
+    Station,
 }
 
 /// The station bar: trip, current station, next and new station, stand
-/// at, rename. Its groups flow onto as many lines as the window's width
+/// at, the station in view's menu. Its groups flow onto as many lines as the window's width
 /// needs, each group whole (a label never parts from its field).
 pub fn station_bar_ui(p: &mut Panels<'_>, ui: &mut Ui) {
     use Group::*;
@@ -38,7 +40,7 @@ pub fn station_bar_ui(p: &mut Panels<'_>, ui: &mut Ui) {
     flow_ui(
         ui,
         "station bar",
-        &[Trip, Here, Next, NameNext, StandAt, Rename],
+        &[Trip, Here, Next, NameNext, StandAt, Station],
         |ui, g| group_ui(p, ui, g),
     );
 }
@@ -76,14 +78,15 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
         }
         Group::Next => {
             let l = ui.label("Next station");
-            let r = ui
-                .add(
-                    egui::TextEdit::singleline(&mut p.fields.next_station)
-                        .id(egui::Id::unique("hedgehog-field-next station"))
-                        .desired_width(70.0),
-                )
-                .labelled_by(l.id);
-            if r.changed() {
+            let (r, taken) = station_field_ui(
+                ui,
+                p.scene,
+                "next station",
+                &mut p.fields.next_station,
+                70.0,
+            );
+            let r = r.labelled_by(l.id);
+            if r.changed() || taken {
                 p.fields.next_edited = !p.fields.next_station.trim().is_empty();
             }
             let next = p.fields.next_station.trim().to_string();
@@ -153,69 +156,90 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
                 p.state.selected = None;
             }
         }
-        Group::Rename => {
+        Group::Station => {
             let Some(focus) = p.focus() else { return };
-            let l = ui.label(format!("Rename {focus} to"));
-            ui.add(
-                egui::TextEdit::singleline(&mut p.fields.rename)
-                    .id(egui::Id::unique("hedgehog-field-rename"))
-                    .desired_width(70.0),
-            )
-            .labelled_by(l.id);
-            let name = p.fields.rename.trim().to_string();
-            if keyed(ui, ("rename", &focus), |ui| {
-                ui.add_enabled(editable && !name.is_empty(), egui::Button::new("Rename"))
-            })
-            .clicked()
-            {
-                p.send(LiveCommand::RenameStation {
-                    station: focus.clone(),
-                    name: name.clone(),
+            if editable {
+                keyed(ui, ("station menu", &focus), |ui| {
+                    ui.menu_button(format!("Station {focus}…"), |ui| {
+                        station_menu_ui(p, ui, &focus)
+                    })
                 });
-                if p.state.selected.as_ref() == Some(&focus) {
-                    p.state.selected = Some(name);
-                }
-                p.fields.rename.clear();
             }
         }
     }
 }
 
-/// The *Stand at…* menu: every station of the cave, the trip's own first.
+/// The *Stand at…* menu: a name typed with completion, the stations
+/// nearest the caver first (with their distance), then the trip's, then
+/// the rest of the cave; a name the cave lacks offered as new.
 fn stand_at_menu_ui(p: &mut Panels<'_>, ui: &mut Ui, current: Option<&str>) {
-    let (own, earlier): (Vec<&StationView>, Vec<&StationView>) =
-        p.scene.stations.iter().partition(|s| s.in_trip);
-    let mut chosen = None;
-    egui::ScrollArea::vertical()
-        .max_height(360.0)
-        .show(ui, |ui| {
-            for (title, list) in [("This trip", &own), ("Earlier trips", &earlier)] {
-                if list.is_empty() {
-                    continue;
-                }
-                ui.label(RichText::new(title).small().strong());
-                for s in list.iter() {
-                    let here = Some(s.name.as_str()) == current;
-                    let text = format!(
-                        "{}{} · {} splays",
-                        s.name,
-                        if here { " (here)" } else { "" },
-                        s.splays
-                    );
-                    let r = keyed(ui, ("stand at item", &s.name), |ui| {
-                        ui.add_enabled(!here, egui::Button::new(text))
-                    });
-                    if labelled(r, format!("Stand at {}", s.name)).clicked() {
-                        chosen = Some(s.name.clone());
-                    }
-                }
-            }
-        });
+    let chosen = stand_at_list_ui(ui, p.scene, &mut p.fields.stand_at, current);
     if let Some(name) = chosen {
         p.send(LiveCommand::SetCurrentStation(name));
         p.state.selected = None;
+        p.fields.stand_at.clear();
         ui.close();
     }
+}
+
+/// The menu of the station in view: rename it, or join it into another
+/// station of the cave (two names for one point); both names typed with
+/// completion.
+fn station_menu_ui(p: &mut Panels<'_>, ui: &mut Ui, focus: &str) {
+    ui.set_min_width(280.0);
+    let l = ui.label(format!("Rename {focus} to"));
+    ui.horizontal(|ui| {
+        let (r, _) = station_field_ui(ui, p.scene, "rename", &mut p.fields.rename, 120.0);
+        r.labelled_by(l.id);
+        let name = p.fields.rename.trim().to_string();
+        let taken = p.scene.station(&name).is_some();
+        let b = keyed(ui, ("rename", focus), |ui| {
+            ui.add_enabled(!name.is_empty() && !taken, egui::Button::new("Rename"))
+        });
+        if b.clicked() {
+            p.send(LiveCommand::RenameStation {
+                station: focus.to_string(),
+                name: name.clone(),
+            });
+            if p.state.selected.as_deref() == Some(focus) {
+                p.state.selected = Some(name);
+            }
+            p.fields.rename.clear();
+            ui.close();
+        }
+    });
+    let name = p.fields.rename.trim();
+    if !name.is_empty() && p.scene.station(name).is_some() {
+        ui.label(
+            RichText::new(format!(
+                "{name} is a station of the cave: join into it instead"
+            ))
+            .small(),
+        );
+    }
+    ui.separator();
+    let l = ui.label(format!("Join {focus} into"));
+    ui.horizontal(|ui| {
+        let (r, _) = station_field_ui(ui, p.scene, "join", &mut p.fields.join, 120.0);
+        r.labelled_by(l.id);
+        let into = p.fields.join.trim().to_string();
+        let known = into != focus && p.scene.station(&into).is_some();
+        let b = keyed(ui, ("join", focus), |ui| {
+            ui.add_enabled(known, egui::Button::new("Join"))
+                .on_hover_text("Two names for one point: every shot of this station goes to that one (undoable)")
+        });
+        if b.clicked() {
+            p.send(LiveCommand::JoinStations {
+                station: focus.to_string(),
+                into: into.clone(),
+            });
+            if p.state.selected.as_deref() == Some(focus) {
+                p.state.selected = Some(into);
+            }
+            p.fields.join.clear();
+            ui.close();
+        }
+    });
 }
 
 /// The trip details editor (under the station bar while open).
