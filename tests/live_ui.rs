@@ -269,9 +269,11 @@ fn isolated_turtle_is_an_alarm_at_its_station() {
     h.state_mut().state.selected = Some("C".into());
     h.step();
     h.step();
-    // The big status line over the view: C is in a cave split in two.
+    // The big status line over the view: C is in a cave split in pieces,
+    // B (isolated, 4 m west) the nearest station across the gap.
     let status = text_of(&h.get_by_label_contains("station C · "));
-    assert!(status.ends_with(" splays · ALARM split"), "{status}");
+    assert!(status.contains(" splays · ALARM split: piece "), "{status}");
+    assert!(status.ends_with("; 4.0 m to B, aim 270° +0°"), "{status}");
     let before = h.state().state.camera;
     h.get_by_label_contains(&alarm.message).click_accesskit();
     h.step();

@@ -180,6 +180,10 @@ pub struct Finding {
     /// (pmls).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pmls_off_m: Option<f64>,
+    /// The pieces the turtles fall into, each its stations (split; its
+    /// `stations` are these, flattened).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub pieces: Vec<Vec<String>>,
 }
 
 /// The result for a trip.
@@ -227,6 +231,7 @@ pub(super) fn split(parts: &[Vec<String>]) -> Finding {
             parts.len(),
             text.join(" ")
         ),
+        pieces: parts.to_vec(),
         ..Finding::default()
     }
 }

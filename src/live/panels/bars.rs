@@ -5,7 +5,7 @@ use egui::{Color32, RichText, Ui};
 
 use super::words::severity;
 use super::{Action, Panels, ZoomTo, keyed};
-use crate::geometry::checks::FindingKind;
+use crate::geometry::checks::{Aim, Finding, FindingKind};
 use crate::live::commands::LiveCommand;
 use crate::live::scene::{Scene, TurtleStatus};
 
@@ -156,13 +156,20 @@ pub fn station_status(scene: &Scene, station: &str) -> (String, Color32) {
         (Some(c), _) => c,
     };
     let mut alarms: Vec<String> = Vec::new();
+    let decl = scene
+        .trip
+        .as_ref()
+        .map_or(0.0, |t| t.details.declination_deg);
     for f in &check.report.findings {
         let here = if f.kind == FindingKind::Split {
             f.stations.iter().any(|n| n == station)
         } else {
             f.stations.first().is_some_and(|n| n == station)
         };
-        let word = f.kind.to_string();
+        let word = match (f.kind, split_gap(scene, f, station)) {
+            (FindingKind::Split, Some(g)) => format!("split: {}", g.words(decl)),
+            _ => f.kind.to_string(),
+        };
         if here && f.kind.is_alarm() && !alarms.contains(&word) {
             alarms.push(word);
         }
@@ -206,15 +213,124 @@ pub fn station_status(scene: &Scene, station: &str) -> (String, Color32) {
     (text, Color32::from_rgb(110, 220, 140))
 }
 
+/// Where a station of a split stands: which piece of the turtles it is
+/// in, and the nearest station of another piece, how far and where to aim
+/// at it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gap {
+    /// Its piece (from 0), of the finding's pieces.
+    pub piece: usize,
+    /// How many pieces the turtles fall into.
+    pub pieces: usize,
+    /// How many stations its piece has.
+    pub size: usize,
+    /// Its piece's first station.
+    pub first: String,
+    /// The nearest station of another piece.
+    pub across: String,
+    /// How far that is, metres.
+    pub distance_m: f64,
+    /// Where to aim at it from the station (grid azimuth).
+    pub aim: Aim,
+}
+
+impl Gap {
+    /// "piece 1 of 2 (3 stations from A0); 22.0 m to B0, aim 090° +0°",
+    /// the aim as the device reads it (`declination_deg` taken off).
+    pub fn words(&self, declination_deg: f64) -> String {
+        format!(
+            "piece {} of {} ({} station{} from {}); {:.1} m to {}, aim {:03.0}° {:+.0}°",
+            self.piece + 1,
+            self.pieces,
+            self.size,
+            if self.size == 1 { "" } else { "s" },
+            self.first,
+            self.distance_m,
+            self.across,
+            (self.aim.azimuth_deg - declination_deg).rem_euclid(360.0),
+            self.aim.inclination_deg
+        )
+    }
+}
+
+/// The gap a split finding `f` leaves at `station` (none: not a split of
+/// it, or no placed station of another piece). The finding's pieces are of
+/// one piece of the leg network, so their positions relate.
+pub fn split_gap(scene: &Scene, f: &Finding, station: &str) -> Option<Gap> {
+    if f.kind != FindingKind::Split {
+        return None;
+    }
+    let piece = f
+        .pieces
+        .iter()
+        .position(|p| p.iter().any(|s| s == station))?;
+    let at = scene.station(station)?.position?;
+    let (distance_m, across, to) = f
+        .pieces
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| *k != piece)
+        .flat_map(|(_, p)| p.iter())
+        .filter_map(|s| {
+            let q = scene.station(s)?.position?;
+            let d = (0..3).map(|k| (q[k] - at[k]).powi(2)).sum::<f64>().sqrt();
+            Some((d, s, q))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(b.1)))?;
+    let own = &f.pieces[piece];
+    Some(Gap {
+        piece,
+        pieces: f.pieces.len(),
+        size: own.len(),
+        first: own.first()?.clone(),
+        across: across.clone(),
+        distance_m,
+        aim: Aim::along(glam::DVec3::from_array(to) - glam::DVec3::from_array(at)),
+    })
+}
+
+/// The two stations across the gap at `station`, if it is in a split: what
+/// a tap on the status line frames.
+fn gap_box(scene: &Scene, station: &str) -> Option<([f64; 3], [f64; 3])> {
+    let check = scene.check.as_ref()?;
+    let gap = check
+        .report
+        .findings
+        .iter()
+        .find_map(|f| split_gap(scene, f, station))?;
+    let a = scene.station(station)?.position?;
+    let b = scene.station(&gap.across)?.position?;
+    let lo = [0, 1, 2].map(|k| a[k].min(b[k]) - 2.0);
+    let hi = [0, 1, 2].map(|k| a[k].max(b[k]) + 2.0);
+    Some((lo, hi))
+}
+
 /// The status line at the top of the 3D view, big: the station in view,
-/// its splays, and its alarms or its overlaps.
+/// its splays, and its alarms or its overlaps. At a station of a split it
+/// names the station across the gap; a tap frames the two.
 pub fn view_status_ui(p: &mut Panels<'_>, ui: &mut Ui) {
-    let (text, color) = match p.focus() {
-        Some(f) => station_status(p.scene, &f),
+    let focus = p.focus();
+    let (text, color) = match &focus {
+        Some(f) => station_status(p.scene, f),
         None => ("no station yet".to_string(), Color32::from_gray(200)),
     };
     let size = ui.style().text_styles[&egui::TextStyle::Heading].size * 1.2;
-    ui.add(egui::Label::new(RichText::new(text).size(size).strong().color(color)).truncate());
+    let gap = focus.as_deref().and_then(|f| gap_box(p.scene, f));
+    let label = egui::Label::new(RichText::new(text).size(size).strong().color(color)).truncate();
+    let r = keyed(ui, "view status", |ui| {
+        ui.add(if gap.is_some() {
+            label.sense(egui::Sense::click())
+        } else {
+            label
+        })
+    });
+    if let Some((lo, hi)) = gap {
+        let r = r.on_hover_text("Frame the two stations across the gap");
+        if r.clicked() {
+            p.actions.push(Action::Frame(ZoomTo::Box(lo, hi)));
+            p.state.framed = true;
+        }
+    }
 }
 
 /// The bottom line: the trip's size, the devices' state, the newest

@@ -25,7 +25,8 @@ mod warnings;
 mod words;
 
 pub use bars::{
-    menu_bar_ui, not_logging_ui, station_status, status_line_ui, view_buttons_ui, view_status_ui,
+    Gap, menu_bar_ui, not_logging_ui, split_gap, station_status, status_line_ui, view_buttons_ui,
+    view_status_ui,
 };
 pub use device::device_panel_ui;
 pub use find::finder_of;
