@@ -224,7 +224,9 @@ fn edits_are_reversible_and_never_touch_raw_packets() {
     }
     assert_eq!(s.all_shots().unwrap(), before);
     assert_eq!(s.station_name(b).unwrap(), "A2");
-    assert_eq!(s.count(Table::Edits).unwrap(), 5);
+    // Five edits (the first current station's included), and each undo
+    // an edit of its own.
+    assert_eq!(s.count(Table::Edits).unwrap(), 9);
     assert!(matches!(
         s.edit(&Edit::DeleteShot(ShotRowId(999))),
         Err(StoreError::NotFound { .. })

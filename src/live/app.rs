@@ -326,6 +326,7 @@ impl LiveApp {
                 }
             };
         }
+        panels::undo_keys(panels!(), &ctx);
         egui::Panel::top("menu").show(ui, |ui| panels::menu_bar_ui(panels!(), ui, &db_line));
         egui::Panel::top("station_bar").show(ui, |ui| {
             panels::station_bar_ui(panels!(), ui);

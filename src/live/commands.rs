@@ -1,8 +1,9 @@
 //! What the surveyor asks of the station log from the window, and how each
 //! ask becomes one of the store's reversible edits: [`LiveCommand`] (sent by
-//! the panels), [`Editor`] (the worker's end of the store thread and the
-//! undo list of this window's edits) and [`CommandError`] (what went wrong,
-//! in words for the status line). Choosing a trip and exporting are
+//! the panels), [`Editor`] (the worker's end of the store thread) and
+//! [`CommandError`] (what went wrong, in words for the status line). *Undo*
+//! and *Redo* name the edit they take back (the one the status bar shows:
+//! the trip's newest, whoever made it); each is an edit of its own. Choosing a trip and exporting are
 //! commands too, but not edits: the worker answers those itself.
 //!
 //! Every edit goes through the store thread (`store::writer`), the one
@@ -69,8 +70,11 @@ pub enum LiveCommand {
     },
     /// Close the scan run.
     StopScan,
-    /// Undo the newest edit made from this window.
-    Undo,
+    /// Undo this edit (the trip's newest, whoever made it: the status
+    /// bar's *Undo*); the undo is an edit too.
+    Undo(EditId),
+    /// Take back this undo (the status bar's *Redo*).
+    Redo(EditId),
     /// Change the trip's name, team and declination.
     SetTripDetails {
         /// Its name.
@@ -103,9 +107,13 @@ pub enum CommandError {
     /// A station named in the command is not in the cave.
     #[error("no station {0:?} in the cave")]
     NoStation(String),
-    /// *Undo* with no edit of this window left.
-    #[error("nothing to undo")]
-    NothingToUndo,
+    /// *Undo* or *Redo* of an edit taken back already (by another window
+    /// or process since the status bar showed it).
+    #[error("edit {} was undone already; nothing changed", .0.0)]
+    AlreadyUndone(EditId),
+    /// *Redo* of an edit that is not an undo.
+    #[error("edit {} is not an undo; nothing to redo", .0.0)]
+    NotAnUndo(EditId),
     /// The command is not an edit of the trip (a trip choice or an export,
     /// answered by the worker).
     #[error("not an edit of the trip in view")]
@@ -149,7 +157,7 @@ impl Done {
 }
 
 /// The worker's end of the store thread, and the edits made from this
-/// window, newest last, for *Undo*.
+/// window, newest last.
 pub struct Editor {
     db: PathBuf,
     read_only: bool,
@@ -159,12 +167,10 @@ pub struct Editor {
     undo: Vec<EditId>,
 }
 
-/// What one carried-out command did: its words, and the edit it made or
-/// took back.
+/// What one carried-out command did: its words, and the edit it made.
 struct Outcome {
     done: Done,
     made: Option<EditId>,
-    undone: bool,
 }
 
 impl Outcome {
@@ -172,7 +178,6 @@ impl Outcome {
         Outcome {
             done: Done::says(message),
             made: Some(id),
-            undone: false,
         }
     }
 
@@ -180,7 +185,6 @@ impl Outcome {
         Outcome {
             done: Done::says(message),
             made: None,
-            undone: false,
         }
     }
 }
@@ -199,7 +203,7 @@ impl Editor {
         }
     }
 
-    /// How many edits *Undo* can take back.
+    /// How many edits this window made (undos and redos included).
     pub fn undoable(&self) -> usize {
         self.undo.len()
     }
@@ -223,20 +227,13 @@ impl Editor {
         if matches!(c, LiveCommand::SelectTrip(_) | LiveCommand::Export { .. }) {
             return Err(CommandError::NotAnEdit);
         }
-        let undo = match c {
-            LiveCommand::Undo => Some(*self.undo.last().ok_or(CommandError::NothingToUndo)?),
-            _ => None,
-        };
         let out = self.writer()?.call_telling(move |s| {
-            let r = carry_out(s, c, trip, undo);
+            let r = carry_out(s, c, trip);
             let told = r.is_ok().then_some(trip);
             (r, told)
         })??;
         if let Some(id) = out.made {
             self.undo.push(id);
-        }
-        if out.undone {
-            self.undo.pop();
         }
         Ok(out.done)
     }
@@ -252,14 +249,8 @@ impl Drop for Editor {
     }
 }
 
-/// Carries out an edit command on the store thread (`undo`: the edit
-/// *Undo* takes back).
-fn carry_out(
-    s: &mut Store,
-    c: LiveCommand,
-    trip: TripId,
-    undo: Option<EditId>,
-) -> Result<Outcome, CommandError> {
+/// Carries out an edit command on the store thread.
+fn carry_out(s: &mut Store, c: LiveCommand, trip: TripId) -> Result<Outcome, CommandError> {
     Ok(match c {
         LiveCommand::SelectTrip(_) | LiveCommand::Export { .. } => {
             return Err(CommandError::NotAnEdit);
@@ -356,17 +347,28 @@ fn carry_out(
                     renamed_trip: Some(name),
                 },
                 made: Some(e),
-                undone: false,
             }
         }
-        LiveCommand::Undo => {
-            let id = undo.ok_or(CommandError::NothingToUndo)?;
-            s.undo(id)?;
-            Outcome {
-                done: Done::says(format!("edit {} undone", id.0)),
-                made: None,
-                undone: true,
+        LiveCommand::Undo(id) | LiveCommand::Redo(id) => {
+            let redo = matches!(c, LiveCommand::Redo(_));
+            let words = s
+                .edit_history(trip, 200)?
+                .row(id)
+                .map(|r| r.words.clone())
+                .unwrap_or_else(|| format!("edit {}", id.0));
+            if redo {
+                let kind: Option<String> = s.edit_kind(id)?;
+                if kind.as_deref() != Some("undo") {
+                    return Err(CommandError::NotAnUndo(id));
+                }
             }
+            let e = s.undo(id)?.ok_or(CommandError::AlreadyUndone(id))?;
+            let what = if redo {
+                format!("redone: {}", words.strip_prefix("undo: ").unwrap_or(&words))
+            } else {
+                format!("undone: {words}")
+            };
+            Outcome::made(format!("{what} (edit {})", e.0), e)
         }
     })
 }
@@ -402,9 +404,22 @@ mod tests {
         ed.apply(LiveCommand::SetNextStation(Some("B1".into())), Some(trip))
             .unwrap();
         assert_eq!(ed.undoable(), 2);
-        let done = ed.apply(LiveCommand::Undo, Some(trip)).unwrap();
-        assert!(done.message.ends_with("undone"), "{}", done.message);
-        assert_eq!(ed.undoable(), 1);
+        // Undo takes back the trip's newest edit, named by its id.
+        let newest = w
+            .call(move |s| s.edit_history(trip, 10).unwrap().undo.unwrap())
+            .unwrap();
+        let done = ed.apply(LiveCommand::Undo(newest), Some(trip)).unwrap();
+        assert!(
+            done.message.starts_with("undone: the next leg reaches B1"),
+            "{}",
+            done.message
+        );
+        // The undo is an edit of its own; doing it twice changes nothing.
+        assert_eq!(ed.undoable(), 3);
+        assert!(matches!(
+            ed.apply(LiveCommand::Undo(newest), Some(trip)),
+            Err(CommandError::AlreadyUndone(_))
+        ));
         // Each edit was told to the store thread's listener as it
         // committed: the current station, the name, the name taken back.
         let got: Vec<_> = heard
@@ -445,8 +460,8 @@ mod tests {
         let r = watching.apply(LiveCommand::SetCurrentStation("D1".into()), Some(trip));
         assert!(matches!(r, Err(CommandError::ReadOnly)), "{r:?}");
         assert!(matches!(
-            watching.apply(LiveCommand::Undo, Some(trip)),
-            Err(CommandError::NothingToUndo)
+            watching.apply(LiveCommand::Undo(EditId(1)), Some(trip)),
+            Err(CommandError::ReadOnly)
         ));
     }
 }

@@ -6,7 +6,10 @@
 //! Every edit writes a row to `edits` with the values before and after, in
 //! the same transaction as the change, and can be undone. No edit touches a
 //! shot's raw packets or its decoded readings. Undoing an edit (reading
-//! its row back and putting back what it replaced) is in `edit/undo.rs`.
+//! its row back and putting back what it replaced) is in `edit/undo.rs`,
+//! and is an edit too (`undo`, and its undo a `redo`), with the values it
+//! writes in `edit/cells.rs`; a trip's edits in words, and which one
+//! *Undo* and *Redo* take back, in `edit/history.rs`.
 
 use rusqlite::{OptionalExtension, TransactionBehavior, params};
 use serde::{Deserialize, Serialize};
@@ -14,7 +17,11 @@ use serde::{Deserialize, Serialize};
 use super::stations::name_of;
 use super::{ShotRowId, StationId, Store, StoreError, TripId, now_utc};
 
+mod cells;
+mod history;
 mod undo;
+
+pub use history::{EditHistory, EditRow};
 
 /// An edit's row id.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -201,6 +208,11 @@ enum Before {
         /// Its declination, degrees east.
         declination_deg: f64,
     },
+    /// An undo of edit `target`: the values it replaced (undoing it is a
+    /// redo).
+    Undo(Vec<cells::Cell>),
+    /// A redo: the undo of undo `target`, with the values it replaced.
+    Redo(Vec<cells::Cell>),
 }
 
 /// The `after` column of a `join_stations` edit.

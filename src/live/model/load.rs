@@ -146,6 +146,7 @@ pub(super) fn scene(model: &CaveModel, meshes: &mut MeshCache, cx: &Context<'_>)
         geometry: Arc::new(geometry),
         check: cx.check.cloned(),
         undoable: cx.undoable,
+        edits: Default::default(),
         error: None,
         read_only: cx.opts.read_only,
         model_rebuilds: model.rebuilds(),

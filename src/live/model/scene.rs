@@ -210,8 +210,11 @@ pub struct Scene {
     pub geometry: Arc<SceneGeometry>,
     /// The newest finished check (may be of an older scene).
     pub check: Option<Arc<CheckView>>,
-    /// Edits made from this window that can be undone.
+    /// Edits made from this window (undos and redos included).
     pub undoable: usize,
+    /// The trip's edits, whoever made them, newest first, and what *Undo*
+    /// and *Redo* take back.
+    pub edits: Arc<crate::store::edit::EditHistory>,
     /// What went wrong reading the log, if anything.
     pub error: Option<String>,
     /// The log is being watched read-only.

@@ -25,6 +25,9 @@ use crate::cave::{CaveModel, TripPick, report_of};
 use crate::live::commands::{CommandError, Editor, LiveCommand};
 use crate::store::Store;
 
+/// How many of the trip's edits a scene lists (the history's rows).
+const HISTORY: usize = 100;
+
 /// What reaches the worker: the panels' commands and the check thread's
 /// results.
 enum Message {
@@ -413,6 +416,7 @@ impl Worker {
             geometry: last.geometry.clone(),
             check: Some(view),
             undoable: self.editor.undoable(),
+            edits: last.edits.clone(),
             error: None,
             read_only: self.opts.read_only,
             model_rebuilds: last.model_rebuilds,
@@ -457,7 +461,14 @@ impl Worker {
             check: self.check.as_ref(),
             undoable: self.editor.undoable(),
         };
-        let scene = load::scene(&model, &mut self.meshes, &cx);
+        let mut scene = load::scene(&model, &mut self.meshes, &cx);
+        // The trip's edits, whoever made them (the status bar's *Undo*).
+        if let (Some(t), Some(store)) = (model.trip(), self.read.as_ref()) {
+            match store.edit_history(t.id, HISTORY) {
+                Ok(h) => scene.edits = Arc::new(h),
+                Err(e) => scene.error = Some(format!("reading the edits: {e}")),
+            }
+        }
         self.counters.made.fetch_add(1, Ordering::SeqCst);
         self.publish(scene);
         // After the scene is out: the fields (built now if the model was

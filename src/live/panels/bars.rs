@@ -333,6 +333,98 @@ pub fn view_status_ui(p: &mut Panels<'_>, ui: &mut Ui) {
     }
 }
 
+/// The last edit of the trip, whoever made it, with *Undo*, *Redo* and the
+/// trip's history of edits (newest first).
+fn edits_ui(p: &mut Panels<'_>, ui: &mut Ui) {
+    let h = p.scene.edits.clone();
+    if let Some(last) = h.last() {
+        ui.label(
+            RichText::new(format!(
+                "· last edit: {}{}",
+                last.words,
+                if last.undone { " (undone)" } else { "" }
+            ))
+            .small(),
+        );
+    }
+    if p.read_only || p.scene.trip.is_none() {
+        return;
+    }
+    let undo = h.undo.and_then(|id| h.row(id));
+    let r = keyed(ui, "undo", |ui| {
+        ui.add_enabled(undo.is_some(), egui::Button::new("Undo"))
+            .on_hover_text(match undo {
+                Some(u) => format!("Undo {} (Ctrl+Z)", u.words),
+                None => "Nothing to undo".into(),
+            })
+    });
+    if r.clicked()
+        && let Some(u) = undo
+    {
+        p.send(LiveCommand::Undo(u.id));
+    }
+    let redo = h.redo.and_then(|id| h.row(id));
+    if let Some(r) = redo {
+        let b = keyed(ui, "redo", |ui| {
+            ui.button("Redo")
+                .on_hover_text(format!("Redo {} (Ctrl+Shift+Z)", r.words))
+        });
+        if b.clicked() {
+            p.send(LiveCommand::Redo(r.id));
+        }
+    }
+    if !h.rows.is_empty() {
+        keyed(ui, "edit history", |ui| {
+            ui.menu_button("History…", |ui| {
+                ui.label(
+                    RichText::new("The trip's edits, newest first")
+                        .small()
+                        .strong(),
+                );
+                egui::ScrollArea::vertical()
+                    .id_salt("edit history")
+                    .max_height(360.0)
+                    .show(ui, |ui| {
+                        for r in &h.rows {
+                            let time = r.at.get(11..19).unwrap_or(&r.at);
+                            let mut text = RichText::new(format!(
+                                "{time} · edit {} · {}{}",
+                                r.id.0,
+                                r.words,
+                                if r.undone { " (undone)" } else { "" }
+                            ));
+                            if r.undone {
+                                text = text.weak();
+                            }
+                            ui.label(text);
+                        }
+                    });
+            })
+        });
+    }
+}
+
+/// Ctrl+Z undoes the trip's newest edit, Ctrl+Shift+Z takes back the
+/// newest undo (while no text field has the keyboard: there Ctrl+Z is the
+/// field's own).
+pub fn undo_keys(p: &mut Panels<'_>, ctx: &egui::Context) {
+    if p.read_only || ctx.egui_wants_keyboard_input() {
+        return;
+    }
+    use egui::{Key, KeyboardShortcut, Modifiers};
+    let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+    if ctx.input_mut(|i| i.consume_shortcut(&redo)) {
+        if let Some(id) = p.scene.edits.redo {
+            p.send(LiveCommand::Redo(id));
+        }
+    } else if ctx.input_mut(|i| i.consume_shortcut(&undo))
+        && let Some(id) = p.scene.edits.undo
+    {
+        p.send(LiveCommand::Undo(id));
+    }
+}
+
 /// The bottom line: the trip's size, the devices' state, the newest
 /// message from the model (done or failed), or what is wrong with the log.
 pub fn status_line_ui(p: &mut Panels<'_>, message: Option<&(bool, String)>, ui: &mut Ui) {
@@ -352,6 +444,7 @@ pub fn status_line_ui(p: &mut Panels<'_>, message: Option<&(bool, String)>, ui: 
                 RichText::new(format!("· {} {} {}", d.model, d.name, d.connection_word())).small(),
             );
         }
+        edits_ui(p, ui);
         if let Some(e) = &scene.error {
             ui.label(RichText::new(e).color(Color32::from_rgb(250, 200, 80)));
         }

@@ -25,8 +25,8 @@ mod warnings;
 mod words;
 
 pub use bars::{
-    Gap, menu_bar_ui, not_logging_ui, split_gap, station_status, status_line_ui, view_buttons_ui,
-    view_status_ui,
+    Gap, menu_bar_ui, not_logging_ui, split_gap, station_status, status_line_ui, undo_keys,
+    view_buttons_ui, view_status_ui,
 };
 pub use device::device_panel_ui;
 pub use find::finder_of;

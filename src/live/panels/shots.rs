@@ -1,6 +1,6 @@
 //! The shot table of the focus station, newest first: each shot's reading
 //! and marks, and its edits (delete, undelete, move, leg, splay) as
-//! commands; *Undo*.
+//! commands (*Undo* is the status bar's, for every edit).
 
 use egui::{Color32, RichText, Ui};
 
@@ -141,12 +141,6 @@ pub fn shot_table_ui(p: &mut Panels<'_>, ui: &mut Ui) {
         let (r, _) =
             super::find::station_field_ui(ui, p.scene, "target", &mut p.fields.target, 90.0);
         r.labelled_by(l.id);
-        if ui
-            .add_enabled(editable && p.scene.undoable > 0, egui::Button::new("Undo"))
-            .clicked()
-        {
-            p.send(LiveCommand::Undo);
-        }
     });
     let target = p.fields.target.trim().to_string();
     let row_h = ui.spacing().interact_size.y + 4.0;
