@@ -180,3 +180,67 @@ fn a_name_the_cave_lacks_is_offered_as_new_and_said_so() {
     let id = store.find_station("Pf7x").unwrap().unwrap();
     assert_eq!(store.current_station(today).unwrap(), Some(id));
 }
+
+/// The station bar's controls at a window size, with a station other than
+/// the current one in view (the widest bar: *Stand at* it shows too).
+fn station_bar(size: (f32, f32)) -> Vec<(String, egui::Rect)> {
+    let db = temp_db(&format!("bar-{}x{}", size.0, size.1));
+    big_cave(&db, 900);
+    let app = LiveApp::new(LiveConfig::new(db));
+    let zoom = app.state.zoom;
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(size.0 / zoom, size.1 / zoom))
+        .build_ui_state(|ui, app: &mut LiveApp| app.ui(ui), app);
+    step_until(&mut h, "the big cave", |a| {
+        a.scene.current_station.as_deref() == Some("T2")
+    });
+    h.state_mut().state.selected = Some("Pf448".into());
+    for _ in 0..4 {
+        h.step();
+    }
+    let window = h.ctx.content_rect();
+    let labels = [
+        "Trip",
+        "At station T2",
+        "Next station",
+        "New station",
+        "Name next leg",
+        "Stand at…",
+        "Stand at Pf448",
+        "Station Pf448…",
+    ];
+    labels
+        .iter()
+        .map(|l| {
+            let r = h.get_by_label(l).rect();
+            assert!(
+                window.expand(0.5).contains_rect(r),
+                "{size:?}: {l:?} at {r:?} outside the window {window:?}"
+            );
+            (l.to_string(), r)
+        })
+        .collect()
+}
+
+#[test]
+fn the_station_bar_is_one_row_at_1280_px_and_wraps_in_whole_groups_in_portrait() {
+    for size in [(1280.0, 800.0), (1920.0, 1080.0)] {
+        let bar = station_bar(size);
+        let top = bar.iter().map(|(_, r)| r.min.y).fold(f32::INFINITY, f32::min);
+        let bottom = bar.iter().map(|(_, r)| r.max.y).fold(0.0, f32::max);
+        for (l, r) in &bar {
+            assert!(
+                r.center().y > top && r.center().y < bottom && r.min.y < top + 12.0,
+                "{size:?}: {l:?} at {r:?} is not on the bar's one row ({top}..{bottom})"
+            );
+        }
+    }
+    // Portrait: more than one row, each group whole (a label on its
+    // field's row, a button beside what it acts on).
+    let bar = station_bar((800.0, 1280.0));
+    let row = |l: &str| bar.iter().find(|(n, _)| n == l).unwrap().1;
+    let same = |a: &str, b: &str| (row(a).center().y - row(b).center().y).abs() < 12.0;
+    assert!(!same("Trip", "Station Pf448…"), "800 px wraps: {bar:?}");
+    assert!(same("Next station", "New station"), "{bar:?}");
+    assert!(same("Stand at…", "Stand at Pf448"), "{bar:?}");
+}

@@ -7,7 +7,7 @@
 use egui::{RichText, Ui};
 
 use super::find::{stand_at_list_ui, station_field_ui};
-use super::{Panels, flow_ui, keyed};
+use super::{Panels, flow_ui, keyed, labelled};
 use crate::live::commands::LiveCommand;
 
 /// The station bar's groups, each kept whole on one line.
@@ -159,11 +159,20 @@ fn group_ui(p: &mut Panels<'_>, ui: &mut Ui, g: Group) {
         Group::Station => {
             let Some(focus) = p.focus() else { return };
             if editable {
-                keyed(ui, ("station menu", &focus), |ui| {
-                    ui.menu_button(format!("Station {focus}…"), |ui| {
-                        station_menu_ui(p, ui, &focus)
-                    })
+                // Beside *Stand at* the station (shown while it is not the
+                // current one) the menu needs no name of its own: "…".
+                let named = Some(&focus) == p.scene.current_station.as_ref();
+                let text = if named {
+                    format!("{focus} …")
+                } else {
+                    "…".to_string()
+                };
+                let r = keyed(ui, ("station menu", &focus), |ui| {
+                    ui.menu_button(text, |ui| station_menu_ui(p, ui, &focus))
+                        .response
                 });
+                labelled(r, format!("Station {focus}…"))
+                    .on_hover_text(format!("Rename {focus}, or join it into another station"));
             }
         }
     }
