@@ -226,7 +226,10 @@ fn station_bar(size: (f32, f32)) -> Vec<(String, egui::Rect)> {
 fn the_station_bar_is_one_row_at_1280_px_and_wraps_in_whole_groups_in_portrait() {
     for size in [(1280.0, 800.0), (1920.0, 1080.0)] {
         let bar = station_bar(size);
-        let top = bar.iter().map(|(_, r)| r.min.y).fold(f32::INFINITY, f32::min);
+        let top = bar
+            .iter()
+            .map(|(_, r)| r.min.y)
+            .fold(f32::INFINITY, f32::min);
         let bottom = bar.iter().map(|(_, r)| r.max.y).fold(0.0, f32::max);
         for (l, r) in &bar {
             assert!(

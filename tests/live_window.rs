@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod big_cave_support;
 mod testdata_support;
 
 use hedgehog::store::{Store, Table};
@@ -299,8 +300,9 @@ fn stats(png: &Path, crop: &str) -> (f64, usize, String, usize) {
 /// portrait, and a laptop (pixels).
 const SIZES: [(u32, u32); 3] = [(1280, 800), (800, 1280), (1920, 1080)];
 
-/// A scripted session under Xvfb for each of two surveys: ferenc imported
-/// and watched (`live --watch`), and the bad synthetic survey logged from
+/// A scripted session under Xvfb for each of three surveys: ferenc
+/// imported and watched (`live --watch`), a big cave of 900 stations
+/// opened to edit (`live --db`), and the bad synthetic survey logged from
 /// the simulator (`live --sim synthetic-bad`). Each window is resized to
 /// each of the three sizes in turn and photographed once it has settled;
 /// the screenshots are kept as CI artifacts, `live-<survey>-<W>x<H>.png`,
@@ -330,6 +332,23 @@ fn screenshots_at_tablet_and_laptop_sizes_of_ferenc_and_the_bad_survey() {
         sessions.push((
             "ferenc",
             vec!["live".into(), "--watch".into(), db.display().to_string()],
+            db,
+        ));
+    }
+    // A big cave (900 stations of an earlier trip, the trip in view's
+    // three with turtles), edited in the window (`--db`, no device): the
+    // whole station bar shows.
+    {
+        let db = dir.join("big.sqlite");
+        let (_, today) = big_cave_support::big_cave(&db, 900);
+        big_cave_support::add_turtles(&db, today, &["Pf450", "T1", "T2"], 60, 3.0);
+        sessions.push((
+            "big-cave",
+            ["live", "--trip", "today", "--db"]
+                .map(String::from)
+                .into_iter()
+                .chain([db.display().to_string()])
+                .collect(),
             db,
         ));
     }

@@ -69,3 +69,21 @@ pub fn big_cave(db: &Path, n: usize) -> (TripId, TripId) {
         .unwrap();
     (cave, today)
 }
+
+/// Gives each of `stations` of `trip` a hedgehog: `n` splays of `r`
+/// metres spread over the sphere (a turtle the checks and the 3D view
+/// show).
+pub fn add_turtles(db: &Path, trip: TripId, stations: &[&str], n: usize, r: f64) {
+    let mut store = Store::open(db).unwrap();
+    let mut shots = Vec::new();
+    for s in stations {
+        for v in hedgehog::geometry::turtle::sphere_directions(n) {
+            let mut shot = leg(s, s, r, v.x.atan2(v.y).to_degrees().rem_euclid(360.0));
+            shot.to = None;
+            shot.inclination_deg = v.z.clamp(-1.0, 1.0).asin().to_degrees();
+            shot.comment = format!("big cave splay at {s}");
+            shots.push(shot);
+        }
+    }
+    store.import_shots(trip, "x310", &shots).unwrap();
+}
