@@ -158,6 +158,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
                 version: None,
                 generation: 0,
                 meshes: MeshCache::default(),
+                history: None,
                 check: None,
                 last: None,
                 dirty: true,
@@ -245,6 +246,12 @@ struct Worker {
     /// The last published scene's generation.
     generation: u64,
     meshes: MeshCache,
+    /// The trip's edits as last read, with the trip and the newest edit
+    /// row they were read at.
+    history: Option<(
+        (crate::store::TripId, i64),
+        Arc<crate::store::edit::EditHistory>,
+    )>,
     /// The newest finished check.
     check: Option<Arc<CheckView>>,
     /// The last published scene.
@@ -462,10 +469,22 @@ impl Worker {
             undoable: self.editor.undoable(),
         };
         let mut scene = load::scene(&model, &mut self.meshes, &cx);
-        // The trip's edits, whoever made them (the status bar's *Undo*).
+        // The trip's edits, whoever made them (the status bar's *Undo*),
+        // read again only when an edit was made or undone (each adds a
+        // row), not at every shot.
         if let (Some(t), Some(store)) = (model.trip(), self.read.as_ref()) {
-            match store.edit_history(t.id, HISTORY) {
-                Ok(h) => scene.edits = Arc::new(h),
+            let read = store.last_edit_id().and_then(|last| {
+                if let Some((key, h)) = &self.history
+                    && *key == (t.id, last)
+                {
+                    return Ok(h.clone());
+                }
+                let h = Arc::new(store.edit_history(t.id, HISTORY)?);
+                self.history = Some(((t.id, last), h.clone()));
+                Ok(h)
+            });
+            match read {
+                Ok(h) => scene.edits = h,
                 Err(e) => scene.error = Some(format!("reading the edits: {e}")),
             }
         }

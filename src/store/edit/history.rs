@@ -184,6 +184,14 @@ fn words(
 }
 
 impl Store {
+    /// The newest edit row (0: none). Every edit and every undo and redo
+    /// adds a row, so an equal number means the history is as it was.
+    pub fn last_edit_id(&self) -> Result<i64, StoreError> {
+        Ok(self
+            .conn_ref()
+            .query_row("SELECT coalesce(max(id), 0) FROM edits", [], |r| r.get(0))?)
+    }
+
     /// The kind of an edit's row (none: no such edit).
     pub fn edit_kind(&self, edit: EditId) -> Result<Option<String>, StoreError> {
         Ok(self
