@@ -1,5 +1,9 @@
 //! The window's bars: the menu (export, view scale), the not-logging
-//! banner, the buttons over the 3D view and the status line at the bottom.
+//! banner, the buttons over the 3D view, the big status line over it (at a
+//! station of a split, the nearest station across the gap: [`split_gap`];
+//! a tap frames the two), and the line at the bottom with the trip's last
+//! edit, *Undo*, *Redo* and the history of its edits (and their keys,
+//! [`undo_keys`]).
 
 use egui::{Color32, RichText, Ui};
 
