@@ -799,7 +799,9 @@ fn a_later_trip_is_shown_in_the_whole_cave_checked_with_its_neighbours_and_stand
     h.get_by_label("Stand at…").click();
     h.step();
     h.step();
-    h.get_by_label("Stand at A0").click();
+    // Its row says how far it is from day 2's station shot from last
+    // (one piece of the network: a distance is known).
+    h.get_by_label_contains("Stand at A0 · ").click();
     step_until(&mut h, "A0 current", |a| {
         a.scene.current_station.as_deref() == Some("A0")
     });

@@ -22,7 +22,7 @@ const OFFERED: usize = 12;
 pub(super) const LISTED: usize = 40;
 
 /// The scene's stations as a finder measuring from the trip's current
-/// station; made once per scene (kept in egui's memory by generation).
+/// station (else its station shot from last); made once per scene (kept in egui's memory by generation).
 pub(crate) fn finder(ui: &Ui, scene: &Scene) -> Arc<Finder> {
     let id = egui::Id::unique("hedgehog-station-finder");
     if let Some((generation, f)) = ui.data(|d| d.get_temp::<(u64, Arc<Finder>)>(id))
@@ -55,7 +55,20 @@ pub fn finder_of(scene: &Scene) -> Finder {
             in_trip: s.in_trip,
         })
         .collect();
-    Finder::new(places, scene.current_station.as_deref())
+    Finder::new(places, from(scene))
+}
+
+/// Where the caver is, to measure from: the trip's current station, else
+/// its station shot from last (where its last leg ended).
+fn from(scene: &Scene) -> Option<&str> {
+    scene.current_station.as_deref().or_else(|| {
+        scene
+            .stations
+            .iter()
+            .filter(|s| s.in_trip && s.position.is_some() && s.last_shot > 0)
+            .max_by_key(|s| s.last_shot)
+            .map(|s| s.name.as_str())
+    })
 }
 
 /// A candidate as a list row says it, with "(here)" at the caver's own
@@ -169,4 +182,59 @@ pub(super) fn stand_at_list_ui(
             }
         });
     chosen
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::live::scene::{PieceView, StationView, TurtleStatus};
+    use crate::store::StationId;
+
+    fn station(name: &str, x: f64, in_trip: bool, last_shot: i64) -> StationView {
+        StationView {
+            name: name.into(),
+            id: StationId(last_shot),
+            position: Some([x, 0.0, 0.0]),
+            untied: false,
+            splays: 0,
+            turtle: false,
+            wall: false,
+            volume_m3: 0.0,
+            status: TurtleStatus::Bare,
+            last_shot,
+            in_trip,
+        }
+    }
+
+    #[test]
+    fn without_a_current_station_the_trip_s_last_station_is_where_distances_start() {
+        let stations = vec![
+            station("A", 0.0, false, 1),
+            station("B", 10.0, true, 5),
+            station("C", 20.0, true, 9),
+            station("D", 23.0, false, 2),
+        ];
+        let pieces = vec![PieceView {
+            root: "A".into(),
+            stations: ["A", "B", "C", "D"].map(String::from).to_vec(),
+            tied: true,
+            trips: Vec::new(),
+            offset: [0.0; 3],
+            bounds: None,
+        }];
+        let mut scene = Scene {
+            stations,
+            pieces,
+            ..Default::default()
+        };
+        let c = finder_of(&scene).candidates("", 10);
+        // From C, shot from last: D 3 m, B 10 m, A 20 m.
+        assert_eq!(c[0].name, "D");
+        assert_eq!(c[0].distance_m, Some(3.0));
+        assert_eq!(c[1].distance_m, Some(10.0));
+        // Standing at A, distances are from A.
+        scene.current_station = Some("A".into());
+        let c = finder_of(&scene).candidates("", 10);
+        assert_eq!((c[0].name.as_str(), c[0].distance_m), ("B", Some(10.0)));
+    }
 }
