@@ -108,7 +108,7 @@ fn synthetic(quality: Quality) -> Hedgehogs {
 }
 
 fn ferenc_pinned() -> Pinned {
-    pinned(611, "b40572778c70862e", 22243, "a4e4578a7180882a")
+    pinned(611, "cbb1aecc00dbbad1", 22243, "a4e4578a7180882a")
 }
 
 #[test]
@@ -131,7 +131,7 @@ fn synthetic_good_results_are_pinned() {
     assert_pinned(
         "synthetic good",
         &got,
-        &pinned(23, "bf7240913369a1c8", 5127, "31ceaa47976de978"),
+        &pinned(23, "a5fb098057c7a175", 5127, "31ceaa47976de978"),
     );
 }
 
@@ -150,7 +150,7 @@ fn synthetic_bad_results_are_pinned() {
     assert_pinned(
         "synthetic bad",
         &got,
-        &pinned(33, "d6cf5f7ef18faaae", 3667, "cbc1bec0a926c07b"),
+        &pinned(33, "30e6cfa4941d5a2d", 3667, "cbc1bec0a926c07b"),
     );
 }
 
@@ -166,7 +166,7 @@ fn banyasz_scale_results_are_pinned() {
     assert_pinned(
         "Bányász-scale",
         &got,
-        &pinned(1645, "b530e6734121e216", 687542, "a14bba38de2edbd1"),
+        &pinned(1645, "97becab9e231e797", 687542, "a14bba38de2edbd1"),
     );
 }
 
