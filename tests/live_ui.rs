@@ -269,9 +269,11 @@ fn isolated_turtle_is_an_alarm_at_its_station() {
     h.state_mut().state.selected = Some("C".into());
     h.step();
     h.step();
-    // The big status line over the view: C is in a cave split in two.
+    // The big status line over the view: C is in a cave split in pieces,
+    // B (isolated, 4 m west) the nearest station across the gap.
     let status = text_of(&h.get_by_label_contains("station C · "));
-    assert!(status.ends_with(" splays · ALARM split"), "{status}");
+    assert!(status.contains(" splays · ALARM split: piece "), "{status}");
+    assert!(status.ends_with("; 4.0 m to B, aim 270° +0°"), "{status}");
     let before = h.state().state.camera;
     h.get_by_label_contains(&alarm.message).click_accesskit();
     h.step();
@@ -797,7 +799,9 @@ fn a_later_trip_is_shown_in_the_whole_cave_checked_with_its_neighbours_and_stand
     h.get_by_label("Stand at…").click();
     h.step();
     h.step();
-    h.get_by_label("Stand at A0").click();
+    // Its row says how far it is from day 2's station shot from last
+    // (one piece of the network: a distance is known).
+    h.get_by_label_contains("Stand at A0 · ").click();
     step_until(&mut h, "A0 current", |a| {
         a.scene.current_station.as_deref() == Some("A0")
     });
@@ -1102,7 +1106,6 @@ fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() 
             "New station",
             "Name next leg",
             "Stand at…",
-            "Rename",
             "Fit trip",
             "Plan",
             "Profile",
@@ -1112,7 +1115,8 @@ fn the_window_is_laid_out_for_a_tablet_in_landscape_and_portrait_and_a_laptop() 
         .to_vec();
         labels.push(format!("At station {current}"));
         labels.push(format!("Stand at {short}"));
-        labels.push(format!("Rename {short} to"));
+        // Rename and Join are behind the station's menu.
+        labels.push(format!("Station {short}…"));
         let mut controls: Vec<(String, egui::Rect)> = labels
             .iter()
             .flat_map(|l| rects_of(&h, l).into_iter().map(move |r| (l.clone(), r)))

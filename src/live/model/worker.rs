@@ -25,6 +25,9 @@ use crate::cave::{CaveModel, TripPick, report_of};
 use crate::live::commands::{CommandError, Editor, LiveCommand};
 use crate::store::Store;
 
+/// How many of the trip's edits a scene lists (the history's rows).
+const HISTORY: usize = 100;
+
 /// What reaches the worker: the panels' commands and the check thread's
 /// results.
 enum Message {
@@ -155,6 +158,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
                 version: None,
                 generation: 0,
                 meshes: MeshCache::default(),
+                history: None,
                 check: None,
                 last: None,
                 dirty: true,
@@ -242,6 +246,12 @@ struct Worker {
     /// The last published scene's generation.
     generation: u64,
     meshes: MeshCache,
+    /// The trip's edits as last read, with the trip and the newest edit
+    /// row they were read at.
+    history: Option<(
+        (crate::store::TripId, i64),
+        Arc<crate::store::edit::EditHistory>,
+    )>,
     /// The newest finished check.
     check: Option<Arc<CheckView>>,
     /// The last published scene.
@@ -413,6 +423,7 @@ impl Worker {
             geometry: last.geometry.clone(),
             check: Some(view),
             undoable: self.editor.undoable(),
+            edits: last.edits.clone(),
             error: None,
             read_only: self.opts.read_only,
             model_rebuilds: last.model_rebuilds,
@@ -457,7 +468,26 @@ impl Worker {
             check: self.check.as_ref(),
             undoable: self.editor.undoable(),
         };
-        let scene = load::scene(&model, &mut self.meshes, &cx);
+        let mut scene = load::scene(&model, &mut self.meshes, &cx);
+        // The trip's edits, whoever made them (the status bar's *Undo*),
+        // read again only when an edit was made or undone (each adds a
+        // row), not at every shot.
+        if let (Some(t), Some(store)) = (model.trip(), self.read.as_ref()) {
+            let read = store.last_edit_id().and_then(|last| {
+                if let Some((key, h)) = &self.history
+                    && *key == (t.id, last)
+                {
+                    return Ok(h.clone());
+                }
+                let h = Arc::new(store.edit_history(t.id, HISTORY)?);
+                self.history = Some(((t.id, last), h.clone()));
+                Ok(h)
+            });
+            match read {
+                Ok(h) => scene.edits = h,
+                Err(e) => scene.error = Some(format!("reading the edits: {e}")),
+            }
+        }
         self.counters.made.fetch_add(1, Ordering::SeqCst);
         self.publish(scene);
         // After the scene is out: the fields (built now if the model was
