@@ -5,8 +5,11 @@
 //! (integers for the DistoX family, floats for SAP6 and BRIC). Conversions
 //! to metres and degrees are methods. Whether a shot is a leg or a splay is
 //! not known here: that is the survey model's decision. [`reading_vector`]
-//! is the one place a distance, azimuth and inclination become a vector
-//! (the app's survey model and the simulator both use it).
+//! is the one place a distance, azimuth and inclination become a vector,
+//! and [`unit_direction`] (the same formula at distance 1) the one place
+//! an azimuth and inclination become a unit direction: the app's survey
+//! model, leg detection's signs and the live view's aim words all use
+//! them.
 
 use crate::model::DeviceModel;
 use crate::packet::{Measurement, Vector};
@@ -191,4 +194,38 @@ pub fn reading_vector(distance_m: f64, azimuth_deg: f64, inclination_deg: f64) -
     let inc = inclination_deg.to_radians();
     let h = distance_m * inc.cos();
     [h * az.sin(), h * az.cos(), distance_m * inc.sin()]
+}
+
+/// The unit direction of azimuth `azimuth_deg` and inclination
+/// `inclination_deg` (degrees, as [`reading_vector`] takes them: add any
+/// declination first), east, north, up: [`reading_vector`] at distance 1,
+/// the same numbers bit for bit (`1.0 * x` is `x`).
+pub fn unit_direction(azimuth_deg: f64, inclination_deg: f64) -> [f64; 3] {
+    reading_vector(1.0, azimuth_deg, inclination_deg)
+}
+
+#[cfg(test)]
+mod direction_tests {
+    use super::*;
+
+    #[test]
+    fn a_unit_direction_points_east_north_up_and_has_length_one() {
+        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-12);
+        assert!(close(unit_direction(0.0, 0.0), [0.0, 1.0, 0.0]), "north");
+        assert!(close(unit_direction(90.0, 0.0), [1.0, 0.0, 0.0]), "east");
+        assert!(close(unit_direction(180.0, 0.0), [0.0, -1.0, 0.0]), "south");
+        assert!(close(unit_direction(123.0, 90.0), [0.0, 0.0, 1.0]), "up");
+        assert!(close(unit_direction(7.0, -90.0), [0.0, 0.0, -1.0]), "down");
+        for (a, i) in [(12.5, 33.0), (271.0, -48.25), (359.9, 89.0)] {
+            let d = unit_direction(a, i);
+            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            assert!((len - 1.0).abs() < 1e-12, "{a} {i}: {len}");
+            // The textbook form, written out: the bits leg detection and
+            // the aim words computed before they shared this function.
+            let (ar, ir) = (f64::to_radians(a), f64::to_radians(i));
+            assert_eq!(d, [ir.cos() * ar.sin(), ir.cos() * ar.cos(), ir.sin()]);
+            let v = reading_vector(4.5, a, i);
+            assert!(close(v, d.map(|c| 4.5 * c)), "{v:?} {d:?}");
+        }
+    }
 }

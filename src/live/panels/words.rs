@@ -62,10 +62,8 @@ pub fn severity(kind: FindingKind) -> (&'static str, Color32) {
     }
 }
 
+/// Where an aim points, as a unit vector east, north, up
+/// ([`distox_protocol::shot::unit_direction`]).
 pub(super) fn direction(aim: &Aim) -> [f64; 3] {
-    let (a, i) = (
-        aim.azimuth_deg.to_radians(),
-        aim.inclination_deg.to_radians(),
-    );
-    [a.sin() * i.cos(), a.cos() * i.cos(), i.sin()]
+    distox_protocol::shot::unit_direction(aim.azimuth_deg, aim.inclination_deg)
 }

@@ -57,9 +57,11 @@ pub(super) struct Seen {
     pub(super) gap_before: bool,
 }
 
+/// A shot's unit direction, east, north, up
+/// ([`distox_protocol::shot::unit_direction`], as the device read it: no
+/// declination, which turns every shot alike).
 pub(super) fn direction(r: &DetectorShot) -> [f64; 3] {
-    let (a, i) = (r.azimuth_deg.to_radians(), r.inclination_deg.to_radians());
-    [i.cos() * a.sin(), i.cos() * a.cos(), i.sin()]
+    distox_protocol::shot::unit_direction(r.azimuth_deg, r.inclination_deg)
 }
 
 /// The angle between two unit directions, in degrees.
