@@ -3,11 +3,14 @@
 //! shot (`Field::add_splay`), with no whole read of the cave after the
 //! trip's first shot, and ends where a model read from scratch stands;
 //! edits that change what the model holds make it read the cave again,
-//! the caver's current station does not.
+//! the caver's current station does not; and the live view's check thread,
+//! which owns the check's fields, takes splays that come while it checks
+//! without building or copying its fields again.
 #![cfg(target_os = "linux")]
 
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
+use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
@@ -21,6 +24,8 @@ use distox_sim::synthetic::{CaveSpec, SyntheticCave};
 use distox_sim::transport::PtyEndpoint;
 use hedgehog::cave::{CaveModel, Refresh, TripPick, Why};
 use hedgehog::geometry::checks::CheckOptions;
+use hedgehog::live::scene::Scene;
+use hedgehog::live::worker::{ModelHandle, ModelOptions, Update, spawn};
 use hedgehog::store::edit::Edit;
 use hedgehog::store::{ImportedShot, NewTrip, Store};
 
@@ -344,4 +349,134 @@ fn an_edit_reads_the_cave_again_and_the_current_station_does_not() {
     );
     let mut fresh = CaveModel::load(&mut reader, TripPick::Id(trip), Some(opts())).unwrap();
     assert_same(&mut model, &mut fresh);
+}
+
+/// Waits (at most `limit`) until the worker's newest scene satisfies
+/// `done`; says what it last saw when it gives up.
+fn scene_until(
+    handle: &ModelHandle,
+    latest: &mut Option<Arc<Scene>>,
+    what: &str,
+    limit: Duration,
+    done: impl Fn(&Scene) -> bool,
+) {
+    let end = Instant::now() + limit;
+    loop {
+        for u in handle.poll() {
+            if let Update::Scene(s) = u {
+                *latest = Some(s);
+            }
+        }
+        if latest.as_deref().is_some_and(&done) {
+            return;
+        }
+        assert!(
+            Instant::now() < end,
+            "waited {limit:?} for {what}; the last scene: {:?}; the worker: {:?}",
+            latest
+                .as_ref()
+                .map(|s| (s.generation, s.shot_count, s.error.clone())),
+            handle.progress()
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn splays_arriving_while_the_live_check_runs_build_and_copy_no_field() {
+    // A cave whose check takes far longer than the worker's look at a new
+    // shot: each splay is committed as soon as the scene before it is out,
+    // so it comes while the check thread checks the one before.
+    let cave = CaveSpec {
+        seed: 11,
+        stations: 12,
+        side_stations: 0,
+        splays_per_station: 150,
+        ..Default::default()
+    }
+    .generate()
+    .unwrap();
+    let db = temp_db("check-runs");
+    let held = import_all_but(&db, &cave, "A4", 8);
+    let total = cave.shots.len() - held.len();
+    let mut model_opts = ModelOptions::new(db.clone());
+    model_opts.poll = Duration::from_millis(2);
+    let handle = spawn(model_opts, Arc::new(|| {}));
+    let mut latest = None;
+    let checked = |n: usize| {
+        move |s: &Scene| {
+            s.shot_count == n
+                && s.check
+                    .as_ref()
+                    .is_some_and(|c| c.last_shot.0 as usize >= n)
+        }
+    };
+    scene_until(
+        &handle,
+        &mut latest,
+        "the first scene, checked",
+        Duration::from_secs(300),
+        checked(total),
+    );
+    let first = handle.progress();
+    assert_eq!(
+        first.field_builds, 1,
+        "the check thread's fields: {first:?}"
+    );
+    let mut store = Store::open(&db).unwrap();
+    let trip = store.trip_by_name("day 1").unwrap().unwrap().id;
+    for (k, s) in held.iter().enumerate() {
+        store
+            .import_shots(trip, "x310", &[synthetic_support::imported_shot(s)])
+            .unwrap();
+        scene_until(
+            &handle,
+            &mut latest,
+            "the scene with the new splay",
+            Duration::from_secs(60),
+            |sc| sc.shot_count == total + k + 1,
+        );
+        let p = handle.progress();
+        assert_eq!(
+            p.field_builds, 1,
+            "splay {k} built the check's fields again: {p:?}"
+        );
+    }
+    scene_until(
+        &handle,
+        &mut latest,
+        "the check of every splay",
+        Duration::from_secs(300),
+        checked(total + held.len()),
+    );
+    let p = handle.progress();
+    eprintln!("{p:?}");
+    assert!(
+        p.splays_while_checking > 0,
+        "no splay came while a check ran, so this test showed nothing: {p:?}"
+    );
+    assert_eq!(p.field_builds, 1, "the fields were built again: {p:?}");
+    assert_eq!(
+        p.splays_added,
+        held.len() as u64,
+        "every splay given to the fields one by one: {p:?}"
+    );
+    let scene = latest.unwrap();
+    assert_eq!(scene.model_rebuilds, 0, "the cave model was read again");
+    // The check thread's fields after the splays report what fields built
+    // from a fresh read of the log do.
+    let mut reader = Store::open_read_only(&db).unwrap();
+    let mut fresh = CaveModel::load(&mut reader, TripPick::Newest, Some(opts())).unwrap();
+    let want = fresh.report().unwrap();
+    let got = &scene.check.as_ref().unwrap().report;
+    assert_eq!(got.findings, want.findings, "the findings");
+    assert_eq!(
+        (got.turtles, got.overlap_components, got.pieces),
+        (want.turtles, want.overlap_components, want.pieces)
+    );
+    assert_eq!(
+        fresh.counts().field_builds,
+        1,
+        "the fresh model built its own fields"
+    );
 }

@@ -6,6 +6,14 @@
 //! [`PieceChecks`]). The live view, `hedgehog check` and the exports read
 //! the cave through it.
 //!
+//! The fields are kept by one keeper, never shared ([`fields`]): the model
+//! itself ([`CaveModel::fields`], for `hedgehog check` and the exports),
+//! or whoever takes the model's [`FieldChange`]s
+//! ([`CaveModel::take_field_changes`]: the live view's check thread, which
+//! owns its fields and gives them the splays that came while it checked
+//! before its next report). So a new splay never copies a field, however
+//! long a check runs.
+//!
 //! [`CaveModel::refresh`] follows the log. It reads, in one read
 //! transaction, the shots after the last row it holds, the rows it holds
 //! that may still change without an edit (see below), the trip's state
@@ -17,9 +25,10 @@
 //! - a new splay (a shot from a station already placed, to none, not
 //!   deleted, a finite reading) of a trip that already has a shot at that
 //!   station: it is appended to the snapshot and the hedgehog, and, when
-//!   the station is in the check's scope, handed to its piece's field
-//!   through [`crate::geometry::field::Field::add_splay`] — as long as the
-//!   scope stays the same (a longer splay can widen it);
+//!   the station is in the check's scope, handed to the fields' keeper,
+//!   which gives it to its piece's field through
+//!   [`crate::geometry::field::Field::add_splay`] — as long as the scope
+//!   stays the same (a longer splay can widen it);
 //! - a new shot that places nothing (deleted, not a finite number, not
 //!   placed at a station yet), when the trip in view's stations stay the
 //!   same;
@@ -52,10 +61,13 @@
 //!
 //! It reads the log only through the store's two reads and writes nothing.
 
+mod fields;
+
 use std::collections::BTreeSet;
-use std::sync::Arc;
 
 use glam::DVec3;
+
+pub use fields::{CheckFields, FieldChange, FieldCounts, NewSplay};
 
 use crate::geometry::checks::{CheckOptions, CheckReport, Finding, PieceChecks, pmls_notes};
 use crate::geometry::hedgehog::{Hedgehogs, MIN_SPLAY_M, SplayVector};
@@ -130,15 +142,22 @@ pub struct Checks {
     pub scope: BTreeSet<String>,
     /// The hedgehogs of the scope.
     pub hedgehogs: Hedgehogs,
-    /// One field per piece of the scope's network; built when first asked
-    /// for ([`CaveModel::fields`]), shared with a check in progress (a
-    /// change while one runs copies it).
-    fields: Option<Arc<PieceChecks>>,
-    /// New splays of the scope not yet given to the fields: station, its
-    /// position, the splay.
-    pending: Vec<(String, DVec3, SplayVector)>,
+    /// Who keeps the fields (one per piece of the scope's network).
+    keeper: Keeper,
     /// The `pmls` notes of the scope's stations.
     pub pmls: Vec<Finding>,
+}
+
+/// Who keeps the fields of a model's check (see [`fields`]).
+#[derive(Debug, Clone)]
+enum Keeper {
+    /// No one yet: not asked for.
+    Nobody,
+    /// The model itself ([`CaveModel::fields`]).
+    Here(CheckFields),
+    /// Whoever takes the model's changes ([`CaveModel::take_field_changes`]):
+    /// the new splays it has not taken yet.
+    Away(Vec<NewSplay>),
 }
 
 /// The cave model (see the module docs).
@@ -160,10 +179,12 @@ pub struct CaveModel {
 pub struct Counts {
     /// Whole reads of the cave after the first (see [`Why`]).
     pub rebuilds: u64,
-    /// Fields built from their hedgehogs ([`PieceChecks::new`]): the
-    /// first, after each rebuild, and after a burst of splays.
+    /// Fields the model kept itself built from their hedgehogs
+    /// ([`PieceChecks::new`]): the first, after each rebuild, and after a
+    /// burst of splays (fields kept elsewhere count where they are kept).
     pub field_builds: u64,
-    /// Splays given to a field one by one ([`PieceChecks::add_splay`]).
+    /// Splays given to the model's own fields one by one
+    /// ([`PieceChecks::add_splay`]).
     pub splays_added: u64,
 }
 
@@ -189,8 +210,7 @@ impl CaveModel {
                 hedgehogs: hedgehogs.scoped(&scope),
                 pmls: pmls_notes(&snapshot, Some(&scope)),
                 scope,
-                fields: None,
-                pending: Vec::new(),
+                keeper: Keeper::Nobody,
                 opts,
             }
         });
@@ -254,52 +274,86 @@ impl CaveModel {
         self.counts.rebuilds
     }
 
-    /// What the model has done since it was loaded.
+    /// What the model has done since it was loaded (its own fields'
+    /// builds and splays included).
     pub fn counts(&self) -> Counts {
-        self.counts
+        let mut c = self.counts;
+        if let Some(Checks {
+            keeper: Keeper::Here(k),
+            ..
+        }) = &self.checks
+        {
+            let f = k.counts();
+            c.field_builds += f.builds;
+            c.splays_added += f.splays_added;
+        }
+        c
     }
 
-    /// The fields of the checks' scope, up to date (none without checks):
-    /// built now if they were not, else given the new splays one by one
-    /// ([`PieceChecks::add_splay`]) — unless that costs more than building
-    /// them: each splay costs about a rebuild of its station's turtle, the
-    /// fields the sum of every station's, so a burst whose stations hold
-    /// more splays between them than the whole scope (a logger catching
-    /// up) builds the fields anew.
-    pub fn fields(&mut self) -> Option<&Arc<PieceChecks>> {
-        let c = self.checks.as_mut()?;
-        let pending = std::mem::take(&mut c.pending);
-        if let Some(fields) = &mut c.fields
-            && !pending.is_empty()
+    /// The fields of the checks' scope, kept by the model itself and up to
+    /// date (none without checks): built now if they were not, else given
+    /// the new splays one by one ([`CheckFields::fields`], which says when
+    /// a burst builds them anew). Fields that were kept elsewhere
+    /// ([`CaveModel::take_field_changes`]) are built here anew.
+    pub fn fields(&mut self) -> Option<&PieceChecks> {
+        if !matches!(self.checks.as_ref()?.keeper, Keeper::Here(_)) {
+            let fresh = self.fresh_fields()?;
+            self.checks.as_mut()?.keeper = Keeper::Here(fresh);
+        }
+        match &mut self.checks.as_mut()?.keeper {
+            Keeper::Here(k) => Some(k.fields()),
+            Keeper::Nobody | Keeper::Away(_) => None,
+        }
+    }
+
+    /// What changed for the check's fields since the last call, for a
+    /// keeper of the fields other than the model (the live view's check
+    /// thread, which owns them and brings them up to date itself): the
+    /// first call, and the first after a rebuild, starts it from the
+    /// scope's hedgehogs ([`FieldChange::Start`]); each later one gives the
+    /// splays taken since ([`FieldChange::Splays`]; nothing when none
+    /// came). The model keeps no fields of its own from then on. Empty
+    /// without checks.
+    pub fn take_field_changes(&mut self) -> Vec<FieldChange> {
+        if let Some(Checks {
+            keeper: Keeper::Away(pending),
+            ..
+        }) = &mut self.checks
         {
-            let size = |s: &str| c.hedgehogs.stations.get(s).map_or(0, |h| h.splays.len());
-            let burst: usize = pending.iter().map(|(s, _, _)| size(s)).sum();
-            let total: usize = c.hedgehogs.stations.values().map(|h| h.splays.len()).sum();
-            let mut added = true;
-            if burst <= total {
-                let fields = Arc::make_mut(fields);
-                for (station, at, splay) in &pending {
-                    added &= fields.add_splay(station, *at, *splay).is_some();
-                    self.counts.splays_added += 1;
-                }
-            }
-            if burst > total || !added {
-                c.fields = None;
-            }
+            let splays = std::mem::take(pending);
+            return if splays.is_empty() {
+                Vec::new()
+            } else {
+                vec![FieldChange::Splays(splays)]
+            };
         }
-        if c.fields.is_none() {
-            c.fields = Some(Arc::new(PieceChecks::new(&c.hedgehogs, &c.opts)));
-            self.counts.field_builds += 1;
+        let Some(fresh) = self.fresh_fields() else {
+            return Vec::new();
+        };
+        if let Some(c) = &mut self.checks {
+            c.keeper = Keeper::Away(Vec::new());
         }
-        c.fields.as_ref()
+        vec![FieldChange::Start(Box::new(fresh))]
+    }
+
+    /// New fields of the scope's hedgehogs (not built yet), the model's
+    /// own ones, if any, dropped and counted.
+    fn fresh_fields(&mut self) -> Option<CheckFields> {
+        let c = self.checks.as_mut()?;
+        if let Keeper::Here(k) = &c.keeper {
+            let f = k.counts();
+            self.counts.field_builds += f.builds;
+            self.counts.splays_added += f.splays_added;
+        }
+        c.keeper = Keeper::Nobody;
+        Some(CheckFields::new(c.hedgehogs.clone(), c.opts.clone()))
     }
 
     /// The checks' report: every piece's findings and the `pmls` notes,
     /// alarms first (none without checks).
     pub fn report(&mut self) -> Option<CheckReport> {
-        let fields = self.fields()?.clone();
         let pmls = self.checks.as_ref().map(|c| c.pmls.clone())?;
-        Some(report_of(&fields, pmls))
+        Some(report_of(self.fields()?, pmls))
     }
 
     /// Follows the log: takes what changed since the last read in place,
@@ -329,7 +383,7 @@ impl CaveModel {
 
     /// Builds the model again from a fresh read.
     pub fn rebuild(&mut self, store: &mut Store) -> Result<(), StoreError> {
-        let mut counts = self.counts;
+        let mut counts = self.counts();
         counts.rebuilds += 1;
         *self = Self::load(store, self.pick.clone(), self.opts.clone())?;
         self.counts = counts;
@@ -464,10 +518,16 @@ impl CaveModel {
                     return Err(Why::Scope);
                 };
                 h.splays.push(splay);
-                if c.fields.is_some() {
-                    // Given to the fields when they are next asked for.
-                    c.pending
-                        .push((from.clone(), DVec3::from_array(position), splay));
+                let new = || NewSplay {
+                    station: from.clone(),
+                    position: DVec3::from_array(position),
+                    splay,
+                };
+                // Given to the fields when they are next asked for.
+                match &mut c.keeper {
+                    Keeper::Here(k) => k.add(new()),
+                    Keeper::Away(pending) => pending.push(new()),
+                    Keeper::Nobody => {}
                 }
             } else if c.hedgehogs.stations.contains_key(&from) {
                 // Kept only as a station to walk through (it had no

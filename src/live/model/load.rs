@@ -13,17 +13,17 @@ use super::mesh::MeshCache;
 use super::messages::ModelOptions;
 use super::pieces::lay_out;
 use super::scene::{CheckView, Scene, ShotRole, ShotView, StationView, TurtleStatus, with_status};
-use crate::cave::CaveModel;
-use crate::geometry::checks::{Finding, PieceChecks};
+use crate::cave::{CaveModel, FieldChange};
+use crate::geometry::checks::Finding;
 use crate::geometry::hedgehog::Hedgehogs;
 use crate::store::{ShotRow, ShotRowId, StationId};
 use crate::survey::coords::reading_vector;
 
 /// What the trip's field check is to look at.
 pub(super) struct CheckInput {
-    /// The fields of the check's scope (shared with the model: the
-    /// model's next change copies them if the check still runs).
-    pub fields: Arc<PieceChecks>,
+    /// What changed for the fields of the check's scope since the last
+    /// job (the check thread keeps the fields).
+    pub changes: Vec<FieldChange>,
     /// The newest shot they hold.
     pub last_shot: ShotRowId,
     /// The stations of the scope (`geometry::scope`).
@@ -49,14 +49,15 @@ pub(super) struct Context<'a> {
 }
 
 /// What the check of the model's trip is to look at (none without a trip
-/// in view); builds the model's fields if it has none yet.
+/// in view): the model's field changes since the last call
+/// ([`CaveModel::take_field_changes`]).
 pub(super) fn check_input(model: &mut CaveModel) -> Option<CheckInput> {
     model.trip()?;
     let last_shot = model.snapshot().last_shot;
-    let fields = model.fields()?.clone();
+    let changes = model.take_field_changes();
     let c = model.checks()?;
     Some(CheckInput {
-        fields,
+        changes,
         last_shot,
         scope: c.scope.clone(),
         pmls: c.pmls.clone(),

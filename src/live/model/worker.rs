@@ -4,10 +4,16 @@
 //! a new splay goes to its station's field through `Field::add_splay`,
 //! an edit builds the model again), makes the scene of it (`super::load`)
 //! and publishes each as an immutable [`Scene`] in a one-scene slot the
-//! window takes at its next frame; a second thread reports the field
-//! checks of the model's fields so a slow check never holds back a shot.
-//! The shot is in the scene before its field is touched: the worker gives
-//! the fields their new splays after publishing. Commands from the panels
+//! window takes at its next frame; a second thread, the check thread,
+//! owns the fields of the check's scope and reports their checks, so a
+//! slow check never holds back a shot. The shot is in the scene before its
+//! field is touched: after publishing, the worker hands the check thread
+//! what changed for its fields ([`CaveModel::take_field_changes`]: the
+//! new splays, or a fresh start after the model was read again), merged
+//! with a job not started yet; the check thread gives its fields the
+//! splays that came while it was checking before its next report
+//! (`crate::cave::CheckFields`). No field is shared between the threads,
+//! so none is ever copied. Commands from the panels
 //! arrive on a channel: edits go to the [`Editor`], a trip
 //! choice and an export are answered here. Nothing here draws, and the UI
 //! thread never waits on anything here.
@@ -21,7 +27,7 @@ use super::load::{self, CheckInput};
 use super::mesh::MeshCache;
 pub use super::messages::{ModelOptions, Update, Wake};
 use super::scene::{CheckView, Scene, with_status};
-use crate::cave::{CaveModel, TripPick, report_of};
+use crate::cave::{CaveModel, CheckFields, FieldChange, TripPick, report_of};
 use crate::live::commands::{CommandError, Editor, LiveCommand};
 use crate::store::Store;
 
@@ -47,6 +53,16 @@ struct Counters {
     made: AtomicU64,
     /// The generation of the newest scene published.
     published: AtomicU64,
+    /// Checks the check thread finished.
+    checks: AtomicU64,
+    /// The check thread is bringing its fields up to date or checking.
+    checking: std::sync::atomic::AtomicBool,
+    /// The check thread's fields built from their hedgehogs.
+    field_builds: AtomicU64,
+    /// Splays the check thread gave its fields one by one.
+    splays_added: AtomicU64,
+    /// New splays handed to the check thread while it was checking.
+    splays_while_checking: AtomicU64,
 }
 
 /// What the worker has done so far (see [`ModelHandle::progress`]).
@@ -60,6 +76,18 @@ pub struct Progress {
     /// The generation of the newest scene it published (a check's result
     /// publishes one too).
     pub published: u64,
+    /// Checks the check thread finished.
+    pub checks: u64,
+    /// Fields the check thread built from their hedgehogs (the first, one
+    /// after each read of the whole cave, and after a burst of splays
+    /// that would cost more one by one).
+    pub field_builds: u64,
+    /// Splays the check thread gave its fields one by one
+    /// (`Field::add_splay`).
+    pub splays_added: u64,
+    /// New splays handed to the check thread while it was checking (it
+    /// takes them before its next report).
+    pub splays_while_checking: u64,
 }
 
 /// The UI's end of the model.
@@ -100,6 +128,10 @@ impl ModelHandle {
             noticed: c.noticed.load(Ordering::SeqCst),
             made: c.made.load(Ordering::SeqCst),
             published: c.published.load(Ordering::SeqCst),
+            checks: c.checks.load(Ordering::SeqCst),
+            field_builds: c.field_builds.load(Ordering::SeqCst),
+            splays_added: c.splays_added.load(Ordering::SeqCst),
+            splays_while_checking: c.splays_while_checking.load(Ordering::SeqCst),
         }
     }
 
@@ -127,16 +159,17 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
     let (out, rx) = mpsc::channel();
     let scene: SceneSlot = Arc::default();
     let job: Arc<CheckSlot> = Arc::new((Mutex::new(None), Condvar::new()));
+    let counters = Arc::new(Counters::default());
     {
         let job = job.clone();
         let tx = tx.clone();
+        let counters = counters.clone();
         std::thread::Builder::new()
             .name("live-check".into())
-            .spawn(move || check_loop(&job, &tx))
+            .spawn(move || check_loop(&job, &tx, &counters))
             .ok();
     }
     let slot = scene.clone();
-    let counters = Arc::new(Counters::default());
     let mine = counters.clone();
     std::thread::Builder::new()
         .name("live-model".into())
@@ -180,10 +213,15 @@ enum CheckJob {
     Run(CheckInput),
     Quit,
 }
+/// The check thread's next job: one slot; a job handed over before the
+/// last one was taken is merged into it (its field changes appended).
 type CheckSlot = (Mutex<Option<CheckJob>>, Condvar);
 
-fn check_loop(slot: &CheckSlot, tx: &Sender<Message>) {
+/// The check thread: owns the fields of the check's scope, takes each
+/// job's field changes and reports.
+fn check_loop(slot: &CheckSlot, tx: &Sender<Message>, counters: &Counters) {
     let (lock, cv) = slot;
+    let mut fields: Option<CheckFields> = None;
     loop {
         let job = {
             let Ok(mut g) = lock.lock() else { return };
@@ -198,7 +236,7 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Message>) {
             }
         };
         let CheckJob::Run(CheckInput {
-            fields,
+            changes,
             last_shot,
             scope,
             pmls,
@@ -206,9 +244,29 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Message>) {
         else {
             return;
         };
+        counters.checking.store(true, Ordering::SeqCst);
         let t0 = Instant::now();
-        let report = report_of(&fields, pmls);
-        drop(fields);
+        for change in changes {
+            match (&mut fields, change) {
+                (Some(f), change) => f.take(change),
+                (None, FieldChange::Start(fresh)) => fields = Some(*fresh),
+                // Splays before any start: the model starts every keeper
+                // first, so there is nothing they could belong to.
+                (None, FieldChange::Splays(_)) => {}
+            }
+        }
+        let Some(f) = fields.as_mut() else {
+            counters.checking.store(false, Ordering::SeqCst);
+            continue;
+        };
+        let report = report_of(f.fields(), pmls);
+        let done = f.counts();
+        counters.field_builds.store(done.builds, Ordering::SeqCst);
+        counters
+            .splays_added
+            .store(done.splays_added, Ordering::SeqCst);
+        counters.checks.fetch_add(1, Ordering::SeqCst);
+        counters.checking.store(false, Ordering::SeqCst);
         let view = CheckView {
             report,
             last_shot,
@@ -460,15 +518,44 @@ impl Worker {
         let scene = load::scene(&model, &mut self.meshes, &cx);
         self.counters.made.fetch_add(1, Ordering::SeqCst);
         self.publish(scene);
-        // After the scene is out: the fields (built now if the model was
-        // read again) and the check's job.
+        // After the scene is out: what changed for the fields, to the
+        // check thread.
         if let Some(input) = load::check_input(&mut model) {
-            let (lock, cv) = &*self.job;
-            if let Ok(mut g) = lock.lock() {
-                *g = Some(CheckJob::Run(input));
-            }
-            cv.notify_all();
+            self.hand_over(input);
         }
         self.model = Some(model);
+    }
+
+    /// Hands the check thread its next job, merged into one it has not
+    /// started yet (the field changes in order, the rest the newest).
+    fn hand_over(&self, input: CheckInput) {
+        let splays: usize = input
+            .changes
+            .iter()
+            .map(|c| match c {
+                FieldChange::Splays(v) => v.len(),
+                FieldChange::Start(_) => 0,
+            })
+            .sum();
+        if self.counters.checking.load(Ordering::SeqCst) {
+            self.counters
+                .splays_while_checking
+                .fetch_add(splays as u64, Ordering::SeqCst);
+        }
+        let (lock, cv) = &*self.job;
+        if let Ok(mut g) = lock.lock() {
+            let input = match g.take() {
+                Some(CheckJob::Run(mut waiting)) => {
+                    waiting.changes.extend(input.changes);
+                    CheckInput {
+                        changes: waiting.changes,
+                        ..input
+                    }
+                }
+                _ => input,
+            };
+            *g = Some(CheckJob::Run(input));
+        }
+        cv.notify_all();
     }
 }
