@@ -9,14 +9,20 @@
 //! runs it) follows the log; the bench commits one splay (one
 //! transaction), starts the clock when the commit returns, and stops it
 //! when the worker publishes a scene holding the shot (its wake call).
-//! Before the next shot it waits until the check of the last one has
-//! finished, as a surveyor's next shot comes seconds later. The held-back
-//! splays are the last 10 of every twentieth station (100 shots).
+//! The held-back splays are the last 10 of every twentieth station (100
+//! shots).
 //!
-//! Two figures: with the worker's own interval between looks at the log
-//! (`ModelOptions::new`: 30 ms, the window's), and with a 1 ms interval,
+//! Three figures: before each next shot the bench waits until the check
+//! of the last one has finished, as a surveyor's next shot comes seconds
+//! later, with the worker's own interval between looks at the log
+//! (`ModelOptions::new`: 30 ms, the window's) and with a 1 ms interval,
 //! which leaves the worker's work alone (reading the change, the model
-//! taking the splay, the scene).
+//! taking the splay, the scene); and, with the worker's own interval,
+//! shots that keep coming while the check thread is busy: each next shot
+//! is committed as soon as the scene showing the last one is out (a
+//! scan's pace), so the check thread checks while the worker takes the
+//! next shots, and takes their splays before its next report. That run
+//! says how many shots came while a check ran.
 //!
 //! Run: `cargo bench --bench live_shot --features qhull-reference` (the
 //! feature builds the qhull crate, which needs libclang). Without the
@@ -194,9 +200,18 @@ fn checked_through(s: &hedgehog::live::scene::Scene, shots: usize) -> bool {
             .is_some_and(|c| c.last_shot.0 as usize >= shots)
 }
 
+/// When the next shot is committed.
+#[derive(Clone, Copy, PartialEq)]
+enum Pace {
+    /// After the last shot's check has finished.
+    AfterItsCheck,
+    /// As soon as the scene showing the last shot is out.
+    WhileChecking,
+}
+
 /// Commits every held shot in turn and times it to its scene, each
 /// against one Qhull rebuild of its station's turtle.
-fn run(label: &str, poll: Duration) -> Vec<f64> {
+fn run(label: &str, poll: Duration, pace: Pace) -> Vec<f64> {
     let Setup {
         db,
         trip,
@@ -213,6 +228,7 @@ fn run(label: &str, poll: Duration) -> Vec<f64> {
         t0.elapsed().as_secs_f64()
     );
     let mut store = Store::open(&db).unwrap();
+    let before = live.handle.progress();
     let (mut ours, mut rebuild, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
     for (k, (shot, points)) in held.iter().enumerate() {
         let want = total + k + 1;
@@ -241,10 +257,31 @@ fn run(label: &str, poll: Duration) -> Vec<f64> {
             rebuild.push(ms(q));
             ratio.push(o.as_secs_f64() / q.as_secs_f64());
         }
-        // The surveyor's next shot comes after this one's check.
-        live.until("the check of the new shot", Duration::from_secs(600), |s| {
-            checked_through(s, want)
+        // The surveyor's next shot comes after this one's check, or at
+        // once.
+        if pace == Pace::AfterItsCheck {
+            live.until("the check of the new shot", Duration::from_secs(600), |s| {
+                checked_through(s, want)
+            });
+        }
+    }
+    if pace == Pace::WhileChecking {
+        live.until("the check of every shot", Duration::from_secs(1800), |s| {
+            checked_through(s, total + held.len())
         });
+        let after = live.handle.progress();
+        eprintln!(
+            "{label}: {} of {} shots came while a check ran; the check thread's fields built {} time(s) (the first), {} splays given one by one, {} checks",
+            after.splays_while_checking - before.splays_while_checking,
+            held.len(),
+            after.field_builds,
+            after.splays_added - before.splays_added,
+            after.checks - before.checks,
+        );
+        assert_eq!(
+            after.field_builds, before.field_builds,
+            "shots that came while a check ran built the check's fields again"
+        );
     }
     ours.sort_by(f64::total_cmp);
     let n = ours.len();
@@ -275,11 +312,18 @@ fn run(label: &str, poll: Duration) -> Vec<f64> {
 
 fn live_shot(c: &mut Criterion) {
     if std::env::var_os("LIVE_SHOT_LOOK_ONLY").is_none() {
+        let own = ModelOptions::new("x".into()).poll;
+        run("worker's own interval (30 ms)", own, Pace::AfterItsCheck);
         run(
-            "worker's own interval (30 ms)",
-            ModelOptions::new("x".into()).poll,
+            "1 ms interval",
+            Duration::from_millis(1),
+            Pace::AfterItsCheck,
         );
-        run("1 ms interval", Duration::from_millis(1));
+        run(
+            "shots while the check runs, worker's own interval (30 ms)",
+            own,
+            Pace::WhileChecking,
+        );
     }
     // Criterion times what the worker does at every look while nothing
     // changed (the read of what changed since), and the reference.
