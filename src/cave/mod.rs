@@ -63,7 +63,8 @@
 
 mod fields;
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::DVec3;
 
@@ -154,7 +155,7 @@ enum Keeper {
     /// No one yet: not asked for.
     Nobody,
     /// The model itself ([`CaveModel::fields`]).
-    Here(CheckFields),
+    Here(Box<CheckFields>),
     /// Whoever takes the model's changes ([`CaveModel::take_field_changes`]):
     /// the new splays it has not taken yet.
     Away(Vec<NewSplay>),
@@ -172,7 +173,19 @@ pub struct CaveModel {
     /// The held rows that may change without an edit.
     open: Vec<ShotRowId>,
     counts: Counts,
+    /// Which build of the model this is (see [`CaveModel::build`]).
+    build: u64,
+    /// Per station, the revision its rows or hedgehog last changed at in
+    /// place (see [`CaveModel::station_revision`]).
+    revisions: BTreeMap<String, u64>,
+    /// The revision the rows placed at no station last changed at.
+    unplaced_revision: u64,
+    /// The last revision given out.
+    revision: u64,
 }
+
+/// The last build number given to a model in this process.
+static BUILDS: AtomicU64 = AtomicU64::new(0);
 
 /// What a model has done since it was loaded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -223,6 +236,10 @@ impl CaveModel {
             checks,
             open: Vec::new(),
             counts: Counts::default(),
+            build: BUILDS.fetch_add(1, Ordering::Relaxed) + 1,
+            revisions: BTreeMap::new(),
+            unplaced_revision: 0,
+            revision: 0,
         };
         m.open = m.open_rows();
         m
@@ -264,6 +281,43 @@ impl CaveModel {
         self.checks.as_ref()
     }
 
+    /// Which build of the model this is: a number new at every load and
+    /// every rebuild (no two models of the process share one). What a
+    /// reader keeps per station of one build (the live view's scene
+    /// parts) is to be made again for another.
+    pub fn build(&self) -> u64 {
+        self.build
+    }
+
+    /// The revision at which a station's rows (the shots from it and the
+    /// legs to it) or its hedgehog last changed in place since the model
+    /// was built: 0 while they have not, and a new, higher number each time
+    /// they do (a new shot of the station, its vector packet come).
+    pub fn station_revision(&self, station: &str) -> u64 {
+        self.revisions.get(station).copied().unwrap_or(0)
+    }
+
+    /// The revision at which the rows placed at no station last changed
+    /// in place (as [`CaveModel::station_revision`]).
+    pub fn unplaced_revision(&self) -> u64 {
+        self.unplaced_revision
+    }
+
+    /// Marks a row's stations (or the unplaced rows) changed.
+    fn touch(&mut self, r: &ShotRow) {
+        self.revision += 1;
+        let revision = self.revision;
+        let name = |id: Option<_>| id.and_then(|i| self.rows.stations.get(&i)).cloned();
+        match (name(r.from_station), name(r.to_station)) {
+            (None, _) => self.unplaced_revision = revision,
+            (Some(from), to) => {
+                for n in std::iter::once(from).chain(to) {
+                    self.revisions.insert(n, revision);
+                }
+            }
+        }
+    }
+
     /// The newest shot row held.
     pub fn last_shot(&self) -> ShotRowId {
         self.rows.shots.last().map_or(ShotRowId(0), |r| r.id)
@@ -298,7 +352,7 @@ impl CaveModel {
     pub fn fields(&mut self) -> Option<&PieceChecks> {
         if !matches!(self.checks.as_ref()?.keeper, Keeper::Here(_)) {
             let fresh = self.fresh_fields()?;
-            self.checks.as_mut()?.keeper = Keeper::Here(fresh);
+            self.checks.as_mut()?.keeper = Keeper::Here(Box::new(fresh));
         }
         match &mut self.checks.as_mut()?.keeper {
             Keeper::Here(k) => Some(k.fields()),
@@ -413,7 +467,8 @@ impl CaveModel {
             if !only_its_vector_came(held, &r) {
                 return Err(Why::HeldShot);
             }
-            *held = r;
+            *held = r.clone();
+            self.touch(&r);
         }
         if trip != self.rows.trip {
             if let Some(t) = &trip {
@@ -436,6 +491,7 @@ impl CaveModel {
     /// Takes one new shot in place; whether it was a splay added to a
     /// hedgehog.
     fn add_shot(&mut self, r: &ShotRow) -> Result<bool, Why> {
+        self.touch(r);
         let name = |id: Option<_>| id.and_then(|i| self.rows.stations.get(&i));
         let (from, to) = (name(r.from_station), name(r.to_station));
         let viewed = self.rows.trip.as_ref().is_some_and(|t| t.trip == r.trip);

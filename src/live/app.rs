@@ -467,13 +467,10 @@ impl LiveApp {
                     .filter(move |(i, _)| keep(*i))
                     .filter_map(|(_, s)| s.position);
                 let splays = g
-                    .splay_ranges
+                    .parts
                     .iter()
-                    .filter(move |(i, _, _)| keep(*i))
-                    .flat_map(|&(_, first, n)| {
-                        let (a, b) = (first as usize * 3, (first + n) as usize * 3);
-                        g.splay_points.get(a..b).unwrap_or_default().chunks_exact(3)
-                    })
+                    .filter(move |(i, _)| keep(*i))
+                    .flat_map(|(_, p)| p.splay_points.chunks_exact(3))
                     .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64]);
                 self.state.camera.fit_points(stations.chain(splays), aspect);
             }

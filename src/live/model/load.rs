@@ -1,22 +1,24 @@
 //! A scene of the cave model ([`CaveModel`], which the worker keeps
 //! current): the trip in view (or the newest), the whole cave with that
-//! trip's stations in front, the turtle meshes (through the worker's
-//! [`MeshCache`]), the shot table by station, the newest shot and the next
+//! trip's stations in front, the turtle meshes and the shot table by
+//! station (each station's part kept in the worker's [`PartCache`]), the newest shot and the next
 //! station's name, and what the field check of the trip is to look at.
 //! Reads only the model; the check itself runs on the worker's check
 //! thread.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 use std::sync::Arc;
 
-use super::mesh::MeshCache;
+use glam::DVec3;
+
 use super::messages::ModelOptions;
+use super::parts::PartCache;
 use super::pieces::lay_out;
-use super::scene::{CheckView, Scene, ShotRole, ShotView, StationView, TurtleStatus, with_status};
+use super::scene::{CheckView, Scene, with_status};
 use crate::cave::{CaveModel, FieldChange};
 use crate::geometry::checks::Finding;
-use crate::geometry::hedgehog::Hedgehogs;
-use crate::store::{ShotRow, ShotRowId, StationId};
+use crate::ids::TripId;
+use crate::store::ShotRowId;
 use crate::survey::coords::reading_vector;
 
 /// What the trip's field check is to look at.
@@ -64,8 +66,10 @@ pub(super) fn check_input(model: &mut CaveModel) -> Option<CheckInput> {
     })
 }
 
-/// The scene of the model's trip.
-pub(super) fn scene(model: &CaveModel, meshes: &mut MeshCache, cx: &Context<'_>) -> Scene {
+/// The scene of the model's trip: every station's part brought up to
+/// date (`parts`, which makes again only those of stations that changed),
+/// then the scene assembled from them.
+pub(super) fn scene(model: &CaveModel, parts: &mut PartCache, cx: &Context<'_>) -> Scene {
     let rows = model.rows();
     let names: Vec<String> = rows.trips.iter().map(|t| t.details.name.clone()).collect();
     let (Some(trip), Some(state)) = (model.trip(), model.trip_rows()) else {
@@ -88,41 +92,14 @@ pub(super) fn scene(model: &CaveModel, meshes: &mut MeshCache, cx: &Context<'_>)
     let station_names = &rows.stations;
     let current = state.current.and_then(|c| station_names.get(&c).cloned());
     let hh = model.hedgehogs();
+    parts.update(model, cx.opts.check.min_splays);
     // As drawn: each untied piece beside the cave (the check keeps the
     // pieces' own coordinates).
-    let (shown, pieces) = lay_out(hh);
-    let (shots, unplaced) = shot_table(&rows.shots, station_names);
-    let trip_rows: Vec<&ShotRow> = rows.shots.iter().filter(|r| r.trip == trip.id).collect();
-    let latest_shot = latest(&trip_rows, station_names, &shown, snap.declination_deg);
-    let mut stations: Vec<StationView> = station_names
-        .iter()
-        .map(|(id, name)| {
-            let h = shown.stations.get(name);
-            StationView {
-                name: name.clone(),
-                id: *id,
-                position: h.map(|h| h.position.to_array()),
-                untied: !hh.pieces.is_tied(name),
-                splays: h.map_or(0, |h| h.splays.len()),
-                turtle: false,
-                wall: false,
-                volume_m3: 0.0,
-                status: TurtleStatus::Unchecked,
-                last_shot: shots
-                    .get(name)
-                    .and_then(|s| s.first())
-                    .map_or(0, |s| s.id.0),
-                in_trip: snap.trip_stations.contains(name),
-            }
-        })
-        .collect();
-    stations.sort_by(|a, b| a.name.cmp(&b.name));
-    let geometry = meshes.geometry(
-        cx.generation,
-        &shown,
-        &mut stations,
-        cx.opts.check.min_splays,
-    );
+    let (offsets, pieces) = lay_out(hh, &parts.piece_boxes(model));
+    let (stations, geometry) = parts.assemble(cx.generation, model, &offsets);
+    let (shots, unplaced) = parts.shot_table();
+    let shot_count = rows.shots.iter().filter(|r| r.trip == trip.id).count();
+    let latest_shot = latest(model, trip.id, &offsets, snap.declination_deg);
     let stations = with_status(&stations, cx.check.map(|c| &**c));
     let named_next = state.next.clone();
     let next_station = named_next
@@ -138,7 +115,7 @@ pub(super) fn scene(model: &CaveModel, meshes: &mut MeshCache, cx: &Context<'_>)
         next_station,
         named_next,
         scan: state.scan,
-        shot_count: trip_rows.len(),
+        shot_count,
         shots,
         unplaced,
         latest_shot,
@@ -153,52 +130,25 @@ pub(super) fn scene(model: &CaveModel, meshes: &mut MeshCache, cx: &Context<'_>)
     }
 }
 
-/// Shots by station, newest first, and the unplaced ones.
-fn shot_table(
-    rows: &[ShotRow],
-    names: &BTreeMap<StationId, String>,
-) -> (BTreeMap<String, Vec<ShotView>>, Vec<ShotView>) {
-    let mut by: BTreeMap<String, Vec<ShotView>> = BTreeMap::new();
-    let mut unplaced = Vec::new();
-    let name = |id: Option<StationId>| id.and_then(|i| names.get(&i).cloned());
-    for r in rows.iter().rev() {
-        let view = |kind| ShotView {
-            id: r.id,
-            distance_m: r.distance_m,
-            azimuth_deg: r.azimuth_deg,
-            inclination_deg: r.inclination_deg,
-            kind,
-            scan_run: r.scan_run,
-            suspect: r.suspect,
-            deleted: r.deleted,
-            backsight: r.backsight,
-        };
-        match (name(r.from_station), name(r.to_station)) {
-            (Some(f), Some(t)) if f == t => by.entry(f).or_default().push(view(ShotRole::Zero)),
-            (Some(f), Some(t)) => {
-                by.entry(t.clone())
-                    .or_default()
-                    .push(view(ShotRole::LegFrom(f.clone())));
-                by.entry(f).or_default().push(view(ShotRole::Leg(t)));
-            }
-            (Some(f), None) => by.entry(f).or_default().push(view(ShotRole::Splay)),
-            _ => unplaced.push(view(ShotRole::Splay)),
-        }
-    }
-    (by, unplaced)
-}
-
-/// The newest shot that is not deleted, from its station (where `shown`
-/// draws it) to its end; `declination_deg` is its trip's.
+/// The trip's newest shot that is not deleted, from its station (where it
+/// is drawn: its piece's `offsets`) to its end; `declination_deg` is its
+/// trip's.
 fn latest(
-    rows: &[&ShotRow],
-    names: &BTreeMap<StationId, String>,
-    shown: &Hedgehogs,
+    model: &CaveModel,
+    trip: TripId,
+    offsets: &[DVec3],
     declination_deg: f64,
 ) -> Option<(ShotRowId, [f64; 3], [f64; 3])> {
-    let r = rows.iter().rev().find(|r| !r.deleted)?;
-    let from = names.get(&r.from_station?)?;
-    let p = shown.stations.get(from)?.position.to_array();
+    let rows = model.rows();
+    let r = rows
+        .shots
+        .iter()
+        .rev()
+        .find(|r| r.trip == trip && !r.deleted)?;
+    let from = rows.stations.get(&r.from_station?)?;
+    let hh = model.hedgehogs();
+    let offset = offsets.get(hh.pieces.of(from)).copied();
+    let p = (hh.stations.get(from)?.position + offset.unwrap_or(DVec3::ZERO)).to_array();
     let v = reading_vector(
         r.distance_m,
         r.azimuth_deg,

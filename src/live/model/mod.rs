@@ -4,7 +4,10 @@
 //! - [`scene`]: what the window draws, published whole by the worker;
 //! - [`worker`]: the worker thread and its check thread, publishing scenes;
 //! - `load`: a scene read from the station log;
-//! - `mesh`: turtle meshes and the scene's drawing data;
+//! - `parts`: each station's part of the scene (its shot table rows,
+//!   turtle mesh and drawing data), kept between scenes and made again
+//!   only for the stations that changed;
+//! - `mesh`: turtle meshes and a station's drawing data;
 //! - `pieces`: where each piece of the leg network is drawn (an untied
 //!   one beside the cave, never on top of it);
 //! - `export`: exports from the window, on their own thread;
@@ -18,6 +21,7 @@ pub(crate) mod export;
 mod load;
 mod mesh;
 pub mod messages;
+mod parts;
 mod pieces;
 pub mod scene;
 pub mod worker;

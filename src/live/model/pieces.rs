@@ -17,7 +17,7 @@ use std::collections::BTreeMap;
 use glam::DVec3;
 
 use super::scene::PieceView;
-use crate::geometry::hedgehog::Hedgehogs;
+use crate::geometry::hedgehog::{Hedgehog, Hedgehogs};
 
 /// The least gap between two pieces as drawn, metres.
 const MIN_GAP_M: f64 = 5.0;
@@ -32,18 +32,36 @@ fn grow(b: &mut Option<(DVec3, DVec3)>, p: DVec3) {
     });
 }
 
-/// The hedgehogs as drawn (each untied piece moved beside the cave) and
-/// each piece's view: its display offset and its bounding box as drawn.
-pub(super) fn lay_out(hh: &Hedgehogs) -> (Hedgehogs, Vec<PieceView>) {
-    // Each piece's box in its own frame: stations and splay ends.
-    let mut boxes: BTreeMap<usize, Option<(DVec3, DVec3)>> = BTreeMap::new();
-    for (name, h) in &hh.stations {
-        let b = boxes.entry(hh.pieces.of(name)).or_default();
-        grow(b, h.position);
-        for e in h.endpoints() {
-            grow(b, e);
-        }
+/// A box grown by another (`lo`, `hi`).
+pub(super) fn join(b: &mut Option<(DVec3, DVec3)>, lo: DVec3, hi: DVec3) {
+    *b = Some(match *b {
+        Some((l, h)) => (l.min(lo), h.max(hi)),
+        None => (lo, hi),
+    });
+}
+
+/// The box of a station and its splay ends, relative to the station
+/// (`p + lo` and `p + hi` are, bit for bit, the least and greatest of the
+/// station `p` and its splay ends: rounding keeps the order).
+pub(super) fn station_box(h: &Hedgehog) -> (DVec3, DVec3) {
+    let mut b = None;
+    grow(&mut b, DVec3::ZERO);
+    for s in &h.splays {
+        grow(&mut b, s.vector);
     }
+    b.unwrap_or_default()
+}
+
+/// Each piece's display offset (by piece index) and view: its display
+/// offset and its bounding box as drawn, given each piece's box in its own
+/// frame (its stations and their splay ends, by piece index; none for a
+/// piece without a placed station).
+pub(super) fn lay_out(
+    hh: &Hedgehogs,
+    boxes: &BTreeMap<usize, (DVec3, DVec3)>,
+) -> (Vec<DVec3>, Vec<PieceView>) {
+    let boxes: BTreeMap<usize, Option<(DVec3, DVec3)>> =
+        boxes.iter().map(|(i, b)| (*i, Some(*b))).collect();
     let cave = hh
         .pieces
         .list()
@@ -66,7 +84,7 @@ pub(super) fn lay_out(hh: &Hedgehogs) -> (Hedgehogs, Vec<PieceView>) {
     let extent = (cave_hi - cave_lo).max_element();
     let gap = MIN_GAP_M.max(GAP_SHARE * extent);
     let mut next_x = cave_hi.x + gap;
-    let mut offsets: BTreeMap<usize, DVec3> = BTreeMap::new();
+    let mut offsets = Vec::new();
     let mut views = Vec::new();
     for (i, p) in hh.pieces.list().iter().enumerate() {
         let own = boxes.get(&i).copied().flatten();
@@ -79,7 +97,7 @@ pub(super) fn lay_out(hh: &Hedgehogs) -> (Hedgehogs, Vec<PieceView>) {
             _ if p.tied => -base,
             _ => DVec3::ZERO,
         };
-        offsets.insert(i, offset);
+        offsets.push(offset);
         views.push(PieceView {
             root: p.root.clone(),
             stations: p.stations.clone(),
@@ -89,19 +107,37 @@ pub(super) fn lay_out(hh: &Hedgehogs) -> (Hedgehogs, Vec<PieceView>) {
             bounds: own.map(|(lo, hi)| ((lo + offset).to_array(), (hi + offset).to_array())),
         });
     }
-    let mut shown = hh.clone();
-    for (name, h) in &mut shown.stations {
-        if let Some(o) = offsets.get(&hh.pieces.of(name)) {
-            h.position += *o;
-        }
-    }
-    (shown, views)
+    (offsets, views)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::hedgehog::{Hedgehog, SplayVector};
+    use crate::geometry::hedgehog::SplayVector;
+
+    /// The hedgehogs as drawn and the pieces' views, every box taken
+    /// from the stations' own.
+    fn shown(hh: &Hedgehogs) -> (Hedgehogs, Vec<PieceView>) {
+        let mut boxes: BTreeMap<usize, Option<(DVec3, DVec3)>> = BTreeMap::new();
+        for (name, h) in &hh.stations {
+            let (lo, hi) = station_box(h);
+            join(
+                boxes.entry(hh.pieces.of(name)).or_default(),
+                h.position + lo,
+                h.position + hi,
+            );
+        }
+        let boxes = boxes
+            .into_iter()
+            .filter_map(|(i, b)| Some((i, b?)))
+            .collect();
+        let (offsets, views) = lay_out(hh, &boxes);
+        let mut shown = hh.clone();
+        for (name, h) in &mut shown.stations {
+            h.position += offsets[hh.pieces.of(name)];
+        }
+        (shown, views)
+    }
     use crate::ids::ShotRowId;
     use crate::survey::coords::{LegObservation, adjust_network};
     use crate::survey::legs::LegReading;
@@ -148,7 +184,7 @@ mod tests {
             let (k, h) = hedgehog(n, *p, 2.0);
             hh.stations.insert(k, h);
         }
-        let (shown, views) = lay_out(&hh);
+        let (shown, views) = shown(&hh);
         assert_eq!(views.len(), 3);
         assert!(views[0].tied && !views[1].tied && !views[2].tied);
         assert_eq!(views[0].offset, [0.0; 3], "the cave stays where it is");
@@ -205,7 +241,7 @@ mod tests {
             let (k, h) = hedgehog(n, *p, 2.0);
             hh.stations.insert(k, h);
         }
-        let (shown, views) = lay_out(&hh);
+        let (shown, views) = shown(&hh);
         assert_eq!(views[0].offset, fix.map(|v| -v));
         assert_eq!(shown.stations["0"].position, DVec3::ZERO);
         let p1 = shown.stations["1"].position;

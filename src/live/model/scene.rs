@@ -1,7 +1,10 @@
 //! What the window draws: the immutable [`Scene`] the worker publishes and
 //! the UI swaps in whole, with its stations, shot table rows, drawing data
-//! and the newest check. Plain data and lookups; nothing here reads the
-//! log, runs a check or draws.
+//! and the newest check. A station's shot table rows ([`StationShots`])
+//! and drawing data ([`StationGeometry`]) are shared (`Arc`) with the
+//! scenes before it while they stay the same, so a new scene copies only
+//! what changed (see `super::parts`). Plain data and lookups; nothing here
+//! reads the log, runs a check or draws.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -97,20 +100,54 @@ pub struct ShotView {
     pub backsight: bool,
 }
 
-/// The GPU-ready geometry of a scene; rebuilt only when shots or
-/// coordinates change (not when a check finishes).
+/// A station's rows of the shot table (from it, and legs to it), newest
+/// first, deleted ones included: shared between scenes while they stay
+/// the same.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StationShots(pub Arc<[ShotView]>);
+
+impl std::ops::Deref for StationShots {
+    type Target = [ShotView];
+    fn deref(&self) -> &[ShotView] {
+        &self.0
+    }
+}
+
+impl<'a> IntoIterator for &'a StationShots {
+    type Item = &'a ShotView;
+    type IntoIter = std::slice::Iter<'a, ShotView>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.iter()
+    }
+}
+
+/// One station's drawing data, where it is drawn: shared between scenes
+/// while its splays and its place as drawn stay the same.
+#[derive(Debug, Default, PartialEq)]
+pub struct StationGeometry {
+    /// Its turtle's triangles, non-indexed (none without a closed
+    /// turtle): position (3) + normal (3) floats per vertex, as drawn.
+    pub turtle_vertices: Vec<f32>,
+    /// Its splay ends as drawn: x, y, z per point.
+    pub splay_points: Vec<f32>,
+}
+
+/// The GPU-ready geometry of a scene, one part per station; made anew
+/// only when shots or coordinates change (not when a check finishes), and
+/// then only the parts of the stations that changed.
 #[derive(Debug, Default)]
 pub struct SceneGeometry {
-    /// Bumps on every rebuild: the renderer re-uploads when it changes.
+    /// Bumps on every change: the renderer re-uploads when it changes.
     pub generation: u64,
-    /// Turtle triangles, non-indexed: position (3) + normal (3) floats per
-    /// vertex, world coordinates.
-    pub turtle_vertices: Vec<f32>,
-    /// Per station (index into [`Scene::stations`]): first vertex, count.
+    /// Per station with a position (index into [`Scene::stations`]), in
+    /// that order, its drawing data. The renderer packs them in this
+    /// order, one buffer of turtle vertices and one of splay ends.
+    pub parts: Vec<(usize, Arc<StationGeometry>)>,
+    /// Per station with a closed turtle: its first vertex in the packed
+    /// turtle vertices, and how many.
     pub turtle_ranges: Vec<(usize, u32, u32)>,
-    /// Splay endpoints: x, y, z per point.
-    pub splay_points: Vec<f32>,
-    /// Per station: first point, count.
+    /// Per station with a position: its first point in the packed splay
+    /// ends, and how many.
     pub splay_ranges: Vec<(usize, u32, u32)>,
     /// Legs: two points of x, y, z each.
     pub leg_lines: Vec<f32>,
@@ -194,9 +231,9 @@ pub struct Scene {
     pub scan: Option<(i64, Option<u32>)>,
     /// Shots by station (from it, and legs to it), newest first, deleted
     /// ones included.
-    pub shots: BTreeMap<String, Vec<ShotView>>,
+    pub shots: BTreeMap<String, StationShots>,
     /// Shots not placed at any station yet.
-    pub unplaced: Vec<ShotView>,
+    pub unplaced: StationShots,
     /// Shots in the trip (deleted ones too).
     pub shot_count: usize,
     /// The newest shot and where it points: (id, from, to).
@@ -220,6 +257,26 @@ pub struct Scene {
     /// whole read of the log since it was first read (a new splay is taken
     /// in place; see `crate::cave`).
     pub model_rebuilds: u64,
+}
+
+impl SceneGeometry {
+    /// The vertices of every turtle, packed (what [`Self::turtle_ranges`]
+    /// count in).
+    pub fn turtle_vertex_count(&self) -> usize {
+        self.parts
+            .iter()
+            .map(|(_, p)| p.turtle_vertices.len() / 6)
+            .sum()
+    }
+
+    /// The splay ends of every station, packed (what
+    /// [`Self::splay_ranges`] count in).
+    pub fn splay_point_count(&self) -> usize {
+        self.parts
+            .iter()
+            .map(|(_, p)| p.splay_points.len() / 3)
+            .sum()
+    }
 }
 
 impl Scene {

@@ -24,8 +24,8 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use super::load::{self, CheckInput};
-use super::mesh::MeshCache;
 pub use super::messages::{ModelOptions, Update, Wake};
+use super::parts::PartCache;
 use super::scene::{CheckView, Scene, with_status};
 use crate::cave::{CaveModel, CheckFields, FieldChange, TripPick, report_of};
 use crate::live::commands::{CommandError, Editor, LiveCommand};
@@ -63,6 +63,10 @@ struct Counters {
     splays_added: AtomicU64,
     /// New splays handed to the check thread while it was checking.
     splays_while_checking: AtomicU64,
+    /// Stations' scene parts made (`super::parts`).
+    parts_made: AtomicU64,
+    /// Turtle meshes made for the scenes.
+    meshes_made: AtomicU64,
 }
 
 /// What the worker has done so far (see [`ModelHandle::progress`]).
@@ -88,6 +92,12 @@ pub struct Progress {
     /// New splays handed to the check thread while it was checking (it
     /// takes them before its next report).
     pub splays_while_checking: u64,
+    /// Stations' parts of the scenes made (the shot table rows, splays and
+    /// mesh of a station that changed; every station's after the model
+    /// was read whole): the rest each scene shares with the one before.
+    pub parts_made: u64,
+    /// Turtle meshes made for the scenes.
+    pub meshes_made: u64,
 }
 
 /// The UI's end of the model.
@@ -132,6 +142,8 @@ impl ModelHandle {
             field_builds: c.field_builds.load(Ordering::SeqCst),
             splays_added: c.splays_added.load(Ordering::SeqCst),
             splays_while_checking: c.splays_while_checking.load(Ordering::SeqCst),
+            parts_made: c.parts_made.load(Ordering::SeqCst),
+            meshes_made: c.meshes_made.load(Ordering::SeqCst),
         }
     }
 
@@ -187,7 +199,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
                 trip: None,
                 version: None,
                 generation: 0,
-                meshes: MeshCache::default(),
+                parts: PartCache::default(),
                 check: None,
                 last: None,
                 dirty: true,
@@ -299,7 +311,8 @@ struct Worker {
     version: Option<i64>,
     /// The last published scene's generation.
     generation: u64,
-    meshes: MeshCache,
+    /// Each station's part of the last scene.
+    parts: PartCache,
     /// The newest finished check.
     check: Option<Arc<CheckView>>,
     /// The last published scene.
@@ -515,7 +528,11 @@ impl Worker {
             check: self.check.as_ref(),
             undoable: self.editor.undoable(),
         };
-        let scene = load::scene(&model, &mut self.meshes, &cx);
+        let scene = load::scene(&model, &mut self.parts, &cx);
+        let made = self.parts.take_made();
+        let count = |c: &AtomicU64, n: usize| c.fetch_add(n as u64, Ordering::SeqCst);
+        count(&self.counters.parts_made, made.stations);
+        count(&self.counters.meshes_made, made.meshes);
         self.counters.made.fetch_add(1, Ordering::SeqCst);
         self.publish(scene);
         // After the scene is out: what changed for the fields, to the

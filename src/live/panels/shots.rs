@@ -128,7 +128,12 @@ pub fn shot_table_ui(p: &mut Panels<'_>, ui: &mut Ui) {
         ui.label("No station yet");
         return;
     };
-    let rows: Vec<ShotView> = p.scene.shots.get(&focus).cloned().unwrap_or_default();
+    let rows: Vec<ShotView> = p
+        .scene
+        .shots
+        .get(&focus)
+        .map(|r| r.to_vec())
+        .unwrap_or_default();
     let editable = !p.read_only;
     ui.horizontal_wrapped(|ui| {
         ui.heading(format!("Station {focus}: {} shots", rows.len()));

@@ -293,22 +293,40 @@ impl Renderer {
     }
 
     fn upload(&mut self, gl: &glow::Context, g: &SceneGeometry) {
+        let (vertices, points) = (g.turtle_vertex_count(), g.splay_point_count());
         // SAFETY: `gl` is current (paint callback); the buffers are ours,
-        // made from this context, and the data slices live through the call.
+        // made from this context, each sized for the stations' parts
+        // written one after another into it, and the data slices live
+        // through the call.
         unsafe {
-            for (vbo, data) in [
-                (self.mesh_vbo, &g.turtle_vertices),
-                (self.point_vbo, &g.splay_points),
-                (self.leg_vbo, &g.leg_lines),
-            ] {
+            // The stations' parts packed in their order (what the scene's
+            // ranges count in).
+            let pack = |vbo, floats: usize, parts: &mut dyn Iterator<Item = &[f32]>| {
                 gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
-                gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytes(data), glow::STATIC_DRAW);
-            }
+                gl.buffer_data_size(glow::ARRAY_BUFFER, (floats * 4) as i32, glow::STATIC_DRAW);
+                let mut at = 0;
+                for p in parts.filter(|p| !p.is_empty()) {
+                    gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, at, bytes(p));
+                    at += (p.len() * 4) as i32;
+                }
+            };
+            pack(
+                self.mesh_vbo,
+                vertices * 6,
+                &mut g.parts.iter().map(|(_, p)| p.turtle_vertices.as_slice()),
+            );
+            pack(
+                self.point_vbo,
+                points * 3,
+                &mut g.parts.iter().map(|(_, p)| p.splay_points.as_slice()),
+            );
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.leg_vbo));
+            gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytes(&g.leg_lines), glow::STATIC_DRAW);
             gl.bind_buffer(glow::ARRAY_BUFFER, None);
         }
         self.counts = (
-            (g.turtle_vertices.len() / 6) as i32,
-            (g.splay_points.len() / 3) as i32,
+            vertices as i32,
+            points as i32,
             (g.leg_lines.len() / 3) as i32,
         );
         self.uploaded = Some(g.generation);
