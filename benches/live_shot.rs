@@ -12,7 +12,7 @@
 //! The held-back splays are the last 10 of every twentieth station (100
 //! shots).
 //!
-//! Three figures: before each next shot the bench waits until the check
+//! Four figures: before each next shot the bench waits until the check
 //! of the last one has finished, as a surveyor's next shot comes seconds
 //! later, with the worker's own interval between looks at the log
 //! (`ModelOptions::new`: 30 ms, the window's) and with a 1 ms interval,
@@ -21,8 +21,9 @@
 //! shots that keep coming while the check thread is busy: each next shot
 //! is committed as soon as the scene showing the last one is out (a
 //! scan's pace), so the check thread checks while the worker takes the
-//! next shots, and takes their splays before its next report. That run
-//! says how many shots came while a check ran.
+//! next shots, and takes their splays before its next report, with the
+//! worker's own interval and with 1 ms. Those runs say how many shots
+//! came while a check ran.
 //!
 //! Run: `cargo bench --bench live_shot --features qhull-reference` (the
 //! feature builds the qhull crate, which needs libclang). Without the
@@ -283,6 +284,13 @@ fn run(label: &str, poll: Duration, pace: Pace) -> Vec<f64> {
             "shots that came while a check ran built the check's fields again"
         );
     }
+    let after = live.handle.progress();
+    eprintln!(
+        "{label}: scene parts made per shot: {:.2} stations, {:.2} turtle meshes (of {} stations)",
+        (after.parts_made - before.parts_made) as f64 / held.len() as f64,
+        (after.meshes_made - before.meshes_made) as f64 / held.len() as f64,
+        live.latest.as_ref().map_or(0, |s| s.stations.len()),
+    );
     ours.sort_by(f64::total_cmp);
     let n = ours.len();
     eprintln!(
@@ -322,6 +330,11 @@ fn live_shot(c: &mut Criterion) {
         run(
             "shots while the check runs, worker's own interval (30 ms)",
             own,
+            Pace::WhileChecking,
+        );
+        run(
+            "shots while the check runs, 1 ms interval",
+            Duration::from_millis(1),
             Pace::WhileChecking,
         );
     }

@@ -73,7 +73,7 @@ pub use fields::{CheckFields, FieldChange, FieldCounts, NewSplay};
 use crate::geometry::checks::{CheckOptions, CheckReport, Finding, PieceChecks, pmls_notes};
 use crate::geometry::hedgehog::{Hedgehogs, MIN_SPLAY_M, SplayVector};
 use crate::geometry::scope::trip_scope;
-use crate::ids::{ShotRowId, TripId};
+use crate::ids::{DeviceId, ShotRowId, TripId};
 use crate::store::{CaveRows, CaveStamp, ShotRow, Store, StoreError, Trip, TripRows};
 use crate::survey::coords::reading_vector;
 use crate::survey::snapshot::{Snapshot, Splay, trip_stations};
@@ -172,6 +172,8 @@ pub struct CaveModel {
     checks: Option<Checks>,
     /// The held rows that may change without an edit.
     open: Vec<ShotRowId>,
+    /// Each device's newest row held.
+    newest: BTreeMap<DeviceId, ShotRowId>,
     counts: Counts,
     /// Which build of the model this is (see [`CaveModel::build`]).
     build: u64,
@@ -235,12 +237,14 @@ impl CaveModel {
             hedgehogs,
             checks,
             open: Vec::new(),
+            newest: BTreeMap::new(),
             counts: Counts::default(),
             build: BUILDS.fetch_add(1, Ordering::Relaxed) + 1,
             revisions: BTreeMap::new(),
             unplaced_revision: 0,
             revision: 0,
         };
+        Self::newest_of(m.rows.shots.iter(), &mut m.newest);
         m.open = m.open_rows();
         m
     }
@@ -424,6 +428,7 @@ impl CaveModel {
             }
             Ok(splays) => {
                 self.rows.decided = ch.decided;
+                Self::newest_of(ch.shots.iter(), &mut self.newest);
                 self.rows.shots.extend(ch.shots);
                 self.open = self.open_rows();
                 Ok(if n == 0 && splays == 0 {
@@ -595,27 +600,46 @@ impl CaveModel {
     }
 
     /// The held rows that may change without an edit (see the module docs).
+    /// Only the rows after the earliest last-decided shot are looked at,
+    /// and each device's newest row (`newest`): not every row
+    /// held, on every look.
     fn open_rows(&self) -> Vec<ShotRowId> {
         let mut open = BTreeSet::new();
-        let mut newest = std::collections::BTreeMap::new();
-        for r in self.rows.shots.iter().rev() {
-            let Some(device) = r.device else { continue };
-            newest.entry(device).or_insert(r);
-            let undecided = self
-                .rows
-                .decided
-                .iter()
-                .any(|d| d.trip == r.trip && d.device == device && r.id > d.through);
-            if undecided {
-                open.insert(r.id);
+        let shots = &self.rows.shots;
+        if let Some(from) = self.rows.decided.iter().map(|d| d.through).min() {
+            for r in shots.iter().rev().take_while(|r| r.id > from) {
+                let Some(device) = r.device else { continue };
+                let undecided = self
+                    .rows
+                    .decided
+                    .iter()
+                    .any(|d| d.trip == r.trip && d.device == device && r.id > d.through);
+                if undecided {
+                    open.insert(r.id);
+                }
             }
         }
-        for r in newest.values() {
-            if r.vector_raw.is_none() {
-                open.insert(r.id);
+        for id in self.newest.values() {
+            if let Ok(k) = shots.binary_search_by_key(id, |r| r.id)
+                && shots[k].vector_raw.is_none()
+            {
+                open.insert(*id);
             }
         }
         open.into_iter().collect()
+    }
+
+    /// Each device's newest row of `rows`, by row id (rows in id order).
+    fn newest_of<'a>(
+        rows: impl Iterator<Item = &'a ShotRow>,
+        newest: &mut BTreeMap<DeviceId, ShotRowId>,
+    ) {
+        for r in rows {
+            if let Some(device) = r.device {
+                let n = newest.entry(device).or_insert(r.id);
+                *n = (*n).max(r.id);
+            }
+        }
     }
 }
 
