@@ -36,6 +36,9 @@ use crate::store::Store;
 enum Message {
     LiveCommand(LiveCommand),
     Checked(CheckView),
+    /// The window took the newest scene: changes that waited for it can
+    /// be shown now.
+    Taken,
 }
 
 /// The newest scene, waiting for the window: one slot, not a queue, so a
@@ -117,12 +120,22 @@ impl ModelHandle {
     /// The updates that arrived since the last call: the newest scene
     /// (older ones the window never took are skipped), then the messages.
     pub fn poll(&self) -> Vec<Update> {
-        let scene = self.scene.lock().ok().and_then(|mut g| g.take());
+        let scene = self.take_scene();
         scene
             .map(Update::Scene)
             .into_iter()
             .chain(self.rx.try_iter())
             .collect()
+    }
+
+    /// Takes the newest scene waiting for the window, and tells the worker
+    /// so (a change that came while the window was behind waits for that).
+    fn take_scene(&self) -> Option<Arc<Scene>> {
+        let scene = self.scene.lock().ok().and_then(|mut g| g.take());
+        if scene.is_some() {
+            let _ = self.tx.send(Message::Taken);
+        }
+        scene
     }
 
     /// The newest scene waiting for the window, left there (tests and
@@ -151,7 +164,7 @@ impl ModelHandle {
     pub fn wait(&self, timeout: Duration) -> Option<Update> {
         let end = Instant::now() + timeout;
         loop {
-            if let Some(s) = self.scene.lock().ok().and_then(|mut g| g.take()) {
+            if let Some(s) = self.take_scene() {
                 return Some(Update::Scene(s));
             }
             if let Ok(u) = self.rx.try_recv() {
@@ -335,11 +348,13 @@ impl Worker {
                     self.dirty = true;
                 }
                 Ok(Message::Checked(view)) => self.checked(view),
+                Ok(Message::Taken) => {}
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => return,
             }
             // While the window has not taken the last scene, the log's
-            // changes wait (coalesced into one rebuild when it has).
+            // changes wait (coalesced into one rebuild when it has: its
+            // taking the scene wakes the worker, `Message::Taken`).
             if self.changed() {
                 if self.window_behind() {
                     self.dirty = true;
