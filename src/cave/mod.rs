@@ -6,7 +6,7 @@
 //! [`PieceChecks`]). The live view, `hedgehog check` and the exports read
 //! the cave through it.
 //!
-//! The fields are kept by one keeper, never shared ([`fields`]): the model
+//! The fields are kept by one keeper, never shared ([`CheckFields`]): the model
 //! itself ([`CaveModel::fields`], for `hedgehog check` and the exports),
 //! or whoever takes the model's [`FieldChange`]s
 //! ([`CaveModel::take_field_changes`]: the live view's check thread, which
@@ -149,7 +149,7 @@ pub struct Checks {
     pub pmls: Vec<Finding>,
 }
 
-/// Who keeps the fields of a model's check (see [`fields`]).
+/// Who keeps the fields of a model's check (see [`CheckFields`]).
 #[derive(Debug, Clone)]
 enum Keeper {
     /// No one yet: not asked for.
