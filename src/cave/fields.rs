@@ -10,8 +10,8 @@
 //! the live view's check thread keeps them instead
 //! ([`CaveModel::take_field_changes`](super::CaveModel::take_field_changes)):
 //! it owns them, takes the splays that came while it was checking before
-//! its next report, and nothing else ever holds them, so no field is ever
-//! copied or shared between threads.
+//! its next report, and nothing else holds them, so the live view never
+//! shares a field between threads nor copies one.
 //!
 //! [`CheckFields`] is lazy: taking a change costs a push; the fields are
 //! built, or given the splays that came since, when they are next asked
