@@ -6,6 +6,14 @@
 //! [`PieceChecks`]). The live view, `hedgehog check` and the exports read
 //! the cave through it.
 //!
+//! The fields are kept by one keeper, never shared ([`CheckFields`]): the model
+//! itself ([`CaveModel::fields`], for `hedgehog check` and the exports),
+//! or whoever takes the model's [`FieldChange`]s
+//! ([`CaveModel::take_field_changes`]: the live view's check thread, which
+//! owns its fields and gives them the splays that came while it checked
+//! before its next report). So a new splay never copies a field, however
+//! long a check runs.
+//!
 //! [`CaveModel::refresh`] follows the log. It reads, in one read
 //! transaction, the shots after the last row it holds, the rows it holds
 //! that may still change without an edit (see below), the trip's state
@@ -17,9 +25,10 @@
 //! - a new splay (a shot from a station already placed, to none, not
 //!   deleted, a finite reading) of a trip that already has a shot at that
 //!   station: it is appended to the snapshot and the hedgehog, and, when
-//!   the station is in the check's scope, handed to its piece's field
-//!   through [`crate::geometry::field::Field::add_splay`] — as long as the
-//!   scope stays the same (a longer splay can widen it);
+//!   the station is in the check's scope, handed to the fields' keeper,
+//!   which gives it to its piece's field through
+//!   [`crate::geometry::field::Field::add_splay`] — as long as the scope
+//!   stays the same (a longer splay can widen it);
 //! - a new shot that places nothing (deleted, not a finite number, not
 //!   placed at a station yet), when the trip in view's stations stay the
 //!   same;
@@ -52,15 +61,19 @@
 //!
 //! It reads the log only through the store's two reads and writes nothing.
 
-use std::collections::BTreeSet;
-use std::sync::Arc;
+mod fields;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::DVec3;
+
+pub use fields::{CheckFields, FieldChange, FieldCounts, NewSplay};
 
 use crate::geometry::checks::{CheckOptions, CheckReport, Finding, PieceChecks, pmls_notes};
 use crate::geometry::hedgehog::{Hedgehogs, MIN_SPLAY_M, SplayVector};
 use crate::geometry::scope::trip_scope;
-use crate::ids::{ShotRowId, TripId};
+use crate::ids::{DeviceId, ShotRowId, TripId};
 use crate::store::{CaveRows, CaveStamp, ShotRow, Store, StoreError, Trip, TripRows};
 use crate::survey::coords::reading_vector;
 use crate::survey::snapshot::{Snapshot, Splay, trip_stations};
@@ -130,15 +143,22 @@ pub struct Checks {
     pub scope: BTreeSet<String>,
     /// The hedgehogs of the scope.
     pub hedgehogs: Hedgehogs,
-    /// One field per piece of the scope's network; built when first asked
-    /// for ([`CaveModel::fields`]), shared with a check in progress (a
-    /// change while one runs copies it).
-    fields: Option<Arc<PieceChecks>>,
-    /// New splays of the scope not yet given to the fields: station, its
-    /// position, the splay.
-    pending: Vec<(String, DVec3, SplayVector)>,
+    /// Who keeps the fields (one per piece of the scope's network).
+    keeper: Keeper,
     /// The `pmls` notes of the scope's stations.
     pub pmls: Vec<Finding>,
+}
+
+/// Who keeps the fields of a model's check (see [`CheckFields`]).
+#[derive(Debug, Clone)]
+enum Keeper {
+    /// No one yet: not asked for.
+    Nobody,
+    /// The model itself ([`CaveModel::fields`]).
+    Here(Box<CheckFields>),
+    /// Whoever takes the model's changes ([`CaveModel::take_field_changes`]):
+    /// the new splays it has not taken yet.
+    Away(Vec<NewSplay>),
 }
 
 /// The cave model (see the module docs).
@@ -152,18 +172,34 @@ pub struct CaveModel {
     checks: Option<Checks>,
     /// The held rows that may change without an edit.
     open: Vec<ShotRowId>,
+    /// Each device's newest row held.
+    newest: BTreeMap<DeviceId, ShotRowId>,
     counts: Counts,
+    /// Which build of the model this is (see [`CaveModel::build`]).
+    build: u64,
+    /// Per station, the revision its rows or hedgehog last changed at in
+    /// place (see [`CaveModel::station_revision`]).
+    revisions: BTreeMap<String, u64>,
+    /// The revision the rows placed at no station last changed at.
+    unplaced_revision: u64,
+    /// The last revision given out.
+    revision: u64,
 }
+
+/// The last build number given to a model in this process.
+static BUILDS: AtomicU64 = AtomicU64::new(0);
 
 /// What a model has done since it was loaded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Counts {
     /// Whole reads of the cave after the first (see [`Why`]).
     pub rebuilds: u64,
-    /// Fields built from their hedgehogs ([`PieceChecks::new`]): the
-    /// first, after each rebuild, and after a burst of splays.
+    /// Fields the model kept itself built from their hedgehogs
+    /// ([`PieceChecks::new`]): the first, after each rebuild, and after a
+    /// burst of splays (fields kept elsewhere count where they are kept).
     pub field_builds: u64,
-    /// Splays given to a field one by one ([`PieceChecks::add_splay`]).
+    /// Splays given to the model's own fields one by one
+    /// ([`PieceChecks::add_splay`]).
     pub splays_added: u64,
 }
 
@@ -189,8 +225,7 @@ impl CaveModel {
                 hedgehogs: hedgehogs.scoped(&scope),
                 pmls: pmls_notes(&snapshot, Some(&scope)),
                 scope,
-                fields: None,
-                pending: Vec::new(),
+                keeper: Keeper::Nobody,
                 opts,
             }
         });
@@ -202,8 +237,14 @@ impl CaveModel {
             hedgehogs,
             checks,
             open: Vec::new(),
+            newest: BTreeMap::new(),
             counts: Counts::default(),
+            build: BUILDS.fetch_add(1, Ordering::Relaxed) + 1,
+            revisions: BTreeMap::new(),
+            unplaced_revision: 0,
+            revision: 0,
         };
+        Self::newest_of(m.rows.shots.iter(), &mut m.newest);
         m.open = m.open_rows();
         m
     }
@@ -244,6 +285,43 @@ impl CaveModel {
         self.checks.as_ref()
     }
 
+    /// Which build of the model this is: a number new at every load and
+    /// every rebuild (no two models of the process share one). What a
+    /// reader keeps per station of one build (the live view's scene
+    /// parts) is to be made again for another.
+    pub fn build(&self) -> u64 {
+        self.build
+    }
+
+    /// The revision at which a station's rows (the shots from it and the
+    /// legs to it) or its hedgehog last changed in place since the model
+    /// was built: 0 while they have not, and a new, higher number each time
+    /// they do (a new shot of the station, its vector packet come).
+    pub fn station_revision(&self, station: &str) -> u64 {
+        self.revisions.get(station).copied().unwrap_or(0)
+    }
+
+    /// The revision at which the rows placed at no station last changed
+    /// in place (as [`CaveModel::station_revision`]).
+    pub fn unplaced_revision(&self) -> u64 {
+        self.unplaced_revision
+    }
+
+    /// Marks a row's stations (or the unplaced rows) changed.
+    fn touch(&mut self, r: &ShotRow) {
+        self.revision += 1;
+        let revision = self.revision;
+        let name = |id: Option<_>| id.and_then(|i| self.rows.stations.get(&i)).cloned();
+        match (name(r.from_station), name(r.to_station)) {
+            (None, _) => self.unplaced_revision = revision,
+            (Some(from), to) => {
+                for n in std::iter::once(from).chain(to) {
+                    self.revisions.insert(n, revision);
+                }
+            }
+        }
+    }
+
     /// The newest shot row held.
     pub fn last_shot(&self) -> ShotRowId {
         self.rows.shots.last().map_or(ShotRowId(0), |r| r.id)
@@ -254,52 +332,86 @@ impl CaveModel {
         self.counts.rebuilds
     }
 
-    /// What the model has done since it was loaded.
+    /// What the model has done since it was loaded (its own fields'
+    /// builds and splays included).
     pub fn counts(&self) -> Counts {
-        self.counts
+        let mut c = self.counts;
+        if let Some(Checks {
+            keeper: Keeper::Here(k),
+            ..
+        }) = &self.checks
+        {
+            let f = k.counts();
+            c.field_builds += f.builds;
+            c.splays_added += f.splays_added;
+        }
+        c
     }
 
-    /// The fields of the checks' scope, up to date (none without checks):
-    /// built now if they were not, else given the new splays one by one
-    /// ([`PieceChecks::add_splay`]) — unless that costs more than building
-    /// them: each splay costs about a rebuild of its station's turtle, the
-    /// fields the sum of every station's, so a burst whose stations hold
-    /// more splays between them than the whole scope (a logger catching
-    /// up) builds the fields anew.
-    pub fn fields(&mut self) -> Option<&Arc<PieceChecks>> {
-        let c = self.checks.as_mut()?;
-        let pending = std::mem::take(&mut c.pending);
-        if let Some(fields) = &mut c.fields
-            && !pending.is_empty()
+    /// The fields of the checks' scope, kept by the model itself and up to
+    /// date (none without checks): built now if they were not, else given
+    /// the new splays one by one ([`CheckFields::fields`], which says when
+    /// a burst builds them anew). Fields that were kept elsewhere
+    /// ([`CaveModel::take_field_changes`]) are built here anew.
+    pub fn fields(&mut self) -> Option<&PieceChecks> {
+        if !matches!(self.checks.as_ref()?.keeper, Keeper::Here(_)) {
+            let fresh = self.fresh_fields()?;
+            self.checks.as_mut()?.keeper = Keeper::Here(Box::new(fresh));
+        }
+        match &mut self.checks.as_mut()?.keeper {
+            Keeper::Here(k) => Some(k.fields()),
+            Keeper::Nobody | Keeper::Away(_) => None,
+        }
+    }
+
+    /// What changed for the check's fields since the last call, for a
+    /// keeper of the fields other than the model (the live view's check
+    /// thread, which owns them and brings them up to date itself): the
+    /// first call, and the first after a rebuild, starts it from the
+    /// scope's hedgehogs ([`FieldChange::Start`]); each later one gives the
+    /// splays taken since ([`FieldChange::Splays`]; nothing when none
+    /// came). The model keeps no fields of its own from then on. Empty
+    /// without checks.
+    pub fn take_field_changes(&mut self) -> Vec<FieldChange> {
+        if let Some(Checks {
+            keeper: Keeper::Away(pending),
+            ..
+        }) = &mut self.checks
         {
-            let size = |s: &str| c.hedgehogs.stations.get(s).map_or(0, |h| h.splays.len());
-            let burst: usize = pending.iter().map(|(s, _, _)| size(s)).sum();
-            let total: usize = c.hedgehogs.stations.values().map(|h| h.splays.len()).sum();
-            let mut added = true;
-            if burst <= total {
-                let fields = Arc::make_mut(fields);
-                for (station, at, splay) in &pending {
-                    added &= fields.add_splay(station, *at, *splay).is_some();
-                    self.counts.splays_added += 1;
-                }
-            }
-            if burst > total || !added {
-                c.fields = None;
-            }
+            let splays = std::mem::take(pending);
+            return if splays.is_empty() {
+                Vec::new()
+            } else {
+                vec![FieldChange::Splays(splays)]
+            };
         }
-        if c.fields.is_none() {
-            c.fields = Some(Arc::new(PieceChecks::new(&c.hedgehogs, &c.opts)));
-            self.counts.field_builds += 1;
+        let Some(fresh) = self.fresh_fields() else {
+            return Vec::new();
+        };
+        if let Some(c) = &mut self.checks {
+            c.keeper = Keeper::Away(Vec::new());
         }
-        c.fields.as_ref()
+        vec![FieldChange::Start(Box::new(fresh))]
+    }
+
+    /// New fields of the scope's hedgehogs (not built yet), the model's
+    /// own ones, if any, dropped and counted.
+    fn fresh_fields(&mut self) -> Option<CheckFields> {
+        let c = self.checks.as_mut()?;
+        if let Keeper::Here(k) = &c.keeper {
+            let f = k.counts();
+            self.counts.field_builds += f.builds;
+            self.counts.splays_added += f.splays_added;
+        }
+        c.keeper = Keeper::Nobody;
+        Some(CheckFields::new(c.hedgehogs.clone(), c.opts.clone()))
     }
 
     /// The checks' report: every piece's findings and the `pmls` notes,
     /// alarms first (none without checks).
     pub fn report(&mut self) -> Option<CheckReport> {
-        let fields = self.fields()?.clone();
         let pmls = self.checks.as_ref().map(|c| c.pmls.clone())?;
-        Some(report_of(&fields, pmls))
+        Some(report_of(self.fields()?, pmls))
     }
 
     /// Follows the log: takes what changed since the last read in place,
@@ -316,6 +428,7 @@ impl CaveModel {
             }
             Ok(splays) => {
                 self.rows.decided = ch.decided;
+                Self::newest_of(ch.shots.iter(), &mut self.newest);
                 self.rows.shots.extend(ch.shots);
                 self.open = self.open_rows();
                 Ok(if n == 0 && splays == 0 {
@@ -329,7 +442,7 @@ impl CaveModel {
 
     /// Builds the model again from a fresh read.
     pub fn rebuild(&mut self, store: &mut Store) -> Result<(), StoreError> {
-        let mut counts = self.counts;
+        let mut counts = self.counts();
         counts.rebuilds += 1;
         *self = Self::load(store, self.pick.clone(), self.opts.clone())?;
         self.counts = counts;
@@ -359,7 +472,8 @@ impl CaveModel {
             if !only_its_vector_came(held, &r) {
                 return Err(Why::HeldShot);
             }
-            *held = r;
+            *held = r.clone();
+            self.touch(&r);
         }
         if trip != self.rows.trip {
             if let Some(t) = &trip {
@@ -382,6 +496,7 @@ impl CaveModel {
     /// Takes one new shot in place; whether it was a splay added to a
     /// hedgehog.
     fn add_shot(&mut self, r: &ShotRow) -> Result<bool, Why> {
+        self.touch(r);
         let name = |id: Option<_>| id.and_then(|i| self.rows.stations.get(&i));
         let (from, to) = (name(r.from_station), name(r.to_station));
         let viewed = self.rows.trip.as_ref().is_some_and(|t| t.trip == r.trip);
@@ -464,10 +579,16 @@ impl CaveModel {
                     return Err(Why::Scope);
                 };
                 h.splays.push(splay);
-                if c.fields.is_some() {
-                    // Given to the fields when they are next asked for.
-                    c.pending
-                        .push((from.clone(), DVec3::from_array(position), splay));
+                let new = || NewSplay {
+                    station: from.clone(),
+                    position: DVec3::from_array(position),
+                    splay,
+                };
+                // Given to the fields when they are next asked for.
+                match &mut c.keeper {
+                    Keeper::Here(k) => k.add(new()),
+                    Keeper::Away(pending) => pending.push(new()),
+                    Keeper::Nobody => {}
                 }
             } else if c.hedgehogs.stations.contains_key(&from) {
                 // Kept only as a station to walk through (it had no
@@ -479,27 +600,46 @@ impl CaveModel {
     }
 
     /// The held rows that may change without an edit (see the module docs).
+    /// Only the rows after the earliest last-decided shot are looked at,
+    /// and each device's newest row (`newest`): not every row
+    /// held, on every look.
     fn open_rows(&self) -> Vec<ShotRowId> {
         let mut open = BTreeSet::new();
-        let mut newest = std::collections::BTreeMap::new();
-        for r in self.rows.shots.iter().rev() {
-            let Some(device) = r.device else { continue };
-            newest.entry(device).or_insert(r);
-            let undecided = self
-                .rows
-                .decided
-                .iter()
-                .any(|d| d.trip == r.trip && d.device == device && r.id > d.through);
-            if undecided {
-                open.insert(r.id);
+        let shots = &self.rows.shots;
+        if let Some(from) = self.rows.decided.iter().map(|d| d.through).min() {
+            for r in shots.iter().rev().take_while(|r| r.id > from) {
+                let Some(device) = r.device else { continue };
+                let undecided = self
+                    .rows
+                    .decided
+                    .iter()
+                    .any(|d| d.trip == r.trip && d.device == device && r.id > d.through);
+                if undecided {
+                    open.insert(r.id);
+                }
             }
         }
-        for r in newest.values() {
-            if r.vector_raw.is_none() {
-                open.insert(r.id);
+        for id in self.newest.values() {
+            if let Ok(k) = shots.binary_search_by_key(id, |r| r.id)
+                && shots[k].vector_raw.is_none()
+            {
+                open.insert(*id);
             }
         }
         open.into_iter().collect()
+    }
+
+    /// Each device's newest row of `rows`, by row id (rows in id order).
+    fn newest_of<'a>(
+        rows: impl Iterator<Item = &'a ShotRow>,
+        newest: &mut BTreeMap<DeviceId, ShotRowId>,
+    ) {
+        for r in rows {
+            if let Some(device) = r.device {
+                let n = newest.entry(device).or_insert(r.id);
+                *n = (*n).max(r.id);
+            }
+        }
     }
 }
 

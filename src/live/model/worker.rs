@@ -4,10 +4,16 @@
 //! a new splay goes to its station's field through `Field::add_splay`,
 //! an edit builds the model again), makes the scene of it (`super::load`)
 //! and publishes each as an immutable [`Scene`] in a one-scene slot the
-//! window takes at its next frame; a second thread reports the field
-//! checks of the model's fields so a slow check never holds back a shot.
-//! The shot is in the scene before its field is touched: the worker gives
-//! the fields their new splays after publishing. Commands from the panels
+//! window takes at its next frame; a second thread, the check thread,
+//! owns the fields of the check's scope and reports their checks, so a
+//! slow check never holds back a shot. The shot is in the scene before its
+//! field is touched: after publishing, the worker hands the check thread
+//! what changed for its fields ([`CaveModel::take_field_changes`]: the
+//! new splays, or a fresh start after the model was read again), merged
+//! with a job not started yet; the check thread gives its fields the
+//! splays that came while it was checking before its next report
+//! (`crate::cave::CheckFields`). No field is shared between the threads,
+//! so none is ever copied. Commands from the panels
 //! arrive on a channel: edits go to the [`Editor`], a trip
 //! choice and an export are answered here. Nothing here draws, and the UI
 //! thread never waits on anything here.
@@ -18,10 +24,10 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use super::load::{self, CheckInput};
-use super::mesh::MeshCache;
 pub use super::messages::{ModelOptions, Update, Wake};
+use super::parts::PartCache;
 use super::scene::{CheckView, Scene, with_status};
-use crate::cave::{CaveModel, TripPick, report_of};
+use crate::cave::{CaveModel, CheckFields, FieldChange, TripPick, report_of};
 use crate::live::commands::{CommandError, Editor, LiveCommand};
 use crate::store::Store;
 
@@ -33,6 +39,9 @@ const HISTORY: usize = 100;
 enum Message {
     LiveCommand(LiveCommand),
     Checked(CheckView),
+    /// The window took the newest scene: changes that waited for it can
+    /// be shown now.
+    Taken,
 }
 
 /// The newest scene, waiting for the window: one slot, not a queue, so a
@@ -50,6 +59,20 @@ struct Counters {
     made: AtomicU64,
     /// The generation of the newest scene published.
     published: AtomicU64,
+    /// Checks the check thread finished.
+    checks: AtomicU64,
+    /// The check thread is bringing its fields up to date or checking.
+    checking: std::sync::atomic::AtomicBool,
+    /// The check thread's fields built from their hedgehogs.
+    field_builds: AtomicU64,
+    /// Splays the check thread gave its fields one by one.
+    splays_added: AtomicU64,
+    /// New splays handed to the check thread while it was checking.
+    splays_while_checking: AtomicU64,
+    /// Stations' scene parts made (`super::parts`).
+    parts_made: AtomicU64,
+    /// Turtle meshes made for the scenes.
+    meshes_made: AtomicU64,
 }
 
 /// What the worker has done so far (see [`ModelHandle::progress`]).
@@ -63,6 +86,24 @@ pub struct Progress {
     /// The generation of the newest scene it published (a check's result
     /// publishes one too).
     pub published: u64,
+    /// Checks the check thread finished.
+    pub checks: u64,
+    /// Fields the check thread built from their hedgehogs (the first, one
+    /// after each read of the whole cave, and after a burst of splays
+    /// that would cost more one by one).
+    pub field_builds: u64,
+    /// Splays the check thread gave its fields one by one
+    /// (`Field::add_splay`).
+    pub splays_added: u64,
+    /// New splays handed to the check thread while it was checking (it
+    /// takes them before its next report).
+    pub splays_while_checking: u64,
+    /// Stations' parts of the scenes made (the shot table rows, splays and
+    /// mesh of a station that changed; every station's after the model
+    /// was read whole): the rest each scene shares with the one before.
+    pub parts_made: u64,
+    /// Turtle meshes made for the scenes.
+    pub meshes_made: u64,
 }
 
 /// The UI's end of the model.
@@ -82,12 +123,22 @@ impl ModelHandle {
     /// The updates that arrived since the last call: the newest scene
     /// (older ones the window never took are skipped), then the messages.
     pub fn poll(&self) -> Vec<Update> {
-        let scene = self.scene.lock().ok().and_then(|mut g| g.take());
+        let scene = self.take_scene();
         scene
             .map(Update::Scene)
             .into_iter()
             .chain(self.rx.try_iter())
             .collect()
+    }
+
+    /// Takes the newest scene waiting for the window, and tells the worker
+    /// so (a change that came while the window was behind waits for that).
+    fn take_scene(&self) -> Option<Arc<Scene>> {
+        let scene = self.scene.lock().ok().and_then(|mut g| g.take());
+        if scene.is_some() {
+            let _ = self.tx.send(Message::Taken);
+        }
+        scene
     }
 
     /// The newest scene waiting for the window, left there (tests and
@@ -103,6 +154,12 @@ impl ModelHandle {
             noticed: c.noticed.load(Ordering::SeqCst),
             made: c.made.load(Ordering::SeqCst),
             published: c.published.load(Ordering::SeqCst),
+            checks: c.checks.load(Ordering::SeqCst),
+            field_builds: c.field_builds.load(Ordering::SeqCst),
+            splays_added: c.splays_added.load(Ordering::SeqCst),
+            splays_while_checking: c.splays_while_checking.load(Ordering::SeqCst),
+            parts_made: c.parts_made.load(Ordering::SeqCst),
+            meshes_made: c.meshes_made.load(Ordering::SeqCst),
         }
     }
 
@@ -110,7 +167,7 @@ impl ModelHandle {
     pub fn wait(&self, timeout: Duration) -> Option<Update> {
         let end = Instant::now() + timeout;
         loop {
-            if let Some(s) = self.scene.lock().ok().and_then(|mut g| g.take()) {
+            if let Some(s) = self.take_scene() {
                 return Some(Update::Scene(s));
             }
             if let Ok(u) = self.rx.try_recv() {
@@ -130,16 +187,17 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
     let (out, rx) = mpsc::channel();
     let scene: SceneSlot = Arc::default();
     let job: Arc<CheckSlot> = Arc::new((Mutex::new(None), Condvar::new()));
+    let counters = Arc::new(Counters::default());
     {
         let job = job.clone();
         let tx = tx.clone();
+        let counters = counters.clone();
         std::thread::Builder::new()
             .name("live-check".into())
-            .spawn(move || check_loop(&job, &tx))
+            .spawn(move || check_loop(&job, &tx, &counters))
             .ok();
     }
     let slot = scene.clone();
-    let counters = Arc::new(Counters::default());
     let mine = counters.clone();
     std::thread::Builder::new()
         .name("live-model".into())
@@ -157,7 +215,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
                 trip: None,
                 version: None,
                 generation: 0,
-                meshes: MeshCache::default(),
+                parts: PartCache::default(),
                 history: None,
                 check: None,
                 last: None,
@@ -184,10 +242,15 @@ enum CheckJob {
     Run(CheckInput),
     Quit,
 }
+/// The check thread's next job: one slot; a job handed over before the
+/// last one was taken is merged into it (its field changes appended).
 type CheckSlot = (Mutex<Option<CheckJob>>, Condvar);
 
-fn check_loop(slot: &CheckSlot, tx: &Sender<Message>) {
+/// The check thread: owns the fields of the check's scope, takes each
+/// job's field changes and reports.
+fn check_loop(slot: &CheckSlot, tx: &Sender<Message>, counters: &Counters) {
     let (lock, cv) = slot;
+    let mut fields: Option<CheckFields> = None;
     loop {
         let job = {
             let Ok(mut g) = lock.lock() else { return };
@@ -202,7 +265,7 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Message>) {
             }
         };
         let CheckJob::Run(CheckInput {
-            fields,
+            changes,
             last_shot,
             scope,
             pmls,
@@ -210,9 +273,29 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Message>) {
         else {
             return;
         };
+        counters.checking.store(true, Ordering::SeqCst);
         let t0 = Instant::now();
-        let report = report_of(&fields, pmls);
-        drop(fields);
+        for change in changes {
+            match (&mut fields, change) {
+                (Some(f), change) => f.take(change),
+                (None, FieldChange::Start(fresh)) => fields = Some(*fresh),
+                // Splays before any start: the model starts every keeper
+                // first, so there is nothing they could belong to.
+                (None, FieldChange::Splays(_)) => {}
+            }
+        }
+        let Some(f) = fields.as_mut() else {
+            counters.checking.store(false, Ordering::SeqCst);
+            continue;
+        };
+        let report = report_of(f.fields(), pmls);
+        let done = f.counts();
+        counters.field_builds.store(done.builds, Ordering::SeqCst);
+        counters
+            .splays_added
+            .store(done.splays_added, Ordering::SeqCst);
+        counters.checks.fetch_add(1, Ordering::SeqCst);
+        counters.checking.store(false, Ordering::SeqCst);
         let view = CheckView {
             report,
             last_shot,
@@ -245,7 +328,8 @@ struct Worker {
     version: Option<i64>,
     /// The last published scene's generation.
     generation: u64,
-    meshes: MeshCache,
+    /// Each station's part of the last scene.
+    parts: PartCache,
     /// The trip's edits as last read, with the trip and the newest edit
     /// row they were read at.
     history: Option<(
@@ -274,11 +358,13 @@ impl Worker {
                     self.dirty = true;
                 }
                 Ok(Message::Checked(view)) => self.checked(view),
+                Ok(Message::Taken) => {}
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => return,
             }
             // While the window has not taken the last scene, the log's
-            // changes wait (coalesced into one rebuild when it has).
+            // changes wait (coalesced into one rebuild when it has: its
+            // taking the scene wakes the worker, `Message::Taken`).
             if self.changed() {
                 if self.window_behind() {
                     self.dirty = true;
@@ -468,7 +554,11 @@ impl Worker {
             check: self.check.as_ref(),
             undoable: self.editor.undoable(),
         };
-        let mut scene = load::scene(&model, &mut self.meshes, &cx);
+        let mut scene = load::scene(&model, &mut self.parts, &cx);
+        let made = self.parts.take_made();
+        let count = |c: &AtomicU64, n: usize| c.fetch_add(n as u64, Ordering::SeqCst);
+        count(&self.counters.parts_made, made.stations);
+        count(&self.counters.meshes_made, made.meshes);
         // The trip's edits, whoever made them (the status bar's *Undo*),
         // read again only when an edit was made or undone (each adds a
         // row), not at every shot.
@@ -490,15 +580,44 @@ impl Worker {
         }
         self.counters.made.fetch_add(1, Ordering::SeqCst);
         self.publish(scene);
-        // After the scene is out: the fields (built now if the model was
-        // read again) and the check's job.
+        // After the scene is out: what changed for the fields, to the
+        // check thread.
         if let Some(input) = load::check_input(&mut model) {
-            let (lock, cv) = &*self.job;
-            if let Ok(mut g) = lock.lock() {
-                *g = Some(CheckJob::Run(input));
-            }
-            cv.notify_all();
+            self.hand_over(input);
         }
         self.model = Some(model);
+    }
+
+    /// Hands the check thread its next job, merged into one it has not
+    /// started yet (the field changes in order, the rest the newest).
+    fn hand_over(&self, input: CheckInput) {
+        let splays: usize = input
+            .changes
+            .iter()
+            .map(|c| match c {
+                FieldChange::Splays(v) => v.len(),
+                FieldChange::Start(_) => 0,
+            })
+            .sum();
+        if self.counters.checking.load(Ordering::SeqCst) {
+            self.counters
+                .splays_while_checking
+                .fetch_add(splays as u64, Ordering::SeqCst);
+        }
+        let (lock, cv) = &*self.job;
+        if let Ok(mut g) = lock.lock() {
+            let input = match g.take() {
+                Some(CheckJob::Run(mut waiting)) => {
+                    waiting.changes.extend(input.changes);
+                    CheckInput {
+                        changes: waiting.changes,
+                        ..input
+                    }
+                }
+                _ => input,
+            };
+            *g = Some(CheckJob::Run(input));
+        }
+        cv.notify_all();
     }
 }
