@@ -447,19 +447,11 @@ impl LegDetector {
         // run and between those after it (not the run's own, nor those
         // into and out of it). A median, so that a loaded machine, which
         // delays one shot and delivers the next in a burst, moves it not.
-        // Not the intervals of shots the device held (the logger's pace):
-        // when those are the most after the run, there is no cadence.
-        let held = after.windows(2).filter(|w| w[1].held).count();
         let mut iv: Vec<f64> = after
             .windows(2)
-            .filter(|w| !w[1].held)
             .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+            .chain(p.before_iv.iter().copied())
             .collect();
-        if 2 * held > after.len().saturating_sub(1) {
-            iv.clear();
-        } else {
-            iv.extend(p.before_iv.iter().copied());
-        }
         let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
         if in_sweep && cadence.is_none() {
             return false;
@@ -525,7 +517,6 @@ impl LegDetector {
             dir: direction(r),
             at_s: r.at_s,
             gap_before: std::mem::take(&mut self.gap_next),
-            held: r.held,
         });
         self.ends.push_back((r.id, end_point(r)));
         while self.ends.len() > ENDS_KEPT {
@@ -602,7 +593,7 @@ impl LegDetector {
         // The stream before the run, and the signs known now.
         let n = run.len();
         let mut context = self.context(n);
-        let before_iv = self.cadence_intervals(n, CADENCE_INTERVALS);
+        let before_iv = self.intervals(n, CADENCE_INTERVALS);
         let before_steps = self.steps(n, SWEEP_STEPS);
         if self.not_a_scan {
             context.sweep = false;

@@ -197,12 +197,6 @@ pub struct DetectorShot {
     /// Only differences between shots are used, each measured against the
     /// stream's recent median, so a replay at any speed reads the same.
     pub at_s: Option<f64>,
-    /// The device held it until the logger acked the shot before (it came
-    /// within 15 ms of that ack): its interval from the shot before is the
-    /// logger's pace, not the surveyor's, and is left out of the stream's
-    /// cadence. When most recent intervals are held, the stream has no
-    /// cadence and the readings alone decide.
-    pub held: bool,
 }
 
 /// An averaged leg reading.

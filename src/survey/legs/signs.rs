@@ -55,9 +55,6 @@ pub(super) struct Seen {
     /// Shots were forgotten just before it (a leg): no step or interval
     /// to the one before.
     pub(super) gap_before: bool,
-    /// The device held it until the logger's ack (`DetectorShot::held`):
-    /// its interval is no part of the cadence.
-    pub(super) held: bool,
 }
 
 /// A shot's unit direction, east, north, up
@@ -153,7 +150,6 @@ pub(super) fn leg_vector(l: &LegReading) -> [f64; 3] {
         inclination_deg: l.inclination_deg,
         scan: false,
         at_s: None,
-        held: false,
     })
 }
 

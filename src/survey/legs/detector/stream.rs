@@ -42,11 +42,8 @@ impl LegDetector {
     pub(super) fn note_presses(&mut self, run: &[DetectorShot]) {
         let ids: Vec<i64> = run.iter().map(|r| r.id).collect();
         self.press_intervals.retain(|(i, _)| *i != ids);
-        // A press the device held until the logger's ack keeps the logger's
-        // pace, not the surveyor's: such a run gives no press pace.
         let iv: Vec<f64> = run
             .windows(2)
-            .filter(|w| !w[1].held)
             .filter_map(|w| interval(w[0].at_s, w[1].at_s))
             .collect();
         if iv.len() + 1 == run.len() {
@@ -90,31 +87,6 @@ impl LegDetector {
             .collect()
     }
 
-    /// The intervals the stream's cadence is taken from: those of
-    /// [`intervals`](Self::intervals) that end at a shot the device did not
-    /// hold (`Seen::held`: a held shot came at the logger's pace). None at
-    /// all when the held ones are the most: a stream the logger paces has no
-    /// cadence of the surveyor's.
-    pub(super) fn cadence_intervals(&self, skip_last: usize, n: usize) -> Vec<f64> {
-        let end = self.recent.len().saturating_sub(skip_last);
-        let start = end.saturating_sub(n + 1);
-        let v: Vec<&Seen> = self.recent.range(start..end).collect();
-        let timed: Vec<(bool, f64)> = v
-            .windows(2)
-            .filter(|w| !w[1].gap_before)
-            .filter_map(|w| Some((w[1].held, interval(w[0].at_s, w[1].at_s)?)))
-            .collect();
-        let held = timed.iter().filter(|(h, _)| *h).count();
-        if 2 * held > timed.len() {
-            return Vec::new();
-        }
-        timed
-            .into_iter()
-            .filter(|(h, _)| !h)
-            .map(|(_, g)| g)
-            .collect()
-    }
-
     /// The stream before the last `skip_last` remembered shots.
     pub(super) fn context(&self, skip_last: usize) -> Context {
         let mut steps = self.steps(skip_last, SWEEP_STEPS);
@@ -123,7 +95,7 @@ impl LegDetector {
         } else {
             None
         };
-        let mut iv = self.cadence_intervals(skip_last, CADENCE_INTERVALS);
+        let mut iv = self.intervals(skip_last, CADENCE_INTERVALS);
         let longest = self
             .intervals(skip_last, LONGEST_INTERVALS)
             .into_iter()
