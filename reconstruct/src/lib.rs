@@ -14,3 +14,7 @@ pub use error::ReconstructError;
 pub use input::{Input, SplayPoint, StationTurtle};
 pub use mesh::{Mesh, SurfaceFault};
 pub use progress::{Callback, Flow, Progress, Stage};
+pub mod constraints;
+pub mod laplacian;
+pub mod nearest;
+pub mod solver;
