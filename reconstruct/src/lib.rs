@@ -1,20 +1,255 @@
 //! `reconstruct`: the Poor Man's Laser Scanner's surface reconstruction
-//! (PMLS, "The Proposed Method" through "Optimization"), with no I/O.
+//! (PMLS, "The Proposed Method" through "Optimization"), natively and
+//! with no I/O: plain turtles and splay points in, a closed mesh out.
+//!
+//! [`reconstruct`] runs, for each voxel size of [`Options::voxels`]
+//! (coarse to fine), one pass of:
+//! 1. [`voxelise`]: the voxelised union of the turtles, in a sparse
+//!    blocked grid ([`grid`]), after a memory estimate of every pass
+//!    (an error before any long work if one would exceed the limit);
+//! 2. [`surface`]: the union's boundary by marching tetrahedra, one
+//!    closed outward 2-manifold per connected solid ([`mesh`] checks it);
+//! 3. [`constraints`]: the paper's f and f⁻¹ between mesh vertices and
+//!    splay points; splay points no vertex chose are outliers, left out of
+//!    the later passes and reported.
+//!
+//! The last pass then deforms its mesh ([`deform`]): the biharmonic
+//! solve ([`laplacian`], [`solver`]) with each chosen vertex moved to its
+//! splay point (Constraint 1), then Constraint 2: points of the station →
+//! splay segments that the deformed surface leaves outside pin their
+//! closest rest vertices where they are, and the union mesh is solved
+//! again. The coarser passes are cheap: they find the outliers before the
+//! fine pass, which is what this crate takes PMLS's "4 cm, then 3 cm" to
+//! be for.
+//!
+//! Every stage reports to a [`Callback`] ([`progress`]), which can stop
+//! the work ([`Flow::Stop`]); the crate reads no clock and starts no
+//! thread. It does not build turtles, extend hedgehogs or judge outliers
+//! by the checks (the app's `geometry` does), and it writes no file.
 #![warn(missing_docs)]
 
+pub mod constraints;
+pub mod deform;
 pub mod error;
 pub mod grid;
 pub mod input;
+pub mod laplacian;
 pub mod mesh;
+pub mod nearest;
 pub mod progress;
+pub mod query;
+pub mod solver;
 pub mod surface;
 pub mod voxelise;
+
+use glam::DVec3;
 
 pub use error::ReconstructError;
 pub use input::{Input, SplayPoint, StationTurtle};
 pub use mesh::{Mesh, SurfaceFault};
 pub use progress::{Callback, Flow, Progress, Stage};
-pub mod constraints;
-pub mod laplacian;
-pub mod nearest;
-pub mod solver;
+pub use query::MeshQuery;
+
+use progress::report;
+
+/// How to reconstruct.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// Voxel sizes (m), one pass each, coarse to fine.
+    pub voxels: Vec<f64>,
+    /// The most memory a pass may be estimated to need (bytes).
+    pub memory_limit: u64,
+    /// How many times Constraint 2 pins and solves again (the paper: once).
+    pub sight_line_rounds: usize,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            voxels: vec![0.04, 0.03],
+            memory_limit: 4 << 30,
+            sight_line_rounds: 1,
+        }
+    }
+}
+
+/// What one pass made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PassFigures {
+    /// Its voxel size (m).
+    pub voxel: f64,
+    /// Voxels set.
+    pub voxels: u64,
+    /// Blocks of the grid allocated.
+    pub blocks: usize,
+    /// The union mesh's vertices.
+    pub vertices: usize,
+    /// The union mesh's triangles.
+    pub triangles: usize,
+    /// Splay points a vertex was moved to (Constraint 1).
+    pub held: usize,
+    /// Vertices pinned at rest for Constraint 2 (the last pass only).
+    pub pinned: usize,
+    /// Splay points this pass found no vertex for.
+    pub outliers: usize,
+}
+
+/// The reconstructed model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    /// The deformed union mesh: closed, faces outward.
+    pub mesh: Mesh,
+    /// Indices into [`Input::splays`] of the splay points left out as
+    /// outliers (assigned to no vertex), sorted.
+    pub outliers: Vec<usize>,
+    /// Per pass, what it made.
+    pub passes: Vec<PassFigures>,
+}
+
+/// Checks the options and every pass's memory estimate, before any work.
+pub fn check(input: &Input, options: &Options) -> Result<(), ReconstructError> {
+    input.check()?;
+    if options.voxels.is_empty() || options.voxels.iter().any(|h| !h.is_finite() || *h <= 0.0) {
+        return Err(ReconstructError::BadVoxel {
+            sizes: options.voxels.clone(),
+        });
+    }
+    for &h in &options.voxels {
+        voxelise::check_range(&input.stations, h)?;
+        let need = voxelise::estimate(&input.stations, h);
+        if need > options.memory_limit {
+            return Err(ReconstructError::TooBig {
+                voxel: h,
+                estimate_mib: need >> 20,
+                limit_mib: options.memory_limit >> 20,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Reconstructs the cave's surface from its turtles and splay points.
+pub fn reconstruct(
+    input: &Input,
+    options: &Options,
+    cb: &mut Callback<'_>,
+) -> Result<Model, ReconstructError> {
+    check(input, options)?;
+    let mut active: Vec<usize> = (0..input.splays.len()).collect();
+    let mut outliers: Vec<usize> = Vec::new();
+    let mut passes = Vec::new();
+    let last = options.voxels.len() - 1;
+    for (pass, &h) in options.voxels.iter().enumerate() {
+        let grid = voxelise::union(&input.stations, h, pass, cb)?;
+        let (voxels, blocks) = (grid.count(), grid.block_count());
+        let mesh = surface::boundary(&grid, h, pass, cb)?;
+        drop(grid);
+        let stage = Stage::Constrain { pass };
+        report(cb, Progress::Started(stage))?;
+        let points: Vec<DVec3> = active.iter().map(|&s| input.splays[s].point).collect();
+        let a = constraints::assign(&mesh.vertices, &points);
+        report(
+            cb,
+            Progress::Finished {
+                stage,
+                bytes: (a.pairs.len() * 8) as u64,
+            },
+        )?;
+        let mut figures = PassFigures {
+            voxel: h,
+            voxels,
+            blocks,
+            vertices: mesh.vertices.len(),
+            triangles: mesh.triangles.len(),
+            held: a.pairs.len(),
+            pinned: 0,
+            outliers: a.unassigned.len(),
+        };
+        let dropped: Vec<usize> = a.unassigned.iter().map(|&k| active[k as usize]).collect();
+        outliers.extend(&dropped);
+        if pass < last {
+            active.retain(|s| !dropped.contains(s));
+            passes.push(figures);
+            continue;
+        }
+        let held: Vec<(u32, DVec3)> = a.pairs.iter().map(|&(v, k)| (v, points[k as usize])).collect();
+        let kept: Vec<usize> = a.pairs.iter().map(|&(_, k)| active[k as usize]).collect();
+        let (deformed, pinned) = deform_with_sight_lines(input, &mesh, held, &kept, h, options, pass, cb)?;
+        figures.pinned = pinned;
+        passes.push(figures);
+        outliers.sort_unstable();
+        return Ok(Model {
+            mesh: Mesh {
+                vertices: deformed,
+                triangles: mesh.triangles,
+            },
+            outliers,
+            passes,
+        });
+    }
+    unreachable!("options were checked to hold a voxel size")
+}
+
+/// The last pass's solves: Constraint 1, then Constraint 2's rounds.
+/// Returns the positions and how many vertices were pinned.
+#[allow(clippy::too_many_arguments)]
+fn deform_with_sight_lines(
+    input: &Input,
+    rest: &Mesh,
+    mut held: Vec<(u32, DVec3)>,
+    kept: &[usize],
+    h: f64,
+    options: &Options,
+    pass: usize,
+    cb: &mut Callback<'_>,
+) -> Result<(Vec<DVec3>, usize), ReconstructError> {
+    let lap = laplacian::Laplacian::new(rest);
+    let solve = |held: &[(u32, DVec3)], round: usize, cb: &mut Callback<'_>| {
+        let stage = Stage::Deform { pass, round };
+        report(cb, Progress::Started(stage))?;
+        let (p, q) = deform::biharmonic(rest, &lap, held)?;
+        report(cb, Progress::Finished { stage, bytes: q.bytes() })?;
+        Ok::<_, ReconstructError>(p)
+    };
+    let mut p = solve(&held, 0, cb)?;
+    let mut is_held = vec![false; rest.vertices.len()];
+    for &(v, _) in &held {
+        is_held[v as usize] = true;
+    }
+    let mut segments: Vec<(DVec3, DVec3)> = kept
+        .iter()
+        .map(|&s| {
+            let sp = input.splays[s];
+            (input.stations[sp.station].position, sp.point)
+        })
+        .collect();
+    segments.sort_by(|a, b| a.0.to_array().partial_cmp(&b.0.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+    let points: Vec<DVec3> = kept.iter().map(|&s| input.splays[s].point).collect();
+    let mut pinned = 0;
+    for round in 1..=options.sight_line_rounds {
+        let deformed = Mesh {
+            vertices: p.clone(),
+            triangles: rest.triangles.clone(),
+        };
+        let samples = deform::sight_line_samples(&deformed, &segments, h);
+        if samples.is_empty() {
+            break;
+        }
+        let mut targets = points.clone();
+        targets.extend(&samples);
+        let a = constraints::assign(&rest.vertices, &targets);
+        let before = pinned;
+        for &(v, k) in &a.pairs {
+            if k as usize >= points.len() && !is_held[v as usize] {
+                is_held[v as usize] = true;
+                held.push((v, rest.vertices[v as usize]));
+                pinned += 1;
+            }
+        }
+        if pinned == before {
+            break;
+        }
+        p = solve(&held, round, cb)?;
+    }
+    Ok((p, pinned))
+}
