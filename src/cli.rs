@@ -43,6 +43,9 @@ pub enum Commands {
     /// Export trips: PMLS input, hedgehogs, turtles, point clouds, or a Survex, Therion,
     /// Compass, TopoDroid or PocketTopo survey file.
     Export(ExportArgs),
+    /// Reconstruct the cave's walls as PMLS does (the voxelised union of the extended
+    /// turtles, deformed onto the splays) and write the model as PLY, OBJ or STL.
+    Reconstruct(ReconstructArgs),
 }
 
 /// The devices to log from, by how they are reached.
@@ -410,4 +413,39 @@ pub struct ExportArgs {
     /// first legs it reads, closing no loop.
     #[arg(long, value_name = "adjusted|measured")]
     pub legs: Option<hedgehog::export::PmlsLegs>,
+}
+
+/// `hedgehog reconstruct`.
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("which").args(["trip", "day", "all"])))]
+pub struct ReconstructArgs {
+    /// The station log.
+    #[arg(long, value_name = "FILE")]
+    pub db: std::path::PathBuf,
+    /// The trip, with every station of the cave whose turtle can meet its turtles
+    /// (default: the newest trip).
+    #[arg(long)]
+    pub trip: Option<String>,
+    /// Every trip of that day, with the stations around them.
+    #[arg(long, value_name = "YYYY-MM-DD")]
+    pub day: Option<String>,
+    /// The whole cave.
+    #[arg(long)]
+    pub all: bool,
+    /// Voxel sizes in metres, coarse to fine, one pass each (the coarse passes find
+    /// the outliers; the last one is deformed).
+    #[arg(long, value_name = "M,M", value_delimiter = ',', default_value = "0.04,0.03")]
+    pub voxel: Vec<f64>,
+    /// The model file: .ply, .obj or .stl. Never the station log.
+    #[arg(long, value_name = "MODEL")]
+    pub out: std::path::PathBuf,
+    /// Replace a file that is there already.
+    #[arg(long)]
+    pub force: bool,
+    /// Stations with at least this many splays get a turtle.
+    #[arg(long, default_value_t = 20)]
+    pub min_splays: usize,
+    /// The most memory a pass may be estimated to need, MiB.
+    #[arg(long, value_name = "MIB", default_value_t = 4096)]
+    pub memory_limit: u64,
 }

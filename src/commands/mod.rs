@@ -10,6 +10,7 @@ pub mod export;
 pub mod import;
 pub mod live;
 pub mod log;
+pub mod reconstruct;
 pub mod scan;
 pub mod sim;
 pub mod station;
@@ -37,6 +38,7 @@ pub fn run(command: Commands) -> anyhow::Result<ExitCode> {
         Commands::Scan(args) => scan::run(args),
         Commands::Export(args) => export::run(args),
         Commands::Import(args) => import::run(args),
+        Commands::Reconstruct(args) => reconstruct::run(args),
     }
 }
 

@@ -109,6 +109,33 @@ pub(super) fn check_output(
     }
 }
 
+/// The guards of a one-file output that is no export format's (the
+/// reconstructed model, `super::model`): never the station log nor a
+/// database, a file there already only with `replace`, not a folder, in a
+/// folder that is there.
+pub(super) fn check_file(out: &Path, db: &Path, replace: bool) -> Result<(), ExportError> {
+    let bad = |why: String| ExportError::BadOutput {
+        path: out.to_path_buf(),
+        why,
+    };
+    guard_database(out, db)?;
+    match std::fs::metadata(out) {
+        Ok(m) if m.is_dir() => Err(bad("is a folder: give the model file's name".into())),
+        Ok(_) => guard_target(out, db, replace),
+        Err(_) => {
+            let parent = parent_dir(out);
+            match std::fs::metadata(&parent) {
+                Ok(m) if m.is_dir() => Ok(()),
+                Ok(_) => Err(bad(format!("{} is not a folder", parent.display()))),
+                Err(e) => Err(bad(format!(
+                    "folder {} cannot be used: {e}",
+                    parent.display()
+                ))),
+            }
+        }
+    }
+}
+
 /// Refuses file names that are one file where letter case does not count
 /// (`A1.ply`, `a1.ply`), naming the stations.
 pub(super) fn check_names(files: &[(String, Vec<u8>)]) -> Result<(), ExportError> {

@@ -429,7 +429,10 @@ pub(crate) fn vector_reading(v: [f64; 3], declination_deg: f64) -> (f64, f64, f6
     (d, az, v[2].atan2(h).to_degrees())
 }
 
-pub(super) fn select(
+/// The trips `selection` picks of `all` (oldest first), or why none:
+/// no trips, no trip of that name, a day not written `YYYY-MM-DD`, no
+/// trip that day.
+pub fn select(
     all: &[Trip],
     db: &Path,
     selection: &Selection,

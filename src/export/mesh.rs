@@ -22,10 +22,10 @@ use glam::DVec3;
 use super::{Cave, ExportError, Format, Header, Rendered, file_stem, one_line};
 use crate::geometry::turtle::Turtle;
 
-/// A turtle ready to write.
-struct Mesh {
-    vertices: Vec<DVec3>,
-    faces: Vec<[u32; 3]>,
+/// A turtle (or the reconstructed model, `super::model`) ready to write.
+pub(super) struct Mesh {
+    pub(super) vertices: Vec<DVec3>,
+    pub(super) faces: Vec<[u32; 3]>,
 }
 
 pub(crate) fn render(
@@ -124,7 +124,7 @@ fn closed_mesh(t: &Turtle) -> Result<Mesh, String> {
     })
 }
 
-fn ply(m: &Mesh, what: &str) -> Vec<u8> {
+pub(super) fn ply(m: &Mesh, what: &str) -> Vec<u8> {
     let mut b = format!(
         "ply\nformat binary_little_endian 1.0\ncomment {what}\ncomment cave coordinates: east, north, up in metres\n\
          element vertex {}\nproperty double x\nproperty double y\nproperty double z\n\
@@ -147,7 +147,7 @@ fn ply(m: &Mesh, what: &str) -> Vec<u8> {
     b
 }
 
-fn obj(m: &Mesh, station: &str, what: &str) -> Vec<u8> {
+pub(super) fn obj(m: &Mesh, station: &str, what: &str) -> Vec<u8> {
     let mut s = format!(
         "# {what}\n# cave coordinates: east, north, up in metres\no {}\n",
         one_line(station)
@@ -161,7 +161,7 @@ fn obj(m: &Mesh, station: &str, what: &str) -> Vec<u8> {
     s.into_bytes()
 }
 
-fn stl(m: &Mesh, what: &str) -> Vec<u8> {
+pub(super) fn stl(m: &Mesh, what: &str) -> Vec<u8> {
     let mut b = Vec::with_capacity(84 + 50 * m.faces.len());
     let mut head = [b' '; 80];
     // "solid" must not start a binary STL's header.

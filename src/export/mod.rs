@@ -104,6 +104,7 @@ mod format;
 mod hedgehogs;
 mod load;
 mod mesh;
+mod model;
 mod pmls;
 mod pockettopo;
 mod points;
@@ -119,7 +120,8 @@ use crate::store::Store;
 
 use commit::{check_names, check_output, commit};
 pub use format::{ExportError, ExportOptions, ExportSummary, Format, PmlsLegs, Selection};
-use load::select;
+pub use model::{ModelFormat, check_model_output, write_model};
+pub use load::select;
 pub(crate) use load::{
     Cave, ShotKind, TripData, first_trip_naming, shared_stations, tool_order, vector_reading,
 };

@@ -17,6 +17,8 @@
 //! - [`outliers`]: spikes among a station's splays, and splay ends inside
 //!   another turtle (PMLS Condition 4).
 //! - `parallel`: mapping over a slice on all cores.
+//! - [`reconstruction`]: one piece's extended turtles and splay points
+//!   as the `reconstruct` crate's input.
 //! - [`scope`]: the stations a check of one trip looks at (its own, and
 //!   the cave's turtles that can meet them).
 //! - [`solid`]: a turtle ready for point and segment queries, and the
@@ -38,6 +40,7 @@ pub mod hull;
 pub mod outliers;
 mod overlap;
 mod parallel;
+pub mod reconstruction;
 pub mod scope;
 pub mod solid;
 pub mod turtle;
