@@ -9,6 +9,8 @@
 //!    (an error before any long work if one would exceed the limit);
 //! 2. [`surface`]: the union's boundary by marching tetrahedra, one
 //!    closed outward 2-manifold per connected solid ([`mesh`] checks it);
+//!    a solid holding no station (a thin spike cut into islands by the
+//!    voxels) is left out;
 //! 3. [`constraints`]: the paper's f and f⁻¹ between mesh vertices and
 //!    splay points; splay points no vertex chose are outliers, left out of
 //!    the later passes and reported.
@@ -92,6 +94,9 @@ pub struct PassFigures {
     pub pinned: usize,
     /// Splay points this pass found no vertex for.
     pub outliers: usize,
+    /// Solids of the union left out: they hold no station (bits of thin
+    /// spikes the voxels cut apart).
+    pub dropped_solids: usize,
 }
 
 /// The reconstructed model.
@@ -142,8 +147,10 @@ pub fn reconstruct(
     for (pass, &h) in options.voxels.iter().enumerate() {
         let grid = voxelise::union(&input.stations, h, pass, cb)?;
         let (voxels, blocks) = (grid.count(), grid.block_count());
-        let mesh = surface::boundary(&grid, h, pass, cb)?;
+        let all = surface::boundary(&grid, h, pass, cb)?;
         drop(grid);
+        let (mesh, dropped_solids) = with_stations(&all, input, h);
+        drop(all);
         let stage = Stage::Constrain { pass };
         report(cb, Progress::Started(stage))?;
         let points: Vec<DVec3> = active.iter().map(|&s| input.splays[s].point).collect();
@@ -164,6 +171,7 @@ pub fn reconstruct(
             held: a.pairs.len(),
             pinned: 0,
             outliers: a.unassigned.len(),
+            dropped_solids,
         };
         let dropped: Vec<usize> = a.unassigned.iter().map(|&k| active[k as usize]).collect();
         outliers.extend(&dropped);
@@ -188,6 +196,28 @@ pub fn reconstruct(
         });
     }
     unreachable!("options were checked to hold a voxel size")
+}
+
+/// The solids of `mesh` that hold a station (or pass within two voxels
+/// of one: a wall station's solid may leave it just outside), and how
+/// many others were left out. A solid that holds no station is a bit of a
+/// turtle thinner than a voxel elsewhere (a spike cut into islands).
+fn with_stations(mesh: &Mesh, input: &Input, h: f64) -> (Mesh, usize) {
+    let mut parts = mesh.split_pieces();
+    if parts.len() <= 1 {
+        return (mesh.clone(), 0);
+    }
+    let before = parts.len();
+    parts.retain(|piece| {
+        let q = MeshQuery::new(piece);
+        input
+            .stations
+            .iter()
+            .filter(|s| !s.triangles.is_empty())
+            .any(|s| q.contains(s.position) || q.distance(s.position) < 2.0 * h)
+    });
+    let dropped = before - parts.len();
+    (Mesh::join(&parts), dropped)
 }
 
 /// The last pass's solves: Constraint 1, then Constraint 2's rounds.
@@ -252,4 +282,51 @@ fn deform_with_sight_lines(
         p = solve(&held, round, cb)?;
     }
     Ok((p, pinned))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ball_mesh(c: DVec3, r: f64, h: f64) -> Mesh {
+        let mut g = grid::Grid::new();
+        let n = (r / h) as i32 + 2;
+        let k0 = |x: f64| (x / h).floor() as i32;
+        for i in k0(c.x) - n..k0(c.x) + n {
+            for j in k0(c.y) - n..k0(c.y) + n {
+                for k in k0(c.z) - n..k0(c.z) + n {
+                    let p = (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * h;
+                    if p.distance(c) < r {
+                        g.set(i, j, k);
+                    }
+                }
+            }
+        }
+        surface::boundary(&g, h, 0, &mut |_: Progress| Flow::Continue).unwrap()
+    }
+
+    #[test]
+    fn solids_holding_no_station_are_left_out() {
+        let h = 0.1;
+        let with = ball_mesh(DVec3::ZERO, 1.0, h);
+        let island = ball_mesh(DVec3::new(4.0, 0.0, 0.0), 0.3, h);
+        let wall = ball_mesh(DVec3::new(0.0, 5.0, 0.0), 0.5, h);
+        let mesh = Mesh::join(&[with.clone(), island, wall]);
+        let station = |p: DVec3| StationTurtle {
+            position: p,
+            vertices: vec![p; 3],
+            triangles: vec![[0, 1, 2]],
+        };
+        // A station inside the first ball, one just outside the third
+        // (a wall station), none near the second.
+        let input = Input {
+            stations: vec![station(DVec3::new(0.1, 0.0, 0.0)), station(DVec3::new(0.0, 5.6, 0.0))],
+            splays: vec![],
+        };
+        let (kept, dropped) = with_stations(&mesh, &input, h);
+        assert_eq!(dropped, 1);
+        assert_eq!(kept.pieces().1, 2);
+        assert_eq!(kept.check_closed(), Ok(()));
+        assert!(kept.vertices.iter().all(|v| v.x < 2.0), "the island at x = 4 is gone");
+    }
 }

@@ -188,6 +188,37 @@ impl Mesh {
             .sum()
     }
 
+    /// The pieces as meshes of their own (each with only the vertices it
+    /// uses), in the order [`Mesh::pieces`] numbers them.
+    pub fn split_pieces(&self) -> Vec<Mesh> {
+        let (of, count) = self.pieces();
+        let mut map = vec![u32::MAX; self.vertices.len()];
+        let mut out = vec![Mesh::default(); count];
+        for (t, &p) in self.triangles.iter().zip(&of) {
+            let m = &mut out[p as usize];
+            let f = t.map(|v| {
+                if map[v as usize] == u32::MAX {
+                    map[v as usize] = m.vertices.len() as u32;
+                    m.vertices.push(self.vertices[v as usize]);
+                }
+                map[v as usize]
+            });
+            m.triangles.push(f);
+        }
+        out
+    }
+
+    /// The meshes `parts` as one.
+    pub fn join(parts: &[Mesh]) -> Mesh {
+        let mut out = Mesh::default();
+        for m in parts {
+            let off = out.vertices.len() as u32;
+            out.vertices.extend(&m.vertices);
+            out.triangles.extend(m.triangles.iter().map(|t| t.map(|v| v + off)));
+        }
+        out
+    }
+
     /// Per vertex, its neighbours (sorted, each once).
     pub fn neighbours(&self) -> Vec<Vec<u32>> {
         let mut out = vec![Vec::new(); self.vertices.len()];
@@ -260,5 +291,12 @@ mod tests {
         m.triangles.extend(t.triangles.iter().map(|f| f.map(|i| i + 4)));
         assert_eq!(m.pieces().1, 2);
         assert_eq!(m.neighbours()[0], vec![1, 2, 3]);
+        let parts = m.split_pieces();
+        assert_eq!(parts.len(), 2);
+        assert!(parts.iter().all(|p| p.vertices.len() == 4 && p.check_closed().is_ok()));
+        assert_eq!(parts.iter().filter(|p| p.vertices.iter().all(|v| v.x >= 5.0)).count(), 1);
+        let joined = Mesh::join(&parts);
+        assert_eq!(joined.check_closed(), Ok(()));
+        assert!((joined.volume() - m.volume()).abs() < 1e-12);
     }
 }

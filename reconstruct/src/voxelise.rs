@@ -189,7 +189,22 @@ pub fn rasterise(grid: &mut Grid, c: &[DVec3; 4], h: f64) -> u64 {
     rows
 }
 
-/// The voxelised union of `stations`' turtles at voxel size `h`.
+/// Sets the 27 voxels around the one holding `station`: a wall station
+/// lies on its turtle's surface, which the voxels may leave it just
+/// outside of; with these it is inside the union (and, by Constraint 2's
+/// pins, the model).
+fn station_voxels(grid: &mut Grid, station: DVec3, h: f64) {
+    let at = (station / h).floor();
+    let (i, j, k) = (at.x as i32, at.y as i32, at.z as i32);
+    for dj in -1..=1 {
+        for dk in -1..=1 {
+            grid.set_row(i - 1, i + 1, j + dj, k + dk);
+        }
+    }
+}
+
+/// The voxelised union of `stations`' turtles at voxel size `h`, with the
+/// voxels around each station that has a turtle.
 pub fn union(
     stations: &[StationTurtle],
     h: f64,
@@ -204,6 +219,9 @@ pub fn union(
     for (n, t) in stations.iter().enumerate() {
         for tet in tetrahedra(t) {
             rasterise(&mut grid, &tet, h);
+        }
+        if !t.triangles.is_empty() {
+            station_voxels(&mut grid, t.position, h);
         }
         report(
             cb,
@@ -285,7 +303,8 @@ mod tests {
                 }
             }
         }
-        // The octahedron's volume is 4/3 r³: about 1333 voxels of 0.001 m³.
+        // The octahedron's volume is 4/3 r³: about 1333 voxels of 0.001 m³
+        // (the station's 27 are inside it).
         assert!((n as f64 - 1333.0).abs() < 60.0, "{n}");
     }
 
@@ -302,6 +321,20 @@ mod tests {
         assert!(g.get(-12, 0, 0), "x = -0.575 lies inside");
         // Off-axis in the notch: (0.3, 0.3, 0.025) is beyond the faces.
         assert!(!g.get(5, 5, 0));
+    }
+
+    #[test]
+    fn a_wall_station_is_inside_the_union() {
+        // The octahedron's lower half only, the station on its top face.
+        let c = DVec3::new(0.02, 0.03, 0.0);
+        let mut t = octahedron(c, 1.0);
+        t.triangles.retain(|f| f.contains(&5));
+        t.vertices[4] = c; // the top vertex is the station
+        t.triangles.extend([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4]]);
+        let h = 0.1;
+        let g = union(std::slice::from_ref(&t), h, 0, &mut go).unwrap();
+        assert!(g.get(0, 0, 0) && g.get(0, 0, -1) && g.get(0, 0, 1), "around the station");
+        assert!(!g.get(0, 0, 2), "nothing above the station but its own voxels");
     }
 
     #[test]

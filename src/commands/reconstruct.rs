@@ -215,15 +215,21 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
         .iter()
         .map(|&k| rec.shots[k].0.to_string())
         .collect();
+    if !unassigned.is_empty() {
+        eprintln!(
+            "splays no vertex chose (outliers of the reconstruction, left out): shots {}",
+            unassigned.join(", ")
+        );
+    }
+    let dropped: usize = m.passes.iter().map(|p| p.dropped_solids).sum();
     println!(
-        "wrote {}: {vertices} vertices, {triangles} triangles, {solids} solid(s); {} of {} stations inside; {} splays, {} outliers of the checks left out, {} splays no vertex chose (shots {}); {:.1} s, peak {} MiB",
+        "wrote {}: {vertices} vertices, {triangles} triangles, {solids} solid(s) ({dropped} holding no station left out); {} of {} stations inside; {} splays, {} outliers of the checks left out, {} splays no vertex chose; {:.1} s, peak {} MiB",
         path.display(),
         rec.stations.len() - outside.len(),
         rec.stations.len(),
         rec.input.splays.len(),
         rec.outliers.len(),
         unassigned.len(),
-        if unassigned.is_empty() { "none".to_string() } else { unassigned.join(", ") },
         started.elapsed().as_secs_f64(),
         peak_mib().map_or("?".into(), |m| m.to_string())
     );
