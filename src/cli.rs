@@ -434,7 +434,12 @@ pub struct ReconstructArgs {
     pub all: bool,
     /// Voxel sizes in metres, coarse to fine, one pass each (the coarse passes find
     /// the outliers; the last one is deformed).
-    #[arg(long, value_name = "M,M", value_delimiter = ',', default_value = "0.04,0.03")]
+    #[arg(
+        long,
+        value_name = "M,M",
+        value_delimiter = ',',
+        default_value = "0.04,0.03"
+    )]
     pub voxel: Vec<f64>,
     /// The model file: .ply, .obj or .stl. Never the station log.
     #[arg(long, value_name = "MODEL")]

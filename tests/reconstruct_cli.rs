@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn testdata(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("testdata").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("testdata")
+        .join(rel)
 }
 
 fn hedgehog(args: &[&str]) -> Output {
@@ -22,7 +24,10 @@ fn hedgehog(args: &[&str]) -> Output {
 
 /// A station log with ferenc imported.
 fn ferenc_log(name: &str) -> (PathBuf, PathBuf) {
-    let dir = std::env::temp_dir().join(format!("hedgehog-reconstruct-{name}-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "hedgehog-reconstruct-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let db = dir.join("log.sqlite");
@@ -35,7 +40,11 @@ fn ferenc_log(name: &str) -> (PathBuf, PathBuf) {
         "pmls",
         main.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     (dir, db)
 }
 
@@ -78,7 +87,10 @@ fn the_ferenc_model_is_watertight_with_every_station_inside() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stdout}\n{stderr}");
     // The checks' outliers are listed and left out; every stage reported.
-    assert!(stderr.contains("outlier ") && stderr.contains("(left out)"), "{stderr}");
+    assert!(
+        stderr.contains("outlier ") && stderr.contains("(left out)"),
+        "{stderr}"
+    );
     assert!(stderr.contains("deforming (pass 2, solve 1)"), "{stderr}");
     assert!(stdout.contains("38 of 38 stations inside"), "{stdout}");
     let (v, f) = read_obj(&model);
@@ -95,7 +107,11 @@ fn the_ferenc_model_is_watertight_with_every_station_inside() {
     }
     for (&(a, b), &n) in &edges {
         assert_eq!(n, 1, "edge {a}-{b} used {n} times one way");
-        assert_eq!(edges.get(&(b, a)), Some(&1), "edge {a}-{b} has no face across it");
+        assert_eq!(
+            edges.get(&(b, a)),
+            Some(&1),
+            "edge {a}-{b} has no face across it"
+        );
     }
     // Outward: a positive enclosed volume, and about the cave's size (the
     // survey spans 20 × 37 × 16 m).
@@ -127,7 +143,10 @@ fn a_voxel_too_small_or_no_usable_station_is_refused_before_the_work() {
     ]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("voxel size 0.002 m would need about"), "{stderr}");
+    assert!(
+        stderr.contains("voxel size 0.002 m would need about"),
+        "{stderr}"
+    );
     assert!(!stderr.contains("voxelising"), "no stage started: {stderr}");
     let out = hedgehog(&[
         "reconstruct",

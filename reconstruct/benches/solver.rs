@@ -14,7 +14,6 @@
 //! Command: `cargo bench -p reconstruct --bench solver`.
 
 #[path = "../tests/support/mod.rs"]
-#[allow(dead_code)]
 mod support;
 
 use std::time::Duration;
@@ -99,7 +98,14 @@ fn nalgebra_solve(q: &Symmetric, rhs: &[DVec3], amd_order: bool) -> Vec<DVec3> {
         let mut inv = vec![0usize; q.n];
         let sym = SymbolicSparseColMatRef::new_checked(q.n, q.n, &q.col_ptr, None, &q.row_idx);
         let mut buf = MemBuffer::new(amd::order_scratch::<usize>(q.n, q.row_idx.len()));
-        amd::order(&mut perm, &mut inv, sym, amd::Control::default(), MemStack::new(&mut buf)).unwrap();
+        amd::order(
+            &mut perm,
+            &mut inv,
+            sym,
+            amd::Control::default(),
+            MemStack::new(&mut buf),
+        )
+        .unwrap();
         (Some(perm), Some(inv))
     } else {
         (None, None)
@@ -129,7 +135,11 @@ fn bench(c: &mut Criterion) {
         // Both solvers agree before either is timed.
         let a = faer_solve(&q, &rhs);
         let b = nalgebra_solve(&q, &rhs, true);
-        let worst = a.iter().zip(&b).map(|(x, y)| x.distance(*y)).fold(0.0, f64::max);
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0, f64::max);
         assert!(worst < 1e-6, "the solvers disagree by {worst}");
         println!(
             "voxel {h} m: {n} vertices, {} unknowns, {} stored entries of Q's lower triangle",

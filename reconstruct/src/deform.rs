@@ -13,11 +13,11 @@
 
 use glam::DVec3;
 
+use crate::ReconstructError;
 use crate::laplacian::Laplacian;
 use crate::mesh::Mesh;
 use crate::query::MeshQuery;
 use crate::solver::{self, Symmetric};
-use crate::ReconstructError;
 
 /// The positions minimising the Laplacian energy with `held` vertices at
 /// their given positions (a vertex held twice keeps the last).
@@ -70,7 +70,11 @@ pub fn biharmonic(
 /// outside `deformed`, every `spacing` metres from the station (the
 /// station included) up to `spacing` short of the splay point (which the
 /// surface passes through). `segments` are `(station, splay point)`.
-pub fn sight_line_samples(deformed: &Mesh, segments: &[(DVec3, DVec3)], spacing: f64) -> Vec<DVec3> {
+pub fn sight_line_samples(
+    deformed: &Mesh,
+    segments: &[(DVec3, DVec3)],
+    spacing: f64,
+) -> Vec<DVec3> {
     let query = MeshQuery::new(deformed);
     let mut out = Vec::new();
     let mut stations: Vec<DVec3> = Vec::new();
@@ -91,7 +95,11 @@ pub fn sight_line_samples(deformed: &Mesh, segments: &[(DVec3, DVec3)], spacing:
             }
         }
     }
-    stations.sort_by(|a, b| a.to_array().partial_cmp(&b.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+    stations.sort_by(|a, b| {
+        a.to_array()
+            .partial_cmp(&b.to_array())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     stations.dedup();
     for s in stations {
         if !query.contains(s) {
@@ -173,13 +181,13 @@ mod tests {
         let mut m = ball(0.5, 0.2);
         let other = ball(0.5, 0.2);
         let off = m.vertices.len() as u32;
-        m.vertices.extend(other.vertices.iter().map(|v| *v + DVec3::X * 5.0));
-        m.triangles.extend(other.triangles.iter().map(|t| t.map(|i| i + off)));
+        m.vertices
+            .extend(other.vertices.iter().map(|v| *v + DVec3::X * 5.0));
+        m.triangles
+            .extend(other.triangles.iter().map(|t| t.map(|i| i + off)));
         let lap = Laplacian::new(&m);
         let (p, _) = biharmonic(&m, &lap, &[(0, m.vertices[0] * 2.0)]).unwrap();
-        for v in off as usize..m.vertices.len() {
-            assert_eq!(p[v], m.vertices[v]);
-        }
+        assert_eq!(p[off as usize..], m.vertices[off as usize..]);
     }
 
     #[test]
@@ -193,7 +201,10 @@ mod tests {
         ];
         let s = sight_line_samples(&m, &segs, 0.1);
         assert!(!s.is_empty());
-        assert!(s.iter().all(|p| p.y == 0.0 && p.x > 0.85 && p.x < 1.45), "{s:?}");
+        assert!(
+            s.iter().all(|p| p.y == 0.0 && p.x > 0.85 && p.x < 1.45),
+            "{s:?}"
+        );
         assert!((4..=6).contains(&s.len()), "{}", s.len());
         // A station outside is a sample itself.
         let s = sight_line_samples(&m, &[(DVec3::X * 3.0, DVec3::X * 3.05)], 0.1);

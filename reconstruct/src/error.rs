@@ -50,7 +50,9 @@ pub enum ReconstructError {
     },
     /// A voxel index would not fit the grid's coordinates (a point too far
     /// from the origin for this voxel size).
-    #[error("station {station} reaches {reach} m from the origin: too far for voxel size {voxel} m")]
+    #[error(
+        "station {station} reaches {reach} m from the origin: too far for voxel size {voxel} m"
+    )]
     OutOfRange {
         /// Index of the station whose turtle reaches that far.
         station: usize,

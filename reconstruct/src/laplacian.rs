@@ -92,7 +92,10 @@ impl Laplacian {
     /// the three coordinates.
     pub fn energy(&self, p: &[DVec3]) -> f64 {
         let kp = self.apply(p);
-        kp.iter().zip(&self.mass).map(|(v, m)| v.length_squared() / m).sum()
+        kp.iter()
+            .zip(&self.mass)
+            .map(|(v, m)| v.length_squared() / m)
+            .sum()
     }
 
     /// `Q = K M⁻¹ K` restricted to the free vertices (`free[v]` is `v`'s
@@ -104,7 +107,13 @@ impl Laplacian {
         let nf = free.iter().filter(|&&f| f != u32::MAX).count();
         // −Q x̃, x̃ the fixed positions with zeros at the free vertices.
         let fixed: Vec<DVec3> = (0..n)
-            .map(|v| if free[v] == u32::MAX { x[v] } else { DVec3::ZERO })
+            .map(|v| {
+                if free[v] == u32::MAX {
+                    x[v]
+                } else {
+                    DVec3::ZERO
+                }
+            })
             .collect();
         let mkx: Vec<DVec3> = self
             .apply(&fixed)
@@ -214,7 +223,11 @@ mod tests {
         assert!((area - 16.0).abs() < 1e-12);
         // Rows sum to zero: constants are in K's kernel, and a plane (a
         // linear function) has no Laplacian inside.
-        let lin: Vec<DVec3> = m.vertices.iter().map(|p| DVec3::splat(2.0 * p.x - p.y)).collect();
+        let lin: Vec<DVec3> = m
+            .vertices
+            .iter()
+            .map(|p| DVec3::splat(2.0 * p.x - p.y))
+            .collect();
         assert!(l.apply(&lin)[v].length() < 1e-12);
     }
 

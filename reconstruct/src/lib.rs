@@ -180,9 +180,14 @@ pub fn reconstruct(
             passes.push(figures);
             continue;
         }
-        let held: Vec<(u32, DVec3)> = a.pairs.iter().map(|&(v, k)| (v, points[k as usize])).collect();
+        let held: Vec<(u32, DVec3)> = a
+            .pairs
+            .iter()
+            .map(|&(v, k)| (v, points[k as usize]))
+            .collect();
         let kept: Vec<usize> = a.pairs.iter().map(|&(_, k)| active[k as usize]).collect();
-        let (deformed, pinned) = deform_with_sight_lines(input, &mesh, held, &kept, h, options, pass, cb)?;
+        let (deformed, pinned) =
+            deform_with_sight_lines(input, &mesh, held, &kept, h, options, pass, cb)?;
         figures.pinned = pinned;
         passes.push(figures);
         outliers.sort_unstable();
@@ -238,7 +243,13 @@ fn deform_with_sight_lines(
         let stage = Stage::Deform { pass, round };
         report(cb, Progress::Started(stage))?;
         let (p, q) = deform::biharmonic(rest, &lap, held)?;
-        report(cb, Progress::Finished { stage, bytes: q.bytes() })?;
+        report(
+            cb,
+            Progress::Finished {
+                stage,
+                bytes: q.bytes(),
+            },
+        )?;
         Ok::<_, ReconstructError>(p)
     };
     let mut p = solve(&held, 0, cb)?;
@@ -253,7 +264,11 @@ fn deform_with_sight_lines(
             (input.stations[sp.station].position, sp.point)
         })
         .collect();
-    segments.sort_by(|a, b| a.0.to_array().partial_cmp(&b.0.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+    segments.sort_by(|a, b| {
+        a.0.to_array()
+            .partial_cmp(&b.0.to_array())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     let points: Vec<DVec3> = kept.iter().map(|&s| input.splays[s].point).collect();
     let mut pinned = 0;
     for round in 1..=options.sight_line_rounds {
@@ -320,13 +335,19 @@ mod tests {
         // A station inside the first ball, one just outside the third
         // (a wall station), none near the second.
         let input = Input {
-            stations: vec![station(DVec3::new(0.1, 0.0, 0.0)), station(DVec3::new(0.0, 5.6, 0.0))],
+            stations: vec![
+                station(DVec3::new(0.1, 0.0, 0.0)),
+                station(DVec3::new(0.0, 5.6, 0.0)),
+            ],
             splays: vec![],
         };
         let (kept, dropped) = with_stations(&mesh, &input, h);
         assert_eq!(dropped, 1);
         assert_eq!(kept.pieces().1, 2);
         assert_eq!(kept.check_closed(), Ok(()));
-        assert!(kept.vertices.iter().all(|v| v.x < 2.0), "the island at x = 4 is gone");
+        assert!(
+            kept.vertices.iter().all(|v| v.x < 2.0),
+            "the island at x = 4 is gone"
+        );
     }
 }

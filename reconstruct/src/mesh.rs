@@ -108,7 +108,12 @@ impl Mesh {
             while at != first {
                 match fan.iter().find(|s| s.0 == at) {
                     Some(s) => at = s.1,
-                    None => return Err(SurfaceFault::OpenEdge { from: v as u32, to: at }),
+                    None => {
+                        return Err(SurfaceFault::OpenEdge {
+                            from: v as u32,
+                            to: at,
+                        });
+                    }
                 }
                 walked += 1;
                 if walked > fan.len() {
@@ -214,7 +219,8 @@ impl Mesh {
         for m in parts {
             let off = out.vertices.len() as u32;
             out.vertices.extend(&m.vertices);
-            out.triangles.extend(m.triangles.iter().map(|t| t.map(|v| v + off)));
+            out.triangles
+                .extend(m.triangles.iter().map(|t| t.map(|v| v + off)));
         }
         out
     }
@@ -262,10 +268,16 @@ mod tests {
     fn a_missing_or_flipped_face_is_found() {
         let mut m = tetrahedron();
         m.triangles.pop();
-        assert!(matches!(m.check_closed(), Err(SurfaceFault::OpenEdge { .. })));
+        assert!(matches!(
+            m.check_closed(),
+            Err(SurfaceFault::OpenEdge { .. })
+        ));
         let mut m = tetrahedron();
         m.triangles[3] = [1, 3, 2];
-        assert!(matches!(m.check_closed(), Err(SurfaceFault::RepeatedEdge { .. })));
+        assert!(matches!(
+            m.check_closed(),
+            Err(SurfaceFault::RepeatedEdge { .. })
+        ));
         let mut m = tetrahedron();
         m.triangles[0] = [0, 0, 1];
         assert_eq!(m.check_closed(), Err(SurfaceFault::BadFace { face: 0 }));
@@ -280,21 +292,36 @@ mod tests {
             .extend(t.vertices[1..].iter().map(|v| *v + DVec3::Z));
         let map = |i: u32| if i == 0 { 3 } else { i + 3 };
         m.triangles.extend(t.triangles.iter().map(|f| f.map(map)));
-        assert_eq!(m.check_closed(), Err(SurfaceFault::PinchedVertex { vertex: 3 }));
+        assert_eq!(
+            m.check_closed(),
+            Err(SurfaceFault::PinchedVertex { vertex: 3 })
+        );
     }
 
     #[test]
     fn two_apart_tetrahedra_are_two_pieces() {
         let mut m = tetrahedron();
         let t = tetrahedron();
-        m.vertices.extend(t.vertices.iter().map(|v| *v + DVec3::X * 5.0));
-        m.triangles.extend(t.triangles.iter().map(|f| f.map(|i| i + 4)));
+        m.vertices
+            .extend(t.vertices.iter().map(|v| *v + DVec3::X * 5.0));
+        m.triangles
+            .extend(t.triangles.iter().map(|f| f.map(|i| i + 4)));
         assert_eq!(m.pieces().1, 2);
         assert_eq!(m.neighbours()[0], vec![1, 2, 3]);
         let parts = m.split_pieces();
         assert_eq!(parts.len(), 2);
-        assert!(parts.iter().all(|p| p.vertices.len() == 4 && p.check_closed().is_ok()));
-        assert_eq!(parts.iter().filter(|p| p.vertices.iter().all(|v| v.x >= 5.0)).count(), 1);
+        assert!(
+            parts
+                .iter()
+                .all(|p| p.vertices.len() == 4 && p.check_closed().is_ok())
+        );
+        assert_eq!(
+            parts
+                .iter()
+                .filter(|p| p.vertices.iter().all(|v| v.x >= 5.0))
+                .count(),
+            1
+        );
         let joined = Mesh::join(&parts);
         assert_eq!(joined.check_closed(), Ok(()));
         assert!((joined.volume() - m.volume()).abs() < 1e-12);

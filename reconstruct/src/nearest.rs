@@ -112,7 +112,9 @@ mod tests {
         // A deterministic scatter, clustered and spread.
         let mut s = 12345u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         let pts: Vec<DVec3> = (0..700)
@@ -125,7 +127,10 @@ mod tests {
         for _ in 0..500 {
             let q = DVec3::new(rnd(), rnd(), rnd()) * 12.0 - 1.0;
             let (i, d) = tree.nearest(q).unwrap();
-            let want = pts.iter().map(|p| p.distance_squared(q)).fold(f64::INFINITY, f64::min);
+            let want = pts
+                .iter()
+                .map(|p| p.distance_squared(q))
+                .fold(f64::INFINITY, f64::min);
             assert_eq!(d, want);
             assert_eq!(pts[i as usize].distance_squared(q), want);
         }

@@ -90,7 +90,9 @@ pub type Callback<'a> = dyn FnMut(Progress) -> Flow + 'a;
 /// Reports `p`, turning a [`Flow::Stop`] into the stage's cancel error.
 pub(crate) fn report(cb: &mut Callback<'_>, p: Progress) -> Result<(), crate::ReconstructError> {
     let stage = match p {
-        Progress::Started(s) | Progress::Step { stage: s, .. } | Progress::Finished { stage: s, .. } => s,
+        Progress::Started(s)
+        | Progress::Step { stage: s, .. }
+        | Progress::Finished { stage: s, .. } => s,
     };
     match cb(p) {
         Flow::Continue => Ok(()),

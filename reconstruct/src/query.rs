@@ -33,7 +33,11 @@ fn key(x: f64, c: f64) -> i32 {
 /// reversed edge gives exactly the opposite sign.
 #[inline]
 fn side(a: DVec2, b: DVec2, p: DVec2) -> i8 {
-    let (a, b, flip) = if (a.x, a.y) < (b.x, b.y) { (a, b, 1) } else { (b, a, -1) };
+    let (a, b, flip) = if (a.x, a.y) < (b.x, b.y) {
+        (a, b, 1)
+    } else {
+        (b, a, -1)
+    };
     let u = b - a;
     let w = u.x * (p.y - a.y) - u.y * (p.x - a.x);
     let s = if w > 0.0 {
@@ -122,7 +126,10 @@ impl<'a> MeshQuery<'a> {
     /// Whether `p` is inside the closed mesh (a point on the surface is
     /// either).
     pub fn contains(&self, p: DVec3) -> bool {
-        let Some(faces) = self.columns.get(&[key(p.y, self.cell), key(p.z, self.cell)]) else {
+        let Some(faces) = self
+            .columns
+            .get(&[key(p.y, self.cell), key(p.z, self.cell)])
+        else {
             return false;
         };
         let q = DVec2::new(p.y, p.z);
@@ -130,7 +137,11 @@ impl<'a> MeshQuery<'a> {
         for &f in faces {
             let t = self.mesh.triangles[f as usize];
             let [a, b, c] = t.map(|i| self.mesh.vertices[i as usize]);
-            let (a2, b2, c2) = (DVec2::new(a.y, a.z), DVec2::new(b.y, b.z), DVec2::new(c.y, c.z));
+            let (a2, b2, c2) = (
+                DVec2::new(a.y, a.z),
+                DVec2::new(b.y, b.z),
+                DVec2::new(c.y, c.z),
+            );
             let area = (b2 - a2).perp_dot(c2 - a2);
             if area == 0.0 {
                 continue;
@@ -154,7 +165,10 @@ impl<'a> MeshQuery<'a> {
         let c = self.cell;
         let at = [key(p.x, c), key(p.y, c), key(p.z, c)];
         // Rings nearer than the mesh's box hold nothing.
-        let outside = (self.lo - p).max(p - self.hi).max(DVec3::ZERO).max_element();
+        let outside = (self.lo - p)
+            .max(p - self.hi)
+            .max(DVec3::ZERO)
+            .max_element();
         let first = ((outside / c).floor() as i32 - 1).max(0);
         let span = ((self.hi - self.lo).max_element() / c) as i32 + 2;
         let mut best = f64::INFINITY;
@@ -174,7 +188,11 @@ impl<'a> MeshQuery<'a> {
             for i in -r..=r {
                 for j in -r..=r {
                     let edge = i.abs() == r || j.abs() == r;
-                    let ks: Vec<i32> = if edge { (-r..=r).collect() } else { vec![-r, r] };
+                    let ks: Vec<i32> = if edge {
+                        (-r..=r).collect()
+                    } else {
+                        vec![-r, r]
+                    };
                     for k in ks {
                         if let Some(fs) = self.cells.get(&[at[0] + i, at[1] + j, at[2] + k]) {
                             for &f in fs {
@@ -214,7 +232,10 @@ mod tests {
             triangles.push([q[0], q[1], q[2]]);
             triangles.push([q[0], q[2], q[3]]);
         }
-        Mesh { vertices, triangles }
+        Mesh {
+            vertices,
+            triangles,
+        }
     }
 
     #[test]

@@ -54,9 +54,11 @@ pub fn solve(a: &Symmetric, b: &mut [DVec3]) -> Result<(), ReconstructError> {
     }
     let symbolic = SymbolicSparseColMatRef::new_checked(a.n, a.n, &a.col_ptr, None, &a.row_idx);
     let m = SparseColMatRef::new(symbolic, &a.values);
-    let llt = m.sp_cholesky(Side::Lower).map_err(|e| ReconstructError::Solve {
-        what: format!("{e:?}"),
-    })?;
+    let llt = m
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| ReconstructError::Solve {
+            what: format!("{e:?}"),
+        })?;
     let mut rhs = faer::Mat::<f64>::from_fn(a.n, 3, |i, j| b[i][j]);
     llt.solve_in_place(rhs.as_mut());
     for (i, v) in b.iter_mut().enumerate() {
@@ -83,7 +85,11 @@ mod tests {
             row_idx: vec![0, 1, 1, 2, 2],
             values: vec![4.0, 1.0, 3.0, 1.0, 2.0],
         };
-        let x = [DVec3::new(1.0, -2.0, 0.5), DVec3::new(0.0, 1.0, 2.0), DVec3::new(3.0, 0.0, -1.0)];
+        let x = [
+            DVec3::new(1.0, -2.0, 0.5),
+            DVec3::new(0.0, 1.0, 2.0),
+            DVec3::new(3.0, 0.0, -1.0),
+        ];
         let mut b = [
             x[0] * 4.0 + x[1],
             x[0] + x[1] * 3.0 + x[2],
@@ -98,6 +104,9 @@ mod tests {
             ..a
         };
         let mut b = [DVec3::ONE; 3];
-        assert!(matches!(solve(&bad, &mut b), Err(ReconstructError::Solve { .. })));
+        assert!(matches!(
+            solve(&bad, &mut b),
+            Err(ReconstructError::Solve { .. })
+        ));
     }
 }

@@ -29,10 +29,10 @@
 
 use glam::DVec3;
 
+use crate::ReconstructError;
 use crate::grid::{BLOCK, BlockKey, FastMap, Grid};
 use crate::mesh::Mesh;
 use crate::progress::{Callback, Progress, Stage, report};
-use crate::ReconstructError;
 
 /// The six tetrahedra of a cell, as corner numbers (bit 0: +x, bit 1: +y,
 /// bit 2: +z), each from corner 0 to corner 7 along one path of edges.
@@ -48,7 +48,8 @@ const TETS: [[usize; 4]; 6] = [
 /// The row of 8 bits `y, z` of a block (0 if not allocated).
 #[inline]
 fn row(grid: &Grid, key: BlockKey, y: usize, z: usize) -> u16 {
-    grid.block(key).map_or(0, |b| (b[z] >> (8 * y) & 0xff) as u16)
+    grid.block(key)
+        .map_or(0, |b| (b[z] >> (8 * y) & 0xff) as u16)
 }
 
 struct Builder {
@@ -146,7 +147,12 @@ impl Builder {
 }
 
 /// The boundary of `grid`'s set voxels (voxel size `h`) as a closed mesh.
-pub fn boundary(grid: &Grid, h: f64, pass: usize, cb: &mut Callback<'_>) -> Result<Mesh, ReconstructError> {
+pub fn boundary(
+    grid: &Grid,
+    h: f64,
+    pass: usize,
+    cb: &mut Callback<'_>,
+) -> Result<Mesh, ReconstructError> {
     let stage = Stage::Mesh { pass };
     report(cb, Progress::Started(stage))?;
     // A cell belongs to the block of its lowest corner; a cell with a set
@@ -254,7 +260,11 @@ mod tests {
         assert!(f[0].1 > 0.0, "outward: {}", f[0].1);
         // All its vertices lie within half a voxel of the voxel's centre.
         let c = DVec3::new(3.5, -1.5, 7.5);
-        assert!(m.vertices.iter().all(|v| (*v - c).abs().max_element() <= 0.5 + 1e-12));
+        assert!(
+            m.vertices
+                .iter()
+                .all(|v| (*v - c).abs().max_element() <= 0.5 + 1e-12)
+        );
     }
 
     #[test]

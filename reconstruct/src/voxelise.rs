@@ -22,10 +22,10 @@
 
 use glam::DVec3;
 
+use crate::ReconstructError;
 use crate::grid::{BLOCK, Grid};
 use crate::input::StationTurtle;
 use crate::progress::{Callback, Progress, Stage, report};
-use crate::ReconstructError;
 
 /// Voxel indices beyond this magnitude are refused (room for the mesher's
 /// neighbours and the block arithmetic).
@@ -330,11 +330,18 @@ mod tests {
         let mut t = octahedron(c, 1.0);
         t.triangles.retain(|f| f.contains(&5));
         t.vertices[4] = c; // the top vertex is the station
-        t.triangles.extend([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4]]);
+        t.triangles
+            .extend([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4]]);
         let h = 0.1;
         let g = union(std::slice::from_ref(&t), h, 0, &mut go).unwrap();
-        assert!(g.get(0, 0, 0) && g.get(0, 0, -1) && g.get(0, 0, 1), "around the station");
-        assert!(!g.get(0, 0, 2), "nothing above the station but its own voxels");
+        assert!(
+            g.get(0, 0, 0) && g.get(0, 0, -1) && g.get(0, 0, 1),
+            "around the station"
+        );
+        assert!(
+            !g.get(0, 0, 2),
+            "nothing above the station but its own voxels"
+        );
     }
 
     #[test]
@@ -352,7 +359,11 @@ mod tests {
         );
         let est = estimate(std::slice::from_ref(&t), h);
         assert!(est < 2_000_000_000, "estimate {est} B");
-        assert!(est as f64 >= g.bytes() as f64, "estimate {est} B, grid {} B", g.bytes());
+        assert!(
+            est as f64 >= g.bytes() as f64,
+            "estimate {est} B, grid {} B",
+            g.bytes()
+        );
     }
 
     #[test]

@@ -5,7 +5,8 @@ mod support;
 
 use glam::DVec3;
 use reconstruct::{
-    Flow, Input, Options, Progress, ReconstructError, SplayPoint, Stage, StationTurtle, check, reconstruct,
+    Flow, Input, Options, Progress, ReconstructError, SplayPoint, Stage, StationTurtle, check,
+    reconstruct,
 };
 use support::ball_turtle;
 
@@ -14,7 +15,10 @@ fn ball_input() -> Input {
     let splays = t
         .vertices
         .iter()
-        .map(|&p| SplayPoint { station: 0, point: p })
+        .map(|&p| SplayPoint {
+            station: 0,
+            point: p,
+        })
         .collect();
     Input {
         stations: vec![t],
@@ -72,7 +76,10 @@ fn bad_stations_splays_and_voxels_are_named() {
             ..Options::default()
         };
         assert!(
-            matches!(check(&ball_input(), &options), Err(ReconstructError::BadVoxel { .. })),
+            matches!(
+                check(&ball_input(), &options),
+                Err(ReconstructError::BadVoxel { .. })
+            ),
             "{voxels:?}"
         );
     }
@@ -114,7 +121,10 @@ fn stopping_at_any_stage_returns_that_stage() {
     })
     .unwrap();
     assert_eq!(all[0], Stage::Voxelise { pass: 0 });
-    assert!(all.contains(&Stage::Deform { pass: 1, round: 0 }), "{all:?}");
+    assert!(
+        all.contains(&Stage::Deform { pass: 1, round: 0 }),
+        "{all:?}"
+    );
     for &stop in &all {
         let err = reconstruct(&ball_input(), &options, &mut |p: Progress| match p {
             Progress::Started(s) if s == stop => Flow::Stop,

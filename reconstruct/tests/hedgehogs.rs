@@ -34,7 +34,12 @@ fn check_cave(name: &str, solid: &dyn Solid, stations: &[DVec3], splays: usize, 
     for st in &s.stations {
         assert!(q.contains(*st), "{name}: station {st} inside");
     }
-    let splay_d: Vec<f64> = s.input.splays.iter().map(|sp| q.distance(sp.point)).collect();
+    let splay_d: Vec<f64> = s
+        .input
+        .splays
+        .iter()
+        .map(|sp| q.distance(sp.point))
+        .collect();
     let wall_d: Vec<f64> = s.wall.iter().map(|p| q.distance(*p)).collect();
     let (near, w30, w20, med) = (
         share_within(&splay_d, 0.02),
@@ -59,7 +64,7 @@ fn check_cave(name: &str, solid: &dyn Solid, stations: &[DVec3], splays: usize, 
     assert!(w20 >= 0.85, "{name}: wall within 0.20 m: {w20}");
     assert!(med < 0.07, "{name}: median distance of the wall: {med}");
     // Every pass reported its stages, the last one its solves.
-    assert!(stages.len() >= 3 * voxels.len() + 1, "{stages:?}");
+    assert!(stages.len() > 3 * voxels.len(), "{stages:?}");
 }
 
 fn ellipsoid() -> (Ellipsoid, Vec<DVec3>) {

@@ -7,7 +7,9 @@
 mod support;
 
 use glam::DVec3;
-use reconstruct::{Flow, Input, MeshQuery, Options, Progress, SplayPoint, StationTurtle, reconstruct};
+use reconstruct::{
+    Flow, Input, MeshQuery, Options, Progress, SplayPoint, StationTurtle, reconstruct,
+};
 use support::{Rng, Solid, Tube, cast, hull};
 
 /// Two balls of radius 1.5 at x = 0 and x = 6 and a passage of radius
@@ -39,7 +41,10 @@ fn input() -> (Input, Vec<(DVec3, DVec3)>) {
         let points: Vec<DVec3> = dirs.iter().map(|&d| cast(&Dumbbell, s, d)).collect();
         long.push((s, *points.last().unwrap()));
         for &p in &points {
-            input.splays.push(SplayPoint { station: si, point: p });
+            input.splays.push(SplayPoint {
+                station: si,
+                point: p,
+            });
         }
         input.stations.push(StationTurtle {
             position: s,
@@ -82,7 +87,10 @@ fn pins_put_the_sight_lines_down_the_passage_back_inside() {
     let (with, pinned) = held_share(&input, &long, 2);
     eprintln!("inside without Constraint 2: {without:.3}, with: {with:.3} ({pinned} pinned)");
     assert_eq!(none, 0);
-    assert!(without < 0.95, "the first solve should cut the sight lines: {without}");
+    assert!(
+        without < 0.95,
+        "the first solve should cut the sight lines: {without}"
+    );
     assert!(pinned > 0);
     assert!(with > without && with >= 0.98, "{with} vs {without}");
 }

@@ -50,7 +50,11 @@ fn two_overlapping_turtles_make_one_closed_solid_of_their_union_volume() {
         // between set and unset centres, is within about half a voxel of
         // the turtles' surface (area about 16 m²).
         let slack = want * short + 16.0 * h * 0.5;
-        assert!((f[0].1 - want).abs() < slack, "h {h}: {} vs {want} ± {slack}", f[0].1);
+        assert!(
+            (f[0].1 - want).abs() < slack,
+            "h {h}: {} vs {want} ± {slack}",
+            f[0].1
+        );
     }
 }
 

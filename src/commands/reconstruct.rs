@@ -116,7 +116,12 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
         bail!("{label}: no station with splays to reconstruct");
     };
     for (_, other) in fields {
-        let names: Vec<&str> = other.hedgehogs().stations.keys().map(|s| s.as_str()).collect();
+        let names: Vec<&str> = other
+            .hedgehogs()
+            .stations
+            .keys()
+            .map(|s| s.as_str())
+            .collect();
         eprintln!(
             "left out: stations {} are a piece of the network not tied to the cave (a frame of their own); reconstruct their trip alone",
             names.join(", ")
@@ -125,9 +130,9 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
     let rec = reconstruction_input(field, &scope, &outliers, min_splays);
     for l in &rec.left_out {
         match l {
-            LeftOut::Sparse { station, splays } => eprintln!(
-                "left out: station {station}: {splays} splays, fewer than {min_splays}"
-            ),
+            LeftOut::Sparse { station, splays } => {
+                eprintln!("left out: station {station}: {splays} splays, fewer than {min_splays}")
+            }
             LeftOut::Flat { station } => {
                 eprintln!("left out: station {station}: its turtle encloses no volume")
             }
@@ -209,7 +214,15 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
         rec.input.splays.len(),
         options.voxels
     );
-    let path = write_model(&db, &out, force, format, m.mesh.vertices, m.mesh.triangles, &what)?;
+    let path = write_model(
+        &db,
+        &out,
+        force,
+        format,
+        m.mesh.vertices,
+        m.mesh.triangles,
+        &what,
+    )?;
     let unassigned: Vec<String> = m
         .outliers
         .iter()

@@ -432,11 +432,7 @@ pub(crate) fn vector_reading(v: [f64; 3], declination_deg: f64) -> (f64, f64, f6
 /// The trips `selection` picks of `all` (oldest first), or why none:
 /// no trips, no trip of that name, a day not written `YYYY-MM-DD`, no
 /// trip that day.
-pub fn select(
-    all: &[Trip],
-    db: &Path,
-    selection: &Selection,
-) -> Result<Vec<Trip>, ExportError> {
+pub fn select(all: &[Trip], db: &Path, selection: &Selection) -> Result<Vec<Trip>, ExportError> {
     if all.is_empty() {
         return Err(ExportError::NoTrips(db.to_path_buf()));
     }

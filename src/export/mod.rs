@@ -120,11 +120,11 @@ use crate::store::Store;
 
 use commit::{check_names, check_output, commit};
 pub use format::{ExportError, ExportOptions, ExportSummary, Format, PmlsLegs, Selection};
-pub use model::{ModelFormat, check_model_output, write_model};
 pub use load::select;
 pub(crate) use load::{
     Cave, ShotKind, TripData, first_trip_naming, shared_stations, tool_order, vector_reading,
 };
+pub use model::{ModelFormat, check_model_output, write_model};
 pub use text::unescape_name;
 pub(crate) use text::{
     Header, decimal, escape_name, file_stem, one_line, parse_date, quoted, survey_id,

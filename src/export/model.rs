@@ -65,5 +65,8 @@ pub fn write_model(
         ModelFormat::Stl => stl(&mesh, what),
     };
     let (files, _) = commit(out, false, &[(String::new(), bytes)], db)?;
-    Ok(files.into_iter().next().unwrap_or_else(|| out.to_path_buf()))
+    Ok(files
+        .into_iter()
+        .next()
+        .unwrap_or_else(|| out.to_path_buf()))
 }

@@ -70,8 +70,12 @@ pub fn reconstruction_input(
             .filter(|s| !outliers.contains(&s.shot))
             .copied()
             .collect();
-        out.outliers
-            .extend(h.splays.iter().filter(|s| outliers.contains(&s.shot)).map(|s| s.shot));
+        out.outliers.extend(
+            h.splays
+                .iter()
+                .filter(|s| outliers.contains(&s.shot))
+                .map(|s| s.shot),
+        );
         if own.len() < min_splays {
             out.left_out.push(LeftOut::Sparse {
                 station: name.clone(),

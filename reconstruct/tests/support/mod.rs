@@ -127,7 +127,13 @@ pub struct Survey {
 /// Splays from each station (`per_station` random directions), the
 /// turtles, and `wall_points` points on the true wall hit by other rays
 /// from the stations.
-pub fn survey(solid: &dyn Solid, stations: &[DVec3], per_station: usize, wall_points: usize, seed: u64) -> Survey {
+pub fn survey(
+    solid: &dyn Solid,
+    stations: &[DVec3],
+    per_station: usize,
+    wall_points: usize,
+    seed: u64,
+) -> Survey {
     let mut rng = Rng::new(seed);
     let mut input = Input::default();
     for (si, &s) in stations.iter().enumerate() {
@@ -135,7 +141,10 @@ pub fn survey(solid: &dyn Solid, stations: &[DVec3], per_station: usize, wall_po
         let points: Vec<DVec3> = dirs.iter().map(|&d| cast(solid, s, d)).collect();
         let triangles = hull(&dirs);
         for &p in &points {
-            input.splays.push(SplayPoint { station: si, point: p });
+            input.splays.push(SplayPoint {
+                station: si,
+                point: p,
+            });
         }
         input.stations.push(StationTurtle {
             position: s,
