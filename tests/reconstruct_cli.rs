@@ -93,6 +93,9 @@ fn the_ferenc_model_is_watertight_with_every_station_inside() {
     );
     assert!(stderr.contains("deforming (pass 2, solve 1)"), "{stderr}");
     assert!(stdout.contains("38 of 38 stations inside"), "{stdout}");
+    // (Self-intersections: the synthetic caves' tests assert none; on
+    // ferenc some folds are left, and the summary counts them.)
+    assert!(stdout.contains("pairs of faces crossing"), "{stdout}");
     let (v, f) = read_obj(&model);
     assert!(f.len() > 10_000, "{} faces", f.len());
     // Watertight and consistently oriented: every directed edge once, and

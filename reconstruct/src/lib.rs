@@ -20,7 +20,8 @@
 //! splay point (Constraint 1), then Constraint 2: points of the station →
 //! splay segments that the deformed surface leaves outside pin their
 //! closest rest vertices where they are, and the union mesh is solved
-//! again. The coarser passes are cheap: they find the outliers before the
+//! again. Where the result cuts through itself, the free vertices around
+//! the crossing are relaxed ([`untangle`]). The coarser passes are cheap: they find the outliers before the
 //! fine pass, which is what this crate takes PMLS's "4 cm, then 3 cm" to
 //! be for.
 //!
@@ -35,6 +36,7 @@ pub mod deform;
 pub mod error;
 pub mod grid;
 pub mod input;
+pub mod intersect;
 pub mod laplacian;
 pub mod mesh;
 pub mod nearest;
@@ -42,6 +44,7 @@ pub mod progress;
 pub mod query;
 pub mod solver;
 pub mod surface;
+pub mod untangle;
 pub mod voxelise;
 
 use glam::DVec3;
@@ -97,6 +100,12 @@ pub struct PassFigures {
     /// Solids of the union left out: they hold no station (bits of thin
     /// spikes the voxels cut apart).
     pub dropped_solids: usize,
+    /// Pairs of faces of the model that still cross after the untangling
+    /// (the last pass only; 0 is a model free of self-intersections).
+    pub crossings: usize,
+    /// Vertices held on splay points (or pinned) that the untangling let
+    /// go; their splay points are among the outliers.
+    pub released: usize,
 }
 
 /// The reconstructed model.
@@ -105,7 +114,8 @@ pub struct Model {
     /// The deformed union mesh: closed, faces outward.
     pub mesh: Mesh,
     /// Indices into [`Input::splays`] of the splay points left out as
-    /// outliers (assigned to no vertex), sorted.
+    /// outliers (assigned to no vertex, or let go where they folded the
+    /// surface), sorted.
     pub outliers: Vec<usize>,
     /// Per pass, what it made.
     pub passes: Vec<PassFigures>,
@@ -172,6 +182,8 @@ pub fn reconstruct(
             pinned: 0,
             outliers: a.unassigned.len(),
             dropped_solids,
+            crossings: 0,
+            released: 0,
         };
         let dropped: Vec<usize> = a.unassigned.iter().map(|&k| active[k as usize]).collect();
         outliers.extend(&dropped);
@@ -186,16 +198,34 @@ pub fn reconstruct(
             .map(|&(v, k)| (v, points[k as usize]))
             .collect();
         let kept: Vec<usize> = a.pairs.iter().map(|&(_, k)| active[k as usize]).collect();
-        let (deformed, pinned) =
+        let splay_of: Vec<(u32, usize)> = a
+            .pairs
+            .iter()
+            .map(|&(v, k)| (v, active[k as usize]))
+            .collect();
+        let (deformed, pinned, is_held) =
             deform_with_sight_lines(input, &mesh, held, &kept, h, options, pass, cb)?;
         figures.pinned = pinned;
+        let stage = Stage::Untangle { pass };
+        report(cb, Progress::Started(stage))?;
+        let mut model = Mesh {
+            vertices: deformed,
+            triangles: mesh.triangles,
+        };
+        let u = untangle::untangle(&mut model, &is_held);
+        figures.crossings = u.crossings;
+        figures.released = u.released.len();
+        // A released vertex's splay point is an outlier now.
+        for v in u.released {
+            if let Some(&(_, s)) = splay_of.iter().find(|(w, _)| *w == v) {
+                outliers.push(s);
+            }
+        }
+        report(cb, Progress::Finished { stage, bytes: 0 })?;
         passes.push(figures);
         outliers.sort_unstable();
         return Ok(Model {
-            mesh: Mesh {
-                vertices: deformed,
-                triangles: mesh.triangles,
-            },
+            mesh: model,
             outliers,
             passes,
         });
@@ -226,7 +256,8 @@ fn with_stations(mesh: &Mesh, input: &Input, h: f64) -> (Mesh, usize) {
 }
 
 /// The last pass's solves: Constraint 1, then Constraint 2's rounds.
-/// Returns the positions and how many vertices were pinned.
+/// Returns the positions, how many vertices were pinned, and which
+/// vertices are held (on splay points or pinned).
 #[allow(clippy::too_many_arguments)]
 fn deform_with_sight_lines(
     input: &Input,
@@ -237,7 +268,7 @@ fn deform_with_sight_lines(
     options: &Options,
     pass: usize,
     cb: &mut Callback<'_>,
-) -> Result<(Vec<DVec3>, usize), ReconstructError> {
+) -> Result<(Vec<DVec3>, usize, Vec<bool>), ReconstructError> {
     let lap = laplacian::Laplacian::new(rest);
     let solve = |held: &[(u32, DVec3)], round: usize, cb: &mut Callback<'_>| {
         let stage = Stage::Deform { pass, round };
@@ -296,7 +327,7 @@ fn deform_with_sight_lines(
         }
         p = solve(&held, round, cb)?;
     }
-    Ok((p, pinned))
+    Ok((p, pinned, is_held))
 }
 
 #[cfg(test)]

@@ -34,6 +34,11 @@ pub enum Stage {
         /// Which solve of the pass.
         round: usize,
     },
+    /// Relaxing the model where it cuts through itself.
+    Untangle {
+        /// Which pass.
+        pass: usize,
+    },
 }
 
 impl fmt::Display for Stage {
@@ -45,6 +50,7 @@ impl fmt::Display for Stage {
             Stage::Deform { pass, round } => {
                 write!(f, "deforming (pass {}, solve {})", pass + 1, round + 1)
             }
+            Stage::Untangle { pass } => write!(f, "untangling (pass {})", pass + 1),
         }
     }
 }

@@ -1,6 +1,7 @@
 //! The reconstruction on synthetic hedgehogs whose true walls are known
 //! (an ellipsoid, a bent tube), at 50 and 150 splays a station: the model
-//! must be watertight with faces outward, hold every station, pass within
+//! must be watertight with faces outward and free of self-intersections,
+//! hold every station, pass within
 //! 0.02 m of at least 95 % of the splay points, and come within 0.30 m of
 //! at least 95 % of points sampled on the true wall (0.20 m for 85 %, a
 //! median under 0.07 m: issue 28's figures).
@@ -30,6 +31,9 @@ fn check_cave(name: &str, solid: &dyn Solid, stations: &[DVec3], splays: usize, 
     let pieces = m.piece_figures();
     assert_eq!(pieces.len(), 1, "{name}: one solid");
     assert!(pieces[0].1 > 0.0, "{name}: faces outward ({})", pieces[0].1);
+    assert_eq!(model.passes.last().unwrap().crossings, 0, "{name}");
+    let crossing = reconstruct::intersect::self_intersections(m, 10);
+    assert!(crossing.is_empty(), "{name}: faces cross: {crossing:?}");
     let q = MeshQuery::new(m);
     for st in &s.stations {
         assert!(q.contains(*st), "{name}: station {st} inside");

@@ -235,8 +235,10 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let dropped: usize = m.passes.iter().map(|p| p.dropped_solids).sum();
+    let crossings = m.passes.last().map_or(0, |p| p.crossings);
+    let released = m.passes.last().map_or(0, |p| p.released);
     println!(
-        "wrote {}: {vertices} vertices, {triangles} triangles, {solids} solid(s) ({dropped} holding no station left out); {} of {} stations inside; {} splays, {} outliers of the checks left out, {} splays no vertex chose; {:.1} s, peak {} MiB",
+        "wrote {}: {vertices} vertices, {triangles} triangles, {solids} solid(s) ({dropped} holding no station left out), {crossings} pairs of faces crossing ({released} held vertices let go to undo folds); {} of {} stations inside; {} splays, {} outliers of the checks left out, {} splays no vertex chose; {:.1} s, peak {} MiB",
         path.display(),
         rec.stations.len() - outside.len(),
         rec.stations.len(),
