@@ -1,8 +1,11 @@
 //! How a reconstruction tells its caller where it stands, and how the
-//! caller stops it: every stage reports its start, its steps and its end
-//! to one callback, whose answer ([`Flow`]) says whether to go on. The
-//! crate reads no clock: a caller that wants each stage's time takes it
-//! between [`Progress::Started`] and [`Progress::Finished`].
+//! caller stops it: every stage reports its start and its end, and the
+//! voxelising (per station) and the meshing (per 1,024 blocks) their steps,
+//! to one callback, whose answer ([`Flow`]) says whether to go on; a stop
+//! takes effect at the next report, so a sparse factorisation under way
+//! (seconds on a large mesh) runs to its end first. The crate reads no
+//! clock: a caller that wants each stage's time takes it between
+//! [`Progress::Started`] and [`Progress::Finished`].
 
 use std::fmt;
 
