@@ -7,8 +7,9 @@
 //!
 //! Run: `decode` (its output against the README's), every `import` (then
 //! `check` on what they imported, as the README says of ferenc), the
-//! `export` of ferenc and `cavern` on it, `sim --pty` of a survey file and
-//! of a recording (the simulator says its pty, then is stopped), and
+//! `export` of ferenc and `cavern` on it, `reconstruct` of ferenc, `sim
+//! --pty` of a survey file and of a recording (the simulator says its
+//! pty, then is stopped), and
 //! `log --sim` of a survey file (until shots are in the log, then stopped
 //! with SIGTERM, as Ctrl-C stops it). Not run here: the lines that need a
 //! DistoX, a window or a logged trip of your own (the README says so
@@ -256,6 +257,14 @@ fn the_imports_check_and_export_run_as_written() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(dir.join("ferenc.3d").is_file(), "cavern wrote ferenc.3d");
+
+    // The reconstruction of ferenc, as written: a model with every station
+    // inside (its watertightness is tests/reconstruct_cli.rs's).
+    let e = example("hedgehog reconstruct ");
+    let out = ok(&dir, &e);
+    assert!(out.contains("38 of 38 stations inside"), "{out}");
+    let ply = std::fs::read(dir.join("ferenc.ply")).unwrap();
+    assert!(ply.starts_with(b"ply"), "a PLY file");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
