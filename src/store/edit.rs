@@ -619,22 +619,7 @@ impl Store {
                 if let Some(p) = position {
                     super::fixes::check_position(&name, *p)?;
                 }
-                let was: Option<FixRow> = tx
-                    .query_row(
-                        "SELECT id, east_m, north_m, up_m, source, set_at FROM fixes WHERE station_id = ?1",
-                        [station.0],
-                        |r| {
-                            Ok(FixRow {
-                                id: r.get(0)?,
-                                east_m: r.get(1)?,
-                                north_m: r.get(2)?,
-                                up_m: r.get(3)?,
-                                source: r.get(4)?,
-                                set_at: r.get(5)?,
-                            })
-                        },
-                    )
-                    .optional()?;
+                let was = cells::fix_row(&tx, station.0)?;
                 tx.execute("DELETE FROM fixes WHERE station_id = ?1", [station.0])?;
                 if let Some(p) = position {
                     tx.execute(

@@ -98,7 +98,7 @@ pub(super) enum Cell {
 }
 
 /// The fix row of a station, if it has one.
-fn fix_row(tx: &Connection, station: i64) -> Result<Option<FixRow>, StoreError> {
+pub(super) fn fix_row(tx: &Connection, station: i64) -> Result<Option<FixRow>, StoreError> {
     Ok(tx
         .query_row(
             "SELECT id, east_m, north_m, up_m, source, set_at FROM fixes WHERE station_id = ?1",
