@@ -78,6 +78,7 @@ fn bench(c: &mut Criterion) {
                             dedupe: Some(&dedupe),
                             journal: &[],
                             leg_at_s: None,
+                            leg_held: false,
                         })
                         .unwrap()
                     })

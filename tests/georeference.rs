@@ -2,7 +2,8 @@
 //! (PocketTopo `FIX`, Polygon's fixed point), set by `hedgehog station
 //! --fix`, placing the stations in `hedgehog stations`, written by the
 //! exports and read by `cavern` and `therion` where Hedgehog puts them;
-//! and a real v6 station log migrating to v7 with its data intact.
+//! and a real v6 station log migrating (through v7, the fixes, to v8)
+//! with its data intact.
 //!
 //! Expected coordinates are computed by hand from the hand-written files
 //! in `tests/data/` (their README says where each station is), or, for a
@@ -676,13 +677,22 @@ fn a_v6_log_migrates_to_v7_with_its_data_intact() {
     // Read-only commands do not migrate: they say how.
     let (code, _, err) = hedgehog(&["stations", "--db", db.to_str().unwrap()]);
     assert_ne!(code, 0);
-    assert!(err.contains("schema version 6 is older than 7"), "{err}");
+    assert!(err.contains("schema version 6 is older than 8"), "{err}");
     {
         let s = Store::open(&db).unwrap();
         assert!(s.fixes().unwrap().is_empty());
     }
-    assert_eq!(version(&db), 7);
+    assert_eq!(version(&db), 8);
     assert_eq!(dump(&db), before, "every row as it was");
+    // Version 8: leg detection's inputs say no shot was held by the device
+    // (none was known to be when they were logged).
+    let held: i64 = rusqlite::Connection::open(&db)
+        .unwrap()
+        .query_row("SELECT count(*) FROM leg_inputs WHERE held != 0", [], |r| {
+            r.get(0)
+        })
+        .unwrap();
+    assert_eq!(held, 0);
     // The migrated log takes a fix and gives it back.
     let d = db.to_str().unwrap();
     let out = ok(&["station", "--db", d, "--fix", "0", "10", "20", "30"]);

@@ -46,6 +46,7 @@ fn detect(shots: &[ScenarioShot], at: &[Duration], scale: f64, rules: LegRules) 
             } else {
                 0.0
             }),
+            held: false,
         }) {
             match &dec {
                 Decision::Leg { shots, .. } => {

@@ -57,6 +57,7 @@ fn add(store: &mut Store, trip: hedgehog::store::TripId, mm: u32, n: u64) -> Sho
             dedupe: Some(&dedupe),
             journal: &[],
             leg_at_s: None,
+            leg_held: false,
         })
         .unwrap()
 }

@@ -16,9 +16,10 @@ use std::time::{Duration, Instant};
 
 use distox_protocol::DeviceModel;
 use distox_protocol::connect::{ConnectStep, connect_steps};
-use distox_protocol::link::{Event, Link};
+use distox_protocol::link::{Event, Link, TransmitKind};
 use distox_protocol::ops::OperationOutput;
 
+use super::pace::AckPace;
 use super::storing::ack_if_stored;
 use super::{ConnectionEnd, DeviceCommand, DeviceRun, LinkDropped, Status, framed};
 use crate::store::now_utc;
@@ -67,6 +68,9 @@ pub(super) fn connected(
     let mut buf = [0u8; 4096];
     let mut pending = Vec::new();
     let mut firmware: Option<String> = None;
+    // Whether a shot just read was held by the device until our last ack
+    // (its arrival is the logger's pace, not the surveyor's: `pace`).
+    let mut pace = AckPace::default();
     loop {
         let now = Instant::now();
         let wait = link
@@ -76,6 +80,8 @@ pub(super) fn connected(
             .clamp(Duration::from_millis(1), Duration::from_millis(50));
         let n = t.read(&mut buf, wait).map_err(LinkDropped::from)?;
         let now = Instant::now();
+        // The time since our last ack, for the packets this read brings.
+        let gap = if n > 0 { pace.since_ack(now) } else { None };
         if n > 0 {
             run.journal(true, &buf[..n], None);
             if messages {
@@ -90,7 +96,10 @@ pub(super) fn connected(
         link.handle_timeout(now);
         send_commands(run, link, now, status);
         while let Some(e) = link.poll_event() {
-            busy_is_said(handle_event(run, link, e, &mut firmware, status), status)?;
+            busy_is_said(
+                handle_event(run, link, e, gap, &mut pace, &mut firmware, status),
+                status,
+            )?;
         }
         while let Some(tx) = link.poll_transmit() {
             let bytes = if messages {
@@ -99,6 +108,9 @@ pub(super) fn connected(
                 tx.bytes
             };
             t.write(&bytes).map_err(LinkDropped::from)?;
+            if tx.kind == TransmitKind::Ack {
+                pace.acked(Instant::now());
+            }
             run.journal(false, &bytes, None);
         }
         drive_scan(run, link, now, status);
@@ -202,6 +214,8 @@ fn handle_event(
     run: &mut DeviceRun<'_>,
     link: &mut Link,
     e: Event,
+    gap: Option<Duration>,
+    pace: &mut AckPace,
     firmware: &mut Option<String>,
     status: &mut impl FnMut(Status),
 ) -> Result<(), ConnectionEnd> {
@@ -215,7 +229,8 @@ fn handle_event(
             suspect,
         } => {
             let dedupe = token.dedupe_state().clone();
-            let res = run.store_shot(&shot, Some(id), suspect, Some(dedupe))?;
+            let held = pace.held(gap);
+            let res = run.store_shot(&shot, Some(id), suspect, Some(dedupe), held)?;
             if res.is_ok() {
                 super::failpoint::reached("after-commit");
             }
@@ -228,6 +243,9 @@ fn handle_event(
             vector,
             raw,
         } => {
+            // Sent only after the ack of its measurement packet: the gap
+            // is the device's reply latency (`pace`).
+            pace.reply_seen(gap);
             let dedupe = token.dedupe_state().clone();
             let res = run.stored(move |s, journal| {
                 s.store_vector(device, shot, &vector, &raw, &received_at, &dedupe, journal)

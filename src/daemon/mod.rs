@@ -19,13 +19,15 @@
 //! Its parts: `status` (what it says and is asked), `run` (one device's
 //! run across connections), `storing` (what goes to the store thread, the
 //! ack released by the outcome), `link_loop` (the one device loop, through
-//! the protocol's `Link`), `placement` (the placement stage), `replay`
+//! the protocol's `Link`), `pace` (whether the device held a shot until
+//! the logger's ack), `placement` (the placement stage), `replay`
 //! (where a run's placement starts: a first logging, a restart),
 //! `failpoint` (where the restart tests abort it). Several devices and a
 //! simulator at once are [`crate::session`]'s.
 
 mod failpoint;
 mod link_loop;
+mod pace;
 mod placement;
 mod replay;
 mod run;

@@ -74,6 +74,8 @@ pub(super) struct Committed {
     pub(super) scan: bool,
     /// Its time on leg detection's clock, as stored with it.
     pub(super) at_s: Option<f64>,
+    /// The device held it until the logger's last ack, as stored with it.
+    pub(super) held: bool,
     /// Distance as read.
     pub(super) distance_m: f64,
     /// Azimuth as read.
@@ -245,6 +247,7 @@ impl Stage {
             inclination_deg: r.inclination_deg,
             scan: r.scan_run.is_some(),
             at_s: None,
+            held: false,
         }));
         let r = replay(
             &mut detector,
@@ -388,6 +391,7 @@ impl Stage {
             inclination_deg: shot.inclination_deg,
             scan: shot.scan,
             at_s: shot.at_s,
+            held: shot.held,
         });
         self.last_pushed = shot.row;
         let recognised = self.detector.recognised_scan();
@@ -589,6 +593,7 @@ mod tests {
                     dedupe: None,
                     journal: &[],
                     leg_at_s: None,
+                    leg_held: false,
                 })
             })
             .unwrap()
@@ -597,6 +602,7 @@ mod tests {
             row,
             scan: false,
             at_s: None,
+            held: false,
             distance_m: shot.distance_m(),
             azimuth_deg: shot.azimuth_deg(),
             inclination_deg: shot.inclination_deg(),

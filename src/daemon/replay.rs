@@ -183,6 +183,7 @@ pub(super) fn replay(
             inclination_deg: i.inclination_deg,
             scan: i.scan,
             at_s: i.at_s,
+            held: i.held,
         });
         if i.shot > decided_through {
             tail.push((i.shot, d));
@@ -243,6 +244,7 @@ mod tests {
             inclination_deg: 0.0,
             scan: false,
             at_s,
+            held: false,
         }
     }
 

@@ -91,13 +91,15 @@ impl DeviceRun<'_> {
 
     /// Stores a new shot of this run's device in its trip, with the journal
     /// before it and (for a link) the link's duplicate memory, in one
-    /// transaction: its row and the scan run it fell in.
+    /// transaction: its row and the scan run it fell in. `held`: the device
+    /// held it until the logger's last ack (`pace`), kept for leg detection.
     pub(super) fn store_shot(
         &mut self,
         shot: &Shot,
         link_shot: Option<ShotId>,
         suspect: bool,
         dedupe: Option<DedupeState>,
+        held: bool,
     ) -> Result<Result<StoredShot, StoreError>, WriterGone> {
         let (trip, device, received_at) = (self.trip, self.device, now_utc());
         // Leg detection's clock: it runs on across restarts.
@@ -115,8 +117,9 @@ impl DeviceRun<'_> {
                 dedupe: dedupe.as_ref(),
                 journal,
                 leg_at_s,
+                leg_held: held,
             })?;
-            Ok((row, s.shot_scan_run(row)?, leg_at_s))
+            Ok((row, s.shot_scan_run(row)?, leg_at_s, held))
         })?;
         Ok(r)
     }
@@ -128,7 +131,7 @@ impl DeviceRun<'_> {
     /// has the ack (see `placement`, "When a caver's word counts").
     pub(super) fn shot_stored(
         &mut self,
-        (row, scan_run, leg_at_s): StoredShot,
+        (row, scan_run, leg_at_s, held): StoredShot,
         shot: &Shot,
         suspect: bool,
         status: &mut impl FnMut(Status),
@@ -141,6 +144,7 @@ impl DeviceRun<'_> {
             row,
             scan: scan_run.is_some(),
             at_s: leg_at_s,
+            held,
             distance_m: shot.distance_m(),
             azimuth_deg: shot.azimuth_deg(),
             inclination_deg: shot.inclination_deg(),
@@ -157,9 +161,9 @@ impl DeviceRun<'_> {
     }
 }
 
-/// A shot as stored: its row, the scan run it fell in, and its time on
-/// leg detection's clock.
-pub(super) type StoredShot = (ShotRowId, Option<i64>, Option<f64>);
+/// A shot as stored: its row, the scan run it fell in, its time on leg
+/// detection's clock, and whether the device held it (`pace`).
+pub(super) type StoredShot = (ShotRowId, Option<i64>, Option<f64>, bool);
 
 /// Releases the ack of a stored packet, or, when storing failed, holds it
 /// back (the device will resend) and stops: nothing unstored is acked.

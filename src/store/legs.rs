@@ -47,6 +47,9 @@ pub struct LegInput {
     pub scan: bool,
     /// When it came, seconds on the detector's clock (`None`: not known).
     pub at_s: Option<f64>,
+    /// The device held it until the logger's ack of the shot before
+    /// (`DetectorShot::held`).
+    pub held: bool,
 }
 
 /// What the caver told leg detection between two shots.
@@ -147,7 +150,8 @@ impl Store {
     ) -> Result<Vec<LegInput>, StoreError> {
         let mut st = self.conn_ref().prepare(
             "SELECT s.id, s.distance_m, s.azimuth_deg, s.inclination_deg,
-                    coalesce(i.scan, s.scan_run IS NOT NULL), i.at_s
+                    coalesce(i.scan, s.scan_run IS NOT NULL), i.at_s,
+                    coalesce(i.held, 0)
              FROM shots s LEFT JOIN leg_inputs i ON i.shot_id = s.id
              WHERE s.trip_id = ?1 AND s.device_id = ?2 AND s.id >= ?3 ORDER BY s.id",
         )?;
@@ -160,6 +164,7 @@ impl Store {
                     inclination_deg: r.get::<_, Option<f64>>(3)?.unwrap_or(f64::NAN),
                     scan: r.get(4)?,
                     at_s: r.get(5)?,
+                    held: r.get(6)?,
                 })
             })?
             .collect::<Result<Vec<_>, _>>()?;

@@ -39,6 +39,9 @@ pub struct NewShot<'a> {
     /// scan run as leg detection's input (`leg_inputs`), so a restarted
     /// logger can replay them.
     pub leg_at_s: Option<f64>,
+    /// The device held it until the logger's ack of the one before (kept
+    /// with `leg_at_s` for leg detection: `DetectorShot::held`).
+    pub leg_held: bool,
 }
 
 /// One chunk for the journal.
@@ -157,9 +160,9 @@ impl Store {
         let row = tx.last_insert_rowid();
         if new.device.is_some() {
             tx.execute(
-                "INSERT INTO leg_inputs (shot_id, at_s, scan)
-                 SELECT id, ?2, scan_run IS NOT NULL FROM shots WHERE id = ?1",
-                params![row, new.leg_at_s],
+                "INSERT INTO leg_inputs (shot_id, at_s, scan, held)
+                 SELECT id, ?2, scan_run IS NOT NULL, ?3 FROM shots WHERE id = ?1",
+                params![row, new.leg_at_s, new.leg_held],
             )?;
         }
         Ok(ShotRowId(row))

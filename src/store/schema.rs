@@ -12,7 +12,7 @@
 pub const APPLICATION_ID: i32 = 0x4848_4F47;
 
 /// The schema version this build writes.
-pub const VERSION: i32 = 7;
+pub const VERSION: i32 = 8;
 
 /// One step of the schema.
 #[derive(Clone, Copy)]
@@ -33,6 +33,7 @@ pub const MIGRATIONS: &[Migration] = &[
     Migration::Sql(V5),
     Migration::Sql(V6),
     Migration::Sql(V7),
+    Migration::Sql(V8),
 ];
 
 /// Something a migration did to the surveyor's data, said in words.
@@ -315,6 +316,15 @@ CREATE TABLE fixes (
     source TEXT NOT NULL,
     set_at TEXT NOT NULL
 );
+"#;
+
+/// Version 8: whether the device held a shot until the logger's ack of the
+/// one before (`leg_inputs.held`): it arrived within the held floor of that
+/// ack (`daemon/pace.rs`), so its arrival is the logger's pace, not the
+/// surveyor's, and leg detection takes its interval as no pause or press.
+/// Shots stored before read as not held, as they were taken then.
+const V8: &str = r#"
+ALTER TABLE leg_inputs ADD COLUMN held INTEGER NOT NULL DEFAULT 0;
 "#;
 
 /// The name a later trip's station gets when an earlier trip has its name

@@ -356,7 +356,7 @@ impl LegDetector {
             if k == 1 {
                 // The next shot tells the jump and the pause after the run.
                 let step = angle_deg(direction(&prev), direction(r));
-                let pause = pause_signs(interval(prev.at_s, r.at_s), &p.context);
+                let pause = pause_signs(free_interval(prev.at_s, r), &p.context);
                 let signs = p.signs + u32::from(step > p.context.jump_deg) + pause;
                 p.waits_for_presses = signs >= SIGNS_FOR_A_LEG && p.signs == 0;
                 p.base = signs;
@@ -372,7 +372,7 @@ impl LegDetector {
                 let next = &p.after[..n];
                 let pressed = p.context.press_s().is_some_and(|c| {
                     next.windows(2)
-                        .all(|w| interval(w[0].at_s, w[1].at_s).is_some_and(|g| g >= c))
+                        .all(|w| free_interval(w[0].at_s, &w[1]).is_some_and(|g| g >= c))
                 });
                 if agree(&self.rules, next) && pressed {
                     p.base = 0;
@@ -470,7 +470,13 @@ impl LegDetector {
                     .windows(2)
                     .map(|w| (w[0], w[1]))
                     .chain(std::iter::once((last, *first_after)))
-                    .filter_map(|(a, b)| interval(a.at_s, b.at_s))
+                    .filter_map(|(a, b)| {
+                        // A shot the device held came at the logger's
+                        // pace: its interval is at most the cadence here
+                        // (a stall of the logger is no walk of the team).
+                        let g = interval(a.at_s, b.at_s)?;
+                        Some(if b.held { g.min(c) } else { g })
+                    })
                     .collect();
                 let mean = own.iter().sum::<f64>() / own.len().max(1) as f64;
                 // ... and no long pause out of it (the team walked on).
@@ -517,6 +523,7 @@ impl LegDetector {
             dir: direction(r),
             at_s: r.at_s,
             gap_before: std::mem::take(&mut self.gap_next),
+            held: r.held,
         });
         self.ends.push_back((r.id, end_point(r)));
         while self.ends.len() > ENDS_KEPT {
@@ -607,12 +614,12 @@ impl LegDetector {
         let mut signs = 0;
         if let Some(b) = before_run {
             signs += u32::from(angle_deg(b.dir, direction(&run[0])) > context.jump_deg);
-            signs += pause_signs(interval(b.at_s, run[0].at_s), &context);
+            signs += pause_signs(free_interval(b.at_s, &run[0]), &context);
         }
         if let Some(c) = context.press_s() {
             let presses: Vec<f64> = run
                 .windows(2)
-                .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+                .filter_map(|w| free_interval(w[0].at_s, &w[1]))
                 .collect();
             signs += u32::from(presses.len() == n - 1 && presses.iter().all(|g| *g >= c));
         }

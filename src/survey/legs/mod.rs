@@ -120,7 +120,7 @@
 //! The detector is deterministic: the same readings (with their `at_s`)
 //! and the same calls between them (`set_current_station`,
 //! `set_next_station`, `not_a_scan`) give the same decisions. The daemon
-//! keeps each shot's reading and `at_s` as given, and each call with the
+//! keeps each shot's reading, `at_s` and `held` as given, and each call with the
 //! shot it came after, and a restarted logger replays them through a new
 //! detector from the station and naming the trip started with: it stands
 //! where the killed one stood, with the same runs still open to revision,
@@ -131,7 +131,9 @@
 //! a pause that really fell there is not weighed. Two runs that received
 //! the same shots at different moments (a loaded machine delays some) can
 //! differ wherever the times decide; a replay faster than the times
-//! resolve (15 ms a shot) is decided by the readings alone.
+//! resolve (15 ms a shot) is decided by the readings alone, and a shot the
+//! device held until the logger's ack (`DetectorShot::held`) gives no sign
+//! of time.
 
 mod detector;
 mod signs;
@@ -197,6 +199,13 @@ pub struct DetectorShot {
     /// Only differences between shots are used, each measured against the
     /// stream's recent median, so a replay at any speed reads the same.
     pub at_s: Option<f64>,
+    /// The device held it until the logger acked the shot before (it came
+    /// within the held floor of that ack: `daemon/pace.rs`): its interval
+    /// from the shot before is the logger's pace, not the surveyor's. It
+    /// counts in the stream's cadence (the stream came no faster), but it
+    /// is never a pause or a press, and where a rest's pace is judged it
+    /// is at most the cadence.
+    pub held: bool,
 }
 
 /// An averaged leg reading.

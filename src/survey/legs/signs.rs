@@ -55,6 +55,10 @@ pub(super) struct Seen {
     /// Shots were forgotten just before it (a leg): no step or interval
     /// to the one before.
     pub(super) gap_before: bool,
+    /// The device held it until the logger's ack (`DetectorShot::held`):
+    /// its interval is no pause, and no part of the longest interval a
+    /// pause must stand out from.
+    pub(super) held: bool,
 }
 
 /// A shot's unit direction, east, north, up
@@ -150,6 +154,7 @@ pub(super) fn leg_vector(l: &LegReading) -> [f64; 3] {
         inclination_deg: l.inclination_deg,
         scan: false,
         at_s: None,
+        held: false,
     })
 }
 
@@ -193,6 +198,13 @@ pub(super) fn where_taken(before: &[[f64; 3]], after: &[[f64; 3]], shift: Option
 
 pub(super) fn interval(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     Some(b? - a?)
+}
+
+/// The interval from a shot at `a` to `b`, as a sign of time: none when
+/// the device held `b` until the logger's ack (`DetectorShot::held`), for
+/// then it is the logger's pace, no pause or press of the surveyor's.
+pub(super) fn free_interval(a: Option<f64>, b: &DetectorShot) -> Option<f64> {
+    if b.held { None } else { interval(a, b.at_s) }
 }
 
 /// The signs a gap between shots gives: a pause one, a long pause two.

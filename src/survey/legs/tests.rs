@@ -21,6 +21,7 @@ fn r(id: i64, d: f64, az: f64, inc: f64) -> DetectorShot {
         inclination_deg: inc,
         scan: false,
         at_s: None,
+        held: false,
     }
 }
 
@@ -233,6 +234,47 @@ fn a_rest_in_a_sweep_makes_no_leg_and_a_leg_between_scans_does() {
         .map(|s| DetectorShot { at_s: None, ..*s })
         .collect();
     assert_eq!(legs_after_all(&mut d, rest), vec![vec![20, 21, 22]]);
+}
+
+/// Guards the loaded logger's pace (`DetectorShot::held`): the sweep
+/// with a rest of `sweep_with_rest`, replayed faster than the logger can
+/// take it, arrives at the logger's pace — 20 ms a shot, a 200 ms stall
+/// before the rest and the rest's shots 40 ms apart, as a loaded machine
+/// stores them. Taken as the surveyor's times, the stall is a long pause
+/// and the rest's intervals presses: a leg. Marked as held by the device
+/// (each came within the held floor of the logger's ack), no interval is
+/// a pause or a press, and the readings decide: no leg, as at the
+/// surveyor's own pace.
+#[test]
+fn a_stream_the_logger_paces_gives_no_signs_of_time() {
+    // A sweep at 3° a step that rests for six shots (20 to 25 agree).
+    let at_logger_pace = |held: bool| -> Vec<DetectorShot> {
+        let (mut t, mut az) = (0.0, 10.0);
+        (0..40)
+            .map(|i| {
+                if !(21..=25).contains(&i) {
+                    az += 3.0;
+                }
+                t += match i {
+                    20 => 0.2,
+                    21..=25 => 0.05,
+                    _ => 0.02,
+                };
+                DetectorShot {
+                    held: held && i > 0,
+                    ..timed(i, 2.0 + (i / 4) as f64 * 0.1, az, 5.0, t)
+                }
+            })
+            .collect()
+    };
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert_eq!(
+        legs_after_all(&mut d, at_logger_pace(false)),
+        vec![vec![20, 21, 22]],
+        "the logger's pace read as the surveyor's makes the rest a leg: the test below can fail"
+    );
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert!(legs_after_all(&mut d, at_logger_pace(true)).is_empty());
 }
 
 #[test]

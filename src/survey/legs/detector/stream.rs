@@ -42,8 +42,11 @@ impl LegDetector {
     pub(super) fn note_presses(&mut self, run: &[DetectorShot]) {
         let ids: Vec<i64> = run.iter().map(|r| r.id).collect();
         self.press_intervals.retain(|(i, _)| *i != ids);
+        // A press the device held until the logger's ack keeps the logger's
+        // pace, not the surveyor's: such a run gives no press pace.
         let iv: Vec<f64> = run
             .windows(2)
+            .filter(|w| !w[1].held)
             .filter_map(|w| interval(w[0].at_s, w[1].at_s))
             .collect();
         if iv.len() + 1 == run.len() {
@@ -87,6 +90,20 @@ impl LegDetector {
             .collect()
     }
 
+    /// The intervals of [`intervals`](Self::intervals) that end at a shot
+    /// the device did not hold (`Seen::held`): those that can stand out as
+    /// a pause. A held shot came at the logger's pace; its interval is no
+    /// pause of the surveyor's, however long the logger took.
+    pub(super) fn free_intervals(&self, skip_last: usize, n: usize) -> Vec<f64> {
+        let end = self.recent.len().saturating_sub(skip_last);
+        let start = end.saturating_sub(n + 1);
+        let v: Vec<&Seen> = self.recent.range(start..end).collect();
+        v.windows(2)
+            .filter(|w| !w[1].gap_before && !w[1].held)
+            .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+            .collect()
+    }
+
     /// The stream before the last `skip_last` remembered shots.
     pub(super) fn context(&self, skip_last: usize) -> Context {
         let mut steps = self.steps(skip_last, SWEEP_STEPS);
@@ -95,9 +112,12 @@ impl LegDetector {
         } else {
             None
         };
+        // The cadence from every interval, held ones too: the stream came
+        // no faster than that. The longest a pause must stand out from,
+        // from the free ones only (a stall of the logger is no pause).
         let mut iv = self.intervals(skip_last, CADENCE_INTERVALS);
         let longest = self
-            .intervals(skip_last, LONGEST_INTERVALS)
+            .free_intervals(skip_last, LONGEST_INTERVALS)
             .into_iter()
             .reduce(f64::max);
         let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
