@@ -184,6 +184,10 @@ pub struct SimArgs {
     /// Speed-up factor.
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
+    /// The surveyor starts once a logger has connected (as a caver who connects before
+    /// shooting): no shot is taken, and none waits in the device, before that.
+    #[arg(long)]
+    pub start_on_connect: bool,
     /// Faults: all, or kind[=rate],... (ack-loss, byte-drop, corrupt, split, delay, link-drop, power-cycle).
     #[arg(long)]
     pub faults: Option<String>,

@@ -256,7 +256,8 @@ fn scan_sessions_give_legs_and_checks(quality: Quality) {
 /// `hedgehog sim --synthetic bad` plays the cave as a surveyor shoots it
 /// unless told `--order table`: each station's splays scanned along a sweep
 /// at scan cadence, each leg three presses with the pauses of a caver, a
-/// walk between stations. `hedgehog log` over the pty the simulator opened
+/// walk between stations, from when the logger connects. `hedgehog log`
+/// over the pty the simulator opened
 /// stores every shot once and makes legs of the legs' shots and of nothing
 /// else.
 #[test]
@@ -274,6 +275,11 @@ fn hedgehog_sim_plays_a_synthetic_cave_as_scan_sessions_and_its_legs_are_found()
     let mut sim = Command::new(env!("CARGO_BIN_EXE_hedgehog"))
         .args(["sim", "--pty", "--synthetic", "bad", "--seed", "5"])
         .args(["--stations", "4", "--splays", "60", "--speed", "40"])
+        // The surveyor shoots once the logger is there: a logger slow to
+        // start on a loaded machine would otherwise get the first leg and
+        // scan as one burst from the device's memory, with no times of
+        // the surveyor's to tell a leg by.
+        .arg("--start-on-connect")
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()

@@ -185,6 +185,21 @@ impl Runner {
         self.hold = shot;
     }
 
+    /// Waits, taking no shot, until a host connects (or the run is
+    /// stopped): the surveyor starts once the logger is there, as a caver
+    /// who connects before shooting, and no shot waits in the device for
+    /// the host. The device answers meanwhile, and the wait is no part of
+    /// the shots' pacing (a [hold](Runner::hold_before) before the next
+    /// shot). Call it before [`run`](Runner::run).
+    pub fn wait_for_host(&mut self) -> std::io::Result<()> {
+        let presence = self.presence_watch();
+        let hold = self.hold;
+        self.hold = Some(self.progress.next);
+        let waited = self.run(|_| presence.connected());
+        self.hold = hold;
+        waited.map(|_| ())
+    }
+
     /// The device.
     pub fn device(&self) -> &Device {
         &self.device

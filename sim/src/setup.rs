@@ -297,6 +297,16 @@ impl Sim {
         }
     }
 
+    /// Waits, taking no shot, until a host connects
+    /// ([`Runner::wait_for_host`]). A BRIC has no such wait: it starts at
+    /// once.
+    pub fn wait_for_host(&mut self) -> std::io::Result<()> {
+        match self {
+            Sim::Distox(r) => r.wait_for_host(),
+            Sim::Bric(_) => Ok(()),
+        }
+    }
+
     /// Runs until stopped; returns the shots taken and the packets left
     /// unacknowledged.
     pub fn run(&mut self) -> std::io::Result<(usize, usize)> {

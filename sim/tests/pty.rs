@@ -181,3 +181,70 @@ fn tcp_listener_takes_the_next_connection() {
     assert_eq!(summary.unsent, 0);
     assert!(link.stats().duplicates >= 1);
 }
+
+/// The arrival times of the first `n` measurement packets a host reads
+/// from a device shooting every 100 ms that was switched on 600 ms before
+/// the host connected, acking each packet.
+fn first_arrivals(wait_for_host: bool, n: usize) -> Vec<Instant> {
+    let ep = TcpEndpoint::bind("127.0.0.1:0").unwrap();
+    let mut device = Device::new(DeviceConfig::new(distox_sim::Model::X310));
+    device.load_shots(shots(n + 4));
+    let pacing = Pacing::Every {
+        interval: Duration::from_millis(100),
+        speed: 1.0,
+    };
+    let mut runner = Runner::new(device, Box::new(ep), pacing, None);
+    let stop = runner.stop_flag();
+    let addr = runner.describe();
+    let h = std::thread::spawn(move || {
+        if wait_for_host {
+            runner.wait_for_host().expect("wait");
+        }
+        runner.run(|d| d.remaining() == 0 && d.unsent() == 0)
+    });
+    // The device is on and the surveyor could shoot; no host yet.
+    std::thread::sleep(Duration::from_millis(600));
+    let mut s = std::net::TcpStream::connect(&addr).unwrap();
+    let mut link = Link::new(DeviceModel::X310, LinkConfig::default());
+    let mut got = Vec::new();
+    let mut at = Vec::new();
+    while at.len() < n {
+        let before = got.len();
+        host_read(&mut s, &mut link, 1, |_| true, &mut got);
+        assert!(
+            got.len() > before,
+            "no packet within 20 s ({} read)",
+            got.len()
+        );
+        // Measurement packets (type 1) only, not the vectors.
+        if got.last().is_some_and(|p| p[0] & 0x3f == 1) {
+            at.push(Instant::now());
+        }
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    drop(s);
+    let _ = h.join();
+    at
+}
+
+/// Guards `hedgehog sim --start-on-connect` (`Runner::wait_for_host`): a
+/// device whose surveyor waits for the host sends its first shots at the
+/// surveyor's pace from the connection on, not as a burst of the shots
+/// taken before it.
+#[test]
+fn a_surveyor_who_waits_for_the_host_sends_no_burst_at_connection() {
+    let gaps = |at: &[Instant]| -> Vec<Duration> { at.windows(2).map(|w| w[1] - w[0]).collect() };
+    let waited = gaps(&first_arrivals(true, 5));
+    assert!(
+        waited.iter().all(|g| *g >= Duration::from_millis(50)),
+        "shots 100 ms apart came closer: {waited:?}"
+    );
+    // Without the wait, the shots taken before the host came wait in the
+    // device and come one right after another's ack: the test above can
+    // fail.
+    let burst = gaps(&first_arrivals(false, 5));
+    assert!(
+        burst.iter().any(|g| *g < Duration::from_millis(50)),
+        "no burst of the shots taken before the host: {burst:?}"
+    );
+}

@@ -82,6 +82,9 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
             }
         }));
     }
+    if args.start_on_connect {
+        runner.wait_for_host()?;
+    }
     let (taken, unsent) = runner.run()?;
     eprintln!("hedgehog sim: {taken} shots taken, {unsent} packets unacknowledged");
     Ok(ExitCode::SUCCESS)

@@ -447,9 +447,11 @@ impl LegDetector {
         // run and between those after it (not the run's own, nor those
         // into and out of it). A median, so that a loaded machine, which
         // delays one shot and delivers the next in a burst, moves it not.
+        // Not the intervals of shots the device held (the logger's pace,
+        // `cadence_intervals`).
         let mut iv: Vec<f64> = after
             .windows(2)
-            .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+            .filter_map(|w| free_interval(w[0].at_s, &w[1]))
             .chain(p.before_iv.iter().copied())
             .collect();
         let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
@@ -600,7 +602,7 @@ impl LegDetector {
         // The stream before the run, and the signs known now.
         let n = run.len();
         let mut context = self.context(n);
-        let before_iv = self.intervals(n, CADENCE_INTERVALS);
+        let before_iv = self.cadence_intervals(n);
         let before_steps = self.steps(n, SWEEP_STEPS);
         if self.not_a_scan {
             context.sweep = false;

@@ -56,8 +56,8 @@ pub(super) struct Seen {
     /// to the one before.
     pub(super) gap_before: bool,
     /// The device held it until the logger's ack (`DetectorShot::held`):
-    /// its interval is no pause, and no part of the longest interval a
-    /// pause must stand out from.
+    /// its interval is no pause, and at most the cadence in the longest
+    /// interval a pause must stand out from.
     pub(super) held: bool,
 }
 

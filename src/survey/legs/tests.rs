@@ -277,6 +277,46 @@ fn a_stream_the_logger_paces_gives_no_signs_of_time() {
     assert!(legs_after_all(&mut d, at_logger_pace(true)).is_empty());
 }
 
+/// Guards the held mark's other side (`Seen::held`, the cadence from free
+/// intervals only): the leg of `sweep_with_rest` after a sweep in which
+/// the logger stalled for 3 s, so that the device held six shots and sent
+/// them in a burst 5 ms apart once the logger caught up. Taken as the
+/// surveyor's times, the burst pulls the stream's cadence down to
+/// milliseconds, below what times resolve, and the leg's pause and
+/// presses count for nothing. Marked as held, the burst is left out of
+/// the cadence, which stays the sweep's 1.5 s: the leg is found.
+#[test]
+fn a_burst_of_held_shots_leaves_the_cadence_the_legs_pauses_are_measured_by() {
+    let stalled = |marked: bool| -> Vec<DetectorShot> {
+        let mut v = sweep_with_rest(true);
+        // Shot 31 came 3 s late, 32 to 36 right behind it; the times
+        // after go on from there.
+        let mut shift = 0.0;
+        for s in &mut v {
+            if s.id == 31 {
+                shift = 3.0;
+            }
+            if (32..=36).contains(&s.id) {
+                shift -= 1.5 - 0.005;
+            }
+            s.at_s = s.at_s.map(|t| t + shift);
+            s.held = marked && (31..=36).contains(&s.id);
+        }
+        v
+    };
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert_eq!(
+        legs_after_all(&mut d, stalled(true)),
+        vec![vec![40, 41, 42]]
+    );
+    // Unmarked, the burst decides the cadence: the test above can fail.
+    let mut d = LegDetector::new(LegRules::default(), "0", naming());
+    assert_eq!(
+        legs_after_all(&mut d, stalled(false)),
+        Vec::<Vec<i64>>::new()
+    );
+}
+
 #[test]
 fn the_surveyor_says_the_last_rest_was_a_leg_after_all() {
     let mut d = LegDetector::new(LegRules::default(), "0", naming());

@@ -80,28 +80,42 @@ impl LegDetector {
             .collect()
     }
 
-    pub(super) fn intervals(&self, skip_last: usize, n: usize) -> Vec<f64> {
+    /// The intervals between the last `n + 1` remembered shots before
+    /// `skip_last` of them (none across a forgotten leg), each with whether
+    /// the device held the shot it ends at (`Seen::held`).
+    pub(super) fn held_intervals(&self, skip_last: usize, n: usize) -> Vec<(bool, f64)> {
         let end = self.recent.len().saturating_sub(skip_last);
         let start = end.saturating_sub(n + 1);
         let v: Vec<&Seen> = self.recent.range(start..end).collect();
         v.windows(2)
             .filter(|w| !w[1].gap_before)
-            .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+            .filter_map(|w| Some((w[1].held, interval(w[0].at_s, w[1].at_s)?)))
             .collect()
     }
 
-    /// The intervals of [`intervals`](Self::intervals) that end at a shot
-    /// the device did not hold (`Seen::held`): those that can stand out as
-    /// a pause. A held shot came at the logger's pace; its interval is no
-    /// pause of the surveyor's, however long the logger took.
-    pub(super) fn free_intervals(&self, skip_last: usize, n: usize) -> Vec<f64> {
-        let end = self.recent.len().saturating_sub(skip_last);
-        let start = end.saturating_sub(n + 1);
-        let v: Vec<&Seen> = self.recent.range(start..end).collect();
-        v.windows(2)
-            .filter(|w| !w[1].gap_before && !w[1].held)
-            .filter_map(|w| interval(w[0].at_s, w[1].at_s))
-            .collect()
+    /// The intervals the stream's cadence is taken from, before the last
+    /// `skip_last` remembered shots: the newest [`CADENCE_INTERVALS`] of
+    /// the free ones (ending at a shot the device did not hold) among the
+    /// last [`LONGEST_INTERVALS`]. A held shot came at the logger's pace,
+    /// not the surveyor's: a burst of them after a stall would pull the
+    /// cadence down to the logger's milliseconds, and the pauses measured
+    /// by it would be noise. None when fewer than half of
+    /// [`CADENCE_INTERVALS`] are free: a stream the logger paces has no
+    /// cadence of the surveyor's, and its readings decide.
+    pub(super) fn cadence_intervals(&self, skip_last: usize) -> Vec<f64> {
+        let all = self.held_intervals(skip_last, LONGEST_INTERVALS);
+        let mut free: Vec<f64> = all
+            .iter()
+            .rev()
+            .filter(|(held, _)| !held)
+            .map(|(_, g)| *g)
+            .take(CADENCE_INTERVALS)
+            .collect();
+        if 2 * free.len() < CADENCE_INTERVALS.min(all.len()) {
+            free.clear();
+        }
+        free.reverse();
+        free
     }
 
     /// The stream before the last `skip_last` remembered shots.
@@ -112,15 +126,19 @@ impl LegDetector {
         } else {
             None
         };
-        // The cadence from every interval, held ones too: the stream came
-        // no faster than that. The longest a pause must stand out from,
-        // from the free ones only (a stall of the logger is no pause).
-        let mut iv = self.intervals(skip_last, CADENCE_INTERVALS);
-        let longest = self
-            .free_intervals(skip_last, LONGEST_INTERVALS)
-            .into_iter()
-            .reduce(f64::max);
+        // A held interval is at most the cadence in the longest a pause
+        // must stand out from: a stall of the logger is no pause of the
+        // surveyor's.
+        let mut iv = self.cadence_intervals(skip_last);
         let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
+        let longest = self
+            .held_intervals(skip_last, LONGEST_INTERVALS)
+            .into_iter()
+            .map(|(held, g)| match (held, cadence) {
+                (true, Some(c)) => g.min(c),
+                _ => g,
+            })
+            .reduce(f64::max);
         Context {
             // Splays pressed one by one around a passage can step like a
             // sweep; they come at the pace of the legs' presses, a scan
