@@ -14,10 +14,11 @@
 //! A shot that arrives within the **held floor** of the logger's last ack
 //! was held by the device; it is stored so (`leg_inputs.held`), and leg
 //! detection takes its interval as no sign of time (`DetectorShot::held`):
-//! no pause, no press, at most the cadence where a rest's pace is judged.
-//! Its interval still counts in the stream's cadence (the stream came no
-//! faster), so a stream with a held shot here and there keeps its cadence
-//! and the pauses and presses of its free shots.
+//! no pause, no press, no part of the stream's cadence, at most the
+//! cadence where a rest's pace is judged. The cadence comes from the free
+//! shots around it, so a stream with a burst of held shots here and there
+//! keeps the cadence and the pauses and presses of its free shots; a
+//! stream the logger paces throughout has none, and its readings decide.
 //!
 //! The floor is [`HELD_FLOOR`], or three times the device's reply latency
 //! on this connection when that is longer (a Bluetooth link answers in

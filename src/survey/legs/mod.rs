@@ -202,9 +202,10 @@ pub struct DetectorShot {
     /// The device held it until the logger acked the shot before (it came
     /// within the held floor of that ack: `daemon/pace.rs`): its interval
     /// from the shot before is the logger's pace, not the surveyor's. It
-    /// counts in the stream's cadence (the stream came no faster), but it
-    /// is never a pause or a press, and where a rest's pace is judged it
-    /// is at most the cadence.
+    /// is never a pause or a press, no part of the stream's cadence (taken
+    /// from the free intervals; none when most are held, and then the
+    /// readings decide), and where a rest's pace is judged it is at most
+    /// the cadence.
     pub held: bool,
 }
 
