@@ -14,8 +14,8 @@
 //! A shot that arrives within the **held floor** of the logger's last ack
 //! was held by the device; it is stored so (`leg_inputs.held`), and leg
 //! detection takes its interval as no sign of time (`DetectorShot::held`):
-//! no pause, no press, no part of the stream's cadence, at most the
-//! cadence where a rest's pace is judged. The cadence comes from the free
+//! no pause, no press, no part of the stream's cadence, not weighed where
+//! a rest's pace is judged. The cadence comes from the free
 //! shots around it, so a stream with a burst of held shots here and there
 //! keeps the cadence and the pauses and presses of its free shots; a
 //! stream the logger paces throughout has none, and its readings decide.

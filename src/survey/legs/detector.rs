@@ -428,8 +428,10 @@ impl LegDetector {
     ///   those after it; not the pace of the legs' presses; the median of
     ///   the run's own intervals and the one out of it at most
     ///   [`REST_PACE_RATIO`] times it, their mean at least half of it, and
-    ///   the interval out of it under [`LONG_PAUSE_RATIO`] times it. When
-    ///   the times say nothing, the directions alone decide.
+    ///   the interval out of it under [`LONG_PAUSE_RATIO`] times it; only
+    ///   free intervals are weighed as the run's own, and none inside a
+    ///   burst of held shots as the cadence (`DetectorShot::held`). When the times say nothing, the directions alone
+    ///   decide.
     /// - *Sweeping on*: no step between the shots after it wider than
     ///   [`CARRY_ON_DEG`] (inside a recognised sweep, their median at most
     ///   [`SWEEP_MEDIAN_DEG`]), and the first step off the run at most
@@ -447,11 +449,11 @@ impl LegDetector {
         // run and between those after it (not the run's own, nor those
         // into and out of it). A median, so that a loaded machine, which
         // delays one shot and delivers the next in a burst, moves it not.
-        // Not the intervals of shots the device held (the logger's pace,
-        // `cadence_intervals`).
+        // Not the intervals inside a burst of shots the device held (the
+        // logger's pace, `cadence_interval`).
         let mut iv: Vec<f64> = after
             .windows(2)
-            .filter_map(|w| free_interval(w[0].at_s, &w[1]))
+            .filter_map(|w| cadence_interval(&w[0], &w[1]))
             .chain(p.before_iv.iter().copied())
             .collect();
         let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
@@ -467,27 +469,33 @@ impl LegDetector {
                 // slower, and the walk after a leg slower still),
                 // their mean no faster than half of it (shots queued in
                 // the device come in a burst) ...
-                let mut own: Vec<f64> = p
+                let pairs: Vec<(DetectorShot, DetectorShot)> = p
                     .run
                     .windows(2)
                     .map(|w| (w[0], w[1]))
                     .chain(std::iter::once((last, *first_after)))
-                    .filter_map(|(a, b)| {
-                        // A shot the device held came at the logger's
-                        // pace: its interval is at most the cadence here
-                        // (a stall of the logger is no walk of the team).
-                        let g = interval(a.at_s, b.at_s)?;
-                        Some(if b.held { g.min(c) } else { g })
-                    })
+                    .collect();
+                let timed = pairs
+                    .iter()
+                    .filter(|(a, b)| interval(a.at_s, b.at_s).is_some())
+                    .count();
+                // A shot the device held came at the logger's pace: its
+                // interval says nothing of the surveyor's (a burst after a
+                // stall is no sign against a rest, the stall no walk), and
+                // only the free ones are weighed; when none is, the times
+                // say nothing of the run and the directions decide.
+                let mut own: Vec<f64> = pairs
+                    .iter()
+                    .filter_map(|(a, b)| free_interval(a.at_s, b))
                     .collect();
                 let mean = own.iter().sum::<f64>() / own.len().max(1) as f64;
                 // ... and no long pause out of it (the team walked on).
-                let out = own.last().copied();
+                let out = free_interval(last.at_s, first_after);
                 !self.at_hand_pace(Some(c))
-                    && own.len() == p.run.len()
-                    && mean >= 0.5 * c
-                    && out.is_some_and(|g| g < LONG_PAUSE_RATIO * c)
-                    && median(&mut own).is_some_and(|m| m <= REST_PACE_RATIO * c)
+                    && timed == p.run.len()
+                    && (own.is_empty() || mean >= 0.5 * c)
+                    && out.is_none_or(|g| g < LONG_PAUSE_RATIO * c)
+                    && median(&mut own).is_none_or(|m| m <= REST_PACE_RATIO * c)
             }
             None => true,
         };

@@ -201,11 +201,11 @@ pub struct DetectorShot {
     pub at_s: Option<f64>,
     /// The device held it until the logger acked the shot before (it came
     /// within the held floor of that ack: `daemon/pace.rs`): its interval
-    /// from the shot before is the logger's pace, not the surveyor's. It
-    /// is never a pause or a press, no part of the stream's cadence (taken
-    /// from the free intervals; none when most are held, and then the
-    /// readings decide), and where a rest's pace is judged it is at most
-    /// the cadence.
+    /// from the shot before is the logger's pace, not the surveyor's, and
+    /// says nothing: it is never a pause or a press, no part of the
+    /// stream's cadence (taken from the free intervals; none when most are
+    /// held, and then the readings decide), and not weighed where a rest's
+    /// pace is judged.
     pub held: bool,
 }
 

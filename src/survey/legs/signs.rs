@@ -56,8 +56,8 @@ pub(super) struct Seen {
     /// to the one before.
     pub(super) gap_before: bool,
     /// The device held it until the logger's ack (`DetectorShot::held`):
-    /// its interval is no pause, and at most the cadence in the longest
-    /// interval a pause must stand out from.
+    /// its interval is no pause or press, nor the longest interval, and
+    /// one between two held shots no part of the cadence.
     pub(super) held: bool,
 }
 
@@ -205,6 +205,19 @@ pub(super) fn interval(a: Option<f64>, b: Option<f64>) -> Option<f64> {
 /// then it is the logger's pace, no pause or press of the surveyor's.
 pub(super) fn free_interval(a: Option<f64>, b: &DetectorShot) -> Option<f64> {
     if b.held { None } else { interval(a, b.at_s) }
+}
+
+/// The interval from `a` to `b` as a measure of the stream's cadence:
+/// none inside a burst (both held by the device until the logger's ack:
+/// both came at the logger's pace). One end held still bounds it: a held
+/// `b` was ready no later than it came (the interval is at most this), a
+/// held `a` came no earlier than it was ready (at least this).
+pub(super) fn cadence_interval(a: &DetectorShot, b: &DetectorShot) -> Option<f64> {
+    if a.held && b.held {
+        None
+    } else {
+        interval(a.at_s, b.at_s)
+    }
 }
 
 /// The signs a gap between shots gives: a pause one, a long pause two.

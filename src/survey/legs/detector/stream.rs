@@ -81,41 +81,40 @@ impl LegDetector {
     }
 
     /// The intervals between the last `n + 1` remembered shots before
-    /// `skip_last` of them (none across a forgotten leg), each with whether
-    /// the device held the shot it ends at (`Seen::held`).
-    pub(super) fn held_intervals(&self, skip_last: usize, n: usize) -> Vec<(bool, f64)> {
+    /// `skip_last` of them (none across a forgotten leg), each with the
+    /// shots it runs between.
+    fn timed_intervals(&self, skip_last: usize, n: usize) -> Vec<(Seen, Seen, f64)> {
         let end = self.recent.len().saturating_sub(skip_last);
         let start = end.saturating_sub(n + 1);
         let v: Vec<&Seen> = self.recent.range(start..end).collect();
         v.windows(2)
             .filter(|w| !w[1].gap_before)
-            .filter_map(|w| Some((w[1].held, interval(w[0].at_s, w[1].at_s)?)))
+            .filter_map(|w| Some((*w[0], *w[1], interval(w[0].at_s, w[1].at_s)?)))
             .collect()
     }
 
     /// The intervals the stream's cadence is taken from, before the last
     /// `skip_last` remembered shots: the newest [`CADENCE_INTERVALS`] of
-    /// the free ones (ending at a shot the device did not hold) among the
-    /// last [`LONGEST_INTERVALS`]. A held shot came at the logger's pace,
-    /// not the surveyor's: a burst of them after a stall would pull the
-    /// cadence down to the logger's milliseconds, and the pauses measured
-    /// by it would be noise. None when fewer than half of
-    /// [`CADENCE_INTERVALS`] are free: a stream the logger paces has no
-    /// cadence of the surveyor's, and its readings decide.
+    /// the last [`LONGEST_INTERVALS`] that are no part of a burst (between
+    /// two shots the device held: `cadence_interval`). A burst of held
+    /// shots after a stall of the logger comes at the logger's pace, and
+    /// would pull the cadence down to its milliseconds. None when fewer
+    /// than half of [`CADENCE_INTERVALS`] are left: a stream the logger
+    /// paces has no cadence of the surveyor's, and its readings decide.
     pub(super) fn cadence_intervals(&self, skip_last: usize) -> Vec<f64> {
-        let all = self.held_intervals(skip_last, LONGEST_INTERVALS);
-        let mut free: Vec<f64> = all
+        let all = self.timed_intervals(skip_last, LONGEST_INTERVALS);
+        let mut kept: Vec<f64> = all
             .iter()
             .rev()
-            .filter(|(held, _)| !held)
-            .map(|(_, g)| *g)
+            .filter(|(a, b, _)| !(a.held && b.held))
+            .map(|(_, _, g)| *g)
             .take(CADENCE_INTERVALS)
             .collect();
-        if 2 * free.len() < CADENCE_INTERVALS.min(all.len()) {
-            free.clear();
+        if 2 * kept.len() < CADENCE_INTERVALS.min(all.len()) {
+            kept.clear();
         }
-        free.reverse();
-        free
+        kept.reverse();
+        kept
     }
 
     /// The stream before the last `skip_last` remembered shots.
@@ -126,18 +125,16 @@ impl LegDetector {
         } else {
             None
         };
-        // A held interval is at most the cadence in the longest a pause
-        // must stand out from: a stall of the logger is no pause of the
-        // surveyor's.
+        // The longest a pause must stand out from, from the free intervals
+        // too: a stall of the logger is no pause of the surveyor's. (A
+        // cadence needs free intervals, so there are some when it counts.)
         let mut iv = self.cadence_intervals(skip_last);
         let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);
         let longest = self
-            .held_intervals(skip_last, LONGEST_INTERVALS)
+            .timed_intervals(skip_last, LONGEST_INTERVALS)
             .into_iter()
-            .map(|(held, g)| match (held, cadence) {
-                (true, Some(c)) => g.min(c),
-                _ => g,
-            })
+            .filter(|(_, b, _)| !b.held)
+            .map(|(_, _, g)| g)
             .reduce(f64::max);
         Context {
             // Splays pressed one by one around a passage can step like a
