@@ -46,6 +46,10 @@ pub enum Commands {
     /// Reconstruct the cave's walls as PMLS does (the voxelised union of the extended
     /// turtles, deformed onto the splays) and write the model as PLY, OBJ or STL.
     Reconstruct(ReconstructArgs),
+    /// Calibrate a DistoX: collect a session, compute its coefficients (PocketTopo's
+    /// algorithm), write them and read them back.
+    #[command(alias = "calib")]
+    Calibrate(crate::commands::calibrate::CalibrateArgs),
 }
 
 /// The devices to log from, by how they are reached.
@@ -168,6 +172,11 @@ pub struct SimArgs {
     /// Play a .dxlog recording.
     #[arg(long, value_name = "FILE")]
     pub recording: Option<std::path::PathBuf>,
+    /// Play a calibration session live: nothing until the host switches calibration mode
+    /// on, then these readings (gx,gy,gz,mx,my,mz a line; default, or `bundled`: 56 real ones), one
+    /// every --interval; the coefficient memory takes writes.
+    #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = "bundled")]
+    pub calibration: Option<String>,
     /// Play a synthetic cave: good (neighbouring turtles overlap) or bad (a crawl station
     /// cut off from its neighbours, a hemisphere left unsampled).
     #[arg(long, value_name = "good|bad")]

@@ -14,6 +14,7 @@
 
 #![warn(missing_docs)]
 
+pub mod calibration;
 pub mod cave;
 pub mod daemon;
 pub mod decode;

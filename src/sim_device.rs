@@ -132,6 +132,18 @@ impl ListeningSim {
     }
 }
 
+impl ListeningSim {
+    /// Plays on a thread of its own with no surveyor's words to apply
+    /// (`hedgehog calibrate --sim`: a calibration session says nothing at
+    /// a station).
+    pub fn start_alone(self) -> RunningSim {
+        let stop = self.sim.stop_flag();
+        let mut sim = self.sim;
+        let thread = std::thread::spawn(move || sim.run());
+        RunningSim { stop, thread }
+    }
+}
+
 /// A simulated device playing on its thread.
 pub struct RunningSim {
     stop: Arc<AtomicBool>,

@@ -58,6 +58,42 @@ pub enum Scenario {
     SyntheticScanned(crate::synthetic::CaveSpec),
     /// A bundled recording, by name (see [`BUNDLED`]).
     Bundled(&'static str),
+    /// A calibration session to be taken live: the device is idle until the
+    /// host switches calibration mode on (`31`), then sends these readings,
+    /// one every `interval`, as G/M packet pairs (X310: numbered; A3:
+    /// number 0; DistoX-BLE: one frame a reading), and stops sending when
+    /// the host switches it off (`30`). What `hedgehog calibrate collect`
+    /// reads from a simulator. [`CALIBRATION_SESSION`] is the name of 56
+    /// real readings.
+    Calibration(Vec<crate::device::CalibrationReading>),
+}
+
+/// The scenario name of a live calibration session of 56 real readings
+/// (`testdata/calibration/set1.csv`, see `testdata/SOURCES.md`).
+pub const CALIBRATION_SESSION: &str = "calibration-session";
+
+/// Reads calibration readings, `gx,gy,gz,mx,my,mz` a line (raw int16), `#`
+/// comments and blank lines skipped; `None` at the first line that is not.
+pub fn calibration_readings(text: &str) -> Option<Vec<crate::device::CalibrationReading>> {
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let body = line.split('#').next().unwrap_or("").trim();
+        if body.is_empty() {
+            continue;
+        }
+        let v: Vec<i16> = body
+            .split(',')
+            .map(|f| f.trim().parse().ok())
+            .collect::<Option<_>>()?;
+        let [gx, gy, gz, mx, my, mz] = v[..] else {
+            return None;
+        };
+        out.push(crate::device::CalibrationReading {
+            g: [gx, gy, gz],
+            m: [mx, my, mz],
+        });
+    }
+    Some(out)
 }
 
 /// The order a survey file or a synthetic cave is played in.
@@ -168,6 +204,10 @@ impl Scenario {
     pub fn from_name(name: &str, seed: u64) -> Scenario {
         if let Some((n, _)) = BUNDLED.iter().find(|(n, _)| *n == name) {
             return Scenario::Bundled(n);
+        }
+        if name == CALIBRATION_SESSION {
+            let text = include_str!("../../testdata/calibration/set1.csv");
+            return Scenario::Calibration(calibration_readings(text).unwrap_or_default());
         }
         let quality = match name {
             "synthetic-good" => Some(crate::synthetic::Quality::Good),
@@ -320,7 +360,7 @@ pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
             Scenario::SyntheticScanned(spec) => {
                 crate::surveyor::scan_sessions(&spec.generate()?.shots)
             }
-            Scenario::Recording(_) | Scenario::Bundled(_) => {
+            Scenario::Recording(_) | Scenario::Bundled(_) | Scenario::Calibration(_) => {
                 return Err(SetupError::Model(Model::Bric));
             }
         };
@@ -398,6 +438,10 @@ fn build_distox(opts: &SimOptions) -> Result<Runner, SetupError> {
     let mut actions = Vec::new();
     match &opts.scenario {
         Scenario::Idle => device = Device::new(config),
+        Scenario::Calibration(readings) => {
+            device = Device::new(config);
+            device.load_calibration(readings.iter().copied());
+        }
         Scenario::Shots(shots) => {
             device = Device::new(config);
             device.load_shots(shots.iter().cloned());

@@ -3,6 +3,7 @@
 //! steps several commands share: finding the trip, opening the log,
 //! reading the device options. The command line's shape is `crate::cli`'s.
 
+pub mod calibrate;
 pub mod check;
 pub mod decode;
 pub mod devices;
@@ -39,6 +40,7 @@ pub fn run(command: Commands) -> anyhow::Result<ExitCode> {
         Commands::Export(args) => export::run(args),
         Commands::Import(args) => import::run(args),
         Commands::Reconstruct(args) => reconstruct::run(args),
+        Commands::Calibrate(args) => calibrate::run(args),
     }
 }
 

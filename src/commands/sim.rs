@@ -22,7 +22,25 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         .map(|f| distox_sim::duplex::Faults::parse(f, args.seed))
         .transpose()
         .map_err(|e| anyhow::anyhow!("--faults: {e}"))?;
+    let calibration = match args.calibration.as_deref() {
+        None => None,
+        Some("bundled") => Some(Scenario::from_name(
+            distox_sim::setup::CALIBRATION_SESSION,
+            args.seed,
+        )),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| anyhow::anyhow!("--calibration {p}: {e}"))?;
+            let readings = distox_sim::setup::calibration_readings(&text).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "--calibration {p}: not a readings file (gx,gy,gz,mx,my,mz raw int16 a line)"
+                )
+            })?;
+            Some(Scenario::Calibration(readings))
+        }
+    };
     let scenario = match (args.survey, args.recording, args.synthetic) {
+        _ if calibration.is_some() => calibration.unwrap_or(Scenario::Idle),
         (Some(p), _, _) => Scenario::Survey(p).in_order(args.order.unwrap_or(Order::Table)),
         (_, Some(p), _) => Scenario::Recording(p),
         (_, _, Some(q)) => Scenario::Synthetic(distox_sim::synthetic::CaveSpec {

@@ -1,0 +1,480 @@
+//! Talking to a device for calibration: its status (is calibration mode
+//! on?), switching calibration mode, taking the G/M readings, and reading
+//! and writing the coefficient block — one command at a time, each waited
+//! for, through the protocol's [`Link`] on any [`Transport`].
+//!
+//! This is a short, synchronous conversation for `hedgehog calibrate`, not
+//! the logging daemon: it runs the family's connect steps (GATT steps on a
+//! message transport, then the reads), then does one thing. A survey shot
+//! that arrives meanwhile is left unacknowledged, so the device keeps it
+//! for the logger. It stores nothing itself: [`CalibrationLink::collect`]
+//! hands each reading to its caller, who stores it before the ack leaves.
+
+use std::time::{Duration, Instant};
+
+use distox_protocol::DeviceModel;
+use distox_protocol::coefficients::CoefficientBlock;
+use distox_protocol::command::Command;
+use distox_protocol::connect::{ConnectStep, connect_steps};
+use distox_protocol::firmware::{Firmware, StatusWord};
+use distox_protocol::link::{Event, Link, LinkConfig, RequestId};
+use distox_protocol::ops::{Operation, OperationError, OperationOutput};
+use distox_protocol::packet::{Calibration, Sensor};
+
+use crate::transport::{self, Address, Framing, Transport, TransportError};
+
+/// How long one command may take before the conversation gives up (the
+/// link retries within it).
+pub const COMMAND_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Why a calibration conversation failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CalibrationLinkError {
+    /// The transport failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// The device does not do this.
+    #[error("{device}: {what}")]
+    Unsupported {
+        /// The device.
+        device: String,
+        /// What it does not do.
+        what: String,
+    },
+    /// A command or operation failed (no reply, a write that did not take).
+    #[error("{device}: {error}")]
+    Operation {
+        /// The device.
+        device: String,
+        /// Why.
+        error: OperationError,
+    },
+    /// Nothing came in time.
+    #[error("{device}: {what} (waited {waited:?})")]
+    Timeout {
+        /// The device.
+        device: String,
+        /// What was awaited.
+        what: String,
+        /// How long.
+        waited: Duration,
+    },
+    /// The device was told to switch calibration mode and its status says
+    /// it did not.
+    #[error(
+        "{device}: told to {} calibration mode, but its status still says {}",
+        if *wanted { "enter" } else { "leave" },
+        if *wanted { "off" } else { "on" }
+    )]
+    ModeNotChanged {
+        /// The device.
+        device: String,
+        /// The mode asked for.
+        wanted: bool,
+    },
+    /// The M packet did not follow its G packet.
+    #[error("{device}: calibration reading {index}: {what}")]
+    Pairing {
+        /// The device.
+        device: String,
+        /// 1-based reading number in this collection.
+        index: usize,
+        /// What came instead.
+        what: String,
+    },
+    /// The caller could not store a reading; it was not acknowledged.
+    #[error("{device}: storing calibration reading {index}: {source}")]
+    Store {
+        /// The device.
+        device: String,
+        /// 1-based reading number.
+        index: usize,
+        /// Why.
+        source: crate::store::StoreError,
+    },
+}
+
+/// One G/M reading as the device sent it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DeviceReading {
+    /// The G packet.
+    pub g: Calibration,
+    /// The M packet.
+    pub m: Calibration,
+    /// The bytes of both, as received (one frame on a DistoX-BLE).
+    pub raw: Vec<u8>,
+}
+
+/// A device open for calibration.
+pub struct CalibrationLink {
+    link: Link,
+    transport: Box<dyn Transport>,
+    messages: bool,
+    pending: Vec<u8>,
+    name: String,
+    events: std::collections::VecDeque<Event>,
+}
+
+impl CalibrationLink {
+    /// Opens `address` as a `model` and runs the family's connect steps
+    /// (so the firmware, which sets the block's length and the status
+    /// address, is known).
+    pub fn open(address: &Address, model: DeviceModel) -> Result<Self, CalibrationLinkError> {
+        let framing = if model == DeviceModel::XBle {
+            Framing::LengthPrefixed
+        } else {
+            Framing::Stream
+        };
+        let transport = transport::open(address, framing)?;
+        let mut c = CalibrationLink {
+            link: Link::new(model, LinkConfig::for_model(model)),
+            messages: transport.framing() == Framing::LengthPrefixed,
+            transport,
+            pending: Vec::new(),
+            name: address.describe(),
+            events: Default::default(),
+        };
+        let now = Instant::now();
+        c.link.reconnected(now);
+        let mut started = Vec::new();
+        for step in connect_steps(model, c.link.connect_context()) {
+            match step {
+                ConnectStep::Operation(op) => {
+                    if let Ok(id) = c.link.start_operation(now, op) {
+                        started.push(id);
+                    }
+                }
+                other => {
+                    if let (true, Some(op)) = (c.messages, other.gatt()) {
+                        let bytes = framed(&op.encode());
+                        c.transport.write(&bytes)?;
+                    }
+                }
+            }
+        }
+        if let Some(mtu) = c.transport.mtu() {
+            c.link.set_mtu(mtu);
+        }
+        for id in started {
+            // A connect read that fails (an A3 has no hardware word) is
+            // not fatal; the firmware read is what matters.
+            let _ = c.wait_for(id, "the connect reads");
+        }
+        Ok(c)
+    }
+
+    /// The device's name as its address says it.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The firmware, as read at connect.
+    pub fn firmware(&self) -> Option<Firmware> {
+        self.link.firmware()
+    }
+
+    /// The model it was opened as.
+    pub fn model(&self) -> DeviceModel {
+        self.link.model()
+    }
+
+    /// Reads and writes once, waiting at most `wait`; new events are queued.
+    fn pump(&mut self, wait: Duration) -> Result<(), CalibrationLinkError> {
+        let mut buf = [0u8; 4096];
+        let n = self.transport.read(&mut buf, wait)?;
+        let now = Instant::now();
+        if n > 0 {
+            if self.messages {
+                self.pending.extend_from_slice(&buf[..n]);
+                for m in distox_protocol::framing::take_messages(&mut self.pending) {
+                    self.link.handle_notification(now, &m);
+                }
+            } else {
+                self.link.handle_bytes(now, &buf[..n]);
+            }
+        }
+        self.link.handle_timeout(now);
+        while let Some(e) = self.link.poll_event() {
+            self.events.push_back(e);
+        }
+        while let Some(tx) = self.link.poll_transmit() {
+            let bytes = if self.messages {
+                framed(&tx.bytes)
+            } else {
+                tx.bytes
+            };
+            self.transport.write(&bytes)?;
+        }
+        Ok(())
+    }
+
+    /// Waits for request `id` to finish; its output (`None` for a command
+    /// that completes when sent).
+    fn wait_for(
+        &mut self,
+        id: RequestId,
+        what: &str,
+    ) -> Result<Option<OperationOutput>, CalibrationLinkError> {
+        let start = Instant::now();
+        loop {
+            let mut kept = std::collections::VecDeque::new();
+            let mut done = None;
+            while let Some(e) = self.events.pop_front() {
+                match e {
+                    Event::OperationDone { id: i, output } if i == id => done = Some(Some(output)),
+                    Event::CommandDone { id: i, .. } if i == id => done = Some(None),
+                    Event::RequestFailed { id: i, error } if i == id => {
+                        return Err(CalibrationLinkError::Operation {
+                            device: self.name.clone(),
+                            error,
+                        });
+                    }
+                    other => kept.push_back(other),
+                }
+            }
+            self.events = kept;
+            if let Some(d) = done {
+                return Ok(d);
+            }
+            if start.elapsed() > COMMAND_TIMEOUT {
+                return Err(CalibrationLinkError::Timeout {
+                    device: self.name.clone(),
+                    what: what.to_string(),
+                    waited: COMMAND_TIMEOUT,
+                });
+            }
+            self.pump(Duration::from_millis(20))?;
+        }
+    }
+
+    fn operation(
+        &mut self,
+        op: Operation,
+        what: &str,
+    ) -> Result<OperationOutput, CalibrationLinkError> {
+        let id = self.link.start_operation(Instant::now(), op).map_err(|e| {
+            CalibrationLinkError::Unsupported {
+                device: self.name.clone(),
+                what: e.to_string(),
+            }
+        })?;
+        self.wait_for(id, what)?
+            .ok_or_else(|| CalibrationLinkError::Operation {
+                device: self.name.clone(),
+                error: OperationError::Invalid(format!("{what}: no result")),
+            })
+    }
+
+    /// Reads the status word (A3: the mode byte).
+    pub fn status(&mut self) -> Result<StatusWord, CalibrationLinkError> {
+        match self.operation(Operation::Status, "reading the status")? {
+            OperationOutput::Status { status, .. } => Ok(status),
+            other => Err(self.invalid(format!("status read gave {other:?}"))),
+        }
+    }
+
+    fn invalid(&self, what: String) -> CalibrationLinkError {
+        CalibrationLinkError::Operation {
+            device: self.name.clone(),
+            error: OperationError::Invalid(what),
+        }
+    }
+
+    /// Switches calibration mode `on` or off: reads the status first and
+    /// sends the command only when the mode differs, then reads it again
+    /// and fails if the device did not follow. Returns the mode it was in.
+    pub fn set_calibration_mode(&mut self, on: bool) -> Result<bool, CalibrationLinkError> {
+        let before = self.status()?.calibration_mode();
+        if before == on {
+            return Ok(before);
+        }
+        let command = if on {
+            Command::CalibrationOn
+        } else {
+            Command::CalibrationOff
+        };
+        let id = self
+            .link
+            .send_command(Instant::now(), command)
+            .map_err(|e| CalibrationLinkError::Unsupported {
+                device: self.name.clone(),
+                what: e.to_string(),
+            })?;
+        self.wait_for(id, "switching calibration mode")?;
+        // The board acts on the byte when it reads it; give it a moment.
+        let settle = Instant::now();
+        loop {
+            if self.status()?.calibration_mode() == on {
+                return Ok(before);
+            }
+            if settle.elapsed() > Duration::from_secs(2) {
+                return Err(CalibrationLinkError::ModeNotChanged {
+                    device: self.name.clone(),
+                    wanted: on,
+                });
+            }
+            self.pump(Duration::from_millis(100))?;
+        }
+    }
+
+    /// Reads the coefficient block (52 bytes from firmware 2.3 and on the
+    /// DistoX-BLE, 48 on the A3 and older X310s).
+    pub fn read_coefficients(&mut self) -> Result<CoefficientBlock, CalibrationLinkError> {
+        match self.operation(Operation::ReadCoefficients, "reading the coefficients")? {
+            OperationOutput::Coefficients(b) => Ok(b),
+            other => Err(self.invalid(format!("coefficient read gave {other:?}"))),
+        }
+    }
+
+    /// Writes the coefficient block (four bytes a write on the classic
+    /// devices, each checked against the read reply that answers it; on the
+    /// DistoX-BLE in `3E` blocks cut to the link's MTU), then reads the
+    /// whole block back and compares. Returns the block read back.
+    pub fn write_coefficients(
+        &mut self,
+        block: &CoefficientBlock,
+    ) -> Result<CoefficientBlock, CalibrationLinkError> {
+        match self.operation(
+            Operation::WriteCoefficients(block.clone()),
+            "writing the coefficients",
+        )? {
+            OperationOutput::CoefficientsWritten => {}
+            other => return Err(self.invalid(format!("coefficient write gave {other:?}"))),
+        }
+        let back = self.read_coefficients()?;
+        let n = block.as_bytes().len().min(back.as_bytes().len());
+        if back.as_bytes()[..n] != block.as_bytes()[..n] {
+            return Err(CalibrationLinkError::Operation {
+                device: self.name.clone(),
+                error: OperationError::WriteMismatch {
+                    address: distox_protocol::firmware::address::COEFFICIENTS,
+                    written: block.as_bytes().to_vec(),
+                    read_back: back.as_bytes().to_vec(),
+                },
+            });
+        }
+        Ok(back)
+    }
+
+    /// Takes `count` G/M readings (calibration mode must be on). Each
+    /// packet event — a G or an M packet on the classic link, both at once
+    /// on the DistoX-BLE — goes to `store` as it comes, and is acknowledged
+    /// only once `store` says it is stored (as the logger stores every
+    /// data packet). Waits at most `patience` for each packet; `progress`
+    /// hears the number of whole readings so far.
+    pub fn collect(
+        &mut self,
+        count: usize,
+        patience: Duration,
+        mut store: impl FnMut(
+            &[Calibration],
+            &[u8],
+            &distox_protocol::link::DedupeState,
+        ) -> Result<(), crate::store::StoreError>,
+        mut progress: impl FnMut(usize),
+    ) -> Result<Vec<DeviceReading>, CalibrationLinkError> {
+        let mut out = Vec::new();
+        let mut g: Option<(Calibration, Vec<u8>)> = None;
+        let mut since = Instant::now();
+        while out.len() < count {
+            let Some(e) = self.events.pop_front() else {
+                if since.elapsed() > patience {
+                    return Err(CalibrationLinkError::Timeout {
+                        device: self.name.clone(),
+                        what: format!(
+                            "calibration reading {} of {count} did not come",
+                            out.len() + 1
+                        ),
+                        waited: patience,
+                    });
+                }
+                self.pump(Duration::from_millis(20))?;
+                continue;
+            };
+            let Event::Calibration {
+                token,
+                reading,
+                m,
+                raw,
+            } = e
+            else {
+                // A survey shot (or anything else) is left for the logger.
+                if let Some(token) = event_token(e) {
+                    let _ = self.link.abandon(token);
+                }
+                continue;
+            };
+            let index = out.len() + 1;
+            let pairing = |what: &str| CalibrationLinkError::Pairing {
+                device: self.name.clone(),
+                index,
+                what: what.to_string(),
+            };
+            let done = match (reading.sensor, m, g.take()) {
+                (Sensor::G, Some(m), None) => Some(DeviceReading {
+                    g: reading,
+                    m,
+                    raw: raw.clone(),
+                }),
+                (Sensor::G, None, None) => {
+                    g = Some((reading, raw.clone()));
+                    None
+                }
+                (Sensor::M, None, Some((gp, graw))) => Some(DeviceReading {
+                    g: gp,
+                    m: reading,
+                    raw: [graw, raw.clone()].concat(),
+                }),
+                (Sensor::G, _, Some(_)) => {
+                    let _ = self.link.abandon(token);
+                    return Err(pairing("a G packet came after a G packet with no M"));
+                }
+                _ => {
+                    let _ = self.link.abandon(token);
+                    return Err(pairing("an M packet came with no G before it"));
+                }
+            };
+            let packets: Vec<Calibration> = match &done {
+                Some(p) if p.raw == raw => vec![p.g, p.m],
+                Some(p) => vec![p.m],
+                None => vec![reading],
+            };
+            if let Err(source) = store(&packets, &raw, token.dedupe_state()) {
+                let _ = self.link.abandon(token);
+                return Err(CalibrationLinkError::Store {
+                    device: self.name.clone(),
+                    index,
+                    source,
+                });
+            }
+            let _ = self.link.confirm(token);
+            if let Some(p) = done {
+                out.push(p);
+                progress(out.len());
+            }
+            since = Instant::now();
+            // Send the ack now.
+            self.pump(Duration::from_millis(1))?;
+        }
+        Ok(out)
+    }
+}
+
+/// The ack token an event carries, if any.
+fn event_token(e: Event) -> Option<distox_protocol::AckToken> {
+    match e {
+        Event::Shot { token, .. }
+        | Event::Vector { token, .. }
+        | Event::Calibration { token, .. }
+        | Event::UnknownData { token, .. } => Some(token),
+        _ => None,
+    }
+}
+
+/// A message as the length-prefixed framing carries it (a message too
+/// long to frame is a protocol bug; it goes as it is, and the device
+/// ignores it).
+fn framed(bytes: &[u8]) -> Vec<u8> {
+    distox_protocol::framing::frame_message(bytes).unwrap_or_else(|| bytes.to_vec())
+}

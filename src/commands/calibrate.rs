@@ -1,0 +1,486 @@
+//! `hedgehog calibrate`: collect a calibration session from a device into
+//! the station log, compute its coefficients (PocketTopo's algorithm, the
+//! `distox-calibration` crate), write them to the device and read them
+//! back, and list the sessions a log holds.
+//!
+//! Each subcommand is one short conversation with the device
+//! (`hedgehog::calibration::CalibrationLink`) or none; none of them logs
+//! survey shots.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use distox_calibration::{Calibration, Reading, Variant, Verdict};
+use distox_protocol::DeviceModel;
+use distox_protocol::coefficients::{CoefficientBlock, Coefficients, SensorCoefficients};
+use hedgehog::calibration::{CalibrationLink, sessions};
+use hedgehog::transport::Address;
+use serde_json::{Value, json};
+
+/// `hedgehog calibrate`.
+#[derive(clap::Args)]
+pub struct CalibrateArgs {
+    #[command(subcommand)]
+    pub command: CalibrateCommand,
+}
+
+/// What to do.
+#[derive(clap::Subcommand)]
+pub enum CalibrateCommand {
+    /// Switch the device into calibration mode, store its G/M readings in the station log
+    /// as a calibration session, and switch it back.
+    Collect(CollectArgs),
+    /// Compute the coefficients of a calibration session (or a readings file) and say how
+    /// good they are.
+    Compute(ComputeArgs),
+    /// Compute, then write the coefficients to the device four bytes at a time, checking
+    /// each reply, and read the whole block back.
+    Write(WriteArgs),
+    /// Read the device's coefficient block.
+    Read(ReadArgs),
+    /// List the calibration sessions of a station log.
+    Sessions(SessionsArgs),
+}
+
+/// Which device to talk to.
+#[derive(clap::Args)]
+pub struct DeviceChoice {
+    /// A serial device: /dev/rfcommN, a simulator's /dev/pts/N.
+    #[arg(long, value_name = "PATH")]
+    pub device: Option<String>,
+    /// A simulator's TCP listener.
+    #[arg(long, value_name = "ADDR")]
+    pub tcp: Option<String>,
+    /// A simulated device started in this process (default scenario: calibration-session,
+    /// 56 real readings played once calibration mode is on).
+    #[arg(long, value_name = "SCENARIO", num_args = 0..=1, default_missing_value = "calibration-session")]
+    pub sim: Option<String>,
+    /// Speed-up factor for --sim.
+    #[arg(long, default_value_t = 50.0)]
+    pub speed: f64,
+    /// Device model: a3, x310, xble.
+    #[arg(long, default_value = "x310")]
+    pub model: DeviceModel,
+}
+
+/// Where the readings come from.
+#[derive(clap::Args)]
+pub struct SourceArgs {
+    /// A station log holding calibration sessions.
+    #[arg(
+        long,
+        value_name = "FILE",
+        conflicts_with = "csv",
+        required_unless_present = "csv"
+    )]
+    pub db: Option<PathBuf>,
+    /// The session number (`hedgehog calibrate sessions`); default: the newest.
+    #[arg(long, requires = "db")]
+    pub session: Option<usize>,
+    /// A readings file: gx,gy,gz,mx,my,mz raw a line, `#` comments, groups of four in order.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Also the non-linear G coefficients (firmware 2.3 and later).
+    #[arg(long)]
+    pub nonlinear: bool,
+}
+
+#[derive(clap::Args)]
+pub struct CollectArgs {
+    #[command(flatten)]
+    pub device: DeviceChoice,
+    /// The station log (created if new).
+    #[arg(long, value_name = "FILE")]
+    pub db: PathBuf,
+    /// Readings to take (the standard session: 56, in 14 groups of four).
+    #[arg(long, default_value_t = 56)]
+    pub count: usize,
+    /// Seconds to wait for each reading before giving up.
+    #[arg(long, default_value_t = 120.0)]
+    pub patience: f64,
+}
+
+#[derive(clap::Args)]
+pub struct ComputeArgs {
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// One JSON object: delta, iterations, coefficients, per-shot errors, groups, coverage.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub struct WriteArgs {
+    #[command(flatten)]
+    pub device: DeviceChoice,
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// Refuse a calibration whose delta is above this.
+    #[arg(long, default_value_t = distox_calibration::report::POOR_DELTA)]
+    pub max_delta: f64,
+    /// Write even a calibration that is poor.
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(clap::Args)]
+pub struct ReadArgs {
+    #[command(flatten)]
+    pub device: DeviceChoice,
+    /// One JSON object: the block's bytes and the coefficients.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub struct SessionsArgs {
+    /// The station log.
+    #[arg(long, value_name = "FILE")]
+    pub db: PathBuf,
+}
+
+/// Runs `hedgehog calibrate`.
+pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
+    match args.command {
+        CalibrateCommand::Collect(a) => collect(a),
+        CalibrateCommand::Compute(a) => compute(a),
+        CalibrateCommand::Write(a) => write(a),
+        CalibrateCommand::Read(a) => read(a),
+        CalibrateCommand::Sessions(a) => list(a),
+    }
+}
+
+/// A device opened for calibration, with the simulator behind it when
+/// `--sim` started one.
+struct Opened {
+    link: CalibrationLink,
+    _sim: Option<hedgehog::sim_device::RunningSim>,
+}
+
+fn open_device(d: &DeviceChoice) -> anyhow::Result<Opened> {
+    let (address, sim) = match (&d.device, &d.tcp, &d.sim) {
+        (Some(p), None, None) => (Address::Serial(p.clone()), None),
+        (None, Some(a), None) => (Address::Tcp(a.clone()), None),
+        (None, None, Some(scenario)) => {
+            let sim = hedgehog::sim_device::SimDevice::new(scenario, d.speed, None)
+                .listen(d.model)
+                .with_context(|| format!("starting the simulated device ({scenario})"))?;
+            let path = sim.path().to_string();
+            (Address::Serial(path), Some(sim.start_alone()))
+        }
+        (None, None, None) => bail!("say which device: --device PATH, --tcp ADDR or --sim"),
+        _ => bail!("name one device: --device, --tcp or --sim"),
+    };
+    let link = CalibrationLink::open(&address, d.model)
+        .with_context(|| format!("connecting to {}", address.describe()))?;
+    Ok(Opened { link, _sim: sim })
+}
+
+fn collect(a: CollectArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        a.count >= distox_calibration::MIN_READINGS
+            && a.count % distox_calibration::GROUP_SIZE == 0,
+        "--count {}: take at least {} readings, in groups of {}",
+        a.count,
+        distox_calibration::MIN_READINGS,
+        distox_calibration::GROUP_SIZE
+    );
+    anyhow::ensure!(
+        a.patience.is_finite() && (0.1..=3600.0).contains(&a.patience),
+        "--patience {}: give seconds, from 0.1 to 3600",
+        a.patience
+    );
+    let mut store = super::open_log(&a.db)?;
+    let mut opened = open_device(&a.device)?;
+    let name = opened.link.name().to_string();
+    let device = store.device_or_new(opened.link.model(), &name)?;
+    let was = opened
+        .link
+        .set_calibration_mode(true)
+        .context("entering calibration mode")?;
+    eprintln!(
+        "{name}: calibration mode on{}; take {} shots: 14 directions, four rolls each",
+        if was { " (it was already)" } else { "" },
+        a.count
+    );
+    let taken = opened.link.collect(
+        a.count,
+        Duration::from_secs_f64(a.patience),
+        |packets, raw, dedupe| {
+            store.store_calibration(
+                device,
+                packets,
+                raw,
+                &hedgehog::store::now_utc(),
+                dedupe,
+                &[],
+            )
+        },
+        |n| {
+            if n % distox_calibration::GROUP_SIZE == 0 {
+                eprintln!("{n} of {} readings stored", a.count);
+            }
+        },
+    );
+    // Calibration mode off again whatever happened, then report.
+    let off = opened.link.set_calibration_mode(false);
+    let taken = taken.context("collecting the calibration readings")?;
+    off.context("leaving calibration mode")?;
+    let all = sessions(&store)?;
+    let session = all
+        .iter()
+        .rev()
+        .find(|s| s.device == Some(device.0))
+        .context("the readings just stored are not in the log")?;
+    println!(
+        "session {}: {} readings stored from {name} ({} in this session); calibration mode off",
+        session.number,
+        taken.len(),
+        session.readings.len()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The readings named by `--db`/`--session` or `--csv`, with a label.
+fn readings(s: &SourceArgs) -> anyhow::Result<(Vec<Reading>, String)> {
+    if let Some(path) = &s.csv {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let r =
+            distox_calibration::csv::read(&text).with_context(|| format!("{}", path.display()))?;
+        return Ok((r, path.display().to_string()));
+    }
+    let db = s.db.as_deref().unwrap_or(Path::new(""));
+    let store = super::open_log_read_only(db)?;
+    let all = sessions(&store)?;
+    let session = match s.session {
+        Some(n) => all.iter().find(|x| x.number == n).with_context(|| {
+            format!(
+                "{}: no calibration session {n} (it has {})",
+                db.display(),
+                all.len()
+            )
+        })?,
+        None => all
+            .last()
+            .with_context(|| format!("{}: no calibration readings", db.display()))?,
+    };
+    if session.unpaired > 0 {
+        eprintln!(
+            "hedgehog: session {}: {} packets without their G or M partner left out",
+            session.number, session.unpaired
+        );
+    }
+    Ok((
+        session.readings.clone(),
+        format!("{} session {}", db.display(), session.number),
+    ))
+}
+
+fn calibrate(s: &SourceArgs) -> anyhow::Result<(Calibration, String)> {
+    let (r, label) = readings(s)?;
+    let variant = if s.nonlinear {
+        Variant::NonLinear
+    } else {
+        Variant::Linear
+    };
+    let c = distox_calibration::compute(&r, variant).with_context(|| label.clone())?;
+    Ok((c, label))
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn sensor_json(s: &SensorCoefficients) -> Value {
+    json!({ "b": s.b, "a": s.a })
+}
+
+fn coefficients_json(c: &Coefficients) -> Value {
+    json!({ "g": sensor_json(&c.g), "m": sensor_json(&c.m), "nonlinear": c.nonlinear })
+}
+
+fn compute(a: ComputeArgs) -> anyhow::Result<ExitCode> {
+    let (c, label) = calibrate(&a.source)?;
+    let s = &c.solution;
+    let block = CoefficientBlock::encode(&s.coefficients);
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        let v = json!({
+            "source": label,
+            "readings": c.shots.len(),
+            "variant": if a.source.nonlinear { "nonlinear" } else { "linear" },
+            "delta": s.delta,
+            "iterations": s.iterations,
+            "converged": s.converged,
+            "dip_degrees": c.dip_degrees,
+            "g_coverage_percent": c.g_coverage,
+            "m_coverage_percent": c.m_coverage,
+            "verdict": verdict_word(c.verdict),
+            "summary": c.summary(),
+            "reasons": c.reasons,
+            "coefficients": coefficients_json(&s.coefficients),
+            "block": hex(block.as_bytes()),
+            "shots": c.shots.iter().map(|e| json!({
+                "shot": e.index + 1,
+                "error_degrees": e.degrees,
+                "g_length": e.g_length,
+                "m_length": e.m_length,
+            })).collect::<Vec<_>>(),
+            "groups": c.groups.iter().map(|g| json!({
+                "first_shot": g.first + 1,
+                "spread_degrees": g.degrees,
+            })).collect::<Vec<_>>(),
+        });
+        writeln!(out, "{v}")?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    writeln!(
+        out,
+        "{label}: {} readings, {} calibration",
+        c.shots.len(),
+        if a.source.nonlinear {
+            "non-linear"
+        } else {
+            "linear"
+        }
+    )?;
+    writeln!(
+        out,
+        "delta {:.4} after {} rounds{} (PocketTopo's measure: good at most {}, poor above {})",
+        s.delta,
+        s.iterations,
+        if s.converged { "" } else { ", not settled" },
+        distox_calibration::report::GOOD_DELTA,
+        distox_calibration::report::POOR_DELTA
+    )?;
+    writeln!(
+        out,
+        "dip {:.1}°; directions covered: G {:.0}%, M {:.0}%",
+        c.dip_degrees, c.g_coverage, c.m_coverage
+    )?;
+    let mut worst: Vec<_> = c.shots.iter().collect();
+    worst.sort_by(|x, y| y.degrees.total_cmp(&x.degrees));
+    let words: Vec<String> = worst
+        .iter()
+        .take(5)
+        .map(|e| format!("shot {} {:.2}°", e.index + 1, e.degrees))
+        .collect();
+    writeln!(out, "worst shots: {}", words.join(", "))?;
+    let groups: Vec<String> = c
+        .groups
+        .iter()
+        .map(|g| format!("{}–{} {:.2}°", g.first + 1, g.first + 4, g.degrees))
+        .collect();
+    writeln!(out, "group spreads: {}", groups.join(", "))?;
+    writeln!(out, "block at 0x8010: {}", hex(block.as_bytes()))?;
+    writeln!(out, "{}", c.summary())?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn verdict_word(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Good => "good",
+        Verdict::Usable => "usable",
+        Verdict::Poor => "poor",
+    }
+}
+
+fn write(a: WriteArgs) -> anyhow::Result<ExitCode> {
+    let (c, label) = calibrate(&a.source)?;
+    let delta = c.solution.delta;
+    eprintln!("{label}: {}", c.summary());
+    if !a.force && (delta > a.max_delta || !c.solution.converged) {
+        bail!(
+            "not written: delta {delta:.3} is above {} (or the computation did not settle); recalibrate, or write it anyway with --force",
+            a.max_delta
+        );
+    }
+    let block = CoefficientBlock::encode(&c.solution.coefficients);
+    let mut opened = open_device(&a.device)?;
+    let link = &mut opened.link;
+    let holds = distox_protocol::ops::coefficient_len(link.model(), link.firmware());
+    if block.as_bytes().len() > holds {
+        bail!(
+            "{}: this {} (firmware {}) holds only the linear coefficients; compute without --nonlinear",
+            link.name(),
+            link.model(),
+            link.firmware()
+                .map(|f| f.to_string())
+                .unwrap_or("unknown".into())
+        );
+    }
+    let back = link.write_coefficients(&block)?;
+    let how = if link.model() == DeviceModel::XBle {
+        "in 3E block writes cut to the link's MTU".to_string()
+    } else {
+        format!("in {} four-byte writes", back.as_bytes().len().div_ceil(4))
+    };
+    println!(
+        "{}: wrote {} bytes at 0x8010 {how}, each checked against its reply; read back {} bytes: the same",
+        link.name(),
+        block.as_bytes().len(),
+        back.as_bytes().len()
+    );
+    println!("block: {}", hex(back.as_bytes()));
+    Ok(ExitCode::SUCCESS)
+}
+
+fn read(a: ReadArgs) -> anyhow::Result<ExitCode> {
+    let mut opened = open_device(&a.device)?;
+    let block = opened.link.read_coefficients()?;
+    let c = block.coefficients();
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        let v = json!({
+            "device": opened.link.name(),
+            "firmware": opened.link.firmware().map(|f| f.to_string()),
+            "block": hex(block.as_bytes()),
+            "coefficients": coefficients_json(&c),
+        });
+        writeln!(out, "{v}")?;
+    } else {
+        writeln!(
+            out,
+            "{}: {} bytes at 0x8010: {}",
+            opened.link.name(),
+            block.as_bytes().len(),
+            hex(block.as_bytes())
+        )?;
+        for (name, s) in [("G", &c.g), ("M", &c.m)] {
+            writeln!(out, "{name} offset {:?}, matrix {:?}", s.b, s.a)?;
+        }
+        if let Some(n) = c.nonlinear {
+            writeln!(out, "non-linear {n:?}")?;
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn list(a: SessionsArgs) -> anyhow::Result<ExitCode> {
+    let store = super::open_log_read_only(&a.db)?;
+    let mut out = std::io::stdout().lock();
+    let all = sessions(&store)?;
+    if all.is_empty() {
+        writeln!(out, "{}: no calibration readings", a.db.display())?;
+    }
+    for s in all {
+        writeln!(
+            out,
+            "session {}: {} readings, {} to {}{}",
+            s.number,
+            s.readings.len(),
+            s.first_at,
+            s.last_at,
+            if s.unpaired > 0 {
+                format!(", {} unpaired packets", s.unpaired)
+            } else {
+                String::new()
+            }
+        )?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
