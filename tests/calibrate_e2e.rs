@@ -122,6 +122,36 @@ fn x310_collects_computes_writes_and_reads_back_the_block() {
 }
 
 #[test]
+fn check_reports_an_uncalibrated_device_and_passes_a_calibrated_one() {
+    let (path, _sim) = sim(&["--model", "x310"]);
+    let device = ["--device", path.as_str()];
+    let d = dir("check");
+    let db = d.join("log.sqlite");
+    let db = db.to_str().unwrap();
+    ok(&[&["calibrate", "collect", "--db", db], &device[..]].concat());
+    // The simulator starts with the identity block: a deliberately bad
+    // calibration for these readings.
+    let out = run(&[&["calibrate", "check", "--db", db, "--json"], &device[..]].concat());
+    assert_eq!(out.status.code(), Some(1), "a poor check exits 1");
+    let bad: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(bad["verdict"], "poor");
+    assert!(
+        bad["summary"]
+            .as_str()
+            .unwrap()
+            .contains("recalibrate before surveying")
+    );
+    ok(&[&["calibrate", "write", "--db", db], &device[..]].concat());
+    let good = json(&[&["calibrate", "check", "--db", db, "--json"], &device[..]].concat());
+    // What the device now holds fits the session as well as the fit did
+    // (PocketTopo's 0.603272), to the block's resolution.
+    let delta = good["delta"].as_f64().unwrap();
+    assert!((delta - 0.603272).abs() < 1e-3, "delta {delta}");
+    assert_eq!(good["verdict"], "usable");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
 fn a3_takes_the_linear_block_only() {
     let (path, _sim) = sim(&["--model", "a3"]);
     let d = dir("a3");

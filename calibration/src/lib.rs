@@ -15,6 +15,9 @@
 //! shot's error in degrees, each group's spread, how much of the sphere
 //! of directions the session covers, and a plain [`Verdict`].
 //!
+//! [`check`] judges fixed coefficients (a device's current ones) on a
+//! fresh session the same way, fitting nothing.
+//!
 //! [`csv`] reads the readings from a text file (`gx,gy,gz,mx,my,mz` a
 //! line). The coefficients come out as `distox_protocol`'s
 //! [`Coefficients`], which that crate encodes into the block the device
@@ -91,6 +94,20 @@ pub fn compute(readings: &[Reading], variant: Variant) -> Result<Calibration, Ca
     check_session(readings)?;
     let solution = solve::solve(readings, variant)?;
     Ok(report::judge(readings, solution))
+}
+
+/// Judges fixed coefficients (a device's current ones) on a fresh
+/// session's readings without fitting anything: a *check* calibration.
+/// Its delta is PocketTopo's measure of how well they fit these readings.
+pub fn check(
+    readings: &[Reading],
+    coefficients: &Coefficients,
+) -> Result<Calibration, CalibrationError> {
+    check_session(readings)?;
+    Ok(report::judge(
+        readings,
+        solve::evaluate(readings, coefficients),
+    ))
 }
 
 /// Checks the count and grouping of a session's readings.

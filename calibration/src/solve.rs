@@ -162,6 +162,91 @@ fn max_change(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
     (a - b).abs().max()
 }
 
+/// Fills `ideal` with each calibrated pair's ideal pair at angle `alpha`
+/// (the first [`GROUPED_READINGS`] in groups of four, the rest one by
+/// one); returns the angle the ideal pairs give anew.
+pub fn ideal_pairs(
+    calibrated: &[(Vector3<f64>, Vector3<f64>)],
+    alpha: f64,
+    ideal: &mut [(Vector3<f64>, Vector3<f64>)],
+) -> f64 {
+    let count = calibrated.len();
+    let (mut sin_sum, mut cos_sum) = (0.0, 0.0);
+    let grouped = GROUPED_READINGS.min(count) / crate::GROUP_SIZE * crate::GROUP_SIZE;
+    for first in (0..grouped).step_by(crate::GROUP_SIZE) {
+        let group = first..first + crate::GROUP_SIZE;
+        let (g0, m0) = calibrated[first];
+        let (mut g_sum, mut m_sum) = (Vector3::zeros(), Vector3::zeros());
+        for (gc, mc) in &calibrated[group.clone()] {
+            let (gt, mt) = turn_onto(gc, mc, &g0, &m0);
+            g_sum += gt;
+            m_sum += mt;
+        }
+        let (g_best, m_best) = ideal_pair(&g_sum, &m_sum, alpha);
+        sin_sum += m_sum.cross(&g_best).norm();
+        cos_sum += m_sum.dot(&g_best);
+        for i in group {
+            let (gc, mc) = calibrated[i];
+            ideal[i] = turn_onto(&g_best, &m_best, &gc, &mc);
+        }
+    }
+    for i in grouped..count {
+        let (gc, mc) = calibrated[i];
+        ideal[i] = ideal_pair(&gc, &mc, alpha);
+        sin_sum += mc.cross(&ideal[i].0).norm();
+        cos_sum += mc.dot(&ideal[i].0);
+    }
+    f64::atan2(sin_sum, cos_sum)
+}
+
+/// PocketTopo's delta for calibrated pairs against their ideal pairs.
+pub fn delta(
+    calibrated: &[(Vector3<f64>, Vector3<f64>)],
+    ideal: &[(Vector3<f64>, Vector3<f64>)],
+) -> f64 {
+    let sum_sq: f64 = calibrated
+        .iter()
+        .zip(ideal)
+        .map(|((gc, mc), (gi, mi))| (gi - gc).norm_squared() + (mi - mc).norm_squared())
+        .sum();
+    (sum_sq / calibrated.len().max(1) as f64).sqrt() * 100.0
+}
+
+/// How well fixed coefficients (a device's current ones) fit a session:
+/// the readings calibrated with them, their ideal pairs found as in the
+/// iteration, the angle between G and M re-estimated until it settles
+/// (under 1e-9 rad, at most [`MAX_ROUNDS`] passes), and the delta of that.
+/// Nothing is fitted: `iterations` counts those passes.
+pub fn evaluate(readings: &[Reading], coefficients: &Coefficients) -> Solution {
+    let calibrated: Vec<_> = readings.iter().map(|r| apply(coefficients, r)).collect();
+    let (s, c) = calibrated.iter().fold((0.0, 0.0), |(s, c), (g, m)| {
+        (s + g.cross(m).norm(), c + g.dot(m))
+    });
+    let mut alpha = f64::atan2(s, c);
+    let mut ideal = vec![(Vector3::zeros(), Vector3::zeros()); calibrated.len()];
+    let mut passes = 0;
+    let converged = loop {
+        let next = ideal_pairs(&calibrated, alpha, &mut ideal);
+        passes += 1;
+        let settled = (next - alpha).abs() < 1e-9;
+        alpha = next;
+        if settled {
+            break true;
+        }
+        if passes >= MAX_ROUNDS {
+            break false;
+        }
+    };
+    Solution {
+        coefficients: *coefficients,
+        delta: delta(&calibrated, &ideal),
+        iterations: passes,
+        converged,
+        alpha,
+        ideal,
+    }
+}
+
 /// Runs the iteration on checked readings.
 pub fn solve(readings: &[Reading], variant: Variant) -> Result<Solution, CalibrationError> {
     let count = readings.len();
@@ -190,32 +275,7 @@ pub fn solve(readings: &[Reading], variant: Variant) -> Result<Solution, Calibra
         for (i, c) in calibrated.iter_mut().enumerate() {
             *c = (a_g * linear_g[i] + b_g, a_m * m[i] + b_m);
         }
-        let (mut sin_sum, mut cos_sum) = (0.0, 0.0);
-        let grouped = GROUPED_READINGS.min(count);
-        for first in (0..grouped).step_by(crate::GROUP_SIZE) {
-            let group = first..first + crate::GROUP_SIZE;
-            let (g0, m0) = calibrated[first];
-            let (mut g_sum, mut m_sum) = (Vector3::zeros(), Vector3::zeros());
-            for (gc, mc) in &calibrated[group.clone()] {
-                let (gt, mt) = turn_onto(gc, mc, &g0, &m0);
-                g_sum += gt;
-                m_sum += mt;
-            }
-            let (g_best, m_best) = ideal_pair(&g_sum, &m_sum, alpha);
-            sin_sum += m_sum.cross(&g_best).norm();
-            cos_sum += m_sum.dot(&g_best);
-            for i in group {
-                let (gc, mc) = calibrated[i];
-                ideal[i] = turn_onto(&g_best, &m_best, &gc, &mc);
-            }
-        }
-        for i in grouped..count {
-            let (gc, mc) = calibrated[i];
-            ideal[i] = ideal_pair(&gc, &mc, alpha);
-            sin_sum += mc.cross(&ideal[i].0).norm();
-            cos_sum += mc.dot(&ideal[i].0);
-        }
-        alpha = f64::atan2(sin_sum, cos_sum);
+        alpha = ideal_pairs(&calibrated, alpha, &mut ideal);
 
         let (old_g, old_m) = (a_g, a_m);
         let g_targets: Vec<_> = ideal.iter().map(|p| p.0).collect();
@@ -259,12 +319,7 @@ pub fn solve(readings: &[Reading], variant: Variant) -> Result<Solution, Calibra
         }
     };
 
-    let sum_sq: f64 = calibrated
-        .iter()
-        .zip(&ideal)
-        .map(|((gc, mc), (gi, mi))| (gi - gc).norm_squared() + (mi - mc).norm_squared())
-        .sum();
-    let delta = (sum_sq / count as f64).sqrt() * 100.0;
+    let delta = delta(&calibrated, &ideal);
     let sensor = |a: &Matrix3<f64>, b: &Vector3<f64>| SensorCoefficients {
         b: [b.x, b.y, b.z],
         a: [

@@ -1,7 +1,8 @@
 //! `hedgehog calibrate`: collect a calibration session from a device into
 //! the station log, compute its coefficients (PocketTopo's algorithm, the
 //! `distox-calibration` crate), write them to the device and read them
-//! back, and list the sessions a log holds.
+//! back, check a device's current coefficients on a fresh session, and
+//! list the sessions a log holds.
 //!
 //! Each subcommand is one short conversation with the device
 //! (`hedgehog::calibration::CalibrationLink`) or none; none of them logs
@@ -41,6 +42,9 @@ pub enum CalibrateCommand {
     Write(WriteArgs),
     /// Read the device's coefficient block.
     Read(ReadArgs),
+    /// Judge the device's current coefficients on a fresh session without writing: its
+    /// delta on those readings and a verdict (exit code 1 when poor).
+    Check(CheckArgs),
     /// List the calibration sessions of a station log.
     Sessions(SessionsArgs),
 }
@@ -136,6 +140,17 @@ pub struct ReadArgs {
 }
 
 #[derive(clap::Args)]
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub device: DeviceChoice,
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// One JSON object: delta, verdict, per-shot errors.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
 pub struct SessionsArgs {
     /// The station log.
     #[arg(long, value_name = "FILE")]
@@ -149,6 +164,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         CalibrateCommand::Compute(a) => compute(a),
         CalibrateCommand::Write(a) => write(a),
         CalibrateCommand::Read(a) => read(a),
+        CalibrateCommand::Check(a) => check(a),
         CalibrateCommand::Sessions(a) => list(a),
     }
 }
@@ -458,6 +474,46 @@ fn read(a: ReadArgs) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
+    let (r, label) = readings(&a.source)?;
+    let mut opened = open_device(&a.device)?;
+    let block = opened.link.read_coefficients()?;
+    let c = distox_calibration::check(&r, &block.coefficients()).with_context(|| label.clone())?;
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        let v = json!({
+            "device": opened.link.name(),
+            "source": label,
+            "block": hex(block.as_bytes()),
+            "delta": c.solution.delta,
+            "dip_degrees": c.dip_degrees,
+            "verdict": verdict_word(c.verdict),
+            "summary": c.summary(),
+            "reasons": c.reasons,
+            "shots": c.shots.iter().map(|e| json!({
+                "shot": e.index + 1,
+                "error_degrees": e.degrees,
+            })).collect::<Vec<_>>(),
+        });
+        writeln!(out, "{v}")?;
+    } else {
+        writeln!(
+            out,
+            "{}: its coefficients on {label} ({} readings): delta {:.4}, dip {:.1}°",
+            opened.link.name(),
+            r.len(),
+            c.solution.delta,
+            c.dip_degrees
+        )?;
+        writeln!(out, "{}", c.summary())?;
+    }
+    Ok(if c.verdict == Verdict::Poor {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
 
 fn list(a: SessionsArgs) -> anyhow::Result<ExitCode> {
