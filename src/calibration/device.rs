@@ -127,12 +127,22 @@ impl CalibrationLink {
             Framing::Stream
         };
         let transport = transport::open(address, framing)?;
+        Self::over(transport, model, &address.describe())
+    }
+
+    /// Runs the connect steps over a transport already open, the device
+    /// named `name` in messages.
+    pub fn over(
+        transport: Box<dyn Transport>,
+        model: DeviceModel,
+        name: &str,
+    ) -> Result<Self, CalibrationLinkError> {
         let mut c = CalibrationLink {
             link: Link::new(model, LinkConfig::for_model(model)),
             messages: transport.framing() == Framing::LengthPrefixed,
             transport,
             pending: Vec::new(),
-            name: address.describe(),
+            name: name.to_string(),
             events: Default::default(),
         };
         let now = Instant::now();
