@@ -198,7 +198,7 @@ fn open_device(d: &DeviceChoice) -> anyhow::Result<Opened> {
 fn collect(a: CollectArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(
         a.count >= distox_calibration::MIN_READINGS
-            && a.count % distox_calibration::GROUP_SIZE == 0,
+            && a.count.is_multiple_of(distox_calibration::GROUP_SIZE),
         "--count {}: take at least {} readings, in groups of {}",
         a.count,
         distox_calibration::MIN_READINGS,
@@ -236,7 +236,7 @@ fn collect(a: CollectArgs) -> anyhow::Result<ExitCode> {
             )
         },
         |n| {
-            if n % distox_calibration::GROUP_SIZE == 0 {
+            if n.is_multiple_of(distox_calibration::GROUP_SIZE) {
                 eprintln!("{n} of {} readings stored", a.count);
             }
         },
