@@ -251,6 +251,14 @@ fn collect(a: CollectArgs) -> anyhow::Result<ExitCode> {
         .rev()
         .find(|s| s.device == Some(device.0))
         .context("the readings just stored are not in the log")?;
+    if session.readings.len() > taken.len() {
+        eprintln!(
+            "hedgehog: this device's readings from less than {} minutes before count in the same session ({} readings); compute with --session {} knowing that",
+            (hedgehog::calibration::sessions::SESSION_GAP_SECONDS / 60.0) as u32,
+            session.readings.len(),
+            session.number
+        );
+    }
     println!(
         "session {}: {} readings stored from {name} ({} in this session); calibration mode off",
         session.number,
