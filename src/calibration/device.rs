@@ -27,6 +27,12 @@ use crate::transport::{self, Address, Framing, Transport, TransportError};
 /// link retries within it).
 pub const COMMAND_TIMEOUT: Duration = Duration::from_secs(10);
 
+/// How long the board is given to act on `30`/`31` before its status is
+/// read back.
+pub const MODE_SETTLE: Duration = Duration::from_millis(500);
+/// How long its status may take to show the new mode.
+pub const MODE_PATIENCE: Duration = Duration::from_secs(3);
+
 /// Why a calibration conversation failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -312,13 +318,18 @@ impl CalibrationLink {
                 what: e.to_string(),
             })?;
         self.wait_for(id, "switching calibration mode")?;
-        // The board acts on the byte when it reads it; give it a moment.
+        // The board acts on the byte in its own time: half a second before
+        // the first read-back (0.1 s is too short on an A3,
+        // `firmware-notes/distox-a3.md`), then again until it shows.
         let settle = Instant::now();
+        while settle.elapsed() < MODE_SETTLE {
+            self.pump(Duration::from_millis(20))?;
+        }
         loop {
             if self.status()?.calibration_mode() == on {
                 return Ok(before);
             }
-            if settle.elapsed() > Duration::from_secs(2) {
+            if settle.elapsed() > MODE_PATIENCE {
                 return Err(CalibrationLinkError::ModeNotChanged {
                     device: self.name.clone(),
                     wanted: on,
