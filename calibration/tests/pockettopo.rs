@@ -114,45 +114,8 @@ fn recovers_known_coefficients_from_synthetic_readings() {
     );
     let b_m = Vector3::new(-0.05, 0.04, 0.06);
 
-    let dip = 60f64.to_radians();
-    let gravity = Vector3::new(0.0, 0.0, 1.0); // world: north, east, down
-    let field = Vector3::new(dip.cos(), 0.0, dip.sin());
-    let aims: [(f64, f64); 14] = [
-        (0.0, 0.0),
-        (180.0, 0.0),
-        (90.0, 0.0),
-        (270.0, 0.0),
-        (0.0, 89.0),
-        (0.0, -89.0),
-        (45.0, 40.0),
-        (135.0, -40.0),
-        (225.0, 40.0),
-        (315.0, -40.0),
-        (45.0, -40.0),
-        (135.0, 40.0),
-        (225.0, -40.0),
-        (315.0, 40.0),
-    ];
-    let mut readings = Vec::new();
-    for (azimuth, inclination) in aims {
-        for roll in [0.0, 90.0, 180.0, 270.0f64] {
-            // Device → world: azimuth about down, inclination up, roll about
-            // the laser.
-            let device = Rotation3::from_axis_angle(&Vector3::z_axis(), azimuth.to_radians())
-                * Rotation3::from_axis_angle(&Vector3::y_axis(), inclination.to_radians())
-                * Rotation3::from_axis_angle(&Vector3::x_axis(), (roll + 10.0).to_radians());
-            let g_true = device.inverse() * gravity;
-            let m_true = device.inverse() * field;
-            let raw = |a: &Matrix3<f64>, b: &Vector3<f64>, t: Vector3<f64>| {
-                let r = a.try_inverse().unwrap() * (t - b) * 24000.0;
-                [r.x.round() as i16, r.y.round() as i16, r.z.round() as i16]
-            };
-            readings.push(Reading {
-                g: raw(&a_g, &b_g, g_true),
-                m: raw(&a_m, &b_m, m_true),
-            });
-        }
-    }
+    let (gravity, field) = world();
+    let readings = synthetic(&AIMS, &a_g, &b_g, &a_m, &b_m, 0);
     let c = compute(&readings, Variant::Linear).unwrap();
     let s = &c.solution;
     assert!(s.converged);
@@ -188,5 +151,137 @@ fn recovers_known_coefficients_from_synthetic_readings() {
         distox_calibration::Verdict::Good,
         "{}",
         c.summary()
+    );
+}
+
+/// The world the synthetic device is calibrated in (north, east, down):
+/// gravity, and a field dipping 60°.
+fn world() -> (Vector3<f64>, Vector3<f64>) {
+    let dip = 60f64.to_radians();
+    (
+        Vector3::new(0.0, 0.0, 1.0),
+        Vector3::new(dip.cos(), 0.0, dip.sin()),
+    )
+}
+
+/// The standard 14 aims (azimuth, inclination), degrees.
+const AIMS: [(f64, f64); 14] = [
+    (0.0, 0.0),
+    (180.0, 0.0),
+    (90.0, 0.0),
+    (270.0, 0.0),
+    (0.0, 89.0),
+    (0.0, -89.0),
+    (45.0, 40.0),
+    (135.0, -40.0),
+    (225.0, 40.0),
+    (315.0, -40.0),
+    (45.0, -40.0),
+    (135.0, 40.0),
+    (225.0, -40.0),
+    (315.0, 40.0),
+];
+
+/// What sensors with these coefficients read for each aim at four rolls:
+/// `reading = a⁻¹ (true − b)`, scaled by 24000, plus a seeded noise of up
+/// to `noise` raw units on each value, rounded.
+fn synthetic(
+    aims: &[(f64, f64)],
+    a_g: &Matrix3<f64>,
+    b_g: &Vector3<f64>,
+    a_m: &Matrix3<f64>,
+    b_m: &Vector3<f64>,
+    noise: i32,
+) -> Vec<Reading> {
+    let (gravity, field) = world();
+    let mut seed: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut jitter = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        if noise == 0 {
+            0.0
+        } else {
+            ((seed >> 33) as i64 % (2 * noise as i64 + 1) - noise as i64) as f64
+        }
+    };
+    let mut readings = Vec::new();
+    for &(azimuth, inclination) in aims {
+        for roll in [0.0, 90.0, 180.0, 270.0f64] {
+            // Device → world: azimuth about down, inclination up, roll about
+            // the laser.
+            let device = Rotation3::from_axis_angle(&Vector3::z_axis(), azimuth.to_radians())
+                * Rotation3::from_axis_angle(&Vector3::y_axis(), inclination.to_radians())
+                * Rotation3::from_axis_angle(&Vector3::x_axis(), (roll + 10.0).to_radians());
+            let g_true = device.inverse() * gravity;
+            let m_true = device.inverse() * field;
+            let mut raw = |a: &Matrix3<f64>, b: &Vector3<f64>, t: Vector3<f64>| {
+                let r = a.try_inverse().unwrap() * (t - b) * 24000.0;
+                [
+                    (r.x + jitter()).round() as i16,
+                    (r.y + jitter()).round() as i16,
+                    (r.z + jitter()).round() as i16,
+                ]
+            };
+            readings.push(Reading {
+                g: raw(a_g, b_g, g_true),
+                m: raw(a_m, b_m, m_true),
+            });
+        }
+    }
+    readings
+}
+
+/// A noisy session (sensor noise of ±600 raw units, 2.5 %) is poor, and
+/// says so in words a caver acts on.
+#[test]
+fn a_noisy_session_is_poor() {
+    let i = Matrix3::identity();
+    let zero = Vector3::zeros();
+    let readings = synthetic(&AIMS, &i, &zero, &i, &zero, 600);
+    let c = compute(&readings, Variant::Linear).unwrap();
+    assert!(c.solution.delta > 1.0, "delta {}", c.solution.delta);
+    assert_eq!(c.verdict, distox_calibration::Verdict::Poor);
+    assert!(
+        c.summary().contains("recalibrate before surveying"),
+        "{}",
+        c.summary()
+    );
+}
+
+/// Shots all aimed one way leave most of the sphere of directions empty:
+/// poor whatever the delta.
+#[test]
+fn a_session_aimed_one_way_is_poor_for_its_coverage() {
+    let i = Matrix3::identity();
+    let zero = Vector3::zeros();
+    let aims = [(0.0, 0.0), (10.0, 5.0), (350.0, -5.0), (5.0, 10.0)];
+    let readings = synthetic(&aims, &i, &zero, &i, &zero, 0);
+    let c = compute(&readings, Variant::Linear).unwrap();
+    assert!(c.g_coverage < 50.0, "G coverage {}", c.g_coverage);
+    assert_eq!(c.verdict, distox_calibration::Verdict::Poor);
+    assert!(
+        c.reasons
+            .iter()
+            .any(|r| r.contains("shoot in more directions")),
+        "{:?}",
+        c.reasons
+    );
+    // The standard 14 aims cover far more (G less than M: a roll turns G
+    // about the laser only, so the poles of G's sphere are reached by the
+    // two steep aims alone).
+    let full = compute(&synthetic(&AIMS, &i, &zero, &i, &zero, 0), Variant::Linear).unwrap();
+    assert!(
+        full.g_coverage > 70.0 && full.m_coverage > 90.0 && full.g_coverage > 1.5 * c.g_coverage,
+        "{} {} against {}",
+        full.g_coverage,
+        full.m_coverage,
+        c.g_coverage
+    );
+    assert_ne!(
+        full.verdict,
+        distox_calibration::Verdict::Poor,
+        "{}",
+        full.summary()
     );
 }
