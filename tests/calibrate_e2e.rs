@@ -268,3 +268,22 @@ fn bad_readings_are_clear_errors() {
     assert!(!out.status.success());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_device_that_never_answers_is_a_clear_error() {
+    // Something listens and accepts, and says nothing.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    std::thread::spawn(move || {
+        let held: Vec<_> = listener.incoming().take(1).collect();
+        std::thread::sleep(std::time::Duration::from_secs(60));
+        drop(held);
+    });
+    let started = std::time::Instant::now();
+    let out = run(&["calibrate", "read", "--tcp", &addr]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&addr), "{err}");
+    assert!(err.contains("no reply") || err.contains("waited"), "{err}");
+    assert!(started.elapsed() < std::time::Duration::from_secs(30));
+}

@@ -172,10 +172,15 @@ impl CalibrationLink {
         if let Some(mtu) = c.transport.mtu() {
             c.link.set_mtu(mtu);
         }
-        for id in started {
-            // A connect read that fails (an A3 has no hardware word) is
-            // not fatal; the firmware read is what matters.
-            let _ = c.wait_for(id, "the connect reads");
+        for (k, id) in started.into_iter().enumerate() {
+            // The first read, the firmware, must answer: it sets the
+            // block's length and the status address, and a device that
+            // does not answer it answers nothing. A later one that fails is
+            // not fatal.
+            let r = c.wait_for(id, "reading the firmware version");
+            if k == 0 {
+                r?;
+            }
         }
         Ok(c)
     }
