@@ -177,6 +177,15 @@ pub struct SimArgs {
     /// every --interval; the coefficient memory takes writes.
     #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = "bundled")]
     pub calibration: Option<String>,
+    /// With --calibration: these shots (1-based, comma-separated) are taken beside a piece
+    /// of steel, which disturbs their magnetometer reading.
+    #[arg(
+        long,
+        value_name = "N,N,…",
+        value_delimiter = ',',
+        requires = "calibration"
+    )]
+    pub magnet: Vec<usize>,
     /// Play a synthetic cave: good (neighbouring turtles overlap) or bad (a crawl station
     /// cut off from its neighbours, a hemisphere left unsampled).
     #[arg(long, value_name = "good|bad")]

@@ -287,3 +287,50 @@ fn a_device_that_never_answers_is_a_clear_error() {
     assert!(err.contains("no reply") || err.contains("waited"), "{err}");
     assert!(started.elapsed() < std::time::Duration::from_secs(30));
 }
+
+#[test]
+fn a_shot_taken_beside_steel_is_named() {
+    let (path, _sim) = sim(&["--model", "x310", "--magnet", "20"]);
+    let d = dir("magnet");
+    let db = d.join("log.sqlite");
+    let db = db.to_str().unwrap();
+    ok(&["calibrate", "collect", "--db", db, "--device", &path]);
+    let c = json(&["calibrate", "compute", "--db", db, "--json"]);
+    assert_eq!(c["verdict"], "poor", "{c}");
+    let reasons = c["reasons"].to_string();
+    assert!(reasons.contains("shots 17–20 disagree"), "{reasons}");
+    assert!(reasons.contains("shot 20 most"), "{reasons}");
+    // Shot 20 is the one most off; every other group agrees within 2°.
+    let shots = c["shots"].as_array().unwrap();
+    let worst = shots
+        .iter()
+        .max_by(|a, b| {
+            a["error_degrees"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b["error_degrees"].as_f64().unwrap())
+        })
+        .unwrap();
+    assert_eq!(worst["shot"], 20);
+    for g in c["groups"].as_array().unwrap() {
+        if g["first_shot"] != 17 {
+            assert!(g["spread_degrees"].as_f64().unwrap() < 2.0, "{g}");
+        }
+    }
+    // And it is not written unless forced, even with a delta limit it
+    // passes: the group is the flaw.
+    let out = run(&[
+        "calibrate",
+        "write",
+        "--db",
+        db,
+        "--device",
+        &path,
+        "--max-delta",
+        "5",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not written: shots 17–20 disagree"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}

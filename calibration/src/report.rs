@@ -4,11 +4,15 @@
 //! A reading's *direction* is where the laser (the device's x axis)
 //! points in the frame the calibrated G and M set up (down, magnetic
 //! north, east): the same azimuth and inclination the device would show.
-//! * a shot's **error** is the angle between the direction of its
-//!   calibrated pair and that of its ideal pair (see [`crate::solve`]);
-//! * a group's **spread** is the largest angle between a member's
-//!   direction and the group's mean direction — the four rolls of one
-//!   aim should agree;
+//! * a shot's **error** is the angle between its direction and the mean
+//!   direction of its group of four (the four rolls of one aim should
+//!   agree), as TopoDroid shows it; its **fit error** is the angle
+//!   between the directions of its calibrated and its ideal pair (see
+//!   [`crate::solve`]), which for a shot PocketTopo does not group is
+//!   small even when the shot was disturbed;
+//! * a group's **spread** is its members' largest error, and names the
+//!   member that is most off (a magnet, a lamp or steel near one shot
+//!   shows here);
 //! * **coverage** is the share of the sphere of sensor directions the
 //!   session reached, for G and M apart: the share of 400 evenly spread
 //!   directions that lie within [`COVERAGE_RADIUS_DEGREES`] of some
@@ -39,8 +43,10 @@ const COVERAGE_POINTS: usize = 400;
 pub struct ShotError {
     /// 0-based index of the reading in the session.
     pub index: usize,
-    /// Angle between the calibrated and ideal directions, degrees.
+    /// Angle from its group's mean direction, degrees.
     pub degrees: f64,
+    /// Angle between the calibrated and ideal directions, degrees.
+    pub fit_degrees: f64,
     /// Length of the calibrated G (1 for a perfect calibration).
     pub g_length: f64,
     /// Length of the calibrated M.
@@ -54,6 +60,8 @@ pub struct GroupSpread {
     pub first: usize,
     /// Largest angle of a member from the group's mean direction, degrees.
     pub degrees: f64,
+    /// 0-based index of that member.
+    pub worst: usize,
 }
 
 /// How good a calibration is.
@@ -90,6 +98,9 @@ pub struct Calibration {
     pub verdict: Verdict,
     /// Why, in words: each thing that made it less than good.
     pub reasons: Vec<String>,
+    /// The reasons besides the delta (each makes it poor whatever the
+    /// delta): a group that disagrees, too little coverage, no settling.
+    pub flaws: Vec<String>,
 }
 
 impl Calibration {
@@ -162,29 +173,33 @@ pub fn judge(readings: &[Reading], solution: Solution) -> Calibration {
     let c: &Coefficients = &solution.coefficients;
     let calibrated: Vec<_> = readings.iter().map(|r| solve::apply(c, r)).collect();
     let directions: Vec<_> = calibrated.iter().map(|(g, m)| direction(g, m)).collect();
-    let shots = calibrated
+    let means: Vec<Vector3<f64>> = directions
+        .chunks(GROUP_SIZE)
+        .map(|group| group.iter().sum::<Vector3<f64>>().normalize())
+        .collect();
+    let shots: Vec<ShotError> = calibrated
         .iter()
         .zip(&solution.ideal)
         .enumerate()
         .map(|(index, ((g, m), (gi, mi)))| ShotError {
             index,
-            degrees: angle_degrees(&directions[index], &direction(gi, mi)),
+            degrees: angle_degrees(&directions[index], &means[index / GROUP_SIZE]),
+            fit_degrees: angle_degrees(&directions[index], &direction(gi, mi)),
             g_length: g.norm(),
             m_length: m.norm(),
         })
         .collect();
-    let groups: Vec<GroupSpread> = directions
+    let groups: Vec<GroupSpread> = shots
         .chunks(GROUP_SIZE)
-        .enumerate()
-        .map(|(k, group)| {
-            let mean = group.iter().sum::<Vector3<f64>>().normalize();
-            let degrees = group
+        .map(|group| {
+            let worst = group
                 .iter()
-                .map(|d| angle_degrees(d, &mean))
-                .fold(0.0, f64::max);
+                .max_by(|a, b| a.degrees.total_cmp(&b.degrees))
+                .map_or(group[0].index, |e| e.index);
             GroupSpread {
-                first: k * GROUP_SIZE,
-                degrees,
+                first: group[0].index,
+                degrees: shots[worst].degrees,
+                worst,
             }
         })
         .collect();
@@ -200,6 +215,8 @@ pub fn judge(readings: &[Reading], solution: Solution) -> Calibration {
         reasons.push(why);
     };
     let delta = solution.delta;
+    // Everything past the delta's own verdict is a flaw of the session.
+    let flaws_from = usize::from(delta > GOOD_DELTA);
     if delta > POOR_DELTA {
         worse(Verdict::Poor, format!("delta above {POOR_DELTA}"));
     } else if delta > GOOD_DELTA {
@@ -216,10 +233,11 @@ pub fn judge(readings: &[Reading], solution: Solution) -> Calibration {
             worse(
                 Verdict::Poor,
                 format!(
-                    "shots {}–{} disagree by {:.1}°",
+                    "shots {}–{} disagree by {:.1}° (shot {} most): take them again away from steel and lamps",
                     g.first + 1,
                     g.first + GROUP_SIZE,
-                    g.degrees
+                    g.degrees,
+                    g.worst + 1
                 ),
             );
         }
@@ -234,6 +252,7 @@ pub fn judge(readings: &[Reading], solution: Solution) -> Calibration {
             );
         }
     }
+    let flaws = reasons[flaws_from..].to_vec();
     let gm_angle_degrees = solution.alpha.to_degrees();
     Calibration {
         solution,
@@ -245,5 +264,6 @@ pub fn judge(readings: &[Reading], solution: Solution) -> Calibration {
         dip_degrees: 90.0 - gm_angle_degrees,
         verdict,
         reasons,
+        flaws,
     }
 }

@@ -57,3 +57,25 @@ fn a_check_needs_a_whole_session() {
     };
     assert!(check(&set1()[..6], &identity).is_err());
 }
+
+/// One reading's M disturbed (steel beside the device at shot 20, the
+/// last of the group 17–20): the group's spread names it, and the
+/// calibration is poor for it although its delta is below 1.
+#[test]
+fn a_disturbed_shot_is_named_by_its_group() {
+    let mut readings = set1();
+    readings[19].m[0] += 3000;
+    readings[19].m[1] -= 2000;
+    let c = compute(&readings, Variant::Linear).unwrap();
+    assert!(c.solution.delta < 1.0, "{}", c.solution.delta);
+    assert_eq!(c.verdict, Verdict::Poor);
+    assert_eq!(c.groups[4].worst, 19);
+    assert!(c.groups[4].degrees > 10.0, "{}", c.groups[4].degrees);
+    assert_eq!(c.flaws.len(), 1, "{:?}", c.flaws);
+    assert!(c.flaws[0].contains("shot 20 most"), "{}", c.flaws[0]);
+    // Its fit error alone would not show it: PocketTopo does not group
+    // shot 20, so its ideal pair follows it.
+    assert!(c.shots[19].fit_degrees < 2.0, "{}", c.shots[19].fit_degrees);
+    // Clean, no flaws.
+    assert!(compute(&set1(), Variant::Linear).unwrap().flaws.is_empty());
+}

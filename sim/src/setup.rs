@@ -72,6 +72,24 @@ pub enum Scenario {
 /// (`testdata/calibration/set1.csv`, see `testdata/SOURCES.md`).
 pub const CALIBRATION_SESSION: &str = "calibration-session";
 
+/// What a steel object beside the device adds to its magnetometer's
+/// reading (raw units; about 20 % of the Earth's field as a DistoX reads
+/// it, a karabiner or a lamp held close). Hedgehog's own choice \[HH\].
+pub const NEAR_STEEL: [i16; 3] = [3000, -2000, 1500];
+
+/// Disturbs the M readings of the chosen calibration shots (1-based) as a
+/// steel object beside the device would ([`NEAR_STEEL`]); shots beyond the
+/// session are ignored.
+pub fn near_steel(readings: &mut [crate::device::CalibrationReading], shots: &[usize]) {
+    for &n in shots {
+        if let Some(r) = n.checked_sub(1).and_then(|i| readings.get_mut(i)) {
+            for (m, d) in r.m.iter_mut().zip(NEAR_STEEL) {
+                *m = m.saturating_add(d);
+            }
+        }
+    }
+}
+
 /// Reads calibration readings, `gx,gy,gz,mx,my,mz` a line (raw int16), `#`
 /// comments and blank lines skipped; `None` at the first line that is not.
 pub fn calibration_readings(text: &str) -> Option<Vec<crate::device::CalibrationReading>> {

@@ -125,7 +125,8 @@ pub struct WriteArgs {
     /// Refuse a calibration whose delta is above this.
     #[arg(long, default_value_t = distox_calibration::report::POOR_DELTA)]
     pub max_delta: f64,
-    /// Write even a calibration that is poor.
+    /// Write even a calibration that is poor (a delta above --max-delta, a group that
+    /// disagrees, too little coverage).
     #[arg(long)]
     pub force: bool,
 }
@@ -351,12 +352,14 @@ fn compute(a: ComputeArgs) -> anyhow::Result<ExitCode> {
             "shots": c.shots.iter().map(|e| json!({
                 "shot": e.index + 1,
                 "error_degrees": e.degrees,
+                "fit_error_degrees": e.fit_degrees,
                 "g_length": e.g_length,
                 "m_length": e.m_length,
             })).collect::<Vec<_>>(),
             "groups": c.groups.iter().map(|g| json!({
                 "first_shot": g.first + 1,
                 "spread_degrees": g.degrees,
+                "worst_shot": g.worst + 1,
             })).collect::<Vec<_>>(),
         });
         writeln!(out, "{v}")?;
@@ -417,10 +420,16 @@ fn write(a: WriteArgs) -> anyhow::Result<ExitCode> {
     let (c, label) = calibrate(&a.source)?;
     let delta = c.solution.delta;
     eprintln!("{label}: {}", c.summary());
-    if !a.force && (delta > a.max_delta || !c.solution.converged) {
+    if !a.force && delta > a.max_delta {
         bail!(
-            "not written: delta {delta:.3} is above {} (or the computation did not settle); recalibrate, or write it anyway with --force",
+            "not written: delta {delta:.3} is above {}; recalibrate, or write it anyway with --force",
             a.max_delta
+        );
+    }
+    if !a.force && !c.flaws.is_empty() {
+        bail!(
+            "not written: {}; recalibrate, or write it anyway with --force",
+            c.flaws.join("; ")
         );
     }
     let block = CoefficientBlock::encode(&c.solution.coefficients);

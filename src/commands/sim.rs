@@ -39,6 +39,13 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
             Some(Scenario::Calibration(readings))
         }
     };
+    let calibration = calibration.map(|c| match c {
+        Scenario::Calibration(mut readings) => {
+            distox_sim::setup::near_steel(&mut readings, &args.magnet);
+            Scenario::Calibration(readings)
+        }
+        other => other,
+    });
     let scenario = match (args.survey, args.recording, args.synthetic) {
         _ if calibration.is_some() => calibration.unwrap_or(Scenario::Idle),
         (Some(p), _, _) => Scenario::Survey(p).in_order(args.order.unwrap_or(Order::Table)),
