@@ -58,8 +58,8 @@ pub struct DeviceChoice {
     /// A simulator's TCP listener.
     #[arg(long, value_name = "ADDR")]
     pub tcp: Option<String>,
-    /// A simulated device started in this process (default scenario: calibration-session,
-    /// 56 real readings played once calibration mode is on).
+    /// A simulated A3 or X310 started in this process (default scenario:
+    /// calibration-session, 56 real readings played once calibration mode is on).
     #[arg(long, value_name = "SCENARIO", num_args = 0..=1, default_missing_value = "calibration-session")]
     pub sim: Option<String>,
     /// Speed-up factor for --sim.
@@ -181,6 +181,9 @@ fn open_device(d: &DeviceChoice) -> anyhow::Result<Opened> {
     let (address, sim) = match (&d.device, &d.tcp, &d.sim) {
         (Some(p), None, None) => (Address::Serial(p.clone()), None),
         (None, Some(a), None) => (Address::Tcp(a.clone()), None),
+        (None, None, Some(_)) if d.model == DeviceModel::XBle => bail!(
+            "--sim plays the classic devices on a pseudo-terminal; the simulated DistoX-BLE speaks over TCP: run `hedgehog sim --model xble --listen 127.0.0.1:7777 --calibration` and give --tcp 127.0.0.1:7777 --model xble"
+        ),
         (None, None, Some(scenario)) => {
             let sim = hedgehog::sim_device::SimDevice::new(scenario, d.speed, None)
                 .listen(d.model)
