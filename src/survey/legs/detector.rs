@@ -450,10 +450,20 @@ impl LegDetector {
         // into and out of it). A median, so that a loaded machine, which
         // delays one shot and delivers the next in a burst, moves it not.
         // Not the intervals inside a burst of shots the device held (the
-        // logger's pace, `cadence_interval`).
-        let mut iv: Vec<f64> = after
+        // logger's pace, `cadence_interval`), unless all after it are
+        // (`cadence_intervals`: then the pace the stream had).
+        let mut kept: Vec<f64> = after
             .windows(2)
             .filter_map(|w| cadence_interval(&w[0], &w[1]))
+            .collect();
+        if kept.is_empty() {
+            kept = after
+                .windows(2)
+                .filter_map(|w| interval(w[0].at_s, w[1].at_s))
+                .collect();
+        }
+        let mut iv: Vec<f64> = kept
+            .into_iter()
             .chain(p.before_iv.iter().copied())
             .collect();
         let cadence = median(&mut iv).filter(|c| *c >= RESOLVED_CADENCE_S);

@@ -98,9 +98,13 @@ impl LegDetector {
     /// the last [`LONGEST_INTERVALS`] that are no part of a burst (between
     /// two shots the device held: `cadence_interval`). A burst of held
     /// shots after a stall of the logger comes at the logger's pace, and
-    /// would pull the cadence down to its milliseconds. None when fewer
-    /// than half of [`CADENCE_INTERVALS`] are left: a stream the logger
-    /// paces has no cadence of the surveyor's, and its readings decide.
+    /// would pull the cadence down to its milliseconds. When fewer than
+    /// half of [`CADENCE_INTERVALS`] are left, the logger has paced the
+    /// stream for a while (its backlog drains no faster than it takes
+    /// shots), and the newest intervals as they came are the cadence, as
+    /// with no held shots: the held shots give no sign of time all the
+    /// same, and the free ones (a pause, the presses of a leg) are
+    /// measured by the pace the stream had.
     pub(super) fn cadence_intervals(&self, skip_last: usize) -> Vec<f64> {
         let all = self.timed_intervals(skip_last, LONGEST_INTERVALS);
         let mut kept: Vec<f64> = all
@@ -111,7 +115,12 @@ impl LegDetector {
             .take(CADENCE_INTERVALS)
             .collect();
         if 2 * kept.len() < CADENCE_INTERVALS.min(all.len()) {
-            kept.clear();
+            kept = all
+                .iter()
+                .rev()
+                .map(|(_, _, g)| *g)
+                .take(CADENCE_INTERVALS)
+                .collect();
         }
         kept.reverse();
         kept
