@@ -7,7 +7,9 @@
 //! knows the simulator), the station log (`store`, its row ids in `ids`),
 //! the survey model, the geometry of hedgehogs and turtles, the cave model
 //! kept current from the log (`cave`), the live view, the exports and
-//! imports, and `decode` (`hedgehog decode`'s packets as JSON).
+//! imports, `reconstruction` (one run of the PMLS reconstruction, for
+//! `hedgehog reconstruct` and the live view), and `decode` (`hedgehog
+//! decode`'s packets as JSON).
 //! `ARCHITECTURE.md` maps them. The wire protocol lives in the
 //! `distox-protocol` crate; the readers of other programs' survey files in
 //! `survey-files`; the simulated device in `distox-sim`.
@@ -22,6 +24,7 @@ pub mod geometry;
 pub mod ids;
 pub mod import;
 pub mod live;
+pub mod reconstruction;
 pub mod session;
 pub mod sim_device;
 pub mod store;

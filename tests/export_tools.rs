@@ -34,35 +34,6 @@ fn run(dir: &Path, tool: &str, args: &[&str]) -> String {
     text
 }
 
-fn python(dir: &Path, script: &str, args: &[&str]) -> String {
-    let path = dir.join("check.py");
-    std::fs::write(&path, format!("{PY_PRELUDE}{script}")).unwrap();
-    let out = match Command::new("python3").arg(&path).args(args).output() {
-        Ok(o) => o,
-        Err(e) => panic!(
-            "python3 could not be run ({e}): `.ci/run` installs Python's trimesh, scipy and laspy"
-        ),
-    };
-    let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.code() != Some(3),
-        "python3 lacks a package the tests need: {err}; `.ci/run` installs them (pip install trimesh scipy laspy)"
-    );
-    assert!(out.status.success(), "python3 check failed:\n{text}{err}");
-    text
-}
-
-/// Fails with exit code 3 when a package is missing.
-const PY_PRELUDE: &str = r#"
-import sys
-try:
-    import trimesh, scipy, laspy
-except ImportError as e:
-    print(e, file=sys.stderr)
-    sys.exit(3)
-"#;
-
 /// What a `.3d` file holds, as `dump3d` prints it.
 struct Model {
     /// Named stations: name (after the survey prefix, unescaped) → position.

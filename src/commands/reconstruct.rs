@@ -1,40 +1,42 @@
 //! `hedgehog reconstruct`: the PMLS model of the cave's walls, natively.
-//! It picks the stations as `hedgehog check` does (a trip's own, default
-//! the newest, and every station of the cave whose turtle can meet its
-//! turtles; `--day` those of every trip that day; `--all` every one),
-//! checks them (the outliers the checks find are left out and listed),
-//! builds the extended turtles of the cave's piece of the network
-//! (`geometry::reconstruction`), runs the `reconstruct` crate with one line
-//! on stderr per stage (its time, about how much it built, the process's
-//! peak memory), stops cleanly on Ctrl-C (exit code 130, nothing
-//! written), checks the model closed, says which stations it holds, and
-//! writes it (`export::write_model`). A piece of the network not tied to
-//! the cave is in a frame of its own: it is left out and named.
+//! The work is `hedgehog::reconstruction`'s, the same the live view's
+//! *Reconstruct* runs: it picks the stations as `hedgehog check` does (a
+//! trip's own, default the newest, and every station of the cave whose
+//! turtle can meet its turtles; `--day` those of every trip that day;
+//! `--all` every one), leaves out and lists the checks' outliers, the
+//! sparse stations and the untied pieces, and refuses a scope with no
+//! usable station or a voxel too small for the memory limit before any
+//! long work. Here: a progress bar on stderr while it runs (when stderr
+//! is a terminal), one line per stage when it ends (its time, about how
+//! much it built, the process's peak memory), a clean stop on Ctrl-C
+//! (SIGINT or SIGTERM: exit code 130, "stopped during …: nothing
+//! written", no file), and the model written by `export::write_model`
+//! (a temporary file, synced, renamed: never half a file).
 
-use std::collections::BTreeSet;
+use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use anyhow::{Context, anyhow, bail};
+use anyhow::{Context, anyhow};
 use hedgehog::cave::{CaveModel, TripPick};
-use hedgehog::export::{ModelFormat, Selection, check_model_output, select, write_model};
-use hedgehog::geometry::checks::{CheckOptions, FindingKind, PieceChecks};
-use hedgehog::geometry::reconstruction::{LeftOut, reconstruction_input};
-use hedgehog::geometry::scope::trip_scope;
-use hedgehog::ids::{ShotRowId, TripId};
-use reconstruct::{Flow, MeshQuery, Progress, ReconstructError};
+use hedgehog::export::{ModelFormat, check_model_output, write_model};
+use hedgehog::reconstruction::{
+    ReconstructionError, Scope, Settings, peak_mib, prepare, run as reconstruct_walls,
+};
+use reconstruct::{Flow, Progress};
 
 use super::open_log_read_only;
 use crate::cli::ReconstructArgs;
 
-/// The process's peak resident memory, MiB (Linux; `None` elsewhere).
-fn peak_mib() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib / 1024)
+/// How often the progress bar is drawn again at most.
+const BAR_EVERY: Duration = Duration::from_millis(100);
+
+/// What ended the run early.
+fn stopped(stage: impl std::fmt::Display) -> ExitCode {
+    eprintln!("stopped during {stage}: nothing written");
+    ExitCode::from(130)
 }
 
 /// Runs `hedgehog reconstruct`.
@@ -50,6 +52,14 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
         min_splays,
         memory_limit,
     } = args;
+    // Ctrl-C from the start: before the work it ends the run at once, in
+    // it at the crate's next report.
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second handler cannot be set in one process; the first stays.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
     let started = Instant::now();
     let format = ModelFormat::of_path(&out)
         .ok_or_else(|| anyhow!("--out {}: give a .ply, .obj or .stl file", out.display()))?;
@@ -57,124 +67,44 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
     check_model_output(&out, &db, force)?;
     let model = CaveModel::load(&mut store, TripPick::Cave, None)
         .with_context(|| format!("reading {}", db.display()))?;
-    let rows = model.rows();
-    let hh = model.hedgehogs();
-    let (label, scope) = if all {
-        let every: BTreeSet<String> = hh
-            .stations
-            .iter()
-            .filter(|(_, h)| !h.splays.is_empty())
-            .map(|(n, _)| n.clone())
-            .collect();
-        ("the whole cave".to_string(), every)
-    } else {
-        let selection = match (trip, day) {
-            (Some(t), _) => Selection::Trip(t),
-            (None, Some(d)) => Selection::Day(d),
-            (None, None) => Selection::Trip(
-                rows.trips
-                    .last()
-                    .map(|t| t.details.name.clone())
-                    .ok_or_else(|| anyhow!("{}: no trips yet", db.display()))?,
-            ),
-        };
-        let trips = select(&rows.trips, &db, &selection)?;
-        let ids: BTreeSet<TripId> = trips.iter().map(|t| t.id).collect();
-        let names: BTreeSet<String> = rows
-            .shots
-            .iter()
-            .filter(|s| ids.contains(&s.trip) && !s.deleted)
-            .flat_map(|s| [s.from_station, s.to_station])
-            .flatten()
-            .filter_map(|id| rows.stations.get(&id).cloned())
-            .collect();
-        let label = match &selection {
-            Selection::Day(d) => format!("the trips of {d}"),
-            _ => format!("trip {:?}", trips[0].details.name),
-        };
-        (label, trip_scope(hh, &names, min_splays))
+    let scope = match (all, trip, day) {
+        (true, _, _) => Scope::All,
+        (false, Some(t), _) => Scope::Trip(Some(t)),
+        (false, None, Some(d)) => Scope::Day(d),
+        (false, None, None) => Scope::Trip(None),
     };
-    let opts = CheckOptions {
-        min_splays,
-        ..Default::default()
-    };
-    let checks = PieceChecks::new(&hh.scoped(&scope), &opts);
-    let report = checks.report();
-    let check_outliers: Vec<_> = report
-        .findings
-        .iter()
-        .filter(|f| f.kind == FindingKind::Outlier && f.shot.is_some())
-        .collect();
-    let outliers: BTreeSet<ShotRowId> = check_outliers
-        .iter()
-        .filter_map(|f| f.shot.map(ShotRowId))
-        .collect();
-    let mut fields = checks
-        .fields()
-        .filter(|(_, f)| f.hedgehogs().stations.keys().any(|s| scope.contains(s)));
-    let Some((_, field)) = fields.next() else {
-        bail!("{label}: no station with splays to reconstruct");
-    };
-    for (_, other) in fields {
-        let names: Vec<&str> = other
-            .hedgehogs()
-            .stations
-            .keys()
-            .map(|s| s.as_str())
-            .collect();
-        eprintln!(
-            "left out: stations {} are a piece of the network not tied to the cave (a frame of their own); reconstruct their trip alone",
-            names.join(", ")
-        );
-    }
-    let rec = reconstruction_input(field, &scope, &outliers, min_splays);
-    for l in &rec.left_out {
-        match l {
-            LeftOut::Sparse { station, splays } => {
-                eprintln!("left out: station {station}: {splays} splays, fewer than {min_splays}")
-            }
-            LeftOut::Flat { station } => {
-                eprintln!("left out: station {station}: its turtle encloses no volume")
-            }
-        }
-    }
-    for f in &check_outliers {
-        eprintln!("outlier   {} (left out)", f.message);
-    }
-    if rec.input.stations.is_empty() {
-        bail!(
-            "{label}: no station has {min_splays} splays or more and a closed turtle: nothing to reconstruct"
-        );
-    }
-    let options = reconstruct::Options {
+    let settings = Settings {
         voxels: voxel,
-        memory_limit: memory_limit << 20,
-        ..reconstruct::Options::default()
+        min_splays,
+        memory_limit_mib: memory_limit,
     };
-    reconstruct::check(&rec.input, &options).with_context(|| label.clone())?;
-    eprintln!(
-        "{label}: {} turtles, {} splays, {} splay ends seen from other stations; voxels {:?} m",
-        rec.input.stations.len(),
-        rec.input.splays.len(),
-        rec.extended,
-        options.voxels
-    );
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // A second handler cannot be set in one process; the first stays.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    let prepared = prepare(&model, &db, &scope, &settings)?;
+    drop(model);
+    for note in &prepared.notes {
+        eprintln!("{note}");
     }
-    let mut stage_start = Instant::now();
-    let result = reconstruct::reconstruct(&rec.input, &options, &mut |p: Progress| {
+    eprintln!("{}", prepared.line());
+    if stop.load(Ordering::SeqCst) {
+        return Ok(stopped("the preparation"));
+    }
+    let terminal = std::io::stderr().is_terminal();
+    let mut drawn: Option<Instant> = None;
+    let result = reconstruct_walls(&prepared, &mut |p, tracker| {
+        let mut err = std::io::stderr().lock();
         match p {
-            Progress::Started(_) => stage_start = Instant::now(),
-            Progress::Finished { stage, bytes } => eprintln!(
-                "{stage}: {:.1} s, {} MiB built, peak {} MiB",
-                stage_start.elapsed().as_secs_f64(),
-                bytes >> 20,
-                peak_mib().map_or("?".into(), |m| m.to_string())
-            ),
+            Progress::Finished { .. } => {
+                if let Some(t) = tracker.done.last() {
+                    // Over the bar, which is drawn again below it.
+                    let clear = if terminal { "\r\x1b[2K" } else { "" };
+                    let _ = writeln!(err, "{clear}{t}");
+                    drawn = None;
+                }
+            }
+            _ if terminal && drawn.is_none_or(|d| d.elapsed() >= BAR_EVERY) => {
+                let _ = write!(err, "\r\x1b[2K{}", tracker.bar(30));
+                let _ = err.flush();
+                drawn = Some(Instant::now());
+            }
             _ => {}
         }
         if stop.load(Ordering::SeqCst) {
@@ -183,33 +113,28 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
             Flow::Continue
         }
     });
-    let m = match result {
-        Ok(m) => m,
-        Err(ReconstructError::Cancelled { stage }) => {
-            eprintln!("stopped during {stage}: nothing written");
-            return Ok(ExitCode::from(130));
-        }
-        Err(e) => return Err(anyhow::Error::new(e).context(label)),
-    };
-    m.mesh
-        .check_closed()
-        .map_err(|f| anyhow!("the model is not a closed surface ({f:?}): nothing written"))?;
-    let query = MeshQuery::new(&m.mesh);
-    let outside: Vec<&str> = rec
-        .input
-        .stations
-        .iter()
-        .zip(&rec.stations)
-        .filter(|(s, _)| !query.contains(s.position))
-        .map(|(_, n)| n.as_str())
-        .collect();
-    if !outside.is_empty() {
-        eprintln!("stations outside the model: {}", outside.join(", "));
+    if terminal {
+        eprint!("\r\x1b[2K");
     }
+    let done = match result {
+        Ok(done) => done,
+        Err(ReconstructionError::Stopped { stage }) => return Ok(stopped(stage)),
+        Err(e) => return Err(e.into()),
+    };
+    if stop.load(Ordering::SeqCst) {
+        return Ok(stopped("the last stage"));
+    }
+    if !done.outside.is_empty() {
+        eprintln!("stations outside the model: {}", done.outside.join(", "));
+    }
+    let rec = &prepared.rec;
+    let options = &prepared.options;
+    let m = done.model.clone();
     let solids = m.mesh.pieces().1;
     let (vertices, triangles) = (m.mesh.vertices.len(), m.mesh.triangles.len());
     let what = format!(
-        "PMLS model of {label}: {} turtles, {} splays, voxels {:?} m",
+        "PMLS model of {}: {} turtles, {} splays, voxels {:?} m",
+        prepared.label,
         rec.input.stations.len(),
         rec.input.splays.len(),
         options.voxels
@@ -223,15 +148,11 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
         m.mesh.triangles,
         &what,
     )?;
-    let unassigned: Vec<String> = m
-        .outliers
-        .iter()
-        .map(|&k| rec.shots[k].0.to_string())
-        .collect();
-    if !unassigned.is_empty() {
+    if !done.unassigned.is_empty() {
+        let shots: Vec<String> = done.unassigned.iter().map(|s| s.0.to_string()).collect();
         eprintln!(
             "splays no vertex chose (outliers of the reconstruction, left out): shots {}",
-            unassigned.join(", ")
+            shots.join(", ")
         );
     }
     let dropped: usize = m.passes.iter().map(|p| p.dropped_solids).sum();
@@ -240,11 +161,11 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<ExitCode> {
     println!(
         "wrote {}: {vertices} vertices, {triangles} triangles, {solids} solid(s) ({dropped} holding no station left out), {crossings} pairs of faces crossing ({released} held vertices let go to undo folds); {} of {} stations inside; {} splays, {} outliers of the checks left out, {} splays no vertex chose; {:.1} s, peak {} MiB",
         path.display(),
-        rec.stations.len() - outside.len(),
+        done.inside(&prepared),
         rec.stations.len(),
         rec.input.splays.len(),
         rec.outliers.len(),
-        unassigned.len(),
+        done.unassigned.len(),
         started.elapsed().as_secs_f64(),
         peak_mib().map_or("?".into(), |m| m.to_string())
     );

@@ -18,6 +18,7 @@ use egui::Ui;
 
 use super::commands::LiveCommand;
 use super::device::DeviceState;
+use super::model::reconstruct::ReconstructStatus;
 use super::panels::{self, Action, Panels, ZoomTo};
 use super::scene::Scene;
 use super::state::Below;
@@ -106,6 +107,16 @@ pub struct LiveApp {
     pub labels: Vec<(String, egui::Rect)>,
     /// The size of the 3D view when it last framed the trip by itself.
     fitted_view: Option<egui::Vec2>,
+    /// Where the window's reconstruction stands, as of this frame.
+    pub reconstruction: ReconstructStatus,
+    /// The newest reconstruction whose result was dismissed.
+    dismissed: u64,
+    /// The reconstructed model the scenes hold (its job), to show it
+    /// when a new one comes.
+    seen_model: u64,
+    /// The triangles of the reconstructed model the 3D view drew in the
+    /// last frame (0: none): what the tests look at.
+    pub model_drawn: usize,
 }
 
 impl LiveApp {
@@ -161,6 +172,10 @@ impl LiveApp {
             fitted: None,
             labels: Vec::new(),
             fitted_view: None,
+            reconstruction: ReconstructStatus::default(),
+            dismissed: 0,
+            seen_model: 0,
+            model_drawn: 0,
         }
     }
 
@@ -251,6 +266,15 @@ impl LiveApp {
                 Update::Failed(m) => self.message = Some((false, m)),
             }
         }
+        self.reconstruction = self.model.reconstruction();
+        // A new model is shown beside the turtles (the toggle is the
+        // surveyor's after that).
+        if let Some(m) = &self.scene.reconstructed
+            && m.job != self.seen_model
+        {
+            self.seen_model = m.job;
+            self.state.shown = super::state::Shown::Both;
+        }
         if let Some(rx) = &self.status {
             let now = Instant::now();
             for (name, s) in rx.try_iter() {
@@ -323,6 +347,8 @@ impl LiveApp {
                     devices: &self.devices,
                     read_only,
                     actions: &mut self.actions,
+                    reconstruction: &self.reconstruction,
+                    dismissed: self.dismissed,
                 }
             };
         }
@@ -395,6 +421,7 @@ impl LiveApp {
             panels::not_logging_ui(panels!(), ui);
             panels::view_status_ui(panels!(), ui);
             panels::view_buttons_ui(panels!(), ui);
+            panels::reconstruction_ui(panels!(), ui);
             // Framing needs the view's shape: done here, before it draws.
             let view = ui.available_rect_before_wrap();
             let aspect = view.width() / view.height().max(1.0);
@@ -425,6 +452,7 @@ impl LiveApp {
                     selected: focus.as_deref(),
                     flash,
                     arrows: &arrows,
+                    shown: self.state.shown,
                 },
                 self.renderer.as_ref(),
             );
@@ -435,6 +463,7 @@ impl LiveApp {
                 self.state.selected = Some(s);
             }
             self.labels = out.labels;
+            self.model_drawn = out.model_triangles;
         });
         self.act();
     }
@@ -486,6 +515,8 @@ impl LiveApp {
                 Action::Model(c) => self.model.send(c),
                 // Taken before the view drew (it needs the view's shape).
                 Action::Frame(_) => {}
+                Action::CancelReconstruction => self.model.cancel_reconstruction(),
+                Action::DismissReconstruction(job) => self.dismissed = job,
                 Action::Device { device, command } => {
                     if let (Some(d), Some(tx)) = (
                         self.devices.get_mut(device),

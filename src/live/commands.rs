@@ -92,6 +92,15 @@ pub enum LiveCommand {
         /// Every trip of the trip's day, not only the trip.
         day: bool,
     },
+    /// Reconstruct the walls of a scope (PMLS's model) at these voxel
+    /// sizes, on a thread of its own (`crate::reconstruction`, as
+    /// `hedgehog reconstruct`), and show the model in the 3D view.
+    Reconstruct {
+        /// The trip, its day or the whole cave.
+        scope: crate::reconstruction::Scope,
+        /// Voxel sizes, m, coarse to fine.
+        voxels: Vec<f64>,
+    },
 }
 
 /// Why a command was not carried out.
@@ -114,8 +123,8 @@ pub enum CommandError {
     /// *Redo* of an edit that is not an undo.
     #[error("edit {} is not an undo; nothing to redo", .0.0)]
     NotAnUndo(EditId),
-    /// The command is not an edit of the trip (a trip choice or an export,
-    /// answered by the worker).
+    /// The command is not an edit of the trip (a trip choice, an export
+    /// or a reconstruction, answered by the worker).
     #[error("not an edit of the trip in view")]
     NotAnEdit,
     /// The station log refused or failed.
@@ -135,6 +144,12 @@ pub enum CommandError {
     /// The export's thread could not be started.
     #[error("cannot start the export: {0}")]
     ExportThread(std::io::Error),
+    /// *Reconstruct* while a reconstruction runs.
+    #[error("a reconstruction is running: cancel it first, or wait for it")]
+    Reconstructing,
+    /// The reconstruction's thread could not be started.
+    #[error("cannot start the reconstruction: {0}")]
+    ReconstructThread(std::io::Error),
 }
 
 /// What a carried-out edit says, and the trip to show after it (a renamed
@@ -224,7 +239,12 @@ impl Editor {
     /// on the store thread, and waits for it.
     pub fn apply(&mut self, c: LiveCommand, trip: Option<TripId>) -> Result<Done, CommandError> {
         let trip = trip.ok_or(CommandError::NoTrip)?;
-        if matches!(c, LiveCommand::SelectTrip(_) | LiveCommand::Export { .. }) {
+        if matches!(
+            c,
+            LiveCommand::SelectTrip(_)
+                | LiveCommand::Export { .. }
+                | LiveCommand::Reconstruct { .. }
+        ) {
             return Err(CommandError::NotAnEdit);
         }
         let out = self.writer()?.call_telling(move |s| {
@@ -252,7 +272,9 @@ impl Drop for Editor {
 /// Carries out an edit command on the store thread.
 fn carry_out(s: &mut Store, c: LiveCommand, trip: TripId) -> Result<Outcome, CommandError> {
     Ok(match c {
-        LiveCommand::SelectTrip(_) | LiveCommand::Export { .. } => {
+        LiveCommand::SelectTrip(_)
+        | LiveCommand::Export { .. }
+        | LiveCommand::Reconstruct { .. } => {
             return Err(CommandError::NotAnEdit);
         }
         LiveCommand::DeleteShot(id) => {

@@ -29,6 +29,69 @@ pub struct LiveState {
     pub framed: bool,
     /// In portrait, the panel shown under the 3D view.
     pub below: Below,
+    /// What the 3D view shows once a model is reconstructed.
+    pub shown: Shown,
+    /// How fine *Reconstruct* works.
+    pub detail: Detail,
+}
+
+/// What the 3D view shows of the cave's walls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub enum Shown {
+    /// The turtles only.
+    #[default]
+    Turtles,
+    /// The reconstructed model instead of the turtles.
+    Model,
+    /// Both.
+    Both,
+}
+
+impl Shown {
+    /// Whether the turtles are drawn.
+    pub fn turtles(self) -> bool {
+        self != Shown::Model
+    }
+
+    /// Whether the reconstructed model is drawn (when there is one).
+    pub fn model(self) -> bool {
+        self != Shown::Turtles
+    }
+}
+
+/// How fine *Reconstruct* works: its voxel sizes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub enum Detail {
+    /// 20 cm voxels: a look in seconds.
+    #[default]
+    Quick,
+    /// 8 cm, then 6 cm.
+    Field,
+    /// PMLS's 4 cm, then 3 cm (a minute or more).
+    Pmls,
+}
+
+impl Detail {
+    /// Every choice, coarse to fine.
+    pub const ALL: [Detail; 3] = [Detail::Quick, Detail::Field, Detail::Pmls];
+
+    /// The voxel sizes, m, coarse to fine.
+    pub fn voxels(self) -> Vec<f64> {
+        match self {
+            Detail::Quick => vec![0.2],
+            Detail::Field => vec![0.08, 0.06],
+            Detail::Pmls => vec![0.04, 0.03],
+        }
+    }
+
+    /// Its name in the menu.
+    pub fn words(self) -> &'static str {
+        match self {
+            Detail::Quick => "Quick look (20 cm voxels)",
+            Detail::Field => "Field (8 cm, then 6 cm)",
+            Detail::Pmls => "PMLS (4 cm, then 3 cm)",
+        }
+    }
 }
 
 /// The panel under the 3D view in portrait (one tap swaps them).
@@ -54,6 +117,8 @@ impl Default for LiveState {
             drive_interval_s: 1.5,
             framed: false,
             below: Below::Warnings,
+            shown: Shown::Turtles,
+            detail: Detail::Quick,
         }
     }
 }

@@ -196,3 +196,39 @@ pub fn pieces_db(dir: &Path) -> PathBuf {
     store.import_shots(trip, "test", &shots).unwrap();
     db
 }
+
+/// Runs a Python `script` (after a prelude importing trimesh, scipy,
+/// laspy and rtree) with `args`, and returns what it printed. Fails, saying what to
+/// install, when python3 or one of the packages is missing (`.ci/run`
+/// installs them): never a silent skip.
+pub fn python(dir: &Path, script: &str, args: &[&str]) -> String {
+    let path = dir.join("check.py");
+    std::fs::write(&path, format!("{PY_PRELUDE}{script}")).unwrap();
+    let out = match Command::new("python3").arg(&path).args(args).output() {
+        Ok(o) => o,
+        Err(e) => panic!(
+            "python3 could not be run ({e}): install it (apt-get install python3 python3-pip), then {PIP}; `.ci/run` does both"
+        ),
+    };
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() != Some(3),
+        "python3 lacks a package the tests need: {err}; {PIP} (`.ci/run` does)"
+    );
+    assert!(out.status.success(), "python3 check failed:\n{text}{err}");
+    text
+}
+
+/// How to install the Python packages, as `.ci/run` pins them.
+const PIP: &str = "python3 -m pip install trimesh==5.2.4 scipy==1.17.1 laspy==2.7.0 rtree==1.4.1";
+
+/// Fails with exit code 3 when a package is missing.
+const PY_PRELUDE: &str = r#"
+import sys
+try:
+    import trimesh, scipy, laspy, rtree
+except ImportError as e:
+    print(e, file=sys.stderr)
+    sys.exit(3)
+"#;

@@ -128,6 +128,7 @@ pub(super) fn scene(model: &CaveModel, parts: &mut PartCache, cx: &Context<'_>) 
         error: None,
         read_only: cx.opts.read_only,
         model_rebuilds: model.rebuilds(),
+        reconstructed: None,
     }
 }
 

@@ -11,6 +11,7 @@
 //! - `pieces`: where each piece of the leg network is drawn (an untied
 //!   one beside the cave, never on top of it);
 //! - `export`: exports from the window, on their own thread;
+//! - [`reconstruct`]: *Reconstruct* from the window, on its own thread;
 //! - [`messages`]: the settings, updates and wake call the worker and the
 //!   window share.
 //!
@@ -23,5 +24,6 @@ mod mesh;
 pub mod messages;
 mod parts;
 mod pieces;
+pub mod reconstruct;
 pub mod scene;
 pub mod worker;

@@ -260,6 +260,27 @@ pub struct Scene {
     /// whole read of the log since it was first read (a new splay is taken
     /// in place; see `crate::cave`).
     pub model_rebuilds: u64,
+    /// The newest model *Reconstruct* made, as drawn (none yet).
+    pub reconstructed: Option<Arc<ReconstructedView>>,
+}
+
+/// The reconstructed model of the cave's walls as the 3D view draws it.
+#[derive(Debug, Default, PartialEq)]
+pub struct ReconstructedView {
+    /// Which reconstruction made it (the renderer uploads when it
+    /// changes).
+    pub job: u64,
+    /// What it is of ("trip \"1\"", "the whole cave").
+    pub label: String,
+    /// The cave's display offset it was moved by (see [`PieceView`]).
+    pub offset: [f64; 3],
+    /// Its triangles.
+    pub triangles: usize,
+    /// Its triangles, non-indexed: position (3) + normal (3) floats per
+    /// vertex, as drawn.
+    pub vertices: Vec<f32>,
+    /// Its bounding box as drawn.
+    pub bounds: Option<([f64; 3], [f64; 3])>,
 }
 
 impl SceneGeometry {

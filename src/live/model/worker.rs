@@ -15,7 +15,9 @@
 //! (`crate::cave::CheckFields`). No field is shared between the threads,
 //! so none is ever copied. Commands from the panels
 //! arrive on a channel: edits go to the [`Editor`], a trip
-//! choice and an export are answered here. Nothing here draws, and the UI
+//! choice, an export and a reconstruction are answered here (the
+//! finished model of a reconstruction comes back here and is put in every
+//! scene after it, `super::reconstruct`). Nothing here draws, and the UI
 //! thread never waits on anything here.
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -26,7 +28,8 @@ use std::time::{Duration, Instant};
 use super::load::{self, CheckInput};
 pub use super::messages::{ModelOptions, Update, Wake};
 use super::parts::PartCache;
-use super::scene::{CheckView, Scene, with_status};
+use super::reconstruct::{ReconstructShared, ReconstructStatus, Reconstructed};
+use super::scene::{CheckView, ReconstructedView, Scene, with_status};
 use crate::cave::{CaveModel, CheckFields, FieldChange, TripPick, report_of};
 use crate::live::commands::{CommandError, Editor, LiveCommand};
 use crate::store::Store;
@@ -112,6 +115,7 @@ pub struct ModelHandle {
     rx: Receiver<Update>,
     scene: SceneSlot,
     counters: Arc<Counters>,
+    reconstruct: Arc<ReconstructShared>,
 }
 
 impl ModelHandle {
@@ -145,6 +149,18 @@ impl ModelHandle {
     /// benchmarks: what the next frame will take).
     pub fn peek(&self) -> Option<Arc<Scene>> {
         self.scene.lock().ok().and_then(|g| g.clone())
+    }
+
+    /// Where the window's reconstruction stands (a copy; never waits on
+    /// it).
+    pub fn reconstruction(&self) -> ReconstructStatus {
+        self.reconstruct.status()
+    }
+
+    /// Asks the running reconstruction to stop (it stops at its next
+    /// report: *Cancel*).
+    pub fn cancel_reconstruction(&self) {
+        self.reconstruct.cancel();
     }
 
     /// What the worker has done so far.
@@ -181,6 +197,13 @@ impl ModelHandle {
     }
 }
 
+impl Drop for ModelHandle {
+    /// The window is gone: a reconstruction under way stops.
+    fn drop(&mut self) {
+        self.reconstruct.cancel();
+    }
+}
+
 /// Starts the worker and its check thread.
 pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
     let (tx, inbox) = mpsc::channel();
@@ -188,6 +211,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
     let scene: SceneSlot = Arc::default();
     let job: Arc<CheckSlot> = Arc::new((Mutex::new(None), Condvar::new()));
     let counters = Arc::new(Counters::default());
+    let reconstruct = Arc::new(ReconstructShared::default());
     {
         let job = job.clone();
         let tx = tx.clone();
@@ -199,6 +223,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
     }
     let slot = scene.clone();
     let mine = counters.clone();
+    let shared = reconstruct.clone();
     std::thread::Builder::new()
         .name("live-model".into())
         .spawn(move || {
@@ -208,6 +233,9 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
                 scene: slot,
                 counters: mine,
                 job,
+                reconstruct: shared,
+                reconstructed: None,
+                reconstructed_view: None,
                 editor: Editor::new(&opts.db, opts.read_only, opts.writer.clone()),
                 opts,
                 read: None,
@@ -235,6 +263,7 @@ pub fn spawn(opts: ModelOptions, wake: Wake) -> ModelHandle {
         rx,
         scene,
         counters,
+        reconstruct,
     }
 }
 
@@ -316,6 +345,11 @@ struct Worker {
     scene: SceneSlot,
     counters: Arc<Counters>,
     job: Arc<CheckSlot>,
+    /// Where the window's reconstruction stands, shared with the window.
+    reconstruct: Arc<ReconstructShared>,
+    /// The newest reconstructed model, and as last drawn.
+    reconstructed: Option<Reconstructed>,
+    reconstructed_view: Option<Arc<ReconstructedView>>,
     /// The read connection, once the log exists.
     read: Option<Store>,
     /// The cave model of the trip in view, once read.
@@ -359,8 +393,18 @@ impl Worker {
                 }
                 Ok(Message::Checked(view)) => self.checked(view),
                 Ok(Message::Taken) => {}
+
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => return,
+            }
+            // A reconstruction finished: the last scene again, with its
+            // model.
+            if let Some(r) = self.reconstruct.take_finished() {
+                self.reconstructed = Some(r);
+                self.reconstructed_view = None;
+                if let Some(last) = self.last.clone() {
+                    self.republish(&last);
+                }
             }
             // While the window has not taken the last scene, the log's
             // changes wait (coalesced into one rebuild when it has: its
@@ -436,7 +480,21 @@ impl Worker {
         self.publish(scene);
     }
 
-    fn publish(&mut self, scene: Scene) {
+    fn publish(&mut self, mut scene: Scene) {
+        // The model as drawn, moved with the cave's piece.
+        if let Some(r) = &self.reconstructed {
+            let offset = scene
+                .pieces
+                .iter()
+                .find(|p| p.tied)
+                .map_or([0.0; 3], |p| p.offset);
+            let view = match &self.reconstructed_view {
+                Some(v) if v.job == r.job && v.offset == offset => v.clone(),
+                _ => Arc::new(r.view(offset)),
+            };
+            self.reconstructed_view = Some(view.clone());
+            scene.reconstructed = Some(view);
+        }
         self.counters
             .published
             .store(scene.generation, Ordering::SeqCst);
@@ -457,6 +515,20 @@ impl Worker {
                 let msg = format!("showing trip {name:?}");
                 self.trip = Some(name);
                 Ok(msg)
+            }
+            LiveCommand::Reconstruct { scope, voxels } => {
+                let settings = crate::reconstruction::Settings {
+                    voxels,
+                    min_splays: self.opts.check.min_splays,
+                    ..Default::default()
+                };
+                super::reconstruct::start(
+                    &self.opts.db,
+                    scope,
+                    settings,
+                    &self.reconstruct,
+                    self.wake.clone(),
+                )
             }
             LiveCommand::Export { format, day } => {
                 let trip = trip.ok_or(CommandError::NoTrip)?;
@@ -488,8 +560,15 @@ impl Worker {
         let Some(last) = self.last.clone() else {
             return;
         };
+        self.republish(&last);
+    }
+
+    /// The last scene again as a new generation, with the newest check and
+    /// reconstructed model.
+    fn republish(&mut self, last: &Scene) {
+        let view = self.check.clone();
         self.generation += 1;
-        let stations = with_status(&last.stations, Some(&view));
+        let stations = with_status(&last.stations, view.as_deref());
         let scene = Scene {
             generation: self.generation,
             db: last.db.clone(),
@@ -507,12 +586,13 @@ impl Worker {
             neighbours: last.neighbours.clone(),
             pieces: last.pieces.clone(),
             geometry: last.geometry.clone(),
-            check: Some(view),
+            check: view,
             undoable: self.editor.undoable(),
             edits: last.edits.clone(),
             error: None,
             read_only: self.opts.read_only,
             model_rebuilds: last.model_rebuilds,
+            reconstructed: None,
         };
         self.publish(scene);
     }

@@ -13,7 +13,8 @@ use crate::geometry::checks::{Aim, Finding, FindingKind};
 use crate::live::commands::LiveCommand;
 use crate::live::scene::{Scene, TurtleStatus};
 
-/// The menu: export, view scale; and where the log is (`db_line`).
+/// The menu: export, reconstruct, view scale; and where the log is
+/// (`db_line`).
 pub fn menu_bar_ui(p: &mut Panels<'_>, ui: &mut Ui, db_line: &str) {
     egui::MenuBar::new().ui(ui, |ui| {
         ui.menu_button("Export", |ui| {
@@ -34,6 +35,7 @@ pub fn menu_bar_ui(p: &mut Panels<'_>, ui: &mut Ui, db_line: &str) {
                 });
             }
         });
+        super::reconstruct_menu_ui(p, ui);
         ui.menu_button("View", |ui| {
             if ui.button("Larger text").clicked() {
                 p.state.zoom = (p.state.zoom + 0.25).min(3.0);

@@ -1,7 +1,7 @@
 //! The live view's panels, each a function ending in `_ui`: the warnings
 //! of the field checks, the shot table of a station, the station bar, the
-//! device panel, the menu and the view buttons; and the dark theme with
-//! large touch targets.
+//! device panel, the menu and the view buttons, *Reconstruct*'s menu and
+//! box; and the dark theme with large touch targets.
 //!
 //! A panel gets [`Panels`]: the scene to read, the window's own state
 //! (camera, selection, typed text) to change, and a list to push
@@ -12,6 +12,7 @@ use egui::{Color32, Ui};
 
 use super::commands::LiveCommand;
 use super::device::DeviceState;
+use super::model::reconstruct::ReconstructStatus;
 use super::scene::Scene;
 use super::state::LiveState;
 use crate::daemon::DeviceCommand;
@@ -19,6 +20,7 @@ use crate::daemon::DeviceCommand;
 mod bars;
 mod device;
 mod find;
+mod reconstruct;
 mod shots;
 mod station_bar;
 mod warnings;
@@ -30,6 +32,7 @@ pub use bars::{
 };
 pub use device::device_panel_ui;
 pub use find::finder_of;
+pub use reconstruct::{reconstruct_menu_ui, reconstruction_ui};
 pub use shots::{shot_font, shot_line, shot_row_width, shot_table_ui};
 pub use station_bar::{station_bar_ui, trip_details_ui};
 pub use warnings::{aim_next, arrows, shown_findings, warnings_ui};
@@ -86,6 +89,10 @@ pub enum Action {
     },
     /// Frame something in the 3D view.
     Frame(ZoomTo),
+    /// Stop the running reconstruction.
+    CancelReconstruction,
+    /// Hide what came of this reconstruction (by its job number).
+    DismissReconstruction(u64),
 }
 
 /// What the panels of one frame work with.
@@ -102,6 +109,10 @@ pub struct Panels<'a> {
     pub read_only: bool,
     /// Where the panels push what they ask for.
     pub actions: &'a mut Vec<Action>,
+    /// Where the window's reconstruction stands.
+    pub reconstruction: &'a ReconstructStatus,
+    /// The newest reconstruction whose result the surveyor dismissed.
+    pub dismissed: u64,
 }
 
 impl Panels<'_> {

@@ -7,6 +7,7 @@
 use egui::Color32;
 
 use crate::live::scene::TurtleStatus;
+use crate::live::state::Shown;
 
 /// Colour of a turtle by its standing.
 pub fn status_color(s: TurtleStatus) -> Color32 {
@@ -43,4 +44,7 @@ pub struct ViewInput<'a> {
     pub flash: f32,
     /// Arrows of the findings shown.
     pub arrows: &'a [Arrow],
+    /// The turtles, the reconstructed model (when the scene has one) or
+    /// both.
+    pub shown: Shown,
 }

@@ -1,8 +1,9 @@
-//! The 3D view's GL side: a glow renderer that draws the turtles as
-//! translucent flat-shaded meshes, the legs, the splay endpoints and the
-//! station markers inside an egui paint callback. The scene's buffers are
-//! uploaded once per geometry change; each frame only sends the camera,
-//! the colours and a few marker lines ([`FrameDraw`]).
+//! The 3D view's GL side: a glow renderer that draws the turtles and the
+//! reconstructed model (either or both) as translucent flat-shaded
+//! meshes, the legs, the splay endpoints and the station markers inside
+//! an egui paint callback. The scene's buffers are uploaded once per
+//! geometry change, the model's once per model; each frame only sends the
+//! camera, the colours and a few marker lines ([`FrameDraw`]).
 
 use std::sync::Arc;
 
@@ -10,7 +11,7 @@ use egui::Color32;
 use glam::{Mat4, Vec3};
 
 use super::frame::{ViewInput, status_color};
-use crate::live::scene::{Scene, SceneGeometry, TurtleStatus};
+use crate::live::scene::{ReconstructedView, Scene, SceneGeometry, TurtleStatus};
 
 /// One frame's worth of drawing orders, moved into the paint callback.
 pub struct FrameDraw {
@@ -25,6 +26,8 @@ pub struct FrameDraw {
     lines: Vec<f32>,
     /// Points: x, y, z, r, g, b, a per point, drawn large.
     markers: Vec<f32>,
+    /// The reconstructed model, when shown.
+    model: Option<Arc<ReconstructedView>>,
 }
 
 impl FrameDraw {
@@ -44,6 +47,7 @@ impl FrameDraw {
         let turtles = g
             .turtle_ranges
             .iter()
+            .filter(|_| input.shown.turtles())
             .filter_map(|&(i, first, count)| {
                 let s = scene.stations.get(i)?;
                 // The trip in view in front; the rest of the cave behind it.
@@ -121,6 +125,7 @@ impl FrameDraw {
             current_splays,
             lines,
             markers,
+            model: scene.reconstructed.clone().filter(|_| input.shown.model()),
         }
     }
 }
@@ -137,6 +142,12 @@ pub struct Renderer {
     leg_vbo: glow::Buffer,
     dyn_vao: glow::VertexArray,
     dyn_vbo: glow::Buffer,
+    model_vao: glow::VertexArray,
+    model_vbo: glow::Buffer,
+    /// The reconstructed model uploaded (its job and offset), and its
+    /// vertices.
+    model_uploaded: Option<(u64, [f64; 3])>,
+    model_count: i32,
     uploaded: Option<u64>,
     counts: (i32, i32, i32),
 }
@@ -275,6 +286,7 @@ impl Renderer {
             let (point_vao, point_vbo) = mk(line_program, &[("a_pos", 3)])?;
             let (leg_vao, leg_vbo) = mk(line_program, &[("a_pos", 3)])?;
             let (dyn_vao, dyn_vbo) = mk(line_program, &[("a_pos", 3), ("a_color", 4)])?;
+            let (model_vao, model_vbo) = mk(mesh_program, &[("a_pos", 3), ("a_normal", 3)])?;
             Ok(Renderer {
                 mesh_program,
                 line_program,
@@ -286,6 +298,10 @@ impl Renderer {
                 leg_vbo,
                 dyn_vao,
                 dyn_vbo,
+                model_vao,
+                model_vbo,
+                model_uploaded: None,
+                model_count: 0,
                 uploaded: None,
                 counts: (0, 0, 0),
             })
@@ -404,6 +420,21 @@ impl Renderer {
                 gl.uniform_4_f32(color.as_ref(), c[0], c[1], c[2], c[3]);
                 gl.draw_arrays(glow::TRIANGLES, *first as i32, *count as i32);
             }
+            if let Some(m) = &f.model {
+                if self.model_uploaded != Some((m.job, m.offset)) {
+                    gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.model_vbo));
+                    gl.buffer_data_u8_slice(
+                        glow::ARRAY_BUFFER,
+                        bytes(&m.vertices),
+                        glow::STATIC_DRAW,
+                    );
+                    self.model_uploaded = Some((m.job, m.offset));
+                    self.model_count = (m.vertices.len() / 6) as i32;
+                }
+                gl.bind_vertex_array(Some(self.model_vao));
+                gl.uniform_4_f32(color.as_ref(), 0.82, 0.74, 0.62, 0.6);
+                gl.draw_arrays(glow::TRIANGLES, 0, self.model_count);
+            }
             gl.bind_vertex_array(None);
             gl.bind_buffer(glow::ARRAY_BUFFER, None);
             gl.use_program(None);
@@ -424,6 +455,7 @@ impl Renderer {
                 (self.point_vao, self.point_vbo),
                 (self.leg_vao, self.leg_vbo),
                 (self.dyn_vao, self.dyn_vbo),
+                (self.model_vao, self.model_vbo),
             ] {
                 gl.delete_vertex_array(vao);
                 gl.delete_buffer(vbo);

@@ -3,11 +3,13 @@
 //! the GL, the label over each untied piece of the network (drawn beside
 //! the cave, see [`crate::live::scene::PieceView`]), the full name of the station under the pointer, the hint on
 //! how to move the view after a hover pause, and the paint callback that
-//! hands the frame to the [`Renderer`].
+//! hands the frame to the [`Renderer`] (the turtles, the reconstructed
+//! model, or both: [`ViewInput::shown`]).
 //!
 //! Without a GL context (tests, benchmarks) the camera projects the
-//! stations and legs with egui shapes, so the view still shows something
-//! and can be clicked.
+//! stations and legs with egui shapes, and the reconstructed model as a
+//! flat-shaded egui mesh, so the view still shows something and can be
+//! clicked.
 
 use std::collections::BTreeSet;
 use std::sync::{Arc, Mutex};
@@ -18,8 +20,8 @@ pub use super::camera::Camera;
 pub use super::frame::{Arrow, ViewInput, status_color};
 use super::labels::{self, Wanted};
 pub use super::render::{FrameDraw, Renderer, RendererError};
-use crate::live::scene::Scene;
 use crate::live::scene::TurtleStatus;
+use crate::live::scene::{ReconstructedView, Scene};
 
 /// What the 3D view reports back to the app.
 #[derive(Debug, Default)]
@@ -30,6 +32,8 @@ pub struct ViewOutput {
     pub moved: bool,
     /// The station labels drawn, with where (points).
     pub labels: Vec<(String, Rect)>,
+    /// The triangles of the reconstructed model drawn (0: none).
+    pub model_triangles: usize,
 }
 
 /// Shows the view: handles input, then paints (GL when there is a renderer).
@@ -85,6 +89,8 @@ pub fn view3d_ui(
     }
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 0.0, Color32::from_rgb(8, 10, 14));
+    let model = scene.reconstructed.as_ref().filter(|_| input.shown.model());
+    out.model_triangles = model.map_or(0, |m| m.triangles);
     match renderer {
         Some(r) => {
             let frame = FrameDraw::new(scene, input, clip_from_world, camera.eye());
@@ -100,7 +106,10 @@ pub fn view3d_ui(
             });
         }
         None => {
-            // Shapes: legs and stations only (cheap at any survey size).
+            if let Some(m) = model {
+                model_ui(&painter, camera, &clip_from_world, rect, m);
+            }
+            // Shapes: legs and stations (cheap at any survey size).
             let pos: std::collections::HashMap<&str, Pos2> = screen
                 .iter()
                 .map(|(i, p)| (scene.stations[*i].name.as_str(), *p))
@@ -186,6 +195,40 @@ pub fn view3d_ui(
         }
     }
     out
+}
+
+/// The reconstructed model without GL: its triangles projected, each
+/// shaded by how squarely it faces the eye, translucent (not sorted).
+fn model_ui(
+    painter: &egui::Painter,
+    camera: &Camera,
+    clip_from_world: &glam::Mat4,
+    rect: Rect,
+    m: &ReconstructedView,
+) {
+    let eye = camera.eye();
+    let mut mesh = egui::Mesh::default();
+    for t in m.vertices.chunks_exact(18) {
+        let p = |k: usize| [t[k * 6] as f64, t[k * 6 + 1] as f64, t[k * 6 + 2] as f64];
+        let (Some(a), Some(b), Some(c)) = (
+            camera.project(clip_from_world, rect, p(0)),
+            camera.project(clip_from_world, rect, p(1)),
+            camera.project(clip_from_world, rect, p(2)),
+        ) else {
+            continue;
+        };
+        let n = glam::Vec3::new(t[3], t[4], t[5]);
+        let to_eye = (eye - glam::Vec3::new(t[0], t[1], t[2])).normalize_or_zero();
+        let shade = 0.35 + 0.65 * n.dot(to_eye).abs();
+        let v = |c: f32| (c * shade) as u8;
+        let colour = Color32::from_rgba_unmultiplied(v(210.0), v(190.0), v(160.0), 150);
+        let i = mesh.vertices.len() as u32;
+        for at in [a, b, c] {
+            mesh.colored_vertex(at, colour);
+        }
+        mesh.add_triangle(i, i + 1, i + 2);
+    }
+    painter.add(egui::Shape::mesh(mesh));
 }
 
 /// Seconds the pointer rests on the view before its hint shows.
