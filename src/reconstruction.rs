@@ -300,15 +300,25 @@ impl std::fmt::Display for StageTime {
     }
 }
 
+/// The stage under way.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnderWay {
+    /// The stage.
+    pub stage: Stage,
+    /// When it started.
+    pub since: Instant,
+    /// Its steps (done, total), where it reports them.
+    pub steps: Option<(u64, u64)>,
+}
+
 /// Where a reconstruction stands: the stages done with their times, the
 /// one running and its steps, and about how much of the whole is done.
 #[derive(Debug, Clone)]
 pub struct Tracker {
     /// The stages that ended, in order.
     pub done: Vec<StageTime>,
-    /// The stage running, when it started, and its steps (done, total)
-    /// where it reports them.
-    pub current: Option<(Stage, Instant, Option<(u64, u64)>)>,
+    /// The stage running.
+    pub current: Option<UnderWay>,
     /// About how many stages the whole has: three per pass (voxelise,
     /// mesh, constrain), the last pass's solves and its untangling.
     pub stages: usize,
@@ -329,15 +339,20 @@ impl Tracker {
 
     /// Takes a report of the crate's.
     pub fn take(&mut self, p: &Progress) {
+        let under_way = |stage, steps| UnderWay {
+            stage,
+            since: Instant::now(),
+            steps,
+        };
         match *p {
-            Progress::Started(stage) => self.current = Some((stage, Instant::now(), None)),
+            Progress::Started(stage) => self.current = Some(under_way(stage, None)),
             Progress::Step { stage, done, total } => match &mut self.current {
-                Some((s, _, steps)) if *s == stage => *steps = Some((done, total)),
-                _ => self.current = Some((stage, Instant::now(), Some((done, total)))),
+                Some(u) if u.stage == stage => u.steps = Some((done, total)),
+                _ => self.current = Some(under_way(stage, Some((done, total)))),
             },
             Progress::Finished { stage, bytes } => {
                 let seconds = match self.current.take() {
-                    Some((s, t, _)) if s == stage => t.elapsed().as_secs_f64(),
+                    Some(u) if u.stage == stage => u.since.elapsed().as_secs_f64(),
                     _ => 0.0,
                 };
                 self.done.push(StageTime {
@@ -354,8 +369,8 @@ impl Tracker {
     /// About how much of the whole is done, 0 to 1 (below 1 until the
     /// last stage ended: the solves may be fewer than planned).
     pub fn fraction(&self) -> f32 {
-        let steps = match self.current {
-            Some((_, _, Some((d, t)))) if t > 0 => d as f32 / t as f32,
+        let steps = match self.current.and_then(|u| u.steps) {
+            Some((d, t)) if t > 0 => d as f32 / t as f32,
             _ => 0.0,
         };
         ((self.done.len() as f32 + steps) / self.stages.max(1) as f32).min(0.99)
@@ -365,10 +380,14 @@ impl Tracker {
     pub fn now(&self) -> String {
         let n = (self.done.len() + 1).min(self.stages);
         match self.current {
-            Some((stage, _, Some((d, t)))) if t > 0 => {
+            Some(UnderWay {
+                stage,
+                steps: Some((d, t)),
+                ..
+            }) if t > 0 => {
                 format!("stage {n} of {}: {stage}, {} %", self.stages, d * 100 / t)
             }
-            Some((stage, _, _)) => format!("stage {n} of {}: {stage}", self.stages),
+            Some(u) => format!("stage {n} of {}: {}", self.stages, u.stage),
             None => format!("stage {n} of {}", self.stages),
         }
     }

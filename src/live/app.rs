@@ -421,7 +421,6 @@ impl LiveApp {
             panels::not_logging_ui(panels!(), ui);
             panels::view_status_ui(panels!(), ui);
             panels::view_buttons_ui(panels!(), ui);
-            panels::reconstruction_ui(panels!(), ui);
             // Framing needs the view's shape: done here, before it draws.
             let view = ui.available_rect_before_wrap();
             let aspect = view.width() / view.height().max(1.0);
@@ -452,7 +451,12 @@ impl LiveApp {
                     selected: focus.as_deref(),
                     flash,
                     arrows: &arrows,
-                    shown: self.state.shown,
+                    // No model (yet, or after a restart): the turtles.
+                    shown: if scene.reconstructed.is_some() {
+                        self.state.shown
+                    } else {
+                        super::state::Shown::Turtles
+                    },
                 },
                 self.renderer.as_ref(),
             );
@@ -464,6 +468,8 @@ impl LiveApp {
             }
             self.labels = out.labels;
             self.model_drawn = out.model_triangles;
+            // Over the view, which keeps its shape as the box grows.
+            panels::reconstruction_ui(panels!(), ui, view);
         });
         self.act();
     }

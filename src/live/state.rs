@@ -65,7 +65,7 @@ pub enum Detail {
     /// 20 cm voxels: a look in seconds.
     #[default]
     Quick,
-    /// 8 cm, then 6 cm.
+    /// 12 cm, then 10 cm.
     Field,
     /// PMLS's 4 cm, then 3 cm (a minute or more).
     Pmls,
@@ -79,7 +79,7 @@ impl Detail {
     pub fn voxels(self) -> Vec<f64> {
         match self {
             Detail::Quick => vec![0.2],
-            Detail::Field => vec![0.08, 0.06],
+            Detail::Field => vec![0.12, 0.1],
             Detail::Pmls => vec![0.04, 0.03],
         }
     }
@@ -88,7 +88,7 @@ impl Detail {
     pub fn words(self) -> &'static str {
         match self {
             Detail::Quick => "Quick look (20 cm voxels)",
-            Detail::Field => "Field (8 cm, then 6 cm)",
+            Detail::Field => "Field (12 cm, then 10 cm)",
             Detail::Pmls => "PMLS (4 cm, then 3 cm)",
         }
     }

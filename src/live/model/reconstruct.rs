@@ -192,7 +192,10 @@ pub(super) fn start(
             reports: 0,
         }
     });
-    let started = format!("reconstructing {label} at {:?} m…", settings.voxels);
+    let started = format!(
+        "started reconstructing {label} at {:?} m (its box is over the 3D view)",
+        settings.voxels
+    );
     let db = db.to_path_buf();
     let thread_shared = shared.clone();
     let spawned = std::thread::Builder::new()

@@ -3,8 +3,9 @@
 //! progress bar with the stage under way, each stage's time and memory as
 //! it ends, and *Cancel*; then what came of it (the model's triangles and
 //! the stations inside it, or why there is none) and which of the turtles
-//! and the model the view shows. Reads the status the app copied from the
-//! model; pushes actions.
+//! and the model the view shows. The box floats over the view's top left
+//! corner, so the view keeps its shape (and its framing) as the box grows.
+//! Reads the status the app copied from the model; pushes actions.
 
 use egui::{Color32, RichText, Ui};
 
@@ -66,38 +67,65 @@ fn stages_ui(ui: &mut Ui, stages: &[StageTime]) {
     }
 }
 
-/// The reconstruction's box over the 3D view (nothing before the first).
-pub fn reconstruction_ui(p: &mut Panels<'_>, ui: &mut Ui) {
+/// The reconstruction's box over the 3D view, whose rectangle is `view`
+/// (nothing before the first; once dismissed, only the *Show* toggle
+/// while there is a model).
+pub fn reconstruction_ui(p: &mut Panels<'_>, ui: &Ui, view: egui::Rect) {
     let status = p.reconstruction;
-    if status.job == 0 || p.dismissed >= status.job && !status.running() {
-        if p.scene.reconstructed.is_some() {
-            shown_ui(p, ui);
-        }
+    let dismissed = status.job == 0 || p.dismissed >= status.job && !status.running();
+    if dismissed && p.scene.reconstructed.is_none() {
         return;
     }
+    let width = (view.width() - 16.0).clamp(120.0, 460.0);
+    egui::Area::new(egui::Id::unique("hedgehog reconstruction box"))
+        .fixed_pos(view.min + egui::vec2(8.0, 8.0))
+        .order(egui::Order::Middle)
+        .show(ui.ctx(), |ui| {
+            ui.set_max_width(width);
+            if dismissed {
+                egui::Frame::new()
+                    .fill(Color32::from_rgba_unmultiplied(26, 30, 40, 220))
+                    .inner_margin(4.0)
+                    .corner_radius(4.0)
+                    .show(ui, |ui| shown_ui(p, ui));
+            } else {
+                status_box_ui(p, ui);
+            }
+        });
+}
+
+/// What the reconstruction came to, or where it stands.
+fn status_box_ui(p: &mut Panels<'_>, ui: &mut Ui) {
+    let status = p.reconstruction;
     egui::Frame::new()
         .fill(Color32::from_rgb(26, 30, 40))
         .inner_margin(8.0)
         .corner_radius(4.0)
         .show(ui, |ui| {
-            ui.set_width(ui.available_width());
             let head = format!("Reconstructing {} at {:?} m", status.label, status.voxels);
             match &status.state {
                 ReconstructState::Idle => {}
                 ReconstructState::Preparing => {
                     ui.label(RichText::new(head).strong());
-                    ui.add(egui::ProgressBar::new(0.0).text("reading the cave, checking…"));
-                    cancel_ui(p, ui);
+                    ui.horizontal(|ui| {
+                        cancel_ui(p, ui);
+                        ui.add(egui::ProgressBar::new(0.0).text("reading the cave, checking…"));
+                    });
                 }
                 ReconstructState::Running(t) => {
                     ui.label(RichText::new(head).strong());
-                    ui.add(
-                        egui::ProgressBar::new(t.fraction())
-                            .text(t.now())
-                            .show_percentage(),
-                    );
-                    stages_ui(ui, &t.done);
-                    cancel_ui(p, ui);
+                    ui.horizontal(|ui| {
+                        cancel_ui(p, ui);
+                        ui.add(egui::ProgressBar::new(t.fraction()).text(format!(
+                            "{} · {:.0} %",
+                            t.now(),
+                            t.fraction() * 100.0
+                        )));
+                    });
+                    egui::CollapsingHeader::new(format!("Stages done ({})", t.done.len()))
+                        .id_salt(("reconstruct stages", status.job))
+                        .default_open(true)
+                        .show(ui, |ui| stages_ui(ui, &t.done));
                 }
                 ReconstructState::Done { summary, stages } => {
                     ui.label(
@@ -105,8 +133,8 @@ pub fn reconstruction_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                             .strong()
                             .color(Color32::from_rgb(130, 220, 150)),
                     );
-                    egui::CollapsingHeader::new("Stages")
-                        .id_salt(("reconstruct stages", status.job))
+                    egui::CollapsingHeader::new(format!("Stages ({})", stages.len()))
+                        .id_salt(("reconstruct stages done", status.job))
                         .show(ui, |ui| stages_ui(ui, stages));
                     ui.horizontal(|ui| {
                         shown_ui(p, ui);
