@@ -17,7 +17,7 @@ use egui_kittest::kittest::{NodeT, Queryable};
 use export_support::{ferenc_db, pieces_db, synthetic_db, temp};
 use hedgehog::live::commands::LiveCommand;
 use hedgehog::live::model::reconstruct::{ReconstructState, ReconstructStatus};
-use hedgehog::live::state::Shown;
+use hedgehog::live::state::{Detail, Shown};
 use hedgehog::live::{LiveApp, LiveConfig};
 use hedgehog::reconstruction::Scope;
 
@@ -79,11 +79,22 @@ fn synthetic_window(name: &str) -> Harness<'static, LiveApp> {
 #[test]
 fn the_window_keeps_drawing_while_it_reconstructs_and_shows_the_model() {
     let mut h = synthetic_window("model");
-    // The menu's default: a quick look at 20 cm voxels.
+    // The menu: how fine (its radio buttons leave it open), then the scope.
     h.get_by_label("Reconstruct").click();
     for _ in 0..3 {
         h.step();
     }
+    assert_eq!(h.state().state.detail, Detail::Quick, "the default");
+    h.get_by_label("PMLS (4 cm, then 3 cm)").click();
+    for _ in 0..3 {
+        h.step();
+    }
+    assert_eq!(h.state().state.detail, Detail::Pmls);
+    h.get_by_label("Quick look (20 cm voxels)").click();
+    for _ in 0..3 {
+        h.step();
+    }
+    assert_eq!(h.state().state.detail, Detail::Quick);
     h.get_by_label("This trip").click();
     // Frames while it runs: each one quick, and the progress they show
     // moving on from one to the next.
@@ -112,6 +123,7 @@ fn the_window_keeps_drawing_while_it_reconstructs_and_shows_the_model() {
         );
     }
     let status = h.state().reconstruction.clone();
+    assert_eq!(status.voxels, [0.2], "the quick look's voxel");
     let ReconstructState::Done { summary, stages } = &status.state else {
         panic!("not done: {}", said(&status));
     };

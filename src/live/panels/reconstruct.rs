@@ -17,47 +17,52 @@ use crate::reconstruction::{Scope, StageTime};
 
 /// The *Reconstruct* menu of the menu bar.
 pub fn reconstruct_menu_ui(p: &mut Panels<'_>, ui: &mut Ui) {
-    ui.menu_button("Reconstruct", |ui| {
-        ui.label(RichText::new("The walls as PMLS models them, from the turtles").small());
-        for d in Detail::ALL {
-            ui.radio_value(&mut p.state.detail, d, d.words());
-        }
-        ui.separator();
-        let running = p.reconstruction.running();
-        let trip = p.scene.trip.as_ref().map(|t| t.details.clone());
-        let scopes = [
-            (
-                "This trip",
-                trip.as_ref().map(|t| Scope::Trip(Some(t.name.clone()))),
-            ),
-            (
-                "This day",
-                trip.as_ref()
-                    .filter(|t| !t.date.is_empty())
-                    .map(|t| Scope::Day(t.date.clone())),
-            ),
-            ("Whole cave", Some(Scope::All)),
-        ];
-        for (words, scope) in scopes {
-            let why = if running {
-                "a reconstruction is running"
-            } else {
-                "no trip yet"
-            };
-            let b = ui
-                .add_enabled(!running && scope.is_some(), egui::Button::new(words))
-                .on_disabled_hover_text(why);
-            if b.clicked()
-                && let Some(scope) = scope
-            {
-                p.send(LiveCommand::Reconstruct {
-                    scope,
-                    voxels: p.state.detail.voxels(),
-                });
-                ui.close();
+    // The detail's radio buttons leave the menu open; a scope closes it.
+    let config = egui::containers::menu::MenuConfig::new()
+        .close_behavior(egui::PopupCloseBehavior::CloseOnClickOutside);
+    egui::containers::menu::MenuButton::new("Reconstruct")
+        .config(config)
+        .ui(ui, |ui| {
+            ui.label(RichText::new("The walls as PMLS models them, from the turtles").small());
+            for d in Detail::ALL {
+                ui.radio_value(&mut p.state.detail, d, d.words());
             }
-        }
-    });
+            ui.separator();
+            let running = p.reconstruction.running();
+            let trip = p.scene.trip.as_ref().map(|t| t.details.clone());
+            let scopes = [
+                (
+                    "This trip",
+                    trip.as_ref().map(|t| Scope::Trip(Some(t.name.clone()))),
+                ),
+                (
+                    "This day",
+                    trip.as_ref()
+                        .filter(|t| !t.date.is_empty())
+                        .map(|t| Scope::Day(t.date.clone())),
+                ),
+                ("Whole cave", Some(Scope::All)),
+            ];
+            for (words, scope) in scopes {
+                let why = if running {
+                    "a reconstruction is running"
+                } else {
+                    "no trip yet"
+                };
+                let b = ui
+                    .add_enabled(!running && scope.is_some(), egui::Button::new(words))
+                    .on_disabled_hover_text(why);
+                if b.clicked()
+                    && let Some(scope) = scope
+                {
+                    p.send(LiveCommand::Reconstruct {
+                        scope,
+                        voxels: p.state.detail.voxels(),
+                    });
+                    ui.close();
+                }
+            }
+        });
 }
 
 /// One line of stages done.
