@@ -287,3 +287,32 @@ fn work(
         Err(e) => ReconstructState::Failed(e.to_string()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_model_as_drawn_is_moved_by_the_caves_offset_with_outward_normals() {
+        // A tetrahedron, faces counter-clockwise seen from outside.
+        let mesh = Mesh {
+            vertices: vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z],
+            triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+        };
+        let r = Reconstructed {
+            job: 3,
+            label: "trip \"1\"".into(),
+            mesh,
+        };
+        let v = r.view([10.0, -5.0, 2.0]);
+        assert_eq!((v.job, v.triangles, v.vertices.len()), (3, 4, 4 * 3 * 6));
+        assert_eq!(v.bounds, Some(([10.0, -5.0, 2.0], [11.0, -4.0, 3.0])));
+        let centre = glam::Vec3::new(10.25, -4.75, 2.25);
+        for t in v.vertices.chunks_exact(18) {
+            let p = glam::Vec3::new(t[0], t[1], t[2]);
+            let n = glam::Vec3::new(t[3], t[4], t[5]);
+            assert!((n.length() - 1.0).abs() < 1e-6);
+            assert!(n.dot(p - centre) > 0.0, "normal {n} points inward at {p}");
+        }
+    }
+}
