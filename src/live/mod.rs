@@ -6,10 +6,12 @@
 //! - [`model`]: everything computed without egui, on the worker's
 //!   threads: the [`scene`] the window draws, the [`worker`] and its check
 //!   thread, the scene read from the log, the turtle meshes, where each
-//!   piece of the leg network is drawn, and exports from the window;
+//!   piece of the leg network is drawn, and exports and *Reconstruct*
+//!   (the PMLS model, on a thread of its own) from the window;
 //! - [`commands`]: the panels' commands and the edits they make;
 //! - [`view`]: the 3D view ([`view3d`] its input and labels, [`camera`]
-//!   its camera, its glow renderer);
+//!   its camera, its glow renderer; the turtles, the reconstructed model
+//!   or both);
 //! - [`panels`]: the panels (`*_ui`) and the theme; they read the scene
 //!   and push actions, which the app carries out;
 //! - [`device`]: what the window knows of each device of its daemon;
