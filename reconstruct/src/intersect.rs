@@ -78,12 +78,27 @@ pub fn crossings_near(mesh: &Mesh, near: Option<&[bool]>, limit: usize) -> Vec<(
             (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]))
         })
         .collect();
-    for (f, (lo, hi)) in boxes.iter().enumerate() {
-        for i in key(lo.x)..=key(hi.x) {
-            for j in key(lo.y)..=key(hi.y) {
-                for k in key(lo.z)..=key(hi.z) {
-                    cells.entry([i, j, k]).or_default().push(f as u32);
-                }
+    let cover = |lo: DVec3, hi: DVec3| {
+        (key(lo.x)..=key(hi.x)).flat_map(move |i| {
+            (key(lo.y)..=key(hi.y))
+                .flat_map(move |j| (key(lo.z)..=key(hi.z)).map(move |k| [i, j, k]))
+        })
+    };
+    // With `near`, only the cells its faces touch can hold a pair to
+    // test: the rest of a large mesh is not bucketed at all.
+    let wanted: Option<FastMap<[i32; 3], ()>> = near.map(|m| {
+        let mut w = FastMap::default();
+        for (f, &(lo, hi)) in boxes.iter().enumerate() {
+            if m[f] {
+                w.extend(cover(lo, hi).map(|c| (c, ())));
+            }
+        }
+        w
+    });
+    for (f, &(lo, hi)) in boxes.iter().enumerate() {
+        for c in cover(lo, hi) {
+            if wanted.as_ref().is_none_or(|w| w.contains_key(&c)) {
+                cells.entry(c).or_default().push(f as u32);
             }
         }
     }

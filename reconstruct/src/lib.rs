@@ -25,12 +25,25 @@
 //! fine pass, which is what this crate takes PMLS's "4 cm, then 3 cm" to
 //! be for.
 //!
+//! At 3 cm one factorisation of the whole fine mesh does not fit a
+//! laptop (ferenc: five million vertices, some 13 GiB). So by default
+//! ([`Options::solve_voxel`], [`plan`]) the deformation is solved, with
+//! both constraints and the untangling, on a mesh of its own at about
+//! 0.1 m, made in a first pass, and carried to the last pass's mesh
+//! ([`carry`]): each fine vertex moves as the closest point of the coarse
+//! mesh moved, then small biharmonic solves around the fine vertices the
+//! splay points choose put them on their splay points, the stations the
+//! carried mesh leaves outside pin the fine vertices around them, and
+//! a few rounds of untangling follow. `solve_voxel: None` is the method
+//! as written, solved on the last pass's mesh.
+//!
 //! Every stage reports to a [`Callback`] ([`progress`]), which can stop
 //! the work ([`Flow::Stop`]); the crate reads no clock and starts no
 //! thread. It does not build turtles, extend hedgehogs or judge outliers
 //! by the checks (the app's `geometry` does), and it writes no file.
 #![warn(missing_docs)]
 
+pub mod carry;
 pub mod constraints;
 pub mod deform;
 pub mod error;
@@ -40,6 +53,7 @@ pub mod intersect;
 pub mod laplacian;
 pub mod mesh;
 pub mod nearest;
+pub mod plan;
 pub mod progress;
 pub mod query;
 pub mod solver;
@@ -57,6 +71,9 @@ pub use query::MeshQuery;
 
 use progress::report;
 
+/// Untangling rounds of a fine mesh a deformation was carried to.
+const CARRIED_UNTANGLE_ROUNDS: usize = 3;
+
 /// How to reconstruct.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
@@ -66,6 +83,16 @@ pub struct Options {
     pub memory_limit: u64,
     /// How many times Constraint 2 pins and solves again (the paper: once).
     pub sight_line_rounds: usize,
+    /// The voxel size (m) of the mesh the deformation is solved on when
+    /// it is carried ([`carry`]): that mesh is made first (a pass of its
+    /// own), deformed, and its deformation carried to the last pass's
+    /// mesh, which then gets local solves onto the splay points. Carried
+    /// when this is at least twice the last of [`Options::voxels`], or
+    /// when the last pass's mesh would be too large to factor ([`plan`]
+    /// says, and coarsens this where its own mesh would be). `None`: the
+    /// deformation is solved on the last pass's mesh (the method as the
+    /// paper writes it), whatever its size.
+    pub solve_voxel: Option<f64>,
 }
 
 impl Default for Options {
@@ -74,6 +101,7 @@ impl Default for Options {
             voxels: vec![0.04, 0.03],
             memory_limit: 4 << 30,
             sight_line_rounds: 1,
+            solve_voxel: Some(0.1),
         }
     }
 }
@@ -121,17 +149,12 @@ pub struct Model {
     pub passes: Vec<PassFigures>,
 }
 
-/// Checks the options and every pass's memory estimate, before any work.
-pub fn check(input: &Input, options: &Options) -> Result<(), ReconstructError> {
-    input.check()?;
-    if options.voxels.is_empty() || options.voxels.iter().any(|h| !h.is_finite() || *h <= 0.0) {
-        return Err(ReconstructError::BadVoxel {
-            sizes: options.voxels.clone(),
-        });
-    }
-    for &h in &options.voxels {
-        voxelise::check_range(&input.stations, h)?;
-        let need = voxelise::estimate(&input.stations, h);
+/// Checks the options and every pass's memory estimate, before any long
+/// work (the estimate voxelises and meshes the union once, coarsely:
+/// [`plan`]); returns the plan.
+pub fn check(input: &Input, options: &Options) -> Result<plan::Plan, ReconstructError> {
+    let plan = plan::plan(input, options)?;
+    for (&h, &need) in plan.sizes.iter().zip(&plan.bytes) {
         if need > options.memory_limit {
             return Err(ReconstructError::TooBig {
                 voxel: h,
@@ -140,7 +163,7 @@ pub fn check(input: &Input, options: &Options) -> Result<(), ReconstructError> {
             });
         }
     }
-    Ok(())
+    Ok(plan)
 }
 
 /// Reconstructs the cave's surface from its turtles and splay points.
@@ -149,12 +172,15 @@ pub fn reconstruct(
     options: &Options,
     cb: &mut Callback<'_>,
 ) -> Result<Model, ReconstructError> {
-    check(input, options)?;
+    let plan = check(input, options)?;
     let mut active: Vec<usize> = (0..input.splays.len()).collect();
     let mut outliers: Vec<usize> = Vec::new();
     let mut passes = Vec::new();
-    let last = options.voxels.len() - 1;
-    for (pass, &h) in options.voxels.iter().enumerate() {
+    let (sizes, carried) = (plan.sizes, plan.carried);
+    let last = sizes.len() - 1;
+    // With carrying: the coarse rest mesh and its deformed positions.
+    let mut coarse: Option<(Mesh, Vec<DVec3>)> = None;
+    for (pass, &h) in sizes.iter().enumerate() {
         let grid = voxelise::union(&input.stations, h, pass, cb)?;
         let (voxels, blocks) = (grid.count(), grid.block_count());
         let all = surface::boundary(&grid, h, pass, cb)?;
@@ -187,10 +213,90 @@ pub fn reconstruct(
         };
         let dropped: Vec<usize> = a.unassigned.iter().map(|&k| active[k as usize]).collect();
         outliers.extend(&dropped);
-        if pass < last {
+        let solve_here = if carried { pass == 0 } else { pass == last };
+        if !solve_here && pass < last {
             active.retain(|s| !dropped.contains(s));
             passes.push(figures);
             continue;
+        }
+        if pass == last && carried {
+            // The fine mesh follows the coarse solution, then its own
+            // local solves onto the splay points.
+            active.retain(|s| !dropped.contains(s));
+            let stage = Stage::Carry { pass };
+            report(cb, Progress::Started(stage))?;
+            let (coarse_rest, coarse_moved) = coarse.take().expect("the coarse pass ran first");
+            let mut moved = carry::carry(&coarse_rest, &coarse_moved, &mesh);
+            drop((coarse_rest, coarse_moved));
+            let points: Vec<DVec3> = active.iter().map(|&s| input.splays[s].point).collect();
+            // A station the carried mesh leaves outside holds the fine
+            // rest vertices around it where they are (Constraint 2's
+            // pins, at the fine level: the voxels around a station are
+            // set).
+            let stations: Vec<DVec3> = input
+                .stations
+                .iter()
+                .filter(|s| !s.triangles.is_empty())
+                .map(|s| s.position)
+                .collect();
+            let carried_mesh = Mesh {
+                vertices: moved,
+                triangles: mesh.triangles.clone(),
+            };
+            let lost = carry::outside(&carried_mesh, &stations);
+            moved = carried_mesh.vertices;
+            let pins: Vec<(u32, DVec3)> = if lost.is_empty() {
+                Vec::new()
+            } else {
+                let lost: Vec<DVec3> = lost.iter().map(|&i| stations[i]).collect();
+                let tree = nearest::Nearest::new(&lost);
+                (0..mesh.vertices.len() as u32)
+                    .filter(|&v| {
+                        tree.nearest(mesh.vertices[v as usize])
+                            .is_some_and(|(_, d2)| d2 < (2.5 * h) * (2.5 * h))
+                    })
+                    .map(|v| (v, mesh.vertices[v as usize]))
+                    .collect()
+            };
+            figures.pinned = pins.len();
+            let c = carry::correct(&mesh, &mut moved, &points, &pins, h / 6.0, pass, cb)?;
+            report(
+                cb,
+                Progress::Finished {
+                    stage,
+                    bytes: c.bytes,
+                },
+            )?;
+            figures.held = c.pairs.len();
+            figures.outliers += c.unassigned.len();
+            outliers.extend(c.unassigned.iter().map(|&k| active[k as usize]));
+            let mut is_held = vec![false; mesh.vertices.len()];
+            for &(v, _) in &c.pairs {
+                is_held[v as usize] = true;
+            }
+            let splay_of: Vec<(u32, usize)> = c
+                .pairs
+                .iter()
+                .map(|&(v, k)| (v, active[k as usize]))
+                .collect();
+            let model = untangled(
+                moved,
+                mesh.triangles,
+                &is_held,
+                &splay_of,
+                &mut figures,
+                &mut outliers,
+                (pass, CARRIED_UNTANGLE_ROUNDS),
+                cb,
+            )?;
+            passes.push(figures);
+            outliers.sort_unstable();
+            outliers.dedup();
+            return Ok(Model {
+                mesh: model,
+                outliers,
+                passes,
+            });
         }
         let held: Vec<(u32, DVec3)> = a
             .pairs
@@ -206,24 +312,24 @@ pub fn reconstruct(
         let (deformed, pinned, is_held) =
             deform_with_sight_lines(input, &mesh, held, &kept, h, options, pass, cb)?;
         figures.pinned = pinned;
-        let stage = Stage::Untangle { pass };
-        report(cb, Progress::Started(stage))?;
-        let mut model = Mesh {
-            vertices: deformed,
-            triangles: mesh.triangles,
-        };
-        let u = untangle::untangle(&mut model, &is_held);
-        figures.crossings = u.crossings;
-        figures.released = u.released.len();
-        // A released vertex's splay point is an outlier now.
-        for v in u.released {
-            if let Some(&(_, s)) = splay_of.iter().find(|(w, _)| *w == v) {
-                outliers.push(s);
-            }
-        }
-        report(cb, Progress::Finished { stage, bytes: 0 })?;
+        let model = untangled(
+            deformed,
+            mesh.triangles.clone(),
+            &is_held,
+            &splay_of,
+            &mut figures,
+            &mut outliers,
+            (pass, untangle::ROUNDS),
+            cb,
+        )?;
         passes.push(figures);
+        if pass < last {
+            active.retain(|s| !dropped.contains(s));
+            coarse = Some((mesh, model.vertices));
+            continue;
+        }
         outliers.sort_unstable();
+        outliers.dedup();
         return Ok(Model {
             mesh: model,
             outliers,
@@ -231,6 +337,40 @@ pub fn reconstruct(
         });
     }
     unreachable!("options were checked to hold a voxel size")
+}
+
+/// Untangles the deformed `vertices` around their held ones, counting
+/// what is left in `figures` and the splay points of released vertices
+/// among the `outliers`.
+#[allow(clippy::too_many_arguments)]
+fn untangled(
+    vertices: Vec<DVec3>,
+    triangles: Vec<[u32; 3]>,
+    is_held: &[bool],
+    splay_of: &[(u32, usize)],
+    figures: &mut PassFigures,
+    outliers: &mut Vec<usize>,
+    (pass, rounds): (usize, usize),
+    cb: &mut Callback<'_>,
+) -> Result<Mesh, ReconstructError> {
+    let stage = Stage::Untangle { pass };
+    report(cb, Progress::Started(stage))?;
+    let mut model = Mesh {
+        vertices,
+        triangles,
+    };
+    let u = untangle::untangle_rounds(&mut model, is_held, rounds);
+    figures.crossings = u.crossings;
+    figures.released = u.released.len();
+    // A released vertex's splay point is an outlier now.
+    let of: std::collections::HashMap<u32, usize> = splay_of.iter().copied().collect();
+    for v in u.released {
+        if let Some(&s) = of.get(&v) {
+            outliers.push(s);
+        }
+    }
+    report(cb, Progress::Finished { stage, bytes: 0 })?;
+    Ok(model)
 }
 
 /// The solids of `mesh` that hold a station (or pass within two voxels

@@ -37,6 +37,12 @@ pub enum Stage {
         /// Which solve of the pass.
         round: usize,
     },
+    /// Carrying the coarse mesh's deformation to the fine mesh, and the
+    /// fine mesh's local solves onto the splay points.
+    Carry {
+        /// Which pass.
+        pass: usize,
+    },
     /// Relaxing the model where it cuts through itself.
     Untangle {
         /// Which pass.
@@ -53,6 +59,7 @@ impl fmt::Display for Stage {
             Stage::Deform { pass, round } => {
                 write!(f, "deforming (pass {}, solve {})", pass + 1, round + 1)
             }
+            Stage::Carry { pass } => write!(f, "carrying the deformation (pass {})", pass + 1),
             Stage::Untangle { pass } => write!(f, "untangling (pass {})", pass + 1),
         }
     }

@@ -162,6 +162,12 @@ impl<'a> MeshQuery<'a> {
 
     /// The distance from `p` to the surface (m).
     pub fn distance(&self, p: DVec3) -> f64 {
+        self.closest(p).map_or(f64::INFINITY, |c| c.0)
+    }
+
+    /// The closest point of the surface to `p`: its distance, the face it
+    /// is on and the point (`None` for a mesh with no face).
+    pub fn closest(&self, p: DVec3) -> Option<(f64, u32, DVec3)> {
         let c = self.cell;
         let at = [key(p.x, c), key(p.y, c), key(p.z, c)];
         // Rings nearer than the mesh's box hold nothing.
@@ -171,11 +177,15 @@ impl<'a> MeshQuery<'a> {
             .max_element();
         let first = ((outside / c).floor() as i32 - 1).max(0);
         let span = ((self.hi - self.lo).max_element() / c) as i32 + 2;
-        let mut best = f64::INFINITY;
-        let test = |f: u32, best: &mut f64| {
+        let mut best: Option<(f64, u32, DVec3)> = None;
+        let test = |f: u32, best: &mut Option<(f64, u32, DVec3)>| {
             let t = self.mesh.triangles[f as usize];
             let [a, b, cc] = t.map(|i| self.mesh.vertices[i as usize]);
-            *best = best.min(closest_on_triangle(p, a, b, cc).distance(p));
+            let q = closest_on_triangle(p, a, b, cc);
+            let d = q.distance(p);
+            if best.is_none_or(|b| d < b.0) {
+                *best = Some((d, f, q));
+            }
         };
         if first > 0 && first + span > 64 {
             // Far away: every face.
@@ -188,21 +198,24 @@ impl<'a> MeshQuery<'a> {
             for i in -r..=r {
                 for j in -r..=r {
                     let edge = i.abs() == r || j.abs() == r;
-                    let ks: Vec<i32> = if edge {
-                        (-r..=r).collect()
-                    } else {
-                        vec![-r, r]
-                    };
-                    for k in ks {
+                    let mut visit = |k: i32| {
                         if let Some(fs) = self.cells.get(&[at[0] + i, at[1] + j, at[2] + k]) {
                             for &f in fs {
                                 test(f, &mut best);
                             }
                         }
+                    };
+                    if edge {
+                        (-r..=r).for_each(&mut visit);
+                    } else {
+                        visit(-r);
+                        if r != 0 {
+                            visit(r);
+                        }
                     }
                 }
             }
-            if best <= r as f64 * c {
+            if best.is_some_and(|b| b.0 <= r as f64 * c) {
                 return best;
             }
         }

@@ -15,7 +15,7 @@ use crate::intersect::{crossings_near, self_intersections};
 use crate::mesh::Mesh;
 
 /// How many rounds of finding the crossings and relaxing around them.
-const ROUNDS: usize = 20;
+pub const ROUNDS: usize = 20;
 /// Relaxation steps per round.
 const STEPS: usize = 4;
 /// How many rings of neighbours around a crossing face are relaxed.
@@ -33,12 +33,19 @@ pub struct Untangled {
 /// Relaxes `mesh`'s free vertices (`held[v]` false) around its
 /// self-intersections, letting held ones go when that stops helping.
 pub fn untangle(mesh: &mut Mesh, held: &[bool]) -> Untangled {
+    untangle_rounds(mesh, held, ROUNDS)
+}
+
+/// [`untangle`] with at most `rounds` rounds (a mesh of millions of
+/// faces carried from a coarse one gets few: its folds are mostly the
+/// coarse mesh's, which the coarse untangling already worked on).
+pub fn untangle_rounds(mesh: &mut Mesh, held: &[bool], rounds: usize) -> Untangled {
     let neighbours = mesh.neighbours();
     let mut held = held.to_vec();
     let mut out = Untangled::default();
     let mut crossing = self_intersections(mesh, usize::MAX);
     let (mut best, mut stuck) = (crossing.len(), 0);
-    for _ in 0..ROUNDS {
+    for _ in 0..rounds {
         if crossing.is_empty() {
             return out;
         }

@@ -50,6 +50,19 @@ fn tetrahedra(t: &StationTurtle) -> impl Iterator<Item = [DVec3; 4]> + '_ {
 /// give (at most about five mesh vertices per voxel face of surface, each
 /// with its share of triangles, Laplacian and factor).
 pub fn estimate(stations: &[StationTurtle], h: f64) -> u64 {
+    let (grid, area) = grid_and_area(stations, h);
+    // Per mesh vertex: position, two triangles, a Laplacian row, a row of
+    // the biharmonic system and of its factor: about 1.2 KiB.
+    grid + (area / (h * h) * 5.0 * 1200.0) as u64
+}
+
+/// The bytes of the grid alone at voxel size `h` (the first part of
+/// [`estimate`]: each tetrahedron's blocks counted alone).
+pub fn estimate_grid(stations: &[StationTurtle], h: f64) -> u64 {
+    grid_and_area(stations, h).0
+}
+
+fn grid_and_area(stations: &[StationTurtle], h: f64) -> (u64, f64) {
     let b = h * BLOCK as f64;
     let mut blocks = 0.0f64;
     let mut area = 0.0f64;
@@ -71,11 +84,7 @@ pub fn estimate(stations: &[StationTurtle], h: f64) -> u64 {
             area += (q - p).cross(r - p).length() * 0.5;
         }
     }
-    let grid = blocks * 93.0;
-    // Per mesh vertex: position, two triangles, a Laplacian row, a row of
-    // the biharmonic system and of its factor: about 1.2 KiB.
-    let mesh = area / (h * h) * 5.0 * 1200.0;
-    (grid + mesh) as u64
+    ((blocks * 93.0) as u64, area)
 }
 
 /// Checks that every turtle's voxel indices fit the grid at size `h`.
