@@ -2,18 +2,22 @@
 //! are known, as `hedgehog reconstruct` builds its input (the checks'
 //! outliers left out, the extended turtles of `geometry::reconstruction`),
 //! at 150 and at 50 splays a station with the default reading noise and
-//! 1 % outliers (voxels 0.15 then 0.12 m): the model is watertight, holds
-//! every station, passes within 0.02 m of at least 95 % of the splay
-//! points it was given, and points on the true wall (other rays from the
-//! stations) lie within 0.20 m of it for at least 85 % with a median under
-//! 0.07 m (issue 28's figures).
+//! 1 % outliers: the model is watertight, holds every station, passes
+//! within 0.02 m of at least 95 % of the splay points it was given, and
+//! points on the true wall (other rays from the stations) lie within
+//! 0.30 m of it for at least 95 %, within 0.20 m for at least 85 %, with
+//! a median under 0.07 m (issue 28's figures).
 //!
-//! Two of issue 28's figures are not met yet, and the tests hold them
-//! where they stand so that they can only get better (BENCHMARKS.md has
-//! the figures): at 150 splays the untangling leaves a few pairs of faces
-//! crossing (22 among 630,000 faces; the issue asks for none; at most 30
-//! pass), and at 50 splays 94.8 % of the wall is within 0.30 m (the issue
-//! asks for 95 %; 94.5 % passes).
+//! At 50 splays the deformation is solved on a 0.15 m mesh and carried to
+//! voxels of 0.08 then 0.06 m (`reconstruct::carry`): every figure of the
+//! issue is met, no face crossing another included (BENCHMARKS.md).
+//!
+//! At 150 splays (voxels 0.15 then 0.12 m, solved on the 0.12 m mesh as
+//! the paper writes it) one figure is **not met**: the untangling leaves
+//! 22 pairs of faces crossing among 630,000 faces (the issue asks for
+//! none; carrying from 0.15 m to 0.06 m leaves more, 1,715). The test
+//! holds it at the 22 measured so that it can only get better; every
+//! other figure is held at the issue's threshold.
 
 mod synthetic_support;
 
@@ -50,9 +54,9 @@ fn share(v: &[f64], limit: f64) -> f64 {
     v.iter().filter(|&&d| d <= limit).count() as f64 / v.len() as f64
 }
 
-/// What a cave must reach: the share of the wall within 0.30 m, and how
-/// many pairs of faces may still cross.
-fn check_cave(splays: usize, wall_30: f64, crossings: usize) {
+/// A cave reconstructed with `options` reaches issue 28's figures, with at
+/// most `crossings` pairs of faces crossing.
+fn check_cave(splays: usize, options: Options, crossings: usize) {
     let cave = CaveSpec {
         seed: 5,
         stations: 6,
@@ -76,10 +80,6 @@ fn check_cave(splays: usize, wall_30: f64, crossings: usize) {
     let scope: BTreeSet<String> = hh.stations.keys().cloned().collect();
     let rec = reconstruction_input(field, &scope, &outliers, opts.min_splays);
     assert_eq!(rec.input.stations.len(), 6, "{:?}", rec.left_out);
-    let options = Options {
-        voxels: vec![0.15, 0.12],
-        ..Options::default()
-    };
     let model = reconstruct(&rec.input, &options, &mut |_: Progress| Flow::Continue).unwrap();
     let m = &model.mesh;
     assert_eq!(m.check_closed(), Ok(()), "watertight");
@@ -139,21 +139,30 @@ fn check_cave(splays: usize, wall_30: f64, crossings: usize) {
         last.crossings
     );
     assert!(near >= 0.95, "splays within 0.02 m: {near}");
-    assert!(w30 >= wall_30, "wall within 0.30 m: {w30}");
+    assert!(w30 >= 0.95, "wall within 0.30 m: {w30}");
     assert!(w20 >= 0.85, "wall within 0.20 m: {w20}");
     assert!(median < 0.07, "median: {median}");
 }
 
 #[test]
 fn a_synthetic_cave_at_150_splays() {
-    // Issue 28: no crossing; 22 are left today (30 allowed: a ceiling,
-    // not a goal).
-    check_cave(150, 0.95, 30);
+    // Issue 28 asks for no crossing; 22 are left (a ceiling at what is
+    // measured, not the goal).
+    let options = Options {
+        voxels: vec![0.15, 0.12],
+        solve_voxel: None,
+        ..Options::default()
+    };
+    check_cave(150, options, 22);
 }
 
 #[test]
 fn a_synthetic_cave_at_50_splays() {
-    // Issue 28: 95 % within 0.30 m; 94.8 % today (94.5 % allowed: a
-    // floor, not a goal).
-    check_cave(50, 0.945, 0);
+    // Every figure of issue 28, carried from a 0.15 m solve mesh.
+    let options = Options {
+        voxels: vec![0.08, 0.06],
+        solve_voxel: Some(0.15),
+        ..Options::default()
+    };
+    check_cave(50, options, 0);
 }

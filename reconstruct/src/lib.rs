@@ -180,13 +180,23 @@ pub fn reconstruct(
     let last = sizes.len() - 1;
     // With carrying: the coarse rest mesh and its deformed positions.
     let mut coarse: Option<(Mesh, Vec<DVec3>)> = None;
-    for (pass, &h) in sizes.iter().enumerate() {
-        let grid = voxelise::union(&input.stations, h, pass, cb)?;
-        let (voxels, blocks) = (grid.count(), grid.block_count());
-        let all = surface::boundary(&grid, h, pass, cb)?;
-        drop(grid);
-        let (mesh, dropped_solids) = with_stations(&all, input, h);
-        drop(all);
+    for (pass, &planned) in sizes.iter().enumerate() {
+        let mut h = planned;
+        let (mesh, voxels, blocks, dropped_solids) = loop {
+            let grid = voxelise::union(&input.stations, h, pass, cb)?;
+            let (voxels, blocks) = (grid.count(), grid.block_count());
+            let all = surface::boundary(&grid, h, pass, cb)?;
+            drop(grid);
+            // A carried solve mesh larger than planned (the probe missed
+            // detail) is made again, coarser, rather than factored.
+            let over = all.vertices.len() as f64 / plan::SOLVE_VERTICES;
+            if carried && pass == 0 && over > 1.1 {
+                h *= over.sqrt() * 1.05;
+                continue;
+            }
+            let (mesh, dropped_solids) = with_stations(&all, input, h);
+            break (mesh, voxels, blocks, dropped_solids);
+        };
         let stage = Stage::Constrain { pass };
         report(cb, Progress::Started(stage))?;
         let points: Vec<DVec3> = active.iter().map(|&s| input.splays[s].point).collect();

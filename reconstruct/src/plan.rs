@@ -100,7 +100,13 @@ pub fn plan(input: &Input, options: &Options) -> Result<Plan, ReconstructError> 
         } else {
             CARRIED_VERTEX
         };
-        let v = vertices_at(h);
+        // A carried solve mesh is made again coarser when larger than
+        // planned (`crate::reconstruct`), so it never factors more.
+        let v = if carried && pass == 0 {
+            vertices_at(h).min(1.1 * SOLVE_VERTICES)
+        } else {
+            vertices_at(h)
+        };
         out.vertices.push(v as u64);
         out.bytes
             .push((v * per) as u64 + voxelise::estimate_grid(&input.stations, h));
