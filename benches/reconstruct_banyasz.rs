@@ -4,7 +4,9 @@
 //! voxels 0.04 then 0.03 m (`benches/reconstruct.rs` says what the methods
 //! are), and the distances of points on the true wall (where other rays
 //! from the stations meet it, 60 a station) to the model. The method as
-//! written is refused by the memory estimate at these voxels (printed).
+//! written is refused by the memory estimate at these voxels, and so
+//! today is the carried one (40 GiB estimated at 0.04 m); a refused case
+//! is printed as such and not timed.
 //!
 //! `cargo bench --bench reconstruct_banyasz` (ten runs, flat sampling:
 //! long; each run is minutes).
@@ -38,9 +40,16 @@ fn banyasz_bench(c: &mut Criterion) {
         &carried(),
         &wall,
     );
-    g.bench_function("carried from 0.1 m, 0.04 then 0.03 m", |b| {
-        b.iter(|| run(&input, &carried()))
-    });
+    // Refused by the memory estimate today (BENCHMARKS.md): nothing to
+    // time, said on the terminal.
+    match reconstruct::check(&input, &carried()) {
+        Ok(_) => {
+            g.bench_function("carried from 0.1 m, 0.04 then 0.03 m", |b| {
+                b.iter(|| run(&input, &carried()))
+            });
+        }
+        Err(e) => eprintln!("Bányász-scale, carried, 0.04 then 0.03 m: NOT TIMED, refused: {e}"),
+    }
     g.finish();
 }
 
