@@ -235,7 +235,13 @@ pub fn reconstruct(
             active.retain(|s| !dropped.contains(s));
             let stage = Stage::Carry { pass };
             report(cb, Progress::Started(stage))?;
-            let (coarse_rest, coarse_moved) = coarse.take().expect("the coarse pass ran first");
+            // The coarse pass (pass 0) ran first and left its solution;
+            // a plan that carries has at least two passes.
+            let Some((coarse_rest, coarse_moved)) = coarse.take() else {
+                return Err(ReconstructError::BadVoxel {
+                    sizes: options.voxels.clone(),
+                });
+            };
             let mut moved = carry::carry(&coarse_rest, &coarse_moved, &mesh);
             drop((coarse_rest, coarse_moved));
             let points: Vec<DVec3> = active.iter().map(|&s| input.splays[s].point).collect();

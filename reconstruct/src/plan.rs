@@ -69,7 +69,11 @@ pub fn plan(input: &Input, options: &Options) -> Result<Plan, ReconstructError> 
         .vertices
         .len() as f64;
     let vertices_at = |h: f64| MARGIN * probe * (coarsest / h).powi(2);
-    let last = *options.voxels.last().expect("checked not empty");
+    let Some(&last) = options.voxels.last() else {
+        return Err(ReconstructError::BadVoxel {
+            sizes: options.voxels.clone(),
+        });
+    };
     // Carried when the solve mesh is at least twice as coarse as the last
     // pass's, or the last pass's mesh is too large to factor; the solve
     // mesh made coarser where its own would be.
