@@ -455,26 +455,9 @@ fn vertex_faces(mesh: &Mesh) -> VertexFaces {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::Grid;
     use crate::progress::Flow;
     use crate::query::MeshQuery;
-    use crate::surface::boundary;
-
-    fn ball(r: f64, h: f64) -> Mesh {
-        let mut g = Grid::new();
-        let n = (r / h) as i32 + 2;
-        for i in -n..n {
-            for j in -n..n {
-                for k in -n..n {
-                    let p = (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * h;
-                    if p.length() < r {
-                        g.set(i, j, k);
-                    }
-                }
-            }
-        }
-        boundary(&g, h, 0, &mut |_: Progress| Flow::Continue).unwrap()
-    }
+    use crate::test_support::ball;
 
     #[test]
     fn a_fine_mesh_follows_the_coarse_meshs_stretch() {

@@ -58,6 +58,8 @@ pub mod progress;
 pub mod query;
 pub mod solver;
 pub mod surface;
+#[cfg(test)]
+mod test_support;
 pub mod untangle;
 pub mod voxelise;
 
