@@ -177,14 +177,11 @@ pub struct SimArgs {
     /// every --interval; the coefficient memory takes writes.
     #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = "bundled")]
     pub calibration: Option<String>,
-    /// With --calibration: these shots (1-based, comma-separated) are taken beside a piece
-    /// of steel, which disturbs their magnetometer reading.
-    #[arg(
-        long,
-        value_name = "N,N,…",
-        value_delimiter = ',',
-        requires = "calibration"
-    )]
+    /// These shots (1-based, comma-separated, in the order the device takes them; with
+    /// --calibration, these readings) are taken beside a piece of steel, which disturbs the
+    /// magnetic field the device reads: their azimuth turns, and an X310's |M| and dip
+    /// change (a DistoX or calibration check should flag them).
+    #[arg(long, value_name = "N,N,…", value_delimiter = ',')]
     pub magnet: Vec<usize>,
     /// Play a synthetic cave: good (neighbouring turtles overlap) or bad (a crawl station
     /// cut off from its neighbours, a hemisphere left unsampled).
@@ -385,6 +382,14 @@ pub struct CheckArgs {
     /// Directions sampled per turtle when estimating overlaps.
     #[arg(long, default_value_t = 256)]
     pub samples: usize,
+    /// A shot whose |M| is further than this many percent from its device's other shots
+    /// in the trip gets a `magnetic` note (X310 family).
+    #[arg(long, value_name = "PCT", default_value_t = 1.0)]
+    pub magnetic_pct: f64,
+    /// A shot whose dip is further than this many degrees from its device's other shots
+    /// in the trip gets a `magnetic` note.
+    #[arg(long, value_name = "DEG", default_value_t = 2.0)]
+    pub dip_deg: f64,
 }
 
 /// `hedgehog devices`.

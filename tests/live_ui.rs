@@ -134,7 +134,10 @@ fn bad_survey_shows_the_isolated_alarm_at_the_crawl_station_and_the_good_one_no_
         let word = match f.kind {
             FindingKind::Isolated | FindingKind::Split | FindingKind::Untied => "ALARM",
             FindingKind::Reach | FindingKind::Hole => "guidance",
-            FindingKind::Outlier | FindingKind::Sparse | FindingKind::Pmls => "note",
+            FindingKind::Outlier
+            | FindingKind::Sparse
+            | FindingKind::Pmls
+            | FindingKind::Magnetic => "note",
         };
         assert!(label.starts_with(word), "{label}");
         if let Some(aim) = f.aim {

@@ -107,6 +107,8 @@ pub struct Device {
     calibration: VecDeque<CalibrationReading>,
     calibration_index: u8,
     taken: usize,
+    /// The shots (1-based, in the order taken) taken beside steel.
+    near_steel: std::collections::BTreeSet<usize>,
     calibration_mode: bool,
     silent: bool,
     laser: bool,
@@ -134,6 +136,7 @@ impl Device {
             calibration: VecDeque::new(),
             calibration_index: 0,
             taken: 0,
+            near_steel: Default::default(),
             calibration_mode: false,
             silent: false,
             laser: false,
@@ -206,6 +209,13 @@ impl Device {
     /// Adds shots for the device to take, in order.
     pub fn load_shots(&mut self, shots: impl IntoIterator<Item = ScenarioShot>) {
         self.shots.extend(shots);
+    }
+
+    /// Takes these shots (1-based, counted in the order the device takes
+    /// them) beside a piece of steel ([`crate::steel`]): their azimuth, |M|
+    /// and dip read as the disturbed field gives them.
+    pub fn near_steel(&mut self, shots: impl IntoIterator<Item = usize>) {
+        self.near_steel.extend(shots);
     }
 
     /// Adds recorded packets to send as they are (sequence bits are the
@@ -295,7 +305,11 @@ impl Device {
             let Some(s) = self.shots.pop_front() else {
                 return false;
             };
-            let (m, v) = encode_shot(self.config.model, &s);
+            let (m, v) = if self.near_steel.contains(&(self.taken + 1)) {
+                encode_shot_near_steel(self.config.model, &s)
+            } else {
+                encode_shot(self.config.model, &s)
+            };
             match v {
                 Some(v) => vec![m.to_vec(), v.to_vec()],
                 None => vec![m.to_vec()],
@@ -589,15 +603,30 @@ fn board(model: Model) -> Board {
     }
 }
 
-/// |G| and |M| of every simulated shot (unitless \[ID2\]), and a dip of −62°,
-/// a northern cave's.
+/// |G| of every simulated shot (unitless \[ID2\]); |M| and the dip are
+/// [`crate::steel`]'s Earth's field.
 const ABS_G: u16 = 16384;
-const ABS_M: u16 = 14500;
-const DIP_DEG: f64 = -62.0;
 
 /// The packets a device of `model` sends for a shot: the measurement and,
 /// for the X310 family, the vector \[ID2\]. Sequence bits are left clear.
 pub fn encode_shot(model: Model, s: &ScenarioShot) -> ([u8; 8], Option<[u8; 8]>) {
+    encode_reading(model, s, crate::steel::ABS_M, crate::steel::DIP_DEG)
+}
+
+/// The packets of shot `s` taken beside a piece of steel
+/// ([`crate::steel::near_steel`]): its azimuth turned, its |M| and dip
+/// changed.
+pub fn encode_shot_near_steel(model: Model, s: &ScenarioShot) -> ([u8; 8], Option<[u8; 8]>) {
+    let (read, abs_m, dip) = crate::steel::near_steel(s);
+    encode_reading(model, &read, abs_m, dip)
+}
+
+fn encode_reading(
+    model: Model,
+    s: &ScenarioShot,
+    abs_m: u16,
+    dip_deg: f64,
+) -> ([u8; 8], Option<[u8; 8]>) {
     let b = board(model);
     let mm = (s.distance_m * 1000.0).round().max(0.0) as u64;
     let distance = wire::distance_raw(b, mm);
@@ -614,9 +643,9 @@ pub fn encode_shot(model: Model, s: &ScenarioShot) -> ([u8; 8], Option<[u8; 8]>)
     // the vector [ID2].
     let [roll_low, roll_high] = wire::angle_raw(s.roll_deg).to_le_bytes();
     let m = wire::measurement(distance, azimuth, inclination, roll_high);
-    let dip = wire::signed_angle_raw(DIP_DEG);
+    let dip = wire::signed_angle_raw(dip_deg);
     (
         m,
-        Some(wire::vector(s.backsight, ABS_G, ABS_M, dip, roll_low)),
+        Some(wire::vector(s.backsight, ABS_G, abs_m, dip, roll_low)),
     )
 }

@@ -20,6 +20,7 @@
 //! - [`scenario`]: what the device measures; [`survey`] plays the survey
 //!   files the `survey-files` crate reads (PMLS, TopoDroid, PocketTopo,
 //!   Polygon); [`synthetic`] builds a cave with known walls.
+//! - [`steel`]: what a shot taken beside a piece of steel reads.
 //! - [`surveyor`]: the surveyor's hands: when each shot is taken, in what
 //!   order a table is played, what is said at each station.
 //! - [`setup`], [`run`], [`transport`]: a simulator built from options,
@@ -37,6 +38,7 @@ pub mod run;
 pub mod sap;
 pub mod scenario;
 pub mod setup;
+pub mod steel;
 pub mod survey;
 pub mod surveyor;
 pub mod synthetic;

@@ -200,6 +200,12 @@ impl Runner {
         waited.map(|_| ())
     }
 
+    /// Takes these shots (1-based, in the order taken) beside a piece of
+    /// steel ([`Device::near_steel`]).
+    pub fn near_steel(&mut self, shots: &[usize]) {
+        self.device.near_steel(shots.iter().copied());
+    }
+
     /// The device.
     pub fn device(&self) -> &Device {
         &self.device

@@ -365,6 +365,19 @@ impl Sim {
         }
     }
 
+    /// Takes these shots (1-based, in the order taken) beside a piece of
+    /// steel ([`crate::steel`]); `false` for a BRIC, whose simulator models
+    /// no magnetic field.
+    pub fn near_steel(&mut self, shots: &[usize]) -> bool {
+        match self {
+            Sim::Distox(r) => {
+                r.near_steel(shots);
+                true
+            }
+            Sim::Bric(_) => shots.is_empty(),
+        }
+    }
+
     /// Runs until stopped; returns the shots taken and the packets left
     /// unacknowledged.
     pub fn run(&mut self) -> std::io::Result<(usize, usize)> {

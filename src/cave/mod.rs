@@ -70,7 +70,9 @@ use glam::DVec3;
 
 pub use fields::{CheckFields, FieldChange, FieldCounts, NewSplay};
 
-use crate::geometry::checks::{CheckOptions, CheckReport, Finding, PieceChecks, pmls_notes};
+use crate::geometry::checks::{
+    CheckOptions, CheckReport, Finding, PieceChecks, magnetic_notes, pmls_notes,
+};
 use crate::geometry::hedgehog::{Hedgehogs, MIN_SPLAY_M, SplayVector};
 use crate::geometry::scope::trip_scope;
 use crate::ids::{DeviceId, ShotRowId, TripId};
@@ -407,11 +409,28 @@ impl CaveModel {
         Some(CheckFields::new(c.hedgehogs.clone(), c.opts.clone()))
     }
 
-    /// The checks' report: every piece's findings and the `pmls` notes,
-    /// alarms first (none without checks).
+    /// The checks' report: every piece's findings and the notes
+    /// ([`CaveModel::notes`]), alarms first (none without checks).
     pub fn report(&mut self) -> Option<CheckReport> {
-        let pmls = self.checks.as_ref().map(|c| c.pmls.clone())?;
-        Some(report_of(self.fields()?, pmls))
+        let notes = self.notes()?;
+        Some(report_of(self.fields()?, notes))
+    }
+
+    /// The notes the check adds to its fields' findings (when the model was
+    /// asked for checks): the `pmls` notes of the scope's stations, then the
+    /// `magnetic` notes of the trip in view's shots (every trip's, with the
+    /// whole cave in view).
+    pub fn notes(&self) -> Option<Vec<Finding>> {
+        let c = self.checks.as_ref()?;
+        let trip = self.rows.trip.as_ref().map(|t| t.trip);
+        let mut notes = c.pmls.clone();
+        notes.extend(magnetic_notes(
+            &self.rows.shots,
+            &self.rows.stations,
+            trip,
+            &c.opts.magnetic,
+        ));
+        Some(notes)
     }
 
     /// Follows the log: takes what changed since the last read in place,
@@ -644,11 +663,15 @@ impl CaveModel {
 }
 
 /// Whether `now` is `held` with its vector packet added: only the vector,
-/// the roll and, for a shot that is not a leg, the backsight flag differ.
+/// the roll, the |G|, |M| and dip and, for a shot that is not a leg, the
+/// backsight flag differ.
 fn only_its_vector_came(held: &ShotRow, now: &ShotRow) -> bool {
     let mut was = held.clone();
     was.vector_raw.clone_from(&now.vector_raw);
     was.roll_deg = now.roll_deg;
+    was.abs_g = now.abs_g;
+    was.abs_m = now.abs_m;
+    was.dip_deg = now.dip_deg;
     if now.to_station.is_none() {
         was.backsight = now.backsight;
     }
@@ -657,9 +680,9 @@ fn only_its_vector_came(held: &ShotRow, now: &ShotRow) -> bool {
 
 /// The report of fields and the `pmls` notes, alarms first: what
 /// `hedgehog check` writes and the live view shows.
-pub fn report_of(fields: &PieceChecks, pmls: Vec<Finding>) -> CheckReport {
+pub fn report_of(fields: &PieceChecks, notes: Vec<Finding>) -> CheckReport {
     let mut report = fields.report();
-    report.findings.extend(pmls);
+    report.findings.extend(notes);
     report.findings.sort_by_key(|f| f.kind.class());
     report
 }

@@ -5,7 +5,9 @@
 //! piece of the leg network in scope is checked alone; a piece not tied to
 //! the cave is an `untied` alarm. The `pmls` notes say where PMLS would
 //! place a station of a `--legs measured` PMLS export more than a few
-//! centimetres from its coordinates.
+//! centimetres from its coordinates. The `magnetic` notes name the shots
+//! whose |M| or dip departs from their device's other shots in the trip
+//! (`--magnetic-pct`, `--dip-deg`).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{self, Write};
@@ -15,6 +17,7 @@ use hedgehog::cave::{CaveModel, TripPick};
 use hedgehog::geometry::checks::{CheckOptions, FindingKind};
 use hedgehog::geometry::findings::CheckReport;
 use hedgehog::store::Trip;
+use hedgehog::survey::magnetic::MagneticRules;
 
 use super::{open_log_read_only, pick_trip};
 use crate::cli::CheckArgs;
@@ -42,7 +45,15 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
         json,
         min_splays,
         samples,
+        magnetic_pct,
+        dip_deg,
     } = args;
+    for (flag, v) in [("--magnetic-pct", magnetic_pct), ("--dip-deg", dip_deg)] {
+        anyhow::ensure!(
+            v.is_finite() && v > 0.0,
+            "{flag} {v}: give a positive amount"
+        );
+    }
     let mut store = open_log_read_only(&db)?;
     // The whole cave is placed and built; the check looks at the
     // trip's stations and the cave's turtles around them.
@@ -54,6 +65,11 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
     let opts = CheckOptions {
         min_splays,
         samples,
+        magnetic: MagneticRules {
+            abs_m_pct: magnetic_pct,
+            dip_deg,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let pick = t.as_ref().map_or(TripPick::Cave, |t| TripPick::Id(t.id));

@@ -78,7 +78,11 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         },
     };
     let _ = args.pty;
+    let calibrating = matches!(opts.scenario, Scenario::Calibration(_));
     let mut runner = build(&opts)?;
+    if !calibrating && !runner.near_steel(&args.magnet) {
+        anyhow::bail!("--magnet: the simulated BRIC models no magnetic field");
+    }
     let mut out = io::stdout().lock();
     writeln!(out, "{}", runner.describe())?;
     out.flush()?;

@@ -29,6 +29,10 @@
 //!   how far ([`pmls_notes`]). The default PMLS export closes the loops,
 //!   so this says what `--legs measured` would cost.
 //!
+//! - **magnetic** (a note): a shot whose |M| or dip departs from its
+//!   device's other shots in the trip ([`crate::survey::magnetic`]): read
+//!   beside steel, its azimuth is wrong ([`magnetic_notes`]).
+//!
 //! Findings are values with a message a caver understands
 //! ([`super::findings`] words them). The work is done by [`Field`], which
 //! also follows a trip shot by shot; this module is the one call that
@@ -74,6 +78,30 @@ pub fn pmls_notes(snap: &Snapshot, scope: Option<&BTreeSet<String>>) -> Vec<Find
     off.sort_by(|a, b| b.0.total_cmp(&a.0).then_with(|| a.1.cmp(&b.1)));
     off.into_iter()
         .map(|(d, s)| findings::pmls(&s, d))
+        .collect()
+}
+
+/// The `magnetic` notes of the shots `rows` of trip `trip` (every trip
+/// when `None`), in row order; `stations` names the stations the shots are
+/// placed at.
+pub fn magnetic_notes(
+    rows: &[crate::store::ShotRow],
+    stations: &std::collections::BTreeMap<crate::ids::StationId, String>,
+    trip: Option<crate::ids::TripId>,
+    rules: &crate::survey::magnetic::MagneticRules,
+) -> Vec<Finding> {
+    let of_trip = rows.iter().filter(|r| trip.is_none_or(|t| r.trip == t));
+    let by_id: std::collections::BTreeMap<_, _> = rows.iter().map(|r| (r.id, r)).collect();
+    crate::survey::magnetic::disturbed(of_trip, rules)
+        .iter()
+        .map(|d| {
+            let station = by_id
+                .get(&d.shot)
+                .and_then(|r| r.from_station)
+                .and_then(|s| stations.get(&s))
+                .map(String::as_str);
+            findings::magnetic(station, d.shot.0, d, rules)
+        })
         .collect()
 }
 

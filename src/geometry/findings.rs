@@ -31,6 +31,8 @@ pub struct CheckOptions {
     /// ...where that turtle's face is at most this many steradians (a finely
     /// sampled wall, not a guess across a gap).
     pub inside_face_sr: f64,
+    /// When a shot's magnetic field counts as disturbed (`magnetic`).
+    pub magnetic: crate::survey::magnetic::MagneticRules,
 }
 
 impl Default for CheckOptions {
@@ -43,6 +45,7 @@ impl Default for CheckOptions {
             inside_margin_m: 0.5,
             inside_ratio: 0.25,
             inside_face_sr: 0.01,
+            magnetic: Default::default(),
         }
     }
 }
@@ -94,11 +97,14 @@ pub enum FindingKind {
     /// from the cave's coordinates (a note: the default PMLS export closes
     /// the loops).
     Pmls,
+    /// A shot whose |M| or dip departs from the trip's other shots: read
+    /// beside steel, its azimuth is not to be trusted (a note).
+    Magnetic,
 }
 
 impl FindingKind {
     /// Every kind, alarms first.
-    pub const ALL: [FindingKind; 8] = [
+    pub const ALL: [FindingKind; 9] = [
         FindingKind::Isolated,
         FindingKind::Split,
         FindingKind::Untied,
@@ -107,6 +113,7 @@ impl FindingKind {
         FindingKind::Outlier,
         FindingKind::Sparse,
         FindingKind::Pmls,
+        FindingKind::Magnetic,
     ];
 
     /// The word `hedgehog check` prints.
@@ -120,6 +127,7 @@ impl FindingKind {
             FindingKind::Outlier => "outlier",
             FindingKind::Sparse => "sparse",
             FindingKind::Pmls => "pmls",
+            FindingKind::Magnetic => "magnetic",
         }
     }
 
@@ -379,6 +387,49 @@ pub(super) fn pmls(name: &str, off_m: f64) -> Finding {
     Finding {
         pmls_off_m: Some(off_m),
         ..at_station(FindingKind::Pmls, name, message)
+    }
+}
+
+/// Shot `shot` (of station `station`, when it is placed at one) read a
+/// magnetic field `d` off the trip's other shots.
+pub(super) fn magnetic(
+    station: Option<&str>,
+    shot: i64,
+    d: &crate::survey::magnetic::Disturbed,
+    rules: &crate::survey::magnetic::MagneticRules,
+) -> Finding {
+    let mut off = Vec::new();
+    if d.abs_m_off {
+        off.push(format!(
+            "|M| {:.1}% {} (more than {}%)",
+            d.abs_m_pct.abs(),
+            if d.abs_m_pct > 0.0 {
+                "stronger"
+            } else {
+                "weaker"
+            },
+            rules.abs_m_pct
+        ));
+    }
+    if d.dip_off {
+        off.push(format!(
+            "dip {:+.1}° off (more than {}°)",
+            d.dip_deg, rules.dip_deg
+        ));
+    }
+    let at = station.map_or("(no station yet) ".to_string(), |s| {
+        format!("at station {s} ")
+    });
+    let message = format!(
+        "shot {shot} {at}read a magnetic field unlike the trip's other shots: {}; steel nearby (a ladder, a lamp, a karabiner)? Its azimuth is not to be trusted: move the steel away and shoot it again",
+        off.join(", ")
+    );
+    Finding {
+        kind: FindingKind::Magnetic,
+        stations: station.map(str::to_string).into_iter().collect(),
+        message,
+        shot: Some(shot),
+        ..Finding::default()
     }
 }
 

@@ -35,6 +35,14 @@ pub struct ShotRow {
     pub inclination_deg: f64,
     /// Roll in degrees; `None` when the device or file gives none.
     pub roll_deg: Option<f64>,
+    /// |G| as the device gave it (an X310's vector packet: unitless, to
+    /// compare with the same device's other shots); `None` without one.
+    pub abs_g: Option<f64>,
+    /// |M|, as `abs_g`.
+    pub abs_m: Option<f64>,
+    /// The magnetic dip in degrees (negative in the northern hemisphere);
+    /// `None` when the device or file gives none.
+    pub dip_deg: Option<f64>,
     /// Shot backwards (the X310's reverse bit).
     pub backsight: bool,
     /// The scan run it was taken in; `None`: not in a scan.
@@ -57,7 +65,7 @@ pub struct ShotRow {
 /// The columns of a [`ShotRow`], as [`shot_row`] reads them.
 const SHOT_COLUMNS: &str = "SELECT id, trip_id, device_id, link_shot, received_at, model, raw,
     vector_raw, distance_m, azimuth_deg, inclination_deg, roll_deg, backsight, scan_run, suspect,
-    from_station, to_station, deleted, comment FROM shots";
+    from_station, to_station, deleted, comment, abs_g, abs_m, dip_deg FROM shots";
 
 /// A [`ShotRow`] from a row of [`SHOT_COLUMNS`].
 fn shot_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ShotRow> {
@@ -75,6 +83,9 @@ fn shot_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ShotRow> {
         azimuth_deg: r.get::<_, Option<f64>>(9)?.unwrap_or(f64::NAN),
         inclination_deg: r.get::<_, Option<f64>>(10)?.unwrap_or(f64::NAN),
         roll_deg: r.get(11)?,
+        abs_g: r.get(19)?,
+        abs_m: r.get(20)?,
+        dip_deg: r.get(21)?,
         backsight: r.get(12)?,
         scan_run: r.get(13)?,
         suspect: r.get(14)?,

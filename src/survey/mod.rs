@@ -9,6 +9,8 @@
 //! - [`find`]: a station found by a typed name: ranked candidates (the
 //!   nearest first, by coordinates within one piece of the network) and
 //!   the nearest names by spelling.
+//! - [`magnetic`]: shots read in a disturbed magnetic field (their |M|
+//!   or dip off the trip's other shots).
 //! - [`pmls`]: how PMLS places the stations of its input (in file order,
 //!   no loop closed), for the PMLS export and the checks.
 //!
@@ -18,5 +20,6 @@
 pub mod coords;
 pub mod find;
 pub mod legs;
+pub mod magnetic;
 pub mod pmls;
 pub mod snapshot;

@@ -30,10 +30,9 @@ pub(super) struct CheckInput {
     pub last_shot: ShotRowId,
     /// The stations of the scope (`geometry::scope`).
     pub scope: BTreeSet<String>,
-    /// The `pmls` notes of the scope's stations (where PMLS would place
-    /// them from a `--legs measured` export), added to the check's
-    /// findings.
-    pub pmls: Vec<Finding>,
+    /// The notes added to the check's findings ([`CaveModel::notes`]: the
+    /// scope's `pmls` notes, the trip's `magnetic` notes).
+    pub notes: Vec<Finding>,
 }
 
 /// What a scene keeps from the worker.
@@ -57,12 +56,13 @@ pub(super) fn check_input(model: &mut CaveModel) -> Option<CheckInput> {
     model.trip()?;
     let last_shot = model.snapshot().last_shot;
     let changes = model.take_field_changes();
+    let notes = model.notes()?;
     let c = model.checks()?;
     Some(CheckInput {
         changes,
         last_shot,
         scope: c.scope.clone(),
-        pmls: c.pmls.clone(),
+        notes,
     })
 }
 

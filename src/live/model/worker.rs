@@ -297,7 +297,7 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Message>, counters: &Counters) {
             changes,
             last_shot,
             scope,
-            pmls,
+            notes,
         }) = job
         else {
             return;
@@ -317,7 +317,7 @@ fn check_loop(slot: &CheckSlot, tx: &Sender<Message>, counters: &Counters) {
             counters.checking.store(false, Ordering::SeqCst);
             continue;
         };
-        let report = report_of(f.fields(), pmls);
+        let report = report_of(f.fields(), notes);
         let done = f.counts();
         counters.field_builds.store(done.builds, Ordering::SeqCst);
         counters
