@@ -1485,3 +1485,41 @@ fn the_live_view_notes_where_pmls_would_place_a_station_of_a_measured_export() {
         .collect();
     assert_eq!(notes.len(), 3, "0 is where PMLS starts: {notes:?}");
 }
+
+#[test]
+fn a_shot_read_beside_steel_is_a_note_at_its_station() {
+    // Every shot with the same |M| and dip, but one splay of the third
+    // station: 4 % stronger, as beside a steel ladder.
+    let mut shots = imported(&cave(Quality::Good));
+    for s in &mut shots {
+        s.abs_g = Some(16384.0);
+        s.abs_m = Some(14500.0);
+        s.dip_deg = Some(-62.0);
+    }
+    let (k, s) = shots
+        .iter_mut()
+        .enumerate()
+        .filter(|(_, s)| s.to.is_none())
+        .nth(150)
+        .unwrap();
+    s.abs_m = Some(14500.0 * 1.04);
+    let (station, shot) = (s.from.clone(), k + 1);
+    let db = temp_db("magnetic");
+    log_of(&db, &shots);
+    let mut h = harness(LiveApp::new(LiveConfig::new(db)));
+    step_until(&mut h, "the check", checked);
+    h.state_mut().state.selected = Some(station.clone());
+    h.step();
+    h.step();
+    let text = format!("shot {shot} at station {station} read a magnetic field unlike");
+    let node = h.get_by_label_contains(&text);
+    let label = node.accesskit_node().label().unwrap_or_default();
+    assert!(label.starts_with("note · magnetic"), "{label}");
+    assert!(label.contains("|M| 4.0% stronger"), "{label}");
+    // One note: no other shot is named.
+    assert_eq!(
+        h.query_all_by_label_contains("read a magnetic field unlike")
+            .count(),
+        1
+    );
+}
