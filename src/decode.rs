@@ -72,10 +72,10 @@ fn measurement_fields(
     out.insert("distance_m".into(), json!(m.distance_m(model)));
     out.insert("azimuth_deg".into(), json!(m.azimuth_deg()));
     out.insert("inclination_deg".into(), json!(m.inclination_deg()));
-    out.insert(
-        "roll_deg".into(),
-        json!(model.roll_deg(m.roll_raw, roll_low)),
-    );
+    // The SAP5 sends no roll (its byte 7 is always 0, firmware-notes/sap5.md):
+    // none, not 0°.
+    let roll = (model != DeviceModel::Sap5).then(|| model.roll_deg(m.roll_raw, roll_low));
+    out.insert("roll_deg".into(), json!(roll));
     out.insert("suspect".into(), json!(m.inclination_out_of_range()));
 }
 

@@ -142,3 +142,16 @@ fn unknown_model_is_a_clear_error() {
     assert_eq!(code, 2);
     assert!(stderr.contains("unknown device model"), "{stderr}");
 }
+
+#[test]
+fn a_sap5_shot_has_no_roll_and_an_a3_shot_has_its_roll() {
+    // One measurement: 2.017 m, az 71.20°, inc +4.54°, byte 7 0x00 (the
+    // SAP5 sends no roll) / 0x40 (the A3's roll byte, 90°).
+    let (out, code, err) = decode("sap5", "01 e1 07 a2 32 3a 03 00\n");
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out[0]["distance_m"], 2.017);
+    assert!(out[0]["roll_deg"].is_null(), "{}", out[0]);
+    let (out, code, err) = decode("a3", "01 e1 07 a2 32 3a 03 40\n");
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out[0]["roll_deg"], 90.0);
+}
