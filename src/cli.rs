@@ -183,6 +183,16 @@ pub struct SimArgs {
     /// change (a DistoX or calibration check should flag them).
     #[arg(long, value_name = "N,N,…", value_delimiter = ',')]
     pub magnet: Vec<usize>,
+    /// Play the check a caver makes before the trip: a mark shot at four rolls a quarter
+    /// turn apart, then a leg to a second mark shot forward and back (what `hedgehog
+    /// calibrate before-trip` takes).
+    #[arg(long, conflicts_with_all = ["survey", "recording", "synthetic", "calibration"])]
+    pub before_trip: bool,
+    /// Start with a calibration that does not belong to the device's sensors (as one lost,
+    /// or computed for another board): each shot reads off by an amount that depends on its
+    /// direction and roll. Without it the simulated device is calibrated.
+    #[arg(long)]
+    pub bad_calibration: bool,
     /// Play a synthetic cave: good (neighbouring turtles overlap) or bad (a crawl station
     /// cut off from its neighbours, a hemisphere left unsampled).
     #[arg(long, value_name = "good|bad")]

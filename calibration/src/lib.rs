@@ -18,6 +18,10 @@
 //! [`check`] judges fixed coefficients (a device's current ones) on a
 //! fresh session the same way, fitting nothing.
 //!
+//! [`before_trip`] judges the short check a caver makes at the entrance
+//! (a mark shot at four rolls, a leg forward and back) against stated
+//! tolerances.
+//!
 //! [`csv`] reads the readings from a text file (`gx,gy,gz,mx,my,mz` a
 //! line). The coefficients come out as `distox_protocol`'s
 //! [`Coefficients`], which that crate encodes into the block the device
@@ -28,6 +32,7 @@
 
 #![warn(missing_docs)]
 
+pub mod before_trip;
 pub mod csv;
 pub mod report;
 pub mod solve;

@@ -218,6 +218,61 @@ impl Device {
         self.near_steel.extend(shots);
     }
 
+    /// The coefficient block in memory (48 bytes, or 52 where the board
+    /// takes non-linear terms).
+    pub fn coefficient_block(&self) -> Vec<u8> {
+        let len = wire::identity_coefficients(self.board(), self.config.firmware).len();
+        self.read_bytes(address::COEFFICIENTS, len)
+    }
+
+    /// The packets of shot `s` as this board measures it
+    /// ([`crate::sensors`]): the sensors' vectors in the field the device
+    /// senses (beside steel when `near_steel`, [`crate::steel`]) with the
+    /// coefficient block in memory applied. With the identity block and no
+    /// steel the reading is the shot as aimed, encoded directly.
+    fn measure(&self, s: &ScenarioShot, near_steel: bool) -> ([u8; 8], Option<[u8; 8]>) {
+        let block = self.coefficient_block();
+        let identity = wire::identity_coefficients(self.board(), self.config.firmware);
+        let coefficients = match crate::sensors::Coefficients::decode(&block) {
+            Some(c) if near_steel || block != identity => c,
+            _ => return encode_shot(self.config.model, s),
+        };
+        let (g, m) = crate::sensors::sensed(
+            s.azimuth_deg,
+            s.inclination_deg,
+            s.roll_deg,
+            crate::steel::field(near_steel),
+        );
+        let r = crate::sensors::compute(&coefficients, g, m);
+        let read = ScenarioShot {
+            azimuth_deg: r.azimuth_deg,
+            inclination_deg: r.inclination_deg,
+            roll_deg: r.roll_deg,
+            ..s.clone()
+        };
+        let units = |base: u16, k: f64| (f64::from(base) * k).round().clamp(0.0, 65535.0) as u16;
+        encode_reading(
+            self.config.model,
+            &read,
+            units(ABS_G, r.g),
+            units(crate::steel::ABS_M, r.m),
+            r.dip_deg,
+        )
+    }
+
+    /// Loads [`crate::sensors::BAD`], a calibration that does not belong to
+    /// these sensors, as if it had been written to the board.
+    pub fn miscalibrate(&mut self) {
+        let nonlinear = wire::identity_coefficients(self.board(), self.config.firmware).len() > 48;
+        self.load_coefficients(&crate::sensors::BAD.encode(nonlinear));
+    }
+
+    /// Loads a coefficient block into memory, as a calibration written to
+    /// the board would be.
+    pub fn load_coefficients(&mut self, block: &[u8]) {
+        self.write_bytes(address::COEFFICIENTS, block);
+    }
+
     /// Adds recorded packets to send as they are (sequence bits are the
     /// device's own): each item is what one "shot" puts in the queue, e.g.
     /// a measurement and its vector, or one DistoX-BLE notification. Raw
@@ -305,11 +360,7 @@ impl Device {
             let Some(s) = self.shots.pop_front() else {
                 return false;
             };
-            let (m, v) = if self.near_steel.contains(&(self.taken + 1)) {
-                encode_shot_near_steel(self.config.model, &s)
-            } else {
-                encode_shot(self.config.model, &s)
-            };
+            let (m, v) = self.measure(&s, self.near_steel.contains(&(self.taken + 1)));
             match v {
                 Some(v) => vec![m.to_vec(), v.to_vec()],
                 None => vec![m.to_vec()],
@@ -610,20 +661,13 @@ const ABS_G: u16 = 16384;
 /// The packets a device of `model` sends for a shot: the measurement and,
 /// for the X310 family, the vector \[ID2\]. Sequence bits are left clear.
 pub fn encode_shot(model: Model, s: &ScenarioShot) -> ([u8; 8], Option<[u8; 8]>) {
-    encode_reading(model, s, crate::steel::ABS_M, crate::steel::DIP_DEG)
-}
-
-/// The packets of shot `s` taken beside a piece of steel
-/// ([`crate::steel::near_steel`]): its azimuth turned, its |M| and dip
-/// changed.
-pub fn encode_shot_near_steel(model: Model, s: &ScenarioShot) -> ([u8; 8], Option<[u8; 8]>) {
-    let (read, abs_m, dip) = crate::steel::near_steel(s);
-    encode_reading(model, &read, abs_m, dip)
+    encode_reading(model, s, ABS_G, crate::steel::ABS_M, crate::steel::DIP_DEG)
 }
 
 fn encode_reading(
     model: Model,
     s: &ScenarioShot,
+    abs_g: u16,
     abs_m: u16,
     dip_deg: f64,
 ) -> ([u8; 8], Option<[u8; 8]>) {
@@ -646,6 +690,6 @@ fn encode_reading(
     let dip = wire::signed_angle_raw(dip_deg);
     (
         m,
-        Some(wire::vector(s.backsight, ABS_G, abs_m, dip, roll_low)),
+        Some(wire::vector(s.backsight, abs_g, abs_m, dip, roll_low)),
     )
 }

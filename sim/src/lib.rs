@@ -20,6 +20,8 @@
 //! - [`scenario`]: what the device measures; [`survey`] plays the survey
 //!   files the `survey-files` crate reads (PMLS, TopoDroid, PocketTopo,
 //!   Polygon); [`synthetic`] builds a cave with known walls.
+//! - [`sensors`]: what the board measures and computes for a shot, the
+//!   coefficient block in its memory applied.
 //! - [`steel`]: what a shot taken beside a piece of steel reads.
 //! - [`surveyor`]: the surveyor's hands: when each shot is taken, in what
 //!   order a table is played, what is said at each station.
@@ -37,6 +39,7 @@ pub mod record;
 pub mod run;
 pub mod sap;
 pub mod scenario;
+pub mod sensors;
 pub mod setup;
 pub mod steel;
 pub mod survey;

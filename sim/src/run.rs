@@ -206,6 +206,11 @@ impl Runner {
         self.device.near_steel(shots.iter().copied());
     }
 
+    /// The device, to set up before [`run`](Runner::run).
+    pub fn device_mut(&mut self) -> &mut Device {
+        &mut self.device
+    }
+
     /// The device.
     pub fn device(&self) -> &Device {
         &self.device

@@ -378,6 +378,18 @@ impl Sim {
         }
     }
 
+    /// Loads a calibration that does not belong to the board's sensors
+    /// ([`crate::sensors::BAD`]); `false` for a BRIC (no coefficient block).
+    pub fn miscalibrate(&mut self) -> bool {
+        match self {
+            Sim::Distox(r) => {
+                r.device_mut().miscalibrate();
+                true
+            }
+            Sim::Bric(_) => false,
+        }
+    }
+
     /// Runs until stopped; returns the shots taken and the packets left
     /// unacknowledged.
     pub fn run(&mut self) -> std::io::Result<(usize, usize)> {

@@ -12,11 +12,11 @@
 //! azimuth read by the same angle. Hedgehog's own model \[HH\]: no device
 //! document describes it; it is the plain vector sum.
 //!
+//! What the device makes of that field is [`crate::sensors`]'s.
+//!
 //! What it does not do: no field that changes with the device's
 //! orientation (steel carried on the caver), no effect on G or on the
 //! distance.
-
-use crate::scenario::ScenarioShot;
 
 /// |M| of every simulated shot (unitless, as the vector packet carries it
 /// \[ID2\]).
@@ -30,51 +30,41 @@ pub const DIP_DEG: f64 = -62.0;
 /// Earth's field, level, across and along the magnetic north.
 pub const STEEL: [f64; 3] = [0.08, 0.05, 0.0];
 
-/// The Earth's field in the cave's frame (east, north, up), of magnitude 1.
-fn earth() -> [f64; 3] {
+/// The field the device senses, in the cave's frame (east, north, up), in
+/// units of the Earth's field: the Earth's, plus the steel's when
+/// `near_steel`.
+pub fn field(near_steel: bool) -> [f64; 3] {
     let dip = DIP_DEG.to_radians();
-    [0.0, dip.cos(), dip.sin()]
-}
-
-/// What a device beside the steel reads instead of `s`, with the |M| and
-/// dip (degrees) of its vector packet.
-pub fn near_steel(s: &ScenarioShot) -> (ScenarioShot, u16, f64) {
-    let e = earth();
-    let m = [e[0] + STEEL[0], e[1] + STEEL[1], e[2] + STEEL[2]];
-    let magnitude = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
-    let horizontal = (m[0] * m[0] + m[1] * m[1]).sqrt();
-    let dip = m[2].atan2(horizontal).to_degrees();
-    // The sensed north lies this many degrees east of the Earth's; an
-    // azimuth measured from it reads that much less.
-    let turn = m[0].atan2(m[1]).to_degrees();
-    let mut read = s.clone();
-    read.azimuth_deg = (s.azimuth_deg - turn).rem_euclid(360.0);
-    let abs_m = (f64::from(ABS_M) * magnitude).round() as u16;
-    (read, abs_m, dip)
+    let earth = [0.0, dip.cos(), dip.sin()];
+    if near_steel {
+        [0, 1, 2].map(|k| earth[k] + STEEL[k])
+    } else {
+        earth
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sensors::{compute, sensed};
 
     #[test]
     fn steel_beside_the_device_changes_the_field_it_reads_and_turns_the_azimuth() {
-        let s = ScenarioShot::splay("1", 3.0, 10.0, 5.0);
-        let (read, abs_m, dip) = near_steel(&s);
+        let identity =
+            crate::sensors::Coefficients::decode(&crate::wire::distox::identity_coefficients(
+                crate::wire::distox::Board::X310,
+                crate::model::Firmware::new(2, 5),
+            ))
+            .unwrap();
+        let (g, m) = sensed(10.0, 5.0, 30.0, field(true));
+        let r = compute(&identity, g, m);
         // earth (0, cos 62°, −sin 62°) + steel = (0.08, 0.5195, −0.8829):
         // magnitude 1.0275, dip atan2(−0.8829, 0.5256) = −59.24°.
-        assert!(
-            (f64::from(abs_m) / f64::from(ABS_M) - 1.0275).abs() < 1e-3,
-            "{abs_m}"
-        );
-        assert!((dip - (-59.24)).abs() < 0.01, "{dip}");
+        assert!((r.m - 1.0275).abs() < 1e-3, "{r:?}");
+        assert!((r.dip_deg - (-59.24)).abs() < 0.01, "{r:?}");
         // North turned atan2(0.08, 0.5195) = 8.75° east: 10° reads 1.25°.
-        assert!(
-            (read.azimuth_deg - 1.245).abs() < 0.01,
-            "{}",
-            read.azimuth_deg
-        );
-        assert_eq!(read.distance_m, s.distance_m);
-        assert_eq!(read.inclination_deg, s.inclination_deg);
+        assert!((r.azimuth_deg - 1.245).abs() < 0.01, "{r:?}");
+        assert!((r.inclination_deg - 5.0).abs() < 1e-9, "{r:?}");
+        assert!((r.roll_deg - 30.0).abs() < 1e-9, "{r:?}");
     }
 }

@@ -21,6 +21,11 @@
 //! - A few **hand splays** (fewer than [`SCAN_MIN_SPLAYS`] at a station) are
 //!   shot one press each, 4–8 s apart.
 //!
+//! [`before_trip`] is the check a careful caver makes at the entrance before
+//! surveying (Perne, "DistoX calibration tools and the need for
+//! calibration checking", Acta Carsologica: a shot measured several times
+//! at different rolls, and the back shot of one shot).
+//!
 //! [`walk_order`] replays a survey table that is not chronological (PMLS's
 //! ferenc: the centreline first, then each station's splays) in the order a
 //! team walks it: from the first station, each leg, then the splays of the
@@ -198,6 +203,30 @@ pub fn splays_alone(shots: &[ScenarioShot], station: &str) -> Vec<ScenarioShot> 
             ..s.clone()
         })
         .collect()
+}
+
+/// The check before the trip, as the caver shoots it: a mark shot four
+/// times, the device rolled a quarter turn between shots, then a leg to a
+/// second mark shot forward, and from there back. A calibrated device reads
+/// the four alike and the back shot as the forward one reversed.
+pub fn before_trip() -> Vec<ScenarioShot> {
+    let mark = |roll: f64| ScenarioShot {
+        roll_deg: roll,
+        ..ScenarioShot::splay("check", 6.2, 40.0, 10.0)
+    };
+    let leg = |from: &str, to: &str, az: f64, inc: f64, roll: f64| ScenarioShot {
+        to: Some(to.into()),
+        roll_deg: roll,
+        ..ScenarioShot::splay(from, 8.5, az, inc)
+    };
+    vec![
+        mark(0.0),
+        mark(90.0),
+        mark(180.0),
+        mark(270.0),
+        leg("check", "mark", 125.0, -6.0, 20.0),
+        leg("mark", "check", 305.0, 6.0, 200.0),
+    ]
 }
 
 /// A table whose legs are one row each (TopoDroid and PocketTopo exports

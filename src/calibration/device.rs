@@ -1,6 +1,7 @@
 //! Talking to a device for calibration: its status (is calibration mode
-//! on?), switching calibration mode, taking the G/M readings, and reading
-//! and writing the coefficient block — one command at a time, each waited
+//! on?), switching calibration mode, taking the G/M readings (or, for the
+//! check before a trip, survey shots), and reading and writing the
+//! coefficient block — one command at a time, each waited
 //! for, through the protocol's [`Link`] on any [`Transport`].
 //!
 //! This is a short, synchronous conversation for `hedgehog calibrate`, not
@@ -89,11 +90,14 @@ pub enum CalibrationLinkError {
         /// What came instead.
         what: String,
     },
-    /// The caller could not store a reading; it was not acknowledged.
-    #[error("{device}: storing calibration reading {index}: {source}")]
+    /// The caller could not store a reading or shot; it was not
+    /// acknowledged.
+    #[error("{device}: storing {what} {index}: {source}")]
     Store {
         /// The device.
         device: String,
+        /// What was being stored ("calibration reading", "shot").
+        what: &'static str,
         /// 1-based reading number.
         index: usize,
         /// Why.
@@ -470,6 +474,7 @@ impl CalibrationLink {
                 let _ = self.link.abandon(token);
                 return Err(CalibrationLinkError::Store {
                     device: self.name.clone(),
+                    what: "calibration reading",
                     index,
                     source,
                 });
@@ -481,6 +486,151 @@ impl CalibrationLink {
             }
             since = Instant::now();
             // Send the ack now.
+            self.pump(Duration::from_millis(1))?;
+        }
+        Ok(out)
+    }
+}
+
+/// A survey shot taken during a calibration conversation (the check before
+/// a trip), as it arrives: the measurement, then (X310) its vector.
+#[derive(Debug, Clone, Copy)]
+pub enum TakenPacket<'a> {
+    /// Shot `step` (1-based) arrived.
+    Shot {
+        /// Its place among the shots taken.
+        step: usize,
+        /// The shot.
+        shot: &'a distox_protocol::shot::Shot,
+    },
+    /// The vector packet of shot `step`, and the roll it completes.
+    Vector {
+        /// The shot it belongs to.
+        step: usize,
+        /// The vector.
+        vector: &'a distox_protocol::packet::Vector,
+        /// The shot's roll with it.
+        roll_deg: Option<f64>,
+    },
+}
+
+impl CalibrationLink {
+    /// Takes `count` survey shots (calibration mode off), each handed to
+    /// `store` as its packets come — the measurement, then on the X310 its
+    /// vector — and acknowledged only once `store` says it is stored. A
+    /// shot is complete with its vector where the device sends one apart.
+    /// Waits at most `patience` for each packet; `progress` hears the
+    /// number of complete shots so far. Calibration readings that come
+    /// meanwhile are left unacknowledged.
+    pub fn take_shots(
+        &mut self,
+        count: usize,
+        patience: Duration,
+        mut store: impl FnMut(
+            TakenPacket<'_>,
+            &distox_protocol::link::DedupeState,
+        ) -> Result<(), crate::store::StoreError>,
+        mut progress: impl FnMut(usize),
+    ) -> Result<Vec<distox_protocol::shot::Shot>, CalibrationLinkError> {
+        let apart = self.link.model().sends_vector();
+        let mut out: Vec<distox_protocol::shot::Shot> = Vec::new();
+        // A shot waiting for its vector.
+        let mut open: Option<distox_protocol::shot::Shot> = None;
+        let mut since = Instant::now();
+        while out.len() < count {
+            let Some(e) = self.events.pop_front() else {
+                if since.elapsed() > patience {
+                    return Err(CalibrationLinkError::Timeout {
+                        device: self.name.clone(),
+                        what: format!(
+                            "shot {} of {count}{} did not come",
+                            out.len() + 1,
+                            if open.is_some() {
+                                "'s vector packet"
+                            } else {
+                                ""
+                            }
+                        ),
+                        waited: patience,
+                    });
+                }
+                self.pump(Duration::from_millis(20))?;
+                continue;
+            };
+            let step = out.len() + 1;
+            let (token, done) = match e {
+                Event::Shot { token, shot, .. } => {
+                    if let Some(s) = open.take() {
+                        // The vector never came: the shot stands as it is.
+                        out.push(s);
+                        progress(out.len());
+                        if out.len() == count {
+                            let _ = self.link.abandon(token);
+                            break;
+                        }
+                    }
+                    let step = out.len() + 1;
+                    let r = store(
+                        TakenPacket::Shot { step, shot: &shot },
+                        token.dedupe_state(),
+                    );
+                    if let Err(source) = r {
+                        let _ = self.link.abandon(token);
+                        return Err(CalibrationLinkError::Store {
+                            device: self.name.clone(),
+                            what: "shot",
+                            index: step,
+                            source,
+                        });
+                    }
+                    if apart && shot.vector().is_none() {
+                        open = Some(shot);
+                        (token, None)
+                    } else {
+                        (token, Some(shot))
+                    }
+                }
+                Event::Vector { token, vector, .. } => match open.take() {
+                    Some(s) => {
+                        let roll_deg = s.roll_deg_with(&vector);
+                        let r = store(
+                            TakenPacket::Vector {
+                                step,
+                                vector: &vector,
+                                roll_deg,
+                            },
+                            token.dedupe_state(),
+                        );
+                        if let Err(source) = r {
+                            let _ = self.link.abandon(token);
+                            return Err(CalibrationLinkError::Store {
+                                device: self.name.clone(),
+                                what: "shot",
+                                index: step,
+                                source,
+                            });
+                        }
+                        (token, Some(s))
+                    }
+                    None => {
+                        // A vector with no shot of ours before it.
+                        let _ = self.link.abandon(token);
+                        continue;
+                    }
+                },
+                other => {
+                    if let Some(token) = event_token(other) {
+                        let _ = self.link.abandon(token);
+                    }
+                    continue;
+                }
+            };
+            let _ = self.link.confirm(token);
+            if let Some(s) = done {
+                out.push(s);
+                progress(out.len());
+            }
+            since = Instant::now();
             self.pump(Duration::from_millis(1))?;
         }
         Ok(out)

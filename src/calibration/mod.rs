@@ -12,5 +12,5 @@
 pub mod device;
 pub mod sessions;
 
-pub use device::{CalibrationLink, CalibrationLinkError, DeviceReading};
+pub use device::{CalibrationLink, CalibrationLinkError, DeviceReading, TakenPacket};
 pub use sessions::{CalibrationSession, sessions};

@@ -2,7 +2,8 @@
 //! the station log, compute its coefficients (PocketTopo's algorithm, the
 //! `distox-calibration` crate), write them to the device and read them
 //! back, check a device's current coefficients on a fresh session, and
-//! list the sessions a log holds.
+//! list the sessions a log holds; the check before a trip is
+//! `calibrate_trip`'s.
 //!
 //! Each subcommand is one short conversation with the device
 //! (`hedgehog::calibration::CalibrationLink`) or none; none of them logs
@@ -47,6 +48,10 @@ pub enum CalibrateCommand {
     Check(CheckArgs),
     /// List the calibration sessions of a station log.
     Sessions(SessionsArgs),
+    /// The check before a trip: a mark shot at four rolls, a leg forward and back, stored
+    /// as a check session (never as survey shots) and judged: does the calibration still
+    /// hold? (exit code 1 when not).
+    BeforeTrip(super::calibrate_trip::BeforeTripArgs),
 }
 
 /// Which device to talk to.
@@ -167,17 +172,18 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         CalibrateCommand::Read(a) => read(a),
         CalibrateCommand::Check(a) => check(a),
         CalibrateCommand::Sessions(a) => list(a),
+        CalibrateCommand::BeforeTrip(a) => super::calibrate_trip::run(a),
     }
 }
 
 /// A device opened for calibration, with the simulator behind it when
 /// `--sim` started one.
-struct Opened {
-    link: CalibrationLink,
+pub(super) struct Opened {
+    pub(super) link: CalibrationLink,
     _sim: Option<hedgehog::sim_device::RunningSim>,
 }
 
-fn open_device(d: &DeviceChoice) -> anyhow::Result<Opened> {
+pub(super) fn open_device(d: &DeviceChoice) -> anyhow::Result<Opened> {
     let (address, sim) = match (&d.device, &d.tcp, &d.sim) {
         (Some(p), None, None) => (Address::Serial(p.clone()), None),
         (None, Some(a), None) => (Address::Tcp(a.clone()), None),

@@ -4,6 +4,7 @@
 //! reading the device options. The command line's shape is `crate::cli`'s.
 
 pub mod calibrate;
+pub mod calibrate_trip;
 pub mod check;
 pub mod decode;
 pub mod devices;

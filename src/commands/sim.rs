@@ -48,6 +48,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
     });
     let scenario = match (args.survey, args.recording, args.synthetic) {
         _ if calibration.is_some() => calibration.unwrap_or(Scenario::Idle),
+        _ if args.before_trip => Scenario::Shots(distox_sim::surveyor::before_trip()),
         (Some(p), _, _) => Scenario::Survey(p).in_order(args.order.unwrap_or(Order::Table)),
         (_, Some(p), _) => Scenario::Recording(p),
         (_, _, Some(q)) => Scenario::Synthetic(distox_sim::synthetic::CaveSpec {
@@ -82,6 +83,9 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
     let mut runner = build(&opts)?;
     if !calibrating && !runner.near_steel(&args.magnet) {
         anyhow::bail!("--magnet: the simulated BRIC models no magnetic field");
+    }
+    if args.bad_calibration && !runner.miscalibrate() {
+        anyhow::bail!("--bad-calibration: the simulated BRIC has no calibration coefficients");
     }
     let mut out = io::stdout().lock();
     writeln!(out, "{}", runner.describe())?;

@@ -9,7 +9,8 @@
 //! connection ([`Store::open_read_only`]) and learn of new rows from
 //! [`Store::data_version`] and row ids, without scanning.
 //!
-//! Its parts: `open` (create, check, migrate), `cave` (the whole cave
+//! Its parts: `open` (create, check, migrate), `calibration_checks` (the
+//! shots of the check before a trip, kept apart from the survey), `cave` (the whole cave
 //! read in one read transaction, and what changed since), `trips`, `devices` (and
 //! sessions), `packets` (the daemon's durable writes), `scans`,
 //! `stations`, `fixes` (the cave's fixed points), `imports`, `reads`, `legs` (what leg detection needs to
@@ -22,6 +23,7 @@
 //! folder: see `open`'s docs). A log a writing command may not write is
 //! refused as [`StoreError::NotWritable`].
 
+mod calibration_checks;
 mod cave;
 mod devices;
 pub mod edit;
@@ -43,6 +45,7 @@ use std::path::PathBuf;
 use rusqlite::Connection;
 
 pub use crate::ids::{DeviceId, SessionId, ShotRowId, StationId, TripId};
+pub use calibration_checks::CheckShot;
 pub use cave::{CaveChanges, CaveRows, CaveStamp, Decided, TripRows};
 pub use error::{CorruptSource, Corruption, FixConflict, StoreError};
 pub use fixes::{NewFix, SAME_FIX_M, StationFix, same_fix};

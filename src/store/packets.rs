@@ -100,7 +100,7 @@ impl Store {
     /// The one durable write of a data packet: the journal entries before it,
     /// the packet's own rows (`write`) and the link's duplicate memory, in one
     /// transaction, committed before the caller releases the ack.
-    fn packet_tx<R>(
+    pub(super) fn packet_tx<R>(
         &mut self,
         journal: &[JournalEntry],
         dedupe: Option<(DeviceId, &DedupeState)>,

@@ -12,7 +12,7 @@
 pub const APPLICATION_ID: i32 = 0x4848_4F47;
 
 /// The schema version this build writes.
-pub const VERSION: i32 = 8;
+pub const VERSION: i32 = 9;
 
 /// One step of the schema.
 #[derive(Clone, Copy)]
@@ -34,6 +34,7 @@ pub const MIGRATIONS: &[Migration] = &[
     Migration::Sql(V6),
     Migration::Sql(V7),
     Migration::Sql(V8),
+    Migration::Sql(V9),
 ];
 
 /// Something a migration did to the surveyor's data, said in words.
@@ -325,6 +326,28 @@ CREATE TABLE fixes (
 /// Shots stored before read as not held, as they were taken then.
 const V8: &str = r#"
 ALTER TABLE leg_inputs ADD COLUMN held INTEGER NOT NULL DEFAULT 0;
+"#;
+
+/// Version 9: the check before a trip (`hedgehog calibrate before-trip`):
+/// its shots, kept apart from the survey's — never legs or splays. A
+/// session is one run of the procedure; `step` is the shot's place in it
+/// (1–4 the mark at four rolls, 5 the leg forward, 6 back).
+const V9: &str = r#"
+CREATE TABLE calibration_checks (
+    id INTEGER PRIMARY KEY,
+    session INTEGER NOT NULL,
+    device_id INTEGER NOT NULL REFERENCES devices(id),
+    step INTEGER NOT NULL,
+    received_at TEXT NOT NULL,
+    model TEXT NOT NULL,
+    raw BLOB NOT NULL,
+    vector_raw BLOB,
+    distance_m REAL,
+    azimuth_deg REAL,
+    inclination_deg REAL,
+    roll_deg REAL,
+    UNIQUE (session, step)
+);
 "#;
 
 /// The name a later trip's station gets when an earlier trip has its name
