@@ -358,14 +358,19 @@ fn deleting_a_shot_marks_it_and_rebuilds_the_turtle() {
 /// The live view logging the synthetic good cave from a simulated X310 in
 /// this process, as `hedgehog live --sim` runs it, into trip `trip`.
 fn logging_app(db: &std::path::Path, trip: &str) -> LiveApp {
+    logging_app_playing(db, trip, "synthetic-good", 30.0)
+}
+
+/// A window logging from an in-process simulator playing `scenario`.
+fn logging_app_playing(db: &std::path::Path, trip: &str, scenario: &str, speed: f64) -> LiveApp {
     use hedgehog::session::{LogSession, SessionOptions, SimDevice};
     let (tx, rx) = std::sync::mpsc::channel();
     let session = LogSession::start(
         &SessionOptions {
             addresses: Vec::new(),
             sim: Some(SimDevice {
-                scenario: "synthetic-good".into(),
-                speed: 30.0,
+                scenario: scenario.into(),
+                speed,
                 order: distox_sim::setup::Order::Table,
             }),
             db: db.to_path_buf(),
@@ -1522,4 +1527,57 @@ fn a_shot_read_beside_steel_is_a_note_at_its_station() {
             .count(),
         1
     );
+}
+
+#[test]
+fn the_device_panel_guides_a_calibration_through_its_56_readings_to_its_delta() {
+    // The simulator holds the 56 real readings of testdata/calibration/
+    // set1.csv and sends them only once calibration mode is on.
+    let db = temp_db("calibration");
+    let mut h = harness(logging_app_playing(
+        &db,
+        "cal trip",
+        "calibration-session",
+        100.0,
+    ));
+    step_until(&mut h, "a connected device", |a| {
+        a.devices.iter().any(|d| d.connected)
+    });
+    h.get_by_label("Calibrate…").click_accesskit();
+    step_until(&mut h, "the calibration lines", |a| {
+        a.devices.iter().any(|d| d.calibration.is_some())
+    });
+    // The next direction and roll, and the groups so far.
+    let next = text_of(&h.get_by_label_contains("Next: reading"));
+    assert!(next.contains(" of 56: group "), "{next}");
+    assert!(next.contains(" — aim "), "{next}");
+    step_until(&mut h, "56 readings", |a| {
+        a.devices.iter().any(|d| {
+            d.calibration
+                .as_ref()
+                .is_some_and(|(g, _)| g.readings().len() >= 56)
+        })
+    });
+    h.step();
+    // PocketTopo's delta on these readings (testdata/SOURCES.md), and
+    // calibration mode switched off by the panel.
+    let line = text_of(&h.get_by_label_contains("delta 0.6033 in 43 rounds"));
+    assert!(line.contains("usable calibration"), "{line}");
+    h.get_by_label_contains("groups done: 14 of 14");
+    h.get_by_label_contains("north-west (315°), 35° down");
+    step_until(&mut h, "calibration mode off", |a| {
+        a.devices
+            .iter()
+            .any(|d| d.calibration.as_ref().is_some_and(|(_, on)| !on))
+    });
+    h.get_by_label("Calibrate again…");
+    // The daemon stored every packet before its ack: 56 G and 56 M rows.
+    let stored: i64 = rusqlite::Connection::open(&db)
+        .unwrap()
+        .query_row("SELECT count(*) FROM calibration_readings", [], |r| {
+            r.get(0)
+        })
+        .unwrap();
+    assert_eq!(stored, 112);
+    h.state_mut().shutdown();
 }

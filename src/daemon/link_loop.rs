@@ -137,6 +137,8 @@ fn send_commands(
             DeviceCommand::LaserOn => Command::LaserOn,
             DeviceCommand::LaserOff => Command::LaserOff,
             DeviceCommand::TakeShot => Command::TriggerMeasurement,
+            DeviceCommand::CalibrationOn => Command::CalibrationOn,
+            DeviceCommand::CalibrationOff => Command::CalibrationOff,
             DeviceCommand::NotAScan => {
                 if run.placement.not_a_scan().is_err() {
                     status(Status::Warning(format!("{c}: the station log is closed")));
@@ -260,10 +262,21 @@ fn handle_event(
         } => {
             let dedupe = token.dedupe_state().clone();
             let readings: Vec<_> = std::iter::once(reading).chain(m).collect();
+            let said: Vec<Status> = readings
+                .iter()
+                .map(|c| Status::Calibration {
+                    sensor: match c.sensor {
+                        distox_protocol::packet::Sensor::G => 'G',
+                        distox_protocol::packet::Sensor::M => 'M',
+                    },
+                    xyz: c.xyz,
+                })
+                .collect();
             let res = run.stored(move |s, journal| {
                 s.store_calibration(device, &readings, &raw, &received_at, &dedupe, journal)
             })?;
             ack_if_stored(link, token, res)?;
+            said.into_iter().for_each(&mut *status);
         }
         Event::UnknownData { token, raw, error } => {
             let dedupe = token.dedupe_state().clone();

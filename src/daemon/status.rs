@@ -93,6 +93,14 @@ pub enum Status {
     /// not stored and not acknowledged; the device keeps it and sends it
     /// again, and the daemon tries again.
     StoreBusy(String),
+    /// A calibration packet (the device is in calibration mode) is stored
+    /// and acknowledged: its sensor and raw values.
+    Calibration {
+        /// `'G'` or `'M'`.
+        sensor: char,
+        /// The raw x, y, z.
+        xyz: [i16; 3],
+    },
     /// This device is no longer logging, for good (the station log failed
     /// in a way that retrying does not mend): the device keeps its last
     /// unacknowledged shots.
@@ -180,6 +188,11 @@ impl std::fmt::Display for Status {
                 f,
                 "station log busy ({why}): shot not stored yet; the device keeps it and sends it again"
             ),
+            Status::Calibration { sensor, xyz } => write!(
+                f,
+                "calibration reading {sensor} {} {} {}",
+                xyz[0], xyz[1], xyz[2]
+            ),
             Status::Stopped(why) => {
                 write!(f, "not logging: {why}; the device keeps its last shots")
             }
@@ -201,6 +214,11 @@ pub enum DeviceCommand {
     /// The scan leg detection recognised is none: its last resting run is
     /// a leg after all (for leg detection, not the device).
     NotAScan,
+    /// Switch calibration mode on: the device then sends G/M readings,
+    /// which the daemon stores as calibration readings.
+    CalibrationOn,
+    /// Switch calibration mode off.
+    CalibrationOff,
 }
 
 impl std::fmt::Display for DeviceCommand {
@@ -210,6 +228,8 @@ impl std::fmt::Display for DeviceCommand {
             DeviceCommand::LaserOff => "laser off",
             DeviceCommand::TakeShot => "take a shot",
             DeviceCommand::NotAScan => "not a scan",
+            DeviceCommand::CalibrationOn => "calibration mode on",
+            DeviceCommand::CalibrationOff => "calibration mode off",
         })
     }
 }

@@ -40,6 +40,9 @@ pub struct DeviceState {
     /// The first shot of the scan leg detection recognises the stream to
     /// be in now (no one opened it), while it lasts.
     pub recognised_scan: Option<i64>,
+    /// The calibration session asked for in this window, and whether
+    /// calibration mode is on (as last asked).
+    pub calibration: Option<(crate::calibration::guide::Guide, bool)>,
 }
 
 impl DeviceState {
@@ -59,6 +62,7 @@ impl DeviceState {
             laser: None,
             messages: VecDeque::new(),
             recognised_scan: None,
+            calibration: None,
         }
     }
 
@@ -109,6 +113,14 @@ impl DeviceState {
                 self.stopped = Some(s.to_string());
             }
             Status::ScanRecognised { first_shot } => self.recognised_scan = first_shot,
+            Status::Calibration { sensor, xyz } => {
+                // Readings that come while no session is followed here (the
+                // device was put in calibration mode elsewhere) start one.
+                let (guide, _) = self
+                    .calibration
+                    .get_or_insert_with(|| (crate::calibration::guide::Guide::new(), true));
+                guide.take(sensor, xyz);
+            }
             Status::Leg { .. } | Status::Discarded { .. } => {}
             other => {
                 self.messages.push_back(other.to_string());
@@ -127,6 +139,14 @@ impl DeviceState {
             DeviceCommand::LaserOff => self.laser = Some(false),
             DeviceCommand::TakeShot => {}
             DeviceCommand::NotAScan => self.recognised_scan = None,
+            DeviceCommand::CalibrationOn => {
+                self.calibration = Some((crate::calibration::guide::Guide::new(), true));
+            }
+            DeviceCommand::CalibrationOff => {
+                if let Some((_, on)) = &mut self.calibration {
+                    *on = false;
+                }
+            }
         }
     }
 

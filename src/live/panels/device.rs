@@ -1,6 +1,7 @@
 //! The device panel: each device's connection, firmware, rate, laser,
-//! shot and the recognised scan's control (as device commands), and the
-//! scan run (as model commands).
+//! shot, the recognised scan's control and the guided calibration
+//! (`calibration`; as device commands), and the scan run (as model
+//! commands).
 
 use egui::{Color32, RichText, Ui};
 
@@ -100,6 +101,9 @@ pub fn device_panel_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                         commands.push((k, DeviceCommand::NotAScan));
                     }
                 }
+            });
+            keyed(ui, ("calibration", &d.name), |ui| {
+                super::calibration::calibration_ui(ui, k, d, read_only, &mut commands);
             });
             for m in &d.messages {
                 ui.label(RichText::new(m).small());

@@ -1,6 +1,6 @@
 //! The live view's panels, each a function ending in `_ui`: the warnings
 //! of the field checks, the shot table of a station, the station bar, the
-//! device panel, the menu and the view buttons, *Reconstruct*'s menu and
+//! device panel (with the guided calibration), the menu and the view buttons, *Reconstruct*'s menu and
 //! box; and the dark theme with large touch targets.
 //!
 //! A panel gets [`Panels`]: the scene to read, the window's own state
@@ -18,6 +18,7 @@ use super::state::LiveState;
 use crate::daemon::DeviceCommand;
 
 mod bars;
+mod calibration;
 mod device;
 mod find;
 mod reconstruct;
