@@ -54,54 +54,90 @@ fn span(t: &[DVec3; 3], d: DVec3) -> (f64, f64) {
 
 /// Up to `limit` pairs of faces of `mesh` that share no vertex and cross.
 pub fn self_intersections(mesh: &Mesh, limit: usize) -> Vec<(u32, u32)> {
-    crossings_near(mesh, None, limit)
+    crossings_near(mesh, None, mean_edge(mesh), limit)
 }
 
-/// [`self_intersections`] among the pairs with at least one face that
-/// `near` marks (all pairs without it).
-pub fn crossings_near(mesh: &Mesh, near: Option<&[bool]>, limit: usize) -> Vec<(u32, u32)> {
+/// The mean length of the faces' first edges: the bucket size is twice it.
+pub fn mean_edge(mesh: &Mesh) -> f64 {
     let n = mesh.triangles.len().max(1);
-    let edge: f64 = mesh
-        .triangles
+    mesh.triangles
         .iter()
         .map(|t| mesh.vertices[t[0] as usize].distance(mesh.vertices[t[1] as usize]))
         .sum::<f64>()
-        / n as f64;
+        / n as f64
+}
+
+/// A face's bounding box.
+#[inline]
+fn face_box(mesh: &Mesh, f: usize) -> (DVec3, DVec3) {
+    let p = mesh.triangles[f].map(|i| mesh.vertices[i as usize]);
+    (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]))
+}
+
+/// [`self_intersections`] among the pairs with at least one face that
+/// `near` marks (all pairs without it), faces bucketed in cells of twice
+/// `edge` (any size finds every pair; about twice the mean edge,
+/// [`mean_edge`], finds them fastest).
+///
+/// With `near`, only the cells its faces touch are bucketed, and only the
+/// faces in them keep their boxes: a few rounds of untangling on a mesh of
+/// millions of faces pass over the faces once a round, holding nothing
+/// per face.
+pub fn crossings_near(
+    mesh: &Mesh,
+    near: Option<&[bool]>,
+    edge: f64,
+    limit: usize,
+) -> Vec<(u32, u32)> {
     let cell = (2.0 * edge).max(1e-9);
     let key = |x: f64| (x / cell).floor() as i32;
-    let mut cells: FastMap<[i32; 3], Vec<u32>> = FastMap::default();
-    let boxes: Vec<(DVec3, DVec3)> = mesh
-        .triangles
-        .iter()
-        .map(|t| {
-            let p = t.map(|i| mesh.vertices[i as usize]);
-            (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]))
-        })
-        .collect();
     let cover = |lo: DVec3, hi: DVec3| {
         (key(lo.x)..=key(hi.x)).flat_map(move |i| {
             (key(lo.y)..=key(hi.y))
                 .flat_map(move |j| (key(lo.z)..=key(hi.z)).map(move |k| [i, j, k]))
         })
     };
-    // With `near`, only the cells its faces touch can hold a pair to
-    // test: the rest of a large mesh is not bucketed at all.
-    let wanted: Option<FastMap<[i32; 3], ()>> = near.map(|m| {
-        let mut w = FastMap::default();
-        for (f, &(lo, hi)) in boxes.iter().enumerate() {
-            if m[f] {
-                w.extend(cover(lo, hi).map(|c| (c, ())));
+    let mut cells: FastMap<[i32; 3], Vec<u32>> = FastMap::default();
+    let mut kept: FastMap<u32, (DVec3, DVec3)> = FastMap::default();
+    let all: Vec<(DVec3, DVec3)>;
+    let boxes: &dyn Fn(u32) -> (DVec3, DVec3) = match near {
+        None => {
+            all = (0..mesh.triangles.len())
+                .map(|f| face_box(mesh, f))
+                .collect();
+            for (f, &(lo, hi)) in all.iter().enumerate() {
+                for c in cover(lo, hi) {
+                    cells.entry(c).or_default().push(f as u32);
+                }
             }
+            &|f: u32| all[f as usize]
         }
-        w
-    });
-    for (f, &(lo, hi)) in boxes.iter().enumerate() {
-        for c in cover(lo, hi) {
-            if wanted.as_ref().is_none_or(|w| w.contains_key(&c)) {
-                cells.entry(c).or_default().push(f as u32);
+        Some(m) => {
+            // Only the cells the marked faces touch can hold a pair to test.
+            let mut wanted: FastMap<[i32; 3], ()> = FastMap::default();
+            for f in (0..mesh.triangles.len()).filter(|&f| m[f]) {
+                let (lo, hi) = face_box(mesh, f);
+                wanted.extend(cover(lo, hi).map(|c| (c, ())));
             }
+            if wanted.is_empty() {
+                return Vec::new();
+            }
+            for f in 0..mesh.triangles.len() {
+                let (lo, hi) = face_box(mesh, f);
+                let mut any = false;
+                for c in cover(lo, hi) {
+                    if wanted.contains_key(&c) {
+                        cells.entry(c).or_default().push(f as u32);
+                        any = true;
+                    }
+                }
+                if any {
+                    kept.insert(f as u32, (lo, hi));
+                }
+            }
+            &|f: u32| kept[&f]
         }
-    }
+    };
     let mut out = Vec::new();
     for (c, faces) in &cells {
         for (x, &f) in faces.iter().enumerate() {
@@ -113,7 +149,7 @@ pub fn crossings_near(mesh: &Mesh, near: Option<&[bool]>, limit: usize) -> Vec<(
                 if tf.iter().any(|v| tg.contains(v)) {
                     continue;
                 }
-                let (bf, bg) = (boxes[f as usize], boxes[g as usize]);
+                let (bf, bg) = (boxes(f), boxes(g));
                 let lo = bf.0.max(bg.0);
                 if lo.cmpgt(bf.1.min(bg.1)).any() {
                     continue;

@@ -11,7 +11,7 @@
 
 use glam::DVec3;
 
-use crate::intersect::{crossings_near, self_intersections};
+use crate::intersect::{crossings_near, mean_edge};
 use crate::mesh::Mesh;
 
 /// How many rounds of finding the crossings and relaxing around them.
@@ -43,7 +43,9 @@ pub fn untangle_rounds(mesh: &mut Mesh, held: &[bool], rounds: usize) -> Untangl
     let neighbours = mesh.neighbours();
     let mut held = held.to_vec();
     let mut out = Untangled::default();
-    let mut crossing = self_intersections(mesh, usize::MAX);
+    // One bucket size for every round: relaxing moves vertices little.
+    let edge = mean_edge(mesh);
+    let mut crossing = crossings_near(mesh, None, edge, usize::MAX);
     let (mut best, mut stuck) = (crossing.len(), 0);
     for _ in 0..rounds {
         if crossing.is_empty() {
@@ -115,7 +117,7 @@ pub fn untangle_rounds(mesh: &mut Mesh, held: &[bool], rounds: usize) -> Untangl
             .copied()
             .filter(|&(a, b)| !near[a as usize] && !near[b as usize])
             .collect();
-        crossing = crossings_near(mesh, Some(&near), usize::MAX);
+        crossing = crossings_near(mesh, Some(&near), edge, usize::MAX);
         crossing.extend(kept);
         if crossing.len() < best {
             (best, stuck) = (crossing.len(), 0);
@@ -131,6 +133,7 @@ pub fn untangle_rounds(mesh: &mut Mesh, held: &[bool], rounds: usize) -> Untangl
 mod tests {
     use super::*;
     use crate::grid::Grid;
+    use crate::intersect::self_intersections;
     use crate::progress::{Flow, Progress};
 
     #[test]
