@@ -109,6 +109,8 @@ pub struct Device {
     taken: usize,
     /// The shots (1-based, in the order taken) taken beside steel.
     near_steel: std::collections::BTreeSet<usize>,
+    /// The data store every packet taken is written to.
+    flash: crate::flash::Flash,
     calibration_mode: bool,
     silent: bool,
     laser: bool,
@@ -125,6 +127,7 @@ pub struct Device {
 impl Device {
     /// A device, switched on, not yet connected.
     pub fn new(config: DeviceConfig) -> Self {
+        let flash = crate::flash::Flash::new(board(config.model));
         let mut d = Device {
             config,
             memory: BTreeMap::new(),
@@ -137,6 +140,7 @@ impl Device {
             calibration_index: 0,
             taken: 0,
             near_steel: Default::default(),
+            flash,
             calibration_mode: false,
             silent: false,
             laser: false,
@@ -182,8 +186,18 @@ impl Device {
 
     fn read_bytes(&self, at: u16, n: usize) -> Vec<u8> {
         (0..n)
-            .map(|i| *self.memory.get(&at.wrapping_add(i as u16)).unwrap_or(&0))
+            .map(|i| {
+                let a = at.wrapping_add(i as u16);
+                self.flash
+                    .byte(a)
+                    .unwrap_or_else(|| *self.memory.get(&a).unwrap_or(&0))
+            })
             .collect()
+    }
+
+    /// The data store as it is now.
+    pub fn flash(&self) -> &crate::flash::Flash {
+        &self.flash
     }
 
     /// Queues the memory reply for the four bytes at `address`, as they
@@ -369,6 +383,18 @@ impl Device {
         let index = self.taken;
         self.taken += 1;
         let queued = !self.silent;
+        // Into the data store first, as the board stores before it sends; a
+        // recorded DistoX-BLE frame is its two packets.
+        if raw_item && self.board() == Board::XBle {
+            let pairs: Vec<Vec<u8>> = packets
+                .iter()
+                .filter(|f| f.len() == 17)
+                .flat_map(|f| [f[1..9].to_vec(), f[9..17].to_vec()])
+                .collect();
+            self.flash.store(&pairs, queued);
+        } else {
+            self.flash.store(&packets, queued);
+        }
         if queued {
             if raw_item {
                 self.queue.extend(packets);
@@ -528,6 +554,7 @@ impl Device {
             if self.board() != Board::XBle {
                 self.seq = !self.seq;
             }
+            self.flash.sent();
             self.acknowledged.push(o.bytes.clone());
             self.events.push_back(DeviceEvent::Acknowledged(o.bytes));
         }
@@ -554,6 +581,7 @@ impl Device {
                 // Pending data is marked as already sent.
                 self.queue.clear();
                 self.in_flight = None;
+                self.flash.all_sent();
             }
             HostCommand::SilentOff => self.silent = false,
             HostCommand::PowerOff => return self.power_off(),

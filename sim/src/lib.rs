@@ -12,6 +12,8 @@
 //! - [`model`]: the simulator's own names for models and firmware.
 //! - [`device`]: the device model of the DistoX A3, X310 and DistoX-BLE
 //!   (queue, sequence bit, resends, memory map, commands), sans-I/O.
+//! - [`flash`]: the device's data store, the flash ring every packet taken
+//!   is written to (A3 blocks, X310 segments with hot flags).
 //! - [`bric`], [`sap`]: the BRIC4/5, SAP5 and SAP6 devices, each modelled
 //!   from its command table in `firmware-notes/`.
 //! - [`duplex`]: an in-memory wire with seeded faults and simulated time.
@@ -34,6 +36,7 @@ pub mod bric;
 pub mod device;
 pub mod duplex;
 pub mod dxlog;
+pub mod flash;
 pub mod model;
 pub mod record;
 pub mod run;
