@@ -14,6 +14,8 @@
 //! - [`ble`]: DistoX-BLE, SAP5, SAP6/DiscoX and BRIC4/5 framings, GATT UUIDs.
 //! - [`connect`]: the steps from an open link to flowing shots, per family.
 //! - [`scan`]: scan runs marked by the host, and trigger-driven scans.
+//! - [`memory`]: the device's data store read back (A3 blocks, X310
+//!   segments), its packets oldest first.
 //! - [`framing`]: whole BLE messages over a byte stream (TCP to a simulator).
 //! - [`model`], [`firmware`], [`coefficients`], [`shot`]: the shared types.
 //!
@@ -58,6 +60,7 @@ pub mod connect;
 pub mod firmware;
 pub mod framing;
 pub mod link;
+pub mod memory;
 pub mod model;
 pub mod ops;
 pub mod packet;
