@@ -50,6 +50,9 @@ pub enum Commands {
     /// algorithm), write them and read them back.
     #[command(alias = "calib")]
     Calibrate(crate::commands::calibrate::CalibrateArgs),
+    /// Read a DistoX's data store back (the shots it keeps, taken with or without a host)
+    /// and write them as CSV or add those the station log lacks to a trip.
+    Memory(crate::commands::memory::MemoryArgs),
 }
 
 /// The devices to log from, by how they are reached.
@@ -193,6 +196,11 @@ pub struct SimArgs {
     /// direction and roll. Without it the simulated device is calibrated.
     #[arg(long)]
     pub bad_calibration: bool,
+    /// These shots (1-based, in the order taken: N, N-M, comma-separated) are taken with
+    /// silent mode on at the device: stored in its memory, never sent (`hedgehog memory`
+    /// reads them back).
+    #[arg(long, value_name = "N-M,…", value_delimiter = ',', value_parser = shot_range)]
+    pub silent: Vec<std::ops::RangeInclusive<usize>>,
     /// Play a synthetic cave: good (neighbouring turtles overlap) or bad (a crawl station
     /// cut off from its neighbours, a hemisphere left unsampled).
     #[arg(long, value_name = "good|bad")]
@@ -495,4 +503,21 @@ pub struct ReconstructArgs {
     /// The most memory a pass may be estimated to need, MiB.
     #[arg(long, value_name = "MIB", default_value_t = 4096)]
     pub memory_limit: u64,
+}
+
+/// `N` or `N-M` (1-based, inclusive).
+fn shot_range(s: &str) -> Result<std::ops::RangeInclusive<usize>, String> {
+    let bad = || format!("{s:?}: give a shot number N or a range N-M (from 1)");
+    let (a, b) = match s.split_once('-') {
+        Some((a, b)) => (a, b),
+        None => (s, s),
+    };
+    let (a, b): (usize, usize) = (
+        a.trim().parse().map_err(|_| bad())?,
+        b.trim().parse().map_err(|_| bad())?,
+    );
+    if a == 0 || b < a {
+        return Err(bad());
+    }
+    Ok(a..=b)
 }

@@ -111,6 +111,9 @@ pub struct Device {
     near_steel: std::collections::BTreeSet<usize>,
     /// The data store every packet taken is written to.
     flash: crate::flash::Flash,
+    /// The shots (1-based, in the order taken) the surveyor took with
+    /// silent mode on.
+    silent_shots: std::collections::BTreeSet<usize>,
     calibration_mode: bool,
     silent: bool,
     laser: bool,
@@ -141,6 +144,7 @@ impl Device {
             taken: 0,
             near_steel: Default::default(),
             flash,
+            silent_shots: Default::default(),
             calibration_mode: false,
             silent: false,
             laser: false,
@@ -230,6 +234,13 @@ impl Device {
     /// and dip read as the disturbed field gives them.
     pub fn near_steel(&mut self, shots: impl IntoIterator<Item = usize>) {
         self.near_steel.extend(shots);
+    }
+
+    /// Takes these shots (1-based, in the order taken) with silent mode on,
+    /// as a surveyor who switched it on at the device: each is stored in
+    /// the data store as sent and never transmitted \[AI\].
+    pub fn silent_shots(&mut self, shots: impl IntoIterator<Item = usize>) {
+        self.silent_shots.extend(shots);
     }
 
     /// The coefficient block in memory (48 bytes, or 52 where the board
@@ -382,7 +393,7 @@ impl Device {
         };
         let index = self.taken;
         self.taken += 1;
-        let queued = !self.silent;
+        let queued = !self.silent && !self.silent_shots.contains(&self.taken);
         // Into the data store first, as the board stores before it sends; a
         // recorded DistoX-BLE frame is its two packets.
         if raw_item && self.board() == Board::XBle {

@@ -378,6 +378,18 @@ impl Sim {
         }
     }
 
+    /// Takes these shots (1-based, in the order taken) in silent mode
+    /// ([`crate::device::Device::silent_shots`]); `false` for a BRIC.
+    pub fn silent_shots(&mut self, shots: &[usize]) -> bool {
+        match self {
+            Sim::Distox(r) => {
+                r.device_mut().silent_shots(shots.iter().copied());
+                true
+            }
+            Sim::Bric(_) => shots.is_empty(),
+        }
+    }
+
     /// Loads a calibration that does not belong to the board's sensors
     /// ([`crate::sensors::BAD`]); `false` for a BRIC (no coefficient block).
     pub fn miscalibrate(&mut self) -> bool {

@@ -357,6 +357,17 @@ impl CalibrationLink {
         }
     }
 
+    /// Reads `len` bytes of the device's memory from `address` (four bytes
+    /// a command on the classic devices, `3D` blocks on the DistoX-BLE; the
+    /// link retries a read that gets no reply or a wrong one).
+    pub fn read_memory(&mut self, address: u16, len: u16) -> Result<Vec<u8>, CalibrationLinkError> {
+        let what = format!("reading memory at {address:#06x}");
+        match self.operation(Operation::ReadMemory { address, len }, &what)? {
+            OperationOutput::Memory { data, .. } => Ok(data),
+            other => Err(self.invalid(format!("{what} gave {other:?}"))),
+        }
+    }
+
     /// Writes the coefficient block (four bytes a write on the classic
     /// devices, each checked against the read reply that answers it; on the
     /// DistoX-BLE in `3E` blocks cut to the link's MTU), then reads the

@@ -12,6 +12,7 @@ pub mod export;
 pub mod import;
 pub mod live;
 pub mod log;
+pub mod memory;
 pub mod reconstruct;
 pub mod scan;
 pub mod sim;
@@ -42,6 +43,7 @@ pub fn run(command: Commands) -> anyhow::Result<ExitCode> {
         Commands::Import(args) => import::run(args),
         Commands::Reconstruct(args) => reconstruct::run(args),
         Commands::Calibrate(args) => calibrate::run(args),
+        Commands::Memory(args) => memory::run(args),
     }
 }
 

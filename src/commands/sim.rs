@@ -84,6 +84,10 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
     if !calibrating && !runner.near_steel(&args.magnet) {
         anyhow::bail!("--magnet: the simulated BRIC models no magnetic field");
     }
+    let silent: Vec<usize> = args.silent.iter().flat_map(|r| r.clone()).collect();
+    if !runner.silent_shots(&silent) {
+        anyhow::bail!("--silent: the simulated BRIC has no silent mode");
+    }
     if args.bad_calibration && !runner.miscalibrate() {
         anyhow::bail!("--bad-calibration: the simulated BRIC has no calibration coefficients");
     }

@@ -14,7 +14,8 @@
 //! read in one read transaction, and what changed since), `trips`, `devices` (and
 //! sessions), `packets` (the daemon's durable writes), `scans`,
 //! `stations`, `fixes` (the cave's fixed points), `imports`, `reads`, `legs` (what leg detection needs to
-//! continue after a restart), and [`edit`] (the reversible edits), on
+//! continue after a restart), `memory` (the device's data store read back,
+//! and the shots recovered from it), and [`edit`] (the reversible edits), on
 //! [`schema`]; [`writer`] is the one write thread.
 //!
 //! It does not decide what is a leg or where stations are (see
@@ -31,6 +32,7 @@ mod error;
 mod fixes;
 mod imports;
 mod legs;
+mod memory;
 mod open;
 mod packets;
 mod reads;
@@ -51,6 +53,7 @@ pub use error::{CorruptSource, Corruption, FixConflict, StoreError};
 pub use fixes::{NewFix, SAME_FIX_M, StationFix, same_fix};
 pub use imports::{ImportTrip, ImportedShot};
 pub use legs::{LegEvent, LegInput, LegStart};
+pub use memory::RecoveredShot;
 pub use packets::{JournalEntry, NewShot};
 pub use reads::{ShotRow, Table};
 pub use stations::TripState;

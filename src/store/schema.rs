@@ -331,7 +331,9 @@ ALTER TABLE leg_inputs ADD COLUMN held INTEGER NOT NULL DEFAULT 0;
 /// Version 9: the check before a trip (`hedgehog calibrate before-trip`):
 /// its shots, kept apart from the survey's — never legs or splays. A
 /// session is one run of the procedure; `step` is the shot's place in it
-/// (1–4 the mark at four rolls, 5 the leg forward, 6 back).
+/// (1–4 the mark at four rolls, 5 the leg forward, 6 back). And the
+/// device's memory read back (`hedgehog memory`): the dumps as read, and
+/// the slot each recovered shot came from.
 const V9: &str = r#"
 CREATE TABLE calibration_checks (
     id INTEGER PRIMARY KEY,
@@ -348,6 +350,19 @@ CREATE TABLE calibration_checks (
     roll_deg REAL,
     UNIQUE (session, step)
 );
+
+-- A device's data store as read back (`hedgehog memory`), whole or as far
+-- as the device answered: kept so that nothing read is lost.
+CREATE TABLE memory_dumps (
+    id INTEGER PRIMARY KEY,
+    device_id INTEGER NOT NULL REFERENCES devices(id),
+    read_at TEXT NOT NULL,
+    bytes BLOB NOT NULL,
+    complete INTEGER NOT NULL
+);
+
+-- The data-store slot a shot was recovered from (NULL: logged as it came).
+ALTER TABLE shots ADD COLUMN recovered_slot INTEGER;
 "#;
 
 /// The name a later trip's station gets when an earlier trip has its name

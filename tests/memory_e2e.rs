@@ -1,0 +1,290 @@
+//! `hedgehog memory` end to end, as a caver runs it: a simulated DistoX
+//! (`hedgehog sim`) plays 300 shots of a real survey, shots 101–200 with
+//! silent mode on at the device (stored in its memory, never sent); a
+//! logger stores the 200 it hears; `hedgehog memory --db` then adds exactly
+//! the 100 silent shots, placed at no station and marked with their slot,
+//! and run again adds nothing.
+//!
+//! The expected readings are the survey file's rows (the simulator plays
+//! them as shot), not the logger's decoding.
+#![cfg(target_os = "linux")]
+
+mod log_support;
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+struct Kill(Child);
+impl Drop for Kill {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn hedgehog() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hedgehog-memory-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The first `rows` shot rows of a real TopoDroid export as a file of
+/// their own; their (distance, azimuth, inclination).
+fn survey(d: &Path, rows: usize) -> (PathBuf, Vec<[f64; 3]>) {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/testdata/topodroid-csv/plomplom.csv"
+    ))
+    .unwrap();
+    let header: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
+    let shots: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .take(rows)
+        .collect();
+    assert_eq!(shots.len(), rows);
+    let values = shots
+        .iter()
+        .map(|l| {
+            let f: Vec<f64> = l
+                .split(',')
+                .skip(2)
+                .take(3)
+                .map(|x| x.parse().unwrap())
+                .collect();
+            [f[0], f[1], f[2]]
+        })
+        .collect();
+    let p = d.join("plomplom-start.csv");
+    std::fs::write(&p, [header, shots].concat().join("\n") + "\n").unwrap();
+    (p, values)
+}
+
+fn sim(survey: &Path, extra: &[&str]) -> (String, Kill) {
+    let mut child = hedgehog()
+        .args(["sim", "--pty", "--survey"])
+        .arg(survey)
+        .args(["--order", "table", "--interval", "0.01"])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut pty = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut pty)
+        .unwrap();
+    (pty.trim().to_string(), Kill(child))
+}
+
+fn memory(args: &[&str]) -> Output {
+    hedgehog().arg("memory").args(args).output().unwrap()
+}
+
+fn rows(db: &Path, sql: &str) -> Vec<(f64, f64, f64, Option<i64>)> {
+    let c = rusqlite::Connection::open(db).unwrap();
+    let mut st = c.prepare(sql).unwrap();
+    st.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect()
+}
+
+#[test]
+fn the_silent_shots_are_recovered_from_the_device_once() {
+    let d = dir("silent");
+    let (file, values) = survey(&d, 300);
+    let (pty, _sim) = sim(&file, &["--silent", "101-200", "--start-on-connect"]);
+    let db = d.join("log.sqlite");
+    let logger = hedgehog()
+        .args(["log", "--device", &pty, "--quiet", "--trip", "plom", "--db"])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(90);
+    loop {
+        let (stored, decided) = log_support::progress(&db);
+        if stored == 200 && decided {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "waited 90 s for the 200 shots sent; {stored} stored, decisions stored: {decided}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    log_support::terminate(logger);
+
+    let csv = d.join("memory.csv");
+    let db_s = db.to_str().unwrap();
+    let args = [
+        "--device",
+        &pty,
+        "--db",
+        db_s,
+        "--trip",
+        "plom",
+        "--csv",
+        csv.to_str().unwrap(),
+    ];
+    let out = memory(&args);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{said}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        said.contains("300 shots in its memory: 200 already in the log, 100 added"),
+        "{said}"
+    );
+    // The recovered ones are shots 101–200 of the file, in order, placed
+    // at no station, each marked with its slot (slots 100–199: one X310
+    // segment a shot from an empty store).
+    let recovered = rows(
+        db_s.as_ref(),
+        "SELECT distance_m, azimuth_deg, inclination_deg, recovered_slot FROM shots
+         WHERE recovered_slot IS NOT NULL AND from_station IS NULL ORDER BY id",
+    );
+    assert_eq!(recovered.len(), 100);
+    for (k, r) in recovered.iter().enumerate() {
+        let want = values[100 + k];
+        assert!(
+            (r.0 - want[0]).abs() < 0.0011,
+            "shot {}: {r:?} {want:?}",
+            101 + k
+        );
+        let daz = (r.1 - want[1]).rem_euclid(360.0);
+        assert!(
+            daz.min(360.0 - daz) < 0.01,
+            "shot {}: {r:?} {want:?}",
+            101 + k
+        );
+        assert!(
+            (r.2 - want[2]).abs() < 0.01,
+            "shot {}: {r:?} {want:?}",
+            101 + k
+        );
+        assert_eq!(r.3, Some(100 + k as i64));
+    }
+    let all: i64 = rusqlite::Connection::open(&db)
+        .unwrap()
+        .query_row("SELECT count(*) FROM shots", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(all, 300);
+    // The CSV lists every shot of the store, its slot first.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().filter(|l| l.contains(",shot,")).count(), 300);
+    assert!(
+        text.lines().nth(101).unwrap().starts_with("100,shot,"),
+        "{text}"
+    );
+
+    // Again: nothing new.
+    let out = memory(&args);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("300 already in the log, 0 added"), "{said}");
+    // Both dumps are kept, whole.
+    let dumps: i64 = rusqlite::Connection::open(&db)
+        .unwrap()
+        .query_row(
+            "SELECT count(*) FROM memory_dumps WHERE complete = 1 AND length(bytes) = 19456",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(dumps, 2);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn an_a3_dump_gives_back_the_shots_it_took() {
+    let d = dir("a3");
+    let (file, values) = survey(&d, 40);
+    let (pty, _sim) = sim(&file, &["--model", "a3", "--silent", "1-40"]);
+    // The surveyor shoots with no host: wait until the device's memory
+    // holds all 40 (a read that names fewer is the device still shooting).
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let out = memory(&["--device", &pty, "--model", "a3"]);
+        let said = String::from_utf8_lossy(&out.stdout).to_string();
+        if said.contains(": 40 shots in its memory") {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "waited 60 s for 40 shots; last: {said}"
+        );
+    }
+    let db = d.join("log.sqlite");
+    let out = memory(&[
+        "--device",
+        &pty,
+        "--model",
+        "a3",
+        "--db",
+        db.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        said.contains("40 shots in its memory: 0 already in the log, 40 added"),
+        "{said}"
+    );
+    let got = rows(
+        &db,
+        "SELECT distance_m, azimuth_deg, inclination_deg, recovered_slot FROM shots ORDER BY id",
+    );
+    for (r, want) in got.iter().zip(&values) {
+        assert!(
+            (r.0 - want[0]).abs() < 0.0011 && (r.2 - want[2]).abs() < 0.01,
+            "{r:?} {want:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_device_with_no_data_store_is_a_clear_error() {
+    let d = dir("bric");
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    let (file, _) = survey(&d, 5);
+    let mut child = hedgehog()
+        .args(["sim", "--model", "bric", "--listen", &addr, "--survey"])
+        .arg(&file)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let _sim = Kill(child);
+    let out = memory(&["--tcp", &addr, "--model", "bric"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("keeps no data store this command reads"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
