@@ -288,3 +288,114 @@ fn a_device_with_no_data_store_is_a_clear_error() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_distox_ble_dump_is_read_through_its_block_command() {
+    let d = dir("xble");
+    let (file, values) = survey(&d, 20);
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    let mut child = hedgehog()
+        .args(["sim", "--model", "xble", "--listen", &addr, "--survey"])
+        .arg(&file)
+        .args(["--order", "table", "--interval", "0.01", "--silent", "1-20"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let _sim = Kill(child);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let out = memory(&["--tcp", &addr, "--model", "xble"]);
+        let said = String::from_utf8_lossy(&out.stdout).to_string();
+        if said.contains(": 20 shots in its memory") {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "waited 60 s for 20 shots; last: {said}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let db = d.join("log.sqlite");
+    let out = memory(&[
+        "--tcp",
+        &addr,
+        "--model",
+        "xble",
+        "--db",
+        db.to_str().unwrap(),
+    ]);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("20 added"), "{said}");
+    let got = rows(
+        &db,
+        "SELECT distance_m, azimuth_deg, inclination_deg, recovered_slot FROM shots ORDER BY id",
+    );
+    assert_eq!(got.len(), 20);
+    for (r, want) in got.iter().zip(&values) {
+        assert!(
+            (r.0 - want[0]).abs() < 0.0011 && (r.2 - want[2]).abs() < 0.01,
+            "{r:?} {want:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_device_that_stops_answering_mid_dump_is_an_error_and_what_was_read_is_kept() {
+    let d = dir("stops");
+    let (file, _) = survey(&d, 5);
+    let (pty, sim) = sim(&file, &["--model", "a3"]);
+    let db = d.join("log.sqlite");
+    let mut reader = hedgehog()
+        .args(["memory", "--device", &pty, "--model", "a3", "--db"])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once the first tenth is read, the device goes away.
+    let mut err = BufReader::new(reader.stderr.take().unwrap());
+    let mut seen = String::new();
+    loop {
+        let mut l = String::new();
+        assert!(
+            err.read_line(&mut l).unwrap() > 0,
+            "no progress line: {seen}"
+        );
+        seen.push_str(&l);
+        if l.contains(" bytes") && l.contains("read ") {
+            break;
+        }
+    }
+    drop(sim);
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let status = reader.wait().unwrap();
+    assert!(!status.success());
+    assert!(
+        rest.contains("the data store read stopped at")
+            && rest.contains("what was read is kept in the log's memory_dumps"),
+        "{rest}"
+    );
+    let (complete, len): (i64, i64) = rusqlite::Connection::open(&db)
+        .unwrap()
+        .query_row(
+            "SELECT complete, length(bytes) FROM memory_dumps",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    assert_eq!(complete, 0);
+    assert!(len >= 3276 && len < 32768, "{len}");
+    let _ = std::fs::remove_dir_all(&d);
+}
