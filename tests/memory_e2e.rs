@@ -396,6 +396,6 @@ fn a_device_that_stops_answering_mid_dump_is_an_error_and_what_was_read_is_kept(
         )
         .unwrap();
     assert_eq!(complete, 0);
-    assert!(len >= 3276 && len < 32768, "{len}");
+    assert!((3276..32768).contains(&len), "{len}");
     let _ = std::fs::remove_dir_all(&d);
 }

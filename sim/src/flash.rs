@@ -116,7 +116,7 @@ impl Flash {
             _ => {
                 for pair in packets.chunks(2) {
                     let i = self.next;
-                    if i % 56 == 0 {
+                    if i.is_multiple_of(56) {
                         // Into a new 1 KB block: it and the one after it
                         // are erased.
                         for b in [i / 56, (i / 56 + 1) % 19] {

@@ -69,6 +69,9 @@ fn reading(r: &ShotRow) -> Option<(f64, f64)> {
     (!r.deleted && m.is_finite() && m > 0.0 && dip.is_finite()).then_some((m, dip))
 }
 
+/// A shot's field reading: its row, |M| and dip.
+type Field = (ShotRowId, f64, f64);
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -86,8 +89,7 @@ pub fn disturbed<'a>(
     rows: impl IntoIterator<Item = &'a ShotRow>,
     rules: &MagneticRules,
 ) -> Vec<Disturbed> {
-    let mut groups: BTreeMap<(TripId, Option<DeviceId>), Vec<(ShotRowId, f64, f64)>> =
-        BTreeMap::new();
+    let mut groups: BTreeMap<(TripId, Option<DeviceId>), Vec<Field>> = BTreeMap::new();
     for r in rows {
         if let Some((m, dip)) = reading(r) {
             groups
