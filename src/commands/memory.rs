@@ -74,7 +74,18 @@ pub fn run(a: MemoryArgs) -> anyhow::Result<ExitCode> {
     while bytes.len() < total {
         let at = bytes.len();
         let len = CHUNK.min((total - at) as u16);
-        match opened.link.read_memory(at as u16, len) {
+        let read = opened.link.read_memory(at as u16, len).and_then(|data| {
+            if data.is_empty() {
+                Err(hedgehog::calibration::CalibrationLinkError::Timeout {
+                    device: name.clone(),
+                    what: format!("a memory read at {at:#06x} that gave no bytes"),
+                    waited: std::time::Duration::ZERO,
+                })
+            } else {
+                Ok(data)
+            }
+        });
+        match read {
             Ok(data) => bytes.extend_from_slice(&data[..(len as usize).min(data.len())]),
             Err(e) => {
                 let kept = match (store.as_mut(), device) {
