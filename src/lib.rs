@@ -8,7 +8,8 @@
 //! the survey model, the geometry of hedgehogs and turtles, the cave model
 //! kept current from the log (`cave`), the live view, the exports and
 //! imports, `reconstruction` (one run of the PMLS reconstruction, for
-//! `hedgehog reconstruct` and the live view), and `decode` (`hedgehog
+//! `hedgehog reconstruct` and the live view), `recovery` (the shots a
+//! device kept in its memory folded into a trip), and `decode` (`hedgehog
 //! decode`'s packets as JSON).
 //! `ARCHITECTURE.md` maps them. The wire protocol lives in the
 //! `distox-protocol` crate; the readers of other programs' survey files in
@@ -26,6 +27,7 @@ pub mod ids;
 pub mod import;
 pub mod live;
 pub mod reconstruction;
+pub mod recovery;
 pub mod session;
 pub mod sim_device;
 pub mod store;

@@ -1581,3 +1581,105 @@ fn the_device_panel_guides_a_calibration_through_its_56_readings_to_its_delta() 
     assert_eq!(stored, 112);
     h.state_mut().shutdown();
 }
+
+#[test]
+fn recover_shots_in_the_device_panel_adds_the_ones_taken_in_silent_mode() {
+    use std::io::BufRead;
+    // A simulated X310 in another process plays 30 rows of a real survey,
+    // rows 11–20 with silent mode on: it keeps them and never sends them.
+    let db = temp_db("recover");
+    let text = std::fs::read_to_string(testdata("topodroid-csv/plomplom.csv")).unwrap();
+    let head: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .take(30)
+        .collect();
+    let survey = db.with_file_name("thirty.csv");
+    std::fs::write(&survey, [head, rows.clone()].concat().join("\n") + "\n").unwrap();
+    let mut sim = std::process::Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["sim", "--pty", "--order", "table", "--interval", "0.02"])
+        .args(["--start-on-connect", "--silent", "11-20", "--survey"])
+        .arg(&survey)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut pty = String::new();
+    std::io::BufReader::new(sim.stdout.take().unwrap())
+        .read_line(&mut pty)
+        .unwrap();
+    struct Kill(std::process::Child);
+    impl Drop for Kill {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let _sim = Kill(sim);
+    use hedgehog::session::{LogSession, SessionOptions};
+    let (tx, rx) = std::sync::mpsc::channel();
+    let session = LogSession::start(
+        &SessionOptions {
+            addresses: vec![hedgehog::transport::Address::Serial(pty.trim().into())],
+            sim: None,
+            db: db.clone(),
+            trip: "recover trip".into(),
+            model: distox_protocol::DeviceModel::X310,
+            legs: Default::default(),
+            station_prefix: String::new(),
+        },
+        move |name, s| {
+            let _ = tx.send((name.to_string(), s));
+        },
+    )
+    .unwrap();
+    let mut config = LiveConfig::new(db.clone());
+    config.trip = Some("recover trip".into());
+    config.devices = session
+        .devices()
+        .map(|d| hedgehog::live::DeviceLink {
+            name: d.name.clone(),
+            model: d.model,
+            commands: session.commands(&d.name).unwrap(),
+        })
+        .collect();
+    config.status = Some(rx);
+    config.session = Some(session);
+    let mut h = harness(LiveApp::new(config));
+    // The 20 shots sent are logged (the last of them is shot 30: every
+    // shot is taken by then).
+    step_until(&mut h, "the 20 shots sent", |a| a.scene.shot_count >= 20);
+    h.get_by_label("Recover shots from the device")
+        .click_accesskit();
+    step_until(&mut h, "the recovery", |a| {
+        a.devices
+            .iter()
+            .any(|d| d.messages.iter().any(|m| m.contains("device memory:")))
+    });
+    let said: Vec<String> = h.state().devices[0].messages.iter().cloned().collect();
+    assert!(
+        said.iter().any(|m| m.contains(
+            "device memory: 30 shots, 20 already in the log, 10 recovered into the trip"
+        )),
+        "{said:?}"
+    );
+    h.state_mut().shutdown();
+    // The ten are rows 11–20 of the file, placed at no station.
+    let store = Store::open_read_only(&db).unwrap();
+    let all = store.all_shots().unwrap();
+    assert_eq!(all.len(), 30);
+    let recovered: Vec<_> = all.iter().filter(|r| r.device.is_none()).collect();
+    assert_eq!(recovered.len(), 10);
+    for (r, line) in recovered.iter().zip(&rows[10..20]) {
+        let f: Vec<f64> = line
+            .split(',')
+            .skip(2)
+            .take(3)
+            .map(|x| x.parse().unwrap())
+            .collect();
+        assert!((r.distance_m - f[0]).abs() < 0.0011, "{r:?} {line}");
+        assert!(r.from_station.is_none());
+        assert!(r.comment.starts_with("recovered from the device's memory"));
+    }
+}

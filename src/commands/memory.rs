@@ -6,24 +6,17 @@
 //! The store is read whole (`distox_protocol::memory`: the A3's blocks, the
 //! X310 family's segments, oldest first); `--last N` keeps the newest N.
 //! With `--db`, the dump is kept in the log (`memory_dumps`, also when the
-//! device stops answering part way: nothing read is lost), and each shot
-//! of the dump is matched against the log's shots of that family by their
-//! bytes (the measurement, and the vector where there is one, sequence
-//! bits aside; two shots with the same bytes count as two): a shot the log
-//! has is not added again; the
-//! others are added to the trip as recovered shots, in device order,
-//! placed at no station (where they were shot is not known) and marked
-//! with their slot. Run again, it adds nothing.
+//! device stops answering part way: nothing read is lost), and its shots
+//! are folded into the trip (`hedgehog::recovery`: the ones the log lacks
+//! added as recovered shots, placed at no station). Run again, it adds
+//! nothing.
 
-use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
 use distox_protocol::memory::{Layout, Stored, StoredKind, decode};
-use distox_protocol::packet::{Measurement, Vector};
-use hedgehog::store::{RecoveredShot, Store};
 
 use super::calibrate::{DeviceChoice, open_device};
 
@@ -123,116 +116,24 @@ pub fn run(a: MemoryArgs) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     let mut out = std::io::stdout().lock();
-    match (store.as_mut(), device) {
-        (Some(s), Some(d)) => {
+    match store.as_mut() {
+        Some(s) => {
             let trip = a.trip.clone().unwrap_or_else(super::todays_trip);
-            let (known, added) = merge(s, d, model, &trip, &shots)?;
+            let f = hedgehog::recovery::fold(
+                s,
+                model,
+                hedgehog::recovery::TripTarget::Named(&trip),
+                &shots,
+            )?;
             writeln!(
                 out,
-                "{name}: {} shots in its memory: {known} already in the log, {added} added to trip {trip:?} as recovered shots (placed at no station)",
-                shots.len()
+                "{name}: {} shots in its memory: {} already in the log, {} added to trip {trip:?} as recovered shots (placed at no station)",
+                f.in_memory, f.known, f.added
             )?;
         }
-        _ => writeln!(out, "{name}: {} shots in its memory", shots.len())?,
+        None => writeln!(out, "{name}: {} shots in its memory", shots.len())?,
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// The shot's measurement and vector bytes, sequence bits clear.
-fn key(measurement: &[u8], vector: Option<&[u8]>) -> (Vec<u8>, Option<Vec<u8>>) {
-    let clear = |b: &[u8]| {
-        let mut v = b[..8].to_vec();
-        v[0] &= 0x7F;
-        v
-    };
-    (
-        clear(measurement),
-        vector.filter(|v| v.len() >= 8).map(clear),
-    )
-}
-
-/// Adds the dump's shots the log lacks to `trip`; returns how many it had
-/// and how many were added.
-fn merge(
-    s: &mut Store,
-    device: hedgehog::store::DeviceId,
-    model: distox_protocol::DeviceModel,
-    trip: &str,
-    shots: &[&Stored],
-) -> anyhow::Result<(usize, usize)> {
-    // How many of the log's shots of this family have each shot's bytes.
-    let mut logged: BTreeMap<(Vec<u8>, Option<Vec<u8>>), usize> = BTreeMap::new();
-    for r in s.all_shots()?.iter().filter(|r| r.model == model.as_str()) {
-        // A DistoX-BLE shot is stored as its frame: identifier, two packets.
-        let (m, v) = if r.raw.len() == 17 {
-            (&r.raw[1..9], Some(&r.raw[9..17]))
-        } else {
-            (&r.raw[..], r.vector_raw.as_deref())
-        };
-        if m.len() >= 8 {
-            *logged.entry(key(m, v)).or_default() += 1;
-        }
-    }
-    // Each dump shot takes one logged shot with its bytes while any is
-    // left (shots recovered before are in the log too, after the shots
-    // logged since, so the log's order is no guide; two shots with the
-    // same bytes count twice).
-    let mut fresh = Vec::new();
-    let mut known = 0;
-    for e in shots {
-        let StoredKind::Shot {
-            measurement,
-            vector,
-        } = &e.kind
-        else {
-            continue;
-        };
-        let k = key(measurement, vector.as_ref().map(|v| &v[..]));
-        match logged.get_mut(&k) {
-            Some(n) if *n > 0 => {
-                *n -= 1;
-                known += 1;
-            }
-            _ => fresh.push(recovered(device, model, e.slot, *measurement, *vector)),
-        }
-    }
-    if fresh.is_empty() {
-        return Ok((known, 0));
-    }
-    let trip_id = match s.trip_by_name(trip)? {
-        Some(t) => t.id,
-        None => s.create_trip(&hedgehog::store::NewTrip {
-            name: trip.to_string(),
-            ..Default::default()
-        })?,
-    };
-    s.store_recovered(trip_id, &hedgehog::store::now_utc(), &fresh)?;
-    Ok((known, fresh.len()))
-}
-
-fn recovered(
-    device: hedgehog::store::DeviceId,
-    model: distox_protocol::DeviceModel,
-    slot: usize,
-    measurement: [u8; 8],
-    vector: Option<[u8; 8]>,
-) -> RecoveredShot<'static> {
-    let m = Measurement::decode(&measurement).ok();
-    let v = vector.and_then(|v| Vector::decode(&v).ok());
-    RecoveredShot {
-        device,
-        model: model.as_str(),
-        slot: slot as i64,
-        raw: measurement,
-        vector_raw: vector,
-        distance_m: m.map_or(f64::NAN, |m| m.distance_m(model)),
-        azimuth_deg: m.map_or(f64::NAN, |m| m.azimuth_deg()),
-        inclination_deg: m.map_or(f64::NAN, |m| m.inclination_deg()),
-        roll_deg: m.map(|m| model.roll_deg(m.roll_raw, v.map(|v| v.roll_low_raw))),
-        abs_g: v.map(|v| v.abs_g_raw as f64),
-        abs_m: v.map(|v| v.abs_m_raw as f64),
-        dip_deg: v.map(|v| v.dip_deg()),
-    }
 }
 
 fn hex(b: &[u8]) -> String {
@@ -257,13 +158,7 @@ fn write_csv(
                 measurement,
                 vector,
             } if wanted.contains(&e.slot) => {
-                let r = recovered(
-                    hedgehog::store::DeviceId(0),
-                    model,
-                    e.slot,
-                    *measurement,
-                    *vector,
-                );
+                let r = hedgehog::recovery::recovered(model, e.slot, *measurement, *vector);
                 writeln!(
                     f,
                     "{},shot,{},{:.3},{:.2},{:.2},{},{},{}",

@@ -139,6 +139,27 @@ fn send_commands(
             DeviceCommand::TakeShot => Command::TriggerMeasurement,
             DeviceCommand::CalibrationOn => Command::CalibrationOn,
             DeviceCommand::CalibrationOff => Command::CalibrationOff,
+            DeviceCommand::RecoverShots => {
+                let Some(layout) = distox_protocol::memory::Layout::of(link.model()) else {
+                    status(Status::Warning(format!(
+                        "{c}: a {} keeps no data store Hedgehog reads",
+                        link.model()
+                    )));
+                    continue;
+                };
+                if run.recovering.is_some() {
+                    continue;
+                }
+                let op = distox_protocol::ops::Operation::ReadMemory {
+                    address: 0,
+                    len: layout.len() as u16,
+                };
+                match link.start_operation(now, op) {
+                    Ok(id) => run.recovering = Some(id),
+                    Err(e) => status(Status::Warning(format!("{c}: {e}"))),
+                }
+                continue;
+            }
             DeviceCommand::NotAScan => {
                 if run.placement.not_a_scan().is_err() {
                     status(Status::Warning(format!("{c}: the station log is closed")));
@@ -286,6 +307,30 @@ fn handle_event(
             })?;
             ack_if_stored(link, token, res)?;
         }
+        Event::OperationDone {
+            id,
+            output: OperationOutput::Memory { data, .. },
+        } if run.recovering == Some(id) => {
+            run.recovering = None;
+            let (model, trip) = (run.spec.model, run.trip);
+            let folded = run.writer.call(move |s| {
+                crate::recovery::fold_dump(
+                    s,
+                    device,
+                    model,
+                    crate::recovery::TripTarget::Trip(trip),
+                    &data,
+                )
+            })?;
+            status(match folded {
+                Ok(f) => Status::Recovered {
+                    in_memory: f.in_memory,
+                    known: f.known,
+                    added: f.added,
+                },
+                Err(e) => Status::Warning(format!("recovering shots: {e}")),
+            });
+        }
         Event::OperationDone { output, .. } => match output {
             OperationOutput::Firmware(f) => {
                 *firmware = Some(f.to_string());
@@ -324,7 +369,16 @@ fn handle_event(
             }
             _ => {}
         },
-        Event::RequestFailed { error, .. } => status(Status::Warning(error.to_string())),
+        Event::RequestFailed { id, error } => {
+            if run.recovering == Some(id) {
+                run.recovering = None;
+                status(Status::Warning(format!(
+                    "reading the device's memory: {error}; nothing recovered"
+                )));
+            } else {
+                status(Status::Warning(error.to_string()));
+            }
+        }
         Event::LostShots { first, last } => {
             let msg = format!(
                 "BRIC shots {first} to {last} never arrived (a gap in its index); asking for them again"

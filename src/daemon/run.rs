@@ -53,6 +53,9 @@ pub(super) struct DeviceRun<'a> {
     pub(super) driver: Option<distox_protocol::scan::ScanDriver>,
     /// The surveyor's commands (the live view); `None` from the CLI.
     pub(super) commands: Option<std::sync::mpsc::Receiver<DeviceCommand>>,
+    /// The read of the device's data store under way
+    /// ([`DeviceCommand::RecoverShots`]).
+    pub(super) recovering: Option<distox_protocol::link::RequestId>,
 }
 
 impl<'a> DeviceRun<'a> {
@@ -87,6 +90,7 @@ impl<'a> DeviceRun<'a> {
             scan: None,
             driver: None,
             commands,
+            recovering: None,
         };
         Ok((run, link))
     }

@@ -101,6 +101,16 @@ pub enum Status {
         /// The raw x, y, z.
         xyz: [i16; 3],
     },
+    /// The device's data store was read back ([`DeviceCommand::RecoverShots`]).
+    Recovered {
+        /// Shots it holds.
+        in_memory: usize,
+        /// Of them, shots the log had.
+        known: usize,
+        /// Of them, shots added to the trip as recovered (placed at no
+        /// station).
+        added: usize,
+    },
     /// This device is no longer logging, for good (the station log failed
     /// in a way that retrying does not mend): the device keeps its last
     /// unacknowledged shots.
@@ -193,6 +203,14 @@ impl std::fmt::Display for Status {
                 "calibration reading {sensor} {} {} {}",
                 xyz[0], xyz[1], xyz[2]
             ),
+            Status::Recovered {
+                in_memory,
+                known,
+                added,
+            } => write!(
+                f,
+                "device memory: {in_memory} shots, {known} already in the log, {added} recovered into the trip (placed at no station)"
+            ),
             Status::Stopped(why) => {
                 write!(f, "not logging: {why}; the device keeps its last shots")
             }
@@ -219,6 +237,9 @@ pub enum DeviceCommand {
     CalibrationOn,
     /// Switch calibration mode off.
     CalibrationOff,
+    /// Read the device's data store back and add the shots the log lacks
+    /// to the trip (`crate::recovery`), while logging goes on.
+    RecoverShots,
 }
 
 impl std::fmt::Display for DeviceCommand {
@@ -230,6 +251,7 @@ impl std::fmt::Display for DeviceCommand {
             DeviceCommand::NotAScan => "not a scan",
             DeviceCommand::CalibrationOn => "calibration mode on",
             DeviceCommand::CalibrationOff => "calibration mode off",
+            DeviceCommand::RecoverShots => "recover shots from the device's memory",
         })
     }
 }

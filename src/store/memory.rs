@@ -8,11 +8,12 @@ use rusqlite::params;
 
 use super::{DeviceId, ShotRowId, Store, StoreError, TripId};
 
-/// A shot found in the device's memory and not in the log.
+/// A shot found in the device's memory and not in the log. It is stored
+/// with no device row, as an imported shot is: it never came over the
+/// link, so no link state (duplicate memory, leg decisions) is about it;
+/// the dump it came from is in `memory_dumps`, its slot in the row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecoveredShot<'a> {
-    /// The device.
-    pub device: DeviceId,
     /// Its family (`a3`, `x310`, `xble`).
     pub model: &'a str,
     /// The data-store slot it was read from.
@@ -65,13 +66,12 @@ impl Store {
         let mut rows = Vec::with_capacity(shots.len());
         for s in shots {
             tx.execute(
-                "INSERT INTO shots (trip_id, device_id, received_at, model, raw, vector_raw,
+                "INSERT INTO shots (trip_id, received_at, model, raw, vector_raw,
                     distance_m, azimuth_deg, inclination_deg, roll_deg, abs_g, abs_m, dip_deg,
                     backsight, suspect, comment, recovered_slot)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)",
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
                 params![
                     trip.0,
-                    s.device.0,
                     received_at,
                     s.model,
                     s.raw.to_vec(),

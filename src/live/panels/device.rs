@@ -75,6 +75,22 @@ pub fn device_panel_ui(p: &mut Panels<'_>, ui: &mut Ui) {
                             commands.push((k, c));
                         }
                     }
+                    // The shots the device kept that the log lacks (silent
+                    // mode, another app): added to the trip at no station.
+                    let has_store = distox_protocol::memory::Layout::of(d.model).is_some();
+                    if has_store
+                        && ui
+                            .add_enabled(
+                                d.connected && !read_only,
+                                egui::Button::new("Recover shots from the device"),
+                            )
+                            .on_hover_text(
+                                "Read the device's memory back and add the shots this log lacks to the trip, placed at no station",
+                            )
+                            .clicked()
+                    {
+                        commands.push((k, DeviceCommand::RecoverShots));
+                    }
                 })
             });
             // A scan no one opened, recognised from the stream, while it
