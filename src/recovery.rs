@@ -42,6 +42,79 @@ pub fn fold_dump(
     Ok(fold(s, model, trip, &shots)?)
 }
 
+/// Adds the BRIC shots of `shots` (all the device sent when asked for
+/// everything through Last Time, oldest first) the log lacks to `trip`.
+/// A BRIC shot is recognised by what it is — its primary record: the time
+/// stamp and the readings — never by its index, which a memory clear
+/// starts again from 1.
+pub fn fold_bric(
+    s: &mut Store,
+    trip: TripTarget<'_>,
+    shots: &[crate::store::BricShotRaw<'_>],
+) -> Result<Folded, StoreError> {
+    let mut logged: BTreeMap<Vec<u8>, usize> = BTreeMap::new();
+    for r in s
+        .all_shots()?
+        .iter()
+        .filter(|r| r.model == DeviceModel::Bric.as_str())
+    {
+        if let Some(p) = r.raw.get(..20) {
+            *logged.entry(p.to_vec()).or_default() += 1;
+        }
+    }
+    let mut fresh = Vec::new();
+    let mut known = 0;
+    for b in shots {
+        let Some(p) = b.raw.get(..20) else { continue };
+        match logged.get_mut(p) {
+            Some(n) if *n > 0 => {
+                *n -= 1;
+                known += 1;
+            }
+            _ => {
+                let shot = &b.shot;
+                let meta = shot.metadata.as_ref();
+                fresh.push(RecoveredShot {
+                    model: DeviceModel::Bric.as_str(),
+                    slot: meta.map_or(-1, |m| m.index as i64),
+                    raw: b.raw.to_vec(),
+                    vector_raw: None,
+                    distance_m: shot.distance_m as f64,
+                    azimuth_deg: shot.azimuth_deg as f64,
+                    inclination_deg: shot.inclination_deg as f64,
+                    roll_deg: meta.map(|m| m.roll_deg as f64),
+                    abs_g: None,
+                    abs_m: None,
+                    dip_deg: meta.map(|m| m.dip_deg as f64),
+                })
+            }
+        }
+    }
+    let done = Folded {
+        in_memory: shots.len(),
+        known,
+        added: fresh.len(),
+    };
+    if !fresh.is_empty() {
+        let trip_id = trip_id(s, trip)?;
+        s.store_recovered(trip_id, &crate::store::now_utc(), &fresh)?;
+    }
+    Ok(done)
+}
+
+fn trip_id(s: &mut Store, trip: TripTarget<'_>) -> Result<TripId, StoreError> {
+    Ok(match trip {
+        TripTarget::Trip(t) => t,
+        TripTarget::Named(name) => match s.trip_by_name(name)? {
+            Some(t) => t.id,
+            None => s.create_trip(&NewTrip {
+                name: name.to_string(),
+                ..Default::default()
+            })?,
+        },
+    })
+}
+
 /// Why a dump could not be folded.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -142,16 +215,7 @@ pub fn fold(
     if fresh.is_empty() {
         return Ok(done);
     }
-    let trip_id = match trip {
-        TripTarget::Trip(t) => t,
-        TripTarget::Named(name) => match s.trip_by_name(name)? {
-            Some(t) => t.id,
-            None => s.create_trip(&NewTrip {
-                name: name.to_string(),
-                ..Default::default()
-            })?,
-        },
-    };
+    let trip_id = trip_id(s, trip)?;
     s.store_recovered(trip_id, &crate::store::now_utc(), &fresh)?;
     Ok(done)
 }
@@ -168,8 +232,8 @@ pub fn recovered(
     RecoveredShot {
         model: model.as_str(),
         slot: slot as i64,
-        raw: measurement,
-        vector_raw: vector,
+        raw: measurement.to_vec(),
+        vector_raw: vector.map(|v| v.to_vec()),
         distance_m: m.map_or(f64::NAN, |m| m.distance_m(model)),
         azimuth_deg: m.map_or(f64::NAN, |m| m.azimuth_deg()),
         inclination_deg: m.map_or(f64::NAN, |m| m.inclination_deg()),

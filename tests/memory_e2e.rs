@@ -259,17 +259,28 @@ fn an_a3_dump_gives_back_the_shots_it_took() {
 
 #[test]
 fn a_device_with_no_data_store_is_a_clear_error() {
-    let d = dir("bric");
+    // Refused before any connection is tried.
+    let out = memory(&["--tcp", "127.0.0.1:9", "--model", "sap6"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("keeps no data store this command reads"),
+        "{err}"
+    );
+}
+
+/// A BRIC simulator on a free TCP port playing `survey`.
+fn bric_sim(survey: &Path) -> (String, Kill) {
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
         .unwrap()
         .port();
     let addr = format!("127.0.0.1:{port}");
-    let (file, _) = survey(&d, 5);
     let mut child = hedgehog()
         .args(["sim", "--model", "bric", "--listen", &addr, "--survey"])
-        .arg(&file)
+        .arg(survey)
+        .args(["--order", "table", "--interval", "0.01"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -278,14 +289,141 @@ fn a_device_with_no_data_store_is_a_clear_error() {
     BufReader::new(child.stdout.take().unwrap())
         .read_line(&mut line)
         .unwrap();
-    let _sim = Kill(child);
-    let out = memory(&["--tcp", &addr, "--model", "bric"]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    (addr, Kill(child))
+}
+
+#[test]
+fn a_bric_sends_everything_it_keeps_and_what_the_log_has_is_not_added_again() {
+    let d = dir("bric");
+    let (file, values) = survey(&d, 30);
+    let (addr, _sim) = bric_sim(&file);
+    // A logger takes all 30.
+    let db = d.join("log.sqlite");
+    let logger = hedgehog()
+        .args([
+            "log", "--tcp", &addr, "--model", "bric", "--quiet", "--trip", "b", "--db",
+        ])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while log_support::progress(&db).0 < 30 {
+        assert!(
+            Instant::now() < deadline,
+            "waited 60 s for 30 BRIC shots; {} stored",
+            log_support::progress(&db).0
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    log_support::terminate(logger);
+    let db_s = db.to_str().unwrap();
+    let out = memory(&[
+        "--tcp", &addr, "--model", "bric", "--db", db_s, "--trip", "b",
+    ]);
+    let said = String::from_utf8_lossy(&out.stdout);
     assert!(
-        err.contains("keeps no data store this command reads"),
-        "{err}"
+        said.contains("30 shots in its memory: 30 already in the log, 0 added"),
+        "{said}{}",
+        String::from_utf8_lossy(&out.stderr)
     );
+    // Into a log that has none of them: all 30, with the file's readings.
+    let fresh = d.join("fresh.sqlite");
+    let out = memory(&[
+        "--tcp",
+        &addr,
+        "--model",
+        "bric",
+        "--db",
+        fresh.to_str().unwrap(),
+    ]);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("30 added"), "{said}");
+    let got = rows(
+        &fresh,
+        "SELECT distance_m, azimuth_deg, inclination_deg, recovered_slot FROM shots ORDER BY id",
+    );
+    assert_eq!(got.len(), 30);
+    for (k, (r, want)) in got.iter().zip(&values).enumerate() {
+        assert!(
+            (r.0 - want[0]).abs() < 0.001 && (r.2 - want[2]).abs() < 0.01,
+            "{r:?} {want:?}"
+        );
+        // The BRIC numbers its shots from 1.
+        assert_eq!(r.3, Some(k as i64 + 1));
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bric_shots_numbered_from_one_again_after_a_memory_clear_are_told_apart_by_what_they_are() {
+    use distox_protocol::ble::bric::{self, BricMetadata, BricShot, BricTime};
+    let at = |second: u8| BricTime {
+        year: 2026,
+        month: 12,
+        day: 24,
+        hour: 10,
+        minute: 0,
+        second,
+        centisecond: 0,
+    };
+    // Shot 1 before the clear, shot 1 after it (another time, other
+    // readings), and shot 2 after it.
+    let make = |index: u32, t: BricTime, d: f32| {
+        let meta = BricMetadata {
+            index,
+            dip_deg: 62.0,
+            roll_deg: 10.0,
+            temperature_c: 9.5,
+            samples: 8,
+            kind: 0,
+        };
+        let raw = [
+            bric::encode_primary(t, d, 40.0, 5.0),
+            bric::encode_metadata(&meta),
+        ]
+        .concat();
+        let shot = BricShot {
+            time: t,
+            distance_m: d,
+            azimuth_deg: 40.0,
+            inclination_deg: 5.0,
+            metadata: Some(meta),
+            errors: None,
+        };
+        (raw, shot)
+    };
+    let shots = [
+        make(1, at(1), 2.0),
+        make(1, at(30), 3.5),
+        make(2, at(31), 4.25),
+    ];
+    let d = dir("bric-clear");
+    let mut store = hedgehog::store::Store::open(&d.join("log.sqlite")).unwrap();
+    let raws: Vec<_> = shots
+        .iter()
+        .map(|(raw, shot)| hedgehog::store::BricShotRaw {
+            raw,
+            shot: shot.clone(),
+        })
+        .collect();
+    let target = hedgehog::recovery::TripTarget::Named("b");
+    // The first as logged before the clear; the device then sends all three.
+    let first = hedgehog::recovery::fold_bric(&mut store, target, &raws[..1]).unwrap();
+    assert_eq!((first.known, first.added), (0, 1));
+    let all = hedgehog::recovery::fold_bric(&mut store, target, &raws).unwrap();
+    // Index 1 again is a new shot: neither dropped nor doubled.
+    assert_eq!((all.known, all.added), (1, 2));
+    let again = hedgehog::recovery::fold_bric(&mut store, target, &raws).unwrap();
+    assert_eq!((again.known, again.added), (3, 0));
+    let distances: Vec<f64> = store
+        .all_shots()
+        .unwrap()
+        .iter()
+        .map(|r| r.distance_m)
+        .collect();
+    assert_eq!(distances, vec![2.0, 3.5, 4.25]);
     let _ = std::fs::remove_dir_all(&d);
 }
 

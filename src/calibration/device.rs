@@ -131,7 +131,11 @@ impl CalibrationLink {
     /// (so the firmware, which sets the block's length and the status
     /// address, is known).
     pub fn open(address: &Address, model: DeviceModel) -> Result<Self, CalibrationLinkError> {
-        let framing = if model == DeviceModel::XBle {
+        // The BLE families' messages keep their bounds, as the daemon's do.
+        let framing = if matches!(
+            model,
+            DeviceModel::XBle | DeviceModel::Sap5 | DeviceModel::Sap6 | DeviceModel::Bric
+        ) {
             Framing::LengthPrefixed
         } else {
             Framing::Stream
@@ -645,6 +649,59 @@ impl CalibrationLink {
             self.pump(Duration::from_millis(1))?;
         }
         Ok(out)
+    }
+}
+
+impl CalibrationLink {
+    /// BRIC: asks for every shot it keeps (Last Time moved before any
+    /// measurement: the device sends its whole memory again, oldest
+    /// first), then takes the shots until none has come for `quiet`;
+    /// `progress` hears the count. The BLE stack confirms a BRIC's
+    /// indications itself, so nothing is held back. Other families: an
+    /// error.
+    pub fn bric_everything(
+        &mut self,
+        quiet: Duration,
+        mut progress: impl FnMut(usize),
+    ) -> Result<Vec<distox_protocol::shot::Shot>, CalibrationLinkError> {
+        if self.link.model() != DeviceModel::Bric {
+            return Err(CalibrationLinkError::Unsupported {
+                device: self.name.clone(),
+                what: "only a BRIC is asked for its shots through Last Time".into(),
+            });
+        }
+        let before_any = distox_protocol::ble::bric::BricTime {
+            year: 2000,
+            month: 1,
+            day: 1,
+            hour: 0,
+            minute: 0,
+            second: 0,
+            centisecond: 0,
+        };
+        let op = distox_protocol::ble::gatt::GattOp::Write {
+            characteristic: distox_protocol::ble::bric::LAST_TIME.to_string(),
+            value: distox_protocol::ble::bric::encode_last_time(before_any),
+        };
+        self.transport.write(&framed(&op.encode()))?;
+        let mut out = Vec::new();
+        let mut since = Instant::now();
+        loop {
+            while let Some(e) = self.events.pop_front() {
+                if let Event::Shot { token, shot, .. } = e {
+                    let _ = self.link.confirm(token);
+                    out.push(shot);
+                    progress(out.len());
+                    since = Instant::now();
+                } else if let Some(token) = event_token(e) {
+                    let _ = self.link.abandon(token);
+                }
+            }
+            if since.elapsed() > quiet {
+                return Ok(out);
+            }
+            self.pump(Duration::from_millis(20))?;
+        }
     }
 }
 

@@ -48,6 +48,9 @@ const CHUNK: u16 = 256;
 /// Runs `hedgehog memory`.
 pub fn run(a: MemoryArgs) -> anyhow::Result<ExitCode> {
     let model = a.device.model;
+    if model == distox_protocol::DeviceModel::Bric {
+        return bric(&a);
+    }
     let layout = Layout::of(model).with_context(|| {
         format!(
             "a {model} keeps no data store this command reads (DistoX A3, X310 and DistoX-BLE do)"
@@ -132,6 +135,84 @@ pub fn run(a: MemoryArgs) -> anyhow::Result<ExitCode> {
             )?;
         }
         None => writeln!(out, "{name}: {} shots in its memory", shots.len())?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// How long a BRIC may stay silent before everything it kept has come.
+const BRIC_QUIET: std::time::Duration = std::time::Duration::from_secs(3);
+
+/// A BRIC: asked for every shot it keeps through Last Time, the shots it
+/// sends folded into the trip by what they are (time stamp and readings).
+fn bric(a: &MemoryArgs) -> anyhow::Result<ExitCode> {
+    let mut opened = open_device(&a.device)?;
+    let name = opened.link.name().to_string();
+    let shots = opened
+        .link
+        .bric_everything(BRIC_QUIET, |n| {
+            if n % 100 == 0 {
+                eprintln!("{name}: {n} shots so far");
+            }
+        })
+        .with_context(|| format!("{name}: asking for every shot it keeps"))?;
+    let mut raws: Vec<hedgehog::store::BricShotRaw<'_>> = shots
+        .iter()
+        .filter_map(|s| match &s.reading {
+            distox_protocol::shot::Reading::Bric(b) => Some(hedgehog::store::BricShotRaw {
+                raw: &s.raw,
+                shot: b.clone(),
+            }),
+            _ => None,
+        })
+        .collect();
+    if let Some(n) = a.last {
+        raws.drain(..raws.len().saturating_sub(n));
+    }
+    if let Some(path) = &a.csv {
+        let mut f = std::io::BufWriter::new(
+            std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?,
+        );
+        writeln!(f, "index,time,distance_m,azimuth_deg,inclination_deg,raw")?;
+        for r in &raws {
+            let t = r.shot.time;
+            writeln!(
+                f,
+                "{},{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:02},{:.3},{:.2},{:.2},{}",
+                r.shot
+                    .metadata
+                    .map_or(String::new(), |m| m.index.to_string()),
+                t.year,
+                t.month,
+                t.day,
+                t.hour,
+                t.minute,
+                t.second,
+                t.centisecond,
+                r.shot.distance_m,
+                r.shot.azimuth_deg,
+                r.shot.inclination_deg,
+                hex(r.raw)
+            )?;
+        }
+        f.flush()?;
+    }
+    let mut out = std::io::stdout().lock();
+    match &a.db {
+        Some(db) => {
+            let mut store = super::open_log(db)?;
+            let trip = a.trip.clone().unwrap_or_else(super::todays_trip);
+            let f = hedgehog::recovery::fold_bric(
+                &mut store,
+                hedgehog::recovery::TripTarget::Named(&trip),
+                &raws,
+            )?;
+            writeln!(
+                out,
+                "{name}: {} shots in its memory: {} already in the log, {} added to trip {trip:?} as recovered shots (placed at no station)",
+                f.in_memory, f.known, f.added
+            )?;
+        }
+        None => writeln!(out, "{name}: {} shots in its memory", raws.len())?,
     }
     Ok(ExitCode::SUCCESS)
 }

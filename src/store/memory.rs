@@ -16,12 +16,14 @@ use super::{DeviceId, ShotRowId, Store, StoreError, TripId};
 pub struct RecoveredShot<'a> {
     /// Its family (`a3`, `x310`, `xble`).
     pub model: &'a str,
-    /// The data-store slot it was read from.
+    /// Where it was in the device's memory: the data-store slot (DistoX),
+    /// or the shot's index (BRIC).
     pub slot: i64,
-    /// The measurement packet as stored (sequence bit clear).
-    pub raw: [u8; 8],
+    /// The measurement packet as stored (sequence bit clear), or a BRIC's
+    /// records as the link hands them on.
+    pub raw: Vec<u8>,
     /// Its vector packet, where the device stores one.
-    pub vector_raw: Option<[u8; 8]>,
+    pub vector_raw: Option<Vec<u8>>,
     /// Decoded distance, azimuth, inclination, roll.
     pub distance_m: f64,
     /// Azimuth, degrees.
@@ -36,6 +38,16 @@ pub struct RecoveredShot<'a> {
     pub abs_m: Option<f64>,
     /// Dip, degrees.
     pub dip_deg: Option<f64>,
+}
+
+/// A BRIC shot as the link handed it on: its records (primary, metadata,
+/// errors) and their decoding.
+#[derive(Debug, Clone)]
+pub struct BricShotRaw<'a> {
+    /// The records, as the log keeps a BRIC shot's `raw`.
+    pub raw: &'a [u8],
+    /// Their decoding.
+    pub shot: distox_protocol::ble::bric::BricShot,
 }
 
 impl Store {
@@ -74,8 +86,8 @@ impl Store {
                     trip.0,
                     received_at,
                     s.model,
-                    s.raw.to_vec(),
-                    s.vector_raw.map(|v| v.to_vec()),
+                    s.raw,
+                    s.vector_raw,
                     s.distance_m,
                     s.azimuth_deg,
                     s.inclination_deg,
@@ -83,7 +95,9 @@ impl Store {
                     s.abs_g,
                     s.abs_m,
                     s.dip_deg,
-                    s.vector_raw.is_some_and(|v| v[0] & 0x40 != 0),
+                    s.vector_raw
+                        .as_ref()
+                        .is_some_and(|v| v.first().is_some_and(|b| b & 0x40 != 0)),
                     ![s.distance_m, s.azimuth_deg, s.inclination_deg]
                         .iter()
                         .all(|v| v.is_finite())

@@ -53,7 +53,7 @@ pub use error::{CorruptSource, Corruption, FixConflict, StoreError};
 pub use fixes::{NewFix, SAME_FIX_M, StationFix, same_fix};
 pub use imports::{ImportTrip, ImportedShot};
 pub use legs::{LegEvent, LegInput, LegStart};
-pub use memory::RecoveredShot;
+pub use memory::{BricShotRaw, RecoveredShot};
 pub use packets::{JournalEntry, NewShot};
 pub use reads::{ShotRow, Table};
 pub use stations::TripState;
