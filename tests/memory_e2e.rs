@@ -403,10 +403,7 @@ fn bric_shots_numbered_from_one_again_after_a_memory_clear_are_told_apart_by_wha
     let mut store = hedgehog::store::Store::open(&d.join("log.sqlite")).unwrap();
     let raws: Vec<_> = shots
         .iter()
-        .map(|(raw, shot)| hedgehog::store::BricShotRaw {
-            raw,
-            shot: shot.clone(),
-        })
+        .map(|(raw, shot)| hedgehog::store::BricShotRaw { raw, shot: *shot })
         .collect();
     let target = hedgehog::recovery::TripTarget::Named("b");
     // The first as logged before the clear; the device then sends all three.

@@ -160,7 +160,7 @@ fn bric(a: &MemoryArgs) -> anyhow::Result<ExitCode> {
         .filter_map(|s| match &s.reading {
             distox_protocol::shot::Reading::Bric(b) => Some(hedgehog::store::BricShotRaw {
                 raw: &s.raw,
-                shot: b.clone(),
+                shot: *b,
             }),
             _ => None,
         })
