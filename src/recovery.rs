@@ -115,6 +115,26 @@ fn trip_id(s: &mut Store, trip: TripTarget<'_>) -> Result<TripId, StoreError> {
     })
 }
 
+/// How many of the shots in `bytes` (a whole dump of a `model`'s data
+/// store) the device counts as sent but the log lacks: (shots in the dump,
+/// missing). A hot shot (stored, not yet sent) is not missing: the device
+/// will send it.
+pub fn missing_in_dump(
+    s: &mut Store,
+    model: DeviceModel,
+    bytes: &[u8],
+) -> Result<(usize, usize), RecoveryError> {
+    let layout = Layout::of(model).ok_or(RecoveryError::NoStore(model))?;
+    let entries = decode(layout, bytes)?;
+    let shots: Vec<&Stored> = entries
+        .iter()
+        .filter(|e| matches!(e.kind, StoredKind::Shot { .. }))
+        .collect();
+    let (_, fresh) = compare(s, model, &shots)?;
+    let sent = fresh.iter().filter(|(e, _)| !e.hot).count();
+    Ok((shots.len(), sent))
+}
+
 /// Why a dump could not be folded.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -171,6 +191,30 @@ pub fn fold(
     trip: TripTarget<'_>,
     shots: &[&Stored],
 ) -> Result<Folded, StoreError> {
+    let (known, fresh) = compare(s, model, shots)?;
+    let done = Folded {
+        in_memory: shots.len(),
+        known,
+        added: fresh.len(),
+    };
+    if !fresh.is_empty() {
+        let rows: Vec<RecoveredShot<'static>> = fresh.into_iter().map(|(_, r)| r).collect();
+        let trip_id = trip_id(s, trip)?;
+        s.store_recovered(trip_id, &crate::store::now_utc(), &rows)?;
+    }
+    Ok(done)
+}
+
+/// A dump's shot the log lacks, with the row it would be recovered as.
+type Fresh<'a> = (&'a Stored, RecoveredShot<'static>);
+
+/// The shots of `shots` the log has (how many) and those it lacks, each
+/// with its recovered row.
+fn compare<'a>(
+    s: &mut Store,
+    model: DeviceModel,
+    shots: &[&'a Stored],
+) -> Result<(usize, Vec<Fresh<'a>>), StoreError> {
     // How many of the log's shots of this family have each shot's bytes.
     let mut logged: BTreeMap<(Vec<u8>, Option<Vec<u8>>), usize> = BTreeMap::new();
     for r in s.all_shots()?.iter().filter(|r| r.model == model.as_str()) {
@@ -190,7 +234,7 @@ pub fn fold(
     // same bytes count twice).
     let mut fresh = Vec::new();
     let mut known = 0;
-    for e in shots {
+    for &e in shots {
         let StoredKind::Shot {
             measurement,
             vector,
@@ -204,20 +248,10 @@ pub fn fold(
                 *n -= 1;
                 known += 1;
             }
-            _ => fresh.push(recovered(model, e.slot, *measurement, *vector)),
+            _ => fresh.push((e, recovered(model, e.slot, *measurement, *vector))),
         }
     }
-    let done = Folded {
-        in_memory: shots.len(),
-        known,
-        added: fresh.len(),
-    };
-    if fresh.is_empty() {
-        return Ok(done);
-    }
-    let trip_id = trip_id(s, trip)?;
-    s.store_recovered(trip_id, &crate::store::now_utc(), &fresh)?;
-    Ok(done)
+    Ok((known, fresh))
 }
 
 /// A stored shot's readings, decoded as the logger decodes a packet.

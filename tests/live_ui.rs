@@ -1683,3 +1683,104 @@ fn recover_shots_in_the_device_panel_adds_the_ones_taken_in_silent_mode() {
         assert!(r.comment.starts_with("recovered from the device's memory"));
     }
 }
+
+#[test]
+fn at_connection_the_live_view_says_the_device_keeps_shots_the_log_lacks() {
+    use std::io::BufRead;
+    // Ten shots taken with silent mode on before any logger connects.
+    let db = temp_db("memory-check");
+    let text = std::fs::read_to_string(testdata("topodroid-csv/plomplom.csv")).unwrap();
+    let head: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .take(10)
+        .collect();
+    let survey = db.with_file_name("ten.csv");
+    std::fs::write(&survey, [head, rows].concat().join("\n") + "\n").unwrap();
+    let hedgehog = env!("CARGO_BIN_EXE_hedgehog");
+    let mut sim = std::process::Command::new(hedgehog)
+        .args(["sim", "--pty", "--order", "table", "--interval", "0.01"])
+        .args(["--silent", "1-10", "--survey"])
+        .arg(&survey)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut pty = String::new();
+    std::io::BufReader::new(sim.stdout.take().unwrap())
+        .read_line(&mut pty)
+        .unwrap();
+    let pty = pty.trim().to_string();
+    struct Kill(std::process::Child);
+    impl Drop for Kill {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let _sim = Kill(sim);
+    // Until the device has taken all ten (its memory says so).
+    let end = Instant::now() + Duration::from_secs(60);
+    loop {
+        let out = std::process::Command::new(hedgehog)
+            .args(["memory", "--device", &pty])
+            .output()
+            .unwrap();
+        if String::from_utf8_lossy(&out.stdout).contains(": 10 shots in its memory") {
+            break;
+        }
+        assert!(Instant::now() < end, "the device never held 10 shots");
+    }
+    use hedgehog::session::{LogSession, SessionOptions};
+    let (tx, rx) = std::sync::mpsc::channel();
+    let session = LogSession::start(
+        &SessionOptions {
+            addresses: vec![hedgehog::transport::Address::Serial(pty.clone())],
+            sim: None,
+            db: db.clone(),
+            trip: "check trip".into(),
+            model: distox_protocol::DeviceModel::X310,
+            legs: Default::default(),
+            station_prefix: String::new(),
+        },
+        move |name, s| {
+            let _ = tx.send((name.to_string(), s));
+        },
+    )
+    .unwrap();
+    let mut config = LiveConfig::new(db.clone());
+    config.trip = Some("check trip".into());
+    config.devices = session
+        .devices()
+        .map(|d| hedgehog::live::DeviceLink {
+            name: d.name.clone(),
+            model: d.model,
+            commands: session.commands(&d.name).unwrap(),
+        })
+        .collect();
+    config.status = Some(rx);
+    config.session = Some(session);
+    let mut h = harness(LiveApp::new(config));
+    step_until(&mut h, "the memory check", |a| {
+        a.devices
+            .iter()
+            .any(|d| d.messages.iter().any(|m| m.contains("device memory")))
+    });
+    let said: Vec<String> = h.state().devices[0].messages.iter().cloned().collect();
+    assert!(
+        said.iter()
+            .any(|m| m.contains("device memory holds 10 shots this log lacks (of 10")),
+        "{said:?}"
+    );
+    // Nothing was added by the check.
+    assert_eq!(
+        Store::open_read_only(&db)
+            .unwrap()
+            .all_shots()
+            .unwrap()
+            .len(),
+        0
+    );
+    h.state_mut().shutdown();
+}

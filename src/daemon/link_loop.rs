@@ -37,6 +37,9 @@ pub(super) fn connected(
 ) -> Result<(), ConnectionEnd> {
     let now = Instant::now();
     link.reconnected(now);
+    // A memory read of the connection before is gone with it.
+    run.recovering = None;
+    run.recover_next = false;
     let messages = t.framing() == Framing::LengthPrefixed;
     if link.model() == DeviceModel::Bric {
         // The newest stored shot by the BRIC's clock (shots that filled a
@@ -139,25 +142,24 @@ fn send_commands(
             DeviceCommand::TakeShot => Command::TriggerMeasurement,
             DeviceCommand::CalibrationOn => Command::CalibrationOn,
             DeviceCommand::CalibrationOff => Command::CalibrationOff,
-            DeviceCommand::RecoverShots => {
+            DeviceCommand::RecoverShots | DeviceCommand::CheckMemory => {
+                let add = c == DeviceCommand::RecoverShots;
                 let Some(layout) = distox_protocol::memory::Layout::of(link.model()) else {
-                    status(Status::Warning(format!(
-                        "{c}: a {} keeps no data store Hedgehog reads",
-                        link.model()
-                    )));
+                    if add {
+                        status(Status::Warning(format!(
+                            "{c}: a {} keeps no data store Hedgehog reads",
+                            link.model()
+                        )));
+                    }
                     continue;
                 };
-                if run.recovering.is_some() {
+                if let Some((_, adding)) = run.recovering {
+                    // A read is under way; a recovery asked for during a
+                    // check reads again once it ends.
+                    run.recover_next |= add && !adding;
                     continue;
                 }
-                let op = distox_protocol::ops::Operation::ReadMemory {
-                    address: 0,
-                    len: layout.len() as u16,
-                };
-                match link.start_operation(now, op) {
-                    Ok(id) => run.recovering = Some(id),
-                    Err(e) => status(Status::Warning(format!("{c}: {e}"))),
-                }
+                start_memory_read(run, link, now, layout, add, status);
                 continue;
             }
             DeviceCommand::NotAScan => {
@@ -170,6 +172,26 @@ fn send_commands(
         if let Err(e) = link.send_command(now, cmd) {
             status(Status::Warning(format!("{c}: {e}")));
         }
+    }
+}
+
+/// Starts reading the device's whole data store (`add`: its shots the log
+/// lacks are then added; else only compared).
+fn start_memory_read(
+    run: &mut DeviceRun<'_>,
+    link: &mut Link,
+    now: Instant,
+    layout: distox_protocol::memory::Layout,
+    add: bool,
+    status: &mut impl FnMut(Status),
+) {
+    let op = distox_protocol::ops::Operation::ReadMemory {
+        address: 0,
+        len: layout.len() as u16,
+    };
+    match link.start_operation(now, op) {
+        Ok(id) => run.recovering = Some((id, add)),
+        Err(e) => status(Status::Warning(format!("reading the device's memory: {e}"))),
     }
 }
 
@@ -310,26 +332,41 @@ fn handle_event(
         Event::OperationDone {
             id,
             output: OperationOutput::Memory { data, .. },
-        } if run.recovering == Some(id) => {
-            run.recovering = None;
+        } if run.recovering.is_some_and(|(r, _)| r == id) => {
+            let add = run.recovering.take().is_some_and(|(_, add)| add);
             let (model, trip) = (run.spec.model, run.trip);
-            let folded = run.writer.call(move |s| {
-                crate::recovery::fold_dump(
-                    s,
-                    device,
-                    model,
-                    crate::recovery::TripTarget::Trip(trip),
-                    &data,
-                )
-            })?;
-            status(match folded {
-                Ok(f) => Status::Recovered {
-                    in_memory: f.in_memory,
-                    known: f.known,
-                    added: f.added,
-                },
-                Err(e) => Status::Warning(format!("recovering shots: {e}")),
-            });
+            if add {
+                let folded = run.writer.call(move |s| {
+                    crate::recovery::fold_dump(
+                        s,
+                        device,
+                        model,
+                        crate::recovery::TripTarget::Trip(trip),
+                        &data,
+                    )
+                })?;
+                status(match folded {
+                    Ok(f) => Status::Recovered {
+                        in_memory: f.in_memory,
+                        known: f.known,
+                        added: f.added,
+                    },
+                    Err(e) => Status::Warning(format!("recovering shots: {e}")),
+                });
+            } else {
+                let checked = run
+                    .writer
+                    .call(move |s| crate::recovery::missing_in_dump(s, model, &data))?;
+                status(match checked {
+                    Ok((in_memory, missing)) => Status::MemoryChecked { in_memory, missing },
+                    Err(e) => Status::Warning(format!("comparing the device's memory: {e}")),
+                });
+                if std::mem::take(&mut run.recover_next)
+                    && let Some(layout) = distox_protocol::memory::Layout::of(model)
+                {
+                    start_memory_read(run, link, Instant::now(), layout, true, status);
+                }
+            }
         }
         Event::OperationDone { output, .. } => match output {
             OperationOutput::Firmware(f) => {
@@ -370,7 +407,7 @@ fn handle_event(
             _ => {}
         },
         Event::RequestFailed { id, error } => {
-            if run.recovering == Some(id) {
+            if run.recovering.is_some_and(|(r, _)| r == id) {
                 run.recovering = None;
                 status(Status::Warning(format!(
                     "reading the device's memory: {error}; nothing recovered"

@@ -53,9 +53,13 @@ pub(super) struct DeviceRun<'a> {
     pub(super) driver: Option<distox_protocol::scan::ScanDriver>,
     /// The surveyor's commands (the live view); `None` from the CLI.
     pub(super) commands: Option<std::sync::mpsc::Receiver<DeviceCommand>>,
-    /// The read of the device's data store under way
-    /// ([`DeviceCommand::RecoverShots`]).
-    pub(super) recovering: Option<distox_protocol::link::RequestId>,
+    /// The read of the device's data store under way, and whether its
+    /// shots are to be added ([`DeviceCommand::RecoverShots`]) or only
+    /// compared with the log ([`DeviceCommand::CheckMemory`]).
+    pub(super) recovering: Option<(distox_protocol::link::RequestId, bool)>,
+    /// A recovery asked for while a check's read was under way: a new
+    /// read starts when that one ends (the shots taken since are in it).
+    pub(super) recover_next: bool,
 }
 
 impl<'a> DeviceRun<'a> {
@@ -91,6 +95,7 @@ impl<'a> DeviceRun<'a> {
             driver: None,
             commands,
             recovering: None,
+            recover_next: false,
         };
         Ok((run, link))
     }

@@ -111,6 +111,15 @@ pub enum Status {
         /// station).
         added: usize,
     },
+    /// The device's data store was compared with the log
+    /// ([`DeviceCommand::CheckMemory`]).
+    MemoryChecked {
+        /// Shots it holds.
+        in_memory: usize,
+        /// Of them, shots it counts as sent that the log lacks (taken in
+        /// silent mode, by another app, while no logger listened).
+        missing: usize,
+    },
     /// This device is no longer logging, for good (the station log failed
     /// in a way that retrying does not mend): the device keeps its last
     /// unacknowledged shots.
@@ -211,6 +220,17 @@ impl std::fmt::Display for Status {
                 f,
                 "device memory: {in_memory} shots, {known} already in the log, {added} recovered into the trip (placed at no station)"
             ),
+            Status::MemoryChecked {
+                in_memory,
+                missing: 0,
+            } => write!(
+                f,
+                "device memory checked: the log has every one of the {in_memory} shots it keeps"
+            ),
+            Status::MemoryChecked { in_memory, missing } => write!(
+                f,
+                "device memory holds {missing} shots this log lacks (of {in_memory}: taken in silent mode, by another app or with no logger listening); Recover shots from the device adds them"
+            ),
             Status::Stopped(why) => {
                 write!(f, "not logging: {why}; the device keeps its last shots")
             }
@@ -240,6 +260,9 @@ pub enum DeviceCommand {
     /// Read the device's data store back and add the shots the log lacks
     /// to the trip (`crate::recovery`), while logging goes on.
     RecoverShots,
+    /// Read the device's data store back and say whether it keeps shots the
+    /// log lacks, adding nothing (the live view asks at every connection).
+    CheckMemory,
 }
 
 impl std::fmt::Display for DeviceCommand {
@@ -252,6 +275,7 @@ impl std::fmt::Display for DeviceCommand {
             DeviceCommand::CalibrationOn => "calibration mode on",
             DeviceCommand::CalibrationOff => "calibration mode off",
             DeviceCommand::RecoverShots => "recover shots from the device's memory",
+            DeviceCommand::CheckMemory => "compare the device's memory with the log",
         })
     }
 }

@@ -278,9 +278,18 @@ impl LiveApp {
         if let Some(rx) = &self.status {
             let now = Instant::now();
             for (name, s) in rx.try_iter() {
-                if let Some(d) = self.devices.iter_mut().find(|d| d.name == name) {
-                    d.take(s, now);
+                let Some(k) = self.devices.iter().position(|d| d.name == name) else {
+                    continue;
+                };
+                // At every connection the device's memory is compared with
+                // the log: shots it kept that never came are said.
+                if matches!(s, crate::daemon::Status::Connected { .. })
+                    && distox_protocol::memory::Layout::of(self.devices[k].model).is_some()
+                    && let Some(tx) = self.device_commands.get(k)
+                {
+                    let _ = tx.send(DeviceCommand::CheckMemory);
                 }
+                self.devices[k].take(s, now);
             }
         }
         if let Some((id, _, _)) = self.scene.latest_shot

@@ -142,7 +142,7 @@ impl DeviceState {
             DeviceCommand::CalibrationOn => {
                 self.calibration = Some((crate::calibration::guide::Guide::new(), true));
             }
-            DeviceCommand::RecoverShots => {}
+            DeviceCommand::RecoverShots | DeviceCommand::CheckMemory => {}
             DeviceCommand::CalibrationOff => {
                 if let Some((_, on)) = &mut self.calibration {
                     *on = false;
