@@ -4,7 +4,8 @@
 //! station log without doubling what the log has.
 //!
 //! The store is read whole (`distox_protocol::memory`: the A3's blocks, the
-//! X310 family's segments, oldest first); `--last N` keeps the newest N.
+//! X310 family's segments, oldest first), with a progress bar on a terminal
+//! (a line every tenth otherwise); `--last N` keeps the newest N.
 //! With `--db`, the dump is kept in the log (`memory_dumps`, also when the
 //! device stops answering part way: nothing read is lost), and its shots
 //! are folded into the trip (`hedgehog::recovery`: the ones the log lacks
@@ -67,6 +68,7 @@ pub fn run(a: MemoryArgs) -> anyhow::Result<ExitCode> {
     let total = layout.len();
     let mut bytes = Vec::with_capacity(total);
     let mut told = 0;
+    let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     while bytes.len() < total {
         let at = bytes.len();
         let len = CHUNK.min((total - at) as u16);
@@ -98,10 +100,22 @@ pub fn run(a: MemoryArgs) -> anyhow::Result<ExitCode> {
                 });
             }
         }
-        if bytes.len() * 10 / total > told {
+        if terminal {
+            // A bar on a terminal, drawn over itself.
+            let done = bytes.len() * 30 / total;
+            eprint!(
+                "\r\x1b[2K{name}: [{}{}] {} of {total} bytes",
+                "#".repeat(done),
+                ".".repeat(30 - done),
+                bytes.len()
+            );
+        } else if bytes.len() * 10 / total > told {
             told = bytes.len() * 10 / total;
             eprintln!("{name}: read {} of {total} bytes", bytes.len());
         }
+    }
+    if terminal {
+        eprintln!();
     }
     if let (Some(s), Some(d)) = (store.as_mut(), device) {
         s.store_memory_dump(d, &hedgehog::store::now_utc(), &bytes, true)?;
