@@ -81,9 +81,9 @@ pub fn pmls_notes(snap: &Snapshot, scope: Option<&BTreeSet<String>>) -> Vec<Find
         .collect()
 }
 
-/// The `magnetic` notes of the shots `rows` of trip `trip` (every trip
-/// when `None`), in row order; `stations` names the stations the shots are
-/// placed at.
+/// The `magnetic` notes of the shots `rows` (in id order) of trip `trip`
+/// (every trip when `None`), in row order; `stations` names the stations
+/// the shots are placed at.
 pub fn magnetic_notes(
     rows: &[crate::store::ShotRow],
     stations: &std::collections::BTreeMap<crate::ids::StationId, String>,
@@ -91,13 +91,14 @@ pub fn magnetic_notes(
     rules: &crate::survey::magnetic::MagneticRules,
 ) -> Vec<Finding> {
     let of_trip = rows.iter().filter(|r| trip.is_none_or(|t| r.trip == t));
-    let by_id: std::collections::BTreeMap<_, _> = rows.iter().map(|r| (r.id, r)).collect();
     crate::survey::magnetic::disturbed(of_trip, rules)
         .iter()
         .map(|d| {
-            let station = by_id
-                .get(&d.shot)
-                .and_then(|r| r.from_station)
+            // Rows are in id order.
+            let station = rows
+                .binary_search_by_key(&d.shot, |r| r.id)
+                .ok()
+                .and_then(|k| rows[k].from_station)
                 .and_then(|s| stations.get(&s))
                 .map(String::as_str);
             findings::magnetic(station, d.shot.0, d, rules)
