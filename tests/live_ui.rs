@@ -363,16 +363,31 @@ fn logging_app(db: &std::path::Path, trip: &str) -> LiveApp {
 
 /// A window logging from an in-process simulator playing `scenario`.
 fn logging_app_playing(db: &std::path::Path, trip: &str, scenario: &str, speed: f64) -> LiveApp {
-    use hedgehog::session::{LogSession, SessionOptions, SimDevice};
+    logging_app_with(
+        db,
+        trip,
+        Some(hedgehog::session::SimDevice {
+            scenario: scenario.into(),
+            speed,
+            order: distox_sim::setup::Order::Table,
+        }),
+        Vec::new(),
+    )
+}
+
+/// A window logging from `sim` (in-process) or the devices at `addresses`.
+fn logging_app_with(
+    db: &std::path::Path,
+    trip: &str,
+    sim: Option<hedgehog::session::SimDevice>,
+    addresses: Vec<hedgehog::transport::Address>,
+) -> LiveApp {
+    use hedgehog::session::{LogSession, SessionOptions};
     let (tx, rx) = std::sync::mpsc::channel();
     let session = LogSession::start(
         &SessionOptions {
-            addresses: Vec::new(),
-            sim: Some(SimDevice {
-                scenario: scenario.into(),
-                speed,
-                order: distox_sim::setup::Order::Table,
-            }),
+            addresses,
+            sim,
             db: db.to_path_buf(),
             trip: trip.into(),
             model: distox_protocol::DeviceModel::X310,
@@ -397,6 +412,53 @@ fn logging_app_playing(db: &std::path::Path, trip: &str, scenario: &str, speed: 
     config.status = Some(rx);
     config.session = Some(session);
     LiveApp::new(config)
+}
+
+/// Plays the first `rows` rows of a real TopoDroid survey on a simulated
+/// X310 in another process, on a pty, with `extra` arguments; the pty and
+/// the guard that stops it, and the rows.
+fn sim_process(
+    dir: &std::path::Path,
+    rows: usize,
+    extra: &[&str],
+) -> (String, ChildGuard, Vec<String>) {
+    use std::io::BufRead;
+    let text = std::fs::read_to_string(testdata("topodroid-csv/plomplom.csv")).unwrap();
+    let head: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
+    let shots: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .take(rows)
+        .collect();
+    let survey = dir.join(format!("plomplom-{rows}.csv"));
+    std::fs::write(&survey, [head, shots.clone()].concat().join("\n") + "\n").unwrap();
+    let mut sim = std::process::Command::new(env!("CARGO_BIN_EXE_hedgehog"))
+        .args(["sim", "--pty", "--order", "table", "--interval", "0.02"])
+        .args(extra)
+        .arg("--survey")
+        .arg(&survey)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut pty = String::new();
+    std::io::BufReader::new(sim.stdout.take().unwrap())
+        .read_line(&mut pty)
+        .unwrap();
+    (
+        pty.trim().to_string(),
+        ChildGuard(sim),
+        shots.iter().map(|s| s.to_string()).collect(),
+    )
+}
+
+/// Kills a child process when dropped.
+struct ChildGuard(std::process::Child);
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
 
 #[test]
@@ -927,42 +989,14 @@ fn a_window_that_does_not_draw_gets_the_newest_scene_not_a_queue_of_them() {
 /// makes the last resting run a leg after all.
 #[test]
 fn a_recognised_scan_is_shown_and_its_last_rest_made_a_leg_by_the_caver() {
-    use hedgehog::session::{LogSession, SessionOptions, SimDevice};
     let main = testdata("pmls-ferenc/main.csv");
     let db = temp_db("recognised");
-    let (tx, rx) = std::sync::mpsc::channel();
-    let session = LogSession::start(
-        &SessionOptions {
-            addresses: Vec::new(),
-            sim: Some(SimDevice {
-                scenario: main.to_str().unwrap().into(),
-                speed: 300.0,
-                order: distox_sim::setup::Order::Splays,
-            }),
-            db: db.clone(),
-            trip: "scan trip".into(),
-            model: distox_protocol::DeviceModel::X310,
-            legs: Default::default(),
-            station_prefix: String::new(),
-        },
-        move |name, s| {
-            let _ = tx.send((name.to_string(), s));
-        },
-    )
-    .unwrap();
-    let mut config = LiveConfig::new(db.clone());
-    config.trip = Some("scan trip".into());
-    config.devices = session
-        .devices()
-        .map(|d| hedgehog::live::DeviceLink {
-            name: d.name.clone(),
-            model: d.model,
-            commands: session.commands(&d.name).unwrap(),
-        })
-        .collect();
-    config.status = Some(rx);
-    config.session = Some(session);
-    let mut h = harness(LiveApp::new(config));
+    let sim = hedgehog::session::SimDevice {
+        scenario: main.to_str().unwrap().into(),
+        speed: 300.0,
+        order: distox_sim::setup::Order::Splays,
+    };
+    let mut h = harness(logging_app_with(&db, "scan trip", Some(sim), Vec::new()));
     step_until(&mut h, "the scan recognised", |a| {
         a.devices.iter().any(|d| d.recognised_scan.is_some())
     });
@@ -1584,69 +1618,16 @@ fn the_device_panel_guides_a_calibration_through_its_56_readings_to_its_delta() 
 
 #[test]
 fn recover_shots_in_the_device_panel_adds_the_ones_taken_in_silent_mode() {
-    use std::io::BufRead;
     // A simulated X310 in another process plays 30 rows of a real survey,
     // rows 11–20 with silent mode on: it keeps them and never sends them.
     let db = temp_db("recover");
-    let text = std::fs::read_to_string(testdata("topodroid-csv/plomplom.csv")).unwrap();
-    let head: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
-    let rows: Vec<&str> = text
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .take(30)
-        .collect();
-    let survey = db.with_file_name("thirty.csv");
-    std::fs::write(&survey, [head, rows.clone()].concat().join("\n") + "\n").unwrap();
-    let mut sim = std::process::Command::new(env!("CARGO_BIN_EXE_hedgehog"))
-        .args(["sim", "--pty", "--order", "table", "--interval", "0.02"])
-        .args(["--start-on-connect", "--silent", "11-20", "--survey"])
-        .arg(&survey)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut pty = String::new();
-    std::io::BufReader::new(sim.stdout.take().unwrap())
-        .read_line(&mut pty)
-        .unwrap();
-    struct Kill(std::process::Child);
-    impl Drop for Kill {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-    let _sim = Kill(sim);
-    use hedgehog::session::{LogSession, SessionOptions};
-    let (tx, rx) = std::sync::mpsc::channel();
-    let session = LogSession::start(
-        &SessionOptions {
-            addresses: vec![hedgehog::transport::Address::Serial(pty.trim().into())],
-            sim: None,
-            db: db.clone(),
-            trip: "recover trip".into(),
-            model: distox_protocol::DeviceModel::X310,
-            legs: Default::default(),
-            station_prefix: String::new(),
-        },
-        move |name, s| {
-            let _ = tx.send((name.to_string(), s));
-        },
-    )
-    .unwrap();
-    let mut config = LiveConfig::new(db.clone());
-    config.trip = Some("recover trip".into());
-    config.devices = session
-        .devices()
-        .map(|d| hedgehog::live::DeviceLink {
-            name: d.name.clone(),
-            model: d.model,
-            commands: session.commands(&d.name).unwrap(),
-        })
-        .collect();
-    config.status = Some(rx);
-    config.session = Some(session);
-    let mut h = harness(LiveApp::new(config));
+    let (pty, _sim, rows) = sim_process(
+        db.parent().unwrap(),
+        30,
+        &["--start-on-connect", "--silent", "11-20"],
+    );
+    let address = hedgehog::transport::Address::Serial(pty);
+    let mut h = harness(logging_app_with(&db, "recover trip", None, vec![address]));
     // The 20 shots sent are logged (the last of them is shot 30: every
     // shot is taken by then).
     step_until(&mut h, "the 20 shots sent", |a| a.scene.shot_count >= 20);
@@ -1686,44 +1667,13 @@ fn recover_shots_in_the_device_panel_adds_the_ones_taken_in_silent_mode() {
 
 #[test]
 fn at_connection_the_live_view_says_the_device_keeps_shots_the_log_lacks() {
-    use std::io::BufRead;
     // Ten shots taken with silent mode on before any logger connects.
     let db = temp_db("memory-check");
-    let text = std::fs::read_to_string(testdata("topodroid-csv/plomplom.csv")).unwrap();
-    let head: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
-    let rows: Vec<&str> = text
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .take(10)
-        .collect();
-    let survey = db.with_file_name("ten.csv");
-    std::fs::write(&survey, [head, rows].concat().join("\n") + "\n").unwrap();
-    let hedgehog = env!("CARGO_BIN_EXE_hedgehog");
-    let mut sim = std::process::Command::new(hedgehog)
-        .args(["sim", "--pty", "--order", "table", "--interval", "0.01"])
-        .args(["--silent", "1-10", "--survey"])
-        .arg(&survey)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut pty = String::new();
-    std::io::BufReader::new(sim.stdout.take().unwrap())
-        .read_line(&mut pty)
-        .unwrap();
-    let pty = pty.trim().to_string();
-    struct Kill(std::process::Child);
-    impl Drop for Kill {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-    let _sim = Kill(sim);
+    let (pty, _sim, _) = sim_process(db.parent().unwrap(), 10, &["--silent", "1-10"]);
     // Until the device has taken all ten (its memory says so).
     let end = Instant::now() + Duration::from_secs(60);
     loop {
-        let out = std::process::Command::new(hedgehog)
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_hedgehog"))
             .args(["memory", "--device", &pty])
             .output()
             .unwrap();
@@ -1732,36 +1682,8 @@ fn at_connection_the_live_view_says_the_device_keeps_shots_the_log_lacks() {
         }
         assert!(Instant::now() < end, "the device never held 10 shots");
     }
-    use hedgehog::session::{LogSession, SessionOptions};
-    let (tx, rx) = std::sync::mpsc::channel();
-    let session = LogSession::start(
-        &SessionOptions {
-            addresses: vec![hedgehog::transport::Address::Serial(pty.clone())],
-            sim: None,
-            db: db.clone(),
-            trip: "check trip".into(),
-            model: distox_protocol::DeviceModel::X310,
-            legs: Default::default(),
-            station_prefix: String::new(),
-        },
-        move |name, s| {
-            let _ = tx.send((name.to_string(), s));
-        },
-    )
-    .unwrap();
-    let mut config = LiveConfig::new(db.clone());
-    config.trip = Some("check trip".into());
-    config.devices = session
-        .devices()
-        .map(|d| hedgehog::live::DeviceLink {
-            name: d.name.clone(),
-            model: d.model,
-            commands: session.commands(&d.name).unwrap(),
-        })
-        .collect();
-    config.status = Some(rx);
-    config.session = Some(session);
-    let mut h = harness(LiveApp::new(config));
+    let address = hedgehog::transport::Address::Serial(pty);
+    let mut h = harness(logging_app_with(&db, "check trip", None, vec![address]));
     step_until(&mut h, "the memory check", |a| {
         a.devices
             .iter()
