@@ -18,8 +18,10 @@ use anyhow::{Context, bail};
 use distox_calibration::{Calibration, Reading, Variant, Verdict};
 use distox_protocol::DeviceModel;
 use distox_protocol::coefficients::{CoefficientBlock, Coefficients, SensorCoefficients};
-use hedgehog::calibration::{CalibrationLink, sessions};
-use hedgehog::transport::Address;
+use hedgehog::calibration::sessions;
+
+pub use super::device_choice::DeviceChoice;
+use super::device_choice::open_device;
 use serde_json::{Value, json};
 
 /// `hedgehog calibrate`.
@@ -52,27 +54,6 @@ pub enum CalibrateCommand {
     /// as a check session (never as survey shots) and judged: does the calibration still
     /// hold? (exit code 1 when not).
     BeforeTrip(super::calibrate_trip::BeforeTripArgs),
-}
-
-/// Which device to talk to.
-#[derive(clap::Args)]
-pub struct DeviceChoice {
-    /// A serial device: /dev/rfcommN, a simulator's /dev/pts/N.
-    #[arg(long, value_name = "PATH")]
-    pub device: Option<String>,
-    /// A simulator's TCP listener.
-    #[arg(long, value_name = "ADDR")]
-    pub tcp: Option<String>,
-    /// A simulated A3 or X310 started in this process (default scenario:
-    /// calibration-session, 56 real readings played once calibration mode is on).
-    #[arg(long, value_name = "SCENARIO", num_args = 0..=1, default_missing_value = "calibration-session")]
-    pub sim: Option<String>,
-    /// Speed-up factor for --sim.
-    #[arg(long, default_value_t = 50.0)]
-    pub speed: f64,
-    /// Device model: a3, x310, xble.
-    #[arg(long, default_value = "x310")]
-    pub model: DeviceModel,
 }
 
 /// Where the readings come from.
@@ -174,35 +155,6 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         CalibrateCommand::Sessions(a) => list(a),
         CalibrateCommand::BeforeTrip(a) => super::calibrate_trip::run(a),
     }
-}
-
-/// A device opened for calibration, with the simulator behind it when
-/// `--sim` started one.
-pub(super) struct Opened {
-    pub(super) link: CalibrationLink,
-    _sim: Option<hedgehog::sim_device::RunningSim>,
-}
-
-pub(super) fn open_device(d: &DeviceChoice) -> anyhow::Result<Opened> {
-    let (address, sim) = match (&d.device, &d.tcp, &d.sim) {
-        (Some(p), None, None) => (Address::Serial(p.clone()), None),
-        (None, Some(a), None) => (Address::Tcp(a.clone()), None),
-        (None, None, Some(_)) if d.model == DeviceModel::XBle => bail!(
-            "--sim plays the classic devices on a pseudo-terminal; the simulated DistoX-BLE speaks over TCP: run `hedgehog sim --model xble --listen 127.0.0.1:7777 --calibration` and give --tcp 127.0.0.1:7777 --model xble"
-        ),
-        (None, None, Some(scenario)) => {
-            let sim = hedgehog::sim_device::SimDevice::new(scenario, d.speed, None)
-                .listen(d.model)
-                .with_context(|| format!("starting the simulated device ({scenario})"))?;
-            let path = sim.path().to_string();
-            (Address::Serial(path), Some(sim.start_alone()))
-        }
-        (None, None, None) => bail!("say which device: --device PATH, --tcp ADDR or --sim"),
-        _ => bail!("name one device: --device, --tcp or --sim"),
-    };
-    let link = CalibrationLink::open(&address, d.model)
-        .with_context(|| format!("connecting to {}", address.describe()))?;
-    Ok(Opened { link, _sim: sim })
 }
 
 fn collect(a: CollectArgs) -> anyhow::Result<ExitCode> {

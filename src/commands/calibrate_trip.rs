@@ -22,7 +22,7 @@ use hedgehog::calibration::TakenPacket;
 use hedgehog::store::CheckShot;
 use serde_json::json;
 
-use super::calibrate::{DeviceChoice, open_device};
+use super::device_choice::{DeviceChoice, open_device};
 
 /// `hedgehog calibrate before-trip`.
 #[derive(clap::Args)]

@@ -19,7 +19,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use distox_protocol::memory::{Layout, Stored, StoredKind, decode};
 
-use super::calibrate::{DeviceChoice, open_device};
+use super::device_choice::{DeviceChoice, open_device};
 
 /// `hedgehog memory`.
 #[derive(clap::Args)]

@@ -7,6 +7,7 @@ pub mod calibrate;
 pub mod calibrate_trip;
 pub mod check;
 pub mod decode;
+pub mod device_choice;
 pub mod devices;
 pub mod export;
 pub mod import;
