@@ -26,7 +26,7 @@ pub struct DeviceChoice {
     /// Speed-up factor for --sim.
     #[arg(long, default_value_t = 50.0)]
     pub speed: f64,
-    /// Device model: a3, x310, xble.
+    /// Device model: a3, x310, xble (a DistoX: calibrate, memory), bric (memory).
     #[arg(long, default_value = "x310")]
     pub model: DeviceModel,
 }
