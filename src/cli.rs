@@ -152,7 +152,7 @@ pub struct SimArgs {
     /// Serve on a TCP address instead, e.g. 127.0.0.1:7777.
     #[arg(long, value_name = "ADDR")]
     pub listen: Option<String>,
-    /// Device model: a3, x310, xble, bric.
+    /// Device model: a3, x310, xble, bric, sap5, sap6.
     #[arg(long, default_value = "x310")]
     pub model: DeviceModel,
     /// Firmware version, e.g. 2.5 (default: the newest for the model).

@@ -11,12 +11,14 @@
 //!   takes one-byte commands only (`0x38` takes a reading, `0x36`/`0x37`
 //!   laser, `0x30`/`0x31` calibration, `0x34` off) and ignores any write of
 //!   more than one byte.
+//! - [`SapRunner`]: either of them on an endpoint, for `hedgehog sim
+//!   --model sap5|sap6`.
 //!
 //! Both take GATT operation messages ([`crate::wire::gatt`]) as the BLE
 //! stack would show them: a subscription starts the notifications. Neither
 //! uses the logger's codecs: the SAP5 packet follows \[S5\] and the SAP6
 //! record \[CB\], written out here.
-//! Neither knows sockets; a test or runner moves their bytes.
+//! Neither device knows sockets; a test or [`SapRunner`] moves their bytes.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -330,5 +332,120 @@ impl Sap6Device {
     /// The next event.
     pub fn poll_event(&mut self) -> Option<SapEvent> {
         self.events.pop_front()
+    }
+}
+
+/// A simulated SAP5 or SAP6 on an endpoint (`hedgehog sim --model
+/// sap5|sap6`): while a host is connected it takes a shot every
+/// `interval`, the first one `interval` after the host came (a SAP5
+/// reading taken before the host has subscribed is lost, as on the
+/// device); a SAP6 notifies each leg until acknowledged.
+pub struct SapRunner {
+    device: SapDevice,
+    endpoint: Box<dyn crate::transport::Endpoint>,
+    interval: Duration,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+enum SapDevice {
+    Five(Sap5Device),
+    Six(Sap6Device),
+}
+
+impl SapRunner {
+    /// A SAP5 (`six` false) or SAP6 that takes `shots`, one every
+    /// `interval` while a host is connected.
+    pub fn new(
+        six: bool,
+        shots: Vec<ScenarioShot>,
+        endpoint: Box<dyn crate::transport::Endpoint>,
+        interval: Duration,
+    ) -> Self {
+        SapRunner {
+            device: if six {
+                SapDevice::Six(Sap6Device::new(shots))
+            } else {
+                SapDevice::Five(Sap5Device::new(shots))
+            },
+            endpoint,
+            interval,
+            stop: std::sync::Arc::default(),
+        }
+    }
+
+    /// A flag that stops [`run`](SapRunner::run).
+    pub fn stop_flag(&self) -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+        self.stop.clone()
+    }
+
+    /// Where a host connects.
+    pub fn describe(&self) -> String {
+        self.endpoint.describe()
+    }
+
+    /// Runs until stopped; returns the shots taken and, for a SAP6, the
+    /// legs still unacknowledged.
+    pub fn run(&mut self) -> std::io::Result<(usize, usize)> {
+        use crate::transport::{Presence, frame_message, take_messages};
+        use std::sync::atomic::Ordering;
+        let mut next_at = None;
+        let mut buf = [0u8; 512];
+        let mut rx = Vec::new();
+        let mut taken = 0;
+        while !self.stop.load(Ordering::Relaxed) {
+            let present = self.endpoint.presence()? == Presence::Connected;
+            let now = Instant::now();
+            match (present, next_at) {
+                (true, None) => next_at = Some(now + self.interval),
+                (false, Some(_)) => {
+                    next_at = None;
+                    rx.clear();
+                    match &mut self.device {
+                        SapDevice::Five(d) => d.disconnect(),
+                        SapDevice::Six(d) => d.disconnect(),
+                    }
+                }
+                _ => {}
+            }
+            let n = self.endpoint.read(&mut buf, Duration::from_millis(5))?;
+            rx.extend_from_slice(&buf[..n]);
+            let now = Instant::now();
+            for m in take_messages(&mut rx) {
+                match &mut self.device {
+                    SapDevice::Five(d) => d.handle_write(&m),
+                    SapDevice::Six(d) => d.handle_write(now, &m),
+                }
+            }
+            if let Some(at) = next_at
+                && now >= at
+            {
+                let shot = match &mut self.device {
+                    SapDevice::Five(d) => d.take_shot(),
+                    SapDevice::Six(d) => d.take_shot(now),
+                };
+                taken += usize::from(shot);
+                next_at = Some(now + self.interval);
+            }
+            loop {
+                let m = match &mut self.device {
+                    SapDevice::Five(d) => {
+                        while d.poll_event().is_some() {}
+                        d.poll_transmit()
+                    }
+                    SapDevice::Six(d) => {
+                        d.handle_timeout(now);
+                        while d.poll_event().is_some() {}
+                        d.poll_transmit()
+                    }
+                };
+                let Some(m) = m else { break };
+                self.endpoint.write_all(&frame_message(&m))?;
+            }
+        }
+        let unacked = match &self.device {
+            SapDevice::Five(_) => 0,
+            SapDevice::Six(d) => taken.saturating_sub(d.acknowledged().len()),
+        };
+        Ok((taken, unacked))
     }
 }

@@ -320,6 +320,8 @@ pub enum Sim {
     Distox(Runner),
     /// BRIC4/BRIC5.
     Bric(crate::bric::BricRunner),
+    /// SAP5 or SAP6.
+    Sap(crate::sap::SapRunner),
 }
 
 impl Sim {
@@ -328,6 +330,7 @@ impl Sim {
         match self {
             Sim::Distox(r) => r.describe(),
             Sim::Bric(r) => r.describe(),
+            Sim::Sap(r) => r.describe(),
         }
     }
 
@@ -336,7 +339,7 @@ impl Sim {
     pub fn station_actions(&self) -> &[crate::surveyor::StationAction] {
         match self {
             Sim::Distox(r) => r.station_actions(),
-            Sim::Bric(_) => &[],
+            Sim::Bric(_) | Sim::Sap(_) => &[],
         }
     }
 
@@ -352,16 +355,17 @@ impl Sim {
         match self {
             Sim::Distox(r) => r.stop_flag(),
             Sim::Bric(r) => r.stop_flag(),
+            Sim::Sap(r) => r.stop_flag(),
         }
     }
 
     /// Waits, taking no shot, until a host connects
     /// ([`Runner::wait_for_host`]). A BRIC has no such wait: it starts at
-    /// once.
+    /// once; a SAP shoots only while a host is there anyway.
     pub fn wait_for_host(&mut self) -> std::io::Result<()> {
         match self {
             Sim::Distox(r) => r.wait_for_host(),
-            Sim::Bric(_) => Ok(()),
+            Sim::Bric(_) | Sim::Sap(_) => Ok(()),
         }
     }
 
@@ -371,6 +375,7 @@ impl Sim {
         match self {
             Sim::Distox(r) => r.run(|_| false).map(|s| (s.taken, s.unsent)),
             Sim::Bric(r) => r.run().map(|n| (n, 0)),
+            Sim::Sap(r) => r.run(),
         }
     }
 }
@@ -378,7 +383,7 @@ impl Sim {
 /// Sets the device up; returns it, not yet running.
 pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
     check_pace(opts)?;
-    if opts.model == Model::Bric {
+    if matches!(opts.model, Model::Bric | Model::Sap5 | Model::Sap6) {
         let shots = match &opts.scenario {
             Scenario::Idle => Vec::new(),
             Scenario::Shots(s) => s.clone(),
@@ -389,15 +394,20 @@ pub fn build(opts: &SimOptions) -> Result<Sim, SetupError> {
                 crate::surveyor::scan_sessions(&spec.generate()?.shots)
             }
             Scenario::Recording(_) | Scenario::Bundled(_) | Scenario::Calibration(_) => {
-                return Err(SetupError::Model(Model::Bric));
+                return Err(SetupError::Model(opts.model));
             }
         };
         let endpoint = open_endpoint(&opts.listen)?;
-        return Ok(Sim::Bric(crate::bric::BricRunner::new(
-            shots,
-            endpoint,
-            opts.interval.div_f64(opts.speed),
-        )));
+        let interval = opts.interval.div_f64(opts.speed);
+        return Ok(match opts.model {
+            Model::Bric => Sim::Bric(crate::bric::BricRunner::new(shots, endpoint, interval)),
+            m => Sim::Sap(crate::sap::SapRunner::new(
+                m == Model::Sap6,
+                shots,
+                endpoint,
+                interval,
+            )),
+        });
     }
     build_distox(opts).map(Sim::Distox)
 }
