@@ -234,8 +234,9 @@ class Device:
     def disconnect(self, why):
         if self.sock is None:
             return
-        GLib.source_remove(self.watch)
-        self.watch = None
+        if self.watch is not None:
+            GLib.source_remove(self.watch)
+            self.watch = None
         try:
             self.sock.close()
         except OSError:

@@ -12,14 +12,25 @@
 //! transfers. The GATT layout of each family is `distox_protocol::ble`'s.
 //!
 //! Where there is no D-Bus, no BlueZ or no adapter, the error says so; it
-//! never panics. A tokio runtime lives inside the transport, so the daemon's
-//! loop stays the same blocking loop as for serial ports.
+//! never panics. Every Bluetooth error carries BlueZ's own reason (a write
+//! the device refused names the characteristic and the ATT error). A link
+//! that drops, or an adapter powered off, is seen from BlueZ's events (not
+//! only at the next write: a SAP5 is never written to) and read as
+//! [`TransportError::Disconnected`], so the daemon reconnects. Dropping the
+//! transport disconnects the device, as the caver who stops the logger
+//! expects (BlueZ would otherwise hold the link and the device would not
+//! show to another host). A tokio runtime lives inside the transport, so the
+//! daemon's loop stays the same blocking loop as for serial ports.
+//!
+//! Tested against btleplug's own code on a private D-Bus with a stand-in
+//! BlueZ (`sim/bluez/`, `tests/ble_bluez.rs`).
 
 use std::sync::mpsc;
 use std::time::Duration;
 
 use btleplug::api::{
-    Central, CharPropFlags, Characteristic, Manager as _, Peripheral as _, ScanFilter, WriteType,
+    Central, CentralEvent, CentralState, CharPropFlags, Characteristic, Manager as _,
+    Peripheral as _, ScanFilter, WriteType,
 };
 use btleplug::platform::{Adapter, Manager, Peripheral};
 use distox_protocol::DeviceModel;
@@ -42,11 +53,22 @@ pub struct Found {
     pub model: Option<DeviceModel>,
 }
 
+/// A Bluetooth failure, saying what was being done and BlueZ's reason
+/// (`TransportError::Io` shows only `what`, so the reason goes in too).
 fn bt_error(what: &str, e: impl std::fmt::Display) -> TransportError {
     TransportError::Io {
-        what: format!("Bluetooth: {what}"),
+        what: format!("Bluetooth: {what}: {}", e.to_string().trim_end()),
         source: std::io::Error::other(e.to_string()),
     }
+}
+
+/// What the runtime's tasks hand the blocking side.
+#[derive(Debug)]
+enum Incoming {
+    /// A notification or indication: the characteristic and its value.
+    Value(Uuid, Vec<u8>),
+    /// The link is gone (why, as BlueZ told it).
+    Lost(&'static str),
 }
 
 fn runtime() -> Result<tokio::runtime::Runtime, TransportError> {
@@ -133,7 +155,7 @@ pub struct BleTransport {
     peripheral: Peripheral,
     write: btleplug::api::Characteristic,
     chars: Vec<Characteristic>,
-    rx: mpsc::Receiver<(Uuid, Vec<u8>)>,
+    rx: mpsc::Receiver<Incoming>,
     /// For a BRIC: each record characteristic with its message tag.
     tags: Vec<(Uuid, u8)>,
     pending: Vec<u8>,
@@ -182,13 +204,40 @@ impl BleTransport {
                 .notifications()
                 .await
                 .map_err(|e| bt_error("notifications", e))?;
+            let values = tx.clone();
             tokio::spawn(async move {
                 while let Some(n) = stream.next().await {
-                    if tx.send((n.uuid, n.value)).is_err() {
+                    if values.send(Incoming::Value(n.uuid, n.value)).is_err() {
                         break;
                     }
                 }
             });
+            // The link's end, from BlueZ's events: the device's Connected
+            // going false, or the adapter powered off.
+            let mut events = central
+                .events()
+                .await
+                .map_err(|e| bt_error("watching the link", e))?;
+            let id = p.id();
+            tokio::spawn(async move {
+                while let Some(e) = events.next().await {
+                    let why = match e {
+                        CentralEvent::DeviceDisconnected(d) if d == id => "the device disconnected",
+                        CentralEvent::StateUpdate(CentralState::PoweredOff) => {
+                            "the Bluetooth adapter was powered off"
+                        }
+                        _ => continue,
+                    };
+                    let _ = tx.send(Incoming::Lost(why));
+                    break;
+                }
+            });
+            // A drop before the watch began would go unseen.
+            if !p.is_connected().await.unwrap_or(false) {
+                return Err(TransportError::Disconnected(format!(
+                    "ble:{name}: the device disconnected while connecting"
+                )));
+            }
             let chars = chars.into_iter().collect();
             Ok::<_, TransportError>((p, write, chars))
         })?;
@@ -231,8 +280,11 @@ impl Transport for BleTransport {
                 let deadline = tokio::time::Instant::now() + timeout;
                 loop {
                     match self.rx.try_recv() {
-                        Ok(v) => return Ok(Some(v)),
-                        Err(mpsc::TryRecvError::Disconnected) => return Err(()),
+                        Ok(Incoming::Value(u, v)) => return Ok(Some((u, v))),
+                        Ok(Incoming::Lost(why)) => return Err(why),
+                        Err(mpsc::TryRecvError::Disconnected) => {
+                            return Err("the notification stream ended");
+                        }
                         Err(mpsc::TryRecvError::Empty) => {}
                     }
                     if tokio::time::Instant::now() >= deadline {
@@ -261,7 +313,12 @@ impl Transport for BleTransport {
                         })?;
                 }
                 Ok(None) => return Ok(0),
-                Err(()) => return Err(TransportError::Disconnected(format!("ble:{}", self.name))),
+                Err(why) => {
+                    return Err(TransportError::Disconnected(format!(
+                        "ble:{}: {why}",
+                        self.name
+                    )));
+                }
             }
         }
         let n = buf.len().min(self.pending.len());
@@ -274,7 +331,10 @@ impl Transport for BleTransport {
         // (A BRIC takes ASCII commands on its control characteristic the same way.)
         self.outgoing.extend_from_slice(bytes);
         for msg in distox_protocol::framing::take_messages(&mut self.outgoing) {
-            let lost = |_| TransportError::Disconnected(format!("ble:{}", self.name));
+            let name = &self.name;
+            let refused = |c: &Characteristic, e: btleplug::Error| {
+                bt_error(&format!("ble:{name}: writing characteristic {}", c.uuid), e)
+            };
             let find = |u: &str| {
                 let want = Uuid::parse_str(u).ok();
                 self.chars
@@ -289,7 +349,7 @@ impl Transport for BleTransport {
                     let c = &self.write;
                     self.rt
                         .block_on(p.write(c, &b, write_type(c.properties)))
-                        .map_err(lost)?;
+                        .map_err(|e| refused(c, e))?;
                 }
                 HostMessage::Gatt(GattOp::Subscribe { characteristic }) => {
                     let c = find(&characteristic)?;
@@ -304,7 +364,7 @@ impl Transport for BleTransport {
                     let c = find(&characteristic)?;
                     self.rt
                         .block_on(p.write(&c, &value, write_type(c.properties)))
-                        .map_err(lost)?;
+                        .map_err(|e| refused(&c, e))?;
                 }
                 // BlueZ exchanges the MTU when it connects; see `mtu`.
                 HostMessage::Gatt(GattOp::RequestMtu(_)) => {}
@@ -322,6 +382,18 @@ impl Transport for BleTransport {
     }
 }
 
+impl Drop for BleTransport {
+    /// Disconnects the device (for at most 2 s): BlueZ keeps a link up
+    /// after its client has gone, and the device would not show to
+    /// another host.
+    fn drop(&mut self) {
+        let p = &self.peripheral;
+        let _ = self
+            .rt
+            .block_on(async { tokio::time::timeout(Duration::from_secs(2), p.disconnect()).await });
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -336,5 +408,23 @@ mod tests {
             write_type(CharPropFlags::WRITE_WITHOUT_RESPONSE),
             WriteType::WithoutResponse
         );
+    }
+
+    /// The BRIC's characteristics are 16-bit SIG UUIDs; every platform
+    /// hands them out in the 128-bit form the profile spells, so matching
+    /// is by value, never by a string's prefix.
+    #[test]
+    fn bric_short_uuids_match_in_their_128_bit_form() {
+        use btleplug::api::bleuuid::uuid_from_u16;
+        for (short, spelled) in [
+            (0x58D0, bric::MEASUREMENT_SERVICE),
+            (0x58D1, bric::PRIMARY),
+            (0x58D2, bric::METADATA),
+            (0x58D3, bric::ERRORS),
+            (0x58D4, bric::LAST_TIME),
+            (0x58E1, bric::CONTROL),
+        ] {
+            assert_eq!(Uuid::parse_str(spelled).ok(), Some(uuid_from_u16(short)));
+        }
     }
 }
