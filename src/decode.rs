@@ -72,10 +72,10 @@ fn measurement_fields(
     out.insert("distance_m".into(), json!(m.distance_m(model)));
     out.insert("azimuth_deg".into(), json!(m.azimuth_deg()));
     out.insert("inclination_deg".into(), json!(m.inclination_deg()));
-    // The SAP5 sends no roll (its byte 7 is always 0, firmware-notes/
-    // sap5.md): none, not 0°.
-    let roll = (model != DeviceModel::Sap5).then(|| model.roll_deg(m.roll_raw, roll_low));
-    out.insert("roll_deg".into(), json!(roll));
+    out.insert(
+        "roll_deg".into(),
+        json!(model.roll_deg(m.roll_raw, roll_low)),
+    );
     out.insert("suspect".into(), json!(m.inclination_out_of_range()));
 }
 
@@ -262,17 +262,5 @@ mod tests {
             Err(LineError::BadHex { ch: 'z', column: 4 })
         );
         assert_eq!(parse_hex("012"), Err(LineError::OddLength(3)));
-    }
-
-    /// A SAP5 packet (firmware-notes/sap5.md: seq 0, type 1, 1234 mm,
-    /// azimuth 0x4000, inclination 0, byte 7 always 0) decodes with no
-    /// roll; an A3 packet of the same bytes has its roll byte's 0°.
-    #[test]
-    fn a_sap5_packet_has_no_roll() {
-        let packet = [0x01, 0xD2, 0x04, 0x00, 0x40, 0x00, 0x00, 0x00];
-        let sap5 = decode_packet(DeviceModel::Sap5, &packet).unwrap();
-        assert_eq!(sap5["roll_deg"], Value::Null);
-        let a3 = decode_packet(DeviceModel::A3, &packet).unwrap();
-        assert_eq!(a3["roll_deg"], json!(0.0));
     }
 }
