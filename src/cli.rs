@@ -201,6 +201,10 @@ pub struct SimArgs {
     /// reads them back).
     #[arg(long, value_name = "N-M,…", value_delimiter = ',', value_parser = shot_range)]
     pub silent: Vec<std::ops::RangeInclusive<usize>>,
+    /// A BRIC: the surveyor clears its memory at the device after shot N, so the next shot
+    /// is numbered 1 again.
+    #[arg(long, value_name = "N")]
+    pub clear_memory_after: Option<usize>,
     /// Play a synthetic cave: good (neighbouring turtles overlap) or bad (a crawl station
     /// cut off from its neighbours, a hemisphere left unsampled).
     #[arg(long, value_name = "good|bad")]

@@ -534,3 +534,96 @@ fn a_device_that_stops_answering_mid_dump_is_an_error_and_what_was_read_is_kept(
     assert!((3276..32768).contains(&len), "{len}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_bric_cleared_at_the_device_numbers_from_one_again_and_nothing_is_dropped_or_doubled() {
+    let d = dir("bric-cleared");
+    let (file, values) = survey(&d, 40);
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    // The surveyor clears the BRIC's memory after shot 25: shots 26–40
+    // are numbered 1–15 again.
+    let mut child = hedgehog()
+        .args(["sim", "--model", "bric", "--listen", &addr, "--survey"])
+        .arg(&file)
+        .args([
+            "--order",
+            "table",
+            "--interval",
+            "0.01",
+            "--clear-memory-after",
+            "25",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let _sim = Kill(child);
+    // A logger takes all 40 as they come.
+    let db = d.join("log.sqlite");
+    let logger = hedgehog()
+        .args([
+            "log", "--tcp", &addr, "--model", "bric", "--quiet", "--trip", "b", "--db",
+        ])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while log_support::progress(&db).0 < 40 {
+        assert!(
+            Instant::now() < deadline,
+            "waited 60 s for 40 BRIC shots; {} stored",
+            log_support::progress(&db).0
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    log_support::terminate(logger);
+    let logged = rows(
+        &db,
+        "SELECT distance_m, azimuth_deg, inclination_deg, NULL FROM shots ORDER BY id",
+    );
+    assert_eq!(logged.len(), 40, "every shot once");
+    // The device sends everything again: the log has all of it.
+    let db_s = db.to_str().unwrap();
+    let out = memory(&[
+        "--tcp", &addr, "--model", "bric", "--db", db_s, "--trip", "b",
+    ]);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        said.contains("40 shots in its memory: 40 already in the log, 0 added"),
+        "{said}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Into a fresh log: all 40, indices 1–25 then 1–15, the file's readings.
+    let fresh = d.join("fresh.sqlite");
+    let out = memory(&[
+        "--tcp",
+        &addr,
+        "--model",
+        "bric",
+        "--db",
+        fresh.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("40 added"));
+    let got = rows(
+        &fresh,
+        "SELECT distance_m, azimuth_deg, inclination_deg, recovered_slot FROM shots ORDER BY id",
+    );
+    let slots: Vec<i64> = got.iter().map(|r| r.3.unwrap()).collect();
+    let want: Vec<i64> = (1..=25).chain(1..=15).collect();
+    assert_eq!(slots, want);
+    for (r, v) in got.iter().zip(&values) {
+        assert!((r.0 - v[0]).abs() < 0.001, "{r:?} {v:?}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -122,6 +122,10 @@ pub struct BricDevice {
     out: VecDeque<Vec<u8>>,
     events: VecDeque<BricDeviceEvent>,
     writes: Vec<Vec<u8>>,
+    /// The surveyor clears the memory at the device after this many
+    /// shots: the index starts at 1 again.
+    clear_after: Option<usize>,
+    taken: usize,
 }
 
 impl BricDevice {
@@ -143,7 +147,15 @@ impl BricDevice {
             out: VecDeque::new(),
             events: VecDeque::new(),
             writes: Vec::new(),
+            clear_after: None,
+            taken: 0,
         }
+    }
+
+    /// After shot `n` the surveyor clears the memory at the device (as the
+    /// `clear memory` command does \[BR\]): the next shot is numbered 1.
+    pub fn clear_after(&mut self, n: usize) {
+        self.clear_after = Some(n);
     }
 
     /// Takes the next measurement of the scenario and stores it; it is sent
@@ -163,6 +175,10 @@ impl BricDevice {
             time,
             messages: shot_messages_at(&s, index, self.scan, time),
         });
+        self.taken += 1;
+        if self.clear_after == Some(self.taken) {
+            self.next_index = 1;
+        }
         self.events.push_back(BricDeviceEvent::ShotTaken { index });
         self.pump();
         true
@@ -371,6 +387,11 @@ impl BricRunner {
     /// Where a host connects.
     pub fn describe(&self) -> String {
         self.endpoint.describe()
+    }
+
+    /// The device.
+    pub fn device_mut(&mut self) -> &mut BricDevice {
+        &mut self.device
     }
 
     /// The device.

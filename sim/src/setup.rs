@@ -370,39 +370,54 @@ impl Sim {
     }
 
     /// Takes these shots (1-based, in the order taken) beside a piece of
-    /// steel ([`crate::steel`]); `false` for a BRIC, whose simulator models
-    /// no magnetic field.
+    /// steel ([`crate::steel`]); `false` for a BRIC or a SAP, whose
+    /// simulators model no magnetic field.
     pub fn near_steel(&mut self, shots: &[usize]) -> bool {
         match self {
             Sim::Distox(r) => {
                 r.near_steel(shots);
                 true
             }
-            Sim::Bric(_) => shots.is_empty(),
+            Sim::Bric(_) | Sim::Sap(_) => shots.is_empty(),
         }
     }
 
     /// Takes these shots (1-based, in the order taken) in silent mode
-    /// ([`crate::device::Device::silent_shots`]); `false` for a BRIC.
+    /// ([`crate::device::Device::silent_shots`]); `false` for a BRIC or a
+    /// SAP.
     pub fn silent_shots(&mut self, shots: &[usize]) -> bool {
         match self {
             Sim::Distox(r) => {
                 r.device_mut().silent_shots(shots.iter().copied());
                 true
             }
-            Sim::Bric(_) => shots.is_empty(),
+            Sim::Bric(_) | Sim::Sap(_) => shots.is_empty(),
+        }
+    }
+
+    /// A BRIC whose memory the surveyor clears at the device after shot
+    /// `n` ([`crate::bric::BricDevice::clear_after`]); `false` for the
+    /// others.
+    pub fn clear_memory_after(&mut self, n: usize) -> bool {
+        match self {
+            Sim::Bric(r) => {
+                r.device_mut().clear_after(n);
+                true
+            }
+            Sim::Distox(_) | Sim::Sap(_) => false,
         }
     }
 
     /// Loads a calibration that does not belong to the board's sensors
-    /// ([`crate::sensors::BAD`]); `false` for a BRIC (no coefficient block).
+    /// ([`crate::sensors::BAD`]); `false` for a BRIC or a SAP (no
+    /// coefficient block).
     pub fn miscalibrate(&mut self) -> bool {
         match self {
             Sim::Distox(r) => {
                 r.device_mut().miscalibrate();
                 true
             }
-            Sim::Bric(_) => false,
+            Sim::Bric(_) | Sim::Sap(_) => false,
         }
     }
 

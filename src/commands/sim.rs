@@ -82,14 +82,21 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
     let calibrating = matches!(opts.scenario, Scenario::Calibration(_));
     let mut runner = build(&opts)?;
     if !calibrating && !runner.near_steel(&args.magnet) {
-        anyhow::bail!("--magnet: the simulated BRIC models no magnetic field");
+        anyhow::bail!("--magnet: the simulated BRIC and SAPs model no magnetic field");
     }
     let silent: Vec<usize> = args.silent.iter().flat_map(|r| r.clone()).collect();
     if !runner.silent_shots(&silent) {
-        anyhow::bail!("--silent: the simulated BRIC has no silent mode");
+        anyhow::bail!("--silent: the simulated BRIC and SAPs have no silent mode");
+    }
+    if let Some(n) = args.clear_memory_after
+        && !runner.clear_memory_after(n)
+    {
+        anyhow::bail!("--clear-memory-after: only the simulated BRIC numbers its shots by index");
     }
     if args.bad_calibration && !runner.miscalibrate() {
-        anyhow::bail!("--bad-calibration: the simulated BRIC has no calibration coefficients");
+        anyhow::bail!(
+            "--bad-calibration: the simulated BRIC and SAPs have no calibration coefficients"
+        );
     }
     let mut out = io::stdout().lock();
     writeln!(out, "{}", runner.describe())?;
