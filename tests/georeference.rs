@@ -633,22 +633,44 @@ fn a_v6_log_migrates_to_v7_with_its_data_intact() {
     let dir = temp("v6");
     let db = dir.join("v6.sqlite");
     std::fs::copy(data("v6-two-trips.sqlite"), &db).unwrap();
+    let tables = [
+        "trips",
+        "stations",
+        "shots",
+        "edits",
+        "trip_state",
+        "cave_state",
+        "migration_notes",
+    ];
+    // The v6 file's own columns of each table: later versions add columns
+    // (v9: `shots.recovered_slot`), and the rows are compared on these.
+    let columns: Vec<String> = {
+        let c = rusqlite::Connection::open_with_flags(
+            data("v6-two-trips.sqlite"),
+            rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY,
+        )
+        .unwrap();
+        tables
+            .iter()
+            .map(|t| {
+                let mut st = c.prepare(&format!("PRAGMA table_info({t})")).unwrap();
+                let names: Vec<String> = st
+                    .query_map([], |r| r.get::<_, String>(1))
+                    .unwrap()
+                    .map(Result::unwrap)
+                    .collect();
+                names.join(", ")
+            })
+            .collect()
+    };
     let dump = |path: &Path| -> Vec<String> {
         let c =
             rusqlite::Connection::open_with_flags(path, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
                 .unwrap();
         let mut rows = Vec::new();
-        for table in [
-            "trips",
-            "stations",
-            "shots",
-            "edits",
-            "trip_state",
-            "cave_state",
-            "migration_notes",
-        ] {
+        for (table, cols) in tables.iter().zip(&columns) {
             let mut st = c
-                .prepare(&format!("SELECT * FROM {table} ORDER BY 1"))
+                .prepare(&format!("SELECT {cols} FROM {table} ORDER BY 1"))
                 .unwrap();
             let n = st.column_count();
             let mut q = st.query([]).unwrap();
@@ -677,12 +699,12 @@ fn a_v6_log_migrates_to_v7_with_its_data_intact() {
     // Read-only commands do not migrate: they say how.
     let (code, _, err) = hedgehog(&["stations", "--db", db.to_str().unwrap()]);
     assert_ne!(code, 0);
-    assert!(err.contains("schema version 6 is older than 8"), "{err}");
+    assert!(err.contains("schema version 6 is older than 9"), "{err}");
     {
         let s = Store::open(&db).unwrap();
         assert!(s.fixes().unwrap().is_empty());
     }
-    assert_eq!(version(&db), 8);
+    assert_eq!(version(&db), 9);
     assert_eq!(dump(&db), before, "every row as it was");
     // Version 8: leg detection's inputs say no shot was held by the device
     // (none was known to be when they were logged).
