@@ -642,14 +642,13 @@ fn a_v6_log_migrates_to_v7_with_its_data_intact() {
         "cave_state",
         "migration_notes",
     ];
-    // The v6 file's own columns of each table: later versions add columns
-    // (v9: `shots.recovered_slot`), and the rows are compared on these.
+    // The v6 file's own columns of each table (read from the copy, before
+    // it migrates): later versions add columns (v9: `shots.recovered_slot`),
+    // and the rows are compared on these.
     let columns: Vec<String> = {
-        let c = rusqlite::Connection::open_with_flags(
-            data("v6-two-trips.sqlite"),
-            rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY,
-        )
-        .unwrap();
+        let c =
+            rusqlite::Connection::open_with_flags(&db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+                .unwrap();
         tables
             .iter()
             .map(|t| {
