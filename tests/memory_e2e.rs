@@ -103,26 +103,7 @@ fn the_silent_shots_are_recovered_from_the_device_once() {
     let (file, values) = survey(&d, 300);
     let (pty, _sim) = sim(&file, &["--silent", "101-200", "--start-on-connect"]);
     let db = d.join("log.sqlite");
-    let logger = hedgehog()
-        .args(["log", "--device", &pty, "--quiet", "--trip", "plom", "--db"])
-        .arg(&db)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(90);
-    loop {
-        let (stored, decided) = log_support::progress(&db);
-        if stored == 200 && decided {
-            break;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "waited 90 s for the 200 shots sent; {stored} stored, decisions stored: {decided}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    log_support::terminate(logger);
+    log_until(&["--device", &pty], &db, "plom", 200, true);
 
     let csv = d.join("memory.csv");
     let db_s = db.to_str().unwrap();
@@ -211,20 +192,9 @@ fn an_a3_dump_gives_back_the_shots_it_took() {
     let d = dir("a3");
     let (file, values) = survey(&d, 40);
     let (pty, _sim) = sim(&file, &["--model", "a3", "--silent", "1-40"]);
-    // The surveyor shoots with no host: wait until the device's memory
-    // holds all 40 (a read that names fewer is the device still shooting).
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let out = memory(&["--device", &pty, "--model", "a3"]);
-        let said = String::from_utf8_lossy(&out.stdout).to_string();
-        if said.contains(": 40 shots in its memory") {
-            break;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "waited 60 s for 40 shots; last: {said}"
-        );
-    }
+    // The surveyor shoots with no host: until the device's memory holds
+    // all 40 (a read that names fewer is the device still shooting).
+    until_memory_holds(&["--device", &pty, "--model", "a3"], 40);
     let db = d.join("log.sqlite");
     let out = memory(&[
         "--device",
@@ -269,8 +239,9 @@ fn a_device_with_no_data_store_is_a_clear_error() {
     );
 }
 
-/// A BRIC simulator on a free TCP port playing `survey`.
-fn bric_sim(survey: &Path) -> (String, Kill) {
+/// A simulated `model` on a free TCP port playing `survey`, with `extra`
+/// arguments; where to connect, and the guard that stops it.
+fn tcp_sim(model: &str, survey: &Path, extra: &[&str]) -> (String, Kill) {
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
@@ -278,9 +249,10 @@ fn bric_sim(survey: &Path) -> (String, Kill) {
         .port();
     let addr = format!("127.0.0.1:{port}");
     let mut child = hedgehog()
-        .args(["sim", "--model", "bric", "--listen", &addr, "--survey"])
+        .args(["sim", "--model", model, "--listen", &addr, "--survey"])
         .arg(survey)
         .args(["--order", "table", "--interval", "0.01"])
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -292,32 +264,60 @@ fn bric_sim(survey: &Path) -> (String, Kill) {
     (addr, Kill(child))
 }
 
-#[test]
-fn a_bric_sends_everything_it_keeps_and_what_the_log_has_is_not_added_again() {
-    let d = dir("bric");
-    let (file, values) = survey(&d, 30);
-    let (addr, _sim) = bric_sim(&file);
-    // A logger takes all 30.
-    let db = d.join("log.sqlite");
+/// Runs `hedgehog log` on `device` (connection arguments) into `db`, trip
+/// `trip`, until `count` shots are stored (and, with `decided`, their leg
+/// decisions), then stops it as a caver does.
+fn log_until(device: &[&str], db: &Path, trip: &str, count: usize, decided: bool) {
     let logger = hedgehog()
-        .args([
-            "log", "--tcp", &addr, "--model", "bric", "--quiet", "--trip", "b", "--db",
-        ])
-        .arg(&db)
+        .arg("log")
+        .args(device)
+        .args(["--quiet", "--trip", trip, "--db"])
+        .arg(db)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while log_support::progress(&db).0 < 30 {
+    let deadline = Instant::now() + Duration::from_secs(90);
+    loop {
+        let (stored, done) = log_support::progress(db);
+        if stored >= count && (done || !decided) {
+            break;
+        }
         assert!(
             Instant::now() < deadline,
-            "waited 60 s for 30 BRIC shots; {} stored",
-            log_support::progress(&db).0
+            "waited 90 s for {count} shots; {stored} stored, decisions stored: {done}"
         );
         std::thread::sleep(Duration::from_millis(50));
     }
     log_support::terminate(logger);
+}
+
+/// Waits until `hedgehog memory` on `device` says it holds `count` shots
+/// (the simulated surveyor shoots with no host listening).
+fn until_memory_holds(device: &[&str], count: usize) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let out = memory(device);
+        let said = String::from_utf8_lossy(&out.stdout).to_string();
+        if said.contains(&format!(": {count} shots in its memory")) {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "waited 60 s for {count} shots; last: {said}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+#[test]
+fn a_bric_sends_everything_it_keeps_and_what_the_log_has_is_not_added_again() {
+    let d = dir("bric");
+    let (file, values) = survey(&d, 30);
+    let (addr, _sim) = tcp_sim("bric", &file, &[]);
+    // A logger takes all 30.
+    let db = d.join("log.sqlite");
+    log_until(&["--tcp", &addr, "--model", "bric"], &db, "b", 30, false);
     let db_s = db.to_str().unwrap();
     let out = memory(&[
         "--tcp", &addr, "--model", "bric", "--db", db_s, "--trip", "b",
@@ -428,38 +428,8 @@ fn bric_shots_numbered_from_one_again_after_a_memory_clear_are_told_apart_by_wha
 fn a_distox_ble_dump_is_read_through_its_block_command() {
     let d = dir("xble");
     let (file, values) = survey(&d, 20);
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let addr = format!("127.0.0.1:{port}");
-    let mut child = hedgehog()
-        .args(["sim", "--model", "xble", "--listen", &addr, "--survey"])
-        .arg(&file)
-        .args(["--order", "table", "--interval", "0.01", "--silent", "1-20"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let _sim = Kill(child);
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let out = memory(&["--tcp", &addr, "--model", "xble"]);
-        let said = String::from_utf8_lossy(&out.stdout).to_string();
-        if said.contains(": 20 shots in its memory") {
-            break;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "waited 60 s for 20 shots; last: {said}{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
+    let (addr, _sim) = tcp_sim("xble", &file, &["--silent", "1-20"]);
+    until_memory_holds(&["--tcp", &addr, "--model", "xble"], 20);
     let db = d.join("log.sqlite");
     let out = memory(&[
         "--tcp",
@@ -539,55 +509,12 @@ fn a_device_that_stops_answering_mid_dump_is_an_error_and_what_was_read_is_kept(
 fn a_bric_cleared_at_the_device_numbers_from_one_again_and_nothing_is_dropped_or_doubled() {
     let d = dir("bric-cleared");
     let (file, values) = survey(&d, 40);
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let addr = format!("127.0.0.1:{port}");
     // The surveyor clears the BRIC's memory after shot 25: shots 26–40
     // are numbered 1–15 again.
-    let mut child = hedgehog()
-        .args(["sim", "--model", "bric", "--listen", &addr, "--survey"])
-        .arg(&file)
-        .args([
-            "--order",
-            "table",
-            "--interval",
-            "0.01",
-            "--clear-memory-after",
-            "25",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let _sim = Kill(child);
+    let (addr, _sim) = tcp_sim("bric", &file, &["--clear-memory-after", "25"]);
     // A logger takes all 40 as they come.
     let db = d.join("log.sqlite");
-    let logger = hedgehog()
-        .args([
-            "log", "--tcp", &addr, "--model", "bric", "--quiet", "--trip", "b", "--db",
-        ])
-        .arg(&db)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while log_support::progress(&db).0 < 40 {
-        assert!(
-            Instant::now() < deadline,
-            "waited 60 s for 40 BRIC shots; {} stored",
-            log_support::progress(&db).0
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    log_support::terminate(logger);
+    log_until(&["--tcp", &addr, "--model", "bric"], &db, "b", 40, false);
     let logged = rows(
         &db,
         "SELECT distance_m, azimuth_deg, inclination_deg, NULL FROM shots ORDER BY id",

@@ -8,8 +8,8 @@
 //! block reads every shot exactly as it was aimed. Any other block is
 //! applied as the firmware applies its calibration — `g = aG·g' + bG`,
 //! `m = aM·m + bM`, with `g' = g + diag(g² − ½)·n` for the non-linear
-//! terms (`../shared/reference/calibration-notes.md`, \[CN\]) — so a block
-//! that does not belong to these sensors (a deliberately bad calibration,
+//! terms (\[CN\], as `firmware-notes/README.md` lists it) — so a block that
+//! does not belong to these sensors (a deliberately bad calibration,
 //! or one computed for another device) turns each reading by an amount
 //! that depends on the direction and the roll, as a miscalibrated DistoX
 //! does. The block's layout is the documents' (\[CN\], `firmware-notes/

@@ -589,15 +589,7 @@ impl CalibrationLink {
                         TakenPacket::Shot { step, shot: &shot },
                         token.dedupe_state(),
                     );
-                    if let Err(source) = r {
-                        let _ = self.link.abandon(token);
-                        return Err(CalibrationLinkError::Store {
-                            device: self.name.clone(),
-                            what: "shot",
-                            index: step,
-                            source,
-                        });
-                    }
+                    let token = self.kept_or_abandoned(token, step, r)?;
                     if apart && shot.vector().is_none() {
                         open = Some(shot);
                         (token, None)
@@ -616,16 +608,7 @@ impl CalibrationLink {
                             },
                             token.dedupe_state(),
                         );
-                        if let Err(source) = r {
-                            let _ = self.link.abandon(token);
-                            return Err(CalibrationLinkError::Store {
-                                device: self.name.clone(),
-                                what: "shot",
-                                index: step,
-                                source,
-                            });
-                        }
-                        (token, Some(s))
+                        (self.kept_or_abandoned(token, step, r)?, Some(s))
                     }
                     None => {
                         // A vector with no shot of ours before it.
@@ -653,6 +636,28 @@ impl CalibrationLink {
 }
 
 impl CalibrationLink {
+    /// `token` back when its packet of shot `step` was stored (`r`); else
+    /// the packet is left unacknowledged and the error says which shot.
+    fn kept_or_abandoned(
+        &mut self,
+        token: distox_protocol::AckToken,
+        step: usize,
+        r: Result<(), crate::store::StoreError>,
+    ) -> Result<distox_protocol::AckToken, CalibrationLinkError> {
+        match r {
+            Ok(()) => Ok(token),
+            Err(source) => {
+                let _ = self.link.abandon(token);
+                Err(CalibrationLinkError::Store {
+                    device: self.name.clone(),
+                    what: "shot",
+                    index: step,
+                    source,
+                })
+            }
+        }
+    }
+
     /// BRIC: asks for every shot it keeps (Last Time moved before any
     /// measurement: the device sends its whole memory again, oldest
     /// first), then takes the shots until none has come for `quiet`;
